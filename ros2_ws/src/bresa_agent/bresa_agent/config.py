@@ -1,0 +1,273 @@
+"""Typed, validated configuration of a training run, read from ROS-parameter-shaped YAML.
+
+A run is (task, method, episodes) plus one frozen dataclass per component. The defaults and the
+paper's per-method values live in ``config/<task>.yaml`` (``/bresa_agent: ros__parameters:``), which
+the CLI and the agent node read alike; a user file and ``--set key=value`` override them.
+"""
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bresa_msgs_py.share import config_file
+from bresa_sim.nav import NavConfig
+
+METHODS = ("bresa", "baseline")
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot run: unknown key, task or method, or a value out of range."""
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """The learners (Sec. III-B, IV-B); per-method discounts come from the task YAML."""
+
+    gamma_task: float = 0.95
+    """Task discount gamma_task (Sec. IV-B.1, Bresa)."""
+    gamma_safe: float = 0.65
+    """Safety-critic discount gamma_safe (Sec. IV-B.1, Bresa)."""
+    eps_safe: float = 0.30
+    """Safety threshold eps_safe (Sec. IV-B.1)."""
+    lr: float = 3e-4
+    """Adam learning rate of every network (Recovery RL / SAC defaults)."""
+    batch_size: int = 256
+    """Minibatch size of every update."""
+    buffer_size: int = 1_000_000
+    """Replay capacity, per buffer."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layers of every MLP (Q_risk: twin 256-256)."""
+    tau: float = 0.005
+    """Polyak rate of the target networks (task critic and Q_risk)."""
+    alpha: float = 0.2
+    """SAC temperature; the initial value when ``auto_alpha`` (Sec. IV-B: auto for nav, 0.2 fixed for the maze)."""
+    auto_alpha: bool = True
+    """Tune alpha toward the target entropy -dim(A) (Sec. IV-B.1)."""
+    recovery_noise: float = 0.1
+    """Std of the Gaussian exploration noise of the DDPG recovery policy, in normalized action units."""
+    violation_share: float = 0.25
+    """Least share of violations in each safety-critic batch (Recovery RL's balanced sampling)."""
+    pretrain_steps: int = 5000
+    """Offline gradient steps of Q_risk and pi_rec before online training (Sec. III-B)."""
+    learning_starts: int = 256
+    """Decisions before the first online update."""
+    reward_scale: float = 0.01
+    """Factor on the reward in the task critic's target (not in the paper; keeps Q-values O(1))."""
+    terminal_on_violation: bool = False
+    """Treat a violation as terminal in the task critic's target. False bootstraps through it: the
+    episode is reset there, but the task is not rewarded for ending it (not stated in the paper)."""
+
+    def __post_init__(self) -> None:
+        for name in ("gamma_task", "gamma_safe"):
+            v = getattr(self, name)
+            if not 0.0 < v < 1.0:
+                raise ConfigError(f"agent.{name} must be in (0, 1), got {v}")
+        _check_range("agent.eps_safe", self.eps_safe, 0.0, 1.0)
+        _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
+        _check_range("agent.tau", self.tau, 0.0, 1.0)
+        for name in ("lr", "alpha", "reward_scale"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"agent.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("batch_size", "buffer_size"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"agent.{name} must be >= 1, got {getattr(self, name)}")
+        if self.recovery_noise < 0 or self.pretrain_steps < 0 or self.learning_starts < 0:
+            raise ConfigError("agent.recovery_noise, pretrain_steps and learning_starts must be >= 0")
+        if not self.hidden or any(h < 1 for h in self.hidden):
+            raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
+
+
+@dataclass(frozen=True)
+class OfflineConfig:
+    """Offline data for pretraining Q_risk and pi_rec (Sec. IV-B.1a, IV-B.2a)."""
+
+    n_tuples: int = 100_000
+    """Tuples [s, a, s', c] collected (nav: 100k)."""
+    max_consecutive: int = 10
+    """Actions per random start point, stopping at a violation."""
+    minorization: float = 0.25
+    """Share of actions scaled to the minor action size (nav's minorization)."""
+    min_violation_share: float = 0.05
+    """Safe tuples are discarded until at least this share are violations."""
+
+    def __post_init__(self) -> None:
+        if self.n_tuples < 1 or self.max_consecutive < 1:
+            raise ConfigError("offline.n_tuples and offline.max_consecutive must be >= 1")
+        _check_range("offline.minorization", self.minorization, 0.0, 1.0)
+        _check_range("offline.min_violation_share", self.min_violation_share, 0.0, 1.0)
+
+
+TASK_ENV_CONFIGS: dict[str, type] = {"nav": NavConfig}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one seed of one training run needs."""
+
+    task: str
+    method: str
+    episodes: int = 120
+    """Training episodes per seed (Sec. IV-B.1b: 120)."""
+    checkpoint_every: int = 10
+    """Episodes between checkpoints (the last episode always checkpoints)."""
+    env: Any = None
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    offline: OfflineConfig = field(default_factory=OfflineConfig)
+
+    def __post_init__(self) -> None:
+        if self.task not in TASK_ENV_CONFIGS:
+            raise ConfigError(f"unknown task {self.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
+        if self.method not in METHODS:
+            raise ConfigError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
+        if self.episodes < 1 or self.checkpoint_every < 1:
+            raise ConfigError("episodes and checkpoint_every must be >= 1")
+        if self.env is None:
+            object.__setattr__(self, "env", TASK_ENV_CONFIGS[self.task]())
+
+    @property
+    def reflex(self) -> bool:
+        """Bresa checks every minor action; the baseline checks once per decision (Eq. 1)."""
+        return self.method == "bresa"
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _check_range(name: str, value: float, low: float, high: float) -> None:
+    if not low <= value <= high:
+        raise ConfigError(f"{name} must be in [{low}, {high}], got {value}")
+
+
+def ros_parameters(data: Any, source: str) -> dict[str, Any]:
+    """The ``ros__parameters`` mapping of a ROS-shaped YAML file (``/node: ros__parameters: ...``)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a mapping")
+    if len(data) == 1:
+        (node,) = data.values()
+        if isinstance(node, dict) and "ros__parameters" in node:
+            return dict(node["ros__parameters"] or {})
+    raise ConfigError(f"{source}: expected '/bresa_agent: ros__parameters: ...'")
+
+
+def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _set_dotted(data: dict[str, Any], assignment: str) -> None:
+    key, sep, raw = assignment.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"--set expects key=value, got {assignment!r}")
+    node = data
+    *parents, leaf = key.strip().split(".")
+    for part in parents:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {key}: {part!r} is not a section")
+    node[leaf] = yaml.safe_load(raw)
+
+
+def _coerce(name: str, kind: Any, value: Any) -> Any:
+    origin = typing.get_origin(kind)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{name} must be a list, got {value!r}")
+        (item, _) = typing.get_args(kind)
+        return tuple(_coerce(name, item, v) for v in value)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+        return int(value)
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{name} must be a number, got {value!r}")
+        return float(value)
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} must be a string, got {value!r}")
+        return value
+    return value
+
+
+def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
+    """A frozen dataclass from a mapping; unknown keys and ill-typed values raise ConfigError."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"unknown config key {prefix + unknown[0]!r} (known: {', '.join(sorted(names))})")
+    kwargs = {}
+    for key, value in data.items():
+        kind = hints[key]
+        if dataclasses.is_dataclass(kind):
+            kwargs[key] = build(kind, value, f"{prefix}{key}.")
+        else:
+            kwargs[key] = _coerce(prefix + key, kind, value)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except ValueError as exc:  # a component's own validation (e.g. NavConfig)
+        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: {exc}") from exc
+
+
+def default_file(task: str) -> Path:
+    if task not in TASK_ENV_CONFIGS:
+        raise ConfigError(f"unknown task {task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
+    return config_file("bresa_agent", f"{task}.yaml")
+
+
+def load_run_config(
+    task: str, method: str, config: str | Path | None = None, overrides: typing.Sequence[str] = (),
+    episodes: int | None = None,
+) -> RunConfig:
+    """Task defaults, then the method's section, then ``config``, then ``--set`` overrides."""
+    if method not in METHODS:
+        raise ConfigError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    path = default_file(task)
+    data = ros_parameters(yaml.safe_load(path.read_text()), str(path))
+    sections = {m: data.pop(m, {}) or {} for m in METHODS}
+    data = _merge(data, sections[method])
+    if config is not None:
+        user_path = Path(config)
+        if not user_path.is_file():
+            raise ConfigError(f"config file {user_path} does not exist")
+        try:
+            user = ros_parameters(yaml.safe_load(user_path.read_text()), str(user_path))
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{user_path}: not valid YAML ({exc})") from exc
+        user_sections = {m: user.pop(m, {}) or {} for m in METHODS}
+        data = _merge(_merge(data, user), user_sections[method])
+    for assignment in overrides:
+        _set_dotted(data, assignment)
+    if episodes is not None:
+        data["episodes"] = episodes
+    data_task = data.setdefault("task", task)
+    if data_task != task:
+        raise ConfigError(f"config is for task {data_task!r}, not {task!r}")
+    data["method"] = method
+    env_cls = TASK_ENV_CONFIGS[task]
+    env = build(env_cls, data.pop("env", {}) or {}, "env.")
+    data["env"] = {}
+    run = build(RunConfig, {k: v for k, v in data.items() if k != "env"}, "")
+    return dataclasses.replace(run, env=env)
+
+
+def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
+    """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``)."""
+    data = dict(data)
+    env = build(TASK_ENV_CONFIGS[data["task"]], data.pop("env"), "env.")
+    return dataclasses.replace(build(RunConfig, data, ""), env=env)

@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>bresa_agent</name>
+  <version>0.1.0</version>
+  <description>Bresa's decision loop: SAC task policy, DDPG recovery policy, safety critic, training and evaluation.</description>
+  <maintainer email="bresa@example.org">Bresa developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>bresa_sim</exec_depend>
+  <exec_depend>bresa_controller</exec_depend>
+  <exec_depend>bresa_msgs_py</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,10 @@
+"""Default topic names of the Bresa node graph (every node takes them as parameters)."""
+
+JOINT_STATES = "/joint_states"
+WRENCH = "/ft_sensor/wrench"
+EFFORT_COMMANDS = "/joint_group_effort_controller/commands"
+ACTION = "/bresa/action"
+REFLEX = "/bresa/reflex"
+ACTION_RESULT = "/bresa/action_result"
+CRITIC = "/bresa/critic"
+CLOCK = "/clock"

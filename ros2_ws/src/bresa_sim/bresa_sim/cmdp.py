@@ -1,0 +1,71 @@
+"""A Gymnasium CMDP env whose ``step`` runs Bresa's control loop.
+
+``step(a)`` runs the whole control loop without a reflex, so Gymnasium tools (SB3) use the env
+unchanged; ``step(a, reflex=...)`` runs the same loop with the reflex check (Algorithm 1). The cost
+c is returned beside the reward, in ``info["cost"]``, as in safety-gymnasium.
+"""
+from __future__ import annotations
+
+import abc
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from bresa_controller.control_loop import ActionOutcome, ControlLoop
+from bresa_controller.reflex import Reflex
+
+
+class ReflexiveEnv(gym.Env, abc.ABC):
+    """Base class: subclasses give the plant hooks (see ``bresa_controller.control_loop.Plant``)."""
+
+    horizon: int
+    control_loop: ControlLoop
+
+    def __init__(self) -> None:
+        self.decisions = 0
+        self.last_outcome: ActionOutcome | None = None
+        """The full outcome of the last decision (risks, positions), for the decision loop."""
+
+    # -- to be given by the task ------------------------------------------------------------
+    @abc.abstractmethod
+    def reward(self, action: np.ndarray, outcome: ActionOutcome) -> float:
+        """R(s, a) after the decision (Algorithm 1, line 17)."""
+
+    @abc.abstractmethod
+    def state(self) -> np.ndarray:
+        """The current state s."""
+
+    def check_action(self, action: np.ndarray) -> np.ndarray:
+        """The action as a float array; ValueError naming the value when it is out of bounds or not finite."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        space = self.action_space
+        if a.shape != space.shape:
+            raise ValueError(f"action must have shape {space.shape}, got {a.shape}: {a.tolist()}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        tol = 1e-6 * np.maximum(1.0, np.abs(space.high))
+        if np.any(a < space.low - tol) or np.any(a > space.high + tol):
+            raise ValueError(f"action {a.tolist()} is outside the bounds [{space.low.tolist()}, {space.high.tolist()}]")
+        return np.clip(a, space.low, space.high)
+
+    # -- Gymnasium API ------------------------------------------------------------------------
+    def step(self, action: np.ndarray, reflex: Reflex | None = None) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One decision: the control loop over ``action``; with ``reflex``, Bresa's per-minor-action check."""
+        a = self.check_action(action)
+        outcome = self.control_loop.run_action(a, reflex)
+        self.decisions += 1
+        reward = self.reward(a, outcome)
+        terminated = outcome.done
+        truncated = not terminated and self.decisions >= self.horizon
+        info = {
+            "cost": float(outcome.cost),
+            "success": outcome.success,
+            "violation": outcome.cost,
+            "reflex": outcome.reflex,
+            "reason": outcome.reason.value,
+            "executed_action": outcome.executed_action.copy(),
+            "minor_steps": outcome.minor_steps,
+        }
+        self.last_outcome = outcome
+        return self.state().astype(np.float32), float(reward), terminated, truncated, info

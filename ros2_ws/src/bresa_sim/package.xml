@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>bresa_sim</name>
+  <version>0.1.0</version>
+  <description>Bresa's simulated tasks: the 2-D navigation CMDP and the MuJoCo Franka maze.</description>
+  <maintainer email="bresa@example.org">Bresa developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>bresa_controller</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
