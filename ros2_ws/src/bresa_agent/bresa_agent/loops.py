@@ -1,0 +1,81 @@
+"""The decision loop of Algorithm 1 (Bresa) and of Eq. (1) (the baseline), written once.
+
+Bresa: a = pi_rec(s) after a reflex, else pi_task(s); the env's control loop checks every minor
+action with Q_risk and breaks on a risk above eps_safe. Baseline: the critic checks pi_task(s) once
+per decision; a risky action is replaced by pi_rec(s); the control loop runs without a reflex.
+Either way the executed action a' (not the intended one) is stored for training.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bresa_agent.agent import Agent
+from bresa_agent.replay_buffer import Transition
+from bresa_controller.reflex import Reflex
+from bresa_sim.cmdp import ReflexiveEnv
+
+
+@dataclass
+class EpisodeStats:
+    """One row of ``episodes.csv``, plus the trajectory when recorded."""
+
+    episode: int
+    ret: float = 0.0
+    success: bool = False
+    violation: bool = False
+    decisions: int = 0
+    reflexes: int = 0
+    recoveries: int = 0
+    trajectory: list[tuple[float, ...]] = field(default_factory=list)
+    """Rows (x, y, risk, recovery, decision) after each executed minor action (position tasks)."""
+
+    def row(self) -> dict[str, float | int]:
+        return {"episode": self.episode, "return": round(self.ret, 6), "success": int(self.success),
+                "violation": int(self.violation), "decisions": self.decisions, "reflexes": self.reflexes,
+                "recoveries": self.recoveries}
+
+
+def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, episode: int,
+                learn: bool = True, record: bool = False, deterministic: bool = False,
+                losses: dict[str, list[float]] | None = None) -> EpisodeStats:
+    """One episode of Bresa (``reflex=True``) or of the baseline (``reflex=False``).
+
+    With ``learn`` each decision's transition is stored and the agent updated (Algorithm 1, line 18);
+    the update metrics are appended to ``losses`` when given."""
+    stats = EpisodeStats(episode)
+    monitor = Reflex(agent.risk, eps_safe) if reflex else None
+    env.control_loop.record = record
+    obs, _ = env.reset()
+    reflexed = False
+    while True:
+        if reflex:  # Algorithm 1, line 5
+            use_recovery, decision_risk = reflexed, None
+            action = agent.recovery_action(obs, explore=learn) if use_recovery else agent.task_action(obs, deterministic)
+        else:  # Eq. (1)
+            proposed = agent.task_action(obs, deterministic)
+            decision_risk = agent.risk(obs, proposed)
+            use_recovery = decision_risk > eps_safe
+            action = agent.recovery_action(obs, explore=learn) if use_recovery else proposed
+        next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor)
+        outcome = env.last_outcome
+        reflexed = outcome.reflex
+        stats.decisions += 1
+        stats.ret += reward
+        stats.reflexes += int(reflexed)
+        stats.recoveries += int(use_recovery)
+        if record:
+            risks = outcome.risks if reflex else [decision_risk] * len(outcome.positions)
+            for k, p in enumerate(outcome.positions):
+                stats.trajectory.append((float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions))
+        if learn:
+            agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
+            metrics = agent.update()
+            if losses is not None:
+                for key, value in metrics.items():
+                    losses.setdefault(key, []).append(value)
+        obs = next_obs
+        if terminated or truncated:
+            stats.success, stats.violation = bool(info["success"]), bool(info["violation"])
+            return stats

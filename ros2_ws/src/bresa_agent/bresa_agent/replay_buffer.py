@@ -1,0 +1,101 @@
+"""One replay buffer and one Transition type, shared by SAC, DDPG and the safety critic.
+
+The cost c is stored beside the reward (safety-gymnasium's convention). ``done`` is the task's
+terminal flag (success); the safety critic's terminal is ``cost or done``.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+
+
+class Transition(NamedTuple):
+    """(obs, action, reward, cost, next_obs, done); arrays have a leading batch axis when batched."""
+
+    obs: np.ndarray
+    action: np.ndarray
+    reward: np.ndarray
+    cost: np.ndarray
+    next_obs: np.ndarray
+    done: np.ndarray
+
+
+class Batch(NamedTuple):
+    """A sampled minibatch as float32 tensors: obs (B, O), action (B, A), the rest (B,)."""
+
+    obs: torch.Tensor
+    action: torch.Tensor
+    reward: torch.Tensor
+    cost: torch.Tensor
+    next_obs: torch.Tensor
+    done: torch.Tensor
+
+
+class ReplayBuffer:
+    """A ring buffer of transitions, with sampling that can keep a share of violations in each batch."""
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int):
+        self.capacity = int(capacity)
+        self.obs = np.zeros((self.capacity, obs_dim), np.float32)
+        self.action = np.zeros((self.capacity, act_dim), np.float32)
+        self.reward = np.zeros(self.capacity, np.float32)
+        self.cost = np.zeros(self.capacity, np.float32)
+        self.next_obs = np.zeros((self.capacity, obs_dim), np.float32)
+        self.done = np.zeros(self.capacity, np.float32)
+        self.size = 0
+        self.pos = 0
+        self._violations: np.ndarray | None = np.zeros(0, np.int64)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def _fields(self) -> tuple[np.ndarray, ...]:
+        return self.obs, self.action, self.reward, self.cost, self.next_obs, self.done
+
+    def add(self, t: Transition) -> None:
+        i = self.pos
+        overwrites_violation = self.size == self.capacity and self.cost[i] > 0
+        for array, value in zip(self._fields(), t):
+            array[i] = value
+        if t.cost or overwrites_violation:
+            self._violations = None
+        self.pos = (self.pos + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def extend(self, t: Transition) -> None:
+        """Add a batch of transitions (arrays with a leading axis)."""
+        for k in range(len(t.reward)):
+            self.add(Transition(*(field[k] for field in t)))
+
+    def violations(self) -> np.ndarray:
+        """Indices of the stored transitions with c = 1."""
+        if self._violations is None:
+            self._violations = np.flatnonzero(self.cost[: self.size] > 0)
+        return self._violations
+
+    def sample(self, batch_size: int, rng: np.random.Generator, violation_share: float = 0.0) -> Batch:
+        """A uniform minibatch in which at least ``violation_share`` are violations, when there are any."""
+        idx = rng.integers(0, self.size, batch_size)
+        if violation_share > 0.0:
+            violations = self.violations()
+            n = int(round(violation_share * batch_size))
+            if len(violations) and n:
+                idx[:n] = violations[rng.integers(0, len(violations), n)]
+        return Batch(*(torch.from_numpy(array[idx]) for array in self._fields()))
+
+    def state_dict(self) -> dict[str, np.ndarray | int]:
+        n = self.size
+        return {"obs": self.obs[:n].copy(), "action": self.action[:n].copy(), "reward": self.reward[:n].copy(),
+                "cost": self.cost[:n].copy(), "next_obs": self.next_obs[:n].copy(), "done": self.done[:n].copy(),
+                "pos": self.pos}
+
+    def load_state_dict(self, state: dict[str, np.ndarray | int]) -> None:
+        n = len(state["reward"])
+        if n > self.capacity:
+            raise ValueError(f"checkpoint holds {n} transitions, more than the capacity {self.capacity}")
+        for name in ("obs", "action", "reward", "cost", "next_obs", "done"):
+            getattr(self, name)[:n] = state[name]
+        self.size, self.pos = n, int(state["pos"])
+        self._violations = None

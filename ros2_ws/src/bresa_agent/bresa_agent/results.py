@@ -1,0 +1,49 @@
+"""Reading a run directory back: per-seed episode tables and the summary."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def ratio(successes: float, violations: float) -> float:
+    """The success-violation ratio, with violations floored at 1 (so that zero violations stays finite)."""
+    return successes / max(violations, 1.0)
+
+
+def read_episodes(seed_dir: Path) -> dict[str, np.ndarray]:
+    """Columns of ``seed_<k>/episodes.csv`` as arrays."""
+    with open(seed_dir / "episodes.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {key: np.array([float(r[key]) for r in rows]) for key in (rows[0] if rows else [])}
+
+
+def seed_dirs(run_dir: Path) -> list[Path]:
+    dirs = [d for d in Path(run_dir).glob("seed_*") if (d / "episodes.csv").is_file()]
+    return sorted(dirs, key=lambda d: int(d.name.split("_")[1]))
+
+
+def cumulative(run_dir: Path, column: str) -> np.ndarray:
+    """(seeds, episodes) cumulative sums of a column, truncated to the shortest seed."""
+    series = [np.cumsum(read_episodes(d)[column]) for d in seed_dirs(run_dir)]
+    if not series:
+        raise FileNotFoundError(f"no seed_*/episodes.csv in {run_dir}")
+    n = min(len(s) for s in series)
+    return np.stack([s[:n] for s in series])
+
+
+def read_summary(run_dir: Path) -> dict:
+    path = Path(run_dir) / "summary.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist (is {run_dir} a finished `bresa train` run?)")
+    return json.loads(path.read_text())
+
+
+def read_trajectory(path: Path) -> np.ndarray:
+    """(N, 5) rows x, y, risk, recovery, decision."""
+    lines = Path(path).read_text().splitlines()[1:]
+    if not lines:
+        return np.zeros((0, 5))
+    return np.loadtxt(lines, delimiter=",", ndmin=2).reshape(-1, 5)

@@ -1,0 +1,60 @@
+"""The safety critic Q_risk (Sec. III-B; Recovery RL, Thananjeyan et al. 2021).
+
+Twin sigmoid MLPs; the risk is the max of the two (pessimistic). TD target, as in Recovery RL:
+    Q_risk(s, a) <- c + (1 - c) * gamma_safe * max_i Q'_risk,i(s', pi_task(s')).
+``risk(s, a)`` is the batch-1 fast path the control loop calls at every minor action.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+
+from bresa_agent.networks import TwinQ, adam, polyak
+from bresa_agent.replay_buffer import Batch
+
+
+class SafetyCritic:
+    """Q_risk(s, a): the discounted probability of a future constraint violation."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float):
+        self.q = TwinQ(obs_dim, act_dim, hidden, sigmoid=True)
+        self.q_target = copy.deepcopy(self.q).requires_grad_(False)
+        self.opt = adam(self.q.parameters(), lr)
+        self.gamma_safe, self.tau = gamma_safe, tau
+        self._fast = self.q.numpy_forward()
+        self._x = np.zeros(obs_dim + act_dim, np.float32)
+        self._obs_dim = obs_dim
+
+    def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
+        """eps_risk = Q_risk(s, a) for one normalized (s, a); numpy, no autograd."""
+        self._x[: self._obs_dim] = obs
+        self._x[self._obs_dim:] = action
+        return float(self._fast(self._x).max())
+
+    def risk_batch(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """(B,) risks, differentiable in ``action`` (for the recovery policy's loss)."""
+        return self.q(obs, action).max(0).values
+
+    def update(self, batch: Batch, next_action: torch.Tensor) -> dict[str, float]:
+        """One TD step; ``next_action`` = pi_task(s') in normalized units."""
+        with torch.no_grad():
+            terminal = torch.maximum(batch.cost, batch.done)
+            q_next = self.q_target(batch.next_obs, next_action).max(0).values
+            target = batch.cost + (1.0 - terminal) * self.gamma_safe * q_next
+        q = self.q(batch.obs, batch.action)
+        loss = (q - target).pow(2).mean(1).sum()
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        polyak(self.q_target, self.q, self.tau)
+        return {"safety/critic_loss": loss.item(), "safety/risk_mean": q.detach().max(0).values.mean().item()}
+
+    def state_dict(self) -> dict:
+        return {"q": self.q.state_dict(), "q_target": self.q_target.state_dict(), "opt": self.opt.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.q.load_state_dict(state["q"])  # in place: the numpy views stay valid
+        self.q_target.load_state_dict(state["q_target"])
+        self.opt.load_state_dict(state["opt"])

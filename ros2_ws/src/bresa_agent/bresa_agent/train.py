@@ -1,0 +1,159 @@
+"""``bresa train`` / ``ros2 run bresa_agent train``: train Bresa or the baseline over several seeds.
+
+Seeds run in parallel worker processes, each reporting to one progress bar; the run directory gets
+``config.yaml`` (the resolved config), ``seed_<k>/`` per seed, ``summary.json`` and the plots.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import sys
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Sequence
+
+import yaml
+
+from bresa_agent import atomic
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bresa train", description=__doc__.splitlines()[0])
+    p.add_argument("--task", required=True, help=f"one of: {', '.join(TASK_ENV_CONFIGS)}")
+    p.add_argument("--method", required=True, help=f"one of: {', '.join(METHODS)}")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds to train (default: 0)")
+    p.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the config's)")
+    p.add_argument("--out", type=Path, required=True, help="run directory")
+    p.add_argument("--config", type=Path, default=None, help="YAML overriding the task defaults")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one config value, e.g. agent.eps_safe=0.4 (repeatable)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
+    p.add_argument("--workers", type=int, default=None, help="parallel seeds (default: one per core)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return p
+
+
+def resolve(args: argparse.Namespace) -> RunConfig:
+    """The run's config; on --resume the saved one, which the flags must not contradict."""
+    run = load_run_config(args.task, args.method, args.config, args.overrides, args.episodes)
+    saved = args.out / "config.yaml"
+    if saved.is_file():
+        if not args.resume:
+            raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
+        previous = run_config_from_dict(yaml.safe_load(saved.read_text()))
+        if previous != run:
+            raise ConfigError(f"the config differs from the run being resumed in {saved}")
+    if len(set(args.seeds)) != len(args.seeds):
+        raise ConfigError(f"--seeds has duplicates: {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    return run
+
+
+def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue) -> dict[str, Any]:
+    from bresa_agent.runtime import single_thread_cpu
+    from bresa_agent.trainer import train_seed
+
+    single_thread_cpu()
+    return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None)
+
+
+class ProgressBars:
+    """One tqdm bar per seed, fed by the workers' messages."""
+
+    def __init__(self, seeds: Sequence[int], episodes: int, method: str):
+        from tqdm import tqdm
+
+        self.bars = {s: tqdm(total=episodes, desc=f"{method} seed {s}", position=i, leave=True, dynamic_ncols=True)
+                     for i, s in enumerate(seeds)}
+
+    def update(self, msg: dict[str, Any]) -> None:
+        bar = self.bars[msg["seed"]]
+        if msg["phase"] != "train":
+            bar.set_postfix_str(msg["phase"])
+            return
+        bar.n = msg["episode"]
+        bar.set_postfix(successes=msg["success"], violations=msg["violation"], reflexes=msg["reflexes"], refresh=False)
+        bar.refresh()
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False, workers: int | None = None,
+          plots: bool = True, show_progress: bool = True) -> dict[str, Any]:
+    out.mkdir(parents=True, exist_ok=True)
+    atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+    workers = workers or min(len(seeds), os.cpu_count() or 1)
+    ctx = mp.get_context("spawn")
+    manager = ctx.Manager()
+    queue = manager.Queue()
+    bars = ProgressBars(seeds, run.episodes, run.method) if show_progress else None
+    results: dict[int, dict[str, Any]] = {}
+    failures: dict[int, str] = {}
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue): s for s in seeds}
+            pending = set(futures)
+            while pending:
+                while not queue.empty():
+                    msg = queue.get()
+                    if bars:
+                        bars.update(msg)
+                done = [f for f in pending if f.done()]
+                for f in done:
+                    pending.discard(f)
+                    try:
+                        results[futures[f]] = f.result()
+                    except Exception as exc:  # one seed failing does not stop the others
+                        failures[futures[f]] = f"{type(exc).__name__}: {exc}"
+                        traceback.print_exception(exc, file=sys.stderr)
+                if pending:
+                    time.sleep(0.2)
+            while not queue.empty() and bars:
+                bars.update(queue.get())
+    finally:
+        if bars:
+            bars.close()
+        manager.shutdown()
+    runs = [results[s] for s in seeds if s in results]
+    summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "runs": runs,
+               "mean_successes": _mean(r["successes"] for r in runs),
+               "mean_violations": _mean(r["violations"] for r in runs)}
+    if failures:
+        summary["failed"] = {str(s): why for s, why in failures.items()}
+    atomic.write_json(out / "summary.json", summary)
+    if plots and runs:
+        from bresa_agent.plots import plot_run
+
+        plot_run(out, run)
+    return summary
+
+
+def _mean(values) -> float:
+    values = list(values)
+    return round(sum(values) / len(values), 4) if values else 0.0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        run = resolve(args)
+    except ConfigError as exc:
+        print(f"bresa train: error: {exc}", file=sys.stderr)
+        return 2
+    summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots)
+    print(f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
+          f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json")
+    for seed, why in summary.get("failed", {}).items():
+        print(f"seed {seed} failed: {why}", file=sys.stderr)
+    return 1 if summary.get("failed") else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
