@@ -1,0 +1,50 @@
+# `make demo` and `make test` do all the set-up: the venv, the pinned dependencies, the editable
+# packages and the colcon workspace. docker/Dockerfile runs the same steps.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+PKGS := bresa_msgs_py bresa_controller bresa_sim bresa_agent
+SRC := $(addprefix ros2_ws/src/,$(PKGS))
+
+# DDS discovery stays on this machine (see README, "Robot network" to widen it).
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export PYTHONUNBUFFERED := 1
+
+DEMO_OUT ?= runs/demo
+DEMO_SEEDS ?= 0 1
+
+.PHONY: all install build demo test bench clean
+
+all: build
+
+$(VENV)/.installed: requirements.txt $(addsuffix /setup.py,$(SRC))
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(BIN)/python -m pip install --quiet --no-deps $(addprefix -e ,$(SRC))
+	touch $@
+
+install: $(VENV)/.installed
+
+ros2_ws/install/.built: $(VENV)/.installed $(shell find $(SRC) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
+	source $(BIN)/activate && cd ros2_ws && colcon build --base-paths src --event-handlers console_cohesion- >/dev/null
+	touch $@
+
+build: ros2_ws/install/.built
+
+demo: build
+	$(BIN)/bresa train --task nav --method bresa --config ros2_ws/src/bresa_agent/config/nav_demo.yaml \
+		--seeds $(DEMO_SEEDS) --out $(DEMO_OUT)/bresa --resume
+	$(BIN)/bresa train --task nav --method baseline --config ros2_ws/src/bresa_agent/config/nav_demo.yaml \
+		--seeds $(DEMO_SEEDS) --out $(DEMO_OUT)/baseline --resume
+	$(BIN)/bresa compare $(DEMO_OUT)/bresa $(DEMO_OUT)/baseline
+
+test: build
+	$(BIN)/python -m pytest
+
+bench: build
+	$(BIN)/bresa bench train --task nav
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log

@@ -1,0 +1,35 @@
+"""Run configuration: the paper's defaults per method, overrides, and clear errors."""
+import pytest
+
+from bresa_agent.config import ConfigError, load_run_config
+
+
+def test_paper_defaults_per_method():
+    bresa = load_run_config("nav", "bresa")
+    baseline = load_run_config("nav", "baseline")
+    assert (bresa.agent.gamma_safe, bresa.agent.gamma_task) == (0.65, 0.95)
+    assert (baseline.agent.gamma_safe, baseline.agent.gamma_task) == (0.80, 0.94)
+    assert bresa.agent.eps_safe == baseline.agent.eps_safe == 0.30
+    assert bresa.env.a_max == 3.0 and bresa.env.minor_action_size == 0.2 and bresa.env.sigma == 0.02
+    assert bresa.env.horizon == 500 and bresa.episodes == 120 and bresa.offline.n_tuples == 100_000
+    assert bresa.reflex and not baseline.reflex
+
+
+def test_overrides_from_set_and_file(tmp_path):
+    f = tmp_path / "mine.yaml"
+    f.write_text("/bresa_agent:\n  ros__parameters:\n    agent: {eps_safe: 0.4}\n    baseline: {agent: {gamma_safe: 0.7}}\n")
+    run = load_run_config("nav", "baseline", f, ["env.sigma=0.04"])
+    assert run.agent.eps_safe == 0.4 and run.agent.gamma_safe == 0.7 and run.env.sigma == 0.04
+
+
+@pytest.mark.parametrize("task,method,sets,match", [
+    ("maze2", "bresa", [], "unknown task 'maze2'"),
+    ("nav", "sac", [], "unknown method 'sac'"),
+    ("nav", "bresa", ["agent.foo=1"], "unknown config key 'agent.foo'"),
+    ("nav", "bresa", ["env.sigma=-0.5"], "sigma must be >= 0, got -0.5"),
+    ("nav", "bresa", ["agent.eps_safe=1.5"], r"eps_safe must be in \[0.0, 1.0\], got 1.5"),
+    ("nav", "bresa", ["agent.batch_size=abc"], "batch_size must be an integer"),
+])
+def test_bad_config_names_the_value(task, method, sets, match):
+    with pytest.raises(ConfigError, match=match):
+        load_run_config(task, method, overrides=sets)

@@ -1,0 +1,39 @@
+"""Offline data (Sec. IV-B.1a): minorization share and at least 5% violations."""
+import numpy as np
+
+from bresa_agent.config import OfflineConfig
+from bresa_agent.offline_data import collect_nav
+from bresa_sim.nav import NavEnv
+
+
+def test_minorization_and_violation_share():
+    env = NavEnv()
+    env.reset(seed=0)
+    cfg = OfflineConfig(n_tuples=4000)
+    off = collect_nav(env, cfg, np.random.default_rng(0))
+    data = off.data
+    assert len(off) == 4000
+    assert off.violations >= 0.05 * 4000
+    sizes = np.linalg.norm(data.action, axis=1)
+    assert sizes.max() <= 3.0 + 1e-9
+    minor = np.isclose(sizes, 0.2)
+    # 25% of the *attempted* actions are minorized; discarding safe tuples keeps that share roughly
+    assert abs(minor.mean() - 0.25) < 0.03 and off.minorized == minor.sum()
+    # a violation tuple ends inside an obstacle or outside the arena; a safe one does not
+    for k in np.flatnonzero(data.cost)[:50]:
+        assert env.layout.violates(data.next_obs[k])
+    for k in np.flatnonzero(data.cost == 0)[:50]:
+        assert not env.layout.violates(data.next_obs[k])
+    # the non-minorized sizes are uniform on [0, a_max]
+    big = sizes[~minor]
+    assert abs(big.mean() - 1.5) < 0.1
+
+
+def test_collection_is_seeded():
+    def collect(seed):
+        env = NavEnv()
+        env.reset(seed=seed)
+        return collect_nav(env, OfflineConfig(n_tuples=300), np.random.default_rng(seed)).data.next_obs
+
+    np.testing.assert_array_equal(collect(1), collect(1))
+    assert not np.array_equal(collect(1), collect(2))

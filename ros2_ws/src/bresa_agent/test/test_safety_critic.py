@@ -1,0 +1,54 @@
+"""The safety critic's TD target (Recovery RL): c + (1 - c) * gamma_safe * max_i Q'_i(s', pi_task(s'))."""
+import numpy as np
+import torch
+
+from bresa_agent.replay_buffer import Batch, ReplayBuffer, Transition
+from bresa_agent.safety_critic import SafetyCritic
+
+
+def test_td_target_and_update_direction():
+    torch.manual_seed(0)
+    critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=3e-3, tau=0.0)  # tau 0: a fixed target net
+    obs = torch.tensor([[0.1, 0.2], [0.3, -0.4], [0.0, 0.5]])
+    act = torch.tensor([[0.1, 0.0], [0.0, 0.1], [0.2, 0.2]])
+    nxt = obs + act
+    next_action = torch.tensor([[0.5, 0.5], [-0.5, 0.5], [0.0, 0.0]])
+    cost = torch.tensor([0.0, 1.0, 0.0])
+    done = torch.tensor([0.0, 0.0, 1.0])  # the third reached the goal: no future risk
+    batch = Batch(obs, act, torch.zeros(3), cost, nxt, done)
+    with torch.no_grad():
+        q_next = critic.q_target(nxt, next_action).max(0).values  # risk = max of the twins
+        expected = torch.tensor([0.65 * q_next[0].item(), 1.0, 0.0])
+        loss = (critic.q(obs, act) - expected).pow(2).mean(1).sum().item()
+    info = critic.update(batch, next_action)
+    assert abs(info["safety/critic_loss"] - loss) < 1e-6  # the loss is the MSE to exactly this target
+    for _ in range(1500):
+        critic.update(batch, next_action)
+    with torch.no_grad():
+        np.testing.assert_allclose(critic.q(obs, act).numpy(), expected.expand(2, 3).numpy(), atol=0.03)
+
+
+def test_risk_fast_path_matches_the_network_and_sees_updates():
+    torch.manual_seed(1)
+    critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-2, tau=0.005)
+    s, a = np.array([0.2, -0.3]), np.array([0.05, 0.0])
+    with torch.no_grad():
+        net = critic.risk_batch(torch.tensor([s], dtype=torch.float32), torch.tensor([a], dtype=torch.float32))
+    assert abs(critic.risk(s, a) - net.item()) < 1e-5
+    buf = ReplayBuffer(2, 2, 100)
+    for _ in range(64):
+        buf.add(Transition(s, a, 0.0, 1.0, s, 0.0))
+    rng = np.random.default_rng(0)
+    before = critic.risk(s, a)
+    for _ in range(20):
+        critic.update(buf.sample(32, rng), torch.zeros(32, 2))
+    assert critic.risk(s, a) > before + 0.1  # the numpy view follows the optimizer's in-place steps
+
+
+def test_batches_keep_a_share_of_violations():
+    buf = ReplayBuffer(1, 1, 1000)
+    for k in range(1000):
+        buf.add(Transition([k], [0.0], 0.0, float(k % 100 == 0), [k], 0.0))
+    batch = buf.sample(200, np.random.default_rng(0), violation_share=0.25)
+    assert batch.cost.mean().item() >= 0.25
+    assert buf.sample(200, np.random.default_rng(0)).cost.mean().item() < 0.1

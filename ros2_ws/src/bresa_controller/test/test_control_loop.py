@@ -1,0 +1,47 @@
+"""The control loop of Algorithm 1: the reflex is checked before each minor action and breaks the loop."""
+import numpy as np
+import pytest
+
+from bresa_controller.control_loop import ControlLoop, EndReason
+from bresa_controller.reflex import Reflex
+from bresa_sim.nav import NavConfig, NavEnv
+
+
+def wall_risk(state, minor_action):
+    """A geometric critic: risky when the minor action would end beyond x = 25."""
+    return 1.0 if state[0] + minor_action[0] > 25.0 else 0.0
+
+
+def test_risky_minor_action_is_not_executed_and_the_loop_breaks():
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [24.5, 20.0]})
+    seen = []
+    reflex = Reflex(lambda s, a: seen.append(s.copy()) or wall_risk(s, a), eps_safe=0.5)
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]), reflex)
+    assert outcome.reason is EndReason.REFLEX and outcome.reflex
+    assert outcome.minor_steps == 2  # 24.7, 24.9 executed; 25.1 refused
+    np.testing.assert_allclose(env.state(), [24.9, 20.0], atol=1e-9)
+    np.testing.assert_allclose(outcome.executed_action, [0.4, 0.0], atol=1e-9)
+    assert outcome.reflex_risk == 1.0 and outcome.risks == [0.0, 0.0, 1.0]
+    assert len(seen) == 3  # the critic was asked before each minor action, with the current state
+
+
+def test_without_reflex_the_whole_action_runs():
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [24.5, 20.0]})
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]))
+    assert outcome.reason is EndReason.TARGET_REACHED and outcome.minor_steps == 10
+    assert outcome.risks == []
+
+
+def test_timeout_ends_a_long_action():
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [60.0, 60.0]})
+    loop = ControlLoop(env, max_minor_steps=3)
+    outcome = loop.run_action(np.array([2.0, 0.0]))
+    assert outcome.reason is EndReason.TIMEOUT and outcome.minor_steps == 3
+
+
+def test_eps_safe_must_be_a_probability():
+    with pytest.raises(ValueError, match="eps_safe"):
+        Reflex(wall_risk, eps_safe=1.5)
