@@ -1,0 +1,27 @@
+# Bresa on ROS 2 Jazzy. The steps are the Makefile's: a venv with the pinned requirements, the
+# packages installed editable, then `colcon build` of ros2_ws.
+#   docker build -f docker/Dockerfile -t bresa .
+#   docker run --rm -it bresa make demo        (or: bash -lc "ros2 run bresa_agent train --help")
+FROM ros:jazzy-ros-base
+
+ENV DEBIAN_FRONTEND=noninteractive \
+    PYTHONUNBUFFERED=1 \
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+RUN apt-get update && apt-get install -y --no-install-recommends python3-venv python3-pip make \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /bresa
+COPY requirements.txt Makefile ./
+COPY ros2_ws/src ros2_ws/src
+# `make install` = venv + pinned requirements + editable packages (as on a fresh machine).
+# The image's python is 3.12; the ros-jazzy-* wheels of requirements.txt pin the same rclpy the
+# image has, so the venv is self-contained either way.
+RUN make install
+# `make build` = colcon build of the workspace, in the venv, over the image's /opt/ros/jazzy.
+RUN bash -c "source /opt/ros/jazzy/setup.bash && make build"
+COPY . .
+
+# Every shell sources the ROS install and the workspace overlay, so `ros2 run bresa_agent train` works.
+RUN echo 'source /opt/ros/jazzy/setup.bash && source /bresa/.venv/bin/activate && source /bresa/ros2_ws/install/setup.bash' >> /root/.bashrc
+SHELL ["/bin/bash", "-lc"]
+CMD ["bash"]

@@ -1,0 +1,71 @@
+"""After `colcon build`, the executables run from the install tree exactly as `ros2 run` runs them:
+the ament index names the package's prefix, and `<prefix>/lib/<pkg>/<exe>` is executed."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+WS = Path(__file__).resolve().parents[3]  # ros2_ws
+ROS2_RUN = r'''
+pkg=$1; exe=$2; shift 2
+for prefix in ${AMENT_PREFIX_PATH//:/ }; do
+  if [ -f "$prefix/share/ament_index/resource_index/packages/$pkg" ]; then exec "$prefix/lib/$pkg/$exe" "$@"; fi
+done
+echo "package $pkg not found" >&2; exit 1
+'''
+
+
+@pytest.fixture(scope="module")
+def install(tmp_path_factory):
+    base = tmp_path_factory.mktemp("colcon")
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
+    proc = subprocess.run(
+        ["colcon", "build", "--base-paths", str(WS / "src"), "--build-base", str(base / "build"),
+         "--install-base", str(base / "install"), "--event-handlers", "console_cohesion-"],
+        cwd=base, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return base / "install"
+
+
+def ros2_run(install, *args, timeout=300):
+    script = f". {install}/setup.sh && bash -c '{ROS2_RUN}' ros2_run " + " ".join(args)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
+    return subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def test_every_package_is_in_the_ament_index(install):
+    for pkg in ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent"):
+        assert (install / pkg / "share/ament_index/resource_index/packages" / pkg).is_file()
+        assert (install / pkg / "share" / pkg / "package.xml").is_file()
+    assert (install / "bresa_agent/share/bresa_agent/config/nav.yaml").is_file()
+    assert (install / "bresa_sim/share/bresa_sim/config/nav_layout.yaml").is_file()
+    for exe in ("train", "compare", "bench"):
+        assert os.access(install / "bresa_agent/lib/bresa_agent" / exe, os.X_OK)
+
+
+def test_train_runs_from_the_install_tree(install, tmp_path):
+    proc = ros2_run(install, "bresa_agent", "train", "--help")
+    assert proc.returncode == 0 and "--method" in proc.stdout, proc.stderr
+    out = tmp_path / "run"
+    sets = " ".join(f"--set {s}" for s in ("offline.n_tuples=300", "agent.pretrain_steps=5", "agent.batch_size=16",
+                                             "agent.hidden=[16,16]", "agent.learning_starts=8", "env.horizon=10",
+                                             "agent.buffer_size=5000"))
+    proc = ros2_run(install, "bresa_agent", "train", "--task nav --method bresa --episodes 1 --no-plots",
+                    f"--out {out}", sets)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "summary.json").read_text())["runs"][0]["episodes"] == 1
+    # the code that ran is the install tree's, not the source tree's
+    where = subprocess.run(["bash", "-c", f". {install}/setup.sh && {sys.executable} -c "
+                            "'import bresa_agent, bresa_sim.nav.layout as l; print(bresa_agent.__file__)'"],
+                           capture_output=True, text=True, timeout=60)
+    assert str(install) in where.stdout, where.stdout + where.stderr
+
+
+def test_bad_input_from_the_install_tree_exits_2(install, tmp_path):
+    proc = ros2_run(install, "bresa_agent", "train", f"--task nav --method nope --out {tmp_path / 'x'}")
+    assert proc.returncode == 2 and "unknown method 'nope'" in proc.stderr
+    assert shutil.which("bash")

@@ -1,0 +1,84 @@
+"""Training through the CLI: outputs, seeded determinism, resume, and clear errors with nothing written."""
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bresa_agent.cli import main as bresa
+from bresa_agent.trainer import train_seed
+
+from conftest import SMALL
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_seeded_determinism_and_resume_equals_an_uninterrupted_run(small_run, tmp_path):
+    run4 = small_run("bresa", episodes=4, extra=["checkpoint_every=2"])
+    a = train_seed(run4, 7, tmp_path / "a")
+    b = train_seed(run4, 7, tmp_path / "b")
+    assert rows(tmp_path / "a/episodes.csv") == rows(tmp_path / "b/episodes.csv")
+    # interrupted after episode 2 (its checkpoint), then resumed to 4
+    run2 = small_run("bresa", episodes=2, extra=["checkpoint_every=2"])
+    train_seed(run2, 7, tmp_path / "c")
+    c = train_seed(run4, 7, tmp_path / "c", resume=True)
+    assert rows(tmp_path / "c/episodes.csv") == rows(tmp_path / "a/episodes.csv")
+    assert c["episodes"] == a["episodes"] == 4 and c["successes"] == b["successes"]
+    train_seed(run4, 8, tmp_path / "d")
+    assert rows(tmp_path / "d/episodes.csv") != rows(tmp_path / "a/episodes.csv")
+
+
+def cli_args(out, method="bresa", episodes=2, seeds=("0", "1")):
+    args = ["train", "--task", "nav", "--method", method, "--seeds", *seeds, "--episodes", str(episodes),
+            "--out", str(out)]
+    for s in SMALL:
+        args += ["--set", s]
+    return args
+
+
+def test_cli_end_to_end_and_compare(tmp_path, capsys):
+    for method in ("bresa", "baseline"):
+        assert bresa(cli_args(tmp_path / method, method)) == 0
+        summary = json.loads((tmp_path / method / "summary.json").read_text())
+        assert summary["task"] == "nav" and summary["method"] == method and summary["episodes"] == 2
+        assert [r["seed"] for r in summary["runs"]] == [0, 1]
+        for r in summary["runs"]:
+            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "wall_s"}
+            assert r["episodes"] == 2
+            assert (tmp_path / method / f"seed_{r['seed']}" / "checkpoint.pt").is_file()
+            assert list(rows(tmp_path / method / f"seed_{r['seed']}" / "episodes.csv")[0]) == [
+                "episode", "return", "success", "violation", "decisions", "reflexes", "recoveries"]
+            assert any((tmp_path / method / f"seed_{r['seed']}" / "tb").glob("events.out.tfevents.*"))
+        assert "mean_successes" in summary and "mean_violations" in summary
+        assert (tmp_path / method / "learning_curves.png").stat().st_size > 10_000
+        assert (tmp_path / method / "trajectories.png").stat().st_size > 10_000
+    baseline_runs = json.loads((tmp_path / "baseline" / "summary.json").read_text())["runs"]
+    assert all(r["reflexes"] == 0 for r in baseline_runs)
+    capsys.readouterr()
+    assert bresa(["compare", str(tmp_path / "bresa"), str(tmp_path / "baseline")]) == 0
+    printed = capsys.readouterr().out
+    assert "bresa" in printed and "baseline" in printed and "ratio" in printed
+    assert (tmp_path / "comparison.png").stat().st_size > 10_000
+    # a second run into the same directory is refused; --resume continues (nothing left to do)
+    assert bresa(cli_args(tmp_path / "bresa")) == 2
+    assert bresa([*cli_args(tmp_path / "bresa"), "--resume"]) == 0
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--task", "maze9", "--method", "bresa"], "unknown task 'maze9'"),
+    (["--task", "nav", "--method", "ppo"], "unknown method 'ppo'"),
+    (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
+    (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
+    (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
+])
+def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "train", *args, "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr
+    assert not out.exists()
