@@ -35,7 +35,10 @@ class AgentConfig:
     eps_safe: float = 0.30
     """Safety threshold eps_safe (Sec. IV-B.1)."""
     lr: float = 3e-4
-    """Adam learning rate of every network (Recovery RL / SAC defaults)."""
+    """Adam learning rate of the task policy's actor and critics (SAC / Recovery RL)."""
+    safety_lr: float = 1e-3
+    """Adam learning rate of Q_risk and pi_rec. Measured on nav: at 3e-4, 5000 pretraining steps leave
+    Q_risk blind to the walls (risk 0.3 for a 3-unit step into one); 1e-3 resolves them."""
     batch_size: int = 256
     """Minibatch size of every update."""
     buffer_size: int = 1_000_000
@@ -70,7 +73,7 @@ class AgentConfig:
         _check_range("agent.eps_safe", self.eps_safe, 0.0, 1.0)
         _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
         _check_range("agent.tau", self.tau, 0.0, 1.0)
-        for name in ("lr", "alpha", "reward_scale"):
+        for name in ("lr", "safety_lr", "alpha", "reward_scale"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"agent.{name} must be > 0, got {getattr(self, name)}")
         for name in ("batch_size", "buffer_size"):

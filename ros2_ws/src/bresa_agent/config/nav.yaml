@@ -21,7 +21,8 @@
       eps_safe: 0.30           # Sec. IV-B.1b: common to both methods
       auto_alpha: true         # Sec. IV-B.1b: SAC temperature auto-tuned
       alpha: 0.2               # initial temperature
-      lr: 0.0003               # Recovery RL / SAC
+      lr: 0.0003               # task policy (SAC), Recovery RL / SAC default
+      safety_lr: 0.001         # Q_risk and pi_rec: at 3e-4 the pretrained critic misses the walls (measured)
       batch_size: 256
       buffer_size: 1000000
       hidden: [256, 256]       # Q_risk: twin 256-256 MLPs (Recovery RL); SAC and DDPG alike
