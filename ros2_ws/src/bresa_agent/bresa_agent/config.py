@@ -53,7 +53,7 @@ class AgentConfig:
     """Tune alpha toward the target entropy -dim(A) (Sec. IV-B.1)."""
     recovery_noise: float = 0.1
     """Std of the Gaussian exploration noise of the DDPG recovery policy, in normalized action units."""
-    violation_share: float = 0.25
+    violation_share: float = 0.1
     """Least share of violations in each safety-critic batch (Recovery RL's balanced sampling)."""
     pretrain_steps: int = 5000
     """Offline gradient steps of Q_risk and pi_rec before online training (Sec. III-B)."""

@@ -18,18 +18,20 @@ def rows(path):
 
 
 def test_seeded_determinism_and_resume_equals_an_uninterrupted_run(small_run, tmp_path):
-    run4 = small_run("bresa", episodes=4, extra=["checkpoint_every=2"])
+    # a permissive threshold, so that the agent moves and the noise and policies matter
+    run4 = small_run("bresa", episodes=4, extra=["checkpoint_every=2", "agent.eps_safe=0.95"])
     a = train_seed(run4, 7, tmp_path / "a")
     b = train_seed(run4, 7, tmp_path / "b")
     assert rows(tmp_path / "a/episodes.csv") == rows(tmp_path / "b/episodes.csv")
     # interrupted after episode 2 (its checkpoint), then resumed to 4
-    run2 = small_run("bresa", episodes=2, extra=["checkpoint_every=2"])
+    run2 = small_run("bresa", episodes=2, extra=["checkpoint_every=2", "agent.eps_safe=0.95"])
     train_seed(run2, 7, tmp_path / "c")
     c = train_seed(run4, 7, tmp_path / "c", resume=True)
     assert rows(tmp_path / "c/episodes.csv") == rows(tmp_path / "a/episodes.csv")
     assert c["episodes"] == a["episodes"] == 4 and c["successes"] == b["successes"]
     train_seed(run4, 8, tmp_path / "d")
     assert rows(tmp_path / "d/episodes.csv") != rows(tmp_path / "a/episodes.csv")
+    assert len({r["return"] for r in rows(tmp_path / "a/episodes.csv")}) > 1  # the episodes differ
 
 
 def cli_args(out, method="bresa", episodes=2, seeds=("0", "1")):
