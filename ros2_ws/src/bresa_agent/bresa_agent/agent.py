@@ -64,6 +64,7 @@ class Agent:
 
     # -- learning -------------------------------------------------------------------------------
     def normalized(self, t: Transition) -> Transition:
+        """The transition (or a batch of them) in normalized units."""
         return Transition(self.norm.obs(t.obs), self.norm.action(t.action), t.reward, t.cost,
                           self.norm.obs(t.next_obs), t.done)
 
@@ -75,8 +76,7 @@ class Agent:
 
     def add_offline(self, data: Transition) -> None:
         """Offline tuples (arrays, env units) go to the safety buffer only."""
-        self.safety_buffer.extend(Transition(self.norm.obs(data.obs), self.norm.action(data.action), data.reward,
-                                             data.cost, self.norm.obs(data.next_obs), data.done))
+        self.safety_buffer.extend(self.normalized(data))
 
     def update_safety(self) -> dict[str, float]:
         """One TD step of Q_risk (target with pi_task(s')), then one DDPG step of pi_rec."""

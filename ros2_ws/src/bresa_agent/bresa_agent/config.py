@@ -264,9 +264,7 @@ def load_run_config(
     data["method"] = method
     env_cls = TASK_ENV_CONFIGS[task]
     env = build(env_cls, data.pop("env", {}) or {}, "env.")
-    data["env"] = {}
-    run = build(RunConfig, {k: v for k, v in data.items() if k != "env"}, "")
-    return dataclasses.replace(run, env=env)
+    return dataclasses.replace(build(RunConfig, data, ""), env=env)
 
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
