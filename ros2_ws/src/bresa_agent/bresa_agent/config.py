@@ -55,7 +55,7 @@ class AgentConfig:
     """Std of the Gaussian exploration noise of the DDPG recovery policy, in normalized action units."""
     violation_share: float = 0.1
     """Least share of violations in each safety-critic batch (Recovery RL's balanced sampling)."""
-    pretrain_steps: int = 5000
+    pretrain_steps: int = 10000
     """Offline gradient steps of Q_risk and pi_rec before online training (Sec. III-B)."""
     learning_starts: int = 256
     """Decisions before the first online update."""

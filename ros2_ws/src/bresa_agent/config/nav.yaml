@@ -30,7 +30,7 @@
       recovery_noise: 0.1      # DDPG exploration noise (normalized action units)
       violation_share: 0.1     # least share of violations in a Q_risk batch (Recovery RL balances them;
                                # measured: 0.25 makes Q_risk block the gaps, 0 leaves it blind to minor steps)
-      pretrain_steps: 5000     # offline updates of Q_risk and pi_rec
+      pretrain_steps: 10000    # offline updates of Q_risk and pi_rec (measured: 5000 leave the gaps blurred)
       learning_starts: 256
       reward_scale: 0.01       # reward -||p - goal|| scaled in the task critic (not in the paper)
       terminal_on_violation: false
