@@ -68,6 +68,11 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     # a second run into the same directory is refused; --resume continues (nothing left to do)
     assert bresa(cli_args(tmp_path / "bresa")) == 2
     assert bresa([*cli_args(tmp_path / "bresa"), "--resume"]) == 0
+    # resuming with a different config is refused, and the run is left as it was
+    before = (tmp_path / "bresa" / "summary.json").read_text()
+    assert bresa([*cli_args(tmp_path / "bresa"), "--resume", "--set", "agent.eps_safe=0.5"]) == 2
+    assert "differs from the run being resumed" in capsys.readouterr().err
+    assert (tmp_path / "bresa" / "summary.json").read_text() == before
 
 
 @pytest.mark.parametrize("args,message", [
