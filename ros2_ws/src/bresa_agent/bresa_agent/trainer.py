@@ -20,7 +20,7 @@ from bresa_agent.config import RunConfig
 from bresa_agent.loops import EpisodeStats, run_episode
 from bresa_agent.tasks import collect_offline, make_env
 
-CSV_FIELDS = ["episode", "return", "success", "violation", "decisions", "reflexes", "recoveries"]
+CSV_FIELDS = list(EpisodeStats(0).row())  # the columns of episodes.csv, in EpisodeStats.row() order
 Progress = Callable[[dict[str, Any]], None]
 
 
