@@ -25,6 +25,8 @@ class EndReason(str, enum.Enum):
     REFLEX = "reflex"
     VIOLATION = "violation"
     SUCCESS = "success"
+    ERROR = "error"
+    """The plant failed (an unstable simulation); the episode ends with the error recorded."""
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,8 @@ class MinorResult:
     """Constraint violated (c = 1)."""
     success: bool
     """Task solved."""
+    error: str | None = None
+    """Why the plant could not execute the minor action (the state is no longer valid)."""
 
 
 class Plant(Protocol):
@@ -73,6 +77,8 @@ class ActionOutcome:
     """Risk of each checked minor action, in order (empty without a reflex)."""
     positions: list[np.ndarray] = field(default_factory=list)
     """Position after each executed minor action (only when recording)."""
+    error: str | None = None
+    """The plant's error, when the action ended with ``EndReason.ERROR``."""
 
     @property
     def reflex(self) -> bool:
@@ -101,7 +107,7 @@ class ControlLoop:
         start = self.plant.position().copy()
         risks: list[float] = []
         positions: list[np.ndarray] = []
-        reason, cost, success, steps, tripped = EndReason.TARGET_REACHED, False, False, 0, None
+        reason, cost, success, steps, tripped, error = EndReason.TARGET_REACHED, False, False, 0, None, None
         for minor_action in self.plant.intermediate_action(action):
             if steps >= self.max_minor_steps:
                 reason = EndReason.TIMEOUT
@@ -114,6 +120,9 @@ class ControlLoop:
                     break
             result = self.plant.execute_action(minor_action)
             steps += 1
+            if result.error is not None:
+                reason, error = EndReason.ERROR, result.error
+                break
             if self.record:
                 positions.append(self.plant.position().copy())
             if result.cost or result.success:  # Algorithm 1, line 15
@@ -123,5 +132,5 @@ class ControlLoop:
         return ActionOutcome(
             executed_action=self.plant.executed_action(action, start),
             reason=reason, cost=cost, success=success, minor_steps=steps,
-            reflex_risk=tripped, risks=risks, positions=positions,
+            reflex_risk=tripped, risks=risks, positions=positions, error=error,
         )

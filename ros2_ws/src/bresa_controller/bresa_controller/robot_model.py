@@ -1,0 +1,145 @@
+"""The robot description shared by the controller (Pinocchio) and the simulation (MuJoCo).
+
+The Franka Panda URDF of ``example-robot-data`` with the gripper removed and, on the flange
+(``panda_link8``), a 6-axis F/T sensor and a peg-shaped tool (Sec. IV-A.2: 30 mm diameter, 55 mm
+long). The frames of the tool are:
+
+- ``ft_sensor``: the sensor body, from the flange;
+- ``peg``: the sensor's measuring frame, where the peg is mounted (MuJoCo's force/torque site);
+- ``peg_tip``: the end of the peg, the end effector x of the impedance law (Eq. 2).
+
+Both Pinocchio and MuJoCo load the same generated URDF text, so their kinematics and inertias agree by
+construction; only the MuJoCo copy adds a ``<mujoco>`` compiler element and absolute mesh paths.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
+"""The seven torque-controlled joints, in order."""
+GRIPPER_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+"""Links of the Franka Hand, replaced by the F/T sensor and the peg."""
+TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
+"""Franka joint torque limits (Nm)."""
+TORQUE_RATE_LIMIT = 1000.0
+"""Franka joint torque rate limit (Nm/s): 1 Nm per 1 kHz tick."""
+HOME_POSTURE = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
+"""The ``default`` group state of the SRDF in example-robot-data (the nullspace posture seed)."""
+
+
+@dataclass(frozen=True)
+class ToolConfig:
+    """The F/T sensor and the peg on the flange (Sec. IV-A.2)."""
+
+    sensor_length: float = 0.0333
+    """Sensor height along the flange axis (m), an ATI Mini45-sized sensor."""
+    sensor_radius: float = 0.0225
+    sensor_mass: float = 0.0917
+    """kg (Mini45)."""
+    peg_length: float = 0.055
+    """Sec. IV-A.2: 55 mm."""
+    peg_radius: float = 0.015
+    """Sec. IV-A.2: 30 mm diameter."""
+    peg_density: float = 2700.0
+    """kg/m^3 (aluminium); the peg's mass follows from its volume."""
+
+    def __post_init__(self) -> None:
+        for name in ("sensor_length", "sensor_radius", "sensor_mass", "peg_length", "peg_radius", "peg_density"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"tool.{name} must be > 0, got {getattr(self, name)}")
+
+    @property
+    def peg_mass(self) -> float:
+        return self.peg_density * math.pi * self.peg_radius**2 * self.peg_length
+
+
+def example_robot_data_dir() -> Path:
+    """``share/example-robot-data`` of the installed ``example-robot-data`` wheel (next to Pinocchio's)."""
+    import pinocchio
+
+    prefix = Path(pinocchio.__file__).resolve().parents[4]  # cmeel.prefix/lib/pythonX.Y/site-packages/pinocchio
+    path = prefix / "share" / "example-robot-data"
+    if not path.is_dir():
+        raise FileNotFoundError(f"example-robot-data not found at {path}; install the pinned requirements")
+    return path
+
+
+def panda_urdf_path() -> Path:
+    return example_robot_data_dir() / "robots" / "panda_description" / "urdf" / "panda.urdf"
+
+
+def _cylinder_inertia(mass: float, radius: float, length: float) -> tuple[float, float, float]:
+    side = mass * (3.0 * radius**2 + length**2) / 12.0
+    return side, side, mass * radius**2 / 2.0
+
+
+def _fixed_link(robot: ET.Element, name: str, parent: str, z: float, mass: float = 0.0,
+                cylinder: tuple[float, float] | None = None) -> None:
+    """A link on a fixed joint ``z`` along the parent's z axis; with ``cylinder`` (radius, length) it has
+    that inertia and collision shape, centered halfway along."""
+    link = ET.SubElement(robot, "link", name=name)
+    if cylinder is not None:
+        radius, length = cylinder
+        ixx, iyy, izz = _cylinder_inertia(mass, radius, length)
+        inertial = ET.SubElement(link, "inertial")
+        ET.SubElement(inertial, "origin", xyz=f"0 0 {length / 2}", rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value=f"{mass:.9g}")
+        ET.SubElement(inertial, "inertia", ixx=f"{ixx:.9g}", ixy="0", ixz="0", iyy=f"{iyy:.9g}", iyz="0",
+                      izz=f"{izz:.9g}")
+        collision = ET.SubElement(link, "collision")
+        ET.SubElement(collision, "origin", xyz=f"0 0 {length / 2}", rpy="0 0 0")
+        geometry = ET.SubElement(collision, "geometry")
+        ET.SubElement(geometry, "cylinder", radius=f"{radius}", length=f"{length}")
+    joint = ET.SubElement(robot, "joint", name=f"{name}_joint", type="fixed")
+    ET.SubElement(joint, "origin", xyz=f"0 0 {z}", rpy="0 0 0")
+    ET.SubElement(joint, "parent", link=parent)
+    ET.SubElement(joint, "child", link=name)
+
+
+@functools.lru_cache(maxsize=8)
+def panda_peg_urdf(tool: ToolConfig = ToolConfig(), for_mujoco: bool = False) -> str:
+    """The URDF text of the arm with the sensor and peg; ``for_mujoco`` adds the compiler element."""
+    source = panda_urdf_path()
+    robot = ET.fromstring(source.read_text())
+    for link in [l for l in robot.findall("link") if l.get("name") in GRIPPER_LINKS]:
+        robot.remove(link)
+    for joint in [j for j in robot.findall("joint") if j.find("child").get("link") in GRIPPER_LINKS]:
+        robot.remove(joint)
+    _fixed_link(robot, "ft_sensor", "panda_link8", 0.0, tool.sensor_mass, (tool.sensor_radius, tool.sensor_length))
+    _fixed_link(robot, "peg", "ft_sensor", tool.sensor_length, tool.peg_mass, (tool.peg_radius, tool.peg_length))
+    _fixed_link(robot, "peg_tip", "peg", tool.peg_length)
+    package_root = example_robot_data_dir().parent  # package://example-robot-data/... resolves under share/
+    for mesh in robot.iter("mesh"):
+        filename = mesh.get("filename", "")
+        if filename.startswith("package://"):
+            mesh.set("filename", str(package_root / filename[len("package://"):]))
+    if for_mujoco:
+        # MuJoCo cannot read the .dae visuals: the collision STLs serve as visuals. Keep fixed links as
+        # bodies so that the F/T sensor measures the peg's interaction with the sensor body.
+        extension = ET.Element("mujoco")
+        ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false",
+                      balanceinertia="true", angle="radian")
+        robot.insert(0, extension)
+    return ET.tostring(robot, encoding="unicode")
+
+
+def load_pinocchio(tool: ToolConfig = ToolConfig(), gravity: bool = False):
+    """(model, data, tip_frame_id) of Pinocchio on the arm URDF; the seven arm joints only.
+
+    Without ``gravity`` the model's gravity is zero, so ``nonLinearEffects`` is the Coriolis and
+    centrifugal term alone: gravity is compensated by the robot (Franka driver) or the simulation."""
+    import pinocchio as pin
+
+    model = pin.buildModelFromXML(panda_peg_urdf(tool))
+    names = tuple(model.names)[1:]
+    if names != ARM_JOINTS:
+        raise ValueError(f"expected the joints {ARM_JOINTS}, the URDF has {names}")
+    if not gravity:
+        model.gravity.linear[:] = 0.0
+    return model, model.createData(), model.getFrameId("peg_tip")
