@@ -21,6 +21,8 @@ class ReflexiveEnv(gym.Env, abc.ABC):
 
     horizon: int
     control_loop: ControlLoop
+    action_fields: tuple[str, ...]
+    """Names of the action's components, in order (logs and CSV headers)."""
 
     def __init__(self) -> None:
         self.decisions = 0
@@ -35,6 +37,10 @@ class ReflexiveEnv(gym.Env, abc.ABC):
     @abc.abstractmethod
     def state(self) -> np.ndarray:
         """The current state s."""
+
+    @abc.abstractmethod
+    def position(self) -> np.ndarray:
+        """The position p whose change is the executed action."""
 
     def check_action(self, action: np.ndarray) -> np.ndarray:
         """The action as a float array; ValueError naming the value when it is out of bounds or not finite."""
@@ -56,7 +62,7 @@ class ReflexiveEnv(gym.Env, abc.ABC):
         outcome = self.control_loop.run_action(a, reflex)
         self.decisions += 1
         reward = self.reward(a, outcome)
-        terminated = outcome.done
+        terminated = outcome.done or outcome.error is not None  # an unstable simulation ends the episode
         truncated = not terminated and self.decisions >= self.horizon
         info = {
             "cost": float(outcome.cost),
@@ -66,6 +72,7 @@ class ReflexiveEnv(gym.Env, abc.ABC):
             "reason": outcome.reason.value,
             "executed_action": outcome.executed_action.copy(),
             "minor_steps": outcome.minor_steps,
+            "error": outcome.error,
         }
         self.last_outcome = outcome
         return self.state().astype(np.float32), float(reward), terminated, truncated, info

@@ -49,6 +49,7 @@ class NavEnv(ReflexiveEnv):
     """Gymnasium-compatible navigation CMDP; ``info["cost"]`` is the constraint c."""
 
     metadata = {"render_modes": []}
+    action_fields = ("dx", "dy")
 
     def __init__(self, config: NavConfig | None = None, record: bool = False):
         super().__init__()

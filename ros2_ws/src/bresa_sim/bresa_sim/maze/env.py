@@ -1,0 +1,225 @@
+"""The contact-rich maze exploration CMDP (Sec. IV-A.2, IV-B.2) with the paper's control loop.
+
+State (12-D): peg tip position (3), linear velocity (3), measured force (3) and torque (3) of the F/T
+sensor (world axes). Action (4-D): dp = (dx, dy) in [-a_max, a_max]^2 and the stiffness K1, K2 in
+[300, 1000] N/m along and across the motion. A decision runs the trajectory controller: the reference
+moves linearly from the tip position at the start of the action to its target at ``speed`` while the
+Cartesian impedance law (Eq. 2) tracks it at 1 kHz, until the tip is within ``tolerance`` of the target
+or ``action_time`` has passed (the target may lie behind a wall). Each 1 ms tick is one minor action
+a_hat = (the reference's displacement over the next ``minor_action_size`` of path, K1, K2), so Bresa's
+reflex checks Q_risk(s_hat, a_hat) at the control rate. The constraint is c = 1 when the measured
+contact force exceeds ``force_limit`` (30 N).
+
+Reward (SRL-VIC's is not public; ours): progress along the channel centerline in units of a_max,
+``progress_reward * (arc(p') - arc(p)) / a_max``, minus ``time_penalty`` per decision, plus
+``success_bonus`` when the peg reaches the goal region.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterator
+
+import gymnasium as gym
+import numpy as np
+
+from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, ImpedanceTarget, cartesian_stiffness
+from bresa_controller.ik import solve_ik
+from bresa_controller.robot_model import ToolConfig, load_pinocchio
+from bresa_controller.trajectory import LinearTrajectory
+from bresa_sim.cmdp import ReflexiveEnv
+from bresa_sim.maze.layout import MazeLayout
+from bresa_sim.maze.physics import MazePhysics, SimulationError
+from bresa_sim.maze.scene import TIMESTEP, home_pose
+
+
+@dataclass(frozen=True)
+class MazeConfig:
+    """Parameters of the maze task; the paper's values are the defaults (Sec. IV-B.2)."""
+
+    a_max: float = 0.03
+    """Largest |dx|, |dy| of an action (m) (Sec. IV-B.2: a_max = 0.03 m)."""
+    stiffness_min: float = 300.0
+    """Lower bound of K1, K2 (N/m) (Sec. IV-B.2)."""
+    stiffness_max: float = 1000.0
+    """Upper bound of K1, K2 (N/m) (Sec. IV-B.2)."""
+    kz: float = 750.0
+    """Fixed translational stiffness along z (N/m) (Sec. IV-B.2)."""
+    kr: tuple[float, ...] = (100.0, 100.0, 0.0)
+    """Fixed rotational stiffness (Nm/rad) (Sec. IV-B.2)."""
+    force_limit: float = 30.0
+    """Constraint: contact force magnitude above this is a violation (N) (Sec. IV-B.2)."""
+    horizon: int = 300
+    """Decisions per episode H (Sec. IV-B.2)."""
+    speed: float = 0.1
+    """Speed of the linear reference (m/s); not given in the paper."""
+    tolerance: float = 0.002
+    """An action ends when the tip is within this of its target (m)."""
+    action_time: float = 0.75
+    """Time limit of one action (s): the target may lie behind a wall."""
+    minor_action_size: float = 0.002
+    """Path length of the reference segment that forms a minor action a_hat (m)."""
+    randomize_spheres: bool = True
+    """Random sphere positions at each reset (else the layout's defaults)."""
+    progress_reward: float = 1.0
+    """Reward per a_max of progress along the centerline."""
+    time_penalty: float = 0.05
+    """Reward subtracted per decision."""
+    success_bonus: float = 10.0
+    """Reward added on reaching the goal region."""
+    layout: str = "maze_layout.yaml"
+    """Maze YAML: a path or a file name in bresa_sim/config."""
+
+    def __post_init__(self) -> None:
+        for name in ("a_max", "kz", "force_limit", "speed", "tolerance", "action_time", "minor_action_size"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 < self.stiffness_min < self.stiffness_max:
+            raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
+        if len(self.kr) != 3 or any(k < 0 for k in self.kr):
+            raise ValueError(f"kr must be 3 values >= 0, got {self.kr}")
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if self.minor_action_size > self.a_max:
+            raise ValueError(f"minor_action_size must be <= a_max={self.a_max}, got {self.minor_action_size}")
+
+
+ACTION_FIELDS = ("dx", "dy", "K1", "K2")
+
+
+class MazeEnv(ReflexiveEnv):
+    """Gymnasium-compatible maze CMDP; ``info["cost"]`` is the constraint c."""
+
+    metadata = {"render_modes": []}
+    action_fields = ACTION_FIELDS
+
+    def __init__(self, config: MazeConfig | None = None, record: bool = False, tool: ToolConfig = ToolConfig()):
+        super().__init__()
+        self.config = c = config or MazeConfig()
+        self.layout = MazeLayout.load(c.layout)
+        self.horizon = c.horizon
+        self.physics = MazePhysics(self.layout, tool)
+        self.q_home, _, self.tip_rotation = home_pose(self.layout, tool)
+        self.tip_z = self.layout.floor_z + self.layout.tip_height
+        model, data, tip = load_pinocchio(tool)
+        self._ik = (model, data, tip)
+        self.impedance = CartesianImpedance(model, model.createData(), tip,
+                                            ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), posture=self.q_home))
+        self.action_space = gym.spaces.Box(np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
+                                           np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32))
+        low, high = self.layout.bounds()
+        f_max, t_max, v_max = 2.0 * c.force_limit, 5.0, 0.5
+        self.observation_space = gym.spaces.Box(
+            np.array([low[0], low[1], self.layout.floor_z - 0.02, -v_max, -v_max, -v_max, *[-f_max] * 3, *[-t_max] * 3],
+                     np.float32),
+            np.array([high[0], high[1], self.layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3],
+                     np.float32))
+        self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
+        self._state = np.zeros(12)
+        self._tau = np.zeros(7)
+        self._trajectory: LinearTrajectory | None = None
+        self._target: ImpedanceTarget | None = None
+        self._tick = 0
+        self.error: str | None = None
+        """Why the simulation stopped, after an unstable step (the episode ends)."""
+
+    # -- plant hooks (bresa_controller.control_loop.Plant) ------------------------------------------
+    def state(self) -> np.ndarray:
+        """s_hat: tip position, velocity, F/T wrench (12,), world axes."""
+        return self._state
+
+    def position(self) -> np.ndarray:
+        return self._state[:3]
+
+    def _observe(self) -> None:
+        """Kinematics of this tick (Pinocchio, as the controller node computes them) and the F/T reading."""
+        p = self.physics
+        self.impedance.forward(p.q, p.dq)
+        self._state[:3] = self.impedance.position
+        self._state[3:6] = self.impedance.twist[:3]
+        self._state[6:] = p.ft_wrench()
+
+    def intermediate_action(self, action: np.ndarray) -> Iterator[np.ndarray]:
+        """One minor action per 1 ms tick until the tip is within ``tolerance`` of the target."""
+        c = self.config
+        start = self._state[:3].copy()
+        target = np.array([start[0] + action[0], start[1] + action[1], self.tip_z])
+        self._trajectory = traj = LinearTrajectory(start, target, c.speed, TIMESTEP)
+        direction = action[:2]
+        stiffness = cartesian_stiffness(direction, action[2], action[3], c.kz, tuple(c.kr))
+        self._target = ImpedanceTarget(position=start, rotation=self.tip_rotation, velocity=np.zeros(3),
+                                       stiffness=stiffness)
+        self._tick = 0
+        minor = np.zeros(4)
+        minor[2:] = action[2:]
+        while self._tick < traj.ticks or np.linalg.norm(target - self._state[:3]) >= c.tolerance:
+            minor[:2] = traj.segment(self._tick, c.minor_action_size)[:2]
+            yield minor.copy()
+
+    def execute_action(self, minor_action: np.ndarray) -> MinorResult:
+        """One control tick: impedance torque toward the next reference point, one MuJoCo step."""
+        self._tick += 1
+        self._tau = self.impedance.torque(self._target, self._tau, self._trajectory.reference(self._tick))
+        try:
+            self.physics.step(self._tau)
+        except SimulationError as exc:
+            self.error = str(exc)
+            return MinorResult(cost=False, success=False, error=self.error)
+        self._observe()
+        if not np.isfinite(self._state).all():
+            self.error = f"non-finite state at t={self.physics.time:.3f} s"
+            return MinorResult(cost=False, success=False, error=self.error)
+        cost = float(np.linalg.norm(self._state[6:9])) > self.config.force_limit
+        return MinorResult(cost=cost, success=self.layout.at_goal(self._state[:2]))
+
+    def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
+        """a' = (p_{k+1} - p_k in x, y; K1, K2) (Sec. III-C), within the action bounds."""
+        moved = np.clip(self._state[:2] - start_position[:2], -self.config.a_max, self.config.a_max)
+        return np.array([moved[0], moved[1], action[2], action[3]])
+
+    # -- CMDP ---------------------------------------------------------------------------------------
+    def check_action(self, action: np.ndarray) -> np.ndarray:
+        """The action as floats; ValueError naming the field when out of bounds or not finite."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (4,):
+            raise ValueError(f"maze action must be (dx, dy, K1, K2), got shape {a.shape}: {a.tolist()}")
+        low, high = self.action_space.low.astype(np.float64), self.action_space.high.astype(np.float64)
+        for i, name in enumerate(ACTION_FIELDS):
+            if not math.isfinite(a[i]):
+                raise ValueError(f"action {name} must be finite, got {a[i]}")
+            tol = 1e-6 * max(1.0, abs(high[i]))
+            if not low[i] - tol <= a[i] <= high[i] + tol:
+                unit = "N/m" if name.startswith("K") else "m"
+                raise ValueError(f"action {name} = {a[i]:g} {unit} is outside [{low[i]:g}, {high[i]:g}]")
+        return np.clip(a, low, high)
+
+    def reward(self, action: np.ndarray, outcome: ActionOutcome) -> float:
+        c = self.config
+        arc, _ = self.layout.project(self._state[:2])
+        progress = (arc - self._arc) / c.a_max
+        self._arc = arc
+        return c.progress_reward * progress - c.time_penalty + (c.success_bonus if outcome.success else 0.0)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """The peg at the start (``home``), or at ``options["start"]`` (x, y) (offline data collection);
+        spheres at random places in the channel when ``randomize_spheres``."""
+        super().reset(seed=seed)
+        options = options or {}
+        q = None
+        if "start" in options:
+            xy = np.asarray(options["start"], dtype=np.float64)
+            if xy.shape != (2,) or not self.layout.in_channel(xy, margin=0.0):
+                raise ValueError(f"start {xy.tolist()} must be an (x, y) inside the maze channel")
+            model, data, tip = self._ik
+            q = solve_ik(model, data, tip, np.array([xy[0], xy[1], self.tip_z]), self.tip_rotation, self.q_home)
+        avoid = options.get("start", self.layout.start)
+        spheres = (self.layout.sphere_positions(self.np_random, avoid=avoid, clearance=0.03)
+                   if self.config.randomize_spheres else None)
+        self.physics.reset(q=q, spheres=spheres)
+        self._tau = np.zeros(7)
+        self.error = None
+        self.decisions = 0
+        self._observe()
+        self._arc, _ = self.layout.project(self._state[:2])
+        return self._state.astype(np.float32), {}

@@ -1,0 +1,147 @@
+"""MuJoCo physics of the maze scene, with named derived quantities (no task logic here).
+
+The robot is torque-controlled like the Franka: ``step(tau)`` applies the commanded joint torques and
+the scene's gravity compensation adds gravity. The F/T reading is the external wrench on the tool, in
+the world frame at the sensor's measuring frame, with the tool's own weight removed (as a tared sensor
+reports it): the constraint of the task (contact force > 30 N) reads it.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bresa_controller.robot_model import ARM_JOINTS, ToolConfig
+from bresa_sim.maze.layout import MazeLayout
+from bresa_sim.maze.scene import FT_SITE, SPHERES, TIP_SITE, build_model
+
+
+class SimulationError(RuntimeError):
+    """The simulation went unstable (non-finite state or a MuJoCo warning)."""
+
+
+class MazePhysics:
+    """One MuJoCo model and data of the maze scene."""
+
+    def __init__(self, layout: MazeLayout, tool: ToolConfig = ToolConfig(), model: mujoco.MjModel | None = None):
+        self.layout = layout
+        self.model = model if model is not None else build_model(layout, tool)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
+        self._vadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
+        self._tip = m.site(TIP_SITE).id
+        self._ft = m.site(FT_SITE).id
+        self._peg = m.body("peg").id
+        self._spheres = [m.joint(s).qposadr[0] for s in SPHERES[: len(layout.sphere_arc)]]
+        self._force_adr = m.sensor_adr[m.sensor("ft_force").id]
+        self._torque_adr = m.sensor_adr[m.sensor("ft_torque").id]
+        self._home = m.key("home").id
+        self._tool_mass = float(m.body_subtreemass[self._peg])
+        self._tool_weight = -self._tool_mass * -m.opt.gravity[2]
+        """z component of the tool's weight (N, negative: down)."""
+        if self._torque_adr != self._force_adr + 3:
+            raise ValueError("the scene must declare the F/T force sensor right before the torque sensor")
+        self._vel = np.zeros(6)
+        self._wrench_until = -1.0
+
+    # -- state -------------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.data.qpos[self._qadr]
+
+    @property
+    def dq(self) -> np.ndarray:
+        return self.data.qvel[self._vadr]
+
+    def ee_position(self) -> np.ndarray:
+        """Peg tip position (3,), world."""
+        return self.data.site_xpos[self._tip].copy()
+
+    def ee_rotation(self) -> np.ndarray:
+        return self.data.site_xmat[self._tip].reshape(3, 3).copy()
+
+    def ee_velocity(self) -> np.ndarray:
+        """Peg tip linear velocity (3,), world axes."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip, self._vel, 0)
+        return self._vel[3:].copy()
+
+    def ft_wrench(self) -> np.ndarray:
+        """External wrench on the tool [f (3), tau (3)], world axes at the sensor frame, tool weight removed.
+
+        MuJoCo's sensors give the force the sensor body exerts on the peg, in the site frame; at rest the
+        external wrench is its negative less the tool's weight (quasi-static)."""
+        d = self.data
+        rot = d.site_xmat[self._ft].reshape(3, 3)
+        ft = -(rot @ d.sensordata[self._force_adr:self._force_adr + 6].reshape(2, 3).T).T.reshape(6)
+        # less the tool's weight (0, 0, -m g) and its moment lever x weight about the sensor (written out:
+        # np.cross costs ~15 us)
+        lever = d.subtree_com[self._peg] - d.site_xpos[self._ft]
+        w = self._tool_weight
+        ft[2] -= w
+        ft[3] -= lever[1] * w
+        ft[4] += lever[0] * w
+        return ft
+
+    def contact_force(self) -> float:
+        """Magnitude of the total contact force on the peg from MuJoCo's contacts (ground truth)."""
+        total = np.zeros(3)
+        f = np.zeros(6)
+        peg_geom = self.model.geom("peg").id
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            if peg_geom in (c.geom1, c.geom2):
+                mujoco.mj_contactForce(self.model, self.data, i, f)
+                world = c.frame.reshape(3, 3).T @ f[:3]
+                total += world if c.geom2 == peg_geom else -world
+        return float(np.linalg.norm(total))
+
+    def sphere_positions(self) -> np.ndarray:
+        return np.array([self.data.qpos[a:a + 3] for a in self._spheres])
+
+    # -- acting ------------------------------------------------------------------------------------
+    def step(self, tau: np.ndarray) -> None:
+        """One 1 ms step with joint torques ``tau`` (gravity is added by the scene). Raises SimulationError
+        on a non-finite state or a MuJoCo warning (e.g. a diverging solver)."""
+        d = self.data
+        d.ctrl[:] = tau
+        if self._wrench_until >= 0 and d.time >= self._wrench_until:
+            d.xfrc_applied[self._peg] = 0.0
+            self._wrench_until = -1.0
+        before = d.time
+        mujoco.mj_step(self.model, d)
+        # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
+        # buffer overflows); the counters are cleared by reset()
+        if d.warning.number.any() or not np.isfinite(d.qacc).all():
+            raise SimulationError(f"simulation unstable at t={before:.3f} s: " + self._warning_text())
+
+    def _warning_text(self) -> str:
+        names = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
+        return ", ".join(names) or "non-finite accelerations"
+
+    def apply_wrench(self, wrench: np.ndarray, duration: float) -> None:
+        """An external wrench [f (3) N, tau (3) Nm], world axes, on the peg for ``duration`` seconds (a
+        perturbation, like the stick in the paper's real-world test)."""
+        w = np.asarray(wrench, dtype=np.float64).reshape(-1)
+        if w.shape != (6,) or not np.isfinite(w).all():
+            raise ValueError(f"wrench must be 6 finite numbers, got {w.tolist()}")
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0, got {duration}")
+        self.data.xfrc_applied[self._peg] = w
+        self._wrench_until = self.data.time + duration
+
+    def reset(self, q: np.ndarray | None = None, spheres: np.ndarray | None = None) -> None:
+        """To the ``home`` keyframe; ``q`` replaces the arm's joints, ``spheres`` (k, 2) their positions."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._home)
+        if q is not None:
+            d.qpos[self._qadr] = q
+        if spheres is not None:
+            z = self.layout.floor_z + self.layout.sphere_radius
+            for adr, p in zip(self._spheres, spheres):
+                d.qpos[adr:adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
+        self._wrench_until = -1.0
+        mujoco.mj_forward(m, d)

@@ -1,0 +1,159 @@
+"""The maze scene and task: compile and step, same robot in MuJoCo and Pinocchio, F/T and the 30 N
+constraint, a free-space action, determinism, bad input and an unstable simulation."""
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from bresa_controller.robot_model import load_pinocchio
+from bresa_sim.maze import MazeConfig, MazeEnv, MazeLayout, MazePhysics
+from bresa_sim.maze.scene import TIP_SITE, build_model
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return MazeLayout.load("maze_layout.yaml")
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = MazeEnv(MazeConfig(randomize_spheres=False))
+    e.reset(seed=0)
+    return e
+
+
+def test_layout_matches_the_paper(layout):
+    assert layout.length == pytest.approx(0.7035)
+    turns = np.diff(np.arctan2(*np.diff(layout.centerline, axis=0).T[::-1]))
+    assert np.count_nonzero(np.abs(turns) > 1e-6) == 4
+    assert layout.channel_width == 0.05 and len(layout.sphere_arc) == 3
+    # walls close the channel: points on the centerline are free, points a wall away are not
+    for f in np.linspace(0.02, 0.98, 25):
+        assert layout.in_channel(layout.point_at(f * layout.length))
+    assert not layout.in_channel(layout.point_at(0.1, lateral=0.04))
+    arc, dist = layout.project(layout.point_at(0.4, lateral=0.01))
+    assert arc == pytest.approx(0.4) and dist == pytest.approx(0.01)
+
+
+def test_scene_compiles_and_steps_without_warnings(layout):
+    model = build_model(layout)
+    assert model.opt.timestep == 0.001 and model.nu == 7 and model.key("home").id == 0
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert sum(w.number for w in data.warning) == 0
+    # gravity compensation holds the arm with zero commanded torque; the peg tip starts at the start
+    tip = data.site(TIP_SITE).xpos
+    np.testing.assert_allclose(tip[:2], layout.start, atol=1e-4)
+    assert tip[2] == pytest.approx(layout.floor_z + layout.tip_height, abs=1e-4)
+    # only the peg, the maze and the spheres can touch
+    colliding = {model.geom(i).name for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]}
+    assert "peg" in colliding and not any(n.startswith("panda") for n in colliding if n)
+
+
+def test_pinocchio_and_mujoco_agree(layout):
+    model = build_model(layout)
+    data = mujoco.MjData(model)
+    pmodel, pdata, tip = load_pinocchio()
+    rng = np.random.default_rng(0)
+    site = model.site(TIP_SITE).id
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    for _ in range(10):
+        q = rng.uniform(pmodel.lowerPositionLimit, pmodel.upperPositionLimit)
+        data.qpos[:7] = q
+        mujoco.mj_forward(model, data)
+        pin.forwardKinematics(pmodel, pdata, q)
+        pose = pin.updateFramePlacement(pmodel, pdata, tip)
+        np.testing.assert_allclose(pose.translation, data.site_xpos[site], atol=1e-9)
+        np.testing.assert_allclose(pose.rotation, data.site_xmat[site].reshape(3, 3), atol=1e-9)
+        mujoco.mj_jacSite(model, data, jacp, jacr, site)
+        J = pin.computeFrameJacobian(pmodel, pdata, q, tip, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(J[:3], jacp[:, :7], atol=1e-9)
+        np.testing.assert_allclose(J[3:], jacr[:, :7], atol=1e-9)
+        M = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, M)
+        Mp = pin.crba(pmodel, pdata, q)
+        np.testing.assert_allclose(np.triu(Mp), np.triu(M[:7, :7]), atol=1e-6)
+
+
+def test_free_space_action_reaches_its_target(env):
+    env.reset(seed=1)
+    p0 = env.position().copy()
+    _, _, terminated, _, info = env.step(np.array([0.02, 0.0, 800.0, 800.0]))
+    assert info["reason"] == "target_reached" and not terminated
+    assert np.linalg.norm(env.position()[:2] - (p0[:2] + [0.02, 0.0])) < 0.002
+    np.testing.assert_allclose(info["executed_action"][:2], [0.02, 0.0], atol=0.002)
+    assert np.linalg.norm(env.state()[6:9]) < 5.0  # no contact in free space
+
+
+def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
+    env.reset(seed=2)
+    forces = []
+    for _ in range(4):  # the start is half a channel width from the end cap behind it (-x)
+        _, _, terminated, _, info = env.step(np.array([-0.03, 0.0, 1000.0, 1000.0]))
+        forces.append(np.linalg.norm(env.state()[6:9]))
+        if terminated:
+            break
+    assert info["violation"] and info["reason"] == "violation"
+    assert forces[-1] > 30.0
+    assert env.physics.contact_force() > 20.0  # the F/T reading is a real contact, not noise
+    # compliant: the same push with the lowest stiffness stays under 30 N
+    env.reset(seed=2)
+    _, _, _, _, info = env.step(np.array([-0.03, 0.0, 300.0, 300.0]))
+    assert not info["violation"] and 2.0 < np.linalg.norm(env.state()[6:9]) < 30.0
+
+
+def test_seeded_determinism():
+    def rollout(seed):
+        e = MazeEnv()
+        e.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        out = []
+        for _ in range(3):
+            a = np.array([*rng.uniform(-0.03, 0.03, 2), *rng.uniform(300, 1000, 2)])
+            out.append(e.step(a)[0])
+        return np.array(out), e.physics.sphere_positions()
+
+    (a, sa), (b, sb) = rollout(3), rollout(3)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(sa, sb)
+    _, sc = rollout(4)
+    assert not np.array_equal(sa, sc)  # the spheres are randomized per seed
+
+
+@pytest.mark.parametrize("action, match", [
+    ([0.0, 0.0, 1200.0, 500.0], "K1 = 1200 N/m is outside"),
+    ([0.0, 0.0, 500.0, 250.0], "K2 = 250 N/m is outside"),
+    ([0.04, 0.0, 500.0, 500.0], "dx = 0.04 m is outside"),
+    ([0.0, np.nan, 500.0, 500.0], "dy must be finite"),
+    ([0.0, 0.0, 500.0], "must be \\(dx, dy, K1, K2\\)"),
+])
+def test_bad_actions_are_rejected(env, action, match):
+    env.reset(seed=0)
+    before = env.physics.data.time
+    with pytest.raises(ValueError, match=match):
+        env.step(np.array(action))
+    assert env.physics.data.time == before  # nothing ran
+
+
+def test_unstable_simulation_ends_the_episode_with_the_error(env):
+    env.reset(seed=0)
+    env.physics.data.qvel[0] = np.nan  # a diverged state
+    _, _, terminated, _, info = env.step(np.array([0.01, 0.0, 500.0, 500.0]))
+    assert terminated and info["reason"] == "error" and "unstable" in info["error"]
+    obs, _ = env.reset(seed=0)  # and the env recovers on reset
+    assert np.isfinite(obs).all()
+    assert env.step(np.array([0.01, 0.0, 500.0, 500.0]))[4]["error"] is None
+
+
+def test_perturbation_wrench_moves_the_peg(layout):
+    physics = MazePhysics(layout)
+    physics.reset()
+    p0 = physics.ee_position()
+    physics.apply_wrench(np.array([0.0, 20.0, 0.0, 0.0, 0.0, 0.0]), duration=0.05)
+    for _ in range(50):
+        physics.step(np.zeros(7))
+    assert physics.ee_position()[1] - p0[1] > 1e-3
+    with pytest.raises(ValueError, match="6 finite"):
+        physics.apply_wrench(np.array([np.nan] * 6), 0.1)
