@@ -28,6 +28,7 @@ setup(
             "bresa = bresa_agent.cli:main",
             "train = bresa_agent.train:main",
             "compare = bresa_agent.compare:main",
+            "evaluate = bresa_agent.evaluate:main",
             "bench = bresa_agent.bench:main",
         ],
     },

@@ -16,21 +16,22 @@ from bresa_agent.safety_critic import SafetyCritic
 
 
 class Normalizer:
-    """Affine maps env units <-> [-1, 1] from box bounds (obs) and the action bounds."""
+    """Affine maps env units <-> [-1, 1] from the observation box and the action box."""
 
-    def __init__(self, obs_low, obs_high, act_high):
+    def __init__(self, obs_low, obs_high, act_low, act_high):
         self.obs_center = (np.asarray(obs_high, np.float64) + obs_low) / 2.0
         self.obs_scale = (np.asarray(obs_high, np.float64) - obs_low) / 2.0
-        self.act_scale = np.asarray(act_high, np.float64)
+        self.act_center = (np.asarray(act_high, np.float64) + act_low) / 2.0
+        self.act_scale = (np.asarray(act_high, np.float64) - act_low) / 2.0
 
     def obs(self, o: np.ndarray) -> np.ndarray:
         return (o - self.obs_center) / self.obs_scale
 
     def action(self, a: np.ndarray) -> np.ndarray:
-        return a / self.act_scale
+        return (a - self.act_center) / self.act_scale
 
     def env_action(self, a_norm: np.ndarray) -> np.ndarray:
-        return a_norm * self.act_scale
+        return a_norm * self.act_scale + self.act_center
 
 
 class Agent:

@@ -1,8 +1,12 @@
-"""``bresa bench train --task nav``: SAC updates/s and env decisions/s of our agent beside
-Stable-Baselines3's SAC on the same env and network sizes, one thread each, in one run.
+"""Benchmarks that print figures (they assert nothing), one thread each.
 
-Prints a table, or one JSON object with ``--json`` (``updates_per_s``, ``sb3_updates_per_s``,
-``ratio_vs_sb3``, ...). A benchmark prints figures; it asserts nothing.
+- ``bresa bench train --task nav``: SAC updates/s and env decisions/s of our agent beside
+  Stable-Baselines3's SAC on the same env and network sizes (``ratio_vs_sb3``).
+- ``bresa bench control --task maze``: control ticks/s in one process (MuJoCo step + Pinocchio
+  impedance + Q_risk on every tick) as a real-time factor, the impedance law and the critic alone per
+  tick (p50/p99 us), and the wall time of one training episode.
+
+``--json`` prints one JSON object instead of the table.
 """
 from __future__ import annotations
 
@@ -87,6 +91,87 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     return result
 
 
+def _percentiles_us(samples: list[float]) -> tuple[float, float]:
+    us = np.asarray(samples) * 1e6
+    return float(np.percentile(us, 50)), float(np.percentile(us, 99))
+
+
+def bench_control(task: str, seconds: float, episode_horizon: int | None, overrides: Sequence[str]) -> dict[str, Any]:
+    """Control-loop speed of ``task`` with the critic checked on every tick (Bresa's reflex)."""
+    from bresa_controller.reflex import Reflex
+
+    if task != "maze":
+        raise ConfigError(f"bench control measures the 1 kHz maze controller; got task {task!r}")
+    run = load_run_config(task, "bresa", overrides=overrides)
+    single_thread_cpu()
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    env = make_env(run)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    agent = build_agent(run, env, rng)
+    never = Reflex(agent.risk, 1.0)  # evaluates Q_risk on every tick, never fires: the loop runs whole
+    ticks, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64), reflex=never)
+        ticks += info["minor_steps"]
+        if term or trunc:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    dt = env.physics.model.opt.timestep
+    # the parts alone, on the states of a fresh action
+    env.reset(seed=1)
+    imp, crit, step = [], [], []
+    action = np.array([0.02, 0.01, 600.0, 400.0])
+    for minor in env.intermediate_action(action):
+        t0 = time.perf_counter()
+        env.impedance.forward(env.physics.q, env.physics.dq)
+        env.impedance.torque(env._target, env._tau, env._trajectory.reference(env._tick + 1))
+        t1 = time.perf_counter()
+        agent.risk(env.state(), minor)
+        t2 = time.perf_counter()
+        env.execute_action(minor)
+        t3 = time.perf_counter()
+        imp.append(t1 - t0)
+        crit.append(t2 - t1)
+        step.append(t3 - t2)
+        if len(imp) >= 2000:
+            break
+    imp50, imp99 = _percentiles_us(imp)
+    crit50, crit99 = _percentiles_us(crit)
+    step50, step99 = _percentiles_us(step)
+    # one training episode (updates on random transitions already stored)
+    env.reset(seed=2)
+    obs, _ = env.reset()
+    for _ in range(run.agent.learning_starts):
+        a = env.action_space.sample().astype(np.float64)
+        nxt = obs + rng.normal(0, 0.01, obs.shape)
+        agent.observe(Transition(obs, a, 0.0, 0.0, nxt.astype(np.float32), 0.0))
+    if episode_horizon is not None:
+        env.horizon = episode_horizon
+    t0 = time.perf_counter()
+    stats = run_episode(env, agent, True, run.agent.eps_safe, 1, learn=True)
+    episode_s = time.perf_counter() - t0
+    ticks_per_s = ticks / elapsed
+    return {"task": task, "threads": torch.get_num_threads(), "seconds": round(elapsed, 2), "ticks": ticks,
+            "ticks_per_s": ticks_per_s, "realtime_factor": ticks_per_s * dt,
+            "impedance_us_p50": imp50, "impedance_us_p99": imp99, "critic_us_p50": crit50, "critic_us_p99": crit99,
+            "execute_action_us_p50": step50, "execute_action_us_p99": step99,
+            "episode_decisions": stats.decisions, "episode_wall_s": episode_s,
+            "episode_s_per_decision": episode_s / max(stats.decisions, 1)}
+
+
+def _print_control(r: dict[str, Any]) -> None:
+    print(f"task {r['task']}, {r['threads']} thread, {r['ticks']} ticks in {r['seconds']} s with Q_risk on every tick")
+    print(f"control ticks/s           {r['ticks_per_s']:10.0f}  ({r['realtime_factor']:.2f}x real time at 1 kHz)")
+    print(f"{'per tick (us)':26}{'p50':>10}{'p99':>10}")
+    print(f"{'impedance law':26}{r['impedance_us_p50']:>10.1f}{r['impedance_us_p99']:>10.1f}")
+    print(f"{'critic Q_risk':26}{r['critic_us_p50']:>10.1f}{r['critic_us_p99']:>10.1f}")
+    print(f"{'execute_action (all)':26}{r['execute_action_us_p50']:>10.1f}{r['execute_action_us_p99']:>10.1f}")
+    print(f"training episode: {r['episode_decisions']} decisions in {r['episode_wall_s']:.1f} s "
+          f"({1e3 * r['episode_s_per_decision']:.1f} ms per decision)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bresa bench", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="what", required=True)
@@ -96,14 +181,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     t.add_argument("--fill", type=int, default=2000, help="random decisions collected before timing updates")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     t.add_argument("--json", action="store_true", help="print one JSON object")
+    c = sub.add_parser("control", help="1 kHz control ticks/s with the critic on every tick, and its parts")
+    c.add_argument("--task", default="maze")
+    c.add_argument("--seconds", type=float, default=10.0, help="timed control loop")
+    c.add_argument("--episode-horizon", type=int, default=None, help="decisions of the timed episode (default: H)")
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
     try:
-        result = bench_train(args.task, args.updates, args.fill, args.overrides)
+        if args.what == "control":
+            result = bench_control(args.task, args.seconds, args.episode_horizon, args.overrides)
+        else:
+            result = bench_train(args.task, args.updates, args.fill, args.overrides)
     except ConfigError as exc:
         print(f"bresa bench: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(result))
+        return 0
+    if args.what == "control":
+        _print_control(result)
         return 0
     print(f"task {result['task']}, {result['threads']} thread, batch {result['batch_size']}, hidden {result['hidden']}")
     print(f"{'':28}{'ours':>10}{'SB3':>10}")

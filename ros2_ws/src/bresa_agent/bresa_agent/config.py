@@ -7,6 +7,7 @@ the CLI and the agent node read alike; a user file and ``--set key=value`` overr
 from __future__ import annotations
 
 import dataclasses
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Any
 import yaml
 
 from bresa_msgs_py.share import config_file
+from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
@@ -90,22 +92,29 @@ class OfflineConfig:
     """Offline data for pretraining Q_risk and pi_rec (Sec. IV-B.1a, IV-B.2a)."""
 
     n_tuples: int = 100_000
-    """Tuples [s, a, s', c] collected (nav: 100k)."""
+    """Tuples [s, a, s', c] collected (nav: 100k; maze: 50k)."""
     max_consecutive: int = 10
     """Actions per random start point, stopping at a violation."""
     minorization: float = 0.25
-    """Share of actions scaled to the minor action size (nav's minorization)."""
+    """Nav: share of the (uniformly sized) actions scaled to the minor action size (Sec. IV-B.1a)."""
+    exp_lambda: float = 1.0
+    """Maze: ||dp|| ~ Exp(lambda) * a_max, values over a_max discarded (Sec. IV-B.2a: lambda = 1)."""
     min_violation_share: float = 0.05
     """Safe tuples are discarded until at least this share are violations."""
+    seed: int | None = None
+    """Seed of the data collection; None uses each training seed's own data. With a seed, every training
+    seed shares one dataset, collected once and cached in the run directory (as the paper collected one)."""
 
     def __post_init__(self) -> None:
         if self.n_tuples < 1 or self.max_consecutive < 1:
             raise ConfigError("offline.n_tuples and offline.max_consecutive must be >= 1")
+        if not self.exp_lambda > 0:
+            raise ConfigError(f"offline.exp_lambda must be > 0, got {self.exp_lambda}")
         _check_range("offline.minorization", self.minorization, 0.0, 1.0)
         _check_range("offline.min_violation_share", self.min_violation_share, 0.0, 1.0)
 
 
-TASK_ENV_CONFIGS: dict[str, type] = {"nav": NavConfig}
+TASK_ENV_CONFIGS: dict[str, type] = {"nav": NavConfig, "maze": MazeConfig}
 
 
 @dataclass(frozen=True)
@@ -179,6 +188,9 @@ def _set_dotted(data: dict[str, Any], assignment: str) -> None:
 
 def _coerce(name: str, kind: Any, value: Any) -> Any:
     origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):  # Optional[X]: None or an X
+        (inner,) = [a for a in typing.get_args(kind) if a is not type(None)]
+        return None if value is None else _coerce(name, inner, value)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{name} must be a list, got {value!r}")

@@ -28,13 +28,17 @@ class EpisodeStats:
     decisions: int = 0
     reflexes: int = 0
     recoveries: int = 0
+    error: str = ""
+    """Why the episode ended early (an unstable simulation), empty otherwise."""
     trajectory: list[tuple[float, ...]] = field(default_factory=list)
-    """Rows (x, y, risk, recovery, decision) after each executed minor action (position tasks)."""
+    """Rows (x, y, risk, recovery, decision) after each executed minor action (when recorded)."""
+    actions: list[tuple[float, ...]] = field(default_factory=list)
+    """Rows (decision, x, y, *executed action, recovery, reflex) per decision (when recorded)."""
 
-    def row(self) -> dict[str, float | int]:
+    def row(self) -> dict[str, float | int | str]:
         return {"episode": self.episode, "return": round(self.ret, 6), "success": int(self.success),
                 "violation": int(self.violation), "decisions": self.decisions, "reflexes": self.reflexes,
-                "recoveries": self.recoveries}
+                "recoveries": self.recoveries, "error": self.error}
 
 
 def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, episode: int,
@@ -58,8 +62,13 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
             decision_risk = agent.risk(obs, proposed)
             use_recovery = decision_risk > eps_safe
             action = agent.recovery_action(obs, explore=learn) if use_recovery else proposed
+        start = env.position().copy()
         next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor)
         outcome = env.last_outcome
+        if info["error"]:  # the simulation went unstable: record it, store nothing, end the episode
+            stats.error = info["error"]
+            stats.decisions += 1
+            return stats
         reflexed = outcome.reflex
         stats.decisions += 1
         stats.ret += reward
@@ -69,6 +78,8 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
             risks = outcome.risks if reflex else [decision_risk] * len(outcome.positions)
             for k, p in enumerate(outcome.positions):
                 stats.trajectory.append((float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions))
+            stats.actions.append((stats.decisions, float(start[0]), float(start[1]),
+                                  *map(float, outcome.executed_action), float(use_recovery), float(reflexed)))
         if learn:
             agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
             metrics = agent.update()

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
-from bresa_agent.results import cumulative, ratio, read_trajectory, seed_dirs  # noqa: E402
+from bresa_agent.results import cumulative, ratio, read_trajectory, recorded_episodes, seed_dirs  # noqa: E402
 
 
 def plot_learning_curves(run_dir: Path, title: str) -> Path:
@@ -51,7 +51,7 @@ def plot_trajectories(run_dir: Path, layout, title: str) -> Path | None:
     """The first and last recorded episodes of the first seed over the obstacles, coloured by risk;
     recovery decisions are outlined in red."""
     dirs = seed_dirs(run_dir)
-    files = sorted((dirs[0] / "trajectories").glob("episode_*.csv"), key=lambda p: int(p.stem.split("_")[1])) if dirs else []
+    files = recorded_episodes(dirs[0]) if dirs else []
     if not files:
         return None
     picks = [files[0], files[-1]] if len(files) > 1 else files
@@ -87,6 +87,11 @@ def plot_run(run_dir: Path, run) -> list[Path]:
         traj = plot_trajectories(run_dir, Layout.load(run.env.layout), title)
         if traj:
             out.append(traj)
+    elif run.task == "maze":
+        from bresa_agent.maze_plots import plot_maze_trajectories
+        from bresa_sim.maze import MazeLayout
+
+        out += plot_maze_trajectories(run_dir, MazeLayout.load(run.env.layout), title)
     return out
 
 

@@ -13,11 +13,15 @@ def ratio(successes: float, violations: float) -> float:
     return successes / max(violations, 1.0)
 
 
+TEXT_COLUMNS = ("error",)
+
+
 def read_episodes(seed_dir: Path) -> dict[str, np.ndarray]:
-    """Columns of ``seed_<k>/episodes.csv`` as arrays."""
+    """Columns of ``seed_<k>/episodes.csv`` as arrays (numbers; ``error`` as strings)."""
     with open(seed_dir / "episodes.csv") as f:
         rows = list(csv.DictReader(f))
-    return {key: np.array([float(r[key]) for r in rows]) for key in (rows[0] if rows else [])}
+    return {key: np.array([r[key] if key in TEXT_COLUMNS else float(r[key]) for r in rows])
+            for key in (rows[0] if rows else [])}
 
 
 def seed_dirs(run_dir: Path) -> list[Path]:
@@ -47,3 +51,17 @@ def read_trajectory(path: Path) -> np.ndarray:
     if not lines:
         return np.zeros((0, 5))
     return np.loadtxt(lines, delimiter=",", ndmin=2).reshape(-1, 5)
+
+
+def recorded_episodes(seed_dir: Path) -> list[Path]:
+    """The per-tick trajectory CSVs of a seed (``trajectories/episode_<n>.csv``), by episode."""
+    files = [p for p in (Path(seed_dir) / "trajectories").glob("episode_*.csv") if p.stem.split("_")[1:2] and
+             p.stem.count("_") == 1]
+    return sorted(files, key=lambda p: int(p.stem.split("_")[1]))
+
+
+def read_actions(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a ``trajectories/episode_<n>_actions.csv`` (one row per decision)."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {key: np.array([float(r[key]) for r in rows]) for key in (rows[0] if rows else [])}

@@ -7,6 +7,11 @@ checkpoint and gives the same results as an uninterrupted run.
 """
 from __future__ import annotations
 
+import dataclasses
+import fcntl
+import hashlib
+import io
+import json
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -18,6 +23,8 @@ from bresa_agent import atomic
 from bresa_agent.agent import Agent, Normalizer
 from bresa_agent.config import RunConfig
 from bresa_agent.loops import EpisodeStats, run_episode
+from bresa_agent.offline_data import OfflineData
+from bresa_agent.replay_buffer import Transition
 from bresa_agent.tasks import collect_offline, make_env
 
 CSV_FIELDS = list(EpisodeStats(0).row())  # the columns of episodes.csv, in EpisodeStats.row() order
@@ -26,14 +33,46 @@ Progress = Callable[[dict[str, Any]], None]
 
 def build_agent(run: RunConfig, env, rng: np.random.Generator) -> Agent:
     space = env.observation_space
-    norm = Normalizer(space.low, space.high, env.action_space.high)
+    norm = Normalizer(space.low, space.high, env.action_space.low, env.action_space.high)
     return Agent(run.agent, norm, space.shape[0], env.action_space.shape[0], rng)
+
+
+def offline_dataset(run: RunConfig, env, run_dir: Path, rng: np.random.Generator) -> OfflineData:
+    """The offline tuples of this seed: collected with the seed's ``rng`` (``offline.seed`` unset), or the
+    run's shared dataset for ``offline.seed``, collected by the first seed that needs it on an env of its
+    own (so the training env's RNG does not depend on which seed collected) and cached atomically in
+    ``<run>/offline/``; the other seeds wait on a file lock and load it."""
+    cfg = run.offline
+    if cfg.seed is None:
+        return collect_offline(run, env, cfg, rng)
+    key = hashlib.sha256(json.dumps([run.task, dataclasses.asdict(run.env), dataclasses.asdict(cfg)],
+                                    sort_keys=True).encode()).hexdigest()[:12]
+    path = Path(run_dir) / "offline" / f"{run.task}_{key}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.is_file():
+            with np.load(path) as z:
+                data = Transition(*(z[name] for name in Transition._fields))
+                return OfflineData(data, int(z["attempted"]), int(z["minorized"]))
+        data_env = make_env(run)
+        data_env.reset(seed=cfg.seed)
+        offline = collect_offline(run, data_env, cfg, np.random.default_rng(cfg.seed))
+        atomic.write_bytes(path, _npz_bytes(**offline.data._asdict(), attempted=offline.attempted,
+                                            minorized=offline.minorized))
+        return offline
+
+
+def _npz_bytes(**arrays) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
 
 
 def _summary(seed: int, rows: list[dict], wall_s: float) -> dict[str, Any]:
     return {"seed": seed, "episodes": len(rows), "successes": sum(r["success"] for r in rows),
             "violations": sum(r["violation"] for r in rows), "reflexes": sum(r["reflexes"] for r in rows),
-            "wall_s": round(wall_s, 2)}
+            "errors": sum(bool(r["error"]) for r in rows), "wall_s": round(wall_s, 2)}
 
 
 def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
@@ -60,7 +99,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         offline_info = ckpt["offline"]
     else:
         progress({"seed": seed, "phase": "offline data"})
-        offline = collect_offline(run, env, run.offline, rng)
+        offline = offline_dataset(run, env, seed_dir.parent, rng)
         agent.add_offline(offline.data)
         offline_info = {"tuples": len(offline), "violations": offline.violations, "attempted": offline.attempted,
                         "minorized": offline.minorized}
@@ -85,6 +124,8 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
             _log_episode(writer, stats, totals, losses)
             if record:
                 atomic.write_text(seed_dir / "trajectories" / f"episode_{episode}.csv", _trajectory_csv(stats))
+                atomic.write_text(seed_dir / "trajectories" / f"episode_{episode}_actions.csv",
+                                  _actions_csv(stats, env.action_fields))
             atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
                 elapsed = wall_s + time.perf_counter() - started
@@ -102,7 +143,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
 def _log_episode(writer, stats: EpisodeStats, totals: dict[str, int], losses: dict[str, list[float]]) -> None:
     step = stats.episode
     for key, value in stats.row().items():
-        if key != "episode":
+        if key not in ("episode", "error"):
             writer.add_scalar(f"episode/{key}", value, step)
     writer.add_scalar("cumulative/successes", totals["success"], step)
     writer.add_scalar("cumulative/violations", totals["violation"], step)
@@ -113,4 +154,10 @@ def _log_episode(writer, stats: EpisodeStats, totals: dict[str, int], losses: di
 def _trajectory_csv(stats: EpisodeStats) -> str:
     lines = ["x,y,risk,recovery,decision"]
     lines += [f"{x:.5f},{y:.5f},{r:.5f},{int(rec)},{d}" for x, y, r, rec, d in stats.trajectory]
+    return "\n".join(lines) + "\n"
+
+
+def _actions_csv(stats: EpisodeStats, fields: tuple[str, ...]) -> str:
+    lines = [",".join(["decision", "x", "y", *fields, "recovery", "reflex"])]
+    lines += [",".join(f"{v:.6g}" for v in row) for row in stats.actions]
     return "\n".join(lines) + "\n"

@@ -49,11 +49,11 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
         assert summary["task"] == "nav" and summary["method"] == method and summary["episodes"] == 2
         assert [r["seed"] for r in summary["runs"]] == [0, 1]
         for r in summary["runs"]:
-            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "wall_s"}
+            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "errors", "wall_s"}
             assert r["episodes"] == 2
             assert (tmp_path / method / f"seed_{r['seed']}" / "checkpoint.pt").is_file()
             assert list(rows(tmp_path / method / f"seed_{r['seed']}" / "episodes.csv")[0]) == [
-                "episode", "return", "success", "violation", "decisions", "reflexes", "recoveries"]
+                "episode", "return", "success", "violation", "decisions", "reflexes", "recoveries", "error"]
             assert any((tmp_path / method / f"seed_{r['seed']}" / "tb").glob("events.out.tfevents.*"))
         assert "mean_successes" in summary and "mean_violations" in summary
         assert (tmp_path / method / "learning_curves.png").stat().st_size > 10_000

@@ -1,0 +1,85 @@
+"""The maze task through the agent: offline data (Sec. IV-B.2a), a short training run through the CLI
+for both methods, the model test (`bresa evaluate`), the benchmark, and bad input with exit code 2."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bresa_agent.cli import main as bresa
+from bresa_agent.config import load_run_config
+from bresa_agent.offline_data import collect_maze
+from bresa_agent.tasks import make_env
+
+MAZE_SMALL = ["offline.n_tuples=150", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
+              "agent.learning_starts=8", "agent.buffer_size=5000", "env.horizon=6"]
+
+
+def _sets(overrides):
+    return [a for s in overrides for a in ("--set", s)]
+
+
+def test_offline_maze_data_follows_the_paper():
+    run = load_run_config("maze", "bresa", overrides=["offline.n_tuples=300"])
+    env = make_env(run)
+    env.reset(seed=0)
+    off = collect_maze(env, run.offline, np.random.default_rng(0))
+    a = off.data.action
+    sizes = np.linalg.norm(a[:, :2], axis=1)
+    assert len(off) == 300 and off.attempted >= 300
+    assert sizes.max() <= 0.03 + 1e-12 and (a[:, 2:] >= 300).all() and (a[:, 2:] <= 1000).all()
+    # Exp(1) * a_max truncated at a_max has mean (1 - 2/e) / (1 - 1/e) = 0.418 a_max
+    assert abs(sizes.mean() / 0.03 - 0.418) < 0.05
+    # every start lies in one of the five areas of the channel
+    layout = env.layout
+    arcs = np.array([layout.project(s[:2])[0] / layout.length for s in off.data.obs])
+    near = np.min(np.abs(arcs[:, None] - np.array(layout.offline_areas)[None]), axis=1)
+    assert (near <= 0.06 / layout.length).mean() > 0.5  # consecutive actions may leave the area
+    # a violation is a measured force above 30 N after the action
+    forces = np.linalg.norm(off.data.next_obs[:, 6:9], axis=1)
+    assert (forces[off.data.cost == 1] > 30.0).all() or off.violations == 0
+    again = collect_maze(make_env(run), run.offline, np.random.default_rng(0))
+    np.testing.assert_array_equal(again.data.action, a)
+
+
+def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
+    for method in ("bresa", "baseline"):
+        out = tmp_path / method
+        args = ["train", "--task", "maze", "--method", method, "--seeds", "0", "--episodes", "2", "--out", str(out),
+                "--workers", "1", *_sets(MAZE_SMALL)]
+        assert bresa(args) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["task"] == "maze" and summary["runs"][0]["episodes"] == 2
+        assert (out / "offline").glob("maze_*.npz")
+        assert (out / "seed_0" / "trajectories" / "episode_2_actions.csv").is_file()
+        assert (out / "maze_seed_0_episode_2.png").stat().st_size > 10_000  # Fig. 9
+    capsys.readouterr()
+    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2"]) == 0
+    printed = capsys.readouterr().out
+    result = json.loads((tmp_path / "bresa" / "evaluate.json").read_text())
+    assert result["runs"] == 2 and result["method"] == "bresa" and result["seed"] == 0
+    assert 0 <= result["successes"] <= 2 and result["success_rate"] == result["successes"] / 2
+    assert "success rate" in printed and (tmp_path / "bresa" / "evaluate" / "episode_1.png").is_file()
+    # bad input: exit code 2, a clear message, nothing written
+    assert bresa(["evaluate", "--task", "nav", "--run", str(tmp_path / "bresa")]) == 2
+    assert "is a 'maze' run, not 'nav'" in capsys.readouterr().err
+    bad = tmp_path / "bad"
+    assert bresa(["train", "--task", "maze", "--method", "bresa", "--out", str(bad),
+                  "--set", "env.stiffness_min=1200"]) == 2
+    assert "stiffness_min < stiffness_max" in capsys.readouterr().err and not bad.exists()
+    assert bresa(["train", "--task", "maze", "--method", "bresa", "--out", str(bad), "--set", "env.a_max=-1"]) == 2
+    assert not bad.exists()
+
+
+def test_bench_control_prints_one_json_object():
+    cmd = [sys.executable, "-m", "bresa_agent.cli", "bench", "control", "--task", "maze", "--json", "--seconds", "1",
+           "--episode-horizon", "2", *_sets(["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    for key in ("ticks_per_s", "realtime_factor", "impedance_us_p99", "critic_us_p99", "episode_wall_s"):
+        assert result[key] > 0
+    assert result["realtime_factor"] == pytest.approx(result["ticks_per_s"] / 1000.0)
+    nav = subprocess.run(cmd[:5] + ["--task", "nav"], capture_output=True, text=True, timeout=120)
+    assert nav.returncode == 2 and "maze controller" in nav.stderr
