@@ -123,10 +123,12 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     env.reset(seed=1)
     imp, crit, step = [], [], []
     action = np.array([0.02, 0.01, 600.0, 400.0])
+    ctrl = env.controller
     for minor in env.intermediate_action(action):
+        tau_prev = ctrl.tau.copy()
         t0 = time.perf_counter()
         env.impedance.forward(env.physics.q, env.physics.dq)
-        env.impedance.torque(env._target, env._tau, env._trajectory.reference(env._tick + 1))
+        env.impedance.torque(ctrl._target, tau_prev, ctrl._trajectory.reference(ctrl.ticks + 1))
         t1 = time.perf_counter()
         agent.risk(env.state(), minor)
         t2 = time.perf_counter()

@@ -34,6 +34,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
     p.add_argument("--workers", type=int, default=None, help="parallel seeds (default: one per core)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--offline-dir", type=Path, default=None,
+                   help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
+                        "runs the same directory to collect it once")
     return p
 
 
@@ -54,12 +57,13 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     return run
 
 
-def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue) -> dict[str, Any]:
+def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import train_seed
 
     single_thread_cpu()
-    return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None)
+    return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
+                      offline_dir=Path(offline_dir) if offline_dir else None)
 
 
 class ProgressBars:
@@ -86,7 +90,7 @@ class ProgressBars:
 
 
 def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False, workers: int | None = None,
-          plots: bool = True, show_progress: bool = True) -> dict[str, Any]:
+          plots: bool = True, show_progress: bool = True, offline_dir: Path | None = None) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
     workers = workers or min(len(seeds), os.cpu_count() or 1)
@@ -98,7 +102,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     failures: dict[int, str] = {}
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue): s for s in seeds}
+            futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
+                                   str(offline_dir) if offline_dir else None): s for s in seeds}
             pending = set(futures)
             while pending:
                 while not queue.empty():
@@ -147,7 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"bresa train: error: {exc}", file=sys.stderr)
         return 2
-    summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots)
+    summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
+                    offline_dir=args.offline_dir)
     print(f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
           f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json")
     for seed, why in summary.get("failed", {}).items():

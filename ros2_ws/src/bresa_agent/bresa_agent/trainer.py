@@ -37,17 +37,17 @@ def build_agent(run: RunConfig, env, rng: np.random.Generator) -> Agent:
     return Agent(run.agent, norm, space.shape[0], env.action_space.shape[0], rng)
 
 
-def offline_dataset(run: RunConfig, env, run_dir: Path, rng: np.random.Generator) -> OfflineData:
+def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generator) -> OfflineData:
     """The offline tuples of this seed: collected with the seed's ``rng`` (``offline.seed`` unset), or the
     run's shared dataset for ``offline.seed``, collected by the first seed that needs it on an env of its
     own (so the training env's RNG does not depend on which seed collected) and cached atomically in
-    ``<run>/offline/``; the other seeds wait on a file lock and load it."""
+    ``cache_dir``; the other seeds (and other runs given the same directory) wait on a file lock and load it."""
     cfg = run.offline
     if cfg.seed is None:
         return collect_offline(run, env, cfg, rng)
     key = hashlib.sha256(json.dumps([run.task, dataclasses.asdict(run.env), dataclasses.asdict(cfg)],
                                     sort_keys=True).encode()).hexdigest()[:12]
-    path = Path(run_dir) / "offline" / f"{run.task}_{key}.npz"
+    path = Path(cache_dir) / f"{run.task}_{key}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -76,8 +76,9 @@ def _summary(seed: int, rows: list[dict], wall_s: float) -> dict[str, Any]:
 
 
 def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
-               progress: Progress | None = None) -> dict[str, Any]:
-    """Train one seed to ``run.episodes`` episodes; returns its summary row."""
+               progress: Progress | None = None, offline_dir: Path | None = None) -> dict[str, Any]:
+    """Train one seed to ``run.episodes`` episodes; returns its summary row. A shared offline dataset
+    (``offline.seed`` set) is cached in ``offline_dir`` (default: ``<run>/offline``)."""
     progress = progress or (lambda msg: None)
     seed_dir = Path(seed_dir)
     ckpt_path = seed_dir / "checkpoint.pt"
@@ -99,7 +100,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         offline_info = ckpt["offline"]
     else:
         progress({"seed": seed, "phase": "offline data"})
-        offline = offline_dataset(run, env, seed_dir.parent, rng)
+        offline = offline_dataset(run, env, Path(offline_dir or seed_dir.parent / "offline"), rng)
         agent.add_offline(offline.data)
         offline_info = {"tuples": len(offline), "violations": offline.violations, "attempted": offline.attempted,
                         "minorized": offline.minorized}

@@ -90,6 +90,58 @@ class ActionOutcome:
         return self.cost or self.success
 
 
+class ActionRun:
+    """One high-level action through the control loop, one minor action per ``step()``.
+
+    ``ControlLoop.run_action`` steps it to the end in one call (training, in one process); the
+    controller node steps it once per joint-state message (the graph), so both hosts run this code."""
+
+    def __init__(self, loop: "ControlLoop", action: np.ndarray, reflex: Reflex | None):
+        self.loop, self.plant, self.action, self.reflex = loop, loop.plant, action, reflex
+        self.start = self.plant.position().copy()
+        self._minor_actions = iter(self.plant.intermediate_action(action))
+        self.steps = 0
+        self.risks: list[float] = []
+        self.positions: list[np.ndarray] = []
+        self.tripped_minor_action: np.ndarray | None = None
+        """The minor action a_hat whose risk fired the reflex."""
+        self.outcome: ActionOutcome | None = None
+
+    def _end(self, reason: EndReason, cost: bool = False, success: bool = False, risk: float | None = None,
+             error: str | None = None) -> ActionOutcome:
+        self.outcome = ActionOutcome(
+            executed_action=self.plant.executed_action(self.action, self.start), reason=reason, cost=cost,
+            success=success, minor_steps=self.steps, reflex_risk=risk, risks=self.risks, positions=self.positions,
+            error=error)
+        return self.outcome
+
+    def step(self) -> ActionOutcome | None:
+        """The next minor action: reflex check (Algorithm 1, lines 9-13), then execution and the constraint
+        (line 15). Returns the outcome once the action has ended, else None."""
+        if self.outcome is not None:
+            return self.outcome
+        minor_action = next(self._minor_actions, None)
+        if minor_action is None:
+            return self._end(EndReason.TARGET_REACHED)
+        if self.steps >= self.loop.max_minor_steps:
+            return self._end(EndReason.TIMEOUT)
+        if self.reflex is not None:
+            fires, risk = self.reflex.check(self.plant.state(), minor_action)
+            self.risks.append(risk)
+            if fires:  # Algorithm 1, lines 10-12: reflex, break the control loop
+                self.tripped_minor_action = minor_action
+                return self._end(EndReason.REFLEX, risk=risk)
+        result = self.plant.execute_action(minor_action)
+        self.steps += 1
+        if result.error is not None:
+            return self._end(EndReason.ERROR, error=result.error)
+        if self.loop.record:
+            self.positions.append(self.plant.position().copy())
+        if result.cost or result.success:  # Algorithm 1, line 15
+            return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
+        return None
+
+
 class ControlLoop:
     """Runs one high-level action as minor actions, with or without the reflex check."""
 
@@ -101,36 +153,13 @@ class ControlLoop:
         self.reflex = reflex
         self.record = record
 
+    def begin(self, action: np.ndarray, reflex: Reflex | None = None) -> ActionRun:
+        """Start ``action``; ``reflex`` (or the loop's own) is checked before each minor action."""
+        return ActionRun(self, action, reflex if reflex is not None else self.reflex)
+
     def run_action(self, action: np.ndarray, reflex: Reflex | None = None) -> ActionOutcome:
-        """Execute ``action``; ``reflex`` (or the loop's own) is checked before each minor action."""
-        reflex = reflex if reflex is not None else self.reflex
-        start = self.plant.position().copy()
-        risks: list[float] = []
-        positions: list[np.ndarray] = []
-        reason, cost, success, steps, tripped, error = EndReason.TARGET_REACHED, False, False, 0, None, None
-        for minor_action in self.plant.intermediate_action(action):
-            if steps >= self.max_minor_steps:
-                reason = EndReason.TIMEOUT
-                break
-            if reflex is not None:
-                fires, risk = reflex.check(self.plant.state(), minor_action)
-                risks.append(risk)
-                if fires:  # Algorithm 1, lines 10-12: reflex, break the control loop
-                    reason, tripped = EndReason.REFLEX, risk
-                    break
-            result = self.plant.execute_action(minor_action)
-            steps += 1
-            if result.error is not None:
-                reason, error = EndReason.ERROR, result.error
-                break
-            if self.record:
-                positions.append(self.plant.position().copy())
-            if result.cost or result.success:  # Algorithm 1, line 15
-                cost, success = result.cost, result.success
-                reason = EndReason.VIOLATION if cost else EndReason.SUCCESS
-                break
-        return ActionOutcome(
-            executed_action=self.plant.executed_action(action, start),
-            reason=reason, cost=cost, success=success, minor_steps=steps,
-            reflex_risk=tripped, risks=risks, positions=positions, error=error,
-        )
+        """Execute ``action`` to its end (Algorithm 1, lines 7-16)."""
+        run = self.begin(action, reflex)
+        while (outcome := run.step()) is None:
+            pass
+        return outcome

@@ -24,10 +24,10 @@ import gymnasium as gym
 import numpy as np
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, ImpedanceTarget, cartesian_stiffness
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_controller.ik import solve_ik
 from bresa_controller.robot_model import ToolConfig, load_pinocchio
-from bresa_controller.trajectory import LinearTrajectory
+from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import MazePhysics, SimulationError
@@ -106,6 +106,8 @@ class MazeEnv(ReflexiveEnv):
         self._ik = (model, data, tip)
         self.impedance = CartesianImpedance(model, model.createData(), tip,
                                             ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), posture=self.q_home))
+        self.controller = TrajectoryController(self.impedance, self.trajectory_config(), self.tip_rotation, self.tip_z)
+        """The trajectory controller the controller node runs too."""
         self.action_space = gym.spaces.Box(np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
                                            np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32))
         low, high = self.layout.bounds()
@@ -116,11 +118,7 @@ class MazeEnv(ReflexiveEnv):
             np.array([high[0], high[1], self.layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3],
                      np.float32))
         self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
-        self._state = np.zeros(12)
-        self._tau = np.zeros(7)
-        self._trajectory: LinearTrajectory | None = None
-        self._target: ImpedanceTarget | None = None
-        self._tick = 0
+        self._state = self.controller.state
         self.error: str | None = None
         """Why the simulation stopped, after an unstable step (the episode ends)."""
 
@@ -132,37 +130,26 @@ class MazeEnv(ReflexiveEnv):
     def position(self) -> np.ndarray:
         return self._state[:3]
 
+    def trajectory_config(self) -> TrajectoryConfig:
+        c = self.config
+        return TrajectoryConfig(speed=c.speed, tolerance=c.tolerance, minor_action_size=c.minor_action_size,
+                                kz=c.kz, kr=tuple(c.kr), dt=TIMESTEP)
+
     def _observe(self) -> None:
         """Kinematics of this tick (Pinocchio, as the controller node computes them) and the F/T reading."""
         p = self.physics
-        self.impedance.forward(p.q, p.dq)
-        self._state[:3] = self.impedance.position
-        self._state[3:6] = self.impedance.twist[:3]
-        self._state[6:] = p.ft_wrench()
+        self.controller.observe(p.q, p.dq, p.ft_wrench())
 
     def intermediate_action(self, action: np.ndarray) -> Iterator[np.ndarray]:
         """One minor action per 1 ms tick until the tip is within ``tolerance`` of the target."""
-        c = self.config
-        start = self._state[:3].copy()
-        target = np.array([start[0] + action[0], start[1] + action[1], self.tip_z])
-        self._trajectory = traj = LinearTrajectory(start, target, c.speed, TIMESTEP)
-        direction = action[:2]
-        stiffness = cartesian_stiffness(direction, action[2], action[3], c.kz, tuple(c.kr))
-        self._target = ImpedanceTarget(position=start, rotation=self.tip_rotation, velocity=np.zeros(3),
-                                       stiffness=stiffness)
-        self._tick = 0
-        minor = np.zeros(4)
-        minor[2:] = action[2:]
-        while self._tick < traj.ticks or np.linalg.norm(target - self._state[:3]) >= c.tolerance:
-            minor[:2] = traj.segment(self._tick, c.minor_action_size)[:2]
-            yield minor.copy()
+        self.controller.start(action)
+        while (minor := self.controller.minor_action()) is not None:
+            yield minor
 
     def execute_action(self, minor_action: np.ndarray) -> MinorResult:
         """One control tick: impedance torque toward the next reference point, one MuJoCo step."""
-        self._tick += 1
-        self._tau = self.impedance.torque(self._target, self._tau, self._trajectory.reference(self._tick))
         try:
-            self.physics.step(self._tau)
+            self.physics.step(self.controller.command())
         except SimulationError as exc:
             self.error = str(exc)
             return MinorResult(cost=False, success=False, error=self.error)
@@ -217,7 +204,7 @@ class MazeEnv(ReflexiveEnv):
         spheres = (self.layout.sphere_positions(self.np_random, avoid=avoid, clearance=0.03)
                    if self.config.randomize_spheres else None)
         self.physics.reset(q=q, spheres=spheres)
-        self._tau = np.zeros(7)
+        self.controller.reset()
         self.error = None
         self.decisions = 0
         self._observe()

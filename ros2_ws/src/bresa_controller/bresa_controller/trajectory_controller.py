@@ -1,0 +1,116 @@
+"""The maze's trajectory controller (Sec. III-D): one high-level action (dp, K1, K2) as 1 kHz ticks of a
+linear reference tracked by the Cartesian impedance law. Pure (no ROS, no MuJoCo): the training env and
+the controller node both drive it, one tick per state.
+
+Per tick: ``observe(q, dq, wrench)`` computes the kinematics and the 12-D state s_hat; ``minor_action()``
+is the next a_hat (the reference's next ``minor_action_size`` of path with K1, K2), or None once the
+reference has arrived and the tip is within ``tolerance`` of the target; ``command()`` advances the
+reference one tick and returns the saturated joint torques. ``hold()`` tracks the current pose (after
+a reflex, or between actions).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget, cartesian_stiffness
+from bresa_controller.trajectory import LinearTrajectory
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """How an action is executed (Sec. IV-B.2; the speed and tolerance are not in the paper)."""
+
+    speed: float = 0.1
+    """Speed of the linear reference (m/s)."""
+    tolerance: float = 0.002
+    """An action ends when the tip is within this of its target (m)."""
+    minor_action_size: float = 0.002
+    """Path length of the reference segment that forms a minor action a_hat (m)."""
+    kz: float = 750.0
+    """Fixed translational stiffness along z (N/m)."""
+    kr: tuple[float, ...] = (100.0, 100.0, 0.0)
+    """Fixed rotational stiffness (Nm/rad)."""
+    dt: float = 0.001
+    """Control period (s)."""
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "tolerance", "minor_action_size", "kz", "dt"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+
+class TrajectoryController:
+    """Executes actions on a ``CartesianImpedance``; the orientation and the tip height are fixed targets."""
+
+    def __init__(self, impedance: CartesianImpedance, config: TrajectoryConfig, rotation: np.ndarray, tip_z: float):
+        self.impedance, self.config = impedance, config
+        self.rotation = np.array(rotation, dtype=np.float64)
+        """R_d (3, 3): the fixed orientation target of the peg (world)."""
+        self.tip_z = float(tip_z)
+        """z of every action's target (m): the peg tip's height above the maze floor."""
+        self.state = np.zeros(12)
+        """s_hat: tip position (3), linear velocity (3), F/T force (3) and torque (3), world axes."""
+        self.tau = np.zeros(7)
+        """The last commanded torque (the rate limit's reference)."""
+        self._trajectory: LinearTrajectory | None = None
+        self._target: ImpedanceTarget | None = None
+        self._minor = np.zeros(4)
+        self._tick = 0
+
+    def observe(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """The kinematics of this tick (Pinocchio) and the F/T wrench (6,) (world axes) -> s_hat (12,)."""
+        self.impedance.forward(q, dq)
+        self.state[:3] = self.impedance.position
+        self.state[3:6] = self.impedance.twist[:3]
+        self.state[6:] = wrench
+        return self.state
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.state[:3]
+
+    @property
+    def ticks(self) -> int:
+        """Ticks commanded since the action started."""
+        return self._tick
+
+    def start(self, action: np.ndarray) -> None:
+        """Begin ``action`` = (dx, dy, K1, K2) from the current tip position."""
+        c = self.config
+        start = self.state[:3].copy()
+        target = np.array([start[0] + action[0], start[1] + action[1], self.tip_z])
+        self._trajectory = LinearTrajectory(start, target, c.speed, c.dt)
+        stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
+        self._target = ImpedanceTarget(position=target, rotation=self.rotation, velocity=np.zeros(3),
+                                       stiffness=stiffness)
+        self._minor[2:] = action[2:]
+        self._tick = 0
+
+    def hold(self) -> None:
+        """Track the current tip position (x, y; z at ``tip_z``) with the last action's K1, K2 (a reflex,
+        or between actions)."""
+        k1, k2 = self._minor[2:] if self._target is not None else (1000.0, 1000.0)
+        self.start(np.array([0.0, 0.0, k1, k2]))
+
+    def minor_action(self) -> np.ndarray | None:
+        """a_hat (4,) for the next tick, or None when the action is done (target reached)."""
+        traj = self._trajectory
+        if traj is None:
+            return None
+        if self._tick >= traj.ticks and np.linalg.norm(traj.target - self.state[:3]) < self.config.tolerance:
+            return None
+        self._minor[:2] = traj.segment(self._tick, self.config.minor_action_size)[:2]
+        return self._minor.copy()
+
+    def command(self) -> np.ndarray:
+        """Advance the reference one tick; tau (7,) toward it, saturated and rate-limited."""
+        self._tick += 1
+        self.tau = self.impedance.torque(self._target, self.tau, self._trajectory.reference(self._tick))
+        return self.tau
+
+    def reset(self) -> None:
+        """Forget the action and the last torque (a new episode)."""
+        self._trajectory, self._target, self._tick = None, None, 0
+        self.tau = np.zeros(7)
