@@ -10,6 +10,8 @@
   <exec_depend>bresa_msgs_py</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

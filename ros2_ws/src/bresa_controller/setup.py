@@ -25,6 +25,7 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
+            "controller = bresa_controller.controller_node:main",
         ],
     },
 )

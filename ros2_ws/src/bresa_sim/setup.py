@@ -25,6 +25,7 @@ setup(
     extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
+            "maze = bresa_sim.sim_node:main",
         ],
     },
 )

@@ -32,6 +32,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--record", type=int, default=1, help="episodes whose trajectory is saved and plotted")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: RUN/evaluate.json)")
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
+    p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
+                   help="ros: through the node graph (sim and controller running); the critic is exported to it")
     return p
 
 
@@ -44,7 +46,7 @@ def best_seed(run_dir: Path) -> int:
 
 
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
-             deterministic: bool = True) -> dict[str, Any]:
+             deterministic: bool = True, transport: str = "inproc") -> dict[str, Any]:
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.tasks import make_env
     from bresa_agent.trainer import build_agent
@@ -57,10 +59,19 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         raise ConfigError(f"{ckpt_path} does not exist")
     rng = np.random.default_rng(test_seed)
     torch.manual_seed(test_seed)
-    env = make_env(run)
-    env.reset(seed=test_seed)
+    session = None
+    if transport == "ros":
+        from bresa_agent.agent_node import GraphSession
+
+        session = GraphSession(run.env)
+        env = session.env
+    else:
+        env = make_env(run)
     agent = build_agent(run, env, rng)
     agent.load_state_dict(torch.load(ckpt_path, weights_only=False)["agent"])
+    if session is not None:
+        session.export(agent, run_dir / "evaluate")
+    env.reset(seed=test_seed)
     rows = []
     out_dir = run_dir / "evaluate"
     for episode in range(1, episodes + 1):
@@ -72,6 +83,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
 
             atomic.write_text(out_dir / f"episode_{episode}.csv", _trajectory_csv(stats))
             atomic.write_text(out_dir / f"episode_{episode}_actions.csv", _actions_csv(stats, env.action_fields))
+    if session is not None:
+        session.close()
     successes = sum(r["success"] for r in rows)
     violations = sum(r["violation"] for r in rows)
     return {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
@@ -90,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         task = yaml.safe_load((args.run / "config.yaml").read_text())["task"]
         if args.task is not None and args.task != task:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
-        result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic)
+        result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
+                          args.transport)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
@@ -102,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{100 * result['success_rate']:>12.1f}%")
     if result["errors"]:
         print(f"  {result['errors']} episodes ended on a simulation error")
-    if result["task"] == "maze" and args.record:
+    if result["task"] == "maze" and args.record and args.transport == "inproc":
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout
 

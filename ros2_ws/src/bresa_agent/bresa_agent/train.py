@@ -34,6 +34,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
     p.add_argument("--workers", type=int, default=None, help="parallel seeds (default: one per core)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
+                   help="inproc: the env in this process (default, fast); ros: the maze through the node graph "
+                        "(sim and controller nodes running, e.g. `bresa launch maze`), one seed")
     p.add_argument("--offline-dir", type=Path, default=None,
                    help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
                         "runs the same directory to collect it once")
@@ -140,6 +143,32 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     return summary
 
 
+def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
+                     offline_dir: Path | None = None) -> dict[str, Any]:
+    """One seed through the node graph: the same trainer, with the GraphEnv and the critic exported to
+    the controller after pretraining and after every episode."""
+    from bresa_agent.agent_node import GraphSession
+    from bresa_agent.trainer import train_seed
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+    session = GraphSession(run.env)
+    try:
+        def report(msg: dict[str, Any]) -> None:
+            if msg.get("phase") == "train":
+                print(f"episode {msg.get('episode')}: successes {msg.get('success', 0)}, "
+                      f"violations {msg.get('violation', 0)}, reflexes {msg.get('reflexes', 0)}", flush=True)
+
+        result = train_seed(run, seed, out / f"seed_{seed}", resume, report, offline_dir, env=session.env,
+                            on_update=lambda agent: session.export(agent, out))
+    finally:
+        session.close()
+    summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "transport": "ros", "runs": [result],
+               "mean_successes": result["successes"], "mean_violations": result["violations"]}
+    atomic.write_json(out / "summary.json", summary)
+    return summary
+
+
 def _mean(values) -> float:
     values = list(values)
     return round(sum(values) / len(values), 4) if values else 0.0
@@ -152,8 +181,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"bresa train: error: {exc}", file=sys.stderr)
         return 2
-    summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
-                    offline_dir=args.offline_dir)
+    if args.transport == "ros":
+        if run.task != "maze" or len(args.seeds) != 1:
+            print("bresa train: error: --transport ros trains the maze task, one seed", file=sys.stderr)
+            return 2
+        summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir)
+    else:
+        summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
+                        offline_dir=args.offline_dir)
     print(f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
           f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json")
     for seed, why in summary.get("failed", {}).items():

@@ -76,17 +76,21 @@ def _summary(seed: int, rows: list[dict], wall_s: float) -> dict[str, Any]:
 
 
 def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
-               progress: Progress | None = None, offline_dir: Path | None = None) -> dict[str, Any]:
+               progress: Progress | None = None, offline_dir: Path | None = None, env=None,
+               on_update: Callable[[Agent], None] | None = None) -> dict[str, Any]:
     """Train one seed to ``run.episodes`` episodes; returns its summary row. A shared offline dataset
-    (``offline.seed`` set) is cached in ``offline_dir`` (default: ``<run>/offline``)."""
+    (``offline.seed`` set) is cached in ``offline_dir`` (default: ``<run>/offline``). ``env`` replaces the
+    in-process env (the node graph's ``GraphEnv``); ``on_update(agent)`` runs after pretraining and after
+    every episode (the graph exports the critic to the controller there)."""
     progress = progress or (lambda msg: None)
     seed_dir = Path(seed_dir)
     ckpt_path = seed_dir / "checkpoint.pt"
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
-    env = make_env(run)
+    env = make_env(run) if env is None else env
     env.reset(seed=seed)
     agent = build_agent(run, env, rng)
+    on_update = on_update or (lambda agent: None)
     rows: list[dict] = []
     wall_s = 0.0
     started = time.perf_counter()
@@ -112,6 +116,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     if not rows:
         for key, value in offline_info.items():
             writer.add_scalar(f"offline/{key}", value, 0)
+    on_update(agent)
     totals = {k: sum(r[k] for r in rows) for k in ("success", "violation", "reflexes")}
     progress({"seed": seed, "phase": "train", "episode": len(rows), **totals})
     try:
@@ -120,6 +125,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
             losses: dict[str, list[float]] = {}
             stats = run_episode(env, agent, run.reflex, run.agent.eps_safe, episode, record=record, losses=losses)
             rows.append(stats.row())
+            on_update(agent)
             for k in totals:
                 totals[k] += rows[-1][k]
             _log_episode(writer, stats, totals, losses)

@@ -11,6 +11,7 @@ a reflex, or between actions).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 
@@ -103,6 +104,17 @@ class TrajectoryController:
             return None
         self._minor[:2] = traj.segment(self._tick, self.config.minor_action_size)[:2]
         return self._minor.copy()
+
+    def minor_actions(self, action: np.ndarray) -> Iterator[np.ndarray]:
+        """``intermediate_action`` of the plant hooks: start ``action``, then one a_hat per tick until done."""
+        self.start(action)
+        while (minor := self.minor_action()) is not None:
+            yield minor
+
+    def executed_action(self, action: np.ndarray, start_position: np.ndarray, a_max: float) -> np.ndarray:
+        """a' = (p_{k+1} - p_k in x, y, within [-a_max, a_max]; K1, K2) (Sec. III-C)."""
+        moved = np.clip(self.state[:2] - start_position[:2], -a_max, a_max)
+        return np.array([moved[0], moved[1], action[2], action[3]])
 
     def command(self) -> np.ndarray:
         """Advance the reference one tick; tau (7,) toward it, saturated and rate-limited."""

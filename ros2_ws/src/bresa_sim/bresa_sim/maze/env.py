@@ -88,6 +88,30 @@ class MazeConfig:
 ACTION_FIELDS = ("dx", "dy", "K1", "K2")
 
 
+def maze_spaces(c: MazeConfig, layout: MazeLayout) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """(action space (dx, dy, K1, K2), observation space (12-D state)); the observation box sets the
+    normalization of the networks (force up to twice the limit, velocity 0.5 m/s, torque 5 Nm)."""
+    action = gym.spaces.Box(np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
+                            np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32))
+    low, high = layout.bounds()
+    f_max, t_max, v_max = 2.0 * c.force_limit, 5.0, 0.5
+    obs = gym.spaces.Box(
+        np.array([low[0], low[1], layout.floor_z - 0.02, -v_max, -v_max, -v_max, *[-f_max] * 3, *[-t_max] * 3],
+                 np.float32),
+        np.array([high[0], high[1], layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3],
+                 np.float32))
+    return action, obs
+
+
+def maze_reward(c: MazeConfig, layout: MazeLayout, arc_before: float, position: np.ndarray,
+                success: bool) -> tuple[float, float]:
+    """(reward, arc length now): progress along the centerline per a_max, minus the time penalty, plus
+    the success bonus (the module docstring's reward)."""
+    arc, _ = layout.project(position[:2])
+    reward = c.progress_reward * (arc - arc_before) / c.a_max - c.time_penalty + (c.success_bonus if success else 0.0)
+    return reward, arc
+
+
 class MazeEnv(ReflexiveEnv):
     """Gymnasium-compatible maze CMDP; ``info["cost"]`` is the constraint c."""
 
@@ -108,15 +132,7 @@ class MazeEnv(ReflexiveEnv):
                                             ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), posture=self.q_home))
         self.controller = TrajectoryController(self.impedance, self.trajectory_config(), self.tip_rotation, self.tip_z)
         """The trajectory controller the controller node runs too."""
-        self.action_space = gym.spaces.Box(np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
-                                           np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32))
-        low, high = self.layout.bounds()
-        f_max, t_max, v_max = 2.0 * c.force_limit, 5.0, 0.5
-        self.observation_space = gym.spaces.Box(
-            np.array([low[0], low[1], self.layout.floor_z - 0.02, -v_max, -v_max, -v_max, *[-f_max] * 3, *[-t_max] * 3],
-                     np.float32),
-            np.array([high[0], high[1], self.layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3],
-                     np.float32))
+        self.action_space, self.observation_space = maze_spaces(c, self.layout)
         self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
         self._state = self.controller.state
         self.error: str | None = None
@@ -142,9 +158,7 @@ class MazeEnv(ReflexiveEnv):
 
     def intermediate_action(self, action: np.ndarray) -> Iterator[np.ndarray]:
         """One minor action per 1 ms tick until the tip is within ``tolerance`` of the target."""
-        self.controller.start(action)
-        while (minor := self.controller.minor_action()) is not None:
-            yield minor
+        return self.controller.minor_actions(action)
 
     def execute_action(self, minor_action: np.ndarray) -> MinorResult:
         """One control tick: impedance torque toward the next reference point, one MuJoCo step."""
@@ -162,8 +176,7 @@ class MazeEnv(ReflexiveEnv):
 
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
         """a' = (p_{k+1} - p_k in x, y; K1, K2) (Sec. III-C), within the action bounds."""
-        moved = np.clip(self._state[:2] - start_position[:2], -self.config.a_max, self.config.a_max)
-        return np.array([moved[0], moved[1], action[2], action[3]])
+        return self.controller.executed_action(action, start_position, self.config.a_max)
 
     # -- CMDP ---------------------------------------------------------------------------------------
     def check_action(self, action: np.ndarray) -> np.ndarray:
@@ -182,11 +195,8 @@ class MazeEnv(ReflexiveEnv):
         return np.clip(a, low, high)
 
     def reward(self, action: np.ndarray, outcome: ActionOutcome) -> float:
-        c = self.config
-        arc, _ = self.layout.project(self._state[:2])
-        progress = (arc - self._arc) / c.a_max
-        self._arc = arc
-        return c.progress_reward * progress - c.time_penalty + (c.success_bonus if outcome.success else 0.0)
+        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, outcome.success)
+        return reward
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """The peg at the start (``home``), or at ``options["start"]`` (x, y) (offline data collection);

@@ -1,0 +1,200 @@
+"""The decision loop over the node graph: ``train --transport ros`` and ``evaluate --transport ros``.
+
+``GraphEnv`` is the maze env seen through topics: ``step(a)`` publishes ``/bresa/action`` and waits for
+``/bresa/action_result`` (the controller runs the control loop, with Bresa's reflex when its ``reflex``
+parameter is on), and ``reset()`` calls ``/sim/reset`` and re-holds the controller. The decision loop,
+the agent and the trainer are the in-process ones (``loops.run_episode``, ``trainer.train_seed``); the
+safety critic reaches the controller as TorchScript (``critic_export``) on ``/bresa/critic`` after
+pretraining and after every episode. If the sim or controller goes away, the action times out, the
+episode ends as failed (its error recorded) and the next reset waits until the graph is back.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from bresa_agent.critic_export import export_critic
+from bresa_controller.control_loop import ActionOutcome, EndReason
+from bresa_msgs_py.contract import ContractError
+from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.qos import critic_qos, event_qos
+from bresa_msgs_py.topics import TopicNames
+from bresa_sim.maze import MazeConfig, MazeLayout
+from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
+
+SIM_RESET = "/sim/reset"
+CONTROLLER_REHOLD = "/bresa_controller/rehold"
+
+
+class GraphEnv(gym.Env):
+    """The maze CMDP whose control loop runs in the controller node (Gymnasium API, plus ``last_outcome``)."""
+
+    metadata = {"render_modes": []}
+    action_fields = ACTION_FIELDS
+
+    def __init__(self, config: MazeConfig, node: Node, topics: TopicNames = TopicNames(),
+                 action_timeout: float = 10.0, reset_timeout: float = 60.0):
+        self.config, self.node = config, node
+        self.layout = MazeLayout.load(config.layout)
+        self.action_space, self.observation_space = maze_spaces(config, self.layout)
+        self.horizon = config.horizon
+        self.control_loop = SimpleNamespace(record=False)  # recording per tick stays in the controller
+        self.action_timeout, self.reset_timeout = action_timeout, reset_timeout
+        self.decisions = 0
+        self.last_outcome: ActionOutcome | None = None
+        self._state = np.zeros(12)
+        self._arc = 0.0
+        self._seq = 0
+        self._results: dict[int, ActionResult] = {}
+        self._reflexes: dict[int, tuple[ReflexEvent, int]] = {}
+        self.reflex_latencies_s: list[float] = []
+        """Wall time from the risk crossing (ReflexEvent stamp) to its arrival here, per reflex."""
+        self._cond = threading.Condition()
+        self.pub_action = node.create_publisher(Float64MultiArray, topics.action, event_qos())
+        self.pub_critic = node.create_publisher(String, topics.critic, critic_qos())
+        node.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
+        node.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
+        self.sim_reset = node.create_client(Trigger, SIM_RESET)
+        self.rehold = node.create_client(Trigger, CONTROLLER_REHOLD)
+
+    # -- messages (executor thread) -----------------------------------------------------------------
+    def _on_result(self, msg) -> None:
+        try:
+            result = ActionResult.from_msg(msg)
+        except ContractError as exc:
+            self.node.get_logger().warn(f"action result rejected: {exc}")
+            return
+        with self._cond:
+            self._results[result.seq] = result
+            self._cond.notify_all()
+
+    def _on_reflex(self, msg) -> None:
+        received = time.time_ns()
+        try:
+            event = ReflexEvent.from_msg(msg)
+        except ContractError as exc:
+            self.node.get_logger().warn(f"reflex event rejected: {exc}")
+            return
+        self.reflex_latencies_s.append((received - event.stamp_ns) * 1e-9)
+        with self._cond:
+            self._reflexes[event.seq] = (event, received)
+
+    # -- the graph ------------------------------------------------------------------------------------
+    def publish_critic(self, path: Path, version: int) -> None:
+        self.pub_critic.publish(CriticUpdate(str(Path(path).resolve()), version).to_msg())
+
+    def _call(self, client, timeout: float) -> bool:
+        if not client.wait_for_service(timeout_sec=timeout):
+            return False
+        future = client.call_async(Trigger.Request())
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.001)
+        return future.done() and future.result() is not None and future.result().success
+
+    def position(self) -> np.ndarray:
+        return self._state[:3]
+
+    def state(self) -> np.ndarray:
+        return self._state
+
+    def check_action(self, action: np.ndarray) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (4,) or not np.isfinite(a).all():
+            raise ValueError(f"maze action must be 4 finite numbers (dx, dy, K1, K2), got {a.tolist()}")
+        return np.clip(a, self.action_space.low, self.action_space.high)
+
+    def _act(self, action: np.ndarray) -> ActionResult | None:
+        self._seq += 1
+        seq = self._seq
+        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False).to_msg())
+        with self._cond:
+            self._cond.wait_for(lambda: seq in self._results, timeout=self.action_timeout)
+            return self._results.pop(seq, None)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Home the sim (new spheres), re-hold the controller, then read the state with a zero action.
+        Waits (logging) until the sim and the controller answer."""
+        super().reset(seed=seed)
+        deadline = time.monotonic() + self.reset_timeout
+        while True:
+            if self._call(self.sim_reset, 2.0) and self._call(self.rehold, 2.0):
+                result = self._act(np.array([0.0, 0.0, self.config.stiffness_max, self.config.stiffness_max]))
+                if result is not None and result.reason != "rejected":
+                    break
+                why = result.error if result is not None else "no action result"
+            else:
+                why = "the sim or controller service does not answer"
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the graph did not come back within {self.reset_timeout} s: {why}")
+            self.node.get_logger().warn(f"reset: {why}; retrying", throttle_duration_sec=5.0)
+            time.sleep(0.5)
+        self._state = np.array(result.state)
+        self._arc, _ = self.layout.project(self._state[:2])
+        self.decisions = 0
+        return self._state.astype(np.float32), {}
+
+    def step(self, action: np.ndarray, reflex=None):
+        """One decision through the graph (``reflex`` is the controller's: its ``reflex`` parameter)."""
+        a = self.check_action(action)
+        result = self._act(a)
+        self.decisions += 1
+        if result is None or result.reason in ("error", "rejected"):
+            error = (result.error if result is not None else
+                     f"no action result within {self.action_timeout} s (is the sim running?)")
+            self.last_outcome = ActionOutcome(np.zeros(4), EndReason.ERROR, False, False, 0, error=error)
+            info = {"cost": 0.0, "success": False, "violation": False, "reflex": False, "reason": "error",
+                    "executed_action": np.zeros(4), "minor_steps": 0, "error": error}
+            return self._state.astype(np.float32), 0.0, True, False, info
+        reflex_event = self._reflexes.pop(result.seq, (None, 0))[0]
+        outcome = ActionOutcome(np.array(result.executed_action), EndReason(result.reason), result.cost,
+                                result.success, result.minor_steps,
+                                reflex_risk=reflex_event.risk if reflex_event is not None else None)
+        self.last_outcome = outcome
+        self._state = np.array(result.state)
+        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, result.success)
+        terminated = result.cost or result.success
+        truncated = not terminated and self.decisions >= self.horizon
+        info = {"cost": float(result.cost), "success": result.success, "violation": result.cost,
+                "reflex": result.reason == "reflex", "reason": result.reason,
+                "executed_action": outcome.executed_action.copy(), "minor_steps": result.minor_steps, "error": None}
+        return self._state.astype(np.float32), float(reward), terminated, truncated, info
+
+
+class GraphSession:
+    """rclpy, the ``bresa_agent`` node spun in a background thread, and its GraphEnv."""
+
+    def __init__(self, config: MazeConfig, **env_kwargs):
+        rclpy.init()
+        self.node = Node("bresa_agent")
+        topics = TopicNames.declare(self.node)
+        self.env = GraphEnv(config, self.node, topics, **env_kwargs)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._spin = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spin.start()
+        self.version = 0
+
+    def export(self, agent, out_dir: Path) -> None:
+        """Export Q_risk as TorchScript and tell the controller to load it."""
+        self.version += 1
+        path = export_critic(agent, Path(out_dir) / "critic.pt", self.version)
+        self.env.publish_critic(path, self.version)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,283 @@
+"""``ros2 run bresa_controller controller``: the 1 kHz Cartesian impedance controller with the reflex.
+
+One tick per joint-state message (no timer): validate, observe (Pinocchio kinematics + F/T wrench ->
+s_hat), step the running action through the shared control loop (``ControlLoop.begin`` ->
+``ActionRun.step``: the reflex asks the TorchScript Q_risk about (s_hat, a_hat), then the impedance
+torque is published), or hold the pose between actions. On a reflex the controller holds the current
+pose and publishes ``/bresa/reflex`` and the action result in the same tick.
+
+Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
+held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
+holds the arm) with a warning; a critic file that fails to load keeps the previous critic, and without
+any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
+``/bresa/controller/effort_dry_run`` and commands zero.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState as JointStateMsg
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
+from bresa_controller.critic import CriticLoadError, TorchScriptCritic
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
+from bresa_controller.reflex import Reflex
+from bresa_controller.robot_model import load_pinocchio
+from bresa_controller.robot_plant import RobotPlant
+from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
+from bresa_msgs_py.contract import ContractError
+from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
+from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.topics import TopicNames
+
+DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
+REHOLD_SERVICE = "/bresa_controller/rehold"
+
+
+class ControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("bresa_controller")
+        p = self.declare_parameter
+        self.eps_safe = float(p("eps_safe", 0.45).value)
+        self.use_reflex = bool(p("reflex", True).value)
+        self.dry_run = bool(p("dry_run", False).value)
+        self.max_state_age = float(p("max_state_age", 0.01).value)
+        force_limit = float(p("force_limit", 30.0).value)
+        a_max = float(p("a_max", 0.03).value)
+        self.limits = ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0).value),
+                                   stiffness_max=float(p("stiffness_max", 1000.0).value))
+        self.trajectory_config = TrajectoryConfig(
+            speed=float(p("speed", 0.1).value), tolerance=float(p("tolerance", 0.002).value),
+            minor_action_size=float(p("minor_action_size", 0.002).value), kz=float(p("kz", 750.0).value),
+            kr=tuple(float(v) for v in p("kr", [100.0, 100.0, 0.0]).value), dt=float(p("dt", 0.001).value))
+        self.max_ticks = int(round(float(p("action_time", 0.75).value) / self.trajectory_config.dt))
+        self.tip_z = float(p("tip_z", 0.11).value)
+        goal = [float(v) for v in p("goal", [0.5035, 0.1, 0.02]).value]
+        self.goal = tuple(goal) if len(goal) == 3 else None
+        self.nullspace_stiffness = float(p("nullspace_stiffness", 10.0).value)
+        self.force_limit, self.a_max = force_limit, a_max
+        self.topics = TopicNames.declare(self)
+
+        self.model, _, self.tip = load_pinocchio()
+        self.critic: TorchScriptCritic | None = None
+        critic_path = p("critic_path", "").value
+        if critic_path:
+            self.critic = TorchScriptCritic(critic_path)  # at start-up a bad file is fatal: say why and stop
+            self.get_logger().info(f"critic {critic_path} (version {self.critic.version})")
+        self.controller: TrajectoryController | None = None
+        self.loop: ControlLoop | None = None
+        self.run: ActionRun | None = None
+        self.seq = -1
+        self.wrench = np.zeros(6)
+        self.wrench_frame = "world"
+        self._pending: ActionCommand | None = None
+        self._rehold = False
+        self._lock = threading.Lock()
+        self.ticks = 0
+        self.tick_times: list[float] = []
+
+        self.pub_effort = self.create_publisher(Float64MultiArray, self.topics.effort_commands, sensor_qos())
+        self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
+        self.pub_reflex = self.create_publisher(Float64MultiArray, self.topics.reflex, event_qos())
+        self.pub_result = self.create_publisher(Float64MultiArray, self.topics.action_result, event_qos())
+        self.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
+        self.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos())
+        self.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
+        self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
+        self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
+        self._zero = EffortCommand(np.zeros(7)).to_msg()
+        mode = "Bresa (reflex every tick)" if self.use_reflex else "baseline (no reflex)"
+        self.get_logger().info(f"controller up: {mode}, eps_safe {self.eps_safe}, dry_run {self.dry_run}")
+
+    # -- inputs --------------------------------------------------------------------------------------
+    def _on_wrench(self, msg) -> None:
+        try:
+            w = Wrench.from_msg(msg)
+        except ContractError as exc:
+            self.get_logger().warn(f"wrench rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self.wrench = np.concatenate([w.force, w.torque])
+        self.wrench_frame = w.frame_id
+
+    def _on_action(self, msg) -> None:
+        try:
+            cmd = self.limits.check(ActionCommand.from_msg(msg))
+        except ContractError as exc:
+            self.get_logger().warn(f"action rejected, holding: {exc}")
+            seq = int(msg.data[0]) if len(msg.data) and np.isfinite(msg.data[0]) and msg.data[0] >= 0 else 0
+            self._publish_result(seq, np.zeros(4), "rejected", error=str(exc))
+            return
+        if self.use_reflex and self.critic is None and np.any(cmd.dp != 0):  # a zero action (hold) has no a_hat
+            self._publish_result(cmd.seq, np.zeros(4), "rejected", error="no critic loaded (publish /bresa/critic)")
+            self.get_logger().warn("action rejected: Bresa needs a critic and none is loaded")
+            return
+        with self._lock:
+            if self.run is not None or self._pending is not None:
+                self._publish_result(cmd.seq, np.zeros(4), "rejected", error="an action is running")
+                return
+            self._pending = cmd
+
+    def _on_critic(self, msg) -> None:
+        try:
+            update = CriticUpdate.from_msg(msg)
+        except ContractError as exc:
+            self.get_logger().warn(f"critic update rejected: {exc}")
+            return
+
+        def load() -> None:  # off the tick: loading takes tens of ms
+            try:
+                critic = TorchScriptCritic(update.path)
+            except CriticLoadError as exc:
+                self.get_logger().error(f"{exc}; keeping the previous critic")
+                return
+            self.critic = critic  # one reference swap: the next tick uses it
+            self.get_logger().info(f"critic version {update.version} loaded from {update.path}")
+
+        threading.Thread(target=load, daemon=True).start()
+
+    def _on_rehold(self, request, response):
+        self._rehold = True
+        response.success, response.message = True, "holding the pose of the next state"
+        return response
+
+    def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
+        return self.critic.risk(state, minor_action)
+
+    # -- the tick --------------------------------------------------------------------------------------
+    def _on_joint_state(self, msg) -> None:
+        try:
+            self._tick(msg)
+        except Exception as exc:  # never let a bug kill the 1 kHz loop silently: hold with zero torque, say why
+            self.pub_effort.publish(self._zero)
+            with self._lock:
+                run, self.run, self._pending = self.run, None, None
+            if run is not None:
+                self._publish_result(self.seq, np.zeros(4), "error", error=f"controller: {type(exc).__name__}: {exc}")
+            self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}", throttle_duration_sec=1.0)
+
+    def _tick(self, msg) -> None:
+        start = time.perf_counter()
+        try:
+            js = JointState.from_msg(msg)
+        except ContractError as exc:
+            self.get_logger().warn(f"joint state rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
+        if age > self.max_state_age:
+            self.pub_effort.publish(self._zero)
+            self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
+                                   "zero task torque", throttle_duration_sec=1.0)
+            return
+        if self.controller is None or self._rehold:
+            self._start_controller(js)
+        wrench = self.wrench
+        if self.wrench_frame not in ("world", ""):  # a sensor-frame reading: into world axes
+            R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
+            wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
+        self.controller.observe(js.position, js.velocity, wrench)
+        with self._lock:
+            if self.run is None and self._pending is not None:
+                cmd, self._pending = self._pending, None
+                self.seq = cmd.seq
+                reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
+                self.run = self.loop.begin(cmd.action, reflex)
+        if self.run is not None:
+            outcome = self.run.step()  # publishes this tick's torque when a minor action runs
+            if outcome is not None:
+                self._finish(outcome)
+        else:
+            self._command(self.controller.command())
+        self.ticks += 1
+        self.tick_times.append(time.perf_counter() - start)
+        if len(self.tick_times) > 100_000:
+            del self.tick_times[:50_000]
+
+    def _start_controller(self, js: JointState) -> None:
+        impedance = CartesianImpedance(self.model, self.model.createData(), self.tip,
+                                       ImpedanceConfig(Kz=self.trajectory_config.kz, Kr=self.trajectory_config.kr,
+                                                       posture=tuple(js.position),
+                                                       nullspace_stiffness=self.nullspace_stiffness))
+        impedance.forward(js.position, js.velocity)
+        self.controller = TrajectoryController(impedance, self.trajectory_config, impedance.rotation, self.tip_z)
+        self.controller.observe(js.position, js.velocity, self.wrench)
+        self.controller.hold()
+        plant = RobotPlant(self.controller, self._command, self.force_limit, self.a_max, self.goal)
+        self.loop = ControlLoop(plant, max_minor_steps=self.max_ticks)
+        with self._lock:
+            if self.run is not None:
+                self._publish_result(self.seq, np.zeros(4), "error", error="controller re-held (reset)")
+            self.run, self._pending = None, None
+        self._rehold = False
+
+    def _finish(self, outcome) -> None:
+        """The action ended: report it, then hold the current pose (this tick's torque if none was sent)."""
+        if outcome.reason is EndReason.REFLEX:
+            self.pub_reflex.publish(ReflexEvent(self.seq, float(outcome.reflex_risk), self.run.tripped_minor_action,
+                                                outcome.executed_action, time.time_ns()).to_msg())
+        self._publish_result(self.seq, outcome.executed_action, outcome.reason.value, cost=outcome.cost,
+                             success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "")
+        with self._lock:
+            self.run = None
+        executed_this_tick = outcome.reason in (EndReason.VIOLATION, EndReason.SUCCESS, EndReason.ERROR)
+        self.controller.hold()
+        if not executed_this_tick:
+            self._command(self.controller.command())
+
+    def _publish_result(self, seq: int, executed: np.ndarray, reason: str, cost: bool = False, success: bool = False,
+                        minor_steps: int = 0, error: str = "") -> None:
+        state = self.controller.state if self.controller is not None else np.zeros(12)
+        self.pub_result.publish(ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps,
+                                             error).to_msg())
+
+    def _command(self, tau: np.ndarray) -> None:
+        msg = Float64MultiArray()
+        msg.data = tau.tolist()
+        if self.dry_run:
+            self.pub_dry.publish(msg)
+            self.pub_effort.publish(self._zero)
+        else:
+            self.pub_effort.publish(msg)
+
+    def shutdown(self) -> None:
+        """Command zero torque once more (the driver's gravity compensation holds the arm)."""
+        try:
+            self.pub_effort.publish(self._zero)
+        except Exception:  # the context may be gone already
+            pass
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = ControllerNode()
+    except (CriticLoadError, ValueError) as exc:
+        print(f"bresa controller: error: {exc}", flush=True)
+        rclpy.shutdown()
+        return 2
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

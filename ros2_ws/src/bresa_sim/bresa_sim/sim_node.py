@@ -1,0 +1,213 @@
+"""``ros2 run bresa_sim maze``: the MuJoCo maze at 1 kHz, standing in for the Franka driver.
+
+Like the robot it takes joint torques on ``/joint_group_effort_controller/commands`` (gravity is added
+here, as the driver adds it) and publishes ``/joint_states`` and the F/T wrench every tick.
+
+- ``mode: realtime``: ticks paced on deadlines of the wall clock (sleep, then spin the last 0.3 ms); each
+  tick applies the newest command.
+- ``mode: lockstep``: tick k is stepped when the command answering state k arrives; ``/clock`` carries
+  the simulated time (use_sim_time in the other nodes), so the graph runs as fast as it can.
+
+``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
+``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected
+and logged; the last valid one stays applied. The simulated time never runs backwards (a reset keeps
+the clock going).
+"""
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState as JointStateMsg
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from bresa_msgs_py.contract import ContractError, to_stamp
+from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
+from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.topics import TopicNames
+from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
+
+PERTURBATION_TOPIC = "/sim/perturbation"
+RESET_SERVICE = "/sim/reset"
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__("bresa_sim")
+        self.mode = self.declare_parameter("mode", "realtime").value
+        if self.mode not in ("realtime", "lockstep"):
+            raise ValueError(f"mode must be 'realtime' or 'lockstep', got {self.mode!r}")
+        layout = MazeLayout.load(self.declare_parameter("layout", "maze_layout.yaml").value)
+        self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
+        self.randomize = bool(self.declare_parameter("randomize_spheres", True).value)
+        self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
+        self.stats_path = self.declare_parameter("stats_path", "").value
+        self.topics = TopicNames.declare(self)
+        self.physics = MazePhysics(layout)
+        self.dt = float(self.physics.model.opt.timestep)
+        self._reset_physics()
+        self.tau = np.zeros(7)
+        self._new_command = threading.Event()
+        self._reset_requested = threading.Event()
+        self._lock = threading.Lock()
+        self.time_offset = 0.0
+        self.ticks = 0
+        self._published_at = 0.0
+        self._answered = True
+        self.latencies: list[float] = []
+        self.periods: list[float] = []
+        self.rejected = 0
+        self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
+        self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
+        self._clock_msg = Clock()
+        self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
+        self.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos())
+        self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
+        self.create_service(Trigger, RESET_SERVICE, self._on_reset)
+        self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz")
+
+    # -- callbacks (executor thread) --------------------------------------------------------------
+    def _on_command(self, msg) -> None:
+        try:
+            effort = EffortCommand.from_msg(msg).effort
+        except ContractError as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"effort command rejected, holding the last one: {exc}",
+                                   throttle_duration_sec=1.0)
+            return
+        now = time.perf_counter()
+        with self._lock:
+            self.tau = np.array(effort)
+            if not self._answered:
+                self.latencies.append(now - self._published_at)
+                self._answered = True
+        self._new_command.set()
+
+    def _on_perturbation(self, msg) -> None:
+        try:
+            w = Wrench.from_msg(msg)
+            self.physics.apply_wrench(np.concatenate([w.force, w.torque]), self.perturbation_duration)
+            self.get_logger().info(f"perturbation {np.round(w.force, 2).tolist()} N for {self.perturbation_duration} s")
+        except (ContractError, ValueError) as exc:
+            self.get_logger().warn(f"perturbation rejected: {exc}")
+
+    def _on_reset(self, request, response):
+        self._reset_requested.set()
+        self._new_command.set()  # wake a lockstep wait
+        deadline = time.monotonic() + 5.0
+        while self._reset_requested.is_set() and time.monotonic() < deadline:
+            time.sleep(0.001)
+        response.success = not self._reset_requested.is_set()
+        response.message = "home, spheres placed" if response.success else "the sim loop did not answer"
+        return response
+
+    # -- the sim loop (main thread) ---------------------------------------------------------------
+    def _reset_physics(self) -> None:
+        spheres = self.physics.layout.sphere_positions(self.rng, avoid=self.physics.layout.start,
+                                                       clearance=0.03) if self.randomize else None
+        self.physics.reset(spheres=spheres)
+
+    @property
+    def sim_time(self) -> float:
+        return self.time_offset + self.physics.time
+
+    def _publish(self) -> None:
+        stamp = to_stamp(int(round(self.sim_time * 1e9))) if self.mode == "lockstep" else self.get_clock().now().to_msg()
+        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        p = self.physics
+        if self.pub_clock is not None:
+            self._clock_msg.clock = stamp
+            self.pub_clock.publish(self._clock_msg)
+        wrench = p.ft_wrench()
+        self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg())
+        with self._lock:
+            self._published_at = time.perf_counter()
+            self._answered = False
+        self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg())
+
+    def _step(self) -> None:
+        if self._reset_requested.is_set():
+            self.time_offset += self.physics.time
+            self._reset_physics()
+            with self._lock:
+                self.tau = np.zeros(7)
+            self._reset_requested.clear()
+            return
+        with self._lock:
+            tau = self.tau
+        try:
+            self.physics.step(tau)
+        except SimulationError as exc:
+            self.get_logger().error(f"{exc}; resetting")
+            self.time_offset += self.physics.time
+            self._reset_physics()
+        self.ticks += 1
+
+    def run(self) -> None:
+        """Tick until shutdown: lockstep on commands, or real time on deadlines."""
+        last = time.perf_counter()
+        next_tick = last
+        while rclpy.ok():
+            self._publish()
+            if self.mode == "lockstep":
+                if not self._new_command.wait(timeout=0.5):
+                    continue  # no controller yet: publish the same state again
+                self._new_command.clear()
+            else:
+                next_tick += self.dt
+                while (remaining := next_tick - time.perf_counter()) > 3e-4:
+                    time.sleep(remaining - 3e-4)
+                while time.perf_counter() < next_tick:
+                    pass
+                if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
+                    next_tick = time.perf_counter()
+            self._step()
+            now = time.perf_counter()
+            self.periods.append(now - last)
+            last = now
+
+    def write_stats(self) -> None:
+        if not self.stats_path:
+            return
+        data = {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],
+                "latencies_s": self.latencies[-200_000:], "rejected": self.rejected}
+        path = Path(self.stats_path)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(data))
+        tmp.replace(path)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = SimNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:  # a publish racing the shutdown of the context on SIGINT
+        if rclpy.ok():
+            raise
+    finally:
+        node.write_stats()
+        executor.shutdown(timeout_sec=0.5)
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
