@@ -14,6 +14,7 @@ any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishe
 """
 from __future__ import annotations
 
+import queue
 import threading
 import time
 
@@ -83,6 +84,9 @@ class ControllerNode(Node):
         self._pending: ActionCommand | None = None
         self._rehold = False
         self._lock = threading.Lock()
+        self._loading = False
+        self._critic_updates: queue.Queue = queue.Queue()
+        threading.Thread(target=self._load_critics, daemon=True).start()
         self.ticks = 0
         self.tick_times: list[float] = []
 
@@ -117,7 +121,8 @@ class ControllerNode(Node):
             seq = int(msg.data[0]) if len(msg.data) and np.isfinite(msg.data[0]) and msg.data[0] >= 0 else 0
             self._publish_result(seq, np.zeros(4), "rejected", error=str(exc))
             return
-        if self.use_reflex and self.critic is None and np.any(cmd.dp != 0):  # a zero action (hold) has no a_hat
+        if self.use_reflex and self.critic is None and not self._loading and np.any(cmd.dp != 0):
+            # (a zero action, a hold, has no a_hat to check; while a critic loads, the action waits for it)
             self._publish_result(cmd.seq, np.zeros(4), "rejected", error="no critic loaded (publish /bresa/critic)")
             self.get_logger().warn("action rejected: Bresa needs a critic and none is loaded")
             return
@@ -134,16 +139,24 @@ class ControllerNode(Node):
             self.get_logger().warn(f"critic update rejected: {exc}")
             return
 
-        def load() -> None:  # off the tick: loading takes tens of ms
-            try:
-                critic = TorchScriptCritic(update.path)
-            except CriticLoadError as exc:
-                self.get_logger().error(f"{exc}; keeping the previous critic")
-                return
-            self.critic = critic  # one reference swap: the next tick uses it
-            self.get_logger().info(f"critic version {update.version} loaded from {update.path}")
+        self._loading = True
+        self._critic_updates.put(update)
 
-        threading.Thread(target=load, daemon=True).start()
+    def _load_critics(self) -> None:
+        """Critic updates, in order, off the tick (a load takes tens of ms); an older version is skipped."""
+        while True:
+            update = self._critic_updates.get()
+            if self.critic is not None and update.version <= self.critic.version:
+                self.get_logger().info(f"critic version {update.version} skipped: version {self.critic.version} is newer")
+            else:
+                try:
+                    critic = TorchScriptCritic(update.path)
+                    self.critic = critic  # one reference swap: the next tick uses it
+                    self.get_logger().info(f"critic version {update.version} loaded from {update.path}")
+                except CriticLoadError as exc:
+                    self.get_logger().error(f"{exc}; keeping the previous critic")
+            if self._critic_updates.empty():
+                self._loading = False
 
     def _on_rehold(self, request, response):
         self._rehold = True
@@ -186,7 +199,8 @@ class ControllerNode(Node):
             wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
         self.controller.observe(js.position, js.velocity, wrench)
         with self._lock:
-            if self.run is None and self._pending is not None:
+            waits_for_critic = self.use_reflex and self.critic is None and self._loading
+            if self.run is None and self._pending is not None and not waits_for_critic:
                 cmd, self._pending = self._pending, None
                 self.seq = cmd.seq
                 reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None

@@ -191,7 +191,13 @@ def main(args=None) -> int:
     node = SimNode()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    def spin() -> None:
+        try:
+            executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+
+    spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
     try:
         node.run()
@@ -202,10 +208,11 @@ def main(args=None) -> int:
             raise
     finally:
         node.write_stats()
-        executor.shutdown(timeout_sec=0.5)
-        node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)
+        node.destroy_node()
     return 0
 
 

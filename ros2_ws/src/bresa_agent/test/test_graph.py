@@ -1,0 +1,100 @@
+"""The node graph for real: the sim, controller and agent executables as three processes over Fast DDS
+(loopback only, a domain of its own), one maze episode in lockstep with the reflex forced by a zero
+threshold, the message flow seen by a fourth node, and a clean shutdown."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+DOMAIN_ID = "52"
+BIN = Path(sys.executable).parent
+
+
+def _env():
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
+    env.pop("ROS_STATIC_PEERS", None)
+    return env
+
+
+def _start(args, log):
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=_env(), start_new_session=True)
+
+
+@pytest.fixture
+def listener():
+    """A node in the test process counting the graph's event messages."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.events import ActionCommand, ActionResult, ReflexEvent
+    from bresa_msgs_py.qos import event_qos
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node("test_listener", context=context)
+    seen = {"action": [], "reflex": [], "result": []}
+    node.create_subscription(Float64MultiArray, "/bresa/action",
+                             lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos())
+    node.create_subscription(Float64MultiArray, "/bresa/reflex",
+                             lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos())
+    node.create_subscription(Float64MultiArray, "/bresa/action_result",
+                             lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield seen
+    executor.shutdown(timeout_sec=1.0)
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener):
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
+    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3"], logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.0"],
+                        logs["controller"])
+    out = tmp_path / "run"
+    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+            "agent.learning_starts=2", "env.horizon=3"]
+    agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
+                    "--episodes", "1", "--out", str(out), *[a for s in sets for a in ("--set", s)]], logs["agent"])
+    try:
+        assert agent.wait(timeout=240) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        row = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1].split(",")
+        decisions, reflexes = int(row[4]), int(row[5])
+        assert decisions == 3 and reflexes == 3  # eps_safe = 0: every action trips the reflex on its first tick
+        assert (out / "critic.pt").is_file()
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["transport"] == "ros" and summary["runs"][0]["episodes"] == 1
+        time.sleep(0.5)
+        # the flow: actions out, a reflex and a result back for each, in order of seq
+        by_seq = {r.seq: r for r in listener["result"]}
+        assert len(listener["reflex"]) >= 3
+        for event in listener["reflex"]:
+            assert event.risk > 0.0 and by_seq[event.seq].reason == "reflex" and by_seq[event.seq].minor_steps == 0
+        # every action after the graph came up was answered (the first resets may go out before discovery)
+        last = max(a.seq for a in listener["action"])
+        assert set(range(last - 3, last + 1)) <= set(by_seq)
+    finally:
+        for proc in (sim, controller):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        codes = [proc.wait(timeout=20) for proc in (sim, controller)]
+        for proc in (agent, sim, controller):
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
+    assert "Traceback" not in (tmp_path / "controller.log").read_text()
