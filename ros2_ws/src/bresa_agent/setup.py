@@ -30,6 +30,8 @@ setup(
             "compare = bresa_agent.compare:main",
             "evaluate = bresa_agent.evaluate:main",
             "bench = bresa_agent.bench:main",
+            "launch = bresa_agent.launcher:main",
+            "record = bresa_agent.record_node:main",
         ],
     },
 )

@@ -2,6 +2,7 @@
 
 - ``bresa bench train --task nav``: SAC updates/s and env decisions/s of our agent beside
   Stable-Baselines3's SAC on the same env and network sizes (``ratio_vs_sb3``).
+- ``bresa bench graph``: the sim, controller and an agent over DDS (``bench_graph``).
 - ``bresa bench control --task maze``: control ticks/s in one process (MuJoCo step + Pinocchio
   impedance + Q_risk on every tick) as a real-time factor, the impedance law and the critic alone per
   tick (p50/p99 us), and the wall time of one training episode.
@@ -189,7 +190,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--episode-horizon", type=int, default=None, help="decisions of the timed episode (default: H)")
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     c.add_argument("--json", action="store_true", help="print one JSON object")
+    g = sub.add_parser("graph", help="the three processes over DDS: tick rate, latencies, lockstep speed")
+    g.add_argument("--seconds", type=float, default=10.0, help="measured seconds per mode")
+    g.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
+    if args.what == "graph":
+        from bresa_agent.bench_graph import bench_graph, print_graph
+
+        result = bench_graph(args.seconds)
+        print(json.dumps(result)) if args.json else print_graph(result)
+        return 0
     try:
         if args.what == "control":
             result = bench_control(args.task, args.seconds, args.episode_horizon, args.overrides)

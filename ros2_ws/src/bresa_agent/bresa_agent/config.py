@@ -150,6 +150,20 @@ class RunConfig:
         return dataclasses.asdict(self)
 
 
+def strip_ros_args(argv: typing.Sequence[str]) -> list[str]:
+    """The command line without its ROS arguments (``--ros-args ... [--]``), which ros2 run / launch append;
+    rclpy.init reads those from sys.argv."""
+    out, inside = [], False
+    for arg in argv:
+        if arg == "--ros-args":
+            inside = True
+        elif inside and arg == "--":
+            inside = False
+        elif not inside:
+            out.append(arg)
+    return out
+
+
 def _check_range(name: str, value: float, low: float, high: float) -> None:
     if not low <= value <= high:
         raise ConfigError(f"{name} must be in [{low}, {high}], got {value}")

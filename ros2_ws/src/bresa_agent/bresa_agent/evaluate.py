@@ -17,7 +17,7 @@ import torch
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import ConfigError, run_config_from_dict
+from bresa_agent.config import strip_ros_args, ConfigError, run_config_from_dict
 from bresa_agent.loops import run_episode
 from bresa_agent.results import ratio, read_summary
 
@@ -94,7 +94,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     try:
         if args.episodes < 1 or args.record < 0:
             raise ConfigError("--episodes must be >= 1 and --record >= 0")

@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
 
 
 def parser() -> argparse.ArgumentParser:
@@ -175,7 +175,7 @@ def _mean(values) -> float:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     try:
         run = resolve(args)
     except ConfigError as exc:

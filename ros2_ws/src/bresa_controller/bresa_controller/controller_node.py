@@ -67,6 +67,7 @@ class ControllerNode(Node):
         self.goal = tuple(goal) if len(goal) == 3 else None
         self.nullspace_stiffness = float(p("nullspace_stiffness", 10.0).value)
         self.force_limit, self.a_max = force_limit, a_max
+        self.stats_path = p("stats_path", "").value
         self.topics = TopicNames.declare(self)
 
         self.model, _, self.tip = load_pinocchio()
@@ -262,6 +263,16 @@ class ControllerNode(Node):
         else:
             self.pub_effort.publish(msg)
 
+    def write_stats(self) -> None:
+        """Tick compute times (s) to ``stats_path`` (for ``bresa bench graph``)."""
+        if self.stats_path:
+            import json
+            from pathlib import Path
+
+            tmp = Path(self.stats_path).with_suffix(".tmp")
+            tmp.write_text(json.dumps({"ticks": self.ticks, "tick_s": self.tick_times[-100_000:]}))
+            tmp.replace(self.stats_path)
+
     def shutdown(self) -> None:
         """Command zero torque once more (the driver's gravity compensation holds the arm)."""
         try:
@@ -286,6 +297,7 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        node.write_stats()
         node.shutdown()
         node.destroy_node()
         if rclpy.ok():

@@ -1,0 +1,122 @@
+"""``bresa bench graph``: the three processes of the node graph for N seconds, measured.
+
+Real-time mode: the sim paced at 1 kHz, the controller with Q_risk (a fresh TorchScript export) and
+eps_safe = 0, so that every action trips the reflex on its first tick, and this process as the agent,
+sending the next action as soon as the last one is answered. Measured: the tick rate and the period
+(sim), the state-to-command latency (sim: state published -> command received), the controller's
+compute time per tick, and the reflex latency (the controller's clock at the risk crossing -> the
+ReflexEvent here; one machine, one clock). Lockstep mode: the same with the sim stepping on commands;
+its speed as a real-time factor.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+BIN = Path(sys.executable).parent
+
+
+def _pct(values, q) -> float:
+    return float(np.percentile(np.asarray(values) * 1e3, q)) if len(values) else float("nan")
+
+
+def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str, str]) -> dict[str, Any]:
+    from bresa_agent.agent_node import GraphSession
+    from bresa_sim.maze import MazeConfig
+
+    sim_stats, ctl_stats = tmp / f"sim_{mode}.json", tmp / f"ctl_{mode}.json"
+    lockstep = mode == "lockstep"
+    procs = [
+        subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", f"mode:={mode}", "-p", f"stats_path:={sim_stats}"],
+                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
+        subprocess.Popen([str(BIN / "controller"), "--ros-args", "-p", f"use_sim_time:={str(lockstep).lower()}",
+                          "-p", "eps_safe:=0.0", "-p", f"critic_path:={critic}", "-p", f"stats_path:={ctl_stats}",
+                          "-p", f"max_state_age:={1e9 if lockstep else 0.01}"],
+                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
+    ]
+    session = GraphSession(MazeConfig(), action_timeout=5.0)
+    try:
+        graph = session.env
+        graph.reset(seed=0)
+        graph.reflex_latencies_s.clear()
+        rng = np.random.default_rng(0)
+        t0 = time.perf_counter()
+        actions = 0
+        while time.perf_counter() - t0 < seconds:
+            a = np.array([*rng.uniform(-0.01, 0.01, 2), 600.0, 600.0])
+            graph.step(a)
+            actions += 1
+        wall = time.perf_counter() - t0
+        latencies = list(graph.reflex_latencies_s)
+    finally:
+        session.close()
+        for p in procs:
+            os.killpg(p.pid, signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+    sim = json.loads(sim_stats.read_text())
+    ctl = json.loads(ctl_stats.read_text()) if ctl_stats.is_file() else {"tick_s": []}
+    periods = sim["periods_s"][500:]  # after start-up
+    out = {f"{mode}_actions": actions, f"{mode}_ticks": sim["ticks"],
+           f"{mode}_state_to_command_ms_p50": _pct(sim["latencies_s"][500:], 50),
+           f"{mode}_state_to_command_ms_p99": _pct(sim["latencies_s"][500:], 99),
+           f"{mode}_controller_tick_ms_p50": _pct(ctl["tick_s"], 50),
+           f"{mode}_controller_tick_ms_p99": _pct(ctl["tick_s"], 99),
+           f"{mode}_reflexes": len(latencies),
+           f"{mode}_reflex_latency_ms_p50": _pct(latencies, 50), f"{mode}_reflex_latency_ms_p99": _pct(latencies, 99)}
+    if lockstep:
+        out["lockstep_realtime_factor"] = (len(periods) * 1e-3) / max(sum(periods), 1e-9)
+    else:
+        err = np.abs(np.asarray(periods) - 1e-3)
+        out.update({"tick_rate_hz": len(periods) / max(sum(periods), 1e-9), "period_ms_p50": _pct(periods, 50),
+                    "period_ms_p99": _pct(periods, 99), "period_ms_max": float(np.max(periods) * 1e3) if periods else 0.0,
+                    "period_error_p99_ms": _pct(err, 99)})
+    return out
+
+
+def bench_graph(seconds: float) -> dict[str, Any]:
+    from bresa_agent.config import load_run_config
+    from bresa_agent.critic_export import export_critic
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import build_agent
+
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
+    run = load_run_config("maze", "bresa")
+    maze = make_env(run)
+    agent = build_agent(run, maze, np.random.default_rng(0))
+    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count()}
+    with tempfile.TemporaryDirectory() as d:
+        critic = export_critic(agent, Path(d) / "critic.pt", 1)
+        result.update(_run_mode("realtime", seconds, critic, Path(d), env))
+        result.update(_run_mode("lockstep", seconds, critic, Path(d), env))
+    result["reflex_latency_p99_ms"] = result["realtime_reflex_latency_ms_p99"]
+    return result
+
+
+def print_graph(r: dict[str, Any]) -> None:
+    print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores")
+    print(f"real time: {r['tick_rate_hz']:.1f} ticks/s; period p50 {r['period_ms_p50']:.3f} ms, p99 "
+          f"{r['period_ms_p99']:.3f} ms, max {r['period_ms_max']:.2f} ms; |period - 1 ms| p99 "
+          f"{r['period_error_p99_ms']:.3f} ms")
+    for mode in ("realtime", "lockstep"):
+        print(f"{mode}: state->command p50 {r[f'{mode}_state_to_command_ms_p50']:.3f} / p99 "
+              f"{r[f'{mode}_state_to_command_ms_p99']:.3f} ms; controller tick p50 "
+              f"{r[f'{mode}_controller_tick_ms_p50']:.3f} / p99 {r[f'{mode}_controller_tick_ms_p99']:.3f} ms; "
+              f"{r[f'{mode}_reflexes']} reflexes, latency p50 {r[f'{mode}_reflex_latency_ms_p50']:.3f} / p99 "
+              f"{r[f'{mode}_reflex_latency_ms_p99']:.3f} ms")
+    print(f"lockstep: {r['lockstep_realtime_factor']:.2f}x real time")
