@@ -37,6 +37,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
                    help="inproc: the env in this process (default, fast); ros: the maze through the node graph "
                         "(sim and controller nodes running, e.g. `bresa launch maze`), one seed")
+    p.add_argument("--action-timeout", type=float, default=10.0,
+                   help="--transport ros: seconds to wait for an action's result before the episode fails")
     p.add_argument("--offline-dir", type=Path, default=None,
                    help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
                         "runs the same directory to collect it once")
@@ -144,7 +146,7 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
 
 
 def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
-                     offline_dir: Path | None = None) -> dict[str, Any]:
+                     offline_dir: Path | None = None, action_timeout: float = 10.0) -> dict[str, Any]:
     """One seed through the node graph: the same trainer, with the GraphEnv and the critic exported to
     the controller after pretraining and after every episode."""
     from bresa_agent.agent_node import GraphSession
@@ -152,7 +154,7 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
 
     out.mkdir(parents=True, exist_ok=True)
     atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
-    session = GraphSession(run.env)
+    session = GraphSession(run.env, action_timeout=action_timeout)
     try:
         def report(msg: dict[str, Any]) -> None:
             if msg.get("phase") == "train":
@@ -185,7 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if run.task != "maze" or len(args.seeds) != 1:
             print("bresa train: error: --transport ros trains the maze task, one seed", file=sys.stderr)
             return 2
-        summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir)
+        summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir, args.action_timeout)
     else:
         summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
                         offline_dir=args.offline_dir)

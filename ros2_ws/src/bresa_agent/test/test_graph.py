@@ -43,14 +43,15 @@ def listener():
     rclpy.init(context=context)
     node = Node("test_listener", context=context)
     seen = {"action": [], "reflex": [], "result": []}
+    executor = SingleThreadedExecutor(context=context)
     node.create_subscription(Float64MultiArray, "/bresa/action",
                              lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos())
     node.create_subscription(Float64MultiArray, "/bresa/reflex",
                              lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos())
     node.create_subscription(Float64MultiArray, "/bresa/action_result",
                              lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())
-    executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    seen["context"], seen["executor"] = context, executor
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
     yield seen
@@ -98,3 +99,99 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
     assert "Traceback" not in (tmp_path / "controller.log").read_text()
+
+
+def _stop(procs, timeout=20):
+    for proc in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+    codes = []
+    for proc in procs:
+        try:
+            codes.append(proc.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            codes.append(None)
+    return codes
+
+
+def test_the_agent_survives_the_sim_going_away(tmp_path):
+    """Kill the sim mid-episode: the episode ends as failed with its error, the controller lives on, and
+    training goes on when the sim is back."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent")}
+    sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
+    sim = _start(sim_args, logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.99"],
+                        logs["controller"])
+    out = tmp_path / "run"
+    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+            "agent.learning_starts=2", "env.horizon=40"]
+    agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
+                    "--episodes", "2", "--out", str(out), "--action-timeout", "3",
+                    *[a for s in sets for a in ("--set", s)]], logs["agent"])
+    sim2 = None
+    try:
+        deadline = time.monotonic() + 120
+        while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
+            time.sleep(0.2)
+        time.sleep(1.0)  # a few decisions into episode 1
+        os.killpg(sim.pid, signal.SIGKILL)
+        time.sleep(5.0)
+        assert controller.poll() is None and agent.poll() is None  # neither crashed
+        sim2 = _start(sim_args, logs["sim2"])
+        assert agent.wait(timeout=180) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
+        assert len(rows) == 2
+        assert "no action result" in rows[0]  # episode 1 failed, its error recorded
+    finally:
+        codes = _stop([p for p in (sim2, controller) if p is not None])
+        _stop([agent])
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0]
+
+
+def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
+    """Dry run: the controller's torques go to the side topic; the command topic carries zeros."""
+    from bresa_msgs_py.robot import Wrench
+
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.qos import event_qos, sensor_qos
+
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
+    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime"], logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "reflex:=false", "-p", "dry_run:=true"],
+                        logs["controller"])
+    context = listener["context"]
+    node = Node("dry_run_probe", context=context)
+    got = {"dry": [], "cmd": []}
+    node.create_subscription(Float64MultiArray, "/bresa/controller/effort_dry_run", lambda m: got["dry"].append(list(m.data)),
+                             sensor_qos())
+    node.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
+                             lambda m: got["cmd"].append(list(m.data)), sensor_qos())
+    push = node.create_publisher(WrenchStamped, "/sim/perturbation", event_qos())
+    listener["executor"].add_node(node)
+    try:
+        deadline = time.monotonic() + 60
+        while len(got["dry"]) < 200:
+            assert time.monotonic() < deadline, (tmp_path / "controller.log").read_text()[-2000:]
+            time.sleep(0.1)
+        import numpy as np
+
+        push.publish(Wrench(0, "world", np.array([0.0, 15.0, 0.0]), np.zeros(3)).to_msg())  # the arm moves
+        time.sleep(1.5)
+        dry, cmd = np.array(got["dry"][-1500:]), np.array(got["cmd"][-1500:])
+        assert np.abs(cmd).max() == 0.0  # nothing is commanded
+        assert np.abs(dry).max() > 0.05  # the impedance law pushes back
+    finally:
+        listener["executor"].remove_node(node)
+        node.destroy_node()
+        codes = _stop([sim, controller])
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0]

@@ -63,8 +63,8 @@ class ControllerNode(Node):
             kr=tuple(float(v) for v in p("kr", [100.0, 100.0, 0.0]).value), dt=float(p("dt", 0.001).value))
         self.max_ticks = int(round(float(p("action_time", 0.75).value) / self.trajectory_config.dt))
         self.tip_z = float(p("tip_z", 0.11).value)
-        goal = [float(v) for v in p("goal", [0.5035, 0.1, 0.02]).value]
-        self.goal = tuple(goal) if len(goal) == 3 else None
+        goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]).value or [])]
+        self.goal = tuple(goal) if len(goal) == 3 and goal[2] > 0 else None  # radius 0: no goal check
         self.nullspace_stiffness = float(p("nullspace_stiffness", 10.0).value)
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value

@@ -1,0 +1,26 @@
+# The controller node against the MuJoCo maze sim (the defaults of the node; Sec. IV-B.2).
+#   ros2 run bresa_controller controller --ros-args --params-file controller.yaml
+/bresa_controller:
+  ros__parameters:
+    eps_safe: 0.45             # Sec. IV-B.2b
+    reflex: true               # Bresa: Q_risk on every tick; false for the baseline (the agent checks decisions)
+    critic_path: ""            # TorchScript Q_risk (bresa_agent.critic_export); else the agent publishes /bresa/critic
+    dry_run: false             # true: torques on /bresa/controller/effort_dry_run, zero commanded
+    max_state_age: 0.01        # s: an older joint state gets zero task torque
+    force_limit: 30.0          # N: the constraint c (Sec. IV-B.2)
+    a_max: 0.03                # m: |dp_x|, |dp_y| of an action
+    stiffness_min: 300.0       # N/m: K1, K2 range
+    stiffness_max: 1000.0
+    kz: 750.0                  # N/m (Sec. IV-B.2)
+    kr: [100.0, 100.0, 0.0]    # Nm/rad (Sec. IV-B.2)
+    speed: 0.1                 # m/s of the linear reference
+    tolerance: 0.002           # m: an action ends this close to its target ...
+    action_time: 0.75          # s: ... or after this long
+    minor_action_size: 0.002   # m: the reference segment of a_hat
+    nullspace_stiffness: 10.0  # Nm/rad toward the posture of the first joint state
+    tip_z: 0.11                # m: the peg tip's height (maze floor 0.10 + 0.01)
+    goal: [0.5035, 0.1, 0.02]  # x, y, radius of the goal region; radius 0: none
+    topics:
+      joint_states: /joint_states
+      wrench: /ft_sensor/wrench
+      effort_commands: /joint_group_effort_controller/commands

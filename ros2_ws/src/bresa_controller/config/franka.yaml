@@ -1,0 +1,37 @@
+# The controller node against a real Franka (franka_ros2) instead of the sim node.
+#
+#   # on the robot PC: franka_ros2 with a JointGroupEffortController on the 7 effort interfaces
+#   #   (controller name joint_group_effort_controller: it reads /joint_group_effort_controller/commands),
+#   #   the joint_state_broadcaster (/joint_states) and an F/T sensor driver publishing WrenchStamped.
+#   ros2 run bresa_controller controller --ros-args --params-file franka.yaml \
+#       -r /ft_sensor/wrench:=/your_ft_driver/wrench
+#   # without an F/T sensor, franka_robot_state_broadcaster's estimated external wrench can be remapped
+#   # onto /ft_sensor/wrench (set its frame_id to the sensor frame: the node rotates it to the world).
+#
+# Start with dry_run: true (the torques go to /bresa/controller/effort_dry_run, zero is commanded);
+# check them, then set dry_run: false. The Franka adds gravity itself, as the sim node does.
+/bresa_controller:
+  ros__parameters:
+    use_sim_time: false
+    dry_run: true
+    eps_safe: 0.45
+    reflex: true
+    critic_path: /path/to/runs/maze/bresa/critic.pt   # exported by training (or sent on /bresa/critic)
+    max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque
+    force_limit: 30.0
+    a_max: 0.03
+    stiffness_min: 300.0
+    stiffness_max: 1000.0
+    kz: 750.0
+    kr: [100.0, 100.0, 0.0]
+    speed: 0.1
+    tolerance: 0.002
+    action_time: 0.75
+    minor_action_size: 0.002
+    nullspace_stiffness: 10.0
+    tip_z: 0.11                # measure on your setup: the peg tip's z in the robot base frame
+    goal: [0.0, 0.0, 0.0]      # the real maze's goal region [x, y, r] to end actions there; r = 0: none
+    topics:
+      joint_states: /joint_states
+      wrench: /ft_sensor/wrench
+      effort_commands: /joint_group_effort_controller/commands
