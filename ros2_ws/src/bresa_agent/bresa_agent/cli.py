@@ -40,7 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     package = "bresa_agent"
     if args[0] in PACKAGES:
         package = PACKAGES[args.pop(0)]
-        if not args:
+        if not args and package.removeprefix("bresa_") not in executables(package):
             print(_usage(), file=sys.stderr)
             return 2
     # `bresa sim maze` -> bresa_sim's `maze`; `bresa controller` -> bresa_controller's `controller`
