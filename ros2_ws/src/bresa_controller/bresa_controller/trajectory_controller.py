@@ -77,11 +77,12 @@ class TrajectoryController:
         """Ticks commanded since the action started."""
         return self._tick
 
-    def start(self, action: np.ndarray) -> None:
-        """Begin ``action`` = (dx, dy, K1, K2) from the current tip position."""
+    def start(self, action: np.ndarray, hold: bool = False) -> None:
+        """Begin ``action`` = (dx, dy, K1, K2) from the current tip position, toward z = ``tip_z``
+        (with ``hold``, the current z: holding never moves the tip up or down)."""
         c = self.config
         start = self.state[:3].copy()
-        target = np.array([start[0] + action[0], start[1] + action[1], self.tip_z])
+        target = np.array([start[0] + action[0], start[1] + action[1], start[2] if hold else self.tip_z])
         self._trajectory = LinearTrajectory(start, target, c.speed, c.dt)
         stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
         self._target = ImpedanceTarget(position=target, rotation=self.rotation, velocity=np.zeros(3),
@@ -90,10 +91,10 @@ class TrajectoryController:
         self._tick = 0
 
     def hold(self) -> None:
-        """Track the current tip position (x, y; z at ``tip_z``) with the last action's K1, K2 (a reflex,
-        or between actions)."""
+        """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
+        at start-up)."""
         k1, k2 = self._minor[2:] if self._target is not None else (1000.0, 1000.0)
-        self.start(np.array([0.0, 0.0, k1, k2]))
+        self.start(np.array([0.0, 0.0, k1, k2]), hold=True)
 
     def minor_action(self) -> np.ndarray | None:
         """a_hat (4,) for the next tick, or None when the action is done (target reached)."""

@@ -1,0 +1,116 @@
+"""The controller node in this process over real DDS (its own domain): a stale joint state gets zero
+torque, a bad action is answered "rejected" while the pose is held, a critic that fails to load keeps
+the previous one, and a bad critic at start-up stops the node with a clear error."""
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+DOMAIN_ID = "55"
+
+
+@pytest.fixture(scope="module")
+def critic_file(tmp_path_factory):
+    from bresa_agent.config import load_run_config
+    from bresa_agent.critic_export import export_critic
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import build_agent
+
+    run = load_run_config("maze", "bresa", overrides=["agent.hidden=[16,16]"])
+    env = make_env(run)
+    agent = build_agent(run, env, np.random.default_rng(0))
+    return export_critic(agent, tmp_path_factory.mktemp("critic") / "critic.pt", 1)
+
+
+def _spin_until(executor, predicate, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_msgs.msg import Float64MultiArray, String
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.contract import to_stamp
+    from bresa_msgs_py.events import ActionResult, CriticUpdate
+    from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
+    from bresa_msgs_py.robot import JointState
+
+    # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25"])
+    try:
+        controller = ControllerNode()
+        probe = Node("probe")
+        got = {"cmd": [], "result": []}
+        probe.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
+                                  lambda m: got["cmd"].append(np.array(m.data)), sensor_qos())
+        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
+                                  lambda m: got["result"].append(ActionResult.from_msg(m)), event_qos())
+        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        pub_critic = probe.create_publisher(String, "/bresa/critic", critic_qos())
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        executor.add_node(probe)
+
+        def state(age_s=0.0, q=HOME_POSTURE):
+            now = controller.get_clock().now().nanoseconds - int(age_s * 1e9)
+            return JointState(now, np.array(q), np.zeros(7), np.zeros(7)).to_msg()
+
+        # a fresh state: the controller holds the pose it finds (zero task torque at rest on target)
+        assert _spin_until(executor, lambda: probe.count_subscribers("/joint_states") > 0)
+        pub_js.publish(state())
+        assert _spin_until(executor, lambda: len(got["cmd"]) >= 1)
+        assert controller.controller is not None and np.abs(got["cmd"][-1]).max() < 1e-6
+        # a state older than the limit: zero torque, even off the held pose
+        off = HOME_POSTURE + 0.05
+        pub_js.publish(state(age_s=1.0, q=off))
+        assert _spin_until(executor, lambda: len(got["cmd"]) >= 2)
+        np.testing.assert_array_equal(got["cmd"][-1], np.zeros(7))
+        # the same state, fresh: the impedance pulls back (non-zero torque)
+        pub_js.publish(state(q=off))
+        assert _spin_until(executor, lambda: len(got["cmd"]) >= 3)
+        assert np.abs(got["cmd"][-1]).max() > 0.1
+        # an out-of-range action: "rejected", naming the value; nothing starts
+        from bresa_msgs_py.events import ActionCommand
+
+        bad = ActionCommand(7, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg()
+        bad.data[3] = 5000.0  # K1 out of range
+        pub_action.publish(bad)
+        assert _spin_until(executor, lambda: any(r.seq == 7 for r in got["result"]))
+        result = [r for r in got["result"] if r.seq == 7][0]
+        assert result.reason == "rejected" and "K1 = 5000" in result.error and controller.run is None
+        # a critic update that cannot load: the previous critic stays
+        before = controller.critic
+        (tmp_path / "broken.pt").write_bytes(b"not a torchscript file")
+        pub_critic.publish(CriticUpdate(str(tmp_path / "broken.pt"), 9).to_msg())
+        _spin_until(executor, lambda: False, timeout=2.0)
+        assert controller.critic is before and controller.critic.version == 1
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
+    (tmp_path / "broken.pt").write_bytes(b"nope")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")
+    proc = subprocess.run([str(Path(sys.executable).parent / "controller"), "--ros-args", "-p",
+                           f"critic_path:={tmp_path / 'broken.pt'}"], capture_output=True, text=True, timeout=120,
+                          env=env)
+    assert proc.returncode == 2
+    assert "cannot load the critic" in proc.stdout + proc.stderr
