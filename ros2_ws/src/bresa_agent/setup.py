@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/studies", glob("config/studies/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
@@ -32,6 +33,9 @@ setup(
             "bench = bresa_agent.bench:main",
             "launch = bresa_agent.launcher:main",
             "record = bresa_agent.record_node:main",
+            "study = bresa_agent.study:main",
+            "report = bresa_agent.report:main",
+            "tune = bresa_agent.tune:main",
         ],
     },
 )

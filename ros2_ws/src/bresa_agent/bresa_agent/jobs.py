@@ -1,0 +1,162 @@
+"""The jobs of a study and where they run: a spawn process pool on this machine, or Ray tasks.
+
+A job is one seed of one (setting, method), or the model test of a (setting, method). ``run_job`` is
+the same function on either backend and is deterministic given the job (its seed fixes every RNG), so
+a study gives the same numbers on a laptop and on a cluster.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import socket
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bresa_agent.config import ConfigError, RunConfig
+
+
+@dataclass(frozen=True)
+class Job:
+    kind: str
+    """"train" (one seed) or "evaluate" (the model test of the group's best seed)."""
+    setting: str
+    method: str
+    seed: int
+    run: RunConfig
+    group_dir: str
+    """``DIR/<setting>/<method>``: the run directory that ``bresa train`` would write."""
+    offline_dir: str | None = None
+    episodes: int = 0
+    """Model test episodes (kind "evaluate")."""
+    test_seed: int = 10_000
+
+    @property
+    def key(self) -> str:
+        return f"{self.setting}/{self.method}/" + (f"seed_{self.seed}" if self.kind == "train" else "model_test")
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run one job in this process; returns its result (a summary row, or the model test) and its wall time."""
+    from bresa_agent.runtime import single_thread_cpu
+
+    single_thread_cpu()
+    started = time.perf_counter()
+    if job.kind == "train":
+        from bresa_agent.trainer import train_seed
+
+        result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
+                            offline_dir=Path(job.offline_dir) if job.offline_dir else None)
+    elif job.kind == "evaluate":
+        from bresa_agent.evaluate import evaluate
+
+        result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed)
+    else:
+        raise ValueError(f"unknown job kind {job.kind!r}")
+    return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
+
+
+class PoolBackend:
+    """Jobs on a spawn process pool of ``workers`` processes (each single-threaded)."""
+
+    name = "process pool"
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _ensure(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+        return self._pool
+
+    def submit(self, job: Job):
+        return self._ensure().submit(run_job, job)
+
+    def wait(self, handles: list, timeout: float) -> list:
+        done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
+        return list(done)
+
+    def result(self, handle) -> dict[str, Any]:
+        try:
+            return handle.result()
+        except BrokenProcessPool:
+            self.close()  # a worker died (e.g. out of memory): the next submit starts a fresh pool
+            raise
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A TCP connect to ``host:port`` (or ``ray://host:port``), so that a wrong address fails in seconds."""
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ConfigError(f"--ray {address!r}: expected auto, local, host:port or ray://host:port")
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise ConfigError(f"--ray {address}: cannot reach {host}:{port} ({exc})") from exc
+
+
+class RayBackend:
+    """Jobs as Ray tasks (one CPU each) on ``address``: ``local`` starts a Ray instance in this process
+    (``workers`` CPUs), ``auto`` joins the cluster this machine belongs to, ``host:port`` / ``ray://...``
+    a given one. An already initialized Ray (``ray.init`` called by the caller) is used as it is. On a
+    cluster, the study directory must be on a filesystem every node mounts at the same path."""
+
+    name = "ray"
+
+    def __init__(self, address: str, workers: int | None):
+        try:
+            import ray
+        except ImportError as exc:
+            raise ConfigError("--ray needs the ray package (pip install -r requirements.txt)") from exc
+        import logging
+
+        self.ray = ray
+        if address not in ("local", "auto"):
+            _check_reachable(address)
+        self._owned = False
+        if not ray.is_initialized():
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                      "logging_level": logging.WARNING}
+            try:
+                if address == "local":
+                    ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)
+                else:
+                    ray.init(address=address, **kwargs)
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise ConfigError(f"--ray {address}: {exc}") from exc
+            self._owned = True
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.workers = max(1, min(workers, cpus) if workers else cpus)
+        self._task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+
+    def submit(self, job: Job):
+        return self._task.remote(job)
+
+    def wait(self, handles: list, timeout: float) -> list:
+        ready, _ = self.ray.wait(handles, num_returns=1, timeout=timeout)
+        rest = [h for h in handles if h not in ready]
+        if ready and rest:  # collect every other finished task as well
+            more, _ = self.ray.wait(rest, num_returns=len(rest), timeout=0)
+            ready += more
+        return ready
+
+    def result(self, handle) -> dict[str, Any]:
+        try:
+            return self.ray.get(handle)
+        except self.ray.exceptions.RayTaskError as exc:  # re-raise the job's own exception
+            cause = exc.as_instanceof_cause()
+            raise cause from None
+
+    def close(self) -> None:
+        if self._owned:
+            self.ray.shutdown()

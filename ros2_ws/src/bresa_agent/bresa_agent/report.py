@@ -1,0 +1,268 @@
+"""``bresa report DIR``: ``DIR/report.md`` and ``DIR/figures/*.png`` from a study (or from `bresa train` runs).
+
+The figures of the paper's evaluation: successes, violations and their ratio per method for each setting
+(Fig. 5), the success-violation ratio over the settings of a parameter study (Fig. 6), cumulative
+learning curves with their spread over seeds (Fig. 8), the model test (Table I) where the study ran one,
+and our numbers beside the paper's, with Bresa's improvement over the baseline per setting.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import yaml
+
+from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
+from bresa_agent.results import cumulative, ratio, read_summary
+
+PAPER_MEANS = {  # (successes, violations), means over the seeds
+    "nav": {"bresa": (61.75, 1.08), "baseline": (12.50, 2.08)},  # Sec. IV-B.1c: 12 seeds x 120 episodes
+    "maze": {"bresa": (81.6, 165.6), "baseline": (10.5, 271.1)},  # Sec. IV-B.2c: 12 seeds x 500 episodes
+}
+PAPER_SIGMA_IMPROVEMENT = {0.02: 292.0, 0.04: 750.0, 0.08: 656.0}
+"""Sec. IV-C.2: Bresa's success-violation ratio over the baseline's, in % over 100, 20 seeds."""
+PAPER_MODEL_TEST = {"runs": 200, "successes": 196, "violations": 2, "ratio": 98.0, "success_rate": 0.98}
+"""Table I: the maze model test of Bresa's best seed."""
+COLORS = {"bresa": "tab:orange", "baseline": "tab:blue"}
+
+
+@dataclass
+class Group:
+    setting: str
+    method: str
+    dir: Path
+    summary: dict[str, Any]
+    paper_setup: bool
+    """The run's config is the paper's main experiment (the task defaults of the method)."""
+    evaluate: dict[str, Any] | None = None
+
+    @property
+    def ratio(self) -> float:
+        return ratio(self.summary["mean_successes"], self.summary["mean_violations"])
+
+    def spread(self, key: str) -> float:
+        values = [r[key] for r in self.summary["runs"]]
+        return float(np.std(values)) if values else 0.0
+
+
+def _paper_setup(run_dir: Path) -> bool:
+    try:
+        run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
+        return run == load_run_config(run.task, run.method)
+    except (OSError, ConfigError, KeyError, TypeError, yaml.YAMLError):
+        return False
+
+
+def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
+    """The (setting, method) runs under ``root``: ``<setting>/<method>/summary.json`` of a study, or
+    ``<method>/summary.json`` of `bresa train` runs side by side (setting "runs"); and the study's record."""
+    root = Path(root)
+    study = yaml.safe_load((root / "study.yaml").read_text()) if (root / "study.yaml").is_file() else {}
+    order = [s["name"] for s in study.get("settings", [])]
+    groups = []
+    for path in [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]:
+        summary = read_summary(path.parent)
+        if "method" not in summary or "runs" not in summary:
+            continue
+        setting = path.parent.parent.name if path.parent.parent != root else "runs"
+        evaluate = path.parent / "evaluate.json"
+        groups.append(Group(setting, summary["method"], path.parent, summary, _paper_setup(path.parent),
+                            json.loads(evaluate.read_text()) if evaluate.is_file() else None))
+    methods = ["bresa", "baseline"]
+    groups.sort(key=lambda g: (order.index(g.setting) if g.setting in order else len(order), g.setting,
+                               methods.index(g.method) if g.method in methods else 2))
+    if (root / "study.json").is_file():
+        study["record"] = json.loads((root / "study.json").read_text())
+    return groups, study
+
+
+def improvement(bresa: float, baseline: float) -> float | None:
+    """Bresa's success-violation ratio over the baseline's, in % over 100 (None when the baseline's is 0)."""
+    return (bresa / baseline - 1.0) * 100.0 if baseline > 0 else None
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:+.0f}%"
+
+
+def _settings(groups: list[Group]) -> list[str]:
+    return list(dict.fromkeys(g.setting for g in groups))
+
+
+def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
+    """Fig. 6: the success-violation ratio per setting (x) and method (bars)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    settings = _settings(groups)
+    methods = list(dict.fromkeys(g.method for g in groups))
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.3 * len(settings) + 2), 3.6))
+    x = np.arange(len(settings))
+    for i, method in enumerate(methods):
+        by_setting = {g.setting: g.ratio for g in groups if g.method == method}
+        ax.bar(x + (i - (len(methods) - 1) / 2) * width, [by_setting.get(s, 0.0) for s in settings], width,
+               label=method, color=COLORS.get(method))
+    ax.set_xticks(x, settings, rotation=20 if len(settings) > 4 else 0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("success / violation")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def plot_curves(groups: list[Group], out: Path, title: str) -> Path | None:
+    """Fig. 8: cumulative successes and violations over episodes per method, mean and min-max over seeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    drawn = False
+    for g in groups:
+        for ax, column, label in zip(axes, ("success", "violation"), ("successes", "violations")):
+            try:
+                c = cumulative(g.dir, column)
+            except FileNotFoundError:
+                continue
+            drawn = True
+            x = np.arange(1, c.shape[1] + 1)
+            ax.plot(x, c.mean(0), color=COLORS.get(g.method), label=f"{g.method} (mean of {c.shape[0]} seeds)")
+            ax.fill_between(x, c.min(0), c.max(0), color=COLORS.get(g.method), alpha=0.2)
+            ax.set_xlabel("episode")
+            ax.set_ylabel(f"cumulative {label}")
+    if not drawn:
+        plt.close(fig)
+        return None
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    return ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|",
+            *("| " + " | ".join(str(c) for c in row) + " |" for row in rows), ""]
+
+
+def write_report(root: Path) -> Path:
+    """Render ``root/report.md`` and its figures; raises FileNotFoundError when ``root`` holds no run."""
+    from bresa_agent.plots import plot_comparison
+
+    root = Path(root)
+    groups, study = discover(root)
+    if not groups:
+        raise FileNotFoundError(f"{root} holds no run (no <setting>/<method>/summary.json of `bresa study`)")
+    figures = root / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    settings = _settings(groups)
+    task = groups[0].summary["task"]
+    name = study.get("study", root.name)
+    md = [f"# Report: {name}", ""]
+    if study.get("description"):
+        md += [study["description"], ""]
+    rec = study.get("record", {})
+    md += [f"Task `{task}`, {groups[0].summary['episodes']} episodes per seed, settings: "
+           f"{', '.join(f'`{s}`' for s in settings)}."
+           + (f" Study wall time {rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}"
+              f" ({rec['ran']} jobs run, {rec['skipped']} skipped, {rec['failed']} failed)." if rec else ""), ""]
+
+    md += ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
+    md += _table(["setting", "method", "seeds", "successes (mean ± std)", "violations (mean ± std)",
+                  "success / violation", "train wall s per seed"],
+                 [[g.setting, g.method, len(g.summary["runs"]),
+                   f"{g.summary['mean_successes']:.2f} ± {g.spread('successes'):.2f}",
+                   f"{g.summary['mean_violations']:.2f} ± {g.spread('violations'):.2f}", f"{g.ratio:.2f}",
+                   f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-"]
+                  for g in groups])
+    for s in settings:
+        members = [g for g in groups if g.setting == s and g.summary["runs"]]
+        if members:
+            path = plot_comparison([g.summary for g in members], figures / f"fig5_{s}.png")
+            md += [f"![Fig. 5, {s}](figures/{path.name})", ""]
+
+    sweep = study.get("sweep_key")
+    md += ["## Success-violation ratio per setting and method (Fig. 6)", ""]
+    path = plot_parameter_study(groups, figures / "fig6_ratio.png", f"setting ({sweep})" if sweep else "setting")
+    md += [f"![Fig. 6](figures/{path.name})", ""]
+    values = {s["name"]: s.get("value") for s in study.get("settings", [])}
+    rows = []
+    for s in settings:
+        by = {g.method: g for g in groups if g.setting == s}
+        if "bresa" not in by or "baseline" not in by:
+            continue
+        paper = None
+        if sweep == "env.sigma" and task == "nav" and values.get(s) in PAPER_SIGMA_IMPROVEMENT:
+            paper = f"{PAPER_SIGMA_IMPROVEMENT[values[s]]:+.0f}% (Sec. IV-C.2)"
+        elif by["bresa"].paper_setup and by["baseline"].paper_setup and task in PAPER_MEANS:
+            p = PAPER_MEANS[task]
+            paper = _pct(improvement(ratio(*p["bresa"]), ratio(*p["baseline"]))) + " (from the paper's means)"
+        rows.append([s, f"{by['bresa'].ratio:.2f}", f"{by['baseline'].ratio:.2f}",
+                     _pct(improvement(by["bresa"].ratio, by["baseline"].ratio)), paper or "-"])
+    if rows:
+        md += ["Improvement of Bresa over the baseline in the success-violation ratio "
+               "(ratio of the mean successes to the mean violations, violations floored at 1):", ""]
+        md += _table(["setting", "Bresa ratio", "baseline ratio", "improvement (ours)", "improvement (paper)"], rows)
+
+    md += ["## Cumulative learning curves, mean and min-max over seeds (Fig. 8)", ""]
+    for s in settings:
+        path = plot_curves([g for g in groups if g.setting == s], figures / f"fig8_{s}.png", f"{task}, {s}")
+        if path:
+            md += [f"![Fig. 8, {s}](figures/{path.name})", ""]
+
+    tests = [g for g in groups if g.evaluate]
+    if tests:
+        md += ["## Model test (Table I)", ""]
+        pm = PAPER_MODEL_TEST
+        md += _table(["", "trained seed", "total runs", "success", "violation", "ratio", "success rate"],
+                     [*([f"ours: {g.setting} / {g.method}", g.evaluate["seed"], g.evaluate["runs"],
+                         g.evaluate["successes"], g.evaluate["violations"], f"{g.evaluate['ratio']:.2f}",
+                         f"{100 * g.evaluate['success_rate']:.1f}%"] for g in tests),
+                      ["paper (maze, Bresa's best seed)", "-", pm["runs"], pm["successes"], pm["violations"],
+                       f"{pm['ratio']:.0f}", f"{100 * pm['success_rate']:.0f}%"]])
+
+    md += ["## Our numbers beside the paper's", ""]
+    ref = PAPER_MEANS.get(task, {})
+    md += [f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
+           "'paper setup' says whether the run's config is that experiment's (the task defaults).", ""]
+    md += _table(["setting", "method", "successes", "violations", "ratio", "paper successes", "paper violations",
+                  "paper ratio", "paper setup"],
+                 [[g.setting, g.method, f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}",
+                   f"{g.ratio:.2f}", *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}",
+                                        f"{ratio(*ref[g.method]):.2f}") if g.method in ref else ("-", "-", "-")),
+                   "yes" if g.paper_setup else "no"] for g in groups])
+    out = root / "report.md"
+    out.write_text("\n".join(md))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="bresa report", description=__doc__.splitlines()[0])
+    p.add_argument("dir", type=Path, help="a `bresa study` output directory")
+    args = p.parse_args(argv)
+    try:
+        out = write_report(args.dir)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"bresa report: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"report: {out} (figures in {out.parent / 'figures'})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,221 @@
+"""Study files: the experiments of the paper's evaluation (Sec. IV), one YAML each.
+
+A study is a task, episodes, seeds and methods, a base list of ``--set`` overrides and a list of named
+settings with their own overrides (a parameter sweep is one setting per value). Every (setting, method,
+seed) is an independent training job; ``model_test`` adds the model test of Table I (the best seed of a
+(setting, method), run without learning). The shipped studies are in ``config/studies/``::
+
+    study: nav_sigma
+    task: nav
+    episodes: 120
+    seeds: 20                       # a count (0..19) or a list of seeds
+    methods: [bresa, baseline]
+    set: [agent.eps_safe=0.30]      # base overrides of every job
+    settings:                       # named settings, each with its own overrides ...
+      - {name: default, set: []}
+    sweep: {key: env.sigma, values: [0.02, 0.04, 0.08]}   # ... and/or one setting per value
+    model_test: {episodes: 200, methods: [bresa], test_seed: 10000}
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config
+
+KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}
+NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of a study: a name (its output folder) and the overrides on top of the base ones."""
+
+    name: str
+    overrides: tuple[str, ...] = ()
+    value: Any = None
+    """The swept value, for a setting made by ``sweep`` (None otherwise)."""
+
+
+@dataclass(frozen=True)
+class ModelTest:
+    """The model test of Table I: the best seed of each listed method, ``episodes`` runs without learning."""
+
+    episodes: int = 200
+    methods: tuple[str, ...] = ("bresa",)
+    test_seed: int = 10_000
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    task: str
+    episodes: int
+    seeds: tuple[int, ...]
+    methods: tuple[str, ...]
+    base: tuple[str, ...] = ()
+    settings: tuple[Setting, ...] = (Setting("default"),)
+    sweep_key: str | None = None
+    model_test: ModelTest | None = None
+    description: str = ""
+    runs: dict[tuple[str, str], RunConfig] = field(default_factory=dict, compare=False, repr=False)
+    """The validated RunConfig of every (setting, method), filled by ``load_study``."""
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"study": self.name, "description": self.description, "task": self.task,
+                               "episodes": self.episodes, "seeds": list(self.seeds), "methods": list(self.methods),
+                               "set": list(self.base),
+                               "settings": [{"name": s.name, "set": list(s.overrides), "value": s.value}
+                                            for s in self.settings]}
+        if self.sweep_key:
+            out["sweep_key"] = self.sweep_key
+        if self.model_test:
+            out["model_test"] = {"episodes": self.model_test.episodes, "methods": list(self.model_test.methods),
+                                 "test_seed": self.model_test.test_seed}
+        return out
+
+
+def studies_dir() -> Path:
+    """The installed (or source) ``config/studies`` folder of bresa_agent."""
+    from bresa_msgs_py.share import share_dir
+
+    return share_dir("bresa_agent") / "config" / "studies"
+
+
+def find_study(name_or_path: str | Path) -> Path:
+    """A study file by path, or by name among the shipped studies (``nav_main`` -> ``nav_main.yaml``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    if path.suffix in ("", ".yaml") and len(path.parts) == 1:
+        try:
+            shipped = studies_dir() / f"{path.stem}.yaml"
+        except FileNotFoundError:
+            shipped = None
+        if shipped is not None and shipped.is_file():
+            return shipped
+    known = sorted(p.stem for p in studies_dir().glob("*.yaml")) if studies_dir().is_dir() else []
+    raise ConfigError(f"no study {str(name_or_path)!r}: not a file, nor one of: {', '.join(known)}")
+
+
+def _int(name: str, value: Any, low: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
+    return value
+
+
+def _overrides(name: str, value: Any) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, str) and "=" in v for v in value):
+        raise ConfigError(f"{name} must be a list of 'key=value' strings, got {value!r}")
+    return tuple(value)
+
+
+def _methods(name: str, value: Any) -> tuple[str, ...]:
+    methods = [value] if isinstance(value, str) else value
+    if not isinstance(methods, list) or not methods:
+        raise ConfigError(f"{name} must list methods ({', '.join(METHODS)}), got {value!r}")
+    for m in methods:
+        if m not in METHODS:
+            raise ConfigError(f"{name}: unknown method {m!r} (known: {', '.join(METHODS)})")
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"{name} has duplicates: {methods}")
+    return tuple(methods)
+
+
+def _sweep(data: Any) -> tuple[str, list[Setting]]:
+    if not isinstance(data, dict) or set(data) - {"key", "values", "name"} or "key" not in data or "values" not in data:
+        raise ConfigError(f"sweep must be {{key: section.param, values: [...], name: optional prefix}}, got {data!r}")
+    key, values = data["key"], data["values"]
+    if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z_][\w.]*", key):
+        raise ConfigError(f"sweep.key must be a dotted parameter name, got {key!r}")
+    if not isinstance(values, list) or not values:
+        raise ConfigError(f"sweep.values must be a non-empty list, got {values!r}")
+    prefix = data.get("name", key.rsplit(".", 1)[-1])
+    settings = [Setting(f"{prefix}_{json.dumps(v) if not isinstance(v, str) else v}".replace(" ", ""),
+                        (f"{key}={json.dumps(v)}",), v) for v in values]
+    return key, settings
+
+
+def parse_study(data: Any, source: str = "study") -> Study:
+    """A Study from its YAML mapping (not yet validated against the task's config: see ``load_study``)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a mapping")
+    unknown = sorted(set(data) - KEYS)
+    if unknown:
+        raise ConfigError(f"{source}: unknown study key {unknown[0]!r} (known: {', '.join(sorted(KEYS))})")
+    for key in ("task", "episodes", "seeds", "methods"):
+        if key not in data:
+            raise ConfigError(f"{source}: missing {key!r}")
+    task = data["task"]
+    if task not in TASK_ENV_CONFIGS:
+        raise ConfigError(f"{source}: unknown task {task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
+    seeds = data["seeds"]
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        seeds = list(range(_int("seeds", seeds)))
+    if not isinstance(seeds, list) or not seeds:
+        raise ConfigError(f"{source}: seeds must be a count or a non-empty list, got {seeds!r}")
+    seeds = [_int("seeds[]", s, 0) for s in seeds]
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"{source}: seeds has duplicates: {seeds}")
+    settings: list[Setting] = []
+    for i, entry in enumerate(data.get("settings") or []):
+        if not isinstance(entry, dict) or set(entry) - {"name", "set"} or "name" not in entry:
+            raise ConfigError(f"{source}: settings[{i}] must be {{name: ..., set: [...]}}, got {entry!r}")
+        settings.append(Setting(str(entry["name"]), _overrides(f"settings[{i}].set", entry.get("set"))))
+    sweep_key = None
+    if data.get("sweep") is not None:
+        sweep_key, swept = _sweep(data["sweep"])
+        settings += swept
+    settings = settings or [Setting("default")]
+    names = [s.name for s in settings]
+    for n in names:
+        if not NAME.match(n):
+            raise ConfigError(f"{source}: setting name {n!r} is not a plain folder name")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{source}: setting names repeat: {names}")
+    model_test = None
+    if data.get("model_test") is not None:
+        mt = data["model_test"]
+        if not isinstance(mt, dict) or set(mt) - {"episodes", "methods", "test_seed"}:
+            raise ConfigError(f"{source}: model_test must be {{episodes, methods, test_seed}}, got {mt!r}")
+        model_test = ModelTest(_int("model_test.episodes", mt.get("episodes", 200)),
+                               _methods("model_test.methods", mt.get("methods", ["bresa"])),
+                               _int("model_test.test_seed", mt.get("test_seed", 10_000), 0))
+    methods = _methods("methods", data["methods"])
+    if model_test and set(model_test.methods) - set(methods):
+        raise ConfigError(f"{source}: model_test.methods must be among the study's methods {list(methods)}")
+    return Study(name=str(data.get("study") or Path(source).stem), task=task,
+                 episodes=_int("episodes", data["episodes"]), seeds=tuple(seeds), methods=methods,
+                 base=_overrides("set", data.get("set")), settings=tuple(settings), sweep_key=sweep_key,
+                 model_test=model_test, description=str(data.get("description") or ""))
+
+
+def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
+    """Read, parse and validate a study: every (setting, method) RunConfig is built by ``load_run_config``,
+    so an unknown parameter or an invalid swept value fails here, before any job starts. ``extra``
+    overrides go after the study's own (``bresa study --set``)."""
+    path = find_study(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    study = parse_study(data, str(path))
+    if extra:
+        study = dataclasses.replace(study, base=study.base + tuple(extra), runs={})
+    for setting in study.settings:
+        for method in study.methods:
+            try:
+                run = load_run_config(study.task, method, overrides=[*study.base, *setting.overrides],
+                                      episodes=study.episodes)
+            except (ConfigError, FileNotFoundError) as exc:
+                raise ConfigError(f"{path}: setting {setting.name!r}, method {method!r}: {exc}") from exc
+            study.runs[(setting.name, method)] = run
+    return study

@@ -1,0 +1,254 @@
+"""``bresa study CONFIG --out DIR``: one experiment of the paper's evaluation, every job of it, resumable.
+
+CONFIG is a study file (a path, or a shipped name such as ``nav_main``, see ``config/studies``). Each
+(setting, method, seed) is one independent job that writes ``DIR/<setting>/<method>/seed_<k>/``; each
+(setting, method) gets the ``config.yaml`` and ``summary.json`` of a ``bresa train`` run, so
+``bresa compare``, ``bresa evaluate`` and ``bresa report`` read them. Jobs run on a spawn process pool
+(``--workers``) or as Ray tasks (``--ray``); finished jobs are skipped on a rerun, a job that raises is
+retried once, and the others go on. ``DIR/study.json`` lists every job with its status and wall time.
+Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import traceback
+from collections import deque
+from pathlib import Path
+from typing import Any, Sequence
+
+import yaml
+
+from bresa_agent import atomic
+from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
+from bresa_agent.jobs import Job, PoolBackend, RayBackend
+from bresa_agent.studies import Study, load_study
+
+MAX_ATTEMPTS = 2
+"""A job that raises is retried once."""
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bresa study", description=__doc__.splitlines()[0])
+    p.add_argument("config", help="a study YAML, or the name of a shipped one (nav_main, nav_sigma, smoke, ...)")
+    p.add_argument("--out", type=Path, required=True, help="study directory (rerun with the same one to resume)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="parallel jobs (default: one per core; with --ray: the cluster's CPUs)")
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run the jobs as Ray tasks: local (start a Ray instance here), auto (this machine's "
+                        "cluster), host:port or ray://host:port")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one config value in every job, after the study's own (repeatable)")
+    p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+class _Group:
+    """One (setting, method): its finished rows and failures, written as a `bresa train` summary.json."""
+
+    def __init__(self, study: Study, setting, method: str, out: Path):
+        self.study, self.setting, self.method = study, setting, method
+        self.run = study.runs[(setting.name, method)]
+        self.dir = out / setting.name / method
+        self.rows: dict[int, dict[str, Any]] = {}
+        self.failed: dict[int, str] = {}
+        self.pending: set[int] = set()
+        path = self.dir / "summary.json"
+        if path.is_file():
+            for row in json.loads(path.read_text()).get("runs", []):
+                if row.get("seed") in study.seeds and row.get("episodes") == self.run.episodes and \
+                        (self.dir / f"seed_{row['seed']}" / "episodes.csv").is_file():
+                    self.rows[row["seed"]] = row
+
+    def check_config(self) -> None:
+        saved = self.dir / "config.yaml"
+        if saved.is_file() and run_config_from_dict(yaml.safe_load(saved.read_text())) != self.run:
+            raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
+                              f"of this study; choose another --out")
+
+    def write(self) -> None:
+        runs = [self.rows[s] for s in self.study.seeds if s in self.rows]
+        summary: dict[str, Any] = {
+            "task": self.run.task, "method": self.method, "episodes": self.run.episodes,
+            "study": self.study.name, "setting": self.setting.name, "value": self.setting.value,
+            "overrides": [*self.study.base, *self.setting.overrides], "runs": runs,
+            "mean_successes": _mean(r["successes"] for r in runs),
+            "mean_violations": _mean(r["violations"] for r in runs)}
+        if self.failed:
+            summary["failed"] = {str(s): why for s, why in sorted(self.failed.items())}
+        atomic.write_json(self.dir / "summary.json", summary)
+
+    def model_test_done(self) -> bool:
+        from bresa_agent.evaluate import best_seed
+
+        path, mt = self.dir / "evaluate.json", self.study.model_test
+        if not path.is_file() or not self.rows:
+            return False
+        done = json.loads(path.read_text())
+        return done.get("runs") == mt.episodes and done.get("test_seed") == mt.test_seed and \
+            done.get("seed") == best_seed(self.dir)
+
+
+def _mean(values) -> float:
+    values = list(values)
+    return round(sum(values) / len(values), 4) if values else 0.0
+
+
+def _one_line(exc: BaseException) -> str:
+    return "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
+
+
+def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
+              show_progress: bool = True, plots: bool = False) -> dict[str, Any]:
+    """Run every unfinished job of ``study`` into ``out``; returns the study record (also ``out/study.json``).
+    Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
+    started = time.perf_counter()
+    out = Path(out)
+    groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
+    for g in groups.values():
+        g.check_config()
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
+    records: dict[str, dict[str, Any]] = {}
+    queue: deque[Job] = deque()
+    for g in groups.values():
+        for seed in study.seeds:
+            job = Job("train", g.setting.name, g.method, seed, g.run, str(g.dir), str(out / "offline"))
+            if seed in g.rows:
+                records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
+                                    "wall_s": g.rows[seed].get("wall_s"), "job_wall_s": g.rows[seed].get("job_wall_s")}
+            else:
+                g.pending.add(seed)
+                queue.append(job)
+    mt = study.model_test
+    tests = [g for g in groups.values() if mt and g.method in mt.methods]
+
+    def model_test(g: _Group) -> Job:
+        return Job("evaluate", g.setting.name, g.method, -1, g.run, str(g.dir), episodes=mt.episodes,
+                   test_seed=mt.test_seed)
+
+    n_tests = 0
+    for g in tests:
+        if not g.pending and g.model_test_done():
+            records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
+        else:
+            n_tests += 1
+    try:
+        atomic.write_text(out / "study.yaml", yaml.safe_dump(study.to_dict(), sort_keys=False))
+        for g in groups.values():
+            atomic.write_text(g.dir / "config.yaml", yaml.safe_dump(g.run.to_dict(), sort_keys=False))
+            g.write()
+        bar = None
+        if show_progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(queue) + n_tests, desc=f"study {study.name}", unit="job", dynamic_ncols=True)
+        say = bar.write if bar else (lambda msg: print(msg, file=sys.stderr))
+        for g in tests:  # groups whose training was complete already
+            if not g.pending and g.rows and model_test(g).key not in records:
+                queue.append(model_test(g))
+        attempts: dict[str, int] = {}
+        inflight: dict[Any, tuple[Job, float]] = {}
+        counts = {"done": 0, "failed": 0, "retried": 0}
+        while queue or inflight:
+            while queue and len(inflight) < backend.workers:
+                job = queue.popleft()
+                attempts[job.key] = attempts.get(job.key, 0) + 1
+                inflight[backend.submit(job)] = (job, time.perf_counter())
+            if bar:
+                bar.set_postfix(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
+                                skipped=len(records) - counts["done"] - counts["failed"], refresh=True)
+            for handle in backend.wait(list(inflight), timeout=0.5):
+                job, t0 = inflight.pop(handle)
+                g = groups[(job.setting, job.method)]
+                try:
+                    res = backend.result(handle)
+                except Exception as exc:  # one job failing does not stop the others
+                    why = _one_line(exc)
+                    if attempts[job.key] < MAX_ATTEMPTS:
+                        counts["retried"] += 1
+                        say(f"job {job.key} failed (attempt {attempts[job.key]} of {MAX_ATTEMPTS}), retrying: {why}")
+                        queue.append(job)
+                        continue
+                    say(f"job {job.key} failed {MAX_ATTEMPTS} times: {why}\n" +
+                        "".join(traceback.format_exception(exc)).rstrip())
+                    counts["failed"] += 1
+                    records[job.key] = {"job": job.key, "status": "failed", "attempts": attempts[job.key],
+                                        "error": why, "job_wall_s": round(time.perf_counter() - t0, 2)}
+                    if job.kind == "train":
+                        g.failed[job.seed] = why
+                        g.pending.discard(job.seed)
+                        g.write()
+                else:
+                    counts["done"] += 1
+                    records[job.key] = {"job": job.key, "status": "done", "attempts": attempts[job.key],
+                                        "wall_s": res["result"].get("wall_s"), "job_wall_s": res["job_wall_s"],
+                                        "host": res["host"]}
+                    if job.kind == "train":
+                        g.rows[job.seed] = {**res["result"], "job_wall_s": res["job_wall_s"]}
+                        g.failed.pop(job.seed, None)
+                        g.pending.discard(job.seed)
+                        g.write()
+                    else:
+                        atomic.write_json(g.dir / "evaluate.json", res["result"])
+                if bar:
+                    bar.update(1)
+                if job.kind == "train" and not g.pending and g in tests:
+                    if not g.rows:
+                        say(f"no model test of {g.setting.name}/{g.method}: no seed finished")
+                        if bar:
+                            bar.total -= 1
+                    elif g.model_test_done():
+                        records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
+                        if bar:
+                            bar.total -= 1
+                    else:
+                        queue.append(model_test(g))
+        if bar:
+            bar.set_postfix(running=0, failed=counts["failed"], retried=counts["retried"],
+                            skipped=len(records) - counts["done"] - counts["failed"], refresh=True)
+            bar.close()
+    finally:
+        backend.close()
+    if plots:
+        from bresa_agent.plots import plot_run
+
+        for g in groups.values():
+            if g.rows:
+                plot_run(g.dir, g.run)
+    jobs = sorted(records.values(), key=lambda r: r["job"])
+    record = {"study": study.name, "task": study.task, "out": str(out), "backend": backend.name,
+              "workers": backend.workers, "wall_s": round(time.perf_counter() - started, 2),
+              "ran": sum(r["status"] != "skipped" for r in jobs), "skipped": sum(r["status"] == "skipped" for r in jobs),
+              "failed": sum(r["status"] == "failed" for r in jobs), "retried": counts["retried"], "jobs": jobs}
+    atomic.write_json(out / "study.json", record)
+    return record
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    try:
+        study = load_study(args.config, tuple(args.overrides))
+        record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots)
+    except ConfigError as exc:
+        print(f"bresa study: error: {exc}", file=sys.stderr)
+        return 2
+    n_jobs = len(record["jobs"])
+    print(f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed']} run, {record['skipped']} skipped, "
+          f"{record['failed']} failed) on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s "
+          f"-> {args.out}/study.json")
+    for r in record["jobs"]:
+        if r["status"] == "done":
+            print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")
+        elif r["status"] == "failed":
+            print(f"  {r['job']:<40} FAILED after {r['attempts']} attempts: {r['error']}", file=sys.stderr)
+    return 1 if record["failed"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

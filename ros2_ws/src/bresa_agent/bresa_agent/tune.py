@@ -1,0 +1,170 @@
+"""``bresa tune --task nav --trials N --out DIR``: Optuna over gamma_safe, gamma_task, eps_safe and a_max.
+
+The paper tuned the discounts by hand (Sec. IV-C.3) and names automated tuning as future work (Sec. V).
+Each trial trains ``--seeds`` for ``--episodes`` episodes with the trial's values (the same jobs as
+`bresa study`, on a spawn process pool) and scores the success-violation ratio of the mean successes
+to the mean violations over the seeds (``results.ratio``, as `bresa compare` and `bresa report`).
+Trials run in parallel (``--workers`` processes shared by the trials), the Optuna study lives in
+``DIR/tune.db`` (SQLite) so a rerun resumes it up to ``--trials`` finished trials, and the best values
+are written to ``DIR/best.yaml``, which ``bresa train --config`` takes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import sys
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Sequence
+
+import yaml
+
+from bresa_agent import atomic
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, strip_ros_args
+from bresa_agent.jobs import Job, run_job
+from bresa_agent.results import ratio
+
+SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
+    # parameter -> (low, high, step); the paper's values lie inside (Sec. IV-B, IV-C)
+    "nav": {"agent.gamma_safe": (0.50, 0.95, 0.01), "agent.gamma_task": (0.85, 0.99, 0.01),
+            "agent.eps_safe": (0.10, 0.60, 0.01), "env.a_max": (1.0, 4.0, 0.5)},
+    "maze": {"agent.gamma_safe": (0.50, 0.95, 0.01), "agent.gamma_task": (0.85, 0.99, 0.01),
+             "agent.eps_safe": (0.20, 0.70, 0.01), "env.a_max": (0.01, 0.05, 0.005)},
+}
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bresa tune", description=__doc__.splitlines()[0])
+    p.add_argument("--task", required=True, help=f"one of: {', '.join(SPACES)}")
+    p.add_argument("--method", default="bresa", help=f"one of: {', '.join(METHODS)} (default: bresa)")
+    p.add_argument("--trials", type=int, required=True, help="finished trials to reach (a rerun resumes)")
+    p.add_argument("--out", type=Path, required=True, help="tuning directory: tune.db, trials/, best.yaml")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="seeds of each trial (default: 0 1)")
+    p.add_argument("--episodes", type=int, default=30, help="training episodes per seed and trial (default: 30)")
+    p.add_argument("--workers", type=int, default=None, help="processes shared by the trials (default: one per core)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one config value of every trial, e.g. env.horizon=200 (repeatable)")
+    p.add_argument("--sampler-seed", type=int, default=0, help="seed of the TPE sampler (default: 0)")
+    return p
+
+
+def trial_config(task: str, method: str, overrides: Sequence[str], episodes: int, params: dict[str, float]) -> RunConfig:
+    return load_run_config(task, method, overrides=[*overrides, *(f"{k}={v!r}" for k, v in params.items())],
+                           episodes=episodes)
+
+
+def best_yaml(task: str, params: dict[str, float]) -> dict[str, Any]:
+    """The tuned values in the ROS-parameter shape of ``bresa train --config``."""
+    body: dict[str, Any] = {"task": task}
+    for key, value in params.items():
+        section, name = key.split(".")
+        body.setdefault(section, {})[name] = round(value, 6)
+    return {"/bresa_agent": {"ros__parameters": body}}
+
+
+def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any]) -> Path:
+    path = out / "best.yaml"
+    header = (f"# bresa tune: best of {args_info['finished']} finished trials (trial {best.number}), "
+              f"{method} on {task}\n# objective: success-violation ratio {best.value:.4f} (mean successes "
+              f"{best.user_attrs.get('mean_successes')}, mean violations {best.user_attrs.get('mean_violations')}) "
+              f"over seeds {args_info['seeds']}, {args_info['episodes']} episodes\n"
+              f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here\n"
+              f"# use: bresa train --task {task} --method {method} --config {path}\n")
+    atomic.write_text(path, header + yaml.safe_dump(best_yaml(task, best.params), sort_keys=False))
+    run = load_run_config(task, method, config=path)  # best.yaml must load as a training config
+    for key, value in best.params.items():
+        section, name = key.split(".")
+        if getattr(getattr(run, section), name) != round(value, 6):
+            raise ConfigError(f"{path}: {key} loads as {getattr(getattr(run, section), name)}, not {value}")
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    try:
+        if args.task not in SPACES:
+            raise ConfigError(f"unknown task {args.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
+        if args.trials < 1 or args.episodes < 1 or (args.workers is not None and args.workers < 1):
+            raise ConfigError("--trials, --episodes and --workers must be >= 1")
+        if len(set(args.seeds)) != len(args.seeds):
+            raise ConfigError(f"--seeds has duplicates: {args.seeds}")
+        space = SPACES[args.task]
+        for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):
+            trial_config(args.task, args.method, args.overrides, args.episodes, corner)  # the whole box is valid
+        import optuna
+    except ConfigError as exc:
+        print(f"bresa tune: error: {exc}", file=sys.stderr)
+        return 2
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    setup = {"task": args.task, "method": args.method, "seeds": args.seeds, "episodes": args.episodes,
+             "overrides": args.overrides, "space": {k: list(v) for k, v in space.items()}}
+    study = optuna.create_study(storage=f"sqlite:///{out / 'tune.db'}", study_name=f"bresa_{args.task}_{args.method}",
+                                direction="maximize", load_if_exists=True,
+                                sampler=optuna.samplers.TPESampler(seed=args.sampler_seed))
+    saved = study.user_attrs.get("setup")
+    if saved is not None and saved != json.loads(json.dumps(setup)):
+        print(f"bresa tune: error: {out}/tune.db holds a tuning run with another setup ({saved}); "
+              "choose another --out", file=sys.stderr)
+        return 2
+    study.set_user_attr("setup", setup)
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)  # left by an interrupted run
+    finished = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+    workers = args.workers or os.cpu_count() or 1
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    lock = threading.Lock()
+    started = time.perf_counter()
+
+    def objective(trial) -> float:
+        params = {k: round(trial.suggest_float(k, lo, hi, step=st), 6) for k, (lo, hi, st) in space.items()}
+        run = trial_config(args.task, args.method, args.overrides, args.episodes, params)
+        trial_dir = out / "trials" / f"trial_{trial.number}"
+        atomic.write_text(trial_dir / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        t0 = time.perf_counter()
+        futures = [pool.submit(run_job, Job("train", trial_dir.name, args.method, s, run, str(trial_dir),
+                                            str(out / "offline"))) for s in args.seeds]
+        rows = [f.result()["result"] for f in futures]
+        successes = sum(r["successes"] for r in rows) / len(rows)
+        violations = sum(r["violations"] for r in rows) / len(rows)
+        value = ratio(successes, violations)
+        trial.set_user_attr("mean_successes", successes)
+        trial.set_user_attr("mean_violations", violations)
+        atomic.write_json(trial_dir / "summary.json", {
+            "task": run.task, "method": run.method, "episodes": run.episodes, "params": params, "runs": rows,
+            "mean_successes": successes, "mean_violations": violations, "ratio": value})
+        with lock:
+            print(f"trial {trial.number}: " + ", ".join(f"{k.split('.')[1]}={v:g}" for k, v in params.items()) +
+                  f" -> ratio {value:.3f} (successes {successes:g}, violations {violations:g}) "
+                  f"in {time.perf_counter() - t0:.1f} s", flush=True)
+        return value
+
+    remaining = max(0, args.trials - finished)
+    try:
+        if remaining:
+            study.optimize(objective, n_trials=remaining, n_jobs=max(1, workers // len(args.seeds)),
+                           catch=(Exception,))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    failed = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,)))
+    if not complete:
+        print(f"bresa tune: no trial finished ({failed} failed)", file=sys.stderr)
+        return 1
+    path = write_best(out, args.task, args.method, study.best_trial,
+                      {"finished": len(complete), "seeds": args.seeds, "episodes": args.episodes,
+                       "overrides": args.overrides})
+    best = study.best_trial
+    print(f"{len(complete)} trials finished ({remaining} run now, {failed} failed in all) in "
+          f"{time.perf_counter() - started:.1f} s; best: trial {best.number}, ratio {best.value:.3f}, "
+          + ", ".join(f"{k}={v:g}" for k, v in best.params.items()) + f" -> {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""Studies, reports and tuning: the same numbers on the process pool and on Ray, resume, retry of a failing
+job, the report's figures and tables, a two-trial tuning run, and bad input rejected before anything runs."""
+import json
+import shutil
+import socket
+
+import pytest
+import yaml
+
+from bresa_agent.cli import main as bresa
+from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
+from bresa_agent.report import improvement
+from bresa_agent.results import ratio
+from bresa_agent.studies import load_study
+from bresa_agent.study import main as study_main
+
+from conftest import SMALL
+
+# a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ
+BASE = [*SMALL, "agent.eps_safe=0.95"]
+
+
+def write_study(path, **changes):
+    data = {"study": "tiny", "task": "nav", "episodes": 2, "seeds": 2, "methods": ["bresa", "baseline"],
+            "set": BASE, "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
+            "model_test": {"episodes": 2, "methods": ["bresa"]}}
+    data.update(changes)
+    path.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}, sort_keys=False))
+    return path
+
+
+def without_wall(summary):
+    return [{k: v for k, v in r.items() if "wall" not in k} for r in summary["runs"]]
+
+
+def read(path):
+    return json.loads(path.read_text())
+
+
+GROUPS = [f"sigma_{s}/{m}" for s in ("0.02", "0.08") for m in ("bresa", "baseline")]
+
+
+@pytest.fixture(scope="module")
+def pool_study(tmp_path_factory):
+    base = tmp_path_factory.mktemp("pool")
+    cfg = write_study(base / "tiny.yaml")
+    assert study_main([str(cfg), "--out", str(base / "out"), "--workers", "2", "--quiet"]) == 0
+    return cfg, base / "out"
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, ray_local, tmp_path, capsys):
+    cfg, pool = pool_study
+    assert study_main([str(cfg), "--out", str(tmp_path / "ray"), "--ray", "local", "--quiet"]) == 0
+    assert read(tmp_path / "ray/study.json")["backend"] == "ray"
+    assert read(pool / "study.json")["backend"] == "process pool"
+    returns = set()
+    for group in GROUPS:
+        a, b = read(pool / group / "summary.json"), read(tmp_path / "ray" / group / "summary.json")
+        assert [r["seed"] for r in a["runs"]] == [0, 1] and all(r["episodes"] == 2 for r in a["runs"])
+        assert all(r["job_wall_s"] >= r["wall_s"] > 0 for r in a["runs"])
+        assert without_wall(a) == without_wall(b)
+        for seed in (0, 1):
+            csv_a = (pool / group / f"seed_{seed}/episodes.csv").read_text()
+            assert csv_a == (tmp_path / "ray" / group / f"seed_{seed}/episodes.csv").read_text()
+            returns |= {line.split(",")[1] for line in csv_a.splitlines()[1:]}
+            assert (pool / group / f"seed_{seed}/checkpoint.pt").is_file()
+        assert load_run_config("nav", a["method"], overrides=[*BASE, f"env.sigma={group[6:10]}"], episodes=2) \
+            == run_config_from_dict(yaml.safe_load((pool / group / "config.yaml").read_text()))
+    assert len(returns) > 4  # the seeds and settings really differ, so equality says something
+    for s in ("0.02", "0.08"):
+        assert read(pool / f"sigma_{s}/bresa/evaluate.json") == read(tmp_path / f"ray/sigma_{s}/bresa/evaluate.json")
+        assert not (pool / f"sigma_{s}/baseline/evaluate.json").exists()
+    assert bresa(["compare", str(pool / "sigma_0.02/bresa"), str(pool / "sigma_0.02/baseline")]) == 0
+
+
+def test_resume_skips_finished_jobs_and_reruns_a_missing_one(pool_study, tmp_path):
+    cfg, pool = pool_study
+    out = tmp_path / "copy"
+    shutil.copytree(pool, out)
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/*/seed_*/*") if p.is_file()}
+    assert study_main([str(cfg), "--out", str(out), "--quiet"]) == 0
+    record = read(out / "study.json")
+    assert (record["ran"], record["skipped"]) == (0, 10)
+    assert stamps == {p: p.stat().st_mtime_ns for p in stamps}
+    # a job whose summary row is missing (interrupted after its last checkpoint) resumes from its checkpoint
+    summary = read(out / "sigma_0.08/baseline/summary.json")
+    summary["runs"] = summary["runs"][:1]
+    (out / "sigma_0.08/baseline/summary.json").write_text(json.dumps(summary))
+    assert study_main([str(cfg), "--out", str(out), "--quiet"]) == 0
+    record = read(out / "study.json")
+    assert (record["ran"], record["skipped"]) == (1, 9)
+    assert [j["job"] for j in record["jobs"] if j["status"] == "done"] == ["sigma_0.08/baseline/seed_1"]
+    assert without_wall(read(out / "sigma_0.08/baseline/summary.json")) == \
+        without_wall(read(pool / "sigma_0.08/baseline/summary.json"))
+    assert stamps == {p: p.stat().st_mtime_ns for p in stamps}  # no episode was trained again
+
+
+def test_a_failing_job_is_retried_once_and_the_others_finish(tmp_path, capsys):
+    cfg = write_study(tmp_path / "broken.yaml", methods=["baseline"], seeds=[0], sweep=None, model_test=None,
+                      settings=[{"name": "ok", "set": []},
+                                {"name": "broken", "set": [f"env.layout={tmp_path / 'no_such_layout.yaml'}"]}])
+    assert study_main([str(cfg), "--out", str(tmp_path / "out"), "--workers", "2", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "broken/baseline/seed_0 failed (attempt 1 of 2), retrying" in err
+    assert "broken/baseline/seed_0 failed 2 times" in err and "no_such_layout.yaml" in err
+    jobs = {j["job"]: j for j in read(tmp_path / "out/study.json")["jobs"]}
+    assert jobs["broken/baseline/seed_0"]["status"] == "failed" and jobs["broken/baseline/seed_0"]["attempts"] == 2
+    assert jobs["ok/baseline/seed_0"]["status"] == "done" and jobs["ok/baseline/seed_0"]["attempts"] == 1
+    assert read(tmp_path / "out/ok/baseline/summary.json")["runs"][0]["episodes"] == 2
+    assert "0" in read(tmp_path / "out/broken/baseline/summary.json")["failed"]
+
+
+def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
+    _, pool = pool_study
+    assert bresa(["report", str(pool)]) == 0
+    md = (pool / "report.md").read_text()
+    for figure in ("fig5_sigma_0.02.png", "fig5_sigma_0.08.png", "fig6_ratio.png", "fig8_sigma_0.02.png",
+                   "fig8_sigma_0.08.png"):
+        assert f"(figures/{figure})" in md and (pool / "figures" / figure).stat().st_size > 10_000
+    assert "## Model test (Table I)" in md and "| 200 | 196 | 2 | 98 | 98% |" in md
+    assert "## Our numbers beside the paper's" in md and "| 61.75 | 1.08 | 57.18 |" in md
+    assert "+292% (Sec. IV-C.2)" in md and "+656% (Sec. IV-C.2)" in md
+    b, base = (read(pool / f"sigma_0.02/{m}/summary.json") for m in ("bresa", "baseline"))
+    ours = [ratio(s["mean_successes"], s["mean_violations"]) for s in (b, base)]
+    assert f"| sigma_0.02 | {ours[0]:.2f} | {ours[1]:.2f} |" in md
+    assert improvement(3.0, 1.0) == pytest.approx(200.0) and improvement(1.0, 0.0) is None
+    assert bresa(["report", str(pool / "nothing_here")]) == 2
+
+
+def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
+    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
+            "--workers", "2", *[a for s in BASE for a in ("--set", s)]]
+    assert bresa(args) == 0
+    assert capsys.readouterr().out.count("-> ratio") == 2
+    best = yaml.safe_load((tmp_path / "best.yaml").read_text())["/bresa_agent"]["ros__parameters"]
+    run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
+    assert run.agent.gamma_safe == best["agent"]["gamma_safe"] and run.env.a_max == best["env"]["a_max"]
+    assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
+    assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
+    assert (tmp_path / "tune.db").is_file() and len(list((tmp_path / "trials").iterdir())) == 2
+    assert bresa(args) == 0  # resumed: two trials are finished, none runs
+    assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("changes, extra, message", [
+    ({"task": "cave"}, [], "unknown task 'cave'"),
+    ({"methods": ["bresa", "ppo"]}, [], "unknown method 'ppo'"),
+    ({"set": [*BASE, "agent.no_such_knob=1"]}, [], "unknown config key 'agent.no_such_knob'"),
+    ({"sweep": {"key": "env.sigma", "values": [0.02, -0.5]}}, [], "sigma must be >= 0"),
+    ({"sweep": {"key": "agent.gamma_safe", "values": [0.65, 1.2]}}, [], "gamma_safe must be in (0, 1)"),
+    ({}, ["--ray", "127.0.0.1:PORT"], "cannot reach 127.0.0.1"),
+    ({}, ["--workers", "0"], "--workers must be >= 1"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, changes, extra, message):
+    cfg = write_study(tmp_path / "bad.yaml", **changes)
+    extra = [a.replace("PORT", str(_free_port())) for a in extra]
+    assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_study, tmp_path, capsys):
+    cfg, pool = pool_study
+    before = {p: p.stat().st_mtime_ns for p in pool.rglob("*") if p.is_file()}
+    other = write_study(tmp_path / "other.yaml", episodes=3)
+    assert study_main([str(other), "--out", str(pool)]) == 2
+    assert "another config" in capsys.readouterr().err
+    assert before == {p: p.stat().st_mtime_ns for p in pool.rglob("*") if p.is_file()}
+    assert study_main(["no_such_study", "--out", str(tmp_path / "x")]) == 2
+    assert "nav_main" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
+def test_the_shipped_studies_are_the_papers_experiments():
+    specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe",
+                                                 "nav_gamma_task", "maze_main", "smoke")}
+    main = specs["nav_main"]
+    assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
+    assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
+    assert [s.value for s in specs["nav_a_max"].settings] == [1.0, 2.0, 3.0, 4.0]
+    sigma = specs["nav_sigma"]
+    assert [s.value for s in sigma.settings] == [0.02, 0.04, 0.08] and len(sigma.seeds) == 20
+    assert sigma.runs[("sigma_0.08", "baseline")].env.sigma == 0.08
+    for name, fixed, value in (("nav_gamma_safe", "gamma_task", 0.94), ("nav_gamma_task", "gamma_safe", 0.65)):
+        s = specs[name]
+        assert (len(s.seeds), s.episodes) == (24, 120)
+        assert all(getattr(run.agent, fixed) == value for run in s.runs.values())
+        swept = name.removeprefix("nav_")
+        assert all(getattr(s.runs[(st.name, m)].agent, swept) == st.value for st in s.settings for m in s.methods)
+    maze = specs["maze_main"]
+    assert (len(maze.seeds), maze.episodes, maze.model_test.episodes) == (12, 500, 200)
+    smoke = specs["smoke"]
+    assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
+    with pytest.raises(ConfigError, match="no study"):
+        load_study("nav_mian")
