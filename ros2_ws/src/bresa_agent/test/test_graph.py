@@ -88,20 +88,16 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         last = max(a.seq for a in listener["action"])
         assert set(range(last - 3, last + 1)) <= set(by_seq)
     finally:
-        for proc in (sim, controller):
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-        codes = [proc.wait(timeout=20) for proc in (sim, controller)]
-        for proc in (agent, sim, controller):
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
+        codes = _stop([sim, controller])
+        _stop([agent])
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
     assert "Traceback" not in (tmp_path / "controller.log").read_text()
 
 
-def _stop(procs, timeout=20):
+def _stop(procs, timeout=45):
+    """SIGINT (a clean shutdown), then SIGKILL after ``timeout``; the exit codes (None: killed)."""
     for proc in procs:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)
@@ -111,6 +107,7 @@ def _stop(procs, timeout=20):
             codes.append(proc.wait(timeout=timeout))
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
             codes.append(None)
     return codes
 

@@ -172,6 +172,8 @@ class ControllerNode(Node):
         try:
             self._tick(msg)
         except Exception as exc:  # never let a bug kill the 1 kHz loop silently: hold with zero torque, say why
+            if not self.context.ok():  # shutting down: the publishers are gone
+                return
             self.pub_effort.publish(self._zero)
             with self._lock:
                 run, self.run, self._pending = self.run, None, None
@@ -296,6 +298,9 @@ def main(args=None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # a callback racing the shutdown of the context (SIGINT)
+        if rclpy.ok():
+            raise
     finally:
         node.write_stats()
         node.shutdown()
