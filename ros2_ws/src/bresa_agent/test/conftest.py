@@ -1,5 +1,6 @@
 """Small, fast versions of the nav run for tests (the real components, smaller sizes)."""
 import dataclasses
+import time
 
 import pytest
 
@@ -20,3 +21,12 @@ def small_run():
 @pytest.fixture
 def replace():
     return dataclasses.replace
+
+
+def wait_until(predicate, timeout, what):
+    """Poll ``predicate`` until true; AssertionError naming ``what`` after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
