@@ -10,6 +10,7 @@ episode ends as failed (its error recorded) and the next reset waits until the g
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from pathlib import Path
@@ -175,6 +176,7 @@ class GraphSession:
     """rclpy, the ``bresa_agent`` node spun in a background thread, and its GraphEnv."""
 
     def __init__(self, config: MazeConfig, **env_kwargs):
+        sys.setswitchinterval(1e-4)  # the executor thread gets the GIL within 0.1 ms of a message
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)

@@ -15,6 +15,7 @@ any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishe
 from __future__ import annotations
 
 import queue
+import sys
 import threading
 import time
 
@@ -284,6 +285,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
+    sys.setswitchinterval(1e-4)  # the critic-loading thread must not hold the GIL for 5 ms ticks
     rclpy.init(args=args)
     try:
         node = ControllerNode()

@@ -16,6 +16,7 @@ the clock going).
 from __future__ import annotations
 
 import json
+import sys
 import threading
 import time
 from pathlib import Path
@@ -164,10 +165,12 @@ class SimNode(Node):
                 self._new_command.clear()
             else:
                 next_tick += self.dt
-                while (remaining := next_tick - time.perf_counter()) > 3e-4:
-                    time.sleep(remaining - 3e-4)
+                # time.sleep overshoots by up to ~1 ms here: sleep only well before the deadline, then spin,
+                # yielding the GIL (sleep(0)) so that the executor thread takes the commands meanwhile
+                while (remaining := next_tick - time.perf_counter()) > 1.5e-3:
+                    time.sleep(remaining - 1.5e-3)
                 while time.perf_counter() < next_tick:
-                    pass
+                    time.sleep(0)
                 if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
                     next_tick = time.perf_counter()
             self._step()
@@ -187,6 +190,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
+    sys.setswitchinterval(1e-4)  # the GIL passes between the sim loop and the executor thread every 0.1 ms
     rclpy.init(args=args)
     node = SimNode()
     executor = SingleThreadedExecutor()
