@@ -39,8 +39,11 @@ def test_offline_maze_data_follows_the_paper():
     # a violation is a measured force above 30 N after the action
     forces = np.linalg.norm(off.data.next_obs[:, 6:9], axis=1)
     assert (forces[off.data.cost == 1] > 30.0).all() or off.violations == 0
-    again = collect_maze(make_env(run), run.offline, np.random.default_rng(0))
+    env2 = make_env(run)
+    env2.reset(seed=0)  # the env's RNG places the spheres
+    again = collect_maze(env2, run.offline, np.random.default_rng(0))
     np.testing.assert_array_equal(again.data.action, a)
+    np.testing.assert_array_equal(again.data.next_obs, off.data.next_obs)
 
 
 def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
