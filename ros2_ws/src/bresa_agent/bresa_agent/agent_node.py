@@ -65,8 +65,7 @@ class GraphEnv(gym.Env):
         self.pub_critic = node.create_publisher(String, topics.critic, critic_qos())
         node.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
         node.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
-        self.sim_reset = node.create_client(Trigger, SIM_RESET)
-        self.rehold = node.create_client(Trigger, CONTROLLER_REHOLD)
+        self._make_clients()
 
     # -- messages (executor thread) -----------------------------------------------------------------
     def _on_result(self, msg) -> None:
@@ -93,6 +92,14 @@ class GraphEnv(gym.Env):
     # -- the graph ------------------------------------------------------------------------------------
     def publish_critic(self, path: Path, version: int) -> None:
         self.pub_critic.publish(CriticUpdate(str(Path(path).resolve()), version).to_msg())
+
+    def _make_clients(self) -> None:
+        """Fresh service clients (after a server went away, a new client matches its restart at once)."""
+        for name in ("sim_reset", "rehold"):
+            if getattr(self, name, None) is not None:
+                self.node.destroy_client(getattr(self, name))
+        self.sim_reset = self.node.create_client(Trigger, SIM_RESET)
+        self.rehold = self.node.create_client(Trigger, CONTROLLER_REHOLD)
 
     def _call(self, client, timeout: float) -> bool:
         if not client.wait_for_service(timeout_sec=timeout):
@@ -139,6 +146,7 @@ class GraphEnv(gym.Env):
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the graph did not come back within {self.reset_timeout} s: {why}")
             self.node.get_logger().warn(f"reset: {why}; retrying", throttle_duration_sec=5.0)
+            self._make_clients()
             time.sleep(0.5)
         self._state = np.array(result.state)
         self._arc, _ = self.layout.project(self._state[:2])

@@ -118,13 +118,14 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent")}
     sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
     sim = _start(sim_args, logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.99"],
-                        logs["controller"])
+    # no reflex, no violation (force limit 1 kN): the episodes run their 10 decisions, seconds of lockstep
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.99",
+                         "-p", "force_limit:=1000.0"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=40"]
+            "agent.learning_starts=2", "env.horizon=10"]
     agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-                    "--episodes", "2", "--out", str(out), "--action-timeout", "3",
+                    "--episodes", "3", "--out", str(out), "--action-timeout", "8",
                     *[a for s in sets for a in ("--set", s)]], logs["agent"])
     sim2 = None
     try:
@@ -132,15 +133,20 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
             time.sleep(0.2)
-        time.sleep(1.0)  # a few decisions into episode 1
+        time.sleep(0.3)  # into the first episode
+        retries_before = (tmp_path / "agent.log").read_text().count("retrying")
         os.killpg(sim.pid, signal.SIGKILL)
         time.sleep(5.0)
         assert controller.poll() is None and agent.poll() is None  # neither crashed
         sim2 = _start(sim_args, logs["sim2"])
         assert agent.wait(timeout=180) == 0, (tmp_path / "agent.log").read_text()[-3000:]
         rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
-        assert len(rows) == 2
-        assert "no action result" in rows[0]  # episode 1 failed, its error recorded
+        assert len(rows) == 3
+        failed = [i for i, row in enumerate(rows) if "no action result" in row]
+        if failed:  # the sim died mid-episode: that episode failed with its error, a later one ran whole
+            assert any(row.endswith(",") for row in rows[failed[0] + 1:]), rows
+        else:  # it died between episodes: the reset waited for it
+            assert (tmp_path / "agent.log").read_text().count("retrying") > retries_before, rows
     finally:
         codes = _stop([p for p in (sim2, controller) if p is not None])
         _stop([agent])
