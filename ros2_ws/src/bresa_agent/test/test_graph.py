@@ -136,7 +136,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         time.sleep(0.3)  # into the first episode
         retries_before = (tmp_path / "agent.log").read_text().count("retrying")
         os.killpg(sim.pid, signal.SIGKILL)
-        time.sleep(5.0)
+        time.sleep(12.0)  # longer than the 8 s action timeout: the running action cannot finish on a new sim
         assert controller.poll() is None and agent.poll() is None  # neither crashed
         sim2 = _start(sim_args, logs["sim2"])
         assert agent.wait(timeout=180) == 0, (tmp_path / "agent.log").read_text()[-3000:]
