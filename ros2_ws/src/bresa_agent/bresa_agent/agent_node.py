@@ -206,5 +206,4 @@ class GraphSession:
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment

@@ -152,7 +152,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         _stop([agent])
         for log in logs.values():
             log.close()
-    assert codes == [0, 0]
+    assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
 
 
 def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
@@ -197,4 +197,4 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
         codes = _stop([sim, controller])
         for log in logs.values():
             log.close()
-    assert codes == [0, 0]
+    assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]

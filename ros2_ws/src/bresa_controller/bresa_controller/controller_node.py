@@ -307,8 +307,7 @@ def main(args=None) -> int:
         node.write_stats()
         node.shutdown()
         node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
     return 0
 
 

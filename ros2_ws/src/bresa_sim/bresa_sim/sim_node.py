@@ -212,8 +212,7 @@ def main(args=None) -> int:
             raise
     finally:
         node.write_stats()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
         executor.shutdown(timeout_sec=1.0)
         spinner.join(timeout=2.0)
         node.destroy_node()
