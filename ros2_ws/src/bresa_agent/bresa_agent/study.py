@@ -116,8 +116,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
     records: dict[str, dict[str, Any]] = {}
     queue: deque[Job] = deque()
-    for g in groups.values():
-        for seed in study.seeds:
+    for seed in study.seeds:  # seed-major: a study stopped part-way has like-for-like seeds of every group
+        for g in groups.values():
             job = Job("train", g.setting.name, g.method, seed, g.run, str(g.dir), str(out / "offline"))
             if seed in g.rows:
                 records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
