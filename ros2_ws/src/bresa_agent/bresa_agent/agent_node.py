@@ -193,9 +193,17 @@ class GraphSession:
 
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self._spin = threading.Thread(target=self.executor.spin, daemon=True)
+        self._closing = False
+        self._spin = threading.Thread(target=self._spin_executor, daemon=True)
         self._spin.start()
         self.version = 0
+
+    def _spin_executor(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # the node or context going away under a waiting executor, while closing
+            if not self._closing and rclpy.ok():
+                raise
 
     def export(self, agent, out_dir: Path) -> None:
         """Export Q_risk as TorchScript and tell the controller to load it."""
@@ -204,6 +212,8 @@ class GraphSession:
         self.env.publish_critic(path, self.version)
 
     def close(self) -> None:
+        self._closing = True
         self.executor.shutdown(timeout_sec=1.0)
+        self._spin.join(timeout=2.0)  # the executor is out of its wait before the node goes
         self.node.destroy_node()
         rclpy.try_shutdown()  # SIGINT may shut the context down at any moment

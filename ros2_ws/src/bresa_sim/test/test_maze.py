@@ -1,5 +1,6 @@
 """The maze scene and task: compile and step, same robot in MuJoCo and Pinocchio, F/T and the 30 N
-constraint, a free-space action, determinism, bad input and an unstable simulation."""
+constraint, a free-space action, the maze solvable along its channel (a scripted centerline follower) and
+not across its walls, determinism, bad input and an unstable simulation."""
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -102,6 +103,39 @@ def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
     env.reset(seed=2)
     _, _, _, _, info = env.step(np.array([-0.03, 0.0, 300.0, 300.0]))
     assert not info["violation"] and 2.0 < np.linalg.norm(env.state()[6:9]) < 30.0
+
+
+def _follow_centerline(env, look_ahead: float, stiffness: float, max_decisions: int):
+    """A scripted policy: aim ``look_ahead`` along the centerline from the peg's projection onto it."""
+    layout, total = env.layout, 0.0
+    for decisions in range(1, max_decisions + 1):
+        p = env.position()[:2]
+        arc, _ = layout.project(p)
+        dp = np.clip(layout.point_at(min(arc + look_ahead, layout.length))[:2] - p, -0.03, 0.03)
+        _, reward, terminated, truncated, info = env.step(np.array([*dp, stiffness, stiffness]))
+        total += reward
+        if terminated or truncated:
+            break
+    return decisions, total, info
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_maze_is_solvable_through_the_channel_and_not_across_the_walls(seed):
+    """A centerline follower reaches the goal well within the horizon, pushing the random spheres aside
+    without a violation; aiming straight at the goal runs into a wall (the constraint)."""
+    env = MazeEnv(MazeConfig())
+    env.reset(seed=seed)
+    decisions, total, info = _follow_centerline(env, look_ahead=0.03, stiffness=600.0, max_decisions=300)
+    assert info["success"] and not info["violation"], info
+    assert decisions < 60  # 0.70 m at up to 3 cm per decision; the horizon is 300
+    assert total > env.config.success_bonus  # progress rewards plus the bonus
+    env.reset(seed=seed)
+    for _ in range(20):
+        dp = np.clip(env.layout.goal[:2] - env.position()[:2], -0.03, 0.03)
+        _, _, terminated, _, info = env.step(np.array([*dp, 1000.0, 1000.0]))
+        if terminated:
+            break
+    assert info["violation"] and not info["success"]
 
 
 def test_seeded_determinism():
