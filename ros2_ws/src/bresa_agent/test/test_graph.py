@@ -181,7 +181,7 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
     listener["executor"].add_node(node)
     try:
         deadline = time.monotonic() + 60
-        while len(got["dry"]) < 200:
+        while len(got["dry"]) < 200 or push.get_subscription_count() < 1:  # the sim hears the push
             assert time.monotonic() < deadline, (tmp_path / "controller.log").read_text()[-2000:]
             time.sleep(0.1)
         import numpy as np

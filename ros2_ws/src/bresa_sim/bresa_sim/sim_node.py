@@ -5,8 +5,10 @@ here, as the driver adds it) and publishes ``/joint_states`` and the F/T wrench 
 
 - ``mode: realtime``: ticks paced on deadlines of the wall clock (sleep, then spin the last 0.3 ms); each
   tick applies the newest command.
-- ``mode: lockstep``: tick k is stepped when the command answering state k arrives; ``/clock`` carries
-  the simulated time (use_sim_time in the other nodes), so the graph runs as fast as it can.
+- ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
+  callback (one thread: no hand-over between threads on the critical path); ``/clock`` carries the
+  simulated time (use_sim_time in the other nodes), so the graph runs as fast as it can. Without an
+  answer for 0.5 s (no controller yet) the state is published again.
 
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
 ``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected
@@ -57,13 +59,13 @@ class SimNode(Node):
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()
         self.tau = np.zeros(7)
-        self._new_command = threading.Event()
         self._reset_requested = threading.Event()
         self._lock = threading.Lock()
         self.time_offset = 0.0
         self.ticks = 0
         self._published_at = 0.0
         self._answered = True
+        self._last_step = 0.0
         self.latencies: list[float] = []
         self.periods: list[float] = []
         self.rejected = 0
@@ -74,6 +76,8 @@ class SimNode(Node):
         self.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos())
         self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
+        if self.mode == "lockstep":
+            self.create_timer(0.5, self._republish_unanswered)
         self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz")
 
     # -- callbacks (executor thread) --------------------------------------------------------------
@@ -91,7 +95,24 @@ class SimNode(Node):
             if not self._answered:
                 self.latencies.append(now - self._published_at)
                 self._answered = True
-        self._new_command.set()
+        if self.mode == "lockstep":
+            self._lockstep_tick()
+
+    def _lockstep_tick(self) -> None:
+        self._step()
+        now = time.perf_counter()
+        if self._last_step:
+            self.periods.append(now - self._last_step)
+        self._last_step = now
+        self._publish()
+
+    def publish_first_state(self) -> None:
+        """Lockstep: state 0, which the controller's first command answers."""
+        self._publish()
+
+    def _republish_unanswered(self) -> None:
+        if not self._answered and time.perf_counter() - self._published_at > 0.5:
+            self._publish()
 
     def _on_perturbation(self, msg) -> None:
         try:
@@ -102,8 +123,13 @@ class SimNode(Node):
             self.get_logger().warn(f"perturbation rejected: {exc}")
 
     def _on_reset(self, request, response):
+        if self.mode == "lockstep":  # the executor thread steps the sim: reset here, publish the new state
+            self._reset_requested.set()
+            self._step()
+            self._publish()
+            response.success, response.message = True, "home, spheres placed"
+            return response
         self._reset_requested.set()
-        self._new_command.set()  # wake a lockstep wait
         deadline = time.monotonic() + 5.0
         while self._reset_requested.is_set() and time.monotonic() < deadline:
             time.sleep(0.001)
@@ -154,25 +180,20 @@ class SimNode(Node):
         self.ticks += 1
 
     def run(self) -> None:
-        """Tick until shutdown: lockstep on commands, or real time on deadlines."""
+        """Real time: tick on deadlines until shutdown (lockstep ticks in ``_on_command``)."""
         last = time.perf_counter()
         next_tick = last
         while rclpy.ok():
             self._publish()
-            if self.mode == "lockstep":
-                if not self._new_command.wait(timeout=0.5):
-                    continue  # no controller yet: publish the same state again
-                self._new_command.clear()
-            else:
-                next_tick += self.dt
-                # time.sleep overshoots by up to ~1 ms here: sleep only well before the deadline, then spin,
-                # yielding the GIL (sleep(0)) so that the executor thread takes the commands meanwhile
-                while (remaining := next_tick - time.perf_counter()) > 1.5e-3:
-                    time.sleep(remaining - 1.5e-3)
-                while time.perf_counter() < next_tick:
-                    time.sleep(0)
-                if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
-                    next_tick = time.perf_counter()
+            next_tick += self.dt
+            # time.sleep overshoots by up to ~1 ms here: sleep only well before the deadline, then spin,
+            # yielding the GIL (sleep(0)) so that the executor thread takes the commands meanwhile
+            while (remaining := next_tick - time.perf_counter()) > 1.5e-3:
+                time.sleep(remaining - 1.5e-3)
+            while time.perf_counter() < next_tick:
+                time.sleep(0)
+            if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
+                next_tick = time.perf_counter()
             self._step()
             now = time.perf_counter()
             self.periods.append(now - last)
@@ -190,21 +211,26 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    sys.setswitchinterval(1e-4)  # the GIL passes between the sim loop and the executor thread every 0.1 ms
+    sys.setswitchinterval(1e-4)  # real time: the GIL passes between the sim loop and the executor every 0.1 ms
     rclpy.init(args=args)
     node = SimNode()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+
     def spin() -> None:
         try:
             executor.spin()
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
 
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
+    spinner = threading.Thread(target=spin, daemon=True) if node.mode == "realtime" else None
     try:
-        node.run()
+        if spinner is not None:
+            spinner.start()
+            node.run()
+        else:  # lockstep: the commands' callbacks step the sim
+            node.publish_first_state()
+            spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a publish racing the shutdown of the context on SIGINT
@@ -214,7 +240,8 @@ def main(args=None) -> int:
         node.write_stats()
         rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
         executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
+        if spinner is not None:
+            spinner.join(timeout=2.0)
         node.destroy_node()
     return 0
 
