@@ -90,8 +90,10 @@ def bench_graph(seconds: float) -> dict[str, Any]:
     from bresa_agent.config import load_run_config
     from bresa_agent.critic_export import export_critic
     from bresa_agent.tasks import make_env
+    from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import build_agent
 
+    single_thread_cpu()  # this process is the agent, as ``train`` sets it up
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))

@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 import rclpy
+import torch
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray, String
@@ -40,6 +40,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
 DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
@@ -91,6 +92,8 @@ class ControllerNode(Node):
         threading.Thread(target=self._load_critics, daemon=True).start()
         self.ticks = 0
         self.tick_times: list[float] = []
+        # the 1 kHz fault paths log once a second (rclpy's own throttle costs ~0.5 ms per call)
+        self._log_wrench, self._log_tick, self._log_state, self._log_stale = (Throttle(1.0) for _ in range(4))
 
         self.pub_effort = self.create_publisher(Float64MultiArray, self.topics.effort_commands, sensor_qos())
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
@@ -110,7 +113,8 @@ class ControllerNode(Node):
         try:
             w = Wrench.from_msg(msg)
         except ContractError as exc:
-            self.get_logger().warn(f"wrench rejected: {exc}", throttle_duration_sec=1.0)
+            if self._log_wrench():
+                self.get_logger().warn(f"wrench rejected: {exc}{self._log_wrench.note()}")
             return
         self.wrench = np.concatenate([w.force, w.torque])
         self.wrench_frame = w.frame_id
@@ -180,20 +184,23 @@ class ControllerNode(Node):
                 run, self.run, self._pending = self.run, None, None
             if run is not None:
                 self._publish_result(self.seq, np.zeros(4), "error", error=f"controller: {type(exc).__name__}: {exc}")
-            self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}", throttle_duration_sec=1.0)
+            if self._log_tick():
+                self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}{self._log_tick.note()}")
 
     def _tick(self, msg) -> None:
         start = time.perf_counter()
         try:
             js = JointState.from_msg(msg)
         except ContractError as exc:
-            self.get_logger().warn(f"joint state rejected: {exc}", throttle_duration_sec=1.0)
+            if self._log_state():
+                self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
             return
         age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
         if age > self.max_state_age:
             self.pub_effort.publish(self._zero)
-            self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
-                                   "zero task torque", throttle_duration_sec=1.0)
+            if self._log_stale():
+                self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
+                                       f"zero task torque{self._log_stale.note()}")
             return
         if self.controller is None or self._rehold:
             self._start_controller(js)
@@ -286,6 +293,9 @@ class ControllerNode(Node):
 
 def main(args=None) -> int:
     sys.setswitchinterval(1e-4)  # the critic-loading thread must not hold the GIL for 5 ms ticks
+    # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy 2-core
+    # machine made the critic's p99 16 ms (0.14 ms on one thread)
+    torch.set_num_threads(1)
     rclpy.init(args=args)
     try:
         node = ControllerNode()

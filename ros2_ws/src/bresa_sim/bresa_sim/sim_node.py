@@ -36,6 +36,7 @@ from std_srvs.srv import Trigger
 from bresa_msgs_py.contract import ContractError, to_stamp
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
 
@@ -69,6 +70,7 @@ class SimNode(Node):
         self.latencies: list[float] = []
         self.periods: list[float] = []
         self.rejected = 0
+        self._log_rejected = Throttle(1.0)
         self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
         self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
         self._clock_msg = Clock()
@@ -86,8 +88,8 @@ class SimNode(Node):
             effort = EffortCommand.from_msg(msg).effort
         except ContractError as exc:
             self.rejected += 1
-            self.get_logger().warn(f"effort command rejected, holding the last one: {exc}",
-                                   throttle_duration_sec=1.0)
+            if self._log_rejected():  # once a second (rclpy's own throttle costs ~0.5 ms per call)
+                self.get_logger().warn(f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}")
             return
         now = time.perf_counter()
         with self._lock:
