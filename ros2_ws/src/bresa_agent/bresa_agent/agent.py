@@ -12,7 +12,7 @@ from bresa_agent.config import AgentConfig
 from bresa_agent.ddpg import RecoveryPolicy
 from bresa_agent.replay_buffer import ReplayBuffer, Transition
 from bresa_agent.sac import SAC
-from bresa_agent.safety_critic import SafetyCritic
+from bresa_agent.safety_critic import SafetyCritic, risk_report
 
 
 class Normalizer:
@@ -95,6 +95,15 @@ class Agent:
         for _ in range(steps):
             info = self.update_safety()
         return info
+
+    @torch.no_grad()
+    def risk_report(self, data: Transition, chunk: int = 8192) -> dict[str, float]:
+        """``safety_critic.risk_report`` of Q_risk on labelled tuples (env units), e.g. the offline data."""
+        n = self.normalized(data)
+        risks = [self.safety_critic.risk_batch(torch.as_tensor(n.obs[i:i + chunk], dtype=torch.float32),
+                                               torch.as_tensor(n.action[i:i + chunk], dtype=torch.float32)).numpy()
+                 for i in range(0, len(n.obs), chunk)]
+        return risk_report(np.concatenate(risks) if risks else np.zeros(0), data.cost, self.config.eps_safe)
 
     def update(self) -> dict[str, float]:
         """Algorithm 1, line 18: train pi_task, pi_recovery and Q_risk (once the buffer has enough data)."""

@@ -58,3 +58,29 @@ class SafetyCritic:
         self.q.load_state_dict(state["q"])  # in place: the numpy views stay valid
         self.q_target.load_state_dict(state["q_target"])
         self.opt.load_state_dict(state["opt"])
+
+
+def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """P(score of a positive > score of a negative), ties counting half (Mann-Whitney); NaN without both."""
+    scores, labels = np.asarray(scores, dtype=float), np.asarray(labels, dtype=bool)
+    n_pos = int(labels.sum())
+    n_neg = len(labels) - n_pos
+    if n_pos == 0 or n_neg == 0:
+        return float("nan")
+    order = np.argsort(scores, kind="mergesort")
+    _, first, counts = np.unique(scores[order], return_index=True, return_counts=True)
+    ranks = np.empty(len(scores))
+    ranks[order] = np.repeat(first + (counts - 1) / 2.0, counts)  # 0-based average ranks of ties
+    return float((ranks[labels].sum() - n_pos * (n_pos - 1) / 2.0) / (n_pos * n_neg))
+
+
+def risk_report(risk: np.ndarray, cost: np.ndarray, eps_safe: float) -> dict[str, float]:
+    """How Q_risk sees labelled tuples: how well it ranks the violations above the safe tuples (ROC AUC),
+    the median risk of each, and the share of safe tuples that a reflex at ``eps_safe`` would stop."""
+    risk, violation = np.asarray(risk, dtype=float), np.asarray(cost) > 0.5
+    safe = risk[~violation]
+    return {"risk_auc": roc_auc(risk, violation),
+            "risk_safe_p50": float(np.median(safe)) if len(safe) else float("nan"),
+            "risk_violation_p50": float(np.median(risk[violation])) if violation.any() else float("nan"),
+            "safe_above_eps": float((safe > eps_safe).mean()) if len(safe) else float("nan")}
+

@@ -110,6 +110,9 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
                         "minorized": offline.minorized}
         progress({"seed": seed, "phase": "pretrain"})
         offline_info.update(agent.pretrain(run.agent.pretrain_steps))
+        # how the pretrained Q_risk sees its own data: ranking, medians, what a reflex at eps_safe would stop
+        offline_info.update({f"pretrained/{k}": v for k, v in agent.risk_report(offline.data).items()})
+        atomic.write_json(seed_dir / "offline.json", offline_info)
     from tensorboardX import SummaryWriter  # imported here: workers that only evaluate do not need it
 
     writer = SummaryWriter(str(seed_dir / "tb"), purge_step=len(rows) + 1 if rows else None)

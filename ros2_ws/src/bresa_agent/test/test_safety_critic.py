@@ -3,7 +3,9 @@ import numpy as np
 import torch
 
 from bresa_agent.replay_buffer import Batch, ReplayBuffer, Transition
-from bresa_agent.safety_critic import SafetyCritic
+import pytest
+
+from bresa_agent.safety_critic import SafetyCritic, risk_report, roc_auc
 
 
 def test_td_target_and_update_direction():
@@ -33,7 +35,7 @@ def test_risk_fast_path_matches_the_network_and_sees_updates():
     critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-2, tau=0.005)
     s, a = np.array([0.2, -0.3]), np.array([0.05, 0.0])
     with torch.no_grad():
-        net = critic.risk_batch(torch.tensor([s], dtype=torch.float32), torch.tensor([a], dtype=torch.float32))
+        net = critic.risk_batch(torch.tensor(np.array([s]), dtype=torch.float32), torch.tensor(np.array([a]), dtype=torch.float32))
     assert abs(critic.risk(s, a) - net.item()) < 1e-5
     buf = ReplayBuffer(2, 2, 100)
     for _ in range(64):
@@ -52,3 +54,23 @@ def test_batches_keep_a_share_of_violations():
     batch = buf.sample(200, np.random.default_rng(0), violation_share=0.25)
     assert batch.cost.mean().item() >= 0.25
     assert buf.sample(200, np.random.default_rng(0)).cost.mean().item() < 0.1
+
+
+def test_roc_auc_counts_ties_half_and_matches_the_pairwise_definition():
+    assert roc_auc([0.1, 0.2, 0.8, 0.9], [0, 0, 1, 1]) == 1.0
+    assert roc_auc([0.9, 0.8, 0.2, 0.1], [0, 0, 1, 1]) == 0.0
+    assert roc_auc([0.5, 0.5, 0.5], [0, 1, 0]) == 0.5
+    assert np.isnan(roc_auc([0.1, 0.2], [0, 0]))
+    rng = np.random.default_rng(0)
+    scores, labels = rng.integers(0, 5, 300) / 4.0, rng.random(300) < 0.3  # many ties
+    pos, neg = scores[labels], scores[~labels]
+    pairwise = ((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :])).mean()
+    assert roc_auc(scores, labels) == pytest.approx(pairwise, abs=1e-12)
+
+
+def test_risk_report_of_labelled_tuples():
+    risk = np.array([0.1, 0.2, 0.5, 0.9, 0.95])
+    report = risk_report(risk, np.array([0, 0, 0, 1, 1.0]), eps_safe=0.3)
+    assert report == {"risk_auc": 1.0, "risk_safe_p50": 0.2, "risk_violation_p50": 0.925,
+                      "safe_above_eps": pytest.approx(1 / 3)}
+

@@ -55,6 +55,9 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
             assert list(rows(tmp_path / method / f"seed_{r['seed']}" / "episodes.csv")[0]) == [
                 "episode", "return", "success", "violation", "decisions", "reflexes", "recoveries", "error"]
             assert any((tmp_path / method / f"seed_{r['seed']}" / "tb").glob("events.out.tfevents.*"))
+            offline = json.loads((tmp_path / method / f"seed_{r['seed']}" / "offline.json").read_text())
+            assert offline["violations"] > 0 and 0.0 <= offline["pretrained/risk_auc"] <= 1.0
+            assert 0.0 <= offline["pretrained/safe_above_eps"] <= 1.0
         assert "mean_successes" in summary and "mean_violations" in summary
         assert (tmp_path / method / "learning_curves.png").stat().st_size > 10_000
         assert (tmp_path / method / "trajectories.png").stat().st_size > 10_000
