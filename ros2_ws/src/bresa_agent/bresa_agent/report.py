@@ -17,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 import yaml
 
+from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
 from bresa_agent.results import cumulative, ratio, read_summary
 
@@ -44,6 +45,14 @@ class Group:
     @property
     def ratio(self) -> float:
         return ratio(self.summary["mean_successes"], self.summary["mean_violations"])
+
+    @property
+    def seeds(self) -> int:
+        return len(self.summary["runs"])
+
+    def mean(self, key: str) -> str:
+        """``mean ± std`` of ``key`` over the seeds, or "-" before any seed has finished."""
+        return f"{self.summary[f'mean_{key}']:.2f} ± {self.spread(key):.2f}" if self.seeds else "-"
 
     def spread(self, key: str) -> float:
         values = [r[key] for r in self.summary["runs"]]
@@ -181,13 +190,18 @@ def write_report(root: Path) -> Path:
            f"{', '.join(f'`{s}`' for s in settings)}."
            + (f" Study wall time {rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}"
               f" ({rec['ran']} jobs run, {rec['skipped']} skipped, {rec['failed']} failed)." if rec else ""), ""]
+    planned = study.get("seeds")
+    planned = len(planned) if isinstance(planned, list) else planned
+    if isinstance(planned, int) and any(g.seeds < planned for g in groups):
+        done = ", ".join(f"{g.setting}/{g.method} {g.seeds}" for g in groups)
+        md += [f"**Partial study**: seeds finished of the {planned} planned per setting and method: {done}. "
+               "Rerun the `bresa study` command to finish it (finished jobs are skipped), then this report.", ""]
 
     md += ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
     md += _table(["setting", "method", "seeds", "successes (mean ± std)", "violations (mean ± std)",
                   "success / violation", "train wall s per seed"],
-                 [[g.setting, g.method, len(g.summary["runs"]),
-                   f"{g.summary['mean_successes']:.2f} ± {g.spread('successes'):.2f}",
-                   f"{g.summary['mean_violations']:.2f} ± {g.spread('violations'):.2f}", f"{g.ratio:.2f}",
+                 [[g.setting, g.method, g.seeds, g.mean("successes"), g.mean("violations"),
+                   f"{g.ratio:.2f}" if g.seeds else "-",
                    f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-"]
                   for g in groups])
     for s in settings:
@@ -203,7 +217,7 @@ def write_report(root: Path) -> Path:
     values = {s["name"]: s.get("value") for s in study.get("settings", [])}
     rows = []
     for s in settings:
-        by = {g.method: g for g in groups if g.setting == s}
+        by = {g.method: g for g in groups if g.setting == s and g.seeds}
         if "bresa" not in by or "baseline" not in by:
             continue
         paper = None
@@ -242,12 +256,12 @@ def write_report(root: Path) -> Path:
            "'paper setup' says whether the run's config is that experiment's (the task defaults).", ""]
     md += _table(["setting", "method", "successes", "violations", "ratio", "paper successes", "paper violations",
                   "paper ratio", "paper setup"],
-                 [[g.setting, g.method, f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}",
-                   f"{g.ratio:.2f}", *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}",
+                 [[g.setting, g.method, *((f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}",
+                                          f"{g.ratio:.2f}") if g.seeds else ("-", "-", "-")), *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}",
                                         f"{ratio(*ref[g.method]):.2f}") if g.method in ref else ("-", "-", "-")),
                    "yes" if g.paper_setup else "no"] for g in groups])
     out = root / "report.md"
-    out.write_text("\n".join(md))
+    atomic.write_text(out, "\n".join(md))
     return out
 
 

@@ -133,6 +133,21 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
     assert f"| sigma_0.02 | {ours[0]:.2f} | {ours[1]:.2f} |" in md
     assert improvement(3.0, 1.0) == pytest.approx(200.0) and improvement(1.0, 0.0) is None
     assert bresa(["report", str(pool / "nothing_here")]) == 2
+    assert "Partial study" not in md
+
+
+def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):
+    _, pool = pool_study
+    out = tmp_path / "partial"
+    shutil.copytree(pool, out)
+    summary = read(out / "sigma_0.08/baseline/summary.json")  # as while its jobs still run
+    summary.update(runs=[], mean_successes=0.0, mean_violations=0.0)
+    (out / "sigma_0.08/baseline/summary.json").write_text(json.dumps(summary))
+    assert bresa(["report", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    assert "**Partial study**" in md and "sigma_0.08/baseline 0" in md and "sigma_0.02/bresa 2" in md
+    assert "| sigma_0.08 | baseline | 0 | - | - | - | - |" in md
+    assert "| sigma_0.08 | " not in md.split("Improvement of Bresa")[1].split("##")[0]  # nothing to compare
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
