@@ -38,9 +38,8 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     procs = [
         subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", f"mode:={mode}", "-p", f"stats_path:={sim_stats}"],
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
-        subprocess.Popen([str(BIN / "controller"), "--ros-args", "-p", f"use_sim_time:={str(lockstep).lower()}",
-                          "-p", "eps_safe:=0.0", "-p", f"critic_path:={critic}", "-p", f"stats_path:={ctl_stats}",
-                          "-p", f"max_state_age:={1e9 if lockstep else 0.01}"],
+        subprocess.Popen([str(BIN / "controller"), "--ros-args", "-p", "eps_safe:=0.0", "-p", f"critic_path:={critic}",
+                          "-p", f"stats_path:={ctl_stats}", "-p", f"max_state_age:={0.0 if lockstep else 0.01}"],
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
     ]
     session = GraphSession(MazeConfig(), action_timeout=5.0)

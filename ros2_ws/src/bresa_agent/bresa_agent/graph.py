@@ -9,8 +9,12 @@ launch. Three processes (four with a recording):
 - ``bresa_agent`` (``ros2 run bresa_agent train`` or ``evaluate``, ``--transport ros``): the decision loop.
 - ``bresa_recorder`` (``ros2 run bresa_agent record``, with ``--record``): every topic into an MCAP file.
 
-In lockstep every node but the simulator runs on sim time (``use_sim_time: True``); the simulator
-publishes /clock and keeps wall time.
+In lockstep the simulator publishes /clock (for tools: the recorder, rviz, ros2 bag) but the controller
+and the agent keep wall time: each /clock message costs a node an executor callback (about 0.35 ms of
+Python here), which at 1 kHz took the lockstep graph from about 0.8x to 0.5x real time. Neither needs
+sim time: the agent's timeouts are wall time, and the controller's state-age check is off
+(``max_state_age: 0``) because the sim steps only when the controller answers. ``controller.use_sim_time:=true
+controller.max_state_age:=0.01`` (and ``agent.use_sim_time:=true``) put them back on sim time.
 """
 from __future__ import annotations
 
@@ -35,8 +39,8 @@ ROLES = {"sim": SIM, "controller": CONTROLLER, "agent": AGENT}
 """Prefix of an extra parameter in ``from_arguments`` (``sim.layout:=...``) -> the node it goes to."""
 MANAGED = {
     SIM: ("mode", "seed", "use_sim_time"),
-    CONTROLLER: ("use_sim_time", "reflex", "eps_safe", "critic_path", "dry_run"),
-    AGENT: ("use_sim_time",),
+    CONTROLLER: ("reflex", "eps_safe", "critic_path", "dry_run"),
+    AGENT: (),
 }
 """Parameters the graph sets from GraphConfig's fields; an extra parameter may not set them too."""
 _PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
@@ -268,11 +272,12 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
     sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics,
            **config.sim_params}
-    controller = {"use_sim_time": lockstep, "reflex": config.method == "bresa", "critic_path": config.critic_path,
-                  "dry_run": config.dry_run, **topics, **config.controller_params}
+    controller = {"use_sim_time": False, "reflex": config.method == "bresa", "critic_path": config.critic_path,
+                  "dry_run": config.dry_run, **({"max_state_age": 0.0} if lockstep else {}), **topics,
+                  **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
-    agent = {"use_sim_time": lockstep, **topics, **config.agent_params}
+    agent = {"use_sim_time": False, **topics, **config.agent_params}
     if config.run:
         executable = "evaluate"
         arguments = ["--transport", "ros", "--run", config.run, "--episodes", str(config.episodes)]

@@ -63,7 +63,7 @@ def listener():
 def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener):
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
     sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.0"],
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0"],
                         logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
@@ -119,7 +119,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
     sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
     sim = _start(sim_args, logs["sim"])
     # no reflex, no violation (force limit 1 kN): the episodes run their 10 decisions, seconds of lockstep
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "use_sim_time:=true", "-p", "eps_safe:=0.99",
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
                          "-p", "force_limit:=1000.0"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",

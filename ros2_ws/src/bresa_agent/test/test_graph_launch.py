@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from bresa_agent import graph, launcher
-from conftest import wait_until as _wait
+from agent_test_helpers import wait_until as _wait
 from bresa_agent.graph import GraphConfig, NodeSpec
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "maze.launch.py"
@@ -28,14 +28,17 @@ def by_name(config):
 
 # --- GraphConfig and NodeSpec ----------------------------------------------------------------------------
 
-def test_default_graph_is_three_nodes_in_lockstep_on_sim_time():
+def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_clock():
     specs = graph.nodes(GraphConfig())
     assert [(s.package, s.executable, s.name) for s in specs] == [
         ("bresa_sim", "maze", "bresa_sim"), ("bresa_controller", "controller", "bresa_controller"),
         ("bresa_agent", "train", "bresa_agent")]
     sim, controller, agent = specs
     assert sim.parameters == {"mode": "lockstep", "seed": 0, "use_sim_time": False}  # it publishes /clock
-    assert controller.parameters["use_sim_time"] is True and agent.parameters["use_sim_time"] is True
+    # controller and agent on wall time (a /clock callback per tick would cost each of them ~0.35 ms);
+    # no state-age check in lockstep, where the sim waits for the controller
+    assert controller.parameters["use_sim_time"] is False and agent.parameters["use_sim_time"] is False
+    assert controller.parameters["max_state_age"] == 0.0
     assert controller.parameters["reflex"] is True and controller.parameters["dry_run"] is False
     assert "eps_safe" not in controller.parameters  # None: the task YAML's
     assert agent.arguments == ["--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",

@@ -10,7 +10,7 @@ import pytest
 from bresa_agent import graph, launcher
 from bresa_agent.graph import GraphConfig, NodeSpec
 from bresa_agent.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
-from conftest import wait_until as _wait
+from agent_test_helpers import wait_until as _wait
 
 
 def test_message_definition_is_rosbag2s_concatenation():

@@ -14,7 +14,7 @@ from bresa_agent.results import ratio
 from bresa_agent.studies import load_study
 from bresa_agent.study import main as study_main
 
-from conftest import SMALL
+from agent_test_helpers import SMALL
 
 # a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ
 BASE = [*SMALL, "agent.eps_safe=0.95"]

@@ -9,7 +9,7 @@ import pytest
 from bresa_agent.cli import main as bresa
 from bresa_agent.trainer import train_seed
 
-from conftest import SMALL
+from agent_test_helpers import SMALL
 
 
 def rows(path):

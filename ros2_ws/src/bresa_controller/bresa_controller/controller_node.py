@@ -1,6 +1,8 @@
 """``ros2 run bresa_controller controller``: the 1 kHz Cartesian impedance controller with the reflex.
 
-One tick per joint-state message (no timer): validate, observe (Pinocchio kinematics + F/T wrench ->
+One tick per joint-state message (no timer), in the main thread's hot loop (``bresa_msgs_py.hot_loop``:
+no executor on the 1 kHz path; actions, critic updates, services and parameters are served by an
+executor on another thread): validate, observe (Pinocchio kinematics + F/T wrench ->
 s_hat), step the running action through the shared control loop (``ControlLoop.begin`` ->
 ``ActionRun.step``: the reflex asks the TorchScript Q_risk about (s_hat, a_hat), then the impedance
 torque is published), or hold the pose between actions. On a reflex the controller holds the current
@@ -8,7 +10,8 @@ pose and publishes ``/bresa/reflex`` and the action result in the same tick.
 
 Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
-holds the arm) with a warning; a critic file that fails to load keeps the previous critic, and without
+holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
+when the controller answers, so no state can be late); a critic file that fails to load keeps the previous critic, and without
 any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
 ``/bresa/controller/effort_dry_run`` and commands zero.
 """
@@ -38,6 +41,7 @@ from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.throttle import Throttle
@@ -99,8 +103,10 @@ class ControllerNode(Node):
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
         self.pub_reflex = self.create_publisher(Float64MultiArray, self.topics.reflex, event_qos())
         self.pub_result = self.create_publisher(Float64MultiArray, self.topics.action_result, event_qos())
-        self.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
-        self.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos())
+        # the 1 kHz inputs on the hot loop (the main thread), the wrench first: a tick uses this tick's reading
+        self.hot = HotLoop(self)
+        self.hot.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos())
+        self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
         self.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
@@ -195,8 +201,8 @@ class ControllerNode(Node):
             if self._log_state():
                 self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
             return
-        age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
-        if age > self.max_state_age:
+        age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9 if self.max_state_age > 0 else 0.0
+        if age > self.max_state_age > 0:
             self.pub_effort.publish(self._zero)
             if self._log_stale():
                 self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
@@ -304,10 +310,23 @@ def main(args=None) -> int:
         rclpy.shutdown()
         return 2
     from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor()
+
+    executor = SingleThreadedExecutor()  # actions, critic updates, services, parameters: another thread
     executor.add_node(node)
+
+    def spin() -> None:
+        try:
+            executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+        except Exception:  # a callback racing the shutdown of the context (SIGINT)
+            if rclpy.ok():
+                raise
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
     try:
-        executor.spin()
+        node.hot.spin()  # the ticks: joint states and wrenches, in this thread
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a callback racing the shutdown of the context (SIGINT)
@@ -316,8 +335,11 @@ def main(args=None) -> int:
     finally:
         node.write_stats()
         node.shutdown()
-        node.destroy_node()
         rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)
+        node.hot.destroy()
+        node.destroy_node()
     return 0
 
 

@@ -26,10 +26,13 @@ def critic_file(tmp_path_factory):
     return export_critic(agent, tmp_path_factory.mktemp("critic") / "critic.pt", 1)
 
 
-def _spin_until(executor, predicate, timeout=10.0):
+def _spin_until(executor, predicate, timeout=10.0, hot=None):
+    """Spin the executor (and the controller's hot loop, as its main() does) until ``predicate()``."""
     deadline = time.monotonic() + timeout
     while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.01)
+        executor.spin_once(timeout_sec=0.005)
+        if hot is not None:
+            hot.spin_once(0.005)
     return predicate()
 
 
@@ -71,18 +74,18 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
             return JointState(now, np.array(q), np.zeros(7), np.zeros(7)).to_msg()
 
         # a fresh state: the controller holds the pose it finds (zero task torque at rest on target)
-        assert _spin_until(executor, lambda: probe.count_subscribers("/joint_states") > 0)
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: probe.count_subscribers("/joint_states") > 0)
         pub_js.publish(state())
-        assert _spin_until(executor, lambda: len(got["cmd"]) >= 1)
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= 1)
         assert controller.controller is not None and np.abs(got["cmd"][-1]).max() < 1e-6
         # a state older than the limit: zero torque, even off the held pose
         off = HOME_POSTURE + 0.05
         pub_js.publish(state(age_s=1.0, q=off))
-        assert _spin_until(executor, lambda: len(got["cmd"]) >= 2)
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= 2)
         np.testing.assert_array_equal(got["cmd"][-1], np.zeros(7))
         # the same state, fresh: the impedance pulls back (non-zero torque)
         pub_js.publish(state(q=off))
-        assert _spin_until(executor, lambda: len(got["cmd"]) >= 3)
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= 3)
         assert np.abs(got["cmd"][-1]).max() > 0.1
         # an out-of-range action: "rejected", naming the value; nothing starts
         from bresa_msgs_py.events import ActionCommand
@@ -90,14 +93,14 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         bad = ActionCommand(7, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg()
         bad.data[3] = 5000.0  # K1 out of range
         pub_action.publish(bad)
-        assert _spin_until(executor, lambda: any(r.seq == 7 for r in got["result"]))
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: any(r.seq == 7 for r in got["result"]))
         result = [r for r in got["result"] if r.seq == 7][0]
         assert result.reason == "rejected" and "K1 = 5000" in result.error and controller.run is None
         # a critic update that cannot load: the previous critic stays
         before = controller.critic
         (tmp_path / "broken.pt").write_bytes(b"not a torchscript file")
         pub_critic.publish(CriticUpdate(str(tmp_path / "broken.pt"), 9).to_msg())
-        _spin_until(executor, lambda: False, timeout=2.0)
+        _spin_until(executor, hot=controller.hot, predicate=lambda: False, timeout=2.0)
         assert controller.critic is before and controller.critic.version == 1
         executor.shutdown()
         probe.destroy_node()

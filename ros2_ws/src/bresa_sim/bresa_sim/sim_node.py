@@ -3,12 +3,15 @@
 Like the robot it takes joint torques on ``/joint_group_effort_controller/commands`` (gravity is added
 here, as the driver adds it) and publishes ``/joint_states`` and the F/T wrench every tick.
 
-- ``mode: realtime``: ticks paced on deadlines of the wall clock (sleep, then spin the last 0.3 ms); each
-  tick applies the newest command.
+The commands arrive on a hot loop (``bresa_msgs_py.hot_loop``) in the sim's own thread, with no
+executor and no hand-over between threads on the 1 kHz path; reset, perturbation and parameters are
+served by an executor on another thread.
+
+- ``mode: realtime``: ticks paced on deadlines of the wall clock (wait on the command subscription,
+  then spin the last 0.3 ms); each tick applies the newest command.
 - ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
-  callback (one thread: no hand-over between threads on the critical path); ``/clock`` carries the
-  simulated time (use_sim_time in the other nodes), so the graph runs as fast as it can. Without an
-  answer for 0.5 s (no controller yet) the state is published again.
+  callback; ``/clock`` carries the simulated time (use_sim_time in the other nodes), so the graph runs
+  as fast as it can. Without an answer for 0.5 s (no controller yet) the state is published again.
 
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
 ``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected
@@ -34,6 +37,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from bresa_msgs_py.contract import ContractError, to_stamp
+from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.throttle import Throttle
@@ -75,14 +79,14 @@ class SimNode(Node):
         self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
         self._clock_msg = Clock()
         self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
-        self.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos())
+        # the commands on the hot loop (the sim's own thread); perturbation and reset on the executor thread
+        self.hot = HotLoop(self)
+        self.hot.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos())
         self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        if self.mode == "lockstep":
-            self.create_timer(0.5, self._republish_unanswered)
         self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz")
 
-    # -- callbacks (executor thread) --------------------------------------------------------------
+    # -- the commands (the sim's thread: hot loop) ------------------------------------------------
     def _on_command(self, msg) -> None:
         try:
             effort = EffortCommand.from_msg(msg).effort
@@ -108,13 +112,16 @@ class SimNode(Node):
         self._last_step = now
         self._publish()
 
-    def publish_first_state(self) -> None:
-        """Lockstep: state 0, which the controller's first command answers."""
-        self._publish()
-
-    def _republish_unanswered(self) -> None:
-        if not self._answered and time.perf_counter() - self._published_at > 0.5:
+    def _between_commands(self) -> None:
+        """Lockstep, after each wake-up of the hot loop: a requested reset (then its state), or the last
+        state again when nobody has answered it for 0.5 s (no controller yet)."""
+        if self._reset_requested.is_set():
+            self._step()  # performs the reset
             self._publish()
+        elif not self._answered and time.perf_counter() - self._published_at > 0.5:
+            self._publish()
+
+    # -- callbacks (executor thread) --------------------------------------------------------------
 
     def _on_perturbation(self, msg) -> None:
         try:
@@ -125,13 +132,8 @@ class SimNode(Node):
             self.get_logger().warn(f"perturbation rejected: {exc}")
 
     def _on_reset(self, request, response):
-        if self.mode == "lockstep":  # the executor thread steps the sim: reset here, publish the new state
-            self._reset_requested.set()
-            self._step()
-            self._publish()
-            response.success, response.message = True, "home, spheres placed"
-            return response
-        self._reset_requested.set()
+        self._reset_requested.set()  # the sim's thread resets, at its next tick or wake-up
+        self.hot.wake()
         deadline = time.monotonic() + 5.0
         while self._reset_requested.is_set() and time.monotonic() < deadline:
             time.sleep(0.001)
@@ -139,7 +141,7 @@ class SimNode(Node):
         response.message = "home, spheres placed" if response.success else "the sim loop did not answer"
         return response
 
-    # -- the sim loop (main thread) ---------------------------------------------------------------
+    # -- the sim loop (the sim's thread) -----------------------------------------------------------
     def _reset_physics(self) -> None:
         spheres = self.physics.layout.sphere_positions(self.rng, avoid=self.physics.layout.start,
                                                        clearance=0.03) if self.randomize else None
@@ -182,16 +184,21 @@ class SimNode(Node):
         self.ticks += 1
 
     def run(self) -> None:
-        """Real time: tick on deadlines until shutdown (lockstep ticks in ``_on_command``)."""
+        """Tick until shutdown. Lockstep: wait for commands (``_on_command`` steps). Real time: on
+        deadlines, taking the commands as they arrive while waiting for the next one."""
+        if self.mode == "lockstep":
+            self._publish()  # state 0, which the controller's first command answers
+            self.hot.spin(after_wait=self._between_commands)
+            return
         last = time.perf_counter()
         next_tick = last
         while rclpy.ok():
             self._publish()
             next_tick += self.dt
-            # time.sleep overshoots by up to ~1 ms here: sleep only well before the deadline, then spin,
-            # yielding the GIL (sleep(0)) so that the executor thread takes the commands meanwhile
-            while (remaining := next_tick - time.perf_counter()) > 1.5e-3:
-                time.sleep(remaining - 1.5e-3)
+            # block on the command subscription until 0.3 ms before the deadline (a timed wait overshoots
+            # by ~0.1 ms, more under load), then spin to it, yielding the GIL to the executor thread
+            while (remaining := next_tick - time.perf_counter()) > 3e-4:
+                self.hot.spin_once(remaining - 3e-4)
             while time.perf_counter() < next_tick:
                 time.sleep(0)
             if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
@@ -213,10 +220,10 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    sys.setswitchinterval(1e-4)  # real time: the GIL passes between the sim loop and the executor every 0.1 ms
+    sys.setswitchinterval(1e-4)  # the GIL passes between the sim loop and the executor thread every 0.1 ms
     rclpy.init(args=args)
     node = SimNode()
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor()  # reset, perturbation, parameters: another thread
     executor.add_node(node)
 
     def spin() -> None:
@@ -225,14 +232,10 @@ def main(args=None) -> int:
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
 
-    spinner = threading.Thread(target=spin, daemon=True) if node.mode == "realtime" else None
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
     try:
-        if spinner is not None:
-            spinner.start()
-            node.run()
-        else:  # lockstep: the commands' callbacks step the sim
-            node.publish_first_state()
-            spin()
+        node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a publish racing the shutdown of the context on SIGINT
@@ -242,8 +245,8 @@ def main(args=None) -> int:
         node.write_stats()
         rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
         executor.shutdown(timeout_sec=1.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
+        spinner.join(timeout=2.0)
+        node.hot.destroy()
         node.destroy_node()
     return 0
 
