@@ -25,8 +25,11 @@ class HotLoop:
 
     def __init__(self, owner: Node):
         self.context = owner.context
-        self.node = Node(f"_{owner.get_name()}_hot", namespace=owner.get_namespace(), context=self.context,
-                         start_parameter_services=False)
+        name = f"_{owner.get_name()}_hot"
+        # the process's remaps apply (topics), but its ``__node:=`` one would name this node as the owner:
+        # a node-local rename takes precedence over it
+        self.node = Node(name, namespace=owner.get_namespace(), context=self.context, start_parameter_services=False,
+                         cli_args=["--ros-args", "-r", f"__node:={name}"])
         self._subscriptions: list[Any] = []
         self._guard = GuardCondition(None, None, context=self.context)
         self._wait_set = None

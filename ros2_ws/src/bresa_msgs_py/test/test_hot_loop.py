@@ -18,17 +18,20 @@ def test_hot_loop_dispatches_wakes_and_stops():
     from bresa_msgs_py.qos import sensor_qos
 
     context = rclpy.Context()
-    rclpy.init(context=context)
-    owner = Node("owner", context=context)
-    talker = Node("talker", context=context)
+    # as a launcher starts a node: renamed, and a topic remapped; the remap reaches the hot loop's node,
+    # the rename does not (it would give two nodes one name)
+    rclpy.init(context=context, args=["--ros-args", "-r", "__node:=owner", "-r", "/hot_test/remapped:=/hot_test/a"])
+    owner = Node("unnamed", context=context)
+    talker = Node("talker", context=context, use_global_arguments=False)
     hot = HotLoop(owner)
     got, threads = [], set()
-    hot.create_subscription(String, "/hot_test/a", lambda m: (got.append(("a", m.data)),
+    hot.create_subscription(String, "/hot_test/remapped", lambda m: (got.append(("a", m.data)),
                                                               threads.add(threading.get_ident())), sensor_qos())
     hot.create_subscription(Float64MultiArray, "/hot_test/b", lambda m: got.append(("b", list(m.data))), sensor_qos())
     pub_a = talker.create_publisher(String, "/hot_test/a", sensor_qos())
     pub_b = talker.create_publisher(Float64MultiArray, "/hot_test/b", sensor_qos())
     try:
+        assert owner.get_name() == "owner"
         assert hot.node.get_name() == "_owner_hot"  # hidden: ros2 node list leaves out names with a leading _
         deadline = time.monotonic() + 10
         while pub_a.get_subscription_count() < 1 or pub_b.get_subscription_count() < 1:
