@@ -139,7 +139,13 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         time.sleep(12.0)  # longer than the 8 s action timeout: the running action cannot finish on a new sim
         assert controller.poll() is None and agent.poll() is None  # neither crashed
         sim2 = _start(sim_args, logs["sim2"])
-        assert agent.wait(timeout=180) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        code = agent.wait(timeout=180)
+        if code != 0:  # the nodes dump every thread's stack into their logs (faulthandler on SIGUSR1)
+            for proc in (controller, sim2):
+                os.kill(proc.pid, signal.SIGUSR1)
+            time.sleep(1.0)
+        assert code == 0, "\n".join(f"--- {n}.log\n" + (tmp_path / f"{n}.log").read_text()[-6000:]
+                                     for n in ("agent", "controller", "sim2"))
         rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
         assert len(rows) == 3
         failed = [i for i, row in enumerate(rows) if "no action result" in row]

@@ -17,7 +17,9 @@ any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishe
 """
 from __future__ import annotations
 
+import faulthandler
 import queue
+import signal
 import sys
 import threading
 import time
@@ -298,6 +300,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1 <pid>: every thread's stack
     sys.setswitchinterval(1e-4)  # the critic-loading thread must not hold the GIL for 5 ms ticks
     # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy 2-core
     # machine made the critic's p99 16 ms (0.14 ms on one thread)

@@ -20,7 +20,9 @@ the clock going).
 """
 from __future__ import annotations
 
+import faulthandler
 import json
+import signal
 import sys
 import threading
 import time
@@ -220,6 +222,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1 <pid>: every thread's stack
     sys.setswitchinterval(1e-4)  # the GIL passes between the sim loop and the executor thread every 0.1 ms
     rclpy.init(args=args)
     node = SimNode()
