@@ -77,6 +77,7 @@ class SimNode(Node):
         self.periods: list[float] = []
         self.rejected = 0
         self._log_rejected = Throttle(1.0)
+        self._log_unanswered = Throttle(5.0)
         self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
         self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
         self._clock_msg = Clock()
@@ -121,6 +122,9 @@ class SimNode(Node):
             self._step()  # performs the reset
             self._publish()
         elif not self._answered and time.perf_counter() - self._published_at > 0.5:
+            if self._log_unanswered():
+                self.get_logger().info(f"no command for state {self.ticks} for 0.5 s (is a controller up?): "
+                                       f"publishing it again{self._log_unanswered.note()}")
             self._publish()
 
     # -- callbacks (executor thread) --------------------------------------------------------------
