@@ -29,6 +29,7 @@ from bresa_controller.control_loop import ActionOutcome, EndReason
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
@@ -216,4 +217,4 @@ class GraphSession:
         self.executor.shutdown(timeout_sec=1.0)
         self._spin.join(timeout=2.0)  # the executor is out of its wait before the node goes
         self.node.destroy_node()
-        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
+        shutdown_rclpy()  # SIGINT may shut the context down at any moment

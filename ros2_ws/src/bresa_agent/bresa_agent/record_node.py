@@ -27,6 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from bresa_agent.recorder import McapRecording, Topic, graph_topics
 from bresa_msgs_py.qos import QOS_BY_TOPIC, event_qos, qos_for
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 
 ROSOUT_DEPTH = 1000
@@ -157,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         recording.close()
         if node is not None:
             node.destroy_node()
-        context.try_shutdown()
+        shutdown_rclpy(context)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     counts = {t: n for t, n in recording.counts.items() if n}

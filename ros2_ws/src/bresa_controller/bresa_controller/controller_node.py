@@ -46,6 +46,7 @@ from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, Crit
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -310,7 +311,7 @@ def main(args=None) -> int:
         node = ControllerNode()
     except (CriticLoadError, ValueError) as exc:
         print(f"bresa controller: error: {exc}", flush=True)
-        rclpy.shutdown()
+        shutdown_rclpy()
         return 2
     from rclpy.executors import SingleThreadedExecutor
 
@@ -338,7 +339,7 @@ def main(args=None) -> int:
     finally:
         node.write_stats()
         node.shutdown()
-        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
+        shutdown_rclpy()  # SIGINT may shut the context down at any moment
         executor.shutdown(timeout_sec=1.0)
         spinner.join(timeout=2.0)
         node.hot.destroy()

@@ -42,6 +42,7 @@ from bresa_msgs_py.contract import ContractError, to_stamp
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -250,7 +251,7 @@ def main(args=None) -> int:
             raise
     finally:
         node.write_stats()
-        rclpy.try_shutdown()  # SIGINT may shut the context down at any moment
+        shutdown_rclpy()  # SIGINT may shut the context down at any moment
         executor.shutdown(timeout_sec=1.0)
         spinner.join(timeout=2.0)
         node.hot.destroy()

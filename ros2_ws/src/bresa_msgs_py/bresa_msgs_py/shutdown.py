@@ -1,0 +1,23 @@
+"""Shutting rclpy down at the end of a node's main, whoever gets there first.
+
+rclpy's SIGINT handler shuts the context down from its own thread; ``try_shutdown`` checks ``ok()``
+and then shuts down, so the handler can win in between and the call raises "rcl_shutdown already
+called". An exception there skipped the rest of a node's clean-up, and its executor thread, still in
+C++ at interpreter exit, aborted the process (exit -6): seen once in the sim-restart test.
+"""
+from __future__ import annotations
+
+import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+
+def shutdown_rclpy(context: rclpy.context.Context | None = None) -> None:
+    """Shut ``context`` (default: the global one) down unless it already is, racing SIGINT safely."""
+    try:
+        if context is None:
+            rclpy.try_shutdown()
+        else:
+            context.try_shutdown()
+    except _rclpy.RCLError:
+        if (context.ok() if context is not None else rclpy.ok()):
+            raise  # not the race: a real failure
