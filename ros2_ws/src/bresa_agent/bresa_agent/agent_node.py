@@ -29,7 +29,7 @@ from bresa_controller.control_loop import ActionOutcome, EndReason
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos
-from bresa_msgs_py.shutdown import shutdown_rclpy
+from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
@@ -203,7 +203,7 @@ class GraphSession:
         try:
             self.executor.spin()
         except Exception:  # the node or context going away under a waiting executor, while closing
-            if not self._closing and rclpy.ok():
+            if not self._closing and not shutting_down():
                 raise
 
     def export(self, agent, out_dir: Path) -> None:

@@ -46,7 +46,7 @@ from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, Crit
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy
+from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -324,7 +324,7 @@ def main(args=None) -> int:
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
         except Exception:  # a callback racing the shutdown of the context (SIGINT)
-            if rclpy.ok():
+            if not shutting_down():
                 raise
 
     spinner = threading.Thread(target=spin, daemon=True)
@@ -334,7 +334,7 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a callback racing the shutdown of the context (SIGINT)
-        if rclpy.ok():
+        if not shutting_down():
             raise
     finally:
         node.write_stats()

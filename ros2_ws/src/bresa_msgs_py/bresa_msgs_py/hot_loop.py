@@ -19,6 +19,8 @@ from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
+from bresa_msgs_py.shutdown import shutting_down
+
 
 class HotLoop:
     """Subscriptions served by a dedicated wait in the calling thread (see the module docstring)."""
@@ -61,17 +63,23 @@ class HotLoop:
         try:
             ws.wait(int(timeout_s * 1e9))
         except _rclpy.RCLError:
-            if self.context.ok():
-                raise
-            return 0  # the context was shut down (SIGINT) during the wait
+            if shutting_down(self.context):
+                return 0  # the context was shut down (SIGINT) during the wait
+            raise
         ran = 0
         for sub in self._subscriptions:
-            taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            while taken is not None:
+            while (taken := self._take(sub)) is not None:
                 sub.callback(taken[0])
                 ran += 1
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
         return ran
+
+    def _take(self, sub):
+        try:
+            return sub.handle.take_message(sub.msg_type, sub.raw)
+        except Exception:  # e.g. pybind's "Unable to convert call argument" while SIGINT tears rclpy down
+            if shutting_down(self.context):
+                return None
+            raise
 
     def poll(self) -> int:
         """Run the callbacks of the messages already here, without waiting."""

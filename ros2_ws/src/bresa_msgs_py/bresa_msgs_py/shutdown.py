@@ -4,8 +4,13 @@ rclpy's SIGINT handler shuts the context down from its own thread; ``try_shutdow
 and then shuts down, so the handler can win in between and the call raises "rcl_shutdown already
 called". An exception there skipped the rest of a node's clean-up, and its executor thread, still in
 C++ at interpreter exit, aborted the process (exit -6): seen once in the sim-restart test.
+
+The handler also works in two steps (wake the waits, then shut the contexts down), so a node's thread
+can see an rclpy call fail while ``ok()`` is still true; ``shutting_down`` gives it a moment to tell.
 """
 from __future__ import annotations
+
+import time
 
 import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -21,3 +26,16 @@ def shutdown_rclpy(context: rclpy.context.Context | None = None) -> None:
     except _rclpy.RCLError:
         if (context.ok() if context is not None else rclpy.ok()):
             raise  # not the race: a real failure
+
+
+def shutting_down(context: rclpy.context.Context | None = None, grace_s: float = 0.05) -> bool:
+    """Whether ``context`` (default: the global one) is shut down or shuts down within ``grace_s``: for an
+    rclpy call that just failed, True means "the shutdown's doing, stop quietly", False "a real error"."""
+    ok = context.ok if context is not None else rclpy.ok
+    deadline = time.monotonic() + grace_s
+    while ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.001)
+    return True
+

@@ -1,9 +1,12 @@
-"""Shutting rclpy down at the end of a node's main: quiet when the SIGINT handler got there first."""
+"""Shutting rclpy down at the end of a node's main: quiet when the SIGINT handler got there first; and
+telling a failure caused by a shutdown in progress from a real one."""
+import threading
+
 import pytest
 import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from bresa_msgs_py.shutdown import shutdown_rclpy
+from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
 
 
 class _Raced:
@@ -28,3 +31,13 @@ def test_shutdown_tolerates_losing_the_race_and_nothing_else():
     shutdown_rclpy(_Raced(still_ok=False))  # lost the race: quiet
     with pytest.raises(_rclpy.RCLError):
         shutdown_rclpy(_Raced(still_ok=True))  # a real failure: raised
+
+
+def test_shutting_down_waits_a_moment_for_a_shutdown_in_progress():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    assert not shutting_down(context, grace_s=0.02)  # running: a failure now would be a real error
+    threading.Timer(0.02, context.try_shutdown).start()  # the handler's second step, a moment later
+    assert shutting_down(context, grace_s=2.0)
+    assert shutting_down(context, grace_s=0.0)
+

@@ -42,7 +42,7 @@ from bresa_msgs_py.contract import ContractError, to_stamp
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy
+from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -247,7 +247,7 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # a publish racing the shutdown of the context on SIGINT
-        if rclpy.ok():
+        if not shutting_down():
             raise
     finally:
         node.write_stats()
