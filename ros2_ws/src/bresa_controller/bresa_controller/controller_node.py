@@ -174,7 +174,17 @@ class ControllerNode(Node):
                 self._loading = False
 
     def _on_rehold(self, request, response):
-        self._rehold = True
+        """End the running and the waiting action now (their results say so) and re-hold at the next state.
+        Done here, in order with the action callbacks, so that an action sent after this call is kept:
+        it starts on the next tick, after the re-hold (clearing at that tick lost such actions)."""
+        with self._lock:
+            run, self.run = self.run, None
+            pending, self._pending = self._pending, None
+            self._rehold = True
+        if run is not None:
+            self._publish_result(self.seq, np.zeros(4), "error", error="controller re-held (reset)")
+        if pending is not None:
+            self._publish_result(pending.seq, np.zeros(4), "rejected", error="controller re-held (reset)")
         response.success, response.message = True, "holding the pose of the next state"
         return response
 
@@ -225,10 +235,11 @@ class ControllerNode(Node):
                 self.seq = cmd.seq
                 reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
                 self.run = self.loop.begin(cmd.action, reflex)
-        if self.run is not None:
-            outcome = self.run.step()  # publishes this tick's torque when a minor action runs
+            run = self.run  # a re-hold (another thread) may end it meanwhile: this tick finishes its step
+        if run is not None:
+            outcome = run.step()  # publishes this tick's torque when a minor action runs
             if outcome is not None:
-                self._finish(outcome)
+                self._finish(run, outcome)
         else:
             self._command(self.controller.command())
         self.ticks += 1
@@ -247,21 +258,22 @@ class ControllerNode(Node):
         self.controller.hold()
         plant = RobotPlant(self.controller, self._command, self.force_limit, self.a_max, self.goal)
         self.loop = ControlLoop(plant, max_minor_steps=self.max_ticks)
-        with self._lock:
+        with self._lock:  # (``_on_rehold`` has ended the actions; a waiting one arrived after it and stays)
             if self.run is not None:
                 self._publish_result(self.seq, np.zeros(4), "error", error="controller re-held (reset)")
-            self.run, self._pending = None, None
-        self._rehold = False
+            self.run = None
+            self._rehold = False
 
-    def _finish(self, outcome) -> None:
+    def _finish(self, run: ActionRun, outcome) -> None:
         """The action ended: report it, then hold the current pose (this tick's torque if none was sent)."""
         if outcome.reason is EndReason.REFLEX:
-            self.pub_reflex.publish(ReflexEvent(self.seq, float(outcome.reflex_risk), self.run.tripped_minor_action,
+            self.pub_reflex.publish(ReflexEvent(self.seq, float(outcome.reflex_risk), run.tripped_minor_action,
                                                 outcome.executed_action, time.time_ns()).to_msg())
         self._publish_result(self.seq, outcome.executed_action, outcome.reason.value, cost=outcome.cost,
                              success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "")
         with self._lock:
-            self.run = None
+            if self.run is run:
+                self.run = None
         executed_this_tick = outcome.reason in (EndReason.VIOLATION, EndReason.SUCCESS, EndReason.ERROR)
         self.controller.hold()
         if not executed_this_tick:
