@@ -1,6 +1,7 @@
 """The controller node in this process over real DDS (its own domain): a stale joint state gets zero
 torque, a bad action is answered "rejected" while the pose is held, a critic that fails to load keeps
-the previous one, and a bad critic at start-up stops the node with a clear error."""
+the previous one, a re-hold ends the running action at once and keeps the action sent after it, and a
+bad critic at start-up stops the node with a clear error."""
 import os
 import subprocess
 import sys
@@ -53,7 +54,8 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     from bresa_msgs_py.robot import JointState
 
     # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
-    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25"])
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25",
+                     "-p", "eps_safe:=1.0"])  # no reflex: an action runs until it ends or is re-held
     try:
         controller = ControllerNode()
         probe = Node("probe")
@@ -102,6 +104,24 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_critic.publish(CriticUpdate(str(tmp_path / "broken.pt"), 9).to_msg())
         _spin_until(executor, hot=controller.hot, predicate=lambda: False, timeout=2.0)
         assert controller.critic is before and controller.critic.version == 1
+        # a re-hold ends the running action at once; an action sent right after it waits and then runs
+        from std_srvs.srv import Trigger
+
+        pub_action.publish(ActionCommand(20, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller._pending is not None)
+        pub_js.publish(state())
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller.run is not None)  # it runs
+        rehold = probe.create_client(Trigger, "/bresa_controller/rehold")
+        assert rehold.wait_for_service(timeout_sec=5.0)
+        future = rehold.call_async(Trigger.Request())
+        assert _spin_until(executor, hot=controller.hot, predicate=future.done) and future.result().success
+        pub_action.publish(ActionCommand(21, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller._pending is not None)
+        ended = [r for r in got["result"] if r.seq == 20]
+        assert [(r.reason, r.error) for r in ended] == [("error", "controller re-held (reset)")]
+        pub_js.publish(state())  # the next state: the re-hold, then action 21 starts
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller.seq == 21 and controller.run)
+        assert not controller._rehold and not any(r.seq == 21 for r in got["result"])  # running, not dropped
         executor.shutdown()
         probe.destroy_node()
         controller.destroy_node()
