@@ -11,8 +11,8 @@ pose and publishes ``/bresa/reflex`` and the action result in the same tick.
 Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
 holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
-when the controller answers, so no state can be late); a critic file that fails to load keeps the previous critic, and without
-any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
+when the controller answers, so no state can be late); a critic file that fails to load keeps the
+previous critic, and without any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
 ``/bresa/controller/effort_dry_run`` and commands zero.
 """
 from __future__ import annotations
@@ -214,13 +214,14 @@ class ControllerNode(Node):
             if self._log_state():
                 self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
             return
-        age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9 if self.max_state_age > 0 else 0.0
-        if age > self.max_state_age > 0:
-            self.pub_effort.publish(self._zero)
-            if self._log_stale():
-                self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
-                                       f"zero task torque{self._log_stale.note()}")
-            return
+        if self.max_state_age > 0:  # 0: no check (lockstep)
+            age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
+            if age > self.max_state_age:
+                self.pub_effort.publish(self._zero)
+                if self._log_stale():
+                    self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * self.max_state_age:.0f} ms): "
+                                           f"zero task torque{self._log_stale.note()}")
+                return
         if self.controller is None or self._rehold:
             self._start_controller(js)
         wrench = self.wrench
@@ -230,7 +231,8 @@ class ControllerNode(Node):
         self.controller.observe(js.position, js.velocity, wrench)
         with self._lock:
             waits_for_critic = self.use_reflex and self.critic is None and self._loading
-            if self.run is None and self._pending is not None and not waits_for_critic:
+            # (a re-hold requested since this tick began is done first, at the next tick)
+            if self.run is None and self._pending is not None and not waits_for_critic and not self._rehold:
                 cmd, self._pending = self._pending, None
                 self.seq = cmd.seq
                 reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
@@ -258,10 +260,7 @@ class ControllerNode(Node):
         self.controller.hold()
         plant = RobotPlant(self.controller, self._command, self.force_limit, self.a_max, self.goal)
         self.loop = ControlLoop(plant, max_minor_steps=self.max_ticks)
-        with self._lock:  # (``_on_rehold`` has ended the actions; a waiting one arrived after it and stays)
-            if self.run is not None:
-                self._publish_result(self.seq, np.zeros(4), "error", error="controller re-held (reset)")
-            self.run = None
+        with self._lock:  # ``_on_rehold`` has ended the actions; one waiting now came after it and stays
             self._rehold = False
 
     def _finish(self, run: ActionRun, outcome) -> None:

@@ -81,10 +81,6 @@ class HotLoop:
                 return None
             raise
 
-    def poll(self) -> int:
-        """Run the callbacks of the messages already here, without waiting."""
-        return self.spin_once(0.0)
-
     def spin(self, after_wait: Callable[[], None] | None = None, timeout_s: float = 0.1) -> None:
         """``spin_once`` until the context shuts down; ``after_wait()`` after every wake-up or timeout."""
         while self.context.ok():

@@ -37,7 +37,7 @@ def test_hot_loop_dispatches_wakes_and_stops():
         while pub_a.get_subscription_count() < 1 or pub_b.get_subscription_count() < 1:
             assert time.monotonic() < deadline
             time.sleep(0.01)
-        assert hot.poll() == 0  # nothing sent yet: returns at once
+        assert hot.spin_once(0.0) == 0  # nothing sent yet: a poll returns at once
         b = Float64MultiArray()
         b.data = [1.0, 2.0]
         pub_b.publish(b)

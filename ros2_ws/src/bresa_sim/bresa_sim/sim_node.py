@@ -68,7 +68,6 @@ class SimNode(Node):
         self._reset_physics()
         self.tau = np.zeros(7)
         self._reset_requested = threading.Event()
-        self._lock = threading.Lock()
         self.time_offset = 0.0
         self.ticks = 0
         self._published_at = 0.0
@@ -99,12 +98,10 @@ class SimNode(Node):
             if self._log_rejected():  # once a second (rclpy's own throttle costs ~0.5 ms per call)
                 self.get_logger().warn(f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}")
             return
-        now = time.perf_counter()
-        with self._lock:
-            self.tau = np.array(effort)
-            if not self._answered:
-                self.latencies.append(now - self._published_at)
-                self._answered = True
+        self.tau = np.array(effort)
+        if not self._answered:
+            self.latencies.append(time.perf_counter() - self._published_at)
+            self._answered = True
         if self.mode == "lockstep":
             self._lockstep_tick()
 
@@ -167,23 +164,19 @@ class SimNode(Node):
             self.pub_clock.publish(self._clock_msg)
         wrench = p.ft_wrench()
         self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg())
-        with self._lock:
-            self._published_at = time.perf_counter()
-            self._answered = False
+        self._published_at = time.perf_counter()
+        self._answered = False
         self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg())
 
     def _step(self) -> None:
         if self._reset_requested.is_set():
             self.time_offset += self.physics.time
             self._reset_physics()
-            with self._lock:
-                self.tau = np.zeros(7)
+            self.tau = np.zeros(7)
             self._reset_requested.clear()
             return
-        with self._lock:
-            tau = self.tau
         try:
-            self.physics.step(tau)
+            self.physics.step(self.tau)
         except SimulationError as exc:
             self.get_logger().error(f"{exc}; resetting")
             self.time_offset += self.physics.time
