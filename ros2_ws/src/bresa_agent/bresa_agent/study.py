@@ -155,14 +155,21 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
         counts = {"done": 0, "failed": 0, "retried": 0}
+        last_shown: dict[str, int] = {}
+        live = bool(bar) and sys.stderr.isatty()
         while queue or inflight:
             while queue and len(inflight) < backend.workers:
                 job = queue.popleft()
                 attempts[job.key] = attempts.get(job.key, 0) + 1
                 inflight[backend.submit(job)] = (job, time.perf_counter())
-            if bar:
-                bar.set_postfix(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
-                                skipped=len(records) - counts["done"] - counts["failed"], refresh=True)
+            if bar:  # a log file gets a line when the counts change; a terminal also sees the clock run
+                shown = dict(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
+                             skipped=len(records) - counts["done"] - counts["failed"])
+                if shown != last_shown:
+                    bar.set_postfix(shown, refresh=True)
+                    last_shown = shown
+                elif live:
+                    bar.refresh()
             for handle in backend.wait(list(inflight), timeout=0.5):
                 job, t0 = inflight.pop(handle)
                 g = groups[(job.setting, job.method)]
