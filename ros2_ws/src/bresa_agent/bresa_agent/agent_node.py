@@ -29,7 +29,8 @@ from bresa_controller.control_loop import ActionOutcome, EndReason
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos
-from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
+from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
@@ -185,26 +186,13 @@ class GraphSession:
     """rclpy, the ``bresa_agent`` node spun in a background thread, and its GraphEnv."""
 
     def __init__(self, config: MazeConfig, **env_kwargs):
-        sys.setswitchinterval(1e-4)  # the executor thread gets the GIL within 0.1 ms of a message
+        sys.setswitchinterval(SWITCH_INTERVAL_S)  # the executor thread gets the GIL within 0.1 ms of a message
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)
         self.env = GraphEnv(config, self.node, topics, **env_kwargs)
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self._closing = False
-        self._spin = threading.Thread(target=self._spin_executor, daemon=True)
-        self._spin.start()
+        self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
         self.version = 0
-
-    def _spin_executor(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # the node or context going away under a waiting executor, while closing
-            if not self._closing and not shutting_down():
-                raise
 
     def export(self, agent, out_dir: Path) -> None:
         """Export Q_risk as TorchScript and tell the controller to load it."""
@@ -213,8 +201,6 @@ class GraphSession:
         self.env.publish_critic(path, self.version)
 
     def close(self) -> None:
-        self._closing = True
-        self.executor.shutdown(timeout_sec=1.0)
-        self._spin.join(timeout=2.0)  # the executor is out of its wait before the node goes
+        self._slow.stop()  # the executor is out of its wait before the node goes
         self.node.destroy_node()
         shutdown_rclpy()  # SIGINT may shut the context down at any moment

@@ -17,10 +17,7 @@ previous critic, and without any critic a Bresa controller rejects actions (sayi
 """
 from __future__ import annotations
 
-import faulthandler
 import queue
-import signal
-import sys
 import threading
 import time
 
@@ -28,7 +25,6 @@ import numpy as np
 import rclpy
 import torch
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray, String
@@ -46,7 +42,8 @@ from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, Crit
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
+from bresa_msgs_py.executor_thread import ExecutorThread, prepare_node_process
+from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -312,8 +309,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
-    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1 <pid>: every thread's stack
-    sys.setswitchinterval(1e-4)  # the critic-loading thread must not hold the GIL for 5 ms ticks
+    prepare_node_process()
     # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy 2-core
     # machine made the critic's p99 16 ms (0.14 ms on one thread)
     torch.set_num_threads(1)
@@ -324,35 +320,15 @@ def main(args=None) -> int:
         print(f"bresa controller: error: {exc}", flush=True)
         shutdown_rclpy()
         return 2
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor()  # actions, critic updates, services, parameters: another thread
-    executor.add_node(node)
-
-    def spin() -> None:
-        try:
-            executor.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
-        except Exception:  # a callback racing the shutdown of the context (SIGINT)
-            if not shutting_down():
-                raise
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
+    slow = ExecutorThread(node).start()  # actions, critic updates, services, parameters
     try:
-        node.hot.spin()  # the ticks: joint states and wrenches, in this thread
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a callback racing the shutdown of the context (SIGINT)
-        if not shutting_down():
-            raise
+        with quiet_on_shutdown():
+            node.hot.spin()  # the ticks: joint states and wrenches, in this thread
     finally:
         node.write_stats()
         node.shutdown()
         shutdown_rclpy()  # SIGINT may shut the context down at any moment
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
+        slow.stop()
         node.hot.destroy()
         node.destroy_node()
     return 0

@@ -11,8 +11,10 @@ can see an rclpy call fail while ``ok()`` is still true; ``shutting_down`` gives
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
@@ -39,3 +41,17 @@ def shutting_down(context: rclpy.context.Context | None = None, grace_s: float =
         time.sleep(0.001)
     return True
 
+
+
+@contextmanager
+def quiet_on_shutdown(context: rclpy.context.Context | None = None, closing=lambda: False):
+    """Run a spin or loop of a node, ending it quietly when rclpy shuts down (Ctrl-C, SIGTERM, ``closing()``
+    true: the caller's own close) and raising anything else: a callback or publish that fails because the
+    context goes away under it is the shutdown's doing, not an error."""
+    try:
+        yield
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if not closing() and not shutting_down(context):
+            raise

@@ -20,17 +20,13 @@ the clock going).
 """
 from __future__ import annotations
 
-import faulthandler
 import json
-import signal
-import sys
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
@@ -42,7 +38,8 @@ from bresa_msgs_py.contract import ContractError, to_stamp
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
+from bresa_msgs_py.executor_thread import ExecutorThread, prepare_node_process
+from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -220,33 +217,17 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1 <pid>: every thread's stack
-    sys.setswitchinterval(1e-4)  # the GIL passes between the sim loop and the executor thread every 0.1 ms
+    prepare_node_process()
     rclpy.init(args=args)
     node = SimNode()
-    executor = SingleThreadedExecutor()  # reset, perturbation, parameters: another thread
-    executor.add_node(node)
-
-    def spin() -> None:
-        try:
-            executor.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
+    slow = ExecutorThread(node).start()  # reset, perturbation, parameters
     try:
-        node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:  # a publish racing the shutdown of the context on SIGINT
-        if not shutting_down():
-            raise
+        with quiet_on_shutdown():  # a publish racing the shutdown of the context on SIGINT is no error
+            node.run()
     finally:
         node.write_stats()
         shutdown_rclpy()  # SIGINT may shut the context down at any moment
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
+        slow.stop()
         node.hot.destroy()
         node.destroy_node()
     return 0

@@ -1,0 +1,58 @@
+"""The slow side of a node: parameters, services and low-rate topics on an executor in a daemon thread.
+
+Every node here has the same shape: its hot path (the controller's ticks, the sim's loop, the agent's
+decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the rest on another thread.
+``prepare_node_process`` is the process set-up they share.
+"""
+from __future__ import annotations
+
+import faulthandler
+import signal
+import sys
+import threading
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from bresa_msgs_py.shutdown import quiet_on_shutdown
+
+SWITCH_INTERVAL_S = 1e-4
+"""The GIL passes between the main thread and the executor thread every 0.1 ms (Python's default is 5 ms,
+a whole 1 kHz tick lost each time a message waits on the other thread)."""
+
+
+def prepare_node_process() -> None:
+    """``kill -USR1 <pid>`` dumps every thread's stack; the GIL switches every ``SWITCH_INTERVAL_S``."""
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+
+class ExecutorThread:
+    """``node``'s callbacks spun by a ``SingleThreadedExecutor`` in a daemon thread, from ``start()`` to ``stop()``.
+
+    A callback that fails because rclpy is shutting down ends the thread quietly; any other error is
+    raised in the thread (and printed by ``threading``'s excepthook)."""
+
+    def __init__(self, node: Node, context: rclpy.context.Context | None = None):
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(node)
+        self._context = context
+        self._stopping = False
+        self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}-executor", daemon=True)
+
+    def start(self) -> "ExecutorThread":
+        self._thread.start()
+        return self
+
+    def _spin(self) -> None:
+        with quiet_on_shutdown(self._context, closing=lambda: self._stopping):
+            self.executor.spin()
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Shut the executor down and wait (up to ``timeout_s``) until its thread is out of its wait, so that
+        the node can be destroyed under it."""
+        self._stopping = True
+        self.executor.shutdown(timeout_sec=timeout_s / 2)
+        if self._thread.is_alive():
+            self._thread.join(timeout=timeout_s)
