@@ -29,6 +29,9 @@ def test_overrides_from_set_and_file(tmp_path):
     ("nav", "bresa", ["env.sigma=-0.5"], "sigma must be >= 0, got -0.5"),
     ("nav", "bresa", ["agent.eps_safe=1.5"], r"eps_safe must be in \[0.0, 1.0\], got 1.5"),
     ("nav", "bresa", ["agent.batch_size=abc"], "batch_size must be an integer"),
+    ("maze", "bresa", ["env.speed=0"], "speed must be > 0, got 0"),
+    ("maze", "bresa", ["env.kr=[100, -1, 0]"], "kr must be 3 values >= 0"),
+    ("maze", "bresa", ["env.action_time=-1"], "action_time must be > 0"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):

@@ -63,10 +63,12 @@ class ControllerNode(Node):
         a_max = float(p("a_max", 0.03).value)
         self.limits = ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0).value),
                                    stiffness_max=float(p("stiffness_max", 1000.0).value))
+        d = TrajectoryConfig()
         self.trajectory_config = TrajectoryConfig(
-            speed=float(p("speed", 0.1).value), tolerance=float(p("tolerance", 0.002).value),
-            minor_action_size=float(p("minor_action_size", 0.002).value), kz=float(p("kz", 750.0).value),
-            kr=tuple(float(v) for v in p("kr", [100.0, 100.0, 0.0]).value), dt=float(p("dt", 0.001).value))
+            speed=float(p("speed", d.speed).value), tolerance=float(p("tolerance", d.tolerance).value),
+            minor_action_size=float(p("minor_action_size", d.minor_action_size).value),
+            kz=float(p("kz", d.kz).value), kr=tuple(float(v) for v in p("kr", list(d.kr)).value),
+            dt=float(p("dt", d.dt).value))
         self.max_ticks = int(round(float(p("action_time", 0.75).value) / self.trajectory_config.dt))
         self.tip_z = float(p("tip_z", 0.11).value)
         goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]).value or [])]

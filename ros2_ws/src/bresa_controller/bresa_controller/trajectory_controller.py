@@ -40,6 +40,8 @@ class TrajectoryConfig:
         for name in ("speed", "tolerance", "minor_action_size", "kz", "dt"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if len(self.kr) != 3 or not all(k >= 0 for k in self.kr):
+            raise ValueError(f"kr must be 3 values >= 0, got {self.kr}")
 
 
 class TrajectoryController:

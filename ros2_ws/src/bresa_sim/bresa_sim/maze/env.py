@@ -34,9 +34,15 @@ from bresa_sim.maze.physics import MazePhysics, SimulationError
 from bresa_sim.maze.scene import TIMESTEP, home_pose
 
 
+_TRAJECTORY = TrajectoryConfig()
+"""The controller's defaults: how an action executes is the controller's to say, on the robot as here."""
+
+
 @dataclass(frozen=True)
 class MazeConfig:
-    """Parameters of the maze task; the paper's values are the defaults (Sec. IV-B.2)."""
+    """Parameters of the maze task; the paper's values are the defaults (Sec. IV-B.2). The execution fields
+    (kz, kr, speed, tolerance, minor_action_size) are ``TrajectoryConfig``'s, given to it by
+    ``trajectory_config()``."""
 
     a_max: float = 0.03
     """Largest |dx|, |dy| of an action (m) (Sec. IV-B.2: a_max = 0.03 m)."""
@@ -44,21 +50,21 @@ class MazeConfig:
     """Lower bound of K1, K2 (N/m) (Sec. IV-B.2)."""
     stiffness_max: float = 1000.0
     """Upper bound of K1, K2 (N/m) (Sec. IV-B.2)."""
-    kz: float = 750.0
-    """Fixed translational stiffness along z (N/m) (Sec. IV-B.2)."""
-    kr: tuple[float, ...] = (100.0, 100.0, 0.0)
-    """Fixed rotational stiffness (Nm/rad) (Sec. IV-B.2)."""
+    kz: float = _TRAJECTORY.kz
+    """Fixed translational stiffness along z (N/m) (Sec. IV-B.2: 750)."""
+    kr: tuple[float, ...] = _TRAJECTORY.kr
+    """Fixed rotational stiffness (Nm/rad) (Sec. IV-B.2: diag(100, 100, 0))."""
     force_limit: float = 30.0
     """Constraint: contact force magnitude above this is a violation (N) (Sec. IV-B.2)."""
     horizon: int = 300
     """Decisions per episode H (Sec. IV-B.2)."""
-    speed: float = 0.1
+    speed: float = _TRAJECTORY.speed
     """Speed of the linear reference (m/s); not given in the paper."""
-    tolerance: float = 0.002
+    tolerance: float = _TRAJECTORY.tolerance
     """An action ends when the tip is within this of its target (m)."""
     action_time: float = 0.75
     """Time limit of one action (s): the target may lie behind a wall."""
-    minor_action_size: float = 0.002
+    minor_action_size: float = _TRAJECTORY.minor_action_size
     """Path length of the reference segment that forms a minor action a_hat (m)."""
     randomize_spheres: bool = True
     """Random sphere positions at each reset (else the layout's defaults)."""
@@ -72,17 +78,21 @@ class MazeConfig:
     """Maze YAML: a path or a file name in bresa_sim/config."""
 
     def __post_init__(self) -> None:
-        for name in ("a_max", "kz", "force_limit", "speed", "tolerance", "action_time", "minor_action_size"):
+        for name in ("a_max", "force_limit", "action_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        self.trajectory_config()  # checks speed, tolerance, minor_action_size, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
-        if len(self.kr) != 3 or any(k < 0 for k in self.kr):
-            raise ValueError(f"kr must be 3 values >= 0, got {self.kr}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if self.minor_action_size > self.a_max:
             raise ValueError(f"minor_action_size must be <= a_max={self.a_max}, got {self.minor_action_size}")
+
+    def trajectory_config(self) -> TrajectoryConfig:
+        """How the controller executes this task's actions, at the scene's 1 kHz."""
+        return TrajectoryConfig(speed=self.speed, tolerance=self.tolerance, minor_action_size=self.minor_action_size,
+                                kz=self.kz, kr=tuple(self.kr), dt=TIMESTEP)
 
 
 ACTION_FIELDS = ("dx", "dy", "K1", "K2")
@@ -130,7 +140,7 @@ class MazeEnv(ReflexiveEnv):
         self._ik = (model, data, tip)
         self.impedance = CartesianImpedance(model, model.createData(), tip,
                                             ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), posture=self.q_home))
-        self.controller = TrajectoryController(self.impedance, self.trajectory_config(), self.tip_rotation, self.tip_z)
+        self.controller = TrajectoryController(self.impedance, c.trajectory_config(), self.tip_rotation, self.tip_z)
         """The trajectory controller the controller node runs too."""
         self.action_space, self.observation_space = maze_spaces(c, self.layout)
         self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
@@ -145,11 +155,6 @@ class MazeEnv(ReflexiveEnv):
 
     def position(self) -> np.ndarray:
         return self._state[:3]
-
-    def trajectory_config(self) -> TrajectoryConfig:
-        c = self.config
-        return TrajectoryConfig(speed=c.speed, tolerance=c.tolerance, minor_action_size=c.minor_action_size,
-                                kz=c.kz, kr=tuple(c.kr), dt=TIMESTEP)
 
     def _observe(self) -> None:
         """Kinematics of this tick (Pinocchio, as the controller node computes them) and the F/T reading."""
