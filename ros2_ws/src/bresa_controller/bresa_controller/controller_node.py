@@ -39,11 +39,11 @@ from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.executor_thread import ExecutorThread, prepare_node_process
-from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -322,17 +322,14 @@ def main(args=None) -> int:
         print(f"bresa controller: error: {exc}", flush=True)
         shutdown_rclpy()
         return 2
-    slow = ExecutorThread(node).start()  # actions, critic updates, services, parameters
-    try:
-        with quiet_on_shutdown():
-            node.hot.spin()  # the ticks: joint states and wrenches, in this thread
-    finally:
+
+    def on_exit() -> None:
         node.write_stats()
         node.shutdown()
-        shutdown_rclpy()  # SIGINT may shut the context down at any moment
-        slow.stop()
-        node.hot.destroy()
-        node.destroy_node()
+
+    # the ticks (joint states and wrenches) in this thread; actions, critic updates, services, parameters
+    # on the executor's
+    run_node(node, node.hot, node.hot.spin, on_exit)
     return 0
 
 

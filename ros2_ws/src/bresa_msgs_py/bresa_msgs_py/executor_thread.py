@@ -2,7 +2,8 @@
 
 Every node here has the same shape: its hot path (the controller's ticks, the sim's loop, the agent's
 decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the rest on another thread.
-``prepare_node_process`` is the process set-up they share.
+``prepare_node_process`` is the process set-up the node executables share, ``run_node`` their main loop
+and its clean-up.
 """
 from __future__ import annotations
 
@@ -10,12 +11,14 @@ import faulthandler
 import signal
 import sys
 import threading
+from typing import Callable
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from bresa_msgs_py.shutdown import quiet_on_shutdown
+from bresa_msgs_py.hot_loop import HotLoop
+from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
 
 SWITCH_INTERVAL_S = 1e-4
 """The GIL passes between the main thread and the executor thread every 0.1 ms (Python's default is 5 ms,
@@ -56,3 +59,20 @@ class ExecutorThread:
         self.executor.shutdown(timeout_sec=timeout_s / 2)
         if self._thread.is_alive():
             self._thread.join(timeout=timeout_s)
+
+
+def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None) -> None:
+    """A node executable's life after ``rclpy.init`` and the node's constructor: ``loop()`` (the hot path,
+    on ``hot``) in this thread and the node's other callbacks on an ``ExecutorThread``, until Ctrl-C,
+    SIGTERM or the loop's end; then ``on_exit()`` (the node's last words: statistics, a final command),
+    rclpy's shutdown, and the executor, the hot loop and the node, in that order."""
+    slow = ExecutorThread(node).start()
+    try:
+        with quiet_on_shutdown():  # a publish racing the shutdown of the context on SIGINT is no error
+            loop()
+    finally:
+        on_exit()
+        shutdown_rclpy()  # SIGINT may shut the context down at any moment
+        slow.stop()
+        hot.destroy()
+        node.destroy_node()

@@ -35,11 +35,10 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from bresa_msgs_py.contract import ContractError, to_stamp
+from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.executor_thread import ExecutorThread, prepare_node_process
-from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -220,16 +219,7 @@ def main(args=None) -> int:
     prepare_node_process()
     rclpy.init(args=args)
     node = SimNode()
-    slow = ExecutorThread(node).start()  # reset, perturbation, parameters
-    try:
-        with quiet_on_shutdown():  # a publish racing the shutdown of the context on SIGINT is no error
-            node.run()
-    finally:
-        node.write_stats()
-        shutdown_rclpy()  # SIGINT may shut the context down at any moment
-        slow.stop()
-        node.hot.destroy()
-        node.destroy_node()
+    run_node(node, node.hot, node.run, node.write_stats)  # commands in this thread; reset, perturbation, parameters
     return 0
 
 
