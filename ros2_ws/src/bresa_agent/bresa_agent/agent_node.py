@@ -37,6 +37,9 @@ from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
 
 SIM_RESET = "/sim/reset"
 CONTROLLER_REHOLD = "/bresa_controller/rehold"
+STARTUP_GRACE_S = 30.0
+"""Before the graph's first answer, waiting this long for the nodes (they load MuJoCo, Pinocchio and a
+critic) is start-up, logged once; after it, or once the graph has answered, a silent node is warned of."""
 
 
 class GraphEnv(gym.Env):
@@ -53,6 +56,7 @@ class GraphEnv(gym.Env):
         self.horizon = config.horizon
         self.control_loop = SimpleNamespace(record=False)  # recording per tick stays in the controller
         self.action_timeout, self.reset_timeout = action_timeout, reset_timeout
+        self._graph_up = False
         self.decisions = 0
         self.last_outcome: ActionOutcome | None = None
         self._state = np.zeros(12)
@@ -136,20 +140,28 @@ class GraphEnv(gym.Env):
         """Home the sim (new spheres), re-hold the controller, then read the state with a zero action.
         Waits (logging) until the sim and the controller answer."""
         super().reset(seed=seed)
-        deadline = time.monotonic() + self.reset_timeout
+        start = time.monotonic()
+        log = self.node.get_logger()
         while True:
-            if self._call(self.sim_reset, 2.0) and self._call(self.rehold, 2.0):
+            if not self._call(self.sim_reset, 2.0):
+                why = f"{SIM_RESET} does not answer (is the sim node running?)"
+            elif not self._call(self.rehold, 2.0):
+                why = f"{CONTROLLER_REHOLD} does not answer (is the controller node running?)"
+            else:
                 result = self._act(np.array([0.0, 0.0, self.config.stiffness_max, self.config.stiffness_max]))
                 if result is not None and result.reason != "rejected":
                     break
                 why = result.error if result is not None else "no action result"
-            else:
-                why = "the sim or controller service does not answer"
-            if time.monotonic() > deadline:
+            waited = time.monotonic() - start
+            if waited > self.reset_timeout:
                 raise TimeoutError(f"the graph did not come back within {self.reset_timeout} s: {why}")
-            self.node.get_logger().warn(f"reset: {why}; retrying", throttle_duration_sec=5.0)
+            if not self._graph_up and waited < STARTUP_GRACE_S:  # the nodes are still loading their models
+                log.info(f"waiting for the sim and the controller: {why}", once=True)
+            else:
+                log.warn(f"reset: {why}; retrying", throttle_duration_sec=5.0)
             self._make_clients()
             time.sleep(0.5)
+        self._graph_up = True
         self._state = np.array(result.state)
         self._arc, _ = self.layout.project(self._state[:2])
         self.decisions = 0
