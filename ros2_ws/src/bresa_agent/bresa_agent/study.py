@@ -155,7 +155,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
         counts = {"done": 0, "failed": 0, "retried": 0}
-        last_shown: dict[str, int] = {}
+        last_shown: tuple[dict[str, int], int] | None = None
         live = bool(bar) and sys.stderr.isatty()
         while queue or inflight:
             while queue and len(inflight) < backend.workers:
@@ -165,9 +165,9 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             if bar:  # a log file gets a line when the counts change; a terminal also sees the clock run
                 shown = dict(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
                              skipped=len(records) - counts["done"] - counts["failed"])
-                if shown != last_shown:
+                if (shown, bar.n) != last_shown:  # bar.n: update() alone may not print (tqdm's mininterval)
                     bar.set_postfix(shown, refresh=True)
-                    last_shown = shown
+                    last_shown = (shown, bar.n)
                 elif live:
                     bar.refresh()
             for handle in backend.wait(list(inflight), timeout=0.5):
