@@ -10,6 +10,7 @@ a reflex, or between actions).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -103,7 +104,7 @@ class TrajectoryController:
         traj = self._trajectory
         if traj is None:
             return None
-        if self._tick >= traj.ticks and np.linalg.norm(traj.target - self.state[:3]) < self.config.tolerance:
+        if self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < self.config.tolerance:
             return None
         self._minor[:2] = traj.segment(self._tick, self.config.minor_action_size)[:2]
         return self._minor.copy()

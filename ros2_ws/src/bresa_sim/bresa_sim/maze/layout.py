@@ -6,6 +6,7 @@ Progress is measured as arc length along the centerline (the dense reward of the
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -137,7 +138,7 @@ class MazeLayout:
         return dist <= self.channel_width / 2 - margin
 
     def at_goal(self, p: np.ndarray) -> bool:
-        return float(np.hypot(p[0] - self.goal[0], p[1] - self.goal[1])) <= self.goal_radius
+        return math.hypot(p[0] - self.goal[0], p[1] - self.goal[1]) <= self.goal_radius
 
     def walls(self) -> list[Wall]:
         """The side walls (mitred offsets of the centerline) and the two end caps."""
