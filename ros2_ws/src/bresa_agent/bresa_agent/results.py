@@ -25,12 +25,20 @@ def read_episodes(seed_dir: Path) -> dict[str, np.ndarray]:
 
 
 def seed_dirs(run_dir: Path) -> list[Path]:
+    """The seeds of a run that have an episode table; where the run has a ``summary.json``, only the seeds it
+    lists as finished (a study's summary grows seed by seed, and a seed still training would cut every
+    curve to its length and count in the spread)."""
     dirs = [d for d in Path(run_dir).glob("seed_*") if (d / "episodes.csv").is_file()]
+    summary = Path(run_dir) / "summary.json"
+    if summary.is_file():
+        finished = {int(r["seed"]) for r in json.loads(summary.read_text()).get("runs", [])}
+        dirs = [d for d in dirs if int(d.name.split("_")[1]) in finished]
     return sorted(dirs, key=lambda d: int(d.name.split("_")[1]))
 
 
 def cumulative(run_dir: Path, column: str) -> np.ndarray:
-    """(seeds, episodes) cumulative sums of a column, truncated to the shortest seed."""
+    """(seeds, episodes) cumulative sums of a column over the finished seeds (``seed_dirs``), truncated to
+    the shortest."""
     series = [np.cumsum(read_episodes(d)[column]) for d in seed_dirs(run_dir)]
     if not series:
         raise FileNotFoundError(f"no seed_*/episodes.csv in {run_dir}")

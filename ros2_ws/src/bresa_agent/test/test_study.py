@@ -10,7 +10,7 @@ import yaml
 from bresa_agent.cli import main as bresa
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
 from bresa_agent.report import improvement
-from bresa_agent.results import ratio
+from bresa_agent.results import cumulative, ratio
 from bresa_agent.studies import load_study
 from bresa_agent.study import main as study_main
 
@@ -148,6 +148,14 @@ def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(poo
     assert "**Partial study**" in md and "sigma_0.08/baseline 0" in md and "sigma_0.02/bresa 2" in md
     assert "| sigma_0.08 | baseline | 0 | - | - | - | - |" in md
     assert "| sigma_0.08 | " not in md.split("Improvement of Bresa")[1].split("##")[0]  # nothing to compare
+    # a seed still training (its episode table shorter) is not in the curves: only the summary's seeds are
+    seed_1 = out / "sigma_0.02/bresa/seed_1"
+    full = cumulative(seed_1.parent, "success")
+    summary = read(seed_1.parent / "summary.json")
+    summary.update(runs=[r for r in summary["runs"] if r["seed"] != 1])
+    (seed_1.parent / "summary.json").write_text(json.dumps(summary))
+    (seed_1 / "episodes.csv").write_text("".join((seed_1 / "episodes.csv").read_text().splitlines(True)[:2]))
+    assert cumulative(seed_1.parent, "success").shape == (full.shape[0] - 1, full.shape[1])
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
