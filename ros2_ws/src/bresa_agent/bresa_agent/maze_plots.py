@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Ellipse, Polygon  # noqa: E402
 
 from bresa_agent.results import read_actions, read_trajectory, recorded_episodes, seed_dirs  # noqa: E402
-from bresa_controller.impedance import translational_stiffness  # noqa: E402
+from bresa_controller.stiffness import translational_stiffness  # noqa: E402
 
 TICK_S = 0.001
 """One trajectory row per 1 kHz control tick."""

@@ -16,7 +16,8 @@ from typing import Iterator
 
 import numpy as np
 
-from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget, cartesian_stiffness
+from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget
+from bresa_controller.stiffness import cartesian_stiffness
 from bresa_controller.trajectory import LinearTrajectory
 
 

@@ -3,16 +3,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bresa_controller.impedance import (
-    CartesianImpedance,
-    ImpedanceConfig,
-    ImpedanceTarget,
-    cartesian_stiffness,
-    damping_double_diagonalization,
-    saturate_torque,
-    translational_stiffness,
-)
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, ImpedanceTarget, saturate_torque
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, load_pinocchio
+from bresa_controller.stiffness import cartesian_stiffness, damping_double_diagonalization, translational_stiffness
 from bresa_controller.trajectory import LinearTrajectory
 
 K_MOTION = ImpedanceConfig().stiffness([1.0, 0.5], 600.0, 300.0)
