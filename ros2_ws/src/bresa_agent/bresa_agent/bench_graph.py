@@ -13,8 +13,8 @@ controller checking Q_risk on every tick with eps_safe = 1, so that it never fir
 runs whole (as in ``bench control``; an untrained critic, near 0.5 everywhere, would otherwise trip at
 the task's 0.45 on every tick). Its speed as a real-time factor.
 The same lockstep run with the real-time phase's actions (a reflex on every action, so the graph does
-an action's start, reflex and result messages nearly every tick) is ``lockstep_reflex_every_action_
-realtime_factor``.
+an action's start, reflex and result messages nearly every tick) gives the
+``lockstep_reflex_every_action_*`` figures.
 """
 from __future__ import annotations
 

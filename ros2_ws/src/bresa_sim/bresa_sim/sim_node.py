@@ -10,8 +10,8 @@ served by an executor on another thread.
 - ``mode: realtime``: ticks paced on deadlines of the wall clock (wait on the command subscription,
   then spin the last 0.3 ms); each tick applies the newest command.
 - ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
-  callback; ``/clock`` carries the simulated time (use_sim_time in the other nodes), so the graph runs
-  as fast as it can. Without an answer for 0.5 s (no controller yet) the state is published again.
+  callback, so the graph runs as fast as it can; ``/clock`` carries the simulated time for nodes and
+  tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without an answer for 0.5 s (no controller yet) the state is published again.
 
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
 ``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected

@@ -176,8 +176,8 @@ class MazeEnv(ReflexiveEnv):
         if not np.isfinite(self._state).all():
             self.error = f"non-finite state at t={self.physics.time:.3f} s"
             return MinorResult(cost=False, success=False, error=self.error)
-        f = self._state  # |F| by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
-        cost = math.hypot(f[6], f[7], f[8]) > self.config.force_limit
+        s = self._state  # |F| of s[6:9] by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
+        cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit
         return MinorResult(cost=cost, success=self.layout.at_goal(self._state[:2]))
 
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
