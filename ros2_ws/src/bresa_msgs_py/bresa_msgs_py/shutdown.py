@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
+from typing import Callable, Iterator
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -42,9 +43,9 @@ def shutting_down(context: rclpy.context.Context | None = None, grace_s: float =
     return True
 
 
-
 @contextmanager
-def quiet_on_shutdown(context: rclpy.context.Context | None = None, closing=lambda: False):
+def quiet_on_shutdown(context: rclpy.context.Context | None = None,
+                      closing: Callable[[], bool] = lambda: False) -> Iterator[None]:
     """Run a spin or loop of a node, ending it quietly when rclpy shuts down (Ctrl-C, SIGTERM, ``closing()``
     true: the caller's own close) and raising anything else: a callback or publish that fails because the
     context goes away under it is the shutdown's doing, not an error."""
