@@ -2,6 +2,7 @@
 import numpy as np
 import torch
 
+from bresa_agent.networks import TwinQ
 from bresa_agent.replay_buffer import Batch, ReplayBuffer, Transition
 import pytest
 
@@ -45,6 +46,20 @@ def test_risk_fast_path_matches_the_network_and_sees_updates():
     for _ in range(20):
         critic.update(buf.sample(32, rng), torch.zeros(32, 2))
     assert critic.risk(s, a) > before + 0.1  # the numpy view follows the optimizer's in-place steps
+
+
+def test_numpy_forward_matches_torch_and_returns_fresh_arrays():
+    torch.manual_seed(2)
+    for sigmoid in (True, False):
+        q = TwinQ(3, 2, (16, 8, 4), sigmoid=sigmoid)
+        fast = q.numpy_forward()
+        x = np.random.default_rng(0).normal(size=(2, 5)).astype(np.float32)
+        first = fast(x[0])
+        second = fast(x[1])  # the layer buffers are reused: the first result must not change
+        with torch.no_grad():
+            expected = q(torch.from_numpy(x[:, :3]), torch.from_numpy(x[:, 3:])).numpy()  # (2 members, 2 inputs)
+        np.testing.assert_allclose(first, expected[:, 0], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(second, expected[:, 1], rtol=1e-5, atol=1e-6)
 
 
 def test_batches_keep_a_share_of_violations():
