@@ -12,7 +12,8 @@
       stiffness_max: 1000.0
       kz: 750.0                # Sec. IV-B.2: fixed K_z
       kr: [100.0, 100.0, 0.0]  # Sec. IV-B.2: fixed rotational stiffness K_r
-      force_limit: 30.0        # Sec. IV-B.2: constraint, contact force > 30 N
+      force_limit: 30.0        # Sec. IV-B.2: constraint, contact force > 30 N (as the F/T sensor reads it)
+      ft_time_constant: 0.005  # F/T low-pass (s), not in the paper: without it each wall impact reads > 30 N
       horizon: 300             # Sec. IV-B.2b: H
       speed: 0.1               # reference speed of the linear trajectory (m/s), not in the paper
       tolerance: 0.002         # an action ends within 2 mm of its target ...

@@ -13,6 +13,9 @@ served by an executor on another thread.
   callback, so the graph runs as fast as it can; ``/clock`` carries the simulated time for nodes and
   tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without an answer for 0.5 s (no controller yet) the state is published again.
 
+The F/T reading is low-pass filtered like a real sensor's (parameter ``ft_time_constant``, s; the
+training env's ``env.ft_time_constant`` has the same default: ``bresa_sim.maze.physics`` says why).
+
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
 ``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected
 and logged; the last valid one stays applied. The simulated time never runs backwards (a reset keeps
@@ -42,6 +45,7 @@ from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
+from bresa_sim.maze.physics import FT_TIME_CONSTANT
 
 PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
@@ -59,7 +63,8 @@ class SimNode(Node):
         self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
         self.stats_path = self.declare_parameter("stats_path", "").value
         self.topics = TopicNames.declare(self)
-        self.physics = MazePhysics(layout)
+        self.physics = MazePhysics(layout, ft_time_constant=float(
+            self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value))
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()
         self.tau = np.zeros(7)

@@ -105,6 +105,34 @@ def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
     assert not info["violation"] and 2.0 < np.linalg.norm(env.state()[6:9]) < 30.0
 
 
+def test_the_ft_reading_is_the_raw_wrench_low_pass_filtered_so_an_impact_spike_is_no_violation():
+    """A wall hit at the reference speed: the raw contact spikes over 30 N for a few ms, the (filtered)
+    reading does not; the filter is the first-order recursion it says, and it settles on the raw force."""
+    env = MazeEnv(MazeConfig(randomize_spheres=False))
+    env.reset(seed=0)
+    ctrl, physics = env.controller, env.physics
+    alpha = 0.001 / (physics.ft_time_constant + 0.001)
+    ctrl.start(np.array([0.0, -0.03, 500.0, 500.0]))  # toward the channel's side wall, 10 mm away
+    raw, filtered = [], []
+    for _ in range(600):
+        before = physics.ft_wrench()
+        physics.step(ctrl.command())
+        env._observe()
+        raw.append(physics.ft_wrench_raw())
+        filtered.append(physics.ft_wrench())
+        np.testing.assert_allclose(filtered[-1], before + alpha * (raw[-1] - before), atol=1e-12)
+        np.testing.assert_array_equal(env.state()[6:], filtered[-1])  # the state carries the reading
+    raw_f, filtered_f = (np.linalg.norm(np.array(w)[:, :3], axis=1) for w in (raw, filtered))
+    assert raw_f.max() > 30.0 > filtered_f.max() > 10.0  # the spike is gone, the contact is not
+    assert abs(raw_f[-50:].mean() - filtered_f[-50:].mean()) < 0.5  # settled: the quasi-static force
+    unfiltered = MazePhysics(env.layout, ft_time_constant=0.0)
+    unfiltered.reset()
+    unfiltered.step(np.zeros(7))
+    np.testing.assert_array_equal(unfiltered.ft_wrench(), unfiltered.ft_wrench_raw())
+    with pytest.raises(ValueError, match="ft_time_constant"):
+        MazeConfig(ft_time_constant=-0.001)
+
+
 def _follow_centerline(env, look_ahead: float, stiffness: float, max_decisions: int):
     """A scripted policy: aim ``look_ahead`` along the centerline from the peg's projection onto it."""
     layout, total = env.layout, 0.0

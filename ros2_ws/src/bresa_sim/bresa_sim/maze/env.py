@@ -30,7 +30,7 @@ from bresa_controller.robot_model import ToolConfig, load_pinocchio
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
-from bresa_sim.maze.physics import MazePhysics, SimulationError
+from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, SimulationError
 from bresa_sim.maze.scene import TIMESTEP, home_pose
 
 
@@ -55,7 +55,10 @@ class MazeConfig:
     kr: tuple[float, ...] = _TRAJECTORY.kr
     """Fixed rotational stiffness (Nm/rad) (Sec. IV-B.2: diag(100, 100, 0))."""
     force_limit: float = 30.0
-    """Constraint: contact force magnitude above this is a violation (N) (Sec. IV-B.2)."""
+    """Constraint: contact force magnitude above this is a violation (N) (Sec. IV-B.2), as the F/T sensor
+    measures it."""
+    ft_time_constant: float = FT_TIME_CONSTANT
+    """Time constant of the F/T sensor's low-pass filter (s); 0: raw (``bresa_sim.maze.physics``: why)."""
     horizon: int = 300
     """Decisions per episode H (Sec. IV-B.2)."""
     speed: float = _TRAJECTORY.speed
@@ -81,6 +84,8 @@ class MazeConfig:
         for name in ("a_max", "force_limit", "action_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not (math.isfinite(self.ft_time_constant) and self.ft_time_constant >= 0):
+            raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {self.ft_time_constant}")
         self.trajectory_config()  # checks speed, tolerance, minor_action_size, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
@@ -133,7 +138,7 @@ class MazeEnv(ReflexiveEnv):
         self.config = c = config or MazeConfig()
         self.layout = MazeLayout.load(c.layout)
         self.horizon = c.horizon
-        self.physics = MazePhysics(self.layout, tool)
+        self.physics = MazePhysics(self.layout, tool, ft_time_constant=c.ft_time_constant)
         self.q_home, _, self.tip_rotation = home_pose(self.layout, tool)
         self.tip_z = self.layout.floor_z + self.layout.tip_height
         model, data, tip = load_pinocchio(tool)

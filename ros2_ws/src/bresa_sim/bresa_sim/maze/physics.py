@@ -3,7 +3,18 @@
 The robot is torque-controlled like the Franka: ``step(tau)`` applies the commanded joint torques and
 the scene's gravity compensation adds gravity. The F/T reading is the external wrench on the tool, in
 the world frame at the sensor's measuring frame, with the tool's own weight removed (as a tared sensor
-reports it): the constraint of the task (contact force > 30 N) reads it.
+reports it) and low-pass filtered (first order, ``FT_TIME_CONSTANT``), as a real F/T sensor's signal chain
+reports it: the constraint of the task (contact force > 30 N) reads it.
+
+Why the filter: MuJoCo's contact, hit by the arm at the reference speed (0.1 m/s), gives an impact spike
+of 35-37 N that decays to the quasi-static force in about 10 ms, whatever the stiffness. Read raw, every
+first touch of a wall is a violation (random actions: 24 of 40 episodes ended that way within 15 ticks of
+the first contact; the trained baseline violated in 500 of 500 episodes, after 6.6 decisions on average).
+The paper's task is contact-rich: touching a wall is allowed, pushing too hard is not. A 5 ms time
+constant (a 32 Hz cut-off, a usual F/T filter setting) keeps the quasi-static force and lowers the impact
+peak, so that the stiffness decides: pushing 20 mm past a wall reads 23 N at K 300 N/m, 24 N at 500, 25 N
+at 700, 32 N at 1000 (raw: 35-37 N at each). Random actions then gave 0 of 37 violations within 15 ticks
+of the first contact.
 """
 from __future__ import annotations
 
@@ -15,6 +26,10 @@ from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.scene import FT_SITE, SPHERES, TIP_SITE, build_model
 
 
+FT_TIME_CONSTANT = 0.005
+"""Time constant (s) of the F/T reading's first-order low-pass filter; 0: the raw reading."""
+
+
 class SimulationError(RuntimeError):
     """The simulation went unstable (non-finite state or a MuJoCo warning)."""
 
@@ -22,7 +37,10 @@ class SimulationError(RuntimeError):
 class MazePhysics:
     """One MuJoCo model and data of the maze scene."""
 
-    def __init__(self, layout: MazeLayout, tool: ToolConfig = ToolConfig(), model: mujoco.MjModel | None = None):
+    def __init__(self, layout: MazeLayout, tool: ToolConfig = ToolConfig(), model: mujoco.MjModel | None = None,
+                 ft_time_constant: float = FT_TIME_CONSTANT):
+        if not (np.isfinite(ft_time_constant) and ft_time_constant >= 0.0):
+            raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {ft_time_constant}")
         self.layout = layout
         self.model = model if model is not None else build_model(layout, tool)
         self.data = mujoco.MjData(self.model)
@@ -30,7 +48,7 @@ class MazePhysics:
         self._qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
         self._vadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
         self._tip = m.site(TIP_SITE).id
-        self._ft = m.site(FT_SITE).id
+        self._ft_site = m.site(FT_SITE).id
         self._peg = m.body("peg").id
         self._spheres = [m.joint(s).qposadr[0] for s in SPHERES[: len(layout.sphere_arc)]]
         self._force_adr = m.sensor_adr[m.sensor("ft_force").id]
@@ -43,6 +61,11 @@ class MazePhysics:
             raise ValueError("the scene must declare the F/T force sensor right before the torque sensor")
         self._vel = np.zeros(6)
         self._wrench_until = -1.0
+        self.ft_time_constant = float(ft_time_constant)
+        dt = float(m.opt.timestep)
+        self._ft_alpha = dt / (self.ft_time_constant + dt)  # backward Euler; 1: no filtering
+        self._ft = np.zeros(6)
+        """The filtered F/T reading, updated once per step."""
 
     # -- state -------------------------------------------------------------------------------------
     @property
@@ -70,16 +93,21 @@ class MazePhysics:
         return self._vel[3:].copy()
 
     def ft_wrench(self) -> np.ndarray:
+        """The F/T reading [f (3), tau (3)]: ``ft_wrench_raw`` low-pass filtered (time constant
+        ``ft_time_constant``), updated at every step."""
+        return self._ft.copy()
+
+    def ft_wrench_raw(self) -> np.ndarray:
         """External wrench on the tool [f (3), tau (3)], world axes at the sensor frame, tool weight removed.
 
         MuJoCo's sensors give the force the sensor body exerts on the peg, in the site frame; at rest the
         external wrench is its negative less the tool's weight (quasi-static)."""
         d = self.data
-        rot = d.site_xmat[self._ft].reshape(3, 3)
+        rot = d.site_xmat[self._ft_site].reshape(3, 3)
         ft = -(rot @ d.sensordata[self._force_adr:self._force_adr + 6].reshape(2, 3).T).T.reshape(6)
         # less the tool's weight (0, 0, -m g) and its moment lever x weight about the sensor (written out:
         # np.cross costs ~15 us)
-        lever = d.subtree_com[self._peg] - d.site_xpos[self._ft]
+        lever = d.subtree_com[self._peg] - d.site_xpos[self._ft_site]
         w = self._tool_weight
         ft[2] -= w
         ft[3] -= lever[1] * w
@@ -117,6 +145,8 @@ class MazePhysics:
         # buffer overflows); the counters are cleared by reset()
         if d.warning.number.any() or not np.isfinite(d.qacc).all():
             raise SimulationError(f"simulation unstable at t={before:.3f} s: " + self._warning_text())
+        ft = self._ft
+        ft += self._ft_alpha * (self.ft_wrench_raw() - ft)
 
     def _warning_text(self) -> str:
         names = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
@@ -145,3 +175,4 @@ class MazePhysics:
                 d.qpos[adr:adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
         self._wrench_until = -1.0
         mujoco.mj_forward(m, d)
+        self._ft[:] = self.ft_wrench_raw()  # the filter starts at rest, at the reading of the new state
