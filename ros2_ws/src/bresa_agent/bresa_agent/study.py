@@ -29,6 +29,18 @@ from bresa_agent.studies import Study, load_study
 
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
+EPISODES_POLL_S = 5.0
+"""How often the progress display counts the episodes of the running training jobs."""
+
+
+def episodes_written(job: Job) -> int:
+    """Episodes a training job has written so far (rows of its ``episodes.csv``; 0 before the first, or
+    where the file is on another machine's disk, as with Ray on a cluster without a shared directory)."""
+    try:
+        with open(Path(job.group_dir) / f"seed_{job.seed}" / "episodes.csv", "rb") as f:
+            return max(f.read().count(b"\n") - 1, 0)
+    except OSError:
+        return 0
 
 
 def parser() -> argparse.ArgumentParser:
@@ -155,16 +167,24 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
         counts = {"done": 0, "failed": 0, "retried": 0}
-        last_shown: tuple[dict[str, int], int] | None = None
+        last_shown: tuple[dict[str, Any], int] | None = None
         live = bool(bar) and sys.stderr.isatty()
+        episodes, counted_jobs, episodes_counted = "", [], -EPISODES_POLL_S
         while queue or inflight:
             while queue and len(inflight) < backend.workers:
                 job = queue.popleft()
                 attempts[job.key] = attempts.get(job.key, 0) + 1
                 inflight[backend.submit(job)] = (job, time.perf_counter())
             if bar:  # a log file gets a line when the counts change; a terminal also sees the clock run
+                running = [job for job, _ in inflight.values() if job.kind == "train"]
+                if running != counted_jobs or time.perf_counter() - episodes_counted >= EPISODES_POLL_S:
+                    episodes = (f"{sum(episodes_written(job) for job in running)}/"  # of the running jobs
+                                f"{sum(job.run.episodes for job in running)}") if running else ""
+                    counted_jobs, episodes_counted = running, time.perf_counter()
                 shown = dict(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
                              skipped=len(records) - counts["done"] - counts["failed"])
+                if episodes:
+                    shown["episodes"] = episodes
                 if (shown, bar.n) != last_shown:  # bar.n: update() alone may not print (tqdm's mininterval)
                     bar.set_postfix(shown, refresh=True)
                     last_shown = (shown, bar.n)

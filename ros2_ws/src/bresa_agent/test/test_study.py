@@ -229,3 +229,16 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
     with pytest.raises(ConfigError, match="no study"):
         load_study("nav_mian")
+
+
+def test_episodes_written_counts_the_rows_of_a_running_job(tmp_path):
+    from bresa_agent.jobs import Job
+    from bresa_agent.study import episodes_written
+
+    job = Job("train", "default", "bresa", 3, None, str(tmp_path))
+    assert episodes_written(job) == 0  # not started
+    (tmp_path / "seed_3").mkdir()
+    (tmp_path / "seed_3" / "episodes.csv").write_text("episode,return\n")
+    assert episodes_written(job) == 0  # the header only
+    (tmp_path / "seed_3" / "episodes.csv").write_text("episode,return\n1,0.5\n2,0.7\n")
+    assert episodes_written(job) == 2
