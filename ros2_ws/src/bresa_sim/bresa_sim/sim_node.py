@@ -11,7 +11,8 @@ served by an executor on another thread.
   then spin the last 0.3 ms); each tick applies the newest command.
 - ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
   callback, so the graph runs as fast as it can; ``/clock`` carries the simulated time for nodes and
-  tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without an answer for 0.5 s (no controller yet) the state is published again.
+  tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without
+  an answer for 0.5 s (no controller yet) the state is published again.
 
 The F/T reading is low-pass filtered like a real sensor's (parameter ``ft_time_constant``, s; the
 training env's ``env.ft_time_constant`` has the same default: ``bresa_sim.maze.physics`` says why).
