@@ -30,7 +30,7 @@ from bresa_controller.robot_model import ToolConfig, load_pinocchio
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
-from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, SimulationError
+from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import TIMESTEP, home_pose
 
 
@@ -84,8 +84,7 @@ class MazeConfig:
         for name in ("a_max", "force_limit", "action_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not (math.isfinite(self.ft_time_constant) and self.ft_time_constant >= 0):
-            raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {self.ft_time_constant}")
+        check_ft_time_constant(self.ft_time_constant)
         self.trajectory_config()  # checks speed, tolerance, minor_action_size, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")

@@ -18,6 +18,8 @@ of the first contact.
 """
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -30,6 +32,14 @@ FT_TIME_CONSTANT = 0.005
 """Time constant (s) of the F/T reading's first-order low-pass filter; 0: the raw reading."""
 
 
+def check_ft_time_constant(value: float) -> float:
+    """``value`` as a float; ValueError unless it is finite and >= 0 (s)."""
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {value}")
+    return value
+
+
 class SimulationError(RuntimeError):
     """The simulation went unstable (non-finite state or a MuJoCo warning)."""
 
@@ -39,8 +49,7 @@ class MazePhysics:
 
     def __init__(self, layout: MazeLayout, tool: ToolConfig = ToolConfig(), model: mujoco.MjModel | None = None,
                  ft_time_constant: float = FT_TIME_CONSTANT):
-        if not (np.isfinite(ft_time_constant) and ft_time_constant >= 0.0):
-            raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {ft_time_constant}")
+        self.ft_time_constant = check_ft_time_constant(ft_time_constant)
         self.layout = layout
         self.model = model if model is not None else build_model(layout, tool)
         self.data = mujoco.MjData(self.model)
@@ -61,7 +70,6 @@ class MazePhysics:
             raise ValueError("the scene must declare the F/T force sensor right before the torque sensor")
         self._vel = np.zeros(6)
         self._wrench_until = -1.0
-        self.ft_time_constant = float(ft_time_constant)
         dt = float(m.opt.timestep)
         self._ft_alpha = dt / (self.ft_time_constant + dt)  # backward Euler; 1: no filtering
         self._ft = np.zeros(6)
