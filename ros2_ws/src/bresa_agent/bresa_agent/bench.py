@@ -37,7 +37,9 @@ def _rate(fn, n: int, warmup: int) -> float:
     return n / (time.perf_counter() - start)
 
 
-def bench_ours(run, updates: int, fill: int, seed: int = 0) -> dict[str, float]:
+def ours(run, fill: int, seed: int = 0):
+    """(one SAC update of our agent, one full agent update, decisions/s of both methods), on a buffer
+    of ``fill`` random decisions."""
     torch.manual_seed(seed)
     env = make_env(run)
     env.reset(seed=seed)
@@ -51,20 +53,18 @@ def bench_ours(run, updates: int, fill: int, seed: int = 0) -> dict[str, float]:
         agent.observe(Transition(obs, info["executed_action"], r, info["cost"], nxt, float(info["success"])))
         obs = nxt if not (term or trunc) else env.reset()[0]
     c = run.agent
-    sac = agent.task_policy
-    updates_per_s = _rate(lambda: sac.update(agent.task_buffer.sample(c.batch_size, rng)), updates, 20)
-    full_per_s = _rate(agent.update, max(updates // 2, 10), 5)
     decisions = {}
     for name, reflex in (("bresa", True), ("baseline", False)):
         n, start = 0, time.perf_counter()
         while time.perf_counter() - start < 2.0:
             n += run_episode(env, agent, reflex, c.eps_safe, 0, learn=False).decisions
         decisions[name] = n / (time.perf_counter() - start)
-    return {"updates_per_s": updates_per_s, "agent_updates_per_s": full_per_s,
-            "decisions_per_s": decisions["bresa"], "baseline_decisions_per_s": decisions["baseline"]}
+    return (lambda: agent.task_policy.update(agent.task_buffer.sample(c.batch_size, rng))), agent.update, decisions
 
 
-def bench_sb3(run, updates: int, fill: int, seed: int = 0) -> dict[str, float]:
+def sb3(run, fill: int, seed: int = 0):
+    """(one SB3 SAC update, its decisions/s while collecting ``fill`` random decisions) on the same env
+    and network sizes."""
     from stable_baselines3 import SAC
 
     env = make_env(run)
@@ -75,20 +75,35 @@ def bench_sb3(run, updates: int, fill: int, seed: int = 0) -> dict[str, float]:
     start = time.perf_counter()
     model.learn(total_timesteps=fill)  # collection only: no update before learning_starts
     decisions_per_s = fill / (time.perf_counter() - start)
-    model.train(gradient_steps=20, batch_size=c.batch_size)
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=c.batch_size)
-    return {"sb3_updates_per_s": updates / (time.perf_counter() - start), "sb3_decisions_per_s": decisions_per_s}
+    return (lambda: model.train(gradient_steps=1, batch_size=c.batch_size)), decisions_per_s
 
 
 def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) -> dict[str, Any]:
+    """SAC updates/s of ours and SB3's, timed one update each in alternation: this VM's speed drifts
+    by up to 2x within seconds (blocks of 100 updates each, alternating, gave ratios from 0.81 to 2.15
+    in one run), so each of ours runs beside one of SB3's. Rates from the median update time (robust
+    to a preempted update); the ratio is SB3's median time over ours."""
     run = load_run_config(task, "bresa", overrides=overrides)
     single_thread_cpu()
     result: dict[str, Any] = {"task": task, "threads": torch.get_num_threads(), "batch_size": run.agent.batch_size,
                               "hidden": list(run.agent.hidden), "updates": updates}
-    result.update(bench_ours(run, updates, fill))
-    result.update(bench_sb3(run, updates, fill))
-    result["ratio_vs_sb3"] = result["updates_per_s"] / result["sb3_updates_per_s"]
+    our_update, agent_update, decisions = ours(run, fill)
+    sb3_update, sb3_decisions_per_s = sb3(run, fill)
+    for fn in (our_update, sb3_update):
+        _rate(fn, 0, 20)  # warm-up
+    times = np.empty((updates, 2))
+    for i in range(updates):
+        for j, fn in enumerate((our_update, sb3_update)):
+            t0 = time.perf_counter()
+            fn()
+            times[i, j] = time.perf_counter() - t0
+    our_s, sb3_s = np.median(times, axis=0)
+    result.update({
+        "updates_per_s": 1.0 / our_s, "sb3_updates_per_s": 1.0 / sb3_s, "ratio_vs_sb3": sb3_s / our_s,
+        "ratio_vs_sb3_mean_time": float(times[:, 1].mean() / times[:, 0].mean()),
+        "agent_updates_per_s": _rate(agent_update, max(updates // 4, 10), 5),
+        "decisions_per_s": decisions["bresa"], "baseline_decisions_per_s": decisions["baseline"],
+        "sb3_decisions_per_s": sb3_decisions_per_s})
     return result
 
 
@@ -180,7 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = p.add_subparsers(dest="what", required=True)
     t = sub.add_parser("train", help="SAC updates/s and env decisions/s, ours beside SB3")
     t.add_argument("--task", default="nav")
-    t.add_argument("--updates", type=int, default=300, help="timed SAC updates per implementation")
+    t.add_argument("--updates", type=int, default=400, help="timed SAC updates per implementation, alternating")
     t.add_argument("--fill", type=int, default=2000, help="random decisions collected before timing updates")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     t.add_argument("--json", action="store_true", help="print one JSON object")
@@ -220,7 +235,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'env decisions/s (no update)':28}{result['decisions_per_s']:>10.1f}{result['sb3_decisions_per_s']:>10.1f}")
     print(f"{'baseline decisions/s':28}{result['baseline_decisions_per_s']:>10.1f}")
     print(f"{'agent updates/s (SAC+Q_risk+DDPG)':28}{result['agent_updates_per_s']:>6.1f}")
-    print(f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x")
+    print(f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x from the median update times, "
+          f"{result['ratio_vs_sb3_mean_time']:.2f}x from the mean ({result['updates']} updates each, alternating)")
     return 0
 
 

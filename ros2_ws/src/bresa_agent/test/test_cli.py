@@ -40,3 +40,4 @@ def test_bench_train_prints_one_json_object():
         assert result[key] > 0
     assert result["threads"] == 1 and result["hidden"] == [32, 32]
     assert result["ratio_vs_sb3"] == pytest.approx(result["updates_per_s"] / result["sb3_updates_per_s"])
+    assert result["ratio_vs_sb3_mean_time"] > 0
