@@ -20,7 +20,7 @@ def mlp(sizes: list[int]) -> nn.Sequential:
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
         if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
+            layers.append(nn.ReLU(inplace=True))
     return nn.Sequential(*layers)
 
 
@@ -54,7 +54,7 @@ class TwinQ(nn.Module):
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i < len(self.layers) - 1:
-                x = torch.relu(x)
+                x = x.relu_()  # in place: the layer's output is not needed for its own backward
         x = x.squeeze(-1)
         return torch.sigmoid(x) if self.sigmoid else x
 
@@ -95,7 +95,7 @@ class SquashedGaussianActor(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...]):
         super().__init__()
         self.trunk = mlp([obs_dim, *hidden])
-        self.trunk.append(nn.ReLU())
+        self.trunk.append(nn.ReLU(inplace=True))
         self.head = nn.Linear(hidden[-1], 2 * act_dim)
         self.act_dim = act_dim
 
