@@ -29,7 +29,7 @@ from bresa_controller.control_loop import ActionOutcome, EndReason
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos
-from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread
+from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
@@ -203,6 +203,7 @@ class GraphSession:
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)
         self.env = GraphEnv(config, self.node, topics, **env_kwargs)
+        freeze_startup_heap()  # no collector pause walks the start-up heap while a reflex is on its way
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
         self.version = 0
 

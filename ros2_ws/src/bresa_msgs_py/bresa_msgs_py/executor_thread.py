@@ -2,12 +2,13 @@
 
 Every node here has the same shape: its hot path (the controller's ticks, the sim's loop, the agent's
 decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the rest on another thread.
-``prepare_node_process`` is the process set-up the node executables share, ``run_node`` their main loop
-and its clean-up.
+``prepare_node_process`` is the process set-up the node executables share, ``freeze_startup_heap`` the
+collector's set-up once a node is built, ``run_node`` their main loop and its clean-up.
 """
 from __future__ import annotations
 
 import faulthandler
+import gc
 import signal
 import sys
 import threading
@@ -29,6 +30,17 @@ def prepare_node_process() -> None:
     """``kill -USR1 <pid>`` dumps every thread's stack; the GIL switches every ``SWITCH_INTERVAL_S``."""
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+
+
+def freeze_startup_heap() -> None:
+    """Move every object alive now (the modules, torch, MuJoCo and Pinocchio bindings, the built node:
+    200 000-300 000 tracked objects) into the collector's permanent generation, so that no collection
+    walks them again. A full collection of that heap took 120-260 ms here: a stall of the 1 kHz loop. The
+    ticks allocate few tracked objects (a 40 s real-time run of the controller saw 10 young collections of
+    at most 0.6 ms, one intermediate of 1 ms, no full one), so such a stall would come rarely, after a
+    long run; after the freeze it cannot. Call once, after start-up, before the hot loop."""
+    gc.collect()
+    gc.freeze()
 
 
 class ExecutorThread:
@@ -66,6 +78,7 @@ def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callab
     on ``hot``) in this thread and the node's other callbacks on an ``ExecutorThread``, until Ctrl-C,
     SIGTERM or the loop's end; then ``on_exit()`` (the node's last words: statistics, a final command),
     rclpy's shutdown, and the executor, the hot loop and the node, in that order."""
+    freeze_startup_heap()
     slow = ExecutorThread(node).start()
     try:
         with quiet_on_shutdown():  # a publish racing the shutdown of the context on SIGINT is no error

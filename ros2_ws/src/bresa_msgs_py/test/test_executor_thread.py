@@ -99,3 +99,31 @@ def test_executor_thread_stops_quietly_while_waiting(monkeypatch):
     slow.stop()
     assert not slow._thread.is_alive() and not crashed
     node.destroy_node()
+
+
+def test_freeze_startup_heap_takes_what_is_alive_out_of_every_collection():
+    import gc
+    import weakref
+
+    from bresa_msgs_py.executor_thread import freeze_startup_heap
+
+    class Cycle:
+        pass
+
+    startup = Cycle()
+    startup.me = startup  # a cycle: tracked by the collector
+    unreachable = Cycle()
+    unreachable.me = unreachable
+    garbage = weakref.ref(unreachable)
+    del unreachable  # garbage: collected before the freeze, not kept for ever
+    try:
+        freeze_startup_heap()
+        assert garbage() is None
+        assert gc.get_freeze_count() > 1000  # the interpreter's, numpy's and pytest's objects too
+        assert not any(o is startup for o in gc.get_objects())  # no generation walks it any more
+        later = Cycle()
+        later.me = later
+        assert any(o is later for o in gc.get_objects())  # what comes after is collected as before
+    finally:
+        gc.unfreeze()  # the rest of the test session as it was
+    assert any(o is startup for o in gc.get_objects())
