@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from torch import nn
+
+from bresa_controller.ensemble_mlp import EnsembleMLP
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
@@ -58,35 +59,11 @@ class TwinQ(nn.Module):
         x = x.squeeze(-1)
         return torch.sigmoid(x) if self.sigmoid else x
 
-    def numpy_forward(self) -> "NumpyTwinQ":
-        """A fast batch-1 evaluator sharing this module's parameter memory (no copies)."""
-        return NumpyTwinQ(self)
-
-
-class NumpyTwinQ:
-    """Batch-1 numpy forward of a TwinQ for the control loop; its arrays are views of the torch weights,
-    so every optimizer step is seen at once. Each layer writes into a buffer of its own (no allocation per
-    call), so one instance serves one thread."""
-
-    def __init__(self, q: TwinQ):
-        self.weights = [(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in q.layers]
-        self.sigmoid = q.sigmoid
-        self._h = [np.empty(b.shape, w.dtype) for w, b in self.weights]  # (n, 1, out) per layer
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """x: (in,) normalized [s, a]; returns (n,) member outputs (a new array). One batched matmul per
-        layer ((n, 1, in) @ (n, in, out)) into a preallocated buffer: about 2x faster than einsum at batch 1,
-        and 20% faster than allocating each layer's output."""
-        h = x[None, None, :]
-        last = len(self.weights) - 1
-        for i, ((w, b), out) in enumerate(zip(self.weights, self._h)):
-            np.matmul(h, w, out=out)
-            out += b
-            if i < last:
-                np.maximum(out, 0.0, out=out)
-            h = out
-        out = h.reshape(-1)
-        return 1.0 / (1.0 + np.exp(-out)) if self.sigmoid else out.copy()
+    def numpy_forward(self) -> EnsembleMLP:
+        """A fast batch-1 evaluator (``bresa_controller.ensemble_mlp``) on views of this module's
+        parameters: no copies, so it sees every optimizer step at once."""
+        return EnsembleMLP([(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in self.layers],
+                           self.sigmoid)
 
 
 class SquashedGaussianActor(nn.Module):

@@ -83,7 +83,8 @@ class ControllerNode(Node):
         critic_path = p("critic_path", "").value
         if critic_path:
             self.critic = TorchScriptCritic(critic_path)  # at start-up a bad file is fatal: say why and stop
-            self.get_logger().info(f"critic {critic_path} (version {self.critic.version})")
+            self.get_logger().info(f"critic {critic_path} (version {self.critic.version}, "
+                                   f"{self.critic.evaluator} evaluator)")
         self.controller: TrajectoryController | None = None
         self.loop: ControlLoop | None = None
         self.run: ActionRun | None = None
@@ -166,7 +167,8 @@ class ControllerNode(Node):
                 try:
                     critic = TorchScriptCritic(update.path)
                     self.critic = critic  # one reference swap: the next tick uses it
-                    self.get_logger().info(f"critic version {update.version} loaded from {update.path}")
+                    self.get_logger().info(f"critic version {update.version} loaded from {update.path} "
+                                           f"({critic.evaluator} evaluator)")
                 except CriticLoadError as exc:
                     self.get_logger().error(f"{exc}; keeping the previous critic")
             if self._critic_updates.empty():

@@ -2,6 +2,14 @@
 
 The controller never imports the training code: it loads the file, checks its format and dimensions,
 and evaluates eps_risk = Q_risk(s_hat, a_hat) on every tick (batch 1, no autograd, one thread).
+
+The TorchScript file is the contract; the evaluator is chosen at load. When the module holds the
+agent's export (the normalization buffers and the twin ensemble's ``q.layers.*`` parameters), its
+parameters run in ``EnsembleMLP`` (numpy), after a check that both agree on random inputs; any other
+module runs in TorchScript. Measured in the node graph (``bresa bench graph``'s lockstep, Q_risk on
+every tick), the TorchScript critic took 228 us p50 / 932 us p99 of a 734 us controller tick: the
+controller sleeps between joint states, and a batch-1 call after a 0.5 ms sleep took 123-300 us p50 in
+TorchScript against 44-85 us in numpy (back to back: 31-38 against 24-30 us).
 """
 from __future__ import annotations
 
@@ -11,7 +19,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bresa_controller.ensemble_mlp import EnsembleMLP
+
 FORMAT = "bresa-critic-1"
+AGREEMENT_ATOL = 1e-5
+"""The numpy evaluator must give the TorchScript module's risk within this, or the file is refused."""
 
 
 class CriticLoadError(RuntimeError):
@@ -42,13 +54,59 @@ class TorchScriptCritic:
         self._obs = torch.zeros(1, obs_dim)
         self._act = torch.zeros(1, act_dim)
         self._obs_np, self._act_np = self._obs.numpy(), self._act.numpy()
-        risk = self.risk(np.zeros(obs_dim), np.zeros(act_dim))  # a first call: warm-up and a sanity check
+        risk = self._torchscript_risk(np.zeros(obs_dim), np.zeros(act_dim))  # warm-up and a sanity check
         if not 0.0 <= risk <= 1.0:
             raise CriticLoadError(f"{self.path}: risk {risk} outside [0, 1]")
+        self._mlp, self._x = self._numpy_evaluator(obs_dim, act_dim), np.zeros(obs_dim + act_dim, np.float32)
+        self.evaluator = "numpy" if self._mlp is not None else "torchscript"
+        """Which evaluator ``risk`` runs: ``numpy`` for the agent's export, ``torchscript`` for other modules."""
+        if self._mlp is not None:
+            self._check_agreement(obs_dim, act_dim)
 
-    def risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
-        """eps_risk = Q_risk(s_hat, a_hat), env units."""
+    def _numpy_evaluator(self, obs_dim: int, act_dim: int) -> EnsembleMLP | None:
+        """The module's parameters in an ``EnsembleMLP`` with its normalization, if it has the export's layout."""
+        state = {k: v.detach().numpy() for k, v in self.module.state_dict().items()}
+        norm = ("obs_center", "obs_scale", "act_center", "act_scale")
+        layers, i = [], 0
+        while f"q.layers.{i}.weight" in state and f"q.layers.{i}.bias" in state:
+            layers.append((state[f"q.layers.{i}.weight"], state[f"q.layers.{i}.bias"]))
+            i += 1
+        if not layers or len(state) != len(norm) + 2 * len(layers) or not all(k in state for k in norm):
+            return None
+        try:
+            mlp = EnsembleMLP(layers, sigmoid=True)
+        except ValueError:
+            return None
+        if mlp.in_features != obs_dim + act_dim:
+            return None
+        self._obs_center, self._obs_scale = state["obs_center"].reshape(-1), state["obs_scale"].reshape(-1)
+        self._act_center, self._act_scale = state["act_center"].reshape(-1), state["act_scale"].reshape(-1)
+        return mlp
+
+    def _check_agreement(self, obs_dim: int, act_dim: int, samples: int = 16) -> None:
+        rng = np.random.default_rng(0)
+        for _ in range(samples):  # around the normalization's range, and well outside it
+            s = self._obs_center + self._obs_scale * rng.uniform(-2.0, 2.0, obs_dim)
+            a = self._act_center + self._act_scale * rng.uniform(-2.0, 2.0, act_dim)
+            fast, reference = self.risk(s, a), self._torchscript_risk(s, a)
+            if not abs(fast - reference) <= AGREEMENT_ATOL:
+                raise CriticLoadError(f"{self.path}: the numpy evaluator gives {fast} where the TorchScript module "
+                                      f"gives {reference}; refusing the file")
+
+    def _torchscript_risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
         self._obs_np[0] = state
         self._act_np[0] = minor_action
         with torch.inference_mode():
             return float(self.module(self._obs, self._act)[0])
+
+    def risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
+        """eps_risk = Q_risk(s_hat, a_hat), env units, by ``evaluator``."""
+        if self._mlp is None:
+            return self._torchscript_risk(state, minor_action)
+        n = self._obs_center.shape[0]
+        x = self._x
+        np.subtract(state, self._obs_center, out=x[:n])
+        x[:n] /= self._obs_scale
+        np.subtract(minor_action, self._act_center, out=x[n:])
+        x[n:] /= self._act_scale
+        return float(self._mlp(x).max())

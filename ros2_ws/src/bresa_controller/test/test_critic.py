@@ -1,0 +1,80 @@
+"""The controller's critic: the agent's TorchScript export gives the agent's own risk in env units, through
+the numpy evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
+its own parameters is refused."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from bresa_controller.critic import FORMAT, CriticLoadError, TorchScriptCritic
+
+
+@pytest.fixture(scope="module")
+def agent():
+    from bresa_agent.config import load_run_config
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import build_agent
+
+    torch.manual_seed(0)
+    run = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
+    return build_agent(run, make_env(run), np.random.default_rng(0))
+
+
+def _save(module: torch.nn.Module, path, obs_dim=12, act_dim=4):
+    scripted = torch.jit.trace(module.eval(), (torch.zeros(1, obs_dim), torch.zeros(1, act_dim)))
+    meta = {"format": FORMAT, "obs_dim": obs_dim, "act_dim": act_dim, "version": 3}
+    torch.jit.save(scripted, str(path), _extra_files={"bresa.json": json.dumps(meta)})
+    return path
+
+
+def _inputs(agent, rng, n=50):
+    low, high = agent.norm.obs_center - 2 * agent.norm.obs_scale, agent.norm.obs_center + 2 * agent.norm.obs_scale
+    s = rng.uniform(low, high, (n, 12))
+    a = rng.uniform(agent.norm.act_center - agent.norm.act_scale, agent.norm.act_center + agent.norm.act_scale, (n, 4))
+    return s, a
+
+
+def test_the_agents_export_gives_the_agents_risk_through_the_numpy_evaluator(agent, tmp_path):
+    from bresa_agent.critic_export import export_critic
+
+    with torch.no_grad():  # a critic away from its initial weights, so that the risks spread out
+        for p in agent.safety_critic.q.parameters():
+            p.mul_(3.0)
+    critic = TorchScriptCritic(export_critic(agent, tmp_path / "critic.pt", 7))
+    assert critic.evaluator == "numpy" and critic.version == 7
+    s, a = _inputs(agent, np.random.default_rng(1))
+    risks = np.array([critic.risk(si, ai) for si, ai in zip(s, a)])
+    np.testing.assert_allclose(risks, [agent.risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
+    np.testing.assert_allclose(risks, [critic._torchscript_risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
+    assert risks.std() > 0.05  # the check compares risks that differ, not one constant
+
+
+def test_another_torchscript_module_runs_as_torchscript(tmp_path):
+    class Logistic(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.linear = torch.nn.Linear(16, 1)
+
+        def forward(self, obs, action):
+            return torch.sigmoid(self.linear(torch.cat([obs, action], -1)))[:, 0]
+
+    torch.manual_seed(1)
+    module = Logistic()
+    critic = TorchScriptCritic(_save(module, tmp_path / "logistic.pt"))
+    assert critic.evaluator == "torchscript"
+    s, a = np.random.default_rng(2).normal(size=(2, 12)), np.random.default_rng(3).normal(size=(2, 4))
+    with torch.no_grad():
+        expected = module(torch.tensor(s, dtype=torch.float32), torch.tensor(a, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose([critic.risk(s[i], a[i]) for i in range(2)], expected, atol=1e-6)
+
+
+def test_a_module_that_disagrees_with_its_own_parameters_is_refused(agent, tmp_path):
+    from bresa_agent.critic_export import RiskModule
+
+    class Halved(RiskModule):  # the export's parameters, another function of them
+        def forward(self, obs, action):
+            return 0.5 * super().forward(obs, action)
+
+    with pytest.raises(CriticLoadError, match="the numpy evaluator gives"):
+        TorchScriptCritic(_save(Halved(agent), tmp_path / "halved.pt"))
