@@ -1,6 +1,6 @@
 """The node graph for real: the sim, controller and agent executables as three processes over Fast DDS
 (loopback only, a domain of its own), one maze episode in lockstep with the reflex forced by a zero
-threshold, the message flow seen by a fourth node, and a clean shutdown."""
+threshold, the message flow seen by a fourth node (with the sim's /clock), and a clean shutdown."""
 import json
 import os
 import signal
@@ -34,15 +34,16 @@ def listener():
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
 
     from bresa_msgs_py.events import ActionCommand, ActionResult, ReflexEvent
-    from bresa_msgs_py.qos import event_qos
+    from bresa_msgs_py.qos import clock_qos, event_qos
 
     context = rclpy.Context()
     rclpy.init(context=context)
     node = Node("test_listener", context=context)
-    seen = {"action": [], "reflex": [], "result": []}
+    seen = {"action": [], "reflex": [], "result": [], "clock_ns": []}
     executor = SingleThreadedExecutor(context=context)
     node.create_subscription(Float64MultiArray, "/bresa/action",
                              lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos())
@@ -50,6 +51,8 @@ def listener():
                              lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos())
     node.create_subscription(Float64MultiArray, "/bresa/action_result",
                              lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())
+    node.create_subscription(Clock, "/clock", lambda m: seen["clock_ns"].append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             clock_qos())
     executor.add_node(node)
     seen["context"], seen["executor"] = context, executor
     thread = threading.Thread(target=executor.spin, daemon=True)
@@ -87,6 +90,10 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         # every action after the graph came up was answered (the first resets may go out before discovery)
         last = max(a.seq for a in listener["action"])
         assert set(range(last - 3, last + 1)) <= set(by_seq)
+        # the lockstep sim's /clock: sim time in whole 1 ms ticks, never going back (resets included)
+        clock = listener["clock_ns"]
+        assert len(clock) > 10 and all(t % 1_000_000 == 0 for t in clock)
+        assert all(b >= a for a, b in zip(clock, clock[1:])) and clock[-1] > clock[0]
     finally:
         codes = _stop([sim, controller])
         _stop([agent])

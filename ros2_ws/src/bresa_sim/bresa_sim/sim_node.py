@@ -161,14 +161,14 @@ class SimNode(Node):
         stamp = to_stamp(int(round(self.sim_time * 1e9))) if self.mode == "lockstep" else self.get_clock().now().to_msg()
         ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         p = self.physics
-        if self.pub_clock is not None:
-            self._clock_msg.clock = stamp
-            self.pub_clock.publish(self._clock_msg)
         wrench = p.ft_wrench()
         self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg())
         self._published_at = time.perf_counter()
         self._answered = False
         self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg())
+        if self.pub_clock is not None:  # last: the controller's tick needs the other two, not the clock
+            self._clock_msg.clock = stamp
+            self.pub_clock.publish(self._clock_msg)
 
     def _step(self) -> None:
         if self._reset_requested.is_set():
