@@ -1,0 +1,54 @@
+"""The sim node in this process over real DDS (its own domain): in real-time mode it applies the commands
+that arrive even when its ticks run late, as they do on a loaded machine."""
+import os
+import threading
+import time
+
+import numpy as np
+
+DOMAIN_ID = "64"
+
+
+def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.qos import sensor_qos
+    from bresa_msgs_py.robot import EffortCommand
+    from bresa_sim.sim_node import SimNode
+
+    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false"])
+    sim = SimNode()
+    probe = Node("probe")
+    publish = sim._publish
+
+    def late_publish():  # publishing that takes most of the 1 ms period leaves no time for the timed wait
+        publish()
+        time.sleep(0.0009)
+
+    monkeypatch.setattr(sim, "_publish", late_publish)
+    pub = probe.create_publisher(Float64MultiArray, "/joint_group_effort_controller/commands", sensor_qos())
+    tau = np.array([0.5, -0.25, 0.0, 0.1, 0.0, 0.0, 0.0])
+    loop = threading.Thread(target=sim.run, daemon=True)
+    try:
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        loop.start()
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            pub.publish(EffortCommand(tau).to_msg())
+            time.sleep(0.002)
+        assert sim.ticks > 100
+        np.testing.assert_allclose(sim.tau, tau)
+        assert len(sim.latencies) > 50  # states answered by a command the sim took
+    finally:
+        rclpy.shutdown()  # the loop ends with the context
+        loop.join(timeout=5.0)
+        sim.hot.destroy()
+        probe.destroy_node()
+        sim.destroy_node()
+    assert not loop.is_alive()
