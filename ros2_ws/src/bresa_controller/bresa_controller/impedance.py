@@ -154,6 +154,22 @@ class ImpedanceTarget:
         object.__setattr__(new, "_twist", _frozen(np.concatenate([new.velocity, _ZERO3])))
         return new
 
+    def at_rest(self, position, stiffness: np.ndarray) -> "ImpedanceTarget":
+        """This target's rotation at a new position, at rest (v_d = 0), with a new stiffness: an action's
+        target. ``stiffness`` (6, 6) must come from ``cartesian_stiffness``, symmetric PSD by construction:
+        it is symmetrized as a checked target's is (the same numbers) but not checked again (the check is
+        half of a new target's 109 us here, and the controller makes one at every action start and hold)."""
+        new = object.__new__(ImpedanceTarget)
+        object.__setattr__(new, "position", _finite("position", position, (3,)))
+        object.__setattr__(new, "rotation", self.rotation)
+        object.__setattr__(new, "velocity", _frozen(np.zeros(3)))
+        if np.shape(stiffness) != (6, 6):
+            raise ValueError(f"stiffness must have shape (6, 6), got {np.shape(stiffness)}")
+        K = np.asarray(stiffness, dtype=float)
+        object.__setattr__(new, "stiffness", _frozen(0.5 * (K + K.T)))
+        object.__setattr__(new, "_twist", _frozen(np.zeros(6)))
+        return new
+
 
 class CartesianImpedance:
     """The impedance law of Eq. 2 on a Pinocchio model; ``forward(q, dq)`` then ``torque(target)`` per tick.

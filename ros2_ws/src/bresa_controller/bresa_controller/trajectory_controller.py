@@ -53,6 +53,8 @@ class TrajectoryController:
         self.impedance, self.config = impedance, config
         self.rotation = np.array(rotation, dtype=np.float64)
         """R_d (3, 3): the fixed orientation target of the peg (world)."""
+        self._oriented = ImpedanceTarget(np.zeros(3), self.rotation, np.zeros(3), np.zeros((6, 6)))
+        """Checks R_d once; every action's target is made from it (``ImpedanceTarget.at_rest``)."""
         self.tip_z = float(tip_z)
         """z of every action's target (m): the peg tip's height above the maze floor."""
         self.state = np.zeros(12)
@@ -89,8 +91,7 @@ class TrajectoryController:
         target = np.array([start[0] + action[0], start[1] + action[1], start[2] if hold else self.tip_z])
         self._trajectory = LinearTrajectory(start, target, c.speed, c.dt)
         stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
-        self._target = ImpedanceTarget(position=target, rotation=self.rotation, velocity=np.zeros(3),
-                                       stiffness=stiffness)
+        self._target = self._oriented.at_rest(target, stiffness)
         self._minor[2:] = action[2:]
         self._tick = 0
 

@@ -262,6 +262,20 @@ def test_config_and_target_validation_name_the_field(robot):
     with pytest.raises(ValueError, match="velocity"):
         target.with_reference(np.zeros(3), [np.inf, 0.0, 0.0])
     assert not target.position.flags.writeable and not target.stiffness.flags.writeable
+    # an action's target from a checked one: its rotation, at rest, the new stiffness (a copy, read-only)
+    K = ImpedanceConfig().stiffness([1.0, 2.0], 900.0, 300.0)
+    action = target.at_rest([0.1, 0.2, 0.3], K)
+    full = ImpedanceTarget(np.array([0.1, 0.2, 0.3]), np.eye(3), np.zeros(3), K)
+    for name in ("position", "rotation", "velocity", "stiffness", "_twist"):
+        np.testing.assert_array_equal(getattr(action, name), getattr(full, name))
+        assert not getattr(action, name).flags.writeable
+    K[0, 0] = 0.0
+    assert action.stiffness[0, 0] == full.stiffness[0, 0]
+    for bad in ([0.0, np.nan, 0.0], np.zeros(2)):
+        with pytest.raises(ValueError, match="position"):
+            target.at_rest(bad, full.stiffness)
+    with pytest.raises(ValueError, match="stiffness"):
+        target.at_rest(np.zeros(3), np.eye(3))
 
 
 def test_torque_needs_forward_first(robot):
