@@ -7,11 +7,15 @@ the agent and the trainer are the in-process ones (``loops.run_episode``, ``trai
 safety critic reaches the controller as TorchScript (``critic_export``) on ``/bresa/critic`` after
 pretraining and after every episode. If the sim or controller goes away, the action times out, the
 episode ends as failed (its error recorded) and the next reset waits until the graph is back.
+
+The results and reflexes are waited on in the deciding thread (``bresa_msgs_py.hot_loop``), as the
+controller waits on its joint states: no executor dispatch and no hand-over to another thread between
+the controller's message and the decision it answers. The services (sim reset, re-hold) and parameters
+keep an executor thread.
 """
 from __future__ import annotations
 
 import sys
-import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -30,6 +34,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
 from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
+from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
@@ -66,23 +71,21 @@ class GraphEnv(gym.Env):
         self._reflexes: dict[int, tuple[ReflexEvent, int]] = {}
         self.reflex_latencies_s: list[float] = []
         """Wall time from the risk crossing (ReflexEvent stamp) to its arrival here, per reflex."""
-        self._cond = threading.Condition()
         self.pub_action = node.create_publisher(Float64MultiArray, topics.action, event_qos())
         self.pub_critic = node.create_publisher(String, topics.critic, critic_qos())
-        node.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
-        node.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
+        self.hot = HotLoop(node)  # the reflex first: of one wake-up, it is handed out before the result
+        self.hot.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
+        self.hot.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
         self._make_clients()
 
-    # -- messages (executor thread) -----------------------------------------------------------------
+    # -- messages (the deciding thread, in ``_act``'s wait) -------------------------------------------
     def _on_result(self, msg) -> None:
         try:
             result = ActionResult.from_msg(msg)
         except ContractError as exc:
             self.node.get_logger().warn(f"action result rejected: {exc}")
             return
-        with self._cond:
-            self._results[result.seq] = result
-            self._cond.notify_all()
+        self._results[result.seq] = result
 
     def _on_reflex(self, msg) -> None:
         received = time.time_ns()
@@ -92,8 +95,7 @@ class GraphEnv(gym.Env):
             self.node.get_logger().warn(f"reflex event rejected: {exc}")
             return
         self.reflex_latencies_s.append((received - event.stamp_ns) * 1e-9)
-        with self._cond:
-            self._reflexes[event.seq] = (event, received)
+        self._reflexes[event.seq] = (event, received)
 
     # -- the graph ------------------------------------------------------------------------------------
     def publish_critic(self, path: Path, version: int) -> None:
@@ -132,9 +134,12 @@ class GraphEnv(gym.Env):
         self._seq += 1
         seq = self._seq
         self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False).to_msg())
-        with self._cond:
-            self._cond.wait_for(lambda: seq in self._results, timeout=self.action_timeout)
-            return self._results.pop(seq, None)
+        deadline = time.monotonic() + self.action_timeout
+        while seq not in self._results and self.node.context.ok():
+            if (remaining := deadline - time.monotonic()) <= 0:
+                break
+            self.hot.spin_once(remaining)
+        return self._results.pop(seq, None)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Home the sim (new spheres), re-hold the controller, then read the state with a zero action.
@@ -215,5 +220,6 @@ class GraphSession:
 
     def close(self) -> None:
         self._slow.stop()  # the executor is out of its wait before the node goes
+        self.env.hot.destroy()
         self.node.destroy_node()
         shutdown_rclpy()  # SIGINT may shut the context down at any moment
