@@ -1,10 +1,10 @@
 """``ros2 run bresa_controller controller``: the 1 kHz Cartesian impedance controller with the reflex.
 
 One tick per joint-state message (no timer), in the main thread's hot loop (``bresa_msgs_py.hot_loop``:
-no executor on the 1 kHz path; actions, critic updates, services and parameters are served by an
-executor on another thread): validate, observe (Pinocchio kinematics + F/T wrench ->
+no executor on the 1 kHz path, nor for the actions; critic updates, services and parameters are served
+by an executor on another thread): validate, observe (Pinocchio kinematics + F/T wrench ->
 s_hat), step the running action through the shared control loop (``ControlLoop.begin`` ->
-``ActionRun.step``: the reflex asks the TorchScript Q_risk about (s_hat, a_hat), then the impedance
+``ActionRun.step``: the reflex asks Q_risk (the TorchScript file) about (s_hat, a_hat), then the impedance
 torque is published), or hold the pose between actions. On a reflex the controller holds the current
 pose and publishes ``/bresa/reflex`` and the action result in the same tick.
 
@@ -106,11 +106,13 @@ class ControllerNode(Node):
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
         self.pub_reflex = self.create_publisher(Float64MultiArray, self.topics.reflex, event_qos())
         self.pub_result = self.create_publisher(Float64MultiArray, self.topics.action_result, event_qos())
-        # the 1 kHz inputs on the hot loop (the main thread), the wrench first: a tick uses this tick's reading
+        # the 1 kHz inputs and the actions on the hot loop (the main thread), in the order a wake-up hands
+        # them out: the wrench and an action before the joint state, whose tick uses this tick's reading and
+        # starts the action (on the executor thread, an action also cost the ticks the GIL for its dispatch)
         self.hot = HotLoop(self)
         self.hot.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos())
+        self.hot.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
         self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
-        self.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         self._zero = EffortCommand(np.zeros(7)).to_msg()
@@ -329,8 +331,8 @@ def main(args=None) -> int:
         node.write_stats()
         node.shutdown()
 
-    # the ticks (joint states and wrenches) in this thread; actions, critic updates, services, parameters
-    # on the executor's
+    # the ticks (joint states and wrenches) and the actions in this thread; critic updates, services and
+    # parameters on the executor's
     run_node(node, node.hot, node.hot.spin, on_exit)
     return 0
 
