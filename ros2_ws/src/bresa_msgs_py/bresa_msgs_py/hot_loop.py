@@ -66,8 +66,11 @@ class HotLoop:
             if shutting_down(self.context):
                 return 0  # the context was shut down (SIGINT) during the wait
             raise
+        ready = ws.get_ready_entities("subscription")  # a take from an empty subscription costs ~10 us
         ran = 0
         for sub in self._subscriptions:
+            if sub.handle.pointer not in ready:
+                continue
             while (taken := self._take(sub)) is not None:
                 sub.callback(taken[0])
                 ran += 1
