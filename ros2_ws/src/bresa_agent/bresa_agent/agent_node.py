@@ -133,6 +133,8 @@ class GraphEnv(gym.Env):
     def _act(self, action: np.ndarray) -> ActionResult | None:
         self._seq += 1
         seq = self._seq
+        self._results.clear()  # late answers to actions that timed out: nothing waits for them any more
+        self._reflexes = {k: v for k, v in self._reflexes.items() if k >= seq}
         self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False).to_msg())
         deadline = time.monotonic() + self.action_timeout
         while seq not in self._results and self.node.context.ok():
