@@ -18,6 +18,7 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
 
     from bresa_msgs_py.qos import sensor_qos
     from bresa_msgs_py.robot import EffortCommand
+    from bresa_msgs_py.shutdown import quiet_on_shutdown
     from bresa_sim.sim_node import SimNode
 
     rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false"])
@@ -32,7 +33,11 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
     monkeypatch.setattr(sim, "_publish", late_publish)
     pub = probe.create_publisher(Float64MultiArray, "/joint_group_effort_controller/commands", sensor_qos())
     tau = np.array([0.5, -0.25, 0.0, 0.1, 0.0, 0.0, 0.0])
-    loop = threading.Thread(target=sim.run, daemon=True)
+    def run():
+        with quiet_on_shutdown():  # as the node's main runs it: a publish racing the shutdown is no error
+            sim.run()
+
+    loop = threading.Thread(target=run, daemon=True)
     try:
         deadline = time.monotonic() + 10.0
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
