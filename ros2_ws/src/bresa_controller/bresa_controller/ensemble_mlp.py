@@ -35,7 +35,7 @@ class EnsembleMLP:
             raise ValueError(f"the last layer must have one output per member, got {width}")
         self.weights = list(layers)
         self.sigmoid = sigmoid
-        self.members, self.in_features = n, layers[0][0].shape[1]
+        self.in_features = layers[0][0].shape[1]
         self._h = [np.empty(b.shape, w.dtype) for w, b in self.weights]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
