@@ -80,12 +80,14 @@ class Agent:
         self.safety_buffer.extend(self.normalized(data))
 
     def update_safety(self) -> dict[str, float]:
-        """One TD step of Q_risk (target with pi_task(s')), then one DDPG step of pi_rec."""
+        """One TD step of Q_risk (target with pi_task(s'), shielded by pi_rec(s') per ``risk_target``), then
+        one DDPG step of pi_rec."""
         c = self.config
         batch = self.safety_buffer.sample(c.batch_size, self.rng, c.violation_share)
         with torch.no_grad():
             next_action, _ = self.task_policy.actor.sample(batch.next_obs)
-        info = self.safety_critic.update(batch, next_action)
+            shield = (self.recovery_policy.actor(batch.next_obs), c.eps_safe) if c.risk_target == "shielded" else None
+        info = self.safety_critic.update(batch, next_action, shield)
         info.update(self.recovery_policy.update(batch, self.safety_critic))
         return info
 

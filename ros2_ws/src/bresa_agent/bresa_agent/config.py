@@ -20,6 +20,7 @@ from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
+RISK_TARGETS = ("task", "shielded")
 
 
 class ConfigError(ValueError):
@@ -66,6 +67,13 @@ class AgentConfig:
     terminal_on_violation: bool = False
     """Treat a violation as terminal in the task critic's target. False bootstraps through it: the
     episode is reset there, but the task is not rewarded for ending it (not stated in the paper)."""
+    risk_target: str = "task"
+    """The next action in Q_risk's TD target. ``task``: pi_task(s'), as in Recovery RL and the paper.
+    ``shielded`` (ours, not in the paper): pi_task(s'), or pi_rec(s') where the target critic rates
+    pi_task(s') above eps_safe, so that Q_risk is the risk of the policy that actually runs. With
+    ``task``, a state whose pi_task(s) is rated r makes every small action there score about
+    gamma_safe * r, and Bresa's reflex then stops the recovery action's first minor action too
+    (measured on the maze: the peg holds for the whole horizon)."""
 
     def __post_init__(self) -> None:
         for name in ("gamma_task", "gamma_safe"):
@@ -75,6 +83,8 @@ class AgentConfig:
         _check_range("agent.eps_safe", self.eps_safe, 0.0, 1.0)
         _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
         _check_range("agent.tau", self.tau, 0.0, 1.0)
+        if self.risk_target not in RISK_TARGETS:
+            raise ConfigError(f"agent.risk_target must be one of {', '.join(RISK_TARGETS)}, got {self.risk_target!r}")
         for name in ("lr", "safety_lr", "alpha", "reward_scale"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"agent.{name} must be > 0, got {getattr(self, name)}")

@@ -1,7 +1,9 @@
 """The safety critic Q_risk (Sec. III-B; Recovery RL, Thananjeyan et al. 2021).
 
 Twin sigmoid MLPs; the risk is the max of the two (pessimistic). TD target, as in Recovery RL:
-    Q_risk(s, a) <- c + (1 - c) * gamma_safe * max_i Q'_risk,i(s', pi_task(s')).
+    Q_risk(s, a) <- c + (1 - c) * gamma_safe * max_i Q'_risk,i(s', pi_task(s')),
+or, shielded (``agent.risk_target: shielded``, not in the paper), with pi_rec(s') in place of
+pi_task(s') where Q'_risk(s', pi_task(s')) > eps_safe: the risk of the policy that actually runs.
 ``risk(s, a)`` is the batch-1 fast path the control loop calls at every minor action.
 """
 from __future__ import annotations
@@ -37,11 +39,17 @@ class SafetyCritic:
         """(B,) risks, differentiable in ``action`` (for the recovery policy's loss)."""
         return self.q(obs, action).max(0).values
 
-    def update(self, batch: Batch, next_action: torch.Tensor) -> dict[str, float]:
-        """One TD step; ``next_action`` = pi_task(s') in normalized units."""
+    def update(self, batch: Batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None = None
+               ) -> dict[str, float]:
+        """One TD step; ``next_action`` = pi_task(s') in normalized units. ``shield`` = (pi_rec(s'), eps_safe):
+        the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe."""
         with torch.no_grad():
             terminal = torch.maximum(batch.cost, batch.done)
             q_next = self.q_target(batch.next_obs, next_action).max(0).values
+            if shield is not None:
+                recovery_action, eps_safe = shield
+                q_recovery = self.q_target(batch.next_obs, recovery_action).max(0).values
+                q_next = torch.where(q_next > eps_safe, q_recovery, q_next)
             target = batch.cost + (1.0 - terminal) * self.gamma_safe * q_next
         q = self.q(batch.obs, batch.action)
         loss = (q - target).pow(2).mean(1).sum()

@@ -48,3 +48,4 @@
       learning_starts: 256
       reward_scale: 1.0        # the maze reward is O(1) per decision already
       terminal_on_violation: false
+      risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)

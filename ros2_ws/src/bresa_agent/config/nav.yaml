@@ -34,6 +34,7 @@
       learning_starts: 256
       reward_scale: 0.01       # reward -||p - goal|| scaled in the task critic (not in the paper)
       terminal_on_violation: false
+      risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)
     bresa:                     # Sec. IV-B.1b: Bresa's discounts
       agent:
         gamma_safe: 0.65

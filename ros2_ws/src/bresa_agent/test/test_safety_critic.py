@@ -31,6 +31,48 @@ def test_td_target_and_update_direction():
         np.testing.assert_allclose(critic.q(obs, act).numpy(), expected.expand(2, 3).numpy(), atol=0.03)
 
 
+def test_shielded_target_takes_the_recovery_action_where_pi_task_is_risky():
+    torch.manual_seed(3)
+    critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=3e-3, tau=0.0)
+    g = torch.Generator().manual_seed(0)
+    obs, act = torch.randn(64, 2, generator=g), 0.1 * torch.randn(64, 2, generator=g)
+    nxt = obs + act
+    task_action, recovery_action = torch.randn(64, 2, generator=g), torch.randn(64, 2, generator=g)
+    cost = (torch.rand(64, generator=g) < 0.2).float()
+    batch = Batch(obs, act, torch.zeros(64), cost, nxt, torch.zeros(64))
+    with torch.no_grad():
+        q_task = critic.q_target(nxt, task_action).max(0).values
+        q_recovery = critic.q_target(nxt, recovery_action).max(0).values
+        eps_safe = q_task.median().item()  # about half of pi_task's next actions are risky
+        shielded = torch.where(q_task > eps_safe, q_recovery, q_task)
+        assert 20 < int((q_task > eps_safe).sum()) < 44 and not torch.allclose(shielded, q_task)
+        expected = cost + (1 - cost) * 0.65 * shielded
+        loss = (critic.q(obs, act) - expected).pow(2).mean(1).sum().item()
+    info = critic.update(batch, task_action, shield=(recovery_action, eps_safe))
+    assert abs(info["safety/critic_loss"] - loss) < 1e-6
+
+
+def test_agent_passes_the_shield_only_when_configured(monkeypatch):
+    from bresa_agent.agent import Agent, Normalizer
+    from bresa_agent.config import AgentConfig
+
+    for target in ("task", "shielded"):
+        config = AgentConfig(hidden=(16, 16), batch_size=8, eps_safe=0.3, risk_target=target)
+        agent = Agent(config, Normalizer(-np.ones(2), np.ones(2), -np.ones(2), np.ones(2)), 2, 2, np.random.default_rng(0))
+        for k in range(16):
+            agent.observe(Transition(np.full(2, 0.1 * k), np.zeros(2), 0.0, float(k % 4 == 0), np.full(2, 0.1 * k), 0.0))
+        seen = []
+        real_update = agent.safety_critic.update
+        monkeypatch.setattr(agent.safety_critic, "update",
+                            lambda batch, next_action, shield=None: seen.append(shield) or real_update(batch, next_action, shield))
+        agent.update_safety()
+        if target == "task":
+            assert seen == [None]
+        else:
+            (recovery_action, eps_safe), = seen
+            assert eps_safe == 0.3 and recovery_action.shape == (8, 2)
+
+
 def test_risk_fast_path_matches_the_network_and_sees_updates():
     torch.manual_seed(1)
     critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-2, tau=0.005)
