@@ -75,6 +75,10 @@ class Agent:
         self.task_buffer.add(n)
         self.safety_buffer.add(n)
 
+    def observe_safety(self, t: Transition) -> None:
+        """Store one online transition (env units) for Q_risk and pi_rec only (an action's segment)."""
+        self.safety_buffer.add(self.normalized(t))
+
     def add_offline(self, data: Transition) -> None:
         """Offline tuples (arrays, env units) go to the safety buffer only."""
         self.safety_buffer.extend(self.normalized(data))

@@ -74,6 +74,11 @@ class AgentConfig:
     ``task``, a state whose pi_task(s) is rated r makes every small action there score about
     gamma_safe * r, and Bresa's reflex then stops the recovery action's first minor action too
     (measured on the maze: the peg holds for the whole horizon)."""
+    segment_every: int = 0
+    """Also store each action's execution in segments of this many minor actions as Q_risk tuples
+    (s_hat, executed segment, s_hat', c), in the safety buffer only (ours, not in the paper; 0: off, the
+    paper's decision-level tuples only). The reflex asks Q_risk at mid-action states (moving, in
+    contact) that decision-level tuples, which start at an action's start, do not cover."""
 
     def __post_init__(self) -> None:
         for name in ("gamma_task", "gamma_safe"):
@@ -93,6 +98,8 @@ class AgentConfig:
                 raise ConfigError(f"agent.{name} must be >= 1, got {getattr(self, name)}")
         if self.recovery_noise < 0 or self.pretrain_steps < 0 or self.learning_starts < 0:
             raise ConfigError("agent.recovery_noise, pretrain_steps and learning_starts must be >= 0")
+        if self.segment_every < 0:
+            raise ConfigError(f"agent.segment_every must be >= 0, got {self.segment_every}")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
 

@@ -51,6 +51,7 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
     stats = EpisodeStats(episode)
     monitor = Reflex(agent.risk, eps_safe) if reflex else None
     env.control_loop.record = record
+    env.control_loop.segment_every = agent.config.segment_every if learn else 0
     obs, _ = env.reset()
     reflexed = False
     while True:
@@ -82,6 +83,9 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
                                   *map(float, outcome.executed_action), float(use_recovery), float(reflexed)))
         if learn:
             agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
+            for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
+                agent.observe_safety(Transition(seg.state, seg.executed_action, 0.0, float(seg.cost), seg.next_state,
+                                                float(seg.success)))
             metrics = agent.update()
             if losses is not None:
                 for key, value in metrics.items():

@@ -94,3 +94,20 @@ def test_a_reflex_on_the_first_minor_action_executes_nothing(small_run):
     assert stats.reflexes == stats.decisions == run.env.horizon
     np.testing.assert_allclose(env.state(), env.layout.start)
     assert np.all(agent.task_buffer.action[: stats.decisions] == 0.0)
+
+
+def test_segments_go_to_the_safety_buffer_only(small_run):
+    run = small_run("bresa", extra=["agent.segment_every=5"])
+    env = NavEnv(run.env)
+    env.reset(seed=0)
+    agent = build_agent(run, env, np.random.default_rng(0))
+    agent.task_action = lambda obs, deterministic=False: np.array([3.0, 0.0])  # 15 minor actions: 3 segments
+    set_risk_by_x(agent, 1000.0)  # never risky: every action runs to its target
+    stats = run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=1, learn=True)
+    assert stats.reflexes == 0 and stats.decisions >= 2
+    assert len(agent.task_buffer) == stats.decisions
+    assert len(agent.safety_buffer) == stats.decisions * 4  # the decision's tuple and its 3 segments
+    sizes = agent.norm.env_action(agent.safety_buffer.action[1:4].astype(np.float64))[:, 0]
+    np.testing.assert_allclose(sizes, 1.0, atol=0.1)  # 5 minor actions of 0.2 each, up to the noise
+    run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=2, learn=False)
+    assert env.control_loop.segment_every == 0  # no segments when not learning

@@ -60,6 +60,19 @@ class Plant(Protocol):
         """The executed action a' for ``action`` started at ``start_position`` (Sec. III-C)."""
 
 
+@dataclass(frozen=True)
+class Segment:
+    """A stretch of an action's execution, as a Q_risk tuple (s_hat, a_hat', s_hat', c): the state at its
+    first minor action, the part of the action executed over it (as ``Plant.executed_action`` gives it),
+    the state after it and the constraint at its end. Recorded when ``ControlLoop.segment_every`` > 0."""
+
+    state: np.ndarray
+    executed_action: np.ndarray
+    next_state: np.ndarray
+    cost: bool
+    success: bool
+
+
 @dataclass
 class ActionOutcome:
     """The result of one high-level action through the control loop."""
@@ -79,6 +92,8 @@ class ActionOutcome:
     """Position after each executed minor action (only when recording)."""
     error: str | None = None
     """The plant's error, when the action ended with ``EndReason.ERROR``."""
+    segments: list[Segment] = field(default_factory=list)
+    """The executed minor actions in stretches of ``ControlLoop.segment_every`` (empty when 0)."""
 
     @property
     def reflex(self) -> bool:
@@ -106,13 +121,27 @@ class ActionRun:
         self.tripped_minor_action: np.ndarray | None = None
         """The minor action a_hat whose risk fired the reflex."""
         self.outcome: ActionOutcome | None = None
+        self.segments: list[Segment] = []
+        self._segment_start: tuple[np.ndarray, np.ndarray, int] | None = None
+        if loop.segment_every > 0:
+            self._segment_start = (self.plant.state().copy(), self.start, 0)
+
+    def _close_segment(self, cost: bool = False, success: bool = False) -> None:
+        """End the current segment here (when it has executed a minor action) and start the next one."""
+        state, position, steps = self._segment_start
+        if self.steps > steps:
+            self.segments.append(Segment(state, self.plant.executed_action(self.action, position),
+                                         self.plant.state().copy(), cost, success))
+        self._segment_start = (self.plant.state().copy(), self.plant.position().copy(), self.steps)
 
     def _end(self, reason: EndReason, cost: bool = False, success: bool = False, risk: float | None = None,
              error: str | None = None) -> ActionOutcome:
+        if self._segment_start is not None and error is None:
+            self._close_segment(cost, success)
         self.outcome = ActionOutcome(
             executed_action=self.plant.executed_action(self.action, self.start), reason=reason, cost=cost,
             success=success, minor_steps=self.steps, reflex_risk=risk, risks=self.risks, positions=self.positions,
-            error=error)
+            error=error, segments=self.segments)
         return self.outcome
 
     def step(self) -> ActionOutcome | None:
@@ -139,19 +168,26 @@ class ActionRun:
             self.positions.append(self.plant.position().copy())
         if result.cost or result.success:  # Algorithm 1, line 15
             return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
+        if self._segment_start is not None and self.steps - self._segment_start[2] >= self.loop.segment_every:
+            self._close_segment()
         return None
 
 
 class ControlLoop:
     """Runs one high-level action as minor actions, with or without the reflex check."""
 
-    def __init__(self, plant: Plant, max_minor_steps: int, reflex: Reflex | None = None, record: bool = False):
+    def __init__(self, plant: Plant, max_minor_steps: int, reflex: Reflex | None = None, record: bool = False,
+                 segment_every: int = 0):
         if max_minor_steps < 1:
             raise ValueError(f"max_minor_steps must be >= 1, got {max_minor_steps}")
+        if segment_every < 0:
+            raise ValueError(f"segment_every must be >= 0, got {segment_every}")
         self.plant = plant
         self.max_minor_steps = max_minor_steps
         self.reflex = reflex
         self.record = record
+        self.segment_every = segment_every
+        """Record the execution in segments of this many minor actions (0: none), as Q_risk tuples."""
 
     def begin(self, action: np.ndarray, reflex: Reflex | None = None) -> ActionRun:
         """Start ``action``; ``reflex`` (or the loop's own) is checked before each minor action."""

@@ -50,4 +50,4 @@ class EnsembleMLP:
                 np.maximum(out, 0.0, out=out)
             h = out
         out = h.reshape(-1)
-        return 1.0 / (1.0 + np.exp(-out)) if self.sigmoid else out.copy()
+        return 0.5 + 0.5 * np.tanh(0.5 * out) if self.sigmoid else out.copy()  # the sigmoid, without exp's overflow

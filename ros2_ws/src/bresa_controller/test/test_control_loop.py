@@ -45,3 +45,35 @@ def test_timeout_ends_a_long_action():
 def test_eps_safe_must_be_a_probability():
     with pytest.raises(ValueError, match="eps_safe"):
         Reflex(wall_risk, eps_safe=1.5)
+
+
+def test_segments_split_the_execution_into_risk_tuples():
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [20.0, 20.0]})
+    env.control_loop.segment_every = 3
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]))  # 10 minor actions of 0.2: segments 3, 3, 3, 1
+    assert [round(float(seg.executed_action[0]), 9) for seg in outcome.segments] == [0.6, 0.6, 0.6, 0.2]
+    np.testing.assert_allclose(outcome.segments[0].state, [20.0, 20.0], atol=1e-9)
+    for before, after in zip(outcome.segments, outcome.segments[1:]):  # each starts where the last ended
+        np.testing.assert_allclose(after.state, before.next_state, atol=1e-12)
+    np.testing.assert_allclose(outcome.segments[-1].next_state, env.state(), atol=1e-12)
+    assert not any(seg.cost for seg in outcome.segments)
+
+
+def test_a_segment_ends_with_the_violation_or_the_reflex():
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [24.5, 20.0]})
+    env.control_loop.segment_every = 4
+    reflex = Reflex(wall_risk, eps_safe=0.5)
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]), reflex)  # 2 executed, then the reflex
+    assert len(outcome.segments) == 1 and not outcome.segments[0].cost
+    np.testing.assert_allclose(outcome.segments[0].executed_action, outcome.executed_action, atol=1e-12)
+    x_min, y_min, _, y_max = env.layout.obstacles[0]
+    x0, y = x_min - 0.5, (y_min + y_max) / 2.0
+    env.reset(options={"start": [x0, y]})
+    env.control_loop.segment_every = 2
+    outcome = env.control_loop.run_action(np.array([3.0, 0.0]))  # into the obstacle: violation at minor 3
+    assert outcome.cost and outcome.minor_steps == 3
+    assert [seg.cost for seg in outcome.segments] == [False, True]  # 0.4 safe, then the step that entered
+    env.control_loop.segment_every = 0
+    assert env.control_loop.run_action(np.array([0.0, 1.0])).segments == []
