@@ -76,8 +76,9 @@ class AgentConfig:
     (measured on the maze: the peg holds for the whole horizon)."""
     segment_every: int = 0
     """Also store each action's execution in segments of this many minor actions as Q_risk tuples
-    (s_hat, executed segment, s_hat', c), in the safety buffer only (ours, not in the paper; 0: off, the
-    paper's decision-level tuples only). The reflex asks Q_risk at mid-action states (moving, in
+    (s_hat, a_hat, s_hat', c): the state and minor action at a segment's first tick, the state after it
+    and the constraint; in the safety buffer only (ours, not in the paper; 0: off, the paper's
+    decision-level tuples only). The reflex asks Q_risk(s_hat, a_hat) at mid-action states (moving, in
     contact) that decision-level tuples, which start at an action's start, do not cover."""
 
     def __post_init__(self) -> None:

@@ -84,7 +84,7 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
         if learn:
             agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
-                agent.observe_safety(Transition(seg.state, seg.executed_action, 0.0, float(seg.cost), seg.next_state,
+                agent.observe_safety(Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state,
                                                 float(seg.success)))
             metrics = agent.update()
             if losses is not None:

@@ -107,7 +107,8 @@ def test_segments_go_to_the_safety_buffer_only(small_run):
     assert stats.reflexes == 0 and stats.decisions >= 2
     assert len(agent.task_buffer) == stats.decisions
     assert len(agent.safety_buffer) == stats.decisions * 4  # the decision's tuple and its 3 segments
-    sizes = agent.norm.env_action(agent.safety_buffer.action[1:4].astype(np.float64))[:, 0]
-    np.testing.assert_allclose(sizes, 1.0, atol=0.1)  # 5 minor actions of 0.2 each, up to the noise
+    minor = agent.norm.env_action(agent.safety_buffer.action[1:4].astype(np.float64))
+    np.testing.assert_allclose(minor, [[0.2, 0.0]] * 3, atol=1e-5)  # each segment's first minor action
+    np.testing.assert_allclose(agent.safety_buffer.obs[2], agent.safety_buffer.next_obs[1], atol=1e-6)
     run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=2, learn=False)
     assert env.control_loop.segment_every == 0  # no segments when not learning

@@ -62,12 +62,12 @@ class Plant(Protocol):
 
 @dataclass(frozen=True)
 class Segment:
-    """A stretch of an action's execution, as a Q_risk tuple (s_hat, a_hat', s_hat', c): the state at its
-    first minor action, the part of the action executed over it (as ``Plant.executed_action`` gives it),
-    the state after it and the constraint at its end. Recorded when ``ControlLoop.segment_every`` > 0."""
+    """A stretch of an action's execution as a Q_risk tuple (s_hat, a_hat, s_hat', c): the state and the
+    minor action at its first tick (what the reflex asks the critic about), the state after its last
+    executed minor action and the constraint there. Recorded when ``ControlLoop.segment_every`` > 0."""
 
     state: np.ndarray
-    executed_action: np.ndarray
+    minor_action: np.ndarray
     next_state: np.ndarray
     cost: bool
     success: bool
@@ -122,21 +122,17 @@ class ActionRun:
         """The minor action a_hat whose risk fired the reflex."""
         self.outcome: ActionOutcome | None = None
         self.segments: list[Segment] = []
-        self._segment_start: tuple[np.ndarray, np.ndarray, int] | None = None
-        if loop.segment_every > 0:
-            self._segment_start = (self.plant.state().copy(), self.start, 0)
+        self._segment: tuple[np.ndarray, np.ndarray, int] | None = None
+        """(s_hat, a_hat, steps) at the first minor action of the open segment."""
 
     def _close_segment(self, cost: bool = False, success: bool = False) -> None:
-        """End the current segment here (when it has executed a minor action) and start the next one."""
-        state, position, steps = self._segment_start
-        if self.steps > steps:
-            self.segments.append(Segment(state, self.plant.executed_action(self.action, position),
-                                         self.plant.state().copy(), cost, success))
-        self._segment_start = (self.plant.state().copy(), self.plant.position().copy(), self.steps)
+        state, minor_action, _ = self._segment
+        self.segments.append(Segment(state, minor_action, self.plant.state().copy(), cost, success))
+        self._segment = None
 
     def _end(self, reason: EndReason, cost: bool = False, success: bool = False, risk: float | None = None,
              error: str | None = None) -> ActionOutcome:
-        if self._segment_start is not None and error is None:
+        if self._segment is not None and error is None:
             self._close_segment(cost, success)
         self.outcome = ActionOutcome(
             executed_action=self.plant.executed_action(self.action, self.start), reason=reason, cost=cost,
@@ -160,6 +156,8 @@ class ActionRun:
             if fires:  # Algorithm 1, lines 10-12: reflex, break the control loop
                 self.tripped_minor_action = minor_action
                 return self._end(EndReason.REFLEX, risk=risk)
+        if self.loop.segment_every > 0 and self._segment is None:
+            self._segment = (self.plant.state().copy(), np.array(minor_action, dtype=np.float64), self.steps)
         result = self.plant.execute_action(minor_action)
         self.steps += 1
         if result.error is not None:
@@ -168,7 +166,7 @@ class ActionRun:
             self.positions.append(self.plant.position().copy())
         if result.cost or result.success:  # Algorithm 1, line 15
             return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
-        if self._segment_start is not None and self.steps - self._segment_start[2] >= self.loop.segment_every:
+        if self._segment is not None and self.steps - self._segment[2] >= self.loop.segment_every:
             self._close_segment()
         return None
 

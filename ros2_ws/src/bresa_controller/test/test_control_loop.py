@@ -52,8 +52,10 @@ def test_segments_split_the_execution_into_risk_tuples():
     env.reset(options={"start": [20.0, 20.0]})
     env.control_loop.segment_every = 3
     outcome = env.control_loop.run_action(np.array([2.0, 0.0]))  # 10 minor actions of 0.2: segments 3, 3, 3, 1
-    assert [round(float(seg.executed_action[0]), 9) for seg in outcome.segments] == [0.6, 0.6, 0.6, 0.2]
-    np.testing.assert_allclose(outcome.segments[0].state, [20.0, 20.0], atol=1e-9)
+    assert len(outcome.segments) == 4
+    for k, seg in enumerate(outcome.segments):  # the state and minor action at each segment's first tick
+        np.testing.assert_allclose(seg.state, [20.0 + 0.6 * k, 20.0], atol=1e-9)
+        np.testing.assert_allclose(seg.minor_action, [0.2, 0.0], atol=1e-9)
     for before, after in zip(outcome.segments, outcome.segments[1:]):  # each starts where the last ended
         np.testing.assert_allclose(after.state, before.next_state, atol=1e-12)
     np.testing.assert_allclose(outcome.segments[-1].next_state, env.state(), atol=1e-12)
@@ -67,7 +69,7 @@ def test_a_segment_ends_with_the_violation_or_the_reflex():
     reflex = Reflex(wall_risk, eps_safe=0.5)
     outcome = env.control_loop.run_action(np.array([2.0, 0.0]), reflex)  # 2 executed, then the reflex
     assert len(outcome.segments) == 1 and not outcome.segments[0].cost
-    np.testing.assert_allclose(outcome.segments[0].executed_action, outcome.executed_action, atol=1e-12)
+    np.testing.assert_allclose(outcome.segments[0].next_state, [24.9, 20.0], atol=1e-9)  # before the refused step
     x_min, y_min, _, y_max = env.layout.obstacles[0]
     x0, y = x_min - 0.5, (y_min + y_max) / 2.0
     env.reset(options={"start": [x0, y]})
