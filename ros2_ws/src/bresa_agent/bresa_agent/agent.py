@@ -46,7 +46,7 @@ class Agent:
         c = config
         self.task_policy = SAC(obs_dim, act_dim, c.hidden, c.gamma_task, c.lr, c.tau, c.alpha, c.auto_alpha,
                                c.reward_scale, c.terminal_on_violation)
-        self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau)
+        self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss)
         self.recovery_policy = RecoveryPolicy(obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise)
         self.task_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.safety_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)

@@ -21,6 +21,7 @@ from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
+RISK_LOSSES = ("mse", "bce")
 
 
 class ConfigError(ValueError):
@@ -74,6 +75,11 @@ class AgentConfig:
     ``task``, a state whose pi_task(s) is rated r makes every small action there score about
     gamma_safe * r, and Bresa's reflex then stops the recovery action's first minor action too
     (measured on the maze: the peg holds for the whole horizon)."""
+    risk_loss: str = "mse"
+    """Q_risk's loss: ``mse``, the squared error to the TD target (Recovery RL); ``bce`` (ours), the
+    cross-entropy of its logits against the target, a probability too. With mse, a sigmoid driven far into
+    saturation stops learning: measured on the maze with the shielded target, online violations rated
+    1e-10 (ROC AUC 0.31 on the online tuples)."""
     segment_every: int = 0
     """Also store each action's execution in segments of this many minor actions as Q_risk tuples
     (s_hat, a_hat, s_hat', c): the state and minor action at a segment's first tick, the state after it
@@ -99,6 +105,8 @@ class AgentConfig:
                 raise ConfigError(f"agent.{name} must be >= 1, got {getattr(self, name)}")
         if self.recovery_noise < 0 or self.pretrain_steps < 0 or self.learning_starts < 0:
             raise ConfigError("agent.recovery_noise, pretrain_steps and learning_starts must be >= 0")
+        if self.risk_loss not in RISK_LOSSES:
+            raise ConfigError(f"agent.risk_loss must be one of {', '.join(RISK_LOSSES)}, got {self.risk_loss!r}")
         if self.segment_every < 0:
             raise ConfigError(f"agent.segment_every must be >= 0, got {self.segment_every}")
         if not self.hidden or any(h < 1 for h in self.hidden):

@@ -51,13 +51,17 @@ class TwinQ(nn.Module):
         self.sigmoid = sigmoid
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        x = self.logits(obs, action)
+        return torch.sigmoid(x) if self.sigmoid else x
+
+    def logits(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """(2, B) outputs before the sigmoid (the Q-values themselves without ``sigmoid``)."""
         x = torch.cat([obs, action], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i < len(self.layers) - 1:
                 x = x.relu_()  # in place: the layer's output is not needed for its own backward
-        x = x.squeeze(-1)
-        return torch.sigmoid(x) if self.sigmoid else x
+        return x.squeeze(-1)
 
     def numpy_forward(self) -> EnsembleMLP:
         """A fast batch-1 evaluator (``bresa_controller.ensemble_mlp``) on views of this module's

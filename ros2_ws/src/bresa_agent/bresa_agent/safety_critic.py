@@ -12,6 +12,7 @@ import copy
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from bresa_agent.networks import TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
@@ -20,7 +21,13 @@ from bresa_agent.replay_buffer import Batch
 class SafetyCritic:
     """Q_risk(s, a): the discounted probability of a future constraint violation."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float):
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float,
+                 loss: str = "mse"):
+        if loss not in ("mse", "bce"):
+            raise ValueError(f"loss must be mse or bce, got {loss!r}")
+        self.loss = loss
+        """``mse``: squared error to the TD target (Recovery RL). ``bce``: cross-entropy of the logits against
+        it, whose gradient does not vanish where the sigmoid saturates."""
         self.q = TwinQ(obs_dim, act_dim, hidden, sigmoid=True)
         self.q_target = copy.deepcopy(self.q).requires_grad_(False)
         self.opt = adam(self.q.parameters(), lr)
@@ -51,8 +58,13 @@ class SafetyCritic:
                 q_recovery = self.q_target(batch.next_obs, recovery_action).max(0).values
                 q_next = torch.where(q_next > eps_safe, q_recovery, q_next)
             target = batch.cost + (1.0 - terminal) * self.gamma_safe * q_next
-        q = self.q(batch.obs, batch.action)
-        loss = (q - target).pow(2).mean(1).sum()
+        if self.loss == "bce":
+            logits = self.q.logits(batch.obs, batch.action)
+            loss = F.binary_cross_entropy_with_logits(logits, target.expand_as(logits), reduction="none").mean(1).sum()
+            q = torch.sigmoid(logits)
+        else:
+            q = self.q(batch.obs, batch.action)
+            loss = (q - target).pow(2).mean(1).sum()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()

@@ -33,6 +33,8 @@ def test_overrides_from_set_and_file(tmp_path):
     ("maze", "bresa", ["env.kr=[100, -1, 0]"], "kr must be 3 values >= 0"),
     ("maze", "bresa", ["env.action_time=-1"], "action_time must be > 0"),
     ("maze", "bresa", ["agent.risk_target=rec"], "risk_target must be one of task, shielded, got 'rec'"),
+    ("maze", "bresa", ["agent.risk_loss=l1"], "risk_loss must be one of mse, bce, got 'l1'"),
+    ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):

@@ -52,6 +52,25 @@ def test_shielded_target_takes_the_recovery_action_where_pi_task_is_risky():
     assert abs(info["safety/critic_loss"] - loss) < 1e-6
 
 
+def test_bce_loss_keeps_its_gradient_where_the_sigmoid_has_saturated():
+    obs, act = torch.tensor([[0.2, -0.1]] * 8), torch.tensor([[0.3, 0.0]] * 8)
+    batch = Batch(obs, act, torch.zeros(8), torch.ones(8), obs, torch.zeros(8))  # violations: target 1
+    grads = {}
+    for loss in ("mse", "bce"):
+        torch.manual_seed(4)
+        critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-3, tau=0.005, loss=loss)
+        with torch.no_grad():
+            critic.q.layers[-1].bias.fill_(-30.0)  # rates everything ~1e-13, as after many safe targets
+            logits = critic.q.logits(obs, act)
+        info = critic.update(batch, act)
+        grads[loss] = critic.q.layers[-1].bias.grad.abs().max().item()
+        if loss == "bce":  # the cross-entropy of the logits against the target, summed over the twins
+            expected = 2 * torch.nn.functional.binary_cross_entropy_with_logits(logits, torch.ones_like(logits)).item()
+            assert abs(info["safety/critic_loss"] - expected) < 1e-3 * expected
+    assert grads["mse"] < 1e-9  # 2 (q - 1) q (1 - q): nothing left to learn the violation from
+    assert grads["bce"] > 0.5   # q - 1
+
+
 def test_agent_passes_the_shield_only_when_configured(monkeypatch):
     from bresa_agent.agent import Agent, Normalizer
     from bresa_agent.config import AgentConfig
