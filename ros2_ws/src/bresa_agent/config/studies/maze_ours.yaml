@@ -1,0 +1,15 @@
+# The maze with this implementation's three changes to how Q_risk learns, none of them in the paper
+# (README, "Where the maze results stand"): the shielded TD target (pi_rec(s') where pi_task(s') is
+# risky), the execution's 25-tick segments as Q_risk tuples at the states the reflex asks about, and
+# the cross-entropy loss. Otherwise maze_main: 12 seeds x 500 episodes, both methods, the model test.
+study: maze_ours
+description: "The maze with the shielded target, execution segments and the cross-entropy loss for Q_risk (ours)"
+task: maze
+episodes: 500
+seeds: 12
+methods: [bresa, baseline]
+set: []
+settings:
+  - name: ours
+    set: [agent.risk_target=shielded, agent.segment_every=25, agent.risk_loss=bce]
+model_test: {episodes: 200, methods: [bresa], test_seed: 10000}
