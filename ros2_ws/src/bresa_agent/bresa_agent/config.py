@@ -79,7 +79,7 @@ class AgentConfig:
     """Q_risk's loss: ``mse``, the squared error to the TD target (Recovery RL); ``bce`` (ours), the
     cross-entropy of its logits against the target, a probability too. With mse, a sigmoid driven far into
     saturation stops learning: measured on the maze with the shielded target, online violations rated
-    1e-10 (ROC AUC 0.31 on the online tuples)."""
+    about 1e-10 (ROC AUC about 0.3 on the online tuples)."""
     segment_every: int = 0
     """Also store each action's execution in segments of this many minor actions as Q_risk tuples
     (s_hat, a_hat, s_hat', c): the state and minor action at a segment's first tick, the state after it

@@ -49,3 +49,5 @@
       reward_scale: 1.0        # the maze reward is O(1) per decision already
       terminal_on_violation: false
       risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)
+      risk_loss: mse            # Q_risk's loss: mse (Recovery RL) or bce, cross-entropy on the logits (ours)
+      segment_every: 0          # > 0: also every N minor actions of an execution as a Q_risk tuple (ours)
