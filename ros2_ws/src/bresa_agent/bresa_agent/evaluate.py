@@ -4,11 +4,20 @@ Loads a trained seed from a ``bresa train`` run directory (by default the seed w
 success-violation ratio) and runs it for ``--episodes`` episodes without learning, with the run's
 method (Bresa's reflex or the baseline's decision check), deterministic task actions. Prints and writes
 ``evaluate.json``: runs, successes, violations, ratio, success rate.
+
+Each test episode draws its randomness (the spheres' places, sampled actions with ``--stochastic``)
+from its own seed, ``SeedSequence([test_seed, episode])``: the episodes are independent, so they run on
+``--workers`` processes with the same results as on one, and ``evaluate/episodes.csv`` (written after
+every episode) lets ``--resume`` skip those done.
 """
 from __future__ import annotations
 
 import argparse
+import csv
+import json
+import multiprocessing as mp
 import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -32,6 +41,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--record", type=int, default=1, help="episodes whose trajectory is saved and plotted")
     p.add_argument("--out", type=Path, default=None, help="output JSON (default: RUN/evaluate.json)")
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
+    p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest")
     p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
                    help="ros: through the node graph (sim and controller running); the critic is exported to it")
     return p
@@ -45,52 +57,162 @@ def best_seed(run_dir: Path) -> int:
     return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), r["successes"]))["seed"]
 
 
-def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
-             deterministic: bool = True, transport: str = "inproc") -> dict[str, Any]:
-    from bresa_agent.runtime import single_thread_cpu
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import build_agent
+def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:
+    """(env, torch, numpy) seeds of test episode ``episode``, independent of every other episode."""
+    env_seed, torch_seed, rng_seed = np.random.SeedSequence([test_seed, episode]).generate_state(3)
+    return int(env_seed), int(torch_seed), int(rng_seed)
 
+
+class Tester:
+    """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
+
+    def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
+                 transport: str = "inproc"):
+        from bresa_agent.tasks import make_env
+        from bresa_agent.trainer import build_agent
+
+        self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
+        self.run = run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text()))
+        self.session = None
+        if transport == "ros":
+            from bresa_agent.agent_node import GraphSession
+
+            self.session = GraphSession(self.run.env)
+            self.env = self.session.env
+        else:
+            self.env = make_env(self.run)
+        self.agent = build_agent(self.run, self.env, np.random.default_rng(test_seed))
+        ckpt = torch.load(self.run_dir / f"seed_{seed}" / "checkpoint.pt", weights_only=False)
+        self.agent.load_state_dict(ckpt["agent"])
+        if self.session is not None:
+            self.session.export(self.agent, self.run_dir / "evaluate")
+
+    def episode(self, k: int) -> dict[str, Any]:
+        """One test episode without learning; its row of ``evaluate/episodes.csv``."""
+        env_seed, torch_seed, rng_seed = episode_seeds(self.test_seed, k)
+        self.env.reset(seed=env_seed)  # seeds the env's RNG; run_episode resets from it
+        torch.manual_seed(torch_seed)
+        self.agent.rng = np.random.default_rng(rng_seed)
+        recorded = k <= self.record
+        stats = run_episode(self.env, self.agent, self.run.reflex, self.run.agent.eps_safe, k, learn=False,
+                            record=recorded, deterministic=self.deterministic)
+        if recorded:
+            from bresa_agent.trainer import _actions_csv, _trajectory_csv
+
+            out_dir = self.run_dir / "evaluate"
+            atomic.write_text(out_dir / f"episode_{k}.csv", _trajectory_csv(stats))
+            atomic.write_text(out_dir / f"episode_{k}_actions.csv", _actions_csv(stats, self.env.action_fields))
+        return stats.row()
+
+    def close(self) -> None:
+        if self.session is not None:
+            self.session.close()
+
+
+_tester: Tester | None = None
+"""The worker process's Tester (``--workers`` > 1)."""
+
+
+def _start_worker(*args) -> None:
+    from bresa_agent.runtime import single_thread_cpu
+
+    global _tester
     single_thread_cpu()
+    _tester = Tester(*args)
+
+
+def _worker_episode(k: int) -> dict[str, Any]:
+    return _tester.episode(k)
+
+
+def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
+    """The rows of an ``evaluate/episodes.csv``, by episode, with EpisodeStats.row()'s types."""
+    from bresa_agent.trainer import CSV_FIELDS
+
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames != CSV_FIELDS:
+            raise ConfigError(f"{path} has columns {reader.fieldnames}, not {CSV_FIELDS}")
+        rows = {}
+        for r in reader:
+            row = {k: (r[k] if k == "error" else float(r[k]) if k == "return" else int(r[k])) for k in CSV_FIELDS}
+            rows[row["episode"]] = row
+    return rows
+
+
+def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
+             deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
+             progress: bool = False) -> dict[str, Any]:
+    """The model test; ``evaluate/episodes.csv`` and ``evaluate/meta.json`` are rewritten after each episode.
+
+    ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
+    a ConfigError if ``evaluate/`` holds another test; ``"or_restart"``: start that one afresh)."""
+    from bresa_agent.trainer import CSV_FIELDS
+
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if transport == "ros" and workers != 1:
+        raise ConfigError("--transport ros tests through one node graph: --workers must be 1")
     run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
     seed = best_seed(run_dir) if seed is None else seed
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
     if not ckpt_path.is_file():
         raise ConfigError(f"{ckpt_path} does not exist")
-    rng = np.random.default_rng(test_seed)
-    torch.manual_seed(test_seed)
-    session = None
-    if transport == "ros":
-        from bresa_agent.agent_node import GraphSession
-
-        session = GraphSession(run.env)
-        env = session.env
-    else:
-        env = make_env(run)
-    agent = build_agent(run, env, rng)
-    agent.load_state_dict(torch.load(ckpt_path, weights_only=False)["agent"])
-    if session is not None:
-        session.export(agent, run_dir / "evaluate")
-    env.reset(seed=test_seed)
-    rows = []
     out_dir = run_dir / "evaluate"
-    for episode in range(1, episodes + 1):
-        stats = run_episode(env, agent, run.reflex, run.agent.eps_safe, episode, learn=False,
-                            record=episode <= record, deterministic=deterministic)
-        rows.append(stats.row())
-        if episode <= record:
-            from bresa_agent.trainer import _actions_csv, _trajectory_csv
+    meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
+    rows: dict[int, dict[str, Any]] = {}
+    if resume and (out_dir / "episodes.csv").is_file():
+        held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
+        if held == meta:
+            rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
+        elif resume != "or_restart":
+            raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
+    todo = [k for k in range(1, episodes + 1) if k not in rows]
+    atomic.write_json(out_dir / "meta.json", meta)
+    bar = None
+    if progress:
+        from tqdm import tqdm
 
-            atomic.write_text(out_dir / f"episode_{episode}.csv", _trajectory_csv(stats))
-            atomic.write_text(out_dir / f"episode_{episode}_actions.csv", _actions_csv(stats, env.action_fields))
-    if session is not None:
-        session.close()
-    successes = sum(r["success"] for r in rows)
-    violations = sum(r["violation"] for r in rows)
+        bar = tqdm(total=episodes, initial=len(rows), desc=f"model test, {run.method} seed {seed}", unit="episode",
+                   dynamic_ncols=True)
+
+    def finished(row: dict[str, Any]) -> None:
+        rows[row["episode"]] = row
+        atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
+                            violations=sum(r["violation"] for r in rows.values()))
+
+    args = (run_dir, seed, test_seed, record, deterministic)
+    try:
+        if workers == 1 or len(todo) <= 1:
+            from bresa_agent.runtime import single_thread_cpu
+
+            single_thread_cpu()
+            tester = Tester(*args, transport=transport)
+            try:
+                for k in todo:
+                    finished(tester.episode(k))
+            finally:
+                tester.close()
+        elif todo:
+            ctx = mp.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
+                                     initargs=args) as pool:
+                for future in as_completed([pool.submit(_worker_episode, k) for k in todo]):
+                    finished(future.result())
+    finally:
+        if bar is not None:
+            bar.close()
+    tested = [rows[k] for k in range(1, episodes + 1)]
+    successes = sum(r["success"] for r in tested)
+    violations = sum(r["violation"] for r in tested)
     return {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
             "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
-            "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in rows),
-            "mean_decisions": round(float(np.mean([r["decisions"] for r in rows])), 2)}
+            "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
+            "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
+            "deterministic": deterministic}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -104,7 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.task is not None and args.task != task:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
-                          args.transport)
+                          args.transport, args.workers, args.resume, progress=True)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2

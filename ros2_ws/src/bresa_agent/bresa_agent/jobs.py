@@ -53,7 +53,7 @@ def run_job(job: Job) -> dict[str, Any]:
     elif job.kind == "evaluate":
         from bresa_agent.evaluate import evaluate
 
-        result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed)
+        result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
     else:
         raise ValueError(f"unknown job kind {job.kind!r}")
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}

@@ -94,3 +94,28 @@ def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, m
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr
     assert not out.exists()
+
+
+def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
+    from bresa_agent.evaluate import evaluate
+
+    run = tmp_path / "bresa"
+    assert bresa(cli_args(run, seeds=("0",), episodes=2) + ["--set", "agent.eps_safe=0.95", "--no-plots"]) == 0
+    one = evaluate(run, 4, test_seed=3, record=0, deterministic=False)
+    rows_one = rows(run / "evaluate/episodes.csv")
+    two = evaluate(run, 4, test_seed=3, record=0, deterministic=False, workers=2)
+    assert two == one and rows(run / "evaluate/episodes.csv") == rows_one
+    assert len({r["return"] for r in rows_one}) > 1  # each episode draws its own randomness
+    # interrupted after 2 episodes, then resumed to 4: the same as an uninterrupted test
+    evaluate(run, 2, test_seed=3, record=0, deterministic=False)
+    assert len(rows(run / "evaluate/episodes.csv")) == 2
+    assert evaluate(run, 4, test_seed=3, record=0, deterministic=False, resume=True) == one
+    assert rows(run / "evaluate/episodes.csv") == rows_one
+    assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["successes"] >= 0  # another test seed
+    capsys.readouterr()
+    # resuming another test, or bad workers: exit code 2, and the held episodes are kept
+    held = rows(run / "evaluate/episodes.csv")
+    assert bresa(["evaluate", "--run", str(run), "--episodes", "4", "--test-seed", "3", "--resume"]) == 2
+    assert "holds the test" in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
+    assert bresa(["evaluate", "--run", str(run), "--workers", "0"]) == 2
+    assert "--workers must be >= 1" in capsys.readouterr().err
