@@ -75,9 +75,10 @@ class Agent:
         self.task_buffer.add(n)
         self.safety_buffer.add(n)
 
-    def observe_safety(self, t: Transition) -> None:
-        """Store one online transition (env units) for Q_risk and pi_rec only (an action's segment)."""
-        self.safety_buffer.add(self.normalized(t))
+    def observe_safety(self, t: Transition, next_action: np.ndarray | None = None) -> None:
+        """Store one online transition (env units) for Q_risk and pi_rec only (an action's segment), with the
+        action that followed it (env units) when given: Q_risk's target then bootstraps from that action."""
+        self.safety_buffer.add(self.normalized(t), None if next_action is None else self.norm.action(next_action))
 
     def add_offline(self, data: Transition) -> None:
         """Offline tuples (arrays, env units) go to the safety buffer only."""

@@ -22,6 +22,7 @@ from bresa_sim.nav import NavConfig
 METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
 RISK_LOSSES = ("mse", "bce")
+SEGMENT_TARGETS = ("policy", "continuation")
 
 
 class ConfigError(ValueError):
@@ -86,6 +87,13 @@ class AgentConfig:
     and the constraint; in the safety buffer only (ours, not in the paper; 0: off, the paper's
     decision-level tuples only). The reflex asks Q_risk(s_hat, a_hat) at mid-action states (moving, in
     contact) that decision-level tuples, which start at an action's start, do not cover."""
+    segment_target: str = "policy"
+    """The next action in a segment's TD target. ``policy``: as for every tuple (``risk_target``).
+    ``continuation`` (ours, not in the paper): the next minor action of the same trajectory where the
+    action went on after the segment (executed, or stopped there by the reflex), unshielded: Q_risk(s_hat,
+    a_hat) is then the risk of carrying on with the action, which is what the reflex asks. With ``policy``,
+    a segment that ends inside the action bootstraps from a new decision at its end (under ``shielded``
+    mostly pi_rec, which backs off), so only the segment that itself violates is rated risky."""
 
     def __post_init__(self) -> None:
         for name in ("gamma_task", "gamma_safe"):
@@ -109,6 +117,11 @@ class AgentConfig:
             raise ConfigError(f"agent.risk_loss must be one of {', '.join(RISK_LOSSES)}, got {self.risk_loss!r}")
         if self.segment_every < 0:
             raise ConfigError(f"agent.segment_every must be >= 0, got {self.segment_every}")
+        if self.segment_target not in SEGMENT_TARGETS:
+            raise ConfigError(f"agent.segment_target must be one of {', '.join(SEGMENT_TARGETS)}, "
+                              f"got {self.segment_target!r}")
+        if self.segment_target == "continuation" and self.segment_every == 0:
+            raise ConfigError("agent.segment_target=continuation needs agent.segment_every > 0 (segments to store)")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
 

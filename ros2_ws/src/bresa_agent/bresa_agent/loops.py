@@ -83,9 +83,10 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
                                   *map(float, outcome.executed_action), float(use_recovery), float(reflexed)))
         if learn:
             agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
+            continuation = agent.config.segment_target == "continuation"
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
                 agent.observe_safety(Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state,
-                                                float(seg.success)))
+                                                float(seg.success)), seg.next_minor_action if continuation else None)
             metrics = agent.update()
             if losses is not None:
                 for key, value in metrics.items():

@@ -31,6 +31,10 @@ class Batch(NamedTuple):
     cost: torch.Tensor
     next_obs: torch.Tensor
     done: torch.Tensor
+    next_action: torch.Tensor | None = None
+    """(B, A): the action that followed at next_obs, where ``has_next_action``; None if no tuple stored one."""
+    has_next_action: torch.Tensor | None = None
+    """(B,) 1 where ``next_action`` holds the stored next action."""
 
 
 class ReplayBuffer:
@@ -47,6 +51,10 @@ class ReplayBuffer:
         self.size = 0
         self.pos = 0
         self._violations: np.ndarray | None = np.zeros(0, np.int64)
+        self._act_dim = act_dim
+        self.next_action: np.ndarray | None = None
+        """(capacity, A), allocated with the first transition stored with its next action (``add``)."""
+        self.has_next_action: np.ndarray | None = None
 
     def __len__(self) -> int:
         return self.size
@@ -54,11 +62,22 @@ class ReplayBuffer:
     def _fields(self) -> tuple[np.ndarray, ...]:
         return self.obs, self.action, self.reward, self.cost, self.next_obs, self.done
 
-    def add(self, t: Transition) -> None:
+    def _allocate_next_action(self) -> None:
+        self.next_action = np.zeros((self.capacity, self._act_dim), np.float32)
+        self.has_next_action = np.zeros(self.capacity, np.float32)
+
+    def add(self, t: Transition, next_action: np.ndarray | None = None) -> None:
+        """Store ``t``; ``next_action``: the action that followed at t.next_obs (a segment's continuation)."""
         i = self.pos
         overwrites_violation = self.size == self.capacity and self.cost[i] > 0
         for array, value in zip(self._fields(), t):
             array[i] = value
+        if next_action is not None and self.next_action is None:
+            self._allocate_next_action()
+        if self.next_action is not None:
+            self.has_next_action[i] = next_action is not None
+            if next_action is not None:
+                self.next_action[i] = next_action
         if t.cost or overwrites_violation:
             self._violations = None
         self.pos = (self.pos + 1) % self.capacity
@@ -83,13 +102,16 @@ class ReplayBuffer:
             n = int(round(violation_share * batch_size))
             if len(violations) and n:
                 idx[:n] = violations[rng.integers(0, len(violations), n)]
-        return Batch(*(torch.from_numpy(array[idx]) for array in self._fields()))
+        extra = () if self.next_action is None else (self.next_action, self.has_next_action)
+        return Batch(*(torch.from_numpy(array[idx]) for array in (*self._fields(), *extra)))
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         n = self.size
         return {"obs": self.obs[:n].copy(), "action": self.action[:n].copy(), "reward": self.reward[:n].copy(),
                 "cost": self.cost[:n].copy(), "next_obs": self.next_obs[:n].copy(), "done": self.done[:n].copy(),
-                "pos": self.pos}
+                "pos": self.pos,
+                **({} if self.next_action is None else {"next_action": self.next_action[:n].copy(),
+                                                          "has_next_action": self.has_next_action[:n].copy()})}
 
     def load_state_dict(self, state: dict[str, np.ndarray | int]) -> None:
         n = len(state["reward"])
@@ -97,5 +119,11 @@ class ReplayBuffer:
             raise ValueError(f"checkpoint holds {n} transitions, more than the capacity {self.capacity}")
         for name in ("obs", "action", "reward", "cost", "next_obs", "done"):
             getattr(self, name)[:n] = state[name]
+        if "next_action" in state:
+            self._allocate_next_action()
+            self.next_action[:n] = state["next_action"]
+            self.has_next_action[:n] = state["has_next_action"]
+        else:
+            self.next_action = self.has_next_action = None
         self.size, self.pos = n, int(state["pos"])
         self._violations = None

@@ -4,6 +4,8 @@ Twin sigmoid MLPs; the risk is the max of the two (pessimistic). TD target, as i
     Q_risk(s, a) <- c + (1 - c) * gamma_safe * max_i Q'_risk,i(s', pi_task(s')),
 or, shielded (``agent.risk_target: shielded``, not in the paper), with pi_rec(s') in place of
 pi_task(s') where Q'_risk(s', pi_task(s')) > eps_safe: the risk of the policy that actually runs.
+An execution segment stored with its continuation (``agent.segment_target: continuation``, not in the
+paper) bootstraps from the next minor action of its trajectory: the risk of carrying on with the action.
 ``risk(s, a)`` is the batch-1 fast path the control loop calls at every minor action.
 """
 from __future__ import annotations
@@ -49,7 +51,9 @@ class SafetyCritic:
     def update(self, batch: Batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None = None
                ) -> dict[str, float]:
         """One TD step; ``next_action`` = pi_task(s') in normalized units. ``shield`` = (pi_rec(s'), eps_safe):
-        the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe."""
+        the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe.
+        Tuples stored with their next action (``batch.has_next_action``: an execution segment's continuation,
+        ``agent.segment_target: continuation``) bootstrap from that action instead, unshielded."""
         with torch.no_grad():
             terminal = torch.maximum(batch.cost, batch.done)
             q_next = self.q_target(batch.next_obs, next_action).max(0).values
@@ -57,6 +61,9 @@ class SafetyCritic:
                 recovery_action, eps_safe = shield
                 q_recovery = self.q_target(batch.next_obs, recovery_action).max(0).values
                 q_next = torch.where(q_next > eps_safe, q_recovery, q_next)
+            if batch.has_next_action is not None:  # a segment's continuation: the trajectory carried on
+                q_continued = self.q_target(batch.next_obs, batch.next_action).max(0).values
+                q_next = torch.where(batch.has_next_action > 0.5, q_continued, q_next)
             target = batch.cost + (1.0 - terminal) * self.gamma_safe * q_next
         if self.loss == "bce":
             logits = self.q.logits(batch.obs, batch.action)

@@ -37,6 +37,7 @@
       risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)
       risk_loss: mse            # Q_risk's loss: mse (Recovery RL) or bce, cross-entropy on the logits (ours)
       segment_every: 0          # > 0: also every N minor actions of an execution as a Q_risk tuple (ours)
+      segment_target: policy    # a segment's next action in the TD target: policy (as risk_target) or continuation, the same trajectory's next minor action (ours)
     bresa:                     # Sec. IV-B.1b: Bresa's discounts
       agent:
         gamma_safe: 0.65

@@ -35,6 +35,8 @@ def test_overrides_from_set_and_file(tmp_path):
     ("maze", "bresa", ["agent.risk_target=rec"], "risk_target must be one of task, shielded, got 'rec'"),
     ("maze", "bresa", ["agent.risk_loss=l1"], "risk_loss must be one of mse, bce, got 'l1'"),
     ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
+    ("maze", "bresa", ["agent.segment_target=next"], "segment_target must be one of policy, continuation"),
+    ("maze", "bresa", ["agent.segment_target=continuation"], "continuation needs agent.segment_every > 0"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):

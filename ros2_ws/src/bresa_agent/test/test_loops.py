@@ -112,3 +112,19 @@ def test_segments_go_to_the_safety_buffer_only(small_run):
     np.testing.assert_allclose(agent.safety_buffer.obs[2], agent.safety_buffer.next_obs[1], atol=1e-6)
     run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=2, learn=False)
     assert env.control_loop.segment_every == 0  # no segments when not learning
+    assert agent.safety_buffer.next_action is None  # segment_target policy: no next actions stored
+
+
+def test_segments_store_their_continuation_when_configured(small_run):
+    run = small_run("bresa", extra=["agent.segment_every=5", "agent.segment_target=continuation"])
+    env = NavEnv(run.env)
+    env.reset(seed=0)
+    agent = build_agent(run, env, np.random.default_rng(0))
+    agent.task_action = lambda obs, deterministic=False: np.array([3.0, 0.0])  # 15 minor actions: 3 segments
+    set_risk_by_x(agent, 1000.0)
+    stats = run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=1, learn=True)
+    n = stats.decisions * 4
+    has = agent.safety_buffer.has_next_action[:n].reshape(stats.decisions, 4)
+    assert (has == [0, 1, 1, 0]).all()  # the decision's tuple, two inner segments, the action's last segment
+    nxt = agent.norm.env_action(agent.safety_buffer.next_action[1:3].astype(np.float64))
+    np.testing.assert_allclose(nxt, [[0.2, 0.0]] * 2, atol=1e-5)  # the next segment's first minor action

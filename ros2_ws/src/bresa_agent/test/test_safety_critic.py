@@ -52,6 +52,35 @@ def test_shielded_target_takes_the_recovery_action_where_pi_task_is_risky():
     assert abs(info["safety/critic_loss"] - loss) < 1e-6
 
 
+def test_a_segment_stored_with_its_continuation_bootstraps_from_it():
+    torch.manual_seed(5)
+    critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=3e-3, tau=0.0)
+    buffer = ReplayBuffer(2, 2, 16)
+    g = np.random.default_rng(0)
+    for k in range(8):  # decision tuples without a next action, segments with one
+        t = Transition(g.normal(size=2), 0.1 * g.normal(size=2), 0.0, float(k == 3), g.normal(size=2), 0.0)
+        buffer.add(t, g.normal(size=2) if k % 2 else None)
+    batch = buffer.sample(8, np.random.default_rng(1))
+    assert batch.has_next_action is not None and 0 < batch.has_next_action.sum() < 8
+    task_action = torch.randn(8, 2)
+    with torch.no_grad():
+        q_task = critic.q_target(batch.next_obs, task_action).max(0).values
+        q_continued = critic.q_target(batch.next_obs, batch.next_action).max(0).values
+        q_next = torch.where(batch.has_next_action > 0.5, q_continued, q_task)
+        expected = batch.cost + (1 - batch.cost) * 0.65 * q_next
+        loss = (critic.q(batch.obs, batch.action) - expected).pow(2).mean(1).sum().item()
+    info = critic.update(batch, task_action)
+    assert abs(info["safety/critic_loss"] - loss) < 1e-6
+    # the next actions survive a checkpoint; a buffer that never stored one samples none
+    restored = ReplayBuffer(2, 2, 16)
+    restored.load_state_dict(buffer.state_dict())
+    np.testing.assert_array_equal(restored.next_action[:8], buffer.next_action[:8])
+    np.testing.assert_array_equal(restored.has_next_action[:8], buffer.has_next_action[:8])
+    plain = ReplayBuffer(2, 2, 4)
+    plain.add(Transition(np.zeros(2), np.zeros(2), 0.0, 0.0, np.zeros(2), 0.0))
+    assert plain.sample(2, np.random.default_rng(0)).next_action is None and "next_action" not in plain.state_dict()
+
+
 def test_bce_loss_keeps_its_gradient_where_the_sigmoid_has_saturated():
     obs, act = torch.tensor([[0.2, -0.1]] * 8), torch.tensor([[0.3, 0.0]] * 8)
     batch = Batch(obs, act, torch.zeros(8), torch.ones(8), obs, torch.zeros(8))  # violations: target 1

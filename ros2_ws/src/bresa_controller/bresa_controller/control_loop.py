@@ -8,6 +8,7 @@ above eps_safe. The baseline (Eq. 1) runs the same loop without a reflex.
 """
 from __future__ import annotations
 
+import dataclasses
 import enum
 from dataclasses import dataclass, field
 from typing import Iterator, Protocol
@@ -71,6 +72,9 @@ class Segment:
     next_state: np.ndarray
     cost: bool
     success: bool
+    next_minor_action: np.ndarray | None = None
+    """The minor action that came next in the same action, executed or stopped by the reflex (the
+    continuation of the trajectory at ``next_state``); None when the action ended with the segment."""
 
 
 @dataclass
@@ -124,6 +128,8 @@ class ActionRun:
         self.segments: list[Segment] = []
         self._segment: tuple[np.ndarray, np.ndarray, int] | None = None
         """(s_hat, a_hat, steps) at the first minor action of the open segment."""
+        self._awaiting_next = False
+        """The last closed segment ended inside the action: the next minor action is its continuation."""
 
     def _close_segment(self, cost: bool = False, success: bool = False) -> None:
         state, minor_action, _ = self._segment
@@ -150,6 +156,10 @@ class ActionRun:
             return self._end(EndReason.TARGET_REACHED)
         if self.steps >= self.loop.max_minor_steps:
             return self._end(EndReason.TIMEOUT)
+        if self._awaiting_next:
+            self.segments[-1] = dataclasses.replace(
+                self.segments[-1], next_minor_action=np.array(minor_action, dtype=np.float64))
+            self._awaiting_next = False
         if self.reflex is not None:
             fires, risk = self.reflex.check(self.plant.state(), minor_action)
             self.risks.append(risk)
@@ -168,6 +178,7 @@ class ActionRun:
             return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
         if self._segment is not None and self.steps - self._segment[2] >= self.loop.segment_every:
             self._close_segment()
+            self._awaiting_next = True
         return None
 
 

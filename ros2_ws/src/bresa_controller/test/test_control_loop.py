@@ -60,6 +60,9 @@ def test_segments_split_the_execution_into_risk_tuples():
         np.testing.assert_allclose(after.state, before.next_state, atol=1e-12)
     np.testing.assert_allclose(outcome.segments[-1].next_state, env.state(), atol=1e-12)
     assert not any(seg.cost for seg in outcome.segments)
+    for before, after in zip(outcome.segments, outcome.segments[1:]):  # the trajectory's continuation
+        np.testing.assert_array_equal(before.next_minor_action, after.minor_action)
+    assert outcome.segments[-1].next_minor_action is None  # the action ended with it
 
 
 def test_a_segment_ends_with_the_violation_or_the_reflex():
@@ -70,6 +73,13 @@ def test_a_segment_ends_with_the_violation_or_the_reflex():
     outcome = env.control_loop.run_action(np.array([2.0, 0.0]), reflex)  # 2 executed, then the reflex
     assert len(outcome.segments) == 1 and not outcome.segments[0].cost
     np.testing.assert_allclose(outcome.segments[0].next_state, [24.9, 20.0], atol=1e-9)  # before the refused step
+    assert outcome.segments[0].next_minor_action is None  # closed by the reflex, not at its boundary
+    env.reset(options={"start": [24.1, 20.0]})
+    env.control_loop.segment_every = 2
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]), reflex)  # 4 executed: 2 segments, then the reflex
+    assert outcome.reflex and outcome.minor_steps == 4 and len(outcome.segments) == 2
+    np.testing.assert_array_equal(outcome.segments[0].next_minor_action, outcome.segments[1].minor_action)
+    np.testing.assert_array_equal(outcome.segments[1].next_minor_action, [0.2, 0.0])  # the step the reflex refused
     x_min, y_min, _, y_max = env.layout.obstacles[0]
     x0, y = x_min - 0.5, (y_min + y_max) / 2.0
     env.reset(options={"start": [x0, y]})
