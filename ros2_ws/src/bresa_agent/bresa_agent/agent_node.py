@@ -29,9 +29,9 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from bresa_agent.critic_export import export_critic
-from bresa_controller.control_loop import ActionOutcome, EndReason
+from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
-from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_fields
 from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
 from bresa_msgs_py.hot_loop import HotLoop
@@ -47,6 +47,13 @@ STARTUP_GRACE_S = 30.0
 critic) is start-up, logged once; after it, or once the graph has answered, a silent node is warned of."""
 
 
+def _segment(row: np.ndarray) -> Segment:
+    """A row of ActionResult.segments as the control loop's Segment."""
+    f = segment_fields(row)
+    return Segment(f["state"].copy(), f["minor_action"].copy(), f["next_state"].copy(), bool(f["cost"][0]),
+                   bool(f["success"][0]), f["next_minor_action"].copy() if f["continued"][0] else None)
+
+
 class GraphEnv(gym.Env):
     """The maze CMDP whose control loop runs in the controller node (Gymnasium API, plus ``last_outcome``)."""
 
@@ -59,7 +66,8 @@ class GraphEnv(gym.Env):
         self.layout = MazeLayout.load(config.layout)
         self.action_space, self.observation_space = maze_spaces(config, self.layout)
         self.horizon = config.horizon
-        self.control_loop = SimpleNamespace(record=False)  # recording per tick stays in the controller
+        self.control_loop = SimpleNamespace(record=False, segment_every=0)
+        """Recording per tick stays in the controller; ``segment_every`` rides on each ActionCommand."""
         self.action_timeout, self.reset_timeout = action_timeout, reset_timeout
         self._graph_up = False
         self.decisions = 0
@@ -135,7 +143,8 @@ class GraphEnv(gym.Env):
         seq = self._seq
         self._results.clear()  # late answers to actions that timed out: nothing waits for them any more
         self._reflexes = {k: v for k, v in self._reflexes.items() if k >= seq}
-        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False).to_msg())
+        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False,
+                                              int(self.control_loop.segment_every)).to_msg())
         deadline = time.monotonic() + self.action_timeout
         while seq not in self._results and self.node.context.ok():
             if (remaining := deadline - time.monotonic()) <= 0:
@@ -189,7 +198,8 @@ class GraphEnv(gym.Env):
         reflex_event = self._reflexes.pop(result.seq, (None, 0))[0]
         outcome = ActionOutcome(np.array(result.executed_action), EndReason(result.reason), result.cost,
                                 result.success, result.minor_steps,
-                                reflex_risk=reflex_event.risk if reflex_event is not None else None)
+                                reflex_risk=reflex_event.risk if reflex_event is not None else None,
+                                segments=[_segment(row) for row in result.segments])
         self.last_outcome = outcome
         self._state = np.array(result.state)
         reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, result.success)

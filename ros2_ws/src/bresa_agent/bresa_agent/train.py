@@ -187,10 +187,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if run.task != "maze" or len(args.seeds) != 1:
             print("bresa train: error: --transport ros trains the maze task, one seed", file=sys.stderr)
             return 2
-        if run.agent.segment_every:
-            print("bresa train: error: agent.segment_every is not carried by /bresa/action_result: "
-                  "train with it in one process (--transport inproc)", file=sys.stderr)
-            return 2
         summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir, args.action_timeout)
     else:
         summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,

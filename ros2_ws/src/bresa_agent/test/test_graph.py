@@ -130,7 +130,8 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
                          "-p", "force_limit:=1000.0"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=10"]
+            "agent.learning_starts=2", "env.horizon=10",
+            "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on the results
     agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                     "--episodes", "3", "--out", str(out), "--action-timeout", "8",
                     *[a for s in sets for a in ("--set", s)]], logs["agent"])
@@ -160,6 +161,12 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
             assert any(row.endswith(",") for row in rows[failed[0] + 1:]), rows
         else:  # it died between episodes: the reset waited for it
             assert (tmp_path / "agent.log").read_text().count("retrying") > retries_before, rows
+        # the controller's segments reached the safety buffer, with their continuations
+        import torch
+
+        agent_state = torch.load(out / "seed_0" / "checkpoint.pt", weights_only=False)["agent"]
+        buffer, decisions = agent_state["safety_buffer"], len(agent_state["task_buffer"]["reward"])
+        assert len(buffer["reward"]) > 60 + decisions and buffer["has_next_action"].sum() > 0  # 60 offline tuples
     finally:
         codes = _stop([p for p in (sim2, controller) if p is not None])
         _stop([agent])

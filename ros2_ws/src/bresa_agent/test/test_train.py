@@ -84,8 +84,6 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
     (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
     (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
-    (["--task", "maze", "--method", "bresa", "--seeds", "0", "--transport", "ros", "--set", "agent.segment_every=25"],
-     "agent.segment_every is not carried by /bresa/action_result"),
 ])
 def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "run"

@@ -38,7 +38,9 @@ from bresa_controller.robot_model import load_pinocchio
 from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_msgs_py.contract import ContractError
-from bresa_msgs_py.events import ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent
+from bresa_msgs_py.events import (
+    SEGMENT_WIDTH, ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent,
+)
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
@@ -49,6 +51,17 @@ from bresa_msgs_py.topics import TopicNames
 
 DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
+
+
+def segment_rows(segments) -> np.ndarray:
+    """The control loop's segments as ActionResult rows (``bresa_msgs_py.events.SEGMENT_FIELDS``)."""
+    rows = np.zeros((len(segments), SEGMENT_WIDTH))
+    for row, seg in zip(rows, segments):
+        continued = seg.next_minor_action is not None
+        row[:] = np.concatenate([seg.state, seg.minor_action, seg.next_state,
+                                 [float(seg.cost), float(seg.success), float(continued)],
+                                 seg.next_minor_action if continued else np.zeros(4)])
+    return rows
 
 
 class ControllerNode(Node):
@@ -239,6 +252,7 @@ class ControllerNode(Node):
                 cmd, self._pending = self._pending, None
                 self.seq = cmd.seq
                 reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
+                self.loop.segment_every = cmd.segment_every
                 self.run = self.loop.begin(cmd.action, reflex)
             run = self.run  # a re-hold (another thread) may end it meanwhile: this tick finishes its step
         if run is not None:
@@ -272,7 +286,8 @@ class ControllerNode(Node):
             self.pub_reflex.publish(ReflexEvent(self.seq, float(outcome.reflex_risk), run.tripped_minor_action,
                                                 outcome.executed_action, time.time_ns()).to_msg())
         self._publish_result(self.seq, outcome.executed_action, outcome.reason.value, cost=outcome.cost,
-                             success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "")
+                             success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "",
+                             segments=segment_rows(outcome.segments))
         with self._lock:
             if self.run is run:
                 self.run = None
@@ -282,10 +297,10 @@ class ControllerNode(Node):
             self._command(self.controller.command())
 
     def _publish_result(self, seq: int, executed: np.ndarray, reason: str, cost: bool = False, success: bool = False,
-                        minor_steps: int = 0, error: str = "") -> None:
+                        minor_steps: int = 0, error: str = "", segments: np.ndarray | None = None) -> None:
         state = self.controller.state if self.controller is not None else np.zeros(12)
-        self.pub_result.publish(ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps,
-                                             error).to_msg())
+        self.pub_result.publish(ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps, error,
+                                             *(() if segments is None else (segments,))).to_msg())
 
     def _command(self, tau: np.ndarray) -> None:
         msg = Float64MultiArray()

@@ -55,7 +55,8 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
 
     # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25",
-                     "-p", "eps_safe:=1.0"])  # no reflex: an action runs until it ends or is re-held
+                     "-p", "eps_safe:=1.0",  # no reflex: an action runs until it ends or is re-held
+                     "-p", "action_time:=0.005"])  # at most 5 ticks an action: the test's states are still
     try:
         controller = ControllerNode()
         probe = Node("probe")
@@ -122,6 +123,27 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_js.publish(state())  # the next state: the re-hold, then action 21 starts
         assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller.seq == 21 and controller.run)
         assert not controller._rehold and not any(r.seq == 21 for r in got["result"])  # running, not dropped
+        # the execution in segments when the command asks for them: 5 ticks (the time limit) as 2 + 2 + 1
+        def one_tick_until(predicate):
+            for _ in range(20):
+                pub_js.publish(state())
+                if _spin_until(executor, hot=controller.hot, predicate=predicate, timeout=0.2):
+                    return True
+            return False
+
+        assert one_tick_until(lambda: any(r.seq == 21 for r in got["result"]))
+        pub_action.publish(ActionCommand(22, np.array([0.01, 0.0]), 500.0, 500.0, False, 2).to_msg())
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller._pending is not None)
+        assert one_tick_until(lambda: any(r.seq == 22 for r in got["result"]))
+        result = [r for r in got["result"] if r.seq == 22][0]
+        assert (result.reason, result.minor_steps) == ("timeout", 5) and result.segments.shape == (3, 35)
+        from bresa_msgs_py.events import segment_fields
+
+        segs = [segment_fields(row) for row in result.segments]
+        assert [s["continued"][0] for s in segs] == [1.0, 1.0, 0.0]
+        np.testing.assert_array_equal(segs[0]["next_minor_action"], segs[1]["minor_action"])
+        np.testing.assert_array_equal(segs[0]["minor_action"][2:], [500.0, 500.0])
+        assert [r.segments.shape[0] for r in got["result"] if r.seq == 21] == [0]  # none asked for: none sent
         executor.shutdown()
         probe.destroy_node()
         controller.destroy_node()

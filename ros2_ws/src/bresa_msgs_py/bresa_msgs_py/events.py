@@ -12,9 +12,13 @@ ActionResult's error text rides in the label of a last, zero-size dimension: ``"
 CriticUpdate carries a path, not numbers: std_msgs/String with JSON ``{"path": ..., "version": ...}``.
 
 Field orders (label: size):
-- ActionCommand: seq:1, dp:2, K1:1, K2:1, recovery:1
+- ActionCommand: seq:1, dp:2, K1:1, K2:1, recovery:1, segment_every:1
 - ReflexEvent: seq:1, risk:1, minor_action:4, executed_action:4, stamp:2
-- ActionResult: seq:1, executed_action:4, state:12, cost:1, success:1, reason:1, minor_steps:1, then error:0
+- ActionResult: seq:1, executed_action:4, state:12, cost:1, success:1, reason:1, minor_steps:1,
+  segments:35k, then error:0
+
+``segments`` holds k rows of SEGMENT_FIELDS (k may be 0): the action's execution in stretches of
+``segment_every`` minor actions, as the control loop records them for Q_risk (``agent.segment_every``).
 
 The contract checks what holds for every task (finite, lengths, seq >= 0, known reason); the task's
 limits on an action (step size, stiffness range) are ActionLimits, which the controller applies.
@@ -23,7 +27,7 @@ from __future__ import annotations
 
 import enum
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,10 +44,17 @@ REASONS: tuple[str, ...] = ("target_reached", "timeout", "reflex", "violation", 
 (the controller refused the command, e.g. outside ActionLimits). ActionResult sends the index."""
 ERROR_LABEL = "error:"
 
-ACTION_FIELDS = (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1))
+ACTION_FIELDS = (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1))
 REFLEX_FIELDS = (("seq", 1), ("risk", 1), ("minor_action", ACTION_DIM), ("executed_action", ACTION_DIM), ("stamp", 2))
 RESULT_FIELDS = (("seq", 1), ("executed_action", ACTION_DIM), ("state", STATE_DIM), ("cost", 1), ("success", 1),
                  ("reason", 1), ("minor_steps", 1))
+SEGMENT_FIELDS = (("state", STATE_DIM), ("minor_action", ACTION_DIM), ("next_state", STATE_DIM), ("cost", 1),
+                  ("success", 1), ("continued", 1), ("next_minor_action", ACTION_DIM))
+"""One row of ActionResult.segments: (s_hat, a_hat, s_hat', c, success) of a segment, and whether the action
+went on after it (``continued``) with ``next_minor_action`` (zeros when it did not)."""
+SEGMENT_WIDTH = sum(size for _, size in SEGMENT_FIELDS)
+_SEGMENT_FLAGS = (28, 29, 30)
+"""Columns of cost, success and continued in a segment row."""
 
 
 def _pack(fields: tuple[tuple[str, int], ...], values: list[list[float]], extra_labels: tuple[str, ...] = ()):
@@ -57,23 +68,60 @@ def _pack(fields: tuple[tuple[str, int], ...], values: list[list[float]], extra_
     return msg
 
 
-def _unpack(msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 0) -> dict[str, np.ndarray]:
-    """The fields of a labelled Float64MultiArray; ContractError unless its layout is exactly ``fields``."""
+def _unpack(msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 0,
+            rows: tuple[str, int] | None = None) -> dict[str, np.ndarray]:
+    """The fields of a labelled Float64MultiArray; ContractError unless its layout is exactly ``fields``,
+    then (with ``rows`` = (label, width)) one dimension of any multiple of ``width`` values, returned as
+    (k, width), then ``n_extra`` labels."""
     from std_msgs.msg import Float64MultiArray
 
     require_type(msg, Float64MultiArray)
     got = [(d.label, d.size) for d in msg.layout.dim]
-    if len(got) != len(fields) + n_extra or got[:len(fields)] != list(fields):
-        raise ContractError(f"{kind} layout must be {list(fields)} (+{n_extra} labels), got {got}")
+    n_fields = len(fields) + (rows is not None)
+    expected = list(fields) + ([(rows[0], f"{rows[1]}k")] if rows is not None else [])
+    if len(got) != n_fields + n_extra or got[:len(fields)] != list(fields):
+        raise ContractError(f"{kind} layout must be {expected} (+{n_extra} labels), got {got}")
+    sizes = [size for _, size in fields]
+    if rows is not None:
+        label, size = got[len(fields)]
+        if label != rows[0] or size % rows[1]:
+            raise ContractError(f"{kind} layout must be {expected} (+{n_extra} labels), got {got}")
+        sizes.append(size)
     if msg.layout.data_offset != 0:
         raise ContractError(f"{kind} layout.data_offset must be 0, got {msg.layout.data_offset}")
-    total = sum(size for _, size in fields)
+    total = sum(sizes)
     if len(msg.data) != total:
         raise ContractError(f"{kind} data must have {total} values, got {len(msg.data)}")
     data = np.asarray(msg.data, dtype=np.float64)
     out, start = {}, 0
     for label, size in fields:
         out[label] = data[start:start + size]
+        start += size
+    if rows is not None:
+        out[rows[0]] = data[start:start + sizes[-1]].reshape(-1, rows[1])
+    return out
+
+
+def segment_rows(name: str, value) -> np.ndarray:
+    """``value`` as read-only (k, SEGMENT_WIDTH) float64 rows: finite, with 0/1 cost, success and continued."""
+    try:
+        array = np.array(value, dtype=np.float64).reshape(-1, SEGMENT_WIDTH)
+    except (TypeError, ValueError) as exc:
+        raise ContractError(f"{name} must be rows of {SEGMENT_WIDTH} numbers, got shape {np.shape(value)}") from exc
+    if not np.all(np.isfinite(array)):
+        raise ContractError(f"{name} must be finite")
+    flags = array[:, _SEGMENT_FLAGS]
+    if not np.all((flags == 0.0) | (flags == 1.0)):
+        raise ContractError(f"{name}: cost, success and continued must be 0 or 1, got {flags.tolist()}")
+    array.setflags(write=False)
+    return array
+
+
+def segment_fields(row: np.ndarray) -> dict[str, np.ndarray]:
+    """One segment row split into SEGMENT_FIELDS (views)."""
+    out, start = {}, 0
+    for label, size in SEGMENT_FIELDS:
+        out[label] = row[start:start + size]
         start += size
     return out
 
@@ -92,6 +140,8 @@ class ActionCommand(Record):
     """Stiffness along the second task axis, N/m."""
     recovery: bool
     """True when a comes from the recovery policy pi_rec rather than the task policy."""
+    segment_every: int = 0
+    """Report the execution in segments of this many minor actions in the ActionResult (0: none)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seq", count("seq", self.seq))
@@ -99,6 +149,7 @@ class ActionCommand(Record):
         object.__setattr__(self, "K1", real("K1", self.K1))
         object.__setattr__(self, "K2", real("K2", self.K2))
         object.__setattr__(self, "recovery", flag("recovery", self.recovery))
+        object.__setattr__(self, "segment_every", count("segment_every", self.segment_every, 1_000_000))
 
     @property
     def action(self) -> np.ndarray:
@@ -106,12 +157,14 @@ class ActionCommand(Record):
         return np.array([*self.dp, self.K1, self.K2])
 
     def to_msg(self):
-        return _pack(ACTION_FIELDS, [[self.seq], self.dp.tolist(), [self.K1], [self.K2], [float(self.recovery)]])
+        return _pack(ACTION_FIELDS, [[self.seq], self.dp.tolist(), [self.K1], [self.K2], [float(self.recovery)],
+                                     [self.segment_every]])
 
     @classmethod
     def from_msg(cls, msg) -> "ActionCommand":
         f = _unpack(msg, ACTION_FIELDS, "ActionCommand")
-        return cls(count("seq", f["seq"][0]), f["dp"], f["K1"][0], f["K2"][0], flag("recovery", f["recovery"][0]))
+        return cls(count("seq", f["seq"][0]), f["dp"], f["K1"][0], f["K2"][0], flag("recovery", f["recovery"][0]),
+                   count("segment_every", f["segment_every"][0], 1_000_000))
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,10 +223,13 @@ class ActionResult(Record):
     """Minor actions executed (0 when the reflex fires on the first one)."""
     error: str = ""
     """What went wrong, for reason "error" or "rejected"; free text."""
+    segments: np.ndarray = field(default_factory=lambda: np.zeros((0, SEGMENT_WIDTH)))
+    """(k, SEGMENT_WIDTH) rows of SEGMENT_FIELDS, when the command asked for ``segment_every`` > 0."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seq", count("seq", self.seq))
         object.__setattr__(self, "executed_action", vector("executed_action", self.executed_action, ACTION_DIM))
+        object.__setattr__(self, "segments", segment_rows("segments", self.segments))
         object.__setattr__(self, "state", vector("state", self.state, STATE_DIM))
         object.__setattr__(self, "cost", flag("cost", self.cost))
         object.__setattr__(self, "success", flag("success", self.success))
@@ -191,12 +247,13 @@ class ActionResult(Record):
 
     def to_msg(self):
         values = [[self.seq], self.executed_action.tolist(), self.state.tolist(), [float(self.cost)],
-                  [float(self.success)], [REASONS.index(self.reason)], [self.minor_steps]]
-        return _pack(RESULT_FIELDS, values, (ERROR_LABEL + self.error,))
+                  [float(self.success)], [REASONS.index(self.reason)], [self.minor_steps],
+                  self.segments.reshape(-1).tolist()]
+        return _pack((*RESULT_FIELDS, ("segments", self.segments.size)), values, (ERROR_LABEL + self.error,))
 
     @classmethod
     def from_msg(cls, msg) -> "ActionResult":
-        f = _unpack(msg, RESULT_FIELDS, "ActionResult", n_extra=1)
+        f = _unpack(msg, RESULT_FIELDS, "ActionResult", n_extra=1, rows=("segments", SEGMENT_WIDTH))
         error_label = msg.layout.dim[-1].label
         if not error_label.startswith(ERROR_LABEL) or msg.layout.dim[-1].size != 0:
             raise ContractError(f"ActionResult's last dim must be a zero-size {ERROR_LABEL!r} label, "
@@ -204,7 +261,7 @@ class ActionResult(Record):
         reason = count("reason", f["reason"][0], len(REASONS) - 1)
         return cls(count("seq", f["seq"][0]), f["executed_action"], f["state"], flag("cost", f["cost"][0]),
                    flag("success", f["success"][0]), REASONS[reason], count("minor_steps", f["minor_steps"][0]),
-                   error_label[len(ERROR_LABEL):])
+                   error_label[len(ERROR_LABEL):], f["segments"])
 
 
 @dataclass(frozen=True, eq=False)

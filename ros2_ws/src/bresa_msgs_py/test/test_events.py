@@ -7,8 +7,8 @@ from std_msgs.msg import Float64MultiArray, String
 
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
-    ACTION_FIELDS, REASONS, REFLEX_FIELDS, RESULT_FIELDS, ActionCommand, ActionLimits, ActionResult, CriticUpdate,
-    ReflexEvent,
+    ACTION_FIELDS, REASONS, REFLEX_FIELDS, RESULT_FIELDS, SEGMENT_FIELDS, SEGMENT_WIDTH, ActionCommand, ActionLimits,
+    ActionResult, CriticUpdate, ReflexEvent, segment_fields,
 )
 
 STATE = np.linspace(-1.0, 1.0, 12)
@@ -19,16 +19,17 @@ def labels(msg):
 
 
 def test_action_command_round_trip(wire):
-    cmd = ActionCommand(41, [0.012, -0.025], 450.5, 999.0, True)
+    cmd = ActionCommand(41, [0.012, -0.025], 450.5, 999.0, True, 25)
     msg = cmd.to_msg()
-    assert labels(msg) == [("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1)]
-    assert list(msg.data) == [41.0, 0.012, -0.025, 450.5, 999.0, 1.0]
+    assert labels(msg) == [("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1)]
+    assert list(msg.data) == [41.0, 0.012, -0.025, 450.5, 999.0, 1.0, 25.0]
     for back in (ActionCommand.from_msg(msg), ActionCommand.from_msg(wire(msg))):
         assert back == cmd
-        assert (back.seq, back.K1, back.K2, back.recovery) == (41, 450.5, 999.0, True)
-        assert type(back.seq) is int and type(back.recovery) is bool
+        assert (back.seq, back.K1, back.K2, back.recovery, back.segment_every) == (41, 450.5, 999.0, True, 25)
+        assert type(back.seq) is int and type(back.recovery) is bool and type(back.segment_every) is int
         np.testing.assert_array_equal(back.dp, [0.012, -0.025])
     np.testing.assert_array_equal(cmd.action, [0.012, -0.025, 450.5, 999.0])
+    assert ActionCommand(1, [0.0, 0.0], 500.0, 500.0, False).segment_every == 0
     assert cmd != ActionCommand(41, [0.012, -0.025], 450.5, 999.0, False)
 
 
@@ -50,7 +51,7 @@ def test_action_result_round_trip(reason, wire):
     result = ActionResult(2**40, [0.01, 0.0, 300.0, 1000.0], STATE, reason == "violation", reason == "success",
                           reason, 17, "solver diverged: |tau| = 1e9" if reason == "error" else "")
     msg = result.to_msg()
-    assert labels(msg)[:-1] == list(RESULT_FIELDS)
+    assert labels(msg)[:-1] == [*RESULT_FIELDS, ("segments", 0)]
     assert msg.layout.dim[-1].label == "error:" + result.error and msg.layout.dim[-1].size == 0
     assert msg.data[21 - 2] == REASONS.index(reason)
     for back in (ActionResult.from_msg(msg), ActionResult.from_msg(wire(msg))):
@@ -59,6 +60,33 @@ def test_action_result_round_trip(reason, wire):
         assert back.done == (reason in ("violation", "success"))
         np.testing.assert_array_equal(back.state, STATE)
         np.testing.assert_array_equal(back.executed_action, [0.01, 0.0, 300.0, 1000.0])
+
+
+def test_action_result_carries_the_segments(wire):
+    rows = np.arange(2 * SEGMENT_WIDTH, dtype=float).reshape(2, SEGMENT_WIDTH) / 100.0
+    rows[:, 28:31] = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]  # cost, success, continued
+    result = ActionResult(3, [0.01, 0.0, 300.0, 1000.0], STATE, True, False, "violation", 30, "", rows)
+    msg = result.to_msg()
+    assert labels(msg)[-2] == ("segments", 2 * SEGMENT_WIDTH)
+    for back in (ActionResult.from_msg(msg), ActionResult.from_msg(wire(msg))):
+        assert back == result and back.segments.shape == (2, SEGMENT_WIDTH)
+        first = segment_fields(back.segments[0])
+        np.testing.assert_array_equal(first["state"], rows[0, :12])
+        np.testing.assert_array_equal(first["next_minor_action"], rows[0, 31:])
+        assert (first["cost"][0], first["continued"][0]) == (0.0, 1.0)
+    assert [label for label, _ in SEGMENT_FIELDS] == ["state", "minor_action", "next_state", "cost", "success",
+                                                       "continued", "next_minor_action"]
+    bad = rows.copy()
+    bad[0, 28] = 0.5
+    with pytest.raises(ContractError, match="cost, success and continued must be 0 or 1"):
+        ActionResult(3, [0.0] * 4, STATE, False, False, "timeout", 3, "", bad)
+    bad[0, 28], bad[1, 0] = 0.0, math.nan
+    with pytest.raises(ContractError, match="segments must be finite"):
+        ActionResult(3, [0.0] * 4, STATE, False, False, "timeout", 3, "", bad)
+    msg = result.to_msg()
+    msg.layout.dim[-2].size = SEGMENT_WIDTH + 1  # not a whole number of rows
+    with pytest.raises(ContractError, match="ActionResult layout must be"):
+        ActionResult.from_msg(msg)
 
 
 def test_action_result_takes_a_str_enum_reason():
@@ -132,7 +160,7 @@ def test_event_rejects(kind, msg, match):
 def test_event_rejects_bad_data_length_and_offset():
     msg = good("action").to_msg()
     msg.data = list(msg.data) + [0.0]
-    with pytest.raises(ContractError, match="ActionCommand data must have 6 values, got 7"):
+    with pytest.raises(ContractError, match="ActionCommand data must have 7 values, got 8"):
         ActionCommand.from_msg(msg)
     msg = good("action").to_msg()
     msg.layout.data_offset = 1
@@ -195,7 +223,7 @@ def test_action_limits():
 
 
 def test_field_orders_are_the_documented_ones():
-    assert ACTION_FIELDS == (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1))
+    assert ACTION_FIELDS == (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1))
     assert RESULT_FIELDS == (("seq", 1), ("executed_action", 4), ("state", 12), ("cost", 1), ("success", 1),
                              ("reason", 1), ("minor_steps", 1))
     assert REASONS[:5] == ("target_reached", "timeout", "reflex", "violation", "success")
