@@ -39,7 +39,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="the trained seed to test (default: best ratio)")
     p.add_argument("--test-seed", type=int, default=10_000, help="seed of the test episodes' randomness")
     p.add_argument("--record", type=int, default=1, help="episodes whose trajectory is saved and plotted")
-    p.add_argument("--out", type=Path, default=None, help="output JSON (default: RUN/evaluate.json)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output JSON (default: RUN/evaluate.json); its episodes go to the folder of its stem")
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
     p.add_argument("--resume", action="store_true",
@@ -67,11 +68,12 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 transport: str = "inproc"):
+                 out_dir: Path, transport: str = "inproc"):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
+        self.out_dir = Path(out_dir)
         self.run = run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text()))
         self.session = None
         if transport == "ros":
@@ -85,7 +87,7 @@ class Tester:
         ckpt = torch.load(self.run_dir / f"seed_{seed}" / "checkpoint.pt", weights_only=False)
         self.agent.load_state_dict(ckpt["agent"])
         if self.session is not None:
-            self.session.export(self.agent, self.run_dir / "evaluate")
+            self.session.export(self.agent, self.out_dir)
 
     def episode(self, k: int) -> dict[str, Any]:
         """One test episode without learning; its row of ``evaluate/episodes.csv``."""
@@ -99,9 +101,8 @@ class Tester:
         if recorded:
             from bresa_agent.trainer import _actions_csv, _trajectory_csv
 
-            out_dir = self.run_dir / "evaluate"
-            atomic.write_text(out_dir / f"episode_{k}.csv", _trajectory_csv(stats))
-            atomic.write_text(out_dir / f"episode_{k}_actions.csv", _actions_csv(stats, self.env.action_fields))
+            atomic.write_text(self.out_dir / f"episode_{k}.csv", _trajectory_csv(stats))
+            atomic.write_text(self.out_dir / f"episode_{k}_actions.csv", _actions_csv(stats, self.env.action_fields))
         return stats.row()
 
     def close(self) -> None:
@@ -142,8 +143,9 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
 
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
              deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
-             progress: bool = False) -> dict[str, Any]:
-    """The model test; ``evaluate/episodes.csv`` and ``evaluate/meta.json`` are rewritten after each episode.
+             progress: bool = False, out_dir: Path | None = None) -> dict[str, Any]:
+    """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
+    default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
     a ConfigError if ``evaluate/`` holds another test; ``"or_restart"``: start that one afresh)."""
@@ -158,7 +160,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
     if not ckpt_path.is_file():
         raise ConfigError(f"{ckpt_path} does not exist")
-    out_dir = run_dir / "evaluate"
+    out_dir = Path(out_dir) if out_dir is not None else run_dir / "evaluate"
     meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
     rows: dict[int, dict[str, Any]] = {}
     if resume and (out_dir / "episodes.csv").is_file():
@@ -184,7 +186,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic)
+    args = (run_dir, seed, test_seed, record, deterministic, out_dir)
     try:
         if workers == 1 or len(todo) <= 1:
             from bresa_agent.runtime import single_thread_cpu
@@ -225,12 +227,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         task = yaml.safe_load((args.run / "config.yaml").read_text())["task"]
         if args.task is not None and args.task != task:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
+        out = args.out or args.run / "evaluate.json"
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
-                          args.transport, args.workers, args.resume, progress=True)
+                          args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""))
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
-    out = args.out or args.run / "evaluate.json"
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}:")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
@@ -243,8 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from bresa_sim.maze import MazeLayout
 
         run = run_config_from_dict(yaml.safe_load((args.run / "config.yaml").read_text()))
-        plot_maze_episode(args.run / "evaluate" / "episode_1.csv", MazeLayout.load(run.env.layout),
-                          args.run / "evaluate" / "episode_1.png", f"model test, {result['method']} seed {result['seed']}")
+        plot_maze_episode(out.with_suffix("") / "episode_1.csv", MazeLayout.load(run.env.layout),
+                          out.with_suffix("") / "episode_1.png", f"model test, {result['method']} seed {result['seed']}")
     print(f"-> {out}")
     return 0
 

@@ -117,3 +117,7 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert "holds the test" in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
     assert bresa(["evaluate", "--run", str(run), "--workers", "0"]) == 2
     assert "--workers must be >= 1" in capsys.readouterr().err
+    # another --out keeps its episodes in the folder of its stem, beside the default test's
+    assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--stochastic", "--out", str(run / "st.json")]) == 0
+    assert len(rows(run / "st/episodes.csv")) == 2 and (run / "st/episode_1.csv").is_file()
+    assert rows(run / "evaluate/episodes.csv") == held
