@@ -170,6 +170,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         elif resume != "or_restart":
             raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
     todo = [k for k in range(1, episodes + 1) if k not in rows]
+    if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
+        (out_dir / "episodes.csv").unlink(missing_ok=True)
     atomic.write_json(out_dir / "meta.json", meta)
     bar = None
     if progress:
@@ -188,7 +190,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
 
     args = (run_dir, seed, test_seed, record, deterministic, out_dir)
     try:
-        if workers == 1 or len(todo) <= 1:
+        if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()

@@ -110,6 +110,7 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert evaluate(run, 4, test_seed=3, record=0, deterministic=False, resume=True) == one
     assert rows(run / "evaluate/episodes.csv") == rows_one
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["successes"] >= 0  # another test seed
+    assert evaluate(run, 4, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 4  # all held
     capsys.readouterr()
     # resuming another test, or bad workers: exit code 2, and the held episodes are kept
     held = rows(run / "evaluate/episodes.csv")
