@@ -7,8 +7,8 @@ method (Bresa's reflex or the baseline's decision check), deterministic task act
 
 Each test episode draws its randomness (the spheres' places, sampled actions with ``--stochastic``)
 from its own seed, ``SeedSequence([test_seed, episode])``: the episodes are independent, so they run on
-``--workers`` processes with the same results as on one, and ``evaluate/episodes.csv`` (written after
-every episode) lets ``--resume`` skip those done.
+``--workers`` processes with the same results as on one, and ``RUN/evaluate/episodes.csv`` (written after
+every episode; with ``--out X.json``, ``X/episodes.csv``) lets ``--resume`` skip those done.
 """
 from __future__ import annotations
 
@@ -90,7 +90,7 @@ class Tester:
             self.session.export(self.agent, self.out_dir)
 
     def episode(self, k: int) -> dict[str, Any]:
-        """One test episode without learning; its row of ``evaluate/episodes.csv``."""
+        """One test episode without learning; its row of ``out_dir/episodes.csv``."""
         env_seed, torch_seed, rng_seed = episode_seeds(self.test_seed, k)
         self.env.reset(seed=env_seed)  # seeds the env's RNG; run_episode resets from it
         torch.manual_seed(torch_seed)
@@ -148,7 +148,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
-    a ConfigError if ``evaluate/`` holds another test; ``"or_restart"``: start that one afresh)."""
+    a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:

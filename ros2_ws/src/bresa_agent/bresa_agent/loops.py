@@ -52,6 +52,7 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
     monitor = Reflex(agent.risk, eps_safe) if reflex else None
     env.control_loop.record = record
     env.control_loop.segment_every = agent.config.segment_every if learn else 0
+    continuation = agent.config.segment_target == "continuation"  # segments stored with their next a_hat
     obs, _ = env.reset()
     reflexed = False
     while True:
@@ -83,7 +84,6 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
                                   *map(float, outcome.executed_action), float(use_recovery), float(reflexed)))
         if learn:
             agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
-            continuation = agent.config.segment_target == "continuation"
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
                 agent.observe_safety(Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state,
                                                 float(seg.success)), seg.next_minor_action if continuation else None)

@@ -287,7 +287,7 @@ class ControllerNode(Node):
                                                 outcome.executed_action, time.time_ns()).to_msg())
         self._publish_result(self.seq, outcome.executed_action, outcome.reason.value, cost=outcome.cost,
                              success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "",
-                             segments=segment_rows(outcome.segments))
+                             segments=outcome.segments)
         with self._lock:
             if self.run is run:
                 self.run = None
@@ -297,10 +297,11 @@ class ControllerNode(Node):
             self._command(self.controller.command())
 
     def _publish_result(self, seq: int, executed: np.ndarray, reason: str, cost: bool = False, success: bool = False,
-                        minor_steps: int = 0, error: str = "", segments: np.ndarray | None = None) -> None:
+                        minor_steps: int = 0, error: str = "", segments=()) -> None:
+        """``segments``: the control loop's ``Segment``s of the action, sent as rows."""
         state = self.controller.state if self.controller is not None else np.zeros(12)
         self.pub_result.publish(ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps, error,
-                                             *(() if segments is None else (segments,))).to_msg())
+                                             segment_rows(segments)).to_msg())
 
     def _command(self, tau: np.ndarray) -> None:
         msg = Float64MultiArray()
