@@ -9,6 +9,7 @@
 
   <exec_depend>bresa_controller</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <exec_depend>rclpy</exec_depend>

@@ -7,24 +7,26 @@ All Cartesian quantities are in the world frame (``LOCAL_WORLD_ALIGNED``: the pe
 axes). Gravity is left to the robot (the Franka driver) or the simulation: the Pinocchio model of
 ``robot_model.load_pinocchio()`` has zero gravity, so ``nonLinearEffects`` is the Coriolis term alone.
 The damping D follows the Cartesian inertia Lambda by Ott's double diagonalization, so every mode is
-damped with ratio ``zeta``. Pure numpy + Pinocchio, no ROS; ``CartesianImpedance`` runs at 1 kHz.
+damped with ratio ``zeta``. Pinocchio for the kinematics and dynamics, then one compiled (numba) call for
+the law itself (``small_linalg``); no ROS. ``CartesianImpedance`` runs at 1 kHz.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
-import eigenpy
 import numpy as np
+import numba as nb
 import pinocchio as pin
 
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
+from bresa_controller.small_linalg import JIT, cholesky_lower, solve_lower_transposed, symmetric_eigen
 from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
 
 _ZERO3 = np.zeros(3)
 _REGULARIZATION = 1e-11
-"""Added to the diagonal of J M^-1 J^T (far below ``inverse_inertia_floor``) so that its Cholesky, inside the
-generalized eigensolver, exists even at an exact singularity, where the floored path then takes over."""
+"""Added to the diagonal of J M^-1 J^T (far below ``inverse_inertia_floor``) so that its Cholesky factor
+exists even at an exact singularity, where the floored path then takes over."""
 
 
 def _saturate(tau: np.ndarray, tau_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -171,19 +173,148 @@ class ImpedanceTarget:
         return new
 
 
+@nb.njit(**JIT)
+def _twist_and_posture(J, q, dq, k_posture, k_ns, d_ns, twist, tau0) -> None:
+    """twist (6,) <- J dq; tau0 (nv,) <- the posture torque k_ns (q_posture - q) - d_ns dq."""
+    n, nv = J.shape
+    for i in range(n):
+        s = 0.0
+        for k in range(nv):
+            s += J[i, k] * dq[k]
+        twist[i] = s
+    for k in range(nv):
+        tau0[k] = k_posture[k] - k_ns[k] * q[k] - d_ns[k] * dq[k]
+
+
+@nb.njit(**JIT)
+def _impedance_torque(J, Minv, tau0, c, p, twist, p_d, v_d, K, K4, tau_prev, lower, upper, max_delta, saturate,
+                      params, e, edot, JMinv, B, L, C, T, g2, a, W, g, tau, out) -> bool:
+    """One tick of ``CartesianImpedance.torque`` after log3 (``e[3:]``, set by the caller), into the
+    caller's arrays: e[:3], edot, J M^-1, W (Lambda = W W^T), g, the law's tau and, with ``saturate``,
+    the rate-limited and clipped ``out``. B, L, C, T (6, 6) and g2, a (6,) are work arrays. Returns
+    whether the floored path ran (near a singularity). NaN in the state propagates to tau."""
+    n, nv = J.shape
+    regularization, max_trace, floor, roundoff = params[0], params[1], params[2], params[3]
+    for i in range(3):
+        e[i] = p_d[i] - p[i]
+        edot[i] = v_d[i] - twist[i]
+        edot[i + 3] = -twist[i + 3]
+    for i in range(n):  # J M^-1, then Lambda^-1 = J M^-1 J^T (+ regularization)
+        for j in range(nv):
+            s = 0.0
+            for k in range(nv):
+                s += J[i, k] * Minv[k, j]
+            JMinv[i, j] = s
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(nv):
+                s += JMinv[i, k] * J[j, k]
+            B[i, j] = s
+        B[i, i] += regularization
+    # fast path: Lambda^-1 = L L^T, (L^T 4 zeta^2 K L) V = V diag(g2), W = L^-T V: W W^T = Lambda
+    near_singular = not cholesky_lower(B, L)
+    if not near_singular:
+        for i in range(n):  # T = K4 L, C = L^T T
+            for j in range(n):
+                s = 0.0
+                for k in range(j, n):
+                    s += K4[i, k] * L[k, j]
+                T[i, j] = s
+        for i in range(n):  # the upper triangle, mirrored: C is symmetric for the eigensolver
+            for j in range(i, n):
+                s = 0.0
+                for k in range(i, n):
+                    s += L[k, i] * T[k, j]
+                C[i, j] = C[j, i] = s
+        symmetric_eigen(C, g2, T)
+        solve_lower_transposed(L, T, W)
+        trace = 0.0
+        for i in range(n):
+            for j in range(n):
+                trace += W[i, j] * W[i, j]
+        near_singular = not trace <= max_trace  # NaN-safe
+    if near_singular:  # Lambda^-1 = U diag(a) U^T, a floored; L^-T = U diag(sqrt a); W = U diag(a^-1/2) V
+        for i in range(n):
+            for j in range(n):
+                C[i, j] = B[i, j]
+        symmetric_eigen(C, a, L)  # L holds U
+        for k in range(n):
+            a[k] = np.sqrt(a[k] if a[k] > floor or a[k] != a[k] else floor)
+        for i in range(n):  # B = U diag(a)
+            for j in range(n):
+                B[i, j] = L[i, j] * a[j]
+        for i in range(n):  # T = K4 B, C = B^T T
+            for j in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += K4[i, k] * B[k, j]
+                T[i, j] = s
+        for i in range(n):
+            for j in range(i, n):
+                s = 0.0
+                for k in range(n):
+                    s += B[k, i] * T[k, j]
+                C[i, j] = C[j, i] = s
+        symmetric_eigen(C, g2, T)
+        for i in range(n):
+            for j in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += L[i, k] / a[k] * T[k, j]
+                W[i, j] = s
+    top = g2[n - 1]
+    for i in range(n):  # eigenvalues ascending; roundoff of the zero modes is no damping
+        v = g2[i] - roundoff * top
+        g[i] = 0.0 if v <= 0.0 else np.sqrt(v)
+    # w - J^+T tau0 = K x~ + W (g * W^T x~dot - W^T J M^-1 tau0)
+    for i in range(n):
+        s = 0.0
+        for k in range(nv):
+            s += JMinv[i, k] * tau0[k]
+        a[i] = s
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += W[i, j] * (g[j] * edot[i] - a[i])
+        g2[j] = s  # (W^T (g x~dot - J M^-1 tau0)), reusing g2
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += W[i, j] * g2[j] + K[i, j] * e[j]
+        a[i] = s  # f
+    for k in range(nv):  # Eq. 2 + nullspace + Coriolis
+        s = tau0[k] + c[k]
+        for i in range(n):
+            s += J[i, k] * a[i]
+        tau[k] = s
+        if saturate:  # rate limit about tau_prev, then the joint limits; NaN stays NaN
+            x = tau[k]
+            if x > tau_prev[k] + max_delta[k]:
+                x = tau_prev[k] + max_delta[k]
+            if x < tau_prev[k] - max_delta[k]:
+                x = tau_prev[k] - max_delta[k]
+            if x > upper[k]:
+                x = upper[k]
+            if x < lower[k]:
+                x = lower[k]
+            out[k] = x
+    return near_singular
+
+
 class CartesianImpedance:
     """The impedance law of Eq. 2 on a Pinocchio model; ``forward(q, dq)`` then ``torque(target)`` per tick.
 
     The nullspace projector uses the dynamically consistent pseudo-inverse J^+ = M^-1 J^T Lambda, so
     N^T = I - J^T Lambda J M^-1 and the posture torque makes no task-space acceleration (J^+T tau_ns = 0).
 
-    Double diagonalization per tick, without inverting Lambda^-1 = J M^-1 J^T: Eigen's generalized
-    eigensolver (through eigenpy, installed with Pinocchio) solves K Lambda^-1 x = s x, whose eigenvectors
-    W satisfy W W^T = Lambda and W diag(s) W^T = K, i.e. Q = W^T and K0 = diag(s); then
-    D = W diag(2 zeta sqrt(s)) W^T, the D of ``stiffness.damping_double_diagonalization``. The fast path is taken
-    when trace(Lambda) = ||W||_F^2 <= 1 / ``inverse_inertia_floor`` (so no eigenvalue of Lambda^-1 is below
-    the floor); otherwise (near kinematic singularities) Lambda^-1 is diagonalized, its eigenvalues are
-    floored, and K is diagonalized in the factor L = U diag(a^-1/2) of the floored Lambda.
+    Double diagonalization per tick, without inverting Lambda^-1 = J M^-1 J^T: with its Cholesky factor
+    Lambda^-1 = L L^T, the symmetric eigenproblem (L^T K L) V = V diag(s) (Jacobi) gives W = L^-T V, so that
+    W W^T = Lambda and W diag(s) W^T = K, i.e. Q = W^T and K0 = diag(s) (the pencil K Lambda^-1 x = s x);
+    then D = W diag(2 zeta sqrt(s)) W^T, the D of ``stiffness.damping_double_diagonalization``. The fast
+    path is taken when trace(Lambda) = ||W||_F^2 <= 1 / ``inverse_inertia_floor`` (so no eigenvalue of
+    Lambda^-1 is below the floor); otherwise (near kinematic singularities) Lambda^-1 is diagonalized, its
+    eigenvalues are floored, and K is diagonalized in the factor L = U diag(a^-1/2) of the floored Lambda.
     Properties describe the last ``forward`` / ``torque`` and are fresh arrays.
     """
 
@@ -199,22 +330,23 @@ class CartesianImpedance:
         self._k_ns = np.full(model.nv, config.nullspace_stiffness)
         self._d_ns = np.full(model.nv, config.nullspace_damping)
         self._k_posture = self._k_ns * np.array(config.posture)
-        self._zero6 = np.zeros(6)
         self._upper = np.array(config.torque_limits)
         self._lower = -self._upper
         self._max_delta = np.full(model.nv, config.max_torque_delta)
-        self._floor = config.inverse_inertia_floor
-        self._max_trace = 1.0 / config.inverse_inertia_floor
         self._four_zeta2 = 4.0 * config.zeta**2
-        self._regularization = _REGULARIZATION * np.eye(6)
-        options = eigenpy.DecompositionOptions
-        self._abx_lx = int(options.ComputeEigenvectors) | int(options.ABx_lx)
-        self._pencil = eigenpy.GeneralizedSelfAdjointEigenSolver(6)
-        self._inertia_eig = eigenpy.SelfAdjointEigenSolver(6)
-        self._stiffness_eig = eigenpy.SelfAdjointEigenSolver(6)
+        self._params = np.array([_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor,
+                                 ROUNDOFF])
+        """The kernel's scalars: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff."""
         self._K = self._K4 = None
         self._e = np.zeros(6)
-        self._e_lin, self._e_ang = self._e[:3], self._e[3:]
+        self._e_ang = self._e[3:]
+        self._edot = np.zeros(6)
+        self._JMinv = np.zeros((6, model.nv))
+        self._work = np.zeros((4, 6, 6))
+        self._g2, self._a, self._g = np.zeros(6), np.zeros(6), np.zeros(6)
+        self._W = np.zeros((6, 6))
+        self._tau, self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
+        self._twist, self._tau0 = np.zeros(6), np.zeros(model.nv)
         self._near_singular = False
         self._has_state = self._has_torque = False
 
@@ -222,16 +354,14 @@ class CartesianImpedance:
         """Kinematics, Jacobian, M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick."""
         model, data, frame = self.model, self.data, self.frame_id
         pin.computeJointJacobians(model, data, q)  # includes forwardKinematics
-        pin.updateFramePlacement(model, data, frame)
+        placement = pin.updateFramePlacement(model, data, frame)  # data.oMf[frame]
         self._J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        placement = data.oMf[frame]
         self._p, self._R = placement.translation, placement.rotation  # views into data, until next forward
-        self._twist = self._J @ dq
         pin.crba(model, data, q)
         pin.cholesky.decompose(model, data)  # sparse Cholesky of M, from its upper triangle
         self._Minv = pin.cholesky.computeMinv(model, data)
         self._c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
-        self._tau0 = self._k_posture - self._k_ns * q - self._d_ns * dq  # posture torque
+        _twist_and_posture(self._J, q, dq, self._k_posture, self._k_ns, self._d_ns, self._twist, self._tau0)
         self._has_state, self._has_torque = True, False
 
     def torque(self, target: ImpedanceTarget, tau_prev: np.ndarray | None = None,
@@ -242,47 +372,20 @@ class CartesianImpedance:
         reference of a trusted trajectory (``LinearTrajectory.reference``) without a new target object."""
         if not self._has_state:
             raise RuntimeError("call forward(q, dq) before torque()")
-        J, K = self._J, target.stiffness
+        K = target.stiffness
         if K is not self._K:  # targets of one action share their (read-only) stiffness
             self._K, self._K4 = K, self._four_zeta2 * K
-        # x~ = [p_d - p, log3(R_d R^T)], x~dot = [v_d - v, -omega] (world frame)
-        if reference is None:
-            np.subtract(target.position, self._p, out=self._e_lin)
-            self._edot = target._twist - self._twist
-        else:
-            np.subtract(reference[0], self._p, out=self._e_lin)
-            self._edot = -self._twist
-            self._edot[:3] += reference[1]
-        self._e_ang[:] = pin.log3(target.rotation @ self._R.T)
-        # Lambda^-1 = J M^-1 J^T; (4 zeta^2 K) Lambda^-1 W = W diag(g^2), W W^T = Lambda, D = W diag(g) W^T
-        self._JMinv = J @ self._Minv
-        inverse_inertia = self._JMinv @ J.T
-        inverse_inertia += self._regularization
-        pencil = self._pencil
-        pencil.compute(self._K4, inverse_inertia, self._abx_lx)
-        W, g2 = pencil.eigenvectors(), pencil.eigenvalues()  # views into the solver, valid until its next compute
-        self._near_singular = not np.vdot(W, W) <= self._max_trace  # trace(W W^T) = trace(Lambda); NaN-safe
-        if self._near_singular:
-            W, g2 = self._floored_factor(inverse_inertia)
-        self._W, self._g = W, np.sqrt(np.maximum(g2 - ROUNDOFF * g2[-1], self._zero6))  # eigenvalues ascending
-        # w - J^+T tau0 = K x~ + W (g * W^T x~dot - W^T J M^-1 tau0)
-        WT = W.T
-        f = W @ (self._g * (WT @ self._edot) - WT @ (self._JMinv @ self._tau0)) + K @ self._e
-        tau = J.T @ f + self._tau0 + self._c  # Eq. 2 + nullspace + Coriolis
-        self._tau, self._has_torque = tau, True
-        if tau_prev is None:
-            return tau
-        return _saturate(tau, tau_prev, self._lower, self._upper, self._max_delta)
-
-    def _floored_factor(self, inverse_inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(W, g^2) with Lambda = (U diag(max(a, floor)) U^T)^-1 = W W^T, near singularities."""
-        solver = self._inertia_eig
-        solver.compute(inverse_inertia)
-        U, a = solver.eigenvectors(), np.sqrt(np.maximum(solver.eigenvalues(), self._floor))
-        Ua = U * a  # L^-T
-        solver = self._stiffness_eig
-        solver.compute(Ua.T @ self._K4 @ Ua)  # L^-1 (4 zeta^2 K) L^-T = V diag(g^2) V^T
-        return (U / a) @ solver.eigenvectors(), solver.eigenvalues().copy()
+        position, velocity = (target.position, target.velocity) if reference is None else reference
+        self._e_ang[:] = pin.log3(target.rotation @ self._R.T)  # x~ = [p_d - p, log3(R_d R^T)], world frame
+        w = self._work
+        saturate = tau_prev is not None
+        self._near_singular = _impedance_torque(
+            self._J, self._Minv, self._tau0, self._c, self._p, self._twist, position, velocity, K, self._K4,
+            self._tau_prev if tau_prev is None else tau_prev, self._lower, self._upper, self._max_delta, saturate,
+            self._params, self._e, self._edot, self._JMinv, w[0], w[1], w[2], w[3], self._g2, self._a, self._W,
+            self._g, self._tau, self._out)
+        self._has_torque = True
+        return self._out.copy() if saturate else self._tau.copy()
 
     def _checked(self, torque: bool) -> None:
         if not (self._has_torque if torque else self._has_state):
@@ -292,6 +395,13 @@ class CartesianImpedance:
     def near_singular(self) -> bool:
         """Whether the last ``torque`` took the floored path (trace(Lambda) > 1 / floor: near a singularity)."""
         return self._near_singular
+
+    def tip_state(self, out: np.ndarray) -> None:
+        """out[:3] <- p, out[3:6] <- v of the peg tip (world frame) at the last ``forward``: the tick's
+        state without the copies of ``position`` and ``twist``."""
+        self._checked(False)
+        out[:3] = self._p
+        out[3:6] = self._twist[:3]
 
     @property
     def position(self) -> np.ndarray:

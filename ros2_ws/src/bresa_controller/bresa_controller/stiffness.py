@@ -2,7 +2,7 @@
 
 K_t from the motion direction and K1, K2 (the action), K = blockdiag(K_t, K_r), and the damping D that
 Ott's double diagonalization gives K with the Cartesian inertia Lambda. Pure numpy; the per-tick law in
-``impedance.CartesianImpedance`` computes the same D from Eigen's generalized eigensolver.
+``impedance.CartesianImpedance`` computes the same D in its compiled tick (``small_linalg``).
 """
 from __future__ import annotations
 

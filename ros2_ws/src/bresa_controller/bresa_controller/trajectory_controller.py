@@ -69,8 +69,7 @@ class TrajectoryController:
     def observe(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         """The kinematics of this tick (Pinocchio) and the F/T wrench (6,) (world axes) -> s_hat (12,)."""
         self.impedance.forward(q, dq)
-        self.state[:3] = self.impedance.position
-        self.state[3:6] = self.impedance.twist[:3]
+        self.impedance.tip_state(self.state)
         self.state[6:] = wrench
         return self.state
 

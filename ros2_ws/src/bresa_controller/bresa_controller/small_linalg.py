@@ -1,0 +1,109 @@
+"""Dense linear algebra on small matrices (6 x 6, 7 x 7) for the 1 kHz tick, compiled with numba.
+
+At these sizes a LAPACK call through numpy or eigenpy costs more in the Python call than in the
+arithmetic, and a tick makes a few dozen such calls. These kernels run a whole step of the impedance
+law in one compiled call: the Cholesky factor, a cyclic Jacobi eigensolver (accurate to roundoff for
+symmetric matrices, and short for 6 x 6), products and triangular solves. Each writes into arrays its
+caller owns. ``cache=True`` keeps the compiled code in ``__pycache__`` (numba's user cache where that is
+not writable), so only the first import on a machine compiles.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+JIT = dict(cache=True, nogil=True, boundscheck=False)
+
+JACOBI_MAX_SWEEPS = 60
+"""Upper bound on the Jacobi sweeps; 6 x 6 matrices converge in 5-10."""
+
+
+@nb.njit(**JIT)
+def cholesky_lower(a, out) -> bool:
+    """``out`` (n, n) <- L with L L^T = a (a symmetric; its lower triangle is read); False (and ``out``
+    undefined) when a is not positive definite."""
+    n = a.shape[0]
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= out[j, k] * out[j, k]
+        if not s > 0.0:  # also NaN
+            return False
+        d = np.sqrt(s)
+        out[j, j] = d
+        for i in range(j + 1, n):
+            s = a[i, j]
+            for k in range(j):
+                s -= out[i, k] * out[j, k]
+            out[i, j] = s / d
+        for i in range(j):
+            out[i, j] = 0.0
+    return True
+
+
+@nb.njit(**JIT)
+def symmetric_eigen(a, values, vectors) -> bool:
+    """Eigen-decomposition of the symmetric ``a`` (n, n) (overwritten): ``values`` (n,) ascending and
+    ``vectors`` (n, n) orthonormal columns, a = V diag(values) V^T. Cyclic Jacobi rotations until the
+    off-diagonal part is below roundoff; False if it did not converge (or a holds NaN)."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            vectors[i, j] = 1.0 if i == j else 0.0
+    converged = False
+    for _ in range(JACOBI_MAX_SWEEPS):
+        off = 0.0
+        scale = 0.0
+        for i in range(n):
+            scale += a[i, i] * a[i, i]
+            for j in range(i + 1, n):
+                off += a[i, j] * a[i, j]
+        if off <= 1e-30 * scale:  # False with NaN: it sweeps on, and fails
+            converged = True
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = a[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):  # columns p, q of A J
+                    akp, akq = a[k, p], a[k, q]
+                    a[k, p] = c * akp - s * akq
+                    a[k, q] = s * akp + c * akq
+                for k in range(n):  # rows p, q of J^T (A J)
+                    apk, aqk = a[p, k], a[q, k]
+                    a[p, k] = c * apk - s * aqk
+                    a[q, k] = s * apk + c * aqk
+                a[p, q] = a[q, p] = 0.0
+                for k in range(n):
+                    vkp, vkq = vectors[k, p], vectors[k, q]
+                    vectors[k, p] = c * vkp - s * vkq
+                    vectors[k, q] = s * vkp + c * vkq
+    for i in range(n):
+        values[i] = a[i, i]
+    for i in range(1, n):  # insertion sort, ascending, with the columns
+        j = i
+        while j > 0 and values[j - 1] > values[j]:
+            values[j - 1], values[j] = values[j], values[j - 1]
+            for k in range(n):
+                vectors[k, j - 1], vectors[k, j] = vectors[k, j], vectors[k, j - 1]
+            j -= 1
+    return converged
+
+
+@nb.njit(**JIT)
+def solve_lower_transposed(L, b, out) -> None:
+    """``out`` <- L^-T b for lower-triangular L (n, n) and b (n, m): back substitution on L^T."""
+    n, m = b.shape
+    for col in range(m):
+        for i in range(n - 1, -1, -1):
+            s = b[i, col]
+            for k in range(i + 1, n):
+                s -= L[k, i] * out[k, col]
+            out[i, col] = s / L[i, i]

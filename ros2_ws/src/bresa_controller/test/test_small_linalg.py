@@ -1,0 +1,101 @@
+"""The compiled kernels of the tick against numpy: small linear algebra, the impedance law's NaN path,
+the ensemble forward with its folded normalization."""
+import numpy as np
+import pytest
+
+from bresa_controller.ensemble_mlp import EnsembleMLP
+from bresa_controller.small_linalg import cholesky_lower, solve_lower_transposed, symmetric_eigen
+
+
+def spd(rng, n=6, spread=1e4):
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (q * np.geomspace(1.0 / spread, 1.0, n)) @ q.T
+
+
+def test_cholesky_matches_numpy_and_refuses_an_indefinite_matrix():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = spd(rng)
+        L = np.full((6, 6), np.nan)
+        assert cholesky_lower(a, L)
+        np.testing.assert_allclose(L, np.linalg.cholesky(a), rtol=1e-10, atol=1e-13)
+    indefinite = np.diag([1.0, 2.0, -1.0, 1.0, 1.0, 1.0])
+    assert not cholesky_lower(indefinite, np.zeros((6, 6)))
+    assert not cholesky_lower(np.full((6, 6), np.nan), np.zeros((6, 6)))
+
+
+def test_symmetric_eigen_is_ascending_orthonormal_and_reconstructs():
+    rng = np.random.default_rng(1)
+    for spread in (1.0, 1e4, 1e12):
+        a = spd(rng, spread=spread)
+        work = a.copy()
+        values, vectors = np.zeros(6), np.zeros((6, 6))
+        assert symmetric_eigen(work, values, vectors)
+        np.testing.assert_allclose(values, np.linalg.eigvalsh(a), rtol=1e-9, atol=1e-15 * np.abs(a).max())
+        assert np.all(np.diff(values) >= 0.0)
+        np.testing.assert_allclose(vectors.T @ vectors, np.eye(6), atol=1e-12)
+        np.testing.assert_allclose((vectors * values) @ vectors.T, a, atol=1e-12 * np.abs(a).max())
+    # repeated eigenvalues and a zero matrix
+    values, vectors = np.zeros(6), np.zeros((6, 6))
+    assert symmetric_eigen(np.diag([2.0, 1.0, 1.0, 0.0, 0.0, 3.0]), values, vectors)
+    np.testing.assert_array_equal(values, [0.0, 0.0, 1.0, 1.0, 2.0, 3.0])
+    assert symmetric_eigen(np.zeros((6, 6)), values, vectors)
+    assert not symmetric_eigen(np.full((6, 6), np.nan), values, vectors)
+
+
+def test_lower_transposed_solve():
+    rng = np.random.default_rng(2)
+    L = np.linalg.cholesky(spd(rng))
+    b = rng.normal(size=(6, 6))
+    out = np.zeros((6, 6))
+    solve_lower_transposed(L, b, out)
+    np.testing.assert_allclose(L.T @ out, b, atol=1e-9)
+
+
+def test_the_impedance_law_propagates_a_nan_state_to_the_torque():
+    from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget
+    from bresa_controller.robot_model import HOME_POSTURE, load_pinocchio
+
+    model, data, tip = load_pinocchio()
+    law = CartesianImpedance(model, data, tip)
+    dq = np.zeros(7)
+    dq[2] = np.nan
+    law.forward(HOME_POSTURE.copy(), dq)
+    target = ImpedanceTarget(np.zeros(3), np.eye(3), np.zeros(3), np.eye(6) * 100.0)
+    assert np.isnan(law.torque(target)).any()
+    assert np.isnan(law.torque(target, np.zeros(7))).any()  # saturation keeps the NaN: the caller checks
+
+
+def twin(rng, sizes=(7, 16, 8, 1), n=2):
+    return [(rng.normal(size=(n, a, b)).astype(np.float32), rng.normal(size=(n, 1, b)).astype(np.float32))
+            for a, b in zip(sizes[:-1], sizes[1:])]
+
+
+def reference_forward(layers, x, sigmoid):
+    h = np.broadcast_to(x.astype(np.float64), (layers[0][0].shape[0], 1, x.size))
+    for i, (w, b) in enumerate(layers):
+        h = h @ w.astype(np.float64) + b
+        if i < len(layers) - 1:
+            h = np.maximum(h, 0.0)
+    out = h.reshape(-1)
+    return 1.0 / (1.0 + np.exp(-out)) if sigmoid else out
+
+
+def test_ensemble_forward_folds_the_normalization_and_joins_the_two_inputs():
+    rng = np.random.default_rng(3)
+    layers = twin(rng)
+    center, scale = rng.normal(size=7), rng.uniform(0.5, 2.0, 7)
+    mlp = EnsembleMLP(layers, True, center, scale)
+    plain = EnsembleMLP(layers, False)
+    for _ in range(10):
+        s, a = rng.normal(size=5), rng.normal(size=2)
+        x = (np.concatenate([s, a]) - center) / scale
+        expected = reference_forward(layers, x, True)
+        assert mlp.max_output(s, a) == pytest.approx(expected.max(), rel=1e-5)
+        np.testing.assert_allclose(plain(x), reference_forward(layers, x, False), rtol=1e-4, atol=1e-5)
+    with pytest.raises(ValueError, match="7 values"):
+        mlp.max_output(np.zeros(5), np.zeros(3))
+    with pytest.raises(ValueError, match="float32"):
+        EnsembleMLP([(w.astype(np.float64), b) for w, b in layers], True)
+    with pytest.raises(ValueError, match="scale non-zero"):
+        EnsembleMLP(layers, True, center, np.zeros(7))
