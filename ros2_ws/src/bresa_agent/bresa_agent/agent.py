@@ -47,6 +47,8 @@ class Agent:
         self.task_policy = SAC(obs_dim, act_dim, c.hidden, c.gamma_task, c.lr, c.tau, c.alpha, c.auto_alpha,
                                c.reward_scale, c.terminal_on_violation)
         self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss)
+        self._risk = self.safety_critic.risk_evaluator(normalizer.obs_center, normalizer.obs_scale,
+                                                       normalizer.act_center, normalizer.act_scale)
         self.recovery_policy = RecoveryPolicy(obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise)
         self.task_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.safety_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
@@ -61,7 +63,7 @@ class Agent:
 
     def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
         """eps_risk = Q_risk(s, a) in env units: the reflex's critic."""
-        return self.safety_critic.risk(self.norm.obs(obs), self.norm.action(action))
+        return self._risk.max_output(obs, action)  # the normalization is folded into the compiled forward
 
     # -- learning -------------------------------------------------------------------------------
     def normalized(self, t: Transition) -> Transition:

@@ -63,11 +63,12 @@ class TwinQ(nn.Module):
                 x = x.relu_()  # in place: the layer's output is not needed for its own backward
         return x.squeeze(-1)
 
-    def numpy_forward(self) -> EnsembleMLP:
+    def numpy_forward(self, input_center=None, input_scale=None) -> EnsembleMLP:
         """A fast batch-1 evaluator (``bresa_controller.ensemble_mlp``) on views of this module's
-        parameters: no copies, so it sees every optimizer step at once."""
+        parameters: no copies, so it sees every optimizer step at once. ``input_center``/``input_scale``
+        (obs_dim + act_dim,) normalize its input first."""
         return EnsembleMLP([(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in self.layers],
-                           self.sigmoid)
+                           self.sigmoid, input_center, input_scale)
 
 
 class SquashedGaussianActor(nn.Module):

@@ -35,14 +35,15 @@ class SafetyCritic:
         self.opt = adam(self.q.parameters(), lr)
         self.gamma_safe, self.tau = gamma_safe, tau
         self._fast = self.q.numpy_forward()
-        self._x = np.zeros(obs_dim + act_dim, np.float32)
-        self._obs_dim = obs_dim
 
     def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
-        """eps_risk = Q_risk(s, a) for one normalized (s, a); numpy, no autograd."""
-        self._x[: self._obs_dim] = obs
-        self._x[self._obs_dim:] = action
-        return float(self._fast(self._x).max())
+        """eps_risk = Q_risk(s, a) for one normalized (s, a); compiled batch-1 forward, no autograd."""
+        return self._fast.max_output(obs, action)
+
+    def risk_evaluator(self, obs_center, obs_scale, act_center, act_scale):
+        """A batch-1 evaluator of Q_risk in env units, with this affine normalization folded in:
+        ``max_output(s, a)`` is the risk. It views the live parameters (``TwinQ.numpy_forward``)."""
+        return self.q.numpy_forward(np.concatenate([obs_center, act_center]), np.concatenate([obs_scale, act_scale]))
 
     def risk_batch(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(B,) risks, differentiable in ``action`` (for the recovery policy's loss)."""

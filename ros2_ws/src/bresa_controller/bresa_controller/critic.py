@@ -5,7 +5,7 @@ and evaluates eps_risk = Q_risk(s_hat, a_hat) on every tick (batch 1, no autogra
 
 The TorchScript file is the contract; the evaluator is chosen at load. When the module holds the
 agent's export (the normalization buffers and the twin ensemble's ``q.layers.*`` parameters), its
-parameters run in ``EnsembleMLP`` (numpy), after a check that both agree on random inputs; any other
+parameters run in ``EnsembleMLP`` (compiled with numba), after a check that both agree on random inputs; any other
 module runs in TorchScript. Measured in the node graph (lockstep with Q_risk on every tick, as ``bresa
 bench graph`` runs it, the controller's main thread timed), the TorchScript critic took 228 us p50 /
 932 us p99 of a 734 us controller tick: the
@@ -24,7 +24,7 @@ from bresa_controller.ensemble_mlp import EnsembleMLP
 
 FORMAT = "bresa-critic-1"
 AGREEMENT_ATOL = 1e-5
-"""The numpy evaluator must give the TorchScript module's risk within this, or the file is refused."""
+"""The compiled evaluator must give the TorchScript module's risk within this, or the file is refused."""
 
 
 class CriticLoadError(RuntimeError):
@@ -58,13 +58,14 @@ class TorchScriptCritic:
         risk = self._torchscript_risk(np.zeros(obs_dim), np.zeros(act_dim))  # warm-up and a sanity check
         if not 0.0 <= risk <= 1.0:
             raise CriticLoadError(f"{self.path}: risk {risk} outside [0, 1]")
-        self._mlp, self._x = self._numpy_evaluator(obs_dim, act_dim), np.zeros(obs_dim + act_dim, np.float32)
-        self.evaluator = "numpy" if self._mlp is not None else "torchscript"
-        """Which evaluator ``risk`` runs: ``numpy`` for the agent's export, ``torchscript`` for other modules."""
+        self._mlp = self._compiled_evaluator(obs_dim, act_dim)
+        self.evaluator = "compiled" if self._mlp is not None else "torchscript"
+        """Which evaluator ``risk`` runs: ``compiled`` (``EnsembleMLP``) for the agent's export, ``torchscript``
+        for other modules."""
         if self._mlp is not None:
             self._check_agreement(obs_dim, act_dim)
 
-    def _numpy_evaluator(self, obs_dim: int, act_dim: int) -> EnsembleMLP | None:
+    def _compiled_evaluator(self, obs_dim: int, act_dim: int) -> EnsembleMLP | None:
         """The module's parameters in an ``EnsembleMLP`` with its normalization, if it has the export's layout."""
         state = {k: v.detach().numpy() for k, v in self.module.state_dict().items()}
         norm = ("obs_center", "obs_scale", "act_center", "act_scale")
@@ -74,14 +75,17 @@ class TorchScriptCritic:
             i += 1
         if not layers or len(state) != len(norm) + 2 * len(layers) or not all(k in state for k in norm):
             return None
+        center = np.concatenate([state["obs_center"].reshape(-1), state["act_center"].reshape(-1)])
+        scale = np.concatenate([state["obs_scale"].reshape(-1), state["act_scale"].reshape(-1)])
         try:
-            mlp = EnsembleMLP(layers, sigmoid=True)
+            mlp = EnsembleMLP([(np.ascontiguousarray(w, np.float32), np.ascontiguousarray(b, np.float32))
+                               for w, b in layers], True, center, scale)
         except ValueError:
             return None
         if mlp.in_features != obs_dim + act_dim:
             return None
-        self._obs_center, self._obs_scale = state["obs_center"].reshape(-1), state["obs_scale"].reshape(-1)
-        self._act_center, self._act_scale = state["act_center"].reshape(-1), state["act_scale"].reshape(-1)
+        self._obs_center, self._obs_scale = center[:obs_dim], scale[:obs_dim]
+        self._act_center, self._act_scale = center[obs_dim:], scale[obs_dim:]
         return mlp
 
     def _check_agreement(self, obs_dim: int, act_dim: int, samples: int = 16) -> None:
@@ -91,7 +95,7 @@ class TorchScriptCritic:
             a = self._act_center + self._act_scale * rng.uniform(-2.0, 2.0, act_dim)
             fast, reference = self.risk(s, a), self._torchscript_risk(s, a)
             if not abs(fast - reference) <= AGREEMENT_ATOL:
-                raise CriticLoadError(f"{self.path}: the numpy evaluator gives {fast} where the TorchScript module "
+                raise CriticLoadError(f"{self.path}: the compiled evaluator gives {fast} where the TorchScript module "
                                       f"gives {reference}; refusing the file")
 
     def _torchscript_risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
@@ -104,10 +108,4 @@ class TorchScriptCritic:
         """eps_risk = Q_risk(s_hat, a_hat), env units, by ``evaluator``."""
         if self._mlp is None:
             return self._torchscript_risk(state, minor_action)
-        n = self._obs_center.shape[0]
-        x = self._x
-        np.subtract(state, self._obs_center, out=x[:n])
-        x[:n] /= self._obs_scale
-        np.subtract(minor_action, self._act_center, out=x[n:])
-        x[n:] /= self._act_scale
-        return float(self._mlp(x).max())
+        return self._mlp.max_output(state, minor_action)

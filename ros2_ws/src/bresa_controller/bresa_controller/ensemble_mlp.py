@@ -1,28 +1,65 @@
-"""A batch-1 numpy forward of an ensemble of ReLU MLPs: Q_risk's twin networks at every control tick.
+"""A batch-1 forward of an ensemble of ReLU MLPs: Q_risk's twin networks at every control tick.
 
 Written once for both hosts of the control loop: the agent's ``SafetyCritic.risk`` (arrays that are views
 of the torch weights, so every optimizer step is seen at once) and the controller node's critic (arrays
-read from the TorchScript file). Pure numpy; one instance serves one thread (each layer writes into a
-buffer of its own).
+read from the TorchScript file). One compiled call (numba) normalizes the input and runs every layer of
+every member; one instance serves one thread (each layer writes into a buffer of its own).
 
 Why not torch at batch 1: the graph's controller wakes up on every joint state, and after such a wake-up
-(the process slept 0.5 ms) the TorchScript critic took 123-300 us p50 here against 44-85 us for this
+(the process slept 0.5 ms) the TorchScript critic took 123-300 us p50 here against 44-85 us for a numpy
 forward; back to back, 31-38 us against 24-30 us (``bresa_controller.critic``'s docstring has the run).
+Compiled, the twin 256-256 critic takes about half the numpy forward's time (``bresa bench control``).
 """
 from __future__ import annotations
 
 from typing import Sequence
 
+import numba as nb
 import numpy as np
+
+from bresa_controller.small_linalg import JIT
+
+
+@nb.njit(**JIT)
+def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, out) -> None:
+    """out (n,) <- every member's output at x = ([first, second] - center) / scale."""
+    n_first = first.shape[0]
+    for i in range(n_first):
+        x[i] = (first[i] - center[i]) / scale[i]
+    for i in range(second.shape[0]):
+        x[n_first + i] = (second[i] - center[n_first + i]) / scale[n_first + i]
+    last = len(weights) - 1
+    for layer in range(last + 1):
+        w, b, h = weights[layer], biases[layer], hidden[layer]
+        members, fan_in, fan_out = w.shape
+        for m in range(members):
+            for j in range(fan_out):
+                h[m, j] = b[m, 0, j]
+            for i in range(fan_in):
+                xi = x[i] if layer == 0 else hidden[layer - 1][m, i]
+                if xi == 0.0:  # after a ReLU, about half of the inputs
+                    continue
+                for j in range(fan_out):
+                    h[m, j] += xi * w[m, i, j]
+            if layer < last:
+                for j in range(fan_out):
+                    if h[m, j] < 0.0:
+                        h[m, j] = 0.0
+    h = hidden[last]
+    for m in range(h.shape[0]):
+        z = h[m, 0]
+        out[m] = 0.5 + 0.5 * np.tanh(0.5 * z) if sigmoid else z  # the sigmoid, without exp's overflow
 
 
 class EnsembleMLP:
-    """``n`` MLPs with ReLU between layers, each layer one batched matmul ((n, 1, in) @ (n, in, out)).
+    """``n`` MLPs with ReLU between layers, evaluated at batch 1 in one compiled call.
 
-    ``layers``: (weight (n, in, out), bias (n, 1, out)) per layer, used as given (no copy); the output
-    (n,) is each member's, through a sigmoid when ``sigmoid``."""
+    ``layers``: (weight (n, in, out), bias (n, 1, out)) per layer, float32, used as given (no copy); the
+    output (n,) is each member's, through a sigmoid when ``sigmoid``. ``input_center`` and ``input_scale``
+    (in,) normalize the input first, x = (input - center) / scale (default: none)."""
 
-    def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], sigmoid: bool):
+    def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], sigmoid: bool,
+                 input_center: np.ndarray | None = None, input_scale: np.ndarray | None = None):
         if not layers:
             raise ValueError("an ensemble MLP needs at least one layer")
         n, width = layers[0][0].shape[0], layers[0][0].shape[1]
@@ -30,24 +67,38 @@ class EnsembleMLP:
             if w.ndim != 3 or w.shape[0] != n or w.shape[1] != width or b.shape != (n, 1, w.shape[2]):
                 raise ValueError(f"layer {i}: weight {w.shape} and bias {b.shape} do not chain as (n={n}, "
                                  f"in={width}, out) and (n, 1, out)")
+            if w.dtype != np.float32 or b.dtype != np.float32 or not (w.flags.c_contiguous and b.flags.c_contiguous):
+                raise ValueError(f"layer {i}: weight and bias must be C-contiguous float32 arrays")
             width = w.shape[2]
         if width != 1:
             raise ValueError(f"the last layer must have one output per member, got {width}")
         self.weights = list(layers)
         self.sigmoid = sigmoid
         self.in_features = layers[0][0].shape[1]
-        self._h = [np.empty(b.shape, w.dtype) for w, b in self.weights]
+        center = np.zeros(self.in_features) if input_center is None else np.asarray(input_center, np.float64)
+        scale = np.ones(self.in_features) if input_scale is None else np.asarray(input_scale, np.float64)
+        if center.shape != (self.in_features,) or scale.shape != (self.in_features,) or not np.all(scale != 0):
+            raise ValueError(f"input_center and input_scale must have {self.in_features} values, scale non-zero")
+        self._center, self._scale = center.copy(), scale.copy()
+        self._w = tuple(w for w, _ in layers)
+        self._b = tuple(b for _, b in layers)
+        self._h = tuple(np.zeros((n, w.shape[2]), np.float32) for w, _ in layers)
+        self._x = np.zeros(self.in_features, np.float32)
+        self._out = np.zeros(n, np.float64)
+        self._none = np.zeros(0)
+
+    def _run(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        first = np.asarray(first, np.float64)
+        second = np.asarray(second, np.float64)
+        if first.ndim != 1 or second.ndim != 1 or first.shape[0] + second.shape[0] != self.in_features:
+            raise ValueError(f"the input must have {self.in_features} values, got {first.shape} and {second.shape}")
+        _forward(first, second, self._center, self._scale, self._w, self._b, self._h, self._x, self.sigmoid, self._out)
+        return self._out
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """x: (in,); returns (n,) member outputs (a new array). Into preallocated buffers: 20% faster than
-        allocating each layer's output, and a batched matmul about 2x faster than einsum at batch 1."""
-        h = x[None, None, :]
-        last = len(self.weights) - 1
-        for i, ((w, b), out) in enumerate(zip(self.weights, self._h)):
-            np.matmul(h, w, out=out)
-            out += b
-            if i < last:
-                np.maximum(out, 0.0, out=out)
-            h = out
-        out = h.reshape(-1)
-        return 0.5 + 0.5 * np.tanh(0.5 * out) if self.sigmoid else out.copy()  # the sigmoid, without exp's overflow
+        """x: (in,); returns (n,) member outputs (a new array)."""
+        return self._run(x, self._none).copy()
+
+    def max_output(self, first: np.ndarray, second: np.ndarray) -> float:
+        """The largest member output at the input (first, second) joined, e.g. the risk max_i Q_i(s, a)."""
+        return float(self._run(first, second).max())

@@ -1,5 +1,5 @@
 """The controller's critic: the agent's TorchScript export gives the agent's own risk in env units, through
-the numpy evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
+the compiled evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
 its own parameters is refused."""
 import json
 
@@ -42,7 +42,7 @@ def test_the_agents_export_gives_the_agents_risk_through_the_numpy_evaluator(age
         for p in agent.safety_critic.q.parameters():
             p.mul_(3.0)
     critic = TorchScriptCritic(export_critic(agent, tmp_path / "critic.pt", 7))
-    assert critic.evaluator == "numpy" and critic.version == 7
+    assert critic.evaluator == "compiled" and critic.version == 7
     s, a = _inputs(agent, np.random.default_rng(1))
     risks = np.array([critic.risk(si, ai) for si, ai in zip(s, a)])
     np.testing.assert_allclose(risks, [agent.risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
@@ -76,5 +76,5 @@ def test_a_module_that_disagrees_with_its_own_parameters_is_refused(agent, tmp_p
         def forward(self, obs, action):
             return 0.5 * super().forward(obs, action)
 
-    with pytest.raises(CriticLoadError, match="the numpy evaluator gives"):
+    with pytest.raises(CriticLoadError, match="the compiled evaluator gives"):
         TorchScriptCritic(_save(Halved(agent), tmp_path / "halved.pt"))
