@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from bresa_controller.robot_model import ARM_JOINTS, ToolConfig
@@ -38,6 +39,43 @@ def check_ft_time_constant(value: float) -> float:
     if not (math.isfinite(value) and value >= 0.0):
         raise ValueError(f"ft_time_constant must be finite and >= 0 s, got {value}")
     return value
+
+
+_JIT = dict(cache=True, nogil=True, boundscheck=False)
+
+
+@nb.njit(**_JIT)
+def _external_wrench(xmat, sensor, com, xpos, weight, out) -> None:
+    """out (6,) <- the external wrench on the tool (``MazePhysics.ft_wrench_raw``) from the sensor site's
+    rotation ``xmat`` (9,), its force and torque readings ``sensor`` (6,), the tool's center of mass ``com``
+    (3,), the site position ``xpos`` (3,) and the tool's weight (N, negative: down)."""
+    for r in range(3):
+        f = 0.0
+        t = 0.0
+        for k in range(3):
+            f += xmat[3 * r + k] * sensor[k]
+            t += xmat[3 * r + k] * sensor[3 + k]
+        out[r] = -f
+        out[3 + r] = -t
+    out[2] -= weight  # less the weight (0, 0, w) and its moment (com - xpos) x weight about the sensor
+    out[3] -= (com[1] - xpos[1]) * weight
+    out[4] += (com[0] - xpos[0]) * weight
+
+
+@nb.njit(**_JIT)
+def _after_step(qacc, warnings, xmat, sensor, com, xpos, weight, alpha, raw, ft) -> bool:
+    """After ``mj_step``: False on a non-finite acceleration or a MuJoCo warning; else the F/T reading
+    ``raw`` and its filtered ``ft`` (first order, backward Euler with ``alpha``) are updated."""
+    for i in range(qacc.shape[0]):
+        if not np.isfinite(qacc[i]):
+            return False
+    for i in range(warnings.shape[0]):
+        if warnings[i] != 0:
+            return False
+    _external_wrench(xmat, sensor, com, xpos, weight, raw)
+    for i in range(6):
+        ft[i] += alpha * (raw[i] - ft[i])
+    return True
 
 
 class SimulationError(RuntimeError):
@@ -74,6 +112,16 @@ class MazePhysics:
         self._ft_alpha = dt / (self.ft_time_constant + dt)  # backward Euler; 1: no filtering
         self._ft = np.zeros(6)
         """The filtered F/T reading, updated once per step."""
+        self._raw = np.zeros(6)
+        d = self.data  # views into MjData's buffers, which live as long as the data (resets keep them)
+        self._sensor_views = (d.site_xmat[self._ft_site], d.sensordata[self._force_adr:self._force_adr + 6],
+                              d.subtree_com[self._peg], d.site_xpos[self._ft_site])
+        self._warning_numbers = d.warning.number
+        self._arm_q, self._arm_dq = (d.qpos[self._qadr[0]:self._qadr[0] + len(ARM_JOINTS)],
+                                     d.qvel[self._vadr[0]:self._vadr[0] + len(ARM_JOINTS)])
+        if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
+                and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
+            raise ValueError("the scene must declare the arm's joints first, in order")
 
     # -- state -------------------------------------------------------------------------------------
     @property
@@ -82,11 +130,11 @@ class MazePhysics:
 
     @property
     def q(self) -> np.ndarray:
-        return self.data.qpos[self._qadr]
+        return self._arm_q.copy()
 
     @property
     def dq(self) -> np.ndarray:
-        return self.data.qvel[self._vadr]
+        return self._arm_dq.copy()
 
     def ee_position(self) -> np.ndarray:
         """Peg tip position (3,), world."""
@@ -110,16 +158,8 @@ class MazePhysics:
 
         MuJoCo's sensors give the force the sensor body exerts on the peg, in the site frame; at rest the
         external wrench is its negative less the tool's weight (quasi-static)."""
-        d = self.data
-        rot = d.site_xmat[self._ft_site].reshape(3, 3)
-        ft = -(rot @ d.sensordata[self._force_adr:self._force_adr + 6].reshape(2, 3).T).T.reshape(6)
-        # less the tool's weight (0, 0, -m g) and its moment lever x weight about the sensor (written out:
-        # np.cross costs ~15 us)
-        lever = d.subtree_com[self._peg] - d.site_xpos[self._ft_site]
-        w = self._tool_weight
-        ft[2] -= w
-        ft[3] -= lever[1] * w
-        ft[4] += lever[0] * w
+        ft = np.zeros(6)
+        _external_wrench(*self._sensor_views, self._tool_weight, ft)
         return ft
 
     def contact_force(self) -> float:
@@ -151,10 +191,9 @@ class MazePhysics:
         mujoco.mj_step(self.model, d)
         # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
         # buffer overflows); the counters are cleared by reset()
-        if d.warning.number.any() or not np.isfinite(d.qacc).all():
+        if not _after_step(d.qacc, self._warning_numbers, *self._sensor_views, self._tool_weight, self._ft_alpha,
+                           self._raw, self._ft):
             raise SimulationError(f"simulation unstable at t={before:.3f} s: " + self._warning_text())
-        ft = self._ft
-        ft += self._ft_alpha * (self.ft_wrench_raw() - ft)
 
     def _warning_text(self) -> str:
         names = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
