@@ -36,7 +36,7 @@ def vector(name: str, value: Any, size: int, finite: bool = True) -> np.ndarray:
         raise ContractError(f"{name} must be {size} numbers, got {value!r}") from exc
     if array.shape != (size,):
         raise ContractError(f"{name} must have shape ({size},), got shape {array.shape}: {value!r}")
-    if finite and not np.all(np.isfinite(array)):
+    if finite and not np.isfinite(array).all():
         raise ContractError(f"{name} must be finite, got {array.tolist()}")
     array.setflags(write=False)
     return array

@@ -6,6 +6,7 @@ runs unchanged against the simulator or the real arm.
 """
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,12 @@ import numpy as np
 from bresa_msgs_py.contract import (
     MAX_STAMP_NS, ContractError, Record, count, from_stamp, require_type, text, to_stamp, vector,
 )
+
+def doubles(values: np.ndarray) -> array.array:
+    """A float64 array as the array.array('d') that a float64[] message field stores: assigned as is
+    (a list is checked value by value by the field's setter, ~3 us for 7 values at 1 kHz)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
 
 PANDA_JOINTS: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
 """The arm's joints in the order of every (7,) array of the contract."""
@@ -35,27 +42,29 @@ class JointState(Record):
     """The 7 joint names, unique."""
 
     def __post_init__(self) -> None:
-        names = tuple(self.names) if isinstance(self.names, (tuple, list)) else self.names
-        if not isinstance(names, tuple) or len(names) != N_JOINTS or not all(isinstance(n, str) for n in names):
-            raise ContractError(f"names must be {N_JOINTS} str, got {self.names!r}")
-        if len(set(names)) != N_JOINTS:
-            raise ContractError(f"names must be unique, got {names!r}")
-        object.__setattr__(self, "names", names)
+        if self.names is not PANDA_JOINTS:  # (the default is valid)
+            names = tuple(self.names) if isinstance(self.names, (tuple, list)) else self.names
+            if not isinstance(names, tuple) or len(names) != N_JOINTS or not all(isinstance(n, str) for n in names):
+                raise ContractError(f"names must be {N_JOINTS} str, got {self.names!r}")
+            if len(set(names)) != N_JOINTS:
+                raise ContractError(f"names must be unique, got {names!r}")
+            object.__setattr__(self, "names", names)
         object.__setattr__(self, "stamp_ns", count("stamp_ns", self.stamp_ns, MAX_STAMP_NS))
         object.__setattr__(self, "position", vector("position", self.position, N_JOINTS))
         object.__setattr__(self, "velocity", vector("velocity", self.velocity, N_JOINTS))
         object.__setattr__(self, "effort", vector("effort", self.effort, N_JOINTS, finite=False))
 
-    def to_msg(self):
-        """As a sensor_msgs/JointState (frame_id empty, as joint_state_broadcaster sends it)."""
+    def to_msg(self, msg=None):
+        """As a sensor_msgs/JointState (frame_id empty, as joint_state_broadcaster sends it); into ``msg``
+        when given (a publisher's reused message: publish serializes it at once)."""
         from sensor_msgs.msg import JointState as JointStateMsg
 
-        msg = JointStateMsg()
+        msg = JointStateMsg() if msg is None else msg
         msg.header.stamp = to_stamp(self.stamp_ns)
         msg.name = list(self.names)
-        msg.position = self.position.tolist()
-        msg.velocity = self.velocity.tolist()
-        msg.effort = self.effort.tolist()
+        msg.position = doubles(self.position)
+        msg.velocity = doubles(self.velocity)
+        msg.effort = doubles(self.effort)
         return msg
 
     @classmethod
@@ -69,22 +78,57 @@ class JointState(Record):
         from sensor_msgs.msg import JointState as JointStateMsg
 
         require_type(msg, JointStateMsg)
-        n = len(msg.name)
-        index = {name: i for i, name in enumerate(msg.name)}
-        if len(index) != n:
-            raise ContractError(f"name has repeated joints: {list(msg.name)}")
+        msg_names = tuple(msg.name)
+        key = (msg_names, names)
+        pick = _LAYOUTS.get(key)
+        if pick is None:  # a layout seen for the first time: checked once, then remembered
+            pick = _layout(msg_names, names)
+            if len(_LAYOUTS) < _MAX_LAYOUTS:
+                _LAYOUTS[key] = pick
+        n = len(msg_names)
         for field in ("position", "velocity", "effort"):
             length = len(getattr(msg, field))
             if length != n and not (field == "effort" and length == 0):
                 raise ContractError(f"{field} has {length} values for {n} joint names")
-        missing = [name for name in names if name not in index]
-        if missing:
-            raise ContractError(f"name lacks joints {missing}, got {list(msg.name)}")
-        pick = [index[name] for name in names]
-        position = np.asarray(msg.position, dtype=np.float64)[pick]
-        velocity = np.asarray(msg.velocity, dtype=np.float64)[pick]
-        effort = np.asarray(msg.effort, dtype=np.float64)[pick] if len(msg.effort) else np.full(len(names), np.nan)
-        return cls(from_stamp(msg.header.stamp), position, velocity, effort, tuple(names))
+        position = np.array(msg.position, dtype=np.float64)
+        velocity = np.array(msg.velocity, dtype=np.float64)
+        effort = np.array(msg.effort, dtype=np.float64) if len(msg.effort) else np.full(n, np.nan)
+        if pick is not _IN_ORDER:
+            position, velocity, effort = position[pick], velocity[pick], effort[pick]
+        for name, array in (("position", position), ("velocity", velocity)):
+            if not np.isfinite(array).all():
+                raise ContractError(f"{name} must be finite, got {array.tolist()}")
+        for array in (position, velocity, effort):
+            array.setflags(write=False)
+        record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
+        for field, value in (("stamp_ns", from_stamp(msg.header.stamp)), ("position", position),
+                             ("velocity", velocity), ("effort", effort), ("names", names)):
+            object.__setattr__(record, field, value)
+        return record
+
+
+_IN_ORDER = slice(None)
+"""The pick of a message whose joints are ``names``, in order."""
+_LAYOUTS: dict[tuple[tuple[str, ...], tuple[str, ...]], slice | list[int]] = {}
+"""(message joint names, wanted names) -> the pick of the wanted joints: a driver sends one layout."""
+_MAX_LAYOUTS = 64
+
+
+def _layout(msg_names: tuple[str, ...], names: tuple[str, ...]) -> slice | list[int]:
+    """The indices of ``names`` in ``msg_names``; ContractError on repeated or missing joints, or on
+    ``names`` that are not N_JOINTS unique strings."""
+    if not isinstance(names, tuple) or len(names) != N_JOINTS or not all(isinstance(n, str) for n in names) \
+            or len(set(names)) != N_JOINTS:
+        raise ContractError(f"names must be {N_JOINTS} unique str, got {names!r}")
+    index = {name: i for i, name in enumerate(msg_names)}
+    if len(index) != len(msg_names):
+        raise ContractError(f"name has repeated joints: {list(msg_names)}")
+    missing = [name for name in names if name not in index]
+    if missing:
+        raise ContractError(f"name lacks joints {missing}, got {list(msg_names)}")
+    if msg_names == names:
+        return _IN_ORDER
+    return [index[name] for name in names]
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,10 +150,11 @@ class Wrench(Record):
         object.__setattr__(self, "force", vector("force", self.force, 3))
         object.__setattr__(self, "torque", vector("torque", self.torque, 3))
 
-    def to_msg(self):
+    def to_msg(self, msg=None):
+        """As a geometry_msgs/WrenchStamped; into ``msg`` when given (a reused message)."""
         from geometry_msgs.msg import WrenchStamped
 
-        msg = WrenchStamped()
+        msg = WrenchStamped() if msg is None else msg
         msg.header.stamp = to_stamp(self.stamp_ns)
         msg.header.frame_id = self.frame_id
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = self.force.tolist()
@@ -122,7 +167,16 @@ class Wrench(Record):
 
         require_type(msg, WrenchStamped)
         f, t = msg.wrench.force, msg.wrench.torque
-        return cls(from_stamp(msg.header.stamp), msg.header.frame_id, [f.x, f.y, f.z], [t.x, t.y, t.z])
+        force, torque = np.array([f.x, f.y, f.z]), np.array([t.x, t.y, t.z])  # float64 fields: the types hold
+        for name, array in (("force", force), ("torque", torque)):
+            if not np.isfinite(array).all():
+                raise ContractError(f"{name} must be finite, got {array.tolist()}")
+            array.setflags(write=False)
+        record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
+        for field, value in (("stamp_ns", from_stamp(msg.header.stamp)), ("frame_id", msg.header.frame_id),
+                             ("force", force), ("torque", torque)):
+            object.__setattr__(record, field, value)
+        return record
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,7 +193,9 @@ class EffortCommand(Record):
         """A flat ``data`` of 7 values and an empty layout, as forward_command_controller reads it."""
         from std_msgs.msg import Float64MultiArray
 
-        return Float64MultiArray(data=self.effort.tolist())
+        msg = Float64MultiArray()
+        msg.data = doubles(self.effort)
+        return msg
 
     @classmethod
     def from_msg(cls, msg) -> "EffortCommand":
