@@ -44,7 +44,7 @@ from bresa_msgs_py.events import (
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
-from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.robot import EffortCommand, JointState, Wrench, doubles
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
@@ -129,6 +129,7 @@ class ControllerNode(Node):
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         self._zero = EffortCommand(np.zeros(7)).to_msg()
+        self._command_msg = Float64MultiArray()
         mode = "Bresa (reflex every tick)" if self.use_reflex else "baseline (no reflex)"
         self.get_logger().info(f"controller up: {mode}, eps_safe {self.eps_safe}, dry_run {self.dry_run}")
 
@@ -304,8 +305,8 @@ class ControllerNode(Node):
                                              segment_rows(segments)).to_msg())
 
     def _command(self, tau: np.ndarray) -> None:
-        msg = Float64MultiArray()
-        msg.data = tau.tolist()
+        msg = self._command_msg  # one message, refilled: publish serializes it at once
+        msg.data = doubles(tau)
         if self.dry_run:
             self.pub_dry.publish(msg)
             self.pub_effort.publish(self._zero)

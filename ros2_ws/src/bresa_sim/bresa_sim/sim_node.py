@@ -83,6 +83,7 @@ class SimNode(Node):
         self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
         self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
         self._clock_msg = Clock()
+        self._state_msg, self._wrench_msg = JointStateMsg(), WrenchStamped()  # refilled every tick
         self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
         # the commands on the hot loop (the sim's own thread); perturbation and reset on the executor thread
         self.hot = HotLoop(self)
@@ -162,10 +163,10 @@ class SimNode(Node):
         ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         p = self.physics
         wrench = p.ft_wrench()
-        self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg())
+        self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg(self._wrench_msg))
         self._published_at = time.perf_counter()
         self._answered = False
-        self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg())
+        self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg(self._state_msg))
         if self.pub_clock is not None:  # last: the controller's tick needs the other two, not the clock
             self._clock_msg.clock = stamp
             self.pub_clock.publish(self._clock_msg)
