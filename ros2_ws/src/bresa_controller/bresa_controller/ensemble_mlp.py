@@ -21,8 +21,9 @@ from bresa_controller.small_linalg import JIT
 
 
 @nb.njit(**JIT)
-def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, out) -> None:
-    """out (n,) <- every member's output at x = ([first, second] - center) / scale."""
+def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, out) -> float:
+    """out (n,) <- every member's output at x = ([first, second] - center) / scale; returns their max
+    (NaN if any is NaN)."""
     n_first = first.shape[0]
     for i in range(n_first):
         x[i] = (first[i] - center[i]) / scale[i]
@@ -46,9 +47,14 @@ def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, 
                     if h[m, j] < 0.0:
                         h[m, j] = 0.0
     h = hidden[last]
+    top = -np.inf
     for m in range(h.shape[0]):
         z = h[m, 0]
-        out[m] = 0.5 + 0.5 * np.tanh(0.5 * z) if sigmoid else z  # the sigmoid, without exp's overflow
+        y = 0.5 + 0.5 * np.tanh(0.5 * z) if sigmoid else z  # the sigmoid, without exp's overflow
+        out[m] = y
+        if y > top or y != y:
+            top = y
+    return top
 
 
 class EnsembleMLP:
@@ -87,18 +93,22 @@ class EnsembleMLP:
         self._out = np.zeros(n, np.float64)
         self._none = np.zeros(0)
 
-    def _run(self, first: np.ndarray, second: np.ndarray) -> np.ndarray:
-        first = np.asarray(first, np.float64)
-        second = np.asarray(second, np.float64)
+    def _run(self, first: np.ndarray, second: np.ndarray) -> float:
+        if type(first) is not np.ndarray or first.dtype != np.float64:  # (the tick's arrays pass as they are)
+            first = np.asarray(first, np.float64)
+        if type(second) is not np.ndarray or second.dtype != np.float64:
+            second = np.asarray(second, np.float64)
         if first.ndim != 1 or second.ndim != 1 or first.shape[0] + second.shape[0] != self.in_features:
             raise ValueError(f"the input must have {self.in_features} values, got {first.shape} and {second.shape}")
-        _forward(first, second, self._center, self._scale, self._w, self._b, self._h, self._x, self.sigmoid, self._out)
-        return self._out
+        return _forward(first, second, self._center, self._scale, self._w, self._b, self._h, self._x, self.sigmoid,
+                        self._out)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x: (in,); returns (n,) member outputs (a new array)."""
-        return self._run(x, self._none).copy()
+        self._run(x, self._none)
+        return self._out.copy()
 
     def max_output(self, first: np.ndarray, second: np.ndarray) -> float:
-        """The largest member output at the input (first, second) joined, e.g. the risk max_i Q_i(s, a)."""
-        return float(self._run(first, second).max())
+        """The largest member output at the input (first, second) joined, e.g. the risk max_i Q_i(s, a)
+        (NaN if a member's is)."""
+        return self._run(first, second)

@@ -65,6 +65,7 @@ class TrajectoryController:
         self._target: ImpedanceTarget | None = None
         self._minor = np.zeros(4)
         self._tick = 0
+        self._steady_until = -1
 
     def observe(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         """The kinematics of this tick (Pinocchio) and the F/T wrench (6,) (world axes) -> s_hat (12,)."""
@@ -91,8 +92,12 @@ class TrajectoryController:
         self._trajectory = LinearTrajectory(start, target, c.speed, c.dt)
         stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
         self._target = self._oriented.at_rest(target, stiffness)
+        self._minor[:2] = self._trajectory.segment(0, c.minor_action_size)[:2]
         self._minor[2:] = action[2:]
         self._tick = 0
+        traj = self._trajectory
+        # the ticks with a whole minor action of path ahead all have the a_hat of tick 0
+        self._steady_until = math.floor((traj.length - c.minor_action_size) / traj.step) if traj.ticks else -1
 
     def hold(self) -> None:
         """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
@@ -105,6 +110,8 @@ class TrajectoryController:
         traj = self._trajectory
         if traj is None:
             return None
+        if self._tick <= self._steady_until:  # a whole minor action of path ahead: a_hat is unchanged
+            return self._minor.copy()
         if self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < self.config.tolerance:
             return None
         self._minor[:2] = traj.segment(self._tick, self.config.minor_action_size)[:2]

@@ -99,3 +99,8 @@ def test_ensemble_forward_folds_the_normalization_and_joins_the_two_inputs():
         EnsembleMLP([(w.astype(np.float64), b) for w, b in layers], True)
     with pytest.raises(ValueError, match="scale non-zero"):
         EnsembleMLP(layers, True, center, np.zeros(7))
+
+
+def test_a_nan_input_gives_a_nan_risk():
+    mlp = EnsembleMLP(twin(np.random.default_rng(4)), True)
+    assert np.isnan(mlp.max_output(np.array([np.nan, 0, 0, 0, 0]), np.zeros(2)))

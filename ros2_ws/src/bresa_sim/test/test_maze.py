@@ -88,6 +88,22 @@ def test_free_space_action_reaches_its_target(env):
     assert np.linalg.norm(env.state()[6:9]) < 5.0  # no contact in free space
 
 
+def test_each_minor_action_is_the_next_stretch_of_the_reference(env):
+    """a_hat at tick k is the reference's displacement over the next minor_action_size of path: whole
+    (the same a_hat) while that much path is ahead, shorter toward the target, zero at it."""
+    env.reset(seed=1)
+    action = np.array([0.0123, -0.007, 700.0, 500.0])
+    ctrl, size = env.controller, env.config.trajectory_config().minor_action_size
+    seen = []
+    for minor in env.intermediate_action(action):
+        expected = ctrl._trajectory.segment(ctrl.ticks, size)[:2]
+        np.testing.assert_allclose(minor[:2], expected, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(minor[2:], action[2:])
+        seen.append(np.linalg.norm(minor[:2]))
+        env.execute_action(minor)
+    assert seen[0] == pytest.approx(size) and seen[-1] < size and len(seen) >= ctrl._trajectory.ticks
+
+
 def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
     env.reset(seed=2)
     forces = []

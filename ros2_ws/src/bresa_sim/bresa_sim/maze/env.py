@@ -177,7 +177,7 @@ class MazeEnv(ReflexiveEnv):
             self.error = str(exc)
             return MinorResult(cost=False, success=False, error=self.error)
         self._observe()
-        if not np.isfinite(self._state).all():
+        if not math.isfinite(self._state.sum()) and not np.isfinite(self._state).all():  # (the sum: fast)
             self.error = f"non-finite state at t={self.physics.time:.3f} s"
             return MinorResult(cost=False, success=False, error=self.error)
         s = self._state  # |F| of s[6:9] by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
