@@ -37,6 +37,11 @@ def build_agent(run: RunConfig, env, rng: np.random.Generator) -> Agent:
     return Agent(run.agent, norm, space.shape[0], env.action_space.shape[0], rng)
 
 
+REFLEX_ONLY_FIELDS = ("minor_action",)
+"""Env fields that change what the reflex is asked (a_hat), not how an action runs: the offline tuples,
+collected without a reflex, do not depend on them, so they are left out of the dataset's cache key."""
+
+
 def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generator) -> OfflineData:
     """The offline tuples of this seed: collected with the seed's ``rng`` (``offline.seed`` unset), or the
     run's shared dataset for ``offline.seed``, collected by the first seed that needs it on an env of its
@@ -45,7 +50,8 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
     cfg = run.offline
     if cfg.seed is None:
         return collect_offline(run, env, cfg, rng)
-    key = hashlib.sha256(json.dumps([run.task, dataclasses.asdict(run.env), dataclasses.asdict(cfg)],
+    env_fields = {k: v for k, v in dataclasses.asdict(run.env).items() if k not in REFLEX_ONLY_FIELDS}
+    key = hashlib.sha256(json.dumps([run.task, env_fields, dataclasses.asdict(cfg)],
                                     sort_keys=True).encode()).hexdigest()[:12]
     path = Path(cache_dir) / f"{run.task}_{key}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,7 @@
       tolerance: 0.002         # an action ends within 2 mm of its target ...
       action_time: 0.75        # ... or after this long (s): the target may lie behind a wall
       minor_action_size: 0.002 # a_hat: the reference's next 2 mm of path (with K1, K2), checked every tick
+      minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
       randomize_spheres: true
       progress_reward: 1.0     # reward: progress along the centerline per a_max (ours: SRL-VIC's is not public)
       time_penalty: 0.05

@@ -80,6 +80,7 @@ class ControllerNode(Node):
         self.trajectory_config = TrajectoryConfig(
             speed=float(p("speed", d.speed).value), tolerance=float(p("tolerance", d.tolerance).value),
             minor_action_size=float(p("minor_action_size", d.minor_action_size).value),
+            minor_action=str(p("minor_action", d.minor_action).value),
             kz=float(p("kz", d.kz).value), kr=tuple(float(v) for v in p("kr", list(d.kr)).value),
             dt=float(p("dt", d.dt).value))
         self.max_ticks = int(round(float(p("action_time", 0.75).value) / self.trajectory_config.dt))

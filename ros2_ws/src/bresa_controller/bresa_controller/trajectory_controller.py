@@ -3,7 +3,8 @@ linear reference tracked by the Cartesian impedance law. Pure (no ROS, no MuJoCo
 the controller node both drive it, one tick per state.
 
 Per tick: ``observe(q, dq, wrench)`` computes the kinematics and the 12-D state s_hat; ``minor_action()``
-is the next a_hat (the reference's next ``minor_action_size`` of path with K1, K2), or None once the
+is the next a_hat (the reference's next ``minor_action_size`` of path with K1, K2, or with
+``minor_action: from_tip`` the way from the tip to the reference that far ahead), or None once the
 reference has arrived and the tip is within ``tolerance`` of the target; ``command()`` advances the
 reference one tick and returns the saturated joint torques. ``hold()`` tracks the current pose (after
 a reflex, or between actions).
@@ -21,6 +22,10 @@ from bresa_controller.stiffness import cartesian_stiffness
 from bresa_controller.trajectory import LinearTrajectory
 
 
+MINOR_ACTIONS = ("reference", "from_tip")
+"""The definitions of a_hat's (dx, dy): ``TrajectoryConfig.minor_action``."""
+
+
 @dataclass(frozen=True)
 class TrajectoryConfig:
     """How an action is executed (Sec. IV-B.2; the speed and tolerance are not in the paper)."""
@@ -31,6 +36,13 @@ class TrajectoryConfig:
     """An action ends when the tip is within this of its target (m)."""
     minor_action_size: float = 0.002
     """Path length of the reference segment that forms a minor action a_hat (m)."""
+    minor_action: str = "reference"
+    """What a_hat's (dx, dy) is: ``reference``, the reference's displacement over its next
+    ``minor_action_size`` of path (the paper's intermediate action); ``from_tip``, the displacement from
+    the tip to the reference that far ahead, i.e. where the impedance law pulls the tip (the tip lags the
+    reference, by about 12 mm at 0.1 m/s, so once the reference has stopped at a target behind a wall,
+    ``reference`` gives a_hat = 0 while the tip still moves into the wall). At the start of an action both
+    measure from the same point as the action's own dp, which the offline tuples hold."""
     kz: float = 750.0
     """Fixed translational stiffness along z (N/m)."""
     kr: tuple[float, ...] = (100.0, 100.0, 0.0)
@@ -44,6 +56,8 @@ class TrajectoryConfig:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if len(self.kr) != 3 or not all(k >= 0 for k in self.kr):
             raise ValueError(f"kr must be 3 values >= 0, got {self.kr}")
+        if self.minor_action not in MINOR_ACTIONS:
+            raise ValueError(f"minor_action must be one of {', '.join(MINOR_ACTIONS)}, got {self.minor_action!r}")
 
 
 class TrajectoryController:
@@ -96,8 +110,9 @@ class TrajectoryController:
         self._minor[2:] = action[2:]
         self._tick = 0
         traj = self._trajectory
-        # the ticks with a whole minor action of path ahead all have the a_hat of tick 0
-        self._steady_until = math.floor((traj.length - c.minor_action_size) / traj.step) if traj.ticks else -1
+        # the ticks with a whole minor action of path ahead all have the a_hat of tick 0 (``reference``)
+        steady = c.minor_action == "reference" and traj.ticks
+        self._steady_until = math.floor((traj.length - c.minor_action_size) / traj.step) if steady else -1
 
     def hold(self) -> None:
         """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
@@ -114,7 +129,13 @@ class TrajectoryController:
             return self._minor.copy()
         if self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < self.config.tolerance:
             return None
-        self._minor[:2] = traj.segment(self._tick, self.config.minor_action_size)[:2]
+        c = self.config
+        if c.minor_action == "from_tip":  # the reference minor_action_size ahead, from the tip
+            ahead = min(traj.arc_length(self._tick) + c.minor_action_size, traj.length)
+            self._minor[0] = traj.start[0] + traj.direction[0] * ahead - self.state[0]
+            self._minor[1] = traj.start[1] + traj.direction[1] * ahead - self.state[1]
+        else:
+            self._minor[:2] = traj.segment(self._tick, c.minor_action_size)[:2]
         return self._minor.copy()
 
     def minor_actions(self, action: np.ndarray) -> Iterator[np.ndarray]:

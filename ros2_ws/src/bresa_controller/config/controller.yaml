@@ -17,6 +17,7 @@
     tolerance: 0.002           # m: an action ends this close to its target ...
     action_time: 0.75          # s: ... or after this long
     minor_action_size: 0.002   # m: the reference segment of a_hat
+    minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
     nullspace_stiffness: 10.0  # Nm/rad toward the posture of the first joint state
     tip_z: 0.11                # m: the peg tip's height (maze floor 0.10 + 0.01)
     goal: [0.5035, 0.1, 0.02]  # x, y, radius of the goal region; radius 0: none

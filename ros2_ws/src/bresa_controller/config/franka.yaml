@@ -28,6 +28,7 @@
     tolerance: 0.002
     action_time: 0.75
     minor_action_size: 0.002
+    minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
     nullspace_stiffness: 10.0
     tip_z: 0.11                # measure on your setup: the peg tip's z in the robot base frame
     goal: [0.0, 0.0, 0.0]      # the real maze's goal region [x, y, r] to end actions there; r = 0: none

@@ -104,6 +104,28 @@ def test_each_minor_action_is_the_next_stretch_of_the_reference(env):
     assert seen[0] == pytest.approx(size) and seen[-1] < size and len(seen) >= ctrl._trajectory.ticks
 
 
+def test_from_tip_minor_actions_point_from_the_tip_to_the_reference_ahead():
+    """``minor_action: from_tip``: a_hat is the way from the tip to the reference minor_action_size ahead,
+    so it still points at the target after the reference has stopped there and the tip lags behind."""
+    env = MazeEnv(MazeConfig(randomize_spheres=False, minor_action="from_tip"))
+    env.reset(seed=1)
+    action = np.array([0.02, 0.0, 300.0, 300.0])
+    ctrl, size = env.controller, env.config.minor_action_size
+    lagging = 0
+    for k, minor in enumerate(env.intermediate_action(action)):
+        traj = ctrl._trajectory
+        ahead = traj.start + traj.direction * min(traj.arc_length(ctrl.ticks) + size, traj.length)
+        np.testing.assert_allclose(minor[:2], (ahead - env.position())[:2], atol=1e-15)
+        if k == 0:
+            np.testing.assert_allclose(minor[:2], [size, 0.0], atol=1e-9)  # at the start: the reference's
+        if ctrl.ticks >= traj.ticks and np.linalg.norm(minor[:2]) > 0.004:
+            lagging += 1  # the reference is at the target, the tip still more than 4 mm short of it
+        env.execute_action(minor)
+    assert lagging > 0
+    with pytest.raises(ValueError, match="minor_action must be one of"):
+        MazeConfig(minor_action="tip")
+
+
 def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
     env.reset(seed=2)
     forces = []

@@ -41,7 +41,7 @@ _TRAJECTORY = TrajectoryConfig()
 @dataclass(frozen=True)
 class MazeConfig:
     """Parameters of the maze task; the paper's values are the defaults (Sec. IV-B.2). The execution fields
-    (kz, kr, speed, tolerance, minor_action_size) are ``TrajectoryConfig``'s, given to it by
+    (kz, kr, speed, tolerance, minor_action_size, minor_action) are ``TrajectoryConfig``'s, given to it by
     ``trajectory_config()``."""
 
     a_max: float = 0.03
@@ -69,6 +69,9 @@ class MazeConfig:
     """Time limit of one action (s): the target may lie behind a wall."""
     minor_action_size: float = _TRAJECTORY.minor_action_size
     """Path length of the reference segment that forms a minor action a_hat (m)."""
+    minor_action: str = _TRAJECTORY.minor_action
+    """a_hat's (dx, dy): ``reference`` (the reference's next stretch, the paper's) or ``from_tip`` (from
+    the tip to the reference that far ahead); ``TrajectoryConfig.minor_action`` says why."""
     randomize_spheres: bool = True
     """Random sphere positions at each reset (else the layout's defaults)."""
     progress_reward: float = 1.0
@@ -85,7 +88,7 @@ class MazeConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         check_ft_time_constant(self.ft_time_constant)
-        self.trajectory_config()  # checks speed, tolerance, minor_action_size, kz, kr
+        self.trajectory_config()  # checks speed, tolerance, minor_action_size, minor_action, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
         if self.horizon < 1:
@@ -96,7 +99,7 @@ class MazeConfig:
     def trajectory_config(self) -> TrajectoryConfig:
         """How the controller executes this task's actions, at the scene's 1 kHz."""
         return TrajectoryConfig(speed=self.speed, tolerance=self.tolerance, minor_action_size=self.minor_action_size,
-                                kz=self.kz, kr=tuple(self.kr), dt=TIMESTEP)
+                                minor_action=self.minor_action, kz=self.kz, kr=tuple(self.kr), dt=TIMESTEP)
 
 
 ACTION_FIELDS = ("dx", "dy", "K1", "K2")
