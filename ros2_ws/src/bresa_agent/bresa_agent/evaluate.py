@@ -45,6 +45,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest")
+    p.add_argument("--trace-violations", action="store_true",
+                   help="keep the last ticks (risk, a_hat, state) before each violation in OUT/violations/, "
+                        "summarized in the JSON")
     p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
                    help="ros: through the node graph (sim and controller running); the critic is exported to it")
     return p
@@ -68,7 +71,7 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc"):
+                 out_dir: Path, transport: str = "inproc", trace: bool = False):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
@@ -88,6 +91,12 @@ class Tester:
         self.agent.load_state_dict(ckpt["agent"])
         if self.session is not None:
             self.session.export(self.agent, self.out_dir)
+        self.trace = None
+        if trace:  # the last ticks of each episode, written where it violates
+            from bresa_agent.violation_trace import ViolationTrace
+
+            self.trace = ViolationTrace()
+            self.env.control_loop.observer = self.trace
 
     def episode(self, k: int) -> dict[str, Any]:
         """One test episode without learning; its row of ``out_dir/episodes.csv``."""
@@ -96,8 +105,12 @@ class Tester:
         torch.manual_seed(torch_seed)
         self.agent.rng = np.random.default_rng(rng_seed)
         recorded = k <= self.record
+        if self.trace is not None:
+            self.trace.clear()
         stats = run_episode(self.env, self.agent, self.run.reflex, self.run.agent.eps_safe, k, learn=False,
                             record=recorded, deterministic=self.deterministic)
+        if self.trace is not None and stats.violation and len(self.trace):
+            self.trace.write(self.out_dir / "violations" / f"episode_{k}.csv")
         if recorded:
             from bresa_agent.trainer import _actions_csv, _trajectory_csv
 
@@ -143,18 +156,22 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
 
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
              deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
-             progress: bool = False, out_dir: Path | None = None) -> dict[str, Any]:
+             progress: bool = False, out_dir: Path | None = None, trace: bool = False) -> dict[str, Any]:
     """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
     default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
-    a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh)."""
+    a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh).
+    ``trace``: the last ticks before each violation to ``out_dir/violations/`` and their summary
+    (``violation_trace``) in the result."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     if transport == "ros" and workers != 1:
         raise ConfigError("--transport ros tests through one node graph: --workers must be 1")
+    if transport == "ros" and trace:
+        raise ConfigError("--trace-violations needs the control loop in this process (--transport inproc)")
     run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
     seed = best_seed(run_dir) if seed is None else seed
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
@@ -172,6 +189,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     todo = [k for k in range(1, episodes + 1) if k not in rows]
     if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
         (out_dir / "episodes.csv").unlink(missing_ok=True)
+        for old in (out_dir / "violations").glob("episode_*.csv"):
+            old.unlink()
     atomic.write_json(out_dir / "meta.json", meta)
     bar = None
     if progress:
@@ -188,13 +207,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic, out_dir)
+    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace)
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args, transport=transport)
+            tester = Tester(*args[:6], transport=transport, trace=trace)
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -212,11 +231,17 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     tested = [rows[k] for k in range(1, episodes + 1)]
     successes = sum(r["success"] for r in tested)
     violations = sum(r["violation"] for r in tested)
-    return {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
-            "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
-            "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
-            "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
-            "deterministic": deterministic}
+    result = {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
+              "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
+              "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
+              "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
+              "deterministic": deterministic}
+    if trace:
+        from bresa_agent.violation_trace import summarize
+
+        traced = [out_dir / "violations" / f"episode_{r['episode']}.csv" for r in tested if r["violation"]]
+        result["violation_trace"] = summarize(p for p in traced if p.is_file())
+    return result
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -231,7 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
         out = args.out or args.run / "evaluate.json"
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
-                          args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""))
+                          args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
+                          trace=args.trace_violations)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
@@ -242,6 +268,14 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{100 * result['success_rate']:>12.1f}%")
     if result["errors"]:
         print(f"  {result['errors']} episodes ended on a simulation error")
+    if "violation_trace" in result and result["violation_trace"]["violations_traced"]:
+        t = result["violation_trace"]
+        print(f"  before the {t['violations_traced']} violations (medians; ticks before: risk, |a_hat|"
+              f"{', |F|' if 'force' in t['ticks_before']['0'] else ''}):")
+        for k, row in t["ticks_before"].items():
+            print(f"    {k:>4}: " + ", ".join(f"{name} {value}" for name, value in row.items()))
+        print(f"  largest risk in the last 50 ticks (median) {t['max_risk_last_50']}; "
+              f"a_hat zero through the last 20 ticks in {100 * t['stopped_last_20']:.0f}%")
     if result["task"] == "maze" and args.record and args.transport == "inproc":
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout

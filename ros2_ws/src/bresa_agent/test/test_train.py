@@ -111,6 +111,12 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert rows(run / "evaluate/episodes.csv") == rows_one
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["successes"] >= 0  # another test seed
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 4  # all held
+    # the violation trace: one file per violating episode, ending at the violation, and their summary
+    traced = evaluate(run, 4, test_seed=3, record=0, deterministic=False, trace=True, out_dir=run / "traced")
+    assert {k: traced[k] for k in one} == one  # tracing changes nothing
+    files = sorted((run / "traced/violations").glob("episode_*.csv"))
+    assert traced["violation_trace"]["violations_traced"] == len(files) == one["violations"]
+    assert all(rows(f)[-1]["ticks_before"] == "0" and len(rows(f)) <= 300 for f in files)
     capsys.readouterr()
     # resuming another test, or bad workers: exit code 2, and the held episodes are kept
     held = rows(run / "evaluate/episodes.csv")

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from dataclasses import dataclass, field
-from typing import Iterator, Protocol
+from typing import Callable, Iterator, Protocol
 
 import numpy as np
 
@@ -160,6 +161,7 @@ class ActionRun:
             self.segments[-1] = dataclasses.replace(
                 self.segments[-1], next_minor_action=np.array(minor_action, dtype=np.float64))
             self._awaiting_next = False
+        risk = math.nan
         if self.reflex is not None:
             fires, risk = self.reflex.check(self.plant.state(), minor_action)
             self.risks.append(risk)
@@ -174,6 +176,8 @@ class ActionRun:
             return self._end(EndReason.ERROR, error=result.error)
         if self.loop.record:
             self.positions.append(self.plant.position().copy())
+        if self.loop.observer is not None:
+            self.loop.observer(self.plant.state(), minor_action, risk)
         if result.cost or result.success:  # Algorithm 1, line 15
             return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
         if self._segment is not None and self.steps - self._segment[2] >= self.loop.segment_every:
@@ -197,6 +201,9 @@ class ControlLoop:
         self.record = record
         self.segment_every = segment_every
         """Record the execution in segments of this many minor actions (0: none), as Q_risk tuples."""
+        self.observer: Callable[[np.ndarray, np.ndarray, float], None] | None = None
+        """Called after each executed minor action with (the state after it, the minor action, the risk the
+        reflex read for it, NaN without a reflex); the arrays are live: copy what is kept."""
 
     def begin(self, action: np.ndarray, reflex: Reflex | None = None) -> ActionRun:
         """Start ``action``; ``reflex`` (or the loop's own) is checked before each minor action."""
