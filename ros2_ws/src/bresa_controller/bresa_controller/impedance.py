@@ -20,7 +20,9 @@ import numba as nb
 import pinocchio as pin
 
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
-from bresa_controller.small_linalg import JIT, cholesky_lower, solve_lower_transposed, symmetric_eigen
+from bresa_controller.small_linalg import (
+    JIT, cholesky_lower, mat_mul, mat_vec, solve_lower_transposed, symmetric_eigen, symmetrize,
+)
 from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
 
 _ZERO3 = np.zeros(3)
@@ -176,13 +178,8 @@ class ImpedanceTarget:
 @nb.njit(**JIT)
 def _twist_and_posture(J, q, dq, k_posture, k_ns, d_ns, twist, tau0) -> None:
     """twist (6,) <- J dq; tau0 (nv,) <- the posture torque k_ns (q_posture - q) - d_ns dq."""
-    n, nv = J.shape
-    for i in range(n):
-        s = 0.0
-        for k in range(nv):
-            s += J[i, k] * dq[k]
-        twist[i] = s
-    for k in range(nv):
+    mat_vec(J, dq, twist)
+    for k in range(tau0.shape[0]):
         tau0[k] = k_posture[k] - k_ns[k] * q[k] - d_ns[k] * dq[k]
 
 
@@ -193,101 +190,58 @@ def _impedance_torque(J, Minv, tau0, c, p, twist, p_d, v_d, K, K4, tau_prev, low
     caller's arrays: e[:3], edot, J M^-1, W (Lambda = W W^T), g, the law's tau and, with ``saturate``,
     the rate-limited and clipped ``out``. B, L, C, T (6, 6) and g2, a (6,) are work arrays. Returns
     whether the floored path ran (near a singularity). NaN in the state propagates to tau."""
-    n, nv = J.shape
+    n = J.shape[0]
     regularization, max_trace, floor, roundoff = params[0], params[1], params[2], params[3]
     for i in range(3):
         e[i] = p_d[i] - p[i]
         edot[i] = v_d[i] - twist[i]
         edot[i + 3] = -twist[i + 3]
-    for i in range(n):  # J M^-1, then Lambda^-1 = J M^-1 J^T (+ regularization)
-        for j in range(nv):
-            s = 0.0
-            for k in range(nv):
-                s += J[i, k] * Minv[k, j]
-            JMinv[i, j] = s
+    mat_mul(J, Minv, JMinv)  # J M^-1, then Lambda^-1 = J M^-1 J^T (+ regularization)
+    mat_mul(JMinv, J, B, b_transposed=True)
     for i in range(n):
-        for j in range(n):
-            s = 0.0
-            for k in range(nv):
-                s += JMinv[i, k] * J[j, k]
-            B[i, j] = s
         B[i, i] += regularization
     # fast path: Lambda^-1 = L L^T, (L^T 4 zeta^2 K L) V = V diag(g2), W = L^-T V: W W^T = Lambda
     near_singular = not cholesky_lower(B, L)
     if not near_singular:
-        for i in range(n):  # T = K4 L, C = L^T T
-            for j in range(n):
-                s = 0.0
-                for k in range(j, n):
-                    s += K4[i, k] * L[k, j]
-                T[i, j] = s
-        for i in range(n):  # the upper triangle, mirrored: C is symmetric for the eigensolver
-            for j in range(i, n):
-                s = 0.0
-                for k in range(i, n):
-                    s += L[k, i] * T[k, j]
-                C[i, j] = C[j, i] = s
+        mat_mul(K4, L, T)
+        mat_mul(L, T, C, a_transposed=True)
+        symmetrize(C)
         symmetric_eigen(C, g2, T)
         solve_lower_transposed(L, T, W)
-        trace = 0.0
-        for i in range(n):
-            for j in range(n):
-                trace += W[i, j] * W[i, j]
-        near_singular = not trace <= max_trace  # NaN-safe
+        near_singular = not np.sum(W * W) <= max_trace  # trace(W W^T) = trace(Lambda); NaN-safe
     if near_singular:  # Lambda^-1 = U diag(a) U^T, a floored; L^-T = U diag(sqrt a); W = U diag(a^-1/2) V
-        for i in range(n):
-            for j in range(n):
-                C[i, j] = B[i, j]
+        C[:, :] = B
         symmetric_eigen(C, a, L)  # L holds U
         for k in range(n):
             a[k] = np.sqrt(a[k] if a[k] > floor or a[k] != a[k] else floor)
-        for i in range(n):  # B = U diag(a)
+        for i in range(n):  # B = U diag(a), C = B^T (4 zeta^2 K) B
             for j in range(n):
                 B[i, j] = L[i, j] * a[j]
-        for i in range(n):  # T = K4 B, C = B^T T
-            for j in range(n):
-                s = 0.0
-                for k in range(n):
-                    s += K4[i, k] * B[k, j]
-                T[i, j] = s
-        for i in range(n):
-            for j in range(i, n):
-                s = 0.0
-                for k in range(n):
-                    s += B[k, i] * T[k, j]
-                C[i, j] = C[j, i] = s
+        mat_mul(K4, B, T)
+        mat_mul(B, T, C, a_transposed=True)
+        symmetrize(C)
         symmetric_eigen(C, g2, T)
-        for i in range(n):
+        for i in range(n):  # B = U diag(a^-1/2), W = B V
             for j in range(n):
-                s = 0.0
-                for k in range(n):
-                    s += L[i, k] / a[k] * T[k, j]
-                W[i, j] = s
+                B[i, j] = L[i, j] / a[j]
+        mat_mul(B, T, W)
     top = g2[n - 1]
     for i in range(n):  # eigenvalues ascending; roundoff of the zero modes is no damping
         v = g2[i] - roundoff * top
         g[i] = 0.0 if v <= 0.0 else np.sqrt(v)
     # w - J^+T tau0 = K x~ + W (g * W^T x~dot - W^T J M^-1 tau0)
-    for i in range(n):
-        s = 0.0
-        for k in range(nv):
-            s += JMinv[i, k] * tau0[k]
-        a[i] = s
+    mat_vec(JMinv, tau0, a)
+    mat_vec(W, a, g2, transposed=True)  # W^T J M^-1 tau0 (g2 is free now)
+    mat_vec(W, edot, a, transposed=True)  # W^T x~dot
     for j in range(n):
-        s = 0.0
-        for i in range(n):
-            s += W[i, j] * (g[j] * edot[i] - a[i])
-        g2[j] = s  # (W^T (g x~dot - J M^-1 tau0)), reusing g2
+        g2[j] = g[j] * a[j] - g2[j]
+    mat_vec(W, g2, a)
+    mat_vec(K, e, g2)
     for i in range(n):
-        s = 0.0
-        for j in range(n):
-            s += W[i, j] * g2[j] + K[i, j] * e[j]
-        a[i] = s  # f
-    for k in range(nv):  # Eq. 2 + nullspace + Coriolis
-        s = tau0[k] + c[k]
-        for i in range(n):
-            s += J[i, k] * a[i]
-        tau[k] = s
+        a[i] += g2[i]  # f = w - J^+T tau0
+    mat_vec(J, a, tau, transposed=True)
+    for k in range(tau.shape[0]):  # Eq. 2 + nullspace + Coriolis
+        tau[k] += tau0[k] + c[k]
         if saturate:  # rate limit about tau_prev, then the joint limits; NaN stays NaN
             x = tau[k]
             if x > tau_prev[k] + max_delta[k]:

@@ -107,3 +107,38 @@ def solve_lower_transposed(L, b, out) -> None:
             for k in range(i + 1, n):
                 s -= L[k, i] * out[k, col]
             out[i, col] = s / L[i, i]
+
+
+@nb.njit(**JIT)
+def mat_mul(a, b, out, a_transposed=False, b_transposed=False) -> None:
+    """``out`` <- op(a) op(b), op the transpose where asked; ``out`` must not be ``a`` or ``b``."""
+    n = a.shape[1] if a_transposed else a.shape[0]
+    inner = a.shape[0] if a_transposed else a.shape[1]
+    m = b.shape[0] if b_transposed else b.shape[1]
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            for k in range(inner):
+                s += (a[k, i] if a_transposed else a[i, k]) * (b[j, k] if b_transposed else b[k, j])
+            out[i, j] = s
+
+
+@nb.njit(**JIT)
+def mat_vec(a, x, out, transposed=False) -> None:
+    """``out`` <- a x (a^T x with ``transposed``); ``out`` must not be ``x``."""
+    rows, cols = a.shape
+    n, inner = (cols, rows) if transposed else (rows, cols)
+    for i in range(n):
+        s = 0.0
+        for k in range(inner):
+            s += (a[k, i] if transposed else a[i, k]) * x[k]
+        out[i] = s
+
+
+@nb.njit(**JIT)
+def symmetrize(a) -> None:
+    """a <- (a + a^T) / 2, in place: rounding leaves products such as L^T K L slightly asymmetric."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            a[i, j] = a[j, i] = 0.5 * (a[i, j] + a[j, i])

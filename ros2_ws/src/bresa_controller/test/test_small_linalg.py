@@ -104,3 +104,24 @@ def test_ensemble_forward_folds_the_normalization_and_joins_the_two_inputs():
 def test_a_nan_input_gives_a_nan_risk():
     mlp = EnsembleMLP(twin(np.random.default_rng(4)), True)
     assert np.isnan(mlp.max_output(np.array([np.nan, 0, 0, 0, 0]), np.zeros(2)))
+
+
+def test_products_and_symmetrize_match_numpy():
+    from bresa_controller.small_linalg import mat_mul, mat_vec, symmetrize
+
+    rng = np.random.default_rng(5)
+    a, b, x = rng.normal(size=(6, 7)), rng.normal(size=(7, 6)), rng.normal(size=7)
+    for op_a, op_b, A, B in ((False, False, a, b), (True, False, b, b), (False, True, a, a), (True, True, b, a)):
+        out = np.zeros(((A.T if op_a else A).shape[0], (B.T if op_b else B).shape[1]))
+        mat_mul(A, B, out, op_a, op_b)
+        np.testing.assert_allclose(out, (A.T if op_a else A) @ (B.T if op_b else B), atol=1e-12)
+    out = np.zeros(6)
+    mat_vec(a, x, out)
+    np.testing.assert_allclose(out, a @ x, atol=1e-12)
+    out = np.zeros(7)
+    mat_vec(a, x[:6], out, True)
+    np.testing.assert_allclose(out, a.T @ x[:6], atol=1e-12)
+    c = rng.normal(size=(6, 6))
+    expected = 0.5 * (c + c.T)
+    symmetrize(c)
+    np.testing.assert_array_equal(c, expected)
