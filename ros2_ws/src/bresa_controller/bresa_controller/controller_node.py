@@ -32,7 +32,7 @@ from std_srvs.srv import Trigger
 
 from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm_up
 from bresa_controller.reflex import Reflex
 from bresa_controller.robot_model import load_pinocchio
 from bresa_controller.robot_plant import RobotPlant
@@ -129,6 +129,7 @@ class ControllerNode(Node):
         self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
+        warm_up(self.model, self.tip)  # compile the impedance kernels before the first joint state
         self._zero = EffortCommand(np.zeros(7)).to_msg()
         self._command_msg = Float64MultiArray()
         mode = "Bresa (reflex every tick)" if self.use_reflex else "baseline (no reflex)"

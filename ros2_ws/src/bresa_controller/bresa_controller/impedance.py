@@ -434,3 +434,14 @@ class CartesianImpedance:
         """tau (7,) of the last ``torque`` before ``saturate_torque``."""
         self._checked(True)
         return self._tau.copy()
+
+
+def warm_up(model: pin.Model, frame_id: int, config: ImpedanceConfig = ImpedanceConfig()) -> None:
+    """Compile the tick's kernels now (numba; from ``__pycache__`` when it holds them) by running the law
+    once at the config's posture, with a target's own reference and with a trajectory's: a process that
+    ticks at 1 kHz must not compile in its first tick (about 10 s on a cold cache)."""
+    law = CartesianImpedance(model, model.createData(), frame_id, config)
+    law.forward(np.array(config.posture), np.zeros(model.nv))
+    target = ImpedanceTarget(law.position, law.rotation, np.zeros(3), 500.0 * np.eye(6))
+    law.torque(target)
+    law.torque(target, np.zeros(model.nv), (law.position, np.zeros(3)))

@@ -122,6 +122,9 @@ class MazePhysics:
         if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
                 and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
             raise ValueError("the scene must declare the arm's joints first, in order")
+        # compile the step's kernel now (numba), not in the first 1 kHz tick; it only reads the views here
+        _after_step(np.zeros_like(d.qacc), np.zeros_like(self._warning_numbers), *self._sensor_views,
+                    self._tool_weight, self._ft_alpha, np.zeros(6), np.zeros(6))
 
     # -- state -------------------------------------------------------------------------------------
     @property
