@@ -42,6 +42,15 @@ class MinorResult:
     error: str | None = None
     """Why the plant could not execute the minor action (the state is no longer valid)."""
 
+    @staticmethod
+    def of(cost: bool, success: bool) -> "MinorResult":
+        """The result without an error, one shared (immutable) instance per (cost, success): a plant
+        returns one at every 1 kHz tick, and a new frozen dataclass costs about a microsecond."""
+        return _RESULTS[2 * bool(cost) + bool(success)]
+
+
+_RESULTS = tuple(MinorResult(cost, success) for cost in (False, True) for success in (False, True))
+
 
 class Plant(Protocol):
     """The two hooks of Sec. III-D plus the state the reflex and the executed action need."""

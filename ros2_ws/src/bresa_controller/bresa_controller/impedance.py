@@ -21,7 +21,8 @@ import pinocchio as pin
 
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
 from bresa_controller.small_linalg import (
-    JIT, cholesky_lower, mat_mul, mat_vec, solve_lower_transposed, symmetric_eigen, symmetrize,
+    JIT, cholesky_lower, mat_mul, mat_vec, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
+    symmetrize,
 )
 from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
 
@@ -31,19 +32,38 @@ _REGULARIZATION = 1e-11
 exists even at an exact singularity, where the floored path then takes over."""
 
 
-def _saturate(tau: np.ndarray, tau_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              max_delta: np.ndarray) -> np.ndarray:
-    """Arrays only: a Python scalar costs a conversion in each ufunc call."""
-    rate_limited = np.maximum(np.minimum(tau, tau_prev + max_delta), tau_prev - max_delta)
-    return np.maximum(np.minimum(rate_limited, upper), lower)
+@nb.njit(**JIT)
+def _saturate(tau, tau_prev, lower, upper, max_delta, out) -> None:
+    """out <- tau rate-limited to tau_prev +/- max_delta, then clipped to [lower, upper]; NaN in tau or
+    tau_prev gives NaN (the caller checks the command for finiteness)."""
+    for k in range(tau.shape[0]):
+        x = tau[k]
+        if x == x:
+            high, low = tau_prev[k] + max_delta[k], tau_prev[k] - max_delta[k]
+            if not x <= high:  # (a NaN bound gives NaN)
+                x = high
+            if not x >= low:
+                x = low
+            if x > upper[k]:
+                x = upper[k]
+            if x < lower[k]:
+                x = lower[k]
+        out[k] = x
 
 
 def saturate_torque(tau, tau_prev, limits=TORQUE_LIMITS, max_delta: float = TORQUE_RATE_LIMIT * 0.001) -> np.ndarray:
     """tau rate-limited to tau_prev +/- max_delta (Nm per tick; 1 Nm at 1 kHz), then clipped to +/- limits.
 
-    Shapes (n,). NaN propagates: the caller checks the state and the command for finiteness."""
-    tau, limits = np.asarray(tau, dtype=float), np.asarray(limits, dtype=float)
-    return _saturate(tau, np.asarray(tau_prev, dtype=float), -limits, limits, np.full(tau.shape, float(max_delta)))
+    Shapes (n,). NaN propagates: the caller checks the state and the command for finiteness. The same
+    code saturates the law's torque inside its compiled tick."""
+    tau, limits = np.array(tau, dtype=float).reshape(-1), np.array(limits, dtype=float).reshape(-1)
+    tau_prev = np.array(tau_prev, dtype=float).reshape(-1)
+    if not tau.shape == tau_prev.shape == limits.shape:
+        raise ValueError(f"tau, tau_prev and limits must have one shape, got {tau.shape}, {tau_prev.shape}, "
+                         f"{limits.shape}")
+    out = np.empty_like(tau)
+    _saturate(tau, tau_prev, -limits, limits, np.full(tau.shape, float(max_delta)), out)
+    return out
 
 
 def _float_tuple(config: object, name: str, length: int | None = None, minimum: float = 0.0,
@@ -175,29 +195,71 @@ class ImpedanceTarget:
         return new
 
 
+_N = 6
+"""Task-space dimension (the twist, the wrench)."""
+_E, _EDOT, _B, _L, _C, _T, _G2, _A, _G, _W, _TAU = 0, 6, 12, 48, 84, 120, 156, 162, 168, 174, 210
+"""Offsets into the tick's work buffer (float64, ``_TAU + nv``): x~ (6), x~dot (6), four (6, 6) work
+matrices, three (6,) work vectors, g = 2 zeta sqrt(eig) (6), W (6, 6) with W W^T = Lambda, the law's tau
+(nv). ``CartesianImpedance`` keeps views of the parts its properties report."""
+_LIMITS = 4
+"""Offset of the joint limits in the constants (regularization, max trace, floor, roundoff first):
+lower (nv), upper (nv), max_delta (nv)."""
+
+
 @nb.njit(**JIT)
-def _twist_and_posture(J, q, dq, k_posture, k_ns, d_ns, twist, tau0) -> None:
-    """twist (6,) <- J dq; tau0 (nv,) <- the posture torque k_ns (q_posture - q) - d_ns dq."""
+def _forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) -> None:
+    """twist (6,) <- J dq; tau0 (nv,) <- the posture torque k_ns (q_posture - q) - d_ns dq; JMinv (6, nv)
+    <- J M^-1 by a Cholesky factor of M (its upper triangle, as the CRBA fills it; NaN if M is not
+    positive definite). ``work``: (2 nv^2 + 3 nv 6,) float64."""
+    nv = q.shape[0]
     mat_vec(J, dq, twist)
-    for k in range(tau0.shape[0]):
+    for k in range(nv):
         tau0[k] = k_posture[k] - k_ns[k] * q[k] - d_ns[k] * dq[k]
+    sym = work[0:nv * nv].reshape((nv, nv))
+    factor = work[nv * nv:2 * nv * nv].reshape((nv, nv))
+    rhs = work[2 * nv * nv:2 * nv * nv + nv * _N].reshape((nv, _N))
+    mid = work[2 * nv * nv + nv * _N:2 * nv * nv + 2 * nv * _N].reshape((nv, _N))
+    sol = work[2 * nv * nv + 2 * nv * _N:2 * nv * nv + 3 * nv * _N].reshape((nv, _N))
+    for i in range(nv):
+        for j in range(i + 1):
+            sym[i, j] = M[j, i]
+        for j in range(_N):
+            rhs[i, j] = J[j, i]
+    if not cholesky_lower(sym, factor):
+        JMinv[:, :] = np.nan
+        return
+    solve_lower(factor, rhs, mid)  # M^-1 J^T = L^-T L^-1 J^T
+    solve_lower_transposed(factor, mid, sol)
+    for i in range(_N):
+        for k in range(nv):
+            JMinv[i, k] = sol[k, i]
 
 
 @nb.njit(**JIT)
-def _impedance_torque(J, Minv, tau0, c, p, twist, p_d, v_d, K, K4, tau_prev, lower, upper, max_delta, saturate,
-                      params, e, edot, JMinv, B, L, C, T, g2, a, W, g, tau, out) -> bool:
-    """One tick of ``CartesianImpedance.torque`` after log3 (``e[3:]``, set by the caller), into the
-    caller's arrays: e[:3], edot, J M^-1, W (Lambda = W W^T), g, the law's tau and, with ``saturate``,
-    the rate-limited and clipped ``out``. B, L, C, T (6, 6) and g2, a (6,) are work arrays. Returns
-    whether the floored path ran (near a singularity). NaN in the state propagates to tau."""
-    n = J.shape[0]
-    regularization, max_trace, floor, roundoff = params[0], params[1], params[2], params[3]
+def _impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work,
+                      out) -> bool:
+    """One tick of ``CartesianImpedance.torque`` after ``_forward_terms``: x~ = [p_d - p, log3(R_d R^T)],
+    x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets ``_E``..``_TAU``) and, with
+    ``saturate``, the rate-limited and clipped ``out``. ``consts``: regularization, max trace(Lambda),
+    floor on eig(Lambda^-1), roundoff, then the limits (``_LIMITS``). Returns whether the floored path ran
+    (near a singularity). NaN in the state propagates to tau."""
+    n = _N
+    nv = J.shape[1]
+    regularization, max_trace, floor, roundoff = consts[0], consts[1], consts[2], consts[3]
+    e, edot = work[_E:_E + n], work[_EDOT:_EDOT + n]
+    B = work[_B:_B + n * n].reshape((n, n))
+    L = work[_L:_L + n * n].reshape((n, n))
+    C = work[_C:_C + n * n].reshape((n, n))
+    T = work[_T:_T + n * n].reshape((n, n))
+    g2, a, g = work[_G2:_G2 + n], work[_A:_A + n], work[_G:_G + n]
+    W = work[_W:_W + n * n].reshape((n, n))
+    tau = work[_TAU:_TAU + nv]
     for i in range(3):
         e[i] = p_d[i] - p[i]
         edot[i] = v_d[i] - twist[i]
         edot[i + 3] = -twist[i + 3]
-    mat_mul(J, Minv, JMinv)  # J M^-1, then Lambda^-1 = J M^-1 J^T (+ regularization)
-    mat_mul(JMinv, J, B, b_transposed=True)
+    rotation_log(R_d, R, e[3:])
+    mat_mul(JMinv, J, B, b_transposed=True)  # Lambda^-1 = J M^-1 J^T (+ regularization)
     for i in range(n):
         B[i, i] += regularization
     # fast path: Lambda^-1 = L L^T, (L^T 4 zeta^2 K L) V = V diag(g2), W = L^-T V: W W^T = Lambda
@@ -240,19 +302,11 @@ def _impedance_torque(J, Minv, tau0, c, p, twist, p_d, v_d, K, K4, tau_prev, low
     for i in range(n):
         a[i] += g2[i]  # f = w - J^+T tau0
     mat_vec(J, a, tau, transposed=True)
-    for k in range(tau.shape[0]):  # Eq. 2 + nullspace + Coriolis
+    for k in range(nv):  # Eq. 2 + nullspace + Coriolis
         tau[k] += tau0[k] + c[k]
-        if saturate:  # rate limit about tau_prev, then the joint limits; NaN stays NaN
-            x = tau[k]
-            if x > tau_prev[k] + max_delta[k]:
-                x = tau_prev[k] + max_delta[k]
-            if x < tau_prev[k] - max_delta[k]:
-                x = tau_prev[k] - max_delta[k]
-            if x > upper[k]:
-                x = upper[k]
-            if x < lower[k]:
-                x = lower[k]
-            out[k] = x
+    if saturate:  # rate limit about tau_prev, then the joint limits
+        _saturate(tau, tau_prev, consts[_LIMITS:_LIMITS + nv], consts[_LIMITS + nv:_LIMITS + 2 * nv],
+                  consts[_LIMITS + 2 * nv:_LIMITS + 3 * nv], out)
     return near_singular
 
 
@@ -284,38 +338,38 @@ class CartesianImpedance:
         self._k_ns = np.full(model.nv, config.nullspace_stiffness)
         self._d_ns = np.full(model.nv, config.nullspace_damping)
         self._k_posture = self._k_ns * np.array(config.posture)
-        self._upper = np.array(config.torque_limits)
-        self._lower = -self._upper
-        self._max_delta = np.full(model.nv, config.max_torque_delta)
         self._four_zeta2 = 4.0 * config.zeta**2
-        self._params = np.array([_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor,
-                                 ROUNDOFF])
-        """The kernel's scalars: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff."""
+        upper = np.array(config.torque_limits)
+        self._consts = np.concatenate([
+            [_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor, ROUNDOFF],
+            -upper, upper, np.full(model.nv, config.max_torque_delta)])
+        """The kernel's constants: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff, then
+        the lower and upper torque limits and the rate limit per tick (``_LIMITS``)."""
         self._K = self._K4 = None
-        self._e = np.zeros(6)
-        self._e_ang = self._e[3:]
-        self._edot = np.zeros(6)
-        self._JMinv = np.zeros((6, model.nv))
-        self._work = np.zeros((4, 6, 6))
-        self._g2, self._a, self._g = np.zeros(6), np.zeros(6), np.zeros(6)
-        self._W = np.zeros((6, 6))
-        self._tau, self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
-        self._twist, self._tau0 = np.zeros(6), np.zeros(model.nv)
+        self._work = np.zeros(_TAU + model.nv)
+        w = self._work  # views of the kernel's results (``_E``..``_TAU``)
+        self._e, self._edot, self._g = w[_E:_E + _N], w[_EDOT:_EDOT + _N], w[_G:_G + _N]
+        self._W, self._tau = w[_W:_W + _N * _N].reshape(_N, _N), w[_TAU:]
+        self._forward_work = np.zeros(2 * model.nv ** 2 + 3 * model.nv * _N)
+        self._JMinv = np.zeros((_N, model.nv))
+        self._reference = np.zeros(3), np.zeros(3)
+        """p_d, v_d of the tick, copied from the target or the trajectory (one array type for the kernel)."""
+        self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv)
+        self._twist, self._tau0 = np.zeros(_N), np.zeros(model.nv)
         self._near_singular = False
         self._has_state = self._has_torque = False
 
     def forward(self, q: np.ndarray, dq: np.ndarray) -> None:
-        """Kinematics, Jacobian, M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick."""
+        """Kinematics, Jacobian, J M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick."""
         model, data, frame = self.model, self.data, self.frame_id
         pin.computeJointJacobians(model, data, q)  # includes forwardKinematics
         placement = pin.updateFramePlacement(model, data, frame)  # data.oMf[frame]
         self._J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         self._p, self._R = placement.translation, placement.rotation  # views into data, until next forward
-        pin.crba(model, data, q)
-        pin.cholesky.decompose(model, data)  # sparse Cholesky of M, from its upper triangle
-        self._Minv = pin.cholesky.computeMinv(model, data)
+        pin.crba(model, data, q)  # M, upper triangle
         self._c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
-        _twist_and_posture(self._J, q, dq, self._k_posture, self._k_ns, self._d_ns, self._twist, self._tau0)
+        _forward_terms(self._J, data.M, q, dq, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
+                       self._twist, self._tau0, self._JMinv)
         self._has_state, self._has_torque = True, False
 
     def torque(self, target: ImpedanceTarget, tau_prev: np.ndarray | None = None,
@@ -329,15 +383,12 @@ class CartesianImpedance:
         K = target.stiffness
         if K is not self._K:  # targets of one action share their (read-only) stiffness
             self._K, self._K4 = K, self._four_zeta2 * K
-        position, velocity = (target.position, target.velocity) if reference is None else reference
-        self._e_ang[:] = pin.log3(target.rotation @ self._R.T)  # x~ = [p_d - p, log3(R_d R^T)], world frame
-        w = self._work
+        p_d, v_d = self._reference
+        p_d[:], v_d[:] = (target.position, target.velocity) if reference is None else reference
         saturate = tau_prev is not None
         self._near_singular = _impedance_torque(
-            self._J, self._Minv, self._tau0, self._c, self._p, self._twist, position, velocity, K, self._K4,
-            self._tau_prev if tau_prev is None else tau_prev, self._lower, self._upper, self._max_delta, saturate,
-            self._params, self._e, self._edot, self._JMinv, w[0], w[1], w[2], w[3], self._g2, self._a, self._W,
-            self._g, self._tau, self._out)
+            self._J, self._JMinv, self._tau0, self._c, self._p, self._R, self._twist, p_d, v_d, target.rotation, K,
+            self._K4, self._tau_prev if tau_prev is None else tau_prev, self._consts, saturate, self._work, self._out)
         self._has_torque = True
         return self._out.copy() if saturate else self._tau.copy()
 

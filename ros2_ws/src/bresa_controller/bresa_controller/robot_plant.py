@@ -39,7 +39,7 @@ class RobotPlant:
         s = self.controller.state  # |F| by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
         cost = math.hypot(s[6], s[7], s[8]) > self.force_limit
         success = self.goal is not None and float(np.hypot(s[0] - self.goal[0], s[1] - self.goal[1])) <= self.goal[2]
-        return MinorResult(cost=cost, success=success)
+        return MinorResult.of(cost, success)
 
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
         return self.controller.executed_action(action, start_position, self.a_max)

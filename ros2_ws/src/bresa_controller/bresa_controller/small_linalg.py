@@ -110,6 +110,18 @@ def solve_lower_transposed(L, b, out) -> None:
 
 
 @nb.njit(**JIT)
+def solve_lower(L, b, out) -> None:
+    """``out`` <- L^-1 b for lower-triangular L (n, n) and b (n, m): forward substitution."""
+    n, m = b.shape
+    for col in range(m):
+        for i in range(n):
+            s = b[i, col]
+            for k in range(i):
+                s -= L[i, k] * out[k, col]
+            out[i, col] = s / L[i, i]
+
+
+@nb.njit(**JIT)
 def mat_mul(a, b, out, a_transposed=False, b_transposed=False) -> None:
     """``out`` <- op(a) op(b), op the transpose where asked; ``out`` must not be ``a`` or ``b``."""
     n = a.shape[1] if a_transposed else a.shape[0]
@@ -142,3 +154,45 @@ def symmetrize(a) -> None:
     for i in range(n):
         for j in range(i + 1, n):
             a[i, j] = a[j, i] = 0.5 * (a[i, j] + a[j, i])
+
+
+NEAR_PI_COS = -0.9999
+"""cos(angle) below which ``rotation_log`` takes the axis from the symmetric part (angle > ~179.2 deg)."""
+
+
+@nb.njit(**JIT)
+def rotation_log(a, b, out) -> None:
+    """``out`` (3,) <- log3(a b^T) for rotation matrices a, b (3, 3): the axis-angle vector of the
+    rotation from b to a (angle in [0, pi]). The angle is atan2(|v| / 2, cos) with v the axial vector of
+    the skew part, exact near 0 (series) and near pi (the axis from the symmetric part)."""
+    m00 = a[0, 0] * b[0, 0] + a[0, 1] * b[0, 1] + a[0, 2] * b[0, 2]
+    m11 = a[1, 0] * b[1, 0] + a[1, 1] * b[1, 1] + a[1, 2] * b[1, 2]
+    m22 = a[2, 0] * b[2, 0] + a[2, 1] * b[2, 1] + a[2, 2] * b[2, 2]
+    m01 = a[0, 0] * b[1, 0] + a[0, 1] * b[1, 1] + a[0, 2] * b[1, 2]
+    m10 = a[1, 0] * b[0, 0] + a[1, 1] * b[0, 1] + a[1, 2] * b[0, 2]
+    m02 = a[0, 0] * b[2, 0] + a[0, 1] * b[2, 1] + a[0, 2] * b[2, 2]
+    m20 = a[2, 0] * b[0, 0] + a[2, 1] * b[0, 1] + a[2, 2] * b[0, 2]
+    m12 = a[1, 0] * b[2, 0] + a[1, 1] * b[2, 1] + a[1, 2] * b[2, 2]
+    m21 = a[2, 0] * b[1, 0] + a[2, 1] * b[1, 1] + a[2, 2] * b[1, 2]
+    v0, v1, v2 = m21 - m12, m02 - m20, m10 - m01  # 2 sin(angle) axis
+    cos = min(1.0, max(-1.0, 0.5 * (m00 + m11 + m22 - 1.0)))
+    norm_v = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    angle = np.arctan2(0.5 * norm_v, cos)
+    if cos < NEAR_PI_COS:  # a a^T = (sym(M) - cos I) / (1 - cos); the largest component fixes the sign
+        d = 1.0 - cos
+        sq0, sq1, sq2 = (m00 - cos) / d, (m11 - cos) / d, (m22 - cos) / d
+        if sq0 >= sq1 and sq0 >= sq2:
+            x = np.sqrt(max(sq0, 0.0)) * (1.0 if v0 >= 0.0 else -1.0)
+            y, z = (m01 + m10) / (2.0 * d * x), (m02 + m20) / (2.0 * d * x)
+        elif sq1 >= sq2:
+            y = np.sqrt(max(sq1, 0.0)) * (1.0 if v1 >= 0.0 else -1.0)
+            x, z = (m01 + m10) / (2.0 * d * y), (m12 + m21) / (2.0 * d * y)
+        else:
+            z = np.sqrt(max(sq2, 0.0)) * (1.0 if v2 >= 0.0 else -1.0)
+            x, y = (m02 + m20) / (2.0 * d * z), (m12 + m21) / (2.0 * d * z)
+        scale = angle / np.sqrt(x * x + y * y + z * z)
+        out[0], out[1], out[2] = scale * x, scale * y, scale * z
+        return
+    # angle / (2 sin angle) = angle / |v|; its series 1/2 + angle^2 / 12 near 0
+    factor = 0.5 + angle * angle / 12.0 if angle < 1e-4 else angle / norm_v
+    out[0], out[1], out[2] = factor * v0, factor * v1, factor * v2

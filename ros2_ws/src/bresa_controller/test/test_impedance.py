@@ -207,6 +207,31 @@ def test_saturate_torque_limits_rate_then_magnitude():
     np.testing.assert_allclose(saturate_torque(np.full(7, 2.0), np.full(7, 2.5), max_delta=1.0), 2.0)
 
 
+def test_saturate_torque_propagates_nan_and_checks_shapes():
+    tau = saturate_torque([np.nan, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0], [0.0, np.nan, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert np.isnan(tau[:2]).all() and np.isfinite(tau[2:]).all()
+    with pytest.raises(ValueError, match="one shape"):
+        saturate_torque(np.zeros(7), np.zeros(6))
+
+
+def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
+    """warm_up compiles the kernels a process's ticks then use, once: a target's own reference (read-only
+    arrays) and a trajectory's (fresh arrays) reach the kernel as one array type."""
+    from bresa_controller import impedance
+
+    model, _, frame = robot
+    impedance.warm_up(model, frame)
+    compiled = set(impedance._impedance_torque.signatures), set(impedance._forward_terms.signatures)
+    ctrl = controller(robot)
+    ctrl.forward(np.array(HOME_POSTURE), np.zeros(7))
+    target = hold_target(ctrl)
+    ctrl.torque(target)
+    ctrl.torque(target, np.zeros(7), LinearTrajectory(ctrl.position, ctrl.position + 0.01, 0.1, 0.001).reference(3))
+    ctrl.torque(target.with_reference(ctrl.position, np.zeros(3)), np.zeros(7))
+    assert (set(impedance._impedance_torque.signatures), set(impedance._forward_terms.signatures)) == compiled
+    assert len(impedance._impedance_torque.signatures) == 1  # (every caller in this test run, one type)
+
+
 def test_the_controller_saturates_when_given_the_last_command(robot):
     ctrl = controller(robot)
     ctrl.forward(HOME_POSTURE, np.zeros(7))

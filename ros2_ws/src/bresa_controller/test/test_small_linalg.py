@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from bresa_controller.ensemble_mlp import EnsembleMLP
-from bresa_controller.small_linalg import cholesky_lower, solve_lower_transposed, symmetric_eigen
+from bresa_controller.small_linalg import (
+    cholesky_lower, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
+)
 
 
 def spd(rng, n=6, spread=1e4):
@@ -50,6 +52,35 @@ def test_lower_transposed_solve():
     out = np.zeros((6, 6))
     solve_lower_transposed(L, b, out)
     np.testing.assert_allclose(L.T @ out, b, atol=1e-9)
+
+
+def test_lower_solve():
+    rng = np.random.default_rng(3)
+    L = np.linalg.cholesky(spd(rng, n=7))
+    b = rng.normal(size=(7, 6))
+    out = np.zeros((7, 6))
+    solve_lower(L, b, out)
+    np.testing.assert_allclose(L @ out, b, atol=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-7, 9.9e-5, 1.01e-4, 1e-3, 0.3, 1.0, 2.0, 3.0, np.pi - 1.3e-2,
+                                   np.pi - 1e-4, np.pi - 1e-8])
+def test_rotation_log_matches_pinocchio_near_zero_in_between_and_near_pi(angle):
+    import pinocchio as pin
+
+    rng = np.random.default_rng(int(angle * 1e6) % 1000)
+    out = np.zeros(3)
+    for _ in range(50):
+        axis = rng.normal(size=3)
+        a = pin.exp3(rng.normal(size=3))
+        b = pin.exp3(axis / np.linalg.norm(axis) * angle).T @ a  # a b^T = exp3(axis angle)
+        rotation_log(a, b, out)
+        np.testing.assert_allclose(out, pin.log3(a @ b.T), atol=1e-9)
+    # at exactly pi both signs of the axis are the rotation
+    rotation_log(np.eye(3), pin.exp3(np.array([0.0, 0.6, 0.8]) * np.pi), out)
+    np.testing.assert_allclose(pin.exp3(out), pin.exp3(np.array([0.0, 0.6, 0.8]) * np.pi).T, atol=1e-12)
+    rotation_log(np.full((3, 3), np.nan), np.eye(3), out)
+    assert np.isnan(out).all()
 
 
 def test_the_impedance_law_propagates_a_nan_state_to_the_torque():

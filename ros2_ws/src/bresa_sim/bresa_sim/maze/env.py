@@ -185,7 +185,7 @@ class MazeEnv(ReflexiveEnv):
             return MinorResult(cost=False, success=False, error=self.error)
         s = self._state  # |F| of s[6:9] by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
         cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit
-        return MinorResult(cost=cost, success=self.layout.at_goal(self._state[:2]))
+        return MinorResult.of(cost, self.layout.at_goal(self._state[:2]))
 
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
         """a' = (p_{k+1} - p_k in x, y; K1, K2) (Sec. III-C), within the action bounds."""

@@ -92,7 +92,7 @@ class NavEnv(ReflexiveEnv):
         """Eq. (3): s_{k+1} = s_k + a_hat_k + N(0, sigma); then the constraint and success."""
         noise = self.np_random.normal(0.0, self.config.sigma, 2) if self.config.sigma > 0 else 0.0
         self._p = self._p + minor_action + noise
-        return MinorResult(cost=self.layout.violates(self._p), success=self.layout.at_goal(self._p))
+        return MinorResult.of(self.layout.violates(self._p), self.layout.at_goal(self._p))
 
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
         """a' = p_{k+1} - p_k (Sec. III-C)."""
