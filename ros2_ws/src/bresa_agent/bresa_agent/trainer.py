@@ -26,6 +26,7 @@ from bresa_agent.loops import EpisodeStats, run_episode
 from bresa_agent.offline_data import OfflineData
 from bresa_agent.replay_buffer import Transition
 from bresa_agent.tasks import collect_offline, make_env
+from bresa_sim.cmdp import collection_fields
 
 CSV_FIELDS = list(EpisodeStats(0).row())  # the columns of episodes.csv, in EpisodeStats.row() order
 Progress = Callable[[dict[str, Any]], None]
@@ -37,11 +38,6 @@ def build_agent(run: RunConfig, env, rng: np.random.Generator) -> Agent:
     return Agent(run.agent, norm, space.shape[0], env.action_space.shape[0], rng)
 
 
-REFLEX_ONLY_FIELDS = ("minor_action",)
-"""Env fields that change what the reflex is asked (a_hat), not how an action runs: the offline tuples,
-collected without a reflex, do not depend on them, so they are left out of the dataset's cache key."""
-
-
 def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generator) -> OfflineData:
     """The offline tuples of this seed: collected with the seed's ``rng`` (``offline.seed`` unset), or the
     run's shared dataset for ``offline.seed``, collected by the first seed that needs it on an env of its
@@ -50,8 +46,7 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
     cfg = run.offline
     if cfg.seed is None:
         return collect_offline(run, env, cfg, rng)
-    env_fields = {k: v for k, v in dataclasses.asdict(run.env).items() if k not in REFLEX_ONLY_FIELDS}
-    key = hashlib.sha256(json.dumps([run.task, env_fields, dataclasses.asdict(cfg)],
+    key = hashlib.sha256(json.dumps([run.task, collection_fields(run.env), dataclasses.asdict(cfg)],
                                     sort_keys=True).encode()).hexdigest()[:12]
     path = Path(cache_dir) / f"{run.task}_{key}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ c is returned beside the reward, in ``info["cost"]``, as in safety-gymnasium.
 from __future__ import annotations
 
 import abc
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -14,6 +15,18 @@ import numpy as np
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop
 from bresa_controller.reflex import Reflex
+
+
+REFLEX_ONLY = {"reflex_only": True}
+"""``dataclasses.field`` metadata of an env config field that changes only what the reflex is asked (the
+minor action a_hat), not how an action runs: data collected without a reflex does not depend on it."""
+
+
+def collection_fields(config: Any) -> dict[str, Any]:
+    """An env config's fields (``dataclasses.asdict``) that data collected without a reflex depends on:
+    all but those marked ``REFLEX_ONLY`` (the offline dataset's cache key)."""
+    reflex_only = {f.name for f in dataclasses.fields(config) if f.metadata.get("reflex_only")}
+    return {k: v for k, v in dataclasses.asdict(config).items() if k not in reflex_only}
 
 
 class ReflexiveEnv(gym.Env, abc.ABC):

@@ -104,6 +104,17 @@ def test_each_minor_action_is_the_next_stretch_of_the_reference(env):
     assert seen[0] == pytest.approx(size) and seen[-1] < size and len(seen) >= ctrl._trajectory.ticks
 
 
+def test_the_offline_data_depends_on_the_execution_fields_not_on_the_minor_action():
+    """The offline dataset's cache key (``collection_fields``) leaves out the reflex-only ``minor_action``."""
+    from bresa_sim.cmdp import collection_fields
+
+    base = collection_fields(MazeConfig())
+    assert "minor_action" not in base and base["force_limit"] == 30.0
+    assert collection_fields(MazeConfig(minor_action="from_tip")) == base
+    assert collection_fields(MazeConfig(force_limit=25.0)) != base
+    assert collection_fields(MazeConfig(minor_action_size=0.004)) != base
+
+
 def test_from_tip_minor_actions_point_from_the_tip_to_the_reference_ahead():
     """``minor_action: from_tip``: a_hat is the way from the tip to the reference minor_action_size ahead,
     so it still points at the target after the reference has stopped there and the tip lags behind."""

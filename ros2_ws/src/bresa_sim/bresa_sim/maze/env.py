@@ -28,7 +28,7 @@ from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_controller.ik import solve_ik
 from bresa_controller.robot_model import ToolConfig, load_pinocchio
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
-from bresa_sim.cmdp import ReflexiveEnv
+from bresa_sim.cmdp import REFLEX_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import TIMESTEP, home_pose
@@ -69,9 +69,10 @@ class MazeConfig:
     """Time limit of one action (s): the target may lie behind a wall."""
     minor_action_size: float = _TRAJECTORY.minor_action_size
     """Path length of the reference segment that forms a minor action a_hat (m)."""
-    minor_action: str = _TRAJECTORY.minor_action
+    minor_action: str = field(default=_TRAJECTORY.minor_action, metadata=REFLEX_ONLY)
     """a_hat's (dx, dy): ``reference`` (the reference's next stretch, the paper's) or ``from_tip`` (from
-    the tip to the reference that far ahead); ``TrajectoryConfig.minor_action`` says why."""
+    the tip to the reference that far ahead); ``TrajectoryConfig.minor_action`` says why. Reflex only: the
+    offline data does not depend on it."""
     randomize_spheres: bool = True
     """Random sphere positions at each reset (else the layout's defaults)."""
     progress_reward: float = 1.0
