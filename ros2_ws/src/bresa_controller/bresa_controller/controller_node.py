@@ -37,6 +37,7 @@ from bresa_controller.reflex import Reflex
 from bresa_controller.robot_model import load_pinocchio
 from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
+from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
     SEGMENT_WIDTH, ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent,
@@ -44,7 +45,7 @@ from bresa_msgs_py.events import (
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
-from bresa_msgs_py.robot import EffortCommand, JointState, Wrench, doubles
+from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
@@ -124,21 +125,23 @@ class ControllerNode(Node):
         # them out: the wrench and an action before the joint state, whose tick uses this tick's reading and
         # starts the action (on the executor thread, an action also cost the ticks the GIL for its dispatch)
         self.hot = HotLoop(self)
-        self.hot.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos())
+        # the joint states and wrenches arrive serialized (raw): rclpy's conversion to Python messages
+        # cost more than the contract's reading of the bytes (``bresa_msgs_py.cdr``)
+        self.hot.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(), raw=True)
         self.hot.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
-        self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos())
+        self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos(),
+                                     raw=True)
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         warm_up(self.model, self.tip)  # compile the impedance kernels before the first joint state
-        self._zero = EffortCommand(np.zeros(7)).to_msg()
-        self._command_msg = Float64MultiArray()
+        self._zero = EffortCommand(np.zeros(7)).to_cdr()  # the commands go out serialized too
         mode = "Bresa (reflex every tick)" if self.use_reflex else "baseline (no reflex)"
         self.get_logger().info(f"controller up: {mode}, eps_safe {self.eps_safe}, dry_run {self.dry_run}")
 
     # -- inputs --------------------------------------------------------------------------------------
-    def _on_wrench(self, msg) -> None:
+    def _on_wrench(self, data: bytes) -> None:
         try:
-            w = Wrench.from_msg(msg)
+            w = Wrench.from_cdr(data)
         except ContractError as exc:
             if self._log_wrench():
                 self.get_logger().warn(f"wrench rejected: {exc}{self._log_wrench.note()}")
@@ -211,9 +214,9 @@ class ControllerNode(Node):
         return self.critic.risk(state, minor_action)
 
     # -- the tick --------------------------------------------------------------------------------------
-    def _on_joint_state(self, msg) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         try:
-            self._tick(msg)
+            self._tick(data)
         except Exception as exc:  # never let a bug kill the 1 kHz loop silently: hold with zero torque, say why
             if not self.context.ok():  # shutting down: the publishers are gone
                 return
@@ -225,10 +228,10 @@ class ControllerNode(Node):
             if self._log_tick():
                 self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}{self._log_tick.note()}")
 
-    def _tick(self, msg) -> None:
+    def _tick(self, data: bytes) -> None:
         start = time.perf_counter()
         try:
-            js = JointState.from_msg(msg)
+            js = JointState.from_cdr(data)
         except ContractError as exc:
             if self._log_state():
                 self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
@@ -307,8 +310,7 @@ class ControllerNode(Node):
                                              segment_rows(segments)).to_msg())
 
     def _command(self, tau: np.ndarray) -> None:
-        msg = self._command_msg  # one message, refilled: publish serializes it at once
-        msg.data = doubles(tau)
+        msg = cdr.float64_array(tau)
         if self.dry_run:
             self.pub_dry.publish(msg)
             self.pub_effort.publish(self._zero)

@@ -36,10 +36,11 @@ class HotLoop:
         self._guard = GuardCondition(None, None, context=self.context)
         self._wait_set = None
 
-    def create_subscription(self, msg_type, topic: str, callback: Callable[[Any], None], qos):
+    def create_subscription(self, msg_type, topic: str, callback: Callable[[Any], None], qos, raw: bool = False):
         """A subscription whose callback runs in ``spin_once``; the order of creation is the order in
-        which the messages of one wake-up are handed out."""
-        sub = self.node.create_subscription(msg_type, topic, callback, qos)
+        which the messages of one wake-up are handed out. With ``raw`` the callback gets the serialized
+        bytes (``bresa_msgs_py.cdr`` reads them)."""
+        sub = self.node.create_subscription(msg_type, topic, callback, qos, raw=raw)
         self._subscriptions.append(sub)
         self._wait_set = None
         return sub

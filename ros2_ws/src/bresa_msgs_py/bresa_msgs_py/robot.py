@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import (
     MAX_STAMP_NS, ContractError, Record, count, from_stamp, require_type, text, to_stamp, vector,
 )
@@ -78,7 +79,28 @@ class JointState(Record):
         from sensor_msgs.msg import JointState as JointStateMsg
 
         require_type(msg, JointStateMsg)
-        msg_names = tuple(msg.name)
+        return cls._read(from_stamp(msg.header.stamp), tuple(msg.name), np.array(msg.position, dtype=np.float64),
+                         np.array(msg.velocity, dtype=np.float64), np.array(msg.effort, dtype=np.float64), names)
+
+    def to_cdr(self) -> bytes:
+        """The serialized sensor_msgs/JointState of ``to_msg`` (for a raw publisher, ``bresa_msgs_py.cdr``)."""
+        template = _JOINT_STATE_TEMPLATES.get(self.names)
+        if template is None:
+            template = cdr.JointStateTemplate(self.names)
+            if len(_JOINT_STATE_TEMPLATES) < _MAX_TEMPLATES:
+                _JOINT_STATE_TEMPLATES[self.names] = template
+        return template.encode(self.stamp_ns, self.position, self.velocity, self.effort)
+
+    @classmethod
+    def from_cdr(cls, data: bytes, names: tuple[str, ...] = PANDA_JOINTS) -> "JointState":
+        """``from_msg`` of a serialized sensor_msgs/JointState (a raw subscription's bytes); the same checks,
+        and a ContractError for bytes that are not a JointState."""
+        return cls._read(*cdr.read_joint_state(data), names)
+
+    @classmethod
+    def _read(cls, stamp_ns: int, msg_names: tuple[str, ...], position: np.ndarray, velocity: np.ndarray,
+              effort: np.ndarray, names: tuple[str, ...]) -> "JointState":
+        """The record of a message's fields; the float64 arrays are the caller's to give (they are kept)."""
         key = (msg_names, names)
         pick = _LAYOUTS.get(key)
         if pick is None:  # a layout seen for the first time: checked once, then remembered
@@ -86,13 +108,12 @@ class JointState(Record):
             if len(_LAYOUTS) < _MAX_LAYOUTS:
                 _LAYOUTS[key] = pick
         n = len(msg_names)
-        for field in ("position", "velocity", "effort"):
-            length = len(getattr(msg, field))
+        for field, values in (("position", position), ("velocity", velocity), ("effort", effort)):
+            length = len(values)
             if length != n and not (field == "effort" and length == 0):
                 raise ContractError(f"{field} has {length} values for {n} joint names")
-        position = np.array(msg.position, dtype=np.float64)
-        velocity = np.array(msg.velocity, dtype=np.float64)
-        effort = np.array(msg.effort, dtype=np.float64) if len(msg.effort) else np.full(n, np.nan)
+        if not len(effort):
+            effort = np.full(n, np.nan)
         if pick is not _IN_ORDER:
             position, velocity, effort = position[pick], velocity[pick], effort[pick]
         for name, array in (("position", position), ("velocity", velocity)):
@@ -101,10 +122,16 @@ class JointState(Record):
         for array in (position, velocity, effort):
             array.setflags(write=False)
         record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
-        for field, value in (("stamp_ns", from_stamp(msg.header.stamp)), ("position", position),
-                             ("velocity", velocity), ("effort", effort), ("names", names)):
+        for field, value in (("stamp_ns", stamp_ns), ("position", position), ("velocity", velocity),
+                             ("effort", effort), ("names", names)):
             object.__setattr__(record, field, value)
         return record
+
+
+_JOINT_STATE_TEMPLATES: dict[tuple[str, ...], cdr.JointStateTemplate] = {}
+_WRENCH_TEMPLATES: dict[str, cdr.WrenchTemplate] = {}
+"""The serialized layouts of the published messages, per joint names and per frame_id."""
+_MAX_TEMPLATES = 64
 
 
 _IN_ORDER = slice(None)
@@ -167,14 +194,32 @@ class Wrench(Record):
 
         require_type(msg, WrenchStamped)
         f, t = msg.wrench.force, msg.wrench.torque
-        force, torque = np.array([f.x, f.y, f.z]), np.array([t.x, t.y, t.z])  # float64 fields: the types hold
+        # float64 fields: the types hold
+        return cls._read(from_stamp(msg.header.stamp), msg.header.frame_id, np.array([f.x, f.y, f.z, t.x, t.y, t.z]))
+
+    def to_cdr(self) -> bytes:
+        """The serialized geometry_msgs/WrenchStamped of ``to_msg`` (``bresa_msgs_py.cdr``)."""
+        template = _WRENCH_TEMPLATES.get(self.frame_id)
+        if template is None:
+            template = cdr.WrenchTemplate(self.frame_id)
+            if len(_WRENCH_TEMPLATES) < _MAX_TEMPLATES:
+                _WRENCH_TEMPLATES[self.frame_id] = template
+        return template.encode(self.stamp_ns, np.concatenate([self.force, self.torque]))
+
+    @classmethod
+    def from_cdr(cls, data: bytes) -> "Wrench":
+        """``from_msg`` of a serialized geometry_msgs/WrenchStamped (a raw subscription's bytes)."""
+        return cls._read(*cdr.read_wrench(data))
+
+    @classmethod
+    def _read(cls, stamp_ns: int, frame_id: str, wrench: np.ndarray) -> "Wrench":
+        force, torque = wrench[:3].copy(), wrench[3:].copy()
         for name, array in (("force", force), ("torque", torque)):
             if not np.isfinite(array).all():
                 raise ContractError(f"{name} must be finite, got {array.tolist()}")
             array.setflags(write=False)
         record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
-        for field, value in (("stamp_ns", from_stamp(msg.header.stamp)), ("frame_id", msg.header.frame_id),
-                             ("force", force), ("torque", torque)):
+        for field, value in (("stamp_ns", stamp_ns), ("frame_id", frame_id), ("force", force), ("torque", torque)):
             object.__setattr__(record, field, value)
         return record
 
@@ -204,3 +249,12 @@ class EffortCommand(Record):
 
         require_type(msg, Float64MultiArray)
         return cls(np.asarray(msg.data, dtype=np.float64))
+
+    def to_cdr(self) -> bytes:
+        """The serialized std_msgs/Float64MultiArray of ``to_msg`` (``bresa_msgs_py.cdr``)."""
+        return cdr.float64_array(self.effort)
+
+    @classmethod
+    def from_cdr(cls, data: bytes) -> "EffortCommand":
+        """``from_msg`` of a serialized std_msgs/Float64MultiArray (a raw subscription's bytes)."""
+        return cls(cdr.read_float64_array(data, limit=N_JOINTS * 16))

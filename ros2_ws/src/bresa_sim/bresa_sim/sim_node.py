@@ -38,11 +38,12 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from bresa_msgs_py.contract import ContractError, to_stamp
+from bresa_msgs_py import cdr
+from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
-from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -50,6 +51,8 @@ from bresa_sim.maze.physics import FT_TIME_CONSTANT
 
 PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
+WRENCH_FRAME = "world"
+"""The frame_id of the F/T wrench: world axes at the sensor (``MazePhysics.ft_wrench``)."""
 
 
 class SimNode(Node):
@@ -82,20 +85,22 @@ class SimNode(Node):
         self._log_unanswered = Throttle(5.0)
         self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
         self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
-        self._clock_msg = Clock()
-        self._state_msg, self._wrench_msg = JointStateMsg(), WrenchStamped()  # refilled every tick
+        # the 1 kHz messages go out serialized (``bresa_msgs_py.cdr``): rclpy's conversion of Python
+        # messages cost more than writing the bytes from a template
+        self._state_cdr, self._wrench_cdr = cdr.JointStateTemplate(PANDA_JOINTS), cdr.WrenchTemplate(WRENCH_FRAME)
         self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
         # the commands on the hot loop (the sim's own thread); perturbation and reset on the executor thread
         self.hot = HotLoop(self)
-        self.hot.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos())
+        self.hot.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos(),
+                                     raw=True)
         self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
         self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz")
 
     # -- the commands (the sim's thread: hot loop) ------------------------------------------------
-    def _on_command(self, msg) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            effort = EffortCommand.from_msg(msg).effort
+            effort = EffortCommand.from_cdr(data).effort
         except ContractError as exc:
             self.rejected += 1
             if self._log_rejected():  # once a second (rclpy's own throttle costs ~0.5 ms per call)
@@ -159,17 +164,14 @@ class SimNode(Node):
         return self.time_offset + self.physics.time
 
     def _publish(self) -> None:
-        stamp = to_stamp(int(round(self.sim_time * 1e9))) if self.mode == "lockstep" else self.get_clock().now().to_msg()
-        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-        p = self.physics
-        wrench = p.ft_wrench()
-        self.pub_wrench.publish(Wrench(ns, "world", wrench[:3], wrench[3:]).to_msg(self._wrench_msg))
+        ns = int(round(self.sim_time * 1e9)) if self.mode == "lockstep" else self.get_clock().now().nanoseconds
+        p = self.physics  # (its state is finite: an unstable step resets it)
+        self.pub_wrench.publish(self._wrench_cdr.encode(ns, p.ft_wrench()))
         self._published_at = time.perf_counter()
         self._answered = False
-        self.pub_state.publish(JointState(ns, p.q, p.dq, self.tau).to_msg(self._state_msg))
+        self.pub_state.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
         if self.pub_clock is not None:  # last: the controller's tick needs the other two, not the clock
-            self._clock_msg.clock = stamp
-            self.pub_clock.publish(self._clock_msg)
+            self.pub_clock.publish(cdr.clock(ns))
 
     def _step(self) -> None:
         if self._reset_requested.is_set():
