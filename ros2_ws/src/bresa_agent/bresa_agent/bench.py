@@ -207,12 +207,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     g = sub.add_parser("graph", help="the three processes over DDS: tick rate, latencies, lockstep speed")
     g.add_argument("--seconds", type=float, default=10.0, help="measured seconds per mode")
+    g.add_argument("--thread-priority", type=int, default=50, metavar="N",
+                   help="SCHED_FIFO priority of the sim's and the controller's 1 kHz threads, as ros2_control's "
+                        "controller manager sets its own (default 50); 0: the default scheduler")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
     if args.what == "graph":
         from bresa_agent.bench_graph import bench_graph, print_graph
+        from bresa_msgs_py.realtime import check_priority
 
-        result = bench_graph(args.seconds)
+        try:
+            priority = check_priority(args.thread_priority)
+        except ValueError as exc:
+            print(f"bresa bench: error: {exc}", file=sys.stderr)
+            return 2
+        result = bench_graph(args.seconds, priority)
         print(json.dumps(result)) if args.json else print_graph(result)
         return 0
     try:

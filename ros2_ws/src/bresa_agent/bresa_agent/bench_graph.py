@@ -38,7 +38,7 @@ def _pct(values, q) -> float:
 
 
 def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str, str], eps_safe: float,
-              training_actions: bool, name: str | None = None) -> dict[str, Any]:
+              training_actions: bool, name: str | None = None, thread_priority: int = 0) -> dict[str, Any]:
     """One run of the three processes; ``training_actions``: actions from the action space with resets at
     episode ends (else small fixed-stiffness actions, back to back). Keys are prefixed ``name`` (``mode``)."""
     from bresa_agent.agent_node import GraphSession
@@ -48,11 +48,13 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     sim_stats, ctl_stats = tmp / f"sim_{name}.json", tmp / f"ctl_{name}.json"
     lockstep = mode == "lockstep"
     procs = [
-        subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", f"mode:={mode}", "-p", f"stats_path:={sim_stats}"],
+        subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", f"mode:={mode}", "-p", f"stats_path:={sim_stats}",
+                          "-p", f"thread_priority:={thread_priority}"],
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
         subprocess.Popen([str(BIN / "controller"), "--ros-args", "-p", f"eps_safe:={eps_safe}",
                           "-p", f"critic_path:={critic}", "-p", f"stats_path:={ctl_stats}",
-                          "-p", f"max_state_age:={0.0 if lockstep else 0.01}"],
+                          "-p", f"max_state_age:={0.0 if lockstep else 0.01}",
+                          "-p", f"thread_priority:={thread_priority}"],
                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
     ]
     session = GraphSession(MazeConfig(), action_timeout=5.0)
@@ -102,7 +104,9 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     return out
 
 
-def bench_graph(seconds: float) -> dict[str, Any]:
+def bench_graph(seconds: float, thread_priority: int = 50) -> dict[str, Any]:
+    """The three modes of the module docstring; the sim's and the controller's 1 kHz threads under
+    SCHED_FIFO at ``thread_priority`` (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
     from bresa_agent.config import load_run_config
     from bresa_agent.critic_export import export_critic
     from bresa_agent.tasks import make_env
@@ -117,19 +121,22 @@ def bench_graph(seconds: float) -> dict[str, Any]:
     run = load_run_config("maze", "bresa")  # the critic's network, exported untrained
     maze = make_env(run)
     agent = build_agent(run, maze, np.random.default_rng(0))
-    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count()}
+    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count(), "thread_priority": thread_priority}
     with tempfile.TemporaryDirectory() as d:
         critic = export_critic(agent, Path(d) / "critic.pt", 1)
-        result.update(_run_mode("realtime", seconds, critic, Path(d), env, 0.0, training_actions=False))
-        result.update(_run_mode("lockstep", seconds, critic, Path(d), env, 1.0, training_actions=True))
+        result.update(_run_mode("realtime", seconds, critic, Path(d), env, 0.0, training_actions=False,
+                                thread_priority=thread_priority))
+        result.update(_run_mode("lockstep", seconds, critic, Path(d), env, 1.0, training_actions=True,
+                                thread_priority=thread_priority))
         result.update(_run_mode("lockstep", seconds, critic, Path(d), env, 0.0, training_actions=False,
-                                name="lockstep_reflex_every_action"))
+                                name="lockstep_reflex_every_action", thread_priority=thread_priority))
     result["reflex_latency_p99_ms"] = result["realtime_reflex_latency_ms_p99"]
     return result
 
 
 def print_graph(r: dict[str, Any]) -> None:
-    print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores")
+    fifo = f"SCHED_FIFO {r['thread_priority']}" if r["thread_priority"] else "the default scheduler"
+    print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores; sim and controller ticks under {fifo}")
     print(f"real time: {r['tick_rate_hz']:.1f} ticks/s; period p50 {r['period_ms_p50']:.3f} ms, p99 "
           f"{r['period_ms_p99']:.3f} ms, max {r['period_ms_max']:.2f} ms; |period - 1 ms| p99 "
           f"{r['period_error_p99_ms']:.3f} ms")

@@ -65,9 +65,10 @@ def listener():
 
 def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener):
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
-    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0"],
-                        logs["controller"])
+    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3",
+                  "-p", "thread_priority:=10"], logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0",
+                         "-p", "thread_priority:=10"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
             "agent.learning_starts=2", "env.horizon=3"]
@@ -75,6 +76,11 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
                     "--episodes", "1", "--out", str(out), *[a for s in sets for a in ("--set", s)]], logs["agent"])
     try:
         assert agent.wait(timeout=240) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        for proc, name in ((sim, "sim"), (controller, "controller")):  # their 1 kHz (main) threads
+            log = (tmp_path / f"{name}.log").read_text()
+            if "no permission for SCHED_FIFO" not in log:  # root or an rtprio limit: it applies
+                assert os.sched_getscheduler(proc.pid) == os.SCHED_FIFO, log[-2000:]
+                assert os.sched_getparam(proc.pid).sched_priority == 10
         row = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1].split(",")
         decisions, reflexes = int(row[4]), int(row[5])
         assert decisions == 3 and reflexes == 3  # eps_safe = 0: every action trips the reflex on its first tick

@@ -45,6 +45,7 @@ from bresa_msgs_py.events import (
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
+from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
@@ -91,6 +92,8 @@ class ControllerNode(Node):
         self.nullspace_stiffness = float(p("nullspace_stiffness", 10.0).value)
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value
+        self.thread_priority = check_priority(p("thread_priority", 0).value)
+        """SCHED_FIFO priority of the ticks' thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
         self.topics = TopicNames.declare(self)
 
         self.model, _, self.tip = load_pinocchio()
@@ -354,7 +357,7 @@ def main(args=None) -> int:
 
     # the ticks (joint states and wrenches) and the actions in this thread; critic updates, services and
     # parameters on the executor's
-    run_node(node, node.hot, node.hot.spin, on_exit)
+    run_node(node, node.hot, node.hot.spin, on_exit, node.thread_priority)
     return 0
 
 

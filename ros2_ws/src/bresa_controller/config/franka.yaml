@@ -18,6 +18,7 @@
     reflex: true
     critic_path: /path/to/runs/maze/bresa/critic.pt   # exported by training (or sent on /bresa/critic)
     max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque
+    thread_priority: 50        # SCHED_FIFO for the ticks' thread (needs an rtprio limit, as the Franka setup asks)
     force_limit: 30.0
     a_max: 0.03
     stiffness_min: 300.0

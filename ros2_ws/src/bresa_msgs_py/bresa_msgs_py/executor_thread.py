@@ -19,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from bresa_msgs_py.hot_loop import HotLoop
+from bresa_msgs_py.realtime import configure_sched_fifo
 from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
 
 SWITCH_INTERVAL_S = 1e-4
@@ -73,13 +74,21 @@ class ExecutorThread:
             self._thread.join(timeout=timeout_s)
 
 
-def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None) -> None:
+def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None,
+             thread_priority: int = 0) -> None:
     """A node executable's life after ``rclpy.init`` and the node's constructor: ``loop()`` (the hot path,
     on ``hot``) in this thread and the node's other callbacks on an ``ExecutorThread``, until Ctrl-C,
     SIGTERM or the loop's end; then ``on_exit()`` (the node's last words: statistics, a final command),
-    rclpy's shutdown, and the executor, the hot loop and the node, in that order."""
+    rclpy's shutdown, and the executor, the hot loop and the node, in that order. ``thread_priority`` > 0
+    runs ``loop`` under SCHED_FIFO at that priority (``bresa_msgs_py.realtime``), the executor thread
+    not (it is started first)."""
     freeze_startup_heap()
     slow = ExecutorThread(node).start()
+    refused = configure_sched_fifo(thread_priority)
+    if refused:
+        node.get_logger().warn(refused)
+    elif thread_priority:
+        node.get_logger().info(f"hot loop under SCHED_FIFO, priority {thread_priority}")
     try:
         with quiet_on_shutdown():  # a publish racing the shutdown of the context on SIGINT is no error
             loop()

@@ -43,6 +43,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
+from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
@@ -66,6 +67,8 @@ class SimNode(Node):
         self.randomize = bool(self.declare_parameter("randomize_spheres", True).value)
         self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
         self.stats_path = self.declare_parameter("stats_path", "").value
+        self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
+        """SCHED_FIFO priority of the sim loop's thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
         self.topics = TopicNames.declare(self)
         self.physics = MazePhysics(layout, ft_time_constant=float(
             self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value))
@@ -231,7 +234,8 @@ def main(args=None) -> int:
     prepare_node_process()
     rclpy.init(args=args)
     node = SimNode()
-    run_node(node, node.hot, node.run, node.write_stats)  # commands in this thread; reset, perturbation, parameters
+    # the commands in this thread; reset, perturbation and parameters on the executor's
+    run_node(node, node.hot, node.run, node.write_stats, node.thread_priority)
     return 0
 
 
