@@ -25,6 +25,7 @@ the clock going).
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 from pathlib import Path
@@ -52,6 +53,15 @@ from bresa_sim.maze.physics import FT_TIME_CONSTANT
 
 PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
+SPIN_MARGIN_S = 3e-4
+"""Real-time mode: how long before a deadline the sim stops blocking and spins to it. A timed wait
+overshoots by ~0.1 ms here, more under load."""
+SPIN_MARGIN_FIFO_S = 1e-4
+"""The same under SCHED_FIFO (``thread_priority``), where a wait's wake-up is not delayed by other work.
+The spin holds a core that the agent's process needs: ``bresa bench graph`` (real-time phase, FIFO 50,
+four runs each, alternating) gave |period - 1 ms| p99 of 0.44, 0.50, 0.39, 1.00 ms and a reflex p99 at
+the agent of 1.60, 1.73, 1.53, 2.86 ms with this margin; 0.55, 0.41, 0.34, 0.79 and 1.94, 1.95, 1.78,
+3.04 ms with 0.3 ms; 0.46, 0.55, 0.58, 1.70 and 1.64, 1.47, 1.71, 3.80 ms with none."""
 WRENCH_FRAME = "world"
 """The frame_id of the F/T wrench: world axes at the sensor (``MazePhysics.ft_wrench``)."""
 
@@ -198,15 +208,16 @@ class SimNode(Node):
             self._publish()  # state 0, which the controller's first command answers
             self.hot.spin(after_wait=self._between_commands)
             return
+        margin = SPIN_MARGIN_FIFO_S if os.sched_getscheduler(0) == os.SCHED_FIFO else SPIN_MARGIN_S
         last = time.perf_counter()
         next_tick = last
         while rclpy.ok():
             self._publish()
             next_tick += self.dt
-            # block on the command subscription until 0.3 ms before the deadline (a timed wait overshoots
-            # by ~0.1 ms, more under load), then spin to it, yielding the GIL to the executor thread
-            while (remaining := next_tick - time.perf_counter()) > 3e-4:
-                self.hot.spin_once(remaining - 3e-4)
+            # block on the command subscription until ``margin`` before the deadline, then spin to it,
+            # yielding the GIL to the executor thread
+            while (remaining := next_tick - time.perf_counter()) > margin:
+                self.hot.spin_once(remaining - margin)
             while time.perf_counter() < next_tick:
                 time.sleep(0)
             # and always take what has come by the deadline: a tick whose publishing ran late skips the wait
