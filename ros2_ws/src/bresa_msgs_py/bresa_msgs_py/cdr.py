@@ -27,6 +27,14 @@ _HEADER = 4
 _LITTLE, _BIG = b"\x00\x01", b"\x00\x00"
 
 
+def _stamp_ns(sec: int, nanosec: int) -> int:
+    if sec < 0:
+        raise ContractError(f"stamp.sec must be >= 0, got {sec}")
+    if nanosec >= NS_PER_S:
+        raise ContractError(f"stamp.nanosec must be < {NS_PER_S}, got {nanosec}")
+    return sec * NS_PER_S + nanosec
+
+
 class Reader:
     """Reads one CDR message from ``data``; a ContractError names what is malformed or truncated."""
 
@@ -85,12 +93,7 @@ class Reader:
 
     def stamp_ns(self) -> int:
         """builtin_interfaces/Time as nanoseconds; negative seconds or nanosec >= 1e9 are rejected."""
-        sec, nanosec = self.i32(), self.u32()
-        if sec < 0:
-            raise ContractError(f"stamp.sec must be >= 0, got {sec}")
-        if nanosec >= NS_PER_S:
-            raise ContractError(f"stamp.nanosec must be < {NS_PER_S}, got {nanosec}")
-        return sec * NS_PER_S + nanosec
+        return _stamp_ns(self.i32(), self.u32())
 
 
 class Writer:
@@ -201,24 +204,33 @@ class JointStateTemplate:
 
 
 def _read_stamp(data: bytes) -> int:
-    sec, nanosec = _STAMP.unpack_from(data, _HEADER)
-    if sec < 0:
-        raise ContractError(f"stamp.sec must be >= 0, got {sec}")
-    if nanosec >= NS_PER_S:
-        raise ContractError(f"stamp.nanosec must be < {NS_PER_S}, got {nanosec}")
-    return sec * NS_PER_S + nanosec
+    """The stamp of a little-endian stamped message (it starts the payload)."""
+    return _stamp_ns(*_STAMP.unpack_from(data, _HEADER))
 
 
-_JOINT_STATE_LAYOUTS: dict[int, JointStateTemplate] = {}
-"""The layouts of the joint states read so far, by message length (a driver sends one)."""
-_MAX_LAYOUTS = 64
+class _Seen:
+    """The templates of the layouts read so far, by message length (a driver sends one), at most 64."""
+
+    def __init__(self):
+        self._by_length: dict[int, object] = {}
+
+    def find(self, data: bytes):
+        template = self._by_length.get(len(data))
+        return template if template is not None and template.layout.matches(data) else None
+
+    def remember(self, data: bytes, template) -> None:
+        if template.layout.matches(data) and len(self._by_length) < 64:
+            self._by_length[len(data)] = template
+
+
+_JOINT_STATE_LAYOUTS = _Seen()
 
 
 def read_joint_state(data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
     """(stamp_ns, names, position, velocity, effort) of a sensor_msgs/JointState (frame_id is skipped).
     A layout seen before is read at its offsets; a new one is parsed field by field, then remembered."""
-    known = _JOINT_STATE_LAYOUTS.get(len(data))
-    if known is not None and known.layout.matches(data):
+    known = _JOINT_STATE_LAYOUTS.find(data)
+    if known is not None:
         return known.read(data)
     r = Reader(data, "sensor_msgs/JointState")
     stamp_ns = r.stamp_ns()
@@ -229,9 +241,7 @@ def read_joint_state(data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.
     names = tuple(r.string() for _ in range(n))
     position, velocity, effort = (r.float64_sequence(4096), r.float64_sequence(4096), r.float64_sequence(4096))
     if r.order == "<" and len(position) == len(velocity) == n and len(effort) in (0, n) and len(set(names)) == n:
-        template = JointStateTemplate(names, frame_id, efforts=len(effort) == n)
-        if template.layout.matches(data) and len(_JOINT_STATE_LAYOUTS) < _MAX_LAYOUTS:
-            _JOINT_STATE_LAYOUTS[len(data)] = template
+        _JOINT_STATE_LAYOUTS.remember(data, JointStateTemplate(names, frame_id, efforts=len(effort) == n))
     return stamp_ns, names, position, velocity, effort
 
 
@@ -259,22 +269,20 @@ class WrenchTemplate:
         return _read_stamp(data), self.frame_id, np.frombuffer(data, "<f8", 6, self._offset).copy()
 
 
-_WRENCH_LAYOUTS: dict[int, WrenchTemplate] = {}
+_WRENCH_LAYOUTS = _Seen()
 
 
 def read_wrench(data: bytes) -> tuple[int, str, np.ndarray]:
     """(stamp_ns, frame_id, [force, torque] (6,)) of a geometry_msgs/WrenchStamped."""
-    known = _WRENCH_LAYOUTS.get(len(data))
-    if known is not None and known.layout.matches(data):
+    known = _WRENCH_LAYOUTS.find(data)
+    if known is not None:
         return known.read(data)
     r = Reader(data, "geometry_msgs/WrenchStamped")
     stamp_ns = r.stamp_ns()
     frame_id = r.string()
     wrench = r.float64(6)
     if r.order == "<":
-        template = WrenchTemplate(frame_id)
-        if template.layout.matches(data) and len(_WRENCH_LAYOUTS) < _MAX_LAYOUTS:
-            _WRENCH_LAYOUTS[len(data)] = template
+        _WRENCH_LAYOUTS.remember(data, WrenchTemplate(frame_id))
     return stamp_ns, frame_id, wrench
 
 

@@ -84,11 +84,7 @@ class JointState(Record):
 
     def to_cdr(self) -> bytes:
         """The serialized sensor_msgs/JointState of ``to_msg`` (for a raw publisher, ``bresa_msgs_py.cdr``)."""
-        template = _JOINT_STATE_TEMPLATES.get(self.names)
-        if template is None:
-            template = cdr.JointStateTemplate(self.names)
-            if len(_JOINT_STATE_TEMPLATES) < _MAX_TEMPLATES:
-                _JOINT_STATE_TEMPLATES[self.names] = template
+        template = _template(_JOINT_STATE_TEMPLATES, self.names, cdr.JointStateTemplate)
         return template.encode(self.stamp_ns, self.position, self.velocity, self.effort)
 
     @classmethod
@@ -132,6 +128,16 @@ _JOINT_STATE_TEMPLATES: dict[tuple[str, ...], cdr.JointStateTemplate] = {}
 _WRENCH_TEMPLATES: dict[str, cdr.WrenchTemplate] = {}
 """The serialized layouts of the published messages, per joint names and per frame_id."""
 _MAX_TEMPLATES = 64
+
+
+def _template(cache: dict, key, make):
+    """The template of ``key`` from ``cache``, made (and kept, up to ``_MAX_TEMPLATES``) on first use."""
+    template = cache.get(key)
+    if template is None:
+        template = make(key)
+        if len(cache) < _MAX_TEMPLATES:
+            cache[key] = template
+    return template
 
 
 _IN_ORDER = slice(None)
@@ -199,11 +205,7 @@ class Wrench(Record):
 
     def to_cdr(self) -> bytes:
         """The serialized geometry_msgs/WrenchStamped of ``to_msg`` (``bresa_msgs_py.cdr``)."""
-        template = _WRENCH_TEMPLATES.get(self.frame_id)
-        if template is None:
-            template = cdr.WrenchTemplate(self.frame_id)
-            if len(_WRENCH_TEMPLATES) < _MAX_TEMPLATES:
-                _WRENCH_TEMPLATES[self.frame_id] = template
+        template = _template(_WRENCH_TEMPLATES, self.frame_id, cdr.WrenchTemplate)
         return template.encode(self.stamp_ns, np.concatenate([self.force, self.torque]))
 
     @classmethod
