@@ -118,3 +118,28 @@ def test_a_clock_serializes_as_rclpy_does():
     msg.clock = Time(sec=STAMP // 10**9, nanosec=STAMP % 10**9)
     assert same_up_to_padding(cdr.clock(STAMP), serialize_message(msg))
     assert deserialize_message(cdr.clock(STAMP), Clock).clock == msg.clock
+
+
+def test_corrupted_bytes_parse_or_raise_a_contract_error_never_another():
+    """Truncations and random byte flips of valid messages: the readers answer with a record or a
+    ContractError (the node logs it and holds), never another exception."""
+    rng = np.random.default_rng(7)
+    msg = joint_state().to_msg()
+    msg.name = list(reversed(PANDA_JOINTS))  # the field-by-field parse, not only the known layout
+    samples = [(JointState.from_cdr, joint_state().to_cdr()), (JointState.from_cdr, serialize_message(msg)),
+               (Wrench.from_cdr, Wrench(STAMP, "ft", np.ones(3), np.ones(3)).to_cdr()),
+               (EffortCommand.from_cdr, EffortCommand(np.ones(7)).to_cdr())]
+    for read, data in samples:
+        for cut in range(len(data)):
+            try:
+                read(data[:cut])
+            except ContractError:
+                pass
+        for _ in range(300):
+            bad = bytearray(data)
+            for i in rng.integers(0, len(bad), rng.integers(1, 4)):
+                bad[i] = rng.integers(0, 256)
+            try:
+                read(bytes(bad))
+            except ContractError:
+                pass
