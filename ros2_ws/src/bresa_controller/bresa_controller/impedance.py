@@ -356,6 +356,8 @@ class CartesianImpedance:
         """p_d, v_d of the tick, copied from the target or the trajectory (one array type for the kernel)."""
         self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv)
         self._twist, self._tau0 = np.zeros(_N), np.zeros(model.nv)
+        self._state = np.zeros(model.nv), np.zeros(model.nv)
+        """q, dq of the tick, copied (as the reference is)."""
         self._near_singular = False
         self._has_state = self._has_torque = False
 
@@ -368,7 +370,9 @@ class CartesianImpedance:
         self._p, self._R = placement.translation, placement.rotation  # views into data, until next forward
         pin.crba(model, data, q)  # M, upper triangle
         self._c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
-        _forward_terms(self._J, data.M, q, dq, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
+        q_, dq_ = self._state  # the kernel's own arrays: one compiled type for any caller's (read-only, views)
+        q_[:], dq_[:] = q, dq
+        _forward_terms(self._J, data.M, q_, dq_, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
                        self._twist, self._tau0, self._JMinv)
         self._has_state, self._has_torque = True, False
 

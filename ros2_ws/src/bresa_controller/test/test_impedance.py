@@ -216,7 +216,8 @@ def test_saturate_torque_propagates_nan_and_checks_shapes():
 
 def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     """warm_up compiles the kernels a process's ticks then use, once: a target's own reference (read-only
-    arrays) and a trajectory's (fresh arrays) reach the kernel as one array type."""
+    arrays) and a trajectory's (fresh arrays), a joint state's read-only q, dq and a simulator's views reach
+    the kernels as one array type each."""
     from bresa_controller import impedance
 
     model, _, frame = robot
@@ -228,6 +229,11 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     ctrl.torque(target)
     ctrl.torque(target, np.zeros(7), LinearTrajectory(ctrl.position, ctrl.position + 0.01, 0.1, 0.001).reference(3))
     ctrl.torque(target.with_reference(ctrl.position, np.zeros(3)), np.zeros(7))
+    q, dq = np.array(HOME_POSTURE), np.zeros(7)  # a joint state's arrays are read-only (the contract's)
+    q.setflags(write=False)
+    dq.setflags(write=False)
+    ctrl.forward(q, dq)
+    ctrl.torque(target, np.zeros(7))
     assert (set(impedance._impedance_torque.signatures), set(impedance._forward_terms.signatures)) == compiled
     assert len(impedance._impedance_torque.signatures) == 1  # (every caller in this test run, one type)
 
