@@ -117,6 +117,8 @@ class ControllerNode(Node):
         threading.Thread(target=self._load_critics, daemon=True).start()
         self.ticks = 0
         self.tick_times: list[float] = []
+        self.rejected = {"joint_state": 0, "wrench": 0}
+        """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
         # the 1 kHz fault paths log once a second (rclpy's own throttle costs ~0.5 ms per call)
         self._log_wrench, self._log_tick, self._log_state, self._log_stale = (Throttle(1.0) for _ in range(4))
 
@@ -146,6 +148,7 @@ class ControllerNode(Node):
         try:
             w = Wrench.from_cdr(data)
         except ContractError as exc:
+            self.rejected["wrench"] += 1
             if self._log_wrench():
                 self.get_logger().warn(f"wrench rejected: {exc}{self._log_wrench.note()}")
             return
@@ -236,6 +239,7 @@ class ControllerNode(Node):
         try:
             js = JointState.from_cdr(data)
         except ContractError as exc:
+            self.rejected["joint_state"] += 1
             if self._log_state():
                 self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
             return

@@ -1,5 +1,6 @@
 """The controller node in this process over real DDS (its own domain): a stale joint state gets zero
-torque, a bad action is answered "rejected" while the pose is held, a critic that fails to load keeps
+torque, malformed joint states and wrenches (the topics are taken serialized) are rejected and counted
+and no tick runs on them, a bad action is answered "rejected" while the pose is held, a critic that fails to load keeps
 the previous one, a re-hold ends the running action at once and keeps the action sent after it, and a
 bad critic at start-up stops the node with a clear error."""
 import os
@@ -43,6 +44,8 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState as JointStateMsg
     from std_msgs.msg import Float64MultiArray, String
 
@@ -90,6 +93,24 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_js.publish(state(q=off))
         assert _spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= 3)
         assert np.abs(got["cmd"][-1]).max() > 0.1
+        # malformed joint states (the topic is taken serialized): rejected, no tick, no command; the wrench
+        # likewise keeps its last reading; the next good state ticks again
+        pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+        nan_state = state()
+        nan_state.velocity[2] = float("nan")
+        wrench_before, ticks_before, commands_before = controller.wrench.copy(), controller.ticks, len(got["cmd"])
+        for k, bad in enumerate((b"\x00\x01\x00\x00not a joint state", serialize_message(nan_state),
+                                 serialize_message(state())[:40])):  # garbage, a NaN velocity, a truncated one
+            pub_js.publish(bad)  # one at a time: the sensor QoS keeps the last message only
+            assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller.rejected["joint_state"] > k)
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: pub_wrench.get_subscription_count() > 0)
+        pub_wrench.publish(b"\x00\x01\x00\x00\x01")
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: controller.rejected["wrench"] == 1)
+        assert controller.ticks == ticks_before and len(got["cmd"]) == commands_before
+        assert controller.rejected == {"joint_state": 3, "wrench": 1}
+        np.testing.assert_array_equal(controller.wrench, wrench_before)
+        pub_js.publish(state(q=off))
+        assert _spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) > commands_before)
         # an out-of-range action: "rejected", naming the value; nothing starts
         from bresa_msgs_py.events import ActionCommand
 
