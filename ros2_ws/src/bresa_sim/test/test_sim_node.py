@@ -1,5 +1,5 @@
 """The sim node in this process over real DDS (its own domain): in real-time mode it applies the commands
-that arrive even when its ticks run late, as they do on a loaded machine."""
+that arrive even when its ticks run late, as they do on a loaded machine, and rejects malformed ones."""
 import os
 import threading
 import time
@@ -50,6 +50,16 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
         assert sim.ticks > 100
         np.testing.assert_allclose(sim.tau, tau)
         assert len(sim.latencies) > 50  # states answered by a command the sim took
+        # malformed commands (the topic is taken serialized): rejected and counted, the last torque held
+        for k, bad in enumerate((b"\x00\x01\x00\x00junk", EffortCommand(tau).to_cdr()[:-8],
+                                 EffortCommand(tau).to_cdr().replace(np.float64(0.5).tobytes(),
+                                                                     np.float64("nan").tobytes()))):
+            pub.publish(bad)
+            end = time.monotonic() + 5.0
+            while sim.rejected <= k and time.monotonic() < end:
+                time.sleep(0.005)
+        assert sim.rejected == 3
+        np.testing.assert_allclose(sim.tau, tau)
     finally:
         rclpy.shutdown()  # the loop ends with the context
         loop.join(timeout=5.0)
