@@ -8,47 +8,26 @@ axes). Gravity is left to the robot (the Franka driver) or the simulation: the P
 ``robot_model.load_pinocchio()`` has zero gravity, so ``nonLinearEffects`` is the Coriolis term alone.
 The damping D follows the Cartesian inertia Lambda by Ott's double diagonalization, so every mode is
 damped with ratio ``zeta``. Pinocchio for the kinematics and dynamics, then one compiled (numba) call for
-the law itself (``small_linalg``); no ROS. ``CartesianImpedance`` runs at 1 kHz.
+the law itself (``impedance_kernels``); no ROS. ``CartesianImpedance`` runs at 1 kHz.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
-import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
-from bresa_controller.small_linalg import (
-    JIT, cholesky_lower, mat_mul, mat_vec, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
-    symmetrize,
+from bresa_controller.impedance_kernels import (
+    AT_E, AT_EDOT, AT_G, AT_TAU, AT_W, N, forward_terms, impedance_torque, saturate_into,
 )
+from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
 from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
 
 _ZERO3 = np.zeros(3)
 _REGULARIZATION = 1e-11
 """Added to the diagonal of J M^-1 J^T (far below ``inverse_inertia_floor``) so that its Cholesky factor
 exists even at an exact singularity, where the floored path then takes over."""
-
-
-@nb.njit(**JIT)
-def _saturate(tau, tau_prev, lower, upper, max_delta, out) -> None:
-    """out <- tau rate-limited to tau_prev +/- max_delta, then clipped to [lower, upper]; NaN in tau or
-    tau_prev gives NaN (the caller checks the command for finiteness)."""
-    for k in range(tau.shape[0]):
-        x = tau[k]
-        if x == x:
-            high, low = tau_prev[k] + max_delta[k], tau_prev[k] - max_delta[k]
-            if not x <= high:  # (a NaN bound gives NaN)
-                x = high
-            if not x >= low:
-                x = low
-            if x > upper[k]:
-                x = upper[k]
-            if x < lower[k]:
-                x = lower[k]
-        out[k] = x
 
 
 def saturate_torque(tau, tau_prev, limits=TORQUE_LIMITS, max_delta: float = TORQUE_RATE_LIMIT * 0.001) -> np.ndarray:
@@ -62,7 +41,7 @@ def saturate_torque(tau, tau_prev, limits=TORQUE_LIMITS, max_delta: float = TORQ
         raise ValueError(f"tau, tau_prev and limits must have one shape, got {tau.shape}, {tau_prev.shape}, "
                          f"{limits.shape}")
     out = np.empty_like(tau)
-    _saturate(tau, tau_prev, -limits, limits, np.full(tau.shape, float(max_delta)), out)
+    saturate_into(tau, tau_prev, -limits, limits, np.full(tau.shape, float(max_delta)), out)
     return out
 
 
@@ -195,121 +174,6 @@ class ImpedanceTarget:
         return new
 
 
-_N = 6
-"""Task-space dimension (the twist, the wrench)."""
-_E, _EDOT, _B, _L, _C, _T, _G2, _A, _G, _W, _TAU = 0, 6, 12, 48, 84, 120, 156, 162, 168, 174, 210
-"""Offsets into the tick's work buffer (float64, ``_TAU + nv``): x~ (6), x~dot (6), four (6, 6) work
-matrices, three (6,) work vectors, g = 2 zeta sqrt(eig) (6), W (6, 6) with W W^T = Lambda, the law's tau
-(nv). ``CartesianImpedance`` keeps views of the parts its properties report."""
-_LIMITS = 4
-"""Offset of the joint limits in the constants (regularization, max trace, floor, roundoff first):
-lower (nv), upper (nv), max_delta (nv)."""
-
-
-@nb.njit(**JIT)
-def _forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) -> None:
-    """twist (6,) <- J dq; tau0 (nv,) <- the posture torque k_ns (q_posture - q) - d_ns dq; JMinv (6, nv)
-    <- J M^-1 by a Cholesky factor of M (its upper triangle, as the CRBA fills it; NaN if M is not
-    positive definite). ``work``: (2 nv^2 + 3 nv 6,) float64."""
-    nv = q.shape[0]
-    mat_vec(J, dq, twist)
-    for k in range(nv):
-        tau0[k] = k_posture[k] - k_ns[k] * q[k] - d_ns[k] * dq[k]
-    sym = work[0:nv * nv].reshape((nv, nv))
-    factor = work[nv * nv:2 * nv * nv].reshape((nv, nv))
-    rhs = work[2 * nv * nv:2 * nv * nv + nv * _N].reshape((nv, _N))
-    mid = work[2 * nv * nv + nv * _N:2 * nv * nv + 2 * nv * _N].reshape((nv, _N))
-    sol = work[2 * nv * nv + 2 * nv * _N:2 * nv * nv + 3 * nv * _N].reshape((nv, _N))
-    for i in range(nv):
-        for j in range(i + 1):
-            sym[i, j] = M[j, i]
-        for j in range(_N):
-            rhs[i, j] = J[j, i]
-    if not cholesky_lower(sym, factor):
-        JMinv[:, :] = np.nan
-        return
-    solve_lower(factor, rhs, mid)  # M^-1 J^T = L^-T L^-1 J^T
-    solve_lower_transposed(factor, mid, sol)
-    for i in range(_N):
-        for k in range(nv):
-            JMinv[i, k] = sol[k, i]
-
-
-@nb.njit(**JIT)
-def _impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work,
-                      out) -> bool:
-    """One tick of ``CartesianImpedance.torque`` after ``_forward_terms``: x~ = [p_d - p, log3(R_d R^T)],
-    x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets ``_E``..``_TAU``) and, with
-    ``saturate``, the rate-limited and clipped ``out``. ``consts``: regularization, max trace(Lambda),
-    floor on eig(Lambda^-1), roundoff, then the limits (``_LIMITS``). Returns whether the floored path ran
-    (near a singularity). NaN in the state propagates to tau."""
-    n = _N
-    nv = J.shape[1]
-    regularization, max_trace, floor, roundoff = consts[0], consts[1], consts[2], consts[3]
-    e, edot = work[_E:_E + n], work[_EDOT:_EDOT + n]
-    B = work[_B:_B + n * n].reshape((n, n))
-    L = work[_L:_L + n * n].reshape((n, n))
-    C = work[_C:_C + n * n].reshape((n, n))
-    T = work[_T:_T + n * n].reshape((n, n))
-    g2, a, g = work[_G2:_G2 + n], work[_A:_A + n], work[_G:_G + n]
-    W = work[_W:_W + n * n].reshape((n, n))
-    tau = work[_TAU:_TAU + nv]
-    for i in range(3):
-        e[i] = p_d[i] - p[i]
-        edot[i] = v_d[i] - twist[i]
-        edot[i + 3] = -twist[i + 3]
-    rotation_log(R_d, R, e[3:])
-    mat_mul(JMinv, J, B, b_transposed=True)  # Lambda^-1 = J M^-1 J^T (+ regularization)
-    for i in range(n):
-        B[i, i] += regularization
-    # fast path: Lambda^-1 = L L^T, (L^T 4 zeta^2 K L) V = V diag(g2), W = L^-T V: W W^T = Lambda
-    near_singular = not cholesky_lower(B, L)
-    if not near_singular:
-        mat_mul(K4, L, T)
-        mat_mul(L, T, C, a_transposed=True)
-        symmetrize(C)
-        symmetric_eigen(C, g2, T)
-        solve_lower_transposed(L, T, W)
-        near_singular = not np.sum(W * W) <= max_trace  # trace(W W^T) = trace(Lambda); NaN-safe
-    if near_singular:  # Lambda^-1 = U diag(a) U^T, a floored; L^-T = U diag(sqrt a); W = U diag(a^-1/2) V
-        C[:, :] = B
-        symmetric_eigen(C, a, L)  # L holds U
-        for k in range(n):
-            a[k] = np.sqrt(a[k] if a[k] > floor or a[k] != a[k] else floor)
-        for i in range(n):  # B = U diag(a), C = B^T (4 zeta^2 K) B
-            for j in range(n):
-                B[i, j] = L[i, j] * a[j]
-        mat_mul(K4, B, T)
-        mat_mul(B, T, C, a_transposed=True)
-        symmetrize(C)
-        symmetric_eigen(C, g2, T)
-        for i in range(n):  # B = U diag(a^-1/2), W = B V
-            for j in range(n):
-                B[i, j] = L[i, j] / a[j]
-        mat_mul(B, T, W)
-    top = g2[n - 1]
-    for i in range(n):  # eigenvalues ascending; roundoff of the zero modes is no damping
-        v = g2[i] - roundoff * top
-        g[i] = 0.0 if v <= 0.0 else np.sqrt(v)
-    # w - J^+T tau0 = K x~ + W (g * W^T x~dot - W^T J M^-1 tau0)
-    mat_vec(JMinv, tau0, a)
-    mat_vec(W, a, g2, transposed=True)  # W^T J M^-1 tau0 (g2 is free now)
-    mat_vec(W, edot, a, transposed=True)  # W^T x~dot
-    for j in range(n):
-        g2[j] = g[j] * a[j] - g2[j]
-    mat_vec(W, g2, a)
-    mat_vec(K, e, g2)
-    for i in range(n):
-        a[i] += g2[i]  # f = w - J^+T tau0
-    mat_vec(J, a, tau, transposed=True)
-    for k in range(nv):  # Eq. 2 + nullspace + Coriolis
-        tau[k] += tau0[k] + c[k]
-    if saturate:  # rate limit about tau_prev, then the joint limits
-        _saturate(tau, tau_prev, consts[_LIMITS:_LIMITS + nv], consts[_LIMITS + nv:_LIMITS + 2 * nv],
-                  consts[_LIMITS + 2 * nv:_LIMITS + 3 * nv], out)
-    return near_singular
-
-
 class CartesianImpedance:
     """The impedance law of Eq. 2 on a Pinocchio model; ``forward(q, dq)`` then ``torque(target)`` per tick.
 
@@ -344,18 +208,18 @@ class CartesianImpedance:
             [_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor, ROUNDOFF],
             -upper, upper, np.full(model.nv, config.max_torque_delta)])
         """The kernel's constants: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff, then
-        the lower and upper torque limits and the rate limit per tick (``_LIMITS``)."""
+        the lower and upper torque limits and the rate limit per tick (``impedance_kernels.LIMITS``)."""
         self._K = self._K4 = None
-        self._work = np.zeros(_TAU + model.nv)
-        w = self._work  # views of the kernel's results (``_E``..``_TAU``)
-        self._e, self._edot, self._g = w[_E:_E + _N], w[_EDOT:_EDOT + _N], w[_G:_G + _N]
-        self._W, self._tau = w[_W:_W + _N * _N].reshape(_N, _N), w[_TAU:]
-        self._forward_work = np.zeros(2 * model.nv ** 2 + 3 * model.nv * _N)
-        self._JMinv = np.zeros((_N, model.nv))
+        self._work = np.zeros(AT_TAU + model.nv)
+        w = self._work  # views of the kernel's results (``AT_E``..``AT_TAU``)
+        self._e, self._edot, self._g = w[AT_E:AT_E + N], w[AT_EDOT:AT_EDOT + N], w[AT_G:AT_G + N]
+        self._W, self._tau = w[AT_W:AT_W + N * N].reshape(N, N), w[AT_TAU:]
+        self._forward_work = np.zeros(2 * model.nv ** 2 + 3 * model.nv * N)
+        self._JMinv = np.zeros((N, model.nv))
         self._reference = np.zeros(3), np.zeros(3)
         """p_d, v_d of the tick, copied from the target or the trajectory (one array type for the kernel)."""
         self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv)
-        self._twist, self._tau0 = np.zeros(_N), np.zeros(model.nv)
+        self._twist, self._tau0 = np.zeros(N), np.zeros(model.nv)
         self._state = np.zeros(model.nv), np.zeros(model.nv)
         """q, dq of the tick, copied (as the reference is)."""
         self._near_singular = False
@@ -372,7 +236,7 @@ class CartesianImpedance:
         self._c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
         q_, dq_ = self._state  # the kernel's own arrays: one compiled type for any caller's (read-only, views)
         q_[:], dq_[:] = q, dq
-        _forward_terms(self._J, data.M, q_, dq_, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
+        forward_terms(self._J, data.M, q_, dq_, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
                        self._twist, self._tau0, self._JMinv)
         self._has_state, self._has_torque = True, False
 
@@ -390,7 +254,7 @@ class CartesianImpedance:
         p_d, v_d = self._reference
         p_d[:], v_d[:] = (target.position, target.velocity) if reference is None else reference
         saturate = tau_prev is not None
-        self._near_singular = _impedance_torque(
+        self._near_singular = impedance_torque(
             self._J, self._JMinv, self._tau0, self._c, self._p, self._R, self._twist, p_d, v_d, target.rotation, K,
             self._K4, self._tau_prev if tau_prev is None else tau_prev, self._consts, saturate, self._work, self._out)
         self._has_torque = True

@@ -218,11 +218,11 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     """warm_up compiles the kernels a process's ticks then use, once: a target's own reference (read-only
     arrays) and a trajectory's (fresh arrays), a joint state's read-only q, dq and a simulator's views reach
     the kernels as one array type each."""
-    from bresa_controller import impedance
+    from bresa_controller import impedance, impedance_kernels
 
     model, _, frame = robot
     impedance.warm_up(model, frame)
-    compiled = set(impedance._impedance_torque.signatures), set(impedance._forward_terms.signatures)
+    compiled = set(impedance_kernels.impedance_torque.signatures), set(impedance_kernels.forward_terms.signatures)
     ctrl = controller(robot)
     ctrl.forward(np.array(HOME_POSTURE), np.zeros(7))
     target = hold_target(ctrl)
@@ -234,8 +234,8 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     dq.setflags(write=False)
     ctrl.forward(q, dq)
     ctrl.torque(target, np.zeros(7))
-    assert (set(impedance._impedance_torque.signatures), set(impedance._forward_terms.signatures)) == compiled
-    assert len(impedance._impedance_torque.signatures) == 1  # (every caller in this test run, one type)
+    assert (set(impedance_kernels.impedance_torque.signatures), set(impedance_kernels.forward_terms.signatures)) == compiled
+    assert len(impedance_kernels.impedance_torque.signatures) == 1  # (every caller in this test run, one type)
 
 
 def test_the_controller_saturates_when_given_the_last_command(robot):
