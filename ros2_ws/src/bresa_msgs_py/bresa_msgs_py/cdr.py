@@ -214,13 +214,16 @@ class _Seen:
     def __init__(self):
         self._by_length: dict[int, object] = {}
 
-    def find(self, data: bytes):
+    def read(self, data: bytes, parse):
+        """The record of ``data``: read at the offsets of a layout seen before, or else ``parse(data)``,
+        which returns the record and the template of its layout (None: a layout not to remember)."""
         template = self._by_length.get(len(data))
-        return template if template is not None and template.layout.matches(data) else None
-
-    def remember(self, data: bytes, template) -> None:
-        if template.layout.matches(data) and len(self._by_length) < 64:
+        if template is not None and template.layout.matches(data):
+            return template.read(data)
+        record, template = parse(data)
+        if template is not None and template.layout.matches(data) and len(self._by_length) < 64:
             self._by_length[len(data)] = template
+        return record
 
 
 _JOINT_STATE_LAYOUTS = _Seen()
@@ -229,9 +232,10 @@ _JOINT_STATE_LAYOUTS = _Seen()
 def read_joint_state(data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
     """(stamp_ns, names, position, velocity, effort) of a sensor_msgs/JointState (frame_id is skipped).
     A layout seen before is read at its offsets; a new one is parsed field by field, then remembered."""
-    known = _JOINT_STATE_LAYOUTS.find(data)
-    if known is not None:
-        return known.read(data)
+    return _JOINT_STATE_LAYOUTS.read(data, _parse_joint_state)
+
+
+def _parse_joint_state(data: bytes):
     r = Reader(data, "sensor_msgs/JointState")
     stamp_ns = r.stamp_ns()
     frame_id = r.string()
@@ -240,9 +244,10 @@ def read_joint_state(data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.
         raise ContractError(f"a JointState of {n} joints")
     names = tuple(r.string() for _ in range(n))
     position, velocity, effort = (r.float64_sequence(4096), r.float64_sequence(4096), r.float64_sequence(4096))
-    if r.order == "<" and len(position) == len(velocity) == n and len(effort) in (0, n) and len(set(names)) == n:
-        _JOINT_STATE_LAYOUTS.remember(data, JointStateTemplate(names, frame_id, efforts=len(effort) == n))
-    return stamp_ns, names, position, velocity, effort
+    regular = r.order == "<" and len(position) == len(velocity) == n and len(effort) in (0, n)
+    template = (JointStateTemplate(names, frame_id, efforts=len(effort) == n)
+                if regular and len(set(names)) == n else None)
+    return (stamp_ns, names, position, velocity, effort), template
 
 
 class WrenchTemplate:
@@ -274,40 +279,48 @@ _WRENCH_LAYOUTS = _Seen()
 
 def read_wrench(data: bytes) -> tuple[int, str, np.ndarray]:
     """(stamp_ns, frame_id, [force, torque] (6,)) of a geometry_msgs/WrenchStamped."""
-    known = _WRENCH_LAYOUTS.find(data)
-    if known is not None:
-        return known.read(data)
+    return _WRENCH_LAYOUTS.read(data, _parse_wrench)
+
+
+def _parse_wrench(data: bytes):
     r = Reader(data, "geometry_msgs/WrenchStamped")
     stamp_ns = r.stamp_ns()
     frame_id = r.string()
     wrench = r.float64(6)
-    if r.order == "<":
-        _WRENCH_LAYOUTS.remember(data, WrenchTemplate(frame_id))
-    return stamp_ns, frame_id, wrench
+    return (stamp_ns, frame_id, wrench), WrenchTemplate(frame_id) if r.order == "<" else None
 
 
-_EMPTY_LAYOUT = Writer().u32(0).u32(0)
-"""std_msgs/MultiArrayLayout with no dimensions and data_offset 0: forward_command_controller's input."""
-_NO_DIMENSIONS = bytes(8)
-"""Its bytes after the encapsulation: no dimensions, data_offset 0."""
-_EMPTY_DATA_OFFSET = 16
-"""Where the data of a Float64MultiArray with that layout starts (after its count and 4 bytes of padding)."""
+def _empty_layout_array() -> tuple[bytes, int]:
+    """A std_msgs/Float64MultiArray with no dimensions and data_offset 0 (forward_command_controller's
+    input): the bytes before its data count, and where its data starts when there is any."""
+    w = Writer().u32(0).u32(0)
+    head = bytes(w.buf)
+    return head, w.u32(1).float64(np.zeros(1))
+
+
+_EMPTY_HEAD, _EMPTY_DATA_OFFSET = _empty_layout_array()
+_EMPTY_PAD = bytes(_EMPTY_DATA_OFFSET - len(_EMPTY_HEAD) - 4)
+_COUNT = struct.Struct("<I")
 
 
 def float64_array(values: np.ndarray) -> bytes:
     """The CDR of a std_msgs/Float64MultiArray with an empty layout and ``values`` as its data."""
     raw = np.ascontiguousarray(values, dtype="<f8").reshape(-1)
-    head = bytes(_EMPTY_LAYOUT.buf) + struct.pack("<I", raw.shape[0])
-    pad = bytes(-(len(head) - _HEADER) % 8) if raw.shape[0] else b""
-    return head + pad + raw.tobytes()
+    n = raw.shape[0]
+    return _EMPTY_HEAD + _COUNT.pack(n) + _EMPTY_PAD + raw.tobytes() if n else _EMPTY_HEAD + _COUNT.pack(0)
 
 
 def read_float64_array(data: bytes, limit: int = 1 << 20) -> np.ndarray:
-    """The data of a std_msgs/Float64MultiArray; its layout is read past (ros2_control ignores it)."""
-    if data[:2] == _LITTLE and data[4:12] == _NO_DIMENSIONS and len(data) >= 16:  # an empty layout
-        n = struct.unpack_from("<I", data, 12)[0]
-        if len(data) == (_EMPTY_DATA_OFFSET + 8 * n if n else 16) and n <= limit:
-            return np.frombuffer(data, "<f8", n, _EMPTY_DATA_OFFSET).copy() if n else np.zeros(0)
+    """The data of a std_msgs/Float64MultiArray; its layout is read past (ros2_control ignores it). One
+    with an empty layout in little endian, what the controller and ros2_control's tools send, is read at
+    its fixed offset."""
+    head = len(_EMPTY_HEAD)
+    if len(data) >= head + 4 and data[:2] == _LITTLE and data[_HEADER:head] == _EMPTY_HEAD[_HEADER:]:
+        n = _COUNT.unpack_from(data, head)[0]
+        if n and n <= limit and len(data) == _EMPTY_DATA_OFFSET + 8 * n:
+            return np.frombuffer(data, "<f8", n, _EMPTY_DATA_OFFSET).copy()
+        if n == 0 and len(data) in (head + 4, _EMPTY_DATA_OFFSET):  # (rclpy pads an empty one to 20 bytes)
+            return np.zeros(0)
     r = Reader(data, "std_msgs/Float64MultiArray")
     dims = r.u32()
     if dims > 64:

@@ -113,6 +113,23 @@ def test_an_effort_command_serializes_as_rclpy_does_and_reads_any_layout():
     assert cdr.read_float64_array(serialize_message(Float64MultiArray())).shape == (0,)
 
 
+def test_an_effort_command_with_an_empty_layout_is_read_at_its_fixed_offset(monkeypatch):
+    """The controller's commands (and rclpy's, with padding bytes it leaves as they fall) skip the parser."""
+    def no_parser(*args):
+        raise AssertionError("parsed field by field")
+
+    monkeypatch.setattr(cdr, "Reader", no_parser)
+    for n in (0, 1, 7):
+        values = RNG.normal(size=n)
+        msg = Float64MultiArray()
+        msg.data = values.tolist()
+        for data in (cdr.float64_array(values), serialize_message(msg)):
+            np.testing.assert_array_equal(cdr.read_float64_array(data), values)
+    with pytest.raises(AssertionError, match="field by field"):  # another layout takes the parser
+        msg.layout.data_offset = 1
+        cdr.read_float64_array(serialize_message(msg))
+
+
 def test_a_clock_serializes_as_rclpy_does():
     msg = Clock()
     msg.clock = Time(sec=STAMP // 10**9, nanosec=STAMP % 10**9)
