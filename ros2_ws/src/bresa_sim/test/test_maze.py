@@ -215,6 +215,23 @@ def test_the_maze_is_solvable_through_the_channel_and_not_across_the_walls(seed)
     assert info["violation"] and not info["success"]
 
 
+def test_spheres_at_rest_sleep_and_the_peg_wakes_and_pushes_them():
+    """The scene lets resting spheres sleep (half of each step's cost); the peg's touch wakes a sphere,
+    which then moves as an awake one would; the arm never sleeps."""
+    env = MazeEnv(MazeConfig())
+    env.reset(seed=3)
+    physics = env.physics
+    for _ in range(300):
+        physics.step(np.zeros(7))
+    assert physics.data.ntree_awake == 1  # the arm alone
+    start = physics.sphere_positions()
+    target = start[0, :2]
+    for _ in range(10):
+        env.step(np.array([*np.clip(target - env.position()[:2], -0.03, 0.03), 600.0, 600.0]))
+    moved = np.linalg.norm(physics.sphere_positions() - start, axis=1)
+    assert moved[0] > 0.02 and np.all(moved[1:] < 1e-3), moved
+
+
 def test_seeded_determinism():
     def rollout(seed):
         e = MazeEnv()

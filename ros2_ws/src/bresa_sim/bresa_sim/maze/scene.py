@@ -57,6 +57,10 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # Spheres at rest sleep (MuJoCo >= 3.4) until the peg or a woken sphere touches them: their contacts
+    # with the table were half of each step (27 -> 12 us at home; bench control 7.7x -> 11.5x real time).
+    # The actuated arm never sleeps.
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
 
     robot_bodies = [b for b in spec.bodies if b.name.startswith("panda_") or b.name in TOOL_BODIES]
     for body in robot_bodies:
