@@ -287,7 +287,7 @@ def _parse_wrench(data: bytes):
     stamp_ns = r.stamp_ns()
     frame_id = r.string()
     wrench = r.float64(6)
-    return (stamp_ns, frame_id, wrench), WrenchTemplate(frame_id) if r.order == "<" else None
+    return (stamp_ns, frame_id, wrench), (WrenchTemplate(frame_id) if r.order == "<" else None)
 
 
 def _empty_layout_array() -> tuple[bytes, int]:
@@ -307,7 +307,9 @@ def float64_array(values: np.ndarray) -> bytes:
     """The CDR of a std_msgs/Float64MultiArray with an empty layout and ``values`` as its data."""
     raw = np.ascontiguousarray(values, dtype="<f8").reshape(-1)
     n = raw.shape[0]
-    return _EMPTY_HEAD + _COUNT.pack(n) + _EMPTY_PAD + raw.tobytes() if n else _EMPTY_HEAD + _COUNT.pack(0)
+    if n == 0:
+        return _EMPTY_HEAD + _COUNT.pack(0)
+    return _EMPTY_HEAD + _COUNT.pack(n) + _EMPTY_PAD + raw.tobytes()
 
 
 def read_float64_array(data: bytes, limit: int = 1 << 20) -> np.ndarray:
