@@ -42,6 +42,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None,
                    help="output JSON (default: RUN/evaluate.json); its episodes go to the folder of its stem")
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
+    p.add_argument("--eps-safe", type=float, default=None,
+                   help="the safety threshold of this test (default: the run's eps_safe); the result goes to "
+                        "RUN/evaluate_eps<X>.json unless --out says otherwise")
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest")
@@ -71,13 +74,15 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc", trace: bool = False):
+                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
         self.out_dir = Path(out_dir)
         self.run = run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text()))
+        self.eps_safe = self.run.agent.eps_safe if eps_safe is None else eps_safe
+        """The threshold of the reflex (Bresa) or of the decision's check (baseline) in this test."""
         self.session = None
         if transport == "ros":
             from bresa_agent.agent_node import GraphSession
@@ -107,7 +112,7 @@ class Tester:
         recorded = k <= self.record
         if self.trace is not None:
             self.trace.clear()
-        stats = run_episode(self.env, self.agent, self.run.reflex, self.run.agent.eps_safe, k, learn=False,
+        stats = run_episode(self.env, self.agent, self.run.reflex, self.eps_safe, k, learn=False,
                             record=recorded, deterministic=self.deterministic)
         if self.trace is not None and stats.violation and len(self.trace):
             self.trace.write(self.out_dir / "violations" / f"episode_{k}.csv")
@@ -156,14 +161,16 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
 
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
              deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
-             progress: bool = False, out_dir: Path | None = None, trace: bool = False) -> dict[str, Any]:
+             progress: bool = False, out_dir: Path | None = None, trace: bool = False,
+             eps_safe: float | None = None) -> dict[str, Any]:
     """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
     default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
     a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh).
     ``trace``: the last ticks before each violation to ``out_dir/violations/`` and their summary
-    (``violation_trace``) in the result."""
+    (``violation_trace``) in the result. ``eps_safe``: test the trained critic at another threshold than
+    the run's (in this process: ``--transport ros`` takes the controller's ``eps_safe`` parameter)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
@@ -172,6 +179,11 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         raise ConfigError("--transport ros tests through one node graph: --workers must be 1")
     if transport == "ros" and trace:
         raise ConfigError("--trace-violations needs the control loop in this process (--transport inproc)")
+    if eps_safe is not None and not 0.0 <= eps_safe <= 1.0:
+        raise ConfigError(f"--eps-safe must be in [0, 1], got {eps_safe}")
+    if transport == "ros" and eps_safe is not None:
+        raise ConfigError("--eps-safe: through the graph the controller's reflex reads its own eps_safe "
+                          "parameter; launch it with controller.eps_safe:=X")
     run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
     seed = best_seed(run_dir) if seed is None else seed
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
@@ -179,6 +191,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         raise ConfigError(f"{ckpt_path} does not exist")
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "evaluate"
     meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
+    if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
+        meta["eps_safe"] = eps_safe
     rows: dict[int, dict[str, Any]] = {}
     if resume and (out_dir / "episodes.csv").is_file():
         held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
@@ -207,13 +221,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace)
+    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, eps_safe)
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args[:6], transport=transport, trace=trace)
+            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=eps_safe)
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -235,7 +249,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
               "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
-              "deterministic": deterministic}
+              "deterministic": deterministic, "eps_safe": run.agent.eps_safe if eps_safe is None else eps_safe}
     if trace:
         from bresa_agent.violation_trace import summarize
 
@@ -254,15 +268,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         task = yaml.safe_load((args.run / "config.yaml").read_text())["task"]
         if args.task is not None and args.task != task:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
-        out = args.out or args.run / "evaluate.json"
+        default_out = "evaluate.json" if args.eps_safe is None else f"evaluate_eps{args.eps_safe:g}.json"
+        out = args.out or args.run / default_out
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
                           args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
-                          trace=args.trace_violations)
+                          trace=args.trace_violations, eps_safe=args.eps_safe)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
     atomic.write_json(out, result)
-    print(f"model test of {result['method']} seed {result['seed']} on {result['task']}:")
+    print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, eps_safe {result['eps_safe']:g}:")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
     print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
           f"{100 * result['success_rate']:>12.1f}%")

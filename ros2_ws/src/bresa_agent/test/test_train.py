@@ -128,3 +128,16 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--stochastic", "--out", str(run / "st.json")]) == 0
     assert len(rows(run / "st/episodes.csv")) == 2 and (run / "st/episode_1.csv").is_file()
     assert rows(run / "evaluate/episodes.csv") == held
+    # another threshold: the same test episodes with the reflex at eps_safe 0 (it fires at every decision's
+    # first minor action), in a file of its own; the run's own test is untouched
+    assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--test-seed", "3", "--record", "0",
+                  "--stochastic", "--eps-safe", "0"]) == 0
+    assert "eps_safe 0:" in capsys.readouterr().out
+    low = json.loads((run / "evaluate_eps0.json").read_text())
+    low_rows = rows(run / "evaluate_eps0/episodes.csv")
+    assert low["eps_safe"] == 0.0 and one["eps_safe"] == 0.95
+    assert all(int(r["reflexes"]) == int(r["decisions"]) for r in low_rows)
+    assert sum(int(r["reflexes"]) for r in low_rows) > sum(int(r["reflexes"]) for r in rows_one[:2])
+    assert rows(run / "evaluate/episodes.csv") == held
+    assert bresa(["evaluate", "--run", str(run), "--eps-safe", "1.5"]) == 2
+    assert "--eps-safe must be in [0, 1], got 1.5" in capsys.readouterr().err
