@@ -190,6 +190,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     if not ckpt_path.is_file():
         raise ConfigError(f"{ckpt_path} does not exist")
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "evaluate"
+    threshold = run.agent.eps_safe if eps_safe is None else eps_safe
     meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
     if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
         meta["eps_safe"] = eps_safe
@@ -221,13 +222,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, eps_safe)
+    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=eps_safe)
+            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold)
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -249,7 +250,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
               "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
-              "deterministic": deterministic, "eps_safe": run.agent.eps_safe if eps_safe is None else eps_safe}
+              "deterministic": deterministic, "eps_safe": threshold}
     if trace:
         from bresa_agent.violation_trace import summarize
 
