@@ -141,3 +141,5 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert rows(run / "evaluate/episodes.csv") == held
     assert bresa(["evaluate", "--run", str(run), "--eps-safe", "1.5"]) == 2
     assert "--eps-safe must be in [0, 1], got 1.5" in capsys.readouterr().err
+    assert bresa(["evaluate", "--run", str(run), "--eps-safe", "0.3", "--transport", "ros"]) == 2
+    assert "controller.eps_safe:=X" in capsys.readouterr().err  # the graph's reflex reads the controller's
