@@ -237,7 +237,7 @@ class CartesianImpedance:
         q_, dq_ = self._state  # the kernel's own arrays: one compiled type for any caller's (read-only, views)
         q_[:], dq_[:] = q, dq
         forward_terms(self._J, data.M, q_, dq_, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
-                       self._twist, self._tau0, self._JMinv)
+                      self._twist, self._tau0, self._JMinv)
         self._has_state, self._has_torque = True, False
 
     def torque(self, target: ImpedanceTarget, tau_prev: np.ndarray | None = None,

@@ -12,6 +12,7 @@ from bresa_controller.small_linalg import (
     symmetrize,
 )
 
+
 @nb.njit(**JIT)
 def saturate_into(tau, tau_prev, lower, upper, max_delta, out) -> None:
     """out <- tau rate-limited to tau_prev +/- max_delta, then clipped to [lower, upper]; NaN in tau or
@@ -73,9 +74,9 @@ def forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) 
 
 @nb.njit(**JIT)
 def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work,
-                      out) -> bool:
-    """One tick of ``impedance.CartesianImpedance.torque`` after ``forward_terms``: x~ = [p_d - p, log3(R_d R^T)],
-    x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets ``AT_E``..``AT_TAU``) and, with
+                     out) -> bool:
+    """One tick of ``impedance.CartesianImpedance.torque`` after ``forward_terms``: x~ = [p_d - p,
+    log3(R_d R^T)], x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets ``AT_E``..``AT_TAU``) and, with
     ``saturate``, the rate-limited and clipped ``out``. ``consts``: regularization, max trace(Lambda),
     floor on eig(Lambda^-1), roundoff, then the limits (``LIMITS``). Returns whether the floored path ran
     (near a singularity). NaN in the state propagates to tau."""
@@ -142,5 +143,5 @@ def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_p
         tau[k] += tau0[k] + c[k]
     if saturate:  # rate limit about tau_prev, then the joint limits
         saturate_into(tau, tau_prev, consts[LIMITS:LIMITS + nv], consts[LIMITS + nv:LIMITS + 2 * nv],
-                  consts[LIMITS + 2 * nv:LIMITS + 3 * nv], out)
+                      consts[LIMITS + 2 * nv:LIMITS + 3 * nv], out)
     return near_singular

@@ -2,9 +2,8 @@
 # maze results stand"): maze_ours's shielded TD target, 25-tick execution segments and cross-entropy
 # loss, the segments' continuation target, and minor actions measured from the tip (env.minor_action:
 # from_tip, so that the reflex is asked where the impedance pulls the lagging tip). Otherwise maze_main:
-# 12 seeds x 500 episodes, both methods, the model test. So far (README): Bresa's seeds 0, 1, 2, 4 gave
-# 74 / 366, 0 / 462, 81 / 389 and 19 / 434 successes / violations, the baseline's seeds 0-4 0 / 500, 0 / 500,
-# 0 / 499, 0 / 500 and 1 / 498.
+# 12 seeds x 500 episodes, both methods, the model test. The seeds run so far and their figures: the
+# README's "Where the maze results stand".
 study: maze_from_tip
 description: "The maze with maze_ours, the continuation target and minor actions from the tip (ours)"
 task: maze
