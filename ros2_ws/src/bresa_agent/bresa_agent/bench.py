@@ -7,7 +7,9 @@
   impedance + Q_risk on every tick) as a real-time factor, the impedance law and the critic alone per
   tick (p50/p99 us), and the wall time of one training episode.
 
-``--json`` prints one JSON object instead of the table.
+``--json`` prints one JSON object instead of the table. Each also gives the hypervisor's steal and the
+busy cores during its timed window (``host_steal_share``, ``host_busy_cores``: ``bresa_agent.host_load``),
+as this VM's figures move with them.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ import numpy as np
 import torch
 
 from bresa_agent.config import ConfigError, load_run_config
+from bresa_agent.host_load import HostLoad, describe
 from bresa_agent.loops import run_episode
 from bresa_agent.replay_buffer import Transition
 from bresa_agent.runtime import single_thread_cpu
@@ -92,11 +95,13 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     for fn in (our_update, sb3_update):
         _rate(fn, 0, 20)  # warm-up
     times = np.empty((updates, 2))
+    load = HostLoad().start()
     for i in range(updates):
         for j, fn in enumerate((our_update, sb3_update)):
             t0 = time.perf_counter()
             fn()
             times[i, j] = time.perf_counter() - t0
+    result.update(load.stop())
     our_s, sb3_s = np.median(times, axis=0)
     result.update({
         "updates_per_s": 1.0 / our_s, "sb3_updates_per_s": 1.0 / sb3_s, "ratio_vs_sb3": sb3_s / our_s,
@@ -127,6 +132,7 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     env.action_space.seed(0)
     agent = build_agent(run, env, rng)
     never = Reflex(agent.risk, 1.0)  # evaluates Q_risk on every tick, never fires: the loop runs whole
+    load = HostLoad().start()
     ticks, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64), reflex=never)
@@ -134,6 +140,7 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
         if term or trunc:
             env.reset()
     elapsed = time.perf_counter() - start
+    host = load.stop()
     dt = env.physics.model.opt.timestep
     # the parts alone, on the states of a fresh action
     env.reset(seed=1)
@@ -176,12 +183,14 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
             "impedance_us_p50": imp50, "impedance_us_p99": imp99, "critic_us_p50": crit50, "critic_us_p99": crit99,
             "execute_action_us_p50": step50, "execute_action_us_p99": step99,
             "episode_decisions": stats.decisions, "episode_wall_s": episode_s,
-            "episode_s_per_decision": episode_s / max(stats.decisions, 1)}
+            "episode_s_per_decision": episode_s / max(stats.decisions, 1), **host}
 
 
 def _print_control(r: dict[str, Any]) -> None:
     print(f"task {r['task']}, {r['threads']} thread, {r['ticks']} ticks in {r['seconds']} s with Q_risk on every tick")
     print(f"control ticks/s           {r['ticks_per_s']:10.0f}  ({r['realtime_factor']:.2f}x real time at 1 kHz)")
+    if describe(r):
+        print(f"while timed: {describe(r)}")
     print(f"{'per tick (us)':26}{'p50':>10}{'p99':>10}")
     print(f"{'impedance law':26}{r['impedance_us_p50']:>10.1f}{r['impedance_us_p99']:>10.1f}")
     print(f"{'critic Q_risk':26}{r['critic_us_p50']:>10.1f}{r['critic_us_p99']:>10.1f}")
@@ -246,6 +255,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'agent updates/s (SAC+Q_risk+DDPG)':28}{result['agent_updates_per_s']:>6.1f}")
     print(f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x from the median update times, "
           f"{result['ratio_vs_sb3_mean_time']:.2f}x from the mean ({result['updates']} updates each, alternating)")
+    if describe(result):
+        print(f"while timed: {describe(result)}")
     return 0
 
 

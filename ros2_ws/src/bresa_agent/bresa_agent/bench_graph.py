@@ -15,6 +15,8 @@ the task's 0.45 on every tick). Its speed as a real-time factor.
 The same lockstep run with the real-time phase's actions (a reflex on every action, so the graph does
 an action's start, reflex and result messages nearly every tick) gives the
 ``lockstep_reflex_every_action_*`` figures.
+Each mode also gives the hypervisor's steal and the busy cores while this process drove it
+(``<mode>_host_steal_share``, ``<mode>_host_busy_cores``: ``bresa_agent.host_load``).
 """
 from __future__ import annotations
 
@@ -29,6 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bresa_agent.host_load import HostLoad, describe
 
 BIN = Path(sys.executable).parent
 
@@ -64,6 +68,7 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
         graph.action_space.seed(0)
         graph.reflex_latencies_s.clear()
         rng = np.random.default_rng(0)
+        load = HostLoad().start()
         t0 = time.perf_counter()
         actions = 0
         while time.perf_counter() - t0 < seconds:
@@ -75,6 +80,7 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
                 graph.step(np.array([*rng.uniform(-0.01, 0.01, 2), 600.0, 600.0]))
             actions += 1
         latencies = list(graph.reflex_latencies_s)
+        host = load.stop()
     finally:
         session.close()
         for p in procs:
@@ -93,7 +99,8 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
            f"{name}_controller_tick_ms_p50": _pct(ctl["tick_s"], 50),
            f"{name}_controller_tick_ms_p99": _pct(ctl["tick_s"], 99),
            f"{name}_reflexes": len(latencies),
-           f"{name}_reflex_latency_ms_p50": _pct(latencies, 50), f"{name}_reflex_latency_ms_p99": _pct(latencies, 99)}
+           f"{name}_reflex_latency_ms_p50": _pct(latencies, 50), f"{name}_reflex_latency_ms_p99": _pct(latencies, 99),
+           **{f"{name}_{k}": v for k, v in host.items()}}
     if lockstep:
         out[f"{name}_realtime_factor"] = (len(periods) * 1e-3) / max(sum(periods), 1e-9)
     else:
@@ -146,6 +153,9 @@ def print_graph(r: dict[str, Any]) -> None:
               f"{r[f'{mode}_controller_tick_ms_p50']:.3f} / p99 {r[f'{mode}_controller_tick_ms_p99']:.3f} ms; "
               f"{r[f'{mode}_reflexes']} reflexes, latency p50 {r[f'{mode}_reflex_latency_ms_p50']:.3f} / p99 "
               f"{r[f'{mode}_reflex_latency_ms_p99']:.3f} ms")
+        load = describe({k: r[f"{mode}_{k}"] for k in ("host_steal_share", "host_busy_cores") if f"{mode}_{k}" in r})
+        if load:
+            print(f"    while measured: {load}")
     print(f"lockstep: {r['lockstep_realtime_factor']:.2f}x real time with training's actions "
           f"({r['lockstep_ticks'] / max(r['lockstep_actions'], 1):.0f} ticks per action), "
           f"{r['lockstep_reflex_every_action_realtime_factor']:.2f}x with a reflex on every action")

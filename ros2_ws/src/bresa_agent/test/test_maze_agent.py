@@ -84,5 +84,6 @@ def test_bench_control_prints_one_json_object():
     for key in ("ticks_per_s", "realtime_factor", "impedance_us_p99", "critic_us_p99", "episode_wall_s"):
         assert result[key] > 0
     assert result["realtime_factor"] == pytest.approx(result["ticks_per_s"] / 1000.0)
+    assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0
     nav = subprocess.run(cmd[:5] + ["--task", "nav"], capture_output=True, text=True, timeout=120)
     assert nav.returncode == 2 and "maze controller" in nav.stderr
