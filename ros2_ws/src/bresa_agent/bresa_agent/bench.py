@@ -199,7 +199,8 @@ def _print_control(r: dict[str, Any]) -> None:
           f"({1e3 * r['episode_s_per_decision']:.1f} ms per decision)")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
+    """``bresa bench``'s arguments."""
     p = argparse.ArgumentParser(prog="bresa bench", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="what", required=True)
     t = sub.add_parser("train", help="SAC updates/s and env decisions/s, ours beside SB3")
@@ -219,8 +220,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     g.add_argument("--thread-priority", type=int, default=50, metavar="N",
                    help="SCHED_FIFO priority of the sim's and the controller's 1 kHz threads, as ros2_control's "
                         "controller manager sets its own (default 50); 0: the default scheduler")
+    g.add_argument("--keep-cores-awake", action=argparse.BooleanOptionalAction, default=True,
+                   help="a SCHED_IDLE spinner on every core while measuring, so that no core halts when idle, "
+                        "as a real-time host keeps its cores (default: on; bresa_agent.awake_cores)")
     g.add_argument("--json", action="store_true", help="print one JSON object")
-    args = p.parse_args(argv)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     if args.what == "graph":
         from bresa_agent.bench_graph import bench_graph, print_graph
         from bresa_msgs_py.realtime import check_priority
@@ -230,7 +238,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as exc:
             print(f"bresa bench: error: {exc}", file=sys.stderr)
             return 2
-        result = bench_graph(args.seconds, priority)
+        from bresa_agent.awake_cores import available
+
+        if args.keep_cores_awake and available() is not None:
+            print(f"bresa bench: error: {available()}; run with --no-keep-cores-awake", file=sys.stderr)
+            return 2
+        result = bench_graph(args.seconds, priority, args.keep_cores_awake)
         print(json.dumps(result)) if args.json else print_graph(result)
         return 0
     try:

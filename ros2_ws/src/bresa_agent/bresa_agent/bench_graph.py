@@ -15,11 +15,14 @@ the task's 0.45 on every tick). Its speed as a real-time factor.
 The same lockstep run with the real-time phase's actions (a reflex on every action, so the graph does
 an action's start, reflex and result messages nearly every tick) gives the
 ``lockstep_reflex_every_action_*`` figures.
+Unless told ``--no-keep-cores-awake``, a SCHED_IDLE spinner keeps every core from halting while the
+modes run (``bresa_agent.awake_cores``: on this VM a halted core made the 1 kHz ticks late).
 Each mode also gives the hypervisor's steal and the busy cores while this process drove it
 (``<mode>_host_steal_share``, ``<mode>_host_busy_cores``: ``bresa_agent.host_load``).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -32,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from bresa_agent.awake_cores import AwakeCores
 from bresa_agent.host_load import HostLoad, describe
 
 BIN = Path(sys.executable).parent
@@ -111,9 +115,11 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     return out
 
 
-def bench_graph(seconds: float, thread_priority: int = 50) -> dict[str, Any]:
+def bench_graph(seconds: float, thread_priority: int = 50, keep_cores_awake: bool = True) -> dict[str, Any]:
     """The three modes of the module docstring; the sim's and the controller's 1 kHz threads under
-    SCHED_FIFO at ``thread_priority`` (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
+    SCHED_FIFO at ``thread_priority`` (0: the default scheduler; ``bresa_msgs_py.realtime``), and with
+    ``keep_cores_awake`` a SCHED_IDLE spinner on every core (``bresa_agent.awake_cores``), as a
+    real-time host keeps its cores out of their idle states."""
     from bresa_agent.config import load_run_config
     from bresa_agent.critic_export import export_critic
     from bresa_agent.tasks import make_env
@@ -128,8 +134,9 @@ def bench_graph(seconds: float, thread_priority: int = 50) -> dict[str, Any]:
     run = load_run_config("maze", "bresa")  # the critic's network, exported untrained
     maze = make_env(run)
     agent = build_agent(run, maze, np.random.default_rng(0))
-    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count(), "thread_priority": thread_priority}
-    with tempfile.TemporaryDirectory() as d:
+    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count(), "thread_priority": thread_priority,
+                              "cores_kept_awake": keep_cores_awake}
+    with tempfile.TemporaryDirectory() as d, AwakeCores() if keep_cores_awake else contextlib.nullcontext():
         critic = export_critic(agent, Path(d) / "critic.pt", 1)
         result.update(_run_mode("realtime", seconds, critic, Path(d), env, 0.0, training_actions=False,
                                 thread_priority=thread_priority))
@@ -143,7 +150,8 @@ def bench_graph(seconds: float, thread_priority: int = 50) -> dict[str, Any]:
 
 def print_graph(r: dict[str, Any]) -> None:
     fifo = f"SCHED_FIFO {r['thread_priority']}" if r["thread_priority"] else "the default scheduler"
-    print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores; sim and controller ticks under {fifo}")
+    awake = "cores kept awake (a SCHED_IDLE spinner each)" if r.get("cores_kept_awake") else "idle cores may halt"
+    print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores; sim and controller ticks under {fifo}; {awake}")
     print(f"real time: {r['tick_rate_hz']:.1f} ticks/s; period p50 {r['period_ms_p50']:.3f} ms, p99 "
           f"{r['period_ms_p99']:.3f} ms, max {r['period_ms_max']:.2f} ms; |period - 1 ms| p99 "
           f"{r['period_error_p99_ms']:.3f} ms")

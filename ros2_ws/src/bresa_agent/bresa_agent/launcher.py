@@ -1,4 +1,4 @@
-"""``bresa launch maze [key:=value ...] [--record FILE.mcap]``: the node graph without ``ros2 launch``.
+"""``bresa launch maze [key:=value ...] [--record FILE.mcap] [--keep-cores-awake]``: the graph without ``ros2 launch``.
 
 Starts the processes of ``graph.nodes(config)`` (and the recorder with ``--record``) as separate
 subprocesses, each as ``ros2 launch`` would run it: ``<executable> <arguments> --ros-args -r __node:=<name>
@@ -8,10 +8,13 @@ for the agent to exit (or for Ctrl-C / SIGTERM, or for the simulator or the cont
 stops the rest in order (agent, then simulator and controller, then the recorder): SIGINT, SIGTERM after
 ``SIGINT_TIMEOUT_S``, SIGKILL after ``SIGTERM_TIMEOUT_S`` more. It returns the agent's exit code (128 + the
 signal for a signal; 1 if the simulator or the controller died first). Bad arguments exit 2 before
-anything starts.
+anything starts. ``--keep-cores-awake`` runs a SCHED_IDLE spinner on every core for as long as the graph
+runs (``bresa_agent.awake_cores``: on this VM the 1 kHz ticks are late when a core halts between them;
+a real-time host keeps its cores out of their idle states itself, so ``ros2 launch`` has no such option).
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -24,12 +27,13 @@ from pathlib import Path
 from typing import IO, Callable, Sequence
 
 from bresa_agent import graph
+from bresa_agent.awake_cores import AwakeCores, available
 from bresa_agent.graph import GraphConfig, NodeSpec
 
 GRAPHS: dict[str, Callable[[GraphConfig], list[NodeSpec]]] = {"maze": graph.nodes}
 SIGINT_TIMEOUT_S = 10.0
 SIGTERM_TIMEOUT_S = 5.0
-USAGE = "usage: bresa launch maze [key:=value ...] [--record FILE.mcap]"
+USAGE = "usage: bresa launch maze [key:=value ...] [--record FILE.mcap] [--keep-cores-awake]"
 
 
 def command(spec: NodeSpec) -> list[str]:
@@ -182,17 +186,21 @@ class Supervisor:
         return 128 - code if code < 0 else code
 
 
-def _parse(argv: Sequence[str]) -> tuple[str, GraphConfig, Path | None]:
-    """(graph name, config, recording path); ValueError with the message for bad arguments."""
+def _parse(argv: Sequence[str]) -> tuple[str, GraphConfig, Path | None, bool]:
+    """(graph name, config, recording path, keep cores awake); ValueError with the message for bad arguments."""
     if not argv:
         raise ValueError("no graph named")
     name, rest = argv[0], list(argv[1:])
     if name not in GRAPHS:
         raise ValueError(f"unknown graph {name!r}; known: {', '.join(GRAPHS)}")
-    record, assignments = None, []
+    record, assignments, awake = None, [], False
     while rest:
         arg = rest.pop(0)
-        if arg == "--record" or arg.startswith("--record="):
+        if arg == "--keep-cores-awake":
+            if available() is not None:
+                raise ValueError(f"--keep-cores-awake: {available()}")
+            awake = True
+        elif arg == "--record" or arg.startswith("--record="):
             value = arg.partition("=")[2] if "=" in arg else (rest.pop(0) if rest else "")
             if not value or value.startswith("-"):
                 raise ValueError("--record needs a file name (FILE.mcap)")
@@ -207,13 +215,15 @@ def _parse(argv: Sequence[str]) -> tuple[str, GraphConfig, Path | None]:
             raise ValueError(f"--record {record}: the file must end in .mcap")
         if record.exists():
             raise ValueError(f"--record {record} exists; remove it or record to another file")
-    return name, config, record
+    return name, config, record, awake
 
 
 def _help() -> str:
     fields = ", ".join(f"{f}:=..." for f in GraphConfig.keys())
     return (f"{USAGE}\n\nStarts the simulator, the controller and the agent (and with --record, a recorder of every "
-            f"topic)\nas separate processes; exits with the agent's exit code.\n\narguments: {fields},\n"
+            f"topic)\nas separate processes; exits with the agent's exit code. --keep-cores-awake: a SCHED_IDLE "
+            f"spinner on every core\nwhile the graph runs, so that no core halts between the 1 kHz ticks.\n\n"
+            f"arguments: {fields},\n"
             "  set:=section.key=value (repeatable), topics.<key>:=/name, sim.<param>:=v, controller.<param>:=v, "
             "agent.<param>:=v")
 
@@ -224,7 +234,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_help())
         return 0
     try:
-        name, config, record = _parse(args)
+        name, config, record, awake = _parse(args)
         specs = GRAPHS[name](config)
         if record is not None:
             specs = [graph.recorder(config, str(record)), *specs]  # first: it hears the graph from the start
@@ -234,7 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     after = [graph.RECORDER] if record is not None else []
     required = [s.name for s in specs if s.name not in (graph.AGENT, graph.RECORDER)]
-    return Supervisor().run(commands, main=graph.AGENT, required=required, after=after)
+    with AwakeCores() if awake else contextlib.nullcontext():
+        return Supervisor().run(commands, main=graph.AGENT, required=required, after=after)
 
 
 if __name__ == "__main__":

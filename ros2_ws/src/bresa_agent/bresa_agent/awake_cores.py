@@ -1,0 +1,75 @@
+"""Keep this machine's cores from halting while the 1 kHz graph runs: one SCHED_IDLE spinner per core.
+
+A core with nothing to run halts. On this VM (no cpuidle driver: the kernel's idle is a plain HLT) a
+halted virtual core is a thread that the hypervisor has put to sleep, and the message or timer that
+should wake a node's thread waits until the hypervisor runs the core again. The graph's processes
+sleep between their 1 kHz messages, so every tick paid for it: ``bresa bench graph --seconds 8``, the
+machine otherwise idle, alternating without and with the spinners (two rounds): |period - 1 ms| p99
+1.25, 0.62 ms without, 0.112, 0.122 ms with; lockstep 1.31x, 0.99x without, 2.05x, 1.84x with.
+
+A real-time host does the same in its kernel (``idle=poll``, the idle states off in firmware, or
+``/dev/cpu_dma_latency`` held at 0 where a cpuidle driver runs, as ``cyclictest`` holds it). Here the
+in-guest equivalent is a busy process per core under ``SCHED_IDLE``: the scheduler runs it only when
+nothing else wants the core and preempts it for any other task at once, so it takes no time from the
+nodes or from training; it does keep every core at 100% (a laptop's fan and battery will say so).
+Each spinner exits when its parent does (it checks every ~10 ms), so none outlives a killed launcher.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+SPINNER = """
+import os, sys
+cpu, parent = int(sys.argv[1]), int(sys.argv[2])
+os.sched_setaffinity(0, {cpu})
+os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+while os.getppid() == parent:
+    for _ in range(200_000):
+        pass
+"""
+"""The spinner: pinned to its core, SCHED_IDLE, until its parent is gone (then it is re-parented)."""
+
+
+def available() -> str | None:
+    """None where spinners can run here, else why not (not Linux: no SCHED_IDLE or CPU affinity)."""
+    if not hasattr(os, "SCHED_IDLE") or not hasattr(os, "sched_setaffinity"):
+        return "keeping cores awake needs Linux (SCHED_IDLE and CPU affinity)"
+    return None
+
+
+class AwakeCores:
+    """A context manager: one spinner per core this process may run on, from ``start()`` to ``stop()``.
+
+    ``cpus`` (default: this process's affinity) chooses the cores."""
+
+    def __init__(self, cpus: set[int] | None = None):
+        self.cpus = sorted(cpus if cpus is not None else os.sched_getaffinity(0))
+        self.spinners: list[subprocess.Popen] = []
+
+    def start(self) -> "AwakeCores":
+        why = available()
+        if why is not None:
+            raise RuntimeError(why)
+        if self.spinners:
+            return self
+        parent = str(os.getpid())
+        for cpu in self.cpus:
+            self.spinners.append(subprocess.Popen([sys.executable, "-c", SPINNER, str(cpu), parent],
+                                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                  stderr=subprocess.DEVNULL))
+        return self
+
+    def stop(self) -> None:
+        for p in self.spinners:
+            p.kill()
+        for p in self.spinners:
+            p.wait()
+        self.spinners = []
+
+    def __enter__(self) -> "AwakeCores":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
