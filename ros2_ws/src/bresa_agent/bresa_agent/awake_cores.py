@@ -3,16 +3,24 @@
 A core with nothing to run halts. On this VM (no cpuidle driver: the kernel's idle is a plain HLT) a
 halted virtual core is a thread that the hypervisor has put to sleep, and the message or timer that
 should wake a node's thread waits until the hypervisor runs the core again. The graph's processes
-sleep between their 1 kHz messages, so every tick paid for it: ``bresa bench graph --seconds 8``, the
-machine otherwise idle, alternating without and with the spinners (two rounds): |period - 1 ms| p99
-1.25, 0.62 ms without, 0.112, 0.122 ms with; lockstep 1.31x, 0.99x without, 2.05x, 1.84x with.
+sleep between their 1 kHz messages, so the ticks paid for it. ``bresa bench graph --seconds 10``, the
+machine otherwise idle, alternating with and without ``--keep-cores-awake`` (two rounds): |period - 1 ms|
+p99 0.116, 0.329 ms with the spinners against 0.655, 0.663 ms without; lockstep 1.53x, 1.72x against
+0.97x, 0.98x; but the reflex at the agent p99 2.43, 2.84 ms against 1.76, 1.74 ms.
 
 A real-time host does the same in its kernel (``idle=poll``, the idle states off in firmware, or
 ``/dev/cpu_dma_latency`` held at 0 where a cpuidle driver runs, as ``cyclictest`` holds it). Here the
 in-guest equivalent is a busy process per core under ``SCHED_IDLE``: the scheduler runs it only when
-nothing else wants the core and preempts it for any other task at once, so it takes no time from the
-nodes or from training; it does keep every core at 100% (a laptop's fan and battery will say so).
-Each spinner exits when its parent does (it checks every ~10 ms), so none outlives a killed launcher.
+nothing else wants the core and preempts it for any other task at once, so it takes no scheduled time
+from the nodes or from training; it does keep every core at 100% (a laptop's fan and battery will say so).
+
+The price, on this VM: its two virtual cores share the host's resources, so a busy core slows the other
+(``bench control`` on one core, a spinner on the other: 9.7x, 10.3x real time against 12.8x, 15.5x
+alone), and the hypervisor takes more time when both cores are busy. The spinners buy on-time ticks
+with slower compute, which is why it is an option and not a default.
+
+Each spinner dies with the thread that started it (the kernel's parent-death signal), so none outlives a
+killed launcher; start them from a thread that lives as long as they should (the main thread).
 """
 from __future__ import annotations
 
@@ -21,15 +29,21 @@ import subprocess
 import sys
 
 SPINNER = """
-import os, sys
+import ctypes, os, signal, sys
 cpu, parent = int(sys.argv[1]), int(sys.argv[2])
+try:
+    ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: killed with the thread that started it
+except (OSError, AttributeError):
+    pass
 os.sched_setaffinity(0, {cpu})
 os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
 while os.getppid() == parent:
     for _ in range(200_000):
         pass
 """
-"""The spinner: pinned to its core, SCHED_IDLE, until its parent is gone (then it is re-parented)."""
+"""The spinner: pinned to its core, SCHED_IDLE, killed by the kernel when the thread that started it
+ends (``PR_SET_PDEATHSIG``), and in any case stopping once its parent is gone (it is re-parented): under
+load a SCHED_IDLE process may not run for seconds, so the check alone could leave it waiting."""
 
 
 def available() -> str | None:

@@ -220,9 +220,9 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--thread-priority", type=int, default=50, metavar="N",
                    help="SCHED_FIFO priority of the sim's and the controller's 1 kHz threads, as ros2_control's "
                         "controller manager sets its own (default 50); 0: the default scheduler")
-    g.add_argument("--keep-cores-awake", action=argparse.BooleanOptionalAction, default=True,
+    g.add_argument("--keep-cores-awake", action="store_true",
                    help="a SCHED_IDLE spinner on every core while measuring, so that no core halts when idle, "
-                        "as a real-time host keeps its cores (default: on; bresa_agent.awake_cores)")
+                        "as a real-time host keeps its cores (bresa_agent.awake_cores: its trade-off)")
     g.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -241,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from bresa_agent.awake_cores import available
 
         if args.keep_cores_awake and available() is not None:
-            print(f"bresa bench: error: {available()}; run with --no-keep-cores-awake", file=sys.stderr)
+            print(f"bresa bench: error: {available()}", file=sys.stderr)
             return 2
         result = bench_graph(args.seconds, priority, args.keep_cores_awake)
         print(json.dumps(result)) if args.json else print_graph(result)

@@ -15,8 +15,8 @@ the task's 0.45 on every tick). Its speed as a real-time factor.
 The same lockstep run with the real-time phase's actions (a reflex on every action, so the graph does
 an action's start, reflex and result messages nearly every tick) gives the
 ``lockstep_reflex_every_action_*`` figures.
-Unless told ``--no-keep-cores-awake``, a SCHED_IDLE spinner keeps every core from halting while the
-modes run (``bresa_agent.awake_cores``: on this VM a halted core made the 1 kHz ticks late).
+With ``--keep-cores-awake`` a SCHED_IDLE spinner keeps every core from halting while the modes run
+(``bresa_agent.awake_cores``: on this VM a halted core made the 1 kHz ticks late; its trade-off is there).
 Each mode also gives the hypervisor's steal and the busy cores while this process drove it
 (``<mode>_host_steal_share``, ``<mode>_host_busy_cores``: ``bresa_agent.host_load``).
 """
@@ -115,7 +115,7 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     return out
 
 
-def bench_graph(seconds: float, thread_priority: int = 50, keep_cores_awake: bool = True) -> dict[str, Any]:
+def bench_graph(seconds: float, thread_priority: int = 50, keep_cores_awake: bool = False) -> dict[str, Any]:
     """The three modes of the module docstring; the sim's and the controller's 1 kHz threads under
     SCHED_FIFO at ``thread_priority`` (0: the default scheduler; ``bresa_msgs_py.realtime``), and with
     ``keep_cores_awake`` a SCHED_IDLE spinner on every core (``bresa_agent.awake_cores``), as a

@@ -54,9 +54,9 @@ def test_spinners_exit_when_their_parent_is_killed():
         parent.kill()
 
 
-def test_launch_takes_the_option_and_bench_graph_has_it_on_unless_told():
+def test_launch_and_bench_graph_take_the_option():
     assert launcher._parse(["maze", "--keep-cores-awake"])[3] is True
     assert launcher._parse(["maze", "mode:=realtime"])[3] is False
     from bresa_agent.bench import parser
-    assert parser().parse_args(["graph"]).keep_cores_awake is True  # the benchmark's default
-    assert parser().parse_args(["graph", "--no-keep-cores-awake"]).keep_cores_awake is False
+    assert parser().parse_args(["graph"]).keep_cores_awake is False  # the machine as it is, unless told
+    assert parser().parse_args(["graph", "--keep-cores-awake"]).keep_cores_awake is True
