@@ -2,16 +2,22 @@
 
 Seeds run in parallel worker processes, each reporting to one progress bar; the run directory gets
 ``config.yaml`` (the resolved config), ``seed_<k>/`` per seed, ``summary.json`` and the plots.
+
+Ctrl-C (SIGINT to the command, or to its process group) stops every seed; each keeps its last checkpoint
+(written every ``checkpoint_every`` episodes), ``summary.json`` holds the seeds that had finished and
+names the interrupted ones, and the command says how to resume (``--resume``) and exits 130.
 """
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import CancelledError, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -62,13 +68,34 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     return run
 
 
+INTERRUPT_GRACE_S = 2.0
+"""After Ctrl-C, how long the workers have to stop on their own (a terminal's Ctrl-C reaches them too)
+before the command sends each its SIGINT."""
+
+
+class SeedInterrupted(Exception):
+    """A seed's worker was stopped by SIGINT; ``--resume`` continues it from its last checkpoint."""
+
+
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import train_seed
 
     single_thread_cpu()
-    return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
-                      offline_dir=Path(offline_dir) if offline_dir else None)
+    try:
+        return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
+                          offline_dir=Path(offline_dir) if offline_dir else None)
+    except KeyboardInterrupt:
+        raise SeedInterrupted(f"seed {seed} interrupted") from None
+
+
+def _interrupt_workers() -> None:
+    """SIGINT to this process's children: the pool's workers (the queue's manager ignores it)."""
+    for child in mp.active_children():
+        try:
+            os.kill(child.pid, signal.SIGINT)
+        except (ProcessLookupError, TypeError):  # gone, or not started
+            pass
 
 
 class ProgressBars:
@@ -105,26 +132,45 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     bars = ProgressBars(seeds, run.episodes, run.method) if show_progress else None
     results: dict[int, dict[str, Any]] = {}
     failures: dict[int, str] = {}
+    interrupted: list[int] = []
+    stopped_at: float | None = None  # when Ctrl-C came
+    signalled = False
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
                                    str(offline_dir) if offline_dir else None): s for s in seeds}
             pending = set(futures)
             while pending:
-                while not queue.empty():
-                    msg = queue.get()
-                    if bars:
-                        bars.update(msg)
-                done = [f for f in pending if f.done()]
-                for f in done:
-                    pending.discard(f)
-                    try:
-                        results[futures[f]] = f.result()
-                    except Exception as exc:  # one seed failing does not stop the others
-                        failures[futures[f]] = f"{type(exc).__name__}: {exc}"
-                        traceback.print_exception(exc, file=sys.stderr)
-                if pending:
-                    time.sleep(0.2)
+                try:
+                    while not queue.empty():
+                        msg = queue.get()
+                        if bars:
+                            bars.update(msg)
+                    done = [f for f in pending if f.done()]
+                    for f in done:
+                        pending.discard(f)
+                        try:
+                            results[futures[f]] = f.result()
+                        except (SeedInterrupted, KeyboardInterrupt, CancelledError):
+                            interrupted.append(futures[f])
+                        except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds
+                            if stopped_at is None:
+                                raise
+                            interrupted.append(futures[f])
+                        except Exception as exc:  # one seed failing does not stop the others
+                            failures[futures[f]] = f"{type(exc).__name__}: {exc}"
+                            traceback.print_exception(exc, file=sys.stderr)
+                    if stopped_at is not None and not signalled and time.monotonic() - stopped_at > INTERRUPT_GRACE_S:
+                        _interrupt_workers()  # the SIGINT reached this process only
+                        signalled = True
+                    if pending:
+                        time.sleep(0.2)
+                except KeyboardInterrupt:
+                    if stopped_at is not None:
+                        raise  # a second Ctrl-C: stop waiting for the workers
+                    stopped_at = time.monotonic()
+                    for f in pending:
+                        f.cancel()  # the seeds not started yet
             while not queue.empty() and bars:
                 bars.update(queue.get())
     finally:
@@ -137,8 +183,10 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                "mean_violations": _mean(r["violations"] for r in runs)}
     if failures:
         summary["failed"] = {str(s): why for s, why in failures.items()}
+    if interrupted or stopped_at is not None:
+        summary["interrupted"] = sorted(set(interrupted) | (set(seeds) - set(results) - set(failures)))
     atomic.write_json(out / "summary.json", summary)
-    if plots and runs:
+    if plots and runs and "interrupted" not in summary:
         from bresa_agent.plots import plot_run
 
         plot_run(out, run)
@@ -191,6 +239,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
                         offline_dir=args.offline_dir)
+        if summary.get("interrupted"):
+            done = [r["seed"] for r in summary["runs"]]
+            print(f"bresa train: interrupted: seeds {summary['interrupted']} stopped at their last checkpoint"
+                  f"{f', seeds {done} had finished' if done else ''}; continue with the same command and --resume",
+                  file=sys.stderr)
+            return 130
     print(f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
           f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json")
     for seed, why in summary.get("failed", {}).items():

@@ -143,3 +143,36 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert "--eps-safe must be in [0, 1], got 1.5" in capsys.readouterr().err
     assert bresa(["evaluate", "--run", str(run), "--eps-safe", "0.3", "--transport", "ros"]) == 2
     assert "controller.eps_safe:=X" in capsys.readouterr().err  # the graph's reflex reads the controller's
+
+
+@pytest.mark.parametrize("whole_group", [False, True], ids=["sigint_to_the_command", "ctrl_c_to_the_group"])
+def test_ctrl_c_stops_every_seed_at_its_checkpoint_and_says_how_to_resume(tmp_path, whole_group):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    args = cli_args(out, episodes=400) + ["--set", "checkpoint_every=1", "--no-plots"]
+    proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while not all((out / f"seed_{s}" / "episodes.csv").is_file() and len(rows(out / f"seed_{s}" / "episodes.csv")) >= 3
+                      for s in (0, 1)):
+            assert proc.poll() is None and time.monotonic() < deadline, "the seeds did not get to episode 3"
+            time.sleep(0.1)
+        if whole_group:  # a terminal's Ctrl-C: every process of the group at once
+            os.killpg(proc.pid, signal.SIGINT)
+        else:  # only the command: it passes the interrupt on to its workers
+            proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "interrupted: seeds [0, 1] stopped at their last checkpoint" in err and "--resume" in err
+    assert "Traceback" not in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] == [0, 1] and summary["runs"] == []
+    for s in (0, 1):
+        assert (out / f"seed_{s}" / "checkpoint.pt").is_file()
