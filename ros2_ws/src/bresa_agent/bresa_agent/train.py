@@ -183,8 +183,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                "mean_violations": _mean(r["violations"] for r in runs)}
     if failures:
         summary["failed"] = {str(s): why for s, why in failures.items()}
-    if interrupted or stopped_at is not None:
-        summary["interrupted"] = sorted(set(interrupted) | (set(seeds) - set(results) - set(failures)))
+    if interrupted:  # (every seed ended in results, failures or here)
+        summary["interrupted"] = sorted(interrupted)
     atomic.write_json(out / "summary.json", summary)
     if plots and runs and "interrupted" not in summary:
         from bresa_agent.plots import plot_run
