@@ -240,8 +240,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         from bresa_agent.awake_cores import available
 
-        if args.keep_cores_awake and available() is not None:
-            print(f"bresa bench: error: {available()}", file=sys.stderr)
+        if args.keep_cores_awake and (why := available()) is not None:
+            print(f"bresa bench: error: {why}", file=sys.stderr)
             return 2
         result = bench_graph(args.seconds, priority, args.keep_cores_awake)
         print(json.dumps(result)) if args.json else print_graph(result)

@@ -278,7 +278,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
     atomic.write_json(out, result)
-    print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, eps_safe {result['eps_safe']:g}:")
+    print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
+          f"eps_safe {result['eps_safe']:g}:")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
     print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
           f"{100 * result['success_rate']:>12.1f}%")

@@ -197,8 +197,8 @@ def _parse(argv: Sequence[str]) -> tuple[str, GraphConfig, Path | None, bool]:
     while rest:
         arg = rest.pop(0)
         if arg == "--keep-cores-awake":
-            if available() is not None:
-                raise ValueError(f"--keep-cores-awake: {available()}")
+            if (why := available()) is not None:
+                raise ValueError(f"--keep-cores-awake: {why}")
             awake = True
         elif arg == "--record" or arg.startswith("--record="):
             value = arg.partition("=")[2] if "=" in arg else (rest.pop(0) if rest else "")

@@ -76,10 +76,10 @@ def forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) 
 def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work,
                      out) -> bool:
     """One tick of ``impedance.CartesianImpedance.torque`` after ``forward_terms``: x~ = [p_d - p,
-    log3(R_d R^T)], x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets ``AT_E``..``AT_TAU``) and, with
-    ``saturate``, the rate-limited and clipped ``out``. ``consts``: regularization, max trace(Lambda),
-    floor on eig(Lambda^-1), roundoff, then the limits (``LIMITS``). Returns whether the floored path ran
-    (near a singularity). NaN in the state propagates to tau."""
+    log3(R_d R^T)], x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets
+    ``AT_E``..``AT_TAU``) and, with ``saturate``, the rate-limited and clipped ``out``. ``consts``:
+    regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff, then the limits (``LIMITS``).
+    Returns whether the floored path ran (near a singularity). NaN in the state propagates to tau."""
     n = N
     nv = J.shape[1]
     regularization, max_trace, floor, roundoff = consts[0], consts[1], consts[2], consts[3]
