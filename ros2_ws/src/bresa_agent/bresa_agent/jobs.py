@@ -3,11 +3,15 @@
 A job is one seed of one (setting, method), or the model test of a (setting, method). ``run_job`` is
 the same function on either backend and is deterministic given the job (its seed fixes every RNG), so
 a study gives the same numbers on a laptop and on a cluster.
+
+A job stopped by SIGINT raises ``Interrupted``; a training job keeps its last checkpoint (written every
+``checkpoint_every`` episodes), from which the study's rerun resumes it.
 """
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import socket
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -17,6 +21,19 @@ from pathlib import Path
 from typing import Any
 
 from bresa_agent.config import ConfigError, RunConfig
+
+
+class Interrupted(Exception):
+    """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
+
+
+def interrupt_children() -> None:
+    """SIGINT to this process's multiprocessing children: a process pool's workers."""
+    for child in mp.active_children():
+        try:
+            os.kill(child.pid, signal.SIGINT)
+        except (ProcessLookupError, TypeError):  # gone, or not started
+            pass
 
 
 @dataclass(frozen=True)
@@ -45,17 +62,20 @@ def run_job(job: Job) -> dict[str, Any]:
 
     single_thread_cpu()
     started = time.perf_counter()
-    if job.kind == "train":
-        from bresa_agent.trainer import train_seed
+    try:
+        if job.kind == "train":
+            from bresa_agent.trainer import train_seed
 
-        result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
-                            offline_dir=Path(job.offline_dir) if job.offline_dir else None)
-    elif job.kind == "evaluate":
-        from bresa_agent.evaluate import evaluate
+            result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
+                                offline_dir=Path(job.offline_dir) if job.offline_dir else None)
+        elif job.kind == "evaluate":
+            from bresa_agent.evaluate import evaluate
 
-        result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
-    else:
-        raise ValueError(f"unknown job kind {job.kind!r}")
+            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
+        else:
+            raise ValueError(f"unknown job kind {job.kind!r}")
+    except KeyboardInterrupt:
+        raise Interrupted(f"{job.key} interrupted") from None
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
 
 
@@ -79,6 +99,10 @@ class PoolBackend:
     def wait(self, handles: list, timeout: float) -> list:
         done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
         return list(done)
+
+    def interrupt(self, handles: list) -> None:
+        """Stop the running jobs: SIGINT to the pool's workers."""
+        interrupt_children()
 
     def result(self, handle) -> dict[str, Any]:
         try:
@@ -150,9 +174,16 @@ class RayBackend:
             ready += more
         return ready
 
+    def interrupt(self, handles: list) -> None:
+        """Stop the running jobs: Ray raises KeyboardInterrupt in each task (``run_job`` makes it Interrupted)."""
+        for handle in handles:
+            self.ray.cancel(handle)
+
     def result(self, handle) -> dict[str, Any]:
         try:
             return self.ray.get(handle)
+        except self.ray.exceptions.TaskCancelledError:
+            raise Interrupted("cancelled") from None
         except self.ray.exceptions.RayTaskError as exc:  # re-raise the job's own exception
             cause = exc.as_instanceof_cause()
             raise cause from None

@@ -186,10 +186,12 @@ def write_report(root: Path) -> Path:
     if study.get("description"):
         md += [study["description"], ""]
     rec = study.get("record", {})
+    stopped = sum(j.get("status") == "interrupted" for j in rec.get("jobs", []))
     md += [f"Task `{task}`, {groups[0].summary['episodes']} episodes per seed, settings: "
            f"{', '.join(f'`{s}`' for s in settings)}."
            + (f" Study wall time {rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}"
-              f" ({rec['ran']} jobs run, {rec['skipped']} skipped, {rec['failed']} failed)." if rec else ""), ""]
+              f" ({rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed"
+              + (f", {stopped} interrupted" if stopped else "") + ")." if rec else ""), ""]
     planned = study.get("seeds")
     planned = len(planned) if isinstance(planned, list) else planned
     if isinstance(planned, int) and any(g.seeds < planned for g in groups):

@@ -6,17 +6,23 @@ CONFIG is a study file (a path, or a shipped name such as ``nav_main``, see ``co
 ``bresa compare``, ``bresa evaluate`` and ``bresa report`` read them. Jobs run on a spawn process pool
 (``--workers``) or as Ray tasks (``--ray``); finished jobs are skipped on a rerun, a job that raises is
 retried once, and the others go on. ``DIR/study.json`` lists every job with its status and wall time.
-Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written).
+Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and stops the running ones at
+their last checkpoint; the rerun resumes them. A second Ctrl-C stops waiting for them.
+Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written),
+130 interrupted.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections import deque
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -24,13 +30,39 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
-from bresa_agent.jobs import Job, PoolBackend, RayBackend
+from bresa_agent.jobs import Interrupted, Job, PoolBackend, RayBackend
 from bresa_agent.studies import Study, load_study
 
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
 EPISODES_POLL_S = 5.0
 """How often the progress display counts the episodes of the running training jobs."""
+INTERRUPT_GRACE_S = 2.0
+"""After Ctrl-C, how long the running jobs have to stop on their own (a terminal's Ctrl-C reaches the pool's
+workers too) before the study interrupts them itself."""
+
+
+class _CtrlC:
+    """SIGINT while a study runs: the first sets ``at`` (the loop then winds down), a second raises
+    KeyboardInterrupt. Installed only from the main thread (Python delivers signals there)."""
+
+    def __init__(self):
+        self.at: float | None = None
+        self._previous = None
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame):
+        if self.at is not None:
+            raise KeyboardInterrupt
+        self.at = time.monotonic()
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def episodes_written(job: Job) -> int:
@@ -150,7 +182,9 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
         else:
             n_tests += 1
+    ctrl_c = _CtrlC()
     try:
+        ctrl_c.install()
         atomic.write_text(out / "study.yaml", yaml.safe_dump(study.to_dict(), sort_keys=False))
         for g in groups.values():
             atomic.write_text(g.dir / "config.yaml", yaml.safe_dump(g.run.to_dict(), sort_keys=False))
@@ -166,11 +200,24 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                 queue.append(model_test(g))
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
-        counts = {"done": 0, "failed": 0, "retried": 0}
+        counts = {"done": 0, "failed": 0, "retried": 0, "interrupted": 0, "not_started": 0}
+        said, interrupting = False, False
         last_shown: tuple[dict[str, Any], int] | None = None
         live = bool(bar) and sys.stderr.isatty()
         episodes, counted_jobs, episodes_counted = "", [], -EPISODES_POLL_S
         while queue or inflight:
+            if ctrl_c.at is not None:  # Ctrl-C: no job starts any more (a retry neither)
+                if not said:
+                    say(f"interrupt: stopping {len(inflight)} running jobs at their last checkpoint, "
+                        f"{len(queue)} not started (Ctrl-C again to stop waiting)")
+                    said = True
+                counts["not_started"] += len(queue)
+                if bar:
+                    bar.total -= len(queue)
+                queue.clear()
+                if not interrupting and time.monotonic() - ctrl_c.at > INTERRUPT_GRACE_S:
+                    backend.interrupt(list(inflight))
+                    interrupting = True
             while queue and len(inflight) < backend.workers:
                 job = queue.popleft()
                 attempts[job.key] = attempts.get(job.key, 0) + 1
@@ -182,7 +229,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                                 f"{sum(job.run.episodes for job in running)}") if running else ""
                     counted_jobs, episodes_counted = running, time.perf_counter()
                 shown = dict(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
-                             skipped=len(records) - counts["done"] - counts["failed"])
+                             skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"])
                 if episodes:
                     shown["episodes"] = episodes
                 if (shown, bar.n) != last_shown:  # bar.n: update() alone may not print (tqdm's mininterval)
@@ -195,6 +242,17 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                 g = groups[(job.setting, job.method)]
                 try:
                     res = backend.result(handle)
+                except Interrupted:
+                    counts["interrupted"] += 1
+                    records[job.key] = {"job": job.key, "status": "interrupted", "attempts": attempts[job.key],
+                                        "job_wall_s": round(time.perf_counter() - t0, 2)}
+                    continue
+                except BrokenProcessPool:  # a worker that Ctrl-C stopped between two jobs
+                    if ctrl_c.at is None:
+                        raise
+                    counts["interrupted"] += 1
+                    records[job.key] = {"job": job.key, "status": "interrupted", "attempts": attempts[job.key]}
+                    continue
                 except Exception as exc:  # one job failing does not stop the others
                     why = _one_line(exc)
                     if attempts[job.key] < MAX_ATTEMPTS:
@@ -225,7 +283,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                         atomic.write_json(g.dir / "evaluate.json", res["result"])
                 if bar:
                     bar.update(1)
-                if job.kind == "train" and not g.pending and g in tests:
+                if job.kind == "train" and not g.pending and g in tests and ctrl_c.at is None:
                     if not g.rows:
                         say(f"no model test of {g.setting.name}/{g.method}: no seed finished")
                         if bar:
@@ -238,10 +296,14 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                         queue.append(model_test(g))
         if bar:
             bar.set_postfix(running=0, failed=counts["failed"], retried=counts["retried"],
-                            skipped=len(records) - counts["done"] - counts["failed"], refresh=True)
+                            skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"],
+                            refresh=True)
             bar.close()
     finally:
-        backend.close()
+        try:
+            backend.close()
+        finally:
+            ctrl_c.restore()
     if plots:
         from bresa_agent.plots import plot_run
 
@@ -252,7 +314,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     record = {"study": study.name, "task": study.task, "out": str(out), "backend": backend.name,
               "workers": backend.workers, "wall_s": round(time.perf_counter() - started, 2),
               "ran": sum(r["status"] != "skipped" for r in jobs), "skipped": sum(r["status"] == "skipped" for r in jobs),
-              "failed": sum(r["status"] == "failed" for r in jobs), "retried": counts["retried"], "jobs": jobs}
+              "failed": sum(r["status"] == "failed" for r in jobs), "retried": counts["retried"],
+              "interrupted": ctrl_c.at is not None, "not_started": counts["not_started"], "jobs": jobs}
     atomic.write_json(out / "study.json", record)
     return record
 
@@ -265,15 +328,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"bresa study: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the second Ctrl-C
+        print("bresa study: interrupted again: not waiting for the running jobs; the same command resumes the "
+              "study from their last checkpoints", file=sys.stderr)
+        return 130
     n_jobs = len(record["jobs"])
-    print(f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed']} run, {record['skipped']} skipped, "
-          f"{record['failed']} failed) on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s "
-          f"-> {args.out}/study.json")
+    stopped = sum(r["status"] == "interrupted" for r in record["jobs"])
+    print(f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed'] - stopped} run, "
+          f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
+          f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json")
     for r in record["jobs"]:
         if r["status"] == "done":
             print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")
         elif r["status"] == "failed":
             print(f"  {r['job']:<40} FAILED after {r['attempts']} attempts: {r['error']}", file=sys.stderr)
+    if record["interrupted"]:
+        print(f"bresa study: interrupted: {stopped} running jobs stopped at their last checkpoint, "
+              f"{record['not_started']} not started; the same command resumes the study", file=sys.stderr)
+        return 130
     return 1 if record["failed"] else 0
 
 

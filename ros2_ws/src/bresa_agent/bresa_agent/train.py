@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
-import signal
 import sys
 import time
 import traceback
@@ -24,6 +23,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
+from bresa_agent.jobs import Interrupted, interrupt_children
 from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
 
 
@@ -73,10 +73,6 @@ INTERRUPT_GRACE_S = 2.0
 before the command sends each its SIGINT."""
 
 
-class SeedInterrupted(Exception):
-    """A seed's worker was stopped by SIGINT; ``--resume`` continues it from its last checkpoint."""
-
-
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import train_seed
@@ -86,16 +82,7 @@ def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offli
         return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
                           offline_dir=Path(offline_dir) if offline_dir else None)
     except KeyboardInterrupt:
-        raise SeedInterrupted(f"seed {seed} interrupted") from None
-
-
-def _interrupt_workers() -> None:
-    """SIGINT to this process's children: the pool's workers (the queue's manager ignores it)."""
-    for child in mp.active_children():
-        try:
-            os.kill(child.pid, signal.SIGINT)
-        except (ProcessLookupError, TypeError):  # gone, or not started
-            pass
+        raise Interrupted(f"seed {seed} interrupted") from None
 
 
 class ProgressBars:
@@ -151,7 +138,7 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                         pending.discard(f)
                         try:
                             results[futures[f]] = f.result()
-                        except (SeedInterrupted, KeyboardInterrupt, CancelledError):
+                        except (Interrupted, KeyboardInterrupt, CancelledError):
                             interrupted.append(futures[f])
                         except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds
                             if stopped_at is None:
@@ -161,7 +148,7 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                             failures[futures[f]] = f"{type(exc).__name__}: {exc}"
                             traceback.print_exception(exc, file=sys.stderr)
                     if stopped_at is not None and not signalled and time.monotonic() - stopped_at > INTERRUPT_GRACE_S:
-                        _interrupt_workers()  # the SIGINT reached this process only
+                        interrupt_children()  # the SIGINT reached this process only (the queue's manager ignores it)
                         signalled = True
                     if pending:
                         time.sleep(0.2)

@@ -247,3 +247,76 @@ def test_episodes_written_counts_the_rows_of_a_running_job(tmp_path):
     assert episodes_written(job) == 0  # the header only
     (tmp_path / "seed_3" / "episodes.csv").write_text("episode,return\n1,0.5\n2,0.7\n")
     assert episodes_written(job) == 2
+
+
+def _csv_rows(path):
+    import csv
+
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("backend, whole_group", [("pool", False), ("pool", True), ("ray", False)],
+                         ids=["sigint_to_the_command", "ctrl_c_to_the_group", "ray_sigint_to_the_command"])
+def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes_them(tmp_path, backend, whole_group):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import torch
+
+    if backend == "ray":
+        pytest.importorskip("ray")
+    cfg = write_study(tmp_path / "long.yaml", episodes=400, seeds=2, sweep=None, set=[*BASE, "checkpoint_every=1"],
+                      settings=[{"name": "default", "set": []}])
+    out = tmp_path / "out"
+    running = [out / "default" / m / "seed_0" for m in ("bresa", "baseline")]  # seed-major: seed 0 first
+    cmd = [sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]
+    if backend == "ray":
+        cmd += ["--ray", "local"]
+
+    def interrupted_run(at_least):
+        """Run the study until each running job has ``at_least`` episodes, then Ctrl-C it; its stderr."""
+        log = tmp_path / "stderr.txt"  # a file, not a pipe: nobody reads it until the end
+        with open(log, "w") as stderr:
+            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr, text=True, start_new_session=True)
+            try:
+                deadline = time.monotonic() + 240
+                while not all(len(_csv_rows(d / "episodes.csv")) >= at_least for d in running):
+                    assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+                    time.sleep(0.1)
+                if whole_group:  # a terminal's Ctrl-C: every process of the group at once
+                    os.killpg(proc.pid, signal.SIGINT)
+                else:  # only the command: it passes the interrupt on to its jobs
+                    proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=90)
+            finally:
+                if proc.poll() is None:
+                    os.killpg(proc.pid, signal.SIGKILL)
+        err = log.read_text()
+        assert proc.returncode == 130, err
+        return err
+
+    err = interrupted_run(3)
+    assert "interrupted: 2 running jobs stopped at their last checkpoint, 2 not started" in err
+    assert "the same command resumes the study" in err
+    assert "Traceback" not in err, err
+    record = read(out / "study.json")
+    assert record["interrupted"] is True and record["not_started"] == 2
+    assert {j["job"]: j["status"] for j in record["jobs"]} == {
+        "default/bresa/seed_0": "interrupted", "default/baseline/seed_0": "interrupted"}  # seed 1: not started
+    for method in ("bresa", "baseline"):
+        assert read(out / "default" / method / "summary.json")["runs"] == []
+    kept = [torch.load(d / "checkpoint.pt", weights_only=False)["rows"] for d in running]
+    assert all(len(rows) >= 3 for rows in kept)
+    if whole_group:
+        return
+    # the rerun continues each job from its checkpoint: the episodes before it are not trained again
+    interrupted_run(max(len(rows) for rows in kept) + 2)
+    for d, rows in zip(running, kept):
+        again = torch.load(d / "checkpoint.pt", weights_only=False)["rows"]
+        assert len(again) > len(rows) and again[:len(rows)] == rows
