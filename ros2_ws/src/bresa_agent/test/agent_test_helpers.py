@@ -14,3 +14,29 @@ def wait_until(predicate, timeout, what):
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.02)
+
+
+def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeout=90.0):
+    """Start ``cmd`` in a session of its own, wait until ``ready()``, then SIGINT the command alone or, as
+    a terminal's Ctrl-C does, its whole process group; (exit code, stderr). Its stderr goes to the file
+    ``log``, not a pipe, which nobody would read until the end."""
+    import os
+    import signal
+    import subprocess
+
+    with open(log, "w") as stderr:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr, text=True, start_new_session=True)
+        try:
+            deadline = time.monotonic() + start_timeout
+            while not ready():
+                assert proc.poll() is None and time.monotonic() < deadline, open(log).read()
+                time.sleep(0.1)
+            if whole_group:
+                os.killpg(proc.pid, signal.SIGINT)
+            else:
+                proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=stop_timeout)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+    return proc.returncode, open(log).read()

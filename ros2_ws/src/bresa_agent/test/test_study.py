@@ -14,7 +14,7 @@ from bresa_agent.results import cumulative, ratio
 from bresa_agent.studies import load_study
 from bresa_agent.study import main as study_main
 
-from agent_test_helpers import SMALL
+from agent_test_helpers import SMALL, interrupt_when
 
 # a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ
 BASE = [*SMALL, "agent.eps_safe=0.95"]
@@ -261,11 +261,7 @@ def _csv_rows(path):
 @pytest.mark.parametrize("backend, whole_group", [("pool", False), ("pool", True), ("ray", False)],
                          ids=["sigint_to_the_command", "ctrl_c_to_the_group", "ray_sigint_to_the_command"])
 def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes_them(tmp_path, backend, whole_group):
-    import os
-    import signal
-    import subprocess
     import sys
-    import time
 
     import torch
 
@@ -281,24 +277,9 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
 
     def interrupted_run(at_least):
         """Run the study until each running job has ``at_least`` episodes, then Ctrl-C it; its stderr."""
-        log = tmp_path / "stderr.txt"  # a file, not a pipe: nobody reads it until the end
-        with open(log, "w") as stderr:
-            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr, text=True, start_new_session=True)
-            try:
-                deadline = time.monotonic() + 240
-                while not all(len(_csv_rows(d / "episodes.csv")) >= at_least for d in running):
-                    assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-                    time.sleep(0.1)
-                if whole_group:  # a terminal's Ctrl-C: every process of the group at once
-                    os.killpg(proc.pid, signal.SIGINT)
-                else:  # only the command: it passes the interrupt on to its jobs
-                    proc.send_signal(signal.SIGINT)
-                proc.wait(timeout=90)
-            finally:
-                if proc.poll() is None:
-                    os.killpg(proc.pid, signal.SIGKILL)
-        err = log.read_text()
-        assert proc.returncode == 130, err
+        code, err = interrupt_when(cmd, lambda: all(len(_csv_rows(d / "episodes.csv")) >= at_least for d in running),
+                                   whole_group, tmp_path / "stderr.txt")
+        assert code == 130, err
         return err
 
     err = interrupted_run(3)

@@ -9,7 +9,7 @@ import pytest
 from bresa_agent.cli import main as bresa
 from bresa_agent.trainer import train_seed
 
-from agent_test_helpers import SMALL
+from agent_test_helpers import SMALL, interrupt_when
 
 
 def rows(path):
@@ -147,36 +147,16 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
 
 @pytest.mark.parametrize("whole_group", [False, True], ids=["sigint_to_the_command", "ctrl_c_to_the_group"])
 def test_ctrl_c_stops_every_seed_at_its_checkpoint_and_says_how_to_resume(tmp_path, whole_group):
-    import os
-    import signal
-    import time
-
     out = tmp_path / "run"
     args = cli_args(out, episodes=400) + ["--set", "checkpoint_every=1", "--no-plots"]
-    log = tmp_path / "stderr.txt"  # a file, not a pipe: nobody reads the progress bars until the end
 
     def episodes_done(seed):
         csv_path = out / f"seed_{seed}" / "episodes.csv"
         return len(rows(csv_path)) if csv_path.is_file() else 0
 
-    with open(log, "w") as stderr:
-        proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *args], stdout=subprocess.DEVNULL,
-                                stderr=stderr, text=True, start_new_session=True)
-        try:
-            deadline = time.monotonic() + 240
-            while not all(episodes_done(s) >= 3 for s in (0, 1)):
-                assert proc.poll() is None and time.monotonic() < deadline, "the seeds did not get to episode 3"
-                time.sleep(0.1)
-            if whole_group:  # a terminal's Ctrl-C: every process of the group at once
-                os.killpg(proc.pid, signal.SIGINT)
-            else:  # only the command: it passes the interrupt on to its workers
-                proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=60)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-    err = log.read_text()
-    assert proc.returncode == 130, err
+    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", *args],
+                               lambda: all(episodes_done(s) >= 3 for s in (0, 1)), whole_group, tmp_path / "stderr.txt")
+    assert code == 130, err
     assert "interrupted: seeds [0, 1] stopped at their last checkpoint" in err and "--resume" in err
     assert "Traceback" not in err, err
     summary = json.loads((out / "summary.json").read_text())
