@@ -332,6 +332,17 @@ def load_run_config(
     return dataclasses.replace(build(RunConfig, data, ""), env=env)
 
 
+def with_env_overrides(run: RunConfig, overrides: typing.Sequence[str]) -> RunConfig:
+    """``run`` with ``env.KEY=VALUE`` assignments applied and validated as ``--set`` ones are. Only the env:
+    a trained run's networks and learning settings are what its checkpoints hold."""
+    data = run.to_dict()
+    for assignment in overrides:
+        if not assignment.strip().startswith("env."):
+            raise ConfigError(f"--set {assignment}: a test of a trained run changes its env only (env.KEY=VALUE)")
+        _set_dotted(data, assignment)
+    return run_config_from_dict(data)
+
+
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``)."""
     data = dict(data)

@@ -9,6 +9,10 @@ Each test episode draws its randomness (the spheres' places, sampled actions wit
 from its own seed, ``SeedSequence([test_seed, episode])``: the episodes are independent, so they run on
 ``--workers`` processes with the same results as on one, and ``RUN/evaluate/episodes.csv`` (written after
 every episode; with ``--out X.json``, ``X/episodes.csv``) lets ``--resume`` skip those done.
+
+``--eps-safe X`` tests the trained critic at another threshold, ``--set env.KEY=VALUE`` in a changed env
+(e.g. ``env.speed=0.05``, another reference speed of the maze's trajectory): each such test writes
+``RUN/evaluate_<changes>.json`` unless ``--out`` says otherwise, and leaves the run's own test untouched.
 """
 from __future__ import annotations
 
@@ -26,7 +30,7 @@ import torch
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import strip_ros_args, ConfigError, run_config_from_dict
+from bresa_agent.config import strip_ros_args, ConfigError, run_config_from_dict, with_env_overrides
 from bresa_agent.loops import run_episode
 from bresa_agent.results import ratio, read_summary
 
@@ -45,6 +49,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--eps-safe", type=float, default=None,
                    help="the safety threshold of this test (default: the run's eps_safe); the result goes to "
                         "RUN/evaluate_eps<X>.json unless --out says otherwise")
+    p.add_argument("--set", dest="env_overrides", action="append", default=[], metavar="env.KEY=VALUE",
+                   help="test in a changed env, e.g. env.speed=0.05 (repeatable); the result goes to "
+                        "RUN/evaluate_<KEY><VALUE>.json unless --out says otherwise")
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
     p.add_argument("--resume", action="store_true",
                    help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest")
@@ -74,13 +81,15 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None):
+                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
+                 env_overrides: Sequence[str] = ()):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
         self.out_dir = Path(out_dir)
-        self.run = run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text()))
+        self.run = with_env_overrides(run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text())),
+                                      env_overrides)
         self.eps_safe = self.run.agent.eps_safe if eps_safe is None else eps_safe
         """The threshold of the reflex (Bresa) or of the decision's check (baseline) in this test."""
         self.session = None
@@ -162,7 +171,7 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
              deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
              progress: bool = False, out_dir: Path | None = None, trace: bool = False,
-             eps_safe: float | None = None) -> dict[str, Any]:
+             eps_safe: float | None = None, env_overrides: Sequence[str] = ()) -> dict[str, Any]:
     """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
     default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
@@ -170,7 +179,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh).
     ``trace``: the last ticks before each violation to ``out_dir/violations/`` and their summary
     (``violation_trace``) in the result. ``eps_safe``: test the trained critic at another threshold than
-    the run's (in this process: ``--transport ros`` takes the controller's ``eps_safe`` parameter)."""
+    the run's (in this process: ``--transport ros`` takes the controller's ``eps_safe`` parameter).
+    ``env_overrides``: ``env.KEY=VALUE`` assignments, the test's env (in this process too)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
@@ -184,7 +194,12 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     if transport == "ros" and eps_safe is not None:
         raise ConfigError("--eps-safe: through the graph the controller's reflex reads its own eps_safe "
                           "parameter; launch it with controller.eps_safe:=X")
-    run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    if transport == "ros" and env_overrides:
+        raise ConfigError("--set env.*: through the graph the sim and the controller read their own parameters; "
+                          "launch them with the changed values")
+    env_overrides = tuple(env_overrides)
+    run = with_env_overrides(run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text())),
+                             env_overrides)
     seed = best_seed(run_dir) if seed is None else seed
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
     if not ckpt_path.is_file():
@@ -194,6 +209,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
     if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
         meta["eps_safe"] = eps_safe
+    if env_overrides:
+        meta["env"] = list(env_overrides)
     rows: dict[int, dict[str, Any]] = {}
     if resume and (out_dir / "episodes.csv").is_file():
         held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
@@ -222,13 +239,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
+    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold, env_overrides)
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold)
+            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold, env_overrides=env_overrides)
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -251,12 +268,24 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
               "deterministic": deterministic, "eps_safe": threshold}
+    if env_overrides:
+        result["env"] = list(env_overrides)
     if trace:
         from bresa_agent.violation_trace import summarize
 
         traced = [out_dir / "violations" / f"episode_{r['episode']}.csv" for r in tested if r["violation"]]
         result["violation_trace"] = summarize(p for p in traced if p.is_file())
     return result
+
+
+def default_out(eps_safe: float | None, env_overrides: Sequence[str]) -> str:
+    """``evaluate.json``, or for a test at another threshold or in a changed env ``evaluate_eps0.3.json``,
+    ``evaluate_speed0.05.json``, ``evaluate_eps0.3_speed0.05.json``: the changes in the name."""
+    tags = [] if eps_safe is None else [f"eps{eps_safe:g}"]
+    for assignment in env_overrides:
+        key, _, value = assignment.partition("=")
+        tags.append(key.strip().rsplit(".", 1)[-1] + value.strip().replace("/", "_").replace(" ", ""))
+    return "_".join(["evaluate", *tags]) + ".json"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -269,17 +298,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         task = yaml.safe_load((args.run / "config.yaml").read_text())["task"]
         if args.task is not None and args.task != task:
             raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
-        default_out = "evaluate.json" if args.eps_safe is None else f"evaluate_eps{args.eps_safe:g}.json"
-        out = args.out or args.run / default_out
+        out = args.out or args.run / default_out(args.eps_safe, args.env_overrides)
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
                           args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
-                          trace=args.trace_violations, eps_safe=args.eps_safe)
+                          trace=args.trace_violations, eps_safe=args.eps_safe, env_overrides=args.env_overrides)
     except (ConfigError, FileNotFoundError) as exc:
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
-          f"eps_safe {result['eps_safe']:g}:")
+          f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) + ":")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
     print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
           f"{100 * result['success_rate']:>12.1f}%")
@@ -297,7 +325,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout
 
-        run = run_config_from_dict(yaml.safe_load((args.run / "config.yaml").read_text()))
+        run = with_env_overrides(run_config_from_dict(yaml.safe_load((args.run / "config.yaml").read_text())),
+                                 args.env_overrides)
         plot_maze_episode(out.with_suffix("") / "episode_1.csv", MazeLayout.load(run.env.layout),
                           out.with_suffix("") / "episode_1.png", f"model test, {result['method']} seed {result['seed']}")
     print(f"-> {out}")

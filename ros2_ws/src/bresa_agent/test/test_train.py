@@ -143,6 +143,21 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert "--eps-safe must be in [0, 1], got 1.5" in capsys.readouterr().err
     assert bresa(["evaluate", "--run", str(run), "--eps-safe", "0.3", "--transport", "ros"]) == 2
     assert "controller.eps_safe:=X" in capsys.readouterr().err  # the graph's reflex reads the controller's
+    # a changed env: noisier minor steps on the same test episodes, in a file of its own named by the change
+    assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--test-seed", "3", "--record", "0",
+                  "--stochastic", "--set", "env.sigma=1.5"]) == 0
+    assert "eps_safe 0.95, env.sigma=1.5:" in capsys.readouterr().out
+    noisy = json.loads((run / "evaluate_sigma1.5.json").read_text())
+    assert noisy["env"] == ["env.sigma=1.5"] and noisy["runs"] == 2
+    assert rows(run / "evaluate_sigma1.5/episodes.csv") != rows_one[:2]
+    assert rows(run / "evaluate/episodes.csv") == held
+    assert bresa(["evaluate", "--run", str(run), "--set", "agent.lr=1"]) == 2
+    assert "changes its env only (env.KEY=VALUE)" in capsys.readouterr().err
+    assert bresa(["evaluate", "--run", str(run), "--set", "env.no_such_key=1"]) == 2
+    assert "no_such_key" in capsys.readouterr().err
+    assert bresa(["evaluate", "--run", str(run), "--set", "env.sigma=-1"]) == 2
+    assert "sigma" in capsys.readouterr().err
+    assert not (run / "evaluate_no_such_key1.json").exists() and not (run / "evaluate_sigma-1").exists()
 
 
 @pytest.mark.parametrize("whole_group", [False, True], ids=["sigint_to_the_command", "ctrl_c_to_the_group"])
