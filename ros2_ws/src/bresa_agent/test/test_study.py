@@ -1,5 +1,6 @@
 """Studies, reports and tuning: the same numbers on the process pool and on Ray, resume, retry of a failing
 job, the report's figures and tables, a two-trial tuning run, and bad input rejected before anything runs."""
+import dataclasses
 import json
 import shutil
 import socket
@@ -209,7 +210,8 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
 
 def test_the_shipped_studies_are_the_papers_experiments():
     specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe",
-                                                 "nav_gamma_task", "maze_main", "maze_ours", "maze_from_tip", "smoke")}
+                                                 "nav_gamma_task", "maze_main", "maze_ours", "maze_from_tip", "maze_slow",
+                                                 "smoke")}
     main = specs["nav_main"]
     assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
     assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
@@ -230,6 +232,9 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert (ours.risk_target, ours.segment_every, ours.risk_loss) == ("shielded", 25, "bce")
     tip = specs["maze_from_tip"].runs[("from_tip", "bresa")]
     assert (tip.agent.segment_target, tip.env.minor_action, tip.agent.risk_loss) == ("continuation", "from_tip", "bce")
+    slow = specs["maze_slow"].runs[("slow", "bresa")]
+    assert dataclasses.replace(slow.env, speed=tip.env.speed, action_time=tip.env.action_time) == tip.env
+    assert (slow.env.speed, slow.env.action_time, slow.agent) == (0.05, 1.5, tip.agent)
     smoke = specs["smoke"]
     assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
     with pytest.raises(ConfigError, match="no study"):
