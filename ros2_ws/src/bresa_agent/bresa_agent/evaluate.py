@@ -245,7 +245,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold, env_overrides=env_overrides)
+            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold,
+                            env_overrides=env_overrides)
             try:
                 for k in todo:
                     finished(tester.episode(k))

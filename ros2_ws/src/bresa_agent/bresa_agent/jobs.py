@@ -23,6 +23,11 @@ from typing import Any
 from bresa_agent.config import ConfigError, RunConfig
 
 
+INTERRUPT_GRACE_S = 2.0
+"""After Ctrl-C, how long running jobs (or ``bresa train``'s seeds) have to stop on their own (a terminal's
+Ctrl-C reaches the pool's workers too) before the command interrupts them itself."""
+
+
 class Interrupted(Exception):
     """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
 

@@ -30,16 +30,13 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
-from bresa_agent.jobs import Interrupted, Job, PoolBackend, RayBackend
+from bresa_agent.jobs import INTERRUPT_GRACE_S, Interrupted, Job, PoolBackend, RayBackend
 from bresa_agent.studies import Study, load_study
 
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
 EPISODES_POLL_S = 5.0
 """How often the progress display counts the episodes of the running training jobs."""
-INTERRUPT_GRACE_S = 2.0
-"""After Ctrl-C, how long the running jobs have to stop on their own (a terminal's Ctrl-C reaches the pool's
-workers too) before the study interrupts them itself."""
 
 
 class _CtrlC:

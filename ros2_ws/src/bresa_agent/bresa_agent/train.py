@@ -23,8 +23,8 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.jobs import Interrupted, interrupt_children
 from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+from bresa_agent.jobs import INTERRUPT_GRACE_S, Interrupted, interrupt_children
 
 
 def parser() -> argparse.ArgumentParser:
@@ -66,11 +66,6 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     return run
-
-
-INTERRUPT_GRACE_S = 2.0
-"""After Ctrl-C, how long the workers have to stop on their own (a terminal's Ctrl-C reaches them too)
-before the command sends each its SIGINT."""
 
 
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:

@@ -209,9 +209,8 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
 
 
 def test_the_shipped_studies_are_the_papers_experiments():
-    specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe",
-                                                 "nav_gamma_task", "maze_main", "maze_ours", "maze_from_tip", "maze_slow",
-                                                 "smoke")}
+    specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe", "nav_gamma_task",
+                                                 "maze_main", "maze_ours", "maze_from_tip", "maze_slow", "smoke")}
     main = specs["nav_main"]
     assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
     assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
