@@ -42,9 +42,7 @@ def test_an_unreadable_or_odd_stat_gives_nothing_rather_than_a_wrong_figure(tmp_
     assert describe({}) == ""
 
 
-def test_this_machine_reports_a_share_and_some_busy_time():
-    if not Path("/proc/stat").is_file():
-        pytest.skip("no /proc/stat")
+def test_this_machine_reports_a_share_and_some_busy_time():  # /proc/stat: Linux, where this project runs
     load = HostLoad().start()
     end = time.perf_counter() + 0.3
     while time.perf_counter() < end:  # busy for 0.3 s: some of its ticks are counted as busy
