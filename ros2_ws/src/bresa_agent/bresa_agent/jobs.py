@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import signal
 import socket
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -30,6 +31,37 @@ Ctrl-C reaches the pool's workers too) before the command interrupts them itself
 
 class Interrupted(Exception):
     """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
+
+
+class CtrlC:
+    """SIGINT while a command waits on its workers: the first sets ``at`` (the command then winds down at
+    a point of its choosing, never inside a call to the workers or the progress queue), a second raises
+    KeyboardInterrupt. Installed only from the main thread (Python delivers signals there)."""
+
+    def __init__(self):
+        self.at: float | None = None
+        self._previous = None
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame):
+        if self.at is not None:
+            raise KeyboardInterrupt
+        self.at = time.monotonic()
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+def terminate_children() -> None:
+    """SIGTERM to this process's multiprocessing children, for a second Ctrl-C: the command stops waiting.
+    Checkpoints are written atomically, so a job stopped mid-write resumes from its previous one."""
+    for child in mp.active_children():
+        child.terminate()
 
 
 def interrupt_children() -> None:
@@ -116,8 +148,11 @@ class PoolBackend:
             self.close()  # a worker died (e.g. out of memory): the next submit starts a fresh pool
             raise
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
+        """Shut the pool down; ``wait=False`` (a second Ctrl-C) terminates the running jobs first."""
         if self._pool is not None:
+            if not wait:
+                terminate_children()
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
@@ -167,9 +202,12 @@ class RayBackend:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = max(1, min(workers, cpus) if workers else cpus)
         self._task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        self._submitted: list = []
 
     def submit(self, job: Job):
-        return self._task.remote(job)
+        handle = self._task.remote(job)
+        self._submitted.append(handle)
+        return handle
 
     def wait(self, handles: list, timeout: float) -> list:
         ready, _ = self.ray.wait(handles, num_returns=1, timeout=timeout)
@@ -193,6 +231,11 @@ class RayBackend:
             cause = exc.as_instanceof_cause()
             raise cause from None
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
+        """Disconnect, and stop the local Ray instance this backend started (its tasks with it). With
+        ``wait=False`` (a second Ctrl-C) tasks on a cluster are cancelled by force first."""
+        if not wait:
+            for handle in self._submitted:
+                self.ray.cancel(handle, force=True)
         if self._owned:
             self.ray.shutdown()

@@ -7,7 +7,7 @@ CONFIG is a study file (a path, or a shipped name such as ``nav_main``, see ``co
 (``--workers``) or as Ray tasks (``--ray``); finished jobs are skipped on a rerun, a job that raises is
 retried once, and the others go on. ``DIR/study.json`` lists every job with its status and wall time.
 Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and stops the running ones at
-their last checkpoint; the rerun resumes them. A second Ctrl-C stops waiting for them.
+their last checkpoint; the rerun resumes them. A second Ctrl-C stops them at once (workers terminated).
 Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written),
 130 interrupted.
 """
@@ -16,9 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
-import threading
 import time
 import traceback
 from collections import deque
@@ -30,36 +28,13 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
-from bresa_agent.jobs import INTERRUPT_GRACE_S, Interrupted, Job, PoolBackend, RayBackend
+from bresa_agent.jobs import INTERRUPT_GRACE_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend
 from bresa_agent.studies import Study, load_study
 
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
 EPISODES_POLL_S = 5.0
 """How often the progress display counts the episodes of the running training jobs."""
-
-
-class _CtrlC:
-    """SIGINT while a study runs: the first sets ``at`` (the loop then winds down), a second raises
-    KeyboardInterrupt. Installed only from the main thread (Python delivers signals there)."""
-
-    def __init__(self):
-        self.at: float | None = None
-        self._previous = None
-
-    def install(self) -> None:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-
-    def _handle(self, signum, frame):
-        if self.at is not None:
-            raise KeyboardInterrupt
-        self.at = time.monotonic()
-
-    def restore(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
 
 
 def episodes_written(job: Job) -> int:
@@ -179,7 +154,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
         else:
             n_tests += 1
-    ctrl_c = _CtrlC()
+    ctrl_c = CtrlC()
+    wait = True  # for the running jobs, at the end
     try:
         ctrl_c.install()
         atomic.write_text(out / "study.yaml", yaml.safe_dump(study.to_dict(), sort_keys=False))
@@ -296,9 +272,12 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                             skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"],
                             refresh=True)
             bar.close()
+    except KeyboardInterrupt:  # the second Ctrl-C: stop the running jobs now
+        wait = False
+        raise
     finally:
         try:
-            backend.close()
+            backend.close(wait=wait)
         finally:
             ctrl_c.restore()
     if plots:

@@ -5,7 +5,8 @@ Seeds run in parallel worker processes, each reporting to one progress bar; the 
 
 Ctrl-C (SIGINT to the command, or to its process group) stops every seed; each keeps its last checkpoint
 (written every ``checkpoint_every`` episodes), ``summary.json`` holds the seeds that had finished and
-names the interrupted ones, and the command says how to resume (``--resume``) and exits 130.
+names the interrupted ones, and the command says how to resume (``--resume``) and exits 130. A second
+Ctrl-C terminates the seeds' processes (their checkpoints are written atomically) and exits 130.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
-from bresa_agent.jobs import INTERRUPT_GRACE_S, Interrupted, interrupt_children
+from bresa_agent.jobs import INTERRUPT_GRACE_S, CtrlC, Interrupted, interrupt_children, terminate_children
 
 
 def parser() -> argparse.ArgumentParser:
@@ -115,47 +116,53 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     results: dict[int, dict[str, Any]] = {}
     failures: dict[int, str] = {}
     interrupted: list[int] = []
-    stopped_at: float | None = None  # when Ctrl-C came
+    ctrl_c = CtrlC()
     signalled = False
+    pool: ProcessPoolExecutor | None = None
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
-                                   str(offline_dir) if offline_dir else None): s for s in seeds}
-            pending = set(futures)
-            while pending:
+        ctrl_c.install()
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
+                               str(offline_dir) if offline_dir else None): s for s in seeds}
+        pending = set(futures)
+        cancelled = False
+        while pending:
+            if ctrl_c.at is not None and not cancelled:
+                for f in pending:
+                    f.cancel()  # the seeds not started yet
+                cancelled = True
+            while not queue.empty():
+                msg = queue.get()
+                if bars:
+                    bars.update(msg)
+            done = [f for f in pending if f.done()]
+            for f in done:
+                pending.discard(f)
                 try:
-                    while not queue.empty():
-                        msg = queue.get()
-                        if bars:
-                            bars.update(msg)
-                    done = [f for f in pending if f.done()]
-                    for f in done:
-                        pending.discard(f)
-                        try:
-                            results[futures[f]] = f.result()
-                        except (Interrupted, KeyboardInterrupt, CancelledError):
-                            interrupted.append(futures[f])
-                        except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds
-                            if stopped_at is None:
-                                raise
-                            interrupted.append(futures[f])
-                        except Exception as exc:  # one seed failing does not stop the others
-                            failures[futures[f]] = f"{type(exc).__name__}: {exc}"
-                            traceback.print_exception(exc, file=sys.stderr)
-                    if stopped_at is not None and not signalled and time.monotonic() - stopped_at > INTERRUPT_GRACE_S:
-                        interrupt_children()  # the SIGINT reached this process only (the queue's manager ignores it)
-                        signalled = True
-                    if pending:
-                        time.sleep(0.2)
-                except KeyboardInterrupt:
-                    if stopped_at is not None:
-                        raise  # a second Ctrl-C: stop waiting for the workers
-                    stopped_at = time.monotonic()
-                    for f in pending:
-                        f.cancel()  # the seeds not started yet
-            while not queue.empty() and bars:
-                bars.update(queue.get())
+                    results[futures[f]] = f.result()
+                except (Interrupted, KeyboardInterrupt, CancelledError):
+                    interrupted.append(futures[f])
+                except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds
+                    if ctrl_c.at is None:
+                        raise
+                    interrupted.append(futures[f])
+                except Exception as exc:  # one seed failing does not stop the others
+                    failures[futures[f]] = f"{type(exc).__name__}: {exc}"
+                    traceback.print_exception(exc, file=sys.stderr)
+            if ctrl_c.at is not None and not signalled and time.monotonic() - ctrl_c.at > INTERRUPT_GRACE_S:
+                interrupt_children()  # the SIGINT reached this process only (the queue's manager ignores it)
+                signalled = True
+            if pending:
+                time.sleep(0.2)
+        while not queue.empty() and bars:
+            bars.update(queue.get())
+    except KeyboardInterrupt:  # the second Ctrl-C: stop the seeds now
+        terminate_children()
+        raise
     finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+        ctrl_c.restore()
         if bars:
             bars.close()
         manager.shutdown()
@@ -219,8 +226,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir, args.action_timeout)
     else:
-        summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
-                        offline_dir=args.offline_dir)
+        try:
+            summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
+                            offline_dir=args.offline_dir)
+        except KeyboardInterrupt:  # the second Ctrl-C
+            print("bresa train: interrupted again: not waiting for the seeds; continue from their last "
+                  "checkpoints with the same command and --resume", file=sys.stderr)
+            return 130
         if summary.get("interrupted"):
             done = [r["seed"] for r in summary["runs"]]
             print(f"bresa train: interrupted: seeds {summary['interrupted']} stopped at their last checkpoint"

@@ -16,10 +16,11 @@ def wait_until(predicate, timeout, what):
         time.sleep(0.02)
 
 
-def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeout=90.0):
+def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeout=90.0, times=1, outlive_s=15.0):
     """Start ``cmd`` in a session of its own, wait until ``ready()``, then SIGINT the command alone or, as
-    a terminal's Ctrl-C does, its whole process group; (exit code, stderr). Its stderr goes to the file
-    ``log``, not a pipe, which nobody would read until the end."""
+    a terminal's Ctrl-C does, its whole process group, ``times`` times half a second apart; (exit code,
+    stderr). Asserts that no process of the group (its workers) outlives the command by ``outlive_s``.
+    Its stderr goes to the file ``log``, not a pipe, which nobody would read until the end."""
     import os
     import signal
     import subprocess
@@ -31,12 +32,25 @@ def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeo
             while not ready():
                 assert proc.poll() is None and time.monotonic() < deadline, open(log).read()
                 time.sleep(0.1)
-            if whole_group:
-                os.killpg(proc.pid, signal.SIGINT)
-            else:
-                proc.send_signal(signal.SIGINT)
+            for i in range(times):
+                if i:
+                    time.sleep(0.5)
+                if whole_group:
+                    os.killpg(proc.pid, signal.SIGINT)
+                else:
+                    proc.send_signal(signal.SIGINT)
             proc.wait(timeout=stop_timeout)
+            deadline = time.monotonic() + outlive_s
+            while True:
+                try:
+                    os.killpg(proc.pid, 0)
+                except ProcessLookupError:
+                    break  # the group is empty
+                assert time.monotonic() < deadline, f"processes of the command outlived it by {outlive_s} s"
+                time.sleep(0.1)
         finally:
-            if proc.poll() is None:
+            try:
                 os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
     return proc.returncode, open(log).read()

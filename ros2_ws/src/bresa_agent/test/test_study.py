@@ -297,7 +297,7 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
     for method in ("bresa", "baseline"):
         assert read(out / "default" / method / "summary.json")["runs"] == []
     kept = [torch.load(d / "checkpoint.pt", weights_only=False)["rows"] for d in running]
-    assert all(len(rows) >= 3 for rows in kept)
+    assert all(len(rows) >= 2 for rows in kept)  # a checkpoint follows its episode's row in episodes.csv
     if whole_group:
         return
     # the rerun continues each job from its checkpoint: the episodes before it are not trained again
@@ -305,3 +305,22 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
     for d, rows in zip(running, kept):
         again = torch.load(d / "checkpoint.pt", weights_only=False)["rows"]
         assert len(again) > len(rows) and again[:len(rows)] == rows
+
+
+def test_a_second_ctrl_c_stops_the_running_jobs_at_once(tmp_path):
+    import sys
+
+    import torch
+
+    cfg = write_study(tmp_path / "long.yaml", episodes=400, seeds=2, sweep=None, set=[*BASE, "checkpoint_every=1"],
+                      settings=[{"name": "default", "set": []}])
+    out = tmp_path / "out"
+    ckpt = [out / "default" / m / "seed_0" / "checkpoint.pt" for m in ("bresa", "baseline")]
+    cmd = [sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]
+    # to the command alone, before it interrupts its jobs itself (INTERRUPT_GRACE_S): they are running
+    code, err = interrupt_when(cmd, lambda: all(p.is_file() for p in ckpt), False, tmp_path / "stderr.txt", times=2)
+    assert code == 130, err
+    assert "interrupted again: not waiting for the running jobs" in err
+    assert "Traceback" not in err, err
+    for p in ckpt:  # whole (written atomically): the rerun resumes from them
+        assert len(torch.load(p, weights_only=False)["rows"]) >= 1

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import torch
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.trainer import train_seed
@@ -178,3 +179,17 @@ def test_ctrl_c_stops_every_seed_at_its_checkpoint_and_says_how_to_resume(tmp_pa
     assert summary["interrupted"] == [0, 1] and summary["runs"] == []
     for s in (0, 1):
         assert (out / f"seed_{s}" / "checkpoint.pt").is_file()
+
+
+def test_a_second_ctrl_c_stops_the_seeds_at_once_and_the_run_resumes(tmp_path):
+    out = tmp_path / "run"
+    args = cli_args(out, episodes=400) + ["--set", "checkpoint_every=1", "--no-plots"]
+    ckpt = [out / f"seed_{s}" / "checkpoint.pt" for s in (0, 1)]
+    # to the command alone, before it interrupts its seeds itself (INTERRUPT_GRACE_S): they are running
+    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", *args], lambda: all(p.is_file() for p in ckpt),
+                               False, tmp_path / "stderr.txt", times=2)
+    assert code == 130, err
+    assert "interrupted again: not waiting for the seeds" in err and "--resume" in err
+    assert "Traceback" not in err, err
+    for p in ckpt:  # the last checkpoints stay whole (written atomically): --resume starts from them
+        assert len(torch.load(p, weights_only=False)["rows"]) >= 1
