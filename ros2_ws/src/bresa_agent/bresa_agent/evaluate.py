@@ -30,7 +30,7 @@ import torch
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import strip_ros_args, ConfigError, run_config_from_dict, with_env_overrides
+from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, run_config_from_dict, with_env_overrides
 from bresa_agent.loops import run_episode
 from bresa_agent.results import ratio, read_summary
 
@@ -63,6 +63,14 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def load_run(run_dir: Path, env_overrides: Sequence[str] = ()) -> RunConfig:
+    """The config of the ``bresa train`` run in ``run_dir``, with ``env.KEY=VALUE`` overrides for the test."""
+    path = Path(run_dir) / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{run_dir} is not a `bresa train` run directory (no config.yaml)")
+    return with_env_overrides(run_config_from_dict(yaml.safe_load(path.read_text())), env_overrides)
+
+
 def best_seed(run_dir: Path) -> int:
     """The seed with the best success-violation ratio in the run's summary (ties: more successes)."""
     runs = read_summary(run_dir)["runs"]
@@ -80,16 +88,15 @@ def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:
 class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
-    def __init__(self, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
-                 env_overrides: Sequence[str] = ()):
+    def __init__(self, run: RunConfig, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
+                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
         self.out_dir = Path(out_dir)
-        self.run = with_env_overrides(run_config_from_dict(yaml.safe_load((self.run_dir / "config.yaml").read_text())),
-                                      env_overrides)
+        self.run = run
+        """The run's config, with the test's env overrides."""
         self.eps_safe = self.run.agent.eps_safe if eps_safe is None else eps_safe
         """The threshold of the reflex (Bresa) or of the decision's check (baseline) in this test."""
         self.session = None
@@ -198,8 +205,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         raise ConfigError("--set env.*: through the graph the sim and the controller read their own parameters; "
                           "launch them with the changed values")
     env_overrides = tuple(env_overrides)
-    run = with_env_overrides(run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text())),
-                             env_overrides)
+    run = load_run(run_dir, env_overrides)
     seed = best_seed(run_dir) if seed is None else seed
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
     if not ckpt_path.is_file():
@@ -239,14 +245,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
                             violations=sum(r["violation"] for r in rows.values()))
 
-    args = (run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold, env_overrides)
+    args = (run, run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
-            tester = Tester(*args[:6], transport=transport, trace=trace, eps_safe=threshold,
-                            env_overrides=env_overrides)
+            tester = Tester(*args[:7], transport=transport, trace=trace, eps_safe=threshold)
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -294,11 +299,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.episodes < 1 or args.record < 0:
             raise ConfigError("--episodes must be >= 1 and --record >= 0")
-        if not (args.run / "config.yaml").is_file():
-            raise ConfigError(f"{args.run} is not a `bresa train` run directory (no config.yaml)")
-        task = yaml.safe_load((args.run / "config.yaml").read_text())["task"]
-        if args.task is not None and args.task != task:
-            raise ConfigError(f"{args.run} is a {task!r} run, not {args.task!r}")
+        run = load_run(args.run, args.env_overrides)
+        if args.task is not None and args.task != run.task:
+            raise ConfigError(f"{args.run} is a {run.task!r} run, not {args.task!r}")
         out = args.out or args.run / default_out(args.eps_safe, args.env_overrides)
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
                           args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
@@ -326,8 +329,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout
 
-        run = with_env_overrides(run_config_from_dict(yaml.safe_load((args.run / "config.yaml").read_text())),
-                                 args.env_overrides)
         plot_maze_episode(out.with_suffix("") / "episode_1.csv", MazeLayout.load(run.env.layout),
                           out.with_suffix("") / "episode_1.png", f"model test, {result['method']} seed {result['seed']}")
     print(f"-> {out}")
