@@ -1,5 +1,5 @@
 # The maze with this implementation's three changes to how Q_risk learns, none of them in the paper
-# (README, "Where the maze results stand"): the shielded TD target (pi_rec(s') where pi_task(s') is
+# (docs/maze_results.md): the shielded TD target (pi_rec(s') where pi_task(s') is
 # risky), the execution's 25-tick segments as Q_risk tuples at the states the reflex asks about, and
 # the cross-entropy loss. Otherwise maze_main: 12 seeds x 500 episodes, both methods, the model test.
 study: maze_ours
