@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 PKGS := bresa_msgs_py bresa_controller bresa_sim bresa_agent
 SRC := $(addprefix ros2_ws/src/,$(PKGS))
 
-# DDS discovery stays on this machine (see README, "Robot network" to widen it).
+# DDS discovery stays on this machine (the README's "DDS network" says how a robot network widens it).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export PYTHONUNBUFFERED := 1
 

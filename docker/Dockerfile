@@ -21,6 +21,7 @@ COPY ros2_ws/src ros2_ws/src
 RUN make install
 # `make build` = colcon build of the workspace, in the venv, over the image's /opt/ros/jazzy.
 RUN bash -c "source /opt/ros/jazzy/setup.bash && make build"
+# The rest of the sources (.dockerignore keeps a checkout's venv, colcon trees and runs out of the context).
 COPY . .
 
 # Every shell sources the ROS install and the workspace overlay, so `ros2 run bresa_agent train` works.

@@ -69,3 +69,40 @@ def test_bad_input_from_the_install_tree_exits_2(install, tmp_path):
     proc = ros2_run(install, "bresa_agent", "train", f"--task nav --method nope --out {tmp_path / 'x'}")
     assert proc.returncode == 2 and "unknown method 'nope'" in proc.stderr
     assert shutil.which("bash")
+
+
+def _docker_excluded(path: str, patterns: list[str]) -> bool:
+    """Whether the build context leaves ``path`` out, as Docker's .dockerignore matching does: a pattern
+    matches the path or one of its parent folders, ``**`` any number of folders, ``*`` within one."""
+    import re
+
+    def regex(pattern):
+        out = ""
+        for part in re.split(r"(\*\*/?|\*|\?)", pattern.strip("/")):
+            out += {"**/": "(?:.*/)?", "**": ".*", "*": "[^/]*", "?": "[^/]"}.get(part, re.escape(part))
+        return re.compile(out + "(?:/.*)?")
+
+    excluded = False
+    for p in patterns:
+        negate = p.startswith("!")
+        if regex(p.lstrip("!")).fullmatch(path):
+            excluded = not negate
+    return excluded
+
+
+def test_the_docker_image_builds_with_the_makefiles_steps_from_the_sources_only():
+    root = WS.parent
+    dockerfile = (root / "docker" / "Dockerfile").read_text()
+    assert "FROM ros:jazzy-ros-base" in dockerfile
+    assert "RUN make install" in dockerfile and "make build" in dockerfile  # the Makefile's own steps
+    patterns = [line.strip() for line in (root / ".dockerignore").read_text().splitlines()
+                if line.strip() and not line.startswith("#")]
+    # what a checkout builds or runs stays out of the context: `COPY . .` must not overlay the image's venv
+    for built in (".venv", ".venv/bin/python", "ros2_ws/build", "ros2_ws/install/setup.sh", "ros2_ws/log",
+                  "runs/demo/bresa/summary.json", ".git", "ros2_ws/src/bresa_agent/bresa_agent/__pycache__/cli.pyc",
+                  "ros2_ws/src/bresa_agent/bresa_agent.egg-info"):
+        assert _docker_excluded(built, patterns), built
+    for source in ("requirements.txt", "Makefile", "ros2_ws/src/bresa_agent/setup.py",
+                   "ros2_ws/src/bresa_agent/bresa_agent/cli.py", "ros2_ws/src/bresa_sim/config/maze_layout.yaml",
+                   "docker/Dockerfile", "README.md"):
+        assert not _docker_excluded(source, patterns), source
