@@ -28,6 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from bresa_agent.config import ConfigError
 from bresa_agent.critic_export import export_critic
 from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
@@ -35,6 +36,7 @@ from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, Refl
 from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
 from bresa_msgs_py.hot_loop import HotLoop
+from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeConfig, MazeLayout
@@ -219,6 +221,12 @@ class GraphSession:
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)
+        try:
+            require_declared(self.node)  # the agent node's parameters are its topics; the run's config is YAML
+        except ValueError as exc:
+            self.node.destroy_node()
+            shutdown_rclpy()
+            raise ConfigError(str(exc)) from None
         self.env = GraphEnv(config, self.node, topics, **env_kwargs)
         freeze_startup_heap()  # no collector pause walks the start-up heap while a reflex is on its way
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here

@@ -189,10 +189,11 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
     from bresa_agent.agent_node import GraphSession
     from bresa_agent.trainer import train_seed
 
-    out.mkdir(parents=True, exist_ok=True)
-    atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
-    session = GraphSession(run.env, action_timeout=action_timeout)
+    session = GraphSession(run.env, action_timeout=action_timeout)  # a bad node parameter: nothing written
     try:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+
         def report(msg: dict[str, Any]) -> None:
             if msg.get("phase") == "train":
                 print(f"episode {msg.get('episode')}: successes {msg.get('success', 0)}, "
@@ -224,7 +225,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if run.task != "maze" or len(args.seeds) != 1:
             print("bresa train: error: --transport ros trains the maze task, one seed", file=sys.stderr)
             return 2
-        summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir, args.action_timeout)
+        try:
+            summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir,
+                                       args.action_timeout)
+        except ConfigError as exc:
+            print(f"bresa train: error: {exc}", file=sys.stderr)
+            return 2
     else:
         try:
             summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,

@@ -224,3 +224,14 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
+
+
+def test_a_misspelt_agent_parameter_is_a_clear_error_and_writes_nothing(tmp_path):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="70")
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "train", "--transport", "ros", "--task", "maze",
+                           "--method", "bresa", "--out", str(out), "--ros-args", "-p", "topics.wrnech:=/ft"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "unknown parameter of bresa_agent: topics.wrnech" in proc.stderr and "topics.wrench" in proc.stderr
+    assert not out.exists()

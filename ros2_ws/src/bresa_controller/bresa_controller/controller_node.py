@@ -45,6 +45,7 @@ from bresa_msgs_py.events import (
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
+from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.shutdown import shutdown_rclpy
@@ -138,6 +139,7 @@ class ControllerNode(Node):
                                      raw=True)
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
+        require_declared(self)  # a misspelt parameter in a params file is an error, not the default
         warm_up(self.model, self.tip)  # compile the impedance kernels before the first joint state
         self._zero = EffortCommand(np.zeros(7)).to_cdr()  # the commands go out serialized too
         mode = "Bresa (reflex every tick)" if self.use_reflex else "baseline (no reflex)"

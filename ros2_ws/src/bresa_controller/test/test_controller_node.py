@@ -180,3 +180,51 @@ def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
                           env=env)
     assert proc.returncode == 2
     assert "cannot load the critic" in proc.stdout + proc.stderr
+
+
+def _flat(params, prefix=""):
+    """A params file's ``ros__parameters`` as ROS names (``topics.wrench``) and values."""
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+@pytest.mark.parametrize("name", ["controller.yaml", "franka.yaml"])
+def test_the_shipped_params_files_set_only_parameters_the_controller_declares(critic_file, name):
+    import yaml
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "67"
+    import rclpy
+
+    from bresa_controller.controller_node import ControllerNode
+
+    path = Path(__file__).resolve().parents[1] / "config" / name
+    given = _flat(yaml.safe_load(path.read_text())["/bresa_controller"]["ros__parameters"])
+    rclpy.init(args=["--ros-args", "--params-file", str(path), "-p", f"critic_path:={critic_file}"])
+    try:
+        node = ControllerNode()  # an undeclared (misspelt) name in the file would raise here
+        for key, value in given.items():
+            if key != "critic_path":
+                assert node.get_parameter(key).value == value, key
+        if name == "franka.yaml":  # what the robot runs: dry run until told, FIFO ticks
+            assert node.dry_run and node.thread_priority == 50
+        node.hot.destroy()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_a_misspelt_parameter_stops_the_controller_with_a_clear_error(critic_file):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")
+    proc = subprocess.run([str(Path(sys.executable).parent / "controller"), "--ros-args", "-p",
+                           f"critic_path:={critic_file}", "-p", "actoin_time:=1.5"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    out = proc.stdout + proc.stderr
+    assert "unknown parameter of bresa_controller: actoin_time" in out and "action_time" in out
+    assert "Traceback" not in out

@@ -44,8 +44,10 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import prepare_node_process, run_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
+from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
+from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -82,6 +84,7 @@ class SimNode(Node):
         self.topics = TopicNames.declare(self)
         self.physics = MazePhysics(layout, ft_time_constant=float(
             self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value))
+        require_declared(self)  # a misspelt parameter is an error, not the default
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()
         self.tau = np.zeros(7)
@@ -244,7 +247,12 @@ class SimNode(Node):
 def main(args=None) -> int:
     prepare_node_process()
     rclpy.init(args=args)
-    node = SimNode()
+    try:
+        node = SimNode()
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"bresa sim maze: error: {exc}", flush=True)
+        shutdown_rclpy()
+        return 2
     # the commands in this thread; reset, perturbation and parameters on the executor's
     run_node(node, node.hot, node.run, node.write_stats, node.thread_priority)
     return 0

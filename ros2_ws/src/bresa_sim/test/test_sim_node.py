@@ -67,3 +67,17 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
         probe.destroy_node()
         sim.destroy_node()
     assert not loop.is_alive()
+
+
+def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="69")
+    for arg, says in (("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
+                      ("mode:=fast", "mode must be 'realtime' or 'lockstep'")):
+        proc = subprocess.run([str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
+                              capture_output=True, text=True, timeout=120, env=env)
+        out = proc.stdout + proc.stderr
+        assert proc.returncode == 2 and says in out and "Traceback" not in out, out
