@@ -15,6 +15,7 @@ keep an executor thread.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -25,11 +26,14 @@ import gymnasium as gym
 import numpy as np
 import rclpy
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from bresa_agent.config import ConfigError
 from bresa_agent.critic_export import export_critic
+from bresa_agent.graph import CONTROLLER, NODE_ENV_KEYS, SIM, env_differences
 from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_fields
@@ -64,10 +68,8 @@ class GraphEnv(gym.Env):
 
     def __init__(self, config: MazeConfig, node: Node, topics: TopicNames = TopicNames(),
                  action_timeout: float = 10.0, reset_timeout: float = 60.0):
-        self.config, self.node = config, node
-        self.layout = MazeLayout.load(config.layout)
-        self.action_space, self.observation_space = maze_spaces(config, self.layout)
-        self.horizon = config.horizon
+        self.node = node
+        self.use_config(config)
         self.control_loop = SimpleNamespace(record=False, segment_every=0)
         """Recording per tick stays in the controller; ``segment_every`` rides on each ActionCommand."""
         self.action_timeout, self.reset_timeout = action_timeout, reset_timeout
@@ -87,6 +89,14 @@ class GraphEnv(gym.Env):
         self.hot.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
         self.hot.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
         self._make_clients()
+
+    def use_config(self, config: MazeConfig) -> None:
+        """The env settings the agent's side uses (the maze layout, the action bounds, the horizon, the
+        reward): a model test through the graph takes the nodes' (``evaluate.Tester``)."""
+        self.config = config
+        self.layout = MazeLayout.load(config.layout)
+        self.action_space, self.observation_space = maze_spaces(config, self.layout)
+        self.horizon = config.horizon
 
     # -- messages (the deciding thread, in ``_act``'s wait) -------------------------------------------
     def _on_result(self, msg) -> None:
@@ -127,6 +137,31 @@ class GraphEnv(gym.Env):
         while not future.done() and time.monotonic() < deadline:
             time.sleep(0.001)
         return future.done() and future.result() is not None and future.result().success
+
+    def node_parameters(self, timeout: float | None = None) -> dict[str, Any]:
+        """The env settings the controller and the sim hold as parameters (``graph.NODE_ENV_KEYS``) and
+        the controller's ``reflex``, read from their parameter services; waits (logging) up to
+        ``timeout`` (``reset_timeout``) for the nodes to come up, then TimeoutError."""
+        timeout = self.reset_timeout if timeout is None else timeout
+        start, found = time.monotonic(), {}
+        for name, keys in ((CONTROLLER, (*NODE_ENV_KEYS[CONTROLLER], "reflex")), (SIM, NODE_ENV_KEYS[SIM])):
+            client = self.node.create_client(GetParameters, f"/{name}/get_parameters")
+            try:
+                while not client.wait_for_service(timeout_sec=1.0):
+                    if time.monotonic() - start > timeout:
+                        raise TimeoutError(f"/{name}/get_parameters did not answer within {timeout} s "
+                                           f"(is the {name} node running?)")
+                    self.node.get_logger().info(f"waiting for the {name} node's parameters", once=True)
+                future = client.call_async(GetParameters.Request(names=list(keys)))
+                deadline = time.monotonic() + 10.0
+                while not future.done() and time.monotonic() < deadline:
+                    time.sleep(0.001)
+                if not future.done() or future.result() is None:
+                    raise TimeoutError(f"/{name}/get_parameters did not answer")
+                found.update(zip(keys, (parameter_value_to_python(v) for v in future.result().values)))
+            finally:
+                self.node.destroy_client(client)
+        return found
 
     def position(self) -> np.ndarray:
         return self._state[:3]
@@ -231,6 +266,13 @@ class GraphSession:
         freeze_startup_heap()  # no collector pause walks the start-up heap while a reflex is on its way
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
         self.version = 0
+
+    def differences(self, method: str) -> dict[str, tuple[Any, Any]]:
+        """``{key: (the node's value, the run's)}`` where the controller or the sim runs other env settings
+        than this session's config, or the controller's ``reflex`` is not the method's (Bresa: on)."""
+        env = dataclasses.asdict(self.env.config)
+        env["reflex"] = method == "bresa"
+        return env_differences(env, self.env.node_parameters())
 
     def export(self, agent, out_dir: Path) -> None:
         """Export Q_risk as TorchScript and tell the controller to load it."""

@@ -100,10 +100,21 @@ class Tester:
         self.eps_safe = self.run.agent.eps_safe if eps_safe is None else eps_safe
         """The threshold of the reflex (Bresa) or of the decision's check (baseline) in this test."""
         self.session = None
+        self.graph_env: dict[str, Any] = {}
+        """Through the graph: the env settings in which the nodes differ from the run (the test's env)."""
         if transport == "ros":
             from bresa_agent.agent_node import GraphSession
 
             self.session = GraphSession(self.run.env)
+            differ = self.session.differences(self.run.method)
+            if "reflex" in differ:
+                self.session.close()
+                raise ConfigError(f"the controller runs with reflex {differ['reflex'][0]}, the run is "
+                                  f"{self.run.method}'s: launch it with method:={self.run.method}")
+            if differ:  # a test in the nodes' env, as --set env.KEY=VALUE is in this process
+                self.graph_env = {key: node for key, (node, _) in differ.items()}
+                self.run = with_env_overrides(self.run, [f"env.{k}={json.dumps(v)}" for k, v in self.graph_env.items()])
+                self.session.env.use_config(self.run.env)
             self.env = self.session.env
         else:
             self.env = make_env(self.run)
@@ -246,12 +257,14 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                             violations=sum(r["violation"] for r in rows.values()))
 
     args = (run, run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
+    graph_env: dict[str, Any] = {}
     try:
         if todo and (workers == 1 or len(todo) == 1):
             from bresa_agent.runtime import single_thread_cpu
 
             single_thread_cpu()
             tester = Tester(*args[:7], transport=transport, trace=trace, eps_safe=threshold)
+            graph_env = tester.graph_env
             try:
                 for k in todo:
                     finished(tester.episode(k))
@@ -276,6 +289,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "deterministic": deterministic, "eps_safe": threshold}
     if env_overrides:
         result["env"] = list(env_overrides)
+    if graph_env:  # through the graph, the nodes' env where it is not the run's
+        result["graph_env"] = graph_env
     if trace:
         from bresa_agent.violation_trace import summarize
 
@@ -306,12 +321,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
                           args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
                           trace=args.trace_violations, eps_safe=args.eps_safe, env_overrides=args.env_overrides)
-    except (ConfigError, FileNotFoundError) as exc:
+    except (ConfigError, FileNotFoundError, TimeoutError) as exc:  # TimeoutError: the graph's nodes are not up
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
-          f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) + ":")
+          f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) +
+          "".join(f", env.{k}={v} (the graph's nodes)" for k, v in result.get("graph_env", {}).items()) + ":")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
     print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
           f"{100 * result['success_rate']:>12.1f}%")

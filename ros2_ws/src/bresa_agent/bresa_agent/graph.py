@@ -22,6 +22,7 @@ import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import yaml
@@ -43,6 +44,15 @@ MANAGED = {
     AGENT: (),
 }
 """Parameters the graph sets from GraphConfig's fields; an extra parameter may not set them too."""
+NODE_ENV_KEYS = {
+    CONTROLLER: ("a_max", "stiffness_min", "stiffness_max", "kz", "kr", "force_limit", "speed", "tolerance",
+                 "action_time", "minor_action_size", "minor_action"),
+    SIM: ("ft_time_constant", "randomize_spheres", "layout"),
+}
+"""The maze env's settings (``env.<key>`` of the run's config) that a node holds as its parameter of the
+same name: the controller runs the trajectory and the reflex's a_hat, the sim the F/T filter and the
+spheres. The graph passes them on from ``set:=env.<key>=...`` (training) or the run's config.yaml
+(``run:=DIR``), and the agent checks them against its run (``env_differences``)."""
 _PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 _NONE = ("", "none", "null", "~")
@@ -266,15 +276,56 @@ def _check_param(label: str, key: Any, value: Any, node: str) -> Any:
     return [float(v) for v in value] if kinds == {int, float} else value
 
 
+def env_differences(env: Mapping[str, Any], node_values: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """``{key: (the node's value, the run's)}`` for the env settings where a node's parameter differs from
+    the run's ``env`` (numbers to 1e-9 relative; a value the node does not report is skipped)."""
+    def same(a: Any, b: Any) -> bool:
+        if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
+            return (isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)) and len(a) == len(b)
+                    and all(same(x, y) for x, y in zip(a, b)))
+        if isinstance(a, bool) or isinstance(b, bool):
+            return a is b
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+            return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+        return a == b
+
+    return {key: (value, env.get(key)) for key, value in node_values.items()
+            if value is not None and key in env and not same(value, env[key])}
+
+
+def _env_params(config: GraphConfig) -> dict[str, dict[str, Any]]:
+    """The env settings the sim and the controller take from the run: the ``env.`` entries of ``sets``
+    (training), or the env of ``run``'s config.yaml (a model test of that run)."""
+    env: dict[str, Any] = {}
+    if config.run:
+        path = Path(config.run) / "config.yaml"
+        if path.is_file():  # (else the agent's evaluate says the run is missing)
+            env = dict((yaml.safe_load(path.read_text()) or {}).get("env") or {})
+    for assignment in config.sets:
+        key, sep, value = assignment.partition("=")
+        section, _, name = key.strip().partition(".")
+        if sep and section == "env":
+            env[name] = _yaml(key.strip(), value)
+    def param(value: Any) -> Any:  # every number among these settings is a float parameter of its node
+        if isinstance(value, (list, tuple)):
+            return [param(v) for v in value]
+        return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+    return {node: {key: param(env[key]) for key in keys if key in env} for node, keys in NODE_ENV_KEYS.items()}
+
+
 def nodes(config: GraphConfig) -> list[NodeSpec]:
-    """The three processes of the graph: simulator, controller, agent (in start order)."""
+    """The three processes of the graph: simulator, controller, agent (in start order). The sim's and the
+    controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
+    ``controller.<key>:=`` names them."""
     lockstep = config.mode == "lockstep"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
-    sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics,
+    env = _env_params(config)
+    sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
            **config.sim_params}
     controller = {"use_sim_time": False, "reflex": config.method == "bresa", "critic_path": config.critic_path,
                   "dry_run": config.dry_run, **({"max_state_age": 0.0} if lockstep else {}), **topics,
-                  **config.controller_params}
+                  **env[CONTROLLER], **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
     agent = {"use_sim_time": False, **topics, **config.agent_params}

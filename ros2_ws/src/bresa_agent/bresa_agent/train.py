@@ -191,6 +191,12 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
 
     session = GraphSession(run.env, action_timeout=action_timeout)  # a bad node parameter: nothing written
     try:
+        differ = session.differences(run.method)  # waits for the controller and the sim
+        if differ:  # the run's config.yaml would not say what the nodes ran
+            raise ConfigError("the graph's nodes run other settings than this run: " + "; ".join(
+                f"{key}: {node!r} in the node, {mine!r} in the run" for key, (node, mine) in differ.items()) +
+                ". Launch the nodes with the run's (`bresa launch maze set:=env.KEY=VALUE` passes env settings "
+                "on, method:= the reflex) or train with theirs (--set env.KEY=VALUE)")
         out.mkdir(parents=True, exist_ok=True)
         atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
 
@@ -228,7 +234,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir,
                                        args.action_timeout)
-        except ConfigError as exc:
+        except (ConfigError, TimeoutError) as exc:  # TimeoutError: the nodes did not come up
             print(f"bresa train: error: {exc}", file=sys.stderr)
             return 2
     else:

@@ -136,7 +136,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
                          "-p", "force_limit:=1000.0"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=10",
+            "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0",  # the controller's, as it runs
             "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on the results
     agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                     "--episodes", "3", "--out", str(out), "--action-timeout", "8",
@@ -175,7 +175,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         assert len(buffer["reward"]) > 60 + decisions and buffer["has_next_action"].sum() > 0  # 60 offline tuples
     finally:
         codes = _stop([p for p in (sim2, controller) if p is not None])
-        _stop([agent])
+        _stop([agent, sim])  # the first sim too, if the test failed before it was killed
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
@@ -235,3 +235,35 @@ def test_a_misspelt_agent_parameter_is_a_clear_error_and_writes_nothing(tmp_path
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "unknown parameter of bresa_agent: topics.wrnech" in proc.stderr and "topics.wrench" in proc.stderr
     assert not out.exists()
+
+
+def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
+    """The controller runs the trajectory at 0.05 m/s: training a run whose config says 0.1 is refused
+    (its config.yaml would not say what ran); a model test runs in the nodes' env and says so."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
+    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"], logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.05"],
+                        logs["controller"])
+    small = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+             "agent.learning_starts=2", "env.horizon=2"]
+    sets = [a for s in small for a in ("--set", s)]
+    try:
+        out = tmp_path / "graph_run"
+        proc = subprocess.run([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa",
+                               "--out", str(out), *sets], capture_output=True, text=True, timeout=180, env=_env())
+        assert proc.returncode == 2, proc.stdout + proc.stderr
+        assert "speed: 0.05 in the node, 0.1 in the run" in proc.stderr and not out.exists()
+        run = tmp_path / "run"  # trained in this process at 0.1 m/s, then tested through the graph
+        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
+                        "--no-plots", *sets], check=True, capture_output=True, timeout=300, env=_env())
+        proc = subprocess.run([str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "1",
+                               "--record", "0"], capture_output=True, text=True, timeout=300, env=_env())
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "env.speed=0.05 (the graph's nodes)" in proc.stdout
+        result = json.loads((run / "evaluate.json").read_text())
+        assert result["graph_env"] == {"speed": 0.05} and result["runs"] == 1
+    finally:
+        codes = _stop([sim, controller])
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0]

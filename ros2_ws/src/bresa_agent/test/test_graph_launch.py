@@ -66,6 +66,39 @@ def test_realtime_baseline_evaluation_and_overrides():
     assert by_name(GraphConfig(sets=("agent.eps_safe=0.2",)))["bresa_controller"].parameters["eps_safe"] == 0.2
 
 
+def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
+    import yaml
+
+    # training: the env. overrides go to the agent and to the node that runs them (a float parameter each)
+    nodes = by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "set:=env.action_time=2",
+                                                "set:=env.minor_action=from_tip", "set:=env.ft_time_constant=0",
+                                                "set:=env.horizon=10", "set:=agent.batch_size=32",
+                                                "controller.tolerance:=0.003"]))
+    controller, sim = nodes["bresa_controller"].parameters, nodes["bresa_sim"].parameters
+    assert controller["speed"] == 0.05 and controller["action_time"] == 2.0 and type(controller["action_time"]) is float
+    assert controller["minor_action"] == "from_tip" and controller["tolerance"] == 0.003
+    assert sim["ft_time_constant"] == 0.0 and type(sim["ft_time_constant"]) is float
+    assert "horizon" not in controller and "horizon" not in sim  # the agent's alone
+    assert nodes["bresa_agent"].arguments.count("--set") == 6  # all of them, to the agent
+    # a node parameter named explicitly wins (the agent then refuses the disagreement)
+    assert by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "controller.speed:=0.08"]))[
+        "bresa_controller"].parameters["speed"] == 0.08
+    # a model test: the run's own env, from its config.yaml
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "env": {
+        "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
+    nodes = by_name(GraphConfig(run=str(run)))
+    assert nodes["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
+    assert nodes["bresa_controller"].parameters["speed"] == 0.05 and nodes["bresa_sim"].parameters["randomize_spheres"] is False
+    # the agent's check: where a node's value is not the run's
+    assert graph.env_differences({"speed": 0.1, "kr": (100.0, 100.0, 0.0), "minor_action": "reference",
+                                  "randomize_spheres": True, "reflex": True},
+                                 {"speed": 0.1 + 1e-12, "kr": [100.0, 100.0, 0.0], "minor_action": "from_tip",
+                                  "randomize_spheres": True, "reflex": False, "not_reported": None}) == {
+        "minor_action": ("from_tip", "reference"), "reflex": (False, True)}
+
+
 def test_from_arguments_reads_launch_arguments():
     config = GraphConfig.from_arguments([
         "mode:=realtime", "method=baseline", "episodes:=3", "seed:=2", "eps_safe:=0.4", "dry_run:=True",

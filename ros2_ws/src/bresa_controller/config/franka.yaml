@@ -10,6 +10,9 @@
 #
 # Start with dry_run: true (the torques go to /bresa/controller/effort_dry_run, zero is commanded);
 # check them, then set dry_run: false. The Franka adds gravity itself, as the sim node does.
+# The agent checks at start-up that the env settings below (speed, action_time, minor_action, the bounds)
+# are its run's: `train --transport ros` refuses a difference (train with --set env.speed=0.05 ...), and
+# `evaluate --transport ros` tests in the controller's settings and names them in its JSON (graph_env).
 /bresa_controller:
   ros__parameters:
     use_sim_time: false
@@ -25,9 +28,10 @@
     stiffness_max: 1000.0
     kz: 750.0
     kr: [100.0, 100.0, 0.0]
-    speed: 0.1
+    speed: 0.05                # m/s: half the sim's default. In simulation a run trained at 0.1 m/s and tested at
+                               # 0.05 had no violation in 200 runs where it had 94 at 0.1 (README, the maze results)
     tolerance: 0.002
-    action_time: 0.75
+    action_time: 1.5           # s: doubled with the halved speed, so that an action gets as far
     minor_action_size: 0.002
     minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
     nullspace_stiffness: 10.0
