@@ -106,11 +106,14 @@ class Tester:
             from bresa_agent.agent_node import GraphSession
 
             self.session = GraphSession(self.run.env)
-            differ = self.session.differences(self.run.method)
-            if "reflex" in differ:
+            try:
+                differ = self.session.differences(self.run.method)  # waits for the controller and the sim
+                if "reflex" in differ:
+                    raise ConfigError(f"the controller runs with its reflex {'on' if differ['reflex'][0] else 'off'}"
+                                      f", the run is {self.run.method}'s: launch it with method:={self.run.method}")
+            except BaseException:
                 self.session.close()
-                raise ConfigError(f"the controller runs with reflex {differ['reflex'][0]}, the run is "
-                                  f"{self.run.method}'s: launch it with method:={self.run.method}")
+                raise
             if differ:  # a test in the nodes' env, as --set env.KEY=VALUE is in this process
                 self.graph_env = {key: node for key, (node, _) in differ.items()}
                 self.run = with_env_overrides(self.run, [f"env.{k}={json.dumps(v)}" for k, v in self.graph_env.items()])

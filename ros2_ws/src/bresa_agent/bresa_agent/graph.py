@@ -306,6 +306,7 @@ def _env_params(config: GraphConfig) -> dict[str, dict[str, Any]]:
         section, _, name = key.strip().partition(".")
         if sep and section == "env":
             env[name] = _yaml(key.strip(), value)
+
     def param(value: Any) -> Any:  # every number among these settings is a float parameter of its node
         if isinstance(value, (list, tuple)):
             return [param(v) for v in value]
