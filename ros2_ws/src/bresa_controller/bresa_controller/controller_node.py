@@ -42,13 +42,12 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
     SEGMENT_WIDTH, ActionCommand, ActionLimits, ActionResult, CriticUpdate, ReflexEvent,
 )
-from bresa_msgs_py.executor_thread import prepare_node_process, run_node
+from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -351,10 +350,8 @@ def main(args=None) -> int:
     torch.set_num_threads(1)
     rclpy.init(args=args)
     try:
-        node = ControllerNode()
-    except (CriticLoadError, ValueError) as exc:
-        print(f"bresa controller: error: {exc}", flush=True)
-        shutdown_rclpy()
+        node = start_node(ControllerNode, "bresa controller", (CriticLoadError, ValueError))
+    except StartupError:
         return 2
 
     def on_exit() -> None:

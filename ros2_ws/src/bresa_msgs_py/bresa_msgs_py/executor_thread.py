@@ -74,6 +74,21 @@ class ExecutorThread:
             self._thread.join(timeout=timeout_s)
 
 
+class StartupError(Exception):
+    """A node that cannot start (a bad parameter, a file it cannot load): its executable says why and exits 2."""
+
+
+def start_node(make: Callable[[], Node], label: str, errors: tuple[type[BaseException], ...] = (ValueError,)) -> Node:
+    """``make()`` after ``rclpy.init``; one of ``errors`` (the node's own start-up checks) is printed as
+    ``<label>: error: ...`` and becomes StartupError, with rclpy shut down (``main``: exit code 2)."""
+    try:
+        return make()
+    except errors as exc:
+        print(f"{label}: error: {exc}", flush=True)
+        shutdown_rclpy()
+        raise StartupError(str(exc)) from None
+
+
 def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None,
              thread_priority: int = 0) -> None:
     """A node executable's life after ``rclpy.init`` and the node's constructor: ``loop()`` (the hot path,

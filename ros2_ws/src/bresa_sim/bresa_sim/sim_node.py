@@ -41,13 +41,12 @@ from std_srvs.srv import Trigger
 
 from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
-from bresa_msgs_py.executor_thread import prepare_node_process, run_node
+from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
-from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -248,10 +247,8 @@ def main(args=None) -> int:
     prepare_node_process()
     rclpy.init(args=args)
     try:
-        node = SimNode()
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"bresa sim maze: error: {exc}", flush=True)
-        shutdown_rclpy()
+        node = start_node(SimNode, "bresa sim maze", (ValueError, FileNotFoundError))
+    except StartupError:
         return 2
     # the commands in this thread; reset, perturbation and parameters on the executor's
     run_node(node, node.hot, node.run, node.write_stats, node.thread_priority)
