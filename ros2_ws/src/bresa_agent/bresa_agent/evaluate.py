@@ -226,53 +226,59 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         raise ConfigError(f"{ckpt_path} does not exist")
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "evaluate"
     threshold = run.agent.eps_safe if eps_safe is None else eps_safe
-    meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
-    if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
-        meta["eps_safe"] = eps_safe
-    if env_overrides:
-        meta["env"] = list(env_overrides)
-    rows: dict[int, dict[str, Any]] = {}
-    if resume and (out_dir / "episodes.csv").is_file():
-        held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
-        if held == meta:
-            rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
-        elif resume != "or_restart":
-            raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
-    todo = [k for k in range(1, episodes + 1) if k not in rows]
-    if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
-        (out_dir / "episodes.csv").unlink(missing_ok=True)
-        for old in (out_dir / "violations").glob("episode_*.csv"):
-            old.unlink()
-    atomic.write_json(out_dir / "meta.json", meta)
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    from bresa_agent.runtime import single_thread_cpu
 
-        bar = tqdm(total=episodes, initial=len(rows), desc=f"model test, {run.method} seed {seed}", unit="episode",
-                   dynamic_ncols=True)
-
-    def finished(row: dict[str, Any]) -> None:
-        rows[row["episode"]] = row
-        atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
-                            violations=sum(r["violation"] for r in rows.values()))
-
-    args = (run, run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
+    tester: Tester | None = None
     graph_env: dict[str, Any] = {}
+    if transport == "ros":  # the nodes' env is the test's: read it before the test's meta
+        single_thread_cpu()
+        out_dir.mkdir(parents=True, exist_ok=True)  # (the critic is exported there for the controller)
+        tester = Tester(run, run_dir, seed, test_seed, record, deterministic, out_dir, transport=transport,
+                        eps_safe=threshold)
+        graph_env = tester.graph_env
+    bar = None
     try:
-        if todo and (workers == 1 or len(todo) == 1):
-            from bresa_agent.runtime import single_thread_cpu
+        meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
+        if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
+            meta["eps_safe"] = eps_safe
+        if env_overrides:
+            meta["env"] = list(env_overrides)
+        if graph_env:
+            meta["graph_env"] = graph_env
+        rows: dict[int, dict[str, Any]] = {}
+        if resume and (out_dir / "episodes.csv").is_file():
+            held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
+            if held == meta:
+                rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
+            elif resume != "or_restart":
+                raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
+        todo = [k for k in range(1, episodes + 1) if k not in rows]
+        if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
+            (out_dir / "episodes.csv").unlink(missing_ok=True)
+            for old in (out_dir / "violations").glob("episode_*.csv"):
+                old.unlink()
+        atomic.write_json(out_dir / "meta.json", meta)
+        if progress:
+            from tqdm import tqdm
 
-            single_thread_cpu()
-            tester = Tester(*args[:7], transport=transport, trace=trace, eps_safe=threshold)
-            graph_env = tester.graph_env
-            try:
-                for k in todo:
-                    finished(tester.episode(k))
-            finally:
-                tester.close()
+            bar = tqdm(total=episodes, initial=len(rows), desc=f"model test, {run.method} seed {seed}",
+                       unit="episode", dynamic_ncols=True)
+
+        def finished(row: dict[str, Any]) -> None:
+            rows[row["episode"]] = row
+            atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
+                                violations=sum(r["violation"] for r in rows.values()))
+
+        args = (run, run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
+        if todo and (tester is not None or workers == 1 or len(todo) == 1):
+            if tester is None:
+                single_thread_cpu()
+                tester = Tester(*args[:7], trace=trace, eps_safe=threshold)
+            for k in todo:
+                finished(tester.episode(k))
         elif todo:
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
@@ -280,6 +286,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                 for future in as_completed([pool.submit(_worker_episode, k) for k in todo]):
                     finished(future.result())
     finally:
+        if tester is not None:
+            tester.close()
         if bar is not None:
             bar.close()
     tested = [rows[k] for k in range(1, episodes + 1)]

@@ -262,6 +262,8 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
         assert "env.speed=0.05 (the graph's nodes)" in proc.stdout
         result = json.loads((run / "evaluate.json").read_text())
         assert result["graph_env"] == {"speed": 0.05} and result["runs"] == 1
+        # a --resume of this test resumes it only in the same nodes' env
+        assert json.loads((run / "evaluate" / "meta.json").read_text())["graph_env"] == {"speed": 0.05}
     finally:
         codes = _stop([sim, controller])
         for log in logs.values():
