@@ -77,7 +77,7 @@ class GraphConfig:
     mode: str = "lockstep"
     """"lockstep": the sim steps once the controller has answered (sim time); "realtime": wall clock."""
     method: str = "bresa"
-    """"bresa" (the controller's reflex on) or "baseline" (no reflex)."""
+    """"bresa" (the controller's reflex on) or "baseline" (no reflex). With ``run``, the run's method."""
     episodes: int = 500
     """Episodes to train (Sec. IV-B.2b: 500), or to evaluate with ``run``."""
     seed: int = 0
@@ -293,14 +293,17 @@ def env_differences(env: Mapping[str, Any], node_values: Mapping[str, Any]) -> d
             if value is not None and key in env and not same(value, env[key])}
 
 
-def _env_params(config: GraphConfig) -> dict[str, dict[str, Any]]:
+def _run_config(config: GraphConfig) -> dict[str, Any]:
+    """``run``'s config.yaml as a mapping ({} when training, or when it is missing: the agent's evaluate
+    then says so)."""
+    path = Path(config.run) / "config.yaml" if config.run else None
+    return dict(yaml.safe_load(path.read_text()) or {}) if path is not None and path.is_file() else {}
+
+
+def _env_params(config: GraphConfig, run: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """The env settings the sim and the controller take from the run: the ``env.`` entries of ``sets``
     (training), or the env of ``run``'s config.yaml (a model test of that run)."""
-    env: dict[str, Any] = {}
-    if config.run:
-        path = Path(config.run) / "config.yaml"
-        if path.is_file():  # (else the agent's evaluate says the run is missing)
-            env = dict((yaml.safe_load(path.read_text()) or {}).get("env") or {})
+    env: dict[str, Any] = dict(run.get("env") or {})
     for assignment in config.sets:
         key, sep, value = assignment.partition("=")
         section, _, name = key.strip().partition(".")
@@ -318,13 +321,15 @@ def _env_params(config: GraphConfig) -> dict[str, dict[str, Any]]:
 def nodes(config: GraphConfig) -> list[NodeSpec]:
     """The three processes of the graph: simulator, controller, agent (in start order). The sim's and the
     controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
-    ``controller.<key>:=`` names them."""
+    ``controller.<key>:=`` names them; a model test's reflex follows the run's method."""
     lockstep = config.mode == "lockstep"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
-    env = _env_params(config)
+    run = _run_config(config)
+    method = run.get("method", config.method)  # a model test: the controller's reflex is the run's method's
+    env = _env_params(config, run)
     sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
            **config.sim_params}
-    controller = {"use_sim_time": False, "reflex": config.method == "bresa", "critic_path": config.critic_path,
+    controller = {"use_sim_time": False, "reflex": method == "bresa", "critic_path": config.critic_path,
                   "dry_run": config.dry_run, **({"max_state_age": 0.0} if lockstep else {}), **topics,
                   **env[CONTROLLER], **config.controller_params}
     if config.effective_eps_safe is not None:

@@ -90,6 +90,12 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
         "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
     nodes = by_name(GraphConfig(run=str(run)))
     assert nodes["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
+    assert nodes["bresa_controller"].parameters["reflex"] is True  # no method in that file: method:='s
+    (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "method": "baseline", "env": {"speed": 0.05}}))
+    assert by_name(GraphConfig(run=str(run)))["bresa_controller"].parameters["reflex"] is False  # the run's method
+    (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "env": {
+        "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
+    nodes = by_name(GraphConfig(run=str(run)))
     assert nodes["bresa_controller"].parameters["speed"] == 0.05 and nodes["bresa_sim"].parameters["randomize_spheres"] is False
     # the agent's check: where a node's value is not the run's
     assert graph.env_differences({"speed": 0.1, "kr": (100.0, 100.0, 0.0), "minor_action": "reference",
