@@ -9,7 +9,8 @@ retried once, and the others go on. ``DIR/study.json`` lists every job with its 
 Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and stops the running ones at
 their last checkpoint; the rerun resumes them. A second Ctrl-C stops them at once (workers terminated).
 Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written),
-130 interrupted.
+130 interrupted. ``--seeds K ...`` trains a subset of the study's seeds now; the rest (and the model
+tests) wait for a later run of the same command.
 """
 from __future__ import annotations
 
@@ -58,6 +59,9 @@ def parser() -> argparse.ArgumentParser:
                         "cluster), host:port or ray://host:port")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one config value in every job, after the study's own (repeatable)")
+    p.add_argument("--seeds", type=int, nargs="+", default=None, metavar="K",
+                   help="train only these of the study's seeds now; the others wait for a later run, and so "
+                        "does the model test (default: every seed)")
     p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -73,6 +77,9 @@ class _Group:
         self.rows: dict[int, dict[str, Any]] = {}
         self.failed: dict[int, str] = {}
         self.pending: set[int] = set()
+        """Seeds to train in this run."""
+        self.deferred: set[int] = set()
+        """Seeds left for a later run (``--seeds``): the model test waits for them."""
         path = self.dir / "summary.json"
         if path.is_file():
             for row in json.loads(path.read_text()).get("runs", []):
@@ -119,11 +126,15 @@ def _one_line(exc: BaseException) -> str:
 
 
 def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
-              show_progress: bool = True, plots: bool = False) -> dict[str, Any]:
-    """Run every unfinished job of ``study`` into ``out``; returns the study record (also ``out/study.json``).
+              show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None) -> dict[str, Any]:
+    """Run every unfinished job of ``study`` into ``out`` (of ``seeds`` only, when given: the other seeds'
+    jobs and the model tests wait for a later run); returns the study record (also ``out/study.json``).
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
     started = time.perf_counter()
     out = Path(out)
+    if seeds is not None and (not seeds or not set(seeds) <= set(study.seeds) or len(set(seeds)) != len(seeds)):
+        raise ConfigError(f"--seeds {list(seeds)}: each once, and of the study's seeds {list(study.seeds)}")
+    chosen = set(study.seeds if seeds is None else seeds)
     groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
     for g in groups.values():
         g.check_config()
@@ -138,6 +149,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             if seed in g.rows:
                 records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
                                     "wall_s": g.rows[seed].get("wall_s"), "job_wall_s": g.rows[seed].get("job_wall_s")}
+            elif seed not in chosen:
+                g.deferred.add(seed)
             else:
                 g.pending.add(seed)
                 queue.append(job)
@@ -150,6 +163,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
 
     n_tests = 0
     for g in tests:
+        if g.deferred:
+            continue  # its model test waits for every seed
         if not g.pending and g.model_test_done():
             records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
         else:
@@ -169,7 +184,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             bar = tqdm(total=len(queue) + n_tests, desc=f"study {study.name}", unit="job", dynamic_ncols=True)
         say = bar.write if bar else (lambda msg: print(msg, file=sys.stderr))
         for g in tests:  # groups whose training was complete already
-            if not g.pending and g.rows and model_test(g).key not in records:
+            if not g.pending and not g.deferred and g.rows and model_test(g).key not in records:
                 queue.append(model_test(g))
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
@@ -256,7 +271,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                         atomic.write_json(g.dir / "evaluate.json", res["result"])
                 if bar:
                     bar.update(1)
-                if job.kind == "train" and not g.pending and g in tests and ctrl_c.at is None:
+                if job.kind == "train" and not g.pending and not g.deferred and g in tests and ctrl_c.at is None:
                     if not g.rows:
                         say(f"no model test of {g.setting.name}/{g.method}: no seed finished")
                         if bar:
@@ -291,7 +306,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
               "workers": backend.workers, "wall_s": round(time.perf_counter() - started, 2),
               "ran": sum(r["status"] != "skipped" for r in jobs), "skipped": sum(r["status"] == "skipped" for r in jobs),
               "failed": sum(r["status"] == "failed" for r in jobs), "retried": counts["retried"],
-              "interrupted": ctrl_c.at is not None, "not_started": counts["not_started"], "jobs": jobs}
+              "interrupted": ctrl_c.at is not None, "not_started": counts["not_started"],
+              "deferred": sum(len(g.deferred) for g in groups.values()), "jobs": jobs}
     atomic.write_json(out / "study.json", record)
     return record
 
@@ -300,7 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     try:
         study = load_study(args.config, tuple(args.overrides))
-        record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots)
+        record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots,
+                           seeds=args.seeds)
     except ConfigError as exc:
         print(f"bresa study: error: {exc}", file=sys.stderr)
         return 2
@@ -313,6 +330,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed'] - stopped} run, "
           f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
           f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json")
+    if record["deferred"]:
+        print(f"  {record['deferred']} training jobs of the other seeds (and their model tests) left for a later "
+              f"run: the same command without --seeds runs them")
     for r in record["jobs"]:
         if r["status"] == "done":
             print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")

@@ -324,3 +324,25 @@ def test_a_second_ctrl_c_stops_the_running_jobs_at_once(tmp_path):
     assert "Traceback" not in err, err
     for p in ckpt:  # whole (written atomically): the rerun resumes from them
         assert len(torch.load(p, weights_only=False)["rows"]) >= 1
+
+
+def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_path, capsys):
+    cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
+    out = tmp_path / "out"
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--seeds", "1"]) == 0
+    assert "2 training jobs of the other seeds (and their model tests) left for a later run" in capsys.readouterr().out
+    record = read(out / "study.json")
+    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
+        "default/bresa/seed_1", "default/baseline/seed_1"}  # no model test yet: seed 0 has not run
+    assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [1]
+    assert not (out / "default" / "bresa" / "evaluate.json").exists()
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    record = read(out / "study.json")
+    assert record["deferred"] == 0
+    assert {j["job"]: j["status"] for j in record["jobs"]} == {
+        "default/bresa/seed_0": "done", "default/baseline/seed_0": "done", "default/bresa/seed_1": "skipped",
+        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
+    assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [0, 1]
+    assert read(out / "default" / "bresa" / "evaluate.json")["runs"] == 2
+    assert study_main([str(cfg), "--out", str(out), "--quiet", "--seeds", "0", "7"]) == 2
+    assert "--seeds [0, 7]" in capsys.readouterr().err
