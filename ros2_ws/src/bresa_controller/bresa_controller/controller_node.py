@@ -44,8 +44,8 @@ from bresa_msgs_py.events import (
 )
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
-from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.throttle import Throttle

@@ -43,8 +43,8 @@ from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
-from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
 from bresa_msgs_py.throttle import Throttle
