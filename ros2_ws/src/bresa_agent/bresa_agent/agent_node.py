@@ -129,14 +129,19 @@ class GraphEnv(gym.Env):
         self.sim_reset = self.node.create_client(Trigger, SIM_RESET)
         self.rehold = self.node.create_client(Trigger, CONTROLLER_REHOLD)
 
-    def _call(self, client, timeout: float) -> bool:
-        if not client.wait_for_service(timeout_sec=timeout):
-            return False
-        future = client.call_async(Trigger.Request())
+    @staticmethod
+    def _answer(future, timeout: float):
+        """A service call's response (the executor thread completes the future), or None after ``timeout``."""
         deadline = time.monotonic() + timeout
         while not future.done() and time.monotonic() < deadline:
             time.sleep(0.001)
-        return future.done() and future.result() is not None and future.result().success
+        return future.result() if future.done() else None
+
+    def _call(self, client, timeout: float) -> bool:
+        if not client.wait_for_service(timeout_sec=timeout):
+            return False
+        response = self._answer(client.call_async(Trigger.Request()), timeout)
+        return response is not None and response.success
 
     def node_parameters(self, timeout: float | None = None) -> dict[str, Any]:
         """The env settings the controller and the sim hold as parameters (``graph.NODE_ENV_KEYS``) and
@@ -152,13 +157,10 @@ class GraphEnv(gym.Env):
                         raise TimeoutError(f"/{name}/get_parameters did not answer within {timeout} s "
                                            f"(is the {name} node running?)")
                     self.node.get_logger().info(f"waiting for the {name} node's parameters", once=True)
-                future = client.call_async(GetParameters.Request(names=list(keys)))
-                deadline = time.monotonic() + 10.0
-                while not future.done() and time.monotonic() < deadline:
-                    time.sleep(0.001)
-                if not future.done() or future.result() is None:
+                response = self._answer(client.call_async(GetParameters.Request(names=list(keys))), 10.0)
+                if response is None:
                     raise TimeoutError(f"/{name}/get_parameters did not answer")
-                found.update(zip(keys, (parameter_value_to_python(v) for v in future.result().values)))
+                found.update(zip(keys, (parameter_value_to_python(v) for v in response.values)))
             finally:
                 self.node.destroy_client(client)
         return found
