@@ -181,7 +181,7 @@ def test_ctrl_c_stops_every_seed_at_its_checkpoint_and_says_how_to_resume(tmp_pa
         assert (out / f"seed_{s}" / "checkpoint.pt").is_file()
 
 
-def test_a_second_ctrl_c_stops_the_seeds_at_once_and_the_run_resumes(tmp_path):
+def test_a_second_ctrl_c_stops_the_seeds_at_once_and_keeps_their_checkpoints(tmp_path):
     out = tmp_path / "run"
     args = cli_args(out, episodes=400) + ["--set", "checkpoint_every=1", "--no-plots"]
     ckpt = [out / f"seed_{s}" / "checkpoint.pt" for s in (0, 1)]
