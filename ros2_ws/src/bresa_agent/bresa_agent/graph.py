@@ -76,8 +76,9 @@ class GraphConfig:
 
     mode: str = "lockstep"
     """"lockstep": the sim steps once the controller has answered (sim time); "realtime": wall clock."""
-    method: str = "bresa"
-    """"bresa" (the controller's reflex on) or "baseline" (no reflex). With ``run``, the run's method."""
+    method: str | None = None
+    """"bresa" (the controller's reflex on) or "baseline" (no reflex); None: "bresa" for a training, the
+    run's method for a model test (``run``), which a method given here must then be."""
     episodes: int = 500
     """Episodes to train (Sec. IV-B.2b: 500), or to evaluate with ``run``."""
     seed: int = 0
@@ -105,7 +106,8 @@ class GraphConfig:
 
     def __post_init__(self) -> None:
         _choice("mode", self.mode, MODES)
-        _choice("method", self.method, METHODS)
+        if self.method is not None:
+            _choice("method", self.method, METHODS)
         _integer("episodes", self.episodes, 1)
         _integer("seed", self.seed, 0)
         for name in ("out", "critic_path", "run"):
@@ -226,6 +228,8 @@ def _parse_field(key: str, text: str) -> Any:
             return int(text)
         except ValueError:
             raise ValueError(f"{key} must be an integer, got {text!r}") from None
+    if key == "method":
+        return None if text.strip().lower() in _NONE else text.strip()
     if key == "eps_safe":
         if text.strip().lower() in _NONE:
             return None
@@ -321,11 +325,15 @@ def _env_params(config: GraphConfig, run: Mapping[str, Any]) -> dict[str, dict[s
 def nodes(config: GraphConfig) -> list[NodeSpec]:
     """The three processes of the graph: simulator, controller, agent (in start order). The sim's and the
     controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
-    ``controller.<key>:=`` names them; a model test's reflex follows the run's method."""
+    ``controller.<key>:=`` names them; a model test's reflex follows the run's method (ValueError if
+    ``method`` names another)."""
     lockstep = config.mode == "lockstep"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
     run = _run_config(config)
-    method = run.get("method", config.method)  # a model test: the controller's reflex is the run's method's
+    method = run.get("method") or config.method or "bresa"  # a model test: the reflex is the run's method's
+    if config.method is not None and method != config.method:
+        raise ValueError(f"method:={config.method}, but {config.run} is a {method} run: its model test runs the "
+                         f"controller's reflex {'on' if method == 'bresa' else 'off'}; leave method out")
     env = _env_params(config, run)
     sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
            **config.sim_params}
@@ -340,7 +348,7 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
         arguments = ["--transport", "ros", "--run", config.run, "--episodes", str(config.episodes)]
     else:
         executable = "train"
-        arguments = ["--transport", "ros", "--task", TASK, "--method", config.method, "--seeds", str(config.seed),
+        arguments = ["--transport", "ros", "--task", TASK, "--method", method, "--seeds", str(config.seed),
                      "--episodes", str(config.episodes), "--out", config.out]
         sets = list(config.sets)
         if config.eps_safe is not None and config._eps_from_sets() is None:

@@ -93,6 +93,11 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     assert nodes["bresa_controller"].parameters["reflex"] is True  # no method in that file: method:='s
     (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "method": "baseline", "env": {"speed": 0.05}}))
     assert by_name(GraphConfig(run=str(run)))["bresa_controller"].parameters["reflex"] is False  # the run's method
+    assert by_name(GraphConfig.from_arguments([f"run:={run}", "method:=baseline"]))[
+        "bresa_controller"].parameters["reflex"] is False
+    with pytest.raises(ValueError, match="method:=bresa, but .* is a baseline run"):  # not a silent reflex
+        graph.nodes(GraphConfig.from_arguments([f"run:={run}", "method:=bresa"]))
+    assert GraphConfig.from_arguments(["method:="]).method is None  # the launch file's default: the run's
     (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "env": {
         "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
     nodes = by_name(GraphConfig(run=str(run)))
