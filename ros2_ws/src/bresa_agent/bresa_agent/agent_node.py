@@ -43,6 +43,7 @@ from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
+from bresa_sim.cmdp import EpisodeNotStarted
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
 
@@ -51,6 +52,12 @@ CONTROLLER_REHOLD = "/bresa_controller/rehold"
 STARTUP_GRACE_S = 30.0
 """Before the graph's first answer, waiting this long for the nodes (they load MuJoCo, Pinocchio and a
 critic) is start-up, logged once; after it, or once the graph has answered, a silent node is warned of."""
+
+
+class GraphLost(EpisodeNotStarted):
+    """The graph's nodes answered before and did not come back within ``reset_timeout``: a fault in
+    mid-run, not bad input (nodes that never come up are a TimeoutError). Training stops at a checkpoint
+    of its last episode, a model test keeps its episodes; both continue with ``--resume``."""
 
 
 def _segment(row: np.ndarray) -> Segment:
@@ -209,7 +216,9 @@ class GraphEnv(gym.Env):
                 why = result.error if result is not None else "no action result"
             waited = time.monotonic() - start
             if waited > self.reset_timeout:
-                raise TimeoutError(f"the graph did not come back within {self.reset_timeout} s: {why}")
+                if self._graph_up:
+                    raise GraphLost(f"the graph did not come back within {self.reset_timeout:g} s: {why}")
+                raise TimeoutError(f"the graph did not come up within {self.reset_timeout:g} s: {why}")
             if not self._graph_up and waited < STARTUP_GRACE_S:  # the nodes are still loading their models
                 log.info(f"waiting for the sim and the controller: {why}", once=True)
             else:

@@ -33,6 +33,7 @@ from bresa_agent import atomic
 from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, run_config_from_dict, with_env_overrides
 from bresa_agent.loops import run_episode
 from bresa_agent.results import ratio, read_summary
+from bresa_sim.cmdp import EpisodeNotStarted
 
 
 def parser() -> argparse.ArgumentParser:
@@ -60,6 +61,11 @@ def parser() -> argparse.ArgumentParser:
                         "summarized in the JSON")
     p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
                    help="ros: through the node graph (sim and controller running); the critic is exported to it")
+    p.add_argument("--action-timeout", type=float, default=10.0,
+                   help="--transport ros: seconds to wait for an action's result before the episode fails")
+    p.add_argument("--graph-timeout", type=float, default=60.0,
+                   help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
+                        "(exit 2) and at each reset: then the test stops (its episodes kept for --resume)")
     return p
 
 
@@ -89,7 +95,8 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run: RunConfig, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None):
+                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
+                 action_timeout: float = 10.0, graph_timeout: float = 60.0):
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
@@ -105,7 +112,7 @@ class Tester:
         if transport == "ros":
             from bresa_agent.agent_node import GraphSession
 
-            self.session = GraphSession(self.run.env)
+            self.session = GraphSession(self.run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
             try:
                 differ = self.session.differences(self.run.method)  # waits for the controller and the sim
                 if "reflex" in differ:
@@ -192,16 +199,21 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
 def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
              deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
              progress: bool = False, out_dir: Path | None = None, trace: bool = False,
-             eps_safe: float | None = None, env_overrides: Sequence[str] = ()) -> dict[str, Any]:
+             eps_safe: float | None = None, env_overrides: Sequence[str] = (),
+             action_timeout: float = 10.0, graph_timeout: float = 60.0) -> dict[str, Any]:
     """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
     default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
-    a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh).
+    a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh); through the
+    graph, not those that ended on an error (the graph's fault, not the policy's: they run again).
     ``trace``: the last ticks before each violation to ``out_dir/violations/`` and their summary
     (``violation_trace``) in the result. ``eps_safe``: test the trained critic at another threshold than
     the run's (in this process: ``--transport ros`` takes the controller's ``eps_safe`` parameter).
-    ``env_overrides``: ``env.KEY=VALUE`` assignments, the test's env (in this process too)."""
+    ``env_overrides``: ``env.KEY=VALUE`` assignments, the test's env (in this process too).
+    ``action_timeout``, ``graph_timeout``: through the graph, how long a decision waits for its action's
+    result (then the episode fails) and a reset for the nodes (then TimeoutError before the first
+    episode, ``GraphLost`` after it, the episodes done kept)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
@@ -234,7 +246,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         single_thread_cpu()
         out_dir.mkdir(parents=True, exist_ok=True)  # (the critic is exported there for the controller)
         tester = Tester(run, run_dir, seed, test_seed, record, deterministic, out_dir, transport=transport,
-                        eps_safe=threshold)
+                        eps_safe=threshold, action_timeout=action_timeout, graph_timeout=graph_timeout)
         graph_env = tester.graph_env
     bar = None
     try:
@@ -250,6 +262,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
             if held == meta:
                 rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
+                if transport == "ros":  # an episode that the graph broke off is no test outcome: run it again
+                    rows = {k: r for k, r in rows.items() if not r["error"]}
             elif resume != "or_restart":
                 raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
         todo = [k for k in range(1, episodes + 1) if k not in rows]
@@ -331,10 +345,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = args.out or args.run / default_out(args.eps_safe, args.env_overrides)
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
                           args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
-                          trace=args.trace_violations, eps_safe=args.eps_safe, env_overrides=args.env_overrides)
+                          trace=args.trace_violations, eps_safe=args.eps_safe, env_overrides=args.env_overrides,
+                          action_timeout=args.action_timeout, graph_timeout=args.graph_timeout)
     except (ConfigError, FileNotFoundError, TimeoutError) as exc:  # TimeoutError: the graph's nodes are not up
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
+    except EpisodeNotStarted as exc:  # the graph went away in mid-test (GraphLost): a fault; the episodes are kept
+        done_csv = out.with_suffix("") / "episodes.csv"
+        done = sum(not r["error"] for r in _read_rows(done_csv).values()) if done_csv.is_file() else 0
+        print(f"bresa evaluate: {exc}. The {done} test episodes done are kept in {done_csv.parent} (one that "
+              "the graph broke off runs again); start the nodes and continue with the same command and --resume",
+              file=sys.stderr)
+        return 1
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
           f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) +

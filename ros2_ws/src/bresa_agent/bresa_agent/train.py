@@ -26,6 +26,7 @@ import yaml
 from bresa_agent import atomic
 from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.jobs import INTERRUPT_GRACE_S, CtrlC, Interrupted, interrupt_children, terminate_children
+from bresa_sim.cmdp import EpisodeNotStarted
 
 
 def parser() -> argparse.ArgumentParser:
@@ -46,6 +47,9 @@ def parser() -> argparse.ArgumentParser:
                         "(sim and controller nodes running, e.g. `bresa launch maze`), one seed")
     p.add_argument("--action-timeout", type=float, default=10.0,
                    help="--transport ros: seconds to wait for an action's result before the episode fails")
+    p.add_argument("--graph-timeout", type=float, default=60.0,
+                   help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
+                        "(exit 2) and at each reset: then training stops, checkpointed (continue with --resume)")
     p.add_argument("--offline-dir", type=Path, default=None,
                    help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
                         "runs the same directory to collect it once")
@@ -183,13 +187,16 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
 
 
 def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
-                     offline_dir: Path | None = None, action_timeout: float = 10.0) -> dict[str, Any]:
+                     offline_dir: Path | None = None, action_timeout: float = 10.0,
+                     graph_timeout: float = 60.0) -> dict[str, Any]:
     """One seed through the node graph: the same trainer, with the GraphEnv and the critic exported to
-    the controller after pretraining and after every episode."""
+    the controller after pretraining and after every episode. A reset waits ``graph_timeout`` s for the
+    nodes: TimeoutError if they never came up, ``GraphLost`` in mid-run (the episodes done checkpointed)."""
     from bresa_agent.agent_node import GraphSession
     from bresa_agent.trainer import train_seed
 
-    session = GraphSession(run.env, action_timeout=action_timeout)  # a bad node parameter: nothing written
+    # a bad node parameter: nothing written
+    session = GraphSession(run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
     try:
         differ = session.differences(run.method)  # waits for the controller and the sim
         if differ:  # the run's config.yaml would not say what the nodes ran
@@ -233,10 +240,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         try:
             summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir,
-                                       args.action_timeout)
+                                       args.action_timeout, args.graph_timeout)
         except (ConfigError, TimeoutError) as exc:  # TimeoutError: the nodes did not come up
             print(f"bresa train: error: {exc}", file=sys.stderr)
             return 2
+        except EpisodeNotStarted as exc:  # the graph went away in mid-run (GraphLost): a fault, not bad input
+            rows = args.out / f"seed_{args.seeds[0]}" / "episodes.csv"
+            done = max(len(rows.read_text().splitlines()) - 1, 0) if rows.is_file() else 0
+            print(f"bresa train: {exc}. Stopped after {done} episodes, checkpointed in {rows.parent}; "
+                  "start the nodes and continue with the same command and --resume", file=sys.stderr)
+            return 1
     else:
         try:
             summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,

@@ -26,7 +26,7 @@ from bresa_agent.loops import EpisodeStats, run_episode
 from bresa_agent.offline_data import OfflineData
 from bresa_agent.replay_buffer import Transition
 from bresa_agent.tasks import collect_offline, make_env
-from bresa_sim.cmdp import collection_fields
+from bresa_sim.cmdp import EpisodeNotStarted, collection_fields
 
 CSV_FIELDS = list(EpisodeStats(0).row())  # the columns of episodes.csv, in EpisodeStats.row() order
 Progress = Callable[[dict[str, Any]], None]
@@ -123,11 +123,23 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     on_update(agent)
     totals = {k: sum(r[k] for r in rows) for k in ("success", "violation", "reflexes")}
     progress({"seed": seed, "phase": "train", "episode": len(rows), **totals})
+
+    def checkpoint() -> None:
+        atomic.torch_save(ckpt_path, {
+            "episode": len(rows), "rows": rows, "agent": agent.state_dict(), "rng": rng.bit_generator.state,
+            "env_rng": env.np_random.bit_generator.state, "torch_rng": torch.get_rng_state(),
+            "wall_s": wall_s + time.perf_counter() - started, "offline": offline_info})
+
     try:
         for episode in range(len(rows) + 1, run.episodes + 1):
             record = episode in (1, run.episodes)
             losses: dict[str, list[float]] = {}
-            stats = run_episode(env, agent, run.reflex, run.agent.eps_safe, episode, record=record, losses=losses)
+            try:
+                stats = run_episode(env, agent, run.reflex, run.agent.eps_safe, episode, record=record, losses=losses)
+            except EpisodeNotStarted:  # nothing of this episode ran: the state is that after the last one
+                if rows:
+                    checkpoint()
+                raise
             rows.append(stats.row())
             on_update(agent)
             for k in totals:
@@ -139,11 +151,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
                                   _actions_csv(stats, env.action_fields))
             atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
-                elapsed = wall_s + time.perf_counter() - started
-                atomic.torch_save(ckpt_path, {
-                    "episode": episode, "rows": rows, "agent": agent.state_dict(), "rng": rng.bit_generator.state,
-                    "env_rng": env.np_random.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                    "wall_s": elapsed, "offline": offline_info})
+                checkpoint()
             progress({"seed": seed, "phase": "train", "episode": episode, **totals})
     finally:
         writer.close()

@@ -181,6 +181,81 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
 
 
+def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_resume_continues(tmp_path):
+    """Kill the sim for good: after --graph-timeout the agent stops with exit code 1 (a fault, not bad
+    input: exit 2 is for a graph that never came up), the episodes done checkpointed; with the sim back,
+    the same command and --resume trains the rest. The same for a model test through the graph."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent", "agent2")}
+    sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
+    sim = _start(sim_args, logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
+                         "-p", "force_limit:=1000.0"], logs["controller"])
+    out = tmp_path / "run"
+    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+            "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]
+    command = [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
+               "--episodes", "3", "--out", str(out), "--action-timeout", "3", "--graph-timeout", "6",
+               *[a for s in sets for a in ("--set", s)]]
+    sim2 = agent = None
+    try:
+        deadline = time.monotonic() + 60  # the nodes up first: the agent's start-up wait is --graph-timeout too
+        while "controller up" not in (tmp_path / "controller.log").read_text():
+            assert time.monotonic() < deadline, (tmp_path / "controller.log").read_text()[-2000:]
+            time.sleep(0.2)
+        agent = _start(command, logs["agent"])
+        deadline = time.monotonic() + 120
+        while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
+            time.sleep(0.2)
+        os.killpg(sim.pid, signal.SIGKILL)
+        code = agent.wait(timeout=60)  # an action timeout, then a reset's graph timeout
+        agent_log = (tmp_path / "agent.log").read_text()
+        assert code == 1, agent_log[-3000:]
+        assert "the graph did not come back within 6 s" in agent_log and "--resume" in agent_log, agent_log[-3000:]
+        assert "Traceback" not in agent_log, agent_log[-3000:]
+        assert controller.poll() is None
+        import torch
+
+        done = len(torch.load(out / "seed_0" / "checkpoint.pt", weights_only=False)["rows"])  # every 10 otherwise
+        assert 1 <= done < 3 and done == len((out / "seed_0" / "episodes.csv").read_text().splitlines()) - 1
+        assert f"Stopped after {done} episodes" in agent_log, agent_log[-3000:]
+
+        sim2 = _start(sim_args, logs["sim2"])
+        agent = _start([*command, "--resume"], logs["agent2"])
+        code = agent.wait(timeout=180)
+        assert code == 0, (tmp_path / "agent2.log").read_text()[-3000:]
+        rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
+        assert len(rows) == 3
+
+        # a model test through the graph: the same, its episodes kept
+        test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(out), "--seed", "0", "--episodes", "4",
+                "--action-timeout", "3", "--graph-timeout", "6"]
+        agent = _start(test, logs["agent"])
+        tested = out / "evaluate" / "episodes.csv"
+        deadline = time.monotonic() + 120
+        while not tested.is_file() or len(tested.read_text().splitlines()) < 2:
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
+            time.sleep(0.1)
+        os.killpg(sim2.pid, signal.SIGKILL)
+        code = agent.wait(timeout=60)
+        agent_log = (tmp_path / "agent.log").read_text()
+        assert code == 1 and "test episodes done are kept" in agent_log, agent_log[-3000:]
+        kept = [row for row in tested.read_text().splitlines()[1:] if row.endswith(",")]  # no error
+        assert 1 <= len(kept) < 4
+        sim2 = _start(sim_args, logs["sim2"])
+        agent = _start([*test, "--resume"], logs["agent2"])
+        assert agent.wait(timeout=120) == 0, (tmp_path / "agent2.log").read_text()[-3000:]
+        rows = tested.read_text().splitlines()[1:]
+        assert rows[:len(kept)] == kept and len(rows) == 4  # kept; the one the kill broke off ran again
+        assert all(row.endswith(",") for row in rows), rows
+    finally:
+        codes = _stop([p for p in (sim2, controller) if p is not None])
+        _stop([p for p in (agent, sim) if p is not None])
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
+
+
 def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
     """Dry run: the controller's torques go to the side topic; the command topic carries zeros."""
     from bresa_msgs_py.robot import Wrench

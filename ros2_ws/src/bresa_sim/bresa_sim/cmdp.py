@@ -29,6 +29,11 @@ def collection_fields(config: Any) -> dict[str, Any]:
     return {k: v for k, v in dataclasses.asdict(config).items() if k not in reflex_only}
 
 
+class EpisodeNotStarted(RuntimeError):
+    """``reset`` could not start an episode (the node graph's env: its nodes did not come back). Nothing
+    of the episode ran, so a trainer can checkpoint the run as it stands before letting it through."""
+
+
 class ReflexiveEnv(gym.Env, abc.ABC):
     """Base class: subclasses give the plant hooks (see ``bresa_controller.control_loop.Plant``)."""
 
