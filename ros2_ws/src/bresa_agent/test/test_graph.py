@@ -14,6 +14,10 @@ import pytest
 
 DOMAIN_ID = "52"
 BIN = Path(sys.executable).parent
+SIM_ARGS = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
+SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]  # _start_sim_and_controller's
+"""A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode."""
 
 
 def _env():
@@ -125,19 +129,22 @@ def _stop(procs, timeout=45):
     return codes
 
 
+def _start_sim_and_controller(logs):
+    """The lockstep sim and a controller without reflex or violation (force limit 1 kN): the episodes of
+    SMALL_MAZE_RUN run their 10 decisions, seconds of lockstep."""
+    sim = _start(SIM_ARGS, logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
+                         "-p", "force_limit:=1000.0"], logs["controller"])
+    return sim, controller
+
+
 def test_the_agent_survives_the_sim_going_away(tmp_path):
     """Kill the sim mid-episode: the episode ends as failed with its error, the controller lives on, and
     training goes on when the sim is back."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent")}
-    sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
-    sim = _start(sim_args, logs["sim"])
-    # no reflex, no violation (force limit 1 kN): the episodes run their 10 decisions, seconds of lockstep
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                         "-p", "force_limit:=1000.0"], logs["controller"])
+    sim, controller = _start_sim_and_controller(logs)
     out = tmp_path / "run"
-    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0",  # the controller's, as it runs
-            "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on the results
+    sets = [*SMALL_MAZE_RUN, "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on results
     agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                     "--episodes", "3", "--out", str(out), "--action-timeout", "8",
                     *[a for s in sets for a in ("--set", s)]], logs["agent"])
@@ -152,7 +159,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         os.killpg(sim.pid, signal.SIGKILL)
         time.sleep(12.0)  # longer than the 8 s action timeout: the running action cannot finish on a new sim
         assert controller.poll() is None and agent.poll() is None  # neither crashed
-        sim2 = _start(sim_args, logs["sim2"])
+        sim2 = _start(SIM_ARGS, logs["sim2"])
         code = agent.wait(timeout=180)
         if code != 0:  # the nodes dump every thread's stack into their logs (faulthandler on SIGUSR1)
             for proc in (controller, sim2):
@@ -186,16 +193,11 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
     input: exit 2 is for a graph that never came up), the episodes done checkpointed; with the sim back,
     the same command and --resume trains the rest. The same for a model test through the graph."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent", "agent2")}
-    sim_args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
-    sim = _start(sim_args, logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                         "-p", "force_limit:=1000.0"], logs["controller"])
+    sim, controller = _start_sim_and_controller(logs)
     out = tmp_path / "run"
-    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]
     command = [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                "--episodes", "3", "--out", str(out), "--action-timeout", "3", "--graph-timeout", "6",
-               *[a for s in sets for a in ("--set", s)]]
+               *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]]
     sim2 = agent = None
     try:
         deadline = time.monotonic() + 60  # the nodes up first: the agent's start-up wait is --graph-timeout too
@@ -220,7 +222,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         assert 1 <= done < 3 and done == len((out / "seed_0" / "episodes.csv").read_text().splitlines()) - 1
         assert f"Stopped after {done} episodes" in agent_log, agent_log[-3000:]
 
-        sim2 = _start(sim_args, logs["sim2"])
+        sim2 = _start(SIM_ARGS, logs["sim2"])
         agent = _start([*command, "--resume"], logs["agent2"])
         code = agent.wait(timeout=180)
         assert code == 0, (tmp_path / "agent2.log").read_text()[-3000:]
@@ -242,7 +244,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         assert code == 1 and "test episodes done are kept" in agent_log, agent_log[-3000:]
         kept = [row for row in tested.read_text().splitlines()[1:] if row.endswith(",")]  # no error
         assert 1 <= len(kept) < 4
-        sim2 = _start(sim_args, logs["sim2"])
+        sim2 = _start(SIM_ARGS, logs["sim2"])
         agent = _start([*test, "--resume"], logs["agent2"])
         assert agent.wait(timeout=120) == 0, (tmp_path / "agent2.log").read_text()[-3000:]
         rows = tested.read_text().splitlines()[1:]
