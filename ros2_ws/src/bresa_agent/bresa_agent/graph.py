@@ -47,11 +47,11 @@ MANAGED = {
 NODE_ENV_KEYS = {
     CONTROLLER: ("a_max", "stiffness_min", "stiffness_max", "kz", "kr", "force_limit", "speed", "tolerance",
                  "action_time", "minor_action_size", "minor_action"),
-    SIM: ("ft_time_constant", "randomize_spheres", "layout"),
+    SIM: ("ft_time_constant", "randomize_spheres", "layout", "push_force", "push_rate", "push_duration"),
 }
 """The maze env's settings (``env.<key>`` of the run's config) that a node holds as its parameter of the
-same name: the controller runs the trajectory and the reflex's a_hat, the sim the F/T filter and the
-spheres. The graph passes them on from ``set:=env.<key>=...`` (training) or the run's config.yaml
+same name: the controller runs the trajectory and the reflex's a_hat, the sim the F/T filter, the
+spheres and the random pushes. The graph passes them on from ``set:=env.<key>=...`` (training) or the run's config.yaml
 (``run:=DIR``), and the agent checks them against its run (``env_differences``)."""
 _PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")

@@ -25,6 +25,9 @@
       time_penalty: 0.05
       success_bonus: 10.0
       layout: maze_layout.yaml
+      push_force: 0.0          # random pushes on the peg (N), like the paper's real-world stick; 0: none
+      push_rate: 0.5           # pushes per second of simulated time
+      push_duration: 0.2       # s per push
     offline:                   # Sec. IV-B.2a
       n_tuples: 50000          # 50k tuples [s, a, s', c] from five areas of the maze
       max_consecutive: 10

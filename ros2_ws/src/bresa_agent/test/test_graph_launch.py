@@ -73,13 +73,14 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     nodes = by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "set:=env.action_time=2",
                                                 "set:=env.minor_action=from_tip", "set:=env.ft_time_constant=0",
                                                 "set:=env.horizon=10", "set:=agent.batch_size=32",
-                                                "controller.tolerance:=0.003"]))
+                                                "set:=env.push_force=5", "controller.tolerance:=0.003"]))
     controller, sim = nodes["bresa_controller"].parameters, nodes["bresa_sim"].parameters
     assert controller["speed"] == 0.05 and controller["action_time"] == 2.0 and type(controller["action_time"]) is float
     assert controller["minor_action"] == "from_tip" and controller["tolerance"] == 0.003
     assert sim["ft_time_constant"] == 0.0 and type(sim["ft_time_constant"]) is float
+    assert sim["push_force"] == 5.0 and type(sim["push_force"]) is float and "push_force" not in controller
     assert "horizon" not in controller and "horizon" not in sim  # the agent's alone
-    assert nodes["bresa_agent"].arguments.count("--set") == 6  # all of them, to the agent
+    assert nodes["bresa_agent"].arguments.count("--set") == 7  # all of them, to the agent
     # a node parameter named explicitly wins (the agent then refuses the disagreement)
     assert by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "controller.speed:=0.08"]))[
         "bresa_controller"].parameters["speed"] == 0.08

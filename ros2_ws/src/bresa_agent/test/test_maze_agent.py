@@ -64,6 +64,13 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     assert result["runs"] == 2 and result["method"] == "bresa" and result["seed"] == 0
     assert 0 <= result["successes"] <= 2 and result["success_rate"] == result["successes"] / 2
     assert "success rate" in printed and (tmp_path / "bresa" / "evaluate" / "episode_1.png").is_file()
+    # the same test with the arm pushed at random (the paper's stick, in simulation): its own file
+    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2",
+                  "--set", "env.push_force=10", "--set", "env.push_rate=4"]) == 0
+    pushed = json.loads((tmp_path / "bresa" / "evaluate_push_force10_push_rate4.json").read_text())
+    assert pushed["env"] == ["env.push_force=10", "env.push_rate=4"] and pushed["runs"] == 2
+    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--set", "env.push_force=-1"]) == 2
+    assert "push force must be a number >= 0" in capsys.readouterr().err
     # bad input: exit code 2, a clear message, nothing written
     assert bresa(["evaluate", "--task", "nav", "--run", str(tmp_path / "bresa")]) == 2
     assert "is a 'maze' run, not 'nav'" in capsys.readouterr().err

@@ -22,11 +22,19 @@ REFLEX_ONLY = {"reflex_only": True}
 minor action a_hat), not how an action runs: data collected without a reflex does not depend on it."""
 
 
+OFF_BY_DEFAULT = {"off_by_default": True}
+"""``dataclasses.field`` metadata of the fields of an env feature that is off at their defaults (added after
+datasets had been cached): the cache key leaves such a field out at its default, so that data collected
+at the defaults keep the key they had before the fields existed."""
+
+
 def collection_fields(config: Any) -> dict[str, Any]:
     """An env config's fields (``dataclasses.asdict``) that data collected without a reflex depends on:
-    all but those marked ``REFLEX_ONLY`` (the offline dataset's cache key)."""
-    reflex_only = {f.name for f in dataclasses.fields(config) if f.metadata.get("reflex_only")}
-    return {k: v for k, v in dataclasses.asdict(config).items() if k not in reflex_only}
+    all but those marked ``REFLEX_ONLY``, and those marked ``OFF_BY_DEFAULT`` at their default (the
+    offline dataset's cache key)."""
+    left_out = {f.name for f in dataclasses.fields(config) if f.metadata.get("reflex_only")
+                or (f.metadata.get("off_by_default") and getattr(config, f.name) == f.default)}
+    return {k: v for k, v in dataclasses.asdict(config).items() if k not in left_out}
 
 
 class EpisodeNotStarted(RuntimeError):

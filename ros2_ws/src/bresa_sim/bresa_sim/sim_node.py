@@ -18,7 +18,8 @@ The F/T reading is low-pass filtered like a real sensor's (parameter ``ft_time_c
 training env's ``env.ft_time_constant`` has the same default: ``bresa_sim.maze.physics`` says why).
 
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
-``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s. A malformed command is rejected
+``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s, and ``push_force`` > 0 (N) pushes it
+at random (``push_rate`` per s, each for ``push_duration`` s: ``bresa_sim.maze.physics.Pushes``). A malformed command is rejected
 and logged; the last valid one stays applied. The simulated time never runs backwards (a reset keeps
 the clock going).
 """
@@ -50,7 +51,7 @@ from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
-from bresa_sim.maze.physics import FT_TIME_CONSTANT
+from bresa_sim.maze.physics import FT_TIME_CONSTANT, Pushes
 
 PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
@@ -77,6 +78,10 @@ class SimNode(Node):
         self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
         self.randomize = bool(self.declare_parameter("randomize_spheres", True).value)
         self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
+        defaults = Pushes()
+        self.pushes = Pushes(*(float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
+                               for name in ("force", "rate", "duration")))
+        """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
         self.stats_path = self.declare_parameter("stats_path", "").value
         self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
         """SCHED_FIFO priority of the sim loop's thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
@@ -173,6 +178,8 @@ class SimNode(Node):
         spheres = self.physics.layout.sphere_positions(self.rng, avoid=self.physics.layout.start,
                                                        clearance=0.03) if self.randomize else None
         self.physics.reset(spheres=spheres)
+        if self.pushes.force > 0:
+            self.physics.start_pushes(self.pushes, self.rng)
 
     @property
     def sim_time(self) -> float:

@@ -113,6 +113,9 @@ def test_the_offline_data_depends_on_the_execution_fields_not_on_the_minor_actio
     assert collection_fields(MazeConfig(minor_action="from_tip")) == base
     assert collection_fields(MazeConfig(force_limit=25.0)) != base
     assert collection_fields(MazeConfig(minor_action_size=0.004)) != base
+    # the pushes (off by default) are not in the key at their defaults, as before they existed
+    assert not any(k.startswith("push_") for k in base)
+    assert collection_fields(MazeConfig(push_force=5.0))["push_force"] == 5.0
 
 
 def test_from_tip_minor_actions_point_from_the_tip_to_the_reference_ahead():
@@ -285,3 +288,52 @@ def test_perturbation_wrench_moves_the_peg(layout):
     assert physics.ee_position()[1] - p0[1] > 1e-3
     with pytest.raises(ValueError, match="6 finite"):
         physics.apply_wrench(np.array([np.nan] * 6), 0.1)
+
+
+def test_random_pushes_come_at_their_rate_are_measured_and_repeat_with_the_seed(layout):
+    """``Pushes`` on the held arm: about rate x time of them (Poisson, none overlapping), each read by the
+    F/T sensor as a horizontal force while it lasts, the same ones for the same seed, none drawn at 0 N."""
+    from bresa_sim.maze.physics import Pushes
+
+    def hold(pushes, seed, ticks=4000):
+        physics = MazePhysics(layout)
+        physics.reset()
+        physics.start_pushes(pushes, np.random.default_rng(seed))
+        forces = []
+        for _ in range(ticks):  # zero torque: the arm sags, the pushes come on top
+            physics.step(np.zeros(7))
+            forces.append(np.hypot(*physics.ft_wrench()[:2]))
+        return physics.pushes_applied, np.array(forces)
+
+    n, forces = hold(Pushes(force=8.0, rate=5.0, duration=0.05), seed=1)
+    expected = 4.0 / (1 / 5.0 + 0.05)  # 4 s at one push per (mean wait + duration)
+    assert 0.5 * expected < n < 1.5 * expected
+    assert (forces > 4.0).mean() == pytest.approx(n * 0.05 / 4.0, abs=0.1)  # pushed about n x 50 ms of 4 s
+    assert hold(Pushes(force=8.0, rate=5.0, duration=0.05), seed=1)[0] == n
+    np.testing.assert_array_equal(hold(Pushes(force=8.0, rate=5.0, duration=0.05), seed=1)[1], forces)
+    assert not np.array_equal(hold(Pushes(force=8.0, rate=5.0, duration=0.05), seed=2)[1], forces)
+    rng = np.random.default_rng(0)
+    physics = MazePhysics(layout)
+    physics.start_pushes(Pushes(), rng)  # 0 N: no pushes, nothing drawn
+    assert rng.bit_generator.state == np.random.default_rng(0).bit_generator.state
+    for bad, says in ((dict(force=-1.0), "push force must be a number >= 0"), (dict(rate=0.0), "push rate"),
+                      (dict(duration=float("nan")), "push duration")):
+        with pytest.raises(ValueError, match=says):
+            Pushes(**bad)
+    with pytest.raises(ValueError, match="push rate"):
+        MazeConfig(push_force=5.0, push_rate=-1.0)
+
+
+def test_the_env_pushes_only_when_asked_and_the_same_pushes_per_seed():
+    def episode(config, seed):
+        e = MazeEnv(config)
+        e.reset(seed=seed)
+        states = [e.step(np.array([0.03 * (-1) ** k, 0.0, 300.0, 300.0]))[0] for k in range(6)]
+        return np.array(states), e.physics.pushes_applied
+
+    plain, none = episode(MazeConfig(), 3)
+    pushed, n = episode(MazeConfig(push_force=20.0, push_rate=5.0), 3)
+    assert none == 0 and n > 0 and not np.array_equal(plain, pushed)
+    again, m = episode(MazeConfig(push_force=20.0, push_rate=5.0), 3)
+    assert m == n
+    np.testing.assert_array_equal(again, pushed)

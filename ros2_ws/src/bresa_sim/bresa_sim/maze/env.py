@@ -28,9 +28,9 @@ from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_controller.ik import solve_ik
 from bresa_controller.robot_model import ToolConfig, load_pinocchio
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
-from bresa_sim.cmdp import REFLEX_ONLY, ReflexiveEnv
+from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
-from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, SimulationError, check_ft_time_constant
+from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import TIMESTEP, home_pose
 
 
@@ -83,6 +83,13 @@ class MazeConfig:
     """Reward added on reaching the goal region."""
     layout: str = "maze_layout.yaml"
     """Maze YAML: a path or a file name in bresa_sim/config."""
+    push_force: float = field(default=0.0, metadata=OFF_BY_DEFAULT)
+    """Random pushes on the peg, like the stick of the paper's real-world test (not in its simulation):
+    the horizontal force (N), in a random direction; 0: none (``bresa_sim.maze.physics.Pushes``)."""
+    push_rate: float = field(default=0.5, metadata=OFF_BY_DEFAULT)
+    """Pushes per second of simulated time (Poisson), with ``push_force`` > 0."""
+    push_duration: float = field(default=0.2, metadata=OFF_BY_DEFAULT)
+    """How long each push lasts (s)."""
 
     def __post_init__(self) -> None:
         for name in ("a_max", "force_limit", "action_time"):
@@ -96,6 +103,10 @@ class MazeConfig:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
         if self.minor_action_size > self.a_max:
             raise ValueError(f"minor_action_size must be <= a_max={self.a_max}, got {self.minor_action_size}")
+        self.pushes()  # checks push_force, push_rate, push_duration
+
+    def pushes(self) -> Pushes:
+        return Pushes(self.push_force, self.push_rate, self.push_duration)
 
     def trajectory_config(self) -> TrajectoryConfig:
         """How the controller executes this task's actions, at the scene's 1 kHz."""
@@ -228,6 +239,8 @@ class MazeEnv(ReflexiveEnv):
         spheres = (self.layout.sphere_positions(self.np_random, avoid=avoid, clearance=0.03)
                    if self.config.randomize_spheres else None)
         self.physics.reset(q=q, spheres=spheres)
+        if self.config.push_force > 0:  # (no draw otherwise: the episodes stay those of an env without pushes)
+            self.physics.start_pushes(self.config.pushes(), self.np_random)
         self.controller.reset()
         self.error = None
         self.decisions = 0

@@ -19,6 +19,7 @@ of the first contact.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numba as nb
@@ -78,6 +79,26 @@ def _after_step(qacc, warnings, xmat, sensor, com, xpos, weight, alpha, raw, ft)
     return True
 
 
+@dataclass(frozen=True)
+class Pushes:
+    """Random pushes on the peg, like the stick of the paper's real-world test: a horizontal force of
+    ``force`` N in a uniformly random direction for ``duration`` s, the next one after an exponential wait
+    of mean 1 / ``rate`` s of simulated time (Poisson arrivals; pushes never overlap). ``force`` 0: none.
+    The F/T sensor measures a push as it measures a contact."""
+
+    force: float = 0.0
+    rate: float = 0.5
+    duration: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.force) and self.force >= 0.0):
+            raise ValueError(f"push force must be a number >= 0 (N), got {self.force}")
+        for name, unit in (("rate", "1/s"), ("duration", "s")):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"push {name} must be a number > 0 ({unit}), got {value}")
+
+
 class SimulationError(RuntimeError):
     """The simulation went unstable (non-finite state or a MuJoCo warning)."""
 
@@ -108,6 +129,9 @@ class MazePhysics:
             raise ValueError("the scene must declare the F/T force sensor right before the torque sensor")
         self._vel = np.zeros(6)
         self._wrench_until = -1.0
+        self._pushes, self._push_rng, self._next_push = Pushes(), None, math.inf
+        self.pushes_applied = 0
+        """Pushes begun since the last ``start_pushes``."""
         dt = float(m.opt.timestep)
         self._ft_alpha = dt / (self.ft_time_constant + dt)  # backward Euler; 1: no filtering
         self._ft = np.zeros(6)
@@ -190,6 +214,8 @@ class MazePhysics:
         if self._wrench_until >= 0 and d.time >= self._wrench_until:
             d.xfrc_applied[self._peg] = 0.0
             self._wrench_until = -1.0
+        if d.time >= self._next_push:
+            self._push()
         before = d.time
         mujoco.mj_step(self.model, d)
         # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
@@ -213,8 +239,23 @@ class MazePhysics:
         self.data.xfrc_applied[self._peg] = w
         self._wrench_until = self.data.time + duration
 
+    def start_pushes(self, pushes: Pushes, rng: np.random.Generator) -> None:
+        """Random pushes from now until the next ``reset``, drawn from ``rng`` (none if ``pushes.force`` is 0:
+        then nothing is drawn)."""
+        self._pushes, self._push_rng, self.pushes_applied = pushes, rng, 0
+        self._next_push = self.data.time + rng.exponential(1.0 / pushes.rate) if pushes.force > 0 else math.inf
+
+    def _push(self) -> None:
+        p, rng = self._pushes, self._push_rng
+        angle = rng.uniform(-math.pi, math.pi)
+        self.apply_wrench(np.array([p.force * math.cos(angle), p.force * math.sin(angle), 0.0, 0.0, 0.0, 0.0]),
+                          p.duration)
+        self.pushes_applied += 1
+        self._next_push = self.data.time + p.duration + rng.exponential(1.0 / p.rate)
+
     def reset(self, q: np.ndarray | None = None, spheres: np.ndarray | None = None) -> None:
-        """To the ``home`` keyframe; ``q`` replaces the arm's joints, ``spheres`` (k, 2) their positions."""
+        """To the ``home`` keyframe; ``q`` replaces the arm's joints, ``spheres`` (k, 2) their positions.
+        Pushes stop (``start_pushes`` starts them again)."""
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, self._home)
         if q is not None:
@@ -224,5 +265,6 @@ class MazePhysics:
             for adr, p in zip(self._spheres, spheres):
                 d.qpos[adr:adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
         self._wrench_until = -1.0
+        self._next_push = math.inf
         mujoco.mj_forward(m, d)
         self._ft[:] = self.ft_wrench_raw()  # the filter starts at rest, at the reading of the new state
