@@ -158,6 +158,12 @@ class Tester:
 
             atomic.write_text(self.out_dir / f"episode_{k}.csv", _trajectory_csv(stats))
             atomic.write_text(self.out_dir / f"episode_{k}_actions.csv", _actions_csv(stats, self.env.action_fields))
+            pushes, path = getattr(self.env, "push_log", None), self.out_dir / f"episode_{k}_pushes.csv"
+            if pushes:  # the maze's random pushes (env.push_force), for the plot
+                atomic.write_text(path, "t,fx,fy,duration\n" + "".join(
+                    f"{t:.3f},{fx:.4f},{fy:.4f},{d:.3f}\n" for t, fx, fy, d in pushes))
+            else:
+                path.unlink(missing_ok=True)
         return stats.row()
 
     def close(self) -> None:

@@ -45,16 +45,21 @@ def _stiffness_ellipse(x: float, y: float, dx: float, dy: float, k1: float, k2: 
 
 
 def plot_maze_episode(trajectory_csv: Path, layout, out: Path, title: str) -> Path:
-    """Fig. 9 for one recorded episode: risk over time (top), path with stiffness ellipses (bottom)."""
+    """Fig. 9 for one recorded episode: risk over time (top), path with stiffness ellipses (bottom); with
+    the random pushes of a model test (``episode_K_pushes.csv`` beside it), where and when they came."""
     t = read_trajectory(trajectory_csv)
     actions_csv = Path(trajectory_csv).with_name(Path(trajectory_csv).stem + "_actions.csv")
     actions = read_actions(actions_csv) if actions_csv.is_file() else {}
+    pushes_csv = Path(trajectory_csv).with_name(Path(trajectory_csv).stem + "_pushes.csv")
+    pushes = np.loadtxt(pushes_csv, delimiter=",", skiprows=1, ndmin=2) if pushes_csv.is_file() else np.zeros((0, 4))
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 9), gridspec_kw={"height_ratios": [1, 2.6]})
     if len(t):
         time = np.arange(1, len(t) + 1) * TICK_S
         top.plot(time, t[:, 2], lw=0.8, color="tab:blue", label="Q_risk(s_hat, a_hat)")
         rec = t[:, 3] > 0
         top.fill_between(time, 0, 1, where=rec, color="red", alpha=0.15, lw=0, label="recovery action")
+        for i, (start, _, _, duration) in enumerate(pushes):  # one tick per row, so row k is at (k + 1) ms
+            top.axvspan(start, start + duration, color="tab:orange", alpha=0.3, lw=0, label="push" if i == 0 else None)
     top.set_xlabel("time (s)")
     top.set_ylabel("risk")
     top.set_ylim(0, 1)
@@ -66,12 +71,17 @@ def plot_maze_episode(trajectory_csv: Path, layout, out: Path, title: str) -> Pa
         sc = bottom.scatter(t[:, 0], t[:, 1], c=t[:, 2], cmap="viridis", vmin=0, vmax=1, s=1.5, zorder=2)
         rec = t[:, 3] > 0
         bottom.scatter(t[rec, 0], t[rec, 1], color="red", s=2.5, zorder=3)
+        for start, fx, fy, _ in pushes:  # an arrow from where the peg was, 1 mm per N
+            k = min(max(int(round(start / TICK_S)) - 1, 0), len(t) - 1)
+            bottom.annotate("", xy=(t[k, 0] + 1e-3 * fx, t[k, 1] + 1e-3 * fy), xytext=(t[k, 0], t[k, 1]), zorder=4,
+                            arrowprops=dict(arrowstyle="->", color="tab:orange", lw=1.2))
         fig.colorbar(sc, ax=bottom, label="Q_risk", shrink=0.7)
     if actions:
         for x, y, dx, dy, k1, k2, r in zip(actions["x"], actions["y"], actions["dx"], actions["dy"], actions["K1"],
                                            actions["K2"], actions["recovery"]):
             bottom.add_patch(_stiffness_ellipse(x, y, dx, dy, k1, k2, r > 0))
-    bottom.set_title("peg path; ellipses: stiffness K1, K2 per decision (red: recovery)", fontsize=9)
+    bottom.set_title("peg path; ellipses: stiffness K1, K2 per decision (red: recovery)"
+                     + ("; arrows: pushes, 1 mm per N" if len(pushes) else ""), fontsize=9)
     fig.suptitle(title)
     fig.tight_layout()
     out = Path(out)

@@ -64,11 +64,18 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     assert result["runs"] == 2 and result["method"] == "bresa" and result["seed"] == 0
     assert 0 <= result["successes"] <= 2 and result["success_rate"] == result["successes"] / 2
     assert "success rate" in printed and (tmp_path / "bresa" / "evaluate" / "episode_1.png").is_file()
-    # the same test with the arm pushed at random (the paper's stick, in simulation): its own file
-    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2",
-                  "--set", "env.push_force=10", "--set", "env.push_rate=4"]) == 0
-    pushed = json.loads((tmp_path / "bresa" / "evaluate_push_force10_push_rate4.json").read_text())
-    assert pushed["env"] == ["env.push_force=10", "env.push_rate=4"] and pushed["runs"] == 2
+    # the arm pushed at random (the paper's stick, in simulation), a push every 12 ms (the episodes are
+    # short) and no reflex (which holds this barely trained arm before any tick): its own file and plot
+    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2", "--eps-safe", "1",
+                  "--set", "env.push_force=10", "--set", "env.push_rate=500", "--set", "env.push_duration=0.01"]) == 0
+    name = "evaluate_eps1_push_force10_push_rate500_push_duration0.01"
+    pushed = json.loads((tmp_path / "bresa" / f"{name}.json").read_text())
+    assert pushed["env"][0] == "env.push_force=10" and pushed["runs"] == 2
+    pushes = (tmp_path / "bresa" / name / "episode_1_pushes.csv").read_text().splitlines()
+    assert pushes[0] == "t,fx,fy,duration" and len(pushes) > 1
+    assert all(abs(np.hypot(*map(float, row.split(",")[1:3])) - 10) < 1e-3 for row in pushes[1:])
+    assert (tmp_path / "bresa" / name / "episode_1.png").stat().st_size > 10_000
+    assert not (tmp_path / "bresa" / "evaluate" / "episode_1_pushes.csv").exists()  # none without pushes
     assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--set", "env.push_force=-1"]) == 2
     assert "push force must be a number >= 0" in capsys.readouterr().err
     # bad input: exit code 2, a clear message, nothing written

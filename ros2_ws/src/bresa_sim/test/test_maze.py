@@ -303,7 +303,7 @@ def test_random_pushes_come_at_their_rate_are_measured_and_repeat_with_the_seed(
         for _ in range(ticks):  # zero torque: the arm sags, the pushes come on top
             physics.step(np.zeros(7))
             forces.append(np.hypot(*physics.ft_wrench()[:2]))
-        return physics.pushes_applied, np.array(forces)
+        return len(physics.push_log), np.array(forces)
 
     n, forces = hold(Pushes(force=8.0, rate=5.0, duration=0.05), seed=1)
     expected = 4.0 / (1 / 5.0 + 0.05)  # 4 s at one push per (mean wait + duration)
@@ -329,7 +329,7 @@ def test_the_env_pushes_only_when_asked_and_the_same_pushes_per_seed():
         e = MazeEnv(config)
         e.reset(seed=seed)
         states = [e.step(np.array([0.03 * (-1) ** k, 0.0, 300.0, 300.0]))[0] for k in range(6)]
-        return np.array(states), e.physics.pushes_applied
+        return np.array(states), len(e.push_log)
 
     plain, none = episode(MazeConfig(), 3)
     pushed, n = episode(MazeConfig(push_force=20.0, push_rate=5.0), 3)

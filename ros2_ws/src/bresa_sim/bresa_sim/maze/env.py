@@ -199,6 +199,11 @@ class MazeEnv(ReflexiveEnv):
         cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit
         return MinorResult.of(cost, self.layout.at_goal(self._state[:2]))
 
+    @property
+    def push_log(self) -> list[tuple[float, float, float, float]]:
+        """This episode's random pushes (``env.push_force``): (time s, fx N, fy N, duration s) rows."""
+        return self.physics.push_log
+
     def executed_action(self, action: np.ndarray, start_position: np.ndarray) -> np.ndarray:
         """a' = (p_{k+1} - p_k in x, y; K1, K2) (Sec. III-C), within the action bounds."""
         return self.controller.executed_action(action, start_position, self.config.a_max)

@@ -130,8 +130,8 @@ class MazePhysics:
         self._vel = np.zeros(6)
         self._wrench_until = -1.0
         self._pushes, self._push_rng, self._next_push = Pushes(), None, math.inf
-        self.pushes_applied = 0
-        """Pushes begun since the last ``start_pushes``."""
+        self.push_log: list[tuple[float, float, float, float]] = []
+        """The pushes begun since the last ``start_pushes`` or ``reset``: (start time s, fx N, fy N, duration s)."""
         dt = float(m.opt.timestep)
         self._ft_alpha = dt / (self.ft_time_constant + dt)  # backward Euler; 1: no filtering
         self._ft = np.zeros(6)
@@ -242,15 +242,15 @@ class MazePhysics:
     def start_pushes(self, pushes: Pushes, rng: np.random.Generator) -> None:
         """Random pushes from now until the next ``reset``, drawn from ``rng`` (none if ``pushes.force`` is 0:
         then nothing is drawn)."""
-        self._pushes, self._push_rng, self.pushes_applied = pushes, rng, 0
+        self._pushes, self._push_rng, self.push_log = pushes, rng, []
         self._next_push = self.data.time + rng.exponential(1.0 / pushes.rate) if pushes.force > 0 else math.inf
 
     def _push(self) -> None:
         p, rng = self._pushes, self._push_rng
         angle = rng.uniform(-math.pi, math.pi)
-        self.apply_wrench(np.array([p.force * math.cos(angle), p.force * math.sin(angle), 0.0, 0.0, 0.0, 0.0]),
-                          p.duration)
-        self.pushes_applied += 1
+        fx, fy = p.force * math.cos(angle), p.force * math.sin(angle)
+        self.apply_wrench(np.array([fx, fy, 0.0, 0.0, 0.0, 0.0]), p.duration)
+        self.push_log.append((self.data.time, fx, fy, p.duration))
         self._next_push = self.data.time + p.duration + rng.exponential(1.0 / p.rate)
 
     def reset(self, q: np.ndarray | None = None, spheres: np.ndarray | None = None) -> None:
@@ -265,6 +265,6 @@ class MazePhysics:
             for adr, p in zip(self._spheres, spheres):
                 d.qpos[adr:adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
         self._wrench_until = -1.0
-        self._next_push = math.inf
+        self._next_push, self.push_log = math.inf, []
         mujoco.mj_forward(m, d)
         self._ft[:] = self.ft_wrench_raw()  # the filter starts at rest, at the reading of the new state
