@@ -18,10 +18,10 @@ The F/T reading is low-pass filtered like a real sensor's (parameter ``ft_time_c
 training env's ``env.ft_time_constant`` has the same default: ``bresa_sim.maze.physics`` says why).
 
 ``/sim/reset`` (std_srvs/Trigger) puts the robot home with new sphere positions; a WrenchStamped on
-``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s, and ``push_force`` > 0 (N) pushes it
-at random (``push_rate`` per s, each for ``push_duration`` s: ``bresa_sim.maze.physics.Pushes``). A malformed command is rejected
-and logged; the last valid one stays applied. The simulated time never runs backwards (a reset keeps
-the clock going).
+``/sim/perturbation`` pushes the peg for ``perturbation_duration`` s, and ``push_force`` > 0 (N) pushes
+it at random (``push_rate`` per s, each for ``push_duration`` s: ``bresa_sim.maze.physics.Pushes``). A
+malformed command is rejected and logged; the last valid one stays applied. The simulated time never runs
+backwards (a reset keeps the clock going).
 """
 from __future__ import annotations
 
