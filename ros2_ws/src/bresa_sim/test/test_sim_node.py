@@ -1,10 +1,12 @@
 """The sim node in this process over real DDS (its own domain): in real-time mode it applies the commands
-that arrive even when its ticks run late, as they do on a loaded machine, and rejects malformed ones."""
+that arrive even when its ticks run late, as they do on a loaded machine, rejects malformed ones, and
+pushes the peg at random when its push_* parameters say so."""
 import os
 import threading
 import time
 
 import numpy as np
+import pytest
 
 DOMAIN_ID = "64"
 
@@ -21,7 +23,8 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
     from bresa_msgs_py.shutdown import quiet_on_shutdown
     from bresa_sim.sim_node import SimNode
 
-    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false"])
+    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false",
+                     "-p", "push_force:=5.0", "-p", "push_rate:=20.0", "-p", "push_duration:=0.01"])  # random pushes
     sim = SimNode()
     probe = Node("probe")
     publish = sim._publish
@@ -49,6 +52,8 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
             time.sleep(0.002)
         assert sim.ticks > 100
         np.testing.assert_allclose(sim.tau, tau)
+        assert len(sim.physics.push_log) > 0 and all(np.hypot(fx, fy) == pytest.approx(5.0)
+                                                     for _, fx, fy, _ in sim.physics.push_log)
         assert len(sim.latencies) > 50  # states answered by a command the sim took
         # malformed commands (the topic is taken serialized): rejected and counted, the last torque held
         for k, bad in enumerate((b"\x00\x01\x00\x00junk", EffortCommand(tau).to_cdr()[:-8],
