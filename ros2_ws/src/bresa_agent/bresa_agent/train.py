@@ -11,6 +11,7 @@ Ctrl-C terminates the seeds' processes (their checkpoints are written atomically
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing as mp
 import os
 import sys
@@ -57,15 +58,22 @@ def parser() -> argparse.ArgumentParser:
 
 
 def resolve(args: argparse.Namespace) -> RunConfig:
-    """The run's config; on --resume the saved one, which the flags must not contradict."""
+    """The run's config; on --resume the saved one, which the flags must not contradict, except for a larger
+    --episodes: the seeds train on from their last checkpoints to it (as the paper trained its best maze
+    seed on to 1500 episodes for the real arm). Without --episodes a resumed run keeps its own count."""
     run = load_run_config(args.task, args.method, args.config, args.overrides, args.episodes)
     saved = args.out / "config.yaml"
     if saved.is_file():
         if not args.resume:
             raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
         previous = run_config_from_dict(yaml.safe_load(saved.read_text()))
-        if previous != run:
+        if args.episodes is None:
+            run = dataclasses.replace(run, episodes=previous.episodes)
+        if dataclasses.replace(previous, episodes=run.episodes) != run:
             raise ConfigError(f"the config differs from the run being resumed in {saved}")
+        if run.episodes < previous.episodes:
+            raise ConfigError(f"--episodes {run.episodes}: the run in {args.out} trains to {previous.episodes}; a "
+                              f"resumed run trains on to as many or more (--episodes {previous.episodes} or above)")
     if len(set(args.seeds)) != len(args.seeds):
         raise ConfigError(f"--seeds has duplicates: {args.seeds}")
     if args.workers is not None and args.workers < 1:

@@ -77,6 +77,20 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     assert bresa([*cli_args(tmp_path / "bresa"), "--resume", "--set", "agent.eps_safe=0.5"]) == 2
     assert "differs from the run being resumed" in capsys.readouterr().err
     assert (tmp_path / "bresa" / "summary.json").read_text() == before
+    # training on: --resume with a larger --episodes takes each seed on from its checkpoint, the same as a
+    # run of that many from the start (the paper trained its best maze seed on to 1500 for the robot)
+    assert bresa([*cli_args(tmp_path / "bresa", episodes=3), "--resume"]) == 0
+    assert json.loads((tmp_path / "bresa" / "summary.json").read_text())["episodes"] == 3
+    assert bresa(cli_args(tmp_path / "direct", episodes=3)) == 0
+    for seed in (0, 1):
+        extended = rows(tmp_path / "bresa" / f"seed_{seed}" / "episodes.csv")
+        assert len(extended) == 3 and extended == rows(tmp_path / "direct" / f"seed_{seed}" / "episodes.csv")
+    capsys.readouterr()
+    assert bresa([*cli_args(tmp_path / "bresa", episodes=2), "--resume"]) == 2  # fewer: refused
+    assert "trains to 3; a resumed run trains on to as many or more" in capsys.readouterr().err
+    no_count = [a for a in cli_args(tmp_path / "bresa") if a not in ("--episodes", "2")]  # keeps its 3
+    assert bresa([*no_count, "--resume"]) == 0
+    assert json.loads((tmp_path / "bresa" / "summary.json").read_text())["episodes"] == 3
 
 
 @pytest.mark.parametrize("args,message", [
