@@ -263,7 +263,8 @@ def _parse_field(key: str, text: str) -> Any:
 
 
 def _check_param(label: str, key: Any, value: Any, node: str) -> Any:
-    """``value`` if it can be the ROS parameter ``key`` of ``node`` (a list of ints and floats: all floats)."""
+    """``value`` if it can be the ROS parameter ``key`` of ``node`` (a list of ints and floats: all floats;
+    an int for one of the node's env settings, all doubles where numbers: a float)."""
     if not isinstance(key, str) or not _PARAM_NAME.match(key):
         raise ValueError(f"{label}: not a ROS parameter name")
     if key in MANAGED[node] or key.startswith("topics."):
@@ -277,6 +278,8 @@ def _check_param(label: str, key: Any, value: Any, node: str) -> Any:
         raise ValueError(f"{label}: {value!r} is not a bool, int, float, string or a list of one of them")
     if any(isinstance(v, float) and not math.isfinite(v) for v in items):
         raise ValueError(f"{label}: {value!r} is not finite")
+    if kinds == {int} and key in NODE_ENV_KEYS.get(node, ()):  # sim.push_force:=5 is the double 5.0
+        return [float(v) for v in value] if isinstance(value, list) else float(value)
     return [float(v) for v in value] if kinds == {int, float} else value
 
 

@@ -84,6 +84,9 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     # a node parameter named explicitly wins (the agent then refuses the disagreement)
     assert by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "controller.speed:=0.08"]))[
         "bresa_controller"].parameters["speed"] == 0.08
+    explicit = by_name(GraphConfig.from_arguments(["sim.push_force:=5", "controller.kr:=[100, 100, 0]"]))
+    assert type(explicit["bresa_sim"].parameters["push_force"]) is float  # the nodes' doubles, not ints
+    assert explicit["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
     # a model test: the run's own env, from its config.yaml
     run = tmp_path / "run"
     run.mkdir()

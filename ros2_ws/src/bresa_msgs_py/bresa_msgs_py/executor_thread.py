@@ -15,6 +15,7 @@ import threading
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -79,14 +80,18 @@ class StartupError(Exception):
 
 
 def start_node(make: Callable[[], Node], label: str, errors: tuple[type[BaseException], ...] = (ValueError,)) -> Node:
-    """``make()`` after ``rclpy.init``; one of ``errors`` (the node's own start-up checks) is printed as
+    """``make()`` after ``rclpy.init``; one of ``errors`` (the node's own start-up checks), or a parameter
+    given with another type than the node declares (``-p speed:=1`` for a double), is printed as
     ``<label>: error: ...`` and becomes StartupError, with rclpy shut down (``main``: exit code 2)."""
     try:
         return make()
-    except errors as exc:
-        print(f"{label}: error: {exc}", flush=True)
+    except (*errors, InvalidParameterTypeException) as exc:
+        why = str(exc)
+        if isinstance(exc, InvalidParameterTypeException) and "'DOUBLE'" in why:
+            why += " (a double needs a decimal point: 5.0, not 5)"
+        print(f"{label}: error: {why}", flush=True)
         shutdown_rclpy()
-        raise StartupError(str(exc)) from None
+        raise StartupError(why) from None
 
 
 def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None,

@@ -82,7 +82,8 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="69")
     for arg, says in (("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
                       ("mode:=fast", "mode must be 'realtime' or 'lockstep'"),
-                      ("push_force:=-2.0", "push force must be a number >= 0")):
+                      ("push_force:=-2.0", "push force must be a number >= 0"),
+                      ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point")):
         proc = subprocess.run([str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
                               capture_output=True, text=True, timeout=120, env=env)
         out = proc.stdout + proc.stderr
