@@ -95,13 +95,14 @@ class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
     def __init__(self, run: RunConfig, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
+                 out_dir: Path | None, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
                  action_timeout: float = 10.0, graph_timeout: float = 60.0):
+        """``out_dir`` None: ``RUN/evaluate``, or through the graph, where the nodes' env differs from the
+        run's, ``RUN/evaluate_<differences>`` (``default_out``), so that the run's own test stays."""
         from bresa_agent.tasks import make_env
         from bresa_agent.trainer import build_agent
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
-        self.out_dir = Path(out_dir)
         self.run = run
         """The run's config, with the test's env overrides."""
         self.eps_safe = self.run.agent.eps_safe if eps_safe is None else eps_safe
@@ -123,11 +124,14 @@ class Tester:
                 raise
             if differ:  # a test in the nodes' env, as --set env.KEY=VALUE is in this process
                 self.graph_env = {key: node for key, (node, _) in differ.items()}
-                self.run = with_env_overrides(self.run, [f"env.{k}={json.dumps(v)}" for k, v in self.graph_env.items()])
+                self.run = with_env_overrides(self.run, graph_assignments(self.graph_env))
                 self.session.env.use_config(self.run.env)
             self.env = self.session.env
         else:
             self.env = make_env(self.run)
+        self.out_dir = Path(out_dir) if out_dir is not None else \
+            self.run_dir / Path(default_out(None, graph_assignments(self.graph_env))).stem
+        self.out_dir.mkdir(parents=True, exist_ok=True)
         self.agent = build_agent(self.run, self.env, np.random.default_rng(test_seed))
         ckpt = torch.load(self.run_dir / f"seed_{seed}" / "checkpoint.pt", weights_only=False)
         self.agent.load_state_dict(ckpt["agent"])
@@ -207,8 +211,10 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
              progress: bool = False, out_dir: Path | None = None, trace: bool = False,
              eps_safe: float | None = None, env_overrides: Sequence[str] = (),
              action_timeout: float = 10.0, graph_timeout: float = 60.0) -> dict[str, Any]:
-    """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` (``out_dir``: RUN/evaluate by
-    default) are rewritten after each episode, with the recorded episodes' trajectories beside them.
+    """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` are rewritten after each episode,
+    with the recorded episodes' trajectories beside them. ``out_dir`` by default: ``RUN/evaluate``, or for a
+    test at another threshold or in another env (``env_overrides``, or the graph's nodes') the name that
+    says so (``default_out``); the result's ``graph_env`` names the latter.
 
     ``resume``: keep the episodes done by an interrupted test of the same seed, test seed and mode (True:
     a ConfigError if ``out_dir`` holds another test; ``"or_restart"``: start that one afresh); through the
@@ -219,7 +225,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     ``env_overrides``: ``env.KEY=VALUE`` assignments, the test's env (in this process too).
     ``action_timeout``, ``graph_timeout``: through the graph, how long a decision waits for its action's
     result (then the episode fails) and a reset for the nodes (then TimeoutError before the first
-    episode, ``GraphLost`` after it, the episodes done kept)."""
+    episode, ``TestStopped`` after it, the episodes done kept)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
@@ -242,18 +248,18 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     ckpt_path = run_dir / f"seed_{seed}" / "checkpoint.pt"
     if not ckpt_path.is_file():
         raise ConfigError(f"{ckpt_path} does not exist")
-    out_dir = Path(out_dir) if out_dir is not None else run_dir / "evaluate"
     threshold = run.agent.eps_safe if eps_safe is None else eps_safe
     from bresa_agent.runtime import single_thread_cpu
 
     tester: Tester | None = None
     graph_env: dict[str, Any] = {}
-    if transport == "ros":  # the nodes' env is the test's: read it before the test's meta
+    if transport == "ros":  # the nodes' env is the test's (and names its output): read it before the test's meta
         single_thread_cpu()
-        out_dir.mkdir(parents=True, exist_ok=True)  # (the critic is exported there for the controller)
         tester = Tester(run, run_dir, seed, test_seed, record, deterministic, out_dir, transport=transport,
                         eps_safe=threshold, action_timeout=action_timeout, graph_timeout=graph_timeout)
-        graph_env = tester.graph_env
+        graph_env, out_dir = tester.graph_env, tester.out_dir
+    else:
+        out_dir = Path(out_dir) if out_dir is not None else run_dir / Path(default_out(eps_safe, env_overrides)).stem
     bar = None
     try:
         meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
@@ -298,7 +304,10 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                 single_thread_cpu()
                 tester = Tester(*args[:7], trace=trace, eps_safe=threshold)
             for k in todo:
-                finished(tester.episode(k))
+                try:
+                    finished(tester.episode(k))
+                except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
+                    raise TestStopped(str(exc), out_dir) from exc
         elif todo:
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
@@ -330,6 +339,21 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     return result
 
 
+class TestStopped(RuntimeError):
+    """A model test through the graph stopped in mid-test (``GraphLost``); its episodes so far are kept in
+    ``directory`` for ``--resume``."""
+
+    def __init__(self, why: str, directory: Path):
+        super().__init__(why)
+        self.directory = directory
+
+
+def graph_assignments(graph_env: dict[str, Any]) -> list[str]:
+    """The env settings in which the graph's nodes differ from the run, as ``env.KEY=VALUE`` assignments
+    (``with_env_overrides`` takes them; ``default_out`` names a test by them)."""
+    return [f"env.{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in graph_env.items()]
+
+
 def default_out(eps_safe: float | None, env_overrides: Sequence[str]) -> str:
     """``evaluate.json``, or for a test at another threshold or in a changed env ``evaluate_eps0.3.json``,
     ``evaluate_speed0.05.json``, ``evaluate_eps0.3_speed0.05.json``: the changes in the name."""
@@ -348,21 +372,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         run = load_run(args.run, args.env_overrides)
         if args.task is not None and args.task != run.task:
             raise ConfigError(f"{args.run} is a {run.task!r} run, not {args.task!r}")
-        out = args.out or args.run / default_out(args.eps_safe, args.env_overrides)
         result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
-                          args.transport, args.workers, args.resume, progress=True, out_dir=out.with_suffix(""),
-                          trace=args.trace_violations, eps_safe=args.eps_safe, env_overrides=args.env_overrides,
+                          args.transport, args.workers, args.resume, progress=True,
+                          out_dir=args.out.with_suffix("") if args.out else None, trace=args.trace_violations,
+                          eps_safe=args.eps_safe, env_overrides=args.env_overrides,
                           action_timeout=args.action_timeout, graph_timeout=args.graph_timeout)
     except (ConfigError, FileNotFoundError, TimeoutError) as exc:  # TimeoutError: the graph's nodes are not up
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
-    except EpisodeNotStarted as exc:  # the graph went away in mid-test (GraphLost): a fault; the episodes are kept
-        done_csv = out.with_suffix("") / "episodes.csv"
+    except TestStopped as exc:  # the graph went away in mid-test: a fault; the episodes are kept
+        done_csv = exc.directory / "episodes.csv"
         done = sum(not r["error"] for r in _read_rows(done_csv).values()) if done_csv.is_file() else 0
-        print(f"bresa evaluate: {exc}. The {done} test episodes done are kept in {done_csv.parent} (one that "
+        print(f"bresa evaluate: {exc}. The {done} test episodes done are kept in {exc.directory} (one that "
               "the graph broke off runs again); start the nodes and continue with the same command and --resume",
               file=sys.stderr)
         return 1
+    out = args.out or args.run / default_out(args.eps_safe, [*args.env_overrides,
+                                                             *graph_assignments(result.get("graph_env", {}))])
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
           f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) +

@@ -337,10 +337,12 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
                                "--record", "0"], capture_output=True, text=True, timeout=300, env=_env())
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert "env.speed=0.05 (the graph's nodes)" in proc.stdout
-        result = json.loads((run / "evaluate.json").read_text())
-        assert result["graph_env"] == {"speed": 0.05} and result["runs"] == 1
+        # named by the nodes' env, as `--set env.speed=0.05` names a test in this process: the run's own
+        # model test (evaluate.json) is not overwritten by a test in another env
+        result = json.loads((run / "evaluate_speed0.05.json").read_text())
+        assert result["graph_env"] == {"speed": 0.05} and result["runs"] == 1 and not (run / "evaluate.json").exists()
         # a --resume of this test resumes it only in the same nodes' env
-        assert json.loads((run / "evaluate" / "meta.json").read_text())["graph_env"] == {"speed": 0.05}
+        assert json.loads((run / "evaluate_speed0.05" / "meta.json").read_text())["graph_env"] == {"speed": 0.05}
     finally:
         codes = _stop([sim, controller])
         for log in logs.values():
