@@ -225,7 +225,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     ``env_overrides``: ``env.KEY=VALUE`` assignments, the test's env (in this process too).
     ``action_timeout``, ``graph_timeout``: through the graph, how long a decision waits for its action's
     result (then the episode fails) and a reset for the nodes (then TimeoutError before the first
-    episode, ``TestStopped`` after it, the episodes done kept)."""
+    episode, ``ModelTestStopped`` after it, the episodes done kept)."""
     from bresa_agent.trainer import CSV_FIELDS
 
     if workers < 1:
@@ -307,7 +307,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                 try:
                     finished(tester.episode(k))
                 except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
-                    raise TestStopped(str(exc), out_dir) from exc
+                    raise ModelTestStopped(str(exc), out_dir) from exc
         elif todo:
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
@@ -339,7 +339,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     return result
 
 
-class TestStopped(RuntimeError):
+class ModelTestStopped(RuntimeError):
     """A model test through the graph stopped in mid-test (``GraphLost``); its episodes so far are kept in
     ``directory`` for ``--resume``."""
 
@@ -380,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, FileNotFoundError, TimeoutError) as exc:  # TimeoutError: the graph's nodes are not up
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
-    except TestStopped as exc:  # the graph went away in mid-test: a fault; the episodes are kept
+    except ModelTestStopped as exc:  # the graph went away in mid-test: a fault; the episodes are kept
         done_csv = exc.directory / "episodes.csv"
         done = sum(not r["error"] for r in _read_rows(done_csv).values()) if done_csv.is_file() else 0
         print(f"bresa evaluate: {exc}. The {done} test episodes done are kept in {exc.directory} (one that "
