@@ -9,8 +9,9 @@ retried once, and the others go on. ``DIR/study.json`` lists every job with its 
 Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and stops the running ones at
 their last checkpoint; the rerun resumes them. A second Ctrl-C stops them at once (workers terminated).
 Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written),
-130 interrupted. ``--seeds K ...`` trains a subset of the study's seeds now; the rest (and the model
-tests) wait for a later run of the same command.
+130 interrupted. ``--seeds K ...`` trains a subset of the study's seeds now, ``--settings NAME ...`` a
+subset of its settings (a sweep's values); the rest (and the model tests) wait for a later run of the
+same command.
 """
 from __future__ import annotations
 
@@ -62,6 +63,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, nargs="+", default=None, metavar="K",
                    help="train only these of the study's seeds now; the others wait for a later run, and so "
                         "does the model test (default: every seed)")
+    p.add_argument("--settings", nargs="+", default=None, metavar="NAME",
+                   help="train only these of the study's settings now (e.g. sigma_0.04); the others wait for a "
+                        "later run (default: every setting)")
     p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -126,15 +130,22 @@ def _one_line(exc: BaseException) -> str:
 
 
 def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
-              show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None) -> dict[str, Any]:
-    """Run every unfinished job of ``study`` into ``out`` (of ``seeds`` only, when given: the other seeds'
-    jobs and the model tests wait for a later run); returns the study record (also ``out/study.json``).
+              show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None,
+              settings: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run every unfinished job of ``study`` into ``out`` (of ``seeds`` and ``settings`` only, when given:
+    the other jobs and their model tests wait for a later run); returns the study record (also
+    ``out/study.json``).
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
     started = time.perf_counter()
     out = Path(out)
     if seeds is not None and (not seeds or not set(seeds) <= set(study.seeds) or len(set(seeds)) != len(seeds)):
         raise ConfigError(f"--seeds {list(seeds)}: each once, and of the study's seeds {list(study.seeds)}")
     chosen = set(study.seeds if seeds is None else seeds)
+    names = [s.name for s in study.settings]
+    if settings is not None and (not settings or not set(settings) <= set(names)
+                                 or len(set(settings)) != len(settings)):
+        raise ConfigError(f"--settings {list(settings)}: each once, and of the study's settings {names}")
+    chosen_settings = set(names if settings is None else settings)
     groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
     for g in groups.values():
         g.check_config()
@@ -149,7 +160,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             if seed in g.rows:
                 records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
                                     "wall_s": g.rows[seed].get("wall_s"), "job_wall_s": g.rows[seed].get("job_wall_s")}
-            elif seed not in chosen:
+            elif seed not in chosen or g.setting.name not in chosen_settings:
                 g.deferred.add(seed)
             else:
                 g.pending.add(seed)
@@ -317,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         study = load_study(args.config, tuple(args.overrides))
         record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots,
-                           seeds=args.seeds)
+                           seeds=args.seeds, settings=args.settings)
     except ConfigError as exc:
         print(f"bresa study: error: {exc}", file=sys.stderr)
         return 2
@@ -331,8 +342,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
           f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json")
     if record["deferred"]:
-        print(f"  {record['deferred']} training jobs of the other seeds (and their model tests) left for a later "
-              f"run: the same command without --seeds runs them")
+        print(f"  {record['deferred']} training jobs of the other seeds or settings (and their model tests) left "
+              f"for a later run: the same command without --seeds or --settings runs them")
     for r in record["jobs"]:
         if r["status"] == "done":
             print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")

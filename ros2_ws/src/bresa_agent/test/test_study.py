@@ -330,7 +330,7 @@ def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_pa
     cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
     out = tmp_path / "out"
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--seeds", "1"]) == 0
-    assert "2 training jobs of the other seeds (and their model tests) left for a later run" in capsys.readouterr().out
+    assert "2 training jobs of the other seeds or settings (and their model tests) left" in capsys.readouterr().out
     record = read(out / "study.json")
     assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
         "default/bresa/seed_1", "default/baseline/seed_1"}  # no model test yet: seed 0 has not run
@@ -346,3 +346,22 @@ def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_pa
     assert read(out / "default" / "bresa" / "evaluate.json")["runs"] == 2
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--seeds", "0", "7"]) == 2
     assert "--seeds [0, 7]" in capsys.readouterr().err
+
+
+def test_settings_trains_a_subset_of_the_sweep_now(tmp_path, capsys):
+    cfg = write_study(tmp_path / "tiny.yaml", seeds=1, model_test=None)  # the sweep sigma_0.02, sigma_0.08
+    out = tmp_path / "out"
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--settings", "sigma_0.08"]) == 0
+    record = read(out / "study.json")
+    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
+        "sigma_0.08/bresa/seed_0", "sigma_0.08/baseline/seed_0"}
+    assert not (out / "sigma_0.02" / "bresa" / "summary.json").exists() or not read(
+        out / "sigma_0.02" / "bresa" / "summary.json")["runs"]
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0  # the rest
+    assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
+        "sigma_0.02/bresa/seed_0": "done", "sigma_0.02/baseline/seed_0": "done",
+        "sigma_0.08/bresa/seed_0": "skipped", "sigma_0.08/baseline/seed_0": "skipped"}
+    capsys.readouterr()
+    assert study_main([str(cfg), "--out", str(out), "--quiet", "--settings", "sigma_0.5"]) == 2
+    assert "--settings ['sigma_0.5']: each once, and of the study's settings ['sigma_0.02', 'sigma_0.08']" in \
+        capsys.readouterr().err
