@@ -8,6 +8,11 @@ safety critic reaches the controller as TorchScript (``critic_export``) on ``/br
 pretraining and after every episode. If the sim or controller goes away, the action times out, the
 episode ends as failed (its error recorded) and the next reset waits until the graph is back.
 
+On the robot there is no sim: the agent node's parameter ``sim_node`` ("" there; the sim's node name
+here) says whose parameters hold the sim's env settings, and ``reset_service`` ("" there; ``/sim/reset``
+here) the Trigger that puts the peg at the start before an episode. With none, the operator does: the
+agent logs what to do and waits for a call of its ``/bresa_agent/start`` (std_srvs/Trigger).
+
 The results and reflexes are waited on in the deciding thread (``bresa_msgs_py.hot_loop``), as the
 controller waits on its joint states: no executor dispatch and no hand-over to another thread between
 the controller's message and the decision it answers. The services (sim reset, re-hold) and parameters
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -49,6 +55,8 @@ from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
 
 SIM_RESET = "/sim/reset"
 CONTROLLER_REHOLD = "/bresa_controller/rehold"
+OPERATOR_START = "/bresa_agent/start"
+"""Served by the agent when no ``reset_service`` puts the peg at the start: the operator's go."""
 STARTUP_GRACE_S = 30.0
 """Before the graph's first answer, waiting this long for the nodes (they load MuJoCo, Pinocchio and a
 critic) is start-up, logged once; after it, or once the graph has answered, a silent node is warned of."""
@@ -74,13 +82,22 @@ class GraphEnv(gym.Env):
     action_fields = ACTION_FIELDS
 
     def __init__(self, config: MazeConfig, node: Node, topics: TopicNames = TopicNames(),
-                 action_timeout: float = 10.0, reset_timeout: float = 60.0):
+                 action_timeout: float = 10.0, reset_timeout: float = 60.0, sim_node: str = SIM,
+                 reset_service: str = SIM_RESET):
         self.node = node
+        self.sim_node, self.reset_service = sim_node, reset_service
+        """The sim's node name ("": none, the robot) and the service that resets the arm ("": the operator)."""
+        self._operator_go = threading.Event()
+        if not reset_service:
+            node.create_service(Trigger, OPERATOR_START, self._on_operator_start)
         self.use_config(config)
         self.control_loop = SimpleNamespace(record=False, segment_every=0)
         """Recording per tick stays in the controller; ``segment_every`` rides on each ActionCommand."""
         self.action_timeout, self.reset_timeout = action_timeout, reset_timeout
         self._graph_up = False
+        self._fresh = False
+        """Reset, and no action since: a reset now (the trainer's and the model test's seeding one, then the
+        episode's) would put the arm where it is, and on the robot ask the operator twice."""
         self.decisions = 0
         self.last_outcome: ActionOutcome | None = None
         self._state = np.zeros(12)
@@ -133,8 +150,22 @@ class GraphEnv(gym.Env):
         for name in ("sim_reset", "rehold"):
             if getattr(self, name, None) is not None:
                 self.node.destroy_client(getattr(self, name))
-        self.sim_reset = self.node.create_client(Trigger, SIM_RESET)
+        self.sim_reset = self.node.create_client(Trigger, self.reset_service) if self.reset_service else None
         self.rehold = self.node.create_client(Trigger, CONTROLLER_REHOLD)
+
+    def _on_operator_start(self, request, response):
+        self._operator_go.set()
+        response.success, response.message = True, "the episode starts"
+        return response
+
+    def _wait_for_operator(self) -> None:
+        """The operator puts the peg at the start and calls ``/bresa_agent/start`` (no timeout: a person)."""
+        self._operator_go.clear()
+        self.node.get_logger().info(f"episode reset: put the peg at the start, then `ros2 service call "
+                                    f"{OPERATOR_START} std_srvs/srv/Trigger`")
+        while not self._operator_go.wait(0.5):
+            if not self.node.context.ok():  # Ctrl-C: no episode started, the run stops at a checkpoint of it
+                raise EpisodeNotStarted(f"stopped while waiting for the operator's {OPERATOR_START}")
 
     @staticmethod
     def _answer(future, timeout: float):
@@ -156,7 +187,10 @@ class GraphEnv(gym.Env):
         ``timeout`` (``reset_timeout``) for the nodes to come up, then TimeoutError."""
         timeout = self.reset_timeout if timeout is None else timeout
         start, found = time.monotonic(), {}
-        for name, keys in ((CONTROLLER, (*NODE_ENV_KEYS[CONTROLLER], "reflex")), (SIM, NODE_ENV_KEYS[SIM])):
+        nodes = [(CONTROLLER, (*NODE_ENV_KEYS[CONTROLLER], "reflex"))]
+        if self.sim_node:  # (none on the robot)
+            nodes.append((self.sim_node, NODE_ENV_KEYS[SIM]))
+        for name, keys in nodes:
             client = self.node.create_client(GetParameters, f"/{name}/get_parameters")
             try:
                 while not client.wait_for_service(timeout_sec=1.0):
@@ -199,14 +233,19 @@ class GraphEnv(gym.Env):
         return self._results.pop(seq, None)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Home the sim (new spheres), re-hold the controller, then read the state with a zero action.
-        Waits (logging) until the sim and the controller answer."""
+        """Home the sim (new spheres; on the robot, ``reset_service`` or the operator), re-hold the controller,
+        then read the state with a zero action. Waits (logging) until the sim and the controller answer.
+        Right after a reset it only reseeds."""
         super().reset(seed=seed)
+        if self._fresh:
+            return self._state.astype(np.float32), {}
+        if self.sim_reset is None:
+            self._wait_for_operator()
         start = time.monotonic()
         log = self.node.get_logger()
         while True:
-            if not self._call(self.sim_reset, 2.0):
-                why = f"{SIM_RESET} does not answer (is the sim node running?)"
+            if self.sim_reset is not None and not self._call(self.sim_reset, 2.0):
+                why = f"{self.reset_service} does not answer (is the sim node running?)"
             elif not self._call(self.rehold, 2.0):
                 why = f"{CONTROLLER_REHOLD} does not answer (is the controller node running?)"
             else:
@@ -225,7 +264,7 @@ class GraphEnv(gym.Env):
                 log.warn(f"reset: {why}; retrying", throttle_duration_sec=5.0)
             self._make_clients()
             time.sleep(0.5)
-        self._graph_up = True
+        self._graph_up, self._fresh = True, True
         self._state = np.array(result.state)
         self._arc, _ = self.layout.project(self._state[:2])
         self.decisions = 0
@@ -234,6 +273,7 @@ class GraphEnv(gym.Env):
     def step(self, action: np.ndarray, reflex=None):
         """One decision through the graph (``reflex`` is the controller's: its ``reflex`` parameter)."""
         a = self.check_action(action)
+        self._fresh = False
         result = self._act(a)
         self.decisions += 1
         if result is None or result.reason in ("error", "rejected"):
@@ -267,13 +307,15 @@ class GraphSession:
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)
-        try:
-            require_declared(self.node)  # the agent node's parameters are its topics; the run's config is YAML
+        sim_node = self.node.declare_parameter("sim_node", SIM).value
+        reset_service = self.node.declare_parameter("reset_service", SIM_RESET).value
+        try:  # the agent node's parameters are its topics and the two above; the run's config is YAML
+            require_declared(self.node)
         except ValueError as exc:
             self.node.destroy_node()
             shutdown_rclpy()
             raise ConfigError(str(exc)) from None
-        self.env = GraphEnv(config, self.node, topics, **env_kwargs)
+        self.env = GraphEnv(config, self.node, topics, sim_node=sim_node, reset_service=reset_service, **env_kwargs)
         freeze_startup_heap()  # no collector pause walks the start-up heap while a reflex is on its way
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
         self.version = 0

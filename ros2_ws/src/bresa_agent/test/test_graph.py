@@ -348,3 +348,61 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
         for log in logs.values():
             log.close()
     assert codes == [0, 0]
+
+
+def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
+    """The arm is not the bresa_sim node (here the sim renamed, as the robot's driver would be): a model test
+    that expects the sim stops at start-up (exit 2), one with the shipped ``franka_agent.yaml`` (no sim
+    node, no reset service) runs, each episode starting when the operator calls /bresa_agent/start."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
+    sim = _start([*SIM_ARGS, "-r", "__node:=robot_driver"], logs["sim"])
+    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
+                         "-p", "force_limit:=1000.0"], logs["controller"])
+    run = tmp_path / "run"
+    subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
+                    "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
+                   check=True, capture_output=True, timeout=300, env=_env())
+    test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "2", "--record", "0",
+            "--graph-timeout", "5"]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    operator = Node("operator", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(operator)
+    agent = None
+    try:
+        proc = subprocess.run(test, capture_output=True, text=True, timeout=120, env=_env())
+        assert proc.returncode == 2 and "/bresa_sim/get_parameters did not answer" in proc.stderr, proc.stderr
+        franka_agent = Path(__file__).resolve().parents[1] / "config" / "franka_agent.yaml"  # the shipped file
+        agent = _start([*test, "--ros-args", "--params-file", str(franka_agent)], logs["agent"])
+        deadline = time.monotonic() + 60
+        while "put the peg at the start" not in (tmp_path / "agent.log").read_text():
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()
+            time.sleep(0.1)
+        time.sleep(1.0)
+        assert not (run / "evaluate" / "episodes.csv").exists()  # it waits for the operator
+        start = operator.create_client(Trigger, "/bresa_agent/start")
+        calls = 0
+        while agent.poll() is None and time.monotonic() < deadline + 60:
+            if start.wait_for_service(timeout_sec=0.5):
+                future = start.call_async(Trigger.Request())
+                executor.spin_until_future_complete(future, timeout_sec=2.0)
+                calls += future.done() and future.result().success
+            time.sleep(0.5)
+        assert agent.wait(timeout=30) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        assert calls >= 2 and len((run / "evaluate" / "episodes.csv").read_text().splitlines()) == 3
+        assert (tmp_path / "agent.log").read_text().count("put the peg at the start") == 2
+    finally:
+        _stop([p for p in (agent, controller, sim) if p is not None])
+        executor.shutdown(timeout_sec=1.0)
+        operator.destroy_node()
+        rclpy.shutdown(context=context)
+        for log in logs.values():
+            log.close()
