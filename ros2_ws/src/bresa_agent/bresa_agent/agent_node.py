@@ -245,7 +245,8 @@ class GraphEnv(gym.Env):
         log = self.node.get_logger()
         while True:
             if self.sim_reset is not None and not self._call(self.sim_reset, 2.0):
-                why = f"{self.reset_service} does not answer (is the sim node running?)"
+                server = "sim" if self.reset_service == SIM_RESET else "homing"
+                why = f"{self.reset_service} does not answer (is the {server} node running?)"
             elif not self._call(self.rehold, 2.0):
                 why = f"{CONTROLLER_REHOLD} does not answer (is the controller node running?)"
             else:
