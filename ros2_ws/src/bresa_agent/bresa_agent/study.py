@@ -129,6 +129,13 @@ def _one_line(exc: BaseException) -> str:
     return "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
 
 
+def _chosen(flag: str, given: Sequence | None, allowed: Sequence) -> set:
+    """What ``--<flag>`` chose: ``given`` (each once, and of ``allowed``, else ConfigError) or, when None, all."""
+    if given is not None and (not given or not set(given) <= set(allowed) or len(set(given)) != len(given)):
+        raise ConfigError(f"--{flag} {list(given)}: each once, and of the study's {flag} {list(allowed)}")
+    return set(allowed if given is None else given)
+
+
 def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
               show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None,
               settings: Sequence[str] | None = None) -> dict[str, Any]:
@@ -138,14 +145,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
     started = time.perf_counter()
     out = Path(out)
-    if seeds is not None and (not seeds or not set(seeds) <= set(study.seeds) or len(set(seeds)) != len(seeds)):
-        raise ConfigError(f"--seeds {list(seeds)}: each once, and of the study's seeds {list(study.seeds)}")
-    chosen = set(study.seeds if seeds is None else seeds)
-    names = [s.name for s in study.settings]
-    if settings is not None and (not settings or not set(settings) <= set(names)
-                                 or len(set(settings)) != len(settings)):
-        raise ConfigError(f"--settings {list(settings)}: each once, and of the study's settings {names}")
-    chosen_settings = set(names if settings is None else settings)
+    chosen = _chosen("seeds", seeds, study.seeds)
+    chosen_settings = _chosen("settings", settings, [s.name for s in study.settings])
     groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
     for g in groups.values():
         g.check_config()
