@@ -114,6 +114,22 @@ class TrajectoryController:
         steady = c.minor_action == "reference" and traj.ticks
         self._steady_until = math.floor((traj.length - c.minor_action_size) / traj.step) if steady else -1
 
+    def move_to(self, target, stiffness: float, speed: float) -> None:
+        """A straight line from the current tip position to ``target`` (3,) (any z) at ``speed``, with K1 = K2 =
+        ``stiffness`` (homing: ``bresa_controller.homing``); ``arrived`` says when it is there."""
+        c = self.config
+        start = self.state[:3].copy()
+        self._trajectory = LinearTrajectory(start, target, speed, c.dt)
+        self._target = self._oriented.at_rest(self._trajectory.target,
+                                              cartesian_stiffness((1.0, 0.0), stiffness, stiffness, c.kz, tuple(c.kr)))
+        self._minor[:] = (0.0, 0.0, stiffness, stiffness)
+        self._tick, self._steady_until = 0, -1
+
+    def arrived(self, tolerance: float) -> bool:
+        """The reference is at its target and the tip within ``tolerance`` (m) of it."""
+        traj = self._trajectory
+        return traj is not None and self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < tolerance
+
     def hold(self) -> None:
         """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
         at start-up)."""
