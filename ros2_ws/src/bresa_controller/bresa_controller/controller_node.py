@@ -14,6 +14,11 @@ holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lock
 when the controller answers, so no state can be late); a critic file that fails to load keeps the
 previous critic, and without any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
 ``/bresa/controller/effort_dry_run`` and commands zero.
+
+``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
+(``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers
+when the peg is there, or with ``success: false`` after a contact or ``home_timeout`` (holding). The
+agent's ``reset_service`` can name it (on the robot; in the sim it leaves the spheres where they are).
 """
 from __future__ import annotations
 
@@ -32,6 +37,7 @@ from std_srvs.srv import Trigger
 
 from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
+from bresa_controller.homing import Homing, HomingConfig, HomingStatus
 from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm_up
 from bresa_controller.reflex import Reflex
 from bresa_controller.robot_model import load_pinocchio
@@ -53,6 +59,19 @@ from bresa_msgs_py.topics import TopicNames
 
 DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
+HOME_SERVICE = "/bresa_controller/home"
+
+
+class HomeRequest:
+    """A call of ``HOME_SERVICE``, handed from the service's thread to the ticks' and answered there."""
+
+    def __init__(self) -> None:
+        self.done = threading.Event()
+        self.success, self.message = False, ""
+
+    def answer(self, success: bool, message: str) -> None:
+        self.success, self.message = success, message
+        self.done.set()
 
 
 def segment_rows(segments) -> np.ndarray:
@@ -90,6 +109,13 @@ class ControllerNode(Node):
         goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]).value or [])]
         self.goal = tuple(goal) if len(goal) == 3 and goal[2] > 0 else None  # radius 0: no goal check
         self.nullspace_stiffness = float(p("nullspace_stiffness", 10.0).value)
+        h = HomingConfig()
+        self.homing_config = HomingConfig(
+            start=tuple(float(v) for v in p("home_start", list(h.start)).value),
+            clearance_z=float(p("home_clearance_z", h.clearance_z).value), speed=float(p("home_speed", h.speed).value),
+            stiffness=float(p("home_stiffness", h.stiffness).value),
+            tolerance=float(p("home_tolerance", h.tolerance).value),
+            force_limit=float(p("home_force_limit", h.force_limit).value), timeout=float(p("home_timeout", h.timeout).value))
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value
         self.thread_priority = check_priority(p("thread_priority", 0).value)
@@ -111,6 +137,8 @@ class ControllerNode(Node):
         self.wrench_frame = "world"
         self._pending: ActionCommand | None = None
         self._rehold = False
+        self._home_request: HomeRequest | None = None
+        self._homing: Homing | None = None
         self._lock = threading.Lock()
         self._loading = False
         self._critic_updates: queue.Queue = queue.Queue()
@@ -138,6 +166,7 @@ class ControllerNode(Node):
                                      raw=True)
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
+        self.create_service(Trigger, HOME_SERVICE, self._on_home)
         require_declared(self)  # a misspelt parameter in a params file is an error, not the default
         warm_up(self.model, self.tip)  # compile the impedance kernels before the first joint state
         self._zero = EffortCommand(np.zeros(7)).to_cdr()  # the commands go out serialized too
@@ -170,6 +199,9 @@ class ControllerNode(Node):
             self.get_logger().warn("action rejected: Bresa needs a critic and none is loaded")
             return
         with self._lock:
+            if self._home_request is not None:
+                self._publish_result(cmd.seq, np.zeros(4), "rejected", error="the controller is homing")
+                return
             if self.run is not None or self._pending is not None:
                 self._publish_result(cmd.seq, np.zeros(4), "rejected", error="an action is running")
                 return
@@ -206,16 +238,57 @@ class ControllerNode(Node):
         """End the running and the waiting action now (their results say so) and re-hold at the next state.
         Done here, in order with the action callbacks, so that an action sent after this call is kept:
         it starts on the next tick, after the re-hold (clearing at that tick lost such actions)."""
+        self._end_actions("controller re-held (reset)", rehold=True)
+        response.success, response.message = True, "holding the pose of the next state"
+        return response
+
+    def _end_actions(self, why: str, rehold: bool = False) -> None:
+        """End the running and the waiting action (their results say ``why``); ``rehold``: and re-hold at the
+        next state."""
         with self._lock:
             run, self.run = self.run, None
             pending, self._pending = self._pending, None
-            self._rehold = True
+            self._rehold = self._rehold or rehold
         if run is not None:
-            self._publish_result(self.seq, np.zeros(4), "error", error="controller re-held (reset)")
+            self._publish_result(self.seq, np.zeros(4), "error", error=why)
         if pending is not None:
-            self._publish_result(pending.seq, np.zeros(4), "rejected", error="controller re-held (reset)")
-        response.success, response.message = True, "holding the pose of the next state"
+            self._publish_result(pending.seq, np.zeros(4), "rejected", error=why)
+
+    def _on_home(self, request, response):
+        """Home the peg (the ticks do it) and answer when it has ended. The executor's thread waits here:
+        parameters, the re-hold and a second homing call answer after it (the critic updates load on their
+        own thread), and actions are rejected until then."""
+        home = HomeRequest()
+        with self._lock:
+            self._home_request = home
+        self._end_actions("controller homing (reset)")
+        limit = time.monotonic() + self.homing_config.timeout + 5.0  # the ticks' own timeout comes first
+        while not home.done.wait(0.1):
+            if not self.context.ok() or time.monotonic() > limit:
+                with self._lock:
+                    self._home_request = None
+                why = "shutting down" if not self.context.ok() else "no joint states (is the sim or the driver up?)"
+                home.answer(False, f"homing stopped: {why}")
+        self.get_logger().info(f"homing: {home.message}") if home.success else \
+            self.get_logger().warn(f"homing: {home.message}")
+        response.success, response.message = home.success, home.message
         return response
+
+    def _home_tick(self) -> None:
+        """One tick of the homing (``_home_request`` set): start it, command it, answer when it ends."""
+        if self._homing is None:
+            self._homing = Homing(self.controller, self.homing_config)
+        status, tau = self._homing.step()
+        if tau is not None:
+            self._command(tau)
+            return
+        homing, self._homing = self._homing, None
+        self.controller.hold()
+        self._command(self.controller.command())
+        with self._lock:
+            request, self._home_request = self._home_request, None
+        if request is not None:
+            request.answer(status is HomingStatus.DONE, homing.message)
 
     def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
         return self.critic.risk(state, minor_action)
@@ -259,6 +332,10 @@ class ControllerNode(Node):
             R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
             wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
         self.controller.observe(js.position, js.velocity, wrench)
+        if self._home_request is not None and self.run is None:
+            self._home_tick()
+            self.ticks += 1
+            return
         with self._lock:
             waits_for_critic = self.use_reflex and self.critic is None and self._loading
             # (a re-hold requested since this tick began is done first, at the next tick)

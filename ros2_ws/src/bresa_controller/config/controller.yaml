@@ -22,6 +22,14 @@
     nullspace_stiffness: 10.0  # Nm/rad toward the posture of the first joint state
     tip_z: 0.11                # m: the peg tip's height (maze floor 0.10 + 0.01)
     goal: [0.5035, 0.1, 0.02]  # x, y, radius of the goal region; radius 0: none
+    # /bresa_controller/home (the agent's reset_service, for resets without a person): up, over, down
+    home_start: [0.40, -0.10, 0.11]  # m: the peg tip at the maze's start
+    home_clearance_z: 0.16     # m: tip height over the maze (the walls' top is at 0.14)
+    home_speed: 0.05           # m/s
+    home_stiffness: 1000.0     # N/m in x-y (z keeps kz)
+    home_tolerance: 0.003      # m: each leg ends this close to its end
+    home_force_limit: 30.0     # N: a contact stops the homing (it answers success: false, holding)
+    home_timeout: 30.0         # s
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

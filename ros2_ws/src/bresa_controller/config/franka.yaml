@@ -37,6 +37,15 @@
     nullspace_stiffness: 10.0
     tip_z: 0.11                # measure on your setup: the peg tip's z in the robot base frame
     goal: [0.0, 0.0, 0.0]      # the real maze's goal region [x, y, r] to end actions there; r = 0: none
+    # /bresa_controller/home: up to home_clearance_z, over to above home_start, down. Measure both on your
+    # setup (the base frame) before an agent's reset_service names it; try it alone first, in dry run
+    home_start: [0.40, -0.10, 0.11]
+    home_clearance_z: 0.16     # above the walls and whatever else stands on the table
+    home_speed: 0.05
+    home_stiffness: 1000.0
+    home_tolerance: 0.003
+    home_force_limit: 30.0     # a contact stops the homing and holds
+    home_timeout: 30.0
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

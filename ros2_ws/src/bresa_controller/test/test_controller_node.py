@@ -219,12 +219,88 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
         rclpy.shutdown()
 
 
-def test_a_misspelt_parameter_stops_the_controller_with_a_clear_error(critic_file):
+@pytest.mark.parametrize("arg, says", [
+    ("actoin_time:=1.5", ["unknown parameter of bresa_controller: actoin_time", "action_time"]),
+    ("home_clearance_z:=0.05", ["home clearance_z (0.05 m) is below the start's z (0.11 m)"]),
+])
+def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")
     proc = subprocess.run([str(Path(sys.executable).parent / "controller"), "--ros-args", "-p",
-                           f"critic_path:={critic_file}", "-p", "actoin_time:=1.5"],
+                           f"critic_path:={critic_file}", "-p", arg],
                           capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     out = proc.stdout + proc.stderr
-    assert "unknown parameter of bresa_controller: actoin_time" in out and "action_time" in out
+    assert all(text in out for text in says), out
     assert "Traceback" not in out
+
+
+def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file):
+    """``/bresa_controller/home`` with the node's callbacks on their own thread, as in ``main``: the joint
+    states here never move, so the homing runs until ``home_timeout`` (0.3 s of ticks) and answers
+    success false, holding; meanwhile an action is rejected, and a second call waits for the first."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "69"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE, ControllerNode
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.events import ActionCommand, ActionResult
+    from bresa_msgs_py.executor_thread import ExecutorThread
+    from bresa_msgs_py.qos import event_qos, sensor_qos
+    from bresa_msgs_py.robot import JointState
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "home_timeout:=0.3", "-p", "home_start:=[0.45, 0.0, 0.11]"])
+    slow = None
+    try:
+        controller = ControllerNode()
+        slow = ExecutorThread(controller).start()  # the services, as main() runs them
+        probe = Node("probe")
+        results = []
+        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
+                                  lambda m: results.append(ActionResult.from_msg(m)), event_qos())
+        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        home = probe.create_client(Trigger, HOME_SERVICE)
+        executor = SingleThreadedExecutor()
+        executor.add_node(probe)
+
+        def tick_until(predicate, timeout=20.0):
+            """Joint states (the home posture, at rest) to the controller's ticks until ``predicate()``."""
+            deadline = time.monotonic() + timeout
+            while not predicate() and time.monotonic() < deadline:
+                pub_js.publish(JointState(0, np.array(HOME_POSTURE), np.zeros(7), np.zeros(7)).to_msg())
+                controller.hot.spin_once(0.002)
+                executor.spin_once(timeout_sec=0.0)
+            return predicate()
+
+        assert tick_until(lambda: controller.controller is not None and home.service_is_ready())
+        first = home.call_async(Trigger.Request())
+        assert tick_until(lambda: controller._homing is not None)
+        ticks = controller.ticks
+        second = home.call_async(Trigger.Request())
+        pub_action.publish(ActionCommand(3, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick_until(lambda: any(r.seq == 3 for r in results) or first.done())
+        (result,) = [r for r in results if r.seq == 3]
+        assert result.reason == "rejected" and result.error == "the controller is homing"
+        assert tick_until(first.done)
+        answer = first.result()
+        assert not answer.success and "not at the start after 0.3 s" in answer.message, answer.message
+        assert controller.ticks - ticks >= 300 and not second.done()
+        assert tick_until(second.done)  # then the second homing, from where the first held
+        assert not second.result().success and "not at the start after 0.3 s" in second.result().message
+        assert controller.ticks - ticks >= 600 and controller._homing is None and controller._home_request is None
+        # the controller holds again: the next action runs
+        pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick_until(lambda: controller.seq == 4)
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        if slow is not None:
+            slow.stop()
+        rclpy.shutdown()
