@@ -10,8 +10,9 @@ episode ends as failed (its error recorded) and the next reset waits until the g
 
 On the robot there is no sim: the agent node's parameter ``sim_node`` ("" there; the sim's node name
 here) says whose parameters hold the sim's env settings, and ``reset_service`` ("" there; ``/sim/reset``
-here) the Trigger that puts the peg at the start before an episode. With none, the operator does: the
-agent logs what to do and waits for a call of its ``/bresa_agent/start`` (std_srvs/Trigger).
+here) the Trigger that puts the peg at the start before an episode: the controller's
+``/bresa_controller/home`` homes the arm (it answers once the peg is there, seconds later). With none, the
+operator does: the agent logs what to do and waits for a call of its ``/bresa_agent/start`` (std_srvs/Trigger).
 
 The results and reflexes are waited on in the deciding thread (``bresa_msgs_py.hot_loop``), as the
 controller waits on its joint states: no executor dispatch and no hand-over to another thread between
@@ -175,11 +176,15 @@ class GraphEnv(gym.Env):
             time.sleep(0.001)
         return future.result() if future.done() else None
 
-    def _call(self, client, timeout: float) -> bool:
+    def _call(self, client, timeout: float, answer_timeout: float | None = None) -> tuple[bool, str]:
+        """(success, why not) of a Trigger call: the service within ``timeout``, its answer within
+        ``answer_timeout`` (default ``timeout``)."""
         if not client.wait_for_service(timeout_sec=timeout):
-            return False
-        response = self._answer(client.call_async(Trigger.Request()), timeout)
-        return response is not None and response.success
+            return False, "does not answer"
+        response = self._answer(client.call_async(Trigger.Request()), timeout if answer_timeout is None else answer_timeout)
+        if response is None:
+            return False, "does not answer"
+        return response.success, "" if response.success else f"failed: {response.message}"
 
     def node_parameters(self, timeout: float | None = None) -> dict[str, Any]:
         """The env settings the controller and the sim hold as parameters (``graph.NODE_ENV_KEYS``) and
@@ -244,10 +249,14 @@ class GraphEnv(gym.Env):
         start = time.monotonic()
         log = self.node.get_logger()
         while True:
-            if self.sim_reset is not None and not self._call(self.sim_reset, 2.0):
+            # (a homing answers when the peg is at the start: the reset's whole time limit for its answer)
+            reset, why = (True, "") if self.sim_reset is None else \
+                self._call(self.sim_reset, 2.0, max(2.0, self.reset_timeout))
+            refused = not reset and why != "does not answer"  # it answered: the homing failed (a contact)
+            if not reset:
                 server = "sim" if self.reset_service == SIM_RESET else "homing"
-                why = f"{self.reset_service} does not answer (is the {server} node running?)"
-            elif not self._call(self.rehold, 2.0):
+                why = f"{self.reset_service} {why}" + ("" if refused else f" (is the {server} node running?)")
+            elif not self._call(self.rehold, 2.0)[0]:
                 why = f"{CONTROLLER_REHOLD} does not answer (is the controller node running?)"
             else:
                 result = self._act(np.array([0.0, 0.0, self.config.stiffness_max, self.config.stiffness_max]))
@@ -257,7 +266,8 @@ class GraphEnv(gym.Env):
             waited = time.monotonic() - start
             if waited > self.reset_timeout:
                 if self._graph_up:
-                    raise GraphLost(f"the graph did not come back within {self.reset_timeout:g} s: {why}")
+                    what = "the reset failed for" if refused else "the graph did not come back within"
+                    raise GraphLost(f"{what} {self.reset_timeout:g} s: {why}")
                 raise TimeoutError(f"the graph did not come up within {self.reset_timeout:g} s: {why}")
             if not self._graph_up and waited < STARTUP_GRACE_S:  # the nodes are still loading their models
                 log.info(f"waiting for the sim and the controller: {why}", once=True)

@@ -3,7 +3,9 @@
 # (sim_node), and no /sim/reset (reset_service): before each episode the agent logs what to do and waits
 # for the operator, who puts the peg at the start and calls
 #   ros2 service call /bresa_agent/start std_srvs/srv/Trigger
-# Give reset_service the name of your own homing service (a std_srvs/Trigger) to reset without a person.
+# reset_service: /bresa_controller/home resets without a person: the controller lifts the peg out of the
+# maze, moves it over the walls and lowers it at its home_start (franka.yaml), and answers when it is there
+# (a contact on the way stops it, holding, and the agent says so). Any other std_srvs/Trigger homing works too.
 /bresa_agent:
   ros__parameters:
     sim_node: ""

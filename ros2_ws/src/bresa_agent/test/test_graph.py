@@ -406,3 +406,48 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
         rclpy.shutdown(context=context)
         for log in logs.values():
             log.close()
+
+
+def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_named(tmp_path):
+    """``reset_service: /bresa_controller/home``: each episode of a model test through the graph starts at
+    the maze's start, where the controller's homing brought the peg (no person, no sim reset); a homing that
+    ends in a contact (a start under the floor) answers success false, and the agent says why."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
+    controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
+                       "-p", "force_limit:=1000.0"]
+    sim = _start([*SIM_ARGS, "-p", "seed:=5"], logs["sim"])
+    controller = _start(controller_args, logs["controller"])
+    run = tmp_path / "run"
+    procs = [sim, controller]
+    try:
+        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out",
+                        str(run), "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
+                       check=True, capture_output=True, timeout=300, env=_env())
+        test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "3", "--record", "3",
+                "--stochastic", "--graph-timeout", "30", "--ros-args", "-p", "reset_service:=/bresa_controller/home"]
+        proc = subprocess.run(test, capture_output=True, text=True, timeout=240, env=_env())
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+        homed = [line for line in (tmp_path / "controller.log").read_text().splitlines() if "homing: at the start" in line]
+        assert len(homed) == 3, (tmp_path / "controller.log").read_text()[-3000:]
+        start = (0.40, -0.10)  # maze_layout.yaml's start
+        moved = 0.0
+        for k in (1, 2, 3):  # each episode starts at the start, wherever the one before ended
+            rows = (run / "evaluate" / f"episode_{k}_actions.csv").read_text().splitlines()[1:]  # decision,x,y,...
+            x0, y0 = (float(v) for v in rows[0].split(",")[1:3])
+            assert abs(x0 - start[0]) < 0.003 and abs(y0 - start[1]) < 0.003, rows[0]
+            x1, y1 = (float(v) for v in rows[-1].split(",")[1:3])
+            moved = max(moved, abs(x1 - start[0]) + abs(y1 - start[1]))
+        assert moved > 0.01  # (an episode that went somewhere: the homing had a way to go)
+        _stop([controller])
+        procs.remove(controller)
+        controller = _start([*controller_args, "-p", "home_start:=[0.4, -0.1, 0.05]"], logs["controller2"])
+        procs.append(controller)
+        proc = subprocess.run([*test[:test.index("--graph-timeout") + 1], "8", *test[test.index("--ros-args"):]],
+                              capture_output=True, text=True, timeout=120, env=_env())
+        assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-3000:]
+        assert "/bresa_controller/home failed: contact force" in proc.stderr, proc.stderr[-3000:]
+    finally:
+        codes = _stop(procs)
+        for log in logs.values():
+            log.close()
+    assert codes == [0, 0]
