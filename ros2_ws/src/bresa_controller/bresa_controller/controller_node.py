@@ -10,7 +10,9 @@ pose and publishes ``/bresa/reflex`` and the action result in the same tick.
 
 Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
-holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
+holds the arm) with a warning; no F/T wrench for ``max_wrench_age`` of joint states (the sensor's driver
+gone: the constraint and Q_risk would read a frozen force) ends the running action with an error, holds
+the pose and rejects actions until a wrench arrives (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
 when the controller answers, so no state can be late); a critic file that fails to load keeps the
 previous critic, and without any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
 ``/bresa/controller/effort_dry_run`` and commands zero.
@@ -93,6 +95,7 @@ class ControllerNode(Node):
         self.use_reflex = bool(p("reflex", True).value)
         self.dry_run = bool(p("dry_run", False).value)
         self.max_state_age = float(p("max_state_age", 0.01).value)
+        max_wrench_age = float(p("max_wrench_age", 0.05).value)
         force_limit = float(p("force_limit", 30.0).value)
         a_max = float(p("a_max", 0.03).value)
         self.limits = ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0).value),
@@ -105,6 +108,11 @@ class ControllerNode(Node):
             kz=float(p("kz", d.kz).value), kr=tuple(float(v) for v in p("kr", list(d.kr)).value),
             dt=float(p("dt", d.dt).value))
         self.max_ticks = int(round(float(p("action_time", 0.75).value) / self.trajectory_config.dt))
+        if not (np.isfinite(max_wrench_age) and max_wrench_age >= 0):
+            raise ValueError(f"max_wrench_age must be >= 0 s (0: no check), got {max_wrench_age}")
+        self.max_wrench_ticks = int(round(max_wrench_age / self.trajectory_config.dt))
+        """Joint states without a wrench after which the F/T reading counts as lost (0: no check). Counted in
+        messages, not by stamps: the sensor's driver may stamp on another clock, and lockstep runs sim time."""
         self.tip_z = float(p("tip_z", 0.11).value)
         goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]).value or [])]
         self.goal = tuple(goal) if len(goal) == 3 and goal[2] > 0 else None  # radius 0: no goal check
@@ -135,6 +143,8 @@ class ControllerNode(Node):
         self.seq = -1
         self.wrench = np.zeros(6)
         self.wrench_frame = "world"
+        self.wrench_gap = 10**9
+        """Joint states since the last wrench (none yet: the F/T reading is not there)."""
         self._pending: ActionCommand | None = None
         self._rehold = False
         self._home_request: HomeRequest | None = None
@@ -148,7 +158,8 @@ class ControllerNode(Node):
         self.rejected = {"joint_state": 0, "wrench": 0}
         """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
         # the 1 kHz fault paths log once a second (rclpy's own throttle costs ~0.5 ms per call)
-        self._log_wrench, self._log_tick, self._log_state, self._log_stale = (Throttle(1.0) for _ in range(4))
+        self._log_wrench, self._log_tick, self._log_state, self._log_stale, self._log_silent = (
+            Throttle(1.0) for _ in range(5))
 
         self.pub_effort = self.create_publisher(Float64MultiArray, self.topics.effort_commands, sensor_qos())
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
@@ -184,6 +195,7 @@ class ControllerNode(Node):
             return
         self.wrench = np.concatenate([w.force, w.torque])
         self.wrench_frame = w.frame_id
+        self.wrench_gap = 0
 
     def _on_action(self, msg) -> None:
         try:
@@ -197,6 +209,9 @@ class ControllerNode(Node):
             # (a zero action, a hold, has no a_hat to check; while a critic loads, the action waits for it)
             self._publish_result(cmd.seq, np.zeros(4), "rejected", error="no critic loaded (publish /bresa/critic)")
             self.get_logger().warn("action rejected: Bresa needs a critic and none is loaded")
+            return
+        if self._wrench_lost():
+            self._publish_result(cmd.seq, np.zeros(4), "rejected", error=self._wrench_lost_why())
             return
         with self._lock:
             if self._home_request is not None:
@@ -282,13 +297,37 @@ class ControllerNode(Node):
         if tau is not None:
             self._command(tau)
             return
-        homing, self._homing = self._homing, None
-        self.controller.hold()
+        self._end_homing(status is HomingStatus.DONE, self._homing.message)
         self._command(self.controller.command())
+
+    def _end_homing(self, success: bool, message: str) -> None:
+        """The homing has ended (or never started): hold where the peg is and answer the call."""
+        self._homing = None
+        self.controller.hold()
         with self._lock:
             request, self._home_request = self._home_request, None
         if request is not None:
-            request.answer(status is HomingStatus.DONE, homing.message)
+            request.answer(success, message)
+
+    def _wrench_lost(self) -> bool:
+        return 0 < self.max_wrench_ticks < self.wrench_gap
+
+    def _wrench_lost_why(self) -> str:
+        gap = "no F/T wrench yet" if self.wrench_gap >= 10**9 else \
+            f"no F/T wrench for {self.wrench_gap * self.trajectory_config.dt * 1e3:.0f} ms of joint states"
+        return f"{gap} (is the sensor's driver publishing {self.topics.wrench}?)"
+
+    def _on_wrench_lost(self) -> None:
+        """The F/T reading is lost (``max_wrench_age``): end what runs (the constraint would read a frozen
+        force), hold the pose, say why."""
+        why = self._wrench_lost_why()
+        if self._log_silent():
+            self.get_logger().warn(f"{why}: holding, actions rejected{self._log_silent.note()}")
+        if self.run is not None or self._pending is not None:
+            self._end_actions(why)
+            self.controller.hold()
+        if self._homing is not None or self._home_request is not None:
+            self._end_homing(False, f"homing stopped: {why}")
 
     def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
         return self.critic.risk(state, minor_action)
@@ -327,11 +366,15 @@ class ControllerNode(Node):
                 return
         if self.controller is None or self._rehold:
             self._start_controller(js)
+        self.wrench_gap += 1
         wrench = self.wrench
         if self.wrench_frame not in ("world", ""):  # a sensor-frame reading: into world axes
             R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
             wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
         self.controller.observe(js.position, js.velocity, wrench)
+        wrench_lost = self._wrench_lost()
+        if wrench_lost:
+            self._on_wrench_lost()
         if self._home_request is not None and self.run is None:
             self._home_tick()
             self.ticks += 1
@@ -339,7 +382,8 @@ class ControllerNode(Node):
         with self._lock:
             waits_for_critic = self.use_reflex and self.critic is None and self._loading
             # (a re-hold requested since this tick began is done first, at the next tick)
-            if self.run is None and self._pending is not None and not waits_for_critic and not self._rehold:
+            if (self.run is None and self._pending is not None and not waits_for_critic and not self._rehold
+                    and not wrench_lost):
                 cmd, self._pending = self._pending, None
                 self.seq = cmd.seq
                 reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None

@@ -21,6 +21,9 @@
     reflex: true
     critic_path: /path/to/runs/maze/bresa/critic.pt   # exported by training (or sent on /bresa/critic)
     max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque
+    max_wrench_age: 0.05       # no F/T wrench for 50 ms of joint states (the sensor's driver gone): the action ends,
+                               # the pose holds, actions are rejected until it is back. Counted in messages, not
+                               # by stamps; a sensor slower than 20 Hz needs more
     thread_priority: 50        # SCHED_FIFO for the ticks' thread (needs an rtprio limit, as the Franka setup asks)
     force_limit: 30.0
     a_max: 0.03

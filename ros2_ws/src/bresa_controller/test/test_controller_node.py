@@ -59,7 +59,8 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25",
                      "-p", "eps_safe:=1.0",  # no reflex: an action runs until it ends or is re-held
-                     "-p", "action_time:=0.005"])  # at most 5 ticks an action: the test's states are still
+                     "-p", "action_time:=0.005",  # at most 5 ticks an action: the test's states are still
+                     "-p", "max_wrench_age:=0.0"])  # no wrenches here but a malformed one (the F/T loss: below)
     try:
         controller = ControllerNode()
         probe = Node("probe")
@@ -172,6 +173,90 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         rclpy.shutdown()
 
 
+def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_back(critic_file):
+    """No wrench for ``max_wrench_age`` (20 ms here) of joint states: a running action ends with an error
+    naming the F/T topic, the pose is held (the impedance torque toward it, not zero), and actions are rejected
+    until wrenches arrive again; before the first wrench too."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "70"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.events import ActionCommand, ActionResult
+    from bresa_msgs_py.qos import event_qos, sensor_qos
+    from bresa_msgs_py.robot import JointState, Wrench
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "eps_safe:=1.0", "-p", "max_wrench_age:=0.02", "-p", "action_time:=10.0"])
+    try:
+        controller = ControllerNode()
+        probe = Node("probe")
+        results, commands = [], []
+        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
+                                  lambda m: results.append(ActionResult.from_msg(m)), event_qos())
+        probe.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
+                                  lambda m: commands.append(np.array(m.data)), sensor_qos())
+        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+        pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        executor.add_node(probe)
+        q = np.array(HOME_POSTURE)
+
+        def tick(wrench: bool, until, timeout=10.0):
+            """Joint states (and wrenches) to the controller's ticks until ``until()``."""
+            deadline = time.monotonic() + timeout
+            while not until() and time.monotonic() < deadline:
+                if wrench:
+                    pub_wrench.publish(Wrench(0, "world", np.zeros(3), np.zeros(3)).to_msg())
+                    controller.hot.spin_once(0.002)
+                pub_js.publish(JointState(0, q, np.zeros(7), np.zeros(7)).to_msg())
+                controller.hot.spin_once(0.002)
+                executor.spin_once(timeout_sec=0.0)
+            return until()
+
+        def result(seq):
+            return next((r for r in results if r.seq == seq), None)
+
+        assert tick(False, lambda: controller.controller is not None and pub_action.get_subscription_count() > 0)
+        pub_action.publish(ActionCommand(1, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(False, lambda: result(1) is not None)
+        assert result(1).reason == "rejected" and "no F/T wrench yet" in result(1).error
+        assert "/ft_sensor/wrench" in result(1).error
+        # wrenches: the action runs (the test's states stand still, so it runs until they stop)
+        assert tick(True, lambda: controller.wrench_gap <= 1)
+        pub_action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(True, lambda: controller.run is not None and controller.seq == 2)
+        assert tick(True, lambda: controller.run.steps > 10)
+        # the wrenches stop: after 20 joint states the action ends with the reason, and the pose holds
+        ticks = controller.ticks
+        assert tick(False, lambda: result(2) is not None)
+        assert result(2).reason == "error" and "no F/T wrench for 21 ms of joint states" in result(2).error
+        assert 20 <= controller.ticks - ticks <= 22 and controller.run is None
+        q = np.array(HOME_POSTURE) + 0.05  # pushed off the held pose: the impedance pulls back (not zero torque)
+        n = len(commands)
+        assert tick(False, lambda: len(commands) > n + 5)
+        assert np.abs(commands[-1]).max() > 0.1
+        pub_action.publish(ActionCommand(3, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(False, lambda: result(3) is not None) and result(3).reason == "rejected"
+        # the sensor is back: actions run again
+        assert tick(True, lambda: controller.wrench_gap <= 1)
+        pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(True, lambda: controller.seq == 4)
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
 def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
     (tmp_path / "broken.pt").write_bytes(b"nope")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")
@@ -255,7 +340,7 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     from bresa_msgs_py.robot import JointState
 
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
-                     "-p", "home_timeout:=0.3", "-p", "home_start:=[0.45, 0.0, 0.11]"])
+                     "-p", "home_timeout:=0.3", "-p", "home_start:=[0.45, 0.0, 0.11]", "-p", "max_wrench_age:=0.0"])
     slow = None
     try:
         controller = ControllerNode()
