@@ -249,9 +249,11 @@ class GraphEnv(gym.Env):
         start = time.monotonic()
         log = self.node.get_logger()
         while True:
-            # (a homing answers when the peg is at the start: the reset's whole time limit for its answer)
+            # the sim's reset answers at once (2 s, and a sim killed since is found by the retries with
+            # new clients); a homing answers when the peg is at the start: the reset's whole time limit
+            answer_timeout = 2.0 if self.reset_service == SIM_RESET else max(2.0, self.reset_timeout)
             reset, why = (True, "") if self.sim_reset is None else \
-                self._call(self.sim_reset, 2.0, max(2.0, self.reset_timeout))
+                self._call(self.sim_reset, 2.0, answer_timeout)
             refused = not reset and why != "does not answer"  # it answered: the homing failed (a contact)
             if not reset:
                 server = "sim" if self.reset_service == SIM_RESET else "homing"

@@ -243,7 +243,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         agent_log = (tmp_path / "agent.log").read_text()
         assert code == 1 and "test episodes done are kept" in agent_log, agent_log[-3000:]
         kept = [row for row in tested.read_text().splitlines()[1:] if row.endswith(",")]  # no error
-        assert 1 <= len(kept) < 4
+        assert 1 <= len(kept) < 4, tested.read_text()
         sim2 = _start(SIM_ARGS, logs["sim2"])
         agent = _start([*test, "--resume"], logs["agent2"])
         assert agent.wait(timeout=120) == 0, (tmp_path / "agent2.log").read_text()[-3000:]
