@@ -181,7 +181,8 @@ class GraphEnv(gym.Env):
         ``answer_timeout`` (default ``timeout``)."""
         if not client.wait_for_service(timeout_sec=timeout):
             return False, "does not answer"
-        response = self._answer(client.call_async(Trigger.Request()), timeout if answer_timeout is None else answer_timeout)
+        answer_timeout = timeout if answer_timeout is None else answer_timeout
+        response = self._answer(client.call_async(Trigger.Request()), answer_timeout)
         if response is None:
             return False, "does not answer"
         return response.success, "" if response.success else f"failed: {response.message}"

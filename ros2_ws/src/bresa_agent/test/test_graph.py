@@ -427,7 +427,8 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
                 "--stochastic", "--graph-timeout", "30", "--ros-args", "-p", "reset_service:=/bresa_controller/home"]
         proc = subprocess.run(test, capture_output=True, text=True, timeout=240, env=_env())
         assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
-        homed = [line for line in (tmp_path / "controller.log").read_text().splitlines() if "homing: at the start" in line]
+        homed = [line for line in (tmp_path / "controller.log").read_text().splitlines()
+                 if "homing: at the start" in line]
         assert len(homed) == 3, (tmp_path / "controller.log").read_text()[-3000:]
         start = (0.40, -0.10)  # maze_layout.yaml's start
         moved = 0.0

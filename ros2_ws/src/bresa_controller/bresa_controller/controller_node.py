@@ -10,12 +10,12 @@ pose and publishes ``/bresa/reflex`` and the action result in the same tick.
 
 Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
-holds the arm) with a warning; no F/T wrench for ``max_wrench_age`` of joint states (the sensor's driver
-gone: the constraint and Q_risk would read a frozen force) ends the running action with an error, holds
-the pose and rejects actions until a wrench arrives (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
-when the controller answers, so no state can be late); a critic file that fails to load keeps the
-previous critic, and without any critic a Bresa controller rejects actions (saying why). ``dry_run`` publishes the torques on
-``/bresa/controller/effort_dry_run`` and commands zero.
+holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
+when the controller answers, so no state can be late); no F/T wrench for ``max_wrench_age`` of joint
+states (the sensor's driver gone: the constraint and Q_risk would read a frozen force) ends the running
+action with an error, holds the pose and rejects actions until a wrench arrives; a critic file that
+fails to load keeps the previous critic, and without any critic a Bresa controller rejects actions
+(saying why). ``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
 
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
 (``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers
@@ -70,6 +70,8 @@ class HomeRequest:
     def __init__(self) -> None:
         self.done = threading.Event()
         self.success, self.message = False, ""
+        self.homing: Homing | None = None
+        """The homing the ticks run for it (made at its first tick)."""
 
     def answer(self, success: bool, message: str) -> None:
         self.success, self.message = success, message
@@ -123,7 +125,8 @@ class ControllerNode(Node):
             clearance_z=float(p("home_clearance_z", h.clearance_z).value), speed=float(p("home_speed", h.speed).value),
             stiffness=float(p("home_stiffness", h.stiffness).value),
             tolerance=float(p("home_tolerance", h.tolerance).value),
-            force_limit=float(p("home_force_limit", h.force_limit).value), timeout=float(p("home_timeout", h.timeout).value))
+            force_limit=float(p("home_force_limit", h.force_limit).value),
+            timeout=float(p("home_timeout", h.timeout).value))
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value
         self.thread_priority = check_priority(p("thread_priority", 0).value)
@@ -148,7 +151,6 @@ class ControllerNode(Node):
         self._pending: ActionCommand | None = None
         self._rehold = False
         self._home_request: HomeRequest | None = None
-        self._homing: Homing | None = None
         self._lock = threading.Lock()
         self._loading = False
         self._critic_updates: queue.Queue = queue.Queue()
@@ -279,30 +281,34 @@ class ControllerNode(Node):
         self._end_actions("controller homing (reset)")
         limit = time.monotonic() + self.homing_config.timeout + 5.0  # the ticks' own timeout comes first
         while not home.done.wait(0.1):
-            if not self.context.ok() or time.monotonic() > limit:
+            if not self.context.ok() or time.monotonic() > limit:  # no ticks to end it
                 with self._lock:
-                    self._home_request = None
+                    if self._home_request is home:
+                        self._home_request = None
+                        self._rehold = True  # the next state holds there, off the homing's reference
                 why = "shutting down" if not self.context.ok() else "no joint states (is the sim or the driver up?)"
                 home.answer(False, f"homing stopped: {why}")
-        self.get_logger().info(f"homing: {home.message}") if home.success else \
+        if home.success:
+            self.get_logger().info(f"homing: {home.message}")
+        else:
             self.get_logger().warn(f"homing: {home.message}")
         response.success, response.message = home.success, home.message
         return response
 
     def _home_tick(self) -> None:
         """One tick of the homing (``_home_request`` set): start it, command it, answer when it ends."""
-        if self._homing is None:
-            self._homing = Homing(self.controller, self.homing_config)
-        status, tau = self._homing.step()
+        request = self._home_request
+        if request.homing is None:
+            request.homing = Homing(self.controller, self.homing_config)
+        status, tau = request.homing.step()
         if tau is not None:
             self._command(tau)
             return
-        self._end_homing(status is HomingStatus.DONE, self._homing.message)
+        self._end_homing(status is HomingStatus.DONE, request.homing.message)
         self._command(self.controller.command())
 
     def _end_homing(self, success: bool, message: str) -> None:
         """The homing has ended (or never started): hold where the peg is and answer the call."""
-        self._homing = None
         self.controller.hold()
         with self._lock:
             request, self._home_request = self._home_request, None
@@ -326,7 +332,7 @@ class ControllerNode(Node):
         if self.run is not None or self._pending is not None:
             self._end_actions(why)
             self.controller.hold()
-        if self._homing is not None or self._home_request is not None:
+        if self._home_request is not None:
             self._end_homing(False, f"homing stopped: {why}")
 
     def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:

@@ -143,7 +143,7 @@ class TrajectoryController:
             return None
         if self._tick <= self._steady_until:  # a whole minor action of path ahead: a_hat is unchanged
             return self._minor.copy()
-        if self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < self.config.tolerance:
+        if self.arrived(self.config.tolerance):
             return None
         c = self.config
         if c.minor_action == "from_tip":  # the reference minor_action_size ahead, from the tip

@@ -322,7 +322,8 @@ def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(cri
 def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file):
     """``/bresa_controller/home`` with the node's callbacks on their own thread, as in ``main``: the joint
     states here never move, so the homing runs until ``home_timeout`` (0.3 s of ticks) and answers
-    success false, holding; meanwhile an action is rejected, and a second call waits for the first."""
+    success false, holding; meanwhile an action is rejected, and a second call waits for the first.
+    Without joint states the call gives up by itself."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = "69"
     import rclpy
@@ -364,9 +365,15 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
                 executor.spin_once(timeout_sec=0.0)
             return predicate()
 
-        assert tick_until(lambda: controller.controller is not None and home.service_is_ready())
+        # before any joint state: nothing ticks the homing, so the call gives up after home_timeout + 5 s
+        assert home.wait_for_service(timeout_sec=10.0)
+        alone = home.call_async(Trigger.Request())
+        executor.spin_until_future_complete(alone, timeout_sec=10.0)
+        assert alone.done() and not alone.result().success and "no joint states" in alone.result().message
+        assert controller._home_request is None and controller._rehold  # the first state holds where it is
+        assert tick_until(lambda: controller.controller is not None and not controller._rehold)
         first = home.call_async(Trigger.Request())
-        assert tick_until(lambda: controller._homing is not None)
+        assert tick_until(lambda: controller._home_request is not None and controller._home_request.homing is not None)
         ticks = controller.ticks
         second = home.call_async(Trigger.Request())
         pub_action.publish(ActionCommand(3, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg())
@@ -379,7 +386,7 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
         assert controller.ticks - ticks >= 300 and not second.done()
         assert tick_until(second.done)  # then the second homing, from where the first held
         assert not second.result().success and "not at the start after 0.3 s" in second.result().message
-        assert controller.ticks - ticks >= 600 and controller._homing is None and controller._home_request is None
+        assert controller.ticks - ticks >= 600 and controller._home_request is None
         # the controller holds again: the next action runs
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick_until(lambda: controller.seq == 4)
