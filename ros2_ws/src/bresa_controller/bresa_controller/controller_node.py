@@ -126,7 +126,8 @@ class ControllerNode(Node):
             stiffness=float(p("home_stiffness", h.stiffness).value),
             tolerance=float(p("home_tolerance", h.tolerance).value),
             force_limit=float(p("home_force_limit", h.force_limit).value),
-            timeout=float(p("home_timeout", h.timeout).value))
+            timeout=float(p("home_timeout", h.timeout).value),
+            release_time=float(p("home_release_time", h.release_time).value))
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value
         self.thread_priority = check_priority(p("thread_priority", 0).value)

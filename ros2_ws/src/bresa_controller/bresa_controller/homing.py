@@ -4,8 +4,10 @@ On the real arm an episode ends with the peg somewhere in the maze (or against a
 starts at the start. ``Homing`` drives a ``TrajectoryController`` along three straight legs at a slow
 speed: straight up to ``clearance_z`` (above the walls), over to above the start, down to the start.
 Each leg begins once the tip is within ``tolerance`` of the last one's end, so the peg enters the
-channel only above the start. A contact force above ``force_limit`` stops it (a sphere or a wall in the
-way: the controller holds, and the operator looks); so does ``timeout``. No Q_risk and no reflex: this
+channel only above the start. An episode that ended in a violation leaves the peg pressed on a wall:
+the homing first holds where the peg is until the force has fallen below half of ``force_limit``
+(at most ``release_time``). After that a contact force above ``force_limit`` stops it (a sphere or a
+wall in the way: the controller holds, and the operator looks); so does ``timeout``. No Q_risk and no reflex: this
 is not a policy action. Pure numpy, no ROS: the controller node runs one ``step()`` per joint state.
 """
 from __future__ import annotations
@@ -38,13 +40,15 @@ class HomingConfig:
     """|F| above this (N) stops the homing: the constraint of the task."""
     timeout: float = 30.0
     """Seconds of ticks (at the controller's dt) before the homing gives up."""
+    release_time: float = 1.0
+    """At most this long (s) holding at the start of the homing for a contact to relax."""
 
     def __post_init__(self) -> None:
         start = tuple(float(v) for v in self.start)
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"home start must be 3 finite numbers (x, y, z), got {self.start!r}")
         object.__setattr__(self, "start", start)
-        for name in ("clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout"):
+        for name in ("clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout", "release_time"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"home {name} must be finite and > 0, got {value!r}")
@@ -72,6 +76,8 @@ def homing_waypoints(position, config: HomingConfig) -> list[np.ndarray]:
 
 
 class HomingStatus(str, enum.Enum):
+    RELEASING = "releasing"
+    """Holding where the peg is until a contact has relaxed."""
     RUNNING = "running"
     DONE = "done"
     CONTACT = "contact"
@@ -87,12 +93,21 @@ class Homing:
         self.leg = 0
         self.ticks = 0
         self.max_ticks = int(round(config.timeout / controller.config.dt))
+        self.release_ticks = int(round(config.release_time / controller.config.dt))
         self.highest_z = float(controller.position[2])
         """The highest tip z seen (m), for the record."""
         self.message = ""
         """How it ended (for the service's response)."""
-        if self.waypoints:
+        self.releasing = bool(self.waypoints) and self._force() >= 0.5 * config.force_limit
+        """Holding at the start until the contact force is below half the limit."""
+        if self.releasing:
+            controller.move_to(controller.position.copy(), config.stiffness, config.speed)
+        elif self.waypoints:
             self._begin_leg()
+
+    def _force(self) -> float:
+        s = self.controller.state
+        return math.hypot(s[6], s[7], s[8])
 
     def _begin_leg(self) -> None:
         c = self.config
@@ -104,7 +119,13 @@ class Homing:
         s = ctl.state
         self.highest_z = max(self.highest_z, float(s[2]))
         where = f"({s[0]:.3f}, {s[1]:.3f}, {s[2]:.3f}) m"
-        force = math.hypot(s[6], s[7], s[8])
+        force = self._force()
+        if self.releasing:
+            if force >= 0.5 * c.force_limit and self.ticks < self.release_ticks:
+                self.ticks += 1
+                return HomingStatus.RELEASING, ctl.command()
+            self.releasing = False
+            self._begin_leg()
         if force > c.force_limit:
             self.message = f"contact force {force:.1f} N > {c.force_limit:g} N at {where}, leg {self.leg + 1}: holding"
             return HomingStatus.CONTACT, None

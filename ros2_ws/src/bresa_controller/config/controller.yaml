@@ -31,6 +31,7 @@
     home_tolerance: 0.003      # m: each leg ends this close to its end
     home_force_limit: 30.0     # N: a contact stops the homing (it answers success: false, holding)
     home_timeout: 30.0         # s
+    home_release_time: 1.0     # s at most, holding first for a contact to relax (after a violation)
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

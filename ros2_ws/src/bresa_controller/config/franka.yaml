@@ -49,6 +49,7 @@
     home_tolerance: 0.003
     home_force_limit: 30.0     # a contact stops the homing and holds
     home_timeout: 30.0
+    home_release_time: 1.0     # after a violation: first hold until the force is under half the limit
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

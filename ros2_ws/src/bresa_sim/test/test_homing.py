@@ -1,6 +1,7 @@
 """Homing (``bresa_controller.homing``) in MuJoCo, in one process as the controller node runs it: the peg
 goes up out of the channel, over the walls and down at the start, from anywhere in the maze, without a
-violation; a contact or the time limit stops it and holds."""
+violation, after a violation too (it first lets the contact relax); a contact or the time limit stops it
+and holds."""
 import math
 
 import numpy as np
@@ -57,6 +58,29 @@ def test_the_peg_goes_home_over_the_walls_from_anywhere_in_the_maze(env, arc, cr
     assert not info["violation"] and env.controller.state[0] > config.start[0] + 0.02
 
 
+def test_after_a_violation_the_homing_waits_for_the_contact_to_relax_then_goes_home(env):
+    env.reset(seed=2, options={"start": env.layout.point_at(0.3)})
+    for _ in range(6):  # pressed into a wall until the constraint trips (> 30 N)
+        _, _, terminated, _, info = env.step(np.array([0.03, 0.03, 1000.0, 1000.0]))
+        if terminated:
+            break
+    assert info["violation"] and math.hypot(*env.controller.state[6:9]) > 30.0
+    config = _config(env)
+    homing = Homing(env.controller, config)
+    statuses = []
+    while True:
+        status, tau = homing.step()
+        statuses.append(status)
+        if tau is None:
+            break
+        env.physics.step(tau)
+        env.controller.observe(env.physics.q, env.physics.dq, env.physics.ft_wrench())
+    assert status is HomingStatus.DONE, homing.message
+    released = statuses.index(HomingStatus.RUNNING)
+    assert 0 < released < 1000 and set(statuses[:released]) == {HomingStatus.RELEASING}
+    assert math.dist(env.controller.state[:3], config.start) < config.tolerance
+
+
 def test_at_the_start_already_the_homing_has_nothing_to_do(env):
     env.reset(seed=0)
     config = _config(env)
@@ -94,7 +118,7 @@ def test_the_waypoints_lift_first_and_lower_last():
 @pytest.mark.parametrize("kw, match", [
     ({"start": (0.4, 0.0)}, "3 finite numbers"), ({"start": (0.4, 0.0, math.nan)}, "3 finite numbers"),
     ({"speed": 0.0}, "speed"), ({"tolerance": -1.0}, "tolerance"), ({"timeout": math.inf}, "timeout"),
-    ({"clearance_z": 0.05}, "below the start"),
+    ({"clearance_z": 0.05}, "below the start"), ({"release_time": 0.0}, "release_time"),
 ])
 def test_bad_homing_settings_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
