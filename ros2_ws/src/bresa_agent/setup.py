@@ -36,6 +36,7 @@ setup(
             "study = bresa_agent.study:main",
             "report = bresa_agent.report:main",
             "tune = bresa_agent.tune:main",
+            "trigger = bresa_agent.trigger:main",
         ],
     },
 )

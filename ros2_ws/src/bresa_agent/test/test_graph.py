@@ -411,7 +411,8 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
 def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_named(tmp_path):
     """``reset_service: /bresa_controller/home``: each episode of a model test through the graph starts at
     the maze's start, where the controller's homing brought the peg (no person, no sim reset); a homing that
-    ends in a contact (a start under the floor) answers success false, and the agent says why."""
+    ends in a contact (a start under the floor) answers success false, and the agent says why. ``bresa
+    trigger`` calls the service as ``ros2 service call`` would (exit 0, 1 on a failure, 2 without it)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
     controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
                        "-p", "force_limit:=1000.0"]
@@ -439,6 +440,13 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
             x1, y1 = (float(v) for v in rows[-1].split(",")[1:3])
             moved = max(moved, abs(x1 - start[0]) + abs(y1 - start[1]))
         assert moved > 0.01  # (an episode that went somewhere: the homing had a way to go)
+        # the operator's way without a ros2 CLI: `bresa trigger` (the peg is where the last episode ended)
+        trigger = [str(BIN / "trigger"), "/bresa_controller/home"]
+        call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=_env())
+        assert call.returncode == 0 and "/bresa_controller/home: success: at the start" in call.stdout, call
+        call = subprocess.run([str(BIN / "trigger"), "/bresa_controller/homing", "--wait", "1"], capture_output=True,
+                              text=True, timeout=60, env=_env())
+        assert call.returncode == 2 and "no service /bresa_controller/homing within 1 s" in call.stderr, call
         _stop([controller])
         procs.remove(controller)
         controller = _start([*controller_args, "-p", "home_start:=[0.4, -0.1, 0.05]"], logs["controller2"])
@@ -447,6 +455,8 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
                               capture_output=True, text=True, timeout=120, env=_env())
         assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-3000:]
         assert "/bresa_controller/home failed: contact force" in proc.stderr, proc.stderr[-3000:]
+        call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=_env())
+        assert call.returncode == 1 and "/bresa_controller/home: failed: contact force" in call.stdout, call
     finally:
         codes = _stop(procs)
         for log in logs.values():
