@@ -13,6 +13,7 @@ here) says whose parameters hold the sim's env settings, and ``reset_service`` (
 here) the Trigger that puts the peg at the start before an episode: the controller's
 ``/bresa_controller/home`` homes the arm (it answers once the peg is there, seconds later). With none, the
 operator does: the agent logs what to do and waits for a call of its ``/bresa_agent/start`` (std_srvs/Trigger).
+A homing that answers failure (a contact on the way) is not tried again: the operator takes over.
 
 The results and reflexes are waited on in the deciding thread (``bresa_msgs_py.hot_loop``), as the
 controller waits on its joint states: no executor dispatch and no hand-over to another thread between
@@ -89,7 +90,7 @@ class GraphEnv(gym.Env):
         self.sim_node, self.reset_service = sim_node, reset_service
         """The sim's node name ("": none, the robot) and the service that resets the arm ("": the operator)."""
         self._operator_go = threading.Event()
-        if not reset_service:
+        if reset_service != SIM_RESET:  # the operator resets, or takes over from a homing that failed
             node.create_service(Trigger, OPERATOR_START, self._on_operator_start)
         self.use_config(config)
         self.control_loop = SimpleNamespace(record=False, segment_every=0)
@@ -159,11 +160,13 @@ class GraphEnv(gym.Env):
         response.success, response.message = True, "the episode starts"
         return response
 
-    def _wait_for_operator(self) -> None:
-        """The operator puts the peg at the start and calls ``/bresa_agent/start`` (no timeout: a person)."""
+    def _wait_for_operator(self, why: str = "") -> None:
+        """The operator puts the peg at the start and calls ``/bresa_agent/start`` (no timeout: a person);
+        ``why``: the homing that failed before (logged as a warning)."""
         self._operator_go.clear()
-        self.node.get_logger().info(f"episode reset: put the peg at the start, then `ros2 service call "
-                                    f"{OPERATOR_START} std_srvs/srv/Trigger`")
+        log = self.node.get_logger()
+        (log.warn if why else log.info)(f"episode reset{': ' + why if why else ''}: put the peg at the start, then "
+                                        f"`ros2 service call {OPERATOR_START} std_srvs/srv/Trigger`")
         while not self._operator_go.wait(0.5):
             if not self.node.context.ok():  # Ctrl-C: no episode started, the run stops at a checkpoint of it
                 raise EpisodeNotStarted(f"stopped while waiting for the operator's {OPERATOR_START}")
@@ -245,7 +248,8 @@ class GraphEnv(gym.Env):
         super().reset(seed=seed)
         if self._fresh:
             return self._state.astype(np.float32), {}
-        if self.sim_reset is None:
+        operator = self.sim_reset is None
+        if operator:
             self._wait_for_operator()
         start = time.monotonic()
         log = self.node.get_logger()
@@ -253,9 +257,13 @@ class GraphEnv(gym.Env):
             # the sim's reset answers at once (2 s, and a sim killed since is found by the retries with
             # new clients); a homing answers when the peg is at the start: the reset's whole time limit
             answer_timeout = 2.0 if self.reset_service == SIM_RESET else max(2.0, self.reset_timeout)
-            reset, why = (True, "") if self.sim_reset is None else \
-                self._call(self.sim_reset, 2.0, answer_timeout)
-            refused = not reset and why != "does not answer"  # it answered: the homing failed (a contact)
+            reset, why = (True, "") if operator else self._call(self.sim_reset, 2.0, answer_timeout)
+            refused = not reset and why != "does not answer"  # it answered that it failed
+            if refused and self.reset_service != SIM_RESET:
+                # a homing that failed (a contact on the way) is not tried again by itself: a person looks
+                self._wait_for_operator(f"{self.reset_service} {why}")
+                operator, start = True, time.monotonic()
+                continue
             if not reset:
                 server = "sim" if self.reset_service == SIM_RESET else "homing"
                 why = f"{self.reset_service} {why}" + ("" if refused else f" (is the {server} node running?)")
@@ -269,7 +277,7 @@ class GraphEnv(gym.Env):
             waited = time.monotonic() - start
             if waited > self.reset_timeout:
                 if self._graph_up:
-                    what = "the reset failed for" if refused else "the graph did not come back within"
+                    what = "the sim's reset failed for" if refused else "the graph did not come back within"
                     raise GraphLost(f"{what} {self.reset_timeout:g} s: {why}")
                 raise TimeoutError(f"the graph did not come up within {self.reset_timeout:g} s: {why}")
             if not self._graph_up and waited < STARTUP_GRACE_S:  # the nodes are still loading their models

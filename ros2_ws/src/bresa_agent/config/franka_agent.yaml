@@ -5,7 +5,8 @@
 #   ros2 service call /bresa_agent/start std_srvs/srv/Trigger
 # reset_service: /bresa_controller/home resets without a person: the controller lifts the peg out of the
 # maze, moves it over the walls and lowers it at its home_start (franka.yaml), and answers when it is there
-# (a contact on the way stops it, holding, and the agent says so). Any other std_srvs/Trigger homing works too.
+# (a contact on the way stops it, holding: the agent says why and waits for the operator's start, as above).
+# Any other std_srvs/Trigger homing works too.
 /bresa_agent:
   ros__parameters:
     sim_node: ""

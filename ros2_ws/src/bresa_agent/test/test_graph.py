@@ -411,7 +411,8 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
 def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_named(tmp_path):
     """``reset_service: /bresa_controller/home``: each episode of a model test through the graph starts at
     the maze's start, where the controller's homing brought the peg (no person, no sim reset); a homing that
-    ends in a contact (a start under the floor) answers success false, and the agent says why. ``bresa
+    ends in a contact (a start under the floor) answers success false, and the agent says why and waits for
+    the operator's /bresa_agent/start. ``bresa
     trigger`` calls the service as ``ros2 service call`` would (exit 0, 1 on a failure, 2 without it)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
     controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
@@ -451,12 +452,24 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
         procs.remove(controller)
         controller = _start([*controller_args, "-p", "home_start:=[0.4, -0.1, 0.05]"], logs["controller2"])
         procs.append(controller)
-        proc = subprocess.run([*test[:test.index("--graph-timeout") + 1], "8", *test[test.index("--ros-args"):]],
-                              capture_output=True, text=True, timeout=120, env=_env())
-        assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-3000:]
-        assert "/bresa_controller/home failed: contact force" in proc.stderr, proc.stderr[-3000:]
         call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=_env())
         assert call.returncode == 1 and "/bresa_controller/home: failed: contact force" in call.stdout, call
+        # the agent does not home again by itself: it says why and waits for the operator's start
+        test[test.index("--episodes") + 1] = "1"
+        ros = test.index("--ros-args")
+        agent = _start([*test[:ros], "--out", str(tmp_path / "after_contact.json"), *test[ros:]], logs["agent"])
+        procs.append(agent)
+        deadline = time.monotonic() + 90
+        while "put the peg at the start" not in (tmp_path / "agent.log").read_text():
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-3000:]
+            time.sleep(0.2)
+        assert "/bresa_controller/home failed: contact force" in (tmp_path / "agent.log").read_text()
+        call = subprocess.run([str(BIN / "trigger"), "/bresa_agent/start"], capture_output=True, text=True,
+                              timeout=60, env=_env())
+        assert call.returncode == 0, call
+        assert agent.wait(timeout=120) == 0, (tmp_path / "agent.log").read_text()[-3000:]
+        procs.remove(agent)
+        assert json.loads((tmp_path / "after_contact.json").read_text())["runs"] == 1
     finally:
         codes = _stop(procs)
         for log in logs.values():

@@ -12,8 +12,9 @@ Faults: a malformed or out-of-range action is rejected (a "rejected" result, log
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
 holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
 when the controller answers, so no state can be late); no F/T wrench for ``max_wrench_age`` of joint
-states (the sensor's driver gone: the constraint and Q_risk would read a frozen force) ends the running
-action with an error, holds the pose and rejects actions until a wrench arrives; a critic file that
+states (the sensor's driver gone: the constraint and Q_risk would read a frozen force; on the robot,
+``franka.yaml``) ends the running action with an error, holds the pose and rejects actions until a
+wrench arrives; a critic file that
 fails to load keeps the previous critic, and without any critic a Bresa controller rejects actions
 (saying why). ``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
 
@@ -97,7 +98,9 @@ class ControllerNode(Node):
         self.use_reflex = bool(p("reflex", True).value)
         self.dry_run = bool(p("dry_run", False).value)
         self.max_state_age = float(p("max_state_age", 0.01).value)
-        max_wrench_age = float(p("max_wrench_age", 0.05).value)
+        # off by default: the sim publishes the wrench with each joint state, so a sim that dies stops both,
+        # and a wrench sample dropped by DDS on a loaded machine is no lost sensor; franka.yaml sets 0.05 s
+        max_wrench_age = float(p("max_wrench_age", 0.0).value)
         force_limit = float(p("force_limit", 30.0).value)
         a_max = float(p("a_max", 0.03).value)
         self.limits = ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0).value),

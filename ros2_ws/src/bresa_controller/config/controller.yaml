@@ -7,7 +7,8 @@
     critic_path: ""            # TorchScript Q_risk (bresa_agent.critic_export); else the agent publishes /bresa/critic
     dry_run: false             # true: torques on /bresa/controller/effort_dry_run, zero commanded
     max_state_age: 0.01        # s: an older joint state gets zero task torque; 0: no check (lockstep sim)
-    max_wrench_age: 0.05       # s of joint states without an F/T wrench: the action ends, the pose holds; 0: no check
+    max_wrench_age: 0.0        # s of joint states without an F/T wrench: the action ends, the pose holds; 0: no check
+                               # (the sim publishes both together; on the robot, franka.yaml: 0.05)
     thread_priority: 0         # SCHED_FIFO priority (1-99) of the ticks' thread; 0: the default scheduler
     force_limit: 30.0          # N: the constraint c (Sec. IV-B.2)
     a_max: 0.03                # m: |dp_x|, |dp_y| of an action
