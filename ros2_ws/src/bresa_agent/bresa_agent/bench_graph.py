@@ -102,6 +102,9 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
            f"{name}_state_to_command_ms_p99": _pct(sim["latencies_s"][500:], 99),
            f"{name}_controller_tick_ms_p50": _pct(ctl["tick_s"], 50),
            f"{name}_controller_tick_ms_p99": _pct(ctl["tick_s"], 99),
+           f"{name}_controller_ticks": ctl.get("ticks", 0),
+           f"{name}_stale_wrench_ticks": ctl.get("stale_wrench_ticks", 0),
+           f"{name}_max_wrench_gap": ctl.get("max_wrench_gap", 0),
            f"{name}_reflexes": len(latencies),
            f"{name}_reflex_latency_ms_p50": _pct(latencies, 50), f"{name}_reflex_latency_ms_p99": _pct(latencies, 99),
            **{f"{name}_{k}": v for k, v in host.items()}}
@@ -161,6 +164,8 @@ def print_graph(r: dict[str, Any]) -> None:
               f"{r[f'{mode}_controller_tick_ms_p50']:.3f} / p99 {r[f'{mode}_controller_tick_ms_p99']:.3f} ms; "
               f"{r[f'{mode}_reflexes']} reflexes, latency p50 {r[f'{mode}_reflex_latency_ms_p50']:.3f} / p99 "
               f"{r[f'{mode}_reflex_latency_ms_p99']:.3f} ms")
+        print(f"    F/T wrench older than the state before: {r[f'{mode}_stale_wrench_ticks']} of "
+              f"{r[f'{mode}_controller_ticks']} ticks, at most {r[f'{mode}_max_wrench_gap']} states without one")
         load = describe({k: r[f"{mode}_{k}"] for k in ("host_steal_share", "host_busy_cores") if f"{mode}_{k}" in r})
         if load:
             print(f"    while measured: {load}")

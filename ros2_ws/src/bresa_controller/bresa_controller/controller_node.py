@@ -152,6 +152,10 @@ class ControllerNode(Node):
         self.wrench_frame = "world"
         self.wrench_gap = 10**9
         """Joint states since the last wrench (none yet: the F/T reading is not there)."""
+        self.stale_wrench_ticks = 0
+        """Ticks on a wrench older than the one before their state (the sim publishes one with each state)."""
+        self.max_wrench_gap = 0
+        """The most joint states in a row without a wrench, after the first wrench."""
         self._pending: ActionCommand | None = None
         self._rehold = False
         self._home_request: HomeRequest | None = None
@@ -377,6 +381,9 @@ class ControllerNode(Node):
         if self.controller is None or self._rehold:
             self._start_controller(js)
         self.wrench_gap += 1
+        if 1 < self.wrench_gap < 10**9:
+            self.stale_wrench_ticks += 1
+            self.max_wrench_gap = max(self.max_wrench_gap, self.wrench_gap)
         wrench = self.wrench
         if self.wrench_frame not in ("world", ""):  # a sensor-frame reading: into world axes
             R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
@@ -463,7 +470,9 @@ class ControllerNode(Node):
             from pathlib import Path
 
             tmp = Path(self.stats_path).with_suffix(".tmp")
-            tmp.write_text(json.dumps({"ticks": self.ticks, "tick_s": self.tick_times[-100_000:]}))
+            tmp.write_text(json.dumps({"ticks": self.ticks, "tick_s": self.tick_times[-100_000:],
+                                       "stale_wrench_ticks": self.stale_wrench_ticks,
+                                       "max_wrench_gap": self.max_wrench_gap}))
             tmp.replace(self.stats_path)
 
     def shutdown(self) -> None:
