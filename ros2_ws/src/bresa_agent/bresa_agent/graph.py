@@ -29,7 +29,9 @@ import yaml
 
 from bresa_msgs_py.topics import TopicNames
 
-MODES = ("lockstep", "realtime")
+MODES = ("lockstep", "realtime", "robot")
+ROBOT_FILES = {"bresa_controller": "franka.yaml", "bresa_agent": "franka_agent.yaml"}
+"""``mode:=robot``: no sim node; the controller's and the agent's parameters start from these shipped files."""
 METHODS = ("bresa", "baseline")
 """= bresa_agent.config.METHODS (a test checks it), repeated so that this module imports without MuJoCo."""
 TASK = "maze"
@@ -75,7 +77,10 @@ class GraphConfig:
     """The maze graph's settings; every field is a launch argument (``key:=value``)."""
 
     mode: str = "lockstep"
-    """"lockstep": the sim steps once the controller has answered (sim time); "realtime": wall clock."""
+    """"lockstep": the sim steps once the controller has answered (sim time); "realtime": wall clock;
+    "robot": no sim node, the controller and the agent against the robot's driver (franka_ros2) in real
+    time, with the parameters of ``franka.yaml`` and ``franka_agent.yaml`` (``ROBOT_FILES``) under the
+    graph's own (``robot_parameters``)."""
     method: str | None = None
     """"bresa" (the controller's reflex on) or "baseline" (no reflex); None: "bresa" for a training, the
     run's method for a model test (``run``), which a method given here must then be."""
@@ -89,8 +94,9 @@ class GraphConfig:
     """A Q_risk checkpoint for the controller to start with ("": none until the agent sends one)."""
     eps_safe: float | None = None
     """Safety threshold of the reflex, for the controller and the agent; None: the task YAML's."""
-    dry_run: bool = False
-    """The controller computes torques but does not publish them."""
+    dry_run: bool | None = None
+    """The controller computes torques but does not publish them; None: not in the sim, as ``franka.yaml``
+    says on the robot (true, until ``dry_run:=false``)."""
     run: str = ""
     """If set, the agent evaluates this run directory (``bresa evaluate``) instead of training."""
     sets: tuple[str, ...] = ()
@@ -120,7 +126,7 @@ class GraphConfig:
                     or not 0.0 <= self.eps_safe <= 1.0:
                 raise ValueError(f"eps_safe must be a number in [0, 1] or None, got {self.eps_safe!r}")
             object.__setattr__(self, "eps_safe", float(self.eps_safe))
-        if not isinstance(self.dry_run, bool):
+        if self.dry_run is not None and not isinstance(self.dry_run, bool):
             raise ValueError(f"dry_run must be true or false, got {self.dry_run!r}")
         sets = (self.sets,) if isinstance(self.sets, str) else self.sets
         if not all(isinstance(s, str) and "=" in s.lstrip("=") for s in sets):
@@ -238,6 +244,8 @@ def _parse_field(key: str, text: str) -> Any:
         except ValueError:
             raise ValueError(f"eps_safe must be a number or empty, got {text!r}") from None
     if key == "dry_run":
+        if text.strip().lower() in _NONE:
+            return None
         if text.strip().lower() in _TRUE:
             return True
         if text.strip().lower() in _FALSE:
@@ -325,12 +333,31 @@ def _env_params(config: GraphConfig, run: Mapping[str, Any]) -> dict[str, dict[s
     return {node: {key: param(env[key]) for key in keys if key in env} for node, keys in NODE_ENV_KEYS.items()}
 
 
+def robot_parameters(package: str) -> dict[str, Any]:
+    """The parameters of ``package``'s node in its ``ROBOT_FILES`` file, flat (``topics.wrench``)."""
+    from bresa_msgs_py.share import config_file
+
+    path = config_file(package, ROBOT_FILES[package])
+    data = yaml.safe_load(path.read_text()) or {}
+    params = data.get(f"/{package}", {}).get("ros__parameters")
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: no /{package}: ros__parameters mapping")
+
+    def flat(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in mapping.items():
+            out.update(flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+        return out
+
+    return flat(params)
+
+
 def nodes(config: GraphConfig) -> list[NodeSpec]:
-    """The three processes of the graph: simulator, controller, agent (in start order). The sim's and the
-    controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
-    ``controller.<key>:=`` names them; a model test's reflex follows the run's method (ValueError if
-    ``method`` names another)."""
-    lockstep = config.mode == "lockstep"
+    """The processes of the graph: simulator (none with ``mode:=robot``), controller, agent (in start order).
+    The sim's and the controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
+    ``controller.<key>:=`` names them, and on the robot ``franka.yaml`` comes between the two; a model
+    test's reflex follows the run's method (ValueError if ``method`` names another)."""
+    lockstep, robot = config.mode == "lockstep", config.mode == "robot"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
     run = _run_config(config)
     method = run.get("method") or config.method or "bresa"  # a model test: the reflex is the run's method's
@@ -340,12 +367,18 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     env = _env_params(config, run)
     sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
            **config.sim_params}
-    controller = {"use_sim_time": False, "reflex": method == "bresa", "critic_path": config.critic_path,
-                  "dry_run": config.dry_run, **({"max_state_age": 0.0} if lockstep else {}), **topics,
-                  **env[CONTROLLER], **config.controller_params}
+    # on the robot the shipped files' settings, under the graph's own (the critic comes from critic_path:=
+    # or from the agent, not from franka.yaml's placeholder path)
+    on_robot = {role: robot_parameters(package) if robot else {} for role, package in
+                (("controller", CONTROLLER), ("agent", AGENT))}
+    franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}
+    dry_run = config.dry_run if config.dry_run is not None else bool(franka.get("dry_run", False))
+    controller = {"use_sim_time": False, **env[CONTROLLER], **franka, "reflex": method == "bresa",
+                  "critic_path": config.critic_path, "dry_run": dry_run,
+                  **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
-    agent = {"use_sim_time": False, **topics, **config.agent_params}
+    agent = {"use_sim_time": False, **on_robot["agent"], **topics, **config.agent_params}
     if config.run:
         executable = "evaluate"
         arguments = ["--transport", "ros", "--run", config.run, "--episodes", str(config.episodes)]
@@ -358,7 +391,7 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
             sets.append(f"agent.eps_safe={config.eps_safe!r}")
         arguments += [a for s in sets for a in ("--set", s)]
     return [
-        NodeSpec("bresa_sim", "maze", SIM, sim, []),
+        *([] if robot else [NodeSpec("bresa_sim", "maze", SIM, sim, [])]),
         NodeSpec("bresa_controller", "controller", CONTROLLER, controller, []),
         NodeSpec("bresa_agent", executable, AGENT, agent, arguments),
     ]

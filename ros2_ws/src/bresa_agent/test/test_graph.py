@@ -475,3 +475,32 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
         for log in logs.values():
             log.close()
     assert codes == [0, 0]
+
+
+def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp_path):
+    """``bresa launch maze mode:=robot``: the controller and the agent only, with franka.yaml and
+    franka_agent.yaml, against an arm that is not ``bresa_sim`` (the sim in real time, renamed as a driver
+    would be): a model test in the robot's settings (half speed, 30 N), its resets by the homing."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("driver", "launch")}
+    driver = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-r", "__node:=robot_driver"],
+                    logs["driver"])
+    run = tmp_path / "run"
+    launch = None
+    try:
+        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
+                        "--no-plots", *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)]],
+                       check=True, capture_output=True, timeout=300, env=_env())
+        launch = _start([str(BIN / "launch"), "maze", "mode:=robot", f"run:={run}", "episodes:=1", "dry_run:=false",
+                         "agent.reset_service:=/bresa_controller/home"], logs["launch"])
+        assert launch.wait(timeout=240) == 0, (tmp_path / "launch.log").read_text()[-4000:]
+        out = (tmp_path / "launch.log").read_text()
+        assert "started bresa_controller" in out and "started bresa_agent" in out and "bresa_sim" not in out, out[-3000:]
+        tests = list(run.glob("evaluate_*.json"))  # named by the robot's settings, which are not the run's
+        assert len(tests) == 1, sorted(p.name for p in run.iterdir())
+        result = json.loads(tests[0].read_text())
+        assert result["runs"] == 1 and result["graph_env"]["speed"] == 0.05
+        assert result["graph_env"]["action_time"] == 1.5
+    finally:
+        _stop([p for p in (launch, driver) if p is not None])
+        for log in logs.values():
+            log.close()

@@ -45,6 +45,29 @@ def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_cl
                                "--episodes", "500", "--out", "runs/graph"]
 
 
+def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes():
+    """``mode:=robot``: the controller with franka.yaml's settings (dry run, SCHED_FIFO, half speed, the
+    F/T loss check, the state-age check) under the graph's own, the agent with franka_agent.yaml's (no sim
+    node, the operator's reset); a launch argument or ``controller.<key>:=`` still wins."""
+    specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "run:=runs/maze/bresa"]))
+    assert [(s.package, s.executable, s.name) for s in specs] == [
+        ("bresa_controller", "controller", "bresa_controller"), ("bresa_agent", "evaluate", "bresa_agent")]
+    controller, agent = (s.parameters for s in specs)
+    franka = graph.robot_parameters("bresa_controller")
+    assert franka["dry_run"] is True and franka["speed"] == 0.05 and franka["max_wrench_age"] == 0.05
+    assert controller["dry_run"] is True and controller["thread_priority"] == 50 and controller["speed"] == 0.05
+    assert controller["max_state_age"] == 0.01 and controller["max_wrench_age"] == 0.05
+    assert controller["critic_path"] == ""  # not franka.yaml's placeholder: the agent sends the run's critic
+    assert agent["sim_node"] == "" and agent["reset_service"] == ""
+    specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "dry_run:=false", "controller.speed:=0.03",
+                                                    "agent.reset_service:=/bresa_controller/home"]))
+    controller, agent = (s.parameters for s in specs)
+    assert controller["dry_run"] is False and controller["speed"] == 0.03
+    assert agent["reset_service"] == "/bresa_controller/home"
+    # the sim's modes keep the sim's defaults: no dry run unless asked
+    assert by_name(GraphConfig())["bresa_controller"].parameters["dry_run"] is False
+
+
 def test_realtime_baseline_evaluation_and_overrides():
     nodes = by_name(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, seed=4, episodes=7,
                                 critic_path="/tmp/q.pt", dry_run=True, topics={"joint_states": "/robot/joints"},
