@@ -144,6 +144,9 @@ class GraphConfig:
             raise ValueError(f"topics must be a mapping of TopicNames keys to names, got {self.topics!r}")
         TopicNames.from_parameters(dict(self.topics))  # unknown key or bad name: ValueError naming it
         object.__setattr__(self, "topics", dict(self.topics))
+        if self.mode == "robot" and self.sim_params:
+            raise ValueError(f"mode:=robot starts no sim node: sim.{next(iter(self.sim_params))} has none to go to "
+                             f"(the robot's driver takes its own parameters)")
         for role, node in ROLES.items():
             name = f"{role}_params"
             params = getattr(self, name)

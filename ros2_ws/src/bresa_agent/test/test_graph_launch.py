@@ -64,6 +64,8 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     controller, agent = (s.parameters for s in specs)
     assert controller["dry_run"] is False and controller["speed"] == 0.03
     assert agent["reset_service"] == "/bresa_controller/home"
+    with pytest.raises(ValueError, match="mode:=robot starts no sim node: sim.push_force has none"):
+        GraphConfig.from_arguments(["mode:=robot", "sim.push_force:=5.0"])
     # the sim's modes keep the sim's defaults: no dry run unless asked
     assert by_name(GraphConfig())["bresa_controller"].parameters["dry_run"] is False
 
