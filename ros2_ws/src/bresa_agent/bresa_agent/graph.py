@@ -101,6 +101,9 @@ class GraphConfig:
     """If set, the agent evaluates this run directory (``bresa evaluate``) instead of training."""
     sets: tuple[str, ...] = ()
     """``section.key=value`` overrides of the training config (``bresa train --set``)."""
+    resume: bool = False
+    """Continue the training in ``out`` (or the model test of ``run``) from its checkpoints (``--resume``):
+    the same arguments as the run that stopped, plus ``resume:=true``."""
     topics: Mapping[str, str] = field(default_factory=dict)
     """Topic renames by TopicNames key (``topics.<key>``), given to every node alike."""
     sim_params: Mapping[str, Any] = field(default_factory=dict)
@@ -128,6 +131,8 @@ class GraphConfig:
             object.__setattr__(self, "eps_safe", float(self.eps_safe))
         if self.dry_run is not None and not isinstance(self.dry_run, bool):
             raise ValueError(f"dry_run must be true or false, got {self.dry_run!r}")
+        if not isinstance(self.resume, bool):
+            raise ValueError(f"resume must be true or false, got {self.resume!r}")
         sets = (self.sets,) if isinstance(self.sets, str) else self.sets
         if not all(isinstance(s, str) and "=" in s.lstrip("=") for s in sets):
             raise ValueError(f"sets must be 'section.key=value' strings, got {self.sets!r}")
@@ -246,14 +251,14 @@ def _parse_field(key: str, text: str) -> Any:
             return float(text)
         except ValueError:
             raise ValueError(f"eps_safe must be a number or empty, got {text!r}") from None
-    if key == "dry_run":
-        if text.strip().lower() in _NONE:
+    if key in ("dry_run", "resume"):
+        if key == "dry_run" and text.strip().lower() in _NONE:
             return None
         if text.strip().lower() in _TRUE:
             return True
         if text.strip().lower() in _FALSE:
             return False
-        raise ValueError(f"dry_run must be true or false, got {text!r}")
+        raise ValueError(f"{key} must be true or false, got {text!r}")
     if key == "sets":
         value = _yaml(key, text)
         if value in ("", None):
@@ -358,8 +363,10 @@ def robot_parameters(package: str) -> dict[str, Any]:
 def nodes(config: GraphConfig) -> list[NodeSpec]:
     """The processes of the graph: simulator (none with ``mode:=robot``), controller, agent (in start order).
     The sim's and the controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
-    ``controller.<key>:=`` names them, and on the robot ``franka.yaml`` comes between the two; a model
-    test's reflex follows the run's method (ValueError if ``method`` names another)."""
+    ``controller.<key>:=`` names them. On the robot ``franka.yaml``'s come over a tested run's (a model test
+    in the robot's settings, which it reports) and under a training's ``set:=env.<key>=...``, and a
+    training on the robot trains in them (its ``--set``s). A model test's reflex follows the run's method
+    (ValueError if ``method`` names another)."""
     lockstep, robot = config.mode == "lockstep", config.mode == "robot"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
     run = _run_config(config)
@@ -376,7 +383,8 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
                 (("controller", CONTROLLER), ("agent", AGENT))}
     franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}
     dry_run = config.dry_run if config.dry_run is not None else bool(franka.get("dry_run", False))
-    controller = {"use_sim_time": False, **env[CONTROLLER], **franka, "reflex": method == "bresa",
+    tested, trained = (env[CONTROLLER], {}) if config.run else ({}, env[CONTROLLER])
+    controller = {"use_sim_time": False, **tested, **franka, **trained, "reflex": method == "bresa",
                   "critic_path": config.critic_path, "dry_run": dry_run,
                   **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
     if config.effective_eps_safe is not None:
@@ -385,6 +393,7 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     if config.run:
         executable = "evaluate"
         arguments = ["--transport", "ros", "--run", config.run, "--episodes", str(config.episodes)]
+        arguments += ["--resume"] if config.resume else []
     else:
         executable = "train"
         arguments = ["--transport", "ros", "--task", TASK, "--method", method, "--seeds", str(config.seed),
@@ -392,7 +401,12 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
         sets = list(config.sets)
         if config.eps_safe is not None and config._eps_from_sets() is None:
             sets.append(f"agent.eps_safe={config.eps_safe!r}")
+        # on the robot, the run's env is the robot's: the controller's env settings (franka.yaml's, or
+        # controller.<key>:=) as the run's, unless a set:= gave them
+        sets += [f"env.{key}={yaml_literal(controller[key])}" for key in NODE_ENV_KEYS[CONTROLLER]
+                 if robot and key in controller and key not in trained]
         arguments += [a for s in sets for a in ("--set", s)]
+        arguments += ["--resume"] if config.resume else []
     return [
         *([] if robot else [NodeSpec("bresa_sim", "maze", SIM, sim, [])]),
         NodeSpec("bresa_controller", "controller", CONTROLLER, controller, []),

@@ -64,10 +64,30 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     controller, agent = (s.parameters for s in specs)
     assert controller["dry_run"] is False and controller["speed"] == 0.03
     assert agent["reset_service"] == "/bresa_controller/home"
+    # training on the robot trains in the robot's settings (the agent refuses a run whose env differs from
+    # the controller's), a set:= first
+    args = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[-1].arguments
+    sets = [args[i + 1] for i, a in enumerate(args) if a == "--set"]
+    assert "env.speed=0.08" in sets and "env.action_time=1.5" in sets and "env.speed=0.05" not in sets
+    from bresa_agent.config import load_run_config
+
+    run = load_run_config("maze", "bresa", overrides=sets)
+    controller = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[0].parameters
+    assert graph.env_differences(vars(run.env), {k: controller[k] for k in graph.NODE_ENV_KEYS[graph.CONTROLLER]}) == {}
     with pytest.raises(ValueError, match="mode:=robot starts no sim node: sim.push_force has none"):
         GraphConfig.from_arguments(["mode:=robot", "sim.push_force:=5.0"])
     # the sim's modes keep the sim's defaults: no dry run unless asked
     assert by_name(GraphConfig())["bresa_controller"].parameters["dry_run"] is False
+
+
+def test_resume_continues_a_training_or_a_model_test_from_its_checkpoints():
+    train = graph.nodes(GraphConfig.from_arguments(["out:=runs/x", "resume:=true"]))[-1]
+    assert train.executable == "train" and train.arguments[-1] == "--resume"
+    test = graph.nodes(GraphConfig.from_arguments(["run:=runs/x", "resume:=true"]))[-1]
+    assert test.executable == "evaluate" and test.arguments[-1] == "--resume"
+    assert "--resume" not in graph.nodes(GraphConfig())[-1].arguments
+    with pytest.raises(ValueError, match="resume must be true or false, got 'later'"):
+        GraphConfig.from_arguments(["resume:=later"])
 
 
 def test_realtime_baseline_evaluation_and_overrides():
