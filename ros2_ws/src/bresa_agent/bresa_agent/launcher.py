@@ -246,7 +246,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     after = [graph.RECORDER] if record is not None else []
     required = [s.name for s in specs if s.name not in (graph.AGENT, graph.RECORDER)]
     with AwakeCores() if awake else contextlib.nullcontext():
-        return Supervisor().run(commands, main=graph.AGENT, required=required, after=after)
+        code = Supervisor().run(commands, main=graph.AGENT, required=required, after=after)
+    if code in (1, 130) and not config.resume:  # stopped at a checkpoint (the agent said so): how to go on here
+        print("[launch] to continue: the same command with resume:=true", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

@@ -317,6 +317,14 @@ def test_launcher_refuses_to_overwrite_a_recording(tmp_path, monkeypatch, capsys
     assert "exists" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("code, resume, hint", [(1, False, True), (130, False, True), (0, False, False),
+                                                (1, True, False)])
+def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(code, resume, hint, monkeypatch, capsys):
+    monkeypatch.setattr(launcher.Supervisor, "run", lambda self, *a, **k: code)  # the agent's exit code
+    assert launcher.main(["maze", f"resume:={'true' if resume else 'false'}"]) == code
+    assert ("the same command with resume:=true" in capsys.readouterr().err) == hint
+
+
 def test_bresa_launch_dispatches_to_the_launcher():
     proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "launch", "maze", "episodes:=-1"],
                           capture_output=True, text=True, timeout=60)
