@@ -222,8 +222,9 @@ def _help() -> str:
     fields = ", ".join(f"{f}:=..." for f in GraphConfig.keys())
     return (f"{USAGE}\n\nStarts the simulator, the controller and the agent (and with --record, a recorder of every "
             f"topic)\nas separate processes; exits with the agent's exit code. mode:=robot starts no simulator: the "
-            f"controller and\nthe agent against the robot's driver, with franka.yaml and franka_agent.yaml. --keep-cores-awake: a SCHED_IDLE "
-            f"spinner on every core\nwhile the graph runs, so that no core halts between the 1 kHz ticks.\n\n"
+            f"controller and\nthe agent against the robot's driver, with franka.yaml and franka_agent.yaml. "
+            f"--keep-cores-awake: a SCHED_IDLE\nspinner on every core while the graph runs, so that no core halts "
+            f"between the 1 kHz ticks.\n\n"
             f"arguments: {fields},\n"
             "  set:=section.key=value (repeatable), topics.<key>:=/name, sim.<param>:=v, controller.<param>:=v, "
             "agent.<param>:=v")

@@ -30,7 +30,8 @@ def _default_text(name: str) -> str:
 
 
 def _field_help(name: str) -> str:
-    return {"mode": "lockstep | realtime | robot (no sim: franka.yaml, franka_agent.yaml)", "method": "bresa | baseline ('' = bresa, or the run's own with run)",
+    return {"mode": "lockstep | realtime | robot (no sim: franka.yaml, franka_agent.yaml)",
+            "method": "bresa | baseline ('' = bresa, or the run's own with run)",
             "eps_safe": "safety threshold ('' = the task YAML's)", "run": "evaluate this run instead of training",
             "sets": "YAML list of section.key=value training overrides",
             "topics": "YAML mapping of TopicNames keys to topic names"}.get(name, name.replace("_", " "))

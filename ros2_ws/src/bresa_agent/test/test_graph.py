@@ -494,7 +494,8 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
                          "agent.reset_service:=/bresa_controller/home"], logs["launch"])
         assert launch.wait(timeout=240) == 0, (tmp_path / "launch.log").read_text()[-4000:]
         out = (tmp_path / "launch.log").read_text()
-        assert "started bresa_controller" in out and "started bresa_agent" in out and "bresa_sim" not in out, out[-3000:]
+        assert "started bresa_controller" in out and "started bresa_agent" in out, out[-3000:]
+        assert "bresa_sim" not in out, out[-3000:]
         tests = list(run.glob("evaluate_*.json"))  # named by the robot's settings, which are not the run's
         assert len(tests) == 1, sorted(p.name for p in run.iterdir())
         result = json.loads(tests[0].read_text())

@@ -7,8 +7,9 @@ Each leg begins once the tip is within ``tolerance`` of the last one's end, so t
 channel only above the start. An episode that ended in a violation leaves the peg pressed on a wall:
 the homing first holds where the peg is until the force has fallen below half of ``force_limit``
 (at most ``release_time``). After that a contact force above ``force_limit`` stops it (a sphere or a
-wall in the way: the controller holds, and the operator looks); so does ``timeout``. No Q_risk and no reflex: this
-is not a policy action. Pure numpy, no ROS: the controller node runs one ``step()`` per joint state.
+wall in the way: the controller holds, and the operator looks); so does ``timeout``. No Q_risk and no
+reflex: this is not a policy action. Pure numpy, no ROS: the controller node runs one ``step()`` per
+joint state.
 """
 from __future__ import annotations
 
