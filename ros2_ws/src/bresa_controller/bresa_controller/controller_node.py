@@ -40,6 +40,7 @@ from std_srvs.srv import Trigger
 
 from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
+from bresa_controller.ft_tare import WrenchTare
 from bresa_controller.homing import Homing, HomingConfig, HomingStatus
 from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm_up
 from bresa_controller.reflex import Reflex
@@ -63,16 +64,26 @@ from bresa_msgs_py.topics import TopicNames
 DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
 HOME_SERVICE = "/bresa_controller/home"
+TARE_SERVICE = "/bresa_controller/tare"
 
 
-class HomeRequest:
-    """A call of ``HOME_SERVICE``, handed from the service's thread to the ticks' and answered there."""
+class TickRequest:
+    """A call of ``HOME_SERVICE`` or ``TARE_SERVICE``, handed from the service's thread to the ticks' and
+    answered there: a homing (then a tare, with ``home_tare``) or a tare alone."""
 
-    def __init__(self) -> None:
+    def __init__(self, kind: str, tare_after: bool = False) -> None:
+        self.kind = kind
+        """"homing" or "tare"."""
+        self.doing = "homing" if kind == "homing" else "taring the F/T sensor"
+        self.tare_after = tare_after
         self.done = threading.Event()
         self.success, self.message = False, ""
         self.homing: Homing | None = None
         """The homing the ticks run for it (made at its first tick)."""
+        self.tare: WrenchTare | None = None
+        """The tare the ticks fill (a tare alone, or after the homing)."""
+        self.said = ""
+        """What the homing said, before the tare's result."""
 
     def answer(self, success: bool, message: str) -> None:
         self.success, self.message = success, message
@@ -131,6 +142,11 @@ class ControllerNode(Node):
             force_limit=float(p("home_force_limit", h.force_limit).value),
             timeout=float(p("home_timeout", h.timeout).value),
             release_time=float(p("home_release_time", h.release_time).value))
+        self.home_tare = bool(p("home_tare", False).value)
+        """Tare the F/T sensor at the start after each homing (a real sensor; the sim's reads tared)."""
+        self.tare_samples = int(p("tare_samples", 100).value)
+        self.tare_max_spread = float(p("tare_max_spread", 2.0).value)
+        WrenchTare(self.tare_samples, self.tare_max_spread)  # bad values: the error at start-up
         self.force_limit, self.a_max = force_limit, a_max
         self.stats_path = p("stats_path", "").value
         self.thread_priority = check_priority(p("thread_priority", 0).value)
@@ -149,6 +165,10 @@ class ControllerNode(Node):
         self.run: ActionRun | None = None
         self.seq = -1
         self.wrench = np.zeros(6)
+        """The F/T reading less ``wrench_bias`` (what the state, the constraint and Q_risk see)."""
+        self.wrench_raw = np.zeros(6)
+        self.wrench_bias = np.zeros(6)
+        """The sensor's bias in its frame, from the last tare (``TARE_SERVICE``)."""
         self.wrench_frame = "world"
         self.wrench_gap = 10**9
         """Joint states since the last wrench (none yet: the F/T reading is not there)."""
@@ -158,7 +178,8 @@ class ControllerNode(Node):
         """The most joint states in a row without a wrench, after the first wrench."""
         self._pending: ActionCommand | None = None
         self._rehold = False
-        self._home_request: HomeRequest | None = None
+        self._request: TickRequest | None = None
+        """The homing or tare the ticks run (no action runs meanwhile)."""
         self._lock = threading.Lock()
         self._loading = False
         self._critic_updates: queue.Queue = queue.Queue()
@@ -188,6 +209,7 @@ class ControllerNode(Node):
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         self.create_service(Trigger, HOME_SERVICE, self._on_home)
+        self.create_service(Trigger, TARE_SERVICE, self._on_tare)
         require_declared(self)  # a misspelt parameter in a params file is an error, not the default
         warm_up(self.model, self.tip)  # compile the impedance kernels before the first joint state
         self._zero = EffortCommand(np.zeros(7)).to_cdr()  # the commands go out serialized too
@@ -203,7 +225,8 @@ class ControllerNode(Node):
             if self._log_wrench():
                 self.get_logger().warn(f"wrench rejected: {exc}{self._log_wrench.note()}")
             return
-        self.wrench = np.concatenate([w.force, w.torque])
+        self.wrench_raw = np.concatenate([w.force, w.torque])
+        self.wrench = self.wrench_raw - self.wrench_bias
         self.wrench_frame = w.frame_id
         self.wrench_gap = 0
 
@@ -224,8 +247,8 @@ class ControllerNode(Node):
             self._publish_result(cmd.seq, np.zeros(4), "rejected", error=self._wrench_lost_why())
             return
         with self._lock:
-            if self._home_request is not None:
-                self._publish_result(cmd.seq, np.zeros(4), "rejected", error="the controller is homing")
+            if self._request is not None:
+                self._publish_result(cmd.seq, np.zeros(4), "rejected", error=f"the controller is {self._request.doing}")
                 return
             if self.run is not None or self._pending is not None:
                 self._publish_result(cmd.seq, np.zeros(4), "rejected", error="an action is running")
@@ -280,48 +303,72 @@ class ControllerNode(Node):
             self._publish_result(pending.seq, np.zeros(4), "rejected", error=why)
 
     def _on_home(self, request, response):
-        """Home the peg (the ticks do it) and answer when it has ended. The executor's thread waits here:
-        parameters, the re-hold and a second homing call answer after it (the critic updates load on their
-        own thread), and actions are rejected until then."""
-        home = HomeRequest()
+        """Home the peg (the ticks do it; with ``home_tare``, then tare the F/T sensor there) and answer when
+        it has ended."""
+        limit = self.homing_config.timeout + (self.tare_samples * self.trajectory_config.dt if self.home_tare else 0)
+        return self._serve(TickRequest("homing", self.home_tare), limit, response)
+
+    def _on_tare(self, request, response):
+        """Tare the F/T sensor: hold still for ``tare_samples`` readings, their mean is the bias from now on
+        (refused when the force spread over ``tare_max_spread``: moving, or in contact)."""
+        return self._serve(TickRequest("tare"), self.tare_samples * self.trajectory_config.dt, response)
+
+    def _serve(self, call: TickRequest, limit_s: float, response):
+        """Hand ``call`` to the ticks and answer when they have ended it. The executor's thread waits here:
+        parameters, the re-hold and a second call answer after it (the critic updates load on their own
+        thread), and actions are rejected until then."""
         with self._lock:
-            self._home_request = home
-        self._end_actions("controller homing (reset)")
-        limit = time.monotonic() + self.homing_config.timeout + 5.0  # the ticks' own timeout comes first
-        while not home.done.wait(0.1):
+            self._request = call
+        self._end_actions(f"controller {call.kind} (reset)")
+        limit = time.monotonic() + limit_s + 5.0  # the ticks' own limits come first
+        while not call.done.wait(0.1):
             if not self.context.ok() or time.monotonic() > limit:  # no ticks to end it
                 with self._lock:
-                    if self._home_request is home:
-                        self._home_request = None
+                    if self._request is call:
+                        self._request = None
                         self._rehold = True  # the next state holds there, off the homing's reference
                 why = "shutting down" if not self.context.ok() else "no joint states (is the sim or the driver up?)"
-                home.answer(False, f"homing stopped: {why}")
-        if home.success:
-            self.get_logger().info(f"homing: {home.message}")
+                call.answer(False, f"{call.kind} stopped: {why}")
+        if call.success:
+            self.get_logger().info(f"{call.kind}: {call.message}")
         else:
-            self.get_logger().warn(f"homing: {home.message}")
-        response.success, response.message = home.success, home.message
+            self.get_logger().warn(f"{call.kind}: {call.message}")
+        response.success, response.message = call.success, call.message
         return response
 
-    def _home_tick(self) -> None:
-        """One tick of the homing (``_home_request`` set): start it, command it, answer when it ends."""
-        request = self._home_request
-        if request.homing is None:
-            request.homing = Homing(self.controller, self.homing_config)
-        status, tau = request.homing.step()
-        if tau is not None:
-            self._command(tau)
-            return
-        self._end_homing(status is HomingStatus.DONE, request.homing.message)
+    def _request_tick(self) -> None:
+        """One tick of the homing or tare (``_request`` set): command it, answer when it ends."""
+        call = self._request
+        if call.kind == "homing" and call.tare is None:
+            if call.homing is None:
+                call.homing = Homing(self.controller, self.homing_config)
+            status, tau = call.homing.step()
+            if tau is not None:
+                self._command(tau)
+                return
+            if status is not HomingStatus.DONE or not call.tare_after:
+                self._end_request(status is HomingStatus.DONE, call.homing.message)
+                self._command(self.controller.command())
+                return
+            call.said = call.homing.message + "; "  # at the start: the tare, holding there
+        if call.tare is None:
+            call.tare = WrenchTare(self.tare_samples, self.tare_max_spread)
+            self.controller.hold()
+        elif self.wrench_gap == 1 and call.tare.add(self.wrench_raw):  # a reading that came since the last tick
+            bias, said = call.tare.result()
+            if bias is not None:
+                self.wrench_bias = bias
+                self.wrench = self.wrench_raw - bias
+            self._end_request(bias is not None, call.said + said)
         self._command(self.controller.command())
 
-    def _end_homing(self, success: bool, message: str) -> None:
-        """The homing has ended (or never started): hold where the peg is and answer the call."""
+    def _end_request(self, success: bool, message: str) -> None:
+        """The homing or tare has ended (or never started): hold where the peg is and answer the call."""
         self.controller.hold()
         with self._lock:
-            request, self._home_request = self._home_request, None
-        if request is not None:
-            request.answer(success, message)
+            call, self._request = self._request, None
+        if call is not None:
+            call.answer(success, message)
 
     def _wrench_lost(self) -> bool:
         return 0 < self.max_wrench_ticks < self.wrench_gap
@@ -340,8 +387,8 @@ class ControllerNode(Node):
         if self.run is not None or self._pending is not None:
             self._end_actions(why)
             self.controller.hold()
-        if self._home_request is not None:
-            self._end_homing(False, f"homing stopped: {why}")
+        if self._request is not None:
+            self._end_request(False, f"{self._request.kind} stopped: {why}")
 
     def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
         return self.critic.risk(state, minor_action)
@@ -392,8 +439,8 @@ class ControllerNode(Node):
         wrench_lost = self._wrench_lost()
         if wrench_lost:
             self._on_wrench_lost()
-        if self._home_request is not None and self.run is None:
-            self._home_tick()
+        if self._request is not None and self.run is None:
+            self._request_tick()
             self.ticks += 1
             return
         with self._lock:

@@ -33,6 +33,9 @@
     home_force_limit: 30.0     # N: a contact stops the homing (it answers success: false, holding)
     home_timeout: 30.0         # s
     home_release_time: 1.0     # s at most, holding first for a contact to relax (after a violation)
+    home_tare: false           # tare the F/T sensor at the start after each homing (the sim's reads tared)
+    tare_samples: 100          # /bresa_controller/tare: the mean of this many readings, holding still, ...
+    tare_max_spread: 2.0       # N: ... refused when the force varied more (moving, or in contact)
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

@@ -50,6 +50,12 @@
     home_force_limit: 30.0     # a contact stops the homing and holds
     home_timeout: 30.0
     home_release_time: 1.0     # after a violation: first hold until the force is under half the limit
+    # The sim's F/T reads the external wrench with the tool's weight removed (a tared sensor), and Q_risk
+    # is trained on that: tare the real one at the start, the peg in free space (ros2 service call
+    # /bresa_controller/tare std_srvs/srv/Trigger), or after every homing with home_tare
+    home_tare: true
+    tare_samples: 100          # 0.1 s of readings at 1 kHz
+    tare_max_spread: 2.0       # N: a tare while moving or in contact is refused
     topics:
       joint_states: /joint_states
       wrench: /ft_sensor/wrench

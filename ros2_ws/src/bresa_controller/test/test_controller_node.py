@@ -257,6 +257,82 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
         rclpy.shutdown()
 
 
+def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic_file):
+    """``/bresa_controller/tare`` with the callbacks on their own thread (as in ``main``): the mean of 20
+    still readings with an offset becomes the bias, and the state reads the wrench less it; readings that
+    vary by 3 N are refused and the bias stays; with ``home_tare`` a homing ends with a tare."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "71"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE, ControllerNode
+    from bresa_controller.homing import HomingConfig
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.executor_thread import ExecutorThread
+    from bresa_msgs_py.qos import sensor_qos
+    from bresa_msgs_py.robot import JointState, Wrench
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "tare_samples:=20", "-p", "home_tare:=true"])
+    slow = None
+    try:
+        controller = ControllerNode()
+        slow = ExecutorThread(controller).start()
+        probe = Node("probe")
+        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+        pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+        tare, home = probe.create_client(Trigger, TARE_SERVICE), probe.create_client(Trigger, HOME_SERVICE)
+        executor = SingleThreadedExecutor()
+        executor.add_node(probe)
+        offset = np.array([1.5, -2.0, 4.0, 0.02, 0.0, -0.01])
+        k = [0]
+
+        def tick_until(predicate, noise=0.0, timeout=20.0):
+            deadline = time.monotonic() + timeout
+            while not predicate() and time.monotonic() < deadline:
+                k[0] += 1
+                w = offset + noise * (-1) ** k[0] * np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+                pub_wrench.publish(Wrench(0, "world", w[:3], w[3:]).to_msg())
+                controller.hot.spin_once(0.002)
+                pub_js.publish(JointState(0, np.array(HOME_POSTURE), np.zeros(7), np.zeros(7)).to_msg())
+                controller.hot.spin_once(0.002)
+                executor.spin_once(timeout_sec=0.0)
+            return predicate()
+
+        assert tick_until(lambda: controller.controller is not None and tare.service_is_ready()
+                          and controller.wrench_gap <= 1)
+        np.testing.assert_allclose(controller.controller.state[6:9], offset[:3])  # untared: the offset
+        call = tare.call_async(Trigger.Request())
+        assert tick_until(call.done)
+        assert call.result().success and "F/T bias force [1.50, -2.00, 4.00] N" in call.result().message
+        np.testing.assert_allclose(controller.wrench_bias, offset)
+        assert tick_until(lambda: False, timeout=0.2) is False
+        np.testing.assert_allclose(controller.controller.state[6:12], np.zeros(6), atol=1e-12)
+        # a force that varies by +-3 N: refused, the bias stays
+        call = tare.call_async(Trigger.Request())
+        assert tick_until(call.done, noise=3.0)
+        assert not call.result().success and "varied by up to 3.00 N" in call.result().message
+        np.testing.assert_allclose(controller.wrench_bias, offset)
+        # a homing that is already at the start (here the still arm's tip), then its tare
+        offset = offset + np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+        controller.homing_config = HomingConfig(start=tuple(controller.controller.position), clearance_z=1.0)
+        call = home.call_async(Trigger.Request())
+        assert tick_until(call.done)
+        message = call.result().message
+        assert call.result().success and message.startswith("at the start") and "F/T bias force [2.00," in message
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        if slow is not None:
+            slow.stop()
+        rclpy.shutdown()
+
+
 def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
     (tmp_path / "broken.pt").write_bytes(b"nope")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")
@@ -370,10 +446,10 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
         alone = home.call_async(Trigger.Request())
         executor.spin_until_future_complete(alone, timeout_sec=10.0)
         assert alone.done() and not alone.result().success and "no joint states" in alone.result().message
-        assert controller._home_request is None and controller._rehold  # the first state holds where it is
+        assert controller._request is None and controller._rehold  # the first state holds where it is
         assert tick_until(lambda: controller.controller is not None and not controller._rehold)
         first = home.call_async(Trigger.Request())
-        assert tick_until(lambda: controller._home_request is not None and controller._home_request.homing is not None)
+        assert tick_until(lambda: controller._request is not None and controller._request.homing is not None)
         ticks = controller.ticks
         second = home.call_async(Trigger.Request())
         pub_action.publish(ActionCommand(3, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg())
@@ -386,7 +462,7 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
         assert controller.ticks - ticks >= 300 and not second.done()
         assert tick_until(second.done)  # then the second homing, from where the first held
         assert not second.result().success and "not at the start after 0.3 s" in second.result().message
-        assert controller.ticks - ticks >= 600 and controller._home_request is None
+        assert controller.ticks - ticks >= 600 and controller._request is None
         # the controller holds again: the next action runs
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick_until(lambda: controller.seq == 4)
