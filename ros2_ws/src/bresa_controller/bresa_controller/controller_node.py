@@ -248,7 +248,8 @@ class ControllerNode(Node):
             return
         with self._lock:
             if self._request is not None:
-                self._publish_result(cmd.seq, np.zeros(4), "rejected", error=f"the controller is {self._request.doing}")
+                why = f"the controller is {self._request.doing}"
+                self._publish_result(cmd.seq, np.zeros(4), "rejected", error=why)
                 return
             if self.run is not None or self._pending is not None:
                 self._publish_result(cmd.seq, np.zeros(4), "rejected", error="an action is running")
@@ -305,7 +306,8 @@ class ControllerNode(Node):
     def _on_home(self, request, response):
         """Home the peg (the ticks do it; with ``home_tare``, then tare the F/T sensor there) and answer when
         it has ended."""
-        limit = self.homing_config.timeout + (self.tare_samples * self.trajectory_config.dt if self.home_tare else 0)
+        tare_s = self.tare_samples * self.trajectory_config.dt if self.home_tare else 0.0
+        limit = self.homing_config.timeout + tare_s
         return self._serve(TickRequest("homing", self.home_tare), limit, response)
 
     def _on_tare(self, request, response):
@@ -327,7 +329,8 @@ class ControllerNode(Node):
                     if self._request is call:
                         self._request = None
                         self._rehold = True  # the next state holds there, off the homing's reference
-                why = "shutting down" if not self.context.ok() else "no joint states (is the sim or the driver up?)"
+                why = "shutting down" if not self.context.ok() else \
+                    f"nothing to end it within {limit_s + 5.0:g} s: no joint states, or no F/T readings for a tare"
                 call.answer(False, f"{call.kind} stopped: {why}")
         if call.success:
             self.get_logger().info(f"{call.kind}: {call.message}")
