@@ -38,6 +38,31 @@ def _spin_until(executor, predicate, timeout=10.0, hot=None):
     return predicate()
 
 
+def _probe():
+    """The test's side of the controller's topics (after ``rclpy.init``): a node that records the action
+    results and the torque commands and publishes joint states, wrenches and actions."""
+    from types import SimpleNamespace
+
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.events import ActionResult
+    from bresa_msgs_py.qos import event_qos, sensor_qos
+
+    node = Node("probe")
+    probe = SimpleNamespace(node=node, results=[], commands=[])
+    node.create_subscription(Float64MultiArray, "/bresa/action_result",
+                             lambda m: probe.results.append(ActionResult.from_msg(m)), event_qos())
+    node.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
+                             lambda m: probe.commands.append(np.array(m.data)), sensor_qos())
+    probe.js = node.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+    probe.wrench = node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+    probe.action = node.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+    return probe
+
+
 def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
@@ -181,30 +206,19 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
     os.environ["ROS_DOMAIN_ID"] = "70"
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from geometry_msgs.msg import WrenchStamped
-    from sensor_msgs.msg import JointState as JointStateMsg
-    from std_msgs.msg import Float64MultiArray
 
     from bresa_controller.controller_node import ControllerNode
     from bresa_controller.robot_model import HOME_POSTURE
-    from bresa_msgs_py.events import ActionCommand, ActionResult
-    from bresa_msgs_py.qos import event_qos, sensor_qos
+    from bresa_msgs_py.events import ActionCommand
     from bresa_msgs_py.robot import JointState, Wrench
 
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
                      "-p", "eps_safe:=1.0", "-p", "max_wrench_age:=0.02", "-p", "action_time:=10.0"])
     try:
         controller = ControllerNode()
-        probe = Node("probe")
-        results, commands = [], []
-        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
-                                  lambda m: results.append(ActionResult.from_msg(m)), event_qos())
-        probe.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
-                                  lambda m: commands.append(np.array(m.data)), sensor_qos())
-        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
-        pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
-        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        p = _probe()
+        probe, results, commands = p.node, p.results, p.commands
+        pub_js, pub_wrench, pub_action = p.js, p.wrench, p.action
         executor = SingleThreadedExecutor()
         executor.add_node(controller)
         executor.add_node(probe)
@@ -265,16 +279,12 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
     os.environ["ROS_DOMAIN_ID"] = "71"
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from geometry_msgs.msg import WrenchStamped
-    from sensor_msgs.msg import JointState as JointStateMsg
     from std_srvs.srv import Trigger
 
     from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE, ControllerNode
     from bresa_controller.homing import HomingConfig
     from bresa_controller.robot_model import HOME_POSTURE
     from bresa_msgs_py.executor_thread import ExecutorThread
-    from bresa_msgs_py.qos import sensor_qos
     from bresa_msgs_py.robot import JointState, Wrench
 
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
@@ -283,9 +293,8 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
     try:
         controller = ControllerNode()
         slow = ExecutorThread(controller).start()
-        probe = Node("probe")
-        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
-        pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+        p = _probe()
+        probe, pub_js, pub_wrench = p.node, p.js, p.wrench
         tare, home = probe.create_client(Trigger, TARE_SERVICE), probe.create_client(Trigger, HOME_SERVICE)
         executor = SingleThreadedExecutor()
         executor.add_node(probe)
@@ -404,16 +413,12 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     os.environ["ROS_DOMAIN_ID"] = "69"
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState as JointStateMsg
-    from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
     from bresa_controller.controller_node import HOME_SERVICE, ControllerNode
     from bresa_controller.robot_model import HOME_POSTURE
-    from bresa_msgs_py.events import ActionCommand, ActionResult
+    from bresa_msgs_py.events import ActionCommand
     from bresa_msgs_py.executor_thread import ExecutorThread
-    from bresa_msgs_py.qos import event_qos, sensor_qos
     from bresa_msgs_py.robot import JointState
 
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
@@ -422,12 +427,8 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     try:
         controller = ControllerNode()
         slow = ExecutorThread(controller).start()  # the services, as main() runs them
-        probe = Node("probe")
-        results = []
-        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
-                                  lambda m: results.append(ActionResult.from_msg(m)), event_qos())
-        pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
-        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        p = _probe()
+        probe, results, pub_js, pub_action = p.node, p.results, p.js, p.action
         home = probe.create_client(Trigger, HOME_SERVICE)
         executor = SingleThreadedExecutor()
         executor.add_node(probe)
