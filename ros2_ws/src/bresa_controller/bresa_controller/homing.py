@@ -106,6 +106,11 @@ class Homing:
         elif self.waypoints:
             self._begin_leg()
 
+    def _where(self) -> str:
+        """The tip position, for the message of how the homing ended."""
+        s = self.controller.state
+        return f"({s[0]:.3f}, {s[1]:.3f}, {s[2]:.3f}) m"
+
     def _force(self) -> float:
         s = self.controller.state
         return math.hypot(s[6], s[7], s[8])
@@ -117,9 +122,7 @@ class Homing:
     def step(self) -> tuple[HomingStatus, np.ndarray | None]:
         """(status, this tick's torque); the torque is None once the homing has ended (the caller holds)."""
         c, ctl = self.config, self.controller
-        s = ctl.state
-        self.highest_z = max(self.highest_z, float(s[2]))
-        where = f"({s[0]:.3f}, {s[1]:.3f}, {s[2]:.3f}) m"
+        self.highest_z = max(self.highest_z, float(ctl.state[2]))
         force = self._force()
         if self.releasing:
             if force >= 0.5 * c.force_limit and self.ticks < self.release_ticks:
@@ -128,17 +131,18 @@ class Homing:
             self.releasing = False
             self._begin_leg()
         if force > c.force_limit:
-            self.message = f"contact force {force:.1f} N > {c.force_limit:g} N at {where}, leg {self.leg + 1}: holding"
+            self.message = (f"contact force {force:.1f} N > {c.force_limit:g} N at {self._where()}, "
+                            f"leg {self.leg + 1}: holding")
             return HomingStatus.CONTACT, None
         while self.leg < len(self.waypoints) and ctl.arrived(c.tolerance):
             self.leg += 1
             if self.leg < len(self.waypoints):
                 self._begin_leg()
         if self.leg >= len(self.waypoints):
-            self.message = f"at the start {where}"
+            self.message = f"at the start {self._where()}"
             return HomingStatus.DONE, None
         if self.ticks >= self.max_ticks:
-            self.message = f"not at the start after {c.timeout:g} s: at {where}, leg {self.leg + 1}: holding"
+            self.message = f"not at the start after {c.timeout:g} s: at {self._where()}, leg {self.leg + 1}: holding"
             return HomingStatus.TIMEOUT, None
         self.ticks += 1
         return HomingStatus.RUNNING, ctl.command()
