@@ -65,6 +65,8 @@ DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
 HOME_SERVICE = "/bresa_controller/home"
 TARE_SERVICE = "/bresa_controller/tare"
+NO_WRENCH_YET = 10**9
+"""``wrench_gap`` before the first wrench (any count of joint states since one is below it)."""
 
 
 class TickRequest:
@@ -170,7 +172,7 @@ class ControllerNode(Node):
         self.wrench_bias = np.zeros(6)
         """The sensor's bias in its frame, from the last tare (``TARE_SERVICE``)."""
         self.wrench_frame = "world"
-        self.wrench_gap = 10**9
+        self.wrench_gap = NO_WRENCH_YET
         """Joint states since the last wrench (none yet: the F/T reading is not there)."""
         self.stale_wrench_ticks = 0
         """Ticks on a wrench older than the one before their state (the sim publishes one with each state)."""
@@ -377,7 +379,7 @@ class ControllerNode(Node):
         return 0 < self.max_wrench_ticks < self.wrench_gap
 
     def _wrench_lost_why(self) -> str:
-        gap = "no F/T wrench yet" if self.wrench_gap >= 10**9 else \
+        gap = "no F/T wrench yet" if self.wrench_gap >= NO_WRENCH_YET else \
             f"no F/T wrench for {self.wrench_gap * self.trajectory_config.dt * 1e3:.0f} ms of joint states"
         return f"{gap} (is the sensor's driver publishing {self.topics.wrench}?)"
 
@@ -431,7 +433,7 @@ class ControllerNode(Node):
         if self.controller is None or self._rehold:
             self._start_controller(js)
         self.wrench_gap += 1
-        if 1 < self.wrench_gap < 10**9:
+        if 1 < self.wrench_gap < NO_WRENCH_YET:
             self.stale_wrench_ticks += 1
             self.max_wrench_gap = max(self.max_wrench_gap, self.wrench_gap)
         wrench = self.wrench
