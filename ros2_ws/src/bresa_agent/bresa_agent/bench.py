@@ -1,7 +1,8 @@
 """Benchmarks that print figures (they assert nothing), one thread each.
 
 - ``bresa bench train --task nav``: SAC updates/s and env decisions/s of our agent beside
-  Stable-Baselines3's SAC on the same env and network sizes (``ratio_vs_sb3``).
+  Stable-Baselines3's SAC on the same env and network sizes (``ratio_vs_sb3``), and an update's FLOPs
+  against this core's peak product rate (``bresa_agent.flops``: the floor of a decision's time).
 - ``bresa bench graph``: the sim, controller and an agent over DDS (``bench_graph``).
 - ``bresa bench control --task maze``: control ticks/s in one process (MuJoCo step + Pinocchio
   impedance + Q_risk on every tick) as a real-time factor, the impedance law and the critic alone per
@@ -23,6 +24,7 @@ import numpy as np
 import torch
 
 from bresa_agent.config import ConfigError, load_run_config
+from bresa_agent.flops import counted_flops, floor_s, matmul_peak_gflops
 from bresa_agent.host_load import HostLoad, describe
 from bresa_agent.loops import run_episode
 from bresa_agent.replay_buffer import Transition
@@ -41,8 +43,8 @@ def _rate(fn, n: int, warmup: int) -> float:
 
 
 def ours(run, fill: int, seed: int = 0):
-    """(one SAC update of our agent, one full agent update, decisions/s of both methods), on a buffer
-    of ``fill`` random decisions."""
+    """(the agent, one SAC update of it, decisions/s of both methods), on a buffer of ``fill`` random
+    decisions."""
     torch.manual_seed(seed)
     env = make_env(run)
     env.reset(seed=seed)
@@ -62,7 +64,7 @@ def ours(run, fill: int, seed: int = 0):
         while time.perf_counter() - start < 2.0:
             n += run_episode(env, agent, reflex, c.eps_safe, 0, learn=False).decisions
         decisions[name] = n / (time.perf_counter() - start)
-    return (lambda: agent.task_policy.update(agent.task_buffer.sample(c.batch_size, rng))), agent.update, decisions
+    return agent, (lambda: agent.task_policy.update(agent.task_buffer.sample(c.batch_size, rng))), decisions
 
 
 def sb3(run, fill: int, seed: int = 0):
@@ -90,7 +92,7 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     single_thread_cpu()
     result: dict[str, Any] = {"task": task, "threads": torch.get_num_threads(), "batch_size": run.agent.batch_size,
                               "hidden": list(run.agent.hidden), "updates": updates}
-    our_update, agent_update, decisions = ours(run, fill)
+    agent, our_update, decisions = ours(run, fill)
     sb3_update, sb3_decisions_per_s = sb3(run, fill)
     for fn in (our_update, sb3_update):
         _rate(fn, 0, 20)  # warm-up
@@ -106,10 +108,22 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     result.update({
         "updates_per_s": 1.0 / our_s, "sb3_updates_per_s": 1.0 / sb3_s, "ratio_vs_sb3": sb3_s / our_s,
         "ratio_vs_sb3_mean_time": float(times[:, 1].mean() / times[:, 0].mean()),
-        "agent_updates_per_s": _rate(agent_update, max(updates // 4, 10), 5),
+        "agent_updates_per_s": _rate(agent.update, max(updates // 4, 10), 5),
         "decisions_per_s": decisions["bresa"], "baseline_decisions_per_s": decisions["baseline"],
         "sb3_decisions_per_s": sb3_decisions_per_s})
+    result.update(_floor(agent, result["agent_updates_per_s"]))
     return result
+
+
+def _floor(agent, agent_updates_per_s: float) -> dict[str, Any]:
+    """An agent update's and a safety update's product FLOPs, the core's peak rate for them, and what
+    they make the least time of an update and the share of the peak that ours reaches."""
+    update_flop, safety_flop = counted_flops(agent.update), counted_flops(agent.update_safety)
+    peak = matmul_peak_gflops()
+    floor_ms = 1e3 * floor_s(1, 0, update_flop, safety_flop, peak)
+    return {"agent_update_gflop": update_flop / 1e9, "safety_update_gflop": safety_flop / 1e9,
+            "matmul_peak_gflops": peak, "agent_update_floor_ms": floor_ms,
+            "agent_update_peak_share": floor_ms * agent_updates_per_s / 1e3}
 
 
 def _percentiles_us(samples: list[float]) -> tuple[float, float]:
@@ -266,6 +280,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'env decisions/s (no update)':28}{result['decisions_per_s']:>10.1f}{result['sb3_decisions_per_s']:>10.1f}")
     print(f"{'baseline decisions/s':28}{result['baseline_decisions_per_s']:>10.1f}")
     print(f"{'agent updates/s (SAC+Q_risk+DDPG)':28}{result['agent_updates_per_s']:>6.1f}")
+    print(f"agent update: {result['agent_update_gflop']:.3f} GFLOP of products "
+          f"({result['safety_update_gflop']:.3f} of them Q_risk+DDPG, a pretraining step); at this core's peak "
+          f"{result['matmul_peak_gflops']:.0f} GFLOP/s at least {result['agent_update_floor_ms']:.2f} ms, "
+          f"ours at {100 * result['agent_update_peak_share']:.0f}% of that peak")
     print(f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x from the median update times, "
           f"{result['ratio_vs_sb3_mean_time']:.2f}x from the mean ({result['updates']} updates each, alternating)")
     if describe(result):

@@ -42,3 +42,7 @@ def test_bench_train_prints_one_json_object():
     assert result["ratio_vs_sb3"] == pytest.approx(result["updates_per_s"] / result["sb3_updates_per_s"])
     assert result["ratio_vs_sb3_mean_time"] > 0
     assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0
+    # the floor: a safety update is part of an agent update; the floor is the agent update's FLOPs at the peak
+    assert 0 < result["safety_update_gflop"] < result["agent_update_gflop"] < 0.1  # 32-32 networks, batch 32
+    assert result["agent_update_floor_ms"] == pytest.approx(result["agent_update_gflop"] / result["matmul_peak_gflops"] * 1e3)
+    assert 0 < result["agent_update_peak_share"] < 1

@@ -1,0 +1,47 @@
+"""The arithmetic floor of training: an update's matrix-product FLOPs against this core's peak rate.
+
+Every decision of a training episode costs one agent update (Algorithm 1, line 18: SAC, then Q_risk and
+pi_rec), and every offline pretraining step one safety update (Q_risk and pi_rec). At batch 256 on
+256-256 networks these are nearly all matrix products, so no implementation on a core runs a study faster
+than its products' FLOPs over the core's peak product rate: ``floor_s`` is that bound, which
+``bresa bench train`` prints per decision and the README applies to the navigation study.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+
+def counted_flops(fn: Callable[[], object]) -> int:
+    """The FLOPs of the matrix products (mm, addmm, bmm, baddbmm, ...) that one call of ``fn`` runs,
+    forward and backward, as torch's FlopCounterMode counts them (2 per multiply-add)."""
+    with FlopCounterMode(display=False) as counter:
+        fn()
+    return int(counter.get_total_flops())
+
+
+def matmul_peak_gflops(n: int = 1024, seconds: float = 1.0) -> float:
+    """This thread's float32 product rate on n x n matrices (GFLOP/s), the best of short repeats: the
+    core's peak for the products an update is made of (a 256 x 256 product runs at about the same rate
+    here, alone)."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(3):
+        a @ b
+    best, deadline = float("inf"), time.perf_counter() + seconds
+    while time.perf_counter() < deadline:
+        t0 = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - t0)
+    return 2.0 * n ** 3 / best / 1e9
+
+
+def floor_s(decisions: int, pretrain_steps: int, update_flop: float, safety_update_flop: float,
+            peak_gflops: float, cores: int = 1) -> float:
+    """Seconds that ``decisions`` agent updates and ``pretrain_steps`` safety updates take at least on
+    ``cores`` cores running products at ``peak_gflops`` each, and nothing else."""
+    if peak_gflops <= 0 or cores < 1:
+        raise ValueError(f"peak_gflops must be > 0 and cores >= 1, got {peak_gflops} and {cores}")
+    return (decisions * update_flop + pretrain_steps * safety_update_flop) / (peak_gflops * 1e9 * cores)

@@ -1,0 +1,31 @@
+"""bresa_agent.flops: the product FLOPs of a call and the floor they make."""
+import pytest
+import torch
+
+from bresa_agent.flops import counted_flops, floor_s, matmul_peak_gflops
+
+
+def test_a_linear_layer_counts_its_multiply_adds_forward_and_backward():
+    layer, x = torch.nn.Linear(8, 4), torch.zeros(3, 8)
+    assert counted_flops(lambda: layer(x)) == 2 * 3 * 8 * 4
+    # backward: the input's and the weight's gradients, one product each
+    assert counted_flops(lambda: layer(x.requires_grad_()).sum().backward()) == 3 * 2 * 3 * 8 * 4
+
+
+def test_elementwise_work_is_not_counted():
+    x = torch.randn(64, 64)
+    assert counted_flops(lambda: torch.relu(x) + x.exp()) == 0
+
+
+def test_floor_is_the_flops_over_the_cores_peak():
+    # 1000 decisions at 1 GFLOP and 500 pretraining steps at 0.5 GFLOP on 2 cores at 100 GFLOP/s
+    assert floor_s(1000, 500, 1e9, 5e8, 100.0, cores=2) == pytest.approx((1000 + 250) / 200)
+    with pytest.raises(ValueError, match="peak_gflops"):
+        floor_s(1, 0, 1e9, 0, 0.0)
+    with pytest.raises(ValueError, match="cores"):
+        floor_s(1, 0, 1e9, 0, 100.0, cores=0)
+
+
+def test_the_peak_rate_is_a_rate():
+    torch.set_num_threads(1)
+    assert 1.0 < matmul_peak_gflops(n=128, seconds=0.05) < 1e5
