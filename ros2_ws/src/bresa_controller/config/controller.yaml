@@ -5,6 +5,7 @@
     eps_safe: 0.45             # Sec. IV-B.2b
     reflex: true               # Bresa: Q_risk on every tick; false for the baseline (the agent checks decisions)
     critic_path: ""            # TorchScript Q_risk (bresa_agent.critic_export); else the agent publishes /bresa/critic
+    critic_wait: 2.0           # s: an action that comes before the first critic waits this long for it, then is rejected
     dry_run: false             # true: torques on /bresa/controller/effort_dry_run, zero commanded
     max_state_age: 0.01        # s: an older joint state gets zero task torque; 0: no check (lockstep sim)
     max_wrench_age: 0.0        # s of joint states without an F/T wrench: the action ends, the pose holds; 0: no check

@@ -76,7 +76,6 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
 
     from bresa_controller.controller_node import ControllerNode
     from bresa_controller.robot_model import HOME_POSTURE
-    from bresa_msgs_py.contract import to_stamp
     from bresa_msgs_py.events import ActionResult, CriticUpdate
     from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
     from bresa_msgs_py.robot import JointState
@@ -198,6 +197,67 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         rclpy.shutdown()
 
 
+def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_critic_wait(critic_file):
+    """Bresa without a critic yet: an action waits ``critic_wait`` (0.3 s here) for the first one, then is
+    rejected saying so; an action whose critic comes while it waits runs (the critic and the actions come on
+    different threads, in no fixed order: a loaded machine once delivered the agent's first critic after its
+    first action)."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "74"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.events import ActionCommand, CriticUpdate
+    from bresa_msgs_py.qos import critic_qos
+    from bresa_msgs_py.robot import JointState, Wrench
+
+    rclpy.init(args=["--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=1.0", "-p", "critic_wait:=0.3",
+                     "-p", "action_time:=10.0"])
+    try:
+        controller = ControllerNode()
+        p = _probe()
+        pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        executor.add_node(p.node)
+        q = np.array(HOME_POSTURE)
+
+        def tick(until, timeout=10.0):
+            deadline = time.monotonic() + timeout
+            while not until() and time.monotonic() < deadline:
+                p.wrench.publish(Wrench(0, "world", np.zeros(3), np.zeros(3)).to_msg())
+                controller.hot.spin_once(0.002)
+                p.js.publish(JointState(0, q, np.zeros(7), np.zeros(7)).to_msg())
+                controller.hot.spin_once(0.002)
+                executor.spin_once(timeout_sec=0.0)
+            return until()
+
+        def result(seq):
+            return next((r for r in p.results if r.seq == seq), None)
+
+        assert tick(lambda: controller.controller is not None and p.action.get_subscription_count() > 0)
+        sent = time.monotonic()
+        p.action.publish(ActionCommand(1, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(lambda: result(1) is not None)
+        assert time.monotonic() - sent >= 0.3 and controller.run is None
+        assert result(1).reason == "rejected" and "no critic loaded within 0.3 s (publish /bresa/critic)" in result(1).error
+        # the next action waits; its critic comes meanwhile: it runs, under the reflex
+        p.action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(lambda: controller._pending is not None and controller._pending.seq == 2)
+        assert tick(lambda: False, timeout=0.1) is False and controller.run is None  # waiting, not started
+        pub_critic.publish(CriticUpdate(str(critic_file), 1).to_msg())
+        assert tick(lambda: controller.run is not None and controller.seq == 2)
+        assert result(2) is None and controller.critic.version == 1
+        executor.shutdown()
+        p.node.destroy_node()
+        controller.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
 def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_back(critic_file):
     """No wrench for ``max_wrench_age`` (20 ms here) of joint states: a running action ends with an error
     naming the F/T topic, the pose is held (the impedance torque toward it, not zero), and actions are rejected
@@ -245,7 +305,7 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
         assert result(1).reason == "rejected" and "no F/T wrench yet" in result(1).error
         assert "/ft_sensor/wrench" in result(1).error
         # wrenches: the action runs (the test's states stand still, so it runs until they stop)
-        assert tick(True, lambda: controller.wrench_gap <= 1)
+        assert tick(True, lambda: controller.wrench_watch.gap <= 1)
         pub_action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(True, lambda: controller.run is not None and controller.seq == 2)
         assert tick(True, lambda: controller.run.steps > 10)
@@ -261,7 +321,7 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
         pub_action.publish(ActionCommand(3, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(False, lambda: result(3) is not None) and result(3).reason == "rejected"
         # the sensor is back: actions run again
-        assert tick(True, lambda: controller.wrench_gap <= 1)
+        assert tick(True, lambda: controller.wrench_watch.gap <= 1)
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(True, lambda: controller.seq == 4)
         executor.shutdown()
@@ -314,7 +374,7 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
             return predicate()
 
         assert tick_until(lambda: controller.controller is not None and tare.service_is_ready()
-                          and controller.wrench_gap <= 1)
+                          and controller.wrench_watch.gap <= 1)
         np.testing.assert_allclose(controller.controller.state[6:9], offset[:3])  # untared: the offset
         call = tare.call_async(Trigger.Request())
         assert tick_until(call.done)
@@ -382,7 +442,8 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
             if key != "critic_path":
                 assert node.get_parameter(key).value == value, key
         if name == "franka.yaml":  # what the robot runs: dry run until told, FIFO ticks
-            assert node.dry_run and node.thread_priority == 50
+            assert node.dry_run and node.params.thread_priority == 50 and node.params.home_tare
+            assert node.wrench_watch.max_ticks == 50  # max_wrench_age 0.05 s of 1 kHz joint states
         node.hot.destroy()
         node.destroy_node()
     finally:

@@ -126,6 +126,14 @@ def segment_fields(row: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def segment_row(state, minor_action, next_state, cost: bool, success: bool, next_minor_action=None) -> np.ndarray:
+    """One segment as a row of SEGMENT_FIELDS (``segment_fields`` reads it back); ``next_minor_action``
+    None: the action ended with the segment (continued 0)."""
+    continued = next_minor_action is not None
+    return np.concatenate([state, minor_action, next_state, [float(cost), float(success), float(continued)],
+                           next_minor_action if continued else np.zeros(ACTION_DIM)])
+
+
 @dataclass(frozen=True, eq=False)
 class ActionCommand(Record):
     """One high-level action a, agent -> controller on /bresa/action."""

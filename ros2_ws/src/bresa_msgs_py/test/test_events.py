@@ -8,7 +8,7 @@ from std_msgs.msg import Float64MultiArray, String
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
     ACTION_FIELDS, REASONS, REFLEX_FIELDS, RESULT_FIELDS, SEGMENT_FIELDS, SEGMENT_WIDTH, ActionCommand, ActionLimits,
-    ActionResult, CriticUpdate, ReflexEvent, segment_fields,
+    ActionResult, CriticUpdate, ReflexEvent, segment_fields, segment_row,
 )
 
 STATE = np.linspace(-1.0, 1.0, 12)
@@ -60,6 +60,19 @@ def test_action_result_round_trip(reason, wire):
         assert back.done == (reason in ("violation", "success"))
         np.testing.assert_array_equal(back.state, STATE)
         np.testing.assert_array_equal(back.executed_action, [0.01, 0.0, 300.0, 1000.0])
+
+
+def test_a_segment_row_reads_back_field_for_field():
+    rng = np.random.default_rng(0)
+    s, a, s2, a2 = rng.normal(size=12), rng.normal(size=4), rng.normal(size=12), rng.normal(size=4)
+    row = segment_row(s, a, s2, True, False, a2)
+    assert row.shape == (SEGMENT_WIDTH,)
+    f = segment_fields(row)
+    for key, value in (("state", s), ("minor_action", a), ("next_state", s2), ("next_minor_action", a2)):
+        np.testing.assert_array_equal(f[key], value)
+    assert (f["cost"][0], f["success"][0], f["continued"][0]) == (1.0, 0.0, 1.0)
+    ended = segment_fields(segment_row(s, a, s2, False, True))  # the action ended with the segment
+    assert (ended["success"][0], ended["continued"][0]) == (1.0, 0.0) and not ended["next_minor_action"].any()
 
 
 def test_action_result_carries_the_segments(wire):

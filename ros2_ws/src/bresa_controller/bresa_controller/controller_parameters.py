@@ -1,0 +1,107 @@
+"""The controller node's parameters: declared on the node with their defaults, read once into a frozen
+record and checked, so that a bad value stops the node at start-up with the reason (exit 2).
+
+The defaults are the sim's (``config/controller.yaml`` sets the same); ``config/franka.yaml`` overrides
+what differs on the robot (``dry_run``, ``max_wrench_age``, ``home_tare``, the real-time priority).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bresa_controller.ft_tare import WrenchTare
+from bresa_controller.homing import HomingConfig
+from bresa_controller.trajectory_controller import TrajectoryConfig
+from bresa_msgs_py.events import ActionLimits
+from bresa_msgs_py.realtime import check_priority
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    eps_safe: float
+    """The reflex's threshold on Q_risk (Algorithm 1)."""
+    reflex: bool
+    """Bresa: Q_risk on every minor action; False: the baseline's controller, no reflex."""
+    dry_run: bool
+    """Publish the torques on a side topic and command zero."""
+    max_state_age: float
+    """A joint state older than this (s) gets zero torque (0: no check, as in lockstep)."""
+    max_wrench_age: float
+    """No F/T wrench for this long of joint states (s): the reading is lost (0: no check). Off by default:
+    the sim publishes the wrench with each joint state, so a sim that dies stops both, and a wrench sample
+    dropped by DDS on a loaded machine is no lost sensor; franka.yaml sets 0.05 s."""
+    force_limit: float
+    """The constraint: contact force magnitude over this (N)."""
+    limits: ActionLimits
+    trajectory: TrajectoryConfig
+    action_time: float
+    """An action's time limit (s): the target may be behind a wall."""
+    tip_z: float
+    goal: tuple[float, float, float] | None
+    """(x, y, radius) of the goal region, or None (radius 0: no goal check)."""
+    nullspace_stiffness: float
+    homing: HomingConfig
+    home_tare: bool
+    """Tare the F/T sensor at the start after each homing (a real sensor; the sim's reads tared)."""
+    tare_samples: int
+    tare_max_spread: float
+    stats_path: str
+    """Where the tick times go at exit (``bresa bench graph``); empty: nowhere."""
+    thread_priority: int
+    """SCHED_FIFO priority of the ticks' thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
+    critic_path: str
+    """A TorchScript critic to load at start-up (empty: wait for ``/bresa/critic``)."""
+    critic_wait: float
+    """Bresa: an action that comes before the first critic waits this long (s) for it, then is rejected
+    (the critic and the actions arrive on different threads, in no fixed order)."""
+
+    @property
+    def max_ticks(self) -> int:
+        """An action's time limit in ticks."""
+        return int(round(self.action_time / self.trajectory.dt))
+
+    @property
+    def max_wrench_ticks(self) -> int:
+        """``max_wrench_age`` in joint states (``bresa_controller.ft_watch``)."""
+        return int(round(self.max_wrench_age / self.trajectory.dt))
+
+
+def declare_parameters(node) -> ControllerParameters:
+    """Declare every parameter on ``node`` (an rclpy Node) and read them; ValueError on a bad value."""
+    def p(name, default):
+        return node.declare_parameter(name, default).value
+
+    d, h = TrajectoryConfig(), HomingConfig()
+    a_max = float(p("a_max", 0.03))
+    goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]) or [])]
+    prm = ControllerParameters(
+        eps_safe=float(p("eps_safe", 0.45)), reflex=bool(p("reflex", True)), dry_run=bool(p("dry_run", False)),
+        max_state_age=float(p("max_state_age", 0.01)), max_wrench_age=float(p("max_wrench_age", 0.0)),
+        force_limit=float(p("force_limit", 30.0)),
+        limits=ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0)),
+                            stiffness_max=float(p("stiffness_max", 1000.0))),
+        trajectory=TrajectoryConfig(
+            speed=float(p("speed", d.speed)), tolerance=float(p("tolerance", d.tolerance)),
+            minor_action_size=float(p("minor_action_size", d.minor_action_size)),
+            minor_action=str(p("minor_action", d.minor_action)),
+            kz=float(p("kz", d.kz)), kr=tuple(float(v) for v in p("kr", list(d.kr))), dt=float(p("dt", d.dt))),
+        action_time=float(p("action_time", 0.75)), tip_z=float(p("tip_z", 0.11)),
+        goal=tuple(goal) if len(goal) == 3 and goal[2] > 0 else None,
+        nullspace_stiffness=float(p("nullspace_stiffness", 10.0)),
+        homing=HomingConfig(
+            start=tuple(float(v) for v in p("home_start", list(h.start))),
+            clearance_z=float(p("home_clearance_z", h.clearance_z)), speed=float(p("home_speed", h.speed)),
+            stiffness=float(p("home_stiffness", h.stiffness)), tolerance=float(p("home_tolerance", h.tolerance)),
+            force_limit=float(p("home_force_limit", h.force_limit)), timeout=float(p("home_timeout", h.timeout)),
+            release_time=float(p("home_release_time", h.release_time))),
+        home_tare=bool(p("home_tare", False)), tare_samples=int(p("tare_samples", 100)),
+        tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
+        thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
+        critic_wait=float(p("critic_wait", 2.0)))
+    if not (np.isfinite(prm.max_wrench_age) and prm.max_wrench_age >= 0):
+        raise ValueError(f"max_wrench_age must be >= 0 s (0: no check), got {prm.max_wrench_age}")
+    if not (np.isfinite(prm.critic_wait) and prm.critic_wait >= 0):
+        raise ValueError(f"critic_wait must be >= 0 s, got {prm.critic_wait}")
+    WrenchTare(prm.tare_samples, prm.tare_max_spread)  # bad tare settings: the error now
+    return prm

@@ -1,0 +1,62 @@
+"""bresa_controller.critic_updates: the agent's critic files loaded in order off the tick, newest kept."""
+import threading
+
+import numpy as np
+import pytest
+import torch
+
+from bresa_controller.critic_updates import CriticUpdates
+
+
+@pytest.fixture(scope="module")
+def export(tmp_path_factory):
+    """``export(version)``: the agent's TorchScript critic (32-16 networks) as version ``version``."""
+    from bresa_agent.config import load_run_config
+    from bresa_agent.critic_export import export_critic
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import build_agent
+
+    torch.manual_seed(0)
+    run = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
+    agent = build_agent(run, make_env(run), np.random.default_rng(0))
+    out = tmp_path_factory.mktemp("critics")
+    return lambda version: str(export_critic(agent, out / f"critic_{version}.pt", version))
+
+
+def _updates(critic=None):
+    said = []
+    return CriticUpdates(critic, lambda level, message: said.append((level, message))), said
+
+
+def test_updates_load_in_order_and_an_older_version_is_skipped(export):
+    updates, said = _updates()
+    assert updates.critic is None and not updates.loading
+    for version in (2, 5, 3):
+        updates.put(export(version), version)
+    assert updates.loading  # until the queue is empty (an action waits for the first critic meanwhile)
+    assert updates.wait_idle(30.0) and not updates.loading
+    assert updates.critic.version == 5
+    assert [level for level, _ in said] == ["info"] * 3
+    assert "version 3 skipped: version 5 is newer" in said[-1][1]
+
+
+def test_a_file_that_fails_to_load_keeps_the_previous_critic(export, tmp_path):
+    updates, said = _updates()
+    updates.put(export(1), 1)
+    assert updates.wait_idle(30.0)
+    before = updates.critic
+    (tmp_path / "broken.pt").write_bytes(b"not a torchscript file")
+    updates.put(str(tmp_path / "broken.pt"), 9)
+    assert updates.wait_idle(30.0)
+    assert updates.critic is before and said[-1][0] == "error" and "keeping the previous critic" in said[-1][1]
+
+
+def test_updates_from_several_threads_all_load_before_idle(export):
+    updates, _ = _updates()
+    paths = {v: export(v) for v in range(1, 9)}
+    threads = [threading.Thread(target=updates.put, args=(paths[v], v)) for v in paths]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert updates.wait_idle(60.0) and not updates.loading and updates.critic.version == 8
