@@ -8,26 +8,13 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 
+from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, stop
+
 DOMAIN_ID = "52"
-BIN = Path(sys.executable).parent
-SIM_ARGS = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
-SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]  # _start_sim_and_controller's
-"""A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode."""
-
-
-def _env():
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
-    env.pop("ROS_STATIC_PEERS", None)
-    return env
-
-
-def _start(args, log):
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=_env(), start_new_session=True)
+graph = GraphProcesses(DOMAIN_ID)
 
 
 @pytest.fixture
@@ -69,14 +56,14 @@ def listener():
 
 def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener):
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
-    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3",
+    sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3",
                   "-p", "thread_priority:=10"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0",
+    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0",
                          "-p", "thread_priority:=10"], logs["controller"])
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
             "agent.learning_starts=2", "env.horizon=3"]
-    agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
+    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                     "--episodes", "1", "--out", str(out), *[a for s in sets for a in ("--set", s)]], logs["agent"])
     try:
         assert agent.wait(timeout=240) == 0, (tmp_path / "agent.log").read_text()[-3000:]
@@ -105,47 +92,22 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         assert len(clock) > 10 and all(t % 1_000_000 == 0 for t in clock)
         assert all(b >= a for a, b in zip(clock, clock[1:])) and clock[-1] > clock[0]
     finally:
-        codes = _stop([sim, controller])
-        _stop([agent])
+        codes = stop([sim, controller])
+        stop([agent])
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
     assert "Traceback" not in (tmp_path / "controller.log").read_text()
 
 
-def _stop(procs, timeout=45):
-    """SIGINT (a clean shutdown), then SIGKILL after ``timeout``; the exit codes (None: killed)."""
-    for proc in procs:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-    codes = []
-    for proc in procs:
-        try:
-            codes.append(proc.wait(timeout=timeout))
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-            codes.append(None)
-    return codes
-
-
-def _start_sim_and_controller(logs):
-    """The lockstep sim and a controller without reflex or violation (force limit 1 kN): the episodes of
-    SMALL_MAZE_RUN run their 10 decisions, seconds of lockstep."""
-    sim = _start(SIM_ARGS, logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                         "-p", "force_limit:=1000.0"], logs["controller"])
-    return sim, controller
-
-
 def test_the_agent_survives_the_sim_going_away(tmp_path):
     """Kill the sim mid-episode: the episode ends as failed with its error, the controller lives on, and
     training goes on when the sim is back."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent")}
-    sim, controller = _start_sim_and_controller(logs)
+    sim, controller = graph.sim_and_controller(logs)
     out = tmp_path / "run"
     sets = [*SMALL_MAZE_RUN, "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on results
-    agent = _start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
+    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                     "--episodes", "3", "--out", str(out), "--action-timeout", "8",
                     *[a for s in sets for a in ("--set", s)]], logs["agent"])
     sim2 = None
@@ -159,7 +121,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         os.killpg(sim.pid, signal.SIGKILL)
         time.sleep(12.0)  # longer than the 8 s action timeout: the running action cannot finish on a new sim
         assert controller.poll() is None and agent.poll() is None  # neither crashed
-        sim2 = _start(SIM_ARGS, logs["sim2"])
+        sim2 = graph.start(SIM_ARGS, logs["sim2"])
         code = agent.wait(timeout=180)
         if code != 0:  # the nodes dump every thread's stack into their logs (faulthandler on SIGUSR1)
             for proc in (controller, sim2):
@@ -181,8 +143,8 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
         buffer, decisions = agent_state["safety_buffer"], len(agent_state["task_buffer"]["reward"])
         assert len(buffer["reward"]) > 60 + decisions and buffer["has_next_action"].sum() > 0  # 60 offline tuples
     finally:
-        codes = _stop([p for p in (sim2, controller) if p is not None])
-        _stop([agent, sim])  # the first sim too, if the test failed before it was killed
+        codes = stop([p for p in (sim2, controller) if p is not None])
+        stop([agent, sim])  # the first sim too, if the test failed before it was killed
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
@@ -193,7 +155,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
     input: exit 2 is for a graph that never came up), the episodes done checkpointed; with the sim back,
     the same command and --resume trains the rest. The same for a model test through the graph."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent", "agent2")}
-    sim, controller = _start_sim_and_controller(logs)
+    sim, controller = graph.sim_and_controller(logs)
     out = tmp_path / "run"
     command = [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
                "--episodes", "3", "--out", str(out), "--action-timeout", "3", "--graph-timeout", "6",
@@ -204,7 +166,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         while "controller up" not in (tmp_path / "controller.log").read_text():
             assert time.monotonic() < deadline, (tmp_path / "controller.log").read_text()[-2000:]
             time.sleep(0.2)
-        agent = _start(command, logs["agent"])
+        agent = graph.start(command, logs["agent"])
         deadline = time.monotonic() + 120
         while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
@@ -222,8 +184,8 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         assert 1 <= done < 3 and done == len((out / "seed_0" / "episodes.csv").read_text().splitlines()) - 1
         assert f"Stopped after {done} episodes" in agent_log, agent_log[-3000:]
 
-        sim2 = _start(SIM_ARGS, logs["sim2"])
-        agent = _start([*command, "--resume"], logs["agent2"])
+        sim2 = graph.start(SIM_ARGS, logs["sim2"])
+        agent = graph.start([*command, "--resume"], logs["agent2"])
         code = agent.wait(timeout=180)
         assert code == 0, (tmp_path / "agent2.log").read_text()[-3000:]
         rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
@@ -232,7 +194,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         # a model test through the graph: the same, its episodes kept
         test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(out), "--seed", "0", "--episodes", "4",
                 "--action-timeout", "3", "--graph-timeout", "6"]
-        agent = _start(test, logs["agent"])
+        agent = graph.start(test, logs["agent"])
         tested = out / "evaluate" / "episodes.csv"
         deadline = time.monotonic() + 120
         while not tested.is_file() or len(tested.read_text().splitlines()) < 2:
@@ -244,15 +206,15 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         assert code == 1 and "test episodes done are kept" in agent_log, agent_log[-3000:]
         kept = [row for row in tested.read_text().splitlines()[1:] if row.endswith(",")]  # no error
         assert 1 <= len(kept) < 4, tested.read_text()
-        sim2 = _start(SIM_ARGS, logs["sim2"])
-        agent = _start([*test, "--resume"], logs["agent2"])
+        sim2 = graph.start(SIM_ARGS, logs["sim2"])
+        agent = graph.start([*test, "--resume"], logs["agent2"])
         assert agent.wait(timeout=120) == 0, (tmp_path / "agent2.log").read_text()[-3000:]
         rows = tested.read_text().splitlines()[1:]
         assert rows[:len(kept)] == kept and len(rows) == 4  # kept; the one the kill broke off ran again
         assert all(row.endswith(",") for row in rows), rows
     finally:
-        codes = _stop([p for p in (sim2, controller) if p is not None])
-        _stop([p for p in (agent, sim) if p is not None])
+        codes = stop([p for p in (sim2, controller) if p is not None])
+        stop([p for p in (agent, sim) if p is not None])
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
@@ -260,18 +222,16 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
 
 def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
     """Dry run: the controller's torques go to the side topic; the command topic carries zeros."""
-    from bresa_msgs_py.robot import Wrench
-
-    import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from std_msgs.msg import Float64MultiArray
 
     from bresa_msgs_py.qos import event_qos, sensor_qos
+    from bresa_msgs_py.robot import Wrench
 
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
-    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "reflex:=false", "-p", "dry_run:=true"],
+    sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime"], logs["sim"])
+    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "reflex:=false", "-p", "dry_run:=true"],
                         logs["controller"])
     context = listener["context"]
     node = Node("dry_run_probe", context=context)
@@ -297,7 +257,7 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
     finally:
         listener["executor"].remove_node(node)
         node.destroy_node()
-        codes = _stop([sim, controller])
+        codes = stop([sim, controller])
         for log in logs.values():
             log.close()
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim", "controller")]
@@ -318,8 +278,8 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
     """The controller runs the trajectory at 0.05 m/s: training a run whose config says 0.1 is refused
     (its config.yaml would not say what ran); a model test runs in the nodes' env and says so."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
-    sim = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.05"],
+    sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"], logs["sim"])
+    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.05"],
                         logs["controller"])
     small = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
              "agent.learning_starts=2", "env.horizon=2"]
@@ -327,14 +287,14 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
     try:
         out = tmp_path / "graph_run"
         proc = subprocess.run([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa",
-                               "--out", str(out), *sets], capture_output=True, text=True, timeout=180, env=_env())
+                               "--out", str(out), *sets], capture_output=True, text=True, timeout=180, env=graph.env())
         assert proc.returncode == 2, proc.stdout + proc.stderr
         assert "speed: 0.05 in the node, 0.1 in the run" in proc.stderr and not out.exists()
         run = tmp_path / "run"  # trained in this process at 0.1 m/s, then tested through the graph
         subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                        "--no-plots", *sets], check=True, capture_output=True, timeout=300, env=_env())
+                        "--no-plots", *sets], check=True, capture_output=True, timeout=300, env=graph.env())
         proc = subprocess.run([str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "1",
-                               "--record", "0"], capture_output=True, text=True, timeout=300, env=_env())
+                               "--record", "0"], capture_output=True, text=True, timeout=300, env=graph.env())
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert "env.speed=0.05 (the graph's nodes)" in proc.stdout
         # named by the nodes' env, as `--set env.speed=0.05` names a test in this process: the run's own
@@ -344,164 +304,7 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
         # a --resume of this test resumes it only in the same nodes' env
         assert json.loads((run / "evaluate_speed0.05" / "meta.json").read_text())["graph_env"] == {"speed": 0.05}
     finally:
-        codes = _stop([sim, controller])
+        codes = stop([sim, controller])
         for log in logs.values():
             log.close()
     assert codes == [0, 0]
-
-
-def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
-    """The arm is not the bresa_sim node (here the sim renamed, as the robot's driver would be): a model test
-    that expects the sim stops at start-up (exit 2), one with the shipped ``franka_agent.yaml`` (no sim
-    node, no reset service) runs, each episode starting when the operator calls /bresa_agent/start."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from std_srvs.srv import Trigger
-
-    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
-    sim = _start([*SIM_ARGS, "-r", "__node:=robot_driver"], logs["sim"])
-    controller = _start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                         "-p", "force_limit:=1000.0"], logs["controller"])
-    run = tmp_path / "run"
-    subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                    "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
-                   check=True, capture_output=True, timeout=300, env=_env())
-    test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "2", "--record", "0",
-            "--graph-timeout", "5"]
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    operator = Node("operator", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(operator)
-    agent = None
-    try:
-        proc = subprocess.run(test, capture_output=True, text=True, timeout=120, env=_env())
-        assert proc.returncode == 2 and "/bresa_sim/get_parameters did not answer" in proc.stderr, proc.stderr
-        franka_agent = Path(__file__).resolve().parents[1] / "config" / "franka_agent.yaml"  # the shipped file
-        agent = _start([*test, "--ros-args", "--params-file", str(franka_agent)], logs["agent"])
-        deadline = time.monotonic() + 60
-        while "put the peg at the start" not in (tmp_path / "agent.log").read_text():
-            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()
-            time.sleep(0.1)
-        time.sleep(1.0)
-        assert not (run / "evaluate" / "episodes.csv").exists()  # it waits for the operator
-        start = operator.create_client(Trigger, "/bresa_agent/start")
-        calls = 0
-        while agent.poll() is None and time.monotonic() < deadline + 60:
-            if start.wait_for_service(timeout_sec=0.5):
-                future = start.call_async(Trigger.Request())
-                executor.spin_until_future_complete(future, timeout_sec=2.0)
-                calls += future.done() and future.result().success
-            time.sleep(0.5)
-        assert agent.wait(timeout=30) == 0, (tmp_path / "agent.log").read_text()[-3000:]
-        assert calls >= 2 and len((run / "evaluate" / "episodes.csv").read_text().splitlines()) == 3
-        assert (tmp_path / "agent.log").read_text().count("put the peg at the start") == 2
-    finally:
-        _stop([p for p in (agent, controller, sim) if p is not None])
-        executor.shutdown(timeout_sec=1.0)
-        operator.destroy_node()
-        rclpy.shutdown(context=context)
-        for log in logs.values():
-            log.close()
-
-
-def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_named(tmp_path):
-    """``reset_service: /bresa_controller/home``: each episode of a model test through the graph starts at
-    the maze's start, where the controller's homing brought the peg (no person, no sim reset); a homing that
-    ends in a contact (a start under the floor) answers success false, and the agent says why and waits for
-    the operator's /bresa_agent/start. ``bresa
-    trigger`` calls the service as ``ros2 service call`` would (exit 0, 1 on a failure, 2 without it)."""
-    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
-    controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                       "-p", "force_limit:=1000.0"]
-    sim = _start([*SIM_ARGS, "-p", "seed:=5"], logs["sim"])
-    controller = _start(controller_args, logs["controller"])
-    run = tmp_path / "run"
-    procs = [sim, controller]
-    try:
-        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out",
-                        str(run), "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
-                       check=True, capture_output=True, timeout=300, env=_env())
-        test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "3", "--record", "3",
-                "--stochastic", "--graph-timeout", "30", "--ros-args", "-p", "reset_service:=/bresa_controller/home"]
-        proc = subprocess.run(test, capture_output=True, text=True, timeout=240, env=_env())
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
-        homed = [line for line in (tmp_path / "controller.log").read_text().splitlines()
-                 if "homing: at the start" in line]
-        assert len(homed) == 3, (tmp_path / "controller.log").read_text()[-3000:]
-        start = (0.40, -0.10)  # maze_layout.yaml's start
-        moved = 0.0
-        for k in (1, 2, 3):  # each episode starts at the start, wherever the one before ended
-            rows = (run / "evaluate" / f"episode_{k}_actions.csv").read_text().splitlines()[1:]  # decision,x,y,...
-            x0, y0 = (float(v) for v in rows[0].split(",")[1:3])
-            assert abs(x0 - start[0]) < 0.003 and abs(y0 - start[1]) < 0.003, rows[0]
-            x1, y1 = (float(v) for v in rows[-1].split(",")[1:3])
-            moved = max(moved, abs(x1 - start[0]) + abs(y1 - start[1]))
-        assert moved > 0.01  # (an episode that went somewhere: the homing had a way to go)
-        # the operator's way without a ros2 CLI: `bresa trigger` (the peg is where the last episode ended)
-        trigger = [str(BIN / "trigger"), "/bresa_controller/home"]
-        call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=_env())
-        assert call.returncode == 0 and "/bresa_controller/home: success: at the start" in call.stdout, call
-        call = subprocess.run([str(BIN / "trigger"), "/bresa_controller/homing", "--wait", "1"], capture_output=True,
-                              text=True, timeout=60, env=_env())
-        assert call.returncode == 2 and "no service /bresa_controller/homing within 1 s" in call.stderr, call
-        _stop([controller])
-        procs.remove(controller)
-        controller = _start([*controller_args, "-p", "home_start:=[0.4, -0.1, 0.05]"], logs["controller2"])
-        procs.append(controller)
-        call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=_env())
-        assert call.returncode == 1 and "/bresa_controller/home: failed: contact force" in call.stdout, call
-        # the agent does not home again by itself: it says why and waits for the operator's start
-        test[test.index("--episodes") + 1] = "1"
-        ros = test.index("--ros-args")
-        agent = _start([*test[:ros], "--out", str(tmp_path / "after_contact.json"), *test[ros:]], logs["agent"])
-        procs.append(agent)
-        deadline = time.monotonic() + 90
-        while "put the peg at the start" not in (tmp_path / "agent.log").read_text():
-            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-3000:]
-            time.sleep(0.2)
-        assert "/bresa_controller/home failed: contact force" in (tmp_path / "agent.log").read_text()
-        call = subprocess.run([str(BIN / "trigger"), "/bresa_agent/start"], capture_output=True, text=True,
-                              timeout=60, env=_env())
-        assert call.returncode == 0, call
-        assert agent.wait(timeout=120) == 0, (tmp_path / "agent.log").read_text()[-3000:]
-        procs.remove(agent)
-        assert json.loads((tmp_path / "after_contact.json").read_text())["runs"] == 1
-    finally:
-        codes = _stop(procs)
-        for log in logs.values():
-            log.close()
-    assert codes == [0, 0]
-
-
-def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp_path):
-    """``bresa launch maze mode:=robot``: the controller and the agent only, with franka.yaml and
-    franka_agent.yaml, against an arm that is not ``bresa_sim`` (the sim in real time, renamed as a driver
-    would be): a model test in the robot's settings (half speed, 30 N), its resets by the homing."""
-    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("driver", "launch")}
-    driver = _start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-r", "__node:=robot_driver"],
-                    logs["driver"])
-    run = tmp_path / "run"
-    launch = None
-    try:
-        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                        "--no-plots", *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)]],
-                       check=True, capture_output=True, timeout=300, env=_env())
-        launch = _start([str(BIN / "launch"), "maze", "mode:=robot", f"run:={run}", "episodes:=1", "dry_run:=false",
-                         "agent.reset_service:=/bresa_controller/home"], logs["launch"])
-        assert launch.wait(timeout=240) == 0, (tmp_path / "launch.log").read_text()[-4000:]
-        out = (tmp_path / "launch.log").read_text()
-        assert "started bresa_controller" in out and "started bresa_agent" in out, out[-3000:]
-        assert "bresa_sim" not in out, out[-3000:]
-        tests = list(run.glob("evaluate_*.json"))  # named by the robot's settings, which are not the run's
-        assert len(tests) == 1, sorted(p.name for p in run.iterdir())
-        result = json.loads(tests[0].read_text())
-        assert result["runs"] == 1 and result["graph_env"]["speed"] == 0.05
-        assert result["graph_env"]["action_time"] == 1.5
-    finally:
-        _stop([p for p in (launch, driver) if p is not None])
-        for log in logs.values():
-            log.close()

@@ -1,0 +1,53 @@
+"""The node graph's processes for the graph tests: the installed executables started in a session of their
+own on a DDS domain of the test module's (loopback only), and stopped as Ctrl-C stops them."""
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+SIM_ARGS = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
+SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
+                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]
+"""A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode (the
+force limit is that of ``GraphProcesses.sim_and_controller``'s controller)."""
+
+
+def stop(procs, timeout=45):
+    """SIGINT (a clean shutdown), then SIGKILL after ``timeout``; the exit codes (None: killed)."""
+    for proc in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+    codes = []
+    for proc in procs:
+        try:
+            codes.append(proc.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            codes.append(None)
+    return codes
+
+
+class GraphProcesses:
+    """The graph's processes on DDS domain ``domain``."""
+
+    def __init__(self, domain: str) -> None:
+        self.domain = domain
+
+    def env(self) -> dict:
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=self.domain)
+        env.pop("ROS_STATIC_PEERS", None)
+        return env
+
+    def start(self, args, log) -> subprocess.Popen:
+        return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env(), start_new_session=True)
+
+    def sim_and_controller(self, logs):
+        """The lockstep sim and a controller without reflex or violation (force limit 1 kN): the episodes of
+        SMALL_MAZE_RUN run their 10 decisions, seconds of lockstep."""
+        sim = self.start(SIM_ARGS, logs["sim"])
+        controller = self.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p",
+                                 "eps_safe:=0.99", "-p", "force_limit:=1000.0"], logs["controller"])
+        return sim, controller
