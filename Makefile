@@ -14,7 +14,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_OUT ?= runs/demo
 DEMO_SEEDS ?= 0 1
 
-.PHONY: all install build demo test bench clean
+.PHONY: all install build demo lint test bench clean
 
 all: build
 
@@ -40,7 +40,11 @@ demo: build
 		--seeds $(DEMO_SEEDS) --out $(DEMO_OUT)/baseline --resume
 	$(BIN)/bresa compare $(DEMO_OUT)/bresa $(DEMO_OUT)/baseline
 
-test: build
+# unused imports and undefined names, before the tests (a missing import in a test module fails only that test)
+lint: install
+	$(BIN)/python -m pyflakes $(SRC)
+
+test: build lint
 	$(BIN)/python -m pytest
 
 bench: build

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from bresa_agent.agent import Agent
 from bresa_agent.replay_buffer import Transition
 from bresa_controller.reflex import Reflex

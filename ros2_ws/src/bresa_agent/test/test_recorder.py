@@ -3,7 +3,6 @@ recorded over real DDS and read back, a crashed recorder's flushed messages, no 
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 

@@ -112,11 +112,11 @@ class JointState(Record):
             effort = np.full(n, np.nan)
         if pick is not _IN_ORDER:
             position, velocity, effort = position[pick], velocity[pick], effort[pick]
-        for name, array in (("position", position), ("velocity", velocity)):
-            if not np.isfinite(array).all():
-                raise ContractError(f"{name} must be finite, got {array.tolist()}")
-        for array in (position, velocity, effort):
-            array.setflags(write=False)
+        for name, values in (("position", position), ("velocity", velocity)):
+            if not np.isfinite(values).all():
+                raise ContractError(f"{name} must be finite, got {values.tolist()}")
+        for values in (position, velocity, effort):
+            values.setflags(write=False)
         record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
         for field, value in (("stamp_ns", stamp_ns), ("position", position), ("velocity", velocity),
                              ("effort", effort), ("names", names)):
@@ -216,10 +216,10 @@ class Wrench(Record):
     @classmethod
     def _read(cls, stamp_ns: int, frame_id: str, wrench: np.ndarray) -> "Wrench":
         force, torque = wrench[:3].copy(), wrench[3:].copy()
-        for name, array in (("force", force), ("torque", torque)):
-            if not np.isfinite(array).all():
-                raise ContractError(f"{name} must be finite, got {array.tolist()}")
-            array.setflags(write=False)
+        for name, values in (("force", force), ("torque", torque)):
+            if not np.isfinite(values).all():
+                raise ContractError(f"{name} must be finite, got {values.tolist()}")
+            values.setflags(write=False)
         record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
         for field, value in (("stamp_ns", stamp_ns), ("frame_id", frame_id), ("force", force), ("torque", torque)):
             object.__setattr__(record, field, value)
