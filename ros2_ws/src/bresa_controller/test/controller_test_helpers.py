@@ -1,0 +1,67 @@
+"""Helpers for the controller node's in-process tests (``conftest`` is not importable by name: every
+package's tests have one)."""
+import time
+
+import numpy as np
+
+
+def spin_until(executor, predicate, timeout=10.0, hot=None):
+    """Spin the executor (and the controller's hot loop, as its main() does) until ``predicate()``."""
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.005)
+        if hot is not None:
+            hot.spin_once(0.005)
+    return predicate()
+
+
+def probe_node():
+    """The test's side of the controller's topics (after ``rclpy.init``): a node that records the action
+    results and the torque commands and publishes joint states, wrenches and actions."""
+    from types import SimpleNamespace
+
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState as JointStateMsg
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.events import ActionResult
+    from bresa_msgs_py.qos import event_qos, sensor_qos
+
+    node = Node("probe")
+    probe = SimpleNamespace(node=node, results=[], commands=[])
+    node.create_subscription(Float64MultiArray, "/bresa/action_result",
+                             lambda m: probe.results.append(ActionResult.from_msg(m)), event_qos())
+    node.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
+                             lambda m: probe.commands.append(np.array(m.data)), sensor_qos())
+    probe.js = node.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
+    probe.wrench = node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
+    probe.action = node.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+    return probe
+
+
+class Ticker:
+    """The sim's side of the controller's ticks: a wrench (``wrench``: a 6-vector, a function giving one,
+    or None for none) then a joint state at ``q``, at rest, the controller's hot loop spun after each (as
+    its main() spins it), then the test's executor once; ``until(predicate)`` repeats that."""
+
+    def __init__(self, controller, executor, probe, q=None, wrench=np.zeros(6), timeout=10.0):
+        from bresa_controller.robot_model import HOME_POSTURE
+
+        self.controller, self.executor, self.probe = controller, executor, probe
+        self.q = np.array(HOME_POSTURE if q is None else q)
+        self.wrench, self.timeout = wrench, timeout
+
+    def until(self, predicate, timeout=None) -> bool:
+        from bresa_msgs_py.robot import JointState, Wrench
+
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        while not predicate() and time.monotonic() < deadline:
+            w = self.wrench() if callable(self.wrench) else self.wrench
+            if w is not None:
+                self.probe.wrench.publish(Wrench(0, "world", w[:3], w[3:]).to_msg())
+                self.controller.hot.spin_once(0.002)
+            self.probe.js.publish(JointState(0, self.q, np.zeros(7), np.zeros(7)).to_msg())
+            self.controller.hot.spin_once(0.002)
+            self.executor.spin_once(timeout_sec=0.0)
+        return predicate()

@@ -1,0 +1,250 @@
+"""The controller node in this process over real DDS (a domain per test), where it holds instead of running
+an action: waiting for the first critic, a lost F/T sensor, the F/T tare, and the homing of its services
+(with the node's callbacks on their own thread, as its main() runs them)."""
+import os
+import time
+
+import numpy as np
+
+from controller_test_helpers import Ticker, probe_node
+
+
+def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_critic_wait(critic_file):
+    """Bresa without a critic yet: an action waits ``critic_wait`` (0.3 s here) for the first one, then is
+    rejected saying so; an action whose critic comes while it waits runs (the critic and the actions come on
+    different threads, in no fixed order: a loaded machine once delivered the agent's first critic after its
+    first action)."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "74"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_msgs_py.events import ActionCommand, CriticUpdate
+    from bresa_msgs_py.qos import critic_qos
+
+    rclpy.init(args=["--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=1.0", "-p", "critic_wait:=0.3",
+                     "-p", "action_time:=10.0"])
+    try:
+        controller = ControllerNode()
+        p = probe_node()
+        pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        executor.add_node(p.node)
+        tick = Ticker(controller, executor, p).until
+
+        def result(seq):
+            return next((r for r in p.results if r.seq == seq), None)
+
+        assert tick(lambda: controller.controller is not None and p.action.get_subscription_count() > 0)
+        sent = time.monotonic()
+        p.action.publish(ActionCommand(1, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(lambda: result(1) is not None)
+        assert time.monotonic() - sent >= 0.3 and controller.run is None
+        assert result(1).reason == "rejected" and "no critic loaded within 0.3 s (publish /bresa/critic)" in result(1).error
+        # the next action waits; its critic comes meanwhile: it runs, under the reflex
+        p.action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(lambda: controller._pending is not None and controller._pending.seq == 2)
+        assert tick(lambda: False, timeout=0.1) is False and controller.run is None  # waiting, not started
+        pub_critic.publish(CriticUpdate(str(critic_file), 1).to_msg())
+        assert tick(lambda: controller.run is not None and controller.seq == 2)
+        assert result(2) is None and controller.critic.version == 1
+        executor.shutdown()
+        p.node.destroy_node()
+        controller.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_back(critic_file):
+    """No wrench for ``max_wrench_age`` (20 ms here) of joint states: a running action ends with an error
+    naming the F/T topic, the pose is held (the impedance torque toward it, not zero), and actions are rejected
+    until wrenches arrive again; before the first wrench too."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "70"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.events import ActionCommand
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "eps_safe:=1.0", "-p", "max_wrench_age:=0.02", "-p", "action_time:=10.0"])
+    try:
+        controller = ControllerNode()
+        p = probe_node()
+        probe, results, commands = p.node, p.results, p.commands
+        pub_action = p.action
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        executor.add_node(probe)
+        ticker = Ticker(controller, executor, p)
+
+        def tick(wrench: bool, until, timeout=10.0):
+            """Joint states (and wrenches) to the controller's ticks until ``until()``."""
+            ticker.wrench = np.zeros(6) if wrench else None
+            return ticker.until(until, timeout)
+
+        def result(seq):
+            return next((r for r in results if r.seq == seq), None)
+
+        assert tick(False, lambda: controller.controller is not None and pub_action.get_subscription_count() > 0)
+        pub_action.publish(ActionCommand(1, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(False, lambda: result(1) is not None)
+        assert result(1).reason == "rejected" and "no F/T wrench yet" in result(1).error
+        assert "/ft_sensor/wrench" in result(1).error
+        # wrenches: the action runs (the test's states stand still, so it runs until they stop)
+        assert tick(True, lambda: controller.wrench_watch.gap <= 1)
+        pub_action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(True, lambda: controller.run is not None and controller.seq == 2)
+        assert tick(True, lambda: controller.run.steps > 10)
+        # the wrenches stop: after 20 joint states the action ends with the reason, and the pose holds
+        ticks = controller.ticks
+        assert tick(False, lambda: result(2) is not None)
+        assert result(2).reason == "error" and "no F/T wrench for 21 ms of joint states" in result(2).error
+        assert 20 <= controller.ticks - ticks <= 22 and controller.run is None
+        ticker.q = np.array(HOME_POSTURE) + 0.05  # pushed off the held pose: the impedance pulls back (not zero torque)
+        n = len(commands)
+        assert tick(False, lambda: len(commands) > n + 5)
+        assert np.abs(commands[-1]).max() > 0.1
+        pub_action.publish(ActionCommand(3, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(False, lambda: result(3) is not None) and result(3).reason == "rejected"
+        # the sensor is back: actions run again
+        assert tick(True, lambda: controller.wrench_watch.gap <= 1)
+        pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(True, lambda: controller.seq == 4)
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic_file):
+    """``/bresa_controller/tare`` with the callbacks on their own thread (as in ``main``): the mean of 20
+    still readings with an offset becomes the bias, and the state reads the wrench less it; readings that
+    vary by 3 N are refused and the bias stays; with ``home_tare`` a homing ends with a tare."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "71"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE, ControllerNode
+    from bresa_controller.homing import HomingConfig
+    from bresa_msgs_py.executor_thread import ExecutorThread
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "tare_samples:=20", "-p", "home_tare:=true"])
+    slow = None
+    try:
+        controller = ControllerNode()
+        slow = ExecutorThread(controller).start()
+        p = probe_node()
+        probe = p.node
+        tare, home = probe.create_client(Trigger, TARE_SERVICE), probe.create_client(Trigger, HOME_SERVICE)
+        executor = SingleThreadedExecutor()
+        executor.add_node(probe)
+        offset = np.array([1.5, -2.0, 4.0, 0.02, 0.0, -0.01])
+        noise, k = [0.0], [0]
+
+        def wrench():
+            """The offset, with +-noise on the force's z in turn."""
+            k[0] += 1
+            return offset + noise[0] * (-1) ** k[0] * np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+        ticker = Ticker(controller, executor, p, wrench=wrench, timeout=20.0)
+        tick_until = ticker.until
+        assert tick_until(lambda: controller.controller is not None and tare.service_is_ready()
+                          and controller.wrench_watch.gap <= 1)
+        np.testing.assert_allclose(controller.controller.state[6:9], offset[:3])  # untared: the offset
+        call = tare.call_async(Trigger.Request())
+        assert tick_until(call.done)
+        assert call.result().success and "F/T bias force [1.50, -2.00, 4.00] N" in call.result().message
+        np.testing.assert_allclose(controller.wrench_bias, offset)
+        assert tick_until(lambda: False, timeout=0.2) is False
+        np.testing.assert_allclose(controller.controller.state[6:12], np.zeros(6), atol=1e-12)
+        # a force that varies by +-3 N: refused, the bias stays
+        call = tare.call_async(Trigger.Request())
+        noise[0] = 3.0
+        assert tick_until(call.done)
+        assert not call.result().success and "varied by up to 3.00 N" in call.result().message
+        np.testing.assert_allclose(controller.wrench_bias, offset)
+        # a homing that is already at the start (here the still arm's tip), then its tare
+        noise[0], offset = 0.0, offset + np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+        controller.homing_config = HomingConfig(start=tuple(controller.controller.position), clearance_z=1.0)
+        call = home.call_async(Trigger.Request())
+        assert tick_until(call.done)
+        message = call.result().message
+        assert call.result().success and message.startswith("at the start") and "F/T bias force [2.00," in message
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        if slow is not None:
+            slow.stop()
+        rclpy.shutdown()
+
+
+def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file):
+    """``/bresa_controller/home`` with the node's callbacks on their own thread, as in ``main``: the joint
+    states here never move, so the homing runs until ``home_timeout`` (0.3 s of ticks) and answers
+    success false, holding; meanwhile an action is rejected, and a second call waits for the first.
+    Without joint states the call gives up by itself."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = "69"
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE, ControllerNode
+    from bresa_msgs_py.events import ActionCommand
+    from bresa_msgs_py.executor_thread import ExecutorThread
+
+    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
+                     "-p", "home_timeout:=0.3", "-p", "home_start:=[0.45, 0.0, 0.11]", "-p", "max_wrench_age:=0.0"])
+    slow = None
+    try:
+        controller = ControllerNode()
+        slow = ExecutorThread(controller).start()  # the services, as main() runs them
+        p = probe_node()
+        probe, results, pub_action = p.node, p.results, p.action
+        home = probe.create_client(Trigger, HOME_SERVICE)
+        executor = SingleThreadedExecutor()
+        executor.add_node(probe)
+
+        tick_until = Ticker(controller, executor, p, wrench=None, timeout=20.0).until
+
+        # before any joint state: nothing ticks the homing, so the call gives up after home_timeout + 5 s
+        assert home.wait_for_service(timeout_sec=10.0)
+        alone = home.call_async(Trigger.Request())
+        executor.spin_until_future_complete(alone, timeout_sec=10.0)
+        assert alone.done() and not alone.result().success and "no joint states" in alone.result().message
+        assert controller._request is None and controller._rehold  # the first state holds where it is
+        assert tick_until(lambda: controller.controller is not None and not controller._rehold)
+        first = home.call_async(Trigger.Request())
+        assert tick_until(lambda: controller._request is not None and controller._request.homing is not None)
+        ticks = controller.ticks
+        second = home.call_async(Trigger.Request())
+        pub_action.publish(ActionCommand(3, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick_until(lambda: any(r.seq == 3 for r in results) or first.done())
+        (result,) = [r for r in results if r.seq == 3]
+        assert result.reason == "rejected" and result.error == "the controller is homing"
+        assert tick_until(first.done)
+        answer = first.result()
+        assert not answer.success and "not at the start after 0.3 s" in answer.message, answer.message
+        assert controller.ticks - ticks >= 300 and not second.done()
+        assert tick_until(second.done)  # then the second homing, from where the first held
+        assert not second.result().success and "not at the start after 0.3 s" in second.result().message
+        assert controller.ticks - ticks >= 600 and controller._request is None
+        # the controller holds again: the next action runs
+        pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick_until(lambda: controller.seq == 4)
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        if slow is not None:
+            slow.stop()
+        rclpy.shutdown()
