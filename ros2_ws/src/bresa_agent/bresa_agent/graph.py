@@ -55,6 +55,12 @@ NODE_ENV_KEYS = {
 same name: the controller runs the trajectory and the reflex's a_hat, the sim the F/T filter, the
 spheres and the random pushes. The graph passes them on from ``set:=env.<key>=...`` (training) or the run's config.yaml
 (``run:=DIR``), and the agent checks them against its run (``env_differences``)."""
+LAYOUT_KEYS = ("goal", "tip_z", "home_start", "home_clearance_z")
+"""The controller's parameters that follow the sim's maze layout (``layout_parameters``)."""
+DEFAULT_LAYOUT = "maze_layout.yaml"
+"""The sim's ``layout`` when none is given (= bresa_sim's; a test checks it)."""
+HOME_CLEARANCE = 0.02
+"""m: the homing's path above the walls' top."""
 _PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _TRUE, _FALSE = ("true", "1", "yes", "on"), ("false", "0", "no", "off")
 _NONE = ("", "none", "null", "~")
@@ -341,6 +347,22 @@ def _env_params(config: GraphConfig, run: Mapping[str, Any]) -> dict[str, dict[s
     return {node: {key: param(env[key]) for key in keys if key in env} for node, keys in NODE_ENV_KEYS.items()}
 
 
+def layout_parameters(layout: str) -> dict[str, Any]:
+    """The controller's settings that follow the maze ``layout`` (a YAML path, or a file name in bresa_sim's
+    config): the goal region (x, y, radius), the peg tip's height, where a homing ends (the start) and its
+    height over the walls. ValueError for a layout that does not load."""
+    from bresa_sim.maze.layout import MazeLayout  # the layout alone: no MuJoCo
+
+    try:
+        maze = MazeLayout.load(layout)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"sim.layout {layout!r}: {exc}") from None
+    tip_z = maze.floor_z + maze.tip_height
+    return {"goal": [float(maze.goal[0]), float(maze.goal[1]), maze.goal_radius], "tip_z": tip_z,
+            "home_start": [float(maze.start[0]), float(maze.start[1]), tip_z],
+            "home_clearance_z": maze.floor_z + maze.wall_height + HOME_CLEARANCE}
+
+
 def robot_parameters(package: str) -> dict[str, Any]:
     """The parameters of ``package``'s node in its ``ROBOT_FILES`` file, flat (``topics.wrench``)."""
     from bresa_msgs_py.share import config_file
@@ -363,7 +385,8 @@ def robot_parameters(package: str) -> dict[str, Any]:
 def nodes(config: GraphConfig) -> list[NodeSpec]:
     """The processes of the graph: simulator (none with ``mode:=robot``), controller, agent (in start order).
     The sim's and the controller's env settings follow the run (``_env_params``) unless ``sim.<key>:=`` or
-    ``controller.<key>:=`` names them. On the robot ``franka.yaml``'s come over a tested run's (a model test
+    ``controller.<key>:=`` names them; in the sim the controller's goal and homing follow the sim's layout
+    (``layout_parameters``) unless ``controller.<key>:=`` names them. On the robot ``franka.yaml``'s come over a tested run's (a model test
     in the robot's settings, which it reports) and under a training's ``set:=env.<key>=...``, and a
     training on the robot trains in them (its ``--set``s). A model test's reflex follows the run's method
     (ValueError if ``method`` names another)."""
@@ -384,7 +407,9 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}
     dry_run = config.dry_run if config.dry_run is not None else bool(franka.get("dry_run", False))
     tested, trained = (env[CONTROLLER], {}) if config.run else ({}, env[CONTROLLER])
-    controller = {"use_sim_time": False, **tested, **franka, **trained, "reflex": method == "bresa",
+    # in the sim the goal and the homing follow the sim's maze (on the robot: franka.yaml, the real maze's)
+    maze = {} if robot else layout_parameters(sim.get("layout", DEFAULT_LAYOUT))
+    controller = {"use_sim_time": False, **maze, **tested, **franka, **trained, "reflex": method == "bresa",
                   "critic_path": config.critic_path, "dry_run": dry_run,
                   **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
     if config.effective_eps_safe is not None:

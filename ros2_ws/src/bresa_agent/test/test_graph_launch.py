@@ -26,6 +26,21 @@ def by_name(config):
     return {spec.name: spec for spec in graph.nodes(config)}
 
 
+@pytest.fixture(scope="module")
+def maze_b(tmp_path_factory):
+    """Another maze: the shipped one moved by (+20, +30) mm and up by 20 mm, with a 30 mm goal radius."""
+    import yaml
+
+    from bresa_msgs_py.share import config_file
+
+    data = yaml.safe_load(config_file("bresa_sim", "maze_layout.yaml").read_text())
+    data.update(origin=[data["origin"][0] + 0.02, data["origin"][1] + 0.03], floor_z=data["floor_z"] + 0.02,
+                goal_radius=0.03)
+    path = tmp_path_factory.mktemp("layouts") / "maze_b.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
 # --- GraphConfig and NodeSpec ----------------------------------------------------------------------------
 
 def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_clock():
@@ -90,17 +105,17 @@ def test_resume_continues_a_training_or_a_model_test_from_its_checkpoints():
         GraphConfig.from_arguments(["resume:=later"])
 
 
-def test_realtime_baseline_evaluation_and_overrides():
+def test_realtime_baseline_evaluation_and_overrides(maze_b):
     nodes = by_name(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, seed=4, episodes=7,
                                 critic_path="/tmp/q.pt", dry_run=True, topics={"joint_states": "/robot/joints"},
-                                sim_params={"layout": "maze_b.yaml", "perturbation_duration": 0.5},
+                                sim_params={"layout": maze_b, "perturbation_duration": 0.5},
                                 sets=("agent.batch_size=32",)))
     assert all(not spec.parameters["use_sim_time"] for spec in nodes.values())
     controller = nodes["bresa_controller"].parameters
     assert controller["reflex"] is False and controller["eps_safe"] == 0.3 and controller["dry_run"] is True
     assert controller["critic_path"] == "/tmp/q.pt"
     assert all(spec.parameters["topics.joint_states"] == "/robot/joints" for spec in nodes.values())
-    assert nodes["bresa_sim"].parameters["layout"] == "maze_b.yaml" and nodes["bresa_sim"].parameters["seed"] == 4
+    assert nodes["bresa_sim"].parameters["layout"] == maze_b and nodes["bresa_sim"].parameters["seed"] == 4
     args = nodes["bresa_agent"].arguments
     assert args[args.index("--method") + 1] == "baseline" and args[args.index("--episodes") + 1] == "7"
     assert args[-4:] == ["--set", "agent.batch_size=32", "--set", "agent.eps_safe=0.3"]  # the agent agrees
@@ -109,6 +124,34 @@ def test_realtime_baseline_evaluation_and_overrides():
                                                                       "--episodes", "200"])
     # eps_safe given only as a training override reaches the controller too
     assert by_name(GraphConfig(sets=("agent.eps_safe=0.2",)))["bresa_controller"].parameters["eps_safe"] == 0.2
+
+
+def test_the_controllers_goal_and_homing_follow_the_sims_layout(maze_b):
+    """The sim's maze sets the controller's goal region, tip height and homing (start, height over the
+    walls), unless the controller is told otherwise; on the robot, franka.yaml's (the real maze's)."""
+    shipped = by_name(GraphConfig())["bresa_controller"].parameters
+    assert shipped["goal"] == pytest.approx([0.5035, 0.1, 0.02]) and shipped["tip_z"] == pytest.approx(0.11)
+    assert shipped["home_start"] == pytest.approx([0.40, -0.10, 0.11])
+    assert shipped["home_clearance_z"] == pytest.approx(0.16)  # walls' top at 0.14
+    moved = by_name(GraphConfig(sim_params={"layout": maze_b}))["bresa_controller"].parameters
+    assert moved["goal"] == pytest.approx([0.5235, 0.13, 0.03]) and moved["tip_z"] == pytest.approx(0.13)
+    assert moved["home_start"] == pytest.approx([0.42, -0.07, 0.13])
+    assert moved["home_clearance_z"] == pytest.approx(0.18)
+    # a training's set:=env.layout=... is the sim's layout too; an explicit controller.goal wins
+    trained = by_name(GraphConfig(sets=(f"env.layout={maze_b}",), controller_params={"goal": [0.5, 0.1, 0.01]}))
+    assert trained["bresa_sim"].parameters["layout"] == maze_b
+    assert trained["bresa_controller"].parameters["goal"] == [0.5, 0.1, 0.01]
+    assert trained["bresa_controller"].parameters["home_start"] == pytest.approx([0.42, -0.07, 0.13])
+    robot = by_name(GraphConfig(mode="robot"))["bresa_controller"].parameters
+    assert robot["goal"] == graph.robot_parameters("bresa_controller")["goal"] == [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="sim.layout 'no_such_maze.yaml'"):
+        graph.nodes(GraphConfig(sim_params={"layout": "no_such_maze.yaml"}))
+
+
+def test_the_graphs_default_layout_is_the_sims():
+    from bresa_sim.maze.env import MazeConfig
+
+    assert graph.DEFAULT_LAYOUT == MazeConfig().layout
 
 
 def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
@@ -270,7 +313,7 @@ def _stub_launch(monkeypatch):
         monkeypatch.setitem(sys.modules, name, module)
 
 
-def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch):
+def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch, maze_b):
     _stub_launch(monkeypatch)
     spec = importlib.util.spec_from_file_location("maze_launch_stubbed", LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
@@ -279,10 +322,10 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch):
     declared = {e.args[0]: e.kwargs["default_value"] for e in entities[:-1]}
     assert set(declared) == {*GraphConfig.keys(), "set"}
     context = {**declared, "mode": "realtime", "method": "baseline", "eps_safe": "0.3", "set": "env.horizon=9",
-               "sim_params": "{layout: maze_b.yaml}"}
+               "sim_params": f"{{layout: {maze_b}}}"}
     nodes = entities[-1].kwargs["function"](context)
     expected = graph.nodes(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, sets=("env.horizon=9",),
-                                       sim_params={"layout": "maze_b.yaml"}))
+                                       sim_params={"layout": maze_b}))
     assert [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"],
              n.kwargs["arguments"]) for n in nodes] == [
         (s.package, s.executable, s.name, [s.parameters], s.arguments) for s in expected]
@@ -297,6 +340,7 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch):
     (["nav"], "unknown graph 'nav'"),
     (["maze", "mode:=fast"], "unknown mode 'fast'"),
     (["maze", "bogus:=1"], "unknown graph argument 'bogus'"),
+    (["maze", "sim.layout:=no_such_maze.yaml"], "sim.layout 'no_such_maze.yaml'"),
     (["maze", "--frobnicate"], "unknown option '--frobnicate'"),
     (["maze", "--record"], "--record needs a file name"),
     (["maze", "--record", "out.bag"], "must end in .mcap"),
