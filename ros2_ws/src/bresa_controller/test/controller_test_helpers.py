@@ -1,6 +1,8 @@
 """Helpers for the controller node's in-process tests (``conftest`` is not importable by name: every
 package's tests have one)."""
+import os
 import time
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -65,3 +67,39 @@ class Ticker:
             self.controller.hot.spin_once(0.002)
             self.executor.spin_once(timeout_sec=0.0)
         return predicate()
+
+
+@contextmanager
+def controller_in_process(domain: str, *params: str, callbacks_thread: bool = False):
+    """A ControllerNode in this process on DDS domain ``domain`` (loopback only) with ``-p`` ``params``
+    (``key:=value``), the test's probe (``probe_node``) and an executor: yields (controller, probe,
+    executor). ``callbacks_thread``: the node's callbacks (services, critic) on their own thread, as its
+    main() runs them, and the executor spins the probe alone; the test spins the hot loop either way."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = domain
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from bresa_controller.controller_node import ControllerNode
+    from bresa_msgs_py.executor_thread import ExecutorThread
+
+    rclpy.init(args=["--ros-args", *[arg for p in params for arg in ("-p", p)]])
+    callbacks = None
+    try:
+        controller = ControllerNode()
+        if callbacks_thread:
+            callbacks = ExecutorThread(controller).start()
+        probe = probe_node()
+        executor = SingleThreadedExecutor()
+        if not callbacks_thread:
+            executor.add_node(controller)
+        executor.add_node(probe.node)
+        yield controller, probe, executor
+        executor.shutdown()
+        probe.node.destroy_node()
+        if not callbacks_thread:
+            controller.destroy_node()
+    finally:
+        if callbacks is not None:
+            callbacks.stop()
+        rclpy.shutdown()

@@ -1,12 +1,11 @@
 """The controller node in this process over real DDS (a domain per test), where it holds instead of running
 an action: waiting for the first critic, a lost F/T sensor, the F/T tare, and the homing of its services
 (with the node's callbacks on their own thread, as its main() runs them)."""
-import os
 import time
 
 import numpy as np
 
-from controller_test_helpers import Ticker, probe_node
+from controller_test_helpers import Ticker, controller_in_process
 
 
 def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_critic_wait(critic_file):
@@ -14,25 +13,14 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
     rejected saying so; an action whose critic comes while it waits runs (the critic and the actions come on
     different threads, in no fixed order: a loaded machine once delivered the agent's first critic after its
     first action)."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = "74"
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from bresa_controller.controller_node import ControllerNode
     from bresa_msgs_py.events import ActionCommand, CriticUpdate
     from bresa_msgs_py.qos import critic_qos
 
-    rclpy.init(args=["--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=1.0", "-p", "critic_wait:=0.3",
-                     "-p", "action_time:=10.0"])
-    try:
-        controller = ControllerNode()
-        p = probe_node()
+    with controller_in_process("74", "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3",
+                               "action_time:=10.0") as (controller, p, executor):
         pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
-        executor = SingleThreadedExecutor()
-        executor.add_node(controller)
-        executor.add_node(p.node)
         tick = Ticker(controller, executor, p).until
 
         def result(seq):
@@ -51,36 +39,18 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
         pub_critic.publish(CriticUpdate(str(critic_file), 1).to_msg())
         assert tick(lambda: controller.run is not None and controller.seq == 2)
         assert result(2) is None and controller.critic.version == 1
-        executor.shutdown()
-        p.node.destroy_node()
-        controller.destroy_node()
-    finally:
-        rclpy.shutdown()
 
 
 def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_back(critic_file):
     """No wrench for ``max_wrench_age`` (20 ms here) of joint states: a running action ends with an error
     naming the F/T topic, the pose is held (the impedance torque toward it, not zero), and actions are rejected
     until wrenches arrive again; before the first wrench too."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = "70"
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from bresa_controller.controller_node import ControllerNode
     from bresa_controller.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionCommand
 
-    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
-                     "-p", "eps_safe:=1.0", "-p", "max_wrench_age:=0.02", "-p", "action_time:=10.0"])
-    try:
-        controller = ControllerNode()
-        p = probe_node()
-        probe, results, commands = p.node, p.results, p.commands
-        pub_action = p.action
-        executor = SingleThreadedExecutor()
-        executor.add_node(controller)
-        executor.add_node(probe)
+    with controller_in_process("70", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=1.0",
+                               "max_wrench_age:=0.02", "action_time:=10.0") as (controller, p, executor):
+        results, commands, pub_action = p.results, p.commands, p.action
         ticker = Ticker(controller, executor, p)
 
         def tick(wrench: bool, until, timeout=10.0):
@@ -116,38 +86,20 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
         assert tick(True, lambda: controller.wrench_watch.gap <= 1)
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(True, lambda: controller.seq == 4)
-        executor.shutdown()
-        probe.destroy_node()
-        controller.destroy_node()
-    finally:
-        rclpy.shutdown()
 
 
 def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic_file):
     """``/bresa_controller/tare`` with the callbacks on their own thread (as in ``main``): the mean of 20
     still readings with an offset becomes the bias, and the state reads the wrench less it; readings that
     vary by 3 N are refused and the bias stays; with ``home_tare`` a homing ends with a tare."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = "71"
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
 
-    from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE, ControllerNode
+    from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE
     from bresa_controller.homing import HomingConfig
-    from bresa_msgs_py.executor_thread import ExecutorThread
 
-    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
-                     "-p", "tare_samples:=20", "-p", "home_tare:=true"])
-    slow = None
-    try:
-        controller = ControllerNode()
-        slow = ExecutorThread(controller).start()
-        p = probe_node()
-        probe = p.node
-        tare, home = probe.create_client(Trigger, TARE_SERVICE), probe.create_client(Trigger, HOME_SERVICE)
-        executor = SingleThreadedExecutor()
-        executor.add_node(probe)
+    with controller_in_process("71", f"critic_path:={critic_file}", "max_state_age:=0.0", "tare_samples:=20",
+                               "home_tare:=true", callbacks_thread=True) as (controller, p, executor):
+        tare, home = p.node.create_client(Trigger, TARE_SERVICE), p.node.create_client(Trigger, HOME_SERVICE)
         offset = np.array([1.5, -2.0, 4.0, 0.02, 0.0, -0.01])
         noise, k = [0.0], [0]
 
@@ -180,12 +132,6 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
         assert tick_until(call.done)
         message = call.result().message
         assert call.result().success and message.startswith("at the start") and "F/T bias force [2.00," in message
-        executor.shutdown()
-        probe.destroy_node()
-    finally:
-        if slow is not None:
-            slow.stop()
-        rclpy.shutdown()
 
 
 def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file):
@@ -193,27 +139,16 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     states here never move, so the homing runs until ``home_timeout`` (0.3 s of ticks) and answers
     success false, holding; meanwhile an action is rejected, and a second call waits for the first.
     Without joint states the call gives up by itself."""
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = "69"
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import Trigger
 
-    from bresa_controller.controller_node import HOME_SERVICE, ControllerNode
+    from bresa_controller.controller_node import HOME_SERVICE
     from bresa_msgs_py.events import ActionCommand
-    from bresa_msgs_py.executor_thread import ExecutorThread
 
-    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.0",
-                     "-p", "home_timeout:=0.3", "-p", "home_start:=[0.45, 0.0, 0.11]", "-p", "max_wrench_age:=0.0"])
-    slow = None
-    try:
-        controller = ControllerNode()
-        slow = ExecutorThread(controller).start()  # the services, as main() runs them
-        p = probe_node()
-        probe, results, pub_action = p.node, p.results, p.action
-        home = probe.create_client(Trigger, HOME_SERVICE)
-        executor = SingleThreadedExecutor()
-        executor.add_node(probe)
+    with controller_in_process("69", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=0.3",
+                               "home_start:=[0.45, 0.0, 0.11]", "max_wrench_age:=0.0",
+                               callbacks_thread=True) as (controller, p, executor):
+        results, pub_action = p.results, p.action
+        home = p.node.create_client(Trigger, HOME_SERVICE)
 
         tick_until = Ticker(controller, executor, p, wrench=None, timeout=20.0).until
 
@@ -242,9 +177,3 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
         # the controller holds again: the next action runs
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick_until(lambda: controller.seq == 4)
-        executor.shutdown()
-        probe.destroy_node()
-    finally:
-        if slow is not None:
-            slow.stop()
-        rclpy.shutdown()
