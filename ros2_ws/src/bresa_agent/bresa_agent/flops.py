@@ -24,17 +24,22 @@ def counted_flops(fn: Callable[[], object]) -> int:
 
 
 def matmul_peak_gflops(n: int = 1024, seconds: float = 1.0) -> float:
-    """This thread's float32 product rate on n x n matrices (GFLOP/s), the best of short repeats: the
+    """One thread's float32 product rate on n x n matrices (GFLOP/s), the best of short repeats: the
     core's peak for the products an update is made of (a 256 x 256 product runs at about the same rate
     here, alone)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
-    for _ in range(3):
-        a @ b
-    best, deadline = float("inf"), time.perf_counter() + seconds
-    while time.perf_counter() < deadline:
-        t0 = time.perf_counter()
-        a @ b
-        best = min(best, time.perf_counter() - t0)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # one core's rate, whatever this process runs with
+    try:
+        a, b = torch.randn(n, n), torch.randn(n, n)
+        for _ in range(3):
+            a @ b
+        best, deadline = float("inf"), time.perf_counter() + seconds
+        while time.perf_counter() < deadline:
+            t0 = time.perf_counter()
+            a @ b
+            best = min(best, time.perf_counter() - t0)
+    finally:
+        torch.set_num_threads(threads)
     return 2.0 * n ** 3 / best / 1e9
 
 
@@ -45,3 +50,23 @@ def floor_s(decisions: int, pretrain_steps: int, update_flop: float, safety_upda
     if peak_gflops <= 0 or cores < 1:
         raise ValueError(f"peak_gflops must be > 0 and cores >= 1, got {peak_gflops} and {cores}")
     return (decisions * update_flop + pretrain_steps * safety_update_flop) / (peak_gflops * 1e9 * cores)
+
+
+def update_flops(run) -> tuple[int, int]:
+    """(agent update, safety update) product FLOPs for ``run``'s networks and batch (a ``RunConfig``): counted
+    on an agent built for its env, whose buffers hold ``learning_starts`` random transitions (the count does
+    not depend on their values)."""
+    import numpy as np
+
+    from bresa_agent.replay_buffer import Transition
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import build_agent
+
+    env = make_env(run)
+    env.observation_space.seed(0)
+    env.action_space.seed(0)
+    agent = build_agent(run, env, np.random.default_rng(0))
+    for k in range(max(run.agent.learning_starts, run.agent.batch_size, 1)):
+        obs, nxt = env.observation_space.sample(), env.observation_space.sample()
+        agent.observe(Transition(obs, env.action_space.sample().astype(np.float64), 0.0, float(k == 0), nxt, 0.0))
+    return counted_flops(agent.update), counted_flops(agent.update_safety)

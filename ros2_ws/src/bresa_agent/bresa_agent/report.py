@@ -3,7 +3,8 @@
 The figures of the paper's evaluation: successes, violations and their ratio per method for each setting
 (Fig. 5), the success-violation ratio over the settings of a parameter study (Fig. 6), cumulative
 learning curves with their spread over seeds (Fig. 8), the model test (Table I) where the study ran one,
-and our numbers beside the paper's, with Bresa's improvement over the baseline per setting.
+our numbers beside the paper's, with Bresa's improvement over the baseline per setting, and where the
+training time went (the updates' matrix products at this machine's peak rate against the wall time).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
-from bresa_agent.results import cumulative, ratio, read_summary
+from bresa_agent.results import cumulative, ratio, read_episodes, read_summary, seed_dirs
 
 PAPER_MEANS = {  # (successes, violations), means over the seeds
     "nav": {"bresa": (61.75, 1.08), "baseline": (12.50, 2.08)},  # Sec. IV-B.1c: 12 seeds x 120 episodes
@@ -169,6 +170,39 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
             *("| " + " | ".join(str(c) for c in row) + " |" for row in rows), ""]
 
 
+def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
+    """Per (setting, method): the finished seeds' decisions and pretraining steps, their updates' product
+    FLOPs (``flops.update_flops`` of the run's config), the floor they make at ``peak_gflops`` on one core,
+    the training's wall time (the seeds' ``wall_s``) and its multiple of the floor."""
+    from bresa_agent.flops import floor_s, update_flops
+
+    counted: dict[str, tuple[int, int]] = {}
+    rows = []
+    for g in groups:
+        dirs = seed_dirs(g.dir)
+        if not dirs:
+            continue
+        run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
+        key = yaml.safe_dump({"task": run.task, "env": vars(run.env), "agent": vars(run.agent)})
+        if key not in counted:
+            counted[key] = update_flops(run)
+        update_flop, safety_flop = counted[key]
+        decisions = int(sum(read_episodes(d)["decisions"].sum() for d in dirs))
+        pretrain = run.agent.pretrain_steps * len(dirs)
+        floor = floor_s(decisions, pretrain, update_flop, safety_flop, peak_gflops)
+        finished = {int(d.name.split("_")[1]) for d in dirs}
+        wall = sum(r["wall_s"] for r in g.summary["runs"] if int(r["seed"]) in finished)
+        rows.append([g.setting, g.method, len(dirs), decisions, pretrain,
+                     _num((decisions * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
+                     f"{_num(wall / floor)}x" if floor > 0 else "-"])
+    return rows
+
+
+def _num(x: float) -> str:
+    """A figure to three significant digits, without an exponent for the large ones."""
+    return f"{x:.0f}" if abs(x) >= 100 else f"{x:.3g}"
+
+
 def write_report(root: Path) -> Path:
     """Render ``root/report.md`` and its figures; raises FileNotFoundError when ``root`` holds no run."""
     from bresa_agent.plots import plot_comparison
@@ -251,6 +285,20 @@ def write_report(root: Path) -> Path:
                          f"{100 * g.evaluate['success_rate']:.1f}%"] for g in tests),
                       ["paper (maze, Bresa's best seed)", "-", pm["runs"], pm["successes"], pm["violations"],
                        f"{pm['ratio']:.0f}", f"{100 * pm['success_rate']:.0f}%"]])
+
+    from bresa_agent.flops import matmul_peak_gflops
+
+    peak = matmul_peak_gflops()
+    md += ["## Compute: where the training time went", ""]
+    md += [f"Every decision of a training episode is one agent update (SAC, Q_risk, pi_rec) and every offline "
+           f"pretraining step one safety update (Q_risk, pi_rec); their matrix products (counted with torch's "
+           f"FlopCounterMode for the run's networks and batch) at this machine's peak float32 product rate, "
+           f"{peak:.0f} GFLOP/s on one core (measured for this report: `bresa_agent.flops`), are the floor below "
+           f"which no implementation trains on one core. The rest of the wall time is the updates' element-wise "
+           f"work, the env, the critic's checks and the offline data; a study on W workers takes at least the "
+           f"sum of its floors over W. (The runs may have trained on another machine, or beside other work.)", ""]
+    md += _table(["setting", "method", "seeds", "decisions", "pretraining steps", "TFLOP", "floor s",
+                  "train wall s", "wall / floor"], compute_rows(groups, peak))
 
     md += ["## Our numbers beside the paper's", ""]
     ref = PAPER_MEANS.get(task, {})

@@ -135,6 +135,20 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
     assert improvement(3.0, 1.0) == pytest.approx(200.0) and improvement(1.0, 0.0) is None
     assert bresa(["report", str(pool / "nothing_here")]) == 2
     assert "Partial study" not in md
+    # compute: the seeds' decisions and pretraining steps from their files, the floor at the peak rate
+    import yaml
+
+    assert "## Compute: where the training time went" in md
+    run = pool / "sigma_0.02/bresa"
+    decisions = sum(int(r.split(",")[4]) for d in sorted(run.glob("seed_*"))
+                    for r in (d / "episodes.csv").read_text().splitlines()[1:])
+    pretrain = yaml.safe_load((run / "config.yaml").read_text())["agent"]["pretrain_steps"] * 2
+    compute = md.split("## Compute: where the training time went")[1].split("## ")[0]
+    (row,) = [line for line in compute.splitlines() if line.startswith("| sigma_0.02 | bresa | 2 | ")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[3:5] == [str(decisions), str(pretrain)] and decisions > 0
+    assert float(cells[5]) > 0 and float(cells[6]) > 0  # TFLOP, floor s
+    assert float(cells[8].rstrip("x")) == pytest.approx(float(cells[7]) / float(cells[6]), rel=0.02)
 
 
 def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):
