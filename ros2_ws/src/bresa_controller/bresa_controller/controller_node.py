@@ -17,8 +17,8 @@ when the controller answers, so no state can be late); no F/T wrench for ``max_w
 states (the sensor's driver gone: the constraint and Q_risk would read a frozen force; on the robot,
 ``franka.yaml``) ends the running action with an error, holds the pose and rejects actions until a
 wrench arrives; a critic file that fails to load keeps the previous critic, and a Bresa controller
-without any critic lets an action wait ``critic_wait`` for the first one, then rejects it (saying why). ``dry_run`` publishes the torques on
-``/bresa/controller/effort_dry_run`` and commands zero.
+without any critic lets an action wait ``critic_wait`` for the first one, then rejects it (saying why).
+``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
 
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
 (``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers
