@@ -201,6 +201,9 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
 @pytest.mark.parametrize("arg, says", [
     ("actoin_time:=1.5", ["unknown parameter of bresa_controller: actoin_time", "action_time"]),
     ("home_clearance_z:=0.05", ["home clearance_z (0.05 m) is below the start's z (0.11 m)"]),
+    ("critic_wait:=-1.0", ["critic_wait must be >= 0 s, got -1.0"]),
+    ("max_wrench_age:=-0.01", ["max_wrench_age must be >= 0 s (0: no check), got -0.01"]),
+    ("tare_samples:=0", ["a tare needs at least one sample, got 0"]),
 ])
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")
