@@ -10,8 +10,8 @@ Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and 
 their last checkpoint; the rerun resumes them. A second Ctrl-C stops them at once (workers terminated).
 Exit status: 0 all jobs done, 1 a job failed twice, 2 bad input (nothing was started or written),
 130 interrupted. ``--seeds K ...`` trains a subset of the study's seeds now, ``--settings NAME ...`` a
-subset of its settings (a sweep's values); the rest (and the model tests) wait for a later run of the
-same command.
+subset of its settings (a sweep's values), ``--methods M ...`` one of the two methods; the rest (and the
+model tests) wait for a later run of the same command.
 """
 from __future__ import annotations
 
@@ -66,6 +66,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--settings", nargs="+", default=None, metavar="NAME",
                    help="train only these of the study's settings now (e.g. sigma_0.04); the others wait for a "
                         "later run (default: every setting)")
+    p.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
+                   help="train only these of the study's methods now (bresa, baseline); the others wait for a "
+                        "later run (default: every method)")
     p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -138,8 +141,8 @@ def _chosen(flag: str, given: Sequence | None, allowed: Sequence) -> set:
 
 def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
               show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None,
-              settings: Sequence[str] | None = None) -> dict[str, Any]:
-    """Run every unfinished job of ``study`` into ``out`` (of ``seeds`` and ``settings`` only, when given:
+              settings: Sequence[str] | None = None, methods: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run every unfinished job of ``study`` into ``out`` (of ``seeds``, ``settings`` and ``methods`` only, when given:
     the other jobs and their model tests wait for a later run); returns the study record (also
     ``out/study.json``).
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
@@ -147,6 +150,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     out = Path(out)
     chosen = _chosen("seeds", seeds, study.seeds)
     chosen_settings = _chosen("settings", settings, [s.name for s in study.settings])
+    chosen_methods = _chosen("methods", methods, study.methods)
     groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
     for g in groups.values():
         g.check_config()
@@ -161,7 +165,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             if seed in g.rows:
                 records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
                                     "wall_s": g.rows[seed].get("wall_s"), "job_wall_s": g.rows[seed].get("job_wall_s")}
-            elif seed not in chosen or g.setting.name not in chosen_settings:
+            elif seed not in chosen or g.setting.name not in chosen_settings or g.method not in chosen_methods:
                 g.deferred.add(seed)
             else:
                 g.pending.add(seed)
@@ -329,7 +333,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         study = load_study(args.config, tuple(args.overrides))
         record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots,
-                           seeds=args.seeds, settings=args.settings)
+                           seeds=args.seeds, settings=args.settings, methods=args.methods)
     except ConfigError as exc:
         print(f"bresa study: error: {exc}", file=sys.stderr)
         return 2
@@ -343,8 +347,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
           f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json")
     if record["deferred"]:
-        print(f"  {record['deferred']} training jobs of the other seeds or settings (and their model tests) left "
-              f"for a later run: the same command without --seeds or --settings runs them")
+        print(f"  {record['deferred']} training jobs of the other seeds, settings or methods (and their model tests) "
+              f"left for a later run: the same command without --seeds, --settings or --methods runs them")
     for r in record["jobs"]:
         if r["status"] == "done":
             print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")

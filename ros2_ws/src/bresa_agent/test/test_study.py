@@ -344,7 +344,8 @@ def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_pa
     cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
     out = tmp_path / "out"
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--seeds", "1"]) == 0
-    assert "2 training jobs of the other seeds or settings (and their model tests) left" in capsys.readouterr().out
+    assert "2 training jobs of the other seeds, settings or methods (and their model tests) left" in \
+        capsys.readouterr().out
     record = read(out / "study.json")
     assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
         "default/bresa/seed_1", "default/baseline/seed_1"}  # no model test yet: seed 0 has not run
@@ -379,3 +380,20 @@ def test_settings_trains_a_subset_of_the_sweep_now(tmp_path, capsys):
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--settings", "sigma_0.5"]) == 2
     assert "--settings ['sigma_0.5']: each once, and of the study's settings ['sigma_0.02', 'sigma_0.08']" in \
         capsys.readouterr().err
+
+
+def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_seeds(tmp_path, capsys):
+    cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
+    out = tmp_path / "out"
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "baseline"]) == 0
+    record = read(out / "study.json")
+    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
+        "default/baseline/seed_0", "default/baseline/seed_1"}
+    assert not read(out / "default" / "bresa" / "summary.json")["runs"]
+    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "bresa"]) == 0
+    assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
+        "default/bresa/seed_0": "done", "default/bresa/seed_1": "done", "default/baseline/seed_0": "skipped",
+        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
+    capsys.readouterr()
+    assert study_main([str(cfg), "--out", str(out), "--quiet", "--methods", "bresa", "bresa"]) == 2
+    assert "--methods ['bresa', 'bresa']: each once, and of the study's methods" in capsys.readouterr().err
