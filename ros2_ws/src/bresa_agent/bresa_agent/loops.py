@@ -7,6 +7,7 @@ Either way the executed action a' (not the intended one) is stored for training.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 from bresa_agent.agent import Agent
@@ -32,6 +33,8 @@ class EpisodeStats:
     """Rows (x, y, risk, recovery, decision) after each executed minor action (when recorded)."""
     actions: list[tuple[float, ...]] = field(default_factory=list)
     """Rows (decision, x, y, *executed action, recovery, reflex) per decision (when recorded)."""
+    update_s: float = 0.0
+    """Wall seconds spent in the agent's updates (not a column: where a training's time goes)."""
 
     def row(self) -> dict[str, float | int | str]:
         return {"episode": self.episode, "return": round(self.ret, 6), "success": int(self.success),
@@ -85,7 +88,9 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
                 agent.observe_safety(Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state,
                                                 float(seg.success)), seg.next_minor_action if continuation else None)
+            t0 = time.perf_counter()
             metrics = agent.update()
+            stats.update_s += time.perf_counter() - t0
             if losses is not None:
                 for key, value in metrics.items():
                     losses.setdefault(key, []).append(value)

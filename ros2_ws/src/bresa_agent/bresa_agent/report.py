@@ -173,8 +173,10 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
 def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     """Per (setting, method): the finished seeds' decisions and pretraining steps, their updates' product
     FLOPs (``flops.update_flops`` of the run's config), the floor they make at ``peak_gflops`` on one core,
-    the training's wall time (the seeds' ``wall_s``) and its multiple of the floor."""
+    the training's wall time (the seeds' ``wall_s``), its parts where the seeds timed them (offline data,
+    pretraining, the online updates, the rest: ``trainer.TIMING_KEYS``) and its multiple of the floor."""
     from bresa_agent.flops import floor_s, update_flops
+    from bresa_agent.trainer import TIMING_KEYS
 
     counted: dict[str, tuple[int, int]] = {}
     rows = []
@@ -191,10 +193,16 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
         pretrain = run.agent.pretrain_steps * len(dirs)
         floor = floor_s(decisions, pretrain, update_flop, safety_flop, peak_gflops)
         finished = {int(d.name.split("_")[1]) for d in dirs}
-        wall = sum(r["wall_s"] for r in g.summary["runs"] if int(r["seed"]) in finished)
+        runs = [r for r in g.summary["runs"] if int(r["seed"]) in finished]
+        wall = sum(r["wall_s"] for r in runs)
+        if all(key in r for r in runs for key in TIMING_KEYS):
+            parts = [sum(r[key] for r in runs) for key in TIMING_KEYS]
+            parts = [_num(p) for p in (*parts, wall - sum(parts))]
+        else:  # trained before the parts were timed
+            parts = ["-"] * (len(TIMING_KEYS) + 1)
         rows.append([g.setting, g.method, len(dirs), decisions, pretrain,
                      _num((decisions * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
-                     f"{_num(wall / floor)}x" if floor > 0 else "-"])
+                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-"])
     return rows
 
 
@@ -296,9 +304,12 @@ def write_report(root: Path) -> Path:
            f"{peak:.0f} GFLOP/s on one core (measured for this report: `bresa_agent.flops`), are the floor below "
            f"which no implementation trains on one core. The rest of the wall time is the updates' element-wise "
            f"work, the env, the critic's checks and the offline data; a study on W workers takes at least the "
-           f"sum of its floors over W. (The runs may have trained on another machine, or beside other work.)", ""]
+           f"sum of its floors over W. The wall time's parts, where the seeds timed them: collecting (or loading) "
+           f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
+           f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
     md += _table(["setting", "method", "seeds", "decisions", "pretraining steps", "TFLOP", "floor s",
-                  "train wall s", "wall / floor"], compute_rows(groups, peak))
+                  "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor"],
+                 compute_rows(groups, peak))
 
     md += ["## Our numbers beside the paper's", ""]
     ref = PAPER_MEANS.get(task, {})

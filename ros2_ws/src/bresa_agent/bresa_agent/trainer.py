@@ -70,10 +70,18 @@ def _npz_bytes(**arrays) -> bytes:
     return buf.getvalue()
 
 
-def _summary(seed: int, rows: list[dict], wall_s: float) -> dict[str, Any]:
+TIMING_KEYS = ("offline_wall_s", "pretrain_wall_s", "update_wall_s")
+"""Where a seed's training time went (summary.json's runs): collecting or loading the offline data,
+pretraining Q_risk and pi_rec, and the online updates; the rest of ``wall_s`` is the env, the critic's
+checks, logging and checkpoints."""
+
+
+def _summary(seed: int, rows: list[dict], wall_s: float, timing: dict[str, float] | None) -> dict[str, Any]:
+    """A seed's row of summary.json (``timing`` None: not known, a run resumed from an older checkpoint)."""
     return {"seed": seed, "episodes": len(rows), "successes": sum(r["success"] for r in rows),
             "violations": sum(r["violation"] for r in rows), "reflexes": sum(r["reflexes"] for r in rows),
-            "errors": sum(bool(r["error"]) for r in rows), "wall_s": round(wall_s, 2)}
+            "errors": sum(bool(r["error"]) for r in rows), "wall_s": round(wall_s, 2),
+            **({key: round(timing[key], 2) for key in TIMING_KEYS} if timing is not None else {})}
 
 
 def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
@@ -94,6 +102,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     on_update = on_update or (lambda agent: None)
     rows: list[dict] = []
     wall_s = 0.0
+    timing: dict[str, float] | None = dict.fromkeys(TIMING_KEYS, 0.0)
     started = time.perf_counter()
     if resume and ckpt_path.is_file():
         ckpt = torch.load(ckpt_path, weights_only=False)
@@ -102,17 +111,21 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         env.np_random.bit_generator.state = ckpt["env_rng"]
         torch.set_rng_state(ckpt["torch_rng"])
         rows, wall_s = ckpt["rows"], ckpt["wall_s"]
+        timing = ckpt.get("timing")  # None: a checkpoint of an earlier version, which did not time its parts
         offline_info = ckpt["offline"]
     else:
         progress({"seed": seed, "phase": "offline data"})
+        t0 = time.perf_counter()
         offline = offline_dataset(run, env, Path(offline_dir or seed_dir.parent / "offline"), rng)
         agent.add_offline(offline.data)
         offline_info = {"tuples": len(offline), "violations": offline.violations, "attempted": offline.attempted,
                         "minorized": offline.minorized}
         progress({"seed": seed, "phase": "pretrain"})
+        t1 = time.perf_counter()
         offline_info.update(agent.pretrain(run.agent.pretrain_steps))
         # how the pretrained Q_risk sees its own data: ranking, medians, what a reflex at eps_safe would stop
         offline_info.update({f"pretrained/{k}": v for k, v in agent.risk_report(offline.data).items()})
+        timing["offline_wall_s"], timing["pretrain_wall_s"] = t1 - t0, time.perf_counter() - t1
         atomic.write_json(seed_dir / "offline.json", offline_info)
     from tensorboardX import SummaryWriter  # imported here: workers that only evaluate do not need it
 
@@ -128,7 +141,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         atomic.torch_save(ckpt_path, {
             "episode": len(rows), "rows": rows, "agent": agent.state_dict(), "rng": rng.bit_generator.state,
             "env_rng": env.np_random.bit_generator.state, "torch_rng": torch.get_rng_state(),
-            "wall_s": wall_s + time.perf_counter() - started, "offline": offline_info})
+            "wall_s": wall_s + time.perf_counter() - started, "offline": offline_info, "timing": timing})
 
     try:
         for episode in range(len(rows) + 1, run.episodes + 1):
@@ -141,6 +154,8 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
                     checkpoint()
                 raise
             rows.append(stats.row())
+            if timing is not None:
+                timing["update_wall_s"] += stats.update_s
             on_update(agent)
             for k in totals:
                 totals[k] += rows[-1][k]
@@ -156,7 +171,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     finally:
         writer.close()
     wall_s += time.perf_counter() - started
-    return _summary(seed, rows, wall_s)
+    return _summary(seed, rows, wall_s, timing)
 
 
 def _log_episode(writer, stats: EpisodeStats, totals: dict[str, int], losses: dict[str, list[float]]) -> None:

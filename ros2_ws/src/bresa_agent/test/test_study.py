@@ -148,7 +148,9 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[3:5] == [str(decisions), str(pretrain)] and decisions > 0
     assert float(cells[5]) > 0 and float(cells[6]) > 0  # TFLOP, floor s
-    assert float(cells[8].rstrip("x")) == pytest.approx(float(cells[7]) / float(cells[6]), rel=0.02)
+    wall, parts = float(cells[7]), [float(c) for c in cells[8:12]]  # offline data, pretraining, updates, rest
+    assert all(p > 0 for p in parts[:3]) and sum(parts) == pytest.approx(wall, rel=0.02)
+    assert float(cells[12].rstrip("x")) == pytest.approx(wall / float(cells[6]), rel=0.02)
 
 
 def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):

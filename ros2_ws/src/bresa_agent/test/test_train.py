@@ -50,7 +50,10 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
         assert summary["task"] == "nav" and summary["method"] == method and summary["episodes"] == 2
         assert [r["seed"] for r in summary["runs"]] == [0, 1]
         for r in summary["runs"]:
-            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "errors", "wall_s"}
+            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "errors", "wall_s",
+                              "offline_wall_s", "pretrain_wall_s", "update_wall_s"}
+            timing = [r["offline_wall_s"], r["pretrain_wall_s"], r["update_wall_s"]]
+            assert all(t > 0 for t in timing) and sum(timing) < r["wall_s"]  # the rest: env, logging, ...
             assert r["episodes"] == 2
             assert (tmp_path / method / f"seed_{r['seed']}" / "checkpoint.pt").is_file()
             assert list(rows(tmp_path / method / f"seed_{r['seed']}" / "episodes.csv")[0]) == [
