@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from bresa_agent.config import ConfigError, load_run_config
-from bresa_agent.flops import counted_flops, floor_s, matmul_peak_gflops
+from bresa_agent.flops import floor_s, matmul_peak_gflops, update_flops
 from bresa_agent.host_load import HostLoad, describe
 from bresa_agent.loops import run_episode
 from bresa_agent.replay_buffer import Transition
@@ -111,14 +111,14 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
         "agent_updates_per_s": _rate(agent.update, max(updates // 4, 10), 5),
         "decisions_per_s": decisions["bresa"], "baseline_decisions_per_s": decisions["baseline"],
         "sb3_decisions_per_s": sb3_decisions_per_s})
-    result.update(_floor(agent, result["agent_updates_per_s"]))
+    result.update(_floor(run, result["agent_updates_per_s"]))
     return result
 
 
-def _floor(agent, agent_updates_per_s: float) -> dict[str, Any]:
+def _floor(run, agent_updates_per_s: float) -> dict[str, Any]:
     """An agent update's and a safety update's product FLOPs, the core's peak rate for them, and what
     they make the least time of an update and the share of the peak that ours reaches."""
-    update_flop, safety_flop = counted_flops(agent.update), counted_flops(agent.update_safety)
+    update_flop, safety_flop = update_flops(run)
     peak = matmul_peak_gflops()
     floor_ms = 1e3 * floor_s(1, 0, update_flop, safety_flop, peak)
     return {"agent_update_gflop": update_flop / 1e9, "safety_update_gflop": safety_flop / 1e9,

@@ -62,11 +62,12 @@ def update_flops(run) -> tuple[int, int]:
     from bresa_agent.tasks import make_env
     from bresa_agent.trainer import build_agent
 
-    env = make_env(run)
-    env.observation_space.seed(0)
-    env.action_space.seed(0)
-    agent = build_agent(run, env, np.random.default_rng(0))
-    for k in range(max(run.agent.learning_starts, run.agent.batch_size, 1)):
-        obs, nxt = env.observation_space.sample(), env.observation_space.sample()
-        agent.observe(Transition(obs, env.action_space.sample().astype(np.float64), 0.0, float(k == 0), nxt, 0.0))
-    return counted_flops(agent.update), counted_flops(agent.update_safety)
+    with torch.random.fork_rng(devices=[]):  # the caller's torch RNG stays as it was
+        env = make_env(run)
+        env.observation_space.seed(0)
+        env.action_space.seed(0)
+        agent = build_agent(run, env, np.random.default_rng(0))
+        for k in range(max(run.agent.learning_starts, run.agent.batch_size, 1)):
+            obs, nxt = env.observation_space.sample(), env.observation_space.sample()
+            agent.observe(Transition(obs, env.action_space.sample().astype(np.float64), 0.0, float(k == 0), nxt, 0.0))
+        return counted_flops(agent.update), counted_flops(agent.update_safety)
