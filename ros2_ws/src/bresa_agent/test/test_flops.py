@@ -29,3 +29,18 @@ def test_floor_is_the_flops_over_the_cores_peak():
 def test_the_peak_rate_is_a_rate():
     torch.set_num_threads(1)
     assert 1.0 < matmul_peak_gflops(n=128, seconds=0.05) < 1e5
+
+
+def test_a_runs_update_flops_scale_with_its_batch_and_leave_the_torch_rng_alone():
+    from bresa_agent.config import load_run_config
+    from bresa_agent.flops import update_flops
+
+    small = ["agent.hidden=[32,32]", "agent.learning_starts=16"]
+    run16 = load_run_config("nav", "bresa", overrides=[*small, "agent.batch_size=16"])
+    run32 = load_run_config("nav", "bresa", overrides=[*small, "agent.batch_size=32"])
+    torch.manual_seed(3)
+    before = torch.rand(1)
+    torch.manual_seed(3)
+    (agent16, safety16), (agent32, safety32) = update_flops(run16), update_flops(run32)
+    assert torch.rand(1) == before  # the caller's RNG as it was
+    assert 0 < safety16 < agent16 and (agent32, safety32) == (2 * agent16, 2 * safety16)  # every product is per sample
