@@ -337,3 +337,17 @@ def test_the_env_pushes_only_when_asked_and_the_same_pushes_per_seed():
     again, m = episode(MazeConfig(push_force=20.0, push_rate=5.0), 3)
     assert m == n
     np.testing.assert_array_equal(again, pushed)
+
+
+def test_the_layout_imports_without_mujoco():
+    """The launcher reads the maze layout (the controller's goal and homing follow it) without loading
+    MuJoCo; the package's names still import on use."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from bresa_agent.graph import layout_parameters; p = layout_parameters('maze_layout.yaml'); "
+            "assert 'mujoco' not in sys.modules and 'bresa_sim.maze.env' not in sys.modules, sorted(sys.modules); "
+            "from bresa_sim.maze import MazeEnv; assert 'mujoco' in sys.modules; print(p['goal'])")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert [float(v) for v in proc.stdout.strip().strip("[]").split(",")] == pytest.approx([0.5035, 0.1, 0.02])
