@@ -20,7 +20,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
-from bresa_agent.results import cumulative, ratio, read_episodes, read_summary, seed_dirs
+from bresa_agent.results import TIMING_KEYS, cumulative, ratio, read_episodes, read_summary, seed_dirs
 
 PAPER_MEANS = {  # (successes, violations), means over the seeds
     "nav": {"bresa": (61.75, 1.08), "baseline": (12.50, 2.08)},  # Sec. IV-B.1c: 12 seeds x 120 episodes
@@ -174,9 +174,8 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     """Per (setting, method): the finished seeds' decisions and pretraining steps, their updates' product
     FLOPs (``flops.update_flops`` of the run's config), the floor they make at ``peak_gflops`` on one core,
     the training's wall time (the seeds' ``wall_s``), its parts where the seeds timed them (offline data,
-    pretraining, the online updates, the rest: ``trainer.TIMING_KEYS``) and its multiple of the floor."""
+    pretraining, the online updates, the rest: ``results.TIMING_KEYS``) and its multiple of the floor."""
     from bresa_agent.flops import floor_s, update_flops
-    from bresa_agent.trainer import TIMING_KEYS
 
     counted: dict[str, tuple[int, int]] = {}
     rows = []

@@ -8,6 +8,12 @@ from pathlib import Path
 import numpy as np
 
 
+TIMING_KEYS = ("offline_wall_s", "pretrain_wall_s", "update_wall_s")
+"""Where a seed's training time went (summary.json's runs): collecting or loading the offline data,
+pretraining Q_risk and pi_rec, and the online updates; the rest of ``wall_s`` is the env, the critic's
+checks, logging and checkpoints."""
+
+
 def ratio(successes: float, violations: float) -> float:
     """The success-violation ratio, with violations floored at 1 (so that zero violations stays finite)."""
     return successes / max(violations, 1.0)

@@ -31,6 +31,7 @@ import yaml
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_GRACE_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend
+from bresa_agent.results import TIMING_KEYS
 from bresa_agent.studies import Study, load_study
 
 MAX_ATTEMPTS = 2
@@ -277,7 +278,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                     counts["done"] += 1
                     records[job.key] = {"job": job.key, "status": "done", "attempts": attempts[job.key],
                                         "wall_s": res["result"].get("wall_s"), "job_wall_s": res["job_wall_s"],
-                                        "host": res["host"]}
+                                        "host": res["host"],
+                                        **{k: res["result"][k] for k in TIMING_KEYS if k in res["result"]}}
                     if job.kind == "train":
                         g.rows[job.seed] = {**res["result"], "job_wall_s": res["job_wall_s"]}
                         g.failed.pop(job.seed, None)
@@ -351,7 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"left for a later run: the same command without --seeds, --settings or --methods runs them")
     for r in record["jobs"]:
         if r["status"] == "done":
-            print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s")
+            parts = ", ".join(f"{k.split('_')[0]} {r[k]:.0f} s" for k in TIMING_KEYS if k in r)
+            print(f"  {r['job']:<40} {r['job_wall_s']:>8.1f} s" + (f"  ({parts})" if parts else ""))
         elif r["status"] == "failed":
             print(f"  {r['job']:<40} FAILED after {r['attempts']} attempts: {r['error']}", file=sys.stderr)
     if record["interrupted"]:

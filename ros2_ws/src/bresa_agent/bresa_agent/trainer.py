@@ -25,6 +25,7 @@ from bresa_agent.config import RunConfig
 from bresa_agent.loops import EpisodeStats, run_episode
 from bresa_agent.offline_data import OfflineData
 from bresa_agent.replay_buffer import Transition
+from bresa_agent.results import TIMING_KEYS
 from bresa_agent.tasks import collect_offline, make_env
 from bresa_sim.cmdp import EpisodeNotStarted, collection_fields
 
@@ -68,12 +69,6 @@ def _npz_bytes(**arrays) -> bytes:
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return buf.getvalue()
-
-
-TIMING_KEYS = ("offline_wall_s", "pretrain_wall_s", "update_wall_s")
-"""Where a seed's training time went (summary.json's runs): collecting or loading the offline data,
-pretraining Q_risk and pi_rec, and the online updates; the rest of ``wall_s`` is the env, the critic's
-checks, logging and checkpoints."""
 
 
 def _summary(seed: int, rows: list[dict], wall_s: float, timing: dict[str, float] | None) -> dict[str, Any]:

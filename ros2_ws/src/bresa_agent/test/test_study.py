@@ -2,6 +2,7 @@
 job, the report's figures and tables, a two-trial tuning run, and bad input rejected before anything runs."""
 import dataclasses
 import json
+import re
 import shutil
 import socket
 
@@ -354,8 +355,11 @@ def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_pa
     assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [1]
     assert not (out / "default" / "bresa" / "evaluate.json").exists()
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if "default/bresa/seed_0" in line]
+    assert len(lines) == 1 and re.search(r"s  \(offline \d+ s, pretrain \d+ s, update \d+ s\)$", lines[0]), lines
     record = read(out / "study.json")
     assert record["deferred"] == 0
+    assert all(job["update_wall_s"] > 0 for job in record["jobs"] if job["status"] == "done" and "seed" in job["job"])
     assert {j["job"]: j["status"] for j in record["jobs"]} == {
         "default/bresa/seed_0": "done", "default/baseline/seed_0": "done", "default/bresa/seed_1": "skipped",
         "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
