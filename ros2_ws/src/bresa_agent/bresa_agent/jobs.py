@@ -73,24 +73,6 @@ def interrupt_children() -> None:
             pass
 
 
-_job_running = False
-_interrupted_between_jobs = False
-
-
-def _on_sigint(signum, frame) -> None:
-    """A pool worker's SIGINT: a running job stops (KeyboardInterrupt, then ``Interrupted``); between jobs it
-    is only remembered, without a traceback, and a job handed to this worker afterwards stops at once."""
-    global _interrupted_between_jobs
-    if _job_running:
-        raise KeyboardInterrupt
-    _interrupted_between_jobs = True
-
-
-def pool_worker_init() -> None:
-    """The process pool's worker initializer (SIGINT reaches every worker, idle ones too)."""
-    signal.signal(signal.SIGINT, _on_sigint)
-
-
 @dataclass(frozen=True)
 class Job:
     kind: str
@@ -115,12 +97,8 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one job in this process; returns its result (a summary row, or the model test) and its wall time."""
     from bresa_agent.runtime import single_thread_cpu
 
-    global _job_running
-    if _interrupted_between_jobs:  # a pool worker interrupted while idle: this job does not start
-        raise Interrupted(f"{job.key} interrupted before it started")
     single_thread_cpu()
     started = time.perf_counter()
-    _job_running = True
     try:
         if job.kind == "train":
             from bresa_agent.trainer import train_seed
@@ -135,8 +113,6 @@ def run_job(job: Job) -> dict[str, Any]:
             raise ValueError(f"unknown job kind {job.kind!r}")
     except KeyboardInterrupt:
         raise Interrupted(f"{job.key} interrupted") from None
-    finally:
-        _job_running = False
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
 
 
@@ -151,8 +127,7 @@ class PoolBackend:
 
     def _ensure(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                             initializer=pool_worker_init)
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
         return self._pool
 
     def submit(self, job: Job):

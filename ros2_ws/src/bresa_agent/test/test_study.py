@@ -403,26 +403,3 @@ def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_se
     capsys.readouterr()
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--methods", "bresa", "bresa"]) == 2
     assert "--methods ['bresa', 'bresa']: each once, and of the study's methods" in capsys.readouterr().err
-
-
-def test_a_pool_worker_interrupted_between_jobs_says_nothing_and_starts_no_job(capfd):
-    """SIGINT reaches every pool worker, idle ones too: an idle worker prints no traceback and stays in the
-    pool, and a job handed to it afterwards stops before it starts (``Interrupted``), so that the study's
-    Ctrl-C stops it like the running ones."""
-    import multiprocessing as mp
-    import os
-    import time
-    from concurrent.futures import ProcessPoolExecutor
-
-    from bresa_agent.jobs import Interrupted, Job, interrupt_children, pool_worker_init, run_job
-
-    run = load_run_config("nav", "bresa")
-    with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn"), initializer=pool_worker_init) as pool:
-        pids = {pool.submit(os.getpid).result(timeout=60) for _ in range(4)}
-        assert pids  # the workers are up, and idle now
-        interrupt_children()
-        time.sleep(0.5)
-        assert pool.submit(os.getpid).result(timeout=30) in pids  # still in the pool: no worker died
-        with pytest.raises(Interrupted, match="interrupted before it started"):
-            pool.submit(run_job, Job("bogus", "s", "bresa", 0, run, "/nonexistent")).result(timeout=30)
-    assert "Traceback" not in capfd.readouterr().err
