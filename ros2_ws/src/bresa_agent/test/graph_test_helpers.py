@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
@@ -15,7 +16,9 @@ force limit is that of ``GraphProcesses.sim_and_controller``'s controller)."""
 
 
 def stop(procs, timeout=45):
-    """SIGINT (a clean shutdown), then SIGKILL after ``timeout``; the exit codes (None: killed)."""
+    """SIGINT (a clean shutdown), then SIGKILL after ``timeout``; the exit codes (None: killed). A node
+    still running at ``timeout`` first gets SIGUSR1: its log ends with every thread's stack (the nodes'
+    ``faulthandler``), which says where its shutdown hung."""
     for proc in procs:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)
@@ -24,6 +27,8 @@ def stop(procs, timeout=45):
         try:
             codes.append(proc.wait(timeout=timeout))
         except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGUSR1)
+            time.sleep(1.0)
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             codes.append(None)
