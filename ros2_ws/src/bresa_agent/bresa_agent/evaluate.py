@@ -29,7 +29,7 @@ import numpy as np
 import torch
 import yaml
 
-from bresa_agent import atomic
+from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, run_config_from_dict, with_env_overrides
 from bresa_agent.loops import run_episode
 from bresa_agent.results import ratio, read_summary
@@ -308,6 +308,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                     finished(tester.episode(k))
                 except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
                     raise ModelTestStopped(str(exc), out_dir) from exc
+                if worker_sigint.requested():  # a SIGINT whose KeyboardInterrupt was lost on its way
+                    worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
         elif todo:
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,

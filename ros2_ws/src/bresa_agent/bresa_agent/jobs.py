@@ -21,12 +21,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bresa_agent import worker_sigint
 from bresa_agent.config import ConfigError, RunConfig
 
 
 INTERRUPT_GRACE_S = 2.0
 """After Ctrl-C, how long running jobs (or ``bresa train``'s seeds) have to stop on their own (a terminal's
 Ctrl-C reaches the pool's workers too) before the command interrupts them itself."""
+
+INTERRUPT_AGAIN_S = 10.0
+"""A job still running this long after the command interrupted it is interrupted again: a SIGINT stops a
+job at once, so the interrupt or its KeyboardInterrupt was lost on the way (``worker_sigint``)."""
 
 
 class Interrupted(Exception):
@@ -97,23 +102,32 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one job in this process; returns its result (a summary row, or the model test) and its wall time."""
     from bresa_agent.runtime import single_thread_cpu
 
+    if worker_sigint.requested():  # a pool worker interrupted while idle: this job does not start
+        raise Interrupted(f"{job.key} interrupted before it started")
     single_thread_cpu()
     started = time.perf_counter()
     try:
-        if job.kind == "train":
-            from bresa_agent.trainer import train_seed
+        with worker_sigint.running():
+            if job.kind == "train":
+                from bresa_agent.trainer import train_seed
 
-            result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
-                                offline_dir=Path(job.offline_dir) if job.offline_dir else None)
-        elif job.kind == "evaluate":
-            from bresa_agent.evaluate import evaluate
+                result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
+                                    offline_dir=Path(job.offline_dir) if job.offline_dir else None)
+            elif job.kind == "evaluate":
+                from bresa_agent.evaluate import evaluate
 
-            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
-        else:
-            raise ValueError(f"unknown job kind {job.kind!r}")
+                result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
+            else:
+                raise ValueError(f"unknown job kind {job.kind!r}")
     except KeyboardInterrupt:
         raise Interrupted(f"{job.key} interrupted") from None
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
+
+
+def run_ray_job(job: Job) -> dict[str, Any]:
+    """``run_job`` as a Ray task: ``ray.cancel`` simulates a SIGINT in the task's process."""
+    worker_sigint.install(forget=True)
+    return run_job(job)
 
 
 class PoolBackend:
@@ -127,7 +141,8 @@ class PoolBackend:
 
     def _ensure(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                             initializer=worker_sigint.install)
         return self._pool
 
     def submit(self, job: Job):
@@ -201,7 +216,7 @@ class RayBackend:
             self._owned = True
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.workers = max(1, min(workers, cpus) if workers else cpus)
-        self._task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        self._task = ray.remote(num_cpus=1, max_retries=0)(run_ray_job)
         self._submitted: list = []
 
     def submit(self, job: Job):
@@ -218,7 +233,7 @@ class RayBackend:
         return ready
 
     def interrupt(self, handles: list) -> None:
-        """Stop the running jobs: Ray raises KeyboardInterrupt in each task (``run_job`` makes it Interrupted)."""
+        """Stop the running jobs: Ray simulates a SIGINT in each task's process (``worker_sigint``)."""
         for handle in handles:
             self.ray.cancel(handle)
 

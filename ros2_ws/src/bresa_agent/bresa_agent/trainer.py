@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from bresa_agent import atomic
+from bresa_agent import atomic, worker_sigint
 from bresa_agent.agent import Agent, Normalizer
 from bresa_agent.config import RunConfig
 from bresa_agent.loops import EpisodeStats, run_episode
@@ -163,6 +163,9 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
                 checkpoint()
             progress({"seed": seed, "phase": "train", "episode": episode, **totals})
+            if worker_sigint.requested():  # a SIGINT whose KeyboardInterrupt was lost on its way
+                checkpoint()
+                worker_sigint.stop(f"seed {seed} after episode {episode} (checkpoint written)")
     finally:
         writer.close()
     wall_s += time.perf_counter() - started

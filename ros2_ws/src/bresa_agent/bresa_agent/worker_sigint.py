@@ -1,0 +1,71 @@
+"""How a worker process (a study's pool worker or Ray task, a seed of ``bresa train``) takes SIGINT.
+
+SIGINT reaches a worker from a terminal's Ctrl-C (the whole process group), from the command that runs
+it (``jobs.interrupt_children``) or, on Ray, from ``ray.cancel`` (which simulates one in the task's
+process). A running job stops at once: this handler raises KeyboardInterrupt wherever the job is. With
+Python's default handler in a Ray task, a study's cancelled jobs ran on to their end instead, in 2 of 2
+runs of the Ray Ctrl-C test beside two busy processes (and in 2 of 4 clean runs of the suite); with this
+handler installed at the task's start they stopped in 11 of 11. Why the default one lost the interrupt is
+not established, and an exception raised inside a C extension's call depends on that code to pass it
+on; so the handler also remembers the signal, and the trainer (and the model test) ask ``requested()`` at
+each episode's end: a job whose KeyboardInterrupt was lost stops there, after a checkpoint, and says
+where the signal found it.
+
+A SIGINT to an idle worker (fewer jobs left than workers) is only remembered, without a traceback (the
+default handler raised in the pool's queue wait, printed a traceback and the worker left the pool): the
+next job handed to that worker stops before it starts.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import traceback
+from contextlib import contextmanager
+from typing import Iterator
+
+_job_running = False
+_requested: str | None = None
+"""Where the last SIGINT found this process (file:line in function), None if none came."""
+
+
+def _on_sigint(signum, frame) -> None:
+    global _requested
+    where = traceback.extract_stack(frame, limit=1)[-1] if frame is not None else None
+    _requested = f"{where.filename}:{where.lineno} in {where.name}" if where else "a C call"
+    if _job_running:
+        raise KeyboardInterrupt
+
+
+def install(forget: bool = False) -> None:
+    """Take SIGINT this way in this process: a pool's initializer; a Ray task, first thing, with
+    ``forget=True`` (a Ray worker process runs task after task; a signal for an earlier one is no longer
+    meant)."""
+    global _requested
+    signal.signal(signal.SIGINT, _on_sigint)
+    if forget:
+        _requested = None
+
+
+def requested() -> str | None:
+    """Where a SIGINT found this worker since ``install``, None if none came (always None in a process that
+    did not install this handler, such as a command that runs a job in its own process)."""
+    return _requested
+
+
+@contextmanager
+def running() -> Iterator[None]:
+    """A job runs: a SIGINT now raises KeyboardInterrupt (besides being remembered)."""
+    global _job_running
+    _job_running = True
+    try:
+        yield
+    finally:
+        _job_running = False
+
+
+def stop(what: str) -> None:
+    """Stop a job whose SIGINT did not: say where the signal found it and raise KeyboardInterrupt here (a
+    point where ``what``, such as "seed 3 after episode 12 (checkpoint written)", can stop cleanly)."""
+    print(f"SIGINT at {_requested} did not stop the job (its KeyboardInterrupt was lost there): {what} stops now",
+          file=sys.stderr, flush=True)
+    raise KeyboardInterrupt
