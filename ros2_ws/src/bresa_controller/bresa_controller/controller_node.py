@@ -242,14 +242,14 @@ class ControllerNode(Node):
         response.success, response.message = call.success, call.message
         return response
 
-    def _request_tick(self) -> None:
-        """One tick of the homing or tare (``_request`` set): command it, answer when it ends."""
-        call = self._request
+    def _request_tick(self, call: TickRequest) -> None:
+        """One tick of the homing or tare ``call``: command it, answer when it ends (unless its service gave
+        up on it meanwhile: then only this tick's command applies)."""
         tau = call.step(self.controller, self.wrench_raw, self.wrench_watch.fresh)
-        if call.bias is not None:  # a tare: the readings from now on are less its bias
+        if self._request is call and call.bias is not None:  # a tare: the readings from now on are less its bias
             self.wrench_bias = call.bias
             self.wrench = self.wrench_raw - call.bias
-        if call.outcome is not None:
+        if self._request is call and call.outcome is not None:
             self._end_request(*call.outcome)
         self._command(tau)
 
@@ -323,8 +323,8 @@ class ControllerNode(Node):
         wrench_lost = self.wrench_watch.lost
         if wrench_lost:
             self._on_wrench_lost()
-        if self._request is not None and self.run is None:
-            self._request_tick()
+        if (call := self._request) is not None and self.run is None:  # read once: _serve may clear it
+            self._request_tick(call)
             self.ticks += 1
             return
         with self._lock:

@@ -50,12 +50,18 @@ class TorchScriptCritic:
         if (meta.get("obs_dim"), meta.get("act_dim")) != (obs_dim, act_dim):
             raise CriticLoadError(f"{self.path}: critic of (s, a) dims ({meta.get('obs_dim')}, {meta.get('act_dim')}), "
                                   f"expected ({obs_dim}, {act_dim})")
-        self.version = int(meta.get("version", 0))
+        try:
+            self.version = int(meta.get("version", 0))
+        except (TypeError, ValueError):
+            raise CriticLoadError(f"{self.path}: version {meta.get('version')!r} in bresa.json, expected an integer") from None
         self.module.eval()
         self._obs = torch.zeros(1, obs_dim)
         self._act = torch.zeros(1, act_dim)
         self._obs_np, self._act_np = self._obs.numpy(), self._act.numpy()
-        risk = self._torchscript_risk(np.zeros(obs_dim), np.zeros(act_dim))  # warm-up and a sanity check
+        try:
+            risk = self._torchscript_risk(np.zeros(obs_dim), np.zeros(act_dim))  # warm-up and a sanity check
+        except RuntimeError as exc:  # TorchScript's errors at run time
+            raise CriticLoadError(f"{self.path}: the module fails on (s, a): {str(exc).splitlines()[0]}") from exc
         if not 0.0 <= risk <= 1.0:
             raise CriticLoadError(f"{self.path}: risk {risk} outside [0, 1]")
         self._mlp = self._compiled_evaluator(obs_dim, act_dim)

@@ -43,18 +43,30 @@ class CriticUpdates:
     def _load(self) -> None:
         while True:
             path, version = self._queue.get()
-            current = self.critic
-            if current is not None and version <= current.version:
-                self._log("info", f"critic version {version} skipped: version {current.version} is newer")
-            else:
+            try:
+                self._take(path, version)
+            except Exception as exc:  # any failure keeps the previous critic and this thread alive
                 try:
-                    critic = TorchScriptCritic(path)
-                    self.critic = critic  # one reference swap: the next tick uses it
-                    self._log("info", f"critic version {version} loaded from {path} ({critic.evaluator} evaluator)")
-                except CriticLoadError as exc:
-                    self._log("error", f"{exc}; keeping the previous critic")
-            with self._lock:
-                self._waiting -= 1
-                if self._waiting == 0:
-                    self.loading = False
-                    self._idle.set()
+                    self._log("error", f"critic version {version} from {path}: {type(exc).__name__}: {exc}; "
+                                       "keeping the previous critic")
+                except Exception:  # the log itself (rclpy shutting down): nothing left to tell
+                    pass
+            finally:
+                with self._lock:
+                    self._waiting -= 1
+                    if self._waiting == 0:
+                        self.loading = False
+                        self._idle.set()
+
+    def _take(self, path: str, version: int) -> None:
+        current = self.critic
+        if current is not None and version <= current.version:
+            self._log("info", f"critic version {version} skipped: version {current.version} is newer")
+            return
+        try:
+            critic = TorchScriptCritic(path)
+        except CriticLoadError as exc:
+            self._log("error", f"{exc}; keeping the previous critic")
+            return
+        self.critic = critic  # one reference swap: the next tick uses it
+        self._log("info", f"critic version {version} loaded from {path} ({critic.evaluator} evaluator)")

@@ -94,11 +94,13 @@ def controller_in_process(domain: str, *params: str, callbacks_thread: bool = Fa
         if not callbacks_thread:
             executor.add_node(controller)
         executor.add_node(probe.node)
-        yield controller, probe, executor
-        executor.shutdown()
-        probe.node.destroy_node()
-        if not callbacks_thread:
-            controller.destroy_node()
+        try:
+            yield controller, probe, executor
+        finally:  # a failed assertion too: the next test's rclpy starts clean
+            executor.shutdown()
+            probe.node.destroy_node()
+            if not callbacks_thread:
+                controller.destroy_node()
     finally:
         if callbacks is not None:
             callbacks.stop()

@@ -60,3 +60,34 @@ def test_updates_from_several_threads_all_load_before_idle(export):
     for t in threads:
         t.join()
     assert updates.wait_idle(60.0) and not updates.loading and updates.critic.version == 8
+
+
+def test_a_version_that_is_no_integer_is_refused(export, tmp_path):
+    import json
+
+    extra = {"bresa.json": ""}
+    module = torch.jit.load(export(1), _extra_files=extra)
+    meta = dict(json.loads(extra["bresa.json"]), version="seven")
+    torch.jit.save(module, str(tmp_path / "bad_version.pt"), _extra_files={"bresa.json": json.dumps(meta)})
+    updates, said = _updates()
+    updates.put(str(tmp_path / "bad_version.pt"), 7)
+    assert updates.wait_idle(30.0) and updates.critic is None
+    assert said[-1][0] == "error" and "version 'seven' in bresa.json, expected an integer" in said[-1][1]
+
+
+def test_any_failure_of_an_update_keeps_the_loader_going(export):
+    """Not only a bad file: here the log callback fails once (as rclpy's logger may while it shuts down).
+    The loader thread lives on: ``loading`` ends and the next update loads."""
+    said = []
+
+    def log(level, message):
+        said.append((level, message))
+        if len(said) == 1:
+            raise RuntimeError("logger gone")
+
+    updates = CriticUpdates(None, log)
+    updates.put(export(1), 1)
+    assert updates.wait_idle(30.0) and not updates.loading
+    assert said[-1][0] == "error" and "RuntimeError: logger gone" in said[-1][1]
+    updates.put(export(2), 2)
+    assert updates.wait_idle(30.0) and updates.critic.version == 2
