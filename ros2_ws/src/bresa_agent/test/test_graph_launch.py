@@ -137,6 +137,12 @@ def test_the_controllers_goal_and_homing_follow_the_sims_layout(maze_b):
     assert robot["goal"] == graph.robot_parameters("bresa_controller")["goal"] == [0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="sim.layout 'no_such_maze.yaml'"):
         graph.nodes(GraphConfig(sim_params={"layout": "no_such_maze.yaml"}))
+    broken = Path(maze_b).with_name("broken.yaml")
+    broken.write_text("origin: [0, 0\nspheres: {")
+    with pytest.raises(ValueError, match="broken.yaml.*not YAML"):
+        graph.nodes(GraphConfig(sim_params={"layout": str(broken)}))
+    with pytest.raises(ValueError, match="expected a YAML path or a file name"):  # sim.layout:=5 (a number)
+        graph.nodes(GraphConfig(sim_params={"layout": 5.0}))
 
 
 def test_the_graphs_default_layout_is_the_sims():

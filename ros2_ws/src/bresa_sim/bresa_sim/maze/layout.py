@@ -74,10 +74,15 @@ class MazeLayout:
     @classmethod
     def load(cls, name_or_path: str | Path) -> "MazeLayout":
         """A layout from a YAML path, or by file name from bresa_sim's config folder."""
+        if not isinstance(name_or_path, (str, Path)):
+            raise ValueError(f"maze layout {name_or_path!r}: expected a YAML path or a file name")
         path = Path(name_or_path)
         if not path.is_file():
             path = config_file("bresa_sim", str(name_or_path))
-        data = yaml.safe_load(path.read_text())
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ValueError(f"maze layout {path}: not YAML: {str(exc).splitlines()[0]}") from None
         try:
             origin = np.asarray(data["origin"], dtype=np.float64)
             spheres = data["spheres"]
