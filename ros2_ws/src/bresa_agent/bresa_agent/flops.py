@@ -1,7 +1,7 @@
 """The arithmetic floor of training: an update's matrix-product FLOPs against this core's peak rate.
 
-Every decision of a training episode costs one agent update (Algorithm 1, line 18: SAC, then Q_risk and
-pi_rec), and every offline pretraining step one safety update (Q_risk and pi_rec). At batch 256 on
+Every decision of a training episode, from a seed's ``learning_starts``-th on, costs one agent update
+(Algorithm 1, line 18: SAC, then Q_risk and pi_rec), and every offline pretraining step one safety update (Q_risk and pi_rec). At batch 256 on
 256-256 networks these are nearly all matrix products, so no implementation on a core runs a study faster
 than its products' FLOPs over the core's peak product rate: ``floor_s`` is that bound, which
 ``bresa bench train`` prints per decision and the README applies to the navigation study.
@@ -43,13 +43,13 @@ def matmul_peak_gflops(n: int = 1024, seconds: float = 1.0) -> float:
     return 2.0 * n ** 3 / best / 1e9
 
 
-def floor_s(decisions: int, pretrain_steps: int, update_flop: float, safety_update_flop: float,
+def floor_s(updates: int, pretrain_steps: int, update_flop: float, safety_update_flop: float,
             peak_gflops: float, cores: int = 1) -> float:
-    """Seconds that ``decisions`` agent updates and ``pretrain_steps`` safety updates take at least on
+    """Seconds that ``updates`` agent updates and ``pretrain_steps`` safety updates take at least on
     ``cores`` cores running products at ``peak_gflops`` each, and nothing else."""
     if peak_gflops <= 0 or cores < 1:
         raise ValueError(f"peak_gflops must be > 0 and cores >= 1, got {peak_gflops} and {cores}")
-    return (decisions * update_flop + pretrain_steps * safety_update_flop) / (peak_gflops * 1e9 * cores)
+    return (updates * update_flop + pretrain_steps * safety_update_flop) / (peak_gflops * 1e9 * cores)
 
 
 def update_flops(run) -> tuple[int, int]:

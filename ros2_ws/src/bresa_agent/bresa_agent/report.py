@@ -171,10 +171,13 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
 
 
 def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
-    """Per (setting, method): the finished seeds' decisions and pretraining steps, their updates' product
-    FLOPs (``flops.update_flops`` of the run's config), the floor they make at ``peak_gflops`` on one core,
-    the training's wall time (the seeds' ``wall_s``), its parts where the seeds timed them (offline data,
-    pretraining, the online updates, the rest: ``results.TIMING_KEYS``) and its multiple of the floor."""
+    """Per (setting, method): the finished seeds' decisions, their agent updates (a seed updates from its
+    ``learning_starts``-th decision on: each seed's decisions less ``learning_starts``, at least 0) and
+    pretraining steps, the updates' product FLOPs (``flops.update_flops`` of the run's config), the floor
+    they make at ``peak_gflops`` on one core, the training's wall time (the seeds' ``wall_s``), its parts
+    where the seeds timed them (offline data, pretraining, the online updates, the rest:
+    ``results.TIMING_KEYS``) and its multiple of the floor. A group whose ``config.yaml`` does not load
+    gets a row that says so."""
     from bresa_agent.flops import floor_s, update_flops
 
     counted: dict[str, tuple[int, int]] = {}
@@ -183,24 +186,30 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
         dirs = seed_dirs(g.dir)
         if not dirs:
             continue
-        run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
-        key = yaml.safe_dump({"task": run.task, "env": vars(run.env), "agent": vars(run.agent)})
-        if key not in counted:
-            counted[key] = update_flops(run)
-        update_flop, safety_flop = counted[key]
-        decisions = int(sum(read_episodes(d)["decisions"].sum() for d in dirs))
+        seed_decisions = [int(read_episodes(d)["decisions"].sum()) for d in dirs]
+        try:
+            run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
+        except (OSError, yaml.YAMLError, ConfigError, TypeError, KeyError, AttributeError) as exc:
+            why = f"config.yaml: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), why, *["-"] * 9])
+            continue
+        cache_key = yaml.safe_dump({"task": run.task, "env": vars(run.env), "agent": vars(run.agent)})
+        if cache_key not in counted:
+            counted[cache_key] = update_flops(run)
+        update_flop, safety_flop = counted[cache_key]
+        updates = sum(max(0, n - run.agent.learning_starts) for n in seed_decisions)
         pretrain = run.agent.pretrain_steps * len(dirs)
-        floor = floor_s(decisions, pretrain, update_flop, safety_flop, peak_gflops)
+        floor = floor_s(updates, pretrain, update_flop, safety_flop, peak_gflops)
         finished = {int(d.name.split("_")[1]) for d in dirs}
         runs = [r for r in g.summary["runs"] if int(r["seed"]) in finished]
         wall = sum(r["wall_s"] for r in runs)
-        if all(key in r for r in runs for key in TIMING_KEYS):
-            parts = [sum(r[key] for r in runs) for key in TIMING_KEYS]
+        if all(k in r for r in runs for k in TIMING_KEYS):
+            parts = [sum(r[k] for r in runs) for k in TIMING_KEYS]
             parts = [_num(p) for p in (*parts, wall - sum(parts))]
         else:  # trained before the parts were timed
             parts = ["-"] * (len(TIMING_KEYS) + 1)
-        rows.append([g.setting, g.method, len(dirs), decisions, pretrain,
-                     _num((decisions * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
+        rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), updates, pretrain,
+                     _num((updates * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
                      *parts, f"{_num(wall / floor)}x" if floor > 0 else "-"])
     return rows
 
@@ -297,7 +306,8 @@ def write_report(root: Path) -> Path:
 
     peak = matmul_peak_gflops()
     md += ["## Compute: where the training time went", ""]
-    md += [f"Every decision of a training episode is one agent update (SAC, Q_risk, pi_rec) and every offline "
+    md += [f"Every decision of a training episode from a seed's learning_starts-th on is one agent update (SAC, "
+           f"Q_risk, pi_rec) and every offline "
            f"pretraining step one safety update (Q_risk, pi_rec); their matrix products (counted with torch's "
            f"FlopCounterMode for the run's networks and batch) at this machine's peak float32 product rate, "
            f"{peak:.0f} GFLOP/s on one core (measured for this report: `bresa_agent.flops`), are the floor below "
@@ -306,7 +316,7 @@ def write_report(root: Path) -> Path:
            f"sum of its floors over W. The wall time's parts, where the seeds timed them: collecting (or loading) "
            f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
            f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
-    md += _table(["setting", "method", "seeds", "decisions", "pretraining steps", "TFLOP", "floor s",
+    md += _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP", "floor s",
                   "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor"],
                  compute_rows(groups, peak))
 

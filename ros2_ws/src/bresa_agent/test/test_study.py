@@ -141,17 +141,22 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
 
     assert "## Compute: where the training time went" in md
     run = pool / "sigma_0.02/bresa"
-    decisions = sum(int(r.split(",")[4]) for d in sorted(run.glob("seed_*"))
-                    for r in (d / "episodes.csv").read_text().splitlines()[1:])
-    pretrain = yaml.safe_load((run / "config.yaml").read_text())["agent"]["pretrain_steps"] * 2
+    agent_cfg = yaml.safe_load((run / "config.yaml").read_text())["agent"]
+    seed_decisions = [sum(int(r.split(",")[4]) for r in (d / "episodes.csv").read_text().splitlines()[1:])
+                      for d in sorted(run.glob("seed_*"))]
+    updates = sum(max(0, n - agent_cfg["learning_starts"]) for n in seed_decisions)
     compute = md.split("## Compute: where the training time went")[1].split("## ")[0]
     (row,) = [line for line in compute.splitlines() if line.startswith("| sigma_0.02 | bresa | 2 | ")]
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[3:5] == [str(decisions), str(pretrain)] and decisions > 0
-    assert float(cells[5]) > 0 and float(cells[6]) > 0  # TFLOP, floor s
-    wall, parts = float(cells[7]), [float(c) for c in cells[8:12]]  # offline data, pretraining, updates, rest
-    assert all(p > 0 for p in parts[:3]) and sum(parts) == pytest.approx(wall, rel=0.02)
-    assert float(cells[12].rstrip("x")) == pytest.approx(wall / float(cells[6]), rel=0.02)
+    assert cells[3:6] == [str(sum(seed_decisions)), str(updates), str(agent_cfg["pretrain_steps"] * 2)]
+    assert 0 < updates < sum(seed_decisions)  # the first learning_starts decisions of each seed update nothing
+    assert float(cells[6]) > 0 and float(cells[7]) > 0  # TFLOP, floor s
+    wall, parts = float(cells[8]), [float(c) for c in cells[9:13]]  # offline data, pretraining, updates, rest
+    runs = read(run / "summary.json")["runs"]
+    for got, key in zip(parts, ("offline_wall_s", "pretrain_wall_s", "update_wall_s")):  # the seeds' own timings
+        assert got == pytest.approx(sum(r[key] for r in runs), rel=0.01, abs=0.01)
+    assert wall == pytest.approx(sum(r["wall_s"] for r in runs), rel=0.01) and parts[3] >= 0
+    assert float(cells[13].rstrip("x")) == pytest.approx(wall / float(cells[7]), rel=0.02)
 
 
 def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):
