@@ -26,9 +26,14 @@ def test_floor_is_the_flops_over_the_cores_peak():
         floor_s(1, 0, 1e9, 0, 100.0, cores=0)
 
 
-def test_the_peak_rate_is_a_rate():
-    torch.set_num_threads(1)
-    assert 1.0 < matmul_peak_gflops(n=128, seconds=0.05) < 1e5
+def test_the_peak_rate_is_timed_on_one_thread_and_leaves_the_thread_count_alone():
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert 1.0 < matmul_peak_gflops(n=128, seconds=0.05) < 1e5
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_a_runs_update_flops_scale_with_its_batch_and_leave_the_torch_rng_alone():
