@@ -5,7 +5,7 @@ it (``jobs.interrupt_children``) or, on Ray, from ``ray.cancel`` (which simulate
 process). A running job stops at once: this handler raises KeyboardInterrupt wherever the job is. With
 Python's default handler in a Ray task, a study's cancelled jobs ran on to their end instead, in 2 of 2
 runs of the Ray Ctrl-C test beside two busy processes (and in 2 of 4 clean runs of the suite); with this
-handler installed at the task's start they stopped in 11 of 11. Why the default one lost the interrupt is
+handler installed at the task's start they stopped in 16 of 16. Why the default one lost the interrupt is
 not established, and an exception raised inside a C extension's call depends on that code to pass it
 on; so the handler also remembers the signal, and the trainer (and the model test) ask ``requested()`` at
 each episode's end: a job whose KeyboardInterrupt was lost stops there, after a checkpoint, and says
