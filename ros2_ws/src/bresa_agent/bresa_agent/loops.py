@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from bresa_agent.agent import Agent
 from bresa_agent.replay_buffer import Transition
-from bresa_controller.reflex import Reflex
+from bresa_controller.reflex import Reflex, too_risky
 from bresa_sim.cmdp import ReflexiveEnv
 
 
@@ -63,7 +63,7 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
         else:  # Eq. (1)
             proposed = agent.task_action(obs, deterministic)
             decision_risk = agent.risk(obs, proposed)
-            use_recovery = decision_risk > eps_safe
+            use_recovery = too_risky(decision_risk, eps_safe)
             action = agent.recovery_action(obs, explore=learn) if use_recovery else proposed
         start = env.position().copy()
         next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor)

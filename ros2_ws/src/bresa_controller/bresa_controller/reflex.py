@@ -10,6 +10,12 @@ RiskFn = Callable[[np.ndarray, np.ndarray], float]
 """Q_risk(s_hat, a_hat) -> risk in [0, 1], in the environment's units."""
 
 
+def too_risky(risk: float, eps_safe: float) -> bool:
+    """risk > eps_safe (Eq. 1, Algorithm 1 line 10), and a risk that is not a number (the critic on a
+    non-finite state, or a broken critic) counts as too risky: on the robot the check fails safe."""
+    return not risk <= eps_safe
+
+
 @dataclass(frozen=True)
 class Reflex:
     """Fires when the risk of the next minor action exceeds ``eps_safe``."""
@@ -24,6 +30,6 @@ class Reflex:
             raise ValueError(f"eps_safe must be in [0, 1], got {self.eps_safe}")
 
     def check(self, state: np.ndarray, minor_action: np.ndarray) -> tuple[bool, float]:
-        """(fires, risk) for executing ``minor_action`` in ``state``."""
+        """(fires, risk) for executing ``minor_action`` in ``state`` (``too_risky``: a NaN risk fires)."""
         risk = float(self.risk(state, minor_action))
-        return risk > self.eps_safe, risk
+        return too_risky(risk, self.eps_safe), risk

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from bresa_controller.control_loop import ControlLoop, EndReason
-from bresa_controller.reflex import Reflex
+from bresa_controller.reflex import Reflex, too_risky
 from bresa_sim.nav import NavConfig, NavEnv
 
 
@@ -40,6 +40,18 @@ def test_timeout_ends_a_long_action():
     loop = ControlLoop(env, max_minor_steps=3)
     outcome = loop.run_action(np.array([2.0, 0.0]))
     assert outcome.reason is EndReason.TIMEOUT and outcome.minor_steps == 3
+
+
+def test_a_risk_that_is_not_a_number_fires_the_reflex():
+    """A critic that answers NaN (a non-finite state, a broken export) stops the arm before the first
+    minor action: the reflex fails safe, as it must on the robot."""
+    env = NavEnv(NavConfig(sigma=0.0))
+    env.reset(options={"start": [10.0, 10.0]})
+    outcome = env.control_loop.run_action(np.array([2.0, 0.0]), Reflex(lambda s, a: float("nan"), eps_safe=0.5))
+    assert outcome.reason is EndReason.REFLEX and outcome.minor_steps == 0
+    np.testing.assert_allclose(env.state(), [10.0, 10.0], atol=1e-9)
+    assert Reflex(lambda s, a: 0.5, eps_safe=0.5).check(np.zeros(2), np.zeros(2)) == (False, 0.5)  # not above
+    assert too_risky(float("nan"), 0.5) and too_risky(0.51, 0.5) and not too_risky(0.5, 0.5)  # the baseline's check
 
 
 def test_eps_safe_must_be_a_probability():
