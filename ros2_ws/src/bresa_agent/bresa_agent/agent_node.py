@@ -196,7 +196,7 @@ class GraphEnv(gym.Env):
         ``timeout`` (``reset_timeout``) for the nodes to come up, then TimeoutError."""
         timeout = self.reset_timeout if timeout is None else timeout
         start, found = time.monotonic(), {}
-        nodes = [(CONTROLLER, (*NODE_ENV_KEYS[CONTROLLER], "reflex"))]
+        nodes = [(CONTROLLER, (*NODE_ENV_KEYS[CONTROLLER], "reflex", "eps_safe"))]
         if self.sim_node:  # (none on the robot)
             nodes.append((self.sim_node, NODE_ENV_KEYS[SIM]))
         for name, keys in nodes:
@@ -342,11 +342,14 @@ class GraphSession:
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
         self.version = 0
 
-    def differences(self, method: str) -> dict[str, tuple[Any, Any]]:
+    def differences(self, method: str, eps_safe: float | None = None) -> dict[str, tuple[Any, Any]]:
         """``{key: (the node's value, the run's)}`` where the controller or the sim runs other env settings
-        than this session's config, or the controller's ``reflex`` is not the method's (Bresa: on)."""
+        than this session's config, the controller's ``reflex`` is not the method's (Bresa: on), or, for
+        Bresa, the reflex's ``eps_safe`` is not ``eps_safe`` (the run's threshold)."""
         env = dataclasses.asdict(self.env.config)
         env["reflex"] = method == "bresa"
+        if method == "bresa" and eps_safe is not None:  # (the baseline's check runs in the agent)
+            env["eps_safe"] = eps_safe
         return env_differences(env, self.env.node_parameters())
 
     def export(self, agent, out_dir: Path) -> None:

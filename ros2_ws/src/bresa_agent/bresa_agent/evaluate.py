@@ -110,18 +110,22 @@ class Tester:
         self.session = None
         self.graph_env: dict[str, Any] = {}
         """Through the graph: the env settings in which the nodes differ from the run (the test's env)."""
+        self.graph_eps_safe: float | None = None
+        """Through the graph, Bresa: the controller's reflex threshold where it is not the run's (the test's)."""
         if transport == "ros":
             from bresa_agent.agent_node import GraphSession
 
             self.session = GraphSession(self.run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
             try:
-                differ = self.session.differences(self.run.method)  # waits for the controller and the sim
+                differ = self.session.differences(self.run.method, self.eps_safe)  # waits for the controller and the sim
                 if "reflex" in differ:
                     raise ConfigError(f"the controller runs with its reflex {'on' if differ['reflex'][0] else 'off'}"
                                       f", the run is {self.run.method}'s: launch it with method:={self.run.method}")
             except BaseException:
                 self.session.close()
                 raise
+            if "eps_safe" in differ:  # the controller's reflex fires at its own threshold: this test's
+                self.eps_safe = self.graph_eps_safe = float(differ.pop("eps_safe")[0])
             if differ:  # a test in the nodes' env, as --set env.KEY=VALUE is in this process
                 self.graph_env = {key: node for key, (node, _) in differ.items()}
                 self.run = with_env_overrides(self.run, graph_assignments(self.graph_env))
@@ -130,7 +134,7 @@ class Tester:
         else:
             self.env = make_env(self.run)
         self.out_dir = Path(out_dir) if out_dir is not None else \
-            self.run_dir / Path(default_out(None, graph_assignments(self.graph_env))).stem
+            self.run_dir / Path(default_out(self.graph_eps_safe, graph_assignments(self.graph_env))).stem
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.agent = build_agent(self.run, self.env, np.random.default_rng(test_seed))
         ckpt = torch.load(self.run_dir / f"seed_{seed}" / "checkpoint.pt", weights_only=False)
@@ -258,6 +262,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         tester = Tester(run, run_dir, seed, test_seed, record, deterministic, out_dir, transport=transport,
                         eps_safe=threshold, action_timeout=action_timeout, graph_timeout=graph_timeout)
         graph_env, out_dir = tester.graph_env, tester.out_dir
+        if tester.graph_eps_safe is not None:  # Bresa: the controller's threshold is the test's
+            eps_safe = threshold = tester.graph_eps_safe
     else:
         out_dir = Path(out_dir) if out_dir is not None else run_dir / Path(default_out(eps_safe, env_overrides)).stem
     bar = None
@@ -329,6 +335,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
               "deterministic": deterministic, "eps_safe": threshold}
+    if tester is not None and tester.graph_eps_safe is not None:  # the controller's, not the run's
+        result["graph_eps_safe"] = tester.graph_eps_safe
     if env_overrides:
         result["env"] = list(env_overrides)
     if graph_env:  # through the graph, the nodes' env where it is not the run's
@@ -389,11 +397,12 @@ def main(argv: Sequence[str] | None = None) -> int:
               "the graph broke off runs again); start the nodes and continue with the same command and --resume",
               file=sys.stderr)
         return 1
-    out = args.out or args.run / default_out(args.eps_safe, [*args.env_overrides,
+    out = args.out or args.run / default_out(result.get("graph_eps_safe", args.eps_safe), [*args.env_overrides,
                                                              *graph_assignments(result.get("graph_env", {}))])
     atomic.write_json(out, result)
     print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
-          f"eps_safe {result['eps_safe']:g}" + "".join(f", {a}" for a in result.get("env", [])) +
+          f"eps_safe {result['eps_safe']:g}" + (" (the controller's)" if "graph_eps_safe" in result else "") +
+          "".join(f", {a}" for a in result.get("env", [])) +
           "".join(f", env.{k}={v} (the graph's nodes)" for k, v in result.get("graph_env", {}).items()) + ":")
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
     print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "

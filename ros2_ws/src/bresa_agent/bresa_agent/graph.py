@@ -139,7 +139,8 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     (``layout_parameters``) unless ``controller.<key>:=`` names them. On the robot ``franka.yaml``'s come over a tested run's (a model test
     in the robot's settings, which it reports) and under a training's ``set:=env.<key>=...``, and a
     training on the robot trains in them (its ``--set``s). A model test's reflex follows the run's method
-    (ValueError if ``method`` names another)."""
+    (ValueError if ``method`` names another) and fires at the run's eps_safe unless ``eps_safe:=`` names
+    another (the test's threshold, which the agent's evaluate reads from the controller and reports)."""
     lockstep, robot = config.mode == "lockstep", config.mode == "robot"
     topics = {f"topics.{key}": name for key, name in config.topics.items()}
     run = _run_config(config)
@@ -164,6 +165,8 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
                   **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
+    elif run.get("agent", {}).get("eps_safe") is not None:  # a model test: the reflex at the run's threshold
+        controller["eps_safe"] = float(run["agent"]["eps_safe"])
     agent = {"use_sim_time": False, **on_robot["agent"], **topics, **config.agent_params}
     if config.run:
         executable = "evaluate"

@@ -64,7 +64,8 @@ class GraphConfig:
     critic_path: str = ""
     """A Q_risk checkpoint for the controller to start with ("": none until the agent sends one)."""
     eps_safe: float | None = None
-    """Safety threshold of the reflex, for the controller and the agent; None: the task YAML's."""
+    """Safety threshold of the reflex, for the controller and the agent; None: the task YAML's (training)
+    or the run's (a model test, where another one is the test's threshold)."""
     dry_run: bool | None = None
     """The controller computes torques but does not publish them; None: not in the sim, as ``franka.yaml``
     says on the robot (true, until ``dry_run:=false``)."""
@@ -108,9 +109,9 @@ class GraphConfig:
         if not all(isinstance(s, str) and "=" in s.lstrip("=") for s in sets):
             raise ValueError(f"sets must be 'section.key=value' strings, got {self.sets!r}")
         object.__setattr__(self, "sets", tuple(sets))
-        if self.run and (self.sets or self.eps_safe is not None):
-            raise ValueError("sets and eps_safe apply to training; an evaluated run keeps its own config "
-                             f"(run={self.run!r})")
+        if self.run and self.sets:
+            raise ValueError("sets apply to training; an evaluated run keeps its own config "
+                             f"(run={self.run!r}; eps_safe:= tests it at another threshold)")
         set_eps = self._eps_from_sets()
         if set_eps is not None and not 0.0 <= set_eps <= 1.0:
             raise ValueError(f"set agent.eps_safe must be a number in [0, 1], got {set_eps!r}")

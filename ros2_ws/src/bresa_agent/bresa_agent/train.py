@@ -211,12 +211,13 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
     # a bad node parameter: nothing written
     session = GraphSession(run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
     try:
-        differ = session.differences(run.method)  # waits for the controller and the sim
+        differ = session.differences(run.method, run.agent.eps_safe)  # waits for the controller and the sim
         if differ:  # the run's config.yaml would not say what the nodes ran
             raise ConfigError("the graph's nodes run other settings than this run: " + "; ".join(
                 f"{key}: {node!r} in the node, {mine!r} in the run" for key, (node, mine) in differ.items()) +
                 ". Launch the nodes with the run's (`bresa launch maze set:=env.KEY=VALUE` passes env settings "
-                "on, method:= the reflex) or train with theirs (--set env.KEY=VALUE)")
+                "on, method:= the reflex, eps_safe:= its threshold) or train with theirs (--set env.KEY=VALUE, "
+                "--set agent.eps_safe=X)")
         out.mkdir(parents=True, exist_ok=True)
         atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
 

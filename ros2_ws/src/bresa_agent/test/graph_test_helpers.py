@@ -10,9 +10,9 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 SIM_ARGS = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
 SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0"]
+                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0", "agent.eps_safe=0.99"]
 """A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode (the
-force limit is that of ``GraphProcesses.sim_and_controller``'s controller)."""
+force limit and the reflex threshold are those of ``GraphProcesses.sim_and_controller``'s controller)."""
 
 
 def stop(procs, timeout=45):

@@ -145,6 +145,18 @@ def test_the_controllers_goal_and_homing_follow_the_sims_layout(maze_b):
         graph.nodes(GraphConfig(sim_params={"layout": 5.0}))
 
 
+def test_a_model_tests_reflex_fires_at_the_runs_threshold(tmp_path):
+    """run:=DIR: the controller's eps_safe is the run's (a run trained at 0.3 is not tested at the
+    controller.yaml's 0.45), unless eps_safe:= names the test's own."""
+    import yaml
+
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"method": "bresa", "agent": {"eps_safe": 0.3}, "env": {}}))
+    assert by_name(GraphConfig(run=str(tmp_path)))["bresa_controller"].parameters["eps_safe"] == 0.3
+    other = GraphConfig(run=str(tmp_path), eps_safe=0.6)
+    assert by_name(other)["bresa_controller"].parameters["eps_safe"] == 0.6
+    assert "eps_safe" not in by_name(GraphConfig())["bresa_controller"].parameters  # training: controller.yaml's
+
+
 def test_the_graphs_default_layout_is_the_sims():
     from bresa_sim.maze.env import MazeConfig
 
@@ -226,7 +238,7 @@ def test_from_arguments_reads_launch_arguments():
     (["sim.mode:=realtime"], "sim.mode is set by the graph; use mode:=... instead"),
     (["controller.gains:=[]"], "controller.gains: a ROS parameter cannot be an empty list"),
     (["agent.x:={a: 1}"], "agent.x: {'a': 1} is not a bool, int, float, string"),
-    (["run:=runs/x", "set:=agent.lr=1"], "sets and eps_safe apply to training"),
+    (["run:=runs/x", "set:=agent.lr=1"], "sets apply to training"),
     (["eps_safe:=0.3", "set:=agent.eps_safe=0.4"], "eps_safe=0.3 and set agent.eps_safe=0.4 disagree"),
 ])
 def test_bad_arguments_are_value_errors_naming_the_value(arguments, message):

@@ -203,8 +203,7 @@ class ControllerNode(Node):
             self._publish_result(pending.seq, np.zeros(4), "rejected", error=why)
 
     def _on_home(self, request, response):
-        """Home the peg (the ticks do it; with ``home_tare``, then tare the F/T sensor there) and answer when
-        it has ended."""
+        """Home the peg (the ticks do it; with ``home_tare``, then tare the F/T sensor there), answer at its end."""
         prm = self.params
         tare_s = prm.tare_samples * self.trajectory_config.dt if prm.home_tare else 0.0
         limit = self.homing_config.timeout + tare_s
@@ -222,6 +221,7 @@ class ControllerNode(Node):
         """Hand ``call`` to the ticks and answer when they have ended it. The executor's thread waits here:
         parameters, the re-hold and a second call answer after it (the critic updates load on their own
         thread), and actions are rejected until then."""
+        self.wrench_watch.wait_first(ok=self.context.ok)  # at start-up (if none comes, the ticks say so)
         with self._lock:
             self._request = call
         self._end_actions(f"controller {call.kind} (reset)")

@@ -9,8 +9,14 @@ that ran on a wrench older than the one before their state (the sim publishes on
 """
 from __future__ import annotations
 
+import time
+from typing import Callable
+
 NO_WRENCH_YET = 10**9
 """``gap`` before the first wrench (any count of joint states since one is below it)."""
+
+FIRST_WRENCH_WAIT_S = 2.0
+"""How long a homing or tare asked for before the first wrench waits for it (``wait_first``)."""
 
 
 class WrenchWatch:
@@ -44,6 +50,18 @@ class WrenchWatch:
     @property
     def lost(self) -> bool:
         return 0 < self.max_ticks < self.gap
+
+    def wait_first(self, timeout_s: float = FIRST_WRENCH_WAIT_S, ok: Callable[[], bool] = lambda: True) -> bool:
+        """From another thread than the one counting: up to ``timeout_s`` (while ``ok()``) until the first
+        wrench has come, when the check is on. A homing asked for at start-up can come before the sensor's
+        topic is matched (DDS discovers it apart from the joint states'): without the wait it failed at
+        once. True once a wrench has come or with the check off; False if none came in time."""
+        deadline = time.monotonic() + timeout_s
+        while self.max_ticks > 0 and self.gap >= NO_WRENCH_YET:
+            if not ok() or time.monotonic() > deadline:
+                return False
+            time.sleep(0.01)
+        return True
 
     def why(self, dt: float, topic: str) -> str:
         """What is missing, for a log line or a rejected action (``dt``: the states' period)."""

@@ -45,3 +45,19 @@ def test_max_ticks_0_never_loses_the_reading():
     assert not watch.lost and watch.gap == NO_WRENCH_YET + 10
     with pytest.raises(ValueError, match="max_ticks"):
         WrenchWatch(-1)
+
+
+def test_a_request_before_the_first_wrench_waits_for_it_from_another_thread():
+    """A homing asked for at start-up: the service's thread waits while the ticks' thread is still to see
+    the sensor's first wrench (DDS matched its topic after the joint states')."""
+    import threading
+    import time
+
+    watch = WrenchWatch(max_ticks=50)
+    watch.state()
+    threading.Timer(0.2, watch.wrench).start()
+    t0 = time.monotonic()
+    assert watch.wait_first(timeout_s=5.0) and 0.15 < time.monotonic() - t0 < 2.0
+    assert not WrenchWatch(max_ticks=50).wait_first(timeout_s=0.1)  # none came: the ticks say why
+    assert not WrenchWatch(max_ticks=50).wait_first(timeout_s=5.0, ok=lambda: False)  # shutting down
+    assert WrenchWatch(max_ticks=0).wait_first(timeout_s=5.0)  # no check (lockstep): no wait
