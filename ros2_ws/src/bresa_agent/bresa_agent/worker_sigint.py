@@ -4,12 +4,12 @@ SIGINT reaches a worker from a terminal's Ctrl-C (the whole process group), from
 it (``jobs.interrupt_children``) or, on Ray, from ``ray.cancel`` (which simulates one in the task's
 process). A running job stops at once: this handler raises KeyboardInterrupt wherever the job is. With
 Python's default handler in a Ray task, a study's cancelled jobs ran on to their end instead, in 2 of 2
-runs of the Ray Ctrl-C test beside two busy processes (and in 2 of 4 clean runs of the suite); with this
-handler installed at the task's start they stopped in 16 of 16. Why the default one lost the interrupt is
-not established, and an exception raised inside a C extension's call depends on that code to pass it
-on; so the handler also remembers the signal, and the trainer (and the model test) ask ``requested()`` at
-each episode's end: a job whose KeyboardInterrupt was lost stops there, after a checkpoint, and says
-where the signal found it.
+runs of the Ray Ctrl-C test beside two busy processes (and in 2 of 4 clean runs of the suite); with a
+handler of the task's own installed at its start (this one, or a diagnostic one that logged and raised)
+they stopped in 16 of 16. Why the default one lost the interrupt is not established, and an exception
+raised inside a C extension's call depends on that code to pass it on; so the handler also remembers the
+signal, and the trainer (and the model test) ask ``requested()`` at each episode's end: a job whose
+KeyboardInterrupt was lost stops there, after a checkpoint, and says where the signal found it.
 
 A SIGINT to an idle worker (fewer jobs left than workers) is only remembered, without a traceback (the
 default handler raised in the pool's queue wait, printed a traceback and the worker left the pool): the
