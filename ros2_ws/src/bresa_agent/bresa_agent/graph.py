@@ -165,7 +165,7 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
                   **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
-    elif run.get("agent", {}).get("eps_safe") is not None:  # a model test: the reflex at the run's threshold
+    elif (run.get("agent") or {}).get("eps_safe") is not None:  # a model test: the reflex at the run's threshold
         controller["eps_safe"] = float(run["agent"]["eps_safe"])
     agent = {"use_sim_time": False, **on_robot["agent"], **topics, **config.agent_params}
     if config.run:
