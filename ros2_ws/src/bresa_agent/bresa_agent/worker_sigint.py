@@ -54,11 +54,18 @@ def requested() -> str | None:
 
 @contextmanager
 def running() -> Iterator[None]:
-    """A job runs: a SIGINT now raises KeyboardInterrupt (besides being remembered)."""
+    """A job runs: a SIGINT now raises KeyboardInterrupt (besides being remembered). An error that ends
+    the job after a SIGINT is that interrupt, surfaced as another exception by C++ code it crossed:
+    raised in ``torch.save``'s writer, a KeyboardInterrupt comes out as RuntimeError ("[enforce fail at
+    inline_container.cc] unexpected pos"), which made a study's interrupted job a failed one."""
     global _job_running
     _job_running = True
     try:
         yield
+    except Exception as exc:
+        if _requested is not None:
+            raise KeyboardInterrupt(f"SIGINT at {_requested}, surfaced as {type(exc).__name__}: {exc}") from exc
+        raise
     finally:
         _job_running = False
 

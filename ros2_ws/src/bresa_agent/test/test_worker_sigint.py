@@ -56,3 +56,37 @@ def test_an_idle_worker_says_nothing_and_starts_no_job_after_a_sigint(small_run,
             pool.submit(run_job, Job("train", "s", "bresa", 0, small_run(), "/nonexistent")).result(timeout=30)
     assert "Traceback" not in capfd.readouterr().err
 
+
+
+def test_an_interrupt_that_comes_out_of_torch_save_as_another_error_is_an_interrupt():
+    """SIGINT while ``torch.save`` writes a checkpoint: torch's C++ turns the KeyboardInterrupt raised in
+    its writer into a RuntimeError; inside ``running()`` it is a KeyboardInterrupt again (the study then
+    records the job as interrupted, not as failed). In this process, with the handler put back after."""
+    import io
+    import signal
+
+    class SignalledWrite(io.BytesIO):  # the signal comes while torch's C++ writes the third record
+        writes = 0
+
+        def write(self, data):
+            self.writes += 1
+            if self.writes == 3:
+                os.kill(os.getpid(), signal.SIGINT)
+                for _ in range(1000):  # Python runs the handler at a loop's jump: here, inside torch's call
+                    pass
+            return super().write(data)
+
+    previous = signal.getsignal(signal.SIGINT)
+    worker_sigint.install(forget=True)
+    try:
+        with pytest.raises(KeyboardInterrupt, match="surfaced as RuntimeError") as caught:
+            with worker_sigint.running():
+                torch.save({"x": torch.zeros(100_000)}, SignalledWrite())
+        assert isinstance(caught.value.__cause__, RuntimeError)
+        worker_sigint.install(forget=True)  # no SIGINT since: an error stays itself
+        with pytest.raises(ValueError):
+            with worker_sigint.running():
+                raise ValueError("a real failure")
+    finally:
+        worker_sigint.install(forget=True)  # this test's SIGINT is forgotten, then pytest's handler is back
+        signal.signal(signal.SIGINT, previous)
