@@ -23,6 +23,7 @@ from typing import Any
 
 from bresa_agent import worker_sigint
 from bresa_agent.config import ConfigError, RunConfig
+from bresa_agent.worker_sigint import Interrupted  # noqa: F401 (the study's and ``bresa train``'s name for it)
 
 
 INTERRUPT_GRACE_S = 2.0
@@ -34,8 +35,21 @@ INTERRUPT_AGAIN_S = 10.0
 job at once, so the interrupt or its KeyboardInterrupt was lost on the way (``worker_sigint``)."""
 
 
-class Interrupted(Exception):
-    """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
+class Reinterrupt:
+    """After Ctrl-C, when a command interrupts its running jobs itself: ``INTERRUPT_GRACE_S`` after the
+    Ctrl-C, then every ``INTERRUPT_AGAIN_S`` while any still runs."""
+
+    def __init__(self):
+        self.times = 0
+        self._last: float | None = None
+
+    def due(self, ctrl_c_at: float) -> bool:
+        """True when the interrupt is due now (and counts it as sent)."""
+        since, wait_s = (ctrl_c_at, INTERRUPT_GRACE_S) if self._last is None else (self._last, INTERRUPT_AGAIN_S)
+        if time.monotonic() - since <= wait_s:
+            return False
+        self._last, self.times = time.monotonic(), self.times + 1
+        return True
 
 
 class CtrlC:
@@ -102,25 +116,20 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one job in this process; returns its result (a summary row, or the model test) and its wall time."""
     from bresa_agent.runtime import single_thread_cpu
 
-    if worker_sigint.requested():  # a pool worker interrupted while idle: this job does not start
-        raise Interrupted(f"{job.key} interrupted before it started")
-    single_thread_cpu()
     started = time.perf_counter()
-    try:
-        with worker_sigint.running():
-            if job.kind == "train":
-                from bresa_agent.trainer import train_seed
+    with worker_sigint.job(job.key):
+        single_thread_cpu()
+        if job.kind == "train":
+            from bresa_agent.trainer import train_seed
 
-                result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
-                                    offline_dir=Path(job.offline_dir) if job.offline_dir else None)
-            elif job.kind == "evaluate":
-                from bresa_agent.evaluate import evaluate
+            result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
+                                offline_dir=Path(job.offline_dir) if job.offline_dir else None)
+        elif job.kind == "evaluate":
+            from bresa_agent.evaluate import evaluate
 
-                result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
-            else:
-                raise ValueError(f"unknown job kind {job.kind!r}")
-    except KeyboardInterrupt:
-        raise Interrupted(f"{job.key} interrupted") from None
+            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
+        else:
+            raise ValueError(f"unknown job kind {job.kind!r}")
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
 
 

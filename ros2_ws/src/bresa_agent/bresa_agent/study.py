@@ -30,7 +30,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
-from bresa_agent.jobs import INTERRUPT_AGAIN_S, INTERRUPT_GRACE_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend
+from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.results import TIMING_KEYS
 from bresa_agent.studies import Study, load_study
 
@@ -206,7 +206,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         attempts: dict[str, int] = {}
         inflight: dict[Any, tuple[Job, float]] = {}
         counts = {"done": 0, "failed": 0, "retried": 0, "interrupted": 0, "not_started": 0}
-        said, interrupted_at = False, None
+        said, reinterrupt = False, Reinterrupt()
         last_shown: tuple[dict[str, Any], int] | None = None
         live = bool(bar) and sys.stderr.isatty()
         episodes, counted_jobs, episodes_counted = "", [], -EPISODES_POLL_S
@@ -220,14 +220,11 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                 if bar:
                     bar.total -= len(queue)
                 queue.clear()
-                if interrupted_at is None and time.monotonic() - ctrl_c.at > INTERRUPT_GRACE_S:
+                if inflight and reinterrupt.due(ctrl_c.at):
+                    if reinterrupt.times > 1:
+                        say(f"{len(inflight)} jobs still running {INTERRUPT_AGAIN_S:.0f} s after their interrupt: "
+                            "interrupting them again")
                     backend.interrupt(list(inflight))
-                    interrupted_at = time.monotonic()
-                elif interrupted_at is not None and inflight and time.monotonic() - interrupted_at > INTERRUPT_AGAIN_S:
-                    say(f"{len(inflight)} jobs still running {INTERRUPT_AGAIN_S:.0f} s after their interrupt: "
-                        "interrupting them again")
-                    backend.interrupt(list(inflight))
-                    interrupted_at = time.monotonic()
             while queue and len(inflight) < backend.workers:
                 job = queue.popleft()
                 attempts[job.key] = attempts.get(job.key, 0) + 1

@@ -26,7 +26,7 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
-from bresa_agent.jobs import INTERRUPT_AGAIN_S, INTERRUPT_GRACE_S, CtrlC, Interrupted, interrupt_children, terminate_children
+from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_sim.cmdp import EpisodeNotStarted
 
 
@@ -85,15 +85,10 @@ def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offli
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import train_seed
 
-    if worker_sigint.requested():  # a worker interrupted while idle: this seed does not start
-        raise Interrupted(f"seed {seed} interrupted before it started")
-    single_thread_cpu()
-    try:
-        with worker_sigint.running():
-            return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
-                              offline_dir=Path(offline_dir) if offline_dir else None)
-    except KeyboardInterrupt:
-        raise Interrupted(f"seed {seed} interrupted") from None
+    with worker_sigint.job(f"seed {seed}"):
+        single_thread_cpu()
+        return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
+                          offline_dir=Path(offline_dir) if offline_dir else None)
 
 
 class ProgressBars:
@@ -132,7 +127,7 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     failures: dict[int, str] = {}
     interrupted: list[int] = []
     ctrl_c = CtrlC()
-    signalled: float | None = None  # when this command interrupted the seeds
+    reinterrupt = Reinterrupt()
     pool: ProcessPoolExecutor | None = None
     try:
         ctrl_c.install()
@@ -165,10 +160,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                     failures[futures[f]] = f"{type(exc).__name__}: {exc}"
                     traceback.print_exception(exc, file=sys.stderr)
             if ctrl_c.at is not None and pending:  # the SIGINT may have reached this process only
-                since, wait_s = (ctrl_c.at, INTERRUPT_GRACE_S) if signalled is None else (signalled, INTERRUPT_AGAIN_S)
-                if time.monotonic() - since > wait_s:
+                if reinterrupt.due(ctrl_c.at):
                     interrupt_children()  # (the queue's manager ignores it)
-                    signalled = time.monotonic()
             if pending:
                 time.sleep(0.2)
         while not queue.empty() and bars:

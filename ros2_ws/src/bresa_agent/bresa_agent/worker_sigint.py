@@ -23,6 +23,10 @@ import traceback
 from contextlib import contextmanager
 from typing import Iterator
 
+
+class Interrupted(Exception):
+    """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
+
 _job_running = False
 _requested: str | None = None
 """Where the last SIGINT found this process (file:line in function), None if none came."""
@@ -68,6 +72,19 @@ def running() -> Iterator[None]:
         raise
     finally:
         _job_running = False
+
+
+@contextmanager
+def job(name: str) -> Iterator[None]:
+    """A worker runs the job ``name`` ("setting/method/seed_3", "seed 3"): one interrupted while idle does not
+    start it; a SIGINT while it runs ends it as ``Interrupted`` (its last checkpoint stays for a rerun)."""
+    if _requested is not None:
+        raise Interrupted(f"{name} interrupted before it started")
+    try:
+        with running():
+            yield
+    except KeyboardInterrupt:
+        raise Interrupted(f"{name} interrupted") from None
 
 
 def stop(what: str) -> None:

@@ -90,3 +90,20 @@ def test_an_interrupt_that_comes_out_of_torch_save_as_another_error_is_an_interr
     finally:
         worker_sigint.install(forget=True)  # this test's SIGINT is forgotten, then pytest's handler is back
         signal.signal(signal.SIGINT, previous)
+
+
+def test_reinterrupt_is_due_after_the_grace_then_again_every_interval(monkeypatch):
+    """A command interrupts its running jobs ``INTERRUPT_GRACE_S`` after Ctrl-C, then every
+    ``INTERRUPT_AGAIN_S`` while any still runs (the study's and ``bresa train``'s one schedule)."""
+    from bresa_agent import jobs
+
+    now = [100.0]
+    monkeypatch.setattr(jobs.time, "monotonic", lambda: now[0])
+    clock = jobs.Reinterrupt()
+    ctrl_c_at = 100.0
+    due = []
+    for t in [100.5, 101.9, 102.1, 102.2, 111.0, 112.2, 112.3, 122.4]:
+        now[0] = t
+        due.append(clock.due(ctrl_c_at))
+    assert due == [False, False, True, False, False, True, False, True]
+    assert clock.times == 3
