@@ -10,14 +10,14 @@ pose and publishes ``/bresa/reflex`` and the action result in the same tick. The
 its parameters (``controller_parameters``), the critic's hot swap (``critic_updates``), the F/T watch
 (``ft_watch``) and the homing and tare it runs for its services (``tick_request``) are plain modules.
 
-Faults: a malformed or out-of-range action is rejected (a "rejected" result, logged) and the pose is
+Faults (each logged): a malformed or out-of-range action is rejected (a "rejected" result) and the pose
 held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
-holds the arm) with a warning (``max_state_age: 0`` turns the check off: in lockstep the sim steps only
-when the controller answers, so no state can be late); no F/T wrench for ``max_wrench_age`` of joint
-states (the sensor's driver gone: the constraint and Q_risk would read a frozen force; on the robot,
-``franka.yaml``) ends the running action with an error, holds the pose and rejects actions until a
-wrench arrives; a critic file that fails to load keeps the previous critic, and a Bresa controller
-without any critic lets an action wait ``critic_wait`` for the first one, then rejects it (saying why).
+holds the arm; 0: no check, as in lockstep, where no state can be late); no F/T wrench for
+``max_wrench_age`` of joint states (the sensor's driver gone: the constraint and Q_risk would read a
+frozen force), joint states that break off for ``max_state_gap`` or run backwards (the sim or driver
+restarted: ``state_gap``), or an error in a tick end the actions with an error and re-hold (no F/T: actions
+rejected until a wrench arrives); a critic file that fails to load keeps the previous critic, and a Bresa
+controller without any lets an action wait ``critic_wait`` for the first one, then rejects it.
 ``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
 
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
@@ -49,6 +49,7 @@ from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm
 from bresa_controller.reflex import Reflex
 from bresa_controller.robot_model import load_pinocchio
 from bresa_controller.robot_plant import RobotPlant
+from bresa_controller.state_gap import StateGap
 from bresa_controller.tick_request import TickRequest
 from bresa_controller.trajectory_controller import TrajectoryController
 from bresa_msgs_py import cdr
@@ -61,6 +62,7 @@ from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
+from bresa_msgs_py.stats import write_stats
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 
@@ -76,6 +78,7 @@ class ControllerNode(Node):
         self.limits, self.trajectory_config, self.homing_config = prm.limits, prm.trajectory, prm.homing
         self.wrench_watch = WrenchWatch(prm.max_wrench_ticks)
         """Joint states between wrenches: the F/T reading lost after ``max_wrench_age`` of them (0: no check)."""
+        self.state_gap = StateGap(prm.max_state_gap)
         self.topics = TopicNames.declare(self)
 
         self.model, _, self.tip = load_pinocchio()
@@ -89,6 +92,7 @@ class ControllerNode(Node):
         self.controller: TrajectoryController | None = None
         self.loop: ControlLoop | None = None
         self.run: ActionRun | None = None
+        self._starting = False
         self.seq = -1
         self.wrench = np.zeros(6)
         """The F/T reading less ``wrench_bias`` (what the state, the constraint and Q_risk see)."""
@@ -154,8 +158,7 @@ class ControllerNode(Node):
             cmd = self.limits.check(ActionCommand.from_msg(msg))
         except ContractError as exc:
             self.get_logger().warn(f"action rejected, holding: {exc}")
-            seq = int(msg.data[0]) if len(msg.data) and np.isfinite(msg.data[0]) and msg.data[0] >= 0 else 0
-            self._publish_result(seq, np.zeros(4), "rejected", error=str(exc))
+            self._publish_result(ActionCommand.seq_of_rejected(msg), np.zeros(4), "rejected", error=str(exc))
             return
         if self.wrench_watch.lost:
             self._publish_result(cmd.seq, np.zeros(4), "rejected", error=self._wrench_lost_why())
@@ -276,9 +279,6 @@ class ControllerNode(Node):
         if self._request is not None:
             self._end_request(False, f"{self._request.kind} stopped: {why}")
 
-    def _risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
-        return self.critic.risk(state, minor_action)
-
     # -- the tick --------------------------------------------------------------------------------------
     def _on_joint_state(self, data: bytes) -> None:
         try:
@@ -287,17 +287,19 @@ class ControllerNode(Node):
             if not self.context.ok():  # shutting down: the publishers are gone
                 return
             self.pub_effort.publish(self._zero)
-            with self._lock:
-                run, self.run, self._pending = self.run, None, None
-            if run is not None:
-                self._publish_result(self.seq, np.zeros(4), "error", error=f"controller: {type(exc).__name__}: {exc}")
+            with self._lock:  # the actions end; the next state re-holds its pose (not the aborted target)
+                run, self.run, pending, self._pending = self.run, None, self._pending, None
+                started, self._starting, self._rehold = self._starting, False, True
+            why = f"controller: {type(exc).__name__}: {exc}"
+            for seq in ([self.seq] if run is not None or started else []) + ([pending.seq] if pending else []):
+                self._publish_result(seq, np.zeros(4), "error", error=why)
             if self._log_tick():
                 self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}{self._log_tick.note()}")
 
     def _tick(self, data: bytes) -> None:
         start = time.perf_counter()
         try:
-            js = JointState.from_cdr(data)
+            js = JointState.from_cdr(data, self.params.joint_names)
         except ContractError as exc:
             self.rejected["joint_state"] += 1
             if self._log_state():
@@ -306,12 +308,15 @@ class ControllerNode(Node):
         max_age = self.params.max_state_age
         if max_age > 0:  # 0: no check (lockstep)
             age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
-            if age > max_age:
+            if abs(age) > max_age:  # (stamped in the future: the clocks disagree, the age is unknown)
                 self.pub_effort.publish(self._zero)
                 if self._log_stale():
-                    self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (> {1e3 * max_age:.0f} ms): "
+                    self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
                                            f"zero task torque{self._log_stale.note()}")
                 return
+        if (broke := self.state_gap.check(js.stamp_ns)) is not None:  # (a late one: above) the sim or driver restarted
+            self.get_logger().warn(f"{broke}: the actions end, re-holding at this state")
+            self._end_actions(broke, rehold=True)
         if self.controller is None or self._rehold:
             self._start_controller(js)
         self.wrench_watch.state()
@@ -342,10 +347,10 @@ class ControllerNode(Node):
             if (self.run is None and self._pending is not None and not waits_for_critic and not self._rehold
                     and not wrench_lost):
                 cmd, self._pending = self._pending, None
-                self.seq = cmd.seq
-                reflex = Reflex(self._risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
+                self.seq, self._starting = cmd.seq, True  # (an error before it runs is answered too)
+                reflex = Reflex(self.critic.risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
                 self.loop.segment_every = cmd.segment_every
-                self.run = self.loop.begin(cmd.action, reflex)
+                self.run, self._starting = self.loop.begin(cmd.action, reflex), False
             run = self.run  # a re-hold (another thread) may end it meanwhile: this tick finishes its step
         if run is not None:
             outcome = run.step()  # publishes this tick's torque when a minor action runs
@@ -407,15 +412,10 @@ class ControllerNode(Node):
 
     def write_stats(self) -> None:
         """Tick compute times (s) to ``stats_path`` (for ``bresa bench graph``)."""
-        if self.params.stats_path:
-            import json
-            from pathlib import Path
-
-            tmp = Path(self.params.stats_path).with_suffix(".tmp")
-            tmp.write_text(json.dumps({"ticks": self.ticks, "tick_s": self.tick_times[-100_000:],
-                                       "stale_wrench_ticks": self.wrench_watch.stale_ticks,
-                                       "max_wrench_gap": self.wrench_watch.max_gap}))
-            tmp.replace(self.params.stats_path)
+        write_stats(self.params.stats_path, {"ticks": self.ticks, "tick_s": self.tick_times[-100_000:],
+                                             "stale_wrench_ticks": self.wrench_watch.stale_ticks,
+                                             "max_wrench_gap": self.wrench_watch.max_gap,
+                                             "state_breaks": self.state_gap.breaks})
 
     def shutdown(self) -> None:
         """Command zero torque once more (the driver's gravity compensation holds the arm)."""

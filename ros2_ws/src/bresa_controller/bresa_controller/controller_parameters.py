@@ -15,6 +15,7 @@ from bresa_controller.homing import HomingConfig
 from bresa_controller.trajectory_controller import TrajectoryConfig
 from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.realtime import check_priority
+from bresa_msgs_py.robot import PANDA_JOINTS
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,12 @@ class ControllerParameters:
     """Publish the torques on a side topic and command zero."""
     max_state_age: float
     """A joint state older than this (s) gets zero torque (0: no check, as in lockstep)."""
+    joint_names: tuple[str, ...]
+    """The arm's 7 joints in the joint states, in the model's order: the driver's names (franka_ros2 names
+    them after its ``arm_id``: ``fr3_joint1``... for an FR3; the sim and the Panda: ``panda_joint1``...)."""
+    max_state_gap: float
+    """Joint states whose stamps break off for longer than this (s), or run backwards: the sim or driver
+    restarted; the controller ends its actions and re-holds (``bresa_controller.state_gap``; 0: no check)."""
     max_wrench_age: float
     """No F/T wrench for this long of joint states (s): the reading is lost (0: no check). Off by default:
     the sim publishes the wrench with each joint state, so a sim that dies stops both, and a wrench sample
@@ -77,7 +84,8 @@ def declare_parameters(node) -> ControllerParameters:
     goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]) or [])]
     prm = ControllerParameters(
         eps_safe=float(p("eps_safe", 0.45)), reflex=bool(p("reflex", True)), dry_run=bool(p("dry_run", False)),
-        max_state_age=float(p("max_state_age", 0.01)), max_wrench_age=float(p("max_wrench_age", 0.0)),
+        max_state_age=float(p("max_state_age", 0.01)),
+        max_state_gap=float(p("max_state_gap", 0.5)), joint_names=tuple(str(v) for v in p("joint_names", list(PANDA_JOINTS))), max_wrench_age=float(p("max_wrench_age", 0.0)),
         force_limit=float(p("force_limit", 30.0)),
         limits=ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0)),
                             stiffness_max=float(p("stiffness_max", 1000.0))),
@@ -99,9 +107,16 @@ def declare_parameters(node) -> ControllerParameters:
         tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
         thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
         critic_wait=float(p("critic_wait", 2.0)))
-    if not (np.isfinite(prm.max_wrench_age) and prm.max_wrench_age >= 0):
-        raise ValueError(f"max_wrench_age must be >= 0 s (0: no check), got {prm.max_wrench_age}")
-    if not (np.isfinite(prm.critic_wait) and prm.critic_wait >= 0):
-        raise ValueError(f"critic_wait must be >= 0 s, got {prm.critic_wait}")
+    for name in ("max_state_age", "max_state_gap", "max_wrench_age", "critic_wait", "nullspace_stiffness"):
+        if not (np.isfinite(getattr(prm, name)) and getattr(prm, name) >= 0):
+            raise ValueError(f"{name} must be >= 0, got {getattr(prm, name)}")
+    if len(prm.joint_names) != len(PANDA_JOINTS) or len(set(prm.joint_names)) != len(prm.joint_names):
+        raise ValueError(f"joint_names must be {len(PANDA_JOINTS)} different names, got {list(prm.joint_names)}")
+    if not (np.isfinite(prm.eps_safe) and 0 <= prm.eps_safe <= 1):
+        raise ValueError(f"eps_safe must be in [0, 1], got {prm.eps_safe}")
+    if not (np.isfinite(prm.force_limit) and prm.force_limit > 0):
+        raise ValueError(f"force_limit must be > 0 N, got {prm.force_limit}")
+    if not (np.isfinite(prm.action_time) and prm.max_ticks >= 1):
+        raise ValueError(f"action_time must be at least one tick ({prm.trajectory.dt:g} s), got {prm.action_time}")
     WrenchTare(prm.tare_samples, prm.tare_max_spread)  # bad tare settings: the error now
     return prm

@@ -7,7 +7,9 @@
     critic_path: ""            # TorchScript Q_risk (bresa_agent.critic_export); else the agent publishes /bresa/critic
     critic_wait: 2.0           # s: an action that comes before the first critic waits this long for it, then is rejected
     dry_run: false             # true: torques on /bresa/controller/effort_dry_run, zero commanded
+    joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
     max_state_age: 0.01        # s: an older joint state gets zero task torque; 0: no check (lockstep sim)
+    max_state_gap: 0.5         # s: joint states stamped this far apart, or backwards (the sim restarted): actions end, re-hold; 0: no check
     max_wrench_age: 0.0        # s of joint states without an F/T wrench: the action ends, the pose holds; 0: no check
                                # (the sim publishes both together; on the robot, franka.yaml: 0.05)
     thread_priority: 0         # SCHED_FIFO priority (1-99) of the ticks' thread; 0: the default scheduler

@@ -20,7 +20,10 @@
     eps_safe: 0.45
     reflex: true
     critic_path: /path/to/runs/maze/bresa/critic.pt   # exported by training (or sent on /bresa/critic)
+    # the driver's joint names (franka_ros2 prefixes its arm_id: fr3_joint1 ... fr3_joint7 for an FR3)
+    joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
     max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque
+    max_state_gap: 0.5         # s: joint states stamped this far apart (the driver restarted): actions end, re-hold at the new state
     max_wrench_age: 0.05       # no F/T wrench for 50 ms of joint states (the sensor's driver gone): the action ends,
                                # the pose holds, actions are rejected until it is back. Counted in messages, not
                                # by stamps; a sensor slower than 20 Hz needs more

@@ -49,10 +49,14 @@ class Ticker:
 
     def __init__(self, controller, executor, probe, q=None, wrench=np.zeros(6), timeout=10.0):
         from bresa_controller.robot_model import HOME_POSTURE
+        from bresa_msgs_py.robot import PANDA_JOINTS as JOINTS
 
         self.controller, self.executor, self.probe = controller, executor, probe
         self.q = np.array(HOME_POSTURE if q is None else q)
         self.wrench, self.timeout = wrench, timeout
+        self.stamp = 0
+        """The states' stamp (ns), or a function giving it."""
+        self.names = JOINTS
 
     def until(self, predicate, timeout=None) -> bool:
         from bresa_msgs_py.robot import JointState, Wrench
@@ -63,7 +67,8 @@ class Ticker:
             if w is not None:
                 self.probe.wrench.publish(Wrench(0, "world", w[:3], w[3:]).to_msg())
                 self.controller.hot.spin_once(0.002)
-            self.probe.js.publish(JointState(0, self.q, np.zeros(7), np.zeros(7)).to_msg())
+            stamp = self.stamp() if callable(self.stamp) else self.stamp
+            self.probe.js.publish(JointState(stamp, self.q, np.zeros(7), np.zeros(7), self.names).to_msg())
             self.controller.hot.spin_once(0.002)
             self.executor.spin_once(timeout_sec=0.0)
         return predicate()

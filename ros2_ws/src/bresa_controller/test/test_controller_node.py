@@ -37,7 +37,8 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25",
                      "-p", "eps_safe:=1.0",  # no reflex: an action runs until it ends or is re-held
                      "-p", "action_time:=0.005",  # at most 5 ticks an action: the test's states are still
-                     "-p", "max_wrench_age:=0.0"])  # no wrenches here but a malformed one (the F/T loss: below)
+                     "-p", "max_wrench_age:=0.0",  # no wrenches here but a malformed one (the F/T loss: below)
+                     "-p", "max_state_gap:=0.0"])  # the test's states come one by one, seconds apart at times
     try:
         controller = ControllerNode()
         probe = Node("probe")
@@ -201,8 +202,15 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
 @pytest.mark.parametrize("arg, says", [
     ("actoin_time:=1.5", ["unknown parameter of bresa_controller: actoin_time", "action_time"]),
     ("home_clearance_z:=0.05", ["home clearance_z (0.05 m) is below the start's z (0.11 m)"]),
-    ("critic_wait:=-1.0", ["critic_wait must be >= 0 s, got -1.0"]),
-    ("max_wrench_age:=-0.01", ["max_wrench_age must be >= 0 s (0: no check), got -0.01"]),
+    ("critic_wait:=-1.0", ["critic_wait must be >= 0, got -1.0"]),
+    ("max_wrench_age:=-0.01", ["max_wrench_age must be >= 0, got -0.01"]),
+    ("max_state_age:=-1.0", ["max_state_age must be >= 0, got -1.0"]),
+    ("max_state_gap:=-1.0", ["max_state_gap must be >= 0, got -1.0"]),
+    ("nullspace_stiffness:=-1.0", ["nullspace_stiffness must be >= 0, got -1.0"]),
+    ("eps_safe:=1.5", ["eps_safe must be in [0, 1], got 1.5"]),
+    ("force_limit:=0.0", ["force_limit must be > 0 N, got 0.0"]),
+    ("action_time:=0.0", ["action_time must be at least one tick (0.001 s), got 0.0"]),
+    ("joint_names:=[a,b]", ["joint_names must be 7 different names, got ['a', 'b']"]),
     ("tare_samples:=0", ["a tare needs at least one sample, got 0"]),
 ])
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):

@@ -177,3 +177,84 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
         # the controller holds again: the next action runs
         pub_action.publish(ActionCommand(4, np.array([0.0, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick_until(lambda: controller.seq == 4)
+
+
+def test_an_error_in_a_tick_ends_the_action_with_its_result_and_re_holds_the_pose_it_finds(critic_file):
+    """A tick that raises (here the critic, at run time) ends the running action with an "error" result
+    and the next state re-holds where the arm is: the aborted action's target is not driven to. An error
+    while an action starts is answered too (it was lost: the agent waited out its timeout)."""
+    from bresa_msgs_py.events import ActionCommand
+
+    with controller_in_process("75", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=0.99",
+                               "action_time:=10.0") as (controller, p, executor):
+        tick = Ticker(controller, executor, p).until
+
+        def result(seq):
+            return next((r for r in p.results if r.seq == seq), None)
+
+        def boom(*args):
+            raise RuntimeError("injected")
+
+        assert tick(lambda: controller.controller is not None and p.action.get_subscription_count() > 0)
+        controller.critic.risk = boom  # the reflex asks it at the action's first minor action
+        p.action.publish(ActionCommand(4, np.array([0.03, 0.0]), 1000.0, 1000.0, False).to_msg())
+        assert tick(lambda: result(4) is not None)
+        assert (result(4).reason, result(4).error) == ("error", "controller: RuntimeError: injected")
+        del controller.critic.risk
+        n = len(p.commands)
+        assert tick(lambda: len(p.commands) >= n + 20)
+        assert controller.run is None and not controller._rehold
+        assert np.abs(p.commands[-1]).max() < 1e-3  # held at rest where it is (the 3 cm target: tens of Nm)
+        controller.loop.begin = boom  # (the re-hold built this loop; the next one is a new one again)
+        p.action.publish(ActionCommand(5, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg())
+        assert tick(lambda: result(5) is not None)
+        assert (result(5).reason, result(5).error) == ("error", "controller: RuntimeError: injected")
+        assert tick(lambda: controller.loop.begin is not boom)  # re-held: a new loop
+
+
+def test_joint_states_that_break_off_or_run_backwards_end_the_action_and_re_hold_at_the_new_state(critic_file):
+    """The sim (or the driver) stops and comes back: states stamped more than ``max_state_gap`` (0.2 s
+    here) after the last, or before it (a restarted sim's clock), end the running action with an error
+    naming the break, and the controller holds the pose of the new state, not the one before the break."""
+    import time
+
+    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_msgs_py.events import ActionCommand
+
+    with controller_in_process("76", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=1.0",
+                               "action_time:=10.0", "max_state_gap:=0.2") as (controller, p, executor):
+        ticker = Ticker(controller, executor, p)
+        ticker.stamp = time.time_ns
+
+        def result(seq):
+            return next((r for r in p.results if r.seq == seq), None)
+
+        assert ticker.until(lambda: controller.controller is not None and p.action.get_subscription_count() > 0)
+        p.action.publish(ActionCommand(8, np.array([0.03, 0.0]), 500.0, 500.0, False).to_msg())
+        assert ticker.until(lambda: controller.run is not None and controller.seq == 8)
+        time.sleep(0.5)  # no states: the sim is gone
+        ticker.q = np.array(HOME_POSTURE) + 0.05  # and comes back elsewhere
+        assert ticker.until(lambda: result(8) is not None)
+        assert result(8).reason == "error" and result(8).error.startswith("no joint state for 0.")
+        assert "(max_state_gap 0.2 s)" in result(8).error and controller.state_gap.breaks == 1
+        n = len(p.commands)
+        assert ticker.until(lambda: len(p.commands) >= n + 10)
+        assert controller.run is None and np.abs(p.commands[-1]).max() < 1e-3  # holds the new pose
+        ticker.stamp = 1_000  # a restarted sim's clock in lockstep: from zero again
+        assert ticker.until(lambda: controller.state_gap.breaks == 2)
+        ticker.stamp = time.time_ns
+        n = len(p.commands)
+        assert ticker.until(lambda: len(p.commands) >= n + 10) and controller.state_gap.breaks == 3  # (forward)
+
+
+def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwise(critic_file):
+    """franka_ros2 names the joints after its ``arm_id`` (``fr3_joint1``...): with ``joint_names`` set, such
+    states tick; the Panda's names are then a message that lacks the joints, rejected."""
+    names = [f"fr3_joint{i}" for i in range(1, 8)]
+    with controller_in_process("77", f"critic_path:={critic_file}", "max_state_age:=0.0",
+                               f"joint_names:=[{','.join(names)}]") as (controller, p, executor):
+        ticker = Ticker(controller, executor, p)
+        assert ticker.until(lambda: controller.rejected["joint_state"] > 0, timeout=5.0)  # panda_joint names
+        assert controller.ticks == 0
+        ticker.names = tuple(names)
+        assert ticker.until(lambda: controller.ticks > 5 and controller.controller is not None)

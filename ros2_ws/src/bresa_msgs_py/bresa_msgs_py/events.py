@@ -174,6 +174,15 @@ class ActionCommand(Record):
         return cls(count("seq", f["seq"][0]), f["dp"], f["K1"][0], f["K2"][0], flag("recovery", f["recovery"][0]),
                    count("segment_every", f["segment_every"][0], 1_000_000))
 
+    @staticmethod
+    def seq_of_rejected(msg) -> int:
+        """The seq to answer a message that ``from_msg`` rejected with: its first value if that is a valid
+        seq, else 0 (the agent then sees a rejection of no action of its own and times out on its one)."""
+        try:
+            return count("seq", msg.data[0])
+        except (ContractError, IndexError, TypeError, AttributeError):
+            return 0
+
 
 @dataclass(frozen=True, eq=False)
 class ReflexEvent(Record):
@@ -297,8 +306,8 @@ class CriticUpdate(Record):
         require_type(msg, String)
         try:
             payload = json.loads(msg.data)
-        except json.JSONDecodeError as exc:
-            raise ContractError(f"CriticUpdate data must be JSON, got {msg.data!r}") from exc
+        except (ValueError, RecursionError) as exc:  # (JSONDecodeError is a ValueError; RecursionError: nesting)
+            raise ContractError(f"CriticUpdate data must be JSON, got {msg.data[:200]!r}") from exc
         if not isinstance(payload, dict) or set(payload) != {"path", "version"}:
             raise ContractError(f"CriticUpdate data must be an object with keys path and version, got {msg.data!r}")
         if isinstance(payload["version"], float):

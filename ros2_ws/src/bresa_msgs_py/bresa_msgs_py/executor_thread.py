@@ -12,6 +12,7 @@ import gc
 import signal
 import sys
 import threading
+import traceback
 from typing import Callable
 
 import rclpy
@@ -21,7 +22,7 @@ from rclpy.node import Node
 
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.realtime import configure_sched_fifo
-from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy
+from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy, shutting_down
 
 SWITCH_INTERVAL_S = 1e-4
 """The GIL passes between the main thread and the executor thread every 0.1 ms (Python's default is 5 ms,
@@ -48,12 +49,15 @@ def freeze_startup_heap() -> None:
 class ExecutorThread:
     """``node``'s callbacks spun by a ``SingleThreadedExecutor`` in a daemon thread, from ``start()`` to ``stop()``.
 
-    A callback that fails because rclpy is shutting down ends the thread quietly; any other error is
-    raised in the thread (and printed by ``threading``'s excepthook)."""
+    A callback that fails because rclpy is shutting down ends the thread quietly. Any other error is logged
+    with its traceback and the executor goes on: one bad message or bug in one callback must not take the
+    node's services, parameters and other topics with it (a critic update nested too deep for ``json``
+    once ended the controller's executor thread, and with it its re-hold service)."""
 
     def __init__(self, node: Node, context: rclpy.context.Context | None = None):
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(node)
+        self._node = node
         self._context = context
         self._stopping = False
         self._thread = threading.Thread(target=self._spin, name=f"{node.get_name()}-executor", daemon=True)
@@ -64,7 +68,16 @@ class ExecutorThread:
 
     def _spin(self) -> None:
         with quiet_on_shutdown(self._context, closing=lambda: self._stopping):
-            self.executor.spin()
+            while True:
+                try:
+                    self.executor.spin()
+                    return
+                except Exception as exc:
+                    if self._stopping or shutting_down(self._context):
+                        raise  # (quiet_on_shutdown: the shutdown's doing)
+                    self._node.get_logger().error(
+                        f"a callback failed, the executor goes on: {type(exc).__name__}: {exc}\n"
+                        + "".join(traceback.format_exception(exc, limit=-4)))
 
     def stop(self, timeout_s: float = 2.0) -> None:
         """Shut the executor down and wait (up to ``timeout_s``) until its thread is out of its wait, so that

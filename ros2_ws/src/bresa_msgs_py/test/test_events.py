@@ -181,6 +181,15 @@ def test_event_rejects_bad_data_length_and_offset():
         ActionCommand.from_msg(msg)
 
 
+@pytest.mark.parametrize("first, seq", [(7.0, 7), (1e17, 0), (-1.0, 0), (float("nan"), 0), (2.5, 0), (None, 0)])
+def test_a_rejected_action_is_answered_with_its_seq_when_that_is_valid_else_0(first, seq):
+    """The controller answers a rejected action with ``seq_of_rejected``: it never raises (a seq of 1e17
+    once made the answer itself raise and the controller exit)."""
+    msg = good("action").to_msg()
+    msg.data = [] if first is None else [first, *list(msg.data)[1:]]
+    assert ActionCommand.seq_of_rejected(msg) == seq
+
+
 def test_event_constructors_reject():
     with pytest.raises(ContractError, match=r"dp must have shape \(2,\), got shape \(3,\)"):
         ActionCommand(0, [0.0, 0.0, 0.0], 500.0, 500.0, False)
@@ -208,6 +217,7 @@ def test_event_constructors_reject():
     ('{"path": "/q.pt", "version": 1.0}', "version must be an integer, got 1.0"),
     ('{"path": "/q.pt", "version": true}', "version must be an integer, got True"),
     ('{"path": 5, "version": 1}', "path must be a str, got 5"),
+    ("[" * 100_000, r"CriticUpdate data must be JSON, got '\[\[\["),  # too deep for json: RecursionError
 ])
 def test_critic_update_rejects(data, match):
     with pytest.raises(ContractError, match=match):

@@ -1,5 +1,6 @@
 """The slow side of every node: callbacks run on the executor's own thread until ``stop``; a failure caused
-by the shutdown ends a loop quietly, a real one is raised."""
+by the shutdown ends a loop quietly, a real one is raised by ``quiet_on_shutdown``, and in an executor
+thread's callback it is logged and the thread goes on."""
 import os
 import threading
 import time
@@ -68,12 +69,22 @@ def test_executor_thread_spins_callbacks_off_the_main_thread_until_stopped(monke
             pub.publish(String(data="hello"))
             time.sleep(0.05)
         assert got and threads and threading.get_ident() not in threads
-        # a real error in a callback is not swallowed: it ends the thread through threading's excepthook
+        # an error in a callback is logged and the executor goes on: the node's other callbacks (a
+        # controller's services and critic updates) must not die with it
+        logged = []
+        monkeypatch.setattr(slow._node, "get_logger", lambda: type("L", (), {"error": logged.append})())
         pub.publish(String(data="fail"))
         deadline = time.monotonic() + 5.0
-        while not crashed and time.monotonic() < deadline:
+        while not logged and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert len(crashed) == 1 and isinstance(crashed[0], ValueError)
+        assert len(logged) == 1 and "a callback failed, the executor goes on: ValueError: a callback bug" in logged[0]
+        assert "Traceback" in logged[0] and "on_msg" in logged[0]
+        n = len(got)
+        deadline = time.monotonic() + 10.0
+        while len(got) == n and time.monotonic() < deadline:
+            pub.publish(String(data="after"))
+            time.sleep(0.05)
+        assert got[-1] == "after" and slow._thread.is_alive() and not crashed
     finally:
         slow.stop()
         assert not slow._thread.is_alive()

@@ -25,11 +25,9 @@ backwards (a reset keeps the clock going).
 """
 from __future__ import annotations
 
-import json
 import os
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -48,6 +46,7 @@ from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
+from bresa_msgs_py.stats import write_stats
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -240,14 +239,8 @@ class SimNode(Node):
             last = now
 
     def write_stats(self) -> None:
-        if not self.stats_path:
-            return
-        data = {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],
-                "latencies_s": self.latencies[-200_000:], "rejected": self.rejected}
-        path = Path(self.stats_path)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(data))
-        tmp.replace(path)
+        write_stats(self.stats_path, {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],
+                                      "latencies_s": self.latencies[-200_000:], "rejected": self.rejected})
 
 
 def main(args=None) -> int:
