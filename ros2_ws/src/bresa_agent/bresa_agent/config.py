@@ -7,11 +7,12 @@ the CLI and the agent node read alike; a user file and ``--set key=value`` overr
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import yaml
 
@@ -145,8 +146,11 @@ class OfflineConfig:
     seed shares one dataset, collected once and cached in the run directory (as the paper collected one)."""
 
     def __post_init__(self) -> None:
-        if self.n_tuples < 1 or self.max_consecutive < 1:
-            raise ConfigError("offline.n_tuples and offline.max_consecutive must be >= 1")
+        for name in ("n_tuples", "max_consecutive"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"offline.{name} must be >= 1, got {getattr(self, name)}")
+        if self.seed is not None and self.seed < 0:
+            raise ConfigError(f"offline.seed must be >= 0 (or null: each training seed's own), got {self.seed}")
         if not self.exp_lambda > 0:
             raise ConfigError(f"offline.exp_lambda must be > 0, got {self.exp_lambda}")
         _check_range("offline.minorization", self.minorization, 0.0, 1.0)
@@ -175,8 +179,9 @@ class RunConfig:
             raise ConfigError(f"unknown task {self.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
-        if self.episodes < 1 or self.checkpoint_every < 1:
-            raise ConfigError("episodes and checkpoint_every must be >= 1")
+        for name in ("episodes", "checkpoint_every"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.env is None:
             object.__setattr__(self, "env", TASK_ENV_CONFIGS[self.task]())
 
@@ -226,6 +231,14 @@ def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def check_seeds(seeds: Sequence[int], flag: str = "--seeds") -> None:
+    """Seeds are integers >= 0 (numpy's and gymnasium's generators take no others), each once."""
+    if any(s < 0 for s in seeds):
+        raise ConfigError(f"{flag} must be >= 0, got {[s for s in seeds if s < 0]}")
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"{flag} has duplicates: {list(seeds)}")
+
+
 def _set_dotted(data: dict[str, Any], assignment: str) -> None:
     key, sep, raw = assignment.partition("=")
     if not sep or not key:
@@ -236,7 +249,10 @@ def _set_dotted(data: dict[str, Any], assignment: str) -> None:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
             raise ConfigError(f"--set {key}: {part!r} is not a section")
-    node[leaf] = yaml.safe_load(raw)
+    try:
+        node[leaf] = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {key}: {raw!r} is not a YAML value ({str(exc).splitlines()[0]})") from None
 
 
 def _coerce(name: str, kind: Any, value: Any) -> Any:
@@ -254,12 +270,13 @@ def _coerce(name: str, kind: Any, value: Any) -> Any:
             raise ConfigError(f"{name} must be true or false, got {value!r}")
         return value
     if kind is int:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+        if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                or int(value) != value):
             raise ConfigError(f"{name} must be an integer, got {value!r}")
         return int(value)
-    if kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} must be a number, got {value!r}")
+    if kind is float:  # (no setting here means anything by an infinite or NaN value)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{name} must be a finite number, got {value!r}")
         return float(value)
     if kind is str:
         if not isinstance(value, str):
@@ -300,9 +317,11 @@ def default_file(task: str) -> Path:
 
 def load_run_config(
     task: str, method: str, config: str | Path | None = None, overrides: typing.Sequence[str] = (),
-    episodes: int | None = None,
+    episodes: int | None = None, _other_methods: bool = True,
 ) -> RunConfig:
-    """Task defaults, then the method's section, then ``config``, then ``--set`` overrides."""
+    """Task defaults, then the method's section, then ``config``, then ``--set`` overrides. The other
+    method's section of ``config`` is checked too (a misspelt key there is an error now, not when that
+    method is trained with the same file)."""
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
     path = default_file(task)
@@ -326,7 +345,14 @@ def load_run_config(
     data_task = data.setdefault("task", task)
     if data_task != task:
         raise ConfigError(f"config is for task {data_task!r}, not {task!r}")
+    if data.get("method", method) != method:
+        raise ConfigError(f"method {data['method']!r} in the config or --set: the method is chosen by --method "
+                          f"({method!r} here), or by a method's section of the file")
     data["method"] = method
+    if _other_methods and config is not None:
+        for other in METHODS:
+            if other != method:
+                load_run_config(task, other, config, overrides, episodes, _other_methods=False)
     env_cls = TASK_ENV_CONFIGS[task]
     env = build(env_cls, data.pop("env", {}) or {}, "env.")
     return dataclasses.replace(build(RunConfig, data, ""), env=env)

@@ -155,7 +155,10 @@ class PoolBackend:
         return self._pool
 
     def submit(self, job: Job):
-        return self._ensure().submit(run_job, job)
+        pool = self._ensure()
+        handle = pool.submit(run_job, job)
+        handle.pool = pool  # (which pool: one broken is closed once, not a fresh one after it)
+        return handle
 
     def wait(self, handles: list, timeout: float) -> list:
         done, _ = wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)
@@ -169,7 +172,8 @@ class PoolBackend:
         try:
             return handle.result()
         except BrokenProcessPool:
-            self.close()  # a worker died (e.g. out of memory): the next submit starts a fresh pool
+            if handle.pool is self._pool:  # a worker died (e.g. out of memory): the next submit starts a fresh pool
+                self.close()
             raise
 
     def close(self, wait: bool = True) -> None:

@@ -186,7 +186,7 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
         dirs = seed_dirs(g.dir)
         if not dirs:
             continue
-        seed_decisions = [int(read_episodes(d)["decisions"].sum()) for d in dirs]
+        seed_decisions = [int(read_episodes(d).get("decisions", np.zeros(0)).sum()) for d in dirs]  # (empty: 0)
         try:
             run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
         except (OSError, yaml.YAMLError, ConfigError, TypeError, KeyError, AttributeError) as exc:

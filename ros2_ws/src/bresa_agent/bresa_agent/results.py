@@ -43,11 +43,12 @@ def seed_dirs(run_dir: Path) -> list[Path]:
 
 
 def cumulative(run_dir: Path, column: str) -> np.ndarray:
-    """(seeds, episodes) cumulative sums of a column over the finished seeds (``seed_dirs``), truncated to
-    the shortest."""
-    series = [np.cumsum(read_episodes(d)[column]) for d in seed_dirs(run_dir)]
+    """(seeds, episodes) cumulative sums of a column over the finished seeds (``seed_dirs``) whose table has
+    rows (an emptied or header-only file is left out), truncated to the shortest."""
+    tables = [read_episodes(d) for d in seed_dirs(run_dir)]
+    series = [np.cumsum(t[column]) for t in tables if len(t.get(column, ()))]
     if not series:
-        raise FileNotFoundError(f"no seed_*/episodes.csv in {run_dir}")
+        raise FileNotFoundError(f"no seed_*/episodes.csv with episodes in {run_dir}")
     n = min(len(s) for s in series)
     return np.stack([s[:n] for s in series])
 

@@ -166,6 +166,9 @@ def parse_study(data: Any, source: str = "study") -> Study:
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"{source}: seeds has duplicates: {seeds}")
     settings: list[Setting] = []
+    if "settings" in data and not (isinstance(data["settings"], list) and data["settings"]):
+        raise ConfigError(f"{source}: settings must be a non-empty list (or left out: one setting, 'default'), "
+                          f"got {data['settings']!r}")
     for i, entry in enumerate(data.get("settings") or []):
         if not isinstance(entry, dict) or set(entry) - {"name", "set"} or "name" not in entry:
             raise ConfigError(f"{source}: settings[{i}] must be {{name: ..., set: [...]}}, got {entry!r}")

@@ -34,6 +34,10 @@ from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBac
 from bresa_agent.results import TIMING_KEYS
 from bresa_agent.studies import Study, load_study
 
+class WorkerLost(Exception):
+    """A job whose pool worker process died under it (killed, out of memory)."""
+
+
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
 EPISODES_POLL_S = 5.0
@@ -152,6 +156,15 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     chosen = _chosen("seeds", seeds, study.seeds)
     chosen_settings = _chosen("settings", settings, [s.name for s in study.settings])
     chosen_methods = _chosen("methods", methods, study.methods)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} is a file, not a study directory")
+    if (out / "study.yaml").is_file():  # another study's directory: its report would mix the two
+        try:
+            theirs = (yaml.safe_load((out / "study.yaml").read_text()) or {}).get("study")
+        except (yaml.YAMLError, AttributeError):
+            theirs = "(unreadable)"
+        if theirs != study.name:
+            raise ConfigError(f"{out} holds study {theirs!r}, not {study.name!r}; choose another --out")
     groups = {(s.name, m): _Group(study, s, m, out) for s in study.settings for m in study.methods}
     for g in groups.values():
         g.check_config()
@@ -247,6 +260,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             for handle in backend.wait(list(inflight), timeout=0.5):
                 job, t0 = inflight.pop(handle)
                 g = groups[(job.setting, job.method)]
+                failure: Exception | None = None
                 try:
                     res = backend.result(handle)
                 except Interrupted:
@@ -254,21 +268,25 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                     records[job.key] = {"job": job.key, "status": "interrupted", "attempts": attempts[job.key],
                                         "job_wall_s": round(time.perf_counter() - t0, 2)}
                     continue
-                except BrokenProcessPool:  # a worker that Ctrl-C stopped between two jobs
-                    if ctrl_c.at is None:
-                        raise
-                    counts["interrupted"] += 1
-                    records[job.key] = {"job": job.key, "status": "interrupted", "attempts": attempts[job.key]}
-                    continue
+                except BrokenProcessPool as exc:
+                    if ctrl_c.at is not None:  # a worker that Ctrl-C stopped between two jobs
+                        counts["interrupted"] += 1
+                        records[job.key] = {"job": job.key, "status": "interrupted", "attempts": attempts[job.key]}
+                        continue
+                    # a worker died (killed, out of memory): every job in the pool ends so, and which one took
+                    # the worker down is not known; each counts it as a failed attempt (a fresh pool retries)
+                    failure = WorkerLost(f"its worker process died ({exc})")
                 except Exception as exc:  # one job failing does not stop the others
-                    why = _one_line(exc)
+                    failure = exc
+                if failure is not None:
+                    why = _one_line(failure)
                     if attempts[job.key] < MAX_ATTEMPTS:
                         counts["retried"] += 1
                         say(f"job {job.key} failed (attempt {attempts[job.key]} of {MAX_ATTEMPTS}), retrying: {why}")
                         queue.append(job)
                         continue
                     say(f"job {job.key} failed {MAX_ATTEMPTS} times: {why}\n" +
-                        "".join(traceback.format_exception(exc)).rstrip())
+                        "".join(traceback.format_exception(failure)).rstrip())
                     counts["failed"] += 1
                     records[job.key] = {"job": job.key, "status": "failed", "attempts": attempts[job.key],
                                         "error": why, "job_wall_s": round(time.perf_counter() - t0, 2)}

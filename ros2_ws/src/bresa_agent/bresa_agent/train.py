@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import multiprocessing as mp
 import os
 import sys
@@ -25,7 +26,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+from bresa_agent.config import check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_sim.cmdp import EpisodeNotStarted
 
@@ -57,11 +58,21 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A config's values by dotted name (``agent.gamma_safe``)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        out.update(_flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+    return out
+
+
 def resolve(args: argparse.Namespace) -> RunConfig:
     """The run's config; on --resume the saved one, which the flags must not contradict, except for a larger
     --episodes: the seeds train on from their last checkpoints to it (as the paper trained its best maze
     seed on to 1500 episodes for the real arm). Without --episodes a resumed run keeps its own count."""
     run = load_run_config(args.task, args.method, args.config, args.overrides, args.episodes)
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out} is a file, not a run directory")
     saved = args.out / "config.yaml"
     if saved.is_file():
         if not args.resume:
@@ -70,12 +81,12 @@ def resolve(args: argparse.Namespace) -> RunConfig:
         if args.episodes is None:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
-            raise ConfigError(f"the config differs from the run being resumed in {saved}")
+            differ = [k for k, v in _flat(run.to_dict()).items() if _flat(previous.to_dict()).get(k) != v and k != "episodes"]
+            raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}")
         if run.episodes < previous.episodes:
             raise ConfigError(f"--episodes {run.episodes}: the run in {args.out} trains to {previous.episodes}; a "
                               f"resumed run trains on to as many or more (--episodes {previous.episodes} or above)")
-    if len(set(args.seeds)) != len(args.seeds):
-        raise ConfigError(f"--seeds has duplicates: {args.seeds}")
+    check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     return run
@@ -152,10 +163,12 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                     results[futures[f]] = f.result()
                 except (Interrupted, KeyboardInterrupt, CancelledError):
                     interrupted.append(futures[f])
-                except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds
-                    if ctrl_c.at is None:
-                        raise
-                    interrupted.append(futures[f])
+                except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds, or killed (out of memory)
+                    if ctrl_c.at is None:  # every seed in the pool ends so: each failed, resumable
+                        failures[futures[f]] = "its worker process died (killed, or out of memory): rerun with --resume"
+                        print(f"seed {futures[f]} failed: {failures[futures[f]]}", file=sys.stderr)
+                    else:
+                        interrupted.append(futures[f])
                 except Exception as exc:  # one seed failing does not stop the others
                     failures[futures[f]] = f"{type(exc).__name__}: {exc}"
                     traceback.print_exception(exc, file=sys.stderr)
@@ -177,6 +190,9 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
             bars.close()
         manager.shutdown()
     runs = [results[s] for s in seeds if s in results]
+    if resume and (out / "summary.json").is_file():  # seeds that an earlier call finished here stay in it
+        earlier = json.loads((out / "summary.json").read_text()).get("runs", [])
+        runs = sorted([r for r in earlier if r.get("seed") not in seeds] + runs, key=lambda r: r["seed"])
     summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "runs": runs,
                "mean_successes": _mean(r["successes"] for r in runs),
                "mean_violations": _mean(r["violations"] for r in runs)}

@@ -24,8 +24,9 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, strip_ros_args
-from bresa_agent.jobs import Job, run_job
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_run_config, strip_ros_args
+from bresa_agent import worker_sigint
+from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.results import ratio
 
 SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -83,15 +84,37 @@ def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any
     return path
 
 
+def trial_dir_number(trial) -> int:
+    """The number of the trial whose directory ``trial`` trains in: its own, or the interrupted one's it resumes."""
+    return trial.user_attrs.get("resumes", trial.number)
+
+
+def resume_interrupted(study, space: dict[str, Any]) -> None:
+    """Queue again each trial that an interrupted run left (still marked running, or failed by its
+    interrupt), with its values, to train on in its directory from its seeds' checkpoints; once, not
+    again where a later trial already does so."""
+    import optuna
+
+    TrialState = optuna.trial.TrialState
+    trials = study.get_trials(deepcopy=False)
+    for t in trials:
+        if t.state == TrialState.RUNNING:
+            study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+        left = t.state == TrialState.RUNNING or (t.state == TrialState.FAIL and t.user_attrs.get("interrupted"))
+        taken = any(u.number > t.number and trial_dir_number(u) == trial_dir_number(t) for u in trials)
+        if left and not taken and set(t.params) == set(space):
+            study.enqueue_trial(t.params, user_attrs={"resumes": trial_dir_number(t)})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     try:
         if args.task not in SPACES:
             raise ConfigError(f"unknown task {args.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
-        if args.trials < 1 or args.episodes < 1 or (args.workers is not None and args.workers < 1):
-            raise ConfigError("--trials, --episodes and --workers must be >= 1")
-        if len(set(args.seeds)) != len(args.seeds):
-            raise ConfigError(f"--seeds has duplicates: {args.seeds}")
+        for flag, value in (("--trials", args.trials), ("--episodes", args.episodes), ("--workers", args.workers)):
+            if value is not None and value < 1:
+                raise ConfigError(f"{flag} must be >= 1, got {value}")
+        check_seeds(args.seeds)
         space = SPACES[args.task]
         for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):
             trial_config(args.task, args.method, args.overrides, args.episodes, corner)  # the whole box is valid
@@ -113,23 +136,29 @@ def main(argv: Sequence[str] | None = None) -> int:
               "choose another --out", file=sys.stderr)
         return 2
     study.set_user_attr("setup", setup)
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)  # left by an interrupted run
+    # a rerun's sampler draws anew (with the same seed, TPE's start-up draws repeated the trials already run)
+    study.sampler = optuna.samplers.TPESampler(seed=args.sampler_seed + len(study.get_trials(deepcopy=False)))
+    resume_interrupted(study, space)
     finished = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
     workers = args.workers or os.cpu_count() or 1
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                               initializer=worker_sigint.install)
     lock = threading.Lock()
     started = time.perf_counter()
 
     def objective(trial) -> float:
         params = {k: round(trial.suggest_float(k, lo, hi, step=st), 6) for k, (lo, hi, st) in space.items()}
         run = trial_config(args.task, args.method, args.overrides, args.episodes, params)
-        trial_dir = out / "trials" / f"trial_{trial.number}"
+        trial_dir = out / "trials" / f"trial_{trial_dir_number(trial)}"  # (a resumed trial: the interrupted one's)
         atomic.write_text(trial_dir / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
         t0 = time.perf_counter()
         futures = [pool.submit(run_job, Job("train", trial_dir.name, args.method, s, run, str(trial_dir),
                                             str(out / "offline"))) for s in args.seeds]
-        rows = [f.result()["result"] for f in futures]
+        try:
+            rows = [f.result()["result"] for f in futures]
+        except Interrupted:  # Ctrl-C: the seeds keep their checkpoints; a rerun resumes this trial from them
+            trial.set_user_attr("interrupted", True)
+            raise
         successes = sum(r["successes"] for r in rows) / len(rows)
         violations = sum(r["violations"] for r in rows) / len(rows)
         value = ratio(successes, violations)
@@ -149,6 +178,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if remaining:
             study.optimize(objective, n_trials=remaining, n_jobs=max(1, workers // len(args.seeds)),
                            catch=(Exception,))
+    except KeyboardInterrupt:
+        print("bresa tune: interrupted; the same command resumes it (the running trials from their seeds' "
+              "checkpoints)", file=sys.stderr)
+        return 130
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))

@@ -37,7 +37,24 @@ def test_overrides_from_set_and_file(tmp_path):
     ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
     ("maze", "bresa", ["agent.segment_target=next"], "segment_target must be one of policy, continuation"),
     ("maze", "bresa", ["agent.segment_target=continuation"], "continuation needs agent.segment_every > 0"),
+    ("nav", "bresa", ["agent.hidden=[8"], r"--set agent.hidden: '\[8' is not a YAML value"),
+    ("nav", "bresa", ["agent.pretrain_steps=.inf"], "agent.pretrain_steps must be an integer, got inf"),
+    ("nav", "bresa", ["agent.gamma_safe=.nan"], "agent.gamma_safe must be a finite number, got nan"),
+    ("nav", "bresa", ["episodes=0"], "episodes must be >= 1, got 0"),
+    ("nav", "bresa", ["offline.seed=-1"], "offline.seed must be >= 0"),
+    ("nav", "bresa", ["env.layout=no_such.yaml"], "layout 'no_such.yaml': config file .* does not exist"),
+    ("maze", "bresa", ["env.layout=no_such.yaml"], "layout 'no_such.yaml': config file .* does not exist"),
+    ("nav", "bresa", ["method=baseline"], "the method is chosen by --method"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):
         load_run_config(task, method, overrides=sets)
+
+
+def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
+    """A misspelt key in the baseline's section is an error when training Bresa with the file, not only
+    later when the baseline is trained with it."""
+    f = tmp_path / "mine.yaml"
+    f.write_text("/bresa_agent:\n  ros__parameters:\n    baseline: {agent: {gamma_tsk: 0.7}}\n")
+    with pytest.raises(ConfigError, match="unknown config key 'agent.gamma_tsk'"):
+        load_run_config("nav", "bresa", f)

@@ -106,13 +106,15 @@ def test_resume_skips_finished_jobs_and_reruns_a_missing_one(pool_study, tmp_pat
 
 
 def test_a_failing_job_is_retried_once_and_the_others_finish(tmp_path, capsys):
+    """A job that raises as it runs (its seed directory cannot be made: a file stands in its place)."""
     cfg = write_study(tmp_path / "broken.yaml", methods=["baseline"], seeds=[0], sweep=None, model_test=None,
-                      settings=[{"name": "ok", "set": []},
-                                {"name": "broken", "set": [f"env.layout={tmp_path / 'no_such_layout.yaml'}"]}])
+                      settings=[{"name": "ok", "set": []}, {"name": "broken", "set": ["env.sigma=0.03"]}])
+    (tmp_path / "out/broken/baseline").mkdir(parents=True)
+    (tmp_path / "out/broken/baseline/seed_0").write_text("not a directory")
     assert study_main([str(cfg), "--out", str(tmp_path / "out"), "--workers", "2", "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "broken/baseline/seed_0 failed (attempt 1 of 2), retrying" in err
-    assert "broken/baseline/seed_0 failed 2 times" in err and "no_such_layout.yaml" in err
+    assert "broken/baseline/seed_0 failed 2 times" in err and "seed_0" in err.split("failed 2 times")[1]
     jobs = {j["job"]: j for j in read(tmp_path / "out/study.json")["jobs"]}
     assert jobs["broken/baseline/seed_0"]["status"] == "failed" and jobs["broken/baseline/seed_0"]["attempts"] == 2
     assert jobs["ok/baseline/seed_0"]["status"] == "done" and jobs["ok/baseline/seed_0"]["attempts"] == 1
@@ -179,6 +181,52 @@ def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(poo
     (seed_1.parent / "summary.json").write_text(json.dumps(summary))
     (seed_1 / "episodes.csv").write_text("".join((seed_1 / "episodes.csv").read_text().splitlines(True)[:2]))
     assert cumulative(seed_1.parent, "success").shape == (full.shape[0] - 1, full.shape[1])
+    # a finished seed whose table was emptied (header only, or no bytes): left out of the curves, no crash
+    seed_0 = out / "sigma_0.02/bresa/seed_0"
+    (seed_0 / "episodes.csv").write_text((seed_0 / "episodes.csv").read_text().splitlines(True)[0])
+    (out / "sigma_0.08/bresa/seed_0/episodes.csv").write_text("")
+    assert bresa(["report", str(out)]) == 0
+    with pytest.raises(FileNotFoundError, match="no seed_.*episodes.csv with episodes"):
+        cumulative(seed_0.parent, "success")  # seed 1 left the summary above, seed 0 has no rows
+
+
+def test_a_worker_that_dies_fails_its_jobs_attempt_and_a_fresh_pool_retries_them(tmp_path):
+    """SIGKILL to a pool worker (as the kernel's OOM killer sends): every job in the pool ends with it, each
+    counts a failed attempt, and a fresh pool runs them again from their checkpoints; the study finishes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from agent_test_helpers import wait_until
+
+    cfg = write_study(tmp_path / "long.yaml", episodes=40, seeds=1, sweep=None, model_test=None,
+                      set=[*BASE, "checkpoint_every=1"], settings=[{"name": "default", "set": []}])
+    out = tmp_path / "out"
+    with open(tmp_path / "stderr.txt", "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out),
+                                 "--workers", "2", "--quiet"], stdout=subprocess.DEVNULL, stderr=stderr)
+        try:
+            wait_until(lambda: len(_csv_rows(out / "default/bresa/seed_0/episodes.csv")) >= 2, 240, "two episodes")
+            children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+            workers = [int(c) for c in children
+                       if "spawn_main" in open(f"/proc/{c}/cmdline").read() and
+                       "resource_tracker" not in open(f"/proc/{c}/cmdline").read()]
+            assert workers, children
+            os.kill(workers[0], signal.SIGKILL)
+            assert proc.wait(timeout=400) == 0, (tmp_path / "stderr.txt").read_text()[-3000:]
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            time.sleep(0.1)
+    err = (tmp_path / "stderr.txt").read_text()
+    assert "its worker process died" in err and "retrying" in err and "Traceback" not in err, err
+    jobs = {j["job"]: j for j in read(out / "study.json")["jobs"]}
+    assert {k: j["status"] for k, j in jobs.items()} == {"default/bresa/seed_0": "done", "default/baseline/seed_0": "done"}
+    assert max(j["attempts"] for j in jobs.values()) == 2
+    for method in ("bresa", "baseline"):
+        assert read(out / "default" / method / "summary.json")["runs"][0]["episodes"] == 40
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
@@ -194,6 +242,43 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     assert (tmp_path / "tune.db").is_file() and len(list((tmp_path / "trials").iterdir())) == 2
     assert bresa(args) == 0  # resumed: two trials are finished, none runs
     assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
+    # one more: new values (the sampler re-seeded with the same seed drew the first trial's again)
+    import optuna
+
+    assert bresa([*args[:4], "3", *args[5:]]) == 0
+    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert len(trials) == 3 and trials[2].params not in [t.params for t in trials[:2]]
+
+
+def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
+    """A trial left running (or failed by its interrupt) is queued with its values and trains on in its
+    directory (``trials/trial_<n>``) from its seeds' checkpoints; only once, and a resumed one that is
+    interrupted again is queued for the same directory."""
+    import optuna
+
+    from bresa_agent.tune import SPACES, resume_interrupted, trial_dir_number
+
+    space = SPACES["nav"]
+    study = optuna.create_study(direction="maximize")
+    params = {k: lo for k, (lo, hi, st) in space.items()}
+    dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
+    study.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=1.0))  # finished
+    left = study.ask(dists)  # trial 1: running when the run was stopped
+    assert left.number == 1
+    resume_interrupted(study, space)
+    trials = study.get_trials(deepcopy=False)
+    assert [t.state.name for t in trials] == ["COMPLETE", "FAIL", "WAITING"]
+    assert trial_dir_number(trials[2]) == 1
+    resume_interrupted(study, space)  # again: trial 2 already resumes it
+    assert len(study.get_trials(deepcopy=False)) == 3
+    again = study.ask()  # the queued trial runs, and is interrupted too
+    assert again.number == 2 and trial_dir_number(again) == 1
+    assert {k: again.suggest_float(k, lo, hi, step=st) for k, (lo, hi, st) in space.items()} == trials[1].params
+    again.set_user_attr("interrupted", True)  # as the objective marks it, before it fails
+    study.tell(again, state=optuna.trial.TrialState.FAIL)
+    resume_interrupted(study, space)
+    trials = study.get_trials(deepcopy=False)
+    assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
 
 
 def _free_port():
@@ -210,6 +295,13 @@ def _free_port():
     ({"sweep": {"key": "agent.gamma_safe", "values": [0.65, 1.2]}}, [], "gamma_safe must be in (0, 1)"),
     ({}, ["--ray", "127.0.0.1:PORT"], "cannot reach 127.0.0.1"),
     ({}, ["--workers", "0"], "--workers must be >= 1"),
+    ({"set": [*BASE, "agent.hidden=[8"]}, [], "--set agent.hidden: '[8' is not a YAML value"),
+    ({"set": [*BASE, "agent.batch_size=.nan"]}, [], "agent.batch_size must be an integer, got nan"),
+    ({"set": [*BASE, "env.a_max=.inf"]}, [], "env.a_max must be a finite number, got inf"),
+    ({"set": [*BASE, "offline.seed=-1"]}, [], "offline.seed must be >= 0"),
+    ({"set": [*BASE, "env.layout=no_such_layout.yaml"]}, [], "layout 'no_such_layout.yaml'"),
+    ({"set": [*BASE, "method=baseline"]}, [], "the method is chosen by --method"),
+    ({"sweep": None, "settings": []}, [], "settings must be a non-empty list"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, changes, extra, message):
     cfg = write_study(tmp_path / "bad.yaml", **changes)
@@ -228,6 +320,13 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
     assert before == {p: p.stat().st_mtime_ns for p in pool.rglob("*") if p.is_file()}
     assert study_main(["no_such_study", "--out", str(tmp_path / "x")]) == 2
     assert "nav_main" in capsys.readouterr().err and not (tmp_path / "x").exists()
+    renamed = write_study(tmp_path / "renamed.yaml", study="another")  # another study into this one's --out
+    assert study_main([str(renamed), "--out", str(pool)]) == 2
+    assert f"{pool} holds study 'tiny', not 'another'; choose another --out" in capsys.readouterr().err
+    (tmp_path / "a_file").write_text("")
+    assert study_main([str(cfg), "--out", str(tmp_path / "a_file")]) == 2
+    assert "is a file, not a study directory" in capsys.readouterr().err
+    assert before == {p: p.stat().st_mtime_ns for p in pool.rglob("*") if p.is_file()}
 
 
 def test_the_shipped_studies_are_the_papers_experiments():

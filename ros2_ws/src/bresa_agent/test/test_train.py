@@ -82,6 +82,8 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     assert (tmp_path / "bresa" / "summary.json").read_text() == before
     # training on: --resume with a larger --episodes takes each seed on from its checkpoint, the same as a
     # run of that many from the start (the paper trained its best maze seed on to 1500 for the robot)
+    assert bresa([*cli_args(tmp_path / "bresa"), "--resume", "--set", "agent.eps_safe=0.5"]) == 2
+    assert "agent.eps_safe" in capsys.readouterr().err  # the key that differs
     assert bresa([*cli_args(tmp_path / "bresa", episodes=3), "--resume"]) == 0
     assert json.loads((tmp_path / "bresa" / "summary.json").read_text())["episodes"] == 3
     assert bresa(cli_args(tmp_path / "direct", episodes=3)) == 0
@@ -94,6 +96,9 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     no_count = [a for a in cli_args(tmp_path / "bresa") if a not in ("--episodes", "2")]  # keeps its 3
     assert bresa([*no_count, "--resume"]) == 0
     assert json.loads((tmp_path / "bresa" / "summary.json").read_text())["episodes"] == 3
+    # a resume of some seeds keeps the others that an earlier call finished in the summary
+    assert bresa([*cli_args(tmp_path / "bresa", episodes=3, seeds=("1",)), "--resume"]) == 0
+    assert [r["seed"] for r in json.loads((tmp_path / "bresa" / "summary.json").read_text())["runs"]] == [0, 1]
 
 
 @pytest.mark.parametrize("args,message", [
@@ -102,6 +107,7 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
     (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
     (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
+    (["--task", "nav", "--method", "bresa", "--seeds", "-1", "0"], "--seeds must be >= 0, got [-1]"),
 ])
 def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "run"

@@ -95,6 +95,10 @@ class MazeConfig:
         for name in ("a_max", "force_limit", "action_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        try:
+            MazeLayout.load(self.layout)  # a missing file: the error now, not in every job that uses it
+        except OSError as exc:
+            raise ValueError(f"layout {self.layout!r}: {exc}") from None
         check_ft_time_constant(self.ft_time_constant)
         self.trajectory_config()  # checks speed, tolerance, minor_action_size, minor_action, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:

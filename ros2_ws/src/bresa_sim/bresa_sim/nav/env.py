@@ -13,6 +13,7 @@ from typing import Any, Iterator
 
 import gymnasium as gym
 import numpy as np
+import yaml
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_sim.cmdp import ReflexiveEnv
@@ -43,6 +44,10 @@ class NavConfig:
             raise ValueError(f"sigma must be >= 0, got {self.sigma}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        try:
+            Layout.load(self.layout)  # a missing or malformed file: the error now, not in every job that uses it
+        except (OSError, yaml.YAMLError) as exc:
+            raise ValueError(f"layout {self.layout!r}: {str(exc).splitlines()[0]}") from None
 
 
 class NavEnv(ReflexiveEnv):
