@@ -231,6 +231,15 @@ def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def check_files(run: RunConfig) -> None:
+    """The files the run's env reads (its layout) load. The commands that start jobs ask before the first;
+    building a config does not (a trained run's config.yaml still loads after its layout file moved)."""
+    try:
+        run.env.load_layout()
+    except (OSError, ValueError, yaml.YAMLError) as exc:
+        raise ConfigError(f"env.layout {run.env.layout!r}: {str(exc).splitlines()[0]}") from None
+
+
 def check_seeds(seeds: Sequence[int], flag: str = "--seeds") -> None:
     """Seeds are integers >= 0 (numpy's and gymnasium's generators take no others), each once."""
     if any(s < 0 for s in seeds):
@@ -270,14 +279,18 @@ def _coerce(name: str, kind: Any, value: Any) -> Any:
             raise ConfigError(f"{name} must be true or false, got {value!r}")
         return value
     if kind is int:
-        if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
-                or int(value) != value):
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or (isinstance(value, float) and not (math.isfinite(value) and value.is_integer()))):
             raise ConfigError(f"{name} must be an integer, got {value!r}")
         return int(value)
     if kind is float:  # (no setting here means anything by an infinite or NaN value)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        try:
+            number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+        except OverflowError:
+            number = None
+        if number is None or not math.isfinite(number):
             raise ConfigError(f"{name} must be a finite number, got {value!r}")
-        return float(value)
+        return number
     if kind is str:
         if not isinstance(value, str):
             raise ConfigError(f"{name} must be a string, got {value!r}")
@@ -285,15 +298,27 @@ def _coerce(name: str, kind: Any, value: Any) -> Any:
     return value
 
 
-def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
-    """A frozen dataclass from a mapping; unknown keys and ill-typed values raise ConfigError."""
+def _known_keys(cls: type, data: dict[str, Any], prefix: str = "", env_cls: type | None = None) -> None:
+    """Every key of ``data`` names a field of ``cls`` (``env_cls``: the type of the field ``env``, recursively:
+    a section's sub-sections too); ConfigError naming the first that does not."""
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)
     if unknown:
         raise ConfigError(f"unknown config key {prefix + unknown[0]!r} (known: {', '.join(sorted(names))})")
+    if env_cls is not None:
+        hints = typing.get_type_hints(cls)
+        for key, value in data.items():
+            kind = env_cls if key == "env" else hints[key]
+            if dataclasses.is_dataclass(kind) and isinstance(value, dict):
+                _known_keys(kind, value, f"{prefix}{key}.", env_cls)
+
+
+def build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
+    """A frozen dataclass from a mapping; unknown keys and ill-typed values raise ConfigError."""
+    hints = typing.get_type_hints(cls)
+    _known_keys(cls, data, prefix)
     kwargs = {}
     for key, value in data.items():
         kind = hints[key]
@@ -317,10 +342,10 @@ def default_file(task: str) -> Path:
 
 def load_run_config(
     task: str, method: str, config: str | Path | None = None, overrides: typing.Sequence[str] = (),
-    episodes: int | None = None, _other_methods: bool = True,
+    episodes: int | None = None,
 ) -> RunConfig:
-    """Task defaults, then the method's section, then ``config``, then ``--set`` overrides. The other
-    method's section of ``config`` is checked too (a misspelt key there is an error now, not when that
+    """Task defaults, then the method's section, then ``config``, then ``--set`` overrides. The keys of the
+    other method's section of ``config`` are checked too (a misspelt one is an error now, not when that
     method is trained with the same file)."""
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
@@ -337,6 +362,9 @@ def load_run_config(
         except yaml.YAMLError as exc:
             raise ConfigError(f"{user_path}: not valid YAML ({exc})") from exc
         user_sections = {m: user.pop(m, {}) or {} for m in METHODS}
+        for other, section in user_sections.items():
+            if other != method:
+                _known_keys(RunConfig, section, f"{other}.", TASK_ENV_CONFIGS[task])
         data = _merge(_merge(data, user), user_sections[method])
     for assignment in overrides:
         _set_dotted(data, assignment)
@@ -349,10 +377,6 @@ def load_run_config(
         raise ConfigError(f"method {data['method']!r} in the config or --set: the method is chosen by --method "
                           f"({method!r} here), or by a method's section of the file")
     data["method"] = method
-    if _other_methods and config is not None:
-        for other in METHODS:
-            if other != method:
-                load_run_config(task, other, config, overrides, episodes, _other_methods=False)
     env_cls = TASK_ENV_CONFIGS[task]
     env = build(env_cls, data.pop("env", {}) or {}, "env.")
     return dataclasses.replace(build(RunConfig, data, ""), env=env)

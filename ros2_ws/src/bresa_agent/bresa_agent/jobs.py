@@ -156,7 +156,12 @@ class PoolBackend:
 
     def submit(self, job: Job):
         pool = self._ensure()
-        handle = pool.submit(run_job, job)
+        try:
+            handle = pool.submit(run_job, job)
+        except BrokenProcessPool:  # it broke since the last wait: its jobs end so; a fresh pool takes this one
+            self.close()
+            pool = self._ensure()
+            handle = pool.submit(run_job, job)
         handle.pool = pool  # (which pool: one broken is closed once, not a fresh one after it)
         return handle
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import yaml
 
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, load_run_config
 
 KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
@@ -218,6 +218,7 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
             try:
                 run = load_run_config(study.task, method, overrides=[*study.base, *setting.overrides],
                                       episodes=study.episodes)
+                check_files(run)  # (on Ray too: the layout must be where the study starts)
             except (ConfigError, FileNotFoundError) as exc:
                 raise ConfigError(f"{path}: setting {setting.name!r}, method {method!r}: {exc}") from exc
             study.runs[(setting.name, method)] = run

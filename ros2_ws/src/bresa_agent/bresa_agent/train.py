@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_sim.cmdp import EpisodeNotStarted
 
@@ -71,6 +71,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     --episodes: the seeds train on from their last checkpoints to it (as the paper trained its best maze
     seed on to 1500 episodes for the real arm). Without --episodes a resumed run keeps its own count."""
     run = load_run_config(args.task, args.method, args.config, args.overrides, args.episodes)
+    check_files(run)
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} is a file, not a run directory")
     saved = args.out / "config.yaml"
@@ -190,9 +191,14 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
             bars.close()
         manager.shutdown()
     runs = [results[s] for s in seeds if s in results]
+    behind: list[int] = []
     if resume and (out / "summary.json").is_file():  # seeds that an earlier call finished here stay in it
-        earlier = json.loads((out / "summary.json").read_text()).get("runs", [])
-        runs = sorted([r for r in earlier if r.get("seed") not in seeds] + runs, key=lambda r: r["seed"])
+        earlier = [r for r in json.loads((out / "summary.json").read_text()).get("runs", []) if r.get("seed") not in seeds]
+        behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
+        runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
+        if behind:
+            print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
+                  f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json", file=sys.stderr)
     summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "runs": runs,
                "mean_successes": _mean(r["successes"] for r in runs),
                "mean_violations": _mean(r["violations"] for r in runs)}
@@ -200,6 +206,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
         summary["failed"] = {str(s): why for s, why in failures.items()}
     if interrupted:  # (every seed ended in results, failures or here)
         summary["interrupted"] = sorted(interrupted)
+    if behind:
+        summary["behind"] = behind
     atomic.write_json(out / "summary.json", summary)
     if plots and runs and "interrupted" not in summary:
         from bresa_agent.plots import plot_run

@@ -24,7 +24,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_run_config, strip_ros_args
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds, load_run_config, strip_ros_args
 from bresa_agent import worker_sigint
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.results import ratio
@@ -117,7 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_seeds(args.seeds)
         space = SPACES[args.task]
         for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):
-            trial_config(args.task, args.method, args.overrides, args.episodes, corner)  # the whole box is valid
+            check_files(trial_config(args.task, args.method, args.overrides, args.episodes, corner))  # the whole box is valid
         import optuna
     except ConfigError as exc:
         print(f"bresa tune: error: {exc}", file=sys.stderr)
@@ -156,7 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                             str(out / "offline"))) for s in args.seeds]
         try:
             rows = [f.result()["result"] for f in futures]
-        except Interrupted:  # Ctrl-C: the seeds keep their checkpoints; a rerun resumes this trial from them
+        except (Interrupted, KeyboardInterrupt):  # Ctrl-C (in the workers, or in this thread when it runs the
+            # trial): the seeds keep their checkpoints; a rerun resumes this trial from them
             trial.set_user_attr("interrupted", True)
             raise
         successes = sum(r["successes"] for r in rows) / len(rows)

@@ -42,8 +42,7 @@ def test_overrides_from_set_and_file(tmp_path):
     ("nav", "bresa", ["agent.gamma_safe=.nan"], "agent.gamma_safe must be a finite number, got nan"),
     ("nav", "bresa", ["episodes=0"], "episodes must be >= 1, got 0"),
     ("nav", "bresa", ["offline.seed=-1"], "offline.seed must be >= 0"),
-    ("nav", "bresa", ["env.layout=no_such.yaml"], "layout 'no_such.yaml': config file .* does not exist"),
-    ("maze", "bresa", ["env.layout=no_such.yaml"], "layout 'no_such.yaml': config file .* does not exist"),
+    ("nav", "bresa", ["agent.gamma_safe=1" + "0" * 400], "agent.gamma_safe must be a finite number"),
     ("nav", "bresa", ["method=baseline"], "the method is chosen by --method"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
@@ -56,5 +55,21 @@ def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
     later when the baseline is trained with it."""
     f = tmp_path / "mine.yaml"
     f.write_text("/bresa_agent:\n  ros__parameters:\n    baseline: {agent: {gamma_tsk: 0.7}}\n")
-    with pytest.raises(ConfigError, match="unknown config key 'agent.gamma_tsk'"):
+    with pytest.raises(ConfigError, match="unknown config key 'baseline.agent.gamma_tsk'"):
         load_run_config("nav", "bresa", f)
+    # only its keys: values that suit one method only (continuation needs Bresa's segments) are no error
+    f.write_text("/bresa_agent:\n  ros__parameters:\n    bresa: {agent: {segment_every: 10}}\n")
+    run = load_run_config("maze", "bresa", f, ["agent.segment_target=continuation"])
+    assert run.agent.segment_every == 10 and run.agent.segment_target == "continuation"
+
+
+@pytest.mark.parametrize("task", ["nav", "maze"])
+def test_a_missing_layout_file_is_an_error_before_a_job_but_a_saved_run_still_loads(task):
+    """``check_files`` (what train, study and tune ask before their first job) names the file; building
+    the config alone does not read it (a trained run's config.yaml loads after its layout moved)."""
+    from bresa_agent.config import check_files
+
+    run = load_run_config(task, "bresa", overrides=["env.layout=no_such.yaml"])
+    with pytest.raises(ConfigError, match="env.layout 'no_such.yaml': config file .* does not exist"):
+        check_files(run)
+    check_files(load_run_config(task, "bresa"))

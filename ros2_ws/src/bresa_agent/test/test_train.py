@@ -99,6 +99,11 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     # a resume of some seeds keeps the others that an earlier call finished in the summary
     assert bresa([*cli_args(tmp_path / "bresa", episodes=3, seeds=("1",)), "--resume"]) == 0
     assert [r["seed"] for r in json.loads((tmp_path / "bresa" / "summary.json").read_text())["runs"]] == [0, 1]
+    # one seed trained on further: the other one, behind it, is named and not averaged in
+    assert bresa([*cli_args(tmp_path / "bresa", episodes=4, seeds=("1",)), "--resume"]) == 0
+    summary = json.loads((tmp_path / "bresa" / "summary.json").read_text())
+    assert [(r["seed"], r["episodes"]) for r in summary["runs"]] == [(1, 4)] and summary["behind"] == [0]
+    assert "seeds [0] of" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args,message", [

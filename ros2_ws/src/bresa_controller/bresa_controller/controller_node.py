@@ -28,6 +28,7 @@ agent's ``reset_service`` can name it (on the robot; in the sim it leaves the sp
 """
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 
@@ -82,8 +83,7 @@ class ControllerNode(Node):
         self.topics = TopicNames.declare(self)
 
         self.model, _, self.tip = load_pinocchio()
-        critic = None
-        critic_path = prm.critic_path
+        critic, critic_path = None, prm.critic_path
         if critic_path:
             critic = TorchScriptCritic(critic_path)  # at start-up a bad file is fatal: say why and stop
             self.get_logger().info(f"critic {critic_path} (version {critic.version}, {critic.evaluator} evaluator)")
@@ -193,13 +193,16 @@ class ControllerNode(Node):
         response.success, response.message = True, "holding the pose of the next state"
         return response
 
-    def _end_actions(self, why: str, rehold: bool = False) -> None:
+    def _end_actions(self, why: str, rehold: bool = False, request: bool = False) -> None:
         """End the running and the waiting action (their results say ``why``); ``rehold``: and re-hold at the
-        next state."""
+        next state; ``request``: and a homing or tare (a fault: it would drive the controller being replaced)."""
         with self._lock:
             run, self.run = self.run, None
             pending, self._pending = self._pending, None
+            call, self._request = (self._request, None) if request else (None, self._request)
             self._rehold = self._rehold or rehold
+        if call is not None:
+            call.answer(False, f"{call.kind} stopped: {why}")
         if run is not None:
             self._publish_result(self.seq, np.zeros(4), "error", error=why)
         if pending is not None:
@@ -208,8 +211,7 @@ class ControllerNode(Node):
     def _on_home(self, request, response):
         """Home the peg (the ticks do it; with ``home_tare``, then tare the F/T sensor there), answer at its end."""
         prm = self.params
-        tare_s = prm.tare_samples * self.trajectory_config.dt if prm.home_tare else 0.0
-        limit = self.homing_config.timeout + tare_s
+        limit = self.homing_config.timeout + (prm.tare_samples * self.trajectory_config.dt if prm.home_tare else 0.0)
         call = TickRequest("homing", prm.tare_samples, prm.tare_max_spread, self.homing_config, prm.home_tare)
         return self._serve(call, limit, response)
 
@@ -287,12 +289,12 @@ class ControllerNode(Node):
             if not self.context.ok():  # shutting down: the publishers are gone
                 return
             self.pub_effort.publish(self._zero)
-            with self._lock:  # the actions end; the next state re-holds its pose (not the aborted target)
-                run, self.run, pending, self._pending = self.run, None, self._pending, None
-                started, self._starting, self._rehold = self._starting, False, True
+            with self._lock:  # an action that was starting has no run to answer it yet
+                starting, self._starting = self._starting and self.run is None, False
             why = f"controller: {type(exc).__name__}: {exc}"
-            for seq in ([self.seq] if run is not None or started else []) + ([pending.seq] if pending else []):
-                self._publish_result(seq, np.zeros(4), "error", error=why)
+            if starting:
+                self._publish_result(self.seq, np.zeros(4), "error", error=why)
+            self._end_actions(why, rehold=True, request=True)  # the next state re-holds its pose, not a target
             if self._log_tick():
                 self.get_logger().error(f"tick failed, zero torque: {type(exc).__name__}: {exc}{self._log_tick.note()}")
 
@@ -316,7 +318,7 @@ class ControllerNode(Node):
                 return
         if (broke := self.state_gap.check(js.stamp_ns)) is not None:  # (a late one: above) the sim or driver restarted
             self.get_logger().warn(f"{broke}: the actions end, re-holding at this state")
-            self._end_actions(broke, rehold=True)
+            self._end_actions(broke, rehold=True, request=True)
         if self.controller is None or self._rehold:
             self._start_controller(js)
         self.wrench_watch.state()
@@ -419,10 +421,8 @@ class ControllerNode(Node):
 
     def shutdown(self) -> None:
         """Command zero torque once more (the driver's gravity compensation holds the arm)."""
-        try:
+        with contextlib.suppress(Exception):  # the context may be gone already
             self.pub_effort.publish(self._zero)
-        except Exception:  # the context may be gone already
-            pass
 
 
 def main(args=None) -> int:

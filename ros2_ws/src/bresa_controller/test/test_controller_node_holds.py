@@ -258,3 +258,31 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
         assert controller.ticks == 0
         ticker.names = tuple(names)
         assert ticker.until(lambda: controller.ticks > 5 and controller.controller is not None)
+
+
+def test_a_break_in_the_joint_states_stops_a_homing_with_its_answer(critic_file):
+    """The sim or driver restarts while the controller homes the peg: the homing answers failure naming
+    the break (it would drive the controller that the re-hold replaces, blind), and the next homing runs."""
+    import time
+
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE
+
+    with controller_in_process("78", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=5.0",
+                               "home_start:=[0.45, 0.0, 0.11]", "max_state_gap:=0.2",
+                               callbacks_thread=True) as (controller, p, executor):
+        ticker = Ticker(controller, executor, p, wrench=None, timeout=20.0)
+        ticker.stamp = time.time_ns
+        home = p.node.create_client(Trigger, HOME_SERVICE)
+        assert home.wait_for_service(timeout_sec=10.0)
+        assert ticker.until(lambda: controller.controller is not None)
+        call = home.call_async(Trigger.Request())
+        assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
+        time.sleep(0.5)  # no states: the sim is gone, and comes back
+        assert ticker.until(call.done)
+        assert not call.result().success and call.result().message.startswith("homing stopped: no joint state for")
+        assert controller._request is None and controller.state_gap.breaks == 1
+        again = home.call_async(Trigger.Request())
+        assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
+        assert not again.done()

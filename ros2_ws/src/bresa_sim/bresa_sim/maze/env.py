@@ -95,10 +95,6 @@ class MazeConfig:
         for name in ("a_max", "force_limit", "action_time"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        try:
-            MazeLayout.load(self.layout)  # a missing file: the error now, not in every job that uses it
-        except OSError as exc:
-            raise ValueError(f"layout {self.layout!r}: {exc}") from None
         check_ft_time_constant(self.ft_time_constant)
         self.trajectory_config()  # checks speed, tolerance, minor_action_size, minor_action, kz, kr
         if not 0 < self.stiffness_min < self.stiffness_max:
@@ -108,6 +104,9 @@ class MazeConfig:
         if self.minor_action_size > self.a_max:
             raise ValueError(f"minor_action_size must be <= a_max={self.a_max}, got {self.minor_action_size}")
         self.pushes()  # checks push_force, push_rate, push_duration
+
+    def load_layout(self) -> MazeLayout:
+        return MazeLayout.load(self.layout)
 
     def pushes(self) -> Pushes:
         return Pushes(self.push_force, self.push_rate, self.push_duration)
@@ -154,7 +153,7 @@ class MazeEnv(ReflexiveEnv):
     def __init__(self, config: MazeConfig | None = None, record: bool = False, tool: ToolConfig = ToolConfig()):
         super().__init__()
         self.config = c = config or MazeConfig()
-        self.layout = MazeLayout.load(c.layout)
+        self.layout = c.load_layout()
         self.horizon = c.horizon
         self.physics = MazePhysics(self.layout, tool, ft_time_constant=c.ft_time_constant)
         self.q_home, _, self.tip_rotation = home_pose(self.layout, tool)

@@ -13,7 +13,6 @@ from typing import Any, Iterator
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_sim.cmdp import ReflexiveEnv
@@ -44,10 +43,9 @@ class NavConfig:
             raise ValueError(f"sigma must be >= 0, got {self.sigma}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
-        try:
-            Layout.load(self.layout)  # a missing or malformed file: the error now, not in every job that uses it
-        except (OSError, yaml.YAMLError) as exc:
-            raise ValueError(f"layout {self.layout!r}: {str(exc).splitlines()[0]}") from None
+
+    def load_layout(self) -> Layout:
+        return Layout.load(self.layout)
 
 
 class NavEnv(ReflexiveEnv):
@@ -59,7 +57,7 @@ class NavEnv(ReflexiveEnv):
     def __init__(self, config: NavConfig | None = None, record: bool = False):
         super().__init__()
         self.config = config or NavConfig()
-        self.layout = Layout.load(self.config.layout)
+        self.layout = self.config.load_layout()
         self.horizon = self.config.horizon
         a = self.config.a_max
         w, h = self.layout.arena
