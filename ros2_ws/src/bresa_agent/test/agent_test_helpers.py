@@ -5,6 +5,8 @@ import time
 SMALL = ["offline.n_tuples=600", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
          "agent.learning_starts=16", "agent.buffer_size=20000", "env.horizon=30"]
 """Small, fast versions of the nav run (the real components, smaller sizes)."""
+STUDY_BASE = [*SMALL, "agent.eps_safe=0.95"]
+"""The studies' tests' runs: a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ."""
 
 
 def wait_until(predicate, timeout, what):

@@ -1,6 +1,6 @@
-"""Studies, reports and tuning: the same numbers on the process pool and on Ray, resume, retry of a failing
-job, the report's figures and tables, a two-trial tuning run, and bad input rejected before anything runs."""
-import dataclasses
+"""Studies and reports: the same numbers on the process pool and on Ray, resume, retry of a failing job and
+of the jobs of a worker that died, Ctrl-C, the report's figures and tables, and bad input rejected before
+anything runs (tuning: ``test_tune``; the shipped configs: ``test_studies``)."""
 import json
 import re
 import shutil
@@ -10,16 +10,13 @@ import pytest
 import yaml
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
+from bresa_agent.config import load_run_config, run_config_from_dict
 from bresa_agent.report import improvement
 from bresa_agent.results import cumulative, ratio
-from bresa_agent.studies import load_study
 from bresa_agent.study import main as study_main
 
-from agent_test_helpers import SMALL, interrupt_when
+from agent_test_helpers import STUDY_BASE as BASE, interrupt_when
 
-# a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ
-BASE = [*SMALL, "agent.eps_safe=0.95"]
 
 
 def write_study(path, **changes):
@@ -229,58 +226,6 @@ def test_a_worker_that_dies_fails_its_jobs_attempt_and_a_fresh_pool_retries_them
         assert read(out / "default" / method / "summary.json")["runs"][0]["episodes"] == 40
 
 
-def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
-    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
-            "--workers", "2", *[a for s in BASE for a in ("--set", s)]]
-    assert bresa(args) == 0
-    assert capsys.readouterr().out.count("-> ratio") == 2
-    best = yaml.safe_load((tmp_path / "best.yaml").read_text())["/bresa_agent"]["ros__parameters"]
-    run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
-    assert run.agent.gamma_safe == best["agent"]["gamma_safe"] and run.env.a_max == best["env"]["a_max"]
-    assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
-    assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
-    assert (tmp_path / "tune.db").is_file() and len(list((tmp_path / "trials").iterdir())) == 2
-    assert bresa(args) == 0  # resumed: two trials are finished, none runs
-    assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
-    # one more: new values (the sampler re-seeded with the same seed drew the first trial's again)
-    import optuna
-
-    assert bresa([*args[:4], "3", *args[5:]]) == 0
-    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
-    assert len(trials) == 3 and trials[2].params not in [t.params for t in trials[:2]]
-
-
-def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
-    """A trial left running (or failed by its interrupt) is queued with its values and trains on in its
-    directory (``trials/trial_<n>``) from its seeds' checkpoints; only once, and a resumed one that is
-    interrupted again is queued for the same directory."""
-    import optuna
-
-    from bresa_agent.tune import SPACES, resume_interrupted, trial_dir_number
-
-    space = SPACES["nav"]
-    study = optuna.create_study(direction="maximize")
-    params = {k: lo for k, (lo, hi, st) in space.items()}
-    dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
-    study.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=1.0))  # finished
-    left = study.ask(dists)  # trial 1: running when the run was stopped
-    assert left.number == 1
-    resume_interrupted(study, space)
-    trials = study.get_trials(deepcopy=False)
-    assert [t.state.name for t in trials] == ["COMPLETE", "FAIL", "WAITING"]
-    assert trial_dir_number(trials[2]) == 1
-    resume_interrupted(study, space)  # again: trial 2 already resumes it
-    assert len(study.get_trials(deepcopy=False)) == 3
-    again = study.ask()  # the queued trial runs, and is interrupted too
-    assert again.number == 2 and trial_dir_number(again) == 1
-    assert {k: again.suggest_float(k, lo, hi, step=st) for k, (lo, hi, st) in space.items()} == trials[1].params
-    again.set_user_attr("interrupted", True)  # as the objective marks it, before it fails
-    study.tell(again, state=optuna.trial.TrialState.FAIL)
-    resume_interrupted(study, space)
-    trials = study.get_trials(deepcopy=False)
-    assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
-
-
 def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -327,38 +272,6 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
     assert study_main([str(cfg), "--out", str(tmp_path / "a_file")]) == 2
     assert "is a file, not a study directory" in capsys.readouterr().err
     assert before == {p: p.stat().st_mtime_ns for p in pool.rglob("*") if p.is_file()}
-
-
-def test_the_shipped_studies_are_the_papers_experiments():
-    specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe", "nav_gamma_task",
-                                                 "maze_main", "maze_ours", "maze_from_tip", "maze_slow", "smoke")}
-    main = specs["nav_main"]
-    assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
-    assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
-    assert [s.value for s in specs["nav_a_max"].settings] == [1.0, 2.0, 3.0, 4.0]
-    sigma = specs["nav_sigma"]
-    assert [s.value for s in sigma.settings] == [0.02, 0.04, 0.08] and len(sigma.seeds) == 20
-    assert sigma.runs[("sigma_0.08", "baseline")].env.sigma == 0.08
-    for name, fixed, value in (("nav_gamma_safe", "gamma_task", 0.94), ("nav_gamma_task", "gamma_safe", 0.65)):
-        s = specs[name]
-        assert (len(s.seeds), s.episodes) == (24, 120)
-        assert all(getattr(run.agent, fixed) == value for run in s.runs.values())
-        swept = name.removeprefix("nav_")
-        assert all(getattr(s.runs[(st.name, m)].agent, swept) == st.value for st in s.settings for m in s.methods)
-    maze = specs["maze_main"]
-    assert (len(maze.seeds), maze.episodes, maze.model_test.episodes) == (12, 500, 200)
-    assert maze.runs[("default", "bresa")] == load_run_config("maze", "bresa")
-    ours = specs["maze_ours"].runs[("ours", "bresa")].agent
-    assert (ours.risk_target, ours.segment_every, ours.risk_loss) == ("shielded", 25, "bce")
-    tip = specs["maze_from_tip"].runs[("from_tip", "bresa")]
-    assert (tip.agent.segment_target, tip.env.minor_action, tip.agent.risk_loss) == ("continuation", "from_tip", "bce")
-    slow = specs["maze_slow"].runs[("slow", "bresa")]
-    assert dataclasses.replace(slow.env, speed=tip.env.speed, action_time=tip.env.action_time) == tip.env
-    assert (slow.env.speed, slow.env.action_time, slow.agent) == (0.05, 1.5, tip.agent)
-    smoke = specs["smoke"]
-    assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
-    with pytest.raises(ConfigError, match="no study"):
-        load_study("nav_mian")
 
 
 def test_episodes_written_counts_the_rows_of_a_running_job(tmp_path):

@@ -1,0 +1,57 @@
+"""Tuning (``bresa tune``): a two-trial run writes a loadable best config and resumes with new draws, and
+an interrupted trial is queued again to train on in its own directory."""
+import optuna
+import yaml
+
+from bresa_agent.cli import main as bresa
+from bresa_agent.config import load_run_config
+
+from agent_test_helpers import STUDY_BASE as BASE
+
+
+def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
+    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
+            "--workers", "2", *[a for s in BASE for a in ("--set", s)]]
+    assert bresa(args) == 0
+    assert capsys.readouterr().out.count("-> ratio") == 2
+    best = yaml.safe_load((tmp_path / "best.yaml").read_text())["/bresa_agent"]["ros__parameters"]
+    run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
+    assert run.agent.gamma_safe == best["agent"]["gamma_safe"] and run.env.a_max == best["env"]["a_max"]
+    assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
+    assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
+    assert (tmp_path / "tune.db").is_file() and len(list((tmp_path / "trials").iterdir())) == 2
+    assert bresa(args) == 0  # resumed: two trials are finished, none runs
+    assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
+    # one more: new values (the sampler re-seeded with the same seed drew the first trial's again)
+    assert bresa([*args[:4], "3", *args[5:]]) == 0
+    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert len(trials) == 3 and trials[2].params not in [t.params for t in trials[:2]]
+
+
+def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
+    """A trial left running (or failed by its interrupt) is queued with its values and trains on in its
+    directory (``trials/trial_<n>``) from its seeds' checkpoints; only once, and a resumed one that is
+    interrupted again is queued for the same directory."""
+    from bresa_agent.tune import SPACES, resume_interrupted, trial_dir_number
+
+    space = SPACES["nav"]
+    study = optuna.create_study(direction="maximize")
+    params = {k: lo for k, (lo, hi, st) in space.items()}
+    dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
+    study.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=1.0))  # finished
+    left = study.ask(dists)  # trial 1: running when the run was stopped
+    assert left.number == 1
+    resume_interrupted(study, space)
+    trials = study.get_trials(deepcopy=False)
+    assert [t.state.name for t in trials] == ["COMPLETE", "FAIL", "WAITING"]
+    assert trial_dir_number(trials[2]) == 1
+    resume_interrupted(study, space)  # again: trial 2 already resumes it
+    assert len(study.get_trials(deepcopy=False)) == 3
+    again = study.ask()  # the queued trial runs, and is interrupted too
+    assert again.number == 2 and trial_dir_number(again) == 1
+    assert {k: again.suggest_float(k, lo, hi, step=st) for k, (lo, hi, st) in space.items()} == trials[1].params
+    again.set_user_attr("interrupted", True)  # as the objective marks it, before it fails
+    study.tell(again, state=optuna.trial.TrialState.FAIL)
+    resume_interrupted(study, space)
+    trials = study.get_trials(deepcopy=False)
+    assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
