@@ -40,7 +40,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from bresa_agent.config import ConfigError
-from bresa_agent.critic_export import export_critic
+from bresa_agent.critic_export import export_critic, first_version
 from bresa_agent.graph import CONTROLLER, NODE_ENV_KEYS, SIM, env_differences
 from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
@@ -340,7 +340,7 @@ class GraphSession:
         self.env = GraphEnv(config, self.node, topics, sim_node=sim_node, reset_service=reset_service, **env_kwargs)
         freeze_startup_heap()  # no collector pause walks the start-up heap while a reflex is on its way
         self._slow = ExecutorThread(self.node).start()  # results, reflexes, services: the decisions wait here
-        self.version = 0
+        self.version = first_version() - 1  # (newer than any an earlier session exported)
 
     def differences(self, method: str, eps_safe: float | None = None) -> dict[str, tuple[Any, Any]]:
         """``{key: (the node's value, the run's)}`` where the controller or the sim runs other env settings

@@ -54,3 +54,13 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], fields: Sequence[str])
 
 def torch_save(path: Path, obj: Any) -> None:
     _atomic(path, lambda f: torch.save(obj, f), "wb")
+
+
+def save_figure(path: Path, fig, **savefig_kwargs: Any) -> None:
+    """A matplotlib figure, in the format the suffix names (a plot half-written by a kill is never left)."""
+    _atomic(path, lambda f: fig.savefig(f, format=Path(path).suffix.lstrip(".") or "png", **savefig_kwargs), "wb")
+
+
+def torch_jit_save(path: Path, module: Any, extra_files: dict[str, str] | None = None) -> None:
+    """A TorchScript module (``torch.jit.save``, with ``extra_files`` stored beside it in the archive)."""
+    _atomic(path, lambda f: torch.jit.save(module, f, _extra_files=extra_files or {}), "wb")

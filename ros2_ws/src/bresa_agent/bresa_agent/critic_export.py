@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import copy
 import json
-import os
-import tempfile
+import time
 from pathlib import Path
 
 import torch
 from torch import nn
 
+from bresa_agent import atomic
 from bresa_agent.agent import Agent
 
 FORMAT = "bresa-critic-1"
@@ -47,13 +47,12 @@ def export_critic(agent: Agent, path: Path, version: int) -> Path:
     meta = {"format": FORMAT, "obs_dim": obs_dim, "act_dim": act_dim, "version": int(version),
             "gamma_safe": agent.config.gamma_safe}
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.jit.save(scripted, tmp, _extra_files={"bresa.json": json.dumps(meta)})
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic.torch_jit_save(path, scripted, {"bresa.json": json.dumps(meta)})
     return path
+
+
+def first_version() -> int:
+    """The version of a session's first export: microseconds since the epoch, so that a session's critics are
+    newer than an earlier session's (a controller that outlived it loads only newer versions: a resumed
+    training or a model test whose first critic counted from 1 again was skipped for the old one)."""
+    return time.time_ns() // 1000

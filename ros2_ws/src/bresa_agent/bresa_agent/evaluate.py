@@ -74,15 +74,31 @@ def load_run(run_dir: Path, env_overrides: Sequence[str] = ()) -> RunConfig:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise ConfigError(f"{run_dir} is not a `bresa train` run directory (no config.yaml)")
-    return with_env_overrides(run_config_from_dict(yaml.safe_load(path.read_text())), env_overrides)
+    try:
+        saved = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    return with_env_overrides(run_config_from_dict(saved), env_overrides)
 
 
 def best_seed(run_dir: Path) -> int:
-    """The seed with the best success-violation ratio in the run's summary (ties: more successes)."""
+    """The seed with the best success-violation ratio in the run's summary; ties (the ratio floors violations
+    at 1, so 0 and 1 tie): fewer violations, then more successes, then the lower seed (whatever the order of
+    the summary's rows)."""
     runs = read_summary(run_dir)["runs"]
     if not runs:
         raise ConfigError(f"{run_dir}/summary.json lists no finished seed")
-    return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), r["successes"]))["seed"]
+    return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"],
+                                    -r["seed"]))["seed"]
+
+
+def trained_episodes(run_dir: Path, seed: int) -> int | None:
+    """How many episodes the run's seed has trained (its summary row): a test resumes only on the same
+    checkpoint (a seed trained on since gives other episodes)."""
+    try:
+        return next((int(r.get("episodes", 0)) for r in read_summary(run_dir)["runs"] if r["seed"] == seed), None)
+    except (FileNotFoundError, ConfigError):
+        return None
 
 
 def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:
@@ -204,8 +220,11 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
         if reader.fieldnames != CSV_FIELDS:
             raise ConfigError(f"{path} has columns {reader.fieldnames}, not {CSV_FIELDS}")
         rows = {}
-        for r in reader:
-            row = {k: (r[k] if k == "error" else float(r[k]) if k == "return" else int(r[k])) for k in CSV_FIELDS}
+        for line, r in enumerate(reader, start=2):
+            try:
+                row = {k: (r[k] if k == "error" else float(r[k]) if k == "return" else int(r[k])) for k in CSV_FIELDS}
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"{path}, line {line}: not an episode row ({exc}); rerun without --resume") from None
             rows[row["episode"]] = row
     return rows
 
@@ -268,7 +287,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         out_dir = Path(out_dir) if out_dir is not None else run_dir / Path(default_out(eps_safe, env_overrides)).stem
     bar = None
     try:
-        meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic}
+        meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic,
+                "trained_episodes": trained_episodes(run_dir, seed), "transport": transport}
         if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
             meta["eps_safe"] = eps_safe
         if env_overrides:
@@ -277,7 +297,10 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             meta["graph_env"] = graph_env
         rows: dict[int, dict[str, Any]] = {}
         if resume and (out_dir / "episodes.csv").is_file():
-            held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
+            try:
+                held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
+            except json.JSONDecodeError:
+                held = "(an unreadable meta.json)"
             if held == meta:
                 rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
                 if transport == "ros":  # an episode that the graph broke off is no test outcome: run it again

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Ellipse, Polygon  # noqa: E402
 
+from bresa_agent import atomic
 from bresa_agent.results import read_actions, read_trajectory, recorded_episodes, seed_dirs  # noqa: E402
 from bresa_controller.stiffness import translational_stiffness  # noqa: E402
 
@@ -85,7 +86,7 @@ def plot_maze_episode(trajectory_csv: Path, layout, out: Path, title: str) -> Pa
     fig.suptitle(title)
     fig.tight_layout()
     out = Path(out)
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
 

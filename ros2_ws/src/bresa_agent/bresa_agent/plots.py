@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
+from bresa_agent import atomic
 from bresa_agent.results import cumulative, ratio, read_trajectory, recorded_episodes, seed_dirs  # noqa: E402
 
 
@@ -30,7 +31,7 @@ def plot_learning_curves(run_dir: Path, title: str) -> Path:
     fig.suptitle(title)
     fig.tight_layout()
     out = Path(run_dir) / "learning_curves.png"
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
 
@@ -72,7 +73,7 @@ def plot_trajectories(run_dir: Path, layout, title: str) -> Path | None:
         fig.colorbar(sc, ax=axes[0].tolist(), label="Q_risk")
     fig.suptitle(title)
     out = Path(run_dir) / "trajectories.png"
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
 
@@ -99,6 +100,8 @@ def plot_comparison(summaries: Sequence[dict], out: Path) -> Path:
     """Fig. 5: mean successes, violations and success-violation ratio per method (bars: mean, whiskers: std)."""
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.4))
     names = [s["method"] for s in summaries]
+    if len(set(names)) < len(names):  # runs of one method side by side: tell them apart
+        names = [f"{n} ({i + 1})" for i, n in enumerate(names)]
     for ax, key, label in zip(axes, ("successes", "violations", "ratio"), ("successes", "violations", "success / violation")):
         means, stds = [], []
         for s in summaries:
@@ -114,6 +117,6 @@ def plot_comparison(summaries: Sequence[dict], out: Path) -> Path:
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return Path(out)

@@ -126,7 +126,7 @@ def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
     ax.grid(axis="y", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
 
@@ -160,7 +160,7 @@ def plot_curves(groups: list[Group], out: Path, title: str) -> Path | None:
         ax.legend(loc="upper left")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
 

@@ -57,7 +57,18 @@ def read_summary(run_dir: Path) -> dict:
     path = Path(run_dir) / "summary.json"
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist (is {run_dir} a finished `bresa train` run?)")
-    return json.loads(path.read_text())
+    from bresa_agent.config import ConfigError
+
+    try:
+        summary = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}: not valid JSON ({exc})") from None
+    missing = [k for k in ("task", "method", "episodes", "runs") if not isinstance(summary, dict) or k not in summary]
+    missing += [f"runs[{i}].{k}" for i, r in enumerate(summary.get("runs", []) if not missing else [])
+                for k in ("seed", "successes", "violations") if not isinstance(r, dict) or k not in r]
+    if missing:
+        raise ConfigError(f"{path}: not a `bresa train` summary (no {', '.join(missing[:3])})")
+    return summary
 
 
 def read_trajectory(path: Path) -> np.ndarray:

@@ -78,7 +78,10 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if saved.is_file():
         if not args.resume:
             raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
-        previous = run_config_from_dict(yaml.safe_load(saved.read_text()))
+        try:
+            previous = run_config_from_dict(yaml.safe_load(saved.read_text()))
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{saved}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if args.episodes is None:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:

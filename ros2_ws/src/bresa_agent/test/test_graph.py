@@ -3,6 +3,7 @@
 threshold, the message flow seen by a fourth node (with the sim's /clock), and a clean shutdown."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -113,7 +114,7 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
     sim2 = None
     try:
         deadline = time.monotonic() + 120
-        while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
+        while not re.search(r"critic version \d+ loaded", (tmp_path / "controller.log").read_text()):
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
             time.sleep(0.2)
         time.sleep(0.3)  # into the first episode
@@ -168,7 +169,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
             time.sleep(0.2)
         agent = graph.start(command, logs["agent"])
         deadline = time.monotonic() + 120
-        while "critic version 1 loaded" not in (tmp_path / "controller.log").read_text():
+        while not re.search(r"critic version \d+ loaded", (tmp_path / "controller.log").read_text()):
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
             time.sleep(0.2)
         os.killpg(sim.pid, signal.SIGKILL)

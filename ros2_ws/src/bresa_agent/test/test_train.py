@@ -187,6 +187,32 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert bresa(["evaluate", "--run", str(run), "--set", "env.sigma=-1"]) == 2
     assert "sigma" in capsys.readouterr().err
     assert not (run / "evaluate_no_such_key1.json").exists() and not (run / "evaluate_sigma-1").exists()
+    # the seed trained on since: its old test episodes are another model's, so the test does not resume
+    assert bresa([*cli_args(run, seeds=("0",), episodes=3), "--set", "agent.eps_safe=0.95", "--no-plots", "--resume"]) == 0
+    capsys.readouterr()
+    assert bresa(["evaluate", "--run", str(run), "--episodes", "4", "--resume"]) == 2
+    assert "'trained_episodes': 2" in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
+    # a damaged summary or run config: a clear error, exit 2
+    (run / "summary.json").write_text('{"task": "nav", "method": "bresa", "episodes": 3, "runs": [{"seed": 0}]}')
+    assert bresa(["evaluate", "--run", str(run)]) == 2
+    assert "not a `bresa train` summary (no runs[0].successes" in capsys.readouterr().err
+    (run / "config.yaml").write_text("task: [nav")
+    assert bresa(["evaluate", "--run", str(run)]) == 2
+    assert "config.yaml: not valid YAML" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("runs, best", [
+    ([(0, 5, 1), (1, 5, 0)], 1),  # 1 and 0 violations tie in the ratio (floored at 1): fewer wins
+    ([(0, 0, 3), (1, 0, 0)], 1),
+    ([(1, 4, 2), (0, 4, 2)], 0),  # a whole tie: the lower seed, whatever the order of the rows
+    ([(0, 9, 3), (1, 5, 1)], 1),  # 5.0 against 3.0
+])
+def test_the_best_seed_breaks_ties_by_violations_then_successes_then_the_lower_seed(tmp_path, runs, best):
+    from bresa_agent.evaluate import best_seed
+
+    (tmp_path / "summary.json").write_text(json.dumps({"task": "nav", "method": "bresa", "episodes": 1, "runs": [
+        {"seed": s, "successes": k, "violations": v} for s, k, v in runs]}))
+    assert best_seed(tmp_path) == best
 
 
 @pytest.mark.parametrize("whole_group", [False, True], ids=["sigint_to_the_command", "ctrl_c_to_the_group"])

@@ -48,6 +48,26 @@ def test_the_agents_export_gives_the_agents_risk_through_the_numpy_evaluator(age
     np.testing.assert_allclose(risks, [agent.risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
     np.testing.assert_allclose(risks, [critic._torchscript_risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
     assert risks.std() > 0.05  # the check compares risks that differ, not one constant
+    # written whole with the usual file mode (mkstemp's 0600 kept another user's controller out)
+    import os
+    import stat
+
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "critic.pt").stat().st_mode) == 0o666 & ~umask
+    assert [f.name for f in tmp_path.iterdir()] == ["critic.pt"]  # no temporary file left
+
+
+def test_each_sessions_critic_versions_are_newer_than_an_earlier_sessions():
+    """A controller that outlives a training loads only newer versions: the next session (a resumed
+    training, a model test through the graph) starts above every version the earlier one exported."""
+    import time
+
+    from bresa_agent.critic_export import first_version
+
+    earlier = first_version()
+    time.sleep(0.002)
+    assert first_version() > earlier + 1000 and earlier > 1_700_000_000 * 10**6
 
 
 def test_another_torchscript_module_runs_as_torchscript(tmp_path):
