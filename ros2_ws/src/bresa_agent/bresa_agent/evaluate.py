@@ -32,7 +32,7 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, run_config_from_dict, with_env_overrides
 from bresa_agent.loops import run_episode
-from bresa_agent.results import ratio, read_summary
+from bresa_agent.results import best_seed, ratio, trained_episodes
 from bresa_sim.cmdp import EpisodeNotStarted
 
 
@@ -79,26 +79,6 @@ def load_run(run_dir: Path, env_overrides: Sequence[str] = ()) -> RunConfig:
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     return with_env_overrides(run_config_from_dict(saved), env_overrides)
-
-
-def best_seed(run_dir: Path) -> int:
-    """The seed with the best success-violation ratio in the run's summary; ties (the ratio floors violations
-    at 1, so 0 and 1 tie): fewer violations, then more successes, then the lower seed (whatever the order of
-    the summary's rows)."""
-    runs = read_summary(run_dir)["runs"]
-    if not runs:
-        raise ConfigError(f"{run_dir}/summary.json lists no finished seed")
-    return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"],
-                                    -r["seed"]))["seed"]
-
-
-def trained_episodes(run_dir: Path, seed: int) -> int | None:
-    """How many episodes the run's seed has trained (its summary row): a test resumes only on the same
-    checkpoint (a seed trained on since gives other episodes)."""
-    try:
-        return next((int(r.get("episodes", 0)) for r in read_summary(run_dir)["runs"] if r["seed"] == seed), None)
-    except (FileNotFoundError, ConfigError):
-        return None
 
 
 def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:

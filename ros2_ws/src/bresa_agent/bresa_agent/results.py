@@ -71,6 +71,28 @@ def read_summary(run_dir: Path) -> dict:
     return summary
 
 
+def best_seed(run_dir: Path) -> int:
+    """The seed with the best success-violation ratio in the run's summary; ties (the ratio floors violations
+    at 1, so 0 and 1 tie): fewer violations, then more successes, then the lower seed (whatever the order of
+    the summary's rows)."""
+    from bresa_agent.config import ConfigError
+
+    runs = read_summary(run_dir)["runs"]
+    if not runs:
+        raise ConfigError(f"{run_dir}/summary.json lists no finished seed")
+    return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"],
+                                    -r["seed"]))["seed"]
+
+
+def trained_episodes(run_dir: Path, seed: int) -> int | None:
+    """How many episodes the run's seed has trained (its summary row): a test resumes only on the same
+    checkpoint (a seed trained on since gives other episodes)."""
+    try:
+        return next((int(r.get("episodes", 0)) for r in read_summary(run_dir)["runs"] if r["seed"] == seed), None)
+    except (FileNotFoundError, ValueError):  # (ConfigError is a ValueError)
+        return None
+
+
 def read_trajectory(path: Path) -> np.ndarray:
     """(N, 5) rows x, y, risk, recovery, decision."""
     lines = Path(path).read_text().splitlines()[1:]

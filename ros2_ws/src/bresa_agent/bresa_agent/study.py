@@ -118,7 +118,7 @@ class _Group:
         atomic.write_json(self.dir / "summary.json", summary)
 
     def model_test_done(self) -> bool:
-        from bresa_agent.evaluate import best_seed
+        from bresa_agent.results import best_seed
 
         path, mt = self.dir / "evaluate.json", self.study.model_test
         if not path.is_file() or not self.rows:

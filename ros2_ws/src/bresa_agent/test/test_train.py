@@ -208,7 +208,7 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     ([(0, 9, 3), (1, 5, 1)], 1),  # 5.0 against 3.0
 ])
 def test_the_best_seed_breaks_ties_by_violations_then_successes_then_the_lower_seed(tmp_path, runs, best):
-    from bresa_agent.evaluate import best_seed
+    from bresa_agent.results import best_seed
 
     (tmp_path / "summary.json").write_text(json.dumps({"task": "nav", "method": "bresa", "episodes": 1, "runs": [
         {"seed": s, "successes": k, "violations": v} for s, k, v in runs]}))
