@@ -101,10 +101,14 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         assert result.reason == "rejected" and "K1 = 5000" in result.error and controller.run is None
         # a critic update that cannot load: the previous critic stays
         before = controller.critic
+        said, log = [], controller.critics._log  # (what the node logs of it, kept beside its own log)
+        controller.critics._log = lambda level, message: (said.append((level, message)), log(level, message))
         (tmp_path / "broken.pt").write_bytes(b"not a torchscript file")
         pub_critic.publish(CriticUpdate(str(tmp_path / "broken.pt"), 9).to_msg())
-        spin_until(executor, hot=controller.hot, predicate=lambda: False, timeout=2.0)
+        assert spin_until(executor, hot=controller.hot, predicate=lambda: said and controller.critics.wait_idle(0))
         assert controller.critic is before and controller.critic.version == 1
+        ((level, message),) = said  # says why, naming the file
+        assert level == "error" and "broken.pt" in message and message.endswith("keeping the previous critic")
         # a re-hold ends the running action at once; an action sent right after it waits and then runs
         from std_srvs.srv import Trigger
 
