@@ -393,6 +393,23 @@ def with_env_overrides(run: RunConfig, overrides: typing.Sequence[str]) -> RunCo
     return run_config_from_dict(data)
 
 
+def dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping's values by dotted name (``agent.gamma_safe``, ``topics.wrench``)."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        out.update(dotted(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+    return out
+
+
+def load_saved_run(path: Path) -> RunConfig:
+    """The RunConfig a run saved as ``path`` (its ``config.yaml``); ConfigError when the file is not YAML."""
+    try:
+        saved = yaml.safe_load(Path(path).read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    return run_config_from_dict(saved)
+
+
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``)."""
     data = dict(data)

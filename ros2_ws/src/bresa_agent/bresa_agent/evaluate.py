@@ -27,10 +27,9 @@ from typing import Any, Sequence
 
 import numpy as np
 import torch
-import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, run_config_from_dict, with_env_overrides
+from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, load_saved_run, with_env_overrides
 from bresa_agent.loops import run_episode
 from bresa_agent.results import best_seed, ratio, trained_episodes
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -74,11 +73,7 @@ def load_run(run_dir: Path, env_overrides: Sequence[str] = ()) -> RunConfig:
     path = Path(run_dir) / "config.yaml"
     if not path.is_file():
         raise ConfigError(f"{run_dir} is not a `bresa train` run directory (no config.yaml)")
-    try:
-        saved = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    return with_env_overrides(run_config_from_dict(saved), env_overrides)
+    return with_env_overrides(load_saved_run(path), env_overrides)
 
 
 def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:

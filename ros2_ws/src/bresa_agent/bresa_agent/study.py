@@ -34,6 +34,7 @@ from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBac
 from bresa_agent.results import TIMING_KEYS
 from bresa_agent.studies import Study, load_study
 
+
 class WorkerLost(Exception):
     """A job whose pool worker process died under it (killed, out of memory)."""
 

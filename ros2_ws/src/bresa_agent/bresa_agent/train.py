@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, run_config_from_dict
+from bresa_agent.config import check_files, check_seeds, dotted, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_sim.cmdp import EpisodeNotStarted
 
@@ -58,14 +58,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A config's values by dotted name (``agent.gamma_safe``)."""
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        out.update(_flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
-    return out
-
-
 def resolve(args: argparse.Namespace) -> RunConfig:
     """The run's config; on --resume the saved one, which the flags must not contradict, except for a larger
     --episodes: the seeds train on from their last checkpoints to it (as the paper trained its best maze
@@ -78,14 +70,12 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if saved.is_file():
         if not args.resume:
             raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
-        try:
-            previous = run_config_from_dict(yaml.safe_load(saved.read_text()))
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{saved}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        previous = load_saved_run(saved)
         if args.episodes is None:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
-            differ = [k for k, v in _flat(run.to_dict()).items() if _flat(previous.to_dict()).get(k) != v and k != "episodes"]
+            before = dotted(previous.to_dict())
+            differ = [k for k, v in dotted(run.to_dict()).items() if before.get(k) != v and k != "episodes"]
             raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}")
         if run.episodes < previous.episodes:
             raise ConfigError(f"--episodes {run.episodes}: the run in {args.out} trains to {previous.episodes}; a "

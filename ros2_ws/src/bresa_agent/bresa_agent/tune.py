@@ -23,9 +23,8 @@ from typing import Any, Sequence
 
 import yaml
 
-from bresa_agent import atomic
+from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds, load_run_config, strip_ros_args
-from bresa_agent import worker_sigint
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.results import ratio
 

@@ -27,6 +27,7 @@ from typing import Iterator
 class Interrupted(Exception):
     """A job (or a seed of ``bresa train``) stopped by SIGINT; a rerun continues it from its last checkpoint."""
 
+
 _job_running = False
 _requested: str | None = None
 """Where the last SIGINT found this process (file:line in function), None if none came."""
