@@ -21,9 +21,10 @@ from bresa_controller.small_linalg import JIT
 
 
 @nb.njit(**JIT)
-def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, out) -> float:
+def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, out, nonzero) -> float:
     """out (n,) <- every member's output at x = ([first, second] - center) / scale; returns their max
-    (NaN if any is NaN)."""
+    (NaN if any is NaN). ``nonzero`` (int, >= the widest fan-in): scratch for the indices of a layer's
+    non-zero inputs."""
     n_first = first.shape[0]
     for i in range(n_first):
         x[i] = (first[i] - center[i]) / scale[i]
@@ -34,18 +35,34 @@ def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, 
         w, b, h = weights[layer], biases[layer], hidden[layer]
         members, fan_in, fan_out = w.shape
         for m in range(members):
+            h_m, w_m = h[m], w[m]
+            x_m = x if layer == 0 else hidden[layer - 1][m]
             for j in range(fan_out):
-                h[m, j] = b[m, 0, j]
+                h_m[j] = b[m, 0, j]
+            # the rows of the non-zero inputs (after a ReLU, about half), gathered without a branch: a
+            # branch per input on whether it is zero is mispredicted half the time (17.7 against 9.9 us)
+            n = 0
             for i in range(fan_in):
-                xi = x[i] if layer == 0 else hidden[layer - 1][m, i]
-                if xi == 0.0:  # after a ReLU, about half of the inputs
-                    continue
+                nonzero[n] = i
+                n += x_m[i] != 0.0
+            # four rows per pass over h_m, added in input order: the sums of the one-row loop, bit for bit
+            k = 0
+            while k + 4 <= n:
+                i0, i1, i2, i3 = nonzero[k], nonzero[k + 1], nonzero[k + 2], nonzero[k + 3]
+                w0, w1, w2, w3 = w_m[i0], w_m[i1], w_m[i2], w_m[i3]
+                x0, x1, x2, x3 = x_m[i0], x_m[i1], x_m[i2], x_m[i3]
                 for j in range(fan_out):
-                    h[m, j] += xi * w[m, i, j]
+                    h_m[j] = (((h_m[j] + x0 * w0[j]) + x1 * w1[j]) + x2 * w2[j]) + x3 * w3[j]
+                k += 4
+            while k < n:
+                w0, x0 = w_m[nonzero[k]], x_m[nonzero[k]]
+                for j in range(fan_out):
+                    h_m[j] += x0 * w0[j]
+                k += 1
             if layer < last:
                 for j in range(fan_out):
-                    if h[m, j] < 0.0:
-                        h[m, j] = 0.0
+                    if h_m[j] < 0.0:
+                        h_m[j] = 0.0
     h = hidden[last]
     top = -np.inf
     for m in range(h.shape[0]):
@@ -90,6 +107,7 @@ class EnsembleMLP:
         self._b = tuple(b for _, b in layers)
         self._h = tuple(np.zeros((n, w.shape[2]), np.float32) for w, _ in layers)
         self._x = np.zeros(self.in_features, np.float32)
+        self._nonzero = np.zeros(max(w.shape[1] for w, _ in layers), np.int64)
         self._out = np.zeros(n, np.float64)
         self._none = np.zeros(0)
 
@@ -101,7 +119,7 @@ class EnsembleMLP:
         if first.ndim != 1 or second.ndim != 1 or first.shape[0] + second.shape[0] != self.in_features:
             raise ValueError(f"the input must have {self.in_features} values, got {first.shape} and {second.shape}")
         return _forward(first, second, self._center, self._scale, self._w, self._b, self._h, self._x, self.sigmoid,
-                        self._out)
+                        self._out, self._nonzero)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x: (in,); returns (n,) member outputs (a new array)."""

@@ -53,6 +53,8 @@ class LinearTrajectory:
         """The first tick at which the reference is the target."""
         self._velocity = self.direction * self.speed
         self._velocity.flags.writeable = False
+        self.target_xyz = tuple(self.target.tolist())
+        """The target as three floats (``math.dist`` of two float sequences is 4x faster than of arrays)."""
 
     def arc_length(self, k: int) -> float:
         """Path length (m) of the reference at tick ``k`` >= 0, in [0, L]."""
@@ -64,9 +66,20 @@ class LinearTrajectory:
     def reference(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), velocity (3,)) of the reference at tick ``k``; from tick ``ticks`` on, the target
         and zero velocity."""
+        position, velocity = np.empty(3), np.empty(3)
+        self.reference_into(k, position, velocity)
+        return position, velocity
+
+    def reference_into(self, k: int, position: np.ndarray, velocity: np.ndarray) -> None:
+        """``reference(k)`` written into ``position`` (3,) and ``velocity`` (3,): the 1 kHz path, without
+        the new arrays (the same values, bit for bit)."""
         if self.arc_length(k) >= self.length:
-            return self.target.copy(), np.zeros(3)
-        return self.start + self.direction * (k * self.step), self._velocity.copy()
+            position[:] = self.target
+            velocity[:] = 0.0
+        else:
+            np.multiply(self.direction, k * self.step, out=position)
+            position += self.start
+            velocity[:] = self._velocity
 
     def segment(self, k: int, length: float) -> np.ndarray:
         """(3,) the reference displacement over the next ``length`` metres of path from tick ``k``: shorter

@@ -75,6 +75,8 @@ class TrajectoryController:
         """s_hat: tip position (3), linear velocity (3), F/T force (3) and torque (3), world axes."""
         self.tau = np.zeros(7)
         """The last commanded torque (the rate limit's reference)."""
+        self._reference = np.zeros(3), np.zeros(3)
+        """The reference (position, velocity) of the tick, written by ``command``."""
         self._trajectory: LinearTrajectory | None = None
         self._target: ImpedanceTarget | None = None
         self._minor = np.zeros(4)
@@ -128,7 +130,8 @@ class TrajectoryController:
     def arrived(self, tolerance: float) -> bool:
         """The reference is at its target and the tip within ``tolerance`` (m) of it."""
         traj = self._trajectory
-        return traj is not None and self._tick >= traj.ticks and math.dist(traj.target, self.state[:3]) < tolerance
+        return (traj is not None and self._tick >= traj.ticks
+                and math.dist(traj.target_xyz, self.state[:3].tolist()) < tolerance)
 
     def hold(self) -> None:
         """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
@@ -168,7 +171,8 @@ class TrajectoryController:
     def command(self) -> np.ndarray:
         """Advance the reference one tick; tau (7,) toward it, saturated and rate-limited."""
         self._tick += 1
-        self.tau = self.impedance.torque(self._target, self.tau, self._trajectory.reference(self._tick))
+        self._trajectory.reference_into(self._tick, *self._reference)
+        self.tau = self.impedance.torque(self._target, self.tau, self._reference)
         return self.tau
 
     def reset(self) -> None:

@@ -156,3 +156,25 @@ def test_products_and_symmetrize_match_numpy():
     expected = 0.5 * (c + c.T)
     symmetrize(c)
     np.testing.assert_array_equal(c, expected)
+
+
+@pytest.mark.parametrize("sizes", [(7, 16, 8, 1), (5, 13, 6, 1), (16, 256, 256, 1), (3, 1)])
+def test_ensemble_forward_is_the_one_row_at_a_time_float32_sum_bit_for_bit(sizes):
+    """The kernel adds four weight rows per pass and skips zero inputs: the same float32 operations, in
+    input order, as adding one row at a time (odd widths take the remainder path)."""
+    rng = np.random.default_rng(sum(sizes))
+    layers = twin(rng, sizes)
+    mlp = EnsembleMLP(layers, False)
+    for _ in range(20):
+        x = rng.normal(size=sizes[0])
+        x[rng.random(sizes[0]) < 0.3] = 0.0
+        expected = []
+        for m in range(2):
+            h = x.astype(np.float32)
+            for i, (w, b) in enumerate(layers):
+                out = b[m, 0].copy()
+                for k in np.flatnonzero(h):
+                    out = out + h[k] * w[m, k]
+                h = np.maximum(out, np.float32(0.0)) if i < len(layers) - 1 else out
+            expected.append(float(h[0]))
+        assert mlp(x).tolist() == expected

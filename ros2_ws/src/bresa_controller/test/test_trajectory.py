@@ -79,3 +79,14 @@ def test_ticks_and_lengths_are_checked():
         path.segment(0, -0.01)
     with pytest.raises(TypeError):
         path.reference(1.5)
+
+
+def test_reference_into_writes_the_reference_into_the_callers_arrays():
+    path = LinearTrajectory([0.31, -0.12, 0.5], [0.337, -0.101, 0.5], speed=0.1)
+    position, velocity = np.full(3, np.nan), np.full(3, np.nan)
+    for k in (0, 1, 7, path.ticks - 1, path.ticks, path.ticks + 3):
+        path.reference_into(k, position, velocity)
+        expected = path.target if k >= path.ticks else path.start + path.direction * (k * path.step)
+        assert position.tolist() == expected.tolist()  # bit for bit: the 1 kHz path changes no result
+        assert velocity.tolist() == (path.direction * path.speed if k < path.ticks else np.zeros(3)).tolist()
+    assert path.target_xyz == tuple(path.target.tolist())

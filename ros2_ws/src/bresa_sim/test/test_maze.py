@@ -1,6 +1,8 @@
 """The maze scene and task: compile and step, same robot in MuJoCo and Pinocchio, F/T and the 30 N
 constraint, a free-space action, the maze solvable along its channel (a scripted centerline follower) and
 not across its walls, determinism, bad input and an unstable simulation."""
+import math
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -34,6 +36,28 @@ def test_layout_matches_the_paper(layout):
     assert not layout.in_channel(layout.point_at(0.1, lateral=0.04))
     arc, dist = layout.project(layout.point_at(0.4, lateral=0.01))
     assert arc == pytest.approx(0.4) and dist == pytest.approx(0.01)
+
+
+def test_at_goal_takes_arrays_or_floats(layout):
+    gx, gy = layout.goal
+    for p in ((gx, gy), (gx + 0.99 * layout.goal_radius, gy), (gx, gy - 1.01 * layout.goal_radius)):
+        assert layout.at_goal(np.array(p)) == layout.at_goal(list(p)) == (math.dist(p, (gx, gy)) <= layout.goal_radius)
+
+
+def test_the_physics_views_are_read_only_and_follow_the_state():
+    env = MazeEnv(MazeConfig(randomize_spheres=False))
+    env.reset(seed=0)
+    q, dq, ft = env.physics.views()
+    for view in (q, dq, ft):
+        assert not view.flags.writeable
+    before = q.copy()
+    env.physics.step(np.full(7, 2.0))
+    assert not np.array_equal(q, before)
+    np.testing.assert_array_equal(q, env.physics.q)
+    np.testing.assert_array_equal(dq, env.physics.dq)
+    np.testing.assert_array_equal(ft, env.physics.ft_wrench())
+    with pytest.raises(ValueError):
+        q[0] = 1.0
 
 
 def test_scene_compiles_and_steps_without_warnings(layout):

@@ -180,8 +180,7 @@ class MazeEnv(ReflexiveEnv):
 
     def _observe(self) -> None:
         """Kinematics of this tick (Pinocchio, as the controller node computes them) and the F/T reading."""
-        p = self.physics
-        self.controller.observe(p.q, p.dq, p.ft_wrench())
+        self.controller.observe(*self.physics.views())
 
     def intermediate_action(self, action: np.ndarray) -> Iterator[np.ndarray]:
         """One minor action per 1 ms tick until the tip is within ``tolerance`` of the target."""
@@ -195,12 +194,12 @@ class MazeEnv(ReflexiveEnv):
             self.error = str(exc)
             return MinorResult(cost=False, success=False, error=self.error)
         self._observe()
-        if not math.isfinite(self._state.sum()) and not np.isfinite(self._state).all():  # (the sum: fast)
+        s = self._state.tolist()  # floats: at 1 kHz, numpy's sum, norm and scalars cost microseconds each
+        if not math.isfinite(sum(s)) and not np.isfinite(self._state).all():  # (a sum is inf also on overflow)
             self.error = f"non-finite state at t={self.physics.time:.3f} s"
             return MinorResult(cost=False, success=False, error=self.error)
-        s = self._state  # |F| of s[6:9] by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
-        cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit
-        return MinorResult.of(cost, self.layout.at_goal(self._state[:2]))
+        cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit  # |F| of s[6:9]
+        return MinorResult.of(cost, self.layout.at_goal(s))
 
     @property
     def push_log(self) -> list[tuple[float, float, float, float]]:

@@ -6,6 +6,7 @@ Progress is measured as arc length along the centerline (the dense reward of the
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -142,8 +143,16 @@ class MazeLayout:
         _, dist = self.project(p)
         return dist <= self.channel_width / 2 - margin
 
-    def at_goal(self, p: np.ndarray) -> bool:
-        return math.hypot(p[0] - self.goal[0], p[1] - self.goal[1]) <= self.goal_radius
+    def at_goal(self, p) -> bool:
+        """Whether the point p (x, y) is within ``goal_radius`` of the goal (an array or floats: the env's
+        1 kHz check passes floats, whose arithmetic is several times faster than numpy scalars')."""
+        gx, gy = self._goal_xy
+        return math.hypot(float(p[0]) - gx, float(p[1]) - gy) <= self.goal_radius
+
+    @functools.cached_property
+    def _goal_xy(self) -> tuple[float, float]:
+        x, y = self.goal.tolist()
+        return x, y
 
     def walls(self) -> list[Wall]:
         """The side walls (mitred offsets of the centerline) and the two end caps."""

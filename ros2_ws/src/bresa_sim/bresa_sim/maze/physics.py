@@ -45,6 +45,12 @@ def check_ft_time_constant(value: float) -> float:
 _JIT = dict(cache=True, nogil=True, boundscheck=False)
 
 
+def _read_only(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 @nb.njit(**_JIT)
 def _external_wrench(xmat, sensor, com, xpos, weight, out) -> None:
     """out (6,) <- the external wrench on the tool (``MazePhysics.ft_wrench_raw``) from the sensor site's
@@ -143,6 +149,8 @@ class MazePhysics:
         self._warning_numbers = d.warning.number
         self._arm_q, self._arm_dq = (d.qpos[self._qadr[0]:self._qadr[0] + len(ARM_JOINTS)],
                                      d.qvel[self._vadr[0]:self._vadr[0] + len(ARM_JOINTS)])
+        self._views = tuple(_read_only(a) for a in (self._arm_q, self._arm_dq, self._ft))
+        self._ctrl, self._qacc = d.ctrl, d.qacc
         if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
                 and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
             raise ValueError("the scene must declare the arm's joints first, in order")
@@ -162,6 +170,11 @@ class MazePhysics:
     @property
     def dq(self) -> np.ndarray:
         return self._arm_dq.copy()
+
+    def views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q (7,), dq (7,), ``ft_wrench`` (6,)) as read-only views, not copies: valid until the next step
+        or reset (the 1 kHz tick reads them at once)."""
+        return self._views
 
     def ee_position(self) -> np.ndarray:
         """Peg tip position (3,), world."""
@@ -210,7 +223,7 @@ class MazePhysics:
         """One 1 ms step with joint torques ``tau`` (gravity is added by the scene). Raises SimulationError
         on a non-finite state or a MuJoCo warning (e.g. a diverging solver)."""
         d = self.data
-        d.ctrl[:] = tau
+        self._ctrl[:] = tau
         if self._wrench_until >= 0 and d.time >= self._wrench_until:
             d.xfrc_applied[self._peg] = 0.0
             self._wrench_until = -1.0
@@ -220,7 +233,7 @@ class MazePhysics:
         mujoco.mj_step(self.model, d)
         # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
         # buffer overflows); the counters are cleared by reset()
-        if not _after_step(d.qacc, self._warning_numbers, *self._sensor_views, self._tool_weight, self._ft_alpha,
+        if not _after_step(self._qacc, self._warning_numbers, *self._sensor_views, self._tool_weight, self._ft_alpha,
                            self._raw, self._ft):
             raise SimulationError(f"simulation unstable at t={before:.3f} s: " + self._warning_text())
 
