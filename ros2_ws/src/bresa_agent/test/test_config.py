@@ -44,10 +44,23 @@ def test_overrides_from_set_and_file(tmp_path):
     ("nav", "bresa", ["offline.seed=-1"], "offline.seed must be >= 0"),
     ("nav", "bresa", ["agent.gamma_safe=1" + "0" * 400], "agent.gamma_safe must be a finite number"),
     ("nav", "bresa", ["method=baseline"], "the method is chosen by --method"),
+    ("nav", "bresa", ["agent.gamma_safe=1e999"], "agent.gamma_safe must be a finite number, got inf"),
+    ("nav", "bresa", ["agent.batch_size=1.5e0"], "agent.batch_size must be an integer, got 1.5"),
 ])
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):
         load_run_config(task, method, overrides=sets)
+
+
+def test_numbers_in_exponent_form_are_numbers(tmp_path):
+    """YAML 1.1 (PyYAML) reads 1e-3 as a string; a user who writes it means the number."""
+    run = load_run_config("nav", "bresa", overrides=["agent.lr=1e-3", "agent.buffer_size=2e5", "env.sigma=+.5E-1"])
+    assert run.agent.lr == 0.001 and run.agent.buffer_size == 200_000 and run.env.sigma == 0.05
+    f = tmp_path / "mine.yaml"
+    f.write_text("/bresa_agent:\n  ros__parameters:\n    agent: {lr: 3e-4}\n")
+    assert load_run_config("nav", "bresa", f).agent.lr == 3e-4
+    with pytest.raises(ConfigError, match="lr must be a finite number, got '3e-4x'"):
+        load_run_config("nav", "bresa", overrides=["agent.lr=3e-4x"])
 
 
 def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):

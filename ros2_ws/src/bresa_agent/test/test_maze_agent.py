@@ -38,7 +38,8 @@ def test_offline_maze_data_follows_the_paper():
     assert (near <= 0.06 / layout.length).mean() > 0.5  # consecutive actions may leave the area
     # a violation is a measured force above 30 N after the action
     forces = np.linalg.norm(off.data.next_obs[:, 6:9], axis=1)
-    assert (forces[off.data.cost == 1] > 30.0).all() or off.violations == 0
+    assert off.violations == int(off.data.cost.sum()) > 0  # seed 0 has 2 in its 300
+    assert (forces[off.data.cost == 1] > 30.0).all()
     env2 = make_env(run)
     env2.reset(seed=0)  # the env's RNG places the spheres
     again = collect_maze(env2, run.offline, np.random.default_rng(0))
@@ -54,7 +55,7 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
         assert bresa(args) == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["task"] == "maze" and summary["runs"][0]["episodes"] == 2
-        assert (out / "offline").glob("maze_*.npz")
+        assert json.loads((out / "seed_0" / "offline.json").read_text())["tuples"] == 150
         assert (out / "seed_0" / "trajectories" / "episode_2_actions.csv").is_file()
         assert (out / "maze_seed_0_episode_2.png").stat().st_size > 10_000  # Fig. 9
     capsys.readouterr()
@@ -101,3 +102,19 @@ def test_bench_control_prints_one_json_object():
     assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0
     nav = subprocess.run(cmd[:5] + ["--task", "nav"], capture_output=True, text=True, timeout=120)
     assert nav.returncode == 2 and "maze controller" in nav.stderr
+
+
+def test_a_training_run_goes_on_past_episodes_whose_simulation_went_unstable(tmp_path, monkeypatch):
+    """Pushes of 1e12 N make MuJoCo diverge (mjWARN_BADQACC) within a few ticks of an episode: each such
+    episode ends with its error in episodes.csv, the run trains on to its last episode and counts them."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
+    out = tmp_path / "run"
+    sets = [*MAZE_SMALL, "offline.n_tuples=40", "env.push_force=1e12", "env.push_rate=1000", "env.push_duration=0.01"]
+    assert bresa(["train", "--task", "maze", "--method", "bresa", "--seeds", "0", "--episodes", "3", "--out", str(out),
+                  "--workers", "1", "--no-plots", *_sets(sets)]) == 0
+    rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()
+    errors = [r for r in rows[1:] if r.split(",")[-1]]
+    assert len(rows) == 4 and errors and all("simulation unstable" in r for r in errors)
+    run = json.loads((out / "summary.json").read_text())["runs"][0]
+    assert run["episodes"] == 3 and run["errors"] == len(errors)
+    assert (out / "seed_0" / "checkpoint.pt").is_file()

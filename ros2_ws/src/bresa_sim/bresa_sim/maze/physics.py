@@ -243,7 +243,10 @@ class MazePhysics:
 
     def apply_wrench(self, wrench: np.ndarray, duration: float) -> None:
         """An external wrench [f (3) N, tau (3) Nm], world axes, on the peg for ``duration`` seconds (a
-        perturbation, like the stick in the paper's real-world test)."""
+        perturbation, like the stick in the paper's real-world test). It acts at the peg body's centre of
+        mass (MuJoCo's ``xfrc_applied``), 27.5 mm above the tip: a force f there is f at the tip plus the
+        moment (com - tip) x f. One wrench at a time: a new one, or a random push (``start_pushes``),
+        replaces the last."""
         w = np.asarray(wrench, dtype=np.float64).reshape(-1)
         if w.shape != (6,) or not np.isfinite(w).all():
             raise ValueError(f"wrench must be 6 finite numbers, got {w.tolist()}")
