@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -17,6 +16,7 @@ from typing import Any, Sequence
 
 import yaml
 
+from bresa_agent.yaml_numbers import as_number
 from bresa_msgs_py.share import config_file
 from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
@@ -265,14 +265,9 @@ def _set_dotted(data: dict[str, Any], assignment: str) -> None:
         raise ConfigError(f"--set {key}: {raw!r} is not a YAML value ({str(exc).splitlines()[0]})") from None
 
 
-_EXPONENT_ONLY = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+")
-"""A number in exponent form, which YAML 1.1 (PyYAML) reads as a string unless it has a dot and a sign
-(``1e-3``, ``1e12``; ``1.0e-3`` and ``1.0e+12`` are numbers): YAML 1.2 and Python read it as a float."""
-
-
 def _coerce(name: str, kind: Any, value: Any) -> Any:
-    if kind in (int, float) and isinstance(value, str) and _EXPONENT_ONLY.fullmatch(value.strip()):
-        value = float(value)
+    if kind in (int, float):  # 1e-3, which PyYAML reads as a string
+        value = as_number(value, integer=kind is int)
     origin = typing.get_origin(kind)
     if origin in (typing.Union, types.UnionType):  # Optional[X]: None or an X
         (inner,) = [a for a in typing.get_args(kind) if a is not type(None)]

@@ -12,6 +12,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+from bresa_agent.yaml_numbers import as_number
 from bresa_msgs_py.topics import TopicNames
 
 MODES = ("lockstep", "realtime", "robot")
@@ -201,9 +202,10 @@ def _integer(name: str, value: Any, minimum: int) -> None:
 
 
 def yaml_value(key: str, text: str) -> Any:
-    """The YAML value of a launch argument's text ('' for blank); ValueError naming ``key``."""
+    """The YAML value of a launch argument's text ('' for blank; ``1e12`` a number, as in the agent's config:
+    ``yaml_numbers``); ValueError naming ``key``."""
     try:
-        return yaml.safe_load(text) if text.strip() else ""
+        return as_number(yaml.safe_load(text)) if text.strip() else ""
     except yaml.YAMLError as err:
         raise ValueError(f"{key}: {text!r} is not a YAML value ({err.problem})") from None
 

@@ -61,6 +61,11 @@ def test_numbers_in_exponent_form_are_numbers(tmp_path):
     assert load_run_config("nav", "bresa", f).agent.lr == 3e-4
     with pytest.raises(ConfigError, match="lr must be a finite number, got '3e-4x'"):
         load_run_config("nav", "bresa", overrides=["agent.lr=3e-4x"])
+    with pytest.raises(ConfigError, match="lr must be a finite number, got '\u0661e\u0663'"):
+        load_run_config("nav", "bresa", overrides=["agent.lr=\u0661e\u0663"])  # digits of ASCII only
+    # an integer exactly, not through a float's 53 bits
+    assert load_run_config("nav", "bresa", overrides=["offline.seed=12345678901234567891e0"]).offline.seed == (
+        12345678901234567891)
 
 
 def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):

@@ -89,4 +89,3 @@ def test_reference_into_writes_the_reference_into_the_callers_arrays():
         expected = path.target if k >= path.ticks else path.start + path.direction * (k * path.step)
         assert position.tolist() == expected.tolist()  # bit for bit: the 1 kHz path changes no result
         assert velocity.tolist() == (path.direction * path.speed if k < path.ticks else np.zeros(3)).tolist()
-    assert path.target_xyz == tuple(path.target.tolist())

@@ -1,0 +1,23 @@
+"""Numbers that YAML 1.1 reads as strings. PyYAML (YAML 1.1) takes ``1e-3`` and ``1e12`` for strings: its
+floats need a dot and a signed exponent (``1.0e-3``, ``1.0e+12``). YAML 1.2 and Python read them as
+numbers, and so does a user who writes them; the config and the graph's launch arguments read them so."""
+from __future__ import annotations
+
+import re
+from decimal import Decimal
+from typing import Any
+
+EXPONENT_FORM = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+")
+"""A number in exponent form, ASCII digits only (``float`` also takes other scripts' digits)."""
+
+
+def as_number(value: Any, integer: bool = False) -> Any:
+    """``value`` as a number when it is a string in exponent form (``integer``: an int when it is one,
+    exactly, e.g. ``2e5`` -> 200000), else unchanged."""
+    if not (isinstance(value, str) and EXPONENT_FORM.fullmatch(value.strip())):
+        return value
+    if integer:
+        exact = Decimal(value.strip())
+        if exact == exact.to_integral_value():
+            return int(exact)
+    return float(value)
