@@ -275,11 +275,9 @@ class ControllerNode(Node):
         why = self._wrench_lost_why()
         if self._log_silent():
             self.get_logger().warn(f"{why}: holding, actions rejected{self._log_silent.note()}")
-        if self.run is not None or self._pending is not None:
-            self._end_actions(why)
+        if self.run is not None or self._pending is not None or self._request is not None:
+            self._end_actions(why, request=True)  # (a homing or tare too: "homing stopped: <why>")
             self.controller.hold()
-        if self._request is not None:
-            self._end_request(False, f"{self._request.kind} stopped: {why}")
 
     # -- the tick --------------------------------------------------------------------------------------
     def _on_joint_state(self, data: bytes) -> None:

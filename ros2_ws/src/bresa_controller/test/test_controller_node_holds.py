@@ -286,3 +286,31 @@ def test_a_break_in_the_joint_states_stops_a_homing_with_its_answer(critic_file)
         again = home.call_async(Trigger.Request())
         assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
         assert not again.done()
+
+
+def test_a_lost_ft_sensor_stops_a_homing_with_its_answer(critic_file):
+    """The F/T readings stop while the controller homes the peg: the homing answers failure naming the
+    topic (its tare would read a frozen force), the pose holds, and the next homing runs once they are back."""
+    from std_srvs.srv import Trigger
+
+    from bresa_controller.controller_node import HOME_SERVICE
+
+    with controller_in_process("79", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=5.0",
+                               "home_start:=[0.45, 0.0, 0.11]", "max_wrench_age:=0.02",
+                               callbacks_thread=True) as (controller, p, executor):
+        ticker = Ticker(controller, executor, p, wrench=np.zeros(6), timeout=20.0)
+        home = p.node.create_client(Trigger, HOME_SERVICE)
+        assert home.wait_for_service(timeout_sec=10.0)
+        assert ticker.until(lambda: controller.controller is not None and controller.wrench_watch.gap <= 1)
+        call = home.call_async(Trigger.Request())
+        assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
+        ticker.wrench = None
+        assert ticker.until(call.done)
+        message = call.result().message
+        assert not call.result().success and message.startswith("homing stopped: no F/T wrench for"), message
+        assert "/ft_sensor/wrench" in message and controller._request is None
+        ticker.wrench = np.zeros(6)
+        assert ticker.until(lambda: controller.wrench_watch.gap <= 1)
+        again = home.call_async(Trigger.Request())
+        assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
+        assert not again.done()
