@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from bresa_agent.yaml_numbers import as_number
+from bresa_agent.yaml_values import as_number
 from bresa_msgs_py.share import config_file
 from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
@@ -394,14 +394,6 @@ def with_env_overrides(run: RunConfig, overrides: typing.Sequence[str]) -> RunCo
             raise ConfigError(f"--set {assignment}: a test of a trained run changes its env only (env.KEY=VALUE)")
         _set_dotted(data, assignment)
     return run_config_from_dict(data)
-
-
-def dotted(mapping: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested mapping's values by dotted name (``agent.gamma_safe``, ``topics.wrench``)."""
-    out: dict[str, Any] = {}
-    for key, value in mapping.items():
-        out.update(dotted(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
-    return out
 
 
 def load_saved_run(path: Path) -> RunConfig:

@@ -28,6 +28,7 @@ import yaml
 from bresa_agent.graph_config import (
     AGENT, CONTROLLER, MANAGED, METHODS, MODES, NODE_ENV_KEYS, RECORDER, ROLES, SIM, TASK, GraphConfig, yaml_value,
 )
+from bresa_agent.yaml_values import dotted
 
 __all__ = ["AGENT", "CONTROLLER", "DEFAULT_LAYOUT", "MANAGED", "METHODS", "MODES", "NODE_ENV_KEYS", "RECORDER",
            "ROBOT_FILES", "ROLES", "SIM", "TASK", "GraphConfig", "NodeSpec", "env_differences", "layout_parameters",
@@ -122,14 +123,7 @@ def robot_parameters(package: str) -> dict[str, Any]:
     params = data.get(f"/{package}", {}).get("ros__parameters")
     if not isinstance(params, dict):
         raise ValueError(f"{path}: no /{package}: ros__parameters mapping")
-
-    def flat(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in mapping.items():
-            out.update(flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
-        return out
-
-    return flat(params)
+    return dotted(params)
 
 
 def nodes(config: GraphConfig) -> list[NodeSpec]:

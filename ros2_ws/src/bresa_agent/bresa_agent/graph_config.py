@@ -12,7 +12,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from bresa_agent.yaml_numbers import as_number
+from bresa_agent.yaml_values import as_number
 from bresa_msgs_py.topics import TopicNames
 
 MODES = ("lockstep", "realtime", "robot")
@@ -203,7 +203,7 @@ def _integer(name: str, value: Any, minimum: int) -> None:
 
 def yaml_value(key: str, text: str) -> Any:
     """The YAML value of a launch argument's text ('' for blank; ``1e12`` a number, as in the agent's config:
-    ``yaml_numbers``); ValueError naming ``key``."""
+    ``yaml_values``); ValueError naming ``key``."""
     try:
         return as_number(yaml.safe_load(text)) if text.strip() else ""
     except yaml.YAMLError as err:

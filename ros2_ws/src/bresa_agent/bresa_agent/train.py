@@ -26,8 +26,9 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import check_files, check_seeds, dotted, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run
+from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
+from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
 
 

@@ -1,0 +1,34 @@
+"""Values read from YAML, for the agent's config and the graph's launch arguments alike (no imports beyond
+the standard library: the graph's launcher does not load MuJoCo or torch).
+
+``as_number``: PyYAML (YAML 1.1) takes ``1e-3`` and ``1e12`` for strings, its floats needing a dot and a
+signed exponent (``1.0e-3``, ``1.0e+12``); YAML 1.2 and Python read them as numbers, and so does a user
+who writes them. ``dotted``: a nested mapping by dotted names (``agent.gamma_safe``, ``topics.wrench``)."""
+from __future__ import annotations
+
+import re
+from decimal import Decimal
+from typing import Any, Mapping
+
+EXPONENT_FORM = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+")
+"""A number in exponent form, ASCII digits only (``float`` also takes other scripts' digits)."""
+
+
+def as_number(value: Any, integer: bool = False) -> Any:
+    """``value`` as a number when it is a string in exponent form (``integer``: an int when it is one,
+    exactly, e.g. ``2e5`` -> 200000), else unchanged."""
+    if not (isinstance(value, str) and EXPONENT_FORM.fullmatch(value.strip())):
+        return value
+    if integer:
+        exact = Decimal(value.strip())
+        if exact == exact.to_integral_value():
+            return int(exact)
+    return float(value)
+
+
+def dotted(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping's values by dotted name (``agent.gamma_safe``, ``topics.wrench``)."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        out.update(dotted(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+    return out
