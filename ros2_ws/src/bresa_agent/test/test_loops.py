@@ -62,6 +62,11 @@ def test_bresa_reflex_breaks_the_action_and_hands_over_to_recovery(small_run):
     assert spy.calls[0] == "task_action"
     assert "recovery_action" in spy.calls
     assert stats.recoveries == spy.calls.count("recovery_action")
+    # each decision: from pi_rec exactly when the one before it reflexed (Algorithm 1, line 5)
+    reflexed = [bool(row[-1]) for row in stats.actions]
+    assert len(spy.calls) == len(reflexed) == stats.decisions and sum(reflexed) == stats.reflexes
+    assert spy.calls[1:] == ["recovery_action" if r else "task_action" for r in reflexed[:-1]]
+    assert [bool(row[-2]) for row in stats.actions] == [c == "recovery_action" for c in spy.calls]
     # the first action (3, 0) was cut at the risk boundary x = 12: what is stored is the executed
     # part a' = p_1 - p_0 (about 2), not the intended action
     buf = agent.task_buffer
