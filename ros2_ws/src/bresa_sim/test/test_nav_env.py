@@ -14,6 +14,23 @@ def test_layout_is_the_papers_arena():
     assert layout.violates(np.array([-0.1, 10.0])) and layout.violates(np.array([30.0, 10.0]))
 
 
+def test_the_staggered_layout_has_tight_gaps_off_the_start_goal_line():
+    layout = Layout.load("nav_layout_staggered.yaml")
+    assert layout.arena == (100.0, 80.0) and layout.obstacles.shape == (6, 4)
+    gaps = []
+    for lower, upper in layout.obstacles.reshape(3, 2, 4):  # each wall: the rectangle below and above its gap
+        assert lower[0] == upper[0] and lower[2] == upper[2] and lower[1] == 0.0 and upper[3] == 80.0
+        gaps.append((lower[3], upper[1]))
+        x = (lower[0] + lower[2]) / 2
+        assert layout.violates(np.array([x, lower[3] - 0.1])) and layout.violates(np.array([x, upper[1] + 0.1]))
+        assert not layout.violates(np.array([x, (lower[3] + upper[1]) / 2]))
+    assert [high - low for low, high in gaps] == [8.0, 8.0, 8.0]
+    assert len({low for low, _ in gaps}) == 3  # staggered: no two gaps at one height
+    assert any(not low < layout.start[1] < high for low, high in gaps)  # the straight line hits a wall
+    env = NavEnv(NavConfig(layout="nav_layout_staggered.yaml"))
+    assert env.reset(seed=0)[0].tolist() == list(layout.start)
+
+
 @pytest.mark.parametrize("action", [[3.0, 0.0], [1.3, -2.9], [0.05, 0.0], [-3.0, -3.0]])
 def test_minor_actions_sum_to_the_action(action):
     env = NavEnv(NavConfig(sigma=0.0))
