@@ -190,16 +190,34 @@ class PoolBackend:
             self._pool = None
 
 
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+"""An HTTP/2 client's connection preface and an empty SETTINGS frame (RFC 9113, 3.4 and 6.5)."""
+
+
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
-    """A TCP connect to ``host:port`` (or ``ray://host:port``), so that a wrong address fails in seconds."""
+    """``host:port`` (or ``ray://host:port``) answers as a gRPC server does, so that a wrong address fails
+    in seconds: a Ray GCS and a Ray Client server speak gRPC, whose HTTP/2 server sends a SETTINGS frame
+    first. ``ray.init`` on a port that accepts but is something else waits for ever."""
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
     if not sep or not port.isdigit():
         raise ConfigError(f"--ray {address!r}: expected auto, local, host:port or ray://host:port")
     try:
-        socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout).close()
+        connection = socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout)
     except OSError as exc:
         raise ConfigError(f"--ray {address}: cannot reach {host}:{port} ({exc})") from exc
+    with connection:
+        head = b""
+        try:
+            connection.sendall(_HTTP2_PREFACE)
+            while len(head) < 9 and (chunk := connection.recv(9 - len(head))):
+                head += chunk
+        except OSError as exc:  # a timeout: it accepts and says nothing
+            raise ConfigError(f"--ray {address}: {host}:{port} accepts but does not answer as Ray does (gRPC) "
+                              f"within {timeout:g} s ({exc or type(exc).__name__})") from exc
+    if len(head) < 9 or head[3] != 0x04:  # an HTTP/2 frame header whose type is SETTINGS
+        raise ConfigError(f"--ray {address}: {host}:{port} answers, but not as a Ray GCS or Ray Client server does "
+                          f"(gRPC); it sent {head[:24]!r}")
 
 
 class RayBackend:

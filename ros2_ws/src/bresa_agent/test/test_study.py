@@ -59,6 +59,8 @@ def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, ray_loc
     cfg, pool = pool_study
     assert study_main([str(cfg), "--out", str(tmp_path / "ray"), "--ray", "local", "--quiet"]) == 0
     assert read(tmp_path / "ray/study.json")["backend"] == "ray"
+    from bresa_agent.jobs import _check_reachable
+    _check_reachable(ray_local.get_runtime_context().gcs_address)  # a Ray GCS answers the --ray HOST:PORT check
     assert read(pool / "study.json")["backend"] == "process pool"
     returns = set()
     for group in GROUPS:
@@ -254,6 +256,29 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, changes, extra, 
     assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys):
+    """A web server, or a listener that never answers, at --ray: exit 2 naming it (ray.init there waits for
+    ever), before any job and with nothing written."""
+    import http.server
+    import threading
+
+    web = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=web.serve_forever, daemon=True).start()
+    silent = socket.socket()  # the kernel completes a connect to its backlog; nothing reads or writes
+    silent.bind(("127.0.0.1", 0))
+    silent.listen()
+    cfg = write_study(tmp_path / "bad.yaml")
+    try:
+        for port, message in ((web.server_address[1], "answers, but not as a Ray GCS or Ray Client server does"),
+                              (silent.getsockname()[1], "accepts but does not answer as Ray does")):
+            assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), "--ray", f"127.0.0.1:{port}"]) == 2
+            assert message in capsys.readouterr().err
+            assert not (tmp_path / "out").exists()
+    finally:
+        web.shutdown()
+        silent.close()
 
 
 def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_study, tmp_path, capsys):
