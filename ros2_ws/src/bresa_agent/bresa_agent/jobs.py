@@ -197,7 +197,8 @@ _HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:
     """``host:port`` (or ``ray://host:port``) answers as a gRPC server does, so that a wrong address fails
     in seconds: a Ray GCS and a Ray Client server speak gRPC, whose HTTP/2 server sends a SETTINGS frame
-    first. ``ray.init`` on a port that accepts but is something else waits for ever."""
+    first. ``ray.init`` on a port that accepts but is something else waits for ever. With ``RAY_USE_TLS``
+    (Ray's TLS, whose handshake comes first) only the connect is checked."""
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
     if not sep or not port.isdigit():
@@ -206,6 +207,9 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
         connection = socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout)
     except OSError as exc:
         raise ConfigError(f"--ray {address}: cannot reach {host}:{port} ({exc})") from exc
+    if os.environ.get("RAY_USE_TLS", "0").strip().lower() in ("1", "true"):
+        connection.close()
+        return
     with connection:
         head = b""
         try:

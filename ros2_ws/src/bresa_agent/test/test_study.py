@@ -258,7 +258,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, changes, extra, 
     assert not (tmp_path / "out").exists()
 
 
-def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys):
+def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys, monkeypatch):
     """A web server, or a listener that never answers, at --ray: exit 2 naming it (ray.init there waits for
     ever), before any job and with nothing written."""
     import http.server
@@ -276,6 +276,9 @@ def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys):
             assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), "--ray", f"127.0.0.1:{port}"]) == 2
             assert message in capsys.readouterr().err
             assert not (tmp_path / "out").exists()
+        from bresa_agent.jobs import _check_reachable
+        monkeypatch.setenv("RAY_USE_TLS", "1")  # Ray's TLS handshake comes first: only the connect is checked
+        _check_reachable(f"127.0.0.1:{web.server_address[1]}")
     finally:
         web.shutdown()
         silent.close()
