@@ -14,6 +14,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import shlex
 import sys
 import threading
 import time
@@ -66,14 +67,22 @@ def best_yaml(task: str, params: dict[str, float]) -> dict[str, Any]:
     return {"/bresa_agent": {"ros__parameters": body}}
 
 
+def train_command(task: str, method: str, path: Path, overrides: Sequence[str], tuned: Sequence[str]) -> str:
+    """The ``bresa train`` command that trains with ``path`` as the trials were scored: their ``--set``s,
+    less those of the ``tuned`` keys (a trial's values replaced them, and a --set would replace the file's)."""
+    sets = "".join(f" --set {shlex.quote(o)}" for o in overrides if o.partition("=")[0].strip() not in tuned)
+    return f"bresa train --task {task} --method {method} --config {shlex.quote(str(path))}{sets}"
+
+
 def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any]) -> Path:
     path = out / "best.yaml"
     header = (f"# bresa tune: best of {args_info['finished']} finished trials (trial {best.number}), "
               f"{method} on {task}\n# objective: success-violation ratio {best.value:.4f} (mean successes "
               f"{best.user_attrs.get('mean_successes')}, mean violations {best.user_attrs.get('mean_violations')}) "
               f"over seeds {args_info['seeds']}, {args_info['episodes']} episodes\n"
-              f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here\n"
-              f"# use: bresa train --task {task} --method {method} --config {path}\n")
+              f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here (a tuning's\n"
+              f"# shortcuts, e.g. fewer pretraining steps, need not be training's): give them again to train as scored\n"
+              f"# use: {train_command(task, method, path, args_info['overrides'], list(best.params))}\n")
     atomic.write_text(path, header + yaml.safe_dump(best_yaml(task, best.params), sort_keys=False))
     run = load_run_config(task, method, config=path)  # best.yaml must load as a training config
     for key, value in best.params.items():
@@ -196,6 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{len(complete)} trials finished ({remaining} run now, {failed} failed in all) in "
           f"{time.perf_counter() - started:.1f} s; best: trial {best.number}, ratio {best.value:.3f}, "
           + ", ".join(f"{k}={v:g}" for k, v in best.params.items()) + f" -> {path}")
+    print(f"train with it as scored: {train_command(args.task, args.method, path, args.overrides, list(best.params))}")
     return 0
 
 

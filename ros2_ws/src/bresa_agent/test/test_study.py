@@ -49,7 +49,8 @@ def pool_study(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ray_local():
-    ray = pytest.importorskip("ray")
+    import ray  # pinned in requirements.txt: a missing ray fails the Ray tests, it does not skip them
+
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
@@ -331,8 +332,6 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
 
     import torch
 
-    if backend == "ray":
-        pytest.importorskip("ray")
     cfg = write_study(tmp_path / "long.yaml", episodes=400, seeds=2, sweep=None, set=[*BASE, "checkpoint_every=1"],
                       settings=[{"name": "default", "set": []}])
     out = tmp_path / "out"

@@ -1,10 +1,13 @@
 """Tuning (``bresa tune``): a two-trial run writes a loadable best config and resumes with new draws, and
 an interrupted trial is queued again to train on in its own directory."""
+import shlex
+
 import optuna
 import yaml
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.config import load_run_config
+from bresa_agent.tune import trial_config
 
 from agent_test_helpers import STUDY_BASE as BASE
 
@@ -13,9 +16,18 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
             "--workers", "2", *[a for s in BASE for a in ("--set", s)]]
     assert bresa(args) == 0
-    assert capsys.readouterr().out.count("-> ratio") == 2
+    out = capsys.readouterr().out
+    assert out.count("-> ratio") == 2
     best = yaml.safe_load((tmp_path / "best.yaml").read_text())["/bresa_agent"]["ros__parameters"]
     run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
+    # the printed training command is the scored config: best.yaml and the tuning's --set overrides
+    command = next(line for line in out.splitlines() if line.startswith("train with it as scored: bresa train "))
+    params = {f"{section}.{k}": v for section in ("agent", "env") for k, v in best.get(section, {}).items()}
+    sets = [s for s in BASE if s.partition("=")[0] not in params]  # BASE sets eps_safe, which is tuned
+    assert len(sets) == len(BASE) - 1 and len(params) == 4 and str(tmp_path / "best.yaml") in command
+    assert all(f"--set {shlex.quote(s)}" in command for s in sets) and command.count("--set") == len(sets)
+    assert load_run_config("nav", "bresa", config=tmp_path / "best.yaml", overrides=sets,
+                           episodes=2) == trial_config("nav", "bresa", BASE, 2, params)
     assert run.agent.gamma_safe == best["agent"]["gamma_safe"] and run.env.a_max == best["env"]["a_max"]
     assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
     assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
