@@ -12,7 +12,7 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from bresa_agent.yaml_values import as_number
+from bresa_agent.yaml_values import as_numbers
 from bresa_msgs_py.topics import TopicNames
 
 MODES = ("lockstep", "realtime", "robot")
@@ -202,10 +202,11 @@ def _integer(name: str, value: Any, minimum: int) -> None:
 
 
 def yaml_value(key: str, text: str) -> Any:
-    """The YAML value of a launch argument's text ('' for blank; ``1e12`` a number, as in the agent's config:
-    ``yaml_values``); ValueError naming ``key``."""
+    """The YAML value of a launch argument's text ('' for blank); numbers in exponent form, in lists and
+    mappings too, are floats (``yaml_values.as_numbers``: ``1e12``, which PyYAML reads as a string); ValueError
+    naming ``key``."""
     try:
-        return as_number(yaml.safe_load(text)) if text.strip() else ""
+        return as_numbers(yaml.safe_load(text)) if text.strip() else ""
     except yaml.YAMLError as err:
         raise ValueError(f"{key}: {text!r} is not a YAML value ({err.problem})") from None
 

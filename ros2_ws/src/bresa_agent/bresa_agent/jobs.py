@@ -211,17 +211,24 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
         connection.close()
         return
     with connection:
-        head = b""
+        head, deadline = b"", time.monotonic() + timeout
         try:
             connection.sendall(_HTTP2_PREFACE)
-            while len(head) < 9 and (chunk := connection.recv(9 - len(head))):
+            while len(head) < 9:
+                connection.settimeout(max(deadline - time.monotonic(), 1e-3))  # one limit for all the reads
+                chunk = connection.recv(9 - len(head))
+                if not chunk:
+                    break
                 head += chunk
-        except OSError as exc:  # a timeout: it accepts and says nothing
+        except TimeoutError:  # it accepts and says nothing (or too little)
             raise ConfigError(f"--ray {address}: {host}:{port} accepts but does not answer as Ray does (gRPC) "
-                              f"within {timeout:g} s ({exc or type(exc).__name__})") from exc
+                              f"within {timeout:g} s") from None
+        except OSError as exc:
+            raise ConfigError(f"--ray {address}: {host}:{port} accepts, then fails as no Ray server does "
+                              f"({exc})") from exc
     if len(head) < 9 or head[3] != 0x04:  # an HTTP/2 frame header whose type is SETTINGS
         raise ConfigError(f"--ray {address}: {host}:{port} answers, but not as a Ray GCS or Ray Client server does "
-                          f"(gRPC); it sent {head[:24]!r}")
+                          f"(gRPC); it sent {head!r}")
 
 
 class RayBackend:
@@ -240,7 +247,7 @@ class RayBackend:
         import logging
 
         self.ray = ray
-        if address not in ("local", "auto"):
+        if address not in ("local", "auto"):  # (also when Ray is up already: the address given must be one)
             _check_reachable(address)
         self._owned = False
         if not ray.is_initialized():

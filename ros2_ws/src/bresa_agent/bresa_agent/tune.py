@@ -68,10 +68,12 @@ def best_yaml(task: str, params: dict[str, float]) -> dict[str, Any]:
 
 
 def train_command(task: str, method: str, path: Path, overrides: Sequence[str], tuned: Sequence[str]) -> str:
-    """The ``bresa train`` command that trains with ``path`` as the trials were scored: their ``--set``s,
-    less those of the ``tuned`` keys (a trial's values replaced them, and a --set would replace the file's)."""
+    """A ``bresa train`` command that trains with ``path`` as the trials were scored: their ``--set``s, less
+    those of the ``tuned`` keys (a trial's values replaced them, and a --set would replace the file's), into
+    ``tuned/`` beside ``path``; the episodes and seeds are training's own (the config's, ``--seeds 0``)."""
     sets = "".join(f" --set {shlex.quote(o)}" for o in overrides if o.partition("=")[0].strip() not in tuned)
-    return f"bresa train --task {task} --method {method} --config {shlex.quote(str(path))}{sets}"
+    out = shlex.quote(str(Path(path).parent / "tuned"))
+    return f"bresa train --task {task} --method {method} --config {shlex.quote(str(path))} --out {out}{sets}"
 
 
 def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any]) -> Path:
@@ -81,7 +83,8 @@ def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any
               f"{best.user_attrs.get('mean_successes')}, mean violations {best.user_attrs.get('mean_violations')}) "
               f"over seeds {args_info['seeds']}, {args_info['episodes']} episodes\n"
               f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here (a tuning's\n"
-              f"# shortcuts, e.g. fewer pretraining steps, need not be training's): give them again to train as scored\n"
+              f"# shortcuts, e.g. fewer pretraining steps, need not be training's): give them again to train\n"
+              f"# as the trials were scored\n"
               f"# use: {train_command(task, method, path, args_info['overrides'], list(best.params))}\n")
     atomic.write_text(path, header + yaml.safe_dump(best_yaml(task, best.params), sort_keys=False))
     run = load_run_config(task, method, config=path)  # best.yaml must load as a training config

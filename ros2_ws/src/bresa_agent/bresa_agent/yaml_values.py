@@ -15,15 +15,26 @@ EXPONENT_FORM = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+")
 
 
 def as_number(value: Any, integer: bool = False) -> Any:
-    """``value`` as a number when it is a string in exponent form (``integer``: an int when it is one,
-    exactly, e.g. ``2e5`` -> 200000), else unchanged."""
+    """``value`` as a float when it is a string in exponent form (``integer``: an int when it is one,
+    exactly, e.g. ``2e5`` -> 200000; a float beyond 1e400, which is inf), else unchanged."""
     if not (isinstance(value, str) and EXPONENT_FORM.fullmatch(value.strip())):
         return value
     if integer:
         exact = Decimal(value.strip())
-        if exact == exact.to_integral_value():
+        # (not beyond: int(Decimal("1e99999999")) runs for minutes)
+        if abs(exact.adjusted()) <= 400 and exact == exact.to_integral_value():
             return int(exact)
     return float(value)
+
+
+def as_numbers(value: Any) -> Any:
+    """``as_number`` of a YAML value and of every item of its lists and mappings, as floats (YAML 1.2
+    reads ``2e2`` as the float 200.0)."""
+    if isinstance(value, list):
+        return [as_numbers(v) for v in value]
+    if isinstance(value, dict):
+        return {k: as_numbers(v) for k, v in value.items()}
+    return as_number(value)
 
 
 def dotted(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

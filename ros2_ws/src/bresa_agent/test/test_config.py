@@ -63,6 +63,8 @@ def test_numbers_in_exponent_form_are_numbers(tmp_path):
         load_run_config("nav", "bresa", overrides=["agent.lr=3e-4x"])
     with pytest.raises(ConfigError, match="lr must be a finite number, got '\u0661e\u0663'"):
         load_run_config("nav", "bresa", overrides=["agent.lr=\u0661e\u0663"])  # digits of ASCII only
+    with pytest.raises(ConfigError, match="offline.seed must be an integer, got inf"):  # at once, no exact int
+        load_run_config("nav", "bresa", overrides=["offline.seed=1e99999999"])
     # an integer exactly, not through a float's 53 bits
     assert load_run_config("nav", "bresa", overrides=["offline.seed=12345678901234567891e0"]).offline.seed == (
         12345678901234567891)

@@ -185,9 +185,13 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     assert type(explicit["bresa_sim"].parameters["push_force"]) is float  # the nodes' doubles, not ints
     assert explicit["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
     # numbers in exponent form, which PyYAML reads as strings, are the nodes' doubles too
-    exponent = by_name(GraphConfig.from_arguments(["set:=env.push_force=1e1", "controller.force_limit:=3e1"]))
+    exponent = by_name(GraphConfig.from_arguments([
+        "set:=env.push_force=1e1", "controller.force_limit:=3e1", "set:=env.kr=[1e2, 1e2, 0]",
+        "sim_params:={ft_time_constant: 5e-3}"]))
     assert exponent["bresa_sim"].parameters["push_force"] == 10.0
+    assert exponent["bresa_sim"].parameters["ft_time_constant"] == 0.005
     assert exponent["bresa_controller"].parameters["force_limit"] == 30.0
+    assert exponent["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
     # a model test: the run's own env, from its config.yaml
     run = tmp_path / "run"
     run.mkdir()

@@ -22,6 +22,9 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
     # the printed training command is the scored config: best.yaml and the tuning's --set overrides
     command = next(line for line in out.splitlines() if line.startswith("train with it as scored: bresa train "))
+    from bresa_agent.train import parser as train_parser
+    parsed = train_parser().parse_args(shlex.split(command.partition("bresa train ")[2]))  # a command that runs
+    assert parsed.config == tmp_path / "best.yaml" and parsed.out == tmp_path / "tuned"
     params = {f"{section}.{k}": v for section in ("agent", "env") for k, v in best.get(section, {}).items()}
     sets = [s for s in BASE if s.partition("=")[0] not in params]  # BASE sets eps_safe, which is tuned
     assert len(sets) == len(BASE) - 1 and len(params) == 4 and str(tmp_path / "best.yaml") in command

@@ -1,6 +1,7 @@
 # A harder arena for the navigation task (not the default): the paper's 100 x 80 units and six
-# rectangles forming three walls, whose 8-unit gaps are staggered off the start-goal line, so the
-# distance reward leads into the walls and each gap is a tight bottleneck to find. With it, in an early
+# rectangles forming three walls, whose 8-unit gaps are staggered: the first holds the start-goal line
+# y = 40, the second and third do not (their rectangles' edges lie on it), so the distance reward leads
+# into the walls and each gap is a tight bottleneck to find. With it, in an early
 # version of this code (Q_risk pretrained for fewer steps), neither method got past the first wall in 20
 # episodes; the default `nav_layout.yaml` puts 12-unit gaps on the line. Not measured with the current
 # defaults. Use it with `--set env.layout=nav_layout_staggered.yaml` (train, study, tune).

@@ -26,7 +26,10 @@ def test_the_staggered_layout_has_tight_gaps_off_the_start_goal_line():
         assert not layout.violates(np.array([x, (lower[3] + upper[1]) / 2]))
     assert [high - low for low, high in gaps] == [8.0, 8.0, 8.0]
     assert len({low for low, _ in gaps}) == 3  # staggered: no two gaps at one height
-    assert any(not low < layout.start[1] < high for low, high in gaps)  # the straight line hits a wall
+    # the start-goal line y = 40 passes the first wall's gap and meets the second and third walls
+    walls = layout.obstacles.reshape(3, 2, 4)
+    on_line = [not layout.violates(np.array([(w[0, 0] + w[0, 2]) / 2, 40.0])) for w in walls]
+    assert layout.start[1] == layout.goal[1] == 40.0 and on_line == [True, False, False]
     env = NavEnv(NavConfig(layout="nav_layout_staggered.yaml"))
     assert env.reset(seed=0)[0].tolist() == list(layout.start)
 
