@@ -138,6 +138,12 @@ def _one_line(exc: BaseException) -> str:
     return "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
 
 
+def bar_counts(counts: dict[str, int], running: int, records: dict) -> dict[str, int]:
+    """The progress bar's postfix: jobs done, running, failed, retried and skipped (its n counts the ended)."""
+    return dict(done=counts["done"], running=running, failed=counts["failed"], retried=counts["retried"],
+                skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"])
+
+
 def _chosen(flag: str, given: Sequence | None, allowed: Sequence) -> set:
     """What ``--<flag>`` chose: ``given`` (each once, and of ``allowed``, else ConfigError) or, when None, all."""
     if given is not None and (not given or not set(given) <= set(allowed) or len(set(given)) != len(given)):
@@ -213,7 +219,14 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
             from tqdm import tqdm
 
             bar = tqdm(total=len(queue) + n_tests, desc=f"study {study.name}", unit="job", dynamic_ncols=True)
-        say = bar.write if bar else (lambda msg: print(msg, file=sys.stderr))
+
+        def say(msg: str) -> None:
+            """To stderr, where the bar is (tqdm.write's default is stdout), above the bar when there is one."""
+            if bar:
+                bar.write(msg, file=sys.stderr)
+            else:
+                print(msg, file=sys.stderr)
+
         for g in tests:  # groups whose training was complete already
             if not g.pending and not g.deferred and g.rows and model_test(g).key not in records:
                 queue.append(model_test(g))
@@ -249,8 +262,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                     episodes = (f"{sum(episodes_written(job) for job in running)}/"  # of the running jobs
                                 f"{sum(job.run.episodes for job in running)}") if running else ""
                     counted_jobs, episodes_counted = running, time.perf_counter()
-                shown = dict(running=len(inflight), failed=counts["failed"], retried=counts["retried"],
-                             skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"])
+                shown = bar_counts(counts, len(inflight), records)
                 if episodes:
                     shown["episodes"] = episodes
                 if (shown, bar.n) != last_shown:  # bar.n: update() alone may not print (tqdm's mininterval)
@@ -322,9 +334,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                     else:
                         queue.append(model_test(g))
         if bar:
-            bar.set_postfix(running=0, failed=counts["failed"], retried=counts["retried"],
-                            skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"],
-                            refresh=True)
+            bar.set_postfix(bar_counts(counts, 0, records), refresh=True)
             bar.close()
     except KeyboardInterrupt:  # the second Ctrl-C: stop the running jobs now
         wait = False

@@ -18,7 +18,6 @@ from bresa_agent.study import main as study_main
 from agent_test_helpers import STUDY_BASE as BASE, interrupt_when
 
 
-
 def write_study(path, **changes):
     data = {"study": "tiny", "task": "nav", "episodes": 2, "seeds": 2, "methods": ["bresa", "baseline"],
             "set": BASE, "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
@@ -106,13 +105,15 @@ def test_resume_skips_finished_jobs_and_reruns_a_missing_one(pool_study, tmp_pat
 
 
 def test_a_failing_job_is_retried_once_and_the_others_finish(tmp_path, capsys):
-    """A job that raises as it runs (its seed directory cannot be made: a file stands in its place)."""
+    """A job that raises as it runs (a file stands where its seed directory goes); the bar ends on stderr."""
     cfg = write_study(tmp_path / "broken.yaml", methods=["baseline"], seeds=[0], sweep=None, model_test=None,
                       settings=[{"name": "ok", "set": []}, {"name": "broken", "set": ["env.sigma=0.03"]}])
     (tmp_path / "out/broken/baseline").mkdir(parents=True)
     (tmp_path / "out/broken/baseline/seed_0").write_text("not a directory")
-    assert study_main([str(cfg), "--out", str(tmp_path / "out"), "--workers", "2", "--quiet"]) == 1
+    assert study_main([str(cfg), "--out", str(tmp_path / "out"), "--workers", "2"]) == 1
     err = capsys.readouterr().err
+    bar_end = err.split("\n  broken/baseline/seed_0")[0].split("\r")[-1]  # the bar's last state, then the report
+    assert "2/2" in bar_end and bar_end.endswith("done=1, running=0, failed=1, retried=1, skipped=0]"), bar_end
     assert "broken/baseline/seed_0 failed (attempt 1 of 2), retrying" in err
     assert "broken/baseline/seed_0 failed 2 times" in err and "seed_0" in err.split("failed 2 times")[1]
     jobs = {j["job"]: j for j in read(tmp_path / "out/study.json")["jobs"]}
