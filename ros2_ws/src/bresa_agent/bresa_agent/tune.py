@@ -117,6 +117,29 @@ def resume_interrupted(study, space: dict[str, Any]) -> None:
             study.enqueue_trial(t.params, user_attrs={"resumes": trial_dir_number(t)})
 
 
+def open_study(out: Path, name: str, sampler_seed: int):
+    """The Optuna study ``name`` in ``out/tune.db``, made when new; ConfigError where ``out`` cannot hold
+    it or holds another tuning run (one per directory: its trials/ and best.yaml are that run's)."""
+    import optuna
+    import sqlalchemy.exc
+
+    above = next((p for p in [out.absolute(), *out.absolute().parents] if p.exists()), None)
+    if above is not None and not above.is_dir():
+        raise ConfigError(f"--out {out}: {above} is a file, not a directory")
+    storage = f"sqlite:///{out / 'tune.db'}"
+    try:
+        if (out / "tune.db").is_file():
+            others = [n for n in optuna.get_all_study_names(storage) if n != name]
+            if others:
+                raise ConfigError(f"{out} holds the tuning run {others[0]!r} (its trials/ and best.yaml), not "
+                                  f"{name!r}; choose another --out")
+        out.mkdir(parents=True, exist_ok=True)
+        return optuna.create_study(storage=storage, study_name=name, direction="maximize", load_if_exists=True,
+                                   sampler=optuna.samplers.TPESampler(seed=sampler_seed))
+    except sqlalchemy.exc.SQLAlchemyError as exc:
+        raise ConfigError(f"{out / 'tune.db'} is not a tuning database ({str(exc).splitlines()[0]})") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     try:
@@ -126,6 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if value is not None and value < 1:
                 raise ConfigError(f"{flag} must be >= 1, got {value}")
         check_seeds(args.seeds)
+        if any(o.partition("=")[0].strip() == "episodes" for o in args.overrides):
+            raise ConfigError("--set episodes: a trial trains --episodes episodes; give that instead")
         space = SPACES[args.task]
         for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):
             check_files(trial_config(args.task, args.method, args.overrides, args.episodes, corner))  # the whole box is valid
@@ -135,16 +160,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     setup = {"task": args.task, "method": args.method, "seeds": args.seeds, "episodes": args.episodes,
              "overrides": args.overrides, "space": {k: list(v) for k, v in space.items()}}
-    study = optuna.create_study(storage=f"sqlite:///{out / 'tune.db'}", study_name=f"bresa_{args.task}_{args.method}",
-                                direction="maximize", load_if_exists=True,
-                                sampler=optuna.samplers.TPESampler(seed=args.sampler_seed))
-    saved = study.user_attrs.get("setup")
-    if saved is not None and saved != json.loads(json.dumps(setup)):
-        print(f"bresa tune: error: {out}/tune.db holds a tuning run with another setup ({saved}); "
-              "choose another --out", file=sys.stderr)
+    name = f"bresa_{args.task}_{args.method}"
+    try:
+        study = open_study(out, name, args.sampler_seed)
+        saved = study.user_attrs.get("setup")
+        if saved is not None and saved != json.loads(json.dumps(setup)):
+            raise ConfigError(f"{out}/tune.db holds a tuning run with another setup ({saved}); choose another --out")
+    except ConfigError as exc:
+        print(f"bresa tune: error: {exc}", file=sys.stderr)
         return 2
     study.set_user_attr("setup", setup)
     # a rerun's sampler draws anew (with the same seed, TPE's start-up draws repeated the trials already run)

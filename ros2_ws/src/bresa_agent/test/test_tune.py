@@ -41,6 +41,9 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     assert bresa([*args[:4], "3", *args[5:]]) == 0
     trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
     assert len(trials) == 3 and trials[2].params not in [t.params for t in trials[:2]]
+    best_yaml = (tmp_path / "best.yaml").read_text()  # one tuning run per directory: the other method's is refused
+    assert bresa([*args, "--method", "baseline"]) == 2 and (tmp_path / "best.yaml").read_text() == best_yaml
+    assert "holds the tuning run 'bresa_nav_bresa'" in capsys.readouterr().err
 
 
 def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
@@ -70,3 +73,15 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     resume_interrupted(study, space)
     trials = study.get_trials(deepcopy=False)
     assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
+
+
+def test_tune_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
+    (tmp_path / "db").mkdir()
+    (tmp_path / "db/tune.db").write_text("not a database")
+    (tmp_path / "file").write_text("")
+    for out, extra, message in [("db", [], "tune.db is not a tuning database"),
+                                ("file/sub", [], "file is a file, not a directory"),
+                                ("new", ["--set", "episodes=5"], "--set episodes: a trial trains --episodes")]:
+        assert bresa(["tune", "--task", "nav", "--trials", "1", "--out", str(tmp_path / out), *extra]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "new").exists() and (tmp_path / "db/tune.db").read_text() == "not a database"
