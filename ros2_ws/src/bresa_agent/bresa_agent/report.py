@@ -72,14 +72,20 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
     """The (setting, method) runs under ``root``: ``<setting>/<method>/summary.json`` of a study, or
     ``<method>/summary.json`` of `bresa train` runs side by side (setting "runs"); and the study's record."""
     root = Path(root)
-    study = yaml.safe_load((root / "study.yaml").read_text()) if (root / "study.yaml").is_file() else {}
-    order = [s["name"] for s in study.get("settings", [])]
-    groups = []
+    study = _record(root / "study.yaml", yaml.safe_load) if (root / "study.yaml").is_file() else {}
+    settings = study.get("settings", [])
+    if not isinstance(settings, list) or not all(isinstance(s, dict) and "name" in s for s in settings):
+        raise ValueError(f"{root / 'study.yaml'}: its settings are not a list of named settings")
+    order = [str(s["name"]) for s in settings]
+    groups, left_out = [], set()
     for path in [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]:
         summary = read_summary(path.parent)
         if "method" not in summary or "runs" not in summary:
             continue
         setting = path.parent.parent.name if path.parent.parent != root else "runs"
+        if order and setting not in order:  # a setting the study no longer has (its file was changed)
+            left_out.add(setting)
+            continue
         evaluate = path.parent / "evaluate.json"
         groups.append(Group(setting, summary["method"], path.parent, summary, _paper_setup(path.parent),
                             json.loads(evaluate.read_text()) if evaluate.is_file() else None))
@@ -87,8 +93,35 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
     groups.sort(key=lambda g: (order.index(g.setting) if g.setting in order else len(order), g.setting,
                                methods.index(g.method) if g.method in methods else 2))
     if (root / "study.json").is_file():
-        study["record"] = json.loads((root / "study.json").read_text())
+        study["record"] = _record(root / "study.json", json.loads)
+    study["left_out"] = sorted(left_out)
     return groups, study
+
+
+def _record(path: Path, parse) -> dict[str, Any]:
+    """``study.yaml`` or ``study.json``, a mapping, or ValueError naming the file."""
+    try:
+        data = parse(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
+        raise ValueError(f"{path} cannot be read ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a study's file (not a mapping)")
+    return data
+
+
+def _wall_time(rec: dict[str, Any]) -> str:
+    """The study's wall time: the sum over the runs of the command, and what the last one did."""
+    if not rec.get("backend"):
+        return ""
+    runs = rec.get("invocations") or [rec]
+    stopped = sum(j.get("status") == "interrupted" for j in rec.get("jobs", []))
+    last = (f"{rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed"
+            + (f", {stopped} interrupted" if stopped else ""))
+    total = sum(r.get("wall_s") or 0.0 for r in runs)
+    if len(runs) == 1:
+        return f" Study wall time {total:.1f} s on {rec['backend']} x{rec['workers']} ({last})."
+    return (f" Study wall time {total:.1f} s over {len(runs)} runs of the command; the last, "
+            f"{rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}: {last}.")
 
 
 def improvement(bresa: float, baseline: float) -> float | None:
@@ -235,13 +268,11 @@ def write_report(root: Path) -> Path:
     md = [f"# Report: {name}", ""]
     if study.get("description"):
         md += [study["description"], ""]
-    rec = study.get("record", {})
-    stopped = sum(j.get("status") == "interrupted" for j in rec.get("jobs", []))
     md += [f"Task `{task}`, {groups[0].summary['episodes']} episodes per seed, settings: "
-           f"{', '.join(f'`{s}`' for s in settings)}."
-           + (f" Study wall time {rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}"
-              f" ({rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed"
-              + (f", {stopped} interrupted" if stopped else "") + ")." if rec else ""), ""]
+           f"{', '.join(f'`{s}`' for s in settings)}." + _wall_time(study.get("record", {})), ""]
+    if study.get("left_out"):
+        md += [f"Not reported: {', '.join(f'`{s}`' for s in study['left_out'])}, in this directory but not among "
+               "the settings of its `study.yaml` (the study file was changed since they ran).", ""]
     planned = study.get("seeds")
     planned = len(planned) if isinstance(planned, list) else planned
     if isinstance(planned, int) and any(g.seeds < planned for g in groups):

@@ -27,10 +27,13 @@ from typing import Any
 
 import yaml
 
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, load_run_config
+from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds, load_run_config
+from bresa_agent.yaml_values import as_number, as_numbers
 
 KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+RESERVED = {"offline", "figures"}
+"""Folders of a study directory that are not settings: the offline data's cache and the report's figures."""
 
 
 @dataclass(frozen=True)
@@ -64,13 +67,15 @@ class Study:
     sweep_key: str | None = None
     model_test: ModelTest | None = None
     description: str = ""
+    extra: tuple[str, ...] = ()
+    """``bresa study --set`` overrides: after the study's and each setting's own."""
     runs: dict[tuple[str, str], RunConfig] = field(default_factory=dict, compare=False, repr=False)
     """The validated RunConfig of every (setting, method), filled by ``load_study``."""
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"study": self.name, "description": self.description, "task": self.task,
                                "episodes": self.episodes, "seeds": list(self.seeds), "methods": list(self.methods),
-                               "set": list(self.base),
+                               "set": list(self.base), **({"extra_set": list(self.extra)} if self.extra else {}),
                                "settings": [{"name": s.name, "set": list(s.overrides), "value": s.value}
                                             for s in self.settings]}
         if self.sweep_key:
@@ -79,6 +84,10 @@ class Study:
             out["model_test"] = {"episodes": self.model_test.episodes, "methods": list(self.model_test.methods),
                                  "test_seed": self.model_test.test_seed}
         return out
+
+    def overrides(self, setting: Setting) -> list[str]:
+        """The ``--set`` overrides of ``setting``'s jobs, in the order they apply."""
+        return [*self.base, *setting.overrides, *self.extra]
 
 
 def studies_dir() -> Path:
@@ -105,6 +114,7 @@ def find_study(name_or_path: str | Path) -> Path:
 
 
 def _int(name: str, value: Any, low: int = 1) -> int:
+    value = as_number(value, integer=True)  # 1e2 (a string to PyYAML)
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise ConfigError(f"{name} must be an integer >= {low}, got {value!r}")
     return value
@@ -138,6 +148,7 @@ def _sweep(data: Any) -> tuple[str, list[Setting]]:
         raise ConfigError(f"sweep.key must be a dotted parameter name, got {key!r}")
     if not isinstance(values, list) or not values:
         raise ConfigError(f"sweep.values must be a non-empty list, got {values!r}")
+    values = as_numbers(values)  # 1e-2 (a string to PyYAML) is the number 0.01, named sigma_0.01
     prefix = data.get("name", key.rsplit(".", 1)[-1])
     settings = [Setting(f"{prefix}_{json.dumps(v) if not isinstance(v, str) else v}".replace(" ", ""),
                         (f"{key}={json.dumps(v)}",), v) for v in values]
@@ -163,8 +174,7 @@ def parse_study(data: Any, source: str = "study") -> Study:
     if not isinstance(seeds, list) or not seeds:
         raise ConfigError(f"{source}: seeds must be a count or a non-empty list, got {seeds!r}")
     seeds = [_int("seeds[]", s, 0) for s in seeds]
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"{source}: seeds has duplicates: {seeds}")
+    check_seeds(seeds, f"{source}: seeds")
     settings: list[Setting] = []
     if "settings" in data and not (isinstance(data["settings"], list) and data["settings"]):
         raise ConfigError(f"{source}: settings must be a non-empty list (or left out: one setting, 'default'), "
@@ -172,6 +182,8 @@ def parse_study(data: Any, source: str = "study") -> Study:
     for i, entry in enumerate(data.get("settings") or []):
         if not isinstance(entry, dict) or set(entry) - {"name", "set"} or "name" not in entry:
             raise ConfigError(f"{source}: settings[{i}] must be {{name: ..., set: [...]}}, got {entry!r}")
+        if not isinstance(entry["name"], (str, int, float)) or isinstance(entry["name"], bool):
+            raise ConfigError(f"{source}: settings[{i}].name must be a folder name, got {entry['name']!r}")
         settings.append(Setting(str(entry["name"]), _overrides(f"settings[{i}].set", entry.get("set"))))
     sweep_key = None
     if data.get("sweep") is not None:
@@ -182,6 +194,8 @@ def parse_study(data: Any, source: str = "study") -> Study:
     for n in names:
         if not NAME.match(n):
             raise ConfigError(f"{source}: setting name {n!r} is not a plain folder name")
+        if n in RESERVED:
+            raise ConfigError(f"{source}: setting name {n!r} is the study directory's own folder; choose another")
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: setting names repeat: {names}")
     model_test = None
@@ -204,22 +218,49 @@ def parse_study(data: Any, source: str = "study") -> Study:
 def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
     """Read, parse and validate a study: every (setting, method) RunConfig is built by ``load_run_config``,
     so an unknown parameter or an invalid swept value fails here, before any job starts. ``extra``
-    overrides go after the study's own (``bresa study --set``)."""
+    overrides (``bresa study --set``) go after the study's and each setting's own; ``episodes=N`` among
+    them replaces the study's episodes. Two settings that train the same config are an error."""
     path = find_study(name_or_path)
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
     study = parse_study(data, str(path))
-    if extra:
-        study = dataclasses.replace(study, base=study.base + tuple(extra), runs={})
+    for where, overrides in [("set", study.base), *((f"setting {s.name!r}", s.overrides) for s in study.settings)]:
+        if any(_key(o) == "episodes" for o in overrides):
+            raise ConfigError(f"{path}: {where} sets episodes, which is the study's own field (episodes: "
+                              f"{study.episodes}); one study trains one length")
+    episodes = [o for o in extra if _key(o) == "episodes"]
+    extra = tuple(o for o in extra if _key(o) != "episodes")
+    if study.sweep_key and any(_key(o) == study.sweep_key for o in extra):
+        raise ConfigError(f"--set {study.sweep_key}: the study sweeps {study.sweep_key}, and this would give "
+                          "its settings one value")
+    study = dataclasses.replace(study, extra=extra, runs={},
+                                episodes=_int("--set episodes", _yaml_value(episodes[-1].partition("=")[2]))
+                                if episodes else study.episodes)
+    seen: dict[tuple[str, str], str] = {}
     for setting in study.settings:
         for method in study.methods:
             try:
-                run = load_run_config(study.task, method, overrides=[*study.base, *setting.overrides],
-                                      episodes=study.episodes)
+                run = load_run_config(study.task, method, overrides=study.overrides(setting), episodes=study.episodes)
                 check_files(run)  # (on Ray too: the layout must be where the study starts)
             except (ConfigError, FileNotFoundError) as exc:
                 raise ConfigError(f"{path}: setting {setting.name!r}, method {method!r}: {exc}") from exc
+            same = (method, json.dumps(run.to_dict(), sort_keys=True))
+            if same in seen:
+                raise ConfigError(f"{path}: settings {seen[same]!r} and {setting.name!r} train the same config"
+                                  f"{' (after --set)' if extra else ''}; one would repeat the other's jobs")
+            seen[same] = setting.name
             study.runs[(setting.name, method)] = run
     return study
+
+
+def _yaml_value(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _key(assignment: str) -> str:
+    return assignment.partition("=")[0].strip()

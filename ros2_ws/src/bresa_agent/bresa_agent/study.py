@@ -29,7 +29,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import ConfigError, run_config_from_dict, strip_ros_args
+from bresa_agent.config import ConfigError, load_saved_run, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.results import TIMING_KEYS
 from bresa_agent.studies import Study, load_study
@@ -41,6 +41,8 @@ class WorkerLost(Exception):
 
 MAX_ATTEMPTS = 2
 """A job that raises is retried once."""
+INVOCATION_KEYS = ("started", "backend", "workers", "wall_s", "ran", "skipped", "failed", "interrupted")
+"""What ``study.json`` keeps of each run of the command (``invocations``)."""
 EPISODES_POLL_S = 5.0
 """How often the progress display counts the episodes of the running training jobs."""
 
@@ -95,14 +97,18 @@ class _Group:
         """Seeds left for a later run (``--seeds``): the model test waits for them."""
         path = self.dir / "summary.json"
         if path.is_file():
-            for row in json.loads(path.read_text()).get("runs", []):
+            summary = _read(path, json.loads)
+            runs = summary.get("runs") if isinstance(summary, dict) else None
+            if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
+                raise ConfigError(f"{path} is not a run summary (no list of runs); move it away to rerun its jobs")
+            for row in runs:
                 if row.get("seed") in study.seeds and row.get("episodes") == self.run.episodes and \
                         (self.dir / f"seed_{row['seed']}" / "episodes.csv").is_file():
                     self.rows[row["seed"]] = row
 
     def check_config(self) -> None:
         saved = self.dir / "config.yaml"
-        if saved.is_file() and run_config_from_dict(yaml.safe_load(saved.read_text())) != self.run:
+        if saved.is_file() and load_saved_run(saved) != self.run:
             raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
                               f"of this study; choose another --out")
 
@@ -111,7 +117,7 @@ class _Group:
         summary: dict[str, Any] = {
             "task": self.run.task, "method": self.method, "episodes": self.run.episodes,
             "study": self.study.name, "setting": self.setting.name, "value": self.setting.value,
-            "overrides": [*self.study.base, *self.setting.overrides], "runs": runs,
+            "overrides": self.study.overrides(self.setting), "runs": runs,
             "mean_successes": _mean(r["successes"] for r in runs),
             "mean_violations": _mean(r["violations"] for r in runs)}
         if self.failed:
@@ -127,6 +133,14 @@ class _Group:
         done = json.loads(path.read_text())
         return done.get("runs") == mt.episodes and done.get("test_seed") == mt.test_seed and \
             done.get("seed") == best_seed(self.dir)
+
+
+def _read(path: Path, parse) -> Any:
+    """A study file's content, or ConfigError: a damaged file is bad input, not a crash."""
+    try:
+        return parse(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path} cannot be read ({_one_line(exc)}); move it away (or choose another --out)") from exc
 
 
 def _mean(values) -> float:
@@ -158,13 +172,16 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     the other jobs and their model tests wait for a later run); returns the study record (also
     ``out/study.json``).
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
-    started = time.perf_counter()
+    started, t_started = time.perf_counter(), time.time()
     out = Path(out)
     chosen = _chosen("seeds", seeds, study.seeds)
     chosen_settings = _chosen("settings", settings, [s.name for s in study.settings])
     chosen_methods = _chosen("methods", methods, study.methods)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} is a file, not a study directory")
+    above = next(p for p in out.absolute().parents if p.exists())
+    if not above.is_dir():
+        raise ConfigError(f"--out {out}: {above} is a file, not a directory")
     if (out / "study.yaml").is_file():  # another study's directory: its report would mix the two
         try:
             theirs = (yaml.safe_load((out / "study.yaml").read_text()) or {}).get("study")
@@ -178,21 +195,32 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
+    before = _read(out / "study.json", json.loads) if (out / "study.json").is_file() else {}
+    if not isinstance(before, dict) or not isinstance(before.get("jobs", []), list):
+        raise ConfigError(f"{out / 'study.json'} is not a study record; move it away (or choose another --out)")
+    earlier = {j.get("job"): j for j in before.get("jobs", []) if isinstance(j, dict)}
     records: dict[str, dict[str, Any]] = {}
+
+    def skipped(key: str, **now: Any) -> dict[str, Any]:
+        """A job finished before: its earlier record (host, timings), marked skipped for this run."""
+        kept = {k: v for k, v in earlier.get(key, {}).items() if k not in ("status", "attempts")}
+        return {**kept, "job": key, "status": "skipped", "attempts": 0, **now}
+
     queue: deque[Job] = deque()
     for seed in study.seeds:  # seed-major: a study stopped part-way has like-for-like seeds of every group
         for g in groups.values():
             job = Job("train", g.setting.name, g.method, seed, g.run, str(g.dir), str(out / "offline"))
             if seed in g.rows:
-                records[job.key] = {"job": job.key, "status": "skipped", "attempts": 0,
-                                    "wall_s": g.rows[seed].get("wall_s"), "job_wall_s": g.rows[seed].get("job_wall_s")}
+                records[job.key] = skipped(job.key, wall_s=g.rows[seed].get("wall_s"),
+                                           job_wall_s=g.rows[seed].get("job_wall_s"))
             elif seed not in chosen or g.setting.name not in chosen_settings or g.method not in chosen_methods:
                 g.deferred.add(seed)
             else:
                 g.pending.add(seed)
                 queue.append(job)
     mt = study.model_test
-    tests = [g for g in groups.values() if mt and g.method in mt.methods]
+    tests = [g for g in groups.values()  # of the chosen settings and methods: the others wait, as their training
+             if mt and g.method in mt.methods and g.setting.name in chosen_settings and g.method in chosen_methods]
 
     def model_test(g: _Group) -> Job:
         return Job("evaluate", g.setting.name, g.method, -1, g.run, str(g.dir), episodes=mt.episodes,
@@ -203,7 +231,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         if g.deferred:
             continue  # its model test waits for every seed
         if not g.pending and g.model_test_done():
-            records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
+            records[model_test(g).key] = skipped(model_test(g).key)
         else:
             n_tests += 1
     ctrl_c = CtrlC()
@@ -320,15 +348,18 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                         g.write()
                     else:
                         atomic.write_json(g.dir / "evaluate.json", res["result"])
-                if bar:
+                if bar:  # the counts first: update() draws the bar
+                    shown = {**bar_counts(counts, len(inflight), records), **({"episodes": episodes} if episodes else {})}
+                    bar.set_postfix(shown, refresh=False)
                     bar.update(1)
+                    last_shown = (shown, bar.n)
                 if job.kind == "train" and not g.pending and not g.deferred and g in tests and ctrl_c.at is None:
                     if not g.rows:
                         say(f"no model test of {g.setting.name}/{g.method}: no seed finished")
                         if bar:
                             bar.total -= 1
                     elif g.model_test_done():
-                        records[model_test(g).key] = {"job": model_test(g).key, "status": "skipped", "attempts": 0}
+                        records[model_test(g).key] = skipped(model_test(g).key)
                         if bar:
                             bar.total -= 1
                     else:
@@ -356,7 +387,13 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
               "ran": sum(r["status"] != "skipped" for r in jobs), "skipped": sum(r["status"] == "skipped" for r in jobs),
               "failed": sum(r["status"] == "failed" for r in jobs), "retried": counts["retried"],
               "interrupted": ctrl_c.at is not None, "not_started": counts["not_started"],
-              "deferred": sum(len(g.deferred) for g in groups.values()), "jobs": jobs}
+              "deferred": sum(len(g.deferred) for g in groups.values())}
+    # every run of the command so far (a resumed study's wall time is their sum), then this one's jobs
+    runs = before.get("invocations") or ([{k: before[k] for k in INVOCATION_KEYS if k in before}] if before else [])
+    record["invocations"] = [*runs, {"started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_started)),
+                                     **{k: record[k] for k in INVOCATION_KEYS if k != "started"}}]
+    record["wall_s_all"] = round(sum(r.get("wall_s") or 0.0 for r in record["invocations"]), 2)
+    record["jobs"] = jobs
     atomic.write_json(out / "study.json", record)
     return record
 

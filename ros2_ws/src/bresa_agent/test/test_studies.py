@@ -2,6 +2,7 @@
 import dataclasses
 
 import pytest
+import yaml
 
 from bresa_agent.config import ConfigError, load_run_config
 from bresa_agent.studies import load_study
@@ -37,3 +38,28 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
     with pytest.raises(ConfigError, match="no study"):
         load_study("nav_mian")
+
+
+def test_set_goes_last_and_episodes_is_the_studys_own(tmp_path):
+    """``bresa study --set`` overrides the settings' own values (as its help says), ``--set episodes=N``
+    is the study's length; what would be ignored or repeat another setting's jobs is an error."""
+    assert all(run.agent.risk_loss == "mse" for run in load_study("maze_ours", ("agent.risk_loss=mse",)).runs.values())
+    short = load_study("smoke", ("episodes=1",))
+    assert short.episodes == 1 and {run.episodes for run in short.runs.values()} == {1}
+    with pytest.raises(ConfigError, match="the study sweeps env.sigma"):
+        load_study("smoke", ("env.sigma=0.05",))
+
+    def study(**changes):
+        data = {"study": "s", "task": "nav", "episodes": "1e2", "seeds": 1, "methods": ["bresa"], **changes}
+        (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+        return load_study(tmp_path / "s.yaml")
+
+    swept = study(sweep={"key": "env.sigma", "values": ["1e-2", 0.03]})  # exponent form: numbers (PyYAML: strings)
+    assert swept.episodes == 100 and [(s.name, s.value) for s in swept.settings] == [("sigma_0.01", 0.01),
+                                                                                      ("sigma_0.03", 0.03)]
+    for changes, message in [({"sweep": {"key": "env.a_max", "values": [1, 1.0]}}, "train the same config"),
+                             ({"settings": [{"name": "a", "set": ["episodes=5"]}]}, "sets episodes, which is"),
+                             ({"settings": [{"name": "offline", "set": []}]}, "the study directory's own folder"),
+                             ({"settings": [{"name": None, "set": []}]}, "name must be a folder name")]:
+        with pytest.raises(ConfigError, match=message):
+            study(**changes)
