@@ -221,8 +221,18 @@ def ros_parameters(data: Any, source: str) -> dict[str, Any]:
     if len(data) == 1:
         (node,) = data.values()
         if isinstance(node, dict) and "ros__parameters" in node:
-            return dict(node["ros__parameters"] or {})
+            params = node["ros__parameters"] or {}
+            if not isinstance(params, dict):
+                raise ConfigError(f"{source}: ros__parameters must be a mapping, got {params!r}")
+            for method in METHODS:
+                if not isinstance(params.get(method) or {}, dict):
+                    raise ConfigError(f"{source}: the {method} section must be a mapping, got {params[method]!r}")
+            return dict(params)
     raise ConfigError(f"{source}: expected '/bresa_agent: ros__parameters: ...'")
+
+
+def _one_line(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}".splitlines()[0]
 
 
 def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
@@ -241,10 +251,14 @@ def check_files(run: RunConfig) -> None:
         raise ConfigError(f"env.layout {run.env.layout!r}: {str(exc).splitlines()[0]}") from None
 
 
+MAX_SEED = 2**32 - 1
+"""The largest seed (torch.manual_seed takes none of 2^64 and above; a job derives its generators' seeds)."""
+
+
 def check_seeds(seeds: Sequence[int], flag: str = "--seeds") -> None:
-    """Seeds are integers >= 0 (numpy's and gymnasium's generators take no others), each once."""
-    if any(s < 0 for s in seeds):
-        raise ConfigError(f"{flag} must be >= 0, got {[s for s in seeds if s < 0]}")
+    """Seeds are integers in [0, MAX_SEED] (numpy's and gymnasium's generators take no negative ones), each once."""
+    if any(not 0 <= s <= MAX_SEED for s in seeds):
+        raise ConfigError(f"{flag} must be in [0, 2^32 - 1], got {[s for s in seeds if not 0 <= s <= MAX_SEED]}")
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"{flag} has duplicates: {list(seeds)}")
 
@@ -362,8 +376,8 @@ def load_run_config(
             raise ConfigError(f"config file {user_path} does not exist")
         try:
             user = ros_parameters(yaml.safe_load(user_path.read_text()), str(user_path))
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{user_path}: not valid YAML ({exc})") from exc
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{user_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         user_sections = {m: user.pop(m, {}) or {} for m in METHODS}
         for other, section in user_sections.items():
             if other != method:
@@ -400,9 +414,14 @@ def load_saved_run(path: Path) -> RunConfig:
     """The RunConfig a run saved as ``path`` (its ``config.yaml``); ConfigError when the file is not YAML."""
     try:
         saved = yaml.safe_load(Path(path).read_text())
-    except yaml.YAMLError as exc:
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    return run_config_from_dict(saved)
+    try:
+        return run_config_from_dict(saved)
+    except ConfigError:
+        raise
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:  # (ConfigError names a bad value itself)
+        raise ConfigError(f"{path} is not a run's config ({_one_line(exc)}); move it away to start afresh") from None
 
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:

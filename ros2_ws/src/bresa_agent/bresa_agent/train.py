@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run
+from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run, ros_parameters
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -72,19 +72,33 @@ def resolve(args: argparse.Namespace) -> RunConfig:
         if not args.resume:
             raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
         previous = load_saved_run(saved)
-        if args.episodes is None:
+        given = "--episodes" if args.episodes is not None else _episodes_given(args)
+        if not given:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
             before = dotted(previous.to_dict())
             differ = [k for k, v in dotted(run.to_dict()).items() if before.get(k) != v and k != "episodes"]
             raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}")
         if run.episodes < previous.episodes:
-            raise ConfigError(f"--episodes {run.episodes}: the run in {args.out} trains to {previous.episodes}; a "
-                              f"resumed run trains on to as many or more (--episodes {previous.episodes} or above)")
+            raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
+                              f"{previous.episodes}; a resumed run trains on to as many or more "
+                              f"(--episodes {previous.episodes} or above)")
     check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     return run
+
+
+def _episodes_given(args: argparse.Namespace) -> str | None:
+    """Where the command sets the episodes, when not by --episodes: a --set or its --config file (whose
+    count a resumed run trains on to, as --episodes'); None: the resumed run keeps its own."""
+    if any(o.partition("=")[0].strip() == "episodes" for o in args.overrides):
+        return "--set"
+    if args.config is not None:
+        params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))
+        if "episodes" in params or "episodes" in (params.get(args.method) or {}):
+            return f"--config {args.config}"
+    return None
 
 
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:

@@ -83,6 +83,19 @@ def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
     assert run.agent.segment_every == 10 and run.agent.segment_target == "continuation"
 
 
+@pytest.mark.parametrize("content,match", [
+    (b"/bresa_agent:\n  ros__parameters: {bresa: 5}\n", "the bresa section must be a mapping, got 5"),
+    (b"/bresa_agent:\n  ros__parameters: [1]\n", "ros__parameters must be a mapping, got \\[1\\]"),
+    (b"\x80\x81", "not valid YAML"),
+])
+def test_a_malformed_config_file_is_a_config_error_naming_it(tmp_path, content, match):
+    f = tmp_path / "mine.yaml"
+    f.write_bytes(content)
+    with pytest.raises(ConfigError, match=match) as caught:
+        load_run_config("nav", "bresa", f)
+    assert str(f) in str(caught.value)
+
+
 @pytest.mark.parametrize("task", ["nav", "maze"])
 def test_a_missing_layout_file_is_an_error_before_a_job_but_a_saved_run_still_loads(task):
     """``check_files`` (what train, study and tune ask before their first job) names the file; building

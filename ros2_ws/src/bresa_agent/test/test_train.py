@@ -96,6 +96,8 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     no_count = [a for a in cli_args(tmp_path / "bresa") if a not in ("--episodes", "2")]  # keeps its 3
     assert bresa([*no_count, "--resume"]) == 0
     assert json.loads((tmp_path / "bresa" / "summary.json").read_text())["episodes"] == 3
+    assert bresa([*no_count, "--resume", "--set", "episodes=2"]) == 2  # a count set otherwise is the same
+    assert "episodes 2 (--set): the run in" in capsys.readouterr().err
     # a resume of some seeds keeps the others that an earlier call finished in the summary
     assert bresa([*cli_args(tmp_path / "bresa", episodes=3, seeds=("1",)), "--resume"]) == 0
     assert [r["seed"] for r in json.loads((tmp_path / "bresa" / "summary.json").read_text())["runs"]] == [0, 1]
@@ -112,7 +114,10 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
     (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
     (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
-    (["--task", "nav", "--method", "bresa", "--seeds", "-1", "0"], "--seeds must be >= 0, got [-1]"),
+    (["--task", "nav", "--method", "bresa", "--seeds", "-1", "0"], "--seeds must be in [0, 2^32 - 1], got [-1]"),
+    (["--task", "nav", "--method", "bresa", "--seeds", str(2**64)], f"got [{2**64}]"),
+    (["--task", "nav", "--method", "bresa", "--set", "env.a_max=1e39"], "a_max must be <= 1e+06, got 1e+39"),
+    (["--task", "nav", "--method", "bresa", "--set", "env.minor_action_size=1e-9"], "minor actions per decision"),
 ])
 def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "run"

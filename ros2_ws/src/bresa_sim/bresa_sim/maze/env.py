@@ -101,6 +101,8 @@ class MazeConfig:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if not self.a_max <= 1.0:  # (the action space is float32; the maze is a few cm wide)
+            raise ValueError(f"a_max must be <= 1 m, got {self.a_max}")
         if self.minor_action_size > self.a_max:
             raise ValueError(f"minor_action_size must be <= a_max={self.a_max}, got {self.minor_action_size}")
         self.pushes()  # checks push_force, push_rate, push_duration

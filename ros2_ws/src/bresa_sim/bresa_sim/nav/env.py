@@ -19,6 +19,11 @@ from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.nav.layout import Layout
 
 
+MAX_A_MAX = 1e6
+MAX_MINOR_ACTIONS = 100_000
+"""Bounds of a_max / minor_action_size: a decision's minor actions (the paper's: 15 to 22 of them)."""
+
+
 @dataclass(frozen=True)
 class NavConfig:
     """Parameters of the navigation task; defaults are the paper's (Sec. IV-B.1)."""
@@ -37,8 +42,14 @@ class NavConfig:
     def __post_init__(self) -> None:
         if not self.a_max > 0:
             raise ValueError(f"a_max must be > 0, got {self.a_max}")
+        if not self.a_max <= MAX_A_MAX:  # (the action space is float32)
+            raise ValueError(f"a_max must be <= {MAX_A_MAX:g}, got {self.a_max}")
         if not 0 < self.minor_action_size <= self.a_max:
             raise ValueError(f"minor_action_size must be in (0, a_max={self.a_max}], got {self.minor_action_size}")
+        if self.a_max / self.minor_action_size > MAX_MINOR_ACTIONS:
+            raise ValueError(f"minor_action_size {self.minor_action_size} makes up to "
+                             f"{math.ceil(math.sqrt(2) * self.a_max / self.minor_action_size)} minor actions per "
+                             f"decision; a_max / minor_action_size must be <= {MAX_MINOR_ACTIONS}")
         if not self.sigma >= 0:
             raise ValueError(f"sigma must be >= 0, got {self.sigma}")
         if self.horizon < 1:
