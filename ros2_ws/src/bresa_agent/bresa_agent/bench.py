@@ -241,8 +241,22 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def check_counts(args: argparse.Namespace) -> None:
+    """The flags that count or time something are positive (a finite number of seconds)."""
+    for flag in ("updates", "fill", "episode_horizon"):
+        if getattr(args, flag, None) is not None and getattr(args, flag) < 1:
+            raise ConfigError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(args, flag)}")
+    if getattr(args, "seconds", None) is not None and not 0 < args.seconds < float("inf"):
+        raise ConfigError(f"--seconds must be a positive number, got {args.seconds}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    try:
+        check_counts(args)
+    except ConfigError as exc:
+        print(f"bresa bench: error: {exc}", file=sys.stderr)
+        return 2
     if args.what == "graph":
         from bresa_agent.bench_graph import bench_graph, print_graph
         from bresa_msgs_py.realtime import check_priority

@@ -28,17 +28,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         summaries = [read_summary(d) for d in args.runs]
+        tasks = {s["task"] for s in summaries}
+        if len(tasks) > 1:
+            raise ValueError("the runs are of different tasks: " +
+                             ", ".join(f"{d} {s['task']}" for d, s in zip(args.runs, summaries)))
+        out = chart_path(args.runs, args.out)
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa compare: error: {exc}", file=sys.stderr)
         return 2
+    if len({s["episodes"] for s in summaries}) > 1:
+        print("bresa compare: warning: the runs trained for different numbers of episodes (" +
+              ", ".join(f"{d} {s['episodes']}" for d, s in zip(args.runs, summaries)) +
+              "): their successes and violations are not like for like", file=sys.stderr)
     print(table(summaries))
     from bresa_agent.plots import plot_comparison
 
-    out = args.out or Path(os.path.commonpath([str(d.resolve()) for d in args.runs])) / "comparison.png"
-    if out.is_dir():
-        out = out / "comparison.png"
     print(f"bar chart: {plot_comparison(summaries, out)}")
     return 0
+
+
+def chart_path(runs: Sequence[Path], given: Path | None) -> Path:
+    """Where the bar chart goes: ``given`` (a file of a format matplotlib writes, or a directory), else
+    ``comparison.png`` in the runs' common directory (the current one when that is the file system's root)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    if given is None:
+        common = Path(os.path.commonpath([str(d.resolve()) for d in runs]))
+        given = (Path.cwd() if common == Path(common.anchor) else common) / "comparison.png"
+    if given.is_dir():
+        given = given / "comparison.png"
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    if given.suffix.lstrip(".").lower() not in kinds:
+        raise ValueError(f"--out {given}: not a chart file name (it must end in one of: "
+                         f"{', '.join('.' + k for k in sorted(kinds))})")
+    return given
 
 
 if __name__ == "__main__":

@@ -91,7 +91,7 @@ class Tester:
         """``out_dir`` None: ``RUN/evaluate``, or through the graph, where the nodes' env differs from the
         run's, ``RUN/evaluate_<differences>`` (``default_out``), so that the run's own test stays."""
         from bresa_agent.tasks import make_env
-        from bresa_agent.trainer import build_agent
+        from bresa_agent.trainer import build_agent, load_checkpoint
 
         self.run_dir, self.test_seed, self.record, self.deterministic = Path(run_dir), test_seed, record, deterministic
         self.run = run
@@ -128,7 +128,7 @@ class Tester:
             self.run_dir / Path(default_out(self.graph_eps_safe, graph_assignments(self.graph_env))).stem
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.agent = build_agent(self.run, self.env, np.random.default_rng(test_seed))
-        ckpt = torch.load(self.run_dir / f"seed_{seed}" / "checkpoint.pt", weights_only=False)
+        ckpt = load_checkpoint(self.run_dir / f"seed_{seed}" / "checkpoint.pt")
         self.agent.load_state_dict(ckpt["agent"])
         if self.session is not None:
             self.session.export(self.agent, self.out_dir)

@@ -65,6 +65,23 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
         return offline
 
 
+class DamagedCheckpoint(ValueError):
+    """A ``checkpoint.pt`` that does not load (written atomically, so damaged after it was written)."""
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    """A seed's checkpoint, or DamagedCheckpoint naming the file and what to do."""
+    try:
+        ckpt = torch.load(path, weights_only=False)
+    except Exception as exc:  # (torch.load of a damaged file: EOFError, RuntimeError, UnpicklingError, ...)
+        raise DamagedCheckpoint(f"checkpoint {path} cannot be read ({type(exc).__name__}: "
+                                f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); move it away to "
+                                "train the seed from the start") from None
+    if not isinstance(ckpt, dict) or "agent" not in ckpt:
+        raise DamagedCheckpoint(f"checkpoint {path} holds no agent; move it away to train the seed from the start")
+    return ckpt
+
+
 def _npz_bytes(**arrays) -> bytes:
     buf = io.BytesIO()
     np.savez(buf, **arrays)
@@ -100,7 +117,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     timing: dict[str, float] | None = dict.fromkeys(TIMING_KEYS, 0.0)
     started = time.perf_counter()
     if resume and ckpt_path.is_file():
-        ckpt = torch.load(ckpt_path, weights_only=False)
+        ckpt = load_checkpoint(ckpt_path)
         agent.load_state_dict(ckpt["agent"])
         rng.bit_generator.state = ckpt["rng"]
         env.np_random.bit_generator.state = ckpt["env_rng"]

@@ -29,6 +29,33 @@ def test_compare_of_a_missing_run_is_a_clear_error(tmp_path, capsys):
     assert "summary.json does not exist" in capsys.readouterr().err
 
 
+def test_compare_refuses_runs_of_two_tasks_and_a_chart_name_it_cannot_write(tmp_path, capsys):
+    def run(name, task, episodes, **drop):
+        summary = {"task": task, "method": "bresa", "episodes": episodes, "mean_successes": 2.0,
+                   "mean_violations": 1.0, "runs": [{"seed": 0, "successes": 2, "violations": 1}]}
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "summary.json").write_text(json.dumps({k: v for k, v in summary.items() if k not in drop}))
+        return str(tmp_path / name)
+
+    nav, maze, short = run("nav", "nav", 120), run("maze", "maze", 500), run("short", "nav", 30)
+    for args, message in [([nav, maze], "the runs are of different tasks"),
+                          ([nav, run("old", "nav", 120, mean_violations=0)], "not a `bresa train` summary"),
+                          ([nav, short, "--out", str(tmp_path / "chart.xyz")], "not a chart file name")]:
+        assert bresa(["compare", *args]) == 2
+        captured = capsys.readouterr()
+        assert message in captured.err and captured.out == ""  # no table printed before the error
+    assert bresa(["compare", nav, short]) == 0 and (tmp_path / "comparison.png").is_file()
+    assert "different numbers of episodes (" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args,message", [(["train", "--fill", "0"], "--fill must be >= 1, got 0"),
+                                          (["train", "--updates", "-1"], "--updates must be >= 1, got -1"),
+                                          (["control", "--seconds", "nan"], "--seconds must be a positive number"),
+                                          (["graph", "--seconds", "0"], "--seconds must be a positive number")])
+def test_bench_flags_out_of_range_exit_2(args, message, capsys):
+    assert bresa(["bench", *args]) == 2 and message in capsys.readouterr().err
+
+
 def test_bench_train_prints_one_json_object():
     sets = ["agent.hidden=[32,32]", "agent.batch_size=32", "env.horizon=20"]
     cmd = [sys.executable, "-m", "bresa_agent.cli", "bench", "train", "--task", "nav", "--json",
