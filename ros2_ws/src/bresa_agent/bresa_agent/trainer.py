@@ -47,8 +47,9 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
     cfg = run.offline
     if cfg.seed is None:
         return collect_offline(run, env, cfg, rng)
-    key = hashlib.sha256(json.dumps([run.task, collection_fields(run.env), dataclasses.asdict(cfg)],
-                                    sort_keys=True).encode()).hexdigest()[:12]
+    layout = dataclasses.asdict(run.env.load_layout())  # its contents: an edited layout file collects anew
+    key = hashlib.sha256(json.dumps([run.task, collection_fields(run.env), dataclasses.asdict(cfg), layout],
+                                    sort_keys=True, default=np.ndarray.tolist).encode()).hexdigest()[:12]
     path = Path(cache_dir) / f"{run.task}_{key}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(".lock"), "w") as lock:

@@ -37,3 +37,23 @@ def test_collection_is_seeded():
 
     np.testing.assert_array_equal(collect(1), collect(1))
     assert not np.array_equal(collect(1), collect(2))
+
+
+def test_a_shared_dataset_is_cached_once_and_collected_anew_for_an_edited_layout(tmp_path):
+    from bresa_agent.config import load_run_config
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import offline_dataset
+    from bresa_msgs_py.share import share_dir
+
+    layout = tmp_path / "layout.yaml"
+    layout.write_text((share_dir("bresa_sim") / "config" / "nav_layout.yaml").read_text())
+    run = load_run_config("nav", "bresa", overrides=["offline.seed=0", "offline.n_tuples=300", f"env.layout={layout}"])
+
+    def dataset():
+        return offline_dataset(run, make_env(run), tmp_path / "cache", np.random.default_rng(5)).data.next_obs
+
+    first = dataset()
+    np.testing.assert_array_equal(dataset(), first)  # loaded from the cache
+    assert len(list((tmp_path / "cache").glob("*.npz"))) == 1
+    layout.write_text(layout.read_text().replace("[50.0, 0.0, 54.0, 34.0]", "[50.0, 0.0, 54.0, 1.0]"))
+    assert not np.array_equal(dataset(), first) and len(list((tmp_path / "cache").glob("*.npz"))) == 2

@@ -98,6 +98,16 @@ def test_config_ranges_are_checked():
         NavConfig(sigma=-0.1)
     with pytest.raises(ValueError, match="a_max"):
         NavConfig(a_max=0.0)
+    with pytest.raises(ValueError, match="a_max must be <= 1e"):
+        NavConfig(a_max=1e39)
+    with pytest.raises(ValueError, match="minor actions per decision"):
+        NavConfig(minor_action_size=1e-9)
+    base = Layout.load("nav_layout.yaml")
+    for change in ({"goal_radius": float("nan")}, {"obstacles": [[28.0, float("nan"), 32.0, 34.0]]},
+                   {"arena": (float("inf"), 80.0)}):
+        with pytest.raises(ValueError, match="must be finite"):
+            Layout(**{"arena": base.arena, "start": base.start, "goal": base.goal, "goal_radius": base.goal_radius,
+                      "obstacles": base.obstacles, **change})
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized")

@@ -53,6 +53,9 @@ class MazeLayout:
         pts = np.asarray(self.centerline, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
             raise ValueError(f"centerline must be >= 2 points (x, y), got shape {pts.shape}")
+        if not (np.all(np.isfinite(pts)) and np.isfinite(self.floor_z) and np.isfinite(self.start_arc)):
+            raise ValueError(f"maze centerline, floor_z and start must be finite, got {pts.tolist()}, "
+                             f"{self.floor_z}, {self.start_arc}")
         seg = np.diff(pts, axis=0)
         lengths = np.linalg.norm(seg, axis=1)
         if np.any(lengths <= 1e-9):

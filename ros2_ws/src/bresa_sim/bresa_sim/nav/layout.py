@@ -24,6 +24,12 @@ class Layout:
 
     def __post_init__(self) -> None:
         obs = np.asarray(self.obstacles, dtype=np.float64).reshape(-1, 4)
+        numbers = [*self.arena, *self.start, *self.goal, self.goal_radius, *obs.ravel()]
+        if not np.all(np.isfinite(numbers)):
+            raise ValueError(f"a layout's numbers must be finite, got arena {self.arena}, start {self.start}, "
+                             f"goal {self.goal}, goal_radius {self.goal_radius}, obstacles {obs.tolist()}")
+        if not (self.arena[0] > 0 and self.arena[1] > 0):
+            raise ValueError(f"arena must be (width > 0, height > 0), got {self.arena}")
         if np.any(obs[:, 2] <= obs[:, 0]) or np.any(obs[:, 3] <= obs[:, 1]):
             raise ValueError(f"obstacles need x_min < x_max and y_min < y_max, got {obs.tolist()}")
         object.__setattr__(self, "obstacles", obs)
