@@ -130,9 +130,12 @@ class _Group:
         path, mt = self.dir / "evaluate.json", self.study.model_test
         if not path.is_file() or not self.rows:
             return False
-        done = json.loads(path.read_text())
-        return done.get("runs") == mt.episodes and done.get("test_seed") == mt.test_seed and \
-            done.get("seed") == best_seed(self.dir)
+        try:
+            done = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, ValueError):
+            return False  # a damaged result: the test runs again (resuming its episodes.csv) and rewrites it
+        return isinstance(done, dict) and done.get("runs") == mt.episodes and \
+            done.get("test_seed") == mt.test_seed and done.get("seed") == best_seed(self.dir)
 
 
 def _read(path: Path, parse) -> Any:
@@ -194,10 +197,10 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         g.check_config()
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
-    backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
     before = _read(out / "study.json", json.loads) if (out / "study.json").is_file() else {}
     if not isinstance(before, dict) or not isinstance(before.get("jobs", []), list):
         raise ConfigError(f"{out / 'study.json'} is not a study record; move it away (or choose another --out)")
+    backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
     earlier = {j.get("job"): j for j in before.get("jobs", []) if isinstance(j, dict)}
     records: dict[str, dict[str, Any]] = {}
 
@@ -349,7 +352,8 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
                     else:
                         atomic.write_json(g.dir / "evaluate.json", res["result"])
                 if bar:  # the counts first: update() draws the bar
-                    shown = {**bar_counts(counts, len(inflight), records), **({"episodes": episodes} if episodes else {})}
+                    shown = {**bar_counts(counts, len(inflight), records),
+                             **({"episodes": episodes} if episodes else {})}
                     bar.set_postfix(shown, refresh=False)
                     bar.update(1)
                     last_shown = (shown, bar.n)

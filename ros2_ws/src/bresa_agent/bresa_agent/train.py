@@ -26,7 +26,8 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import check_files, check_seeds, strip_ros_args, METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, load_run_config, load_saved_run, ros_parameters
+from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
+                                 load_run_config, load_saved_run, ros_parameters, strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
