@@ -69,8 +69,9 @@ def _paper_setup(run_dir: Path) -> bool:
 
 
 def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
-    """The (setting, method) runs under ``root``: ``<setting>/<method>/summary.json`` of a study, or
-    ``<method>/summary.json`` of `bresa train` runs side by side (setting "runs"); and the study's record."""
+    """The (setting, method) runs under ``root``: ``<setting>/<method>/summary.json`` of a study,
+    ``<method>/summary.json`` of `bresa train` runs side by side, or ``root`` itself, one `bresa train`
+    run (setting "runs"); and the study's record."""
     root = Path(root)
     study = _record(root / "study.yaml", yaml.safe_load) if (root / "study.yaml").is_file() else {}
     settings = study.get("settings", [])
@@ -78,11 +79,14 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         raise ValueError(f"{root / 'study.yaml'}: its settings are not a list of named settings")
     order = [str(s["name"]) for s in settings]
     groups, left_out = [], set()
-    for path in [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]:
+    paths = [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]
+    if not paths and (root / "summary.json").is_file():  # one `bresa train` run
+        paths = [root / "summary.json"]
+    for path in paths:
         summary = read_summary(path.parent)
         if "method" not in summary or "runs" not in summary:
             continue
-        setting = path.parent.parent.name if path.parent.parent != root else "runs"
+        setting = "runs" if root in (path.parent, path.parent.parent) else path.parent.parent.name
         if order and setting not in order:  # a setting the study no longer has (its file was changed)
             left_out.add(setting)
             continue

@@ -72,6 +72,8 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "bresa" in printed and "baseline" in printed and "ratio" in printed
     assert (tmp_path / "comparison.png").stat().st_size > 10_000
+    for root in (tmp_path, tmp_path / "bresa"):  # the report of runs side by side, and of one run
+        assert bresa(["report", str(root)]) == 0 and "| runs | bresa | 2 |" in (root / "report.md").read_text()
     # a second run into the same directory is refused; --resume continues (nothing left to do)
     assert bresa(cli_args(tmp_path / "bresa")) == 2
     assert bresa([*cli_args(tmp_path / "bresa"), "--resume"]) == 0
