@@ -1,29 +1,28 @@
 """``ros2 run bresa_controller controller``: the 1 kHz Cartesian impedance controller with the reflex.
 
-One tick per joint-state message (no timer), in the main thread's hot loop (``bresa_msgs_py.hot_loop``:
-no executor on the 1 kHz path, nor for the actions; critic updates, services and parameters are served
-by an executor on another thread): validate, observe (Pinocchio kinematics + F/T wrench ->
-s_hat), step the running action through the shared control loop (``ControlLoop.begin`` ->
-``ActionRun.step``: the reflex asks Q_risk (the TorchScript file) about (s_hat, a_hat), then the impedance
-torque is published), or hold the pose between actions. On a reflex the controller holds the current
-pose and publishes ``/bresa/reflex`` and the action result in the same tick. The node is a shell:
-its parameters (``controller_parameters``), the critic's hot swap (``critic_updates``), the F/T watch
+One tick per joint-state message (no timer), in the main thread's hot loop (``bresa_msgs_py.hot_loop``: no executor
+on the 1 kHz path, nor for the actions; critic updates, services and parameters are served by an executor on another
+thread): validate, observe (Pinocchio kinematics + F/T wrench -> s_hat), step the running action through the shared
+control loop (``ControlLoop.begin`` -> ``ActionRun.step``: the reflex asks Q_risk (the TorchScript file) about
+(s_hat, a_hat), then the impedance torque is published), or hold the pose between actions. On a reflex the
+controller holds the current pose and publishes ``/bresa/reflex`` and the action result in the same tick. The node
+is a shell: its parameters (``controller_parameters``), the critic's hot swap (``critic_updates``), the F/T watch
 (``ft_watch``) and the homing and tare it runs for its services (``tick_request``) are plain modules.
 
-Faults (each logged): a malformed or out-of-range action is rejected (a "rejected" result) and the pose
-held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation
-holds the arm; 0: no check, as in lockstep, where no state can be late); no F/T wrench for
-``max_wrench_age`` of joint states (the sensor's driver gone: the constraint and Q_risk would read a
-frozen force), joint states that break off for ``max_state_gap`` or run backwards (the sim or driver
-restarted: ``state_gap``), or an error in a tick end the actions with an error and re-hold (no F/T: actions
-rejected until a wrench arrives); a critic file that fails to load keeps the previous critic, and a Bresa
-controller without any lets an action wait ``critic_wait`` for the first one, then rejects it.
-``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
+Faults (each logged): a malformed or out-of-range action is rejected (a "rejected" result; none where it carries
+the running action's seq, which goes on) and the pose held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation holds the arm; 0: no
+check, as in lockstep, where no state can be late); no F/T wrench for ``max_wrench_age`` of joint states (the
+sensor's driver gone: the constraint and Q_risk would read a frozen force), joint states that break off for
+``max_state_gap`` or run backwards (the sim or driver restarted: ``state_gap``), or an error in a tick end the
+actions with an error and re-hold (no F/T: actions rejected until a wrench arrives); a critic file that fails to
+load keeps the previous critic, and a Bresa controller without any lets an action wait ``critic_wait`` for the first
+one, then rejects it. ``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
+The parameters are read at start-up, and a later set is refused (``bresa_msgs_py.parameters``).
 
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
-(``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers
-when the peg is there, or with ``success: false`` after a contact or ``home_timeout`` (holding). The
-agent's ``reset_service`` can name it (on the robot; in the sim it leaves the spheres where they are).
+(``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers when the
+peg is there, or with ``success: false`` after a contact or ``home_timeout`` (holding). The agent's
+``reset_service`` can name it (on the robot; in the sim it leaves the spheres where they are).
 ``/bresa_controller/tare`` tares the F/T sensor (``home_tare``: after each homing).
 """
 from __future__ import annotations
@@ -44,7 +43,7 @@ from std_srvs.srv import Trigger
 from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
 from bresa_controller.controller_parameters import declare_parameters
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
-from bresa_controller.critic_updates import CriticUpdates
+from bresa_controller.critic_updates import CriticUpdates, node_log
 from bresa_controller.ft_watch import WrenchWatch
 from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm_up
 from bresa_controller.reflex import Reflex
@@ -87,13 +86,12 @@ class ControllerNode(Node):
         if critic_path:
             critic = TorchScriptCritic(critic_path)  # at start-up a bad file is fatal: say why and stop
             self.get_logger().info(f"critic {critic_path} (version {critic.version}, {critic.evaluator} evaluator)")
-        self.critics = CriticUpdates(critic, lambda level, message: getattr(self.get_logger(), level)(message))
+        self.critics = CriticUpdates(critic, node_log(self.get_logger()))
         """The critic Q_risk, and the newer ones the agent publishes, loaded off the tick."""
         self.controller: TrajectoryController | None = None
         self.loop: ControlLoop | None = None
         self.run: ActionRun | None = None
-        self._starting = False
-        self.seq = -1
+        self._starting, self.seq = False, -1
         self.wrench = np.zeros(6)
         """The F/T reading less ``wrench_bias`` (what the state, the constraint and Q_risk see)."""
         self.wrench_raw = np.zeros(6)
@@ -157,21 +155,26 @@ class ControllerNode(Node):
         try:
             cmd = self.limits.check(ActionCommand.from_msg(msg))
         except ContractError as exc:
-            self.get_logger().warn(f"action rejected, holding: {exc}")
-            self._publish_result(ActionCommand.seq_of_rejected(msg), np.zeros(4), "rejected", error=str(exc))
+            self.get_logger().warn(f"action rejected: {exc}")
+            self._reject(ActionCommand.seq_of_rejected(msg), str(exc))
             return
         if self.wrench_watch.lost:
-            self._publish_result(cmd.seq, np.zeros(4), "rejected", error=self._wrench_lost_why())
-            return
+            return self._reject(cmd.seq, self._wrench_lost_why())
         with self._lock:
-            if self._request is not None:
-                why = f"the controller is {self._request.doing}"
-                self._publish_result(cmd.seq, np.zeros(4), "rejected", error=why)
+            why = (f"the controller is {self._request.doing}" if self._request is not None else
+                   "an action is running" if self.run is not None or self._pending is not None else None)
+            if why is None:
+                self._pending, self._pending_since = cmd, time.monotonic()
                 return
-            if self.run is not None or self._pending is not None:
-                self._publish_result(cmd.seq, np.zeros(4), "rejected", error="an action is running")
-                return
-            self._pending, self._pending_since = cmd, time.monotonic()
+        self._reject(cmd.seq, why)
+
+    def _reject(self, seq: int, why: str) -> None:
+        """A "rejected" result for ``seq``, unless it is the running or waiting action's (which goes on)."""
+        if (self._pending is not None and seq == self._pending.seq) or \
+                ((self.run is not None or self._starting) and seq == self.seq):
+            self.get_logger().warn(f"a message with the running action's seq {seq} rejected ({why}); it goes on")
+        else:
+            self._publish_result(seq, np.zeros(4), "rejected", error=why)
 
     @property
     def critic(self) -> TorchScriptCritic | None:
@@ -186,9 +189,8 @@ class ControllerNode(Node):
         self.critics.put(update.path, update.version)
 
     def _on_rehold(self, request, response):
-        """End the running and the waiting action now (their results say so) and re-hold at the next state.
-        Done here, in order with the action callbacks, so that an action sent after this call is kept:
-        it starts on the next tick, after the re-hold (clearing at that tick lost such actions)."""
+        """End the running and the waiting action now (their results say so), re-hold at the next state; here, in
+        order with the action callbacks, an action sent after this call is kept (it starts after the re-hold)."""
         self._end_actions("controller re-held (reset)", rehold=True)
         response.success, response.message = True, "holding the pose of the next state"
         return response

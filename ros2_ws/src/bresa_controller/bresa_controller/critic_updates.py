@@ -15,6 +15,18 @@ from typing import Callable
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
 
 
+def node_log(logger) -> Callable[[str, str], None]:
+    """``log(level, message)`` onto an rclpy logger, a call site per severity (rclpy refuses a call site
+    whose severity changes: a failed load logged at "error" made every later "info" raise)."""
+    def log(level: str, message: str) -> None:
+        if level == "error":
+            logger.error(message)
+        else:
+            logger.info(message)
+
+    return log
+
+
 class CriticUpdates:
     def __init__(self, critic: TorchScriptCritic | None, log: Callable[[str, str], None]) -> None:
         """``critic``: the one loaded at start-up, if any; ``log(level, message)``, level "info" or "error"."""

@@ -4,6 +4,7 @@ and no tick runs on them, a bad action is answered "rejected" while the pose is 
 the previous one, a re-hold ends the running action at once and keeps the action sent after it, and a
 bad critic at start-up stops the node with a clear error."""
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -101,14 +102,26 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         assert result.reason == "rejected" and "K1 = 5000" in result.error and controller.run is None
         # a critic update that cannot load: the previous critic stays
         before = controller.critic
-        said, log = [], controller.critics._log  # (what the node logs of it, kept beside its own log)
-        controller.critics._log = lambda level, message: (said.append((level, message)), log(level, message))
+        said, failed, log = [], [], controller.critics._log  # (what the node logs of it, beside its own log)
+
+        def spy(level, message):
+            said.append((level, message))
+            try:
+                log(level, message)
+            except Exception as exc:  # the node's log must take every severity, in any order
+                failed.append(exc)
+
+        controller.critics._log = spy
         (tmp_path / "broken.pt").write_bytes(b"not a torchscript file")
         pub_critic.publish(CriticUpdate(str(tmp_path / "broken.pt"), 9).to_msg())
         assert spin_until(executor, hot=controller.hot, predicate=lambda: said and controller.critics.wait_idle(0))
         assert controller.critic is before and controller.critic.version == 1
         ((level, message),) = said  # says why, naming the file
         assert level == "error" and "broken.pt" in message and message.endswith("keeping the previous critic")
+        shutil.copy(critic_file, tmp_path / "newer.pt")  # then one that loads: logged at another severity
+        pub_critic.publish(CriticUpdate(str(tmp_path / "newer.pt"), 10).to_msg())
+        assert spin_until(executor, hot=controller.hot, predicate=lambda: len(said) == 2 and controller.critics.wait_idle(0))
+        assert said[1][0] == "info" and "loaded from" in said[1][1] and controller.critic is not before and not failed
         # a re-hold ends the running action at once; an action sent right after it waits and then runs
         from std_srvs.srv import Trigger
 
@@ -116,6 +129,12 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         assert spin_until(executor, hot=controller.hot, predicate=lambda: controller._pending is not None)
         pub_js.publish(state())
         assert spin_until(executor, hot=controller.hot, predicate=lambda: controller.run is not None)  # it runs
+        malformed = ActionCommand(20, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg()
+        malformed.data[3] = float("nan")
+        for stray in (ActionCommand(20, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg(), malformed):
+            pub_action.publish(stray)  # its seq again: no "rejected" answers it, and action 20 goes on
+        spin_until(executor, hot=controller.hot, predicate=lambda: False, timeout=0.5)
+        assert controller.run is not None and not any(r.seq == 20 for r in got["result"])
         rehold = probe.create_client(Trigger, "/bresa_controller/rehold")
         assert rehold.wait_for_service(timeout_sec=5.0)
         future = rehold.call_async(Trigger.Request())

@@ -31,7 +31,19 @@ def test_undeclared_parameters_are_named_from_the_command_line_and_a_params_file
             require_declared(node)
         node.declare_parameter("action_time", 0.75)
         node.declare_parameter("actoin_time", 0.0)
-        require_declared(node)  # every given name declared: no error
+        require_declared(node, argv=[])  # every given name declared: no error
+        # then the values are fixed: a later set is refused, saying why (a late declaration still works)
+        from rclpy.parameter import Parameter
+
+        (result,) = node.set_parameters([Parameter("speed", value=0.2)])
+        assert not result.successful and "reads its parameters at start-up (speed)" in result.reason
+        assert node.get_parameter("speed").value == 0.05
+        assert node.declare_parameter("late", 1).value == 1
+        # a params file section for a misspelling of the node's name (another node's is left alone)
+        misspelt = tmp_path / "misspelt.yaml"
+        misspelt.write_text("/prboe:\n  ros__parameters:\n    speed: 0.5\n/bresa_sim:\n  ros__parameters: {}\n")
+        with pytest.raises(ValueError, match=r"section .*misspelt.yaml: /prboe is not /probe.*misspelt\?"):
+            require_declared(node, argv=["probe", "--ros-args", "--params-file", str(misspelt)])
         node.destroy_node()
     finally:
         rclpy.shutdown()
