@@ -6,7 +6,7 @@ what differs on the robot (``dry_run``, ``max_wrench_age``, ``home_tare``, the r
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from bresa_controller.homing import HomingConfig
 from bresa_controller.trajectory_controller import TrajectoryConfig
 from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.realtime import check_priority
+from bresa_msgs_py.stats import check_stats_path
 from bresa_msgs_py.robot import PANDA_JOINTS
 
 
@@ -119,4 +120,22 @@ def declare_parameters(node) -> ControllerParameters:
     if not (np.isfinite(prm.action_time) and prm.max_ticks >= 1):
         raise ValueError(f"action_time must be at least one tick ({prm.trajectory.dt:g} s), got {prm.action_time}")
     WrenchTare(prm.tare_samples, prm.tare_max_spread)  # bad tare settings: the error now
+    for name, value in _numbers(prm):
+        if not np.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value}")
+    if goal and (len(goal) != 3 or goal[2] < 0):
+        raise ValueError(f"goal must be [x, y, radius >= 0] (radius 0 or []: no goal check), got {goal}")
+    check_stats_path(prm.stats_path)
     return prm
+
+
+def _numbers(record, prefix: str = ""):
+    """(name, value) of every number in ``record`` and the records in it (``trajectory.speed``, ``goal[2]``)."""
+    for f in fields(record):
+        value = getattr(record, f.name)
+        if is_dataclass(value):
+            yield from _numbers(value, f"{prefix}{f.name}.")
+        elif isinstance(value, tuple):
+            yield from ((f"{prefix}{f.name}[{i}]", v) for i, v in enumerate(value) if isinstance(v, float))
+        elif isinstance(value, float):
+            yield f"{prefix}{f.name}", value

@@ -235,6 +235,10 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
     ("action_time:=0.0", ["action_time must be at least one tick (0.001 s), got 0.0"]),
     ("joint_names:=[a,b]", ["joint_names must be 7 different names, got ['a', 'b']"]),
     ("tare_samples:=0", ["a tare needs at least one sample, got 0"]),
+    ("tip_z:=.nan", ["tip_z must be a finite number, got nan"]),
+    ("speed:=.inf", ["trajectory.speed must be a finite number, got inf"]),
+    ("goal:=[0.5,0.1]", ["goal must be [x, y, radius >= 0]"]),
+    ("stats_path:=/no/such/dir/stats.json", ["stats_path /no/such/dir/stats.json: /no/such/dir is not a directory"]),
 ])
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")

@@ -10,6 +10,12 @@ from pathlib import Path
 from typing import Any
 
 
+def check_stats_path(path: str) -> None:
+    """ValueError when ``path`` (written at exit) is in no directory: the error at start-up, not at the end."""
+    if path and not Path(path).absolute().parent.is_dir():
+        raise ValueError(f"stats_path {path}: {Path(path).absolute().parent} is not a directory")
+
+
 def write_stats(path: str, data: dict[str, Any]) -> None:
     """``data`` as JSON to ``path``; an empty path writes nothing."""
     if not path:

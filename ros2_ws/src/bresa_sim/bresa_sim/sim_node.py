@@ -46,7 +46,7 @@ from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
-from bresa_msgs_py.stats import write_stats
+from bresa_msgs_py.stats import check_stats_path, write_stats
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
@@ -77,11 +77,14 @@ class SimNode(Node):
         self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
         self.randomize = bool(self.declare_parameter("randomize_spheres", True).value)
         self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
+        if not (np.isfinite(self.perturbation_duration) and self.perturbation_duration > 0):
+            raise ValueError(f"perturbation_duration must be > 0 s, got {self.perturbation_duration}")
         defaults = Pushes()
         self.pushes = Pushes(*(float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
                                for name in ("force", "rate", "duration")))
         """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
         self.stats_path = self.declare_parameter("stats_path", "").value
+        check_stats_path(self.stats_path)
         self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
         """SCHED_FIFO priority of the sim loop's thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
         self.topics = TopicNames.declare(self)

@@ -83,7 +83,9 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     for arg, says in (("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
                       ("mode:=fast", "mode must be 'realtime' or 'lockstep'"),
                       ("push_force:=-2.0", "push force must be a number >= 0"),
-                      ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point")):
+                      ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point"),
+                      ("perturbation_duration:=.nan", "perturbation_duration must be > 0 s, got nan"),
+                      ("stats_path:=/no/such/dir/s.json", "stats_path /no/such/dir/s.json: /no/such/dir is not a")):
         proc = subprocess.run([str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
                               capture_output=True, text=True, timeout=120, env=env)
         out = proc.stdout + proc.stderr
