@@ -58,12 +58,7 @@ class TorchScriptCritic:
         self._obs = torch.zeros(1, obs_dim)
         self._act = torch.zeros(1, act_dim)
         self._obs_np, self._act_np = self._obs.numpy(), self._act.numpy()
-        try:
-            risk = self._torchscript_risk(np.zeros(obs_dim), np.zeros(act_dim))  # warm-up and a sanity check
-        except RuntimeError as exc:  # TorchScript's errors at run time
-            raise CriticLoadError(f"{self.path}: the module fails on (s, a): {str(exc).splitlines()[0]}") from exc
-        if not 0.0 <= risk <= 1.0:
-            raise CriticLoadError(f"{self.path}: risk {risk} outside [0, 1]")
+        self._check_outputs(obs_dim, act_dim)  # (and the warm-up)
         self._mlp = self._compiled_evaluator(obs_dim, act_dim)
         self.evaluator = "compiled" if self._mlp is not None else "torchscript"
         """Which evaluator ``risk`` runs: ``compiled`` (``EnsembleMLP``) for the agent's export, ``torchscript``
@@ -93,6 +88,26 @@ class TorchScriptCritic:
         self._obs_center, self._obs_scale = center[:obs_dim], scale[:obs_dim]
         self._act_center, self._act_scale = center[obs_dim:], scale[obs_dim:]
         return mlp
+
+    def _check_outputs(self, obs_dim: int, act_dim: int, samples: int = 32) -> None:
+        """One risk in [0, 1] for (s, a) = 0 and for random ones at the scale of positions and of forces."""
+        rng = np.random.default_rng(0)
+        probes = [(np.zeros(obs_dim), np.zeros(act_dim))] + [
+            (rng.normal(0.0, scale, obs_dim), rng.normal(0.0, scale, act_dim))
+            for scale in (1.0, 30.0) for _ in range(samples // 2)]
+        for s, a in probes:
+            self._obs_np[0], self._act_np[0] = s, a
+            try:
+                with torch.inference_mode():
+                    out = self.module(self._obs, self._act)
+            except RuntimeError as exc:  # TorchScript's errors at run time
+                raise CriticLoadError(f"{self.path}: the module fails on (s, a): {str(exc).splitlines()[0]}") from exc
+            if not isinstance(out, torch.Tensor) or out.numel() != 1:
+                got = tuple(out.shape) if isinstance(out, torch.Tensor) else type(out).__name__
+                raise CriticLoadError(f"{self.path}: the module gives {got} for one (s, a), expected one risk")
+            if not 0.0 <= float(out.reshape(-1)[0]) <= 1.0:
+                raise CriticLoadError(f"{self.path}: risk {float(out.reshape(-1)[0])} outside [0, 1] at s = "
+                                      f"{np.round(s, 3).tolist()}, a = {np.round(a, 3).tolist()}")
 
     def _check_agreement(self, obs_dim: int, act_dim: int, samples: int = 16) -> None:
         rng = np.random.default_rng(0)

@@ -2,6 +2,7 @@
 the compiled evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
 its own parameters is refused."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -98,3 +99,18 @@ def test_a_module_that_disagrees_with_its_own_parameters_is_refused(agent, tmp_p
 
     with pytest.raises(CriticLoadError, match="the compiled evaluator gives"):
         TorchScriptCritic(_save(Halved(agent), tmp_path / "halved.pt"))
+
+
+@pytest.mark.parametrize("forward, says", [
+    (lambda obs, action: torch.where(obs.abs().sum(-1) > 0, -1.0, 0.0), "risk -1.0 outside [0, 1] at s = "),
+    (lambda obs, action: torch.sigmoid(torch.cat([obs[:, :1], action[:, :1]], -1)), "gives (1, 2) for one (s, a)"),
+])
+def test_a_module_whose_risk_is_not_one_number_in_0_1_is_refused(tmp_path, forward, says):
+    """Checked on random (s, a) as well as on zeros: a module that gives 0 there and -1 elsewhere loaded."""
+    class Module(torch.nn.Module):
+        def forward(self, obs, action):
+            return forward(obs, action)
+
+    with pytest.raises(CriticLoadError, match=re.escape(says)) as caught:
+        TorchScriptCritic(_save(Module(), tmp_path / "bad.pt"))
+    assert "bad.pt" in str(caught.value)
