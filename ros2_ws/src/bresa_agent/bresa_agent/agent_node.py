@@ -227,12 +227,12 @@ class GraphEnv(gym.Env):
             raise ValueError(f"maze action must be 4 finite numbers (dx, dy, K1, K2), got {a.tolist()}")
         return np.clip(a, self.action_space.low, self.action_space.high)
 
-    def _act(self, action: np.ndarray) -> ActionResult | None:
+    def _act(self, action: np.ndarray, recovery: bool = False) -> ActionResult | None:
         self._seq += 1
         seq = self._seq
         self._results.clear()  # late answers to actions that timed out: nothing waits for them any more
         self._reflexes = {k: v for k, v in self._reflexes.items() if k >= seq}
-        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), False,
+        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), recovery,
                                               int(self.control_loop.segment_every)).to_msg())
         deadline = time.monotonic() + self.action_timeout
         while seq not in self._results and self.node.context.ok():
@@ -292,11 +292,12 @@ class GraphEnv(gym.Env):
         self.decisions = 0
         return self._state.astype(np.float32), {}
 
-    def step(self, action: np.ndarray, reflex=None):
-        """One decision through the graph (``reflex`` is the controller's: its ``reflex`` parameter)."""
+    def step(self, action: np.ndarray, reflex=None, recovery: bool = False):
+        """One decision through the graph (``reflex`` is the controller's: its ``reflex`` parameter;
+        ``recovery``: pi_rec's action, so labelled on ``/bresa/action``)."""
         a = self.check_action(action)
         self._fresh = False
-        result = self._act(a)
+        result = self._act(a, recovery)
         self.decisions += 1
         if result is None or result.reason in ("error", "rejected"):
             error = (result.error if result is not None else

@@ -66,7 +66,7 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
             use_recovery = too_risky(decision_risk, eps_safe)
             action = agent.recovery_action(obs, explore=learn) if use_recovery else proposed
         start = env.position().copy()
-        next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor)
+        next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor, recovery=use_recovery)
         outcome = env.last_outcome
         if info["error"]:  # the simulation went unstable: record it, store nothing, end the episode
             stats.error = info["error"]

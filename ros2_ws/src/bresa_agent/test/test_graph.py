@@ -88,6 +88,8 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         # every action after the graph came up was answered (the first resets may go out before discovery)
         last = max(a.seq for a in listener["action"])
         assert set(range(last - 3, last + 1)) <= set(by_seq)
+        decided = sorted(listener["action"], key=lambda a: a.seq)[-3:]  # after each reflex, pi_rec's: labelled so
+        assert [a.recovery for a in decided] == [False, True, True]
         # the lockstep sim's /clock: sim time in whole 1 ms ticks, never going back (resets included)
         clock = listener["clock_ns"]
         assert len(clock) > 10 and all(t % 1_000_000 == 0 for t in clock)

@@ -82,8 +82,10 @@ class ReflexiveEnv(gym.Env, abc.ABC):
         return np.clip(a, space.low, space.high)
 
     # -- Gymnasium API ------------------------------------------------------------------------
-    def step(self, action: np.ndarray, reflex: Reflex | None = None) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """One decision: the control loop over ``action``; with ``reflex``, Bresa's per-minor-action check."""
+    def step(self, action: np.ndarray, reflex: Reflex | None = None,
+             recovery: bool = False) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One decision: the control loop over ``action``; with ``reflex``, Bresa's per-minor-action check.
+        ``recovery``: the action is pi_rec's (here nothing changes; the node graph labels its message so)."""
         a = self.check_action(action)
         outcome = self.control_loop.run_action(a, reflex)
         self.decisions += 1
