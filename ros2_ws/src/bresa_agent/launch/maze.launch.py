@@ -1,7 +1,8 @@
 """``ros2 launch bresa_agent maze.launch.py [key:=value ...]``: the maze graph (simulator, controller, agent).
 
 The graph is ``bresa_agent.graph.nodes(GraphConfig)``, the same that ``bresa launch maze`` starts: one
-launch argument per GraphConfig field (plus ``set``, one ``--set`` override of the training), resolved
+launch argument per GraphConfig field (plus ``set``, one ``--set`` override of the training, and the dotted
+``topics.<key>:=``, ``sim.<param>:=``, ``controller.<param>:=``, ``agent.<param>:=`` ones), resolved
 into a GraphConfig by an OpaqueFunction, then one ``launch_ros.actions.Node`` per NodeSpec.
 ``launch`` and ``launch_ros`` are imported inside ``generate_launch_description`` so that this file
 imports (and ``NODE_NAMES`` is read) where ROS 2's launch is not installed.
@@ -37,6 +38,14 @@ def _field_help(name: str) -> str:
             "topics": "YAML mapping of TopicNames keys to topic names"}.get(name, name.replace("_", " "))
 
 
+def dotted_arguments(configurations) -> list[str]:
+    """The ``topics.<key>``, ``sim.<param>``, ``controller.<param>`` and ``agent.<param>`` arguments given
+    (``ros2 launch`` keeps undeclared ``name:=value`` arguments among the launch configurations; they cannot
+    be declared, having no fixed names), as ``GraphConfig.from_arguments`` takes them."""
+    return [f"{key}:={value}" for key, value in configurations.items()
+            if key.partition(".")[0] in ("topics", *graph.ROLES) and "." in key]
+
+
 def _nodes(context, *args, **kwargs):
     from launch.substitutions import LaunchConfiguration
     from launch_ros.actions import Node
@@ -45,6 +54,7 @@ def _nodes(context, *args, **kwargs):
     one_set = LaunchConfiguration("set").perform(context)
     if one_set:
         arguments.append(f"set:={one_set}")
+    arguments += dotted_arguments(context.launch_configurations)
     config = GraphConfig.from_arguments(arguments)  # ValueError naming the bad argument
     return [Node(package=spec.package, executable=spec.executable, name=spec.name, parameters=[spec.parameters],
                  arguments=spec.arguments, output="screen", emulate_tty=True)

@@ -3,6 +3,7 @@ the launch file that ``ros2 launch`` reads (`bresa launch`: ``test_launcher``; t
 ``test_recorder``)."""
 import importlib.util
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -305,7 +306,6 @@ def test_launch_file_imports_and_names_the_three_nodes():
 
 def _stub_launch(monkeypatch):
     """Minimal `launch` / `launch_ros` modules that record what the launch file builds."""
-    import types
 
     class Action:
         def __init__(self, *args, **kwargs):
@@ -313,7 +313,7 @@ def _stub_launch(monkeypatch):
 
     class LaunchConfiguration(Action):
         def perform(self, context):
-            return context[self.args[0]]
+            return context.launch_configurations[self.args[0]]
 
     class LaunchDescription(Action):
         @property
@@ -338,13 +338,17 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch, ma
     entities = module.generate_launch_description().entities
     declared = {e.args[0]: e.kwargs["default_value"] for e in entities[:-1]}
     assert set(declared) == {*GraphConfig.keys(), "set"}
-    context = {**declared, "mode": "realtime", "method": "baseline", "eps_safe": "0.3", "set": "env.horizon=9",
-               "sim_params": f"{{layout: {maze_b}}}"}
-    nodes = entities[-1].kwargs["function"](context)
+    # (the dotted arguments are undeclared ones: ros2 launch keeps them among the configurations too)
+    given = {**declared, "mode": "realtime", "method": "baseline", "eps_safe": "0.3", "set": "env.horizon=9",
+             "sim_params": f"{{layout: {maze_b}}}", "topics.wrench": "/ft/wrench", "controller.thread_priority": "0",
+             "agent.reset_service": "/bresa_controller/home"}
+    nodes = entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations=given))
     expected = graph.nodes(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, sets=("env.horizon=9",),
-                                       sim_params={"layout": maze_b}))
+                                       sim_params={"layout": maze_b}, topics={"wrench": "/ft/wrench"},
+                                       controller_params={"thread_priority": 0},
+                                       agent_params={"reset_service": "/bresa_controller/home"}))
     assert [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"],
              n.kwargs["arguments"]) for n in nodes] == [
         (s.package, s.executable, s.name, [s.parameters], s.arguments) for s in expected]
     with pytest.raises(ValueError, match="unknown mode 'fast'"):
-        entities[-1].kwargs["function"]({**declared, "mode": "fast"})
+        entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations={**declared, "mode": "fast"}))
