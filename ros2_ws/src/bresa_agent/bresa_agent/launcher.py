@@ -248,7 +248,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     required = [s.name for s in specs if s.name not in (graph.AGENT, graph.RECORDER)]
     with AwakeCores() if awake else contextlib.nullcontext():
         code = Supervisor().run(commands, main=graph.AGENT, required=required, after=after)
-    if code in (1, 130) and not config.resume:  # stopped at a checkpoint (the agent said so): how to go on here
+    checkpoints = bool(config.run) or any(Path(config.out).glob("seed_*/checkpoint.pt"))
+    if code in (1, 130) and not config.resume and checkpoints:  # stopped at a checkpoint: how to go on here
         print("[launch] to continue: the same command with resume:=true", file=sys.stderr)
     return code
 

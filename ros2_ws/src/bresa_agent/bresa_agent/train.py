@@ -290,6 +290,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"bresa train: {exc}. Stopped after {done} episodes, checkpointed in {rows.parent}; "
                   "start the nodes and continue with the same command and --resume", file=sys.stderr)
             return 1
+        except KeyboardInterrupt:  # Ctrl-C (the launcher's SIGINT): the last checkpoint is where a resume starts
+            seed_dir = args.out / f"seed_{args.seeds[0]}"
+            every = run.checkpoint_every
+            print("bresa train: interrupted; " + (
+                f"continue from the last checkpoint in {seed_dir} (written every {every} episodes) with the same "
+                "command and --resume" if (seed_dir / "checkpoint.pt").is_file() else
+                f"no checkpoint yet (the first after {every} episodes): a rerun starts over"), file=sys.stderr)
+            return 130
     else:
         try:
             summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,

@@ -223,6 +223,30 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
     assert codes == [0, 0], [(tmp_path / f"{n}.log").read_text()[-2000:] for n in ("sim2", "controller")]
 
 
+def test_ctrl_c_stops_a_training_through_the_graph_saying_where_it_can_go_on(tmp_path):
+    """SIGINT to the agent (a terminal's Ctrl-C, or the launcher's): exit 130, no traceback, and before the
+    first checkpoint it says that a rerun starts over (``bresa launch`` then gives no resume hint)."""
+    logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
+    sim, controller = graph.sim_and_controller(logs)
+    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds",
+                         "0", "--episodes", "50", "--out", str(tmp_path / "run"),
+                         *[a for s in [*SMALL_MAZE_RUN, "checkpoint_every=100"] for a in ("--set", s)]], logs["agent"])
+    try:
+        deadline = time.monotonic() + 180
+        while "episode 1:" not in (tmp_path / "agent.log").read_text():
+            assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-2000:]
+            time.sleep(0.2)
+        os.killpg(agent.pid, signal.SIGINT)
+        code = agent.wait(timeout=60)
+        agent_log = (tmp_path / "agent.log").read_text()
+        assert code == 130 and "no checkpoint yet (the first after 100 episodes)" in agent_log, agent_log[-3000:]
+        assert "Traceback" not in agent_log, agent_log[-3000:]
+    finally:
+        stop([controller, sim, agent])
+        for log in logs.values():
+            log.close()
+
+
 def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
     """Dry run: the controller's torques go to the side topic; the command topic carries zeros."""
     from geometry_msgs.msg import WrenchStamped

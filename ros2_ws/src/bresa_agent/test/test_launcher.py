@@ -44,11 +44,16 @@ def test_launcher_refuses_to_overwrite_a_recording(tmp_path, monkeypatch, capsys
     assert "exists" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("code, resume, hint", [(1, False, True), (130, False, True), (0, False, False),
-                                                (1, True, False)])
-def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(code, resume, hint, monkeypatch, capsys):
+@pytest.mark.parametrize("code, resume, checkpoint, hint", [(1, False, True, True), (130, False, True, True),
+                                                            (130, False, False, False), (0, False, True, False),
+                                                            (1, True, True, False)])
+def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(code, resume, checkpoint, hint, tmp_path, monkeypatch,
+                                                           capsys):
     monkeypatch.setattr(launcher.Supervisor, "run", lambda self, *a, **k: code)  # the agent's exit code
-    assert launcher.main(["maze", f"resume:={'true' if resume else 'false'}"]) == code
+    if checkpoint:  # (stopped before its first checkpoint, a rerun starts over: no hint)
+        (tmp_path / "seed_0").mkdir()
+        (tmp_path / "seed_0" / "checkpoint.pt").write_bytes(b"")
+    assert launcher.main(["maze", f"out:={tmp_path}", f"resume:={'true' if resume else 'false'}"]) == code
     assert ("the same command with resume:=true" in capsys.readouterr().err) == hint
 
 
