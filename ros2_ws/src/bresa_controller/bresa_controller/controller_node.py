@@ -100,13 +100,10 @@ class ControllerNode(Node):
         self.wrench_frame = "world"
         self._pending: ActionCommand | None = None
         """The action that starts at the next tick (or waits there for the first critic)."""
-        self._pending_since = 0.0
-        self._rehold = False
+        self._pending_since, self._rehold = 0.0, False
         self._request: TickRequest | None = None
         """The homing or tare the ticks run (no action runs meanwhile)."""
-        self._lock = threading.Lock()
-        self.ticks = 0
-        self.tick_times: list[float] = []
+        self._lock, self.ticks, self.tick_times = threading.Lock(), 0, []
         self.rejected = {"joint_state": 0, "wrench": 0}
         """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
         # the 1 kHz fault paths log once a second (rclpy's own throttle costs ~0.5 ms per call)
@@ -123,7 +120,9 @@ class ControllerNode(Node):
         self.hot = HotLoop(self)
         # the joint states and wrenches arrive serialized (raw): rclpy's conversion to Python messages
         # cost more than the contract's reading of the bytes (``bresa_msgs_py.cdr``)
-        self.hot.create_subscription(WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(), raw=True)
+        self.wrench_topic = self.hot.create_subscription(  # (its name as remapped: the diagnostics say that one)
+            WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(best_effort=prm.wrench_best_effort),
+            raw=True).topic_name
         self.hot.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
         self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos(),
                                      raw=True)
@@ -269,7 +268,7 @@ class ControllerNode(Node):
             call.answer(success, message)
 
     def _wrench_lost_why(self) -> str:
-        return self.wrench_watch.why(self.trajectory_config.dt, self.topics.wrench)
+        return self.wrench_watch.why(self.trajectory_config.dt, self.wrench_topic)
 
     def _on_wrench_lost(self) -> None:
         """The F/T reading is lost (``max_wrench_age``): end what runs (the constraint would read a frozen

@@ -60,6 +60,9 @@ class ControllerParameters:
     """SCHED_FIFO priority of the ticks' thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
     critic_path: str
     """A TorchScript critic to load at start-up (empty: wait for ``/bresa/critic``)."""
+    wrench_best_effort: bool
+    """Subscribe to the F/T topic best-effort: for a sensor's driver that publishes so (ROS 2's sensor-data
+    QoS), which a reliable subscription never matches (``bresa_msgs_py.qos``)."""
     critic_wait: float
     """Bresa: an action that comes before the first critic waits this long (s) for it, then is rejected
     (the critic and the actions arrive on different threads, in no fixed order)."""
@@ -107,7 +110,7 @@ def declare_parameters(node) -> ControllerParameters:
         home_tare=bool(p("home_tare", False)), tare_samples=int(p("tare_samples", 100)),
         tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
         thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
-        critic_wait=float(p("critic_wait", 2.0)))
+        critic_wait=float(p("critic_wait", 2.0)), wrench_best_effort=bool(p("wrench_best_effort", False)))
     for name in ("max_state_age", "max_state_gap", "max_wrench_age", "critic_wait", "nullspace_stiffness"):
         if not (np.isfinite(getattr(prm, name)) and getattr(prm, name) >= 0):
             raise ValueError(f"{name} must be >= 0, got {getattr(prm, name)}")

@@ -27,6 +27,8 @@
     max_wrench_age: 0.05       # no F/T wrench for 50 ms of joint states (the sensor's driver gone): the action ends,
                                # the pose holds, actions are rejected until it is back. Counted in messages, not
                                # by stamps; a sensor slower than 20 Hz needs more
+    wrench_best_effort: false  # true where the F/T driver publishes best-effort (ROS 2's sensor-data QoS): a
+                               # reliable subscription never matches it, and every action is rejected "no F/T wrench yet"
     thread_priority: 50        # SCHED_FIFO for the ticks' thread (needs an rtprio limit, as the Franka setup asks)
     force_limit: 30.0
     a_max: 0.03

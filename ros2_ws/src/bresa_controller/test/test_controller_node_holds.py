@@ -314,3 +314,17 @@ def test_a_lost_ft_sensor_stops_a_homing_with_its_answer(critic_file):
         again = home.call_async(Trigger.Request())
         assert ticker.until(lambda: controller._request is not None and controller._request.homing is not None)
         assert not again.done()
+
+
+def test_an_ft_driver_that_publishes_best_effort_is_read_with_wrench_best_effort(critic_file):
+    """ROS 2's sensor-data QoS (best effort) matches no reliable subscription: ``wrench_best_effort`` reads it."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from bresa_msgs_py.qos import sensor_qos
+
+    with controller_in_process("82", f"critic_path:={critic_file}", "max_state_age:=0.0",
+                               "wrench_best_effort:=true") as (controller, p, executor):
+        p.wrench = p.node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos(best_effort=True))
+        ticker = Ticker(controller, executor, p, wrench=np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        assert ticker.until(lambda: controller.wrench_raw[0] == 1.5 and controller.ticks > 3)
+        assert controller.wrench_topic == "/ft_sensor/wrench" and "/ft_sensor/wrench" in controller._wrench_lost_why()

@@ -5,6 +5,8 @@
   sample stalls the graph; BEST_EFFORT (the usual sensor QoS) may lose it. A reliable writer resends a
   sample until it is acknowledged or replaced, and lockstep has at most one sample per topic in flight,
   so depth 1 loses nothing there; free-running, it hands a slow reader the newest state, not a backlog.
+  A sensor's driver that publishes BEST_EFFORT (ROS 2's sensor-data QoS) matches no RELIABLE reader:
+  ``sensor_qos(best_effort=True)`` (the controller's ``wrench_best_effort``) reads such a topic.
 - Events (action, reflex, action result): RELIABLE, KEEP_LAST 10, VOLATILE: each one matters, and 10
   covers a burst (a reflex and a result per action) while the reader is busy.
 - Critic: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1: a controller that starts after the agent still gets
@@ -23,21 +25,23 @@ SENSOR_DEPTH = 1
 EVENT_DEPTH = 10
 
 
-def _profile(depth: int, transient_local: bool = False) -> "QoSProfile":
+def _profile(depth: int, transient_local: bool = False, best_effort: bool = False) -> "QoSProfile":
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
         liveliness=LivelinessPolicy.AUTOMATIC,  # explicit, so that compatibility checks are definite
     )
 
 
-def sensor_qos(depth: int = SENSOR_DEPTH) -> "QoSProfile":
-    """/joint_states, /ft_sensor/wrench and the effort commands; ``depth`` in [1, 10]."""
+def sensor_qos(depth: int = SENSOR_DEPTH, best_effort: bool = False) -> "QoSProfile":
+    """/joint_states, /ft_sensor/wrench and the effort commands; ``depth`` in [1, 10]; ``best_effort``: a
+    reader of a best-effort publisher (it takes a reliable one's samples too, without their resends)."""
     if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 10:
         raise ValueError(f"sensor depth must be an int in [1, 10], got {depth!r}")
-    return _profile(depth)
+    return _profile(depth, best_effort=best_effort)
 
 
 def event_qos() -> "QoSProfile":
