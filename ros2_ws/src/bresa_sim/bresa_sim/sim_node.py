@@ -8,7 +8,8 @@ executor and no hand-over between threads on the 1 kHz path; reset, perturbation
 served by an executor on another thread.
 
 - ``mode: realtime``: ticks paced on deadlines of the wall clock (wait on the command subscription,
-  then spin the last 0.3 ms); each tick applies the newest command.
+  then spin the last 0.3 ms); each tick applies the newest command, and zero torque once none has come
+  for ``command_timeout`` s (0: no check), as libfranka stops the arm when its controller falls silent.
 - ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
   callback, so the graph runs as fast as it can; ``/clock`` carries the simulated time for nodes and
   tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without
@@ -83,6 +84,9 @@ class SimNode(Node):
         self.pushes = Pushes(*(float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
                                for name in ("force", "rate", "duration")))
         """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
+        self.command_timeout = float(self.declare_parameter("command_timeout", 0.1).value)
+        if not (np.isfinite(self.command_timeout) and self.command_timeout >= 0):
+            raise ValueError(f"command_timeout must be >= 0 s, got {self.command_timeout}")
         self.stats_path = self.declare_parameter("stats_path", "").value
         check_stats_path(self.stats_path)
         self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
@@ -94,6 +98,7 @@ class SimNode(Node):
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()
         self.tau = np.zeros(7)
+        self._commanded_at = time.perf_counter()
         self._reset_requested = threading.Event()
         self.time_offset = 0.0
         self.ticks = 0
@@ -129,6 +134,7 @@ class SimNode(Node):
                 self.get_logger().warn(f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}")
             return
         self.tau = np.array(effort)
+        self._commanded_at = time.perf_counter()
         if not self._answered:
             self.latencies.append(time.perf_counter() - self._published_at)
             self._answered = True
@@ -236,10 +242,19 @@ class SimNode(Node):
             self.hot.spin_once(0.0)
             if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
                 next_tick = time.perf_counter()
+            self._watch_commands()
             self._step()
             now = time.perf_counter()
             self.periods.append(now - last)
             last = now
+
+    def _watch_commands(self) -> None:
+        """Real time: zero torque once no command has come for ``command_timeout`` (the controller gone)."""
+        silent = time.perf_counter() - self._commanded_at
+        if self.command_timeout > 0 and silent > self.command_timeout and self.tau.any():
+            self.tau = np.zeros(7)
+            self.get_logger().warn(f"no effort command for {1e3 * silent:.0f} ms (beyond command_timeout "
+                                   f"{1e3 * self.command_timeout:.0f} ms): zero torque until the next one")
 
     def write_stats(self) -> None:
         write_stats(self.stats_path, {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],

@@ -23,7 +23,7 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
     from bresa_msgs_py.shutdown import quiet_on_shutdown
     from bresa_sim.sim_node import SimNode
 
-    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false",
+    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false", "-p", "command_timeout:=0.0",
                      "-p", "push_force:=5.0", "-p", "push_rate:=20.0", "-p", "push_duration:=0.01"])  # random pushes
     sim = SimNode()
     probe = Node("probe")
@@ -74,6 +74,50 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
     assert not loop.is_alive()
 
 
+def test_a_real_time_sim_whose_commands_stop_applies_zero_torque_after_command_timeout():
+    """As libfranka stops the arm when its controller falls silent (the controller gone, or hung)."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from bresa_msgs_py.qos import sensor_qos
+    from bresa_msgs_py.robot import EffortCommand
+    from bresa_msgs_py.shutdown import quiet_on_shutdown
+    from bresa_sim.sim_node import SimNode
+
+    rclpy.init(args=["--ros-args", "-p", "mode:=realtime", "-p", "command_timeout:=0.05"])
+    sim, probe = SimNode(), Node("probe")
+    pub = probe.create_publisher(Float64MultiArray, "/joint_group_effort_controller/commands", sensor_qos())
+    tau = np.array([0.5, -0.25, 0.0, 0.1, 0.0, 0.0, 0.0])
+
+    def run():
+        with quiet_on_shutdown():
+            sim.run()
+
+    loop = threading.Thread(target=run, daemon=True)
+    try:
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        loop.start()
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            pub.publish(EffortCommand(tau).to_msg())
+            time.sleep(0.002)
+        np.testing.assert_allclose(sim.tau, tau)  # applied while the commands come
+        time.sleep(0.3)
+        assert not sim.tau.any()  # then none for 50 ms: zero torque
+    finally:
+        rclpy.shutdown()
+        loop.join(timeout=5.0)
+        sim.hot.destroy()
+        probe.destroy_node()
+        sim.destroy_node()
+    assert not loop.is_alive()
+
+
 def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     import subprocess
     import sys
@@ -85,6 +129,7 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
                       ("push_force:=-2.0", "push force must be a number >= 0"),
                       ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point"),
                       ("perturbation_duration:=.nan", "perturbation_duration must be > 0 s, got nan"),
+                      ("command_timeout:=-1.0", "command_timeout must be >= 0 s, got -1.0"),
                       ("stats_path:=/no/such/dir/s.json", "stats_path /no/such/dir/s.json: /no/such/dir is not a")):
         proc = subprocess.run([str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
                               capture_output=True, text=True, timeout=120, env=env)
