@@ -322,7 +322,7 @@ class ControllerNode(Node):
             self._start_controller(js)
         self.wrench_watch.state()
         wrench = self.wrench
-        if self.wrench_frame not in ("world", ""):  # a sensor-frame reading: into world axes
+        if self.wrench_frame not in self.params.world_frames:  # a sensor-frame reading: into world axes
             R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
             wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
         self.controller.observe(js.position, js.velocity, wrench)

@@ -60,6 +60,9 @@ class ControllerParameters:
     """SCHED_FIFO priority of the ticks' thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
     critic_path: str
     """A TorchScript critic to load at start-up (empty: wait for ``/bresa/critic``)."""
+    world_frames: tuple[str, ...]
+    """The wrench frame_ids whose readings are in world axes (the robot's base is the world's origin, as in the
+    sim); a reading in any other frame is the sensor's, rotated into the world by the tip's orientation."""
     wrench_best_effort: bool
     """Subscribe to the F/T topic best-effort: for a sensor's driver that publishes so (ROS 2's sensor-data
     QoS), which a reliable subscription never matches (``bresa_msgs_py.qos``)."""
@@ -110,7 +113,8 @@ def declare_parameters(node) -> ControllerParameters:
         home_tare=bool(p("home_tare", False)), tare_samples=int(p("tare_samples", 100)),
         tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
         thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
-        critic_wait=float(p("critic_wait", 2.0)), wrench_best_effort=bool(p("wrench_best_effort", False)))
+        critic_wait=float(p("critic_wait", 2.0)), wrench_best_effort=bool(p("wrench_best_effort", False)),
+        world_frames=("", *(str(v) for v in p("world_frames", ["world", "panda_link0", "fr3_link0"]))))
     for name in ("max_state_age", "max_state_gap", "max_wrench_age", "critic_wait", "nullspace_stiffness"):
         if not (np.isfinite(getattr(prm, name)) and getattr(prm, name) >= 0):
             raise ValueError(f"{name} must be >= 0, got {getattr(prm, name)}")

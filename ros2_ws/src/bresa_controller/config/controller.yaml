@@ -13,6 +13,7 @@
     max_wrench_age: 0.0        # s of joint states without an F/T wrench: the action ends, the pose holds; 0: no check
                                # (the sim publishes both together; on the robot, franka.yaml: 0.05)
     wrench_best_effort: false  # subscribe to the F/T topic best-effort (a driver publishing the sensor-data QoS)
+    world_frames: [world, panda_link0, fr3_link0]  # wrench frame_ids in world axes; any other: the sensor's, rotated
     thread_priority: 0         # SCHED_FIFO priority (1-99) of the ticks' thread; 0: the default scheduler
     force_limit: 30.0          # N: the constraint c (Sec. IV-B.2)
     a_max: 0.03                # m: |dp_x|, |dp_y| of an action

@@ -29,6 +29,8 @@
                                # by stamps; a sensor slower than 20 Hz needs more
     wrench_best_effort: false  # true where the F/T driver publishes best-effort (ROS 2's sensor-data QoS): a
                                # reliable subscription never matches it, and every action is rejected "no F/T wrench yet"
+    world_frames: [world, panda_link0, fr3_link0]  # frame_ids read in world (base) axes, e.g. the state broadcaster's
+                               # external wrench; any other frame_id is the sensor's, rotated by the tip's orientation
     thread_priority: 50        # SCHED_FIFO for the ticks' thread (needs an rtprio limit, as the Franka setup asks)
     force_limit: 30.0
     a_max: 0.03

@@ -56,6 +56,8 @@ class Ticker:
         self.wrench, self.timeout = wrench, timeout
         self.stamp = 0
         """The states' stamp (ns), or a function giving it."""
+        self.frame = "world"
+        """The wrenches' frame_id."""
         self.names = JOINTS
 
     def until(self, predicate, timeout=None) -> bool:
@@ -65,7 +67,7 @@ class Ticker:
         while not predicate() and time.monotonic() < deadline:
             w = self.wrench() if callable(self.wrench) else self.wrench
             if w is not None:
-                self.probe.wrench.publish(Wrench(0, "world", w[:3], w[3:]).to_msg())
+                self.probe.wrench.publish(Wrench(0, self.frame, w[:3], w[3:]).to_msg())
                 self.controller.hot.spin_once(0.002)
             stamp = self.stamp() if callable(self.stamp) else self.stamp
             self.probe.js.publish(JointState(stamp, self.q, np.zeros(7), np.zeros(7), self.names).to_msg())

@@ -328,3 +328,20 @@ def test_an_ft_driver_that_publishes_best_effort_is_read_with_wrench_best_effort
         ticker = Ticker(controller, executor, p, wrench=np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
         assert ticker.until(lambda: controller.wrench_raw[0] == 1.5 and controller.ticks > 3)
         assert controller.wrench_topic == "/ft_sensor/wrench" and "/ft_sensor/wrench" in controller._wrench_lost_why()
+
+
+def test_a_wrench_in_the_robots_base_frame_is_read_in_world_axes_and_a_sensor_frame_one_rotated(critic_file):
+    """``world_frames`` (world, panda_link0, fr3_link0): franka_robot_state_broadcaster's external wrench is in
+    the base frame; a frame_id of the sensor's own is rotated into the world by the tip's orientation."""
+    with controller_in_process("83", f"critic_path:={critic_file}", "max_state_age:=0.0") as (controller, p, executor):
+        ticker = Ticker(controller, executor, p, wrench=np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
+        for frame in ("world", "fr3_link0"):
+            ticker.frame = frame
+            assert ticker.until(lambda: controller.wrench_frame == frame and controller.ticks > 3)
+            assert ticker.until(lambda: np.allclose(controller.controller.state[6:9], [0.0, 0.0, 5.0]), timeout=2.0)
+        ticker.frame = "ft_sensor"
+        assert ticker.until(lambda: controller.wrench_frame == "ft_sensor")
+        ticker.until(lambda: False, timeout=0.2)
+        R = controller.controller.impedance.rotation
+        assert not np.allclose(R, np.eye(3))  # (the peg points down)
+        np.testing.assert_allclose(controller.controller.state[6:9], R @ [0.0, 0.0, 5.0], atol=1e-9)
