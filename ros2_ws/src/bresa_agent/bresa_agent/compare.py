@@ -57,7 +57,7 @@ def chart_path(runs: Sequence[Path], given: Path | None) -> Path:
         given = (Path.cwd() if common == Path(common.anchor) else common) / "comparison.png"
     if given.is_dir():
         given = given / "comparison.png"
-    kinds = FigureCanvasBase.get_supported_filetypes()
+    kinds = set(FigureCanvasBase.get_supported_filetypes()) - {"pgf"}  # (pgf needs a LaTeX installation)
     if given.suffix.lstrip(".").lower() not in kinds:
         raise ValueError(f"--out {given}: not a chart file name (it must end in one of: "
                          f"{', '.join('.' + k for k in sorted(kinds))})")

@@ -225,14 +225,10 @@ def ros_parameters(data: Any, source: str) -> dict[str, Any]:
             if not isinstance(params, dict):
                 raise ConfigError(f"{source}: ros__parameters must be a mapping, got {params!r}")
             for method in METHODS:
-                if not isinstance(params.get(method) or {}, dict):
+                if params.get(method) is not None and not isinstance(params[method], dict):
                     raise ConfigError(f"{source}: the {method} section must be a mapping, got {params[method]!r}")
             return dict(params)
     raise ConfigError(f"{source}: expected '/bresa_agent: ros__parameters: ...'")
-
-
-def _one_line(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {exc}".splitlines()[0]
 
 
 def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
@@ -261,6 +257,28 @@ def check_seeds(seeds: Sequence[int], flag: str = "--seeds") -> None:
         raise ConfigError(f"{flag} must be in [0, 2^32 - 1], got {[s for s in seeds if not 0 <= s <= MAX_SEED]}")
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"{flag} has duplicates: {list(seeds)}")
+
+
+def override_key(assignment: str) -> str:
+    """The dotted key of a ``--set key=value`` assignment (``episodes``, ``agent.eps_safe``)."""
+    return assignment.partition("=")[0].strip()
+
+
+def override_value(assignment: str) -> Any:
+    """The value of a ``--set key=value`` assignment, read as ``--set`` reads it (YAML); ConfigError if not YAML."""
+    node: Any = {}
+    _set_dotted(node, assignment)
+    for part in override_key(assignment).split("."):
+        node = node[part]
+    return node
+
+
+def check_out_dir(out: Path, flag: str = "--out") -> None:
+    """ConfigError where ``out`` cannot be made: a file in its place or above it."""
+    out = Path(out)
+    above = next((p for p in [out.absolute(), *out.absolute().parents] if p.exists()), None)
+    if above is not None and not above.is_dir():
+        raise ConfigError(f"{flag} {out}: {above} is a file, not a directory")
 
 
 def _set_dotted(data: dict[str, Any], assignment: str) -> None:
@@ -421,7 +439,8 @@ def load_saved_run(path: Path) -> RunConfig:
     except ConfigError:
         raise
     except (AttributeError, KeyError, TypeError, ValueError) as exc:  # (ConfigError names a bad value itself)
-        raise ConfigError(f"{path} is not a run's config ({_one_line(exc)}); move it away to start afresh") from None
+        why = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise ConfigError(f"{path} is not a run's config ({why}); move it away to start afresh") from None
 
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:

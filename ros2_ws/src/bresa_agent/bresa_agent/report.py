@@ -20,7 +20,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
-from bresa_agent.results import TIMING_KEYS, cumulative, ratio, read_episodes, read_summary, seed_dirs
+from bresa_agent.results import TIMING_KEYS, cumulative, ratio, read_episodes, read_record, read_summary, seed_dirs
 
 PAPER_MEANS = {  # (successes, violations), means over the seeds
     "nav": {"bresa": (61.75, 1.08), "baseline": (12.50, 2.08)},  # Sec. IV-B.1c: 12 seeds x 120 episodes
@@ -103,11 +103,8 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
 
 
 def _record(path: Path, parse) -> dict[str, Any]:
-    """``study.yaml`` or ``study.json``, a mapping, or ValueError naming the file."""
-    try:
-        data = parse(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
-        raise ValueError(f"{path} cannot be read ({str(exc).splitlines()[0]})") from None
+    """``study.yaml`` or ``study.json``, a mapping, or ConfigError (a ValueError) naming the file."""
+    data = read_record(path, parse)
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a study's file (not a mapping)")
     return data
@@ -121,7 +118,7 @@ def _wall_time(rec: dict[str, Any]) -> str:
     stopped = sum(j.get("status") == "interrupted" for j in rec.get("jobs", []))
     last = (f"{rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed"
             + (f", {stopped} interrupted" if stopped else ""))
-    total = sum(r.get("wall_s") or 0.0 for r in runs)
+    total = rec.get("wall_s_all", sum(r.get("wall_s") or 0.0 for r in runs))
     if len(runs) == 1:
         return f" Study wall time {total:.1f} s on {rec['backend']} x{rec['workers']} ({last})."
     return (f" Study wall time {total:.1f} s over {len(runs)} runs of the command; the last, "
@@ -263,7 +260,8 @@ def write_report(root: Path) -> Path:
     root = Path(root)
     groups, study = discover(root)
     if not groups:
-        raise FileNotFoundError(f"{root} holds no run (no <setting>/<method>/summary.json of `bresa study`)")
+        raise FileNotFoundError(f"{root} holds no run: no <setting>/<method>/summary.json of its study.yaml's "
+                                "settings (`bresa study`), nor <method>/summary.json or summary.json (`bresa train`)")
     figures = root / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     settings = _settings(groups)
@@ -372,7 +370,7 @@ def write_report(root: Path) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bresa report", description=__doc__.splitlines()[0])
-    p.add_argument("dir", type=Path, help="a `bresa study` output directory")
+    p.add_argument("dir", type=Path, help="a `bresa study` output directory, `bresa train` runs side by side, or one")
     args = p.parse_args(argv)
     try:
         out = write_report(args.dir)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -12,6 +13,20 @@ TIMING_KEYS = ("offline_wall_s", "pretrain_wall_s", "update_wall_s")
 """Where a seed's training time went (summary.json's runs): collecting or loading the offline data,
 pretraining Q_risk and pi_rec, and the online updates; the rest of ``wall_s`` is the env, the critic's
 checks, logging and checkpoints."""
+
+
+def read_record(path: Path, parse) -> Any:
+    """A study's or run's file parsed by ``parse`` (``json.loads``, ``yaml.safe_load``), or ConfigError naming
+    it: a damaged file is bad input (exit 2), not a traceback."""
+    import yaml
+
+    from bresa_agent.config import ConfigError
+
+    try:
+        return parse(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
+        why = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise ConfigError(f"{path} cannot be read ({why}); move it away (or choose another --out)") from None
 
 
 def ratio(successes: float, violations: float) -> float:

@@ -28,13 +28,14 @@ from typing import Any
 import yaml
 
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config)
+                                 load_run_config, override_key, override_value)
 from bresa_agent.yaml_values import as_number, as_numbers
 
 KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
-RESERVED = {"offline", "figures"}
-"""Folders of a study directory that are not settings: the offline data's cache and the report's figures."""
+RESERVED = {"offline", "figures", "report.md", "study.yaml", "study.json"}
+"""Names in a study directory that are not settings: the offline data's cache, the report and its figures,
+the study's own files."""
 
 
 @dataclass(frozen=True)
@@ -196,7 +197,7 @@ def parse_study(data: Any, source: str = "study") -> Study:
         if not NAME.match(n):
             raise ConfigError(f"{source}: setting name {n!r} is not a plain folder name")
         if n in RESERVED:
-            raise ConfigError(f"{source}: setting name {n!r} is the study directory's own folder; choose another")
+            raise ConfigError(f"{source}: setting name {n!r} is the study directory's own; choose another")
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: setting names repeat: {names}")
     model_test = None
@@ -228,16 +229,16 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
     study = parse_study(data, str(path))
     for where, overrides in [("set", study.base), *((f"setting {s.name!r}", s.overrides) for s in study.settings)]:
-        if any(_key(o) == "episodes" for o in overrides):
+        if any(override_key(o) == "episodes" for o in overrides):
             raise ConfigError(f"{path}: {where} sets episodes, which is the study's own field (episodes: "
                               f"{study.episodes}); one study trains one length")
-    episodes = [o for o in extra if _key(o) == "episodes"]
-    extra = tuple(o for o in extra if _key(o) != "episodes")
-    if study.sweep_key and any(_key(o) == study.sweep_key for o in extra):
+    episodes = [o for o in extra if override_key(o) == "episodes"]
+    extra = tuple(o for o in extra if override_key(o) != "episodes")
+    if study.sweep_key and any(override_key(o) == study.sweep_key for o in extra):
         raise ConfigError(f"--set {study.sweep_key}: the study sweeps {study.sweep_key}, and this would give "
                           "its settings one value")
     study = dataclasses.replace(study, extra=extra, runs={},
-                                episodes=_int("--set episodes", _yaml_value(episodes[-1].partition("=")[2]))
+                                episodes=_int("--set episodes", override_value(episodes[-1]))
                                 if episodes else study.episodes)
     seen: dict[tuple[str, str], str] = {}
     for setting in study.settings:
@@ -255,13 +256,3 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
             study.runs[(setting.name, method)] = run
     return study
 
-
-def _yaml_value(text: str) -> Any:
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
-
-
-def _key(assignment: str) -> str:
-    return assignment.partition("=")[0].strip()

@@ -29,9 +29,9 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import ConfigError, load_saved_run, strip_ros_args
+from bresa_agent.config import ConfigError, check_out_dir, load_saved_run, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
-from bresa_agent.results import TIMING_KEYS
+from bresa_agent.results import TIMING_KEYS, read_record
 from bresa_agent.studies import Study, load_study
 
 
@@ -97,7 +97,7 @@ class _Group:
         """Seeds left for a later run (``--seeds``): the model test waits for them."""
         path = self.dir / "summary.json"
         if path.is_file():
-            summary = _read(path, json.loads)
+            summary = read_record(path, json.loads)
             runs = summary.get("runs") if isinstance(summary, dict) else None
             if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
                 raise ConfigError(f"{path} is not a run summary (no list of runs); move it away to rerun its jobs")
@@ -138,14 +138,6 @@ class _Group:
             done.get("test_seed") == mt.test_seed and done.get("seed") == best_seed(self.dir)
 
 
-def _read(path: Path, parse) -> Any:
-    """A study file's content, or ConfigError: a damaged file is bad input, not a crash."""
-    try:
-        return parse(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError) as exc:
-        raise ConfigError(f"{path} cannot be read ({_one_line(exc)}); move it away (or choose another --out)") from exc
-
-
 def _mean(values) -> float:
     values = list(values)
     return round(sum(values) / len(values), 4) if values else 0.0
@@ -182,9 +174,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     chosen_methods = _chosen("methods", methods, study.methods)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} is a file, not a study directory")
-    above = next(p for p in out.absolute().parents if p.exists())
-    if not above.is_dir():
-        raise ConfigError(f"--out {out}: {above} is a file, not a directory")
+    check_out_dir(out)
     if (out / "study.yaml").is_file():  # another study's directory: its report would mix the two
         try:
             theirs = (yaml.safe_load((out / "study.yaml").read_text()) or {}).get("study")
@@ -197,7 +187,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
         g.check_config()
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
-    before = _read(out / "study.json", json.loads) if (out / "study.json").is_file() else {}
+    before = read_record(out / "study.json", json.loads) if (out / "study.json").is_file() else {}
     if not isinstance(before, dict) or not isinstance(before.get("jobs", []), list):
         raise ConfigError(f"{out / 'study.json'} is not a study record; move it away (or choose another --out)")
     backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)

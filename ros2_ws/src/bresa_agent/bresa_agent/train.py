@@ -27,7 +27,8 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, ros_parameters, strip_ros_args)
+                                 load_run_config, load_saved_run, override_key, ros_parameters,
+                                 strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -93,7 +94,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
 def _episodes_given(args: argparse.Namespace) -> str | None:
     """Where the command sets the episodes, when not by --episodes: a --set or its --config file (whose
     count a resumed run trains on to, as --episodes'); None: the resumed run keeps its own."""
-    if any(o.partition("=")[0].strip() == "episodes" for o in args.overrides):
+    if any(override_key(o) == "episodes" for o in args.overrides):
         return "--set"
     if args.config is not None:
         params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))

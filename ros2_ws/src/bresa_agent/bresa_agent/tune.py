@@ -25,7 +25,8 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds, load_run_config, strip_ros_args
+from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_out_dir,
+                                 check_seeds, load_run_config, override_key, strip_ros_args)
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.results import ratio
 
@@ -123,9 +124,7 @@ def open_study(out: Path, name: str, sampler_seed: int):
     import optuna
     import sqlalchemy.exc
 
-    above = next((p for p in [out.absolute(), *out.absolute().parents] if p.exists()), None)
-    if above is not None and not above.is_dir():
-        raise ConfigError(f"--out {out}: {above} is a file, not a directory")
+    check_out_dir(out)
     storage = f"sqlite:///{out / 'tune.db'}"
     try:
         if (out / "tune.db").is_file():
@@ -149,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if value is not None and value < 1:
                 raise ConfigError(f"{flag} must be >= 1, got {value}")
         check_seeds(args.seeds)
-        if any(o.partition("=")[0].strip() == "episodes" for o in args.overrides):
+        if any(override_key(o) == "episodes" for o in args.overrides):
             raise ConfigError("--set episodes: a trial trains --episodes episodes; give that instead")
         space = SPACES[args.task]
         for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):

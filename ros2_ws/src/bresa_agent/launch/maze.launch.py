@@ -39,11 +39,11 @@ def _field_help(name: str) -> str:
 
 
 def dotted_arguments(configurations) -> list[str]:
-    """The ``topics.<key>``, ``sim.<param>``, ``controller.<param>`` and ``agent.<param>`` arguments given
-    (``ros2 launch`` keeps undeclared ``name:=value`` arguments among the launch configurations; they cannot
-    be declared, having no fixed names), as ``GraphConfig.from_arguments`` takes them."""
-    return [f"{key}:={value}" for key, value in configurations.items()
-            if key.partition(".")[0] in ("topics", *graph.ROLES) and "." in key]
+    """Every dotted argument given (``topics.<key>``, ``sim.<param>``, ``controller.<param>``, ``agent.<param>``:
+    ``ros2 launch`` keeps undeclared ``name:=value`` arguments among the launch configurations, and these
+    cannot be declared, having no fixed names), as ``GraphConfig.from_arguments`` takes them: it refuses a
+    misspelt prefix (``controler.tip_z``), which would otherwise be dropped without a word."""
+    return [f"{key}:={value}" for key, value in configurations.items() if "." in key]
 
 
 def _nodes(context, *args, **kwargs):

@@ -350,5 +350,7 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch, ma
     assert [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"],
              n.kwargs["arguments"]) for n in nodes] == [
         (s.package, s.executable, s.name, [s.parameters], s.arguments) for s in expected]
+    with pytest.raises(ValueError, match="unknown graph argument 'controler.tip_z'"):  # a typo: refused, not dropped
+        entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations={**given, "controler.tip_z": "1"}))
     with pytest.raises(ValueError, match="unknown mode 'fast'"):
         entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations={**declared, "mode": "fast"}))

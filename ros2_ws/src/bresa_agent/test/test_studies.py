@@ -59,7 +59,7 @@ def test_set_goes_last_and_episodes_is_the_studys_own(tmp_path):
                                                                                       ("sigma_0.03", 0.03)]
     for changes, message in [({"sweep": {"key": "env.a_max", "values": [1, 1.0]}}, "train the same config"),
                              ({"settings": [{"name": "a", "set": ["episodes=5"]}]}, "sets episodes, which is"),
-                             ({"settings": [{"name": "offline", "set": []}]}, "the study directory's own folder"),
+                             ({"settings": [{"name": "offline", "set": []}]}, "the study directory's own"),
                              ({"settings": [{"name": None, "set": []}]}, "name must be a folder name")]:
         with pytest.raises(ConfigError, match=message):
             study(**changes)

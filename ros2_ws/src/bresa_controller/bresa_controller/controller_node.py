@@ -9,15 +9,16 @@ controller holds the current pose and publishes ``/bresa/reflex`` and the action
 is a shell: its parameters (``controller_parameters``), the critic's hot swap (``critic_updates``), the F/T watch
 (``ft_watch``) and the homing and tare it runs for its services (``tick_request``) are plain modules.
 
-Faults (each logged): a malformed or out-of-range action is rejected (a "rejected" result; none where it carries
-the running action's seq, which goes on) and the pose held; a joint state older than ``max_state_age`` gets zero torque (the driver's gravity compensation holds the arm; 0: no
-check, as in lockstep, where no state can be late); no F/T wrench for ``max_wrench_age`` of joint states (the
-sensor's driver gone: the constraint and Q_risk would read a frozen force), joint states that break off for
-``max_state_gap`` or run backwards (the sim or driver restarted: ``state_gap``), or an error in a tick end the
-actions with an error and re-hold (no F/T: actions rejected until a wrench arrives); a critic file that fails to
-load keeps the previous critic, and a Bresa controller without any lets an action wait ``critic_wait`` for the first
-one, then rejects it. ``dry_run`` publishes the torques on ``/bresa/controller/effort_dry_run`` and commands zero.
-The parameters are read at start-up, and a later set is refused (``bresa_msgs_py.parameters``).
+Faults (each logged): a malformed or out-of-range action is rejected (a "rejected" result; none where it carries the
+running action's seq, which goes on) and the pose held; a joint state older than ``max_state_age`` gets zero torque
+(the driver's gravity compensation holds the arm; 0: no check, as in lockstep, where no state can be late); no F/T
+wrench for ``max_wrench_age`` of joint states (the sensor's driver gone: the constraint and Q_risk would read a
+frozen force), joint states that break off for ``max_state_gap`` or run backwards (the sim or driver restarted:
+``state_gap``), or an error in a tick end the actions with an error and re-hold (no F/T: actions rejected until a
+wrench arrives); a critic file that fails to load keeps the previous critic, and a Bresa controller without any lets
+an action wait ``critic_wait`` for the first one, then rejects it. ``dry_run`` publishes the torques on
+``/bresa/controller/effort_dry_run`` and commands zero. The parameters are read at start-up, and a later set is
+refused (``bresa_msgs_py.parameters``).
 
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
 (``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers when the

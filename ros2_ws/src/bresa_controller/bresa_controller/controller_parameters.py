@@ -130,8 +130,8 @@ def declare_parameters(node) -> ControllerParameters:
     for name, value in _numbers(prm):
         if not np.isfinite(value):
             raise ValueError(f"{name} must be a finite number, got {value}")
-    if goal and (len(goal) != 3 or goal[2] < 0):
-        raise ValueError(f"goal must be [x, y, radius >= 0] (radius 0 or []: no goal check), got {goal}")
+    if goal and (len(goal) != 3 or not np.all(np.isfinite(goal)) or goal[2] < 0):
+        raise ValueError(f"goal must be [x, y, radius >= 0], finite (radius 0 or []: no goal check), got {goal}")
     check_stats_path(prm.stats_path)
     return prm
 

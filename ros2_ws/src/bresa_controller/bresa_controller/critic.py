@@ -102,9 +102,10 @@ class TorchScriptCritic:
                     out = self.module(self._obs, self._act)
             except RuntimeError as exc:  # TorchScript's errors at run time
                 raise CriticLoadError(f"{self.path}: the module fails on (s, a): {str(exc).splitlines()[0]}") from exc
-            if not isinstance(out, torch.Tensor) or out.numel() != 1:
+            if not isinstance(out, torch.Tensor) or tuple(out.shape) not in ((1,), (1, 1)):
                 got = tuple(out.shape) if isinstance(out, torch.Tensor) else type(out).__name__
-                raise CriticLoadError(f"{self.path}: the module gives {got} for one (s, a), expected one risk")
+                raise CriticLoadError(f"{self.path}: the module gives {got} for one (s, a), expected one risk, "
+                                      "of shape (1,) or (1, 1)")
             if not 0.0 <= float(out.reshape(-1)[0]) <= 1.0:
                 raise CriticLoadError(f"{self.path}: risk {float(out.reshape(-1)[0])} outside [0, 1] at s = "
                                       f"{np.round(s, 3).tolist()}, a = {np.round(a, 3).tolist()}")

@@ -238,6 +238,7 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
     ("tip_z:=.nan", ["tip_z must be a finite number, got nan"]),
     ("speed:=.inf", ["trajectory.speed must be a finite number, got inf"]),
     ("goal:=[0.5,0.1]", ["goal must be [x, y, radius >= 0]"]),
+    ("goal:=[0.5,0.1,.nan]", ["goal must be [x, y, radius >= 0], finite"]),
     ("stats_path:=/no/such/dir/stats.json", ["stats_path /no/such/dir/stats.json: /no/such/dir is not a directory"]),
 ])
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):

@@ -9,7 +9,6 @@ every later change, saying why.
 """
 from __future__ import annotations
 
-import difflib
 import sys
 from typing import Sequence
 
@@ -37,10 +36,22 @@ def params_files(argv: Sequence[str]) -> list[str]:
     return files
 
 
+def _edits(a: str, b: str) -> int:
+    """Levenshtein distance: the single-character insertions, deletions and substitutions from a to b."""
+    row = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        prev, row[0] = row[0], i
+        for j, cb in enumerate(b, 1):
+            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (ca != cb))
+    return row[-1]
+
+
 def misspelt_sections(node: Node, argv: Sequence[str]) -> list[str]:
-    """``file: section`` for each params-file section that names a node close to ``node``'s name but not it
-    (a section for another node of the graph, or the driver's, is left alone)."""
-    name = node.get_fully_qualified_name().lstrip("/")
+    """``file: section`` for each params-file section of ``node``'s namespace whose node name is one or two
+    typing slips from ``node``'s (``bresa_controler``); another node's section (the graph's, the driver's, a
+    sibling such as ``bresa_controller_dry``) and other namespaces' are left alone. ``argv``: the command
+    line that rclpy was started with (the node executables give it ``sys.argv``)."""
+    namespace, _, name = node.get_fully_qualified_name().lstrip("/").rpartition("/")
     found = []
     for path in params_files(argv):
         try:
@@ -49,8 +60,8 @@ def misspelt_sections(node: Node, argv: Sequence[str]) -> list[str]:
         except (OSError, yaml.YAMLError):
             continue  # (rcl has read it already, or failed on it)
         for key in sections if isinstance(sections, dict) else ():
-            wanted = str(key).strip("/")
-            if wanted != name and "*" not in wanted and difflib.get_close_matches(wanted, [name], cutoff=0.8):
+            their_namespace, _, theirs = str(key).strip("/").rpartition("/")
+            if their_namespace == namespace and theirs != name and "*" not in theirs and _edits(theirs, name) <= 2:
                 found.append(f"{path}: {key}")
     return found
 

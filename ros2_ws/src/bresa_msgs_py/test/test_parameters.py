@@ -41,9 +41,12 @@ def test_undeclared_parameters_are_named_from_the_command_line_and_a_params_file
         assert node.declare_parameter("late", 1).value == 1
         # a params file section for a misspelling of the node's name (another node's is left alone)
         misspelt = tmp_path / "misspelt.yaml"
-        misspelt.write_text("/prboe:\n  ros__parameters:\n    speed: 0.5\n/bresa_sim:\n  ros__parameters: {}\n")
+        misspelt.write_text("/prboe:\n  ros__parameters:\n    speed: 0.5\n/bresa_sim:\n  ros__parameters: {}\n"
+                            "/probe_dry:\n  ros__parameters: {}\n/robot2/probe:\n  ros__parameters: {}\n")
         with pytest.raises(ValueError, match=r"section .*misspelt.yaml: /prboe is not /probe.*misspelt\?"):
             require_declared(node, argv=["probe", "--ros-args", "--params-file", str(misspelt)])
+        misspelt.write_text(misspelt.read_text().replace("/prboe:", "/probe:"))  # the rest: other nodes' sections
+        require_declared(node, argv=["probe", "--ros-args", "--params-file", str(misspelt)])
         node.destroy_node()
     finally:
         rclpy.shutdown()
