@@ -28,6 +28,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         summaries = [read_summary(d) for d in args.runs]
+        for d, s in zip(args.runs, summaries):
+            if "mean_successes" not in s or "mean_violations" not in s:
+                raise ValueError(f"{d / 'summary.json'}: not a `bresa train` summary (no mean_successes, "
+                                 "mean_violations)")
         tasks = {s["task"] for s in summaries}
         if len(tasks) > 1:
             raise ValueError("the runs are of different tasks: " +

@@ -78,8 +78,7 @@ def read_summary(run_dir: Path) -> dict:
         summary = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc})") from None
-    missing = [k for k in ("task", "method", "episodes", "runs", "mean_successes", "mean_violations")
-               if not isinstance(summary, dict) or k not in summary]
+    missing = [k for k in ("task", "method", "episodes", "runs") if not isinstance(summary, dict) or k not in summary]
     missing += [f"runs[{i}].{k}" for i, r in enumerate(summary.get("runs", []) if not missing else [])
                 for k in ("seed", "successes", "violations") if not isinstance(r, dict) or k not in r]
     if missing:
