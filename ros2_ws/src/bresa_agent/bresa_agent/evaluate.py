@@ -29,7 +29,8 @@ import numpy as np
 import torch
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import strip_ros_args, ConfigError, RunConfig, load_saved_run, with_env_overrides
+from bresa_agent.config import (ConfigError, RunConfig, check_out_dir, check_seeds, load_saved_run, strip_ros_args,
+                                 with_env_overrides)
 from bresa_agent.loops import run_episode
 from bresa_agent.results import best_seed, ratio, trained_episodes
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -377,6 +378,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.episodes < 1 or args.record < 0:
             raise ConfigError("--episodes must be >= 1 and --record >= 0")
+        check_seeds([args.test_seed], "--test-seed")
+        if args.out is not None:  # (before the test: its episodes go in the folder of the file's name)
+            if args.out.suffix != ".json":
+                raise ConfigError(f"--out {args.out}: the result's file must end in .json")
+            check_out_dir(args.out.parent)
         run = load_run(args.run, args.env_overrides)
         if args.task is not None and args.task != run.task:
             raise ConfigError(f"{args.run} is a {run.task!r} run, not {args.task!r}")
@@ -415,12 +421,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"    {k:>4}: " + ", ".join(f"{name} {value}" for name, value in row.items()))
         print(f"  largest risk in the last 50 ticks (median) {t['max_risk_last_50']}; "
               f"a_hat zero through the last 20 ticks in {100 * t['stopped_last_20']:.0f}%")
-    if result["task"] == "maze" and args.record and args.transport == "inproc":
+    recorded = out.with_suffix("") / "episode_1.csv"  # (absent where a resumed test's first run had --record 0)
+    if result["task"] == "maze" and args.record and args.transport == "inproc" and recorded.is_file():
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout
 
-        plot_maze_episode(out.with_suffix("") / "episode_1.csv", MazeLayout.load(run.env.layout),
-                          out.with_suffix("") / "episode_1.png", f"model test, {result['method']} seed {result['seed']}")
+        plot_maze_episode(recorded, MazeLayout.load(run.env.layout), recorded.with_suffix(".png"),
+                          f"model test, {result['method']} seed {result['seed']}")
     print(f"-> {out}")
     return 0
 

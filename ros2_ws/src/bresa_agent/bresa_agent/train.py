@@ -26,8 +26,8 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, override_key, ros_parameters,
+from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_out_dir,
+                                 check_seeds, load_run_config, load_saved_run, override_key, ros_parameters,
                                  strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.yaml_values import dotted
@@ -69,6 +69,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     check_files(run)
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} is a file, not a run directory")
+    check_out_dir(args.out)
     saved = args.out / "config.yaml"
     if saved.is_file():
         if not args.resume:

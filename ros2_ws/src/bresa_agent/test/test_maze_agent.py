@@ -65,6 +65,9 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     assert result["runs"] == 2 and result["method"] == "bresa" and result["seed"] == 0
     assert 0 <= result["successes"] <= 2 and result["success_rate"] == result["successes"] / 2
     assert "success rate" in printed and (tmp_path / "bresa" / "evaluate" / "episode_1.png").is_file()
+    quiet = ["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--out", str(tmp_path / "quiet.json")]
+    assert bresa([*quiet, "--episodes", "1", "--record", "0"]) == 0  # resumed with a recording: no episode 1's to plot
+    assert bresa([*quiet, "--episodes", "2", "--resume"]) == 0 and not (tmp_path / "quiet" / "episode_1.png").exists()
     # the arm pushed at random (the paper's stick, in simulation), a push every 12 ms (the episodes are
     # short) and no reflex (which holds this barely trained arm before any tick): its own file and plot
     assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2", "--eps-safe", "1",

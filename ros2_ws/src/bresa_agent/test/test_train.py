@@ -198,6 +198,14 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert "no_such_key" in capsys.readouterr().err
     assert bresa(["evaluate", "--run", str(run), "--set", "env.sigma=-1"]) == 2
     assert "sigma" in capsys.readouterr().err
+    (tmp_path / "a_file").write_text("")
+    for bad, says in ((["--test-seed", "-1"], "--test-seed must be in [0, 2^32 - 1]"),  # (it deleted the held test)
+                      (["--out", str(tmp_path / "no_suffix")], "must end in .json"),
+                      (["--out", str(tmp_path / "a_file" / "x.json")], "a_file is a file, not a directory")):
+        assert bresa(["evaluate", "--run", str(run), "--episodes", "4", "--resume", *bad]) == 2
+        assert says in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
+    assert bresa(cli_args(tmp_path / "a_file" / "run")) == 2  # training into a file's place too
+    assert "a_file is a file, not a directory" in capsys.readouterr().err
     assert not (run / "evaluate_no_such_key1.json").exists() and not (run / "evaluate_sigma-1").exists()
     # the seed trained on since: its old test episodes are another model's, so the test does not resume
     assert bresa([*cli_args(run, seeds=("0",), episodes=3), "--set", "agent.eps_safe=0.95", "--no-plots", "--resume"]) == 0
