@@ -95,18 +95,25 @@ class TrajectoryController:
         return self.state[:3]
 
     @property
+    def stiffness(self) -> np.ndarray | None:
+        """K (6, 6), world axes, of the action or hold being tracked (None before the first)."""
+        return None if self._target is None else self._target.stiffness
+
+    @property
     def ticks(self) -> int:
         """Ticks commanded since the action started."""
         return self._tick
 
-    def start(self, action: np.ndarray, hold: bool = False) -> None:
+    def start(self, action: np.ndarray, hold: bool = False, stiffness: np.ndarray | None = None) -> None:
         """Begin ``action`` = (dx, dy, K1, K2) from the current tip position, toward z = ``tip_z``
-        (with ``hold``, the current z: holding never moves the tip up or down)."""
+        (with ``hold``, the current z: holding never moves the tip up or down). ``stiffness`` (6, 6), from
+        ``cartesian_stiffness``, replaces the one that K1, K2 and dx, dy make (a hold keeps its action's)."""
         c = self.config
         start = self.state[:3].copy()
         target = np.array([start[0] + action[0], start[1] + action[1], start[2] if hold else self.tip_z])
         self._trajectory = LinearTrajectory(start, target, c.speed, c.dt)
-        stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
+        if stiffness is None:
+            stiffness = cartesian_stiffness(action[:2], action[2], action[3], c.kz, tuple(c.kr))
         self._target = self._oriented.at_rest(target, stiffness)
         self._minor[:2] = self._trajectory.segment(0, c.minor_action_size)[:2]
         self._minor[2:] = action[2:]
@@ -134,10 +141,18 @@ class TrajectoryController:
                 and math.dist(traj.target_xyz, self.state[:3].tolist()) < tolerance)
 
     def hold(self) -> None:
-        """Track the current tip position with the last action's K1, K2 (after a reflex, between actions,
-        at start-up)."""
-        k1, k2 = self._minor[2:] if self._target is not None else (1000.0, 1000.0)
-        self.start(np.array([0.0, 0.0, k1, k2]), hold=True)
+        """Track the current tip position with the last action's stiffness, K1 still along its dp and K2
+        across it (after a reflex, between actions), or K1 = K2 = 1000 N/m (at start-up)."""
+        if self._target is None:
+            self.start(np.array([0.0, 0.0, 1000.0, 1000.0]), hold=True)
+        else:
+            k1, k2 = self._minor[2:]
+            self.start(np.array([0.0, 0.0, k1, k2]), hold=True, stiffness=self._target.stiffness)
+
+    def sent_zero(self) -> None:
+        """Zero torque went out instead of this tick's command (a stale state): the next command's rate
+        limit starts from zero, not from a torque that was never sent."""
+        self.tau = np.zeros(7)
 
     def minor_action(self) -> np.ndarray | None:
         """a_hat (4,) for the next tick, or None when the action is done (target reached)."""

@@ -112,6 +112,21 @@ def test_free_space_action_reaches_its_target(env):
     assert np.linalg.norm(env.state()[6:9]) < 5.0  # no contact in free space
 
 
+def test_a_hold_keeps_the_stiffness_axes_of_the_action_before_it(env):
+    """After an action along -y with K1 = 300 (along dp) and K2 = 1000 (across), the hold (after a reflex,
+    between actions on the graph) is soft along y still, not along world x as a hold of dp = 0 would make it."""
+    from bresa_controller.stiffness import cartesian_stiffness
+
+    env.reset(seed=1)
+    env.step(np.array([0.0, -0.01, 300.0, 1000.0]))
+    action_k = env.controller.stiffness.copy()
+    np.testing.assert_allclose(action_k, cartesian_stiffness((0.0, -1.0), 300.0, 1000.0, env.config.kz, env.config.kr))
+    assert action_k[1, 1] == pytest.approx(300.0) and action_k[0, 0] == pytest.approx(1000.0)
+    env.controller.hold()
+    np.testing.assert_array_equal(env.controller.stiffness, action_k)
+    np.testing.assert_allclose(env.controller._target.position[:2], env.position()[:2])  # where the tip is
+
+
 def test_each_minor_action_is_the_next_stretch_of_the_reference(env):
     """a_hat at tick k is the reference's displacement over the next minor_action_size of path: whole
     (the same a_hat) while that much path is ahead, shorter toward the target, zero at it."""
