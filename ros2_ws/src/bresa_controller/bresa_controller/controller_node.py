@@ -46,7 +46,7 @@ from bresa_controller.controller_parameters import declare_parameters
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
 from bresa_controller.critic_updates import CriticUpdates, node_log
 from bresa_controller.ft_watch import WrenchWatch
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, warm_up
+from bresa_controller.impedance import CartesianImpedance, warm_up
 from bresa_controller.reflex import Reflex
 from bresa_controller.robot_model import load_pinocchio
 from bresa_controller.robot_plant import RobotPlant
@@ -312,6 +312,8 @@ class ControllerNode(Node):
             age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
             if abs(age) > max_age:  # (stamped in the future: the clocks disagree, the age is unknown)
                 self.pub_effort.publish(self._zero)
+                if self.controller is not None:
+                    self.controller.sent_zero()
                 if self._log_stale():
                     self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
                                            f"zero task torque{self._log_stale.note()}")
@@ -366,10 +368,7 @@ class ControllerNode(Node):
             del self.tick_times[:50_000]
 
     def _start_controller(self, js: JointState) -> None:
-        impedance = CartesianImpedance(self.model, self.model.createData(), self.tip,
-                                       ImpedanceConfig(Kz=self.trajectory_config.kz, Kr=self.trajectory_config.kr,
-                                                       posture=tuple(js.position),
-                                                       nullspace_stiffness=self.params.nullspace_stiffness))
+        impedance = CartesianImpedance(self.model, self.model.createData(), self.tip, self.params.impedance(js.position))
         impedance.forward(js.position, js.velocity)
         self.controller = TrajectoryController(impedance, self.trajectory_config, impedance.rotation, self.params.tip_z)
         self.controller.observe(js.position, js.velocity, self.wrench)

@@ -12,6 +12,7 @@ import numpy as np
 
 from bresa_controller.ft_tare import WrenchTare
 from bresa_controller.homing import HomingConfig
+from bresa_controller.impedance import ImpedanceConfig
 from bresa_controller.trajectory_controller import TrajectoryConfig
 from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.realtime import check_priority
@@ -79,6 +80,13 @@ class ControllerParameters:
     def max_wrench_ticks(self) -> int:
         """``max_wrench_age`` in joint states (``bresa_controller.ft_watch``)."""
         return int(round(self.max_wrench_age / self.trajectory.dt))
+
+    def impedance(self, posture) -> ImpedanceConfig:
+        """The impedance law's settings, with ``posture`` (7,) as the nullspace target and this control
+        period (the torque rate limit per tick is ``torque_rate_limit * dt``)."""
+        t = self.trajectory
+        return ImpedanceConfig(Kz=t.kz, Kr=t.kr, dt=t.dt, posture=tuple(posture),
+                               nullspace_stiffness=self.nullspace_stiffness)
 
 
 def declare_parameters(node) -> ControllerParameters:

@@ -73,6 +73,17 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_js.publish(state(q=off))
         assert spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= 3)
         assert np.abs(got["cmd"][-1]).max() > 0.1
+        # it ramps up at the rate limit (1 Nm per tick); after a stale state's zero, the next command
+        # ramps from the zero that went out, not from the torque before it
+        for n in range(4, 8):
+            pub_js.publish(state(q=off))
+            assert spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= n)
+        assert np.abs(got["cmd"][-1]).max() > 3.5
+        for n, age in ((8, 1.0), (9, 0.0)):
+            pub_js.publish(state(age_s=age, q=off))
+            assert spin_until(executor, hot=controller.hot, predicate=lambda: len(got["cmd"]) >= n)
+        np.testing.assert_array_equal(got["cmd"][-2], np.zeros(7))
+        assert 0.1 < np.abs(got["cmd"][-1]).max() <= 1.0 + 1e-9
         # malformed joint states (the topic is taken serialized): rejected, no tick, no command; the wrench
         # likewise keeps its last reading; the next good state ticks again
         pub_wrench = probe.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())

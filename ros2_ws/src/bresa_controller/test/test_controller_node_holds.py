@@ -4,6 +4,7 @@ an action: waiting for the first critic, a lost F/T sensor, the F/T tare, and th
 import time
 
 import numpy as np
+import pytest
 
 from controller_test_helpers import Ticker, controller_in_process
 
@@ -258,6 +259,16 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
         assert controller.ticks == 0
         ticker.names = tuple(names)
         assert ticker.until(lambda: controller.ticks > 5 and controller.controller is not None)
+
+
+def test_the_torque_rate_limit_per_tick_follows_the_control_period_dt(critic_file):
+    """Franka's 1000 Nm/s: 1 Nm per tick at the default 1 kHz, 2 Nm per tick at dt = 2 ms."""
+    with controller_in_process("84", f"critic_path:={critic_file}", "max_state_age:=0.0",
+                               "dt:=0.002") as (controller, p, executor):
+        ticker = Ticker(controller, executor, p)
+        assert ticker.until(lambda: controller.controller is not None)
+        config = controller.controller.impedance.config
+        assert config.dt == 0.002 and config.max_torque_delta == pytest.approx(2.0)
 
 
 def test_a_break_in_the_joint_states_stops_a_homing_with_its_answer(critic_file):

@@ -163,7 +163,7 @@ class MazeEnv(ReflexiveEnv):
         model, data, tip = load_pinocchio(tool)
         self._ik = (model, data, tip)
         self.impedance = CartesianImpedance(model, model.createData(), tip,
-                                            ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), posture=self.q_home))
+                                            ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), dt=TIMESTEP, posture=self.q_home))
         self.controller = TrajectoryController(self.impedance, c.trajectory_config(), self.tip_rotation, self.tip_z)
         """The trajectory controller the controller node runs too."""
         self.action_space, self.observation_space = maze_spaces(c, self.layout)
