@@ -117,13 +117,17 @@ class ReplayBuffer:
         n = len(state["reward"])
         if n > self.capacity:
             raise ValueError(f"checkpoint holds {n} transitions, more than the capacity {self.capacity}")
+        pos = int(state["pos"])
+        # a full buffer that wrapped at ``pos``, into a larger one: oldest first, so that the next rows
+        # go after the newest instead of over the oldest live ones
+        rows = (np.arange(n) + pos) % n if n < self.capacity and pos != n else slice(None)
         for name in ("obs", "action", "reward", "cost", "next_obs", "done"):
-            getattr(self, name)[:n] = state[name]
+            getattr(self, name)[:n] = state[name][rows]
         if "next_action" in state:
             self._allocate_next_action()
-            self.next_action[:n] = state["next_action"]
-            self.has_next_action[:n] = state["has_next_action"]
+            self.next_action[:n] = state["next_action"][rows]
+            self.has_next_action[:n] = state["has_next_action"][rows]
         else:
             self.next_action = self.has_next_action = None
-        self.size, self.pos = n, int(state["pos"])
+        self.size, self.pos = n, n if n < self.capacity else pos % self.capacity
         self._violations = None

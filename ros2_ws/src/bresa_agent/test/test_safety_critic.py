@@ -179,3 +179,19 @@ def test_risk_report_of_labelled_tuples():
     assert report == {"risk_auc": 1.0, "risk_safe_p50": 0.2, "risk_violation_p50": 0.925,
                       "safe_above_eps": pytest.approx(1 / 3)}
 
+
+
+def test_a_wrapped_buffer_loaded_into_a_larger_one_keeps_every_row_and_adds_after_the_newest():
+    small = ReplayBuffer(1, 1, 4)
+    for k in range(6):  # wraps: rows hold 4, 5, 2, 3 and the next write goes to row 2
+        small.add(Transition(np.array([k]), np.array([0.0]), 0.0, float(k == 3), np.array([k]), 0.0))
+    big = ReplayBuffer(1, 1, 8)
+    big.load_state_dict(small.state_dict())
+    big.add(Transition(np.array([99]), np.array([0.0]), 0.0, 0.0, np.array([99]), 0.0))
+    assert big.size == 5
+    np.testing.assert_array_equal(big.obs[:5, 0], [2, 3, 4, 5, 99])  # oldest first, none lost, no zero row
+    np.testing.assert_array_equal(big.obs[big.violations(), 0], [3])
+    same = ReplayBuffer(1, 1, 4)  # the same capacity: the rows and the next write as they were
+    same.load_state_dict(small.state_dict())
+    same.add(Transition(np.array([7]), np.array([0.0]), 0.0, 0.0, np.array([7]), 0.0))
+    np.testing.assert_array_equal(same.obs[:, 0], [4, 5, 7, 3])
