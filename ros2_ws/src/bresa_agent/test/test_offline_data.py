@@ -57,3 +57,20 @@ def test_a_shared_dataset_is_cached_once_and_collected_anew_for_an_edited_layout
     assert len(list((tmp_path / "cache").glob("*.npz"))) == 1
     layout.write_text(layout.read_text().replace("[50.0, 0.0, 54.0, 34.0]", "[50.0, 0.0, 54.0, 1.0]"))
     assert not np.array_equal(dataset(), first) and len(list((tmp_path / "cache").glob("*.npz"))) == 2
+
+
+def test_a_maze_dataset_cached_on_another_scene_version_is_collected_anew(tmp_path, monkeypatch):
+    import bresa_sim.maze.env as maze_env
+    from bresa_agent.config import load_run_config
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import offline_dataset
+
+    run = load_run_config("maze", "bresa", overrides=["offline.seed=0", "offline.n_tuples=8"])
+
+    def cached():
+        offline_dataset(run, make_env(run), tmp_path / "cache", np.random.default_rng(5))
+        return len(list((tmp_path / "cache").glob("*.npz")))
+
+    assert cached() == 1 and cached() == 1  # the second loads it
+    monkeypatch.setattr(maze_env, "SCENE_VERSION", maze_env.SCENE_VERSION + 1)
+    assert cached() == 2

@@ -196,6 +196,29 @@ def test_pressing_into_a_wall_raises_force_and_trips_the_constraint(env):
     assert not info["violation"] and 2.0 < np.linalg.norm(env.state()[6:9]) < 30.0
 
 
+def test_sliding_along_a_wall_neither_spins_joint_7_nor_meets_the_wall_with_more_than_the_pegs_friction():
+    """The paper's K_r leaves yaw free; with frictionless joints the peg rolled along the wall like a wheel,
+    joint 7 at 6.6 rad/s. The arm's joints have viscous friction (``JOINT_DAMPING``), and the peg's friction
+    0.3 is what the walls are met with (not their default 1.0)."""
+    from bresa_sim.maze.scene import JOINT_DAMPING, PEG_FRICTION
+
+    env = MazeEnv(MazeConfig(randomize_spheres=False))
+    env.reset(seed=0)
+    model, data = env.physics.model, env.physics.data
+    np.testing.assert_array_equal(model.dof_damping[:7], JOINT_DAMPING)
+    max_dq7, contacts = 0.0, []
+    # against the -y wall beside the start (about 10-14 N), then along it in +x
+    for action in [np.array([0.0, -0.012, 600.0, 600.0])] + [np.array([0.03, -0.01, 1000.0, 1000.0])] * 4:
+        env.controller.start(action)
+        while (minor := env.controller.minor_action()) is not None and env.controller.ticks < 750:
+            assert not env.execute_action(minor).cost
+            max_dq7 = max(max_dq7, abs(env.physics._arm_dq[6]))
+            peg = model.geom("peg").id
+            contacts += [c.friction[0] for c in (data.contact[i] for i in range(data.ncon)) if peg in (c.geom1, c.geom2)]
+    assert max_dq7 < 0.5  # the Franka's limit for joint 7: 2.61 rad/s
+    assert contacts and set(contacts) == {PEG_FRICTION[0]}
+
+
 def test_the_ft_reading_is_the_raw_wrench_low_pass_filtered_so_an_impact_spike_is_no_violation():
     """A wall hit at the reference speed: the raw contact spikes over 30 N for a few ms, the (filtered)
     reading does not; the filter is the first-order recursion it says, and it settles on the raw force."""

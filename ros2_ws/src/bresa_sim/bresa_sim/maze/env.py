@@ -31,7 +31,7 @@ from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryC
 from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
-from bresa_sim.maze.scene import TIMESTEP, home_pose
+from bresa_sim.maze.scene import SCENE_VERSION, TIMESTEP, home_pose
 
 
 _TRAJECTORY = TrajectoryConfig()
@@ -109,6 +109,11 @@ class MazeConfig:
 
     def load_layout(self) -> MazeLayout:
         return MazeLayout.load(self.layout)
+
+    @property
+    def physics_version(self) -> int:
+        """The scene's ``SCENE_VERSION`` (not a setting: data collected on another version differs)."""
+        return SCENE_VERSION
 
     def pushes(self) -> Pushes:
         return Pushes(self.push_force, self.push_rate, self.push_duration)

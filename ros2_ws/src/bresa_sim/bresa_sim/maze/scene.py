@@ -28,6 +28,18 @@ SPHERES = ("sphere_0", "sphere_1", "sphere_2")
 TOOL_BODIES = ("ft_sensor", "peg", "peg_tip")
 CONTACT = 1
 """contype / conaffinity bit of the bodies that touch: the peg, the maze, the spheres."""
+JOINT_DAMPING = 1.0
+"""Viscous friction of each arm joint (Nm s/rad), as in MuJoCo Menagerie's Panda; the URDF's 0.003 is none.
+The paper's K_r leaves yaw free (stiffness 0, so no damping either), and with frictionless joints the peg
+rolled along a wall like a wheel: joint 7 at 6.6 rad/s (the Franka's limit: 2.61) and past its position
+limit in random-action episodes. A real arm's joint friction holds it; at 1.0, |dq7| stays under 0.2 rad/s."""
+PEG_FRICTION = (0.3, 0.005, 0.0001)
+"""The peg's contact friction (sliding, torsional, rolling); it has the contacts' priority, so it is what
+the peg meets the walls, the plate and the spheres with (MuJoCo otherwise takes the larger of two geoms',
+and the walls' default 1.0 won)."""
+SCENE_VERSION = 2
+"""Bumped when the scene's physics changes (2: ``JOINT_DAMPING``, ``PEG_FRICTION`` in effect), so that an
+offline dataset cached before is collected anew (``bresa_agent.trainer.offline_dataset``)."""
 
 
 def home_pose(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -75,7 +87,8 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
     peg_geom.contype = peg_geom.conaffinity = CONTACT
     peg_geom.group = 0
     peg_geom.rgba = [0.8, 0.5, 0.2, 1.0]
-    peg_geom.friction = [0.3, 0.005, 0.0001]
+    peg_geom.friction = list(PEG_FRICTION)
+    peg_geom.priority = 1
     spec.body("ft_sensor").geoms[0].rgba = [0.2, 0.2, 0.2, 1.0]
     peg.add_site(name=FT_SITE, pos=[0, 0, 0], size=[0.005, 0, 0])  # the sensor's measuring frame
     spec.body("peg_tip").add_site(name=TIP_SITE, pos=[0, 0, 0], size=[0.004, 0, 0], rgba=[1, 0, 0, 1])
@@ -83,6 +96,8 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
                     objname=FT_SITE)
     spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE,
                     objname=FT_SITE)
+    for name in ARM_JOINTS:
+        spec.joint(name).damping = [JOINT_DAMPING, 0.0, 0.0]
     for name, limit in zip(ARM_JOINTS, TORQUE_LIMITS):
         spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=1,
                           ctrlrange=[-limit, limit])
