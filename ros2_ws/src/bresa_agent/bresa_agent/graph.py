@@ -146,7 +146,7 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
            **config.sim_params}
     # on the robot the shipped files' settings, under the graph's own (the critic comes from critic_path:=
-    # or from the agent, not from franka.yaml's placeholder path)
+    # or from the agent, not from franka.yaml, whose critic_path is for a controller run by hand)
     on_robot = {role: robot_parameters(package) if robot else {} for role, package in
                 (("controller", CONTROLLER), ("agent", AGENT))}
     franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}

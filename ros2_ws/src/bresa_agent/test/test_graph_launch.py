@@ -64,7 +64,7 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert franka["dry_run"] is True and franka["speed"] == 0.05 and franka["max_wrench_age"] == 0.05
     assert controller["dry_run"] is True and controller["thread_priority"] == 50 and controller["speed"] == 0.05
     assert controller["max_state_age"] == 0.01 and controller["max_wrench_age"] == 0.05
-    assert controller["critic_path"] == ""  # not franka.yaml's placeholder: the agent sends the run's critic
+    assert controller["critic_path"] == ""  # not franka.yaml's: the agent sends the run's critic
     assert agent["sim_node"] == "" and agent["reset_service"] == ""
     specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "dry_run:=false", "controller.speed:=0.03",
                                                     "agent.reset_service:=/bresa_controller/home"]))

@@ -19,7 +19,8 @@
     dry_run: true
     eps_safe: 0.45
     reflex: true
-    critic_path: /path/to/runs/maze/bresa/critic.pt   # exported by training (or sent on /bresa/critic)
+    critic_path: ""            # empty: the agent's (evaluate/train --transport ros export the run's Q_risk and send it on
+                               # /bresa/critic); or a TorchScript file they wrote, e.g. runs/maze/bresa/critic.pt
     # the driver's joint names (franka_ros2 prefixes its arm_id: fr3_joint1 ... fr3_joint7 for an FR3)
     joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
     max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque

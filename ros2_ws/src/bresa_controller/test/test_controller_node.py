@@ -207,7 +207,7 @@ def _flat(params, prefix=""):
 
 
 @pytest.mark.parametrize("name", ["controller.yaml", "franka.yaml"])
-def test_the_shipped_params_files_set_only_parameters_the_controller_declares(critic_file, name):
+def test_the_shipped_params_files_set_only_parameters_the_controller_declares(name):
     import yaml
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -218,12 +218,12 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(cr
 
     path = Path(__file__).resolve().parents[1] / "config" / name
     given = _flat(yaml.safe_load(path.read_text())["/bresa_controller"]["ros__parameters"])
-    rclpy.init(args=["--ros-args", "--params-file", str(path), "-p", f"critic_path:={critic_file}"])
+    rclpy.init(args=["--ros-args", "--params-file", str(path)])  # as shipped, as the README runs them
     try:
         node = ControllerNode()  # an undeclared (misspelt) name in the file would raise here
         for key, value in given.items():
-            if key != "critic_path":
-                assert node.get_parameter(key).value == value, key
+            assert node.get_parameter(key).value == value, key
+        assert node.critic is None  # critic_path "": the agent sends the run's critic on /bresa/critic
         if name == "franka.yaml":  # what the robot runs: dry run until told, FIFO ticks
             assert node.dry_run and node.params.thread_priority == 50 and node.params.home_tare
             assert node.wrench_watch.max_ticks == 50  # max_wrench_age 0.05 s of 1 kHz joint states
