@@ -10,10 +10,20 @@
   <exec_depend>bresa_sim</exec_depend>
   <exec_depend>bresa_controller</exec_depend>
   <exec_depend>bresa_msgs_py</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-sqlalchemy</exec_depend>
+  <!-- no rosdep key; pip installs them from the repository's requirements.txt: gymnasium, tensorboardX, stable-baselines3 (bench), optuna, ray, mcap (mcap-ros2-support) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,12 +8,19 @@
   <license>Apache-2.0</license>
 
   <exec_depend>bresa_controller</exec_depend>
+  <exec_depend>bresa_msgs_py</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <!-- no rosdep key; pip installs them from the repository's requirements.txt: mujoco, gymnasium -->
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
