@@ -425,7 +425,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
-    prepare_node_process()
+    prepare_node_process(__doc__, args)
     # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy 2-core
     # machine made the critic's p99 16 ms (0.14 ms on one thread)
     torch.set_num_threads(1)

@@ -185,6 +185,16 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         rclpy.shutdown()
 
 
+@pytest.mark.parametrize("executable", ["controller", "maze"])
+def test_the_nodes_help_prints_their_doc_and_starts_nothing(executable):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="85")
+    proc = subprocess.run([str(Path(sys.executable).parent / executable), "--help", "--ros-args", "-p", "dt:=x"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr
+    first = {"controller": "``ros2 run bresa_controller controller``", "maze": "``ros2 run bresa_sim maze``"}
+    assert proc.stdout.startswith(first[executable]) and "--params-file" in proc.stdout
+
+
 def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
     (tmp_path / "broken.pt").write_bytes(b"nope")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")

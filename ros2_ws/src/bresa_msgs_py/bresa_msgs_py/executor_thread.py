@@ -29,8 +29,16 @@ SWITCH_INTERVAL_S = 1e-4
 a whole 1 kHz tick lost each time a message waits on the other thread)."""
 
 
-def prepare_node_process() -> None:
-    """``kill -USR1 <pid>`` dumps every thread's stack; the GIL switches every ``SWITCH_INTERVAL_S``."""
+def prepare_node_process(doc: str | None = None, args=None) -> None:
+    """``kill -USR1 <pid>`` dumps every thread's stack; the GIL switches every ``SWITCH_INTERVAL_S``.
+    With ``-h`` or ``--help`` in ``args`` (default: ``sys.argv``) before ``--ros-args``, prints the node's
+    ``doc`` (its module docstring) and how to give it parameters, then exits 0 instead of starting it."""
+    argv = list(sys.argv[1:] if args is None else args)
+    own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+    if doc is not None and ("-h" in own or "--help" in own):
+        print(f"{doc.strip()}\n\nParameters: --ros-args -p NAME:=VALUE ... or --ros-args --params-file FILE; "
+              "topics remapped with -r FROM:=TO.")
+        raise SystemExit(0)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
 

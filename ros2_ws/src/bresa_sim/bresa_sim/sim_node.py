@@ -262,7 +262,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    prepare_node_process()
+    prepare_node_process(__doc__, args)
     rclpy.init(args=args)
     try:
         node = start_node(SimNode, "bresa sim maze", (ValueError, FileNotFoundError))
