@@ -17,6 +17,8 @@
       max_consecutive: 10      # up to 10 consecutive actions per random start, stopping at a violation
       minorization: 0.25       # 25% of the actions scaled to the minor action size
       min_violation_share: 0.05  # safe tuples discarded until >= 5% are violations
+      exp_lambda: 1.0          # the maze's action sizes (Exp(lambda) a_max); nav's are uniform: unused here
+      seed: null               # null: each training seed collects its own; a seed: one dataset, shared and cached
     agent:
       eps_safe: 0.30           # Sec. IV-B.1b: common to both methods
       auto_alpha: true         # Sec. IV-B.1b: SAC temperature auto-tuned

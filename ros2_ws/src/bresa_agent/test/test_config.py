@@ -106,3 +106,27 @@ def test_a_missing_layout_file_is_an_error_before_a_job_but_a_saved_run_still_lo
     with pytest.raises(ConfigError, match="env.layout 'no_such.yaml': config file .* does not exist"):
         check_files(run)
     check_files(load_run_config(task, "bresa"))
+
+
+def test_nav_yaml_holds_every_default_the_code_has():
+    """The README: every default is in nav.yaml (the discounts in the methods' sections), the same value."""
+    import dataclasses
+
+    import yaml
+
+    from bresa_agent.config import AgentConfig, OfflineConfig
+    from bresa_msgs_py.share import share_dir
+    from bresa_sim.nav.env import NavConfig
+
+    params = yaml.safe_load((share_dir("bresa_agent") / "config" / "nav.yaml").read_text())["/bresa_agent"]
+    params = params["ros__parameters"]
+    for section, config in (("env", NavConfig), ("agent", AgentConfig), ("offline", OfflineConfig)):
+        for f in dataclasses.fields(config):
+            if f.name in ("gamma_safe", "gamma_task"):
+                assert all(f.name in params[m]["agent"] for m in ("bresa", "baseline")), f.name
+                continue
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            assert f.name in params[section], f"{section}.{f.name} is not in nav.yaml"
+            value = params[section][f.name]
+            assert (list(value) if isinstance(value, (list, tuple)) else value) == \
+                (list(default) if isinstance(default, (list, tuple)) else default), f"{section}.{f.name}"
