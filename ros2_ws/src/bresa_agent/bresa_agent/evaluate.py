@@ -288,6 +288,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             (out_dir / "episodes.csv").unlink(missing_ok=True)
             for old in (out_dir / "violations").glob("episode_*.csv"):
                 old.unlink()
+        else:  # the kept rows only (a longer earlier test's others go, as evaluate.json counts them)
+            atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
         atomic.write_json(out_dir / "meta.json", meta)
         if progress:
             from tqdm import tqdm

@@ -152,6 +152,9 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert rows(run / "evaluate/episodes.csv") == rows_one
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["successes"] >= 0  # another test seed
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 4  # all held
+    # a shorter test resumed from it: its file holds the test's episodes only, as its summary counts them
+    assert evaluate(run, 2, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 2
+    assert [r["episode"] for r in rows(run / "evaluate/episodes.csv")] == ["1", "2"]
     # the violation trace: one file per violating episode, ending at the violation, and their summary
     traced = evaluate(run, 4, test_seed=3, record=0, deterministic=False, trace=True, out_dir=run / "traced")
     assert {k: traced[k] for k in one} == one  # tracing changes nothing
