@@ -30,6 +30,7 @@ from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfi
                                  check_seeds, load_run_config, load_saved_run, override_key, ros_parameters,
                                  strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
+from bresa_agent.results import read_record
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
 
@@ -70,6 +71,10 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} is a file, not a run directory")
     check_out_dir(args.out)
+    _check_writable(args.out, "--out")
+    if args.offline_dir is not None:
+        check_out_dir(args.offline_dir, "--offline-dir")
+        _check_writable(args.offline_dir, "--offline-dir")
     saved = args.out / "config.yaml"
     if saved.is_file():
         if not args.resume:
@@ -86,10 +91,50 @@ def resolve(args: argparse.Namespace) -> RunConfig:
             raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
                               f"{previous.episodes}; a resumed run trains on to as many or more "
                               f"(--episodes {previous.episodes} or above)")
+        held = args.out / "layout.json"
+        if held.is_file() and held.read_text() != layout_json(run):
+            raise ConfigError(f"the layout file {run.env.layout} has changed since the run in {args.out} began "
+                              f"(its contents then: {held}); restore it, or train into another --out")
+        _earlier_summary(args.out)  # a damaged one: exit 2 now, not after the training
     check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     return run
+
+
+def layout_json(run: RunConfig) -> str:
+    """The contents of the run's layout file, as the run directory keeps them (``layout.json``): a resume
+    with an edited layout (its path unchanged) is refused."""
+    layout = dataclasses.asdict(run.env.load_layout())
+    return json.dumps(layout, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
+
+
+def begin_run_dir(run: RunConfig, out: Path) -> None:
+    """``out/config.yaml`` and ``out/layout.json`` (kept from the run's first call; a run begun before it was
+    kept gets it at its next), or ConfigError where ``out`` cannot be written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        if not (out / "layout.json").is_file():
+            atomic.write_text(out / "layout.json", layout_json(run))
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot write the run there ({exc.strerror or exc})") from None
+
+
+def _check_writable(path: Path, flag: str) -> None:
+    """ConfigError where nothing can be written at ``path`` (its nearest existing directory is not writable)."""
+    above = next(p for p in [Path(path).absolute(), *Path(path).absolute().parents] if p.exists())
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise ConfigError(f"{flag} {path}: {above} is not writable")
+
+
+def _earlier_summary(out: Path) -> dict[str, Any]:
+    """``out/summary.json`` of an earlier call ({} if none); ConfigError naming it if it is damaged."""
+    path = out / "summary.json"
+    summary = read_record(path, json.loads) if path.is_file() else {}
+    if not isinstance(summary, dict) or not isinstance(summary.get("runs", []), list):
+        raise ConfigError(f"{path} is not a run's summary; move it away (or choose another --out)")
+    return summary
 
 
 def _episodes_given(args: argparse.Namespace) -> str | None:
@@ -139,8 +184,7 @@ class ProgressBars:
 
 def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False, workers: int | None = None,
           plots: bool = True, show_progress: bool = True, offline_dir: Path | None = None) -> dict[str, Any]:
-    out.mkdir(parents=True, exist_ok=True)
-    atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+    begin_run_dir(run, out)
     workers = workers or min(len(seeds), os.cpu_count() or 1)
     ctx = mp.get_context("spawn")
     manager = ctx.Manager()
@@ -204,9 +248,13 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     runs = [results[s] for s in seeds if s in results]
     behind: list[int] = []
     if resume and (out / "summary.json").is_file():  # seeds that an earlier call finished here stay in it
-        earlier = [r for r in json.loads((out / "summary.json").read_text()).get("runs", []) if r.get("seed") not in seeds]
+        summary = _earlier_summary(out)
+        earlier = [r for r in summary.get("runs", []) if r.get("seed") not in seeds]
         behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
         runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
+        # seeds an earlier call left interrupted or failed, not run now: still to resume
+        unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {})]}
+        behind = sorted(set(behind) | (unfinished - set(seeds) - {r["seed"] for r in runs}))
         if behind:
             print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
                   f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json", file=sys.stderr)
@@ -246,8 +294,7 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
                 ". Launch the nodes with the run's (`bresa launch maze set:=env.KEY=VALUE` passes env settings "
                 "on, method:= the reflex, eps_safe:= its threshold) or train with theirs (--set env.KEY=VALUE, "
                 "--set agent.eps_safe=X)")
-        out.mkdir(parents=True, exist_ok=True)
-        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        begin_run_dir(run, out)
 
         def report(msg: dict[str, Any]) -> None:
             if msg.get("phase") == "train":
@@ -304,6 +351,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
                             offline_dir=args.offline_dir)
+        except ConfigError as exc:  # --out not writable after all
+            print(f"bresa train: error: {exc}", file=sys.stderr)
+            return 2
         except KeyboardInterrupt:  # the second Ctrl-C
             print("bresa train: interrupted again: not waiting for the seeds; continue from their last "
                   "checkpoints with the same command and --resume", file=sys.stderr)

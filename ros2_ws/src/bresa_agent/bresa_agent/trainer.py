@@ -126,6 +126,8 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         env.np_random.bit_generator.state = ckpt["env_rng"]
         torch.set_rng_state(ckpt["torch_rng"])
         rows, wall_s = ckpt["rows"], ckpt["wall_s"]
+        if rows:  # the checkpoint's rows: episodes after it train again, and a damaged file is mended
+            atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
         timing = ckpt.get("timing")  # None: a checkpoint of an earlier version, which did not time its parts
         offline_info = ckpt["offline"]
     else:

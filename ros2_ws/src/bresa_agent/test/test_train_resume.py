@@ -1,0 +1,74 @@
+"""What a resume of ``bresa train`` refuses before it trains (exit 2, nothing written), and what it mends:
+a damaged summary.json, an edited layout file, an --offline-dir or --out it cannot write, a finished
+seed's damaged episodes.csv, and seeds an earlier call left unfinished."""
+import csv
+import json
+
+from bresa_agent.cli import main as bresa
+
+from agent_test_helpers import SMALL
+
+
+def nav_args(out, seeds=("0",), episodes=2, *extra, plots=False):
+    args = ["train", "--task", "nav", "--method", "bresa", "--seeds", *seeds, "--episodes", str(episodes),
+            "--out", str(out), *([] if plots else ["--no-plots"]), *extra]
+    for s in SMALL:
+        args += ["--set", s]
+    return args
+
+
+def test_a_resume_refuses_a_damaged_summary_and_an_edited_layout_before_training(tmp_path, capsys):
+    from bresa_msgs_py.share import share_dir
+
+    layout = tmp_path / "layout.yaml"
+    layout.write_text((share_dir("bresa_sim") / "config" / "nav_layout.yaml").read_text())
+    out = tmp_path / "run"
+    args = nav_args(out, ("0",), 2, "--set", f"env.layout={layout}")
+    assert bresa(args) == 0
+    assert json.loads((out / "layout.json").read_text())["goal"] == [90.0, 40.0]
+    summary = (out / "summary.json").read_text()
+    (out / "summary.json").write_text(summary[:30])  # truncated
+    ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
+    capsys.readouterr()
+    assert bresa([*args, "--resume", "--episodes", "3"]) == 2
+    assert f"{out / 'summary.json'} cannot be read" in capsys.readouterr().err
+    assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt  # nothing trained
+    (out / "summary.json").write_text(summary)
+    layout.write_text(layout.read_text().replace("[90.0, 40.0]", "[80.0, 40.0]"))  # the goal moved, same path
+    assert bresa([*args, "--resume", "--episodes", "3"]) == 2
+    assert f"the layout file {layout} has changed since the run in {out} began" in capsys.readouterr().err
+    assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt
+
+
+def test_a_resume_mends_a_finished_seeds_damaged_episodes_csv(tmp_path):
+    out = tmp_path / "run"
+    assert bresa(nav_args(out, ("0",), 2)) == 0
+    csv_path = out / "seed_0" / "episodes.csv"
+    whole = csv_path.read_text()
+    csv_path.write_text(whole[: len(whole) - 7])  # cut mid-row
+    assert bresa([*nav_args(out, ("0",), 2, plots=True), "--resume"]) == 0  # (the plots read the file)
+    assert csv_path.read_text() == whole and (out / "learning_curves.png").is_file()
+
+
+def test_an_offline_dir_or_out_that_cannot_be_written_is_exit_2_with_nothing_written(tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    out = tmp_path / "run"
+    assert bresa(nav_args(out, ("0",), 2, "--set", "offline.seed=0", "--offline-dir", str(tmp_path / "afile"))) == 2
+    assert "--offline-dir" in capsys.readouterr().err and not out.exists()
+    assert bresa(nav_args("/proc/bresa_no_run_here", ("0",), 2)) == 2
+    assert "cannot write the run there" in capsys.readouterr().err
+
+
+def test_seeds_an_earlier_call_left_interrupted_stay_named_in_the_summary(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert bresa(nav_args(out, ("0", "1"), 2)) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    summary["runs"] = [r for r in summary["runs"] if r["seed"] == 1]
+    summary["interrupted"] = [0]  # as a Ctrl-C during seed 0 leaves it
+    (out / "summary.json").write_text(json.dumps(summary))
+    assert bresa([*nav_args(out, ("2",), 2), "--resume"]) == 0
+    after = json.loads((out / "summary.json").read_text())
+    assert [r["seed"] for r in after["runs"]] == [1, 2] and after["behind"] == [0]
+    assert "seeds [0] of" in capsys.readouterr().err
+    with open(out / "seed_2" / "episodes.csv") as f:
+        assert len(list(csv.DictReader(f))) == 2
