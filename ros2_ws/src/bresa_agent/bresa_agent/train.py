@@ -20,6 +20,7 @@ import time
 import traceback
 from concurrent.futures import CancelledError, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing.managers import SyncManager
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -187,7 +188,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     begin_run_dir(run, out)
     workers = workers or min(len(seeds), os.cpu_count() or 1)
     ctx = mp.get_context("spawn")
-    manager = ctx.Manager()
+    manager = SyncManager(ctx=ctx)
+    manager.start(worker_sigint.die_with_parent)
     queue = manager.Queue()
     bars = ProgressBars(seeds, run.episodes, run.method) if show_progress else None
     results: dict[int, dict[str, Any]] = {}

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 import traceback
 from contextlib import contextmanager
 from typing import Iterator
@@ -42,13 +43,58 @@ def _on_sigint(signum, frame) -> None:
 
 
 def install(forget: bool = False) -> None:
-    """Take SIGINT this way in this process: a pool's initializer; a Ray task, first thing, with
-    ``forget=True`` (a Ray worker process runs task after task; a signal for an earlier one is no longer
-    meant)."""
+    """Take SIGINT this way in this process: a pool's initializer (which also gets a SIGINT when the
+    command dies: ``die_with_parent``); a Ray task, first thing, with ``forget=True`` (a Ray worker process
+    runs task after task; a signal for an earlier one is no longer meant)."""
     global _requested
     signal.signal(signal.SIGINT, _on_sigint)
     if forget:
         _requested = None
+    else:
+        threading.Thread(target=_stop_when_orphaned, daemon=True, name="orphan-watch").start()
+
+
+ORPHAN_POLL_S, ORPHAN_GRACE_S = 0.5, 10.0
+
+
+def _stop_when_orphaned() -> None:
+    """A pool worker whose command died (``kill -9``) trained on, writing its seed's directory beside a
+    resumed run, then waited for a next job for good (it holds both ends of the pool's pipes, so it never
+    reads their end). Once its parent is gone: a SIGINT (the job stops; its last checkpoint stays), then
+    after ``ORPHAN_GRACE_S`` the process ends."""
+    import multiprocessing
+    import os
+    import time
+
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+    while os.getppid() == parent.pid:
+        time.sleep(ORPHAN_POLL_S)
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(ORPHAN_GRACE_S)
+    os._exit(1)
+
+
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(signum: int = signal.SIGTERM) -> None:
+    """Linux: ``signum`` to this process when the one that started it dies (a process that keeps no job, such
+    as ``bresa train``'s queue manager, which stayed for good after a ``kill -9`` of the command, and
+    ignores SIGINT). Elsewhere (no prctl), nothing."""
+    import ctypes
+    import multiprocessing
+    import os
+
+    try:
+        if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signum)) != 0:
+            return
+    except (OSError, AttributeError):
+        return
+    parent = multiprocessing.parent_process()
+    if parent is not None and os.getppid() != parent.pid:  # it died before the prctl: no signal would come
+        os.kill(os.getpid(), signum)
 
 
 def requested() -> str | None:

@@ -72,3 +72,50 @@ def test_seeds_an_earlier_call_left_interrupted_stay_named_in_the_summary(tmp_pa
     assert "seeds [0] of" in capsys.readouterr().err
     with open(out / "seed_2" / "episodes.csv") as f:
         assert len(list(csv.DictReader(f))) == 2
+
+
+def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_path):
+    """``kill -9`` of ``bresa train``: its workers stop at their last checkpoint and its manager goes, rather
+    than train on beside a resumed run in the same directory."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    def children(pid):
+        found = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(stat.parent.name))
+        return found
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *nav_args(out, ("0",), 400)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows = out / "seed_0" / "episodes.csv"
+    deadline = time.monotonic() + 120
+    while not (rows.is_file() and len(rows.read_text().splitlines()) > 2) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    kids = children(proc.pid)
+    assert len(kids) >= 2, kids  # the seed's worker and the manager (and the resource tracker)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    def alive(pid):  # (a zombie, its parent gone, is dead)
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+
+    deadline = time.monotonic() + 30
+    while any(alive(k) for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [k for k in kids if alive(k)]
+    for k in left:  # (so that a failure leaves nothing running)
+        os.kill(k, signal.SIGKILL)
+    assert not left, f"still running after the command was killed: {left}"
