@@ -403,6 +403,10 @@ def main(argv: Sequence[str] | None = None) -> int:
               "the graph broke off runs again); start the nodes and continue with the same command and --resume",
               file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: each test episode's row is written as it ends
+        print("bresa evaluate: interrupted; the test episodes done are kept: continue with the same command and "
+              "--resume", file=sys.stderr)
+        return 130
     out = args.out or args.run / default_out(result.get("graph_eps_safe", args.eps_safe), [*args.env_overrides,
                                                              *graph_assignments(result.get("graph_env", {}))])
     atomic.write_json(out, result)

@@ -119,3 +119,22 @@ def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_pat
     for k in left:  # (so that a failure leaves nothing running)
         os.kill(k, signal.SIGKILL)
     assert not left, f"still running after the command was killed: {left}"
+
+
+def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path):
+    import sys
+
+    from agent_test_helpers import interrupt_when
+
+    out = tmp_path / "run"
+    assert bresa(nav_args(out, ("0",), 2, "--set", "agent.eps_safe=0.95")) == 0
+    done = out / "evaluate" / "episodes.csv"
+    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", "evaluate", "--run", str(out), "--episodes",
+                                "500", "--record", "0", "--stochastic"],
+                               lambda: done.is_file() and len(done.read_text().splitlines()) > 2, True,
+                               tmp_path / "stderr.txt")
+    assert code == 130 and "interrupted; the test episodes done are kept" in err and "Traceback" not in err, err
+    kept = len(done.read_text().splitlines()) - 1
+    assert bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic",
+                  "--resume"]) == 0
+    assert len(done.read_text().splitlines()) - 1 == kept + 1
