@@ -273,14 +273,6 @@ def override_value(assignment: str) -> Any:
     return node
 
 
-def check_out_dir(out: Path, flag: str = "--out") -> None:
-    """ConfigError where ``out`` cannot be made: a file in its place or above it."""
-    out = Path(out)
-    above = next((p for p in [out.absolute(), *out.absolute().parents] if p.exists()), None)
-    if above is not None and not above.is_dir():
-        raise ConfigError(f"{flag} {out}: {above} is a file, not a directory")
-
-
 def _set_dotted(data: dict[str, Any], assignment: str) -> None:
     key, sep, raw = assignment.partition("=")
     if not sep or not key:

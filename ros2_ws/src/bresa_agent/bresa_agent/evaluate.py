@@ -29,9 +29,10 @@ import numpy as np
 import torch
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import (ConfigError, RunConfig, check_out_dir, check_seeds, load_saved_run, strip_ros_args,
+from bresa_agent.config import (ConfigError, RunConfig, check_seeds, load_saved_run, strip_ros_args,
                                  with_env_overrides)
 from bresa_agent.loops import run_episode
+from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import best_seed, ratio, trained_episodes
 from bresa_sim.cmdp import EpisodeNotStarted
 

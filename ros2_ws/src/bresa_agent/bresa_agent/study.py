@@ -29,8 +29,9 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import ConfigError, check_out_dir, load_saved_run, strip_ros_args
+from bresa_agent.config import ConfigError, load_saved_run, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
+from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import TIMING_KEYS, read_record
 from bresa_agent.studies import Study, load_study
 

@@ -27,10 +27,11 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_out_dir,
-                                 check_seeds, load_run_config, load_saved_run, override_key, ros_parameters,
+from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
+                                 load_run_config, load_saved_run, override_key, ros_parameters,
                                  strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
+from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import read_record
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -72,10 +73,8 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out} is a file, not a run directory")
     check_out_dir(args.out)
-    _check_writable(args.out, "--out")
     if args.offline_dir is not None:
         check_out_dir(args.offline_dir, "--offline-dir")
-        _check_writable(args.offline_dir, "--offline-dir")
     saved = args.out / "config.yaml"
     if saved.is_file():
         if not args.resume:
@@ -120,13 +119,6 @@ def begin_run_dir(run: RunConfig, out: Path) -> None:
             atomic.write_text(out / "layout.json", layout_json(run))
     except OSError as exc:
         raise ConfigError(f"--out {out}: cannot write the run there ({exc.strerror or exc})") from None
-
-
-def _check_writable(path: Path, flag: str) -> None:
-    """ConfigError where nothing can be written at ``path`` (its nearest existing directory is not writable)."""
-    above = next(p for p in [Path(path).absolute(), *Path(path).absolute().parents] if p.exists())
-    if not os.access(above, os.W_OK | os.X_OK):
-        raise ConfigError(f"{flag} {path}: {above} is not writable")
 
 
 def _earlier_summary(out: Path) -> dict[str, Any]:

@@ -55,8 +55,11 @@ def test_an_offline_dir_or_out_that_cannot_be_written_is_exit_2_with_nothing_wri
     out = tmp_path / "run"
     assert bresa(nav_args(out, ("0",), 2, "--set", "offline.seed=0", "--offline-dir", str(tmp_path / "afile"))) == 2
     assert "--offline-dir" in capsys.readouterr().err and not out.exists()
-    assert bresa(nav_args("/proc/bresa_no_run_here", ("0",), 2)) == 2
-    assert "cannot write the run there" in capsys.readouterr().err
+    for command in (nav_args("/proc/bresa_no_run_here", ("0",), 2),  # (root may write anywhere but there)
+                    ["study", "smoke", "--out", "/proc/bresa_no_run_here", "--quiet"],
+                    ["tune", "--task", "nav", "--trials", "1", "--out", "/proc/bresa_no_run_here"]):
+        assert bresa(command) == 2
+        assert "--out /proc/bresa_no_run_here: cannot write in /proc" in capsys.readouterr().err
 
 
 def test_seeds_an_earlier_call_left_interrupted_stay_named_in_the_summary(tmp_path, capsys):
