@@ -31,6 +31,7 @@ import torch
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import (ConfigError, RunConfig, check_seeds, load_saved_run, strip_ros_args,
                                  with_env_overrides)
+from bresa_agent.jobs import interrupt_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import best_seed, ratio, trained_episodes
@@ -180,12 +181,14 @@ def _start_worker(*args) -> None:
     from bresa_agent.runtime import single_thread_cpu
 
     global _tester
+    worker_sigint.install()  # a Ctrl-C stops its episode; so does its command's death
     single_thread_cpu()
     _tester = Tester(*args)
 
 
 def _worker_episode(k: int) -> dict[str, Any]:
-    return _tester.episode(k)
+    with worker_sigint.job(f"test episode {k}"):
+        return _tester.episode(k)
 
 
 def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
@@ -322,16 +325,20 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
                                      initargs=args) as pool:
-                for future in as_completed([pool.submit(_worker_episode, k) for k in todo]):
-                    finished(future.result())
+                try:
+                    for future in as_completed([pool.submit(_worker_episode, k) for k in todo]):
+                        finished(future.result())
+                except (KeyboardInterrupt, worker_sigint.Interrupted):  # no episode starts; the running ones stop
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    interrupt_children()  # (a SIGINT to the command alone)
+                    raise KeyboardInterrupt from None
     finally:
         if tester is not None:
             tester.close()
         if bar is not None:
             bar.close()
     tested = [rows[k] for k in range(1, episodes + 1)]
-    successes = sum(r["success"] for r in tested)
-    violations = sum(r["violation"] for r in tested)
+    successes, violations = sum(r["success"] for r in tested), sum(r["violation"] for r in tested)
     result = {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
               "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
               "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),

@@ -4,6 +4,8 @@ seed's damaged episodes.csv, and seeds an earlier call left unfinished."""
 import csv
 import json
 
+import pytest
+
 from bresa_agent.cli import main as bresa
 
 from agent_test_helpers import SMALL
@@ -124,19 +126,25 @@ def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_pat
     assert not left, f"still running after the command was killed: {left}"
 
 
-def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path):
+@pytest.mark.parametrize("workers,whole_group", [("1", True), ("2", True), ("2", False)],
+                         ids=["one_worker", "two_workers_ctrl_c", "two_workers_sigint_to_the_command"])
+def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path, workers, whole_group):
     import sys
+    import time
 
     from agent_test_helpers import interrupt_when
 
     out = tmp_path / "run"
     assert bresa(nav_args(out, ("0",), 2, "--set", "agent.eps_safe=0.95")) == 0
     done = out / "evaluate" / "episodes.csv"
+    started = []
     code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", "evaluate", "--run", str(out), "--episodes",
-                                "500", "--record", "0", "--stochastic"],
-                               lambda: done.is_file() and len(done.read_text().splitlines()) > 2, True,
-                               tmp_path / "stderr.txt")
+                                "4000", "--record", "0", "--stochastic", "--workers", workers],
+                               lambda: (done.is_file() and len(done.read_text().splitlines()) > 2
+                                        and not started.append(time.monotonic())), whole_group,
+                               tmp_path / "stderr.txt", stop_timeout=30)
     assert code == 130 and "interrupted; the test episodes done are kept" in err and "Traceback" not in err, err
+    assert time.monotonic() - started[0] < 20  # not after the remaining episodes
     kept = len(done.read_text().splitlines()) - 1
     assert bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic",
                   "--resume"]) == 0
