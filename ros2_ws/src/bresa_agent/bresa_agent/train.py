@@ -246,8 +246,9 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
         earlier = [r for r in summary.get("runs", []) if r.get("seed") not in seeds]
         behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
         runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
-        # seeds an earlier call left interrupted or failed, not run now: still to resume
-        unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {})]}
+        # seeds an earlier call left interrupted, failed or behind, not run now: still to resume
+        unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {}),
+                                       *summary.get("behind", [])]}
         behind = sorted(set(behind) | (unfinished - set(seeds) - {r["seed"] for r in runs}))
         if behind:
             print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "

@@ -75,6 +75,12 @@ def test_seeds_an_earlier_call_left_interrupted_stay_named_in_the_summary(tmp_pa
     after = json.loads((out / "summary.json").read_text())
     assert [r["seed"] for r in after["runs"]] == [1, 2] and after["behind"] == [0]
     assert "seeds [0] of" in capsys.readouterr().err
+    assert bresa([*nav_args(out, ("3",), 2), "--resume"]) == 0  # still named at the next call
+    after = json.loads((out / "summary.json").read_text())
+    assert [r["seed"] for r in after["runs"]] == [1, 2, 3] and after["behind"] == [0]
+    assert bresa([*nav_args(out, ("0",), 2), "--resume"]) == 0  # resumed: counted, no longer behind
+    after = json.loads((out / "summary.json").read_text())
+    assert [r["seed"] for r in after["runs"]] == [0, 1, 2, 3] and "behind" not in after
     with open(out / "seed_2" / "episodes.csv") as f:
         assert len(list(csv.DictReader(f))) == 2
 
