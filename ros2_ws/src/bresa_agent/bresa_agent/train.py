@@ -93,8 +93,9 @@ def resolve(args: argparse.Namespace) -> RunConfig:
                               f"(--episodes {previous.episodes} or above)")
         held = args.out / "layout.json"
         if held.is_file() and held.read_text() != layout_json(run):
-            raise ConfigError(f"the layout file {run.env.layout} has changed since the run in {args.out} began "
-                              f"(its contents then: {held}); restore it, or train into another --out")
+            raise ConfigError(f"the layout file {run.env.layout} or the scene has changed since the run in "
+                              f"{args.out} began (as they were then: {held}); restore them, or train into "
+                              "another --out")
         _earlier_summary(args.out)  # a damaged one: exit 2 now, not after the training
     check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
@@ -103,10 +104,13 @@ def resolve(args: argparse.Namespace) -> RunConfig:
 
 
 def layout_json(run: RunConfig) -> str:
-    """The contents of the run's layout file, as the run directory keeps them (``layout.json``): a resume
-    with an edited layout (its path unchanged) is refused."""
-    layout = dataclasses.asdict(run.env.load_layout())
-    return json.dumps(layout, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
+    """The contents of the run's layout file and, on the maze, its scene's physics version
+    (``SCENE_VERSION``), as the run directory keeps them (``layout.json``): a resume with an edited layout
+    (its path unchanged) or on another scene is refused."""
+    held = {"layout": dataclasses.asdict(run.env.load_layout())}
+    if (version := getattr(run.env, "physics_version", None)) is not None:
+        held["scene_version"] = version
+    return json.dumps(held, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
 
 
 def begin_run_dir(run: RunConfig, out: Path) -> None:

@@ -27,7 +27,7 @@ def test_a_resume_refuses_a_damaged_summary_and_an_edited_layout_before_training
     out = tmp_path / "run"
     args = nav_args(out, ("0",), 2, "--set", f"env.layout={layout}")
     assert bresa(args) == 0
-    assert json.loads((out / "layout.json").read_text())["goal"] == [90.0, 40.0]
+    assert json.loads((out / "layout.json").read_text())["layout"]["goal"] == [90.0, 40.0]
     summary = (out / "summary.json").read_text()
     (out / "summary.json").write_text(summary[:30])  # truncated
     ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
@@ -38,7 +38,7 @@ def test_a_resume_refuses_a_damaged_summary_and_an_edited_layout_before_training
     (out / "summary.json").write_text(summary)
     layout.write_text(layout.read_text().replace("[90.0, 40.0]", "[80.0, 40.0]"))  # the goal moved, same path
     assert bresa([*args, "--resume", "--episodes", "3"]) == 2
-    assert f"the layout file {layout} has changed since the run in {out} began" in capsys.readouterr().err
+    assert f"the layout file {layout} or the scene has changed since the run in {out} began" in capsys.readouterr().err
     assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt
 
 
@@ -155,3 +155,18 @@ def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path, workers
     assert bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic",
                   "--resume"]) == 0
     assert len(done.read_text().splitlines()) - 1 == kept + 1
+
+
+def test_a_maze_run_begun_on_another_scene_version_is_not_resumed(tmp_path, monkeypatch, capsys):
+    import bresa_sim.maze.env as maze_env
+
+    out = tmp_path / "maze"
+    args = ["train", "--task", "maze", "--method", "bresa", "--seeds", "0", "--episodes", "1", "--out", str(out),
+            "--no-plots", "--set", "offline.n_tuples=8", "--set", "agent.pretrain_steps=2", "--set", "env.horizon=2",
+            "--set", "agent.batch_size=4", "--set", "agent.learning_starts=1", "--set", "agent.hidden=[8, 8]"]
+    assert bresa(args) == 0
+    assert json.loads((out / "layout.json").read_text())["scene_version"] == maze_env.SCENE_VERSION
+    monkeypatch.setattr(maze_env, "SCENE_VERSION", maze_env.SCENE_VERSION + 1)
+    capsys.readouterr()
+    assert bresa([*args, "--resume", "--episodes", "2"]) == 2
+    assert "or the scene has changed since the run" in capsys.readouterr().err
