@@ -24,11 +24,16 @@ RUN bash -c "source /opt/ros/jazzy/setup.bash && make build"
 # The rest of the sources (.dockerignore keeps a checkout's venv, colcon trees and runs out of the context).
 COPY . .
 
-# Every shell sources the ROS install and the workspace overlay, so `ros2 run bresa_agent train` works,
-# then puts the venv's packages first: the setup scripts put /opt/ros/jazzy's Python modules ahead of the
-# venv, and their message modules' C extensions are built against Ubuntu's numpy 1.x, which the venv's
+# Every bash shell, login (`bash -lc "ros2 run bresa_agent train ..."`, the RUNs below) or interactive,
+# sources the ROS install and the workspace overlay, so `ros2 run bresa_agent train` works, then puts
+# the venv's packages first: the setup scripts put /opt/ros/jazzy's Python modules ahead of the venv,
+# and their message modules' C extensions are built against Ubuntu's numpy 1.x, which the venv's
 # numpy 2 does not load. The venv holds rclpy and the messages too (the ros-jazzy-* wheels), as the
-# Makefile's runs use them; /opt/ros/jazzy still gives the ros2 CLI and launch.
-RUN echo 'source /opt/ros/jazzy/setup.bash && source /bresa/.venv/bin/activate && source /bresa/ros2_ws/install/setup.bash && export PYTHONPATH=/bresa/.venv/lib/python3.12/site-packages:$PYTHONPATH' >> /root/.bashrc
+# Makefile's runs use them; /opt/ros/jazzy still gives the ros2 CLI and launch. (Ubuntu's .bashrc returns
+# early in a non-interactive shell, so the login shells read it from /etc/profile.d.)
+RUN printf '%s\n' 'if [ -n "$BASH_VERSION" ]; then' \
+      '  source /opt/ros/jazzy/setup.bash && source /bresa/.venv/bin/activate && source /bresa/ros2_ws/install/setup.bash' \
+      '  export PYTHONPATH=/bresa/.venv/lib/python3.12/site-packages:$PYTHONPATH' 'fi' > /etc/profile.d/bresa.sh \
+    && echo 'source /etc/profile.d/bresa.sh' >> /root/.bashrc
 SHELL ["/bin/bash", "-lc"]
 CMD ["bash"]

@@ -97,8 +97,10 @@ def test_the_docker_image_builds_with_the_makefiles_steps_from_the_sources_only(
     assert "RUN make install" in dockerfile and "make build" in dockerfile  # the Makefile's own steps
     # the shells import the venv's rclpy, messages and numpy 2 (the tested set), not /opt/ros/jazzy's
     # (built against Ubuntu's numpy 1.x), though its setup script puts them first: the image's python is 3.12
-    shell = next(line for line in dockerfile.splitlines() if ">> /root/.bashrc" in line)
-    assert shell.index("/opt/ros/jazzy/setup.bash") < shell.index("export PYTHONPATH=/bresa/.venv/lib/python3.12/site-packages:")
+    # (in /etc/profile.d, which login shells read, and from .bashrc, which interactive ones do)
+    profile = dockerfile[dockerfile.index("RUN printf"):dockerfile.index("> /etc/profile.d/bresa.sh")]
+    assert profile.index("/opt/ros/jazzy/setup.bash") < profile.index("export PYTHONPATH=/bresa/.venv/lib/python3.12/site-packages:")
+    assert "echo 'source /etc/profile.d/bresa.sh' >> /root/.bashrc" in dockerfile
     patterns = [line.strip() for line in (root / ".dockerignore").read_text().splitlines()
                 if line.strip() and not line.startswith("#")]
     # what a checkout builds or runs stays out of the context: `COPY . .` must not overlay the image's venv
