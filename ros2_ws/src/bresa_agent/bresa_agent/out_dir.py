@@ -1,12 +1,18 @@
 """Where a command writes its outputs (``--out``, ``--offline-dir``): refused before any work where
-nothing could be written there (ConfigError: exit 2 from the CLI), rather than failing half-way."""
+nothing could be written there (ConfigError: exit 2 from the CLI), rather than failing half-way; and
+what a run directory keeps of its start (``config.yaml``, ``layout.json``), which a resume checks."""
 from __future__ import annotations
 
+import dataclasses
+import json
 import os
 import tempfile
 from pathlib import Path
 
-from bresa_agent.config import ConfigError
+import yaml
+
+from bresa_agent import atomic
+from bresa_agent.config import ConfigError, RunConfig
 
 
 def check_out_dir(out: Path, flag: str = "--out") -> None:
@@ -21,3 +27,25 @@ def check_out_dir(out: Path, flag: str = "--out") -> None:
             os.rmdir(tempfile.mkdtemp(prefix=".bresa-probe-", dir=above))
         except OSError as exc:
             raise ConfigError(f"{flag} {out}: cannot write in {above} ({exc.strerror or exc})") from None
+
+
+def layout_json(run: RunConfig) -> str:
+    """The contents of the run's layout file and, on the maze, its scene's physics version
+    (``SCENE_VERSION``), as the run directory keeps them (``layout.json``): a resume with an edited layout
+    (its path unchanged) or on another scene is refused."""
+    held = {"layout": dataclasses.asdict(run.env.load_layout())}
+    if (version := getattr(run.env, "physics_version", None)) is not None:
+        held["scene_version"] = version
+    return json.dumps(held, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
+
+
+def begin_run_dir(run: RunConfig, out: Path) -> None:
+    """``out/config.yaml`` and ``out/layout.json`` (kept from the run's first call; a run begun before it was
+    kept gets it at its next), or ConfigError where ``out`` cannot be written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        if not (out / "layout.json").is_file():
+            atomic.write_text(out / "layout.json", layout_json(run))
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot write the run there ({exc.strerror or exc})") from None

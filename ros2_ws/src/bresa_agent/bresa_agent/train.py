@@ -31,7 +31,7 @@ from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfi
                                  load_run_config, load_saved_run, override_key, ros_parameters,
                                  strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
-from bresa_agent.out_dir import check_out_dir
+from bresa_agent.out_dir import begin_run_dir, check_out_dir, layout_json
 from bresa_agent.results import read_record
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -101,28 +101,6 @@ def resolve(args: argparse.Namespace) -> RunConfig:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     return run
-
-
-def layout_json(run: RunConfig) -> str:
-    """The contents of the run's layout file and, on the maze, its scene's physics version
-    (``SCENE_VERSION``), as the run directory keeps them (``layout.json``): a resume with an edited layout
-    (its path unchanged) or on another scene is refused."""
-    held = {"layout": dataclasses.asdict(run.env.load_layout())}
-    if (version := getattr(run.env, "physics_version", None)) is not None:
-        held["scene_version"] = version
-    return json.dumps(held, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
-
-
-def begin_run_dir(run: RunConfig, out: Path) -> None:
-    """``out/config.yaml`` and ``out/layout.json`` (kept from the run's first call; a run begun before it was
-    kept gets it at its next), or ConfigError where ``out`` cannot be written."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
-        if not (out / "layout.json").is_file():
-            atomic.write_text(out / "layout.json", layout_json(run))
-    except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot write the run there ({exc.strerror or exc})") from None
 
 
 def _earlier_summary(out: Path) -> dict[str, Any]:

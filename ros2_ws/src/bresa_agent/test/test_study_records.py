@@ -61,3 +61,19 @@ def test_a_study_run_again_keeps_its_records_and_waits_with_the_tests_it_was_not
         capsys.readouterr()
         assert bresa([a.replace(str(out), str(damaged)) for a in command]) == 2, path
         assert message in capsys.readouterr().err and (damaged / path).read_text() == text
+
+
+def test_a_study_whose_layout_file_was_edited_is_not_resumed(tmp_path, capsys):
+    from bresa_msgs_py.share import share_dir
+
+    layout = tmp_path / "layout.yaml"
+    layout.write_text((share_dir("bresa_sim") / "config" / "nav_layout.yaml").read_text())
+    cfg, out = write(tmp_path / "records.yaml", [0.02]), tmp_path / "out"
+    study = ["study", cfg, "--out", str(out), "--quiet", "--set", f"env.layout={layout}"]
+    assert bresa(study) == 0 and (out / "sigma_0.02/bresa/layout.json").is_file()
+    layout.write_text(layout.read_text().replace("[90.0, 40.0]", "[80.0, 40.0]"))  # the goal moved, same path
+    (out / "sigma_0.02/bresa/evaluate.json").unlink()  # a job to do
+    capsys.readouterr()
+    assert bresa(study) == 2
+    assert f"the layout file {layout} or the scene has changed" in capsys.readouterr().err
+    assert not (out / "sigma_0.02/bresa/evaluate.json").exists()
