@@ -44,12 +44,17 @@ def write_json(path: Path, data: Any) -> None:
     write_text(path, json.dumps(data, indent=2) + "\n")
 
 
-def write_csv(path: Path, rows: Sequence[dict[str, Any]], fields: Sequence[str]) -> None:
+def csv_text(rows: Sequence[dict[str, Any]], fields: Sequence[str]) -> str:
+    """``rows`` as CSV with a header of ``fields``, as ``write_csv`` writes them."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(fields))
     writer.writeheader()
     writer.writerows(rows)
-    write_text(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]], fields: Sequence[str]) -> None:
+    write_text(path, csv_text(rows, fields))
 
 
 def torch_save(path: Path, obj: Any) -> None:

@@ -126,8 +126,9 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         env.np_random.bit_generator.state = ckpt["env_rng"]
         torch.set_rng_state(ckpt["torch_rng"])
         rows, wall_s = ckpt["rows"], ckpt["wall_s"]
-        if rows:  # the checkpoint's rows: episodes after it train again, and a damaged file is mended
-            atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
+        held, text = seed_dir / "episodes.csv", atomic.csv_text(rows, CSV_FIELDS)
+        if rows and not (held.is_file() and _raw_text(held) == text):  # the checkpoint's rows: episodes after
+            atomic.write_text(held, text)  # it train again, and a damaged file is mended (a whole one stays)
         timing = ckpt.get("timing")  # None: a checkpoint of an earlier version, which did not time its parts
         offline_info = ckpt["offline"]
     else:
@@ -192,6 +193,12 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         writer.close()
     wall_s += time.perf_counter() - started
     return _summary(seed, rows, wall_s, timing)
+
+
+def _raw_text(path: Path) -> str:
+    """The file's text with its line ends as written (CSV's are CRLF; ``read_text`` would make them LF)."""
+    with open(path, newline="") as f:
+        return f.read()
 
 
 def _log_episode(writer, stats: EpisodeStats, totals: dict[str, int], losses: dict[str, list[float]]) -> None:
