@@ -1,9 +1,8 @@
 """``bresa evaluate`` / ``ros2 run bresa_agent evaluate``: the model test of Table I.
 
-Loads a trained seed from a ``bresa train`` run directory (by default the seed with the best
-success-violation ratio) and runs it for ``--episodes`` episodes without learning, with the run's
-method (Bresa's reflex or the baseline's decision check), deterministic task actions. Prints and writes
-``evaluate.json``: runs, successes, violations, ratio, success rate.
+Loads a trained seed of a ``bresa train`` run (default: the best success-violation ratio) and runs it for
+``--episodes`` episodes without learning, with the run's method and deterministic task actions; writes
+``evaluate.json`` (runs, successes, violations, ratio, success rate). Ctrl-C: exit 130, the episodes kept.
 
 Each test episode draws its randomness (the spheres' places, sampled actions with ``--stochastic``)
 from its own seed, ``SeedSequence([test_seed, episode])``: the episodes are independent, so they run on
@@ -385,6 +384,7 @@ def default_out(eps_safe: float | None, env_overrides: Sequence[str]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    worker_sigint.command_takes_ctrl_c()
     try:
         if args.episodes < 1 or args.record < 0:
             raise ConfigError("--episodes must be >= 1 and --record >= 0")

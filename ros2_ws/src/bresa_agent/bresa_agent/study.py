@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from bresa_agent import atomic
+from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import ConfigError, load_saved_run, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.out_dir import begin_run_dir, check_out_dir, layout_json
@@ -398,6 +398,7 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    worker_sigint.command_takes_ctrl_c()
     try:
         study = load_study(args.config, tuple(args.overrides))
         record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots,

@@ -260,6 +260,7 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
     nodes: TimeoutError if they never came up, ``GraphLost`` in mid-run (the episodes done checkpointed)."""
     from bresa_agent.agent_node import GraphSession
     from bresa_agent.trainer import train_seed
+    from bresa_msgs_py.shutdown import shutting_down
 
     # a bad node parameter: nothing written
     session = GraphSession(run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
@@ -278,8 +279,13 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
                 print(f"episode {msg.get('episode')}: successes {msg.get('success', 0)}, "
                       f"violations {msg.get('violation', 0)}, reflexes {msg.get('reflexes', 0)}", flush=True)
 
-        result = train_seed(run, seed, out / f"seed_{seed}", resume, report, offline_dir, env=session.env,
-                            on_update=lambda agent: session.export(agent, out))
+        try:
+            result = train_seed(run, seed, out / f"seed_{seed}", resume, report, offline_dir, env=session.env,
+                                on_update=lambda agent: session.export(agent, out))
+        except Exception:
+            if shutting_down():  # a SIGINT shut rclpy down under a publish or a wait: that is the Ctrl-C
+                raise KeyboardInterrupt from None
+            raise
     finally:
         session.close()
     summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "transport": "ros", "runs": [result],
@@ -295,6 +301,7 @@ def _mean(values) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    worker_sigint.command_takes_ctrl_c()
     try:
         run = resolve(args)
     except ConfigError as exc:

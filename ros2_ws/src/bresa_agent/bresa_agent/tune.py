@@ -142,6 +142,7 @@ def open_study(out: Path, name: str, sampler_seed: int):
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    worker_sigint.command_takes_ctrl_c()
     try:
         if args.task not in SPACES:
             raise ConfigError(f"unknown task {args.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")

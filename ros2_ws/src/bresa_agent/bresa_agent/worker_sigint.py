@@ -97,6 +97,14 @@ def die_with_parent(signum: int = signal.SIGTERM) -> None:
         os.kill(os.getpid(), signum)
 
 
+def command_takes_ctrl_c() -> None:
+    """A command's own SIGINT raises KeyboardInterrupt even where it was started with SIGINT ignored (as a
+    shell script's background job is: Python then installs no handler, and a Ctrl-C or a launcher's SIGINT
+    did nothing). From the main thread; a handler set by someone else stays."""
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def requested() -> str | None:
     """Where a SIGINT found this worker since ``install``, None if none came (always None in a process that
     did not install this handler, such as a command that runs a job in its own process)."""
