@@ -17,9 +17,13 @@ next job handed to that worker stops before it starts.
 """
 from __future__ import annotations
 
+import ctypes
+import multiprocessing
+import os
 import signal
 import sys
 import threading
+import time
 import traceback
 from contextlib import contextmanager
 from typing import Iterator
@@ -43,9 +47,9 @@ def _on_sigint(signum, frame) -> None:
 
 
 def install(forget: bool = False) -> None:
-    """Take SIGINT this way in this process: a pool's initializer (which also gets a SIGINT when the
-    command dies: ``die_with_parent``); a Ray task, first thing, with ``forget=True`` (a Ray worker process
-    runs task after task; a signal for an earlier one is no longer meant)."""
+    """Take SIGINT this way in this process: a pool's initializer (whose worker also stops when its command
+    dies: ``_stop_when_orphaned``); a Ray task, first thing, with ``forget=True`` (a Ray worker process runs
+    task after task; a signal for an earlier one is no longer meant)."""
     global _requested
     signal.signal(signal.SIGINT, _on_sigint)
     if forget:
@@ -62,10 +66,6 @@ def _stop_when_orphaned() -> None:
     resumed run, then waited for a next job for good (it holds both ends of the pool's pipes, so it never
     reads their end). Once its parent is gone: a SIGINT (the job stops; its last checkpoint stays), then
     after ``ORPHAN_GRACE_S`` the process ends."""
-    import multiprocessing
-    import os
-    import time
-
     parent = multiprocessing.parent_process()
     if parent is None:
         return
@@ -83,10 +83,6 @@ def die_with_parent(signum: int = signal.SIGTERM) -> None:
     """Linux: ``signum`` to this process when the one that started it dies (a process that keeps no job, such
     as ``bresa train``'s queue manager, which stayed for good after a ``kill -9`` of the command, and
     ignores SIGINT). Elsewhere (no prctl), nothing."""
-    import ctypes
-    import multiprocessing
-    import os
-
     try:
         if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signum)) != 0:
             return
