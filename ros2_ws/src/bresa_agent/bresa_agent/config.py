@@ -191,6 +191,12 @@ class RunConfig:
         """Bresa checks every minor action; the baseline checks once per decision (Eq. 1)."""
         return self.method == "bresa"
 
+    @property
+    def physics_version(self) -> int | None:
+        """The maze scene's ``SCENE_VERSION``, which keys its offline cache and a run directory's
+        ``layout.json``; None on nav, whose dynamics are the paper's equations."""
+        return getattr(self.env, "physics_version", None)
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 

@@ -34,9 +34,18 @@ def layout_json(run: RunConfig) -> str:
     (``SCENE_VERSION``), as the run directory keeps them (``layout.json``): a resume with an edited layout
     (its path unchanged) or on another scene is refused."""
     held = {"layout": dataclasses.asdict(run.env.load_layout())}
-    if (version := getattr(run.env, "physics_version", None)) is not None:
-        held["scene_version"] = version
+    if run.physics_version is not None:
+        held["scene_version"] = run.physics_version
     return json.dumps(held, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
+
+
+def check_layout(run: RunConfig, out: Path, began: str, remedy: str) -> None:
+    """ConfigError where ``out/layout.json`` (kept when ``began`` there) differs from the run's layout and
+    scene now: its data and checkpoints came from the other one."""
+    held = Path(out) / "layout.json"
+    if held.is_file() and held.read_text() != layout_json(run):
+        raise ConfigError(f"the layout file {run.env.layout} or the scene has changed since {began} in {out} "
+                          f"began (as they were then: {held}); restore them, or {remedy}")
 
 
 def begin_run_dir(run: RunConfig, out: Path) -> None:

@@ -31,7 +31,7 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.config import ConfigError, load_saved_run, strip_ros_args
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
-from bresa_agent.out_dir import begin_run_dir, check_out_dir, layout_json
+from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir
 from bresa_agent.results import TIMING_KEYS, read_record
 from bresa_agent.studies import Study, load_study
 
@@ -108,13 +108,11 @@ class _Group:
                     self.rows[row["seed"]] = row
 
     def check_config(self) -> None:
-        saved, held = self.dir / "config.yaml", self.dir / "layout.json"
+        saved = self.dir / "config.yaml"
         if saved.is_file() and load_saved_run(saved) != self.run:
             raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
                               f"of this study; choose another --out")
-        if held.is_file() and held.read_text() != layout_json(self.run):
-            raise ConfigError(f"the layout file {self.run.env.layout} or the scene has changed since the jobs in "
-                              f"{self.dir} began (as they were then: {held}); restore them, or choose another --out")
+        check_layout(self.run, self.dir, "the jobs", "choose another --out")
 
     def write(self) -> None:
         runs = [self.rows[s] for s in self.study.seeds if s in self.rows]

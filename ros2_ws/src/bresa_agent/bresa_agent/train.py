@@ -31,7 +31,7 @@ from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfi
                                  load_run_config, load_saved_run, override_key, ros_parameters,
                                  strip_ros_args)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
-from bresa_agent.out_dir import begin_run_dir, check_out_dir, layout_json
+from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir
 from bresa_agent.results import read_record
 from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
@@ -91,11 +91,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
             raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
                               f"{previous.episodes}; a resumed run trains on to as many or more "
                               f"(--episodes {previous.episodes} or above)")
-        held = args.out / "layout.json"
-        if held.is_file() and held.read_text() != layout_json(run):
-            raise ConfigError(f"the layout file {run.env.layout} or the scene has changed since the run in "
-                              f"{args.out} began (as they were then: {held}); restore them, or train into "
-                              "another --out")
+        check_layout(run, args.out, "the run", "train into another --out")
         _earlier_summary(args.out)  # a damaged one: exit 2 now, not after the training
     check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:

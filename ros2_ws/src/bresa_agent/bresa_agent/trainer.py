@@ -49,7 +49,7 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
         return collect_offline(run, env, cfg, rng)
     layout = dataclasses.asdict(run.env.load_layout())  # its contents: an edited layout file collects anew
     # the maze scene's physics version too (none on nav, whose key stays as it was)
-    version = [v] if (v := getattr(run.env, "physics_version", None)) is not None else []
+    version = [] if run.physics_version is None else [run.physics_version]
     key = hashlib.sha256(json.dumps([run.task, collection_fields(run.env), dataclasses.asdict(cfg), layout, *version],
                                     sort_keys=True, default=np.ndarray.tolist).encode()).hexdigest()[:12]
     path = Path(cache_dir) / f"{run.task}_{key}.npz"
