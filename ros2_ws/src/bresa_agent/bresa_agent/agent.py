@@ -45,7 +45,7 @@ class Agent:
         self.config, self.norm, self.rng = config, normalizer, rng
         c = config
         self.task_policy = SAC(obs_dim, act_dim, c.hidden, c.gamma_task, c.lr, c.tau, c.alpha, c.auto_alpha,
-                               c.reward_scale, c.terminal_on_violation)
+                               c.reward_scale, c.terminal_on_violation, c.sac_update)
         self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss)
         self._risk = self.safety_critic.risk_evaluator(normalizer.obs_center, normalizer.obs_scale,
                                                        normalizer.act_center, normalizer.act_scale)

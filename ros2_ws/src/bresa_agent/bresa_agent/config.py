@@ -25,6 +25,7 @@ METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
+SAC_UPDATES = ("autograd", "explicit")
 
 
 class ConfigError(ValueError):
@@ -89,6 +90,9 @@ class AgentConfig:
     and the constraint; in the safety buffer only (ours, not in the paper; 0: off, the paper's
     decision-level tuples only). The reflex asks Q_risk(s_hat, a_hat) at mid-action states (moving, in
     contact) that decision-level tuples, which start at an action's start, do not cover."""
+    sac_update: str = "explicit"
+    """How SAC's update gets its gradients: ``explicit``, written out in two compiled calls (``sac_explicit``;
+    two hidden layers; 1.4-1.5x autograd's speed), or ``autograd``: the same update to float rounding."""
     segment_target: str = "policy"
     """The next action in a segment's TD target. ``policy``: as for every tuple (``risk_target``).
     ``continuation`` (ours, not in the paper): the next minor action of the same trajectory where the
@@ -126,6 +130,11 @@ class AgentConfig:
             raise ConfigError("agent.segment_target=continuation needs agent.segment_every > 0 (segments to store)")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
+        if self.sac_update not in SAC_UPDATES:
+            raise ConfigError(f"agent.sac_update must be one of {', '.join(SAC_UPDATES)}, got {self.sac_update!r}")
+        if self.sac_update == "explicit" and len(self.hidden) != 2:
+            raise ConfigError(f"agent.sac_update=explicit needs two hidden layers, got agent.hidden={self.hidden}: "
+                              "set agent.sac_update=autograd for other shapes")
 
 
 @dataclass(frozen=True)
@@ -199,20 +208,6 @@ class RunConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
-
-
-def strip_ros_args(argv: typing.Sequence[str]) -> list[str]:
-    """The command line without its ROS arguments (``--ros-args ... [--]``), which ros2 run / launch append;
-    rclpy.init reads those from sys.argv."""
-    out, inside = [], False
-    for arg in argv:
-        if arg == "--ros-args":
-            inside = True
-        elif inside and arg == "--":
-            inside = False
-        elif not inside:
-            out.append(arg)
-    return out
 
 
 def _check_range(name: str, value: float, low: float, high: float) -> None:
@@ -442,7 +437,10 @@ def load_saved_run(path: Path) -> RunConfig:
 
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
-    """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``)."""
+    """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``). A config saved before
+    ``agent.sac_update`` existed is a run trained with autograd, and resumes so."""
     data = dict(data)
+    if isinstance(data.get("agent"), dict) and "sac_update" not in data["agent"]:
+        data["agent"] = {**data["agent"], "sac_update": "autograd"}
     env = build(TASK_ENV_CONFIGS[data["task"]], data.pop("env"), "env.")
     return dataclasses.replace(build(RunConfig, data, ""), env=env)

@@ -28,8 +28,8 @@ import numpy as np
 import torch
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.config import (ConfigError, RunConfig, check_seeds, load_saved_run, strip_ros_args,
-                                 with_env_overrides)
+from bresa_agent.cli import strip_ros_args
+from bresa_agent.config import ConfigError, RunConfig, check_seeds, load_saved_run, with_env_overrides
 from bresa_agent.jobs import interrupt_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir

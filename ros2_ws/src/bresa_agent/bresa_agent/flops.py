@@ -8,6 +8,7 @@ than its products' FLOPs over the core's peak product rate: ``floor_s`` is that 
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Callable
 
@@ -62,6 +63,9 @@ def update_flops(run) -> tuple[int, int]:
     from bresa_agent.tasks import make_env
     from bresa_agent.trainer import build_agent
 
+    # counted under autograd: torch's counter does not see the products of ``sac_update: explicit``'s
+    # compiled calls (the same update, one product fewer: 15 of B x 256 x 256 where autograd has 16)
+    run = dataclasses.replace(run, agent=dataclasses.replace(run.agent, sac_update="autograd"))
     with torch.random.fork_rng(devices=[]):  # the caller's torch RNG stays as it was
         env = make_env(run)
         env.observation_space.seed(0)

@@ -13,6 +13,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, RunConfig
+from bresa_agent.yaml_values import dotted
 
 
 def check_out_dir(out: Path, flag: str = "--out") -> None:
@@ -37,6 +38,12 @@ def layout_json(run: RunConfig) -> str:
     if run.physics_version is not None:
         held["scene_version"] = run.physics_version
     return json.dumps(held, sort_keys=True, indent=1, default=lambda a: a.tolist()) + "\n"
+
+
+def config_differences(saved: RunConfig, run: RunConfig) -> list[str]:
+    """The dotted keys (``agent.gamma_safe``) whose values differ between a saved run and this one."""
+    before, now = dotted(saved.to_dict()), dotted(run.to_dict())
+    return [k for k in {**before, **now} if before.get(k) != now.get(k)]
 
 
 def check_layout(run: RunConfig, out: Path, began: str, remedy: str) -> None:

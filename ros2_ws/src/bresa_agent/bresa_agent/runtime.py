@@ -15,6 +15,7 @@ def single_thread_cpu() -> None:
     activation is a page fault, which cost about 10% of an update here."""
     torch.set_num_threads(1)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # the BLAS of numba's products (read when it loads)
     try:
         libc = ctypes.CDLL("libc.so.6")
         libc.mallopt(_M_MMAP_THRESHOLD, 32 << 20)

@@ -10,15 +10,18 @@ import copy
 import numpy as np
 import torch
 
+from bresa_agent.config import SAC_UPDATES
 from bresa_agent.networks import SquashedGaussianActor, TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
+from bresa_agent.sac_explicit import ExplicitUpdate
 
 
 class SAC:
     """Soft actor-critic with twin critics and (optionally) an auto-tuned temperature."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma: float, lr: float, tau: float,
-                 alpha: float, auto_alpha: bool, reward_scale: float = 1.0, terminal_on_violation: bool = False):
+                 alpha: float, auto_alpha: bool, reward_scale: float = 1.0, terminal_on_violation: bool = False,
+                 update: str = "autograd"):
         self.actor = SquashedGaussianActor(obs_dim, act_dim, hidden)
         self.critic = TwinQ(obs_dim, act_dim, hidden)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
@@ -29,6 +32,9 @@ class SAC:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr) if auto_alpha else None
         self.gamma, self.tau, self.reward_scale = gamma, tau, reward_scale
         self.terminal_on_violation = terminal_on_violation
+        if update not in SAC_UPDATES:
+            raise ValueError(f"update must be one of {', '.join(SAC_UPDATES)}, got {update!r}")
+        self._explicit = ExplicitUpdate(self) if update == "explicit" else None
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
@@ -38,6 +44,8 @@ class SAC:
         return a[0].numpy().astype(np.float64)
 
     def update(self, batch: Batch) -> dict[str, float]:
+        if self._explicit is not None:  # the same update, its gradients written out (``sac_explicit``)
+            return self._explicit(batch)
         alpha = self.log_alpha.detach().exp()
         terminal = torch.maximum(batch.done, batch.cost) if self.terminal_on_violation else batch.done
         with torch.no_grad():  # soft Bellman target

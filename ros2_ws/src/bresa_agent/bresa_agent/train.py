@@ -27,13 +27,12 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
+from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, override_key, ros_parameters,
-                                 strip_ros_args)
+                                 load_run_config, load_saved_run, override_key, ros_parameters)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
-from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir
+from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences
 from bresa_agent.results import read_record
-from bresa_agent.yaml_values import dotted
 from bresa_sim.cmdp import EpisodeNotStarted
 
 
@@ -84,8 +83,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
         if not given:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
-            before = dotted(previous.to_dict())
-            differ = [k for k, v in dotted(run.to_dict()).items() if before.get(k) != v and k != "episodes"]
+            differ = [k for k in config_differences(previous, run) if k != "episodes"]
             raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}")
         if run.episodes < previous.episodes:
             raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "

@@ -25,8 +25,9 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
+from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, override_key, strip_ros_args)
+                                 load_run_config, override_key)
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import ratio

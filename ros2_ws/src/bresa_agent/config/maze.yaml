@@ -45,6 +45,7 @@
       batch_size: 256
       buffer_size: 1000000
       hidden: [256, 256]
+      sac_update: explicit     # SAC's gradients written out (compiled), or autograd: the same update to float rounding
       tau: 0.005
       recovery_noise: 0.1
       violation_share: 0.1

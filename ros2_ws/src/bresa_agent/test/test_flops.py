@@ -49,3 +49,13 @@ def test_a_runs_update_flops_scale_with_its_batch_and_leave_the_torch_rng_alone(
     (agent16, safety16), (agent32, safety32) = update_flops(run16), update_flops(run32)
     assert torch.rand(1) == before  # the caller's RNG as it was
     assert 0 < safety16 < agent16 and (agent32, safety32) == (2 * agent16, 2 * safety16)  # every product is per sample
+
+
+def test_the_count_is_autograds_whichever_sac_update_the_run_takes():
+    from bresa_agent.config import load_run_config
+    from bresa_agent.flops import update_flops
+
+    small = ["agent.hidden=[32,32]", "agent.learning_starts=16", "agent.batch_size=16"]
+    explicit, autograd = (update_flops(load_run_config("nav", "bresa", overrides=[*small, f"agent.sac_update={u}"]))
+                          for u in ("explicit", "autograd"))
+    assert explicit == autograd and autograd[0] > 2 * autograd[1] * 0.9  # SAC's products are counted, not lost

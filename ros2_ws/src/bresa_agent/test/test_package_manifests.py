@@ -49,6 +49,12 @@ def test_package_xml_declares_what_the_code_imports(package):
             assert ROSDEP.get(name, name) in declared, f"{package} imports {name}: declare {ROSDEP.get(name, name)}"
 
 
+def test_the_agent_declares_the_blas_that_its_compiled_products_call():
+    declared = {e.text for e in ET.parse(SRC / "bresa_agent" / "package.xml").getroot()}
+    pinned = REQUIREMENTS.read_text()
+    assert "python3-scipy" in declared and "\nscipy==" in pinned  # numba's np.dot needs scipy (not imported)
+
+
 def test_the_controller_declares_the_robot_model_it_loads():
     declared = {e.text for e in ET.parse(SRC / "bresa_controller" / "package.xml").getroot()}
     assert "example-robot-data" in declared  # the Panda URDF and meshes (found by path, not imported)

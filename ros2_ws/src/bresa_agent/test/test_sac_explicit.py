@@ -1,0 +1,122 @@
+"""``agent.sac_update: explicit`` is autograd's SAC update, to float rounding (``bresa_agent.sac_explicit``)."""
+import copy
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from bresa_agent.config import ConfigError, load_run_config, load_saved_run
+from bresa_agent.replay_buffer import Batch
+from bresa_agent.sac import SAC
+
+
+def _batch(rng, n, obs_dim, act_dim):
+    f = lambda *shape: torch.from_numpy(rng.standard_normal(shape).astype(np.float32))  # noqa: E731
+    return Batch(obs=f(n, obs_dim), action=torch.tanh(f(n, act_dim)), reward=f(n), cost=(f(n) > 1.0).float(),
+                 next_obs=f(n, obs_dim), done=(f(n) > 1.5).float(), next_action=f(n, act_dim),
+                 has_next_action=torch.zeros(n))
+
+
+def _pair(obs_dim, act_dim, hidden, auto_alpha, terminal_on_violation):
+    made = []
+    for update in ("autograd", "explicit"):
+        torch.manual_seed(0)
+        made.append(SAC(obs_dim, act_dim, hidden, 0.95, 3e-4, 0.005, 0.2, auto_alpha, 0.01, terminal_on_violation,
+                        update=update))
+    return made
+
+
+def _tensors(sac):
+    return [*sac.actor.parameters(), *sac.critic.parameters(), *sac.critic_target.parameters(), sac.log_alpha]
+
+
+def _moments(sac):
+    opts = [sac.actor_opt, sac.critic_opt, *([sac.alpha_opt] if sac.alpha_opt else [])]
+    return [s[k] for opt in opts for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq", "step")]
+
+
+def _step_both(ref, ex, batch):
+    state = torch.random.get_rng_state()
+    out_ref = ref.update(batch)
+    after_ref = torch.random.get_rng_state()
+    torch.random.set_rng_state(state)
+    out_ex = ex.update(batch)
+    assert torch.equal(torch.random.get_rng_state(), after_ref)  # the same draws of the noise
+    return out_ref, out_ex
+
+
+@pytest.mark.parametrize("obs_dim, act_dim, hidden, auto_alpha, terminal", [
+    (2, 2, (256, 256), True, False),   # nav
+    (9, 3, (64, 48), False, True),     # maze-like shapes, a fixed temperature, violations terminal
+])
+def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden, auto_alpha, terminal):
+    ref, ex = _pair(obs_dim, act_dim, hidden, auto_alpha, terminal)
+    rng = np.random.default_rng(1)
+    for step in range(1, 31):
+        ex.load_state_dict(copy.deepcopy(ref.state_dict()))
+        out_ref, out_ex = _step_both(ref, ex, _batch(rng, 256 if step % 2 else 32, obs_dim, act_dim))
+        assert out_ref.keys() == out_ex.keys()
+        for key in out_ref:
+            assert out_ex[key] == pytest.approx(out_ref[key], rel=1e-4, abs=1e-6), key
+        tol = 2e-6 if step == 1 else 2e-7  # Adam's first step is nearly lr * sign(g): rounding shows more
+        for a, b in zip(_tensors(ref), _tensors(ex)):
+            assert (a - b).abs().max().item() <= tol
+        for a, b in zip(_moments(ref), _moments(ex)):
+            assert (a - b).abs().max().item() <= 1e-6 * max(1.0, a.abs().max().item())
+
+
+def test_a_run_of_steps_stays_with_autograd_and_the_checkpoint_is_the_same_kind():
+    ref, ex = _pair(2, 2, (256, 256), True, False)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        _step_both(ref, ex, _batch(rng, 256, 2, 2))
+    assert max((a - b).abs().max().item() for a, b in zip(_tensors(ref), _tensors(ex))) < 1e-3
+    # an explicit run's checkpoint resumes under autograd (and back) with the optimizers' state intact
+    back = SAC(2, 2, (256, 256), 0.95, 3e-4, 0.005, 0.2, True, 0.01, False)
+    back.load_state_dict(copy.deepcopy(ex.state_dict()))
+    assert back.actor_opt.state_dict()["state"][0]["step"].item() == 20.0
+    batch = _batch(rng, 256, 2, 2)
+    _step_both(back, ex, batch)
+    assert max((a - b).abs().max().item() for a, b in zip(_tensors(back), _tensors(ex))) < 1e-5
+
+
+def test_the_explicit_update_is_deterministic_and_moves_every_parameter():
+    runs = []
+    for _ in range(2):
+        torch.manual_seed(3)
+        sac = SAC(2, 2, (256, 256), 0.95, 3e-4, 0.005, 0.2, True, 0.01, False, update="explicit")
+        before = [t.detach().clone() for t in _tensors(sac)]
+        rng = np.random.default_rng(3)
+        for _ in range(5):
+            sac.update(_batch(rng, 256, 2, 2))
+        assert all(not torch.equal(a, b) for a, b in zip(before, _tensors(sac)))
+        runs.append(_tensors(sac))
+    assert all(torch.equal(a, b) for a, b in zip(*runs))
+
+
+def test_a_copied_sac_updates_its_own_tensors():
+    torch.manual_seed(4)
+    sac = SAC(2, 2, (32, 32), 0.95, 3e-4, 0.005, 0.2, True, 0.01, False, update="explicit")
+    twin = copy.deepcopy(sac)
+    before = [t.detach().clone() for t in _tensors(sac)]
+    twin.update(_batch(np.random.default_rng(4), 64, 2, 2))
+    assert all(torch.equal(a, b) for a, b in zip(before, _tensors(sac)))
+    assert not torch.equal(before[0], twin.actor.trunk[0].weight)
+
+
+def test_config_names_the_update_and_refuses_what_it_cannot_run():
+    assert load_run_config("nav", "bresa").agent.sac_update == "explicit"
+    with pytest.raises(ConfigError, match="agent.sac_update must be one of autograd, explicit, got 'fast'"):
+        load_run_config("nav", "bresa", overrides=["agent.sac_update=fast"])
+    with pytest.raises(ConfigError, match="needs two hidden layers.*agent.sac_update=autograd"):
+        load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]"])
+    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd"])
+
+
+def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
+    saved = load_run_config("nav", "bresa").to_dict()
+    del saved["agent"]["sac_update"]
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(saved, sort_keys=False))
+    assert load_saved_run(path).agent.sac_update == "autograd"
