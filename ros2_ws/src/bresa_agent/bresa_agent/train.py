@@ -84,7 +84,8 @@ def resolve(args: argparse.Namespace) -> RunConfig:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
             differ = [k for k in config_differences(previous, run) if k != "episodes"]
-            raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}")
+            raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}; "
+                              "--set them as the run has them, or train into another --out")
         if run.episodes < previous.episodes:
             raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
                               f"{previous.episodes}; a resumed run trains on to as many or more "

@@ -170,3 +170,21 @@ def test_a_maze_run_begun_on_another_scene_version_is_not_resumed(tmp_path, monk
     capsys.readouterr()
     assert bresa([*args, "--resume", "--episodes", "2"]) == 2
     assert "or the scene has changed since the run" in capsys.readouterr().err
+
+
+def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_when_told(tmp_path, capsys):
+    import yaml
+
+    out = tmp_path / "run"
+    args = nav_args(out, ("0",), 2, "--set", "agent.sac_update=autograd")
+    assert bresa(args) == 0
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    del config["agent"]["sac_update"]  # as bresa train wrote it before the key
+    (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
+    capsys.readouterr()
+    assert bresa([*nav_args(out, ("0",), 3), "--resume"]) == 2  # the default, explicit: not the run's update
+    assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
+    assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt
+    assert bresa([*args, "--resume", "--episodes", "3"]) == 0
+    assert json.loads((out / "summary.json").read_text())["episodes"] == 3
