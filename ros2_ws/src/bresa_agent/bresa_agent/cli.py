@@ -14,6 +14,20 @@ PACKAGES = {"agent": "bresa_agent", "sim": "bresa_sim", "controller": "bresa_con
 """Subcommand prefix -> ROS package; a bare executable name is looked up in bresa_agent."""
 
 
+def strip_ros_args(argv: Sequence[str]) -> list[str]:
+    """The command line without its ROS arguments (``--ros-args ... [--]``), which ros2 run / launch append;
+    rclpy.init reads those from sys.argv."""
+    out, inside = [], False
+    for arg in argv:
+        if arg == "--ros-args":
+            inside = True
+        elif inside and arg == "--":
+            inside = False
+        elif not inside:
+            out.append(arg)
+    return out
+
+
 def executables(package: str) -> dict[str, object]:
     """The console scripts a package installs (its ``lib/<package>`` executables)."""
     try:
@@ -60,16 +74,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 if __name__ == "__main__":
     sys.exit(main())
 
-
-def strip_ros_args(argv: Sequence[str]) -> list[str]:
-    """The command line without its ROS arguments (``--ros-args ... [--]``), which ros2 run / launch append;
-    rclpy.init reads those from sys.argv."""
-    out, inside = [], False
-    for arg in argv:
-        if arg == "--ros-args":
-            inside = True
-        elif inside and arg == "--":
-            inside = False
-        elif not inside:
-            out.append(arg)
-    return out
