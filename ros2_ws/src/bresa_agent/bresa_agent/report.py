@@ -9,6 +9,7 @@ training time went (the updates' matrix products at this machine's peak rate aga
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from dataclasses import dataclass
@@ -61,9 +62,12 @@ class Group:
 
 
 def _paper_setup(run_dir: Path) -> bool:
+    """Whether the run's config is the task's defaults, however its SAC update got its gradients
+    (``agent.sac_update``: the same update either way, and every run before the setting was autograd's)."""
     try:
         run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
-        return run == load_run_config(run.task, run.method)
+        paper = load_run_config(run.task, run.method)
+        return run == dataclasses.replace(paper, agent=dataclasses.replace(paper.agent, sac_update=run.agent.sac_update))
     except (OSError, ConfigError, KeyError, TypeError, yaml.YAMLError):
         return False
 

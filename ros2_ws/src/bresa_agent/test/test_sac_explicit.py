@@ -120,3 +120,20 @@ def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
     path = tmp_path / "config.yaml"
     path.write_text(yaml.safe_dump(saved, sort_keys=False))
     assert load_saved_run(path).agent.sac_update == "autograd"
+
+
+def test_the_report_counts_a_run_of_either_update_as_the_paper_setup(tmp_path):
+    from bresa_agent.report import _paper_setup
+
+    def saved(name, overrides=(), drop=False):
+        config = load_run_config("nav", "bresa", overrides=list(overrides)).to_dict()
+        if drop:
+            del config["agent"]["sac_update"]  # a run saved before the setting: autograd's
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        return tmp_path / name
+
+    assert _paper_setup(saved("explicit"))
+    assert _paper_setup(saved("autograd", ["agent.sac_update=autograd"]))
+    assert _paper_setup(saved("before", drop=True))
+    assert not _paper_setup(saved("other", ["agent.eps_safe=0.5"]))
