@@ -39,10 +39,11 @@ def listener():
     executor = SingleThreadedExecutor(context=context)
     node.create_subscription(Float64MultiArray, "/bresa/action",
                              lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos())
-    node.create_subscription(Float64MultiArray, "/bresa/reflex",
-                             lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos())
-    node.create_subscription(Float64MultiArray, "/bresa/action_result",
-                             lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())
+    seen["controller_subs"] = [
+        node.create_subscription(Float64MultiArray, "/bresa/reflex",
+                                 lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos()),
+        node.create_subscription(Float64MultiArray, "/bresa/action_result",
+                                 lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())]
     node.create_subscription(Clock, "/clock", lambda m: seen["clock_ns"].append(m.clock.sec * 10**9 + m.clock.nanosec),
                              clock_qos())
     executor.add_node(node)
@@ -61,6 +62,14 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
                   "-p", "thread_priority:=10"], logs["sim"])
     controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0",
                          "-p", "thread_priority:=10"], logs["controller"])
+    # the listener has matched the controller's reflex and result publishers before the first action can
+    # go out (their messages are volatile: one sent before the match is not seen), with a margin for the
+    # controller's side of the match
+    deadline = time.monotonic() + 60
+    while any(sub.get_publisher_count() < 1 for sub in listener["controller_subs"]):
+        assert time.monotonic() < deadline and controller.poll() is None, "the listener never matched the controller"
+        time.sleep(0.05)
+    time.sleep(0.5)
     out = tmp_path / "run"
     sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
             "agent.learning_starts=2", "env.horizon=3", "agent.eps_safe=0.0"]  # the controller's threshold
@@ -85,7 +94,8 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         assert len(listener["reflex"]) >= 3
         for event in listener["reflex"]:
             assert event.risk > 0.0 and by_seq[event.seq].reason == "reflex" and by_seq[event.seq].minor_steps == 0
-        # every action after the graph came up was answered (the first resets may go out before discovery)
+        # every action was answered (the agent's first may go out before it matches the listener: counted back
+        # from the last one seen)
         last = max(a.seq for a in listener["action"])
         assert set(range(last - 3, last + 1)) <= set(by_seq)
         decided = sorted(listener["action"], key=lambda a: a.seq)[-3:]  # after each reflex, pi_rec's: labelled so
