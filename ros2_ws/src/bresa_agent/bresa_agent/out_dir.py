@@ -8,6 +8,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import yaml
 
@@ -44,6 +45,23 @@ def config_differences(saved: RunConfig, run: RunConfig) -> list[str]:
     """The dotted keys (``agent.gamma_safe``) whose values differ between a saved run and this one."""
     before, now = dotted(saved.to_dict()), dotted(run.to_dict())
     return [k for k in {**before, **now} if before.get(k) != now.get(k)]
+
+
+KEPT_ON_RESUME = ("agent.sac_update",)
+"""How a run computes, not what it learns: a resumed run, and a study's rerun, keep the value their
+directory was saved with unless the command sets it (a run saved before ``sac_update`` resumes as
+autograd, the update it was trained with, so that it goes on bit for bit)."""
+
+
+def keep_saved(saved: RunConfig, run: RunConfig, given: Callable[[str], bool]) -> RunConfig:
+    """``run`` with the saved values of the ``KEPT_ON_RESUME`` keys that ``given(key)`` says the command
+    does not set."""
+    for key in KEPT_ON_RESUME:
+        if not given(key):
+            section, field = key.split(".")
+            value = getattr(getattr(saved, section), field)
+            run = dataclasses.replace(run, **{section: dataclasses.replace(getattr(run, section), **{field: value})})
+    return run
 
 
 def check_layout(run: RunConfig, out: Path, began: str, remedy: str) -> None:

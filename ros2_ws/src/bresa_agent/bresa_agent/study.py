@@ -30,9 +30,9 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import ConfigError, load_saved_run
+from bresa_agent.config import ConfigError, load_saved_run, override_key
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
-from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences
+from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.results import TIMING_KEYS, read_record
 from bresa_agent.studies import Study, load_study
 
@@ -110,10 +110,13 @@ class _Group:
 
     def check_config(self) -> None:
         saved = self.dir / "config.yaml"
-        if saved.is_file() and (differ := config_differences(load_saved_run(saved), self.run)):
-            raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
-                              f"of this study (in {', '.join(differ)}); choose another --out, or --set them "
-                              "as the run has them")
+        if saved.is_file():
+            previous, sets = load_saved_run(saved), self.study.overrides(self.setting)
+            self.run = keep_saved(previous, self.run, lambda key: any(override_key(o) == key for o in sets))
+            if differ := config_differences(previous, self.run):
+                raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
+                                  f"of this study (in {', '.join(differ)}); choose another --out, or --set them "
+                                  "as the run has them")
         check_layout(self.run, self.dir, "the jobs", "choose another --out")
 
     def write(self) -> None:

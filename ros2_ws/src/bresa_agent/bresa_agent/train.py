@@ -31,7 +31,7 @@ from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
                                  load_run_config, load_saved_run, override_key, ros_parameters)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
-from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences
+from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.results import read_record
 from bresa_sim.cmdp import EpisodeNotStarted
 
@@ -79,7 +79,8 @@ def resolve(args: argparse.Namespace) -> RunConfig:
         if not args.resume:
             raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or choose another --out")
         previous = load_saved_run(saved)
-        given = "--episodes" if args.episodes is not None else _episodes_given(args)
+        run = keep_saved(previous, run, lambda key: _given(args, key) is not None)
+        given = "--episodes" if args.episodes is not None else _given(args, "episodes")
         if not given:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
@@ -107,16 +108,25 @@ def _earlier_summary(out: Path) -> dict[str, Any]:
     return summary
 
 
-def _episodes_given(args: argparse.Namespace) -> str | None:
-    """Where the command sets the episodes, when not by --episodes: a --set or its --config file (whose
-    count a resumed run trains on to, as --episodes'); None: the resumed run keeps its own."""
-    if any(override_key(o) == "episodes" for o in args.overrides):
+def _given(args: argparse.Namespace, key: str) -> str | None:
+    """Where the command sets the dotted ``key``: a --set or its --config file (the episodes there are a
+    count the resumed run trains on to, as --episodes'); None: the resumed run keeps its own value."""
+    if any(override_key(o) == key for o in args.overrides):
         return "--set"
     if args.config is not None:
         params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))
-        if "episodes" in params or "episodes" in (params.get(args.method) or {}):
+        if _has_key(params, key) or _has_key(params.get(args.method) or {}, key):
             return f"--config {args.config}"
     return None
+
+
+def _has_key(params: dict[str, Any], key: str) -> bool:
+    *sections, field = key.split(".")
+    for section in sections:
+        params = params.get(section)
+        if not isinstance(params, dict):
+            return False
+    return field in params
 
 
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:

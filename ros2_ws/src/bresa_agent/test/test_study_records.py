@@ -79,7 +79,7 @@ def test_a_study_whose_layout_file_was_edited_is_not_resumed(tmp_path, capsys):
     assert not (out / "sigma_0.02/bresa/evaluate.json").exists()
 
 
-def test_a_study_run_before_sac_update_existed_is_resumed_with_it_set_as_the_run_has_it(tmp_path, capsys):
+def test_a_study_run_before_sac_update_existed_is_rerun_with_the_update_it_was_trained_with(tmp_path, capsys):
     cfg, out = write(tmp_path / "records.yaml", [0.02]), tmp_path / "out"
     study = ["study", cfg, "--out", str(out), "--quiet"]
     assert bresa(study) == 0
@@ -89,9 +89,10 @@ def test_a_study_run_before_sac_update_existed_is_resumed_with_it_set_as_the_run
     saved.write_text(yaml.safe_dump(config, sort_keys=False))
     (out / "sigma_0.02/bresa/evaluate.json").unlink()  # a job to do
     capsys.readouterr()
-    assert bresa(study) == 2
+    assert bresa([*study, "--set", "agent.sac_update=explicit"]) == 2  # set otherwise than the run has it
     err = capsys.readouterr().err
     assert "(in agent.sac_update); choose another --out, or --set them as the run has them" in err
     assert not (out / "sigma_0.02/bresa/evaluate.json").exists()
-    assert bresa([*study, "--set", "agent.sac_update=autograd"]) == 0
+    assert bresa(study) == 0  # not set: the run's own, autograd
+    assert yaml.safe_load(saved.read_text())["agent"]["sac_update"] == "autograd"
     assert (out / "sigma_0.02/bresa/evaluate.json").is_file()

@@ -172,7 +172,7 @@ def test_a_maze_run_begun_on_another_scene_version_is_not_resumed(tmp_path, monk
     assert "or the scene has changed since the run" in capsys.readouterr().err
 
 
-def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_when_told(tmp_path, capsys):
+def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_unless_told_otherwise(tmp_path, capsys):
     import yaml
 
     out = tmp_path / "run"
@@ -183,8 +183,14 @@ def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_when_told(t
     (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
     capsys.readouterr()
-    assert bresa([*nav_args(out, ("0",), 3), "--resume"]) == 2  # the default, explicit: not the run's update
+    told = [*nav_args(out, ("0",), 3, "--set", "agent.sac_update=explicit"), "--resume"]
+    assert bresa(told) == 2  # set otherwise than the run has it
+    assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
+    user = tmp_path / "explicit.yaml"  # or in a --config file, in the method's section
+    user.write_text("/bresa_agent:\n  ros__parameters:\n    bresa:\n      agent:\n        sac_update: explicit\n")
+    assert bresa([*nav_args(out, ("0",), 3, "--config", str(user)), "--resume"]) == 2
     assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
     assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt
-    assert bresa([*args, "--resume", "--episodes", "3"]) == 0
+    assert bresa([*nav_args(out, ("0",), 3), "--resume"]) == 0  # not set: the run's own update, autograd
+    assert yaml.safe_load((out / "config.yaml").read_text())["agent"]["sac_update"] == "autograd"
     assert json.loads((out / "summary.json").read_text())["episodes"] == 3
