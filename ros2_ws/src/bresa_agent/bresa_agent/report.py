@@ -9,7 +9,6 @@ training time went (the updates' matrix products at this machine's peak rate aga
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ import yaml
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
+from bresa_agent.out_dir import keep_saved
 from bresa_agent.results import TIMING_KEYS, cumulative, ratio, read_episodes, read_record, read_summary, seed_dirs
 
 PAPER_MEANS = {  # (successes, violations), means over the seeds
@@ -62,12 +62,12 @@ class Group:
 
 
 def _paper_setup(run_dir: Path) -> bool:
-    """Whether the run's config is the task's defaults, however its SAC update got its gradients
-    (``agent.sac_update``: the same update either way, and every run before the setting was autograd's)."""
+    """Whether the run's config is the task's defaults, however it computes them (``KEPT_ON_RESUME``: how
+    its SAC update got its gradients is the same update either way, and every run before the setting was
+    autograd's)."""
     try:
         run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
-        paper = load_run_config(run.task, run.method)
-        return run == dataclasses.replace(paper, agent=dataclasses.replace(paper.agent, sac_update=run.agent.sac_update))
+        return run == keep_saved(run, load_run_config(run.task, run.method), lambda key: False)
     except (OSError, ConfigError, KeyError, TypeError, yaml.YAMLError):
         return False
 
