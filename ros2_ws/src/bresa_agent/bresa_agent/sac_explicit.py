@@ -1,15 +1,16 @@
 """SAC's update with its gradients written out, in two compiled calls (``agent.sac_update: explicit``).
 
 The same update as ``SAC.update`` under autograd, in the same order and on the same tensors: the
-gradients of the same losses go into the parameters' ``.grad``, the same torch Adam optimizers step
-them (the temperature's one number is stepped here, as torch's Adam does it), the same two draws of
-``torch.randn`` give the actions' noise. So checkpoints, ``act`` and the other implementation see
+gradients of the same losses go into the parameters' ``.grad``, and torch's Adam step runs on the
+same optimizers' state, compiled here (``adam_step``), the same two draws of ``torch.randn`` give the
+actions' noise. So checkpoints, ``act`` and the other implementation see
 every step, and the two differ by float rounding only (``test_sac_explicit`` bounds it: 3e-8 on the
 parameters after one step from the same state). What is faster: no autograd graph, the element-wise
 passes fused into loops, and the actor's two forwards (on s' for the target, on s for its loss, both
 before its step) run as one product of 2B rows; and the actor loss's backward through min(Q1, Q2) runs
 each critic member on the rows where it is the minimum only, where autograd multiplies the other rows'
-zeros too: 15 products of B x 256 x 256 where autograd has 16. The products run in the BLAS that numba
+zeros too: 15 products of B x 256 x 256 where autograd has 16; and the Adam steps run in one
+vectorized loop each, without torch's dispatch. The products run in the BLAS that numba
 calls (scipy's OpenBLAS), at torch's rate here. Two hidden layers (the paper's 256-256); other shapes
 take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
 """
@@ -218,6 +219,27 @@ def actor_grad(A, gA, W, b, alpha, obs, eps, scratch):
     return actor_loss, logp
 
 
+@nb.njit(error_model="numpy", **JIT)  # no zero-division check: the loop vectorizes (AVX2: 8 floats a lane)
+def adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, beta1, beta2, eps):
+    """``torch.optim.Adam.step()`` (no weight decay, amsgrad or maximize) on flat float32 views of its
+    parameters, their gradients and its state, in torch's order: the step count, then exp_avg lerped to
+    the gradient, exp_avg_sq decayed and the squared gradient added, and the parameter moved by
+    lr / (1 - beta1^t) * exp_avg / (sqrt(exp_avg_sq) / sqrt(1 - beta2^t) + eps)."""
+    b1, b2, e = np.float32(beta1), np.float32(beta2), np.float32(eps)
+    for k in range(len(params)):
+        steps[k][0] += 1
+        t = float(steps[k][0])
+        step_size = np.float32(lr / (1.0 - beta1 ** t))
+        bc2_sqrt = np.float32(math.sqrt(1.0 - beta2 ** t))
+        p, g, m, v = params[k], grads[k], exp_avgs[k], exp_avg_sqs[k]
+        for i in range(p.size):
+            gi = g[i]
+            mi = m[i] + (np.float32(1.0) - b1) * (gi - m[i])
+            vi = v[i] * b2 + gi * gi * (np.float32(1.0) - b2)
+            m[i], v[i] = mi, vi
+            p[i] -= step_size * (mi / (np.sqrt(vi) / bc2_sqrt + e))
+
+
 @nb.njit(**JIT)
 def polyak(TW, Tb, W, b, tau):
     """The target critics <- lerp(target, critic, tau), as ``networks.polyak``."""
@@ -226,6 +248,38 @@ def polyak(TW, Tb, W, b, tau):
         for tp, p in ((TW[i].ravel(), W[i].ravel()), (Tb[i].ravel(), b[i].ravel())):
             for j in range(tp.size):
                 tp[j] += w * (p[j] - tp[j])
+
+
+class _Adam:
+    """A torch Adam optimizer stepped by ``adam_step`` on numpy views of its tensors (its ``step()`` costs
+    2-3x as long here, in its kernel and in Python), so that its ``state_dict`` is torch's own: a
+    checkpoint resumes under either update. ``grads``: views to step from, where not the ``.grad``."""
+
+    def __init__(self, opt: torch.optim.Adam, grads: tuple[np.ndarray, ...] | None = None):
+        group, = opt.param_groups
+        if group["weight_decay"] or group["amsgrad"] or group["maximize"]:
+            raise ValueError("the explicit SAC update steps plain Adam only (no weight decay, amsgrad or maximize)")
+        self.opt, self.params, self.grads = opt, list(group["params"]), grads
+
+    def bind(self) -> None:
+        """The views, after making the state as torch's Adam makes it at its first step."""
+        opt = self.opt
+        for p in self.params:
+            if not opt.state[p]:
+                opt.state[p].update(step=torch.zeros((), dtype=torch.float32), exp_avg=torch.zeros_like(p),
+                                    exp_avg_sq=torch.zeros_like(p))
+        flat = lambda ts: tuple(t.detach().numpy().reshape(-1) for t in ts)  # noqa: E731 (views)
+        self.views = (flat(self.params), self.grads or flat(p.grad for p in self.params),
+                      *(flat(opt.state[p][k] for p in self.params) for k in ("exp_avg", "exp_avg_sq", "step")))
+
+    def where(self) -> tuple[int, ...]:
+        """Where its state's tensors are (a loaded ``state_dict`` puts new ones there)."""
+        return (id(self.opt.state), *(t.data_ptr() for p in self.params for t in self.opt.state[p].values()))
+
+    def step(self) -> None:
+        group = self.opt.param_groups[0]
+        beta1, beta2 = group["betas"]
+        adam_step(*self.views, float(group["lr"]), beta1, beta2, group["eps"])
 
 
 class ExplicitUpdate:
@@ -239,12 +293,19 @@ class ExplicitUpdate:
         self.actor = [t for m in actor for t in (m.weight, m.bias)]
         self.critic = [p for layer in sac.critic.layers for p in (layer.weight, layer.bias)]
         self.targets = [p for layer in sac.critic_target.layers for p in (layer.weight, layer.bias)]
+        self.alpha_grad = np.zeros(1, np.float32)
         self.scratch: tuple[np.ndarray, ...] = ()
-        self._bind()
+        self._pointers: tuple[int, ...] = ()  # bound at the first update, when the optimizers' state is made
+
+    def _optimizers(self) -> list[_Adam]:
+        sac = self.sac
+        return [_Adam(sac.critic_opt), _Adam(sac.actor_opt),
+                *([_Adam(sac.alpha_opt, (self.alpha_grad,))] if sac.alpha_opt is not None else [])]
 
     def _bind(self) -> None:
-        """The numpy views (no copies) of the parameters, their ``.grad`` (made here where missing) and the
-        target critics: made again where a tensor has moved (a copied SAC, a ``.grad`` set to None)."""
+        """The numpy views (no copies) of the parameters, their ``.grad`` (made here where missing), the
+        target critics and the optimizers' state: made again where a tensor has moved (a copied SAC, a
+        ``.grad`` set to None, a loaded ``state_dict``)."""
         for p in (*self.actor, *self.critic):
             if p.grad is None:
                 p.grad = torch.zeros_like(p)
@@ -253,31 +314,17 @@ class ExplicitUpdate:
         self.W, self.b = view(self.critic[0::2]), view(self.critic[1::2])
         self.gW, self.gb = tuple(p.grad.numpy() for p in self.critic[0::2]), tuple(p.grad.numpy() for p in self.critic[1::2])
         self.TW, self.Tb = view(self.targets[0::2]), view(self.targets[1::2])
+        self.opts = self._optimizers()
+        for opt in self.opts:
+            opt.bind()
         self._pointers = self._where()
 
     def _where(self) -> tuple[int, ...]:
-        return tuple(t.data_ptr() for t in (*self.actor, *self.critic, *self.targets)) + tuple(
-            -1 if p.grad is None else p.grad.data_ptr() for p in (*self.actor, *self.critic))
-
-    def _temperature_step(self, grad: float) -> None:
-        """torch's single-tensor Adam step on log_alpha, in float32 on its optimizer's own state (torch's
-        ``step()`` costs 0.1-0.4 ms of Python for this one number)."""
-        opt, log_alpha = self.sac.alpha_opt, self.sac.log_alpha
-        group, f32 = opt.param_groups[0], np.float32
-        (beta1, beta2), eps, lr = group["betas"], group["eps"], group["lr"]
-        state = opt.state[log_alpha]
-        if not state:  # as torch's Adam makes it at its first step
-            state.update(step=torch.zeros((), dtype=torch.float32), exp_avg=torch.zeros_like(log_alpha),
-                         exp_avg_sq=torch.zeros_like(log_alpha))
-        step, m, v = (state[k].numpy().reshape(1) for k in ("step", "exp_avg", "exp_avg_sq"))
-        g = f32(grad)
-        step += 1
-        m += f32(1 - beta1) * (g - m)                       # exp_avg.lerp_(grad, 1 - beta1)
-        v[:] = v * f32(beta2) + g * g * f32(1 - beta2)      # exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1 - beta2)
-        t = float(step[0])
-        denom = np.sqrt(v) / f32(math.sqrt(1 - beta2 ** t)) + f32(eps)
-        value = log_alpha.detach().numpy().reshape(1)
-        value += f32(-lr / (1 - beta1 ** t)) * (m / denom)  # param.addcdiv_(exp_avg, denom, -step_size)
+        sac = self.sac
+        states = [s for o in (sac.critic_opt, sac.actor_opt, sac.alpha_opt) if o is not None
+                  for s in (id(o.state), *(t.data_ptr() for st in o.state.values() for t in st.values()))]
+        return (*(t.data_ptr() for t in (*self.actor, *self.critic, *self.targets, sac.log_alpha)),
+                *(-1 if p.grad is None else p.grad.data_ptr() for p in (*self.actor, *self.critic)), *states)
 
     def __call__(self, batch) -> dict[str, float]:
         sac = self.sac
@@ -294,13 +341,14 @@ class ExplicitUpdate:
         critic_loss = critic_grad(self.A, self.W, self.b, self.gW, self.gb, self.TW, self.Tb, alpha, obs,
                                   f32(batch.action), f32(batch.reward), f32(batch.next_obs), f32(terminal),
                                   eps_next, eps, sac.gamma, sac.reward_scale, self.scratch)
-        sac.critic_opt.step()
+        self.opts[0].step()
         actor_loss, logp = actor_grad(self.A, self.gA, self.W, self.b, alpha, obs, eps, self.scratch)
-        sac.actor_opt.step()
+        self.opts[1].step()
         out = {"sac/critic_loss": float(critic_loss), "sac/actor_loss": float(actor_loss), "sac/alpha": alpha}
         if sac.alpha_opt is not None:
             mean_logp = float(logp.mean())
-            self._temperature_step(-(mean_logp + sac.target_entropy))
+            self.alpha_grad[0] = -(mean_logp + sac.target_entropy)  # d/d log_alpha of -log_alpha (log pi + H)
+            self.opts[2].step()
             out["sac/entropy"] = -mean_logp
         polyak(self.TW, self.Tb, self.W, self.b, sac.tau)
         return out
