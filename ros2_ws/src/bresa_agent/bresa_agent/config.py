@@ -265,6 +265,22 @@ def override_key(assignment: str) -> str:
     return assignment.partition("=")[0].strip()
 
 
+def sets_key(assignment: str, key: str) -> bool:
+    """Whether a ``--set`` assignment sets the dotted ``key``: by its name (``agent.sac_update=autograd``)
+    or in a section it sets whole (``agent={sac_update: autograd}``)."""
+    given = override_key(assignment)
+    if given == key:
+        return True
+    if not key.startswith(given + "."):
+        return False
+    node = override_value(assignment)
+    for part in key[len(given) + 1:].split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
 def override_value(assignment: str) -> Any:
     """The value of a ``--set key=value`` assignment, read as ``--set`` reads it (YAML); ConfigError if not YAML."""
     node: Any = {}

@@ -225,7 +225,8 @@ def adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, beta1, beta2, eps
     parameters, their gradients and its state, in torch's order: the step count, then exp_avg lerped to
     the gradient, exp_avg_sq decayed and the squared gradient added, and the parameter moved by
     lr / (1 - beta1^t) * exp_avg / (sqrt(exp_avg_sq) / sqrt(1 - beta2^t) + eps)."""
-    b1, b2, e = np.float32(beta1), np.float32(beta2), np.float32(eps)
+    b2, e = np.float32(beta2), np.float32(eps)
+    c1, c2 = np.float32(1.0 - beta1), np.float32(1.0 - beta2)  # in double, then rounded: as torch's
     for k in range(len(params)):
         steps[k][0] += 1
         t = float(steps[k][0])
@@ -234,8 +235,8 @@ def adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, beta1, beta2, eps
         p, g, m, v = params[k], grads[k], exp_avgs[k], exp_avg_sqs[k]
         for i in range(p.size):
             gi = g[i]
-            mi = m[i] + (np.float32(1.0) - b1) * (gi - m[i])
-            vi = v[i] * b2 + gi * gi * (np.float32(1.0) - b2)
+            mi = m[i] + c1 * (gi - m[i])
+            vi = v[i] * b2 + gi * gi * c2
             m[i], v[i] = mi, vi
             p[i] -= step_size * (mi / (np.sqrt(vi) / bc2_sqrt + e))
 
@@ -271,10 +272,6 @@ class _Adam:
         flat = lambda ts: tuple(t.detach().numpy().reshape(-1) for t in ts)  # noqa: E731 (views)
         self.views = (flat(self.params), self.grads or flat(p.grad for p in self.params),
                       *(flat(opt.state[p][k] for p in self.params) for k in ("exp_avg", "exp_avg_sq", "step")))
-
-    def where(self) -> tuple[int, ...]:
-        """Where its state's tensors are (a loaded ``state_dict`` puts new ones there)."""
-        return (id(self.opt.state), *(t.data_ptr() for p in self.params for t in self.opt.state[p].values()))
 
     def step(self) -> None:
         group = self.opt.param_groups[0]

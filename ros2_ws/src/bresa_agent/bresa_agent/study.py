@@ -30,7 +30,7 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import ConfigError, load_saved_run, override_key
+from bresa_agent.config import ConfigError, load_saved_run, sets_key
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.results import TIMING_KEYS, read_record
@@ -112,7 +112,7 @@ class _Group:
         saved = self.dir / "config.yaml"
         if saved.is_file():
             previous, sets = load_saved_run(saved), self.study.overrides(self.setting)
-            self.run = keep_saved(previous, self.run, lambda key: any(override_key(o) == key for o in sets))
+            self.run = keep_saved(previous, self.run, lambda key: any(sets_key(o, key) for o in sets))
             if differ := config_differences(previous, self.run):
                 raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
                                   f"of this study (in {', '.join(differ)}); choose another --out, or --set them "

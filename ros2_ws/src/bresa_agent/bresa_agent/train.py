@@ -29,7 +29,7 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, override_key, ros_parameters)
+                                 load_run_config, load_saved_run, ros_parameters, sets_key)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.results import read_record
@@ -111,7 +111,7 @@ def _earlier_summary(out: Path) -> dict[str, Any]:
 def _given(args: argparse.Namespace, key: str) -> str | None:
     """Where the command sets the dotted ``key``: a --set or its --config file (the episodes there are a
     count the resumed run trains on to, as --episodes'); None: the resumed run keeps its own value."""
-    if any(override_key(o) == key for o in args.overrides):
+    if any(sets_key(o, key) for o in args.overrides):
         return "--set"
     if args.config is not None:
         params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))

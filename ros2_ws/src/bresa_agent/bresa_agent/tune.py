@@ -27,9 +27,9 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, override_key)
+                                 load_run_config, load_saved_run, override_key, sets_key)
 from bresa_agent.jobs import Interrupted, Job, run_job
-from bresa_agent.out_dir import check_out_dir
+from bresa_agent.out_dir import check_out_dir, keep_saved
 from bresa_agent.results import ratio
 
 SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -188,6 +188,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = {k: round(trial.suggest_float(k, lo, hi, step=st), 6) for k, (lo, hi, st) in space.items()}
         run = trial_config(args.task, args.method, args.overrides, args.episodes, params)
         trial_dir = out / "trials" / f"trial_{trial_dir_number(trial)}"  # (a resumed trial: the interrupted one's)
+        if (trial_dir / "config.yaml").is_file():  # resumed: its seeds' checkpoints go on with what they ran
+            run = keep_saved(load_saved_run(trial_dir / "config.yaml"), run,
+                             lambda key: any(sets_key(o, key) for o in args.overrides))
         atomic.write_text(trial_dir / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
         t0 = time.perf_counter()
         futures = [pool.submit(run_job, Job("train", trial_dir.name, args.method, s, run, str(trial_dir),

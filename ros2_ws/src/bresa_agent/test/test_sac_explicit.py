@@ -66,6 +66,50 @@ def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden
             assert (a - b).abs().max().item() <= 1e-6 * max(1.0, a.abs().max().item())
 
 
+@pytest.mark.parametrize("fused", [True, False])  # the actor's and critics' optimizers; the temperature's
+def test_the_compiled_adam_step_is_torchs(fused):
+    """50 steps of ``adam_step`` on the same gradients as torch's Adam (tensors of 3, 1 and 0 dimensions, lr
+    changed half-way, the state loaded once), within float rounding: 1e-6 relative on the moments (beta
+    rounded before 1 - beta is taken is 1.3e-5 off) and on the parameters (a few ulps)."""
+    from bresa_agent.sac_explicit import _Adam
+
+    gen = torch.Generator().manual_seed(5)
+    start = [torch.randn(3, 4, 5, generator=gen), torch.randn(7, generator=gen), torch.randn((), generator=gen)]
+    ref, ours = [t.clone().requires_grad_() for t in start], [t.clone().requires_grad_() for t in start]
+    opt_ref = torch.optim.Adam(ref, lr=3e-4, fused=fused)
+    opt_ours = torch.optim.Adam(ours, lr=3e-4, fused=fused)
+    stepper = _Adam(opt_ours)
+
+    def close():
+        for a, b in zip(ref, ours):
+            assert (a - b).abs().max() <= 1e-6 * a.abs().max()
+            for key in ("exp_avg", "exp_avg_sq"):
+                m, n = opt_ref.state[a][key], opt_ours.state[b][key]
+                assert (m - n).abs().max() <= 1e-6 * m.abs().max(), key
+            assert opt_ref.state[a]["step"].item() == opt_ours.state[b]["step"].item()
+        return True
+
+    for step in range(50):
+        if step == 25:
+            for opt in (opt_ref, opt_ours):
+                opt.param_groups[0]["lr"] = 1e-3
+        for a, b in zip(ref, ours):
+            a.grad = torch.randn(a.shape, generator=gen) * 1e-2
+            b.grad = a.grad.clone()
+        opt_ref.step()
+        if step == 30:  # new state tensors, as a checkpoint's
+            opt_ours.load_state_dict(copy.deepcopy(opt_ours.state_dict()))
+        stepper.bind()  # (at the first step, the state is made here)
+        stepper.step()
+    assert close() and opt_ref.state[ref[0]]["step"].item() == 50.0
+    assert all((a - s).abs().max() > 1e-3 for a, s in zip(ref, start))  # they moved
+    for a, b in zip(ref, ours):  # a state torch's own step() goes on from
+        a.grad, b.grad = torch.ones_like(a), torch.ones_like(b)
+    opt_ref.step()
+    opt_ours.step()
+    assert close()
+
+
 def test_a_run_of_steps_stays_with_autograd_and_the_checkpoint_is_the_same_kind():
     ref, ex = _pair(2, 2, (256, 256), True, False)
     rng = np.random.default_rng(2)

@@ -183,9 +183,9 @@ def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_unless_told
     (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
     capsys.readouterr()
-    told = [*nav_args(out, ("0",), 3, "--set", "agent.sac_update=explicit"), "--resume"]
-    assert bresa(told) == 2  # set otherwise than the run has it
-    assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
+    for given in ("agent.sac_update=explicit", "agent={sac_update: explicit}"):  # set otherwise than the run has it
+        assert bresa([*nav_args(out, ("0",), 3, "--set", given), "--resume"]) == 2
+        assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
     user = tmp_path / "explicit.yaml"  # or in a --config file, in the method's section
     user.write_text("/bresa_agent:\n  ros__parameters:\n    bresa:\n      agent:\n        sac_update: explicit\n")
     assert bresa([*nav_args(out, ("0",), 3, "--config", str(user)), "--resume"]) == 2
