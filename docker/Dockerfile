@@ -15,7 +15,7 @@ COPY requirements.txt Makefile ./
 COPY ros2_ws/src ros2_ws/src
 # `make install` = venv + pinned requirements + editable packages (as on a fresh machine).
 # The image's python is 3.12. Every compiled pin of requirements.txt has a cp312 manylinux wheel
-# (ros-rclpy, ros-rmw-fastrtps-cpp, pin, numpy, numba, llvmlite, ray: checked with `pip download --python-version 3.12
+# (ros-rclpy, ros-rmw-fastrtps-cpp, pin, numpy, numba, llvmlite, scipy, ray: checked with `pip download --python-version 3.12
 # --only-binary=:all:`), and the ros-jazzy-* wheels pin the same Jazzy rclpy the image has, so the venv
 # is self-contained either way. On PyPI, torch==2.13.0 for Linux is the CUDA build (a few GB).
 RUN make install
