@@ -214,7 +214,8 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     pretraining steps, the updates' product FLOPs (``flops.update_flops`` of the run's config), the floor
     they make at ``peak_gflops`` on one core, the training's wall time (the seeds' ``wall_s``), its parts
     where the seeds timed them (offline data, pretraining, the online updates, the rest:
-    ``results.TIMING_KEYS``) and its multiple of the floor. A group whose ``config.yaml`` does not load
+    ``results.TIMING_KEYS``), its multiple of the floor, and how its SAC update got its gradients (the
+    same update, at other speeds: groups of one study can differ, where a rerun added some). A group whose ``config.yaml`` does not load
     gets a row that says so."""
     from bresa_agent.flops import floor_s, update_flops
 
@@ -229,7 +230,7 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
             run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
         except (OSError, yaml.YAMLError, ConfigError, TypeError, KeyError, AttributeError) as exc:
             why = f"config.yaml: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-            rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), why, *["-"] * 9])
+            rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), why, *["-"] * 10])
             continue
         cache_key = yaml.safe_dump({"task": run.task, "env": vars(run.env), "agent": vars(run.agent)})
         if cache_key not in counted:
@@ -248,7 +249,7 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
             parts = ["-"] * (len(TIMING_KEYS) + 1)
         rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), updates, pretrain,
                      _num((updates * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
-                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-"])
+                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-", run.agent.sac_update])
     return rows
 
 
@@ -354,7 +355,8 @@ def write_report(root: Path) -> Path:
            f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
            f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
     md += _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP", "floor s",
-                  "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor"],
+                  "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor",
+                  "SAC update"],
                  compute_rows(groups, peak))
 
     md += ["## Our numbers beside the paper's", ""]

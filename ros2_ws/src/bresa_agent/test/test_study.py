@@ -123,7 +123,7 @@ def test_a_failing_job_is_retried_once_and_the_others_finish(tmp_path, capsys):
     assert "0" in read(tmp_path / "out/broken/baseline/summary.json")["failed"]
 
 
-def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
+def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_path):
     _, pool = pool_study
     assert bresa(["report", str(pool)]) == 0
     md = (pool / "report.md").read_text()
@@ -160,6 +160,17 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys):
         assert got == pytest.approx(sum(r[key] for r in runs), rel=0.01, abs=0.01)
     assert wall == pytest.approx(sum(r["wall_s"] for r in runs), rel=0.01) and parts[3] >= 0
     assert float(cells[13].rstrip("x")) == pytest.approx(wall / float(cells[7]), rel=0.02)
+    assert cells[14] == agent_cfg["sac_update"] == "explicit" and len(cells) == 15
+    # a group whose config.yaml does not load: a row of as many cells that says why
+    import shutil
+
+    from bresa_agent.report import Group, compute_rows
+
+    broken = tmp_path / "broken"
+    shutil.copytree(run, broken)
+    (broken / "config.yaml").write_text("agent: [")
+    (row,) = compute_rows([Group("s", "bresa", broken, read(broken / "summary.json"), False)], 100.0)
+    assert len(row) == 15 and row[4].startswith("config.yaml: ")
 
 
 def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):
