@@ -61,6 +61,16 @@ def trial_config(task: str, method: str, overrides: Sequence[str], episodes: int
                            episodes=episodes)
 
 
+def trial_run(trial_dir: Path, run: RunConfig, overrides: Sequence[str]) -> RunConfig:
+    """The run a trial trains in ``trial_dir``: ``run``, or where the directory holds a trial begun
+    before (an interrupted one, resumed from its seeds' checkpoints), ``run`` with the ``KEPT_ON_RESUME``
+    values that trial was saved with, unless ``overrides`` set them."""
+    saved = Path(trial_dir) / "config.yaml"
+    if not saved.is_file():
+        return run
+    return keep_saved(load_saved_run(saved), run, lambda key: any(sets_key(o, key) for o in overrides))
+
+
 def best_yaml(task: str, params: dict[str, float]) -> dict[str, Any]:
     """The tuned values in the ROS-parameter shape of ``bresa train --config``."""
     body: dict[str, Any] = {"task": task}
@@ -188,9 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = {k: round(trial.suggest_float(k, lo, hi, step=st), 6) for k, (lo, hi, st) in space.items()}
         run = trial_config(args.task, args.method, args.overrides, args.episodes, params)
         trial_dir = out / "trials" / f"trial_{trial_dir_number(trial)}"  # (a resumed trial: the interrupted one's)
-        if (trial_dir / "config.yaml").is_file():  # resumed: its seeds' checkpoints go on with what they ran
-            run = keep_saved(load_saved_run(trial_dir / "config.yaml"), run,
-                             lambda key: any(sets_key(o, key) for o in args.overrides))
+        run = trial_run(trial_dir, run, args.overrides)
         atomic.write_text(trial_dir / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
         t0 = time.perf_counter()
         futures = [pool.submit(run_job, Job("train", trial_dir.name, args.method, s, run, str(trial_dir),

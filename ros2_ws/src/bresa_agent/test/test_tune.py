@@ -75,6 +75,21 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
 
 
+def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):
+    from bresa_agent.tune import trial_run
+
+    run = trial_config("nav", "bresa", BASE, 2, {"agent.gamma_safe": 0.7})
+    assert trial_run(tmp_path / "trial_0", run, BASE) == run  # a new trial: as the tuning sets it
+    (tmp_path / "trial_0").mkdir()
+    saved = run.to_dict()
+    del saved["agent"]["sac_update"]  # a trial begun before the key: autograd
+    (tmp_path / "trial_0" / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
+    assert run.agent.sac_update == "explicit"
+    assert trial_run(tmp_path / "trial_0", run, BASE).agent.sac_update == "autograd"
+    told = [*BASE, "agent.sac_update=explicit"]
+    assert trial_run(tmp_path / "trial_0", run, told).agent.sac_update == "explicit"
+
+
 def test_tune_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     (tmp_path / "db").mkdir()
     (tmp_path / "db/tune.db").write_text("not a database")
