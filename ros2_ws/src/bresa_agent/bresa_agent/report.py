@@ -215,8 +215,8 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     they make at ``peak_gflops`` on one core, the training's wall time (the seeds' ``wall_s``), its parts
     where the seeds timed them (offline data, pretraining, the online updates, the rest:
     ``results.TIMING_KEYS``), its multiple of the floor, and how its SAC update got its gradients (the
-    same update, at other speeds: groups of one study can differ, where a rerun added some). A group whose ``config.yaml`` does not load
-    gets a row that says so."""
+    same update, at other speeds: groups of one study can differ, where a rerun added some). A group
+    whose ``config.yaml`` does not load gets a row that says so."""
     from bresa_agent.flops import floor_s, update_flops
 
     counted: dict[str, tuple[int, int]] = {}

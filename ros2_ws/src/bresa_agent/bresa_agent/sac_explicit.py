@@ -1,11 +1,11 @@
 """SAC's update with its gradients written out, in two compiled calls (``agent.sac_update: explicit``).
 
 The same update as ``SAC.update`` under autograd, in the same order and on the same tensors: the
-gradients of the same losses go into the parameters' ``.grad``, and torch's Adam step runs on the
-same optimizers' state, compiled here (``adam_step``), the same two draws of ``torch.randn`` give the
-actions' noise. So checkpoints, ``act`` and the other implementation see
-every step, and the two differ by float rounding only (``test_sac_explicit`` bounds it: 3e-8 on the
-parameters after one step from the same state). What is faster: no autograd graph, the element-wise
+gradients of the same losses go into the parameters' ``.grad``, torch's Adam step runs on the same
+optimizers' state (compiled here: ``adam_step``), and the same two draws of ``torch.randn`` give the
+actions' noise. So checkpoints, ``act`` and the other implementation see every step, and the two differ
+by float rounding only (``test_sac_explicit`` bounds it: 2e-7 on the parameters after each step from
+the same state, 2e-6 after the first). What is faster: no autograd graph, the element-wise
 passes fused into loops, and the actor's two forwards (on s' for the target, on s for its loss, both
 before its step) run as one product of 2B rows; and the actor loss's backward through min(Q1, Q2) runs
 each critic member on the rows where it is the minimum only, where autograd multiplies the other rows'
