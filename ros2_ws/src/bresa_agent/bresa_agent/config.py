@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from bresa_agent.yaml_values import as_number
+from bresa_agent.yaml_values import as_number, has_dotted
 from bresa_msgs_py.share import config_file
 from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
@@ -269,16 +269,8 @@ def sets_key(assignment: str, key: str) -> bool:
     """Whether a ``--set`` assignment sets the dotted ``key``: by its name (``agent.sac_update=autograd``)
     or in a section it sets whole (``agent={sac_update: autograd}``)."""
     given = override_key(assignment)
-    if given == key:
-        return True
-    if not key.startswith(given + "."):
-        return False
-    node = override_value(assignment)
-    for part in key[len(given) + 1:].split("."):
-        if not isinstance(node, dict) or part not in node:
-            return False
-        node = node[part]
-    return True
+    return given == key or (key.startswith(given + ".") and
+                            has_dotted(override_value(assignment), key[len(given) + 1:]))
 
 
 def override_value(assignment: str) -> Any:

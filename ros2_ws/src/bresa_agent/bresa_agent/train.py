@@ -33,6 +33,7 @@ from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfi
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.results import read_record
+from bresa_agent.yaml_values import has_dotted
 from bresa_sim.cmdp import EpisodeNotStarted
 
 
@@ -115,18 +116,9 @@ def _given(args: argparse.Namespace, key: str) -> str | None:
         return "--set"
     if args.config is not None:
         params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))
-        if _has_key(params, key) or _has_key(params.get(args.method) or {}, key):
+        if has_dotted(params, key) or has_dotted(params.get(args.method) or {}, key):
             return f"--config {args.config}"
     return None
-
-
-def _has_key(params: dict[str, Any], key: str) -> bool:
-    *sections, field = key.split(".")
-    for section in sections:
-        params = params.get(section)
-        if not isinstance(params, dict):
-            return False
-    return field in params
 
 
 def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:

@@ -43,3 +43,12 @@ def dotted(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     for key, value in mapping.items():
         out.update(dotted(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
     return out
+
+
+def has_dotted(node: Any, key: str) -> bool:
+    """Whether a nested mapping holds the dotted ``key`` (``agent.sac_update``), whatever its value."""
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False
+        node = node[part]
+    return True
