@@ -16,7 +16,9 @@ from typing import Any, Sequence
 
 import yaml
 
-from bresa_agent.yaml_values import as_number, has_dotted
+from bresa_agent.config_error import ConfigError
+from bresa_agent.overrides import set_dotted
+from bresa_agent.yaml_values import as_number
 from bresa_msgs_py.share import config_file
 from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
@@ -26,10 +28,6 @@ RISK_TARGETS = ("task", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
 SAC_UPDATES = ("autograd", "explicit")
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot run: unknown key, task or method, or a value out of range."""
 
 
 @dataclass(frozen=True)
@@ -260,44 +258,6 @@ def check_seeds(seeds: Sequence[int], flag: str = "--seeds") -> None:
         raise ConfigError(f"{flag} has duplicates: {list(seeds)}")
 
 
-def override_key(assignment: str) -> str:
-    """The dotted key of a ``--set key=value`` assignment (``episodes``, ``agent.eps_safe``)."""
-    return assignment.partition("=")[0].strip()
-
-
-def sets_key(assignment: str, key: str) -> bool:
-    """Whether a ``--set`` assignment sets the dotted ``key``: by its name (``agent.sac_update=autograd``)
-    or in a section it sets whole (``agent={sac_update: autograd}``)."""
-    given = override_key(assignment)
-    return given == key or (key.startswith(given + ".") and
-                            has_dotted(override_value(assignment), key[len(given) + 1:]))
-
-
-def override_value(assignment: str) -> Any:
-    """The value of a ``--set key=value`` assignment, read as ``--set`` reads it (YAML); ConfigError if not YAML."""
-    node: Any = {}
-    _set_dotted(node, assignment)
-    for part in override_key(assignment).split("."):
-        node = node[part]
-    return node
-
-
-def _set_dotted(data: dict[str, Any], assignment: str) -> None:
-    key, sep, raw = assignment.partition("=")
-    if not sep or not key:
-        raise ConfigError(f"--set expects key=value, got {assignment!r}")
-    node = data
-    *parents, leaf = key.strip().split(".")
-    for part in parents:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise ConfigError(f"--set {key}: {part!r} is not a section")
-    try:
-        node[leaf] = yaml.safe_load(raw)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {key}: {raw!r} is not a YAML value ({str(exc).splitlines()[0]})") from None
-
-
 def _coerce(name: str, kind: Any, value: Any) -> Any:
     if kind in (int, float):  # 1e-3, which PyYAML reads as a string
         value = as_number(value, integer=kind is int)
@@ -403,7 +363,7 @@ def load_run_config(
                 _known_keys(RunConfig, section, f"{other}.", TASK_ENV_CONFIGS[task])
         data = _merge(_merge(data, user), user_sections[method])
     for assignment in overrides:
-        _set_dotted(data, assignment)
+        set_dotted(data, assignment)
     if episodes is not None:
         data["episodes"] = episodes
     data_task = data.setdefault("task", task)
@@ -425,7 +385,7 @@ def with_env_overrides(run: RunConfig, overrides: typing.Sequence[str]) -> RunCo
     for assignment in overrides:
         if not assignment.strip().startswith("env."):
             raise ConfigError(f"--set {assignment}: a test of a trained run changes its env only (env.KEY=VALUE)")
-        _set_dotted(data, assignment)
+        set_dotted(data, assignment)
     return run_config_from_dict(data)
 
 

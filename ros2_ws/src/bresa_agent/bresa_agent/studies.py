@@ -28,7 +28,8 @@ from typing import Any
 import yaml
 
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, override_key, override_value)
+                                 load_run_config)
+from bresa_agent.overrides import override_key, override_value
 from bresa_agent.yaml_values import as_number, as_numbers
 
 KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}

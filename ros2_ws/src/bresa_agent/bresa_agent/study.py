@@ -30,9 +30,10 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import ConfigError, load_saved_run, sets_key
+from bresa_agent.config import ConfigError, load_saved_run
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
+from bresa_agent.overrides import sets_key
 from bresa_agent.results import TIMING_KEYS, read_record
 from bresa_agent.studies import Study, load_study
 

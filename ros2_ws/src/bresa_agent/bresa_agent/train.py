@@ -29,9 +29,10 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, ros_parameters, sets_key)
+                                 load_run_config, load_saved_run, ros_parameters)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
+from bresa_agent.overrides import sets_key
 from bresa_agent.results import read_record
 from bresa_agent.yaml_values import has_dotted
 from bresa_sim.cmdp import EpisodeNotStarted

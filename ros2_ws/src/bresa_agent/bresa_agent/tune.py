@@ -27,9 +27,10 @@ import yaml
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, override_key, sets_key)
+                                 load_run_config, load_saved_run)
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.out_dir import check_out_dir, keep_saved
+from bresa_agent.overrides import override_key, sets_key
 from bresa_agent.results import ratio
 
 SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
