@@ -1,6 +1,9 @@
 """Helpers that the agent's tests import by name (``conftest`` is not importable by name: every package
 has one, and the first imported would win)."""
+import json
 import time
+
+import yaml
 
 SMALL = ["offline.n_tuples=600", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
          "agent.learning_starts=16", "agent.buffer_size=20000", "env.horizon=30"]
@@ -56,3 +59,16 @@ def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeo
             except ProcessLookupError:
                 pass
     return proc.returncode, open(log).read()
+
+
+def write_study(path, **changes):
+    data = {"study": "tiny", "task": "nav", "episodes": 2, "seeds": 2, "methods": ["bresa", "baseline"],
+            "set": STUDY_BASE, "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
+            "model_test": {"episodes": 2, "methods": ["bresa"]}}
+    data.update(changes)
+    path.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}, sort_keys=False))
+    return path
+
+
+def read_json(path):
+    return json.loads(path.read_text())

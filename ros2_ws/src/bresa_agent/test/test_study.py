@@ -1,8 +1,8 @@
 """Studies and reports: the same numbers on the process pool and on Ray, resume, retry of a failing job and
 of the jobs of a worker that died, Ctrl-C, the report's figures and tables, and bad input rejected before
-anything runs (tuning: ``test_tune``; the shipped configs: ``test_studies``)."""
+anything runs (a study in parts: ``test_study_subsets``; tuning: ``test_tune``; the shipped configs:
+``test_studies``)."""
 import json
-import re
 import shutil
 import socket
 
@@ -15,24 +15,11 @@ from bresa_agent.report import improvement
 from bresa_agent.results import cumulative, ratio
 from bresa_agent.study import main as study_main
 
-from agent_test_helpers import STUDY_BASE as BASE, interrupt_when
-
-
-def write_study(path, **changes):
-    data = {"study": "tiny", "task": "nav", "episodes": 2, "seeds": 2, "methods": ["bresa", "baseline"],
-            "set": BASE, "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
-            "model_test": {"episodes": 2, "methods": ["bresa"]}}
-    data.update(changes)
-    path.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}, sort_keys=False))
-    return path
+from agent_test_helpers import STUDY_BASE as BASE, interrupt_when, read_json as read, write_study
 
 
 def without_wall(summary):
     return [{k: v for k, v in r.items() if "wall" not in k} for r in summary["runs"]]
-
-
-def read(path):
-    return json.loads(path.read_text())
 
 
 GROUPS = [f"sigma_{s}/{m}" for s in ("0.02", "0.08") for m in ("bresa", "baseline")]
@@ -397,65 +384,3 @@ def test_a_second_ctrl_c_stops_the_running_jobs_at_once(tmp_path):
     assert "Traceback" not in err, err
     for p in ckpt:  # whole (written atomically): the rerun resumes from them
         assert len(torch.load(p, weights_only=False)["rows"]) >= 1
-
-
-def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_path, capsys):
-    cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
-    out = tmp_path / "out"
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--seeds", "1"]) == 0
-    assert "2 training jobs of the other seeds, settings or methods (and their model tests) left" in \
-        capsys.readouterr().out
-    record = read(out / "study.json")
-    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "default/bresa/seed_1", "default/baseline/seed_1"}  # no model test yet: seed 0 has not run
-    assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [1]
-    assert not (out / "default" / "bresa" / "evaluate.json").exists()
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
-    lines = [line for line in capsys.readouterr().out.splitlines() if "default/bresa/seed_0" in line]
-    assert len(lines) == 1 and re.search(r"s  \(offline \d+ s, pretrain \d+ s, update \d+ s\)$", lines[0]), lines
-    record = read(out / "study.json")
-    assert record["deferred"] == 0
-    assert all(job["update_wall_s"] > 0 for job in record["jobs"] if job["status"] == "done" and "seed" in job["job"])
-    assert {j["job"]: j["status"] for j in record["jobs"]} == {
-        "default/bresa/seed_0": "done", "default/baseline/seed_0": "done", "default/bresa/seed_1": "skipped",
-        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
-    assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [0, 1]
-    assert read(out / "default" / "bresa" / "evaluate.json")["runs"] == 2
-    assert study_main([str(cfg), "--out", str(out), "--quiet", "--seeds", "0", "7"]) == 2
-    assert "--seeds [0, 7]" in capsys.readouterr().err
-
-
-def test_settings_trains_a_subset_of_the_sweep_now(tmp_path, capsys):
-    cfg = write_study(tmp_path / "tiny.yaml", seeds=1, model_test=None)  # the sweep sigma_0.02, sigma_0.08
-    out = tmp_path / "out"
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--settings", "sigma_0.08"]) == 0
-    record = read(out / "study.json")
-    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "sigma_0.08/bresa/seed_0", "sigma_0.08/baseline/seed_0"}
-    assert not (out / "sigma_0.02" / "bresa" / "summary.json").exists() or not read(
-        out / "sigma_0.02" / "bresa" / "summary.json")["runs"]
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0  # the rest
-    assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
-        "sigma_0.02/bresa/seed_0": "done", "sigma_0.02/baseline/seed_0": "done",
-        "sigma_0.08/bresa/seed_0": "skipped", "sigma_0.08/baseline/seed_0": "skipped"}
-    capsys.readouterr()
-    assert study_main([str(cfg), "--out", str(out), "--quiet", "--settings", "sigma_0.5"]) == 2
-    assert "--settings ['sigma_0.5']: each once, and of the study's settings ['sigma_0.02', 'sigma_0.08']" in \
-        capsys.readouterr().err
-
-
-def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_seeds(tmp_path, capsys):
-    cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
-    out = tmp_path / "out"
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "baseline"]) == 0
-    record = read(out / "study.json")
-    assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "default/baseline/seed_0", "default/baseline/seed_1"}
-    assert not read(out / "default" / "bresa" / "summary.json")["runs"]
-    assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "bresa"]) == 0
-    assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
-        "default/bresa/seed_0": "done", "default/bresa/seed_1": "done", "default/baseline/seed_0": "skipped",
-        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
-    capsys.readouterr()
-    assert study_main([str(cfg), "--out", str(out), "--quiet", "--methods", "bresa", "bresa"]) == 2
-    assert "--methods ['bresa', 'bresa']: each once, and of the study's methods" in capsys.readouterr().err
