@@ -11,8 +11,8 @@ before its step) run as one product of 2B rows; and the actor loss's backward th
 each critic member on the rows where it is the minimum only, where autograd multiplies the other rows'
 zeros too: 15 products of B x 256 x 256 where autograd has 16; and the Adam steps run in one
 vectorized loop each, without torch's dispatch. The products run in the BLAS that numba
-calls (scipy's OpenBLAS), at torch's rate here. Two hidden layers (the paper's 256-256); other shapes
-take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
+calls (scipy's OpenBLAS), at torch's rate here; the pieces are ``explicit_mlp``'s. Two hidden layers (the
+paper's 256-256); other shapes take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
 """
 from __future__ import annotations
 
@@ -22,52 +22,10 @@ import numba as nb
 import numpy as np
 import torch
 
+from bresa_agent.explicit_mlp import (JIT, Adam, grad_action, grad_views, member_backward, member_forward, mlp_backward,
+                                       mlp_forward, polyak, two_hidden, views, where)
 from bresa_agent.networks import LOG_STD_MAX, LOG_STD_MIN
-
-JIT = dict(cache=True, nogil=True, boundscheck=False)
 HALF_LOG_2PI, LOG2 = 0.5 * math.log(2.0 * math.pi), math.log(2.0)
-
-
-@nb.njit(**JIT)
-def _bias_relu(z, b):
-    """z <- relu(z + b), b broadcast over rows."""
-    for i in range(z.shape[0]):
-        for j in range(z.shape[1]):
-            v = z[i, j] + b[j]
-            z[i, j] = v if v > 0.0 else np.float32(0.0)
-
-
-@nb.njit(**JIT)
-def _mask_colsum(d, h, gb):
-    """d <- d where h > 0, else 0 (ReLU's backward); gb <- the column sums of d (a bias's gradient)."""
-    gb[:] = 0.0
-    for i in range(d.shape[0]):
-        for j in range(d.shape[1]):
-            v = d[i, j] if h[i, j] > 0.0 else np.float32(0.0)
-            d[i, j] = v
-            gb[j] += v
-
-
-@nb.njit(**JIT)
-def _outer_mask_colsum(d, w, h, out, gb):
-    """out <- the outer product of d and w where h > 0, else 0 (a last layer's and a ReLU's backward);
-    gb <- the column sums of out."""
-    gb[:] = 0.0
-    for i in range(out.shape[0]):
-        for j in range(out.shape[1]):
-            v = d[i] * w[j] if h[i, j] > 0.0 else np.float32(0.0)
-            out[i, j] = v
-            gb[j] += v
-
-
-@nb.njit(**JIT)
-def _q(x, weights, biases, k):
-    """Critic member k at rows x: (first hidden, second hidden, Q (B,)); weights (n, in, out)."""
-    z1 = np.dot(x, weights[0][k])
-    _bias_relu(z1, biases[0][k, 0])
-    z2 = np.dot(z1, weights[1][k])
-    _bias_relu(z2, biases[1][k, 0])
-    return z1, z2, np.dot(z2, weights[2][k])[:, 0] + biases[2][k, 0, 0]
 
 
 @nb.njit(**JIT)
@@ -101,7 +59,7 @@ def _critic_grad(x, target, W, b, gW, gb):
     n = x.shape[0]
     loss = 0.0
     for k in range(W[0].shape[0]):
-        z1, z2, q = _q(x, W, b, k)
+        z1, z2, q = member_forward(x, W, b, k)
         dq = np.empty((n, 1), np.float32)
         s = 0.0
         for i in range(n):
@@ -109,52 +67,8 @@ def _critic_grad(x, target, W, b, gW, gb):
             s += e * e
             dq[i, 0] = 2.0 * e / n
         loss += s / n
-        gW[2][k] = np.dot(z2.T, dq)
-        gb[2][k, 0, 0] = dq.sum()
-        dz2 = np.empty_like(z2)
-        _outer_mask_colsum(dq[:, 0], W[2][k][:, 0], z2, dz2, gb[1][k, 0])
-        gW[1][k] = np.dot(z1.T, dz2)
-        dz1 = np.dot(dz2, W[1][k].T)
-        _mask_colsum(dz1, z1, gb[0][k, 0])
-        gW[0][k] = np.dot(x.T, dz1)
+        member_backward(x, z1, z2, dq, W, gW, gb, k)
     return loss
-
-
-@nb.njit(**JIT)
-def _grad_action_of_min_q(x, W, b, obs_dim):
-    """d/da of mean over rows of -min_k Q_k(s, a) at rows x = [s, a], the critics held fixed; each member
-    back-propagates only the rows where it is the minimum (the others' gradient is zero). Also returns
-    min_k Q_k."""
-    n = x.shape[0]
-    z1a, z2a, qa = _q(x, W, b, 0)
-    z1b, z2b, qb = _q(x, W, b, 1)
-    da = np.zeros((n, x.shape[1] - obs_dim), np.float32)
-    rows = np.empty(n, np.int64)
-    for k in range(2):
-        z1, z2 = (z1a, z2a) if k == 0 else (z1b, z2b)
-        m = 0
-        for i in range(n):
-            if (qa[i] <= qb[i]) == (k == 0):  # torch's min takes the first member on a tie
-                rows[m] = i
-                m += 1
-        if m == 0:
-            continue
-        hidden = z2.shape[1]
-        dz2, z1r = np.empty((m, hidden), np.float32), np.empty((m, z1.shape[1]), np.float32)
-        for r in range(m):
-            i = rows[r]
-            for j in range(hidden):
-                dz2[r, j] = np.float32(-1.0 / n) * W[2][k, j, 0] if z2[i, j] > 0.0 else np.float32(0.0)
-            z1r[r] = z1[i]
-        dz1 = np.dot(dz2, W[1][k].T)
-        for r in range(m):
-            for j in range(dz1.shape[1]):
-                if z1r[r, j] <= 0.0:
-                    dz1[r, j] = 0.0
-        dx = np.dot(dz1, W[0][k][obs_dim:].T)
-        for r in range(m):
-            da[rows[r]] += dx[r]
-    return da, np.minimum(qa, qb)
 
 
 @nb.njit(**JIT)
@@ -168,18 +82,14 @@ def critic_grad(A, W, b, gW, gb, TW, Tb, alpha, obs, act, rew, nobs, terminal, e
     act_dim = act.shape[1]
     s2 = np.empty((2 * n, obs_dim), np.float32)  # the actor, not yet stepped, at s' and s at once
     s2[:n], s2[n:] = nobs, obs
-    h1 = np.dot(s2, A[0].T)
-    _bias_relu(h1, A[1])
-    h2 = np.dot(h1, A[2].T)
-    _bias_relu(h2, A[3])
-    out = np.dot(h2, A[4].T) + A[5]
+    h1, h2, out = mlp_forward(A, s2)
     scratch[0][:] = h1[n:]
     scratch[1][:] = h2[n:]
     scratch[2][:] = out[n:]
     next_a, _, _, _, next_logp = _squashed(out[:n], eps_next, act_dim)
     x = np.empty((n, obs_dim + act_dim), np.float32)
     x[:, :obs_dim], x[:, obs_dim:] = nobs, next_a
-    q_next = np.minimum(_q(x, TW, Tb, 0)[2], _q(x, TW, Tb, 1)[2])
+    q_next = np.minimum(member_forward(x, TW, Tb, 0)[2], member_forward(x, TW, Tb, 1)[2])
     target = np.empty(n, np.float32)
     for i in range(n):
         target[i] = reward_scale * rew[i] + (1.0 - terminal[i]) * gamma * (q_next[i] - alpha * next_logp[i])
@@ -197,7 +107,7 @@ def actor_grad(A, gA, W, b, alpha, obs, eps, scratch):
     a, u, std, tanh_raw, logp = _squashed(scratch[2], eps, act_dim)
     x = np.empty((n, obs_dim + act_dim), np.float32)
     x[:, :obs_dim], x[:, obs_dim:] = obs, a
-    da, q_pi = _grad_action_of_min_q(x, W, b, obs_dim)
+    da, q_pi = grad_action(x, W, b, obs_dim, False)
     dout = np.empty((n, 2 * act_dim), np.float32)
     actor_loss = 0.0
     for i in range(n):
@@ -208,75 +118,8 @@ def actor_grad(A, gA, W, b, alpha, obs, eps, scratch):
             d_log_std = -alpha / n + du * std[i, j] * eps[i, j]
             dout[i, j] = du
             dout[i, act_dim + j] = d_log_std * 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (1.0 - tanh_raw[i, j] ** 2)
-    gA[4][:] = np.dot(dout.T, h2)
-    gA[5][:] = dout.sum(axis=0)
-    dh2 = np.dot(dout, A[4])
-    _mask_colsum(dh2, h2, gA[3])
-    gA[2][:] = np.dot(dh2.T, h1)
-    dh1 = np.dot(dh2, A[2])
-    _mask_colsum(dh1, h1, gA[1])
-    gA[0][:] = np.dot(dh1.T, obs)
+    mlp_backward(A, gA, obs, h1, h2, dout)
     return actor_loss, logp
-
-
-@nb.njit(error_model="numpy", **JIT)  # no zero-division check: the loop vectorizes (AVX2: 8 floats a lane)
-def adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, beta1, beta2, eps):
-    """``torch.optim.Adam.step()`` (no weight decay, amsgrad or maximize) on flat float32 views of its
-    parameters, their gradients and its state, in torch's order: the step count, then exp_avg lerped to
-    the gradient, exp_avg_sq decayed and the squared gradient added, and the parameter moved by
-    lr / (1 - beta1^t) * exp_avg / (sqrt(exp_avg_sq) / sqrt(1 - beta2^t) + eps)."""
-    b2, e = np.float32(beta2), np.float32(eps)
-    c1, c2 = np.float32(1.0 - beta1), np.float32(1.0 - beta2)  # in double, then rounded: as torch's
-    for k in range(len(params)):
-        steps[k][0] += 1
-        t = float(steps[k][0])
-        step_size = np.float32(lr / (1.0 - beta1 ** t))
-        bc2_sqrt = np.float32(math.sqrt(1.0 - beta2 ** t))
-        p, g, m, v = params[k], grads[k], exp_avgs[k], exp_avg_sqs[k]
-        for i in range(p.size):
-            gi = g[i]
-            mi = m[i] + c1 * (gi - m[i])
-            vi = v[i] * b2 + gi * gi * c2
-            m[i], v[i] = mi, vi
-            p[i] -= step_size * (mi / (np.sqrt(vi) / bc2_sqrt + e))
-
-
-@nb.njit(**JIT)
-def polyak(TW, Tb, W, b, tau):
-    """The target critics <- lerp(target, critic, tau), as ``networks.polyak``."""
-    w = np.float32(tau)
-    for i in range(len(TW)):
-        for tp, p in ((TW[i].ravel(), W[i].ravel()), (Tb[i].ravel(), b[i].ravel())):
-            for j in range(tp.size):
-                tp[j] += w * (p[j] - tp[j])
-
-
-class _Adam:
-    """A torch Adam optimizer stepped by ``adam_step`` on numpy views of its tensors (its ``step()`` costs
-    2-3x as long here, in its kernel and in Python), so that its ``state_dict`` is torch's own: a
-    checkpoint resumes under either update. ``grads``: views to step from, where not the ``.grad``."""
-
-    def __init__(self, opt: torch.optim.Adam, grads: tuple[np.ndarray, ...] | None = None):
-        group, = opt.param_groups
-        if group["weight_decay"] or group["amsgrad"] or group["maximize"]:
-            raise ValueError("the explicit SAC update steps plain Adam only (no weight decay, amsgrad or maximize)")
-        self.opt, self.params, self.grads = opt, list(group["params"]), grads
-
-    def bind(self) -> None:
-        """The views, after making the state as torch's Adam makes it at its first step."""
-        opt = self.opt
-        for p in self.params:
-            if not opt.state[p]:
-                opt.state[p].update(step=torch.zeros((), dtype=torch.float32), exp_avg=torch.zeros_like(p),
-                                    exp_avg_sq=torch.zeros_like(p))
-        flat = lambda ts: tuple(t.detach().numpy().reshape(-1) for t in ts)  # noqa: E731 (views)
-        self.views = (flat(self.params), self.grads or flat(p.grad for p in self.params),
-                      *(flat(opt.state[p][k] for p in self.params) for k in ("exp_avg", "exp_avg_sq", "step")))
-
-    def step(self) -> None:
-        group = self.opt.param_groups[0]
-        beta1, beta2 = group["betas"]
-        adam_step(*self.views, float(group["lr"]), beta1, beta2, group["eps"])
 
 
 class ExplicitUpdate:
@@ -284,8 +127,7 @@ class ExplicitUpdate:
 
     def __init__(self, sac):
         actor = [m for m in (*sac.actor.trunk, sac.actor.head) if isinstance(m, torch.nn.Linear)]
-        if len(actor) != 3:
-            raise ValueError(f"the explicit SAC update needs two hidden layers, got {len(actor) - 1}")
+        two_hidden(actor, "SAC")
         self.sac = sac
         self.actor = [t for m in actor for t in (m.weight, m.bias)]
         self.critic = [p for layer in sac.critic.layers for p in (layer.weight, layer.bias)]
@@ -294,23 +136,19 @@ class ExplicitUpdate:
         self.scratch: tuple[np.ndarray, ...] = ()
         self._pointers: tuple[int, ...] = ()  # bound at the first update, when the optimizers' state is made
 
-    def _optimizers(self) -> list[_Adam]:
+    def _optimizers(self) -> list[Adam]:
         sac = self.sac
-        return [_Adam(sac.critic_opt), _Adam(sac.actor_opt),
-                *([_Adam(sac.alpha_opt, (self.alpha_grad,))] if sac.alpha_opt is not None else [])]
+        return [Adam(sac.critic_opt), Adam(sac.actor_opt),
+                *([Adam(sac.alpha_opt, (self.alpha_grad,))] if sac.alpha_opt is not None else [])]
 
     def _bind(self) -> None:
         """The numpy views (no copies) of the parameters, their ``.grad`` (made here where missing), the
         target critics and the optimizers' state: made again where a tensor has moved (a copied SAC, a
         ``.grad`` set to None, a loaded ``state_dict``)."""
-        for p in (*self.actor, *self.critic):
-            if p.grad is None:
-                p.grad = torch.zeros_like(p)
-        view = lambda ps: tuple(p.detach().numpy() for p in ps)  # noqa: E731
-        self.A, self.gA = view(self.actor), tuple(p.grad.numpy() for p in self.actor)
-        self.W, self.b = view(self.critic[0::2]), view(self.critic[1::2])
-        self.gW, self.gb = tuple(p.grad.numpy() for p in self.critic[0::2]), tuple(p.grad.numpy() for p in self.critic[1::2])
-        self.TW, self.Tb = view(self.targets[0::2]), view(self.targets[1::2])
+        self.A, self.gA = views(self.actor), grad_views(self.actor)
+        self.W, self.b = views(self.critic[0::2]), views(self.critic[1::2])
+        self.gW, self.gb = grad_views(self.critic[0::2]), grad_views(self.critic[1::2])
+        self.TW, self.Tb = views(self.targets[0::2]), views(self.targets[1::2])
         self.opts = self._optimizers()
         for opt in self.opts:
             opt.bind()
@@ -318,10 +156,8 @@ class ExplicitUpdate:
 
     def _where(self) -> tuple[int, ...]:
         sac = self.sac
-        states = [s for o in (sac.critic_opt, sac.actor_opt, sac.alpha_opt) if o is not None
-                  for s in (id(o.state), *(t.data_ptr() for st in o.state.values() for t in st.values()))]
-        return (*(t.data_ptr() for t in (*self.actor, *self.critic, *self.targets, sac.log_alpha)),
-                *(-1 if p.grad is None else p.grad.data_ptr() for p in (*self.actor, *self.critic)), *states)
+        return where((*self.actor, *self.critic, *self.targets, sac.log_alpha), (*self.actor, *self.critic),
+                     (sac.critic_opt, sac.actor_opt, sac.alpha_opt))
 
     def __call__(self, batch) -> dict[str, float]:
         sac = self.sac
