@@ -46,10 +46,11 @@ class Agent:
         c = config
         self.task_policy = SAC(obs_dim, act_dim, c.hidden, c.gamma_task, c.lr, c.tau, c.alpha, c.auto_alpha,
                                c.reward_scale, c.terminal_on_violation, c.sac_update)
-        self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss)
+        self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss,
+                                          c.safety_update)
         self._risk = self.safety_critic.risk_evaluator(normalizer.obs_center, normalizer.obs_scale,
                                                        normalizer.act_center, normalizer.act_scale)
-        self.recovery_policy = RecoveryPolicy(obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise)
+        self.recovery_policy = RecoveryPolicy(obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise, c.safety_update)
         self.task_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.safety_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.updates = 0

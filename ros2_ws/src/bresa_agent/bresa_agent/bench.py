@@ -91,7 +91,8 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     run = load_run_config(task, "bresa", overrides=overrides)
     single_thread_cpu()
     result: dict[str, Any] = {"task": task, "threads": torch.get_num_threads(), "batch_size": run.agent.batch_size,
-                              "hidden": list(run.agent.hidden), "sac_update": run.agent.sac_update, "updates": updates}
+                              "hidden": list(run.agent.hidden), "sac_update": run.agent.sac_update,
+                              "safety_update": run.agent.safety_update, "updates": updates}
     agent, our_update, decisions = ours(run, fill)
     sb3_update, sb3_decisions_per_s = sb3(run, fill)
     for fn in (our_update, sb3_update):
@@ -289,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _print_control(result)
         return 0
     print(f"task {result['task']}, {result['threads']} thread, batch {result['batch_size']}, hidden {result['hidden']}, "
-          f"our SAC update: {result['sac_update']}")
+          f"our SAC update: {result['sac_update']}, safety update: {result['safety_update']}")
     print(f"{'':28}{'ours':>10}{'SB3':>10}")
     print(f"{'SAC updates/s':28}{result['updates_per_s']:>10.1f}{result['sb3_updates_per_s']:>10.1f}")
     print(f"{'env decisions/s (no update)':28}{result['decisions_per_s']:>10.1f}{result['sb3_decisions_per_s']:>10.1f}")

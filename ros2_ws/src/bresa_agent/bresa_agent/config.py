@@ -27,7 +27,7 @@ METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
-SAC_UPDATES = ("autograd", "explicit")
+UPDATES = ("autograd", "explicit")
 
 
 @dataclass(frozen=True)
@@ -91,6 +91,9 @@ class AgentConfig:
     sac_update: str = "explicit"
     """How SAC's update gets its gradients: ``explicit``, written out in two compiled calls (``sac_explicit``;
     two hidden layers; 1.4-1.5x autograd's speed), or ``autograd``: the same update to float rounding."""
+    safety_update: str = "explicit"
+    """How Q_risk's and pi_rec's updates get their gradients: ``explicit``, written out in one compiled call
+    each (``safety_explicit``; two hidden layers), or ``autograd``: the same updates to float rounding."""
     segment_target: str = "policy"
     """The next action in a segment's TD target. ``policy``: as for every tuple (``risk_target``).
     ``continuation`` (ours, not in the paper): the next minor action of the same trajectory where the
@@ -128,11 +131,13 @@ class AgentConfig:
             raise ConfigError("agent.segment_target=continuation needs agent.segment_every > 0 (segments to store)")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
-        if self.sac_update not in SAC_UPDATES:
-            raise ConfigError(f"agent.sac_update must be one of {', '.join(SAC_UPDATES)}, got {self.sac_update!r}")
-        if self.sac_update == "explicit" and len(self.hidden) != 2:
-            raise ConfigError(f"agent.sac_update=explicit needs two hidden layers, got agent.hidden={self.hidden}: "
-                              "set agent.sac_update=autograd for other shapes")
+        for name in ("sac_update", "safety_update"):
+            value = getattr(self, name)
+            if value not in UPDATES:
+                raise ConfigError(f"agent.{name} must be one of {', '.join(UPDATES)}, got {value!r}")
+            if value == "explicit" and len(self.hidden) != 2:
+                raise ConfigError(f"agent.{name}=explicit needs two hidden layers, got agent.hidden={self.hidden}: "
+                                  f"set agent.{name}=autograd for other shapes")
 
 
 @dataclass(frozen=True)
@@ -406,9 +411,9 @@ def load_saved_run(path: Path) -> RunConfig:
 
 def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     """The inverse of ``RunConfig.to_dict`` (a run's saved ``config.yaml``). A config saved before
-    ``agent.sac_update`` existed is a run trained with autograd, and resumes so."""
+    ``agent.sac_update`` or ``agent.safety_update`` existed is a run trained with autograd, and resumes so."""
     data = dict(data)
-    if isinstance(data.get("agent"), dict) and "sac_update" not in data["agent"]:
-        data["agent"] = {**data["agent"], "sac_update": "autograd"}
+    if isinstance(data.get("agent"), dict):
+        data["agent"] = {**{key: "autograd" for key in ("sac_update", "safety_update")}, **data["agent"]}
     env = build(TASK_ENV_CONFIGS[data["task"]], data.pop("env"), "env.")
     return dataclasses.replace(build(RunConfig, data, ""), env=env)

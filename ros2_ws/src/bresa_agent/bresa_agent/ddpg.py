@@ -7,15 +7,20 @@ import torch
 from bresa_agent.networks import DeterministicActor, adam
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_critic import SafetyCritic
+from bresa_agent.safety_explicit import ExplicitRecoveryUpdate
 
 
 class RecoveryPolicy:
     """A deterministic actor whose 'critic' is the safety critic: it descends the risk."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], lr: float, noise: float):
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], lr: float, noise: float,
+                 update: str = "autograd"):
+        if update not in ("autograd", "explicit"):
+            raise ValueError(f"update must be autograd or explicit, got {update!r}")
         self.actor = DeterministicActor(obs_dim, act_dim, hidden)
         self.opt = adam(self.actor.parameters(), lr)
         self.noise = noise
+        self._explicit = ExplicitRecoveryUpdate(self) if update == "explicit" else None
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -26,6 +31,9 @@ class RecoveryPolicy:
         return a
 
     def update(self, batch: Batch, safety_critic: SafetyCritic) -> dict[str, float]:
+        """One step down mean(Q_risk(s, pi_rec(s))), Q_risk held fixed."""
+        if self._explicit is not None:  # the same step, its gradients written out (``safety_explicit``)
+            return self._explicit(batch, safety_critic)
         safety_critic.q.requires_grad_(False)
         loss = safety_critic.risk_batch(batch.obs, self.actor(batch.obs)).mean()
         self.opt.zero_grad(set_to_none=True)

@@ -63,9 +63,10 @@ def update_flops(run) -> tuple[int, int]:
     from bresa_agent.tasks import make_env
     from bresa_agent.trainer import build_agent
 
-    # counted under autograd: torch's counter does not see the products of ``sac_update: explicit``'s
-    # compiled calls (the same update, one product fewer: 15 of B x 256 x 256 where autograd has 16)
-    run = dataclasses.replace(run, agent=dataclasses.replace(run.agent, sac_update="autograd"))
+    # counted under autograd: torch's counter does not see the products of the explicit updates' compiled
+    # calls (the same updates, a product fewer each: the actors' backward through the twins' min or max)
+    autograd = dataclasses.replace(run.agent, sac_update="autograd", safety_update="autograd")
+    run = dataclasses.replace(run, agent=autograd)
     with torch.random.fork_rng(devices=[]):  # the caller's torch RNG stays as it was
         env = make_env(run)
         env.observation_space.seed(0)

@@ -47,10 +47,10 @@ def config_differences(saved: RunConfig, run: RunConfig) -> list[str]:
     return [k for k in {**before, **now} if before.get(k) != now.get(k)]
 
 
-KEPT_ON_RESUME = ("agent.sac_update",)
-"""How a run computes, not what it learns: a resumed run, and a study's rerun, keep the value their
-directory was saved with unless the command sets it (a run saved before ``sac_update`` resumes as
-autograd, the update it was trained with, so that it goes on bit for bit)."""
+KEPT_ON_RESUME = ("agent.sac_update", "agent.safety_update")
+"""How a run computes, not what it learns: a resumed run, and a study's rerun, keep the values their
+directory was saved with unless the command sets them (a run saved before ``sac_update`` or
+``safety_update`` resumes as autograd, the update it was trained with, so that it goes on bit for bit)."""
 
 
 def keep_saved(saved: RunConfig, run: RunConfig, given: Callable[[str], bool]) -> RunConfig:

@@ -63,7 +63,7 @@ class Group:
 
 def _paper_setup(run_dir: Path) -> bool:
     """Whether the run's config is the task's defaults, however it computes them (``KEPT_ON_RESUME``: how
-    its SAC update got its gradients is the same update either way, and every run before the setting was
+    its updates got their gradients are the same updates either way, and every run before the settings was
     autograd's)."""
     try:
         run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
@@ -214,8 +214,8 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     pretraining steps, the updates' product FLOPs (``flops.update_flops`` of the run's config), the floor
     they make at ``peak_gflops`` on one core, the training's wall time (the seeds' ``wall_s``), its parts
     where the seeds timed them (offline data, pretraining, the online updates, the rest:
-    ``results.TIMING_KEYS``), its multiple of the floor, and how its SAC update got its gradients (the
-    same update, at other speeds: groups of one study can differ, where a rerun added some). A group
+    ``results.TIMING_KEYS``), its multiple of the floor, and how its updates got their gradients (the
+    same updates, at other speeds: groups of one study can differ, where a rerun added some). A group
     whose ``config.yaml`` does not load gets a row that says so."""
     from bresa_agent.flops import floor_s, update_flops
 
@@ -249,8 +249,14 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
             parts = ["-"] * (len(TIMING_KEYS) + 1)
         rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), updates, pretrain,
                      _num((updates * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
-                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-", run.agent.sac_update])
+                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-", _updates(run.agent)])
     return rows
+
+
+def _updates(agent) -> str:
+    """How the SAC and safety updates got their gradients: ``explicit`` where both alike, else each."""
+    same = agent.sac_update == agent.safety_update
+    return agent.sac_update if same else f"SAC {agent.sac_update}, safety {agent.safety_update}"
 
 
 def _num(x: float) -> str:
@@ -356,7 +362,7 @@ def write_report(root: Path) -> Path:
            f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
     md += _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP", "floor s",
                   "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor",
-                  "SAC update"],
+                  "updates"],
                  compute_rows(groups, peak))
 
     md += ["## Our numbers beside the paper's", ""]

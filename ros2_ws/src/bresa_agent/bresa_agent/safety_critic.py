@@ -18,15 +18,18 @@ import torch.nn.functional as F
 
 from bresa_agent.networks import TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
+from bresa_agent.safety_explicit import ExplicitRiskUpdate
 
 
 class SafetyCritic:
     """Q_risk(s, a): the discounted probability of a future constraint violation."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float,
-                 loss: str = "mse"):
+                 loss: str = "mse", update: str = "autograd"):
         if loss not in ("mse", "bce"):
             raise ValueError(f"loss must be mse or bce, got {loss!r}")
+        if update not in ("autograd", "explicit"):
+            raise ValueError(f"update must be autograd or explicit, got {update!r}")
         self.loss = loss
         """``mse``: squared error to the TD target (Recovery RL). ``bce``: cross-entropy of the logits against
         it, whose gradient does not vanish where the sigmoid saturates."""
@@ -35,6 +38,7 @@ class SafetyCritic:
         self.opt = adam(self.q.parameters(), lr)
         self.gamma_safe, self.tau = gamma_safe, tau
         self._fast = self.q.numpy_forward()
+        self._explicit = ExplicitRiskUpdate(self) if update == "explicit" else None
 
     def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
         """eps_risk = Q_risk(s, a) for one normalized (s, a); compiled batch-1 forward, no autograd."""
@@ -55,6 +59,8 @@ class SafetyCritic:
         the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe.
         Tuples stored with their next action (``batch.has_next_action``: an execution segment's continuation,
         ``agent.segment_target: continuation``) bootstrap from that action instead, unshielded."""
+        if self._explicit is not None:  # the same step, its gradients written out (``safety_explicit``)
+            return self._explicit(batch, next_action, shield)
         with torch.no_grad():
             terminal = torch.maximum(batch.cost, batch.done)
             q_next = self.q_target(batch.next_obs, next_action).max(0).values

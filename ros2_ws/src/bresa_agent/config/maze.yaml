@@ -46,6 +46,7 @@
       buffer_size: 1000000
       hidden: [256, 256]
       sac_update: explicit     # SAC's gradients written out (compiled), or autograd: the same update to float rounding
+      safety_update: explicit  # Q_risk's and pi_rec's gradients written out (compiled), or autograd: the same
       tau: 0.005
       recovery_noise: 0.1
       violation_share: 0.1

@@ -29,6 +29,7 @@
       buffer_size: 1000000
       hidden: [256, 256]       # Q_risk: twin 256-256 MLPs (Recovery RL); SAC and DDPG alike
       sac_update: explicit     # SAC's gradients written out (compiled), or autograd: the same update to float rounding
+      safety_update: explicit  # Q_risk's and pi_rec's gradients written out (compiled), or autograd: the same
       tau: 0.005
       recovery_noise: 0.1      # DDPG exploration noise (normalized action units)
       violation_share: 0.1     # least share of violations in a Q_risk batch (Recovery RL balances them;

@@ -155,7 +155,8 @@ def test_config_names_the_update_and_refuses_what_it_cannot_run():
         load_run_config("nav", "bresa", overrides=["agent.sac_update=fast"])
     with pytest.raises(ConfigError, match="needs two hidden layers.*agent.sac_update=autograd"):
         load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]"])
-    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd"])
+    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd",
+                                                      "agent.safety_update=autograd"])
 
 
 def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
