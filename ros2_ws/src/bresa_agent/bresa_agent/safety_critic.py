@@ -16,6 +16,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from bresa_agent.config import UPDATES
 from bresa_agent.networks import TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_explicit import ExplicitRiskUpdate
@@ -28,8 +29,8 @@ class SafetyCritic:
                  loss: str = "mse", update: str = "autograd"):
         if loss not in ("mse", "bce"):
             raise ValueError(f"loss must be mse or bce, got {loss!r}")
-        if update not in ("autograd", "explicit"):
-            raise ValueError(f"update must be autograd or explicit, got {update!r}")
+        if update not in UPDATES:
+            raise ValueError(f"update must be one of {', '.join(UPDATES)}, got {update!r}")
         self.loss = loss
         """``mse``: squared error to the TD target (Recovery RL). ``bce``: cross-entropy of the logits against
         it, whose gradient does not vanish where the sigmoid saturates."""

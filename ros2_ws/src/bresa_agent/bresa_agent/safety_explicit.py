@@ -7,71 +7,21 @@ target critic is averaged the same way. So checkpoints, the reflex's evaluator (
 which views the same parameters) and the other implementation see every step; the two differ by float
 rounding only (``test_safety_explicit`` bounds it). What is faster, as in ``sac_explicit``: no autograd
 graph, the element-wise passes fused into loops, and pi_rec's backward through max(sigmoid(Q1),
-sigmoid(Q2)) runs each member on the rows where it is the maximum only. The pieces are ``explicit_mlp``'s;
-two hidden layers and twin members (the paper's 256-256), other shapes take ``safety_update: autograd``.
+sigmoid(Q2)) runs each member on the rows where it is the maximum only. The kernels are in
+``explicit_kernels``; two hidden layers and twin members (the paper's 256-256), other shapes take
+``safety_update: autograd``.
 """
 from __future__ import annotations
 
-import math
-
-import numba as nb
 import numpy as np
 import torch
 
-from bresa_agent.explicit_mlp import (JIT, Adam, grad_action, grad_views, member_backward, member_forward, mlp_backward,
-                                      mlp_forward, polyak, sigmoid, two_hidden, views, where)
-
-
-@nb.njit(**JIT)
-def max_risk(x, W, b):
-    """max_k sigmoid(Q_k) of the twin members at rows x (B,), no gradient."""
-    return np.maximum(sigmoid(member_forward(x, W, b, 0)[2]), sigmoid(member_forward(x, W, b, 1)[2]))
-
-
-@nb.njit(**JIT)
-def risk_grad(x, target, W, b, gW, gb, bce):
-    """Q_risk's loss to ``target``, the sum over members of the mean over rows of (sigmoid(l) - target)^2,
-    or with ``bce`` of the cross-entropy of the logits l against it, and its gradient into ``gW``/``gb``;
-    also the mean over rows of max_k sigmoid(l_k)."""
-    n = x.shape[0]
-    loss = 0.0
-    risk = np.zeros(n, np.float32)
-    for k in range(W[0].shape[0]):
-        z1, z2, logit = member_forward(x, W, b, k)
-        q = sigmoid(logit)
-        dq = np.empty((n, 1), np.float32)
-        s = 0.0
-        for i in range(n):
-            t, li, qi = target[i], logit[i], q[i]
-            if bce:  # torch's stable form: max(l, 0) - l t + log(1 + exp(-|l|)); its gradient (sigmoid(l) - t)
-                s += max(li, 0.0) - li * t + math.log1p(math.exp(-abs(li)))
-                dq[i, 0] = (qi - t) / n
-            else:  # through the sigmoid: its backward is g (1 - y) y
-                e = qi - t
-                s += e * e
-                dq[i, 0] = np.float32(2.0 * e / n) * (np.float32(1.0) - qi) * qi
-            risk[i] = max(risk[i], qi)
-        loss += s / n
-        member_backward(x, z1, z2, dq, W, gW, gb, k)
-    return loss, risk.mean()
-
-
-@nb.njit(**JIT)
-def recovery_grad(R, gR, W, b, obs):
-    """pi_rec's loss, the mean over rows of max_k sigmoid(Q_k(s, pi_rec(s))) with Q_risk held fixed, and
-    its gradient into ``gR``; ``R`` the actor's (weight, bias) x 3, its output tanh(f(s))."""
-    n, obs_dim = obs.shape
-    h1, h2, out = mlp_forward(R, obs)
-    a = np.tanh(out)
-    x = np.empty((n, obs_dim + a.shape[1]), np.float32)
-    x[:, :obs_dim], x[:, obs_dim:] = obs, a
-    da, risk = grad_action(x, W, b, obs_dim, True)
-    mlp_backward(R, gR, obs, h1, h2, da * (np.float32(1.0) - a * a))
-    return risk.mean()
+from bresa_agent.explicit_kernels import max_risk, polyak, recovery_grad, risk_grad
+from bresa_agent.tensor_views import Adam, grad_views, two_hidden, views, where
 
 
 def _f32(t: torch.Tensor) -> np.ndarray:
-    return np.ascontiguousarray(t.numpy(), np.float32)  # no copy where it is one
+    return np.ascontiguousarray(t.detach().numpy(), np.float32)  # no copy where it is one
 
 
 def _rows(obs: np.ndarray, action: torch.Tensor) -> np.ndarray:
@@ -119,7 +69,7 @@ class ExplicitRiskUpdate:
             q_continued = max_risk(_rows(next_obs, batch.next_action), self.TW, self.Tb)
             q_next = np.where(_f32(batch.has_next_action) > 0.5, q_continued, q_next)
         target = cost + (np.float32(1.0) - np.maximum(cost, _f32(batch.done))) * np.float32(c.gamma_safe) * q_next
-        loss, risk_mean = risk_grad(_rows(_f32(batch.obs), batch.action), target.astype(np.float32), self.W, self.b,
+        loss, risk_mean = risk_grad(_rows(_f32(batch.obs), batch.action), target, self.W, self.b,
                                     self.gW, self.gb, c.loss == "bce")
         self.opt.step()
         polyak(self.TW, self.Tb, self.W, self.b, c.tau)

@@ -71,7 +71,7 @@ def test_the_compiled_adam_step_is_torchs(fused):
     """50 steps of ``adam_step`` on the same gradients as torch's Adam (tensors of 3, 1 and 0 dimensions, lr
     changed half-way, the state loaded once), within float rounding: 1e-6 relative on the moments (beta
     rounded before 1 - beta is taken is 1.3e-5 off) and on the parameters (a few ulps)."""
-    from bresa_agent.explicit_mlp import Adam as _Adam
+    from bresa_agent.tensor_views import Adam as _Adam
 
     gen = torch.Generator().manual_seed(5)
     start = [torch.randn(3, 4, 5, generator=gen), torch.randn(7, generator=gen), torch.randn((), generator=gen)]

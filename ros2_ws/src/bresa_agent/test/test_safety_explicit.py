@@ -64,9 +64,10 @@ def _kinked(a, b, tol):
 def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden, loss):
     """Every one of 24 steps, from the state autograd has reached, with and without the shield and the
     segments' continuation. A pre-activation within rounding of 0 can fall on the other side of a ReLU's
-    kink in one of the two: one row's term of that unit's gradient then differs. So the gradients must
-    agree to 1e-5 of their largest magnitude on all but 1% of each tensor's elements, and the parameters
-    to 2e-7 (2e-6 at Adam's first step, nearly lr * sign(g)) on all but 1%, and to 2 lr everywhere."""
+    kink in one of the two: one row's term of that unit's gradient then differs (seen: a first-layer
+    pre-activation of 7.5e-9). So the gradients must agree to 1e-5 of their largest magnitude on all but
+    0.2% of each tensor's elements, and the parameters to 2e-7 (2e-6 at Adam's first step, nearly
+    lr * sign(g)) on all but 0.2%, and to 1e-5 everywhere (a whole step is about lr = 1e-3)."""
     (ref, ref_rec), (ex, ex_rec) = _pair(obs_dim, act_dim, hidden, loss)
     rng = np.random.default_rng(1)
     for step in range(1, 25):
@@ -82,13 +83,13 @@ def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden
         for key in out_ref:
             assert out_ex[key] == pytest.approx(out_ref[key], rel=1e-4, abs=1e-6), key
         for a, b in zip(_params(ref, ref_rec), _params(ex, ex_rec)):
-            assert _kinked(a.grad, b.grad, 1e-5) <= 0.01
+            assert _kinked(a.grad, b.grad, 1e-5) <= 0.002
         tol = 2e-6 if step == 1 else 2e-7
         for a, b in zip(_tensors(ref, ref_rec), _tensors(ex, ex_rec)):
             diff = (a - b).abs()
-            assert (diff > tol).float().mean().item() <= 0.01 and diff.max().item() <= 2 * LR
+            assert (diff > tol).float().mean().item() <= 0.002 and diff.max().item() <= 1e-5
         for a, b in zip(_moments(ref, ref_rec), _moments(ex, ex_rec)):
-            assert _kinked(a, b, 1e-5) <= 0.01
+            assert _kinked(a, b, 1e-5) <= 0.002
 
 
 def test_the_loss_and_the_targets_move_the_critic_as_autograd_does():
@@ -149,12 +150,19 @@ def test_copies_update_their_own_tensors_and_another_critic_is_followed():
     _step(twin, twin_rec, _batch(rng, 64, 2, 2, continuation=False), torch.tanh(torch.randn(64, 2)), None)
     assert all(torch.equal(a, b) for a, b in zip(before, _tensors(ex, ex_rec)))
     assert not torch.equal(before[0], twin.q.layers[0].weight)
-    # pi_rec descends the critic it is given: the same batch, another critic, another step
-    batch = _batch(rng, 64, 2, 2, continuation=False)
-    a, b = copy.deepcopy(ex_rec), copy.deepcopy(ex_rec)
-    a.update(batch, ex)
-    b.update(batch, twin)
-    assert not torch.equal(a.actor.net[0].weight, b.actor.net[0].weight)
+    # pi_rec descends the critic it is given: one policy, stepped on critic ex and then on critic twin,
+    # against copies stepped on each alone (the copies bind afresh; the one policy must follow the change)
+    first, second = _batch(rng, 64, 2, 2, continuation=False), _batch(rng, 64, 2, 2, continuation=False)
+    on_ex, on_twin = copy.deepcopy(ex_rec), copy.deepcopy(ex_rec)
+    on_ex.update(first, ex)
+    ex_rec.update(first, ex)
+    assert all(torch.equal(a, b) for a, b in zip(on_ex.actor.parameters(), ex_rec.actor.parameters()))
+    on_twin.load_state_dict(copy.deepcopy(ex_rec.state_dict()))
+    on_twin.update(second, twin)
+    ex_rec.update(second, twin)
+    assert all(torch.equal(a, b) for a, b in zip(on_twin.actor.parameters(), ex_rec.actor.parameters()))
+    on_ex.update(second, ex)
+    assert not torch.equal(on_ex.actor.net[0].weight, ex_rec.actor.net[0].weight)
 
 
 def test_the_explicit_updates_are_deterministic_and_move_every_parameter():

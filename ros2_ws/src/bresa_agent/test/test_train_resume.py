@@ -172,25 +172,26 @@ def test_a_maze_run_begun_on_another_scene_version_is_not_resumed(tmp_path, monk
     assert "or the scene has changed since the run" in capsys.readouterr().err
 
 
-def test_a_run_begun_before_sac_update_existed_resumes_with_autograd_unless_told_otherwise(tmp_path, capsys):
+@pytest.mark.parametrize("key", ["sac_update", "safety_update"])
+def test_a_run_begun_before_an_update_key_existed_resumes_with_autograd_unless_told_otherwise(tmp_path, capsys, key):
     import yaml
 
     out = tmp_path / "run"
-    args = nav_args(out, ("0",), 2, "--set", "agent.sac_update=autograd")
+    args = nav_args(out, ("0",), 2, "--set", f"agent.{key}=autograd")
     assert bresa(args) == 0
     config = yaml.safe_load((out / "config.yaml").read_text())
-    del config["agent"]["sac_update"]  # as bresa train wrote it before the key
+    del config["agent"][key]  # as bresa train wrote it before the key
     (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     ckpt = (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns
     capsys.readouterr()
-    for given in ("agent.sac_update=explicit", "agent={sac_update: explicit}"):  # set otherwise than the run has it
+    for given in (f"agent.{key}=explicit", f"agent={{{key}: explicit}}"):  # set otherwise than the run has it
         assert bresa([*nav_args(out, ("0",), 3, "--set", given), "--resume"]) == 2
-        assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
+        assert f"agent.{key}; --set them as the run has them" in capsys.readouterr().err
     user = tmp_path / "explicit.yaml"  # or in a --config file, in the method's section
-    user.write_text("/bresa_agent:\n  ros__parameters:\n    bresa:\n      agent:\n        sac_update: explicit\n")
+    user.write_text(f"/bresa_agent:\n  ros__parameters:\n    bresa:\n      agent:\n        {key}: explicit\n")
     assert bresa([*nav_args(out, ("0",), 3, "--config", str(user)), "--resume"]) == 2
-    assert "agent.sac_update; --set them as the run has them" in capsys.readouterr().err
+    assert f"agent.{key}; --set them as the run has them" in capsys.readouterr().err
     assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt
     assert bresa([*nav_args(out, ("0",), 3), "--resume"]) == 0  # not set: the run's own update, autograd
-    assert yaml.safe_load((out / "config.yaml").read_text())["agent"]["sac_update"] == "autograd"
+    assert yaml.safe_load((out / "config.yaml").read_text())["agent"][key] == "autograd"
     assert json.loads((out / "summary.json").read_text())["episodes"] == 3
