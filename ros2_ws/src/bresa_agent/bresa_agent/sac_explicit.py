@@ -2,7 +2,7 @@
 
 The same update as ``SAC.update`` under autograd, in the same order and on the same tensors: the
 gradients of the same losses go into the parameters' ``.grad``, torch's Adam step runs on the same
-optimizers' state (compiled here: ``adam_step``), and the same two draws of ``torch.randn`` give the
+optimizers' state (compiled: ``explicit_kernels.adam_step``), and the same two draws of ``torch.randn`` give the
 actions' noise. So checkpoints, ``act`` and the other implementation see every step, and the two differ
 by float rounding only (``test_sac_explicit`` bounds it: 2e-7 on the parameters after each step from
 the same state, 2e-6 after the first). What is faster: no autograd graph, the element-wise
@@ -10,9 +10,9 @@ passes fused into loops, and the actor's two forwards (on s' for the target, on 
 before its step) run as one product of 2B rows; and the actor loss's backward through min(Q1, Q2) runs
 each critic member on the rows where it is the minimum only, where autograd multiplies the other rows'
 zeros too: 15 products of B x 256 x 256 where autograd has 16; and the Adam steps run in one
-vectorized loop each, without torch's dispatch. The products run in the BLAS that numba
-calls (scipy's OpenBLAS), at torch's rate here; the kernels are in ``explicit_kernels``. Two hidden layers (the
-paper's 256-256); other shapes take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
+vectorized loop each, without torch's dispatch. The products run in the BLAS that numba calls (scipy's
+OpenBLAS), at torch's rate here; the kernels are in ``explicit_kernels``. Two hidden layers (the paper's
+256-256); other shapes take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
 """
 from __future__ import annotations
 

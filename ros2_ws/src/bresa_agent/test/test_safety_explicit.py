@@ -40,7 +40,8 @@ def _tensors(critic, policy):
 
 
 def _moments(critic, policy):
-    return [s[k] for opt in (critic.opt, policy.opt) for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq", "step")]
+    return [s[k] for opt in (critic.opt, policy.opt) for s in opt.state.values()
+            for k in ("exp_avg", "exp_avg_sq", "step")]
 
 
 def _step(critic, policy, batch, next_action, shield):
@@ -104,7 +105,8 @@ def test_the_loss_and_the_targets_move_the_critic_as_autograd_does():
             shield = (recovery_action, 0.3) if step % 3 == 0 else None
             assert ex.update(batch, next_action, shield)["safety/critic_loss"] == pytest.approx(
                 ref.update(batch, next_action, shield)["safety/critic_loss"], rel=1e-4)
-        for a, b in zip([*ref.q.parameters(), *ref.q_target.parameters()], [*ex.q.parameters(), *ex.q_target.parameters()]):
+        for a, b in zip([*ref.q.parameters(), *ref.q_target.parameters()],
+                        [*ex.q.parameters(), *ex.q_target.parameters()]):
             assert (a - b).abs().max().item() < 1e-5
 
 
@@ -135,7 +137,8 @@ def test_the_reflexs_evaluator_sees_each_explicit_step():
     for _ in range(3):
         _step(ex, ex_rec, _batch(rng, 64, 2, 2, continuation=False), torch.tanh(torch.randn(64, 2)), None)
         with torch.no_grad():
-            expected = ex.risk_batch(torch.tensor(obs[None], dtype=torch.float32), torch.tensor(action[None], dtype=torch.float32))
+            expected = ex.risk_batch(torch.tensor(obs[None], dtype=torch.float32),
+                                     torch.tensor(action[None], dtype=torch.float32))
         assert ex.risk(obs, action) == pytest.approx(expected.item(), rel=1e-5)
         risks.append(ex.risk(obs, action))
     assert len(set(risks)) == 3  # it moved at every step
@@ -183,7 +186,8 @@ def test_config_names_the_update_and_refuses_what_it_cannot_run(tmp_path):
     assert load_run_config("maze", "baseline").agent.safety_update == "explicit"
     with pytest.raises(ConfigError, match="agent.safety_update must be one of autograd, explicit, got 'fast'"):
         load_run_config("nav", "bresa", overrides=["agent.safety_update=fast"])
-    with pytest.raises(ConfigError, match="agent.safety_update=explicit needs two hidden layers.*safety_update=autograd"):
+    with pytest.raises(ConfigError,
+                       match="agent.safety_update=explicit needs two hidden layers.*safety_update=autograd"):
         load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd"])
     assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd",
                                                       "agent.safety_update=autograd"])
