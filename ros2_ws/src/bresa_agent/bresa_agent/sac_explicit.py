@@ -21,7 +21,7 @@ import torch
 
 from bresa_agent.explicit_kernels import actor_grad, critic_grad, polyak
 from bresa_agent.networks import LOG_STD_MAX, LOG_STD_MIN
-from bresa_agent.tensor_views import Adam, grad_views, two_hidden, views, where
+from bresa_agent.tensor_views import Adam, f32, grad_views, layer_params, two_hidden, views, where
 
 
 class ExplicitUpdate:
@@ -31,9 +31,8 @@ class ExplicitUpdate:
         actor = [m for m in (*sac.actor.trunk, sac.actor.head) if isinstance(m, torch.nn.Linear)]
         two_hidden(actor, "SAC")
         self.sac = sac
-        self.actor = [t for m in actor for t in (m.weight, m.bias)]
-        self.critic = [p for layer in sac.critic.layers for p in (layer.weight, layer.bias)]
-        self.targets = [p for layer in sac.critic_target.layers for p in (layer.weight, layer.bias)]
+        self.actor = layer_params(actor)
+        self.critic, self.targets = layer_params(sac.critic.layers), layer_params(sac.critic_target.layers)
         self.alpha_grad = np.zeros(1, np.float32)
         self.scratch: tuple[np.ndarray, ...] = ()
         self._pointers: tuple[int, ...] = ()  # bound at the first update, when the optimizers' state is made
@@ -71,7 +70,6 @@ class ExplicitUpdate:
                             np.empty((n, self.A[2].shape[0]), np.float32), np.empty((n, 2 * act_dim), np.float32))
         eps_next, eps = torch.randn(n, act_dim).numpy(), torch.randn(n, act_dim).numpy()  # autograd's two draws
         terminal = torch.maximum(batch.done, batch.cost) if sac.terminal_on_violation else batch.done
-        f32 = lambda x: np.ascontiguousarray(x.numpy(), np.float32)  # noqa: E731 (no copy where it is one)
         obs, alpha = f32(batch.obs), float(sac.log_alpha.detach().exp())
         critic_loss = critic_grad(self.A, self.W, self.b, self.gW, self.gb, self.TW, self.Tb, alpha, obs,
                                   f32(batch.action), f32(batch.reward), f32(batch.next_obs), f32(terminal),

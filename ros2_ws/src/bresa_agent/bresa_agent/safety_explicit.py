@@ -17,15 +17,11 @@ import numpy as np
 import torch
 
 from bresa_agent.explicit_kernels import max_risk, polyak, recovery_grad, risk_grad
-from bresa_agent.tensor_views import Adam, grad_views, two_hidden, views, where
-
-
-def _f32(t: torch.Tensor) -> np.ndarray:
-    return np.ascontiguousarray(t.detach().numpy(), np.float32)  # no copy where it is one
+from bresa_agent.tensor_views import Adam, f32, grad_views, layer_params, two_hidden, views, where
 
 
 def _rows(obs: np.ndarray, action: torch.Tensor) -> np.ndarray:
-    return np.concatenate([obs, _f32(action)], axis=1)
+    return np.concatenate([obs, f32(action)], axis=1)
 
 
 def _ensemble(q) -> list[torch.Tensor]:
@@ -33,7 +29,7 @@ def _ensemble(q) -> list[torch.Tensor]:
     two_hidden(list(q.layers), "safety")
     if q.n != 2:
         raise ValueError(f"the explicit safety update needs twin members, got {q.n}")
-    return [p for layer in q.layers for p in (layer.weight, layer.bias)]
+    return layer_params(q.layers)
 
 
 class ExplicitRiskUpdate:
@@ -60,16 +56,16 @@ class ExplicitRiskUpdate:
         c = self.critic
         if self._where() != self._pointers:
             self._bind()
-        next_obs, cost = _f32(batch.next_obs), _f32(batch.cost)
+        next_obs, cost = f32(batch.next_obs), f32(batch.cost)
         q_next = max_risk(_rows(next_obs, next_action), self.TW, self.Tb)
         if shield is not None:
             recovery_action, eps_safe = shield
             q_next = np.where(q_next > eps_safe, max_risk(_rows(next_obs, recovery_action), self.TW, self.Tb), q_next)
         if batch.has_next_action is not None:  # a segment's continuation: the trajectory carried on
             q_continued = max_risk(_rows(next_obs, batch.next_action), self.TW, self.Tb)
-            q_next = np.where(_f32(batch.has_next_action) > 0.5, q_continued, q_next)
-        target = cost + (np.float32(1.0) - np.maximum(cost, _f32(batch.done))) * np.float32(c.gamma_safe) * q_next
-        loss, risk_mean = risk_grad(_rows(_f32(batch.obs), batch.action), target, self.W, self.b,
+            q_next = np.where(f32(batch.has_next_action) > 0.5, q_continued, q_next)
+        target = cost + (np.float32(1.0) - np.maximum(cost, f32(batch.done))) * np.float32(c.gamma_safe) * q_next
+        loss, risk_mean = risk_grad(_rows(f32(batch.obs), batch.action), target, self.W, self.b,
                                     self.gW, self.gb, c.loss == "bce")
         self.opt.step()
         polyak(self.TW, self.Tb, self.W, self.b, c.tau)
@@ -83,7 +79,7 @@ class ExplicitRecoveryUpdate:
         linears = [m for m in policy.actor.net if isinstance(m, torch.nn.Linear)]
         two_hidden(linears, "recovery")
         self.policy = policy
-        self.params = [t for m in linears for t in (m.weight, m.bias)]
+        self.params = layer_params(linears)
         self.critic_params: list[torch.Tensor] = []
         self._pointers: tuple[int, ...] = ()
 
@@ -102,6 +98,6 @@ class ExplicitRecoveryUpdate:
         if not self.critic_params or self.critic_params[0] is not safety_critic.q.layers[0].weight \
                 or self._where() != self._pointers:  # (another critic, or a tensor moved)
             self._bind(safety_critic)
-        risk = recovery_grad(self.R, self.gR, self.W, self.b, _f32(batch.obs))
+        risk = recovery_grad(self.R, self.gR, self.W, self.b, f32(batch.obs))
         self.opt.step()
         return {"recovery/risk": float(risk)}

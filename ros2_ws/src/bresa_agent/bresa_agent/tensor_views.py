@@ -37,6 +37,16 @@ class Adam:
         adam_step(*self.views, float(group["lr"]), beta1, beta2, group["eps"])
 
 
+def f32(t: torch.Tensor) -> np.ndarray:
+    """A tensor as a C-contiguous float32 array: its memory where it is one already, else a copy."""
+    return np.ascontiguousarray(t.detach().numpy(), np.float32)
+
+
+def layer_params(layers) -> list[torch.Tensor]:
+    """(weight, bias) of each layer (``nn.Linear`` or ``networks.EnsembleLinear``), in order."""
+    return [p for layer in layers for p in (layer.weight, layer.bias)]
+
+
 def views(tensors) -> tuple[np.ndarray, ...]:
     """numpy views (no copies) of the tensors."""
     return tuple(t.detach().numpy() for t in tensors)
