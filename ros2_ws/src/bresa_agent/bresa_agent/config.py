@@ -28,6 +28,14 @@ RISK_TARGETS = ("task", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
 UPDATES = ("autograd", "explicit")
+UPDATE_KEYS = ("sac_update", "safety_update")
+"""The agent's keys that choose how an update is computed (``UPDATES``), not what it learns."""
+
+
+def check_update(update: str) -> None:
+    """ValueError unless ``update`` names one of ``UPDATES`` (the learners' own check of their argument)."""
+    if update not in UPDATES:
+        raise ValueError(f"update must be one of {', '.join(UPDATES)}, got {update!r}")
 
 
 @dataclass(frozen=True)
@@ -131,7 +139,7 @@ class AgentConfig:
             raise ConfigError("agent.segment_target=continuation needs agent.segment_every > 0 (segments to store)")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
-        for name in ("sac_update", "safety_update"):
+        for name in UPDATE_KEYS:
             value = getattr(self, name)
             if value not in UPDATES:
                 raise ConfigError(f"agent.{name} must be one of {', '.join(UPDATES)}, got {value!r}")
@@ -414,6 +422,6 @@ def run_config_from_dict(data: dict[str, Any]) -> RunConfig:
     ``agent.sac_update`` or ``agent.safety_update`` existed is a run trained with autograd, and resumes so."""
     data = dict(data)
     if isinstance(data.get("agent"), dict):
-        data["agent"] = {**{key: "autograd" for key in ("sac_update", "safety_update")}, **data["agent"]}
+        data["agent"] = {**{key: "autograd" for key in UPDATE_KEYS}, **data["agent"]}
     env = build(TASK_ENV_CONFIGS[data["task"]], data.pop("env"), "env.")
     return dataclasses.replace(build(RunConfig, data, ""), env=env)

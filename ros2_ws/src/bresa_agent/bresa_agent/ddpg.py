@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from bresa_agent.config import UPDATES
+from bresa_agent.config import check_update
 from bresa_agent.networks import DeterministicActor, adam
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_critic import SafetyCritic
@@ -16,8 +16,7 @@ class RecoveryPolicy:
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], lr: float, noise: float,
                  update: str = "autograd"):
-        if update not in UPDATES:
-            raise ValueError(f"update must be one of {', '.join(UPDATES)}, got {update!r}")
+        check_update(update)
         self.actor = DeterministicActor(obs_dim, act_dim, hidden)
         self.opt = adam(self.actor.parameters(), lr)
         self.noise = noise

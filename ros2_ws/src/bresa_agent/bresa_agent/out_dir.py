@@ -13,7 +13,7 @@ from typing import Callable
 import yaml
 
 from bresa_agent import atomic
-from bresa_agent.config import ConfigError, RunConfig
+from bresa_agent.config import UPDATE_KEYS, ConfigError, RunConfig
 from bresa_agent.yaml_values import dotted
 
 
@@ -47,7 +47,7 @@ def config_differences(saved: RunConfig, run: RunConfig) -> list[str]:
     return [k for k in {**before, **now} if before.get(k) != now.get(k)]
 
 
-KEPT_ON_RESUME = ("agent.sac_update", "agent.safety_update")
+KEPT_ON_RESUME = tuple(f"agent.{key}" for key in UPDATE_KEYS)
 """How a run computes, not what it learns: a resumed run, and a study's rerun, keep the values their
 directory was saved with unless the command sets them (a run saved before ``sac_update`` or
 ``safety_update`` resumes as autograd, the update it was trained with, so that it goes on bit for bit)."""

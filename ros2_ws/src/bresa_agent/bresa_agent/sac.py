@@ -10,7 +10,7 @@ import copy
 import numpy as np
 import torch
 
-from bresa_agent.config import UPDATES
+from bresa_agent.config import check_update
 from bresa_agent.networks import SquashedGaussianActor, TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.sac_explicit import ExplicitUpdate
@@ -32,8 +32,7 @@ class SAC:
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr) if auto_alpha else None
         self.gamma, self.tau, self.reward_scale = gamma, tau, reward_scale
         self.terminal_on_violation = terminal_on_violation
-        if update not in UPDATES:
-            raise ValueError(f"update must be one of {', '.join(UPDATES)}, got {update!r}")
+        check_update(update)
         self._explicit = ExplicitUpdate(self) if update == "explicit" else None
 
     @torch.no_grad()

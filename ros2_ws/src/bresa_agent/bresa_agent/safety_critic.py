@@ -16,7 +16,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from bresa_agent.config import UPDATES
+from bresa_agent.config import RISK_LOSSES, check_update
 from bresa_agent.networks import TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_explicit import ExplicitRiskUpdate
@@ -27,10 +27,9 @@ class SafetyCritic:
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float,
                  loss: str = "mse", update: str = "autograd"):
-        if loss not in ("mse", "bce"):
-            raise ValueError(f"loss must be mse or bce, got {loss!r}")
-        if update not in UPDATES:
-            raise ValueError(f"update must be one of {', '.join(UPDATES)}, got {update!r}")
+        if loss not in RISK_LOSSES:
+            raise ValueError(f"loss must be one of {', '.join(RISK_LOSSES)}, got {loss!r}")
+        check_update(update)
         self.loss = loss
         """``mse``: squared error to the TD target (Recovery RL). ``bce``: cross-entropy of the logits against
         it, whose gradient does not vanish where the sigmoid saturates."""

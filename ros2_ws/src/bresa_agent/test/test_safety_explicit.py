@@ -10,6 +10,7 @@ import yaml
 from bresa_agent.config import ConfigError, load_run_config, load_saved_run
 from bresa_agent.ddpg import RecoveryPolicy
 from bresa_agent.replay_buffer import Batch
+from bresa_agent.sac import SAC
 from bresa_agent.safety_critic import SafetyCritic
 
 LR = 1e-3
@@ -193,6 +194,13 @@ def test_config_names_the_update_and_refuses_what_it_cannot_run(tmp_path):
                                                       "agent.safety_update=autograd"])
     with pytest.raises(ValueError, match="two hidden layers, got 3"):
         SafetyCritic(2, 2, (8, 8, 8), 0.65, LR, 0.005, update="explicit")
+    for made in (lambda: SafetyCritic(2, 2, (8, 8), 0.65, LR, 0.005, update="fast"),
+                 lambda: RecoveryPolicy(2, 2, (8, 8), LR, 0.1, update="fast"),
+                 lambda: SAC(2, 2, (8, 8), 0.99, LR, 0.005, 0.2, auto_alpha=True, update="fast")):
+        with pytest.raises(ValueError, match="update must be one of autograd, explicit, got 'fast'"):
+            made()
+    with pytest.raises(ValueError, match="loss must be one of mse, bce, got 'l1'"):
+        SafetyCritic(2, 2, (8, 8), 0.65, LR, 0.005, loss="l1")
     saved = load_run_config("nav", "bresa").to_dict()
     del saved["agent"]["safety_update"]  # a run saved before the setting: autograd's
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
