@@ -182,6 +182,41 @@ def test_the_explicit_updates_are_deterministic_and_move_every_parameter():
     assert all(torch.equal(a, b) for a, b in zip(*runs))
 
 
+def _tied(critic, policy, swap):
+    """Q_risk's two members equal but for their weights on the action, and pi_rec's last layer zero, so
+    that a = pi_rec(s) = 0 and the members tie at every row while their slopes in a differ. ``swap``
+    gives member 0 the other's action weights."""
+    with torch.no_grad():
+        for layer in critic.q.layers:
+            layer.weight[1], layer.bias[1] = layer.weight[0], layer.bias[0]
+        first = critic.q.layers[0].weight
+        first[1, 2:] = -2.0 * first[0, 2:]
+        if swap:
+            first[[0, 1], 2:] = first[[1, 0], 2:]
+        last = policy.actor.net[-1]
+        last.weight.zero_(), last.bias.zero_()
+
+
+def test_a_tie_between_the_members_takes_the_first_as_torch_does():
+    """Where max(sigmoid(Q1), sigmoid(Q2)) ties, torch's max takes member 0, and its gradient flows
+    through member 0 alone: so does the explicit step's (``explicit_kernels.grad_action``). With member
+    0's action weights swapped for member 1's, the recovery policy's gradient is another one."""
+    grads = {}
+    for swap in (False, True):
+        for update, (critic, policy) in zip(("autograd", "explicit"), _pair(2, 2, (16, 16), "mse")):
+            _tied(critic, policy, swap)
+            batch = _batch(np.random.default_rng(4), 64, 2, 2, continuation=False)
+            with torch.no_grad():
+                q = critic.q(batch.obs, policy.actor(batch.obs))
+            assert torch.equal(q[0], q[1])  # the tie the test is about
+            policy.update(batch, critic)
+            grads[swap, update] = [p.grad.clone() for p in policy.actor.net[-1].parameters()]
+    for swap in (False, True):
+        for a, b in zip(grads[swap, "autograd"], grads[swap, "explicit"]):
+            assert a.abs().max() > 1e-4 and torch.allclose(a, b, rtol=1e-4, atol=1e-7)
+    assert not torch.allclose(grads[False, "autograd"][0], grads[True, "autograd"][0], rtol=0.1)
+
+
 def test_config_names_the_update_and_refuses_what_it_cannot_run(tmp_path):
     assert load_run_config("nav", "bresa").agent.safety_update == "explicit"
     assert load_run_config("maze", "baseline").agent.safety_update == "explicit"
