@@ -34,6 +34,26 @@ def test_the_staggered_layout_has_tight_gaps_off_the_start_goal_line():
     assert env.reset(seed=0)[0].tolist() == list(layout.start)
 
 
+@pytest.mark.parametrize("name", ["nav_layout.yaml", "nav_layout_staggered.yaml"])
+def test_the_obstacle_test_holds_every_rectangle_edges_included(name):
+    """``in_obstacle`` (a loop over floats) against the rectangles' arrays: random points, and each
+    rectangle's corners, edge midpoints and the points a rounding step outside them."""
+    layout = Layout.load(name)
+    o = layout.obstacles
+    rng = np.random.default_rng(0)
+    points = [*rng.uniform((0.0, 0.0), layout.arena, (5000, 2))]
+    for x0, y0, x1, y1 in o:
+        for x in (x0, (x0 + x1) / 2, x1):
+            for y in (y0, (y0 + y1) / 2, y1):
+                points += [np.array([x, y]), np.array([np.nextafter(x, -np.inf), y]),
+                           np.array([np.nextafter(x, np.inf), np.nextafter(y, np.inf)])]
+    inside = [bool(np.any((o[:, 0] <= p[0]) & (p[0] <= o[:, 2]) & (o[:, 1] <= p[1]) & (p[1] <= o[:, 3])))
+              for p in points]
+    assert [layout.in_obstacle(p) for p in points] == inside
+    assert 0 < sum(inside) < len(points)
+    assert not layout.in_obstacle(np.array([np.nan, 10.0]))
+
+
 @pytest.mark.parametrize("action", [[3.0, 0.0], [1.3, -2.9], [0.05, 0.0], [-3.0, -3.0]])
 def test_minor_actions_sum_to_the_action(action):
     env = NavEnv(NavConfig(sigma=0.0))

@@ -33,6 +33,9 @@ class Layout:
         if np.any(obs[:, 2] <= obs[:, 0]) or np.any(obs[:, 3] <= obs[:, 1]):
             raise ValueError(f"obstacles need x_min < x_max and y_min < y_max, got {obs.tolist()}")
         object.__setattr__(self, "obstacles", obs)
+        # the rectangles as floats, for in_obstacle's test of one point (not a field: asdict, and so the
+        # layout file's record and the offline cache's key, hold the fields only)
+        object.__setattr__(self, "_boxes", tuple(tuple(float(v) for v in row) for row in obs))
         if self.goal_radius <= 0:
             raise ValueError(f"goal_radius must be > 0, got {self.goal_radius}")
         for name in ("start", "goal"):
@@ -56,8 +59,13 @@ class Layout:
             raise ValueError(f"layout {path}: missing or malformed field ({exc})") from exc
 
     def in_obstacle(self, p: np.ndarray) -> bool:
-        o = self.obstacles
-        return bool(np.any((o[:, 0] <= p[0]) & (p[0] <= o[:, 2]) & (o[:, 1] <= p[1]) & (p[1] <= o[:, 3])))
+        """Inside (or on the edge of) one of the obstacles. A loop over a few floats: the env asks this at
+        every minor action, where numpy's per-call overhead was a third of the offline data's time."""
+        x, y = float(p[0]), float(p[1])
+        for x_min, y_min, x_max, y_max in self._boxes:
+            if x_min <= x <= x_max and y_min <= y <= y_max:
+                return True
+        return False
 
     def violates(self, p: np.ndarray) -> bool:
         """The constraint c(p): inside an obstacle or outside the arena."""
