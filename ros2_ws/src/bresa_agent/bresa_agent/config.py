@@ -96,12 +96,14 @@ class AgentConfig:
     and the constraint; in the safety buffer only (ours, not in the paper; 0: off, the paper's
     decision-level tuples only). The reflex asks Q_risk(s_hat, a_hat) at mid-action states (moving, in
     contact) that decision-level tuples, which start at an action's start, do not cover."""
-    sac_update: str = "explicit"
-    """How SAC's update gets its gradients: ``explicit``, written out in two compiled calls (``sac_explicit``;
-    two hidden layers; 1.4-1.5x autograd's speed), or ``autograd``: the same update to float rounding."""
-    safety_update: str = "explicit"
-    """How Q_risk's and pi_rec's updates get their gradients: ``explicit``, written out in one compiled call
-    each (``safety_explicit``; two hidden layers), or ``autograd``: the same updates to float rounding."""
+    sac_update: str = "autograd"
+    """How SAC's update gets its gradients: ``autograd`` (torch, the default), or ``explicit``, an opt-in
+    accelerator with the gradients written out in two compiled calls (``sac_explicit``): the same update to
+    float rounding, for two hidden layers and plain Adam; another shape falls back to autograd with one
+    log line (``docs/training_speed.md``)."""
+    safety_update: str = "autograd"
+    """How Q_risk's and pi_rec's updates get their gradients: ``autograd`` (the default), or ``explicit``,
+    written out in one compiled call each (``safety_explicit``), under the same conditions and fallback."""
     segment_target: str = "policy"
     """The next action in a segment's TD target. ``policy``: as for every tuple (``risk_target``).
     ``continuation`` (ours, not in the paper): the next minor action of the same trajectory where the
@@ -143,9 +145,6 @@ class AgentConfig:
             value = getattr(self, name)
             if value not in UPDATES:
                 raise ConfigError(f"agent.{name} must be one of {', '.join(UPDATES)}, got {value!r}")
-            if value == "explicit" and len(self.hidden) != 2:
-                raise ConfigError(f"agent.{name}=explicit needs two hidden layers, got agent.hidden={self.hidden}: "
-                                  f"set agent.{name}=autograd for other shapes")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from bresa_agent.networks import DeterministicActor, adam
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_critic import SafetyCritic
 from bresa_agent.safety_explicit import ExplicitRecoveryUpdate
+from bresa_agent.tensor_views import explicit_or_autograd
 
 
 class RecoveryPolicy:
@@ -20,7 +21,8 @@ class RecoveryPolicy:
         self.actor = DeterministicActor(obs_dim, act_dim, hidden)
         self.opt = adam(self.actor.parameters(), lr)
         self.noise = noise
-        self._explicit = ExplicitRecoveryUpdate(self) if update == "explicit" else None
+        self._explicit = (explicit_or_autograd(lambda: ExplicitRecoveryUpdate(self), "pi_rec")
+                          if update == "explicit" else None)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:

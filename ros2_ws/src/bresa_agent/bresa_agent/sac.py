@@ -14,6 +14,7 @@ from bresa_agent.config import check_update
 from bresa_agent.networks import SquashedGaussianActor, TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.sac_explicit import ExplicitUpdate
+from bresa_agent.tensor_views import explicit_or_autograd
 
 
 class SAC:
@@ -33,7 +34,7 @@ class SAC:
         self.gamma, self.tau, self.reward_scale = gamma, tau, reward_scale
         self.terminal_on_violation = terminal_on_violation
         check_update(update)
-        self._explicit = ExplicitUpdate(self) if update == "explicit" else None
+        self._explicit = explicit_or_autograd(lambda: ExplicitUpdate(self), "SAC") if update == "explicit" else None
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:

@@ -20,6 +20,7 @@ from bresa_agent.config import RISK_LOSSES, check_update
 from bresa_agent.networks import TwinQ, adam, polyak
 from bresa_agent.replay_buffer import Batch
 from bresa_agent.safety_explicit import ExplicitRiskUpdate
+from bresa_agent.tensor_views import explicit_or_autograd
 
 
 class SafetyCritic:
@@ -38,7 +39,8 @@ class SafetyCritic:
         self.opt = adam(self.q.parameters(), lr)
         self.gamma_safe, self.tau = gamma_safe, tau
         self._fast = self.q.numpy_forward()
-        self._explicit = ExplicitRiskUpdate(self) if update == "explicit" else None
+        self._explicit = (explicit_or_autograd(lambda: ExplicitRiskUpdate(self), "Q_risk")
+                          if update == "explicit" else None)
 
     def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
         """eps_risk = Q_risk(s, a) for one normalized (s, a); compiled batch-1 forward, no autograd."""

@@ -3,10 +3,16 @@ torch's Adam optimizers stepped by its ``adam_step`` on their own state, and whe
 views are made again when one moves)."""
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
 import torch
 
 from bresa_agent.explicit_kernels import adam_step
+
+T = TypeVar("T")
 
 
 class Adam:
@@ -66,6 +72,16 @@ def where(tensors, params, optimizers) -> tuple[int, ...]:
     return (*(t.data_ptr() for t in tensors), *(-1 if p.grad is None else p.grad.data_ptr() for p in params),
             *(s for o in optimizers if o is not None
               for s in (id(o.state), *(t.data_ptr() for st in o.state.values() for t in st.values()))))
+
+
+def explicit_or_autograd(make: Callable[[], T], what: str) -> T | None:
+    """``make()``, the explicit update, or None (autograd) with one log line where the network's shape
+    is one the explicit update does not support (its constructor's ValueError)."""
+    try:
+        return make()
+    except ValueError as e:
+        logging.getLogger("bresa_agent").warning("%s update: %s; using autograd", what, e)
+        return None
 
 
 def two_hidden(linears: list, what: str) -> None:

@@ -1,4 +1,6 @@
-# Bresa on the contact-rich maze task: the paper's values (Sec. IV-B.2) as defaults.
+# Bresa on the contact-rich maze task: the paper's values (Sec. IV-B.2), except seven settings marked
+# "ours (departs)": each has a name, the paper's value in `bresa study maze_paper`, and the runs that
+# showed why in docs/maze_results.md (the README's "Departures from the paper" table).
 # Read by `bresa train --task maze` and by the agent node (ROS parameter shape); override it with
 # `--config FILE` (same shape) or `--set section.key=value`.
 /bresa_agent:
@@ -15,11 +17,11 @@
       force_limit: 30.0        # Sec. IV-B.2: constraint, contact force > 30 N (as the F/T sensor reads it)
       ft_time_constant: 0.005  # F/T low-pass (s), not in the paper: without it each wall impact reads > 30 N
       horizon: 300             # Sec. IV-B.2b: H
-      speed: 0.1               # reference speed of the linear trajectory (m/s), not in the paper
+      speed: 0.05              # ours (departs): reference speed (m/s); the paper gives none, 0.1 before; "quasi-static"
       tolerance: 0.002         # an action ends within 2 mm of its target ...
-      action_time: 0.75        # ... or after this long (s): the target may lie behind a wall
+      action_time: 1.5         # ... or after this long (s; 0.75 at 0.1 m/s): the target may lie behind a wall
       minor_action_size: 0.002 # a_hat: the reference's next 2 mm of path (with K1, K2), checked every tick
-      minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
+      minor_action: from_tip   # ours (departs): a_hat's dx, dy from the tip to the reference; the paper: reference
       randomize_spheres: true
       progress_reward: 1.0     # reward: progress along the centerline per a_max (ours: SRL-VIC's is not public)
       time_penalty: 0.05
@@ -45,8 +47,8 @@
       batch_size: 256
       buffer_size: 1000000
       hidden: [256, 256]
-      sac_update: explicit     # SAC's gradients written out (compiled), or autograd: the same update to float rounding
-      safety_update: explicit  # Q_risk's and pi_rec's gradients written out (compiled), or autograd: the same
+      sac_update: autograd     # torch autograd (default) or explicit, the compiled opt-in accelerator (docs/training_speed.md)
+      safety_update: autograd  # the same choice for Q_risk and pi_rec
       tau: 0.005
       recovery_noise: 0.1
       violation_share: 0.1
@@ -54,7 +56,7 @@
       learning_starts: 256
       reward_scale: 1.0        # the maze reward is O(1) per decision already
       terminal_on_violation: false
-      risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)
-      risk_loss: mse            # Q_risk's loss: mse (Recovery RL) or bce, cross-entropy on the logits (ours)
-      segment_every: 0          # > 0: also every N minor actions of an execution as a Q_risk tuple (ours)
-      segment_target: policy    # a segment's next action in the TD target: policy (as risk_target) or continuation, the same trajectory's next minor action (ours)
+      risk_target: shielded     # ours (departs): pi_rec(s') where pi_task(s') is risky; the paper: task = pi_task(s')
+      risk_loss: bce            # ours (departs): cross-entropy on Q_risk's logits; the paper (Recovery RL): mse
+      segment_every: 25         # ours (departs): also every 25 minor actions of an execution as a Q_risk tuple; the paper: 0
+      segment_target: continuation  # ours (departs): a segment bootstraps from the same trajectory's next minor action; else policy

@@ -28,8 +28,8 @@
       batch_size: 256
       buffer_size: 1000000
       hidden: [256, 256]       # Q_risk: twin 256-256 MLPs (Recovery RL); SAC and DDPG alike
-      sac_update: explicit     # SAC's gradients written out (compiled), or autograd: the same update to float rounding
-      safety_update: explicit  # Q_risk's and pi_rec's gradients written out (compiled), or autograd: the same
+      sac_update: autograd     # torch autograd (default) or explicit, the compiled opt-in accelerator (docs/training_speed.md)
+      safety_update: autograd  # the same choice for Q_risk and pi_rec
       tau: 0.005
       recovery_noise: 0.1      # DDPG exploration noise (normalized action units)
       violation_share: 0.1     # least share of violations in a Q_risk batch (Recovery RL balances them;

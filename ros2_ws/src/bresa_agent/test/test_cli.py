@@ -66,7 +66,7 @@ def test_bench_train_prints_one_json_object():
     for key in ("updates_per_s", "sb3_updates_per_s", "ratio_vs_sb3", "decisions_per_s", "sb3_decisions_per_s"):
         assert result[key] > 0
     assert result["threads"] == 1 and result["hidden"] == [32, 32]
-    assert result["sac_update"] == result["safety_update"] == "explicit"
+    assert result["sac_update"] == result["safety_update"] == "autograd"
     assert result["ratio_vs_sb3"] == pytest.approx(result["updates_per_s"] / result["sb3_updates_per_s"])
     assert result["ratio_vs_sb3_mean_time"] > 0
     assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0

@@ -36,7 +36,7 @@ def test_overrides_from_set_and_file(tmp_path):
     ("maze", "bresa", ["agent.risk_loss=l1"], "risk_loss must be one of mse, bce, got 'l1'"),
     ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
     ("maze", "bresa", ["agent.segment_target=next"], "segment_target must be one of policy, continuation"),
-    ("maze", "bresa", ["agent.segment_target=continuation"], "continuation needs agent.segment_every > 0"),
+    ("maze", "bresa", ["agent.segment_every=0"], "continuation needs agent.segment_every > 0"),
     ("nav", "bresa", ["agent.hidden=[8"], r"--set agent.hidden: '\[8' is not a YAML value"),
     ("nav", "bresa", ["agent.pretrain_steps=.inf"], "agent.pretrain_steps must be an integer, got inf"),
     ("nav", "bresa", ["agent.gamma_safe=.nan"], "agent.gamma_safe must be a finite number, got nan"),

@@ -1,5 +1,6 @@
 """``agent.sac_update: explicit`` is autograd's SAC update, to float rounding (``bresa_agent.sac_explicit``)."""
 import copy
+import logging
 
 import numpy as np
 import pytest
@@ -149,14 +150,31 @@ def test_a_copied_sac_updates_its_own_tensors():
     assert not torch.equal(before[0], twin.actor.trunk[0].weight)
 
 
-def test_config_names_the_update_and_refuses_what_it_cannot_run():
-    assert load_run_config("nav", "bresa").agent.sac_update == "explicit"
+def test_config_names_the_update_autograd_by_default_and_refuses_an_unknown_one():
+    assert load_run_config("nav", "bresa").agent.sac_update == "autograd"
+    assert load_run_config("maze", "bresa").agent.sac_update == "autograd"
     with pytest.raises(ConfigError, match="agent.sac_update must be one of autograd, explicit, got 'fast'"):
         load_run_config("nav", "bresa", overrides=["agent.sac_update=fast"])
-    with pytest.raises(ConfigError, match="needs two hidden layers.*agent.sac_update=autograd"):
-        load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]"])
-    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd",
-                                                      "agent.safety_update=autograd"])
+
+
+def test_explicit_on_a_shape_it_cannot_run_falls_back_to_autograd_with_one_log_line(caplog):
+    run = load_run_config("nav", "bresa", overrides=["agent.hidden=[8, 8, 8]", "agent.sac_update=explicit"])
+    assert run.agent.sac_update == "explicit"  # no error: the learner decides
+    with caplog.at_level(logging.WARNING, logger="bresa_agent"):
+        sac = SAC(2, 2, (8, 8, 8), 0.99, 3e-4, 0.005, 0.2, auto_alpha=True, update="explicit")
+    assert sac._explicit is None
+    assert [r.getMessage() for r in caplog.records] == [
+        "SAC update: the explicit SAC update needs two hidden layers, got 3; using autograd"]
+    torch.manual_seed(0)
+    twin = SAC(2, 2, (8, 8, 8), 0.99, 3e-4, 0.005, 0.2, auto_alpha=True, update="autograd")
+    twin.actor.load_state_dict(sac.actor.state_dict())
+    twin.critic.load_state_dict(sac.critic.state_dict())
+    twin.critic_target.load_state_dict(sac.critic_target.state_dict())
+    batch = _batch(np.random.default_rng(5), 16, 2, 2)
+    torch.manual_seed(1)
+    got = sac.update(batch)
+    torch.manual_seed(1)
+    assert got == twin.update(batch)  # autograd's update, exactly
 
 
 def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):

@@ -1,6 +1,7 @@
 """``agent.safety_update: explicit`` is autograd's Q_risk and pi_rec updates, to float rounding
 (``bresa_agent.safety_explicit``)."""
 import copy
+import logging
 
 import numpy as np
 import pytest
@@ -217,18 +218,19 @@ def test_a_tie_between_the_members_takes_the_first_as_torch_does():
     assert not torch.allclose(grads[False, "autograd"][0], grads[True, "autograd"][0], rtol=0.1)
 
 
-def test_config_names_the_update_and_refuses_what_it_cannot_run(tmp_path):
-    assert load_run_config("nav", "bresa").agent.safety_update == "explicit"
-    assert load_run_config("maze", "baseline").agent.safety_update == "explicit"
+def test_config_names_the_update_and_falls_back_where_it_cannot_run(tmp_path, caplog):
+    assert load_run_config("nav", "bresa").agent.safety_update == "autograd"
+    assert load_run_config("maze", "baseline").agent.safety_update == "autograd"
     with pytest.raises(ConfigError, match="agent.safety_update must be one of autograd, explicit, got 'fast'"):
         load_run_config("nav", "bresa", overrides=["agent.safety_update=fast"])
-    with pytest.raises(ConfigError,
-                       match="agent.safety_update=explicit needs two hidden layers.*safety_update=autograd"):
-        load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd"])
-    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.sac_update=autograd",
-                                                      "agent.safety_update=autograd"])
-    with pytest.raises(ValueError, match="two hidden layers, got 3"):
-        SafetyCritic(2, 2, (8, 8, 8), 0.65, LR, 0.005, update="explicit")
+    assert load_run_config("nav", "bresa", overrides=["agent.hidden=[64, 64, 64]", "agent.safety_update=explicit"])
+    with caplog.at_level(logging.WARNING, logger="bresa_agent"):  # a shape it cannot run: autograd, one line each
+        critic = SafetyCritic(2, 2, (8, 8, 8), 0.65, LR, 0.005, update="explicit")
+        recovery = RecoveryPolicy(2, 2, (8, 8, 8), LR, 0.1, update="explicit")
+    assert critic._explicit is None and recovery._explicit is None
+    assert [r.getMessage() for r in caplog.records] == [
+        "Q_risk update: the explicit safety update needs two hidden layers, got 3; using autograd",
+        "pi_rec update: the explicit recovery update needs two hidden layers, got 3; using autograd"]
     for made in (lambda: SafetyCritic(2, 2, (8, 8), 0.65, LR, 0.005, update="fast"),
                  lambda: RecoveryPolicy(2, 2, (8, 8), LR, 0.1, update="fast"),
                  lambda: SAC(2, 2, (8, 8), 0.99, LR, 0.005, 0.2, auto_alpha=True, update="fast")):
@@ -240,4 +242,4 @@ def test_config_names_the_update_and_refuses_what_it_cannot_run(tmp_path):
     del saved["agent"]["safety_update"]  # a run saved before the setting: autograd's
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
     run = load_saved_run(tmp_path / "config.yaml")
-    assert run.agent.safety_update == "autograd" and run.agent.sac_update == "explicit"
+    assert run.agent.safety_update == "autograd" and run.agent.sac_update == "autograd"

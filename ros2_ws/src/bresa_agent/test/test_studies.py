@@ -10,7 +10,7 @@ from bresa_agent.studies import load_study
 
 def test_the_shipped_studies_are_the_papers_experiments():
     specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe", "nav_gamma_task",
-                                                 "maze_main", "maze_ours", "maze_from_tip", "maze_slow", "smoke")}
+                                                 "maze_main", "maze_paper", "maze_ours", "maze_from_tip", "smoke")}
     main = specs["nav_main"]
     assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
     assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
@@ -31,9 +31,16 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert (ours.risk_target, ours.segment_every, ours.risk_loss) == ("shielded", 25, "bce")
     tip = specs["maze_from_tip"].runs[("from_tip", "bresa")]
     assert (tip.agent.segment_target, tip.env.minor_action, tip.agent.risk_loss) == ("continuation", "from_tip", "bce")
-    slow = specs["maze_slow"].runs[("slow", "bresa")]
-    assert dataclasses.replace(slow.env, speed=tip.env.speed, action_time=tip.env.action_time) == tip.env
-    assert (slow.env.speed, slow.env.action_time, slow.agent) == (0.05, 1.5, tip.agent)
+    default = maze.runs[("default", "bresa")]  # the shipped defaults: maze_from_tip at half the speed
+    assert dataclasses.replace(default.env, speed=tip.env.speed, action_time=tip.env.action_time) == tip.env
+    assert (default.env.speed, default.env.action_time, default.agent) == (0.05, 1.5, tip.agent)
+    paper = specs["maze_paper"].runs[("paper", "bresa")]  # the control: every departure set back
+    assert (paper.agent.risk_target, paper.agent.risk_loss, paper.agent.segment_every) == ("task", "mse", 0)
+    assert (paper.agent.segment_target, paper.env.minor_action, paper.env.speed) == ("policy", "reference", 0.1)
+    assert dataclasses.replace(paper.agent, risk_target="shielded", risk_loss="bce", segment_every=25,
+                               segment_target="continuation") == default.agent
+    assert dataclasses.replace(paper.env, minor_action="from_tip", speed=0.05, action_time=1.5) == default.env
+    assert (ours.segment_target, specs["maze_ours"].runs[("ours", "bresa")].env.speed) == ("policy", 0.1)
     smoke = specs["smoke"]
     assert len(smoke.settings) * len(smoke.methods) * len(smoke.seeds) == 8 and smoke.episodes == 3
     with pytest.raises(ConfigError, match="no study"):

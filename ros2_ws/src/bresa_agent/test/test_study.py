@@ -147,7 +147,7 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
         assert got == pytest.approx(sum(r[key] for r in runs), rel=0.01, abs=0.01)
     assert wall == pytest.approx(sum(r["wall_s"] for r in runs), rel=0.01) and parts[3] >= 0
     assert float(cells[13].rstrip("x")) == pytest.approx(wall / float(cells[7]), rel=0.02)
-    assert cells[14] == agent_cfg["sac_update"] == "explicit" and len(cells) == 15
+    assert cells[14] == agent_cfg["sac_update"] == "autograd" and len(cells) == 15
     # a group whose config.yaml does not load: a row of as many cells that says why
     import shutil
 
