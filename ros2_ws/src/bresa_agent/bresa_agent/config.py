@@ -120,8 +120,7 @@ class AgentConfig:
         _check_range("agent.eps_safe", self.eps_safe, 0.0, 1.0)
         _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
         _check_range("agent.tau", self.tau, 0.0, 1.0)
-        if self.risk_target not in RISK_TARGETS:
-            raise ConfigError(f"agent.risk_target must be one of {', '.join(RISK_TARGETS)}, got {self.risk_target!r}")
+        _check_choice("agent.risk_target", self.risk_target, RISK_TARGETS)
         for name in ("lr", "safety_lr", "alpha", "reward_scale"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"agent.{name} must be > 0, got {getattr(self, name)}")
@@ -130,21 +129,16 @@ class AgentConfig:
                 raise ConfigError(f"agent.{name} must be >= 1, got {getattr(self, name)}")
         if self.recovery_noise < 0 or self.pretrain_steps < 0 or self.learning_starts < 0:
             raise ConfigError("agent.recovery_noise, pretrain_steps and learning_starts must be >= 0")
-        if self.risk_loss not in RISK_LOSSES:
-            raise ConfigError(f"agent.risk_loss must be one of {', '.join(RISK_LOSSES)}, got {self.risk_loss!r}")
+        _check_choice("agent.risk_loss", self.risk_loss, RISK_LOSSES)
         if self.segment_every < 0:
             raise ConfigError(f"agent.segment_every must be >= 0, got {self.segment_every}")
-        if self.segment_target not in SEGMENT_TARGETS:
-            raise ConfigError(f"agent.segment_target must be one of {', '.join(SEGMENT_TARGETS)}, "
-                              f"got {self.segment_target!r}")
+        _check_choice("agent.segment_target", self.segment_target, SEGMENT_TARGETS)
         if self.segment_target == "continuation" and self.segment_every == 0:
             raise ConfigError("agent.segment_target=continuation needs agent.segment_every > 0 (segments to store)")
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ConfigError(f"agent.hidden must list positive layer sizes, got {self.hidden}")
         for name in UPDATE_KEYS:
-            value = getattr(self, name)
-            if value not in UPDATES:
-                raise ConfigError(f"agent.{name} must be one of {', '.join(UPDATES)}, got {value!r}")
+            _check_choice(f"agent.{name}", getattr(self, name), UPDATES)
 
 
 @dataclass(frozen=True)
@@ -218,6 +212,11 @@ class RunConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def _check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
 
 
 def _check_range(name: str, value: float, low: float, high: float) -> None:
