@@ -15,13 +15,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import yaml
+from bresa_msgs_py.checks import require_positive
+from bresa_msgs_py.share import config_file
+from bresa_sim.maze import MazeConfig
+from bresa_sim.nav import NavConfig
 
 from bresa_agent.config_error import ConfigError
 from bresa_agent.overrides import set_dotted
 from bresa_agent.yaml_values import as_number
-from bresa_msgs_py.share import config_file
-from bresa_sim.maze import MazeConfig
-from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
@@ -121,9 +122,7 @@ class AgentConfig:
         _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
         _check_range("agent.tau", self.tau, 0.0, 1.0)
         _check_choice("agent.risk_target", self.risk_target, RISK_TARGETS)
-        for name in ("lr", "safety_lr", "alpha", "reward_scale"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"agent.{name} must be > 0, got {getattr(self, name)}")
+        require_positive("agent.", self, "lr", "safety_lr", "alpha", "reward_scale", error=ConfigError)
         for name in ("batch_size", "buffer_size"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"agent.{name} must be >= 1, got {getattr(self, name)}")
@@ -165,8 +164,7 @@ class OfflineConfig:
                 raise ConfigError(f"offline.{name} must be >= 1, got {getattr(self, name)}")
         if self.seed is not None and self.seed < 0:
             raise ConfigError(f"offline.seed must be >= 0 (or null: each training seed's own), got {self.seed}")
-        if not self.exp_lambda > 0:
-            raise ConfigError(f"offline.exp_lambda must be > 0, got {self.exp_lambda}")
+        require_positive("offline.", self, "exp_lambda", error=ConfigError)
         _check_range("offline.minorization", self.minorization, 0.0, 1.0)
         _check_range("offline.min_violation_share", self.min_violation_share, 0.0, 1.0)
 

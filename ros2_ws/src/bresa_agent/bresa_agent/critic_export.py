@@ -17,8 +17,7 @@ from torch import nn
 
 from bresa_agent import atomic
 from bresa_agent.agent import Agent
-
-FORMAT = "bresa-critic-1"
+from bresa_controller.critic import FORMAT  # the controller reads what this writes: one name
 
 
 class RiskModule(nn.Module):

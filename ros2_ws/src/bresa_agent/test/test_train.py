@@ -150,7 +150,8 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert len(rows(run / "evaluate/episodes.csv")) == 2
     assert evaluate(run, 4, test_seed=3, record=0, deterministic=False, resume=True) == one
     assert rows(run / "evaluate/episodes.csv") == rows_one
-    assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["successes"] >= 0  # another test seed
+    assert evaluate(run, 4, test_seed=4, record=0, deterministic=False)["runs"] == 4
+    assert rows(run / "evaluate/episodes.csv") != rows_one  # another test seed: other episodes
     assert evaluate(run, 4, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 4  # all held
     # a shorter test resumed from it: its file holds the test's episodes only, as its summary counts them
     assert evaluate(run, 2, test_seed=4, record=0, deterministic=False, resume=True)["runs"] == 2

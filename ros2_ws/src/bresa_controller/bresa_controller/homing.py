@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from bresa_msgs_py.checks import require_positive
 
 from bresa_controller.trajectory_controller import TrajectoryController
 
@@ -49,10 +50,8 @@ class HomingConfig:
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"home start must be 3 finite numbers (x, y, z), got {self.start!r}")
         object.__setattr__(self, "start", start)
-        for name in ("clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout", "release_time"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"home {name} must be finite and > 0, got {value!r}")
+        require_positive("home ", self, "clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout",
+                         "release_time")
         if self.clearance_z < start[2]:
             raise ValueError(f"home clearance_z ({self.clearance_z} m) is below the start's z ({start[2]} m)")
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from bresa_msgs_py.checks import require_positive
 
 ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 """The seven torque-controlled joints, in order."""
@@ -50,9 +51,8 @@ class ToolConfig:
     """kg/m^3 (aluminium); the peg's mass follows from its volume."""
 
     def __post_init__(self) -> None:
-        for name in ("sensor_length", "sensor_radius", "sensor_mass", "peg_length", "peg_radius", "peg_density"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"tool.{name} must be > 0, got {getattr(self, name)}")
+        require_positive("tool.", self, "sensor_length", "sensor_radius", "sensor_mass", "peg_length", "peg_radius",
+                         "peg_density")
 
     @property
     def peg_mass(self) -> float:

@@ -13,11 +13,11 @@ from typing import Any, Iterator
 
 import gymnasium as gym
 import numpy as np
-
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
+from bresa_msgs_py.checks import require_positive
+
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.nav.layout import Layout
-
 
 MAX_A_MAX = 1e6
 MAX_MINOR_ACTIONS = 100_000
@@ -40,8 +40,7 @@ class NavConfig:
     """Arena YAML: a path or a file name in bresa_sim/config."""
 
     def __post_init__(self) -> None:
-        if not self.a_max > 0:
-            raise ValueError(f"a_max must be > 0, got {self.a_max}")
+        require_positive("", self, "a_max")
         if not self.a_max <= MAX_A_MAX:  # (the action space is float32)
             raise ValueError(f"a_max must be <= {MAX_A_MAX:g}, got {self.a_max}")
         if not 0 < self.minor_action_size <= self.a_max:
