@@ -44,6 +44,14 @@ def sensor_qos(depth: int = SENSOR_DEPTH, best_effort: bool = False) -> "QoSProf
     return _profile(depth, best_effort=best_effort)
 
 
+def stream_qos(reliable: bool, depth: int) -> "QoSProfile":
+    """A driver's stream as its source declares it (``bresa_sim.driver_profiles``): RELIABLE or BEST_EFFORT,
+    KEEP_LAST ``depth`` in [1, 10], VOLATILE (franka_robot_state_broadcaster's wrench: ``(False, 1)``)."""
+    if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 10:
+        raise ValueError(f"stream depth must be an int in [1, 10], got {depth!r}")
+    return _profile(depth, best_effort=not reliable)
+
+
 def event_qos() -> "QoSProfile":
     """/bresa/action, /bresa/reflex and /bresa/action_result."""
     return _profile(EVENT_DEPTH)

@@ -15,6 +15,12 @@ served by an executor on another thread.
   tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without
   an answer for 0.5 s (no controller yet) the state is published again.
 
+``profile: franka_ros2`` presents the interface of a Franka FR3 under franka_ros2 instead (``bresa_sim.driver_profiles``
+says where each fact comes from): joint states ``fr3_joint1..7`` at 1 kHz on ``/franka/joint_states`` and
+joint_state_publisher's 30 Hz merge on ``/joint_states``, franka_robot_state_broadcaster's best-effort external
+wrench topics (frames ``base`` and ``fr3_link8``), and the effort input of JointGroupEffortController, which holds
+the last command for ever (``command_timeout`` 0, and no other value is accepted).
+
 The F/T reading is low-pass filtered like a real sensor's (parameter ``ft_time_constant``, s; the
 training env's ``env.ft_time_constant`` has the same default: ``bresa_sim.maze.physics`` says why).
 
@@ -44,12 +50,13 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import require_declared
-from bresa_msgs_py.qos import clock_qos, event_qos, sensor_qos
+from bresa_msgs_py.qos import clock_qos, event_qos, stream_qos
 from bresa_msgs_py.realtime import check_priority
-from bresa_msgs_py.robot import PANDA_JOINTS, EffortCommand, Wrench
+from bresa_msgs_py.robot import EffortCommand, Wrench
 from bresa_msgs_py.stats import check_stats_path, write_stats
 from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
+from bresa_sim import driver_profiles
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, Pushes
 
@@ -84,14 +91,22 @@ class SimNode(Node):
         self.pushes = Pushes(*(float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
                                for name in ("force", "rate", "duration")))
         """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
-        self.command_timeout = float(self.declare_parameter("command_timeout", 0.1).value)
+        self.profile = driver_profiles.profile(self.declare_parameter("profile", "bresa").value)
+        """The driver's interface the sim presents (``bresa_sim.driver_profiles``: ``bresa`` or ``franka_ros2``)."""
+        self.command_timeout = float(self.declare_parameter(
+            "command_timeout", 0.0 if self.profile.holds_last_command else 0.1).value)
         if not (np.isfinite(self.command_timeout) and self.command_timeout >= 0):
             raise ValueError(f"command_timeout must be >= 0 s, got {self.command_timeout}")
+        driver_profiles.check_command_timeout(self.profile, self.command_timeout)
         self.stats_path = self.declare_parameter("stats_path", "").value
         check_stats_path(self.stats_path)
         self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
         """SCHED_FIFO priority of the sim loop's thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
         self.topics = TopicNames.declare(self)
+        for key in self.profile.fixed_topics:
+            if getattr(self.topics, key) != getattr(TopicNames(), key):
+                raise ValueError(f"profile {self.profile.name} names the driver's topics itself: topics.{key} "
+                                 f"cannot be set (remap with -r instead)")
         self.physics = MazePhysics(layout, ft_time_constant=float(
             self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value))
         require_declared(self)  # a misspelt parameter is an error, not the default
@@ -110,19 +125,31 @@ class SimNode(Node):
         self.rejected = 0
         self._log_rejected = Throttle(1.0)
         self._log_unanswered = Throttle(5.0)
-        self.pub_state = self.create_publisher(JointStateMsg, self.topics.joint_states, sensor_qos())
-        self.pub_wrench = self.create_publisher(WrenchStamped, self.topics.wrench, sensor_qos())
+        prof = self.profile
+        self.pub_state = self.create_publisher(JointStateMsg, prof.joint_states or self.topics.joint_states,
+                                               stream_qos(**vars(prof.joint_states_qos)))
+        self.pub_merged = (self.create_publisher(JointStateMsg, prof.merged_joint_states,
+                                                 stream_qos(**vars(prof.merged_qos)))
+                           if prof.merged_joint_states else None)
+        self._merged_every = driver_profiles.merged_every(prof, self.dt)
+        self._merged_next_ns = 0
+        wrenches = prof.wrenches or (driver_profiles.WrenchStream(self.topics.wrench, WRENCH_FRAME),)
         # the 1 kHz messages go out serialized (``bresa_msgs_py.cdr``): rclpy's conversion of Python
         # messages cost more than writing the bytes from a template
-        self._state_cdr, self._wrench_cdr = cdr.JointStateTemplate(PANDA_JOINTS), cdr.WrenchTemplate(WRENCH_FRAME)
+        self.pub_wrenches = [(self.create_publisher(WrenchStamped, w.topic, stream_qos(**vars(prof.wrench_qos))),
+                              cdr.WrenchTemplate(w.frame_id), w.flange_axes) for w in wrenches]
+        self._state_cdr = cdr.JointStateTemplate(prof.joint_names)
+        self._flange_wrench = np.zeros(6)
         self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
         # the commands on the hot loop (the sim's own thread); perturbation and reset on the executor thread
         self.hot = HotLoop(self)
-        self.hot.create_subscription(Float64MultiArray, self.topics.effort_commands, self._on_command, sensor_qos(),
-                                     raw=True)
+        self.hot.create_subscription(Float64MultiArray, prof.effort_commands or self.topics.effort_commands,
+                                     self._on_command, stream_qos(**vars(prof.command_qos)), raw=True)
         self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz")
+        held = "the last command held for ever" if self.command_timeout == 0 else \
+            f"zero torque after {self.command_timeout:g} s without a command"
+        self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz, profile {prof.name}, {held}")
 
     # -- the commands (the sim's thread: hot loop) ------------------------------------------------
     def _on_command(self, data: bytes) -> None:
@@ -196,10 +223,25 @@ class SimNode(Node):
     def _publish(self) -> None:
         ns = int(round(self.sim_time * 1e9)) if self.mode == "lockstep" else self.get_clock().now().nanoseconds
         p = self.physics  # (its state is finite: an unstable step resets it)
-        self.pub_wrench.publish(self._wrench_cdr.encode(ns, p.ft_wrench()))
+        wrench = p.ft_wrench()
+        for pub, template, flange_axes in self.pub_wrenches:
+            if flange_axes:  # K_F_ext_hat_K: the same wrench in the flange's axes (the tip's: no rotation between)
+                R = p.ee_rotation()
+                self._flange_wrench[:3], self._flange_wrench[3:] = R.T @ wrench[:3], R.T @ wrench[3:]
+                pub.publish(template.encode(ns, self._flange_wrench))
+            else:
+                pub.publish(template.encode(ns, wrench))
         self._published_at = time.perf_counter()
         self._answered = False
         self.pub_state.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
+        if self._merged_every:  # joint_state_publisher: on its own timer (lockstep: every n-th tick), its own stamp
+            if self.mode == "lockstep":
+                if self.ticks % self._merged_every == 0:
+                    self.pub_merged.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
+            elif ns >= self._merged_next_ns:
+                period = int(1e9 / self.profile.merged_rate)
+                self._merged_next_ns = max(self._merged_next_ns + period, ns)
+                self.pub_merged.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
         if self.pub_clock is not None:  # last: the controller's tick needs the other two, not the clock
             self.pub_clock.publish(cdr.clock(ns))
 
