@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "controller = bresa_controller.controller_node:main",
+            "torque_guard = bresa_controller.torque_guard_node:main",
         ],
     },
 )

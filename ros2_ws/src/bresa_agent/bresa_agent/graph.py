@@ -7,6 +7,8 @@ launch. Three processes (four with a recording):
 - ``bresa_sim`` (``ros2 run bresa_sim maze``): the MuJoCo maze; publishes /clock in lockstep.
 - ``bresa_controller`` (``ros2 run bresa_controller controller``): impedance control and the reflex.
 - ``bresa_agent`` (``ros2 run bresa_agent train`` or ``evaluate``, ``--transport ros``): the decision loop.
+- ``bresa_torque_guard`` (``ros2 run bresa_controller torque_guard``, ``mode:=robot`` only, in place of the sim):
+  forwards the controller's torques to franka_ros2's effort controller and zeroes them when they go stale.
 - ``bresa_recorder`` (``ros2 run bresa_agent record``, with ``--record``): every topic into an MCAP file.
 
 In lockstep the simulator publishes /clock (for tools: the recorder, rviz, ros2 bag) but the controller
@@ -26,11 +28,12 @@ from typing import Any, Mapping
 import yaml
 
 from bresa_agent.graph_config import (
-    AGENT, CONTROLLER, MANAGED, METHODS, MODES, NODE_ENV_KEYS, RECORDER, ROLES, SIM, TASK, GraphConfig, yaml_value,
+    AGENT, CONTROLLER, GUARD, MANAGED, METHODS, MODES, NODE_ENV_KEYS, RECORDER, ROLES, SIM, TASK, GraphConfig,
+    yaml_value,
 )
 from bresa_agent.yaml_values import dotted
 
-__all__ = ["AGENT", "CONTROLLER", "DEFAULT_LAYOUT", "MANAGED", "METHODS", "MODES", "NODE_ENV_KEYS", "RECORDER",
+__all__ = ["AGENT", "CONTROLLER", "DEFAULT_LAYOUT", "GUARD", "MANAGED", "METHODS", "MODES", "NODE_ENV_KEYS", "RECORDER",
            "ROBOT_FILES", "ROLES", "SIM", "TASK", "GraphConfig", "NodeSpec", "env_differences", "layout_parameters",
            "nodes", "recorder", "robot_parameters", "ros_arguments", "yaml_literal"]
 """The graph's names, its settings' (``graph_config``) among them, read as ``graph.X``."""
@@ -150,13 +153,16 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     on_robot = {role: robot_parameters(package) if robot else {} for role, package in
                 (("controller", CONTROLLER), ("agent", AGENT))}
     franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}
+    # the driver's topics (franka.yaml's: /franka/joint_states, the broadcaster's wrench, the guard's input) are
+    # the controller's alone; a topics.<key>:= given to the graph still wins
+    driver_topics = {k: v for k, v in on_robot["controller"].items() if k.startswith("topics.")}
     dry_run = config.dry_run if config.dry_run is not None else bool(franka.get("dry_run", False))
     tested, trained = (env[CONTROLLER], {}) if config.run else ({}, env[CONTROLLER])
     # in the sim the goal and the homing follow the sim's maze (on the robot: franka.yaml, the real maze's)
     maze = {} if robot else layout_parameters(sim.get("layout", DEFAULT_LAYOUT))
     controller = {"use_sim_time": False, **maze, **tested, **franka, **trained, "reflex": method == "bresa",
                   "critic_path": config.critic_path, "dry_run": dry_run,
-                  **({"max_state_age": 0.0} if lockstep else {}), **topics, **config.controller_params}
+                  **({"max_state_age": 0.0} if lockstep else {}), **driver_topics, **topics, **config.controller_params}
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
     elif (run.get("agent") or {}).get("eps_safe") is not None:  # a model test: the reflex at the run's threshold
@@ -179,8 +185,13 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
                  if robot and key in controller and key not in trained]
         arguments += [a for s in sets for a in ("--set", s)]
         arguments += ["--resume"] if config.resume else []
+    # on the robot, the torque guard between the controller and the effort controller (its input: the
+    # controller's output topic)
+    guard = {"use_sim_time": False, **config.guard_params,
+             "input_topic": controller.get("topics.effort_commands", "/joint_group_effort_controller/commands")}
     return [
-        *([] if robot else [NodeSpec("bresa_sim", "maze", SIM, sim, [])]),
+        *([NodeSpec("bresa_controller", "torque_guard", GUARD, guard, [])] if robot else
+          [NodeSpec("bresa_sim", "maze", SIM, sim, [])]),
         NodeSpec("bresa_controller", "controller", CONTROLLER, controller, []),
         NodeSpec("bresa_agent", executable, AGENT, agent, arguments),
     ]

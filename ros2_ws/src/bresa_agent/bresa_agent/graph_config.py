@@ -21,13 +21,15 @@ METHODS = ("bresa", "baseline")
 TASK = "maze"
 
 SIM, CONTROLLER, AGENT, RECORDER = "bresa_sim", "bresa_controller", "bresa_agent", "bresa_recorder"
-"""The node names (``-r __node:=<name>``)."""
-ROLES = {"sim": SIM, "controller": CONTROLLER, "agent": AGENT}
+GUARD = "bresa_torque_guard"
+"""The node names (``-r __node:=<name>``); the torque guard runs on the robot only."""
+ROLES = {"sim": SIM, "controller": CONTROLLER, "agent": AGENT, "guard": GUARD}
 """Prefix of an extra parameter in ``from_arguments`` (``sim.layout:=...``) -> the node it goes to."""
 MANAGED = {
     SIM: ("mode", "seed", "use_sim_time"),
     CONTROLLER: ("reflex", "eps_safe", "critic_path", "dry_run"),
     AGENT: (),
+    GUARD: ("input_topic",),
 }
 """Parameters the graph sets from GraphConfig's fields; an extra parameter may not set them too."""
 NODE_ENV_KEYS = {
@@ -85,6 +87,8 @@ class GraphConfig:
     """Extra parameters of the controller."""
     agent_params: Mapping[str, Any] = field(default_factory=dict)
     """Extra parameters of the agent node."""
+    guard_params: Mapping[str, Any] = field(default_factory=dict)
+    """Extra parameters of the torque guard (``mode:=robot``: ``bresa_controller.torque_guard_node``)."""
 
     def __post_init__(self) -> None:
         _choice("mode", self.mode, MODES)
@@ -125,6 +129,9 @@ class GraphConfig:
         if self.mode == "robot" and self.sim_params:
             raise ValueError(f"mode:=robot starts no sim node: sim.{next(iter(self.sim_params))} has none to go to "
                              f"(the robot's driver takes its own parameters)")
+        if self.mode != "robot" and self.guard_params:
+            raise ValueError(f"the torque guard runs on the robot only (mode:=robot): guard.{next(iter(self.guard_params))} "
+                             f"has no node to go to")
         for role, node in ROLES.items():
             name = f"{role}_params"
             params = getattr(self, name)

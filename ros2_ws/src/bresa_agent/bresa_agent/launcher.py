@@ -244,7 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, LookupError) as err:
         print(f"bresa launch: {err}\n{USAGE}", file=sys.stderr)
         return 2
-    after = [graph.RECORDER] if record is not None else []
+    # the torque guard stops after the controller (its last zero follows the controller's last command)
+    after = [s.name for s in specs if s.name == graph.GUARD] + ([graph.RECORDER] if record is not None else [])
     required = [s.name for s in specs if s.name not in (graph.AGENT, graph.RECORDER)]
     with AwakeCores() if awake else contextlib.nullcontext():
         code = Supervisor().run(commands, main=graph.AGENT, required=required, after=after)

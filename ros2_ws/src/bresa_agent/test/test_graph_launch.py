@@ -58,8 +58,25 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     node, the operator's reset); a launch argument or ``controller.<key>:=`` still wins."""
     specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "run:=runs/maze/bresa"]))
     assert [(s.package, s.executable, s.name) for s in specs] == [
+        ("bresa_controller", "torque_guard", "bresa_torque_guard"),
         ("bresa_controller", "controller", "bresa_controller"), ("bresa_agent", "evaluate", "bresa_agent")]
-    controller, agent = (s.parameters for s in specs)
+    guard, controller, agent = (s.parameters for s in specs)
+    # franka_ros2's topics (franka.yaml): the 1 kHz joint states, the broadcaster's best-effort wrench, the FR3
+    # joints; the torques through the guard, whose input is the controller's output
+    assert controller["topics.joint_states"] == "/franka/joint_states"
+    assert controller["topics.wrench"] == "/franka_robot_state_broadcaster/external_wrench_in_base_frame"
+    assert controller["wrench_best_effort"] is True and controller["joint_names"][0] == "fr3_joint1"
+    assert "base" in controller["world_frames"]
+    assert guard["input_topic"] == controller["topics.effort_commands"] == "/bresa/torque_guard/commands"
+    assert "topics.joint_states" not in agent  # the driver's topics are the controller's alone
+    moved = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "topics.effort_commands:=/guard/in",
+                                                    "guard.deadline:=0.004"]))
+    assert moved[0].parameters["input_topic"] == moved[1].parameters["topics.effort_commands"] == "/guard/in"
+    assert moved[0].parameters["deadline"] == 0.004
+    with pytest.raises(ValueError, match="guard.input_topic is set by the graph"):
+        GraphConfig.from_arguments(["mode:=robot", "guard.input_topic:=/x"])
+    with pytest.raises(ValueError, match="the torque guard runs on the robot only"):
+        GraphConfig.from_arguments(["guard.deadline:=0.004"])
     franka = graph.robot_parameters("bresa_controller")
     assert franka["dry_run"] is True and franka["speed"] == 0.05 and franka["max_wrench_age"] == 0.05
     assert controller["dry_run"] is True and controller["thread_priority"] == 50 and controller["speed"] == 0.05
@@ -68,7 +85,7 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert agent["sim_node"] == "" and agent["reset_service"] == ""
     specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "dry_run:=false", "controller.speed:=0.03",
                                                     "agent.reset_service:=/bresa_controller/home"]))
-    controller, agent = (s.parameters for s in specs)
+    controller, agent = (s.parameters for s in specs[1:])
     assert controller["dry_run"] is False and controller["speed"] == 0.03
     assert agent["reset_service"] == "/bresa_controller/home"
     # training on the robot trains in the robot's settings (the agent refuses a run whose env differs from
@@ -79,7 +96,7 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     from bresa_agent.config import load_run_config
 
     run = load_run_config("maze", "bresa", overrides=sets)
-    controller = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[0].parameters
+    controller = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[1].parameters
     assert graph.env_differences(vars(run.env), {k: controller[k] for k in graph.NODE_ENV_KEYS[graph.CONTROLLER]}) == {}
     with pytest.raises(ValueError, match="mode:=robot starts no sim node: sim.push_force has none"):
         GraphConfig.from_arguments(["mode:=robot", "sim.push_force:=5.0"])

@@ -1,12 +1,22 @@
-# The controller node against a real Franka (franka_ros2) instead of the sim node.
+# The controller node against a real Franka FR3 (franka_ros2) instead of the sim node.
 #
-#   # on the robot PC: franka_ros2 with a JointGroupEffortController on the 7 effort interfaces
-#   #   (controller name joint_group_effort_controller: it reads /joint_group_effort_controller/commands),
-#   #   the joint_state_broadcaster (/joint_states) and an F/T sensor driver publishing WrenchStamped.
-#   ros2 run bresa_controller controller --ros-args --params-file franka.yaml \
-#       -r /ft_sensor/wrench:=/your_ft_driver/wrench
-#   # without an F/T sensor, franka_robot_state_broadcaster's estimated external wrench can be remapped
-#   # onto /ft_sensor/wrench (set its frame_id to the sensor frame: the node rotates it to the world).
+#   # on the robot PC: franka_ros2 with the effort controller of franka_ros2_controllers.yaml (beside this file)
+#   ros2 launch franka_bringup franka.launch.py robot_type:=fr3 robot_ip:=<the robot's IP>
+#   ros2 run controller_manager spawner joint_group_effort_controller
+#   ros2 run bresa_controller torque_guard --ros-args -p thread_priority:=80
+#   # then, on the robot PC or another host
+#   ros2 run bresa_controller controller --ros-args --params-file franka.yaml
+#
+# What franka.launch.py gives (bresa_sim.driver_profiles names the franka_ros2 source of each): joint states at
+# the controller manager's 1 kHz on /franka/joint_states (the controller ticks once per message; /joint_states
+# is joint_state_publisher's 30 Hz merge, stamped when it publishes: never tick on it), joints fr3_joint1..7, and
+# franka_robot_state_broadcaster's estimated external wrench (O_F_ext_hat_K) on
+# /franka_robot_state_broadcaster/external_wrench_in_base_frame, frame_id the URDF's root (base), best effort.
+# A wrist F/T sensor instead: remap its WrenchStamped onto that topic (-r ...:=/your_ft_driver/wrench) and set
+# wrench_best_effort to its driver's QoS; a frame_id not in world_frames is the sensor's, rotated to the base.
+# The torques go to the torque guard (bresa_controller.torque_guard_node), which forwards them to
+# /joint_group_effort_controller/commands and commands zero when they stop for 5 ms: JointGroupEffortController
+# holds the last command for ever, so without the guard a dead or hung controller leaves its torque on the arm.
 #
 # Start with dry_run: true (the torques go to /bresa/controller/effort_dry_run, zero is commanded);
 # check them, then set dry_run: false. The Franka adds gravity itself, as the sim node does.
@@ -21,17 +31,18 @@
     reflex: true
     critic_path: ""            # empty: the agent's (evaluate/train --transport ros export the run's Q_risk and send it on
                                # /bresa/critic); or a TorchScript file they wrote, e.g. runs/maze/bresa/critic.pt
-    # the driver's joint names (franka_ros2 prefixes its arm_id: fr3_joint1 ... fr3_joint7 for an FR3)
-    joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
-    max_state_age: 0.01        # franka_ros2 publishes joint states at 1 kHz; older ones get zero task torque
+    # the driver's joint names (franka_ros2 names them <arm_id>_joint<i>: fr3_joint1 ... fr3_joint7 for an FR3)
+    joint_names: [fr3_joint1, fr3_joint2, fr3_joint3, fr3_joint4, fr3_joint5, fr3_joint6, fr3_joint7]
+    max_state_age: 0.01        # joint states come at 1 kHz; older ones get zero task torque
     max_state_gap: 0.5         # s: joint states stamped this far apart (the driver restarted): actions end, re-hold at the new state
-    max_wrench_age: 0.05       # no F/T wrench for 50 ms of joint states (the sensor's driver gone): the action ends,
-                               # the pose holds, actions are rejected until it is back. Counted in messages, not
-                               # by stamps; a sensor slower than 20 Hz needs more
-    wrench_best_effort: false  # true where the F/T driver publishes best-effort (ROS 2's sensor-data QoS): a
-                               # reliable subscription never matches it, and every action is rejected "no F/T wrench yet"
-    world_frames: [world, panda_link0, fr3_link0]  # frame_ids read in world (base) axes, e.g. the state broadcaster's
-                               # external wrench; any other frame_id is the sensor's, rotated by the tip's orientation
+    max_wrench_age: 0.05       # no wrench for 50 ms of joint states (the broadcaster or sensor driver gone): the action
+                               # ends, the pose holds, actions are rejected until it is back. Counted in messages, not
+                               # by stamps; the broadcaster publishes at 1 kHz, a sensor slower than 20 Hz needs more
+    wrench_best_effort: true   # franka_robot_state_broadcaster publishes QoS(1).best_effort(): a reliable subscription
+                               # never matches it, and every action is rejected "no F/T wrench yet"
+    world_frames: [base, world, fr3_link0, panda_link0]  # frame_ids read in world (base) axes: the broadcaster's
+                               # base-frame wrench is in `base`; any other frame_id (its stiffness-frame topic's
+                               # fr3_link8, a wrist sensor's) is the sensor's, rotated by the tip's orientation
     thread_priority: 50        # SCHED_FIFO for the ticks' thread (needs an rtprio limit, as the Franka setup asks)
     force_limit: 30.0
     a_max: 0.03
@@ -65,6 +76,6 @@
     tare_samples: 100          # 0.1 s of readings at 1 kHz
     tare_max_spread: 2.0       # N: a tare while moving or in contact is refused
     topics:
-      joint_states: /joint_states
-      wrench: /ft_sensor/wrench
-      effort_commands: /joint_group_effort_controller/commands
+      joint_states: /franka/joint_states        # joint_state_broadcaster, 1 kHz (not /joint_states: 30 Hz)
+      wrench: /franka_robot_state_broadcaster/external_wrench_in_base_frame
+      effort_commands: /bresa/torque_guard/commands  # the torque guard's input; it forwards to the effort controller

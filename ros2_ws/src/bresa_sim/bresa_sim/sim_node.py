@@ -123,6 +123,8 @@ class SimNode(Node):
         self.latencies: list[float] = []
         self.periods: list[float] = []
         self.rejected = 0
+        self.commands: list[tuple[int, float]] = []
+        """(wall-clock ns, max |tau| Nm) of each command taken, with ``stats_path`` (the effort controller's input)."""
         self._log_rejected = Throttle(1.0)
         self._log_unanswered = Throttle(5.0)
         prof = self.profile
@@ -162,6 +164,8 @@ class SimNode(Node):
             return
         self.tau = np.array(effort)
         self._commanded_at = time.perf_counter()
+        if self.stats_path:  # when each command came and its largest torque (the torque guard's tests)
+            self.commands.append((time.time_ns(), float(np.abs(self.tau).max())))
         if not self._answered:
             self.latencies.append(time.perf_counter() - self._published_at)
             self._answered = True
@@ -300,7 +304,8 @@ class SimNode(Node):
 
     def write_stats(self) -> None:
         write_stats(self.stats_path, {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],
-                                      "latencies_s": self.latencies[-200_000:], "rejected": self.rejected})
+                                      "latencies_s": self.latencies[-200_000:], "rejected": self.rejected,
+                                      "commands": self.commands[-200_000:]})
 
 
 def main(args=None) -> int:

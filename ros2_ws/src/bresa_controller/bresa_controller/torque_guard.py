@@ -1,0 +1,67 @@
+"""When the torque guard sends zero: the deadline logic of ``torque_guard_node``, pure (no rclpy).
+
+The effort controller of ros2_control (JointGroupEffortController) writes its last command to the joints
+every cycle, with no timeout: a torque outlives the controller that sent it. The guard forwards the
+commands and, once the newest one is older than ``deadline``, commands zero, and again every ``repeat``
+while the silence lasts (one lost zero does not leave the torque on). A command after a silence is
+forwarded again: a controller back from a hang drives the arm from the state it reads then.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    """The guard's two times."""
+
+    deadline: float = 0.005
+    """s without a command before zero is commanded: five missed 1 kHz ticks. The rest of the 10 ms from a
+    fault to zero at the effort controller is the guard's wake-up and one DDS delivery on the robot's host."""
+    repeat: float = 0.1
+    """s between the zeros sent while the silence lasts."""
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.deadline, float) and 0.0 < self.deadline <= 1.0):
+            raise ValueError(f"deadline must be in (0, 1] s, got {self.deadline!r}")
+        if not (isinstance(self.repeat, float) and self.deadline <= self.repeat <= 10.0):
+            raise ValueError(f"repeat must be in [deadline, 10] s, got {self.repeat!r}")
+
+
+class StaleTorqueGuard:
+    """The guard's state: ``command(now)`` for each forwarded command, ``zero_due(now)`` whether to command zero
+    now, ``wait(now)`` how long to wait for the next command before asking again (times in s, one clock)."""
+
+    def __init__(self, config: GuardConfig) -> None:
+        self.config = config
+        self.last_command: float | None = None
+        """When the newest command came (None: none yet: nothing to guard, the effort controller has none)."""
+        self.last_zero: float | None = None
+        """When the guard last commanded zero in this silence (None: not silent)."""
+        self.trips = 0
+        """Silences so far (each began with a zero)."""
+
+    def command(self, now: float) -> bool:
+        """A command came and is forwarded; True when it ends a silence."""
+        ended = self.last_zero is not None
+        self.last_command, self.last_zero = now, None
+        return ended
+
+    def zero_due(self, now: float) -> bool:
+        """Whether to command zero now (and count it as sent)."""
+        if self.last_command is None or now - self.last_command < self.config.deadline:
+            return False
+        if self.last_zero is None:
+            self.trips += 1
+        elif now - self.last_zero < self.config.repeat:
+            return False
+        self.last_zero = now
+        return True
+
+    def wait(self, now: float) -> float:
+        """s until the next zero could be due (>= 0); ``repeat`` when nothing is guarded yet."""
+        if self.last_command is None:
+            return self.config.repeat
+        due = self.last_command + self.config.deadline if self.last_zero is None else \
+            self.last_zero + self.config.repeat
+        return max(0.0, due - now)

@@ -1,0 +1,130 @@
+"""``ros2 run bresa_controller torque_guard``: zero torque when the controller's commands go stale.
+
+franka_ros2's effort controller (effort_controllers/JointGroupEffortController, on forward_command_controller)
+writes its last command to the joints every 1 kHz cycle and has no timeout: if the controller node dies
+(SIGKILL), hangs (SIGSTOP, a stall) or its messages stop arriving (its host lost the network), the last torque
+stays on the arm. This node sits between them: the controller publishes on ``input_topic``
+(``/bresa/torque_guard/commands`` in ``franka.yaml``), the guard forwards each valid command to
+``output_topic`` (the effort controller's ``/joint_group_effort_controller/commands``) and, once the newest is
+older than ``deadline`` (5 ms: five missed ticks), commands zero, and again every ``repeat`` while the silence
+lasts (``bresa_controller.torque_guard``). On its own shutdown (Ctrl-C, SIGTERM) it commands zero last and
+waits for the effort controller to acknowledge it. A command with a non-finite value or another length than 7
+is not forwarded and does not count as one: the deadline runs on.
+
+Why a separate process, and not a stamped command that the receiving side refuses once stale: the receiving
+side is franka_ros2's own effort controller, which takes a plain Float64MultiArray and cannot check a stamp;
+checking one would need a controller of our own inside the controller manager (C++, built against
+ros2_control), which the wheels here cannot build. A process of its own shares none of the controller's
+failures: not its crash, not its stalls (the controller's Python, torch, Pinocchio, its garbage collection and
+critic loads), not its host. Run it on the robot's PC beside franka_ros2, with ``thread_priority`` (SCHED_FIFO)
+as the controller manager has, so that a network loss between the controller's host and the robot's leaves
+the guard on the robot's side of it. It does little (a wait, a check, a forward) and allocates nothing per
+message, so that it is the least likely part of the chain to stall. What it cannot cover is its own death:
+then the effort controller holds the guard's last command, which is why it must stay this small, and why
+``bresa launch`` stops the graph when the guard exits.
+"""
+from __future__ import annotations
+
+import signal
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Float64MultiArray
+
+from bresa_controller.torque_guard import GuardConfig, StaleTorqueGuard
+from bresa_msgs_py import cdr
+from bresa_msgs_py.contract import ContractError
+from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
+from bresa_msgs_py.hot_loop import HotLoop
+from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.qos import sensor_qos
+from bresa_msgs_py.realtime import check_priority
+from bresa_msgs_py.robot import N_JOINTS, EffortCommand
+from bresa_msgs_py.throttle import Throttle
+
+INPUT_TOPIC = "/bresa/torque_guard/commands"
+OUTPUT_TOPIC = "/joint_group_effort_controller/commands"
+
+
+class TorqueGuardNode(Node):
+    def __init__(self) -> None:
+        super().__init__("bresa_torque_guard")
+        d = GuardConfig()
+        self.config = GuardConfig(float(self.declare_parameter("deadline", d.deadline).value),
+                                  float(self.declare_parameter("repeat", d.repeat).value))
+        self.input_topic = str(self.declare_parameter("input_topic", INPUT_TOPIC).value)
+        self.output_topic = str(self.declare_parameter("output_topic", OUTPUT_TOPIC).value)
+        if self.input_topic == self.output_topic:
+            raise ValueError(f"input_topic and output_topic are both {self.input_topic!r}: the guard would hear itself")
+        self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
+        require_declared(self)
+        self.guard = StaleTorqueGuard(self.config)
+        self.stopping = False
+        self.forwarded = self.rejected = 0
+        self._log_rejected = Throttle(1.0)
+        self._zero = cdr.float64_array([0.0] * N_JOINTS)
+        # the effort controller's subscription: SystemDefaultsQoS keep_last(1), reliable (bresa_sim.driver_profiles)
+        self.pub = self.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
+        self.hot = HotLoop(self)
+        self.hot.create_subscription(Float64MultiArray, self.input_topic, self._on_command, sensor_qos(), raw=True)
+        self.get_logger().info(f"torque guard up: {self.input_topic} -> {self.output_topic}, zero after "
+                               f"{1e3 * self.config.deadline:g} ms without a command")
+
+    def _on_command(self, data: bytes) -> None:
+        try:
+            EffortCommand.from_cdr(data)  # 7 finite values
+        except ContractError as exc:
+            self.rejected += 1
+            if self._log_rejected():
+                self.get_logger().warn(f"command not forwarded: {exc}{self._log_rejected.note()}")
+            return
+        self.pub.publish(data)
+        self.forwarded += 1
+        if self.guard.command(time.monotonic()):
+            self.get_logger().info("commands back: forwarding them again")
+
+    def run(self) -> None:
+        """Forward until shutdown; zero whenever the commands have gone stale."""
+        while not self.stopping and self.context.ok():
+            self.hot.spin_once(self.guard.wait(time.monotonic()))
+            trips = self.guard.trips
+            if self.guard.zero_due(time.monotonic()):
+                self.pub.publish(self._zero)
+                if self.guard.trips != trips:  # the silence's first zero (logged after it went out)
+                    silent = time.monotonic() - self.guard.last_command
+                    self.get_logger().warn(f"no command for {1e3 * silent:.1f} ms (deadline "
+                                           f"{1e3 * self.config.deadline:g} ms): zero torque commanded")
+
+    def request_stop(self, *_args) -> None:
+        self.stopping = True
+        self.hot.wake()
+
+    def finish(self) -> None:
+        """Zero last, acknowledged by the effort controller (or given up after 1 s)."""
+        if self.context.ok():
+            self.pub.publish(self._zero)
+            self.pub.wait_for_all_acked(Duration(seconds=1.0))
+        self.get_logger().info(f"torque guard down: {self.forwarded} commands forwarded, {self.rejected} rejected, "
+                               f"{self.guard.trips} silences zeroed; zero torque commanded last")
+
+
+def main(args=None) -> int:
+    prepare_node_process(__doc__, args)
+    # our own SIGINT/SIGTERM: the context stays up until the last zero has gone out (rclpy's handler would
+    # shut it down first, and a publish after that raises)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = start_node(TorqueGuardNode, "bresa torque_guard", (ValueError,))
+    except StartupError:
+        return 2
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, node.request_stop)
+    run_node(node, node.hot, node.run, node.finish, node.thread_priority)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
