@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "maze = bresa_sim.sim_node:main",
+            "probe-arena = bresa_sim.nav.probe:main",
         ],
     },
 )
