@@ -1,15 +1,28 @@
-"""Tuning (``bresa tune``): a two-trial run writes a loadable best config and resumes with new draws, and
-an interrupted trial is queued again to train on in its own directory."""
+"""Tuning (``bresa tune``): a two-trial run writes a loadable best config and resumes with new draws, a
+trial's chunked training is the unchunked one's, a trial below the earlier ones' median is pruned, and an
+interrupted trial (Ctrl-C, or its process killed) is queued again to train on in its own directory."""
+import csv
+import os
 import shlex
+import signal
+import subprocess
+import sys
+import time
 
 import optuna
 import yaml
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.config import load_run_config
+from bresa_agent.config import load_run_config, load_saved_run
 from bresa_agent.tune import trial_config
 
-from agent_test_helpers import STUDY_BASE as BASE
+from agent_test_helpers import STUDY_BASE as BASE, wait_until
+
+
+def _rows(path):
+    """episodes.csv without its timing columns."""
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if not k.endswith("_s")} for r in csv.DictReader(f)]
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
@@ -35,6 +48,16 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
     assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
     assert (tmp_path / "tune.db").is_file() and len(list((tmp_path / "trials").iterdir())) == 2
+    # each trial reported after episode 1 and 2 (a fifth of 2 episodes: every one), and its seeds trained in
+    # those two chunks equal an unchunked training of the same config
+    db = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}")
+    assert [sorted(t.intermediate_values) for t in db.trials] == [[1, 2], [1, 2]]
+    from bresa_agent.trainer import train_seed
+
+    trial_0 = tmp_path / "trials/trial_0"
+    train_seed(load_saved_run(trial_0 / "config.yaml"), 0, tmp_path / "unchunked/seed_0",
+               offline_dir=tmp_path / "offline")
+    assert _rows(trial_0 / "seed_0/episodes.csv") == _rows(tmp_path / "unchunked/seed_0/episodes.csv")
     assert bresa(args) == 0  # resumed: two trials are finished, none runs
     assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
     # one more: new values (the sampler re-seeded with the same seed drew the first trial's again)
@@ -47,9 +70,12 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
 
 
 def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
-    """A trial left running (or failed by its interrupt) is queued with its values and trains on in its
-    directory (``trials/trial_<n>``) from its seeds' checkpoints; only once, and a resumed one that is
-    interrupted again is queued for the same directory."""
+    """A trial failed by its interrupt (Ctrl-C) is queued with its values and trains on in its directory
+    (``trials/trial_<n>``) from its seeds' checkpoints; only once, and a resumed one that is interrupted
+    again is queued for the same directory. A trial that the heartbeat's callback queued again (its
+    process died) trains in the dead trial's directory."""
+    from optuna.storages import RetryHeartbeatStaleTrialCallback as Retry
+
     from bresa_agent.tune import SPACES, resume_interrupted, trial_dir_number
 
     space = SPACES["nav"]
@@ -57,8 +83,10 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     params = {k: lo for k, (lo, hi, st) in space.items()}
     dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
     study.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=1.0))  # finished
-    left = study.ask(dists)  # trial 1: running when the run was stopped
+    left = study.ask(dists)  # trial 1: stopped by Ctrl-C
     assert left.number == 1
+    left.set_user_attr("interrupted", True)  # as the objective marks it, before it fails
+    study.tell(left, state=optuna.trial.TrialState.FAIL)
     resume_interrupted(study, space)
     trials = study.get_trials(deepcopy=False)
     assert [t.state.name for t in trials] == ["COMPLETE", "FAIL", "WAITING"]
@@ -68,17 +96,70 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     again = study.ask()  # the queued trial runs, and is interrupted too
     assert again.number == 2 and trial_dir_number(again) == 1
     assert {k: again.suggest_float(k, lo, hi, step=st) for k, (lo, hi, st) in space.items()} == trials[1].params
-    again.set_user_attr("interrupted", True)  # as the objective marks it, before it fails
+    again.set_user_attr("interrupted", True)
     study.tell(again, state=optuna.trial.TrialState.FAIL)
     resume_interrupted(study, space)
     trials = study.get_trials(deepcopy=False)
     assert len(trials) == 4 and trials[3].state.name == "WAITING" and trial_dir_number(trials[3]) == 1
+    dead = study.ask()  # trial 3 (resuming trial 1's directory) dies; the heartbeat's callback queues it
+    study.tell(dead, state=optuna.trial.TrialState.FAIL)
+    Retry()(study, study.get_trials(deepcopy=False)[3])
+    assert trial_dir_number(study.get_trials(deepcopy=False)[4]) == 1
+    study.add_trial(optuna.trial.create_trial(params=params, distributions=dists,  # trial 5, of its own, dies:
+                                              state=optuna.trial.TrialState.FAIL))  # queued, its own directory
+    Retry()(study, study.get_trials(deepcopy=False)[5])
+    assert trial_dir_number(study.get_trials(deepcopy=False)[6]) == 5
+
+
+def test_a_trial_below_the_earlier_trials_median_is_pruned(tmp_path, capsys):
+    """MedianPruner stops a trial whose reported ratio is below the earlier trials' at the same episode:
+    here an earlier trial that reported a ratio no training of 2 episodes reaches."""
+    from bresa_agent.tune import SPACES
+
+    space = SPACES["nav"]
+    dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
+    study = optuna.create_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}",
+                                direction="maximize")
+    study.add_trial(optuna.trial.create_trial(params={k: lo for k, (lo, hi, st) in space.items()},
+                                              distributions=dists, value=1e9, intermediate_values={1: 1e9, 2: 1e9}))
+    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
+            "--workers", "1", "--startup-trials", "1", "--report-every", "1", *[a for s in BASE for a in ("--set", s)]]
+    assert bresa(args) == 0
+    out = capsys.readouterr().out
+    assert "trial 1: " in out and "-> pruned after 1 episodes at ratio" in out
+    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert [t.state.name for t in trials] == ["COMPLETE", "PRUNED"] and list(trials[1].intermediate_values) == [1]
+    summary = yaml.safe_load((tmp_path / "trials/trial_1/summary.json").read_text())
+    assert summary["pruned_at"] == 1 and [r["episodes"] for r in summary["runs"]] == [1]
+    assert "1 trials finished, 1 pruned" in out
+
+
+def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_stale(tmp_path, capsys):
+    """SIGKILL mid-trial leaves the trial running in tune.db with a heartbeat that stops; the rerun waits
+    for it to go stale, Optuna's RetryHeartbeatStaleTrialCallback queues it again, and it trains on in trial_0."""
+    args = ["tune", "--task", "nav", "--trials", "1", "--out", str(tmp_path), "--seeds", "0", "--episodes", "6",
+            "--workers", "1", "--report-every", "2", *[a for s in [*BASE, "checkpoint_every=1"] for a in ("--set", s)]]
+    proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        wait_until(lambda: (tmp_path / "trials/trial_0/seed_0/checkpoint.pt").is_file(), 240, "a first checkpoint")
+        time.sleep(0.5)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the tune process and its pool's workers
+        proc.wait()
+    assert bresa(args) == 0
+    captured = capsys.readouterr()
+    assert "waiting up to 20 s for the heartbeats of the trials left running to go stale" in captured.err
+    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert [t.state.name for t in trials] == ["FAIL", "COMPLETE"]
+    assert [p.name for p in (tmp_path / "trials").iterdir()] == ["trial_0"]  # trial 1 trained on in trial_0
+    assert len(_rows(tmp_path / "trials/trial_0/seed_0/episodes.csv")) == 6
 
 
 def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):
     from bresa_agent.tune import trial_run
 
-    run = trial_config("nav", "bresa", BASE, 2, {"agent.gamma_safe": 0.7})
+    run = trial_config("nav", "bresa", [*BASE, "agent.sac_update=explicit"], 2, {"agent.gamma_safe": 0.7})
     assert trial_run(tmp_path / "trial_0", run, BASE) == run  # a new trial: as the tuning sets it
     (tmp_path / "trial_0").mkdir()
     saved = run.to_dict()
