@@ -51,7 +51,7 @@ from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import require_declared
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
-from bresa_sim.cmdp import EpisodeNotStarted
+from bresa_sim.cmdp import EpisodeNotStarted, ReflexSetting
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
 
@@ -77,8 +77,9 @@ def _segment(row: np.ndarray) -> Segment:
                    bool(f["success"][0]), f["next_minor_action"].copy() if f["continued"][0] else None)
 
 
-class GraphEnv(gym.Env):
-    """The maze CMDP whose control loop runs in the controller node (Gymnasium API, plus ``last_outcome``)."""
+class GraphEnv(ReflexSetting, gym.Env):
+    """The maze CMDP whose control loop runs in the controller node (Gymnasium API, plus ``last_outcome``).
+    Its reflex is the controller's (its ``reflex`` parameter): ``set_reflex`` here is held, not used."""
 
     metadata = {"render_modes": []}
     action_fields = ACTION_FIELDS
@@ -292,12 +293,12 @@ class GraphEnv(gym.Env):
         self.decisions = 0
         return self._state.astype(np.float32), {}
 
-    def step(self, action: np.ndarray, reflex=None, recovery: bool = False):
-        """One decision through the graph (``reflex`` is the controller's: its ``reflex`` parameter;
-        ``recovery``: pi_rec's action, so labelled on ``/bresa/action``)."""
+    def step(self, action: np.ndarray):
+        """One decision through the graph (``self.recovery``, ``set_recovery``: pi_rec's action, so
+        labelled on ``/bresa/action``)."""
         a = self.check_action(action)
         self._fresh = False
-        result = self._act(a, recovery)
+        result = self._act(a, self.recovery)
         self.decisions += 1
         if result is None or result.reason in ("error", "rejected"):
             error = (result.error if result is not None else

@@ -147,10 +147,11 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     env.action_space.seed(0)
     agent = build_agent(run, env, rng)
     never = Reflex(agent.risk, 1.0)  # evaluates Q_risk on every tick, never fires: the loop runs whole
+    env.set_reflex(never)
     load = HostLoad().start()
     ticks, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
-        _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64), reflex=never)
+        _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64))
         ticks += info["minor_steps"]
         if term or trunc:
             env.reset()

@@ -50,9 +50,22 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
     With ``learn`` each decision's transition is stored and the agent updated (Algorithm 1, line 18);
     the update metrics are appended to ``losses`` when given."""
     stats = EpisodeStats(episode)
-    monitor = Reflex(agent.risk, eps_safe) if reflex else None
-    env.control_loop.record = record
-    env.control_loop.segment_every = agent.config.segment_every if learn else 0
+    base = env.unwrapped  # the reflex is the env's setting, so a Gymnasium wrapper around it keeps it
+    held = base.reflex, base.recovery
+    base.set_reflex(Reflex(agent.risk, eps_safe) if reflex else None)
+    try:
+        return _run_episode(env, base, agent, reflex, eps_safe, stats, learn, record, deterministic, losses)
+    finally:  # the env's own steps after the episode (offline data, a user's) run as before it
+        base.set_reflex(held[0])
+        base.set_recovery(held[1])
+
+
+def _run_episode(env: ReflexiveEnv, base: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float,
+                 stats: EpisodeStats, learn: bool, record: bool, deterministic: bool,
+                 losses: dict[str, list[float]] | None) -> EpisodeStats:
+    """``run_episode``'s decisions, with ``base`` (``env.unwrapped``) holding the reflex."""
+    base.control_loop.record = record
+    base.control_loop.segment_every = agent.config.segment_every if learn else 0
     continuation = agent.config.segment_target == "continuation"  # segments stored with their next a_hat
     obs, _ = env.reset()
     reflexed = False
@@ -65,9 +78,10 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
             decision_risk = agent.risk(obs, proposed)
             use_recovery = too_risky(decision_risk, eps_safe)
             action = agent.recovery_action(obs, explore=learn) if use_recovery else proposed
-        start = env.position().copy()
-        next_obs, reward, terminated, truncated, info = env.step(action, reflex=monitor, recovery=use_recovery)
-        outcome = env.last_outcome
+        start = base.position().copy()
+        base.set_recovery(use_recovery)
+        next_obs, reward, terminated, truncated, info = env.step(action)
+        outcome = base.last_outcome
         if info["error"]:  # the simulation went unstable: record it, store nothing, end the episode
             stats.error = info["error"]
             stats.decisions += 1

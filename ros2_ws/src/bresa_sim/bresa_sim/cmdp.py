@@ -1,8 +1,10 @@
 """A Gymnasium CMDP env whose ``step`` runs Bresa's control loop.
 
-``step(a)`` runs the whole control loop without a reflex, so Gymnasium tools (SB3) use the env
-unchanged; ``step(a, reflex=...)`` runs the same loop with the reflex check (Algorithm 1). The cost
-c is returned beside the reward, in ``info["cost"]``, as in safety-gymnasium.
+``step(a)`` runs the whole control loop, so Gymnasium tools (SB3) use the env unchanged. The reflex
+is an attribute of the env, not an argument of ``step``: ``env.unwrapped.set_reflex(Reflex(...))``
+makes the same loop check every minor action (Algorithm 1) until ``set_reflex(None)``, through any
+wrapper a user puts around it, since a wrapper passes ``step(a)`` on as it is. The cost c is returned
+beside the reward, in ``info["cost"]``, as in safety-gymnasium.
 """
 from __future__ import annotations
 
@@ -42,7 +44,29 @@ class EpisodeNotStarted(RuntimeError):
     of the episode ran, so a trainer can checkpoint the run as it stands before letting it through."""
 
 
-class ReflexiveEnv(gym.Env, abc.ABC):
+class ReflexSetting:
+    """The reflex and the recovery label of the next decisions, set on the env (``env.unwrapped``) and
+    read by its ``step``: the training loop and a user's Gymnasium wrappers see the same ``step(a)``."""
+
+    reflex: Reflex | None = None
+    """Bresa's check of every minor action against Q_risk (Algorithm 1, lines 9-12); None: none (the
+    baseline's control loop, and a plain Gymnasium user's)."""
+    recovery: bool = False
+    """The next actions are pi_rec's (the node graph labels its message so; in-process nothing changes)."""
+
+    def set_reflex(self, reflex: Reflex | None) -> None:
+        """The reflex of the steps from now on; None turns it off."""
+        if reflex is not None and not callable(getattr(reflex, "check", None)):
+            raise TypeError(f"reflex must be a bresa_controller.reflex.Reflex (or have its check(state, "
+                            f"minor_action)) or None, got {type(reflex).__name__}")
+        self.reflex = reflex
+
+    def set_recovery(self, recovery: bool) -> None:
+        """Whether the actions from now on are the recovery policy's."""
+        self.recovery = bool(recovery)
+
+
+class ReflexiveEnv(ReflexSetting, gym.Env, abc.ABC):
     """Base class: subclasses give the plant hooks (see ``bresa_controller.control_loop.Plant``)."""
 
     horizon: int
@@ -82,12 +106,11 @@ class ReflexiveEnv(gym.Env, abc.ABC):
         return np.clip(a, space.low, space.high)
 
     # -- Gymnasium API ------------------------------------------------------------------------
-    def step(self, action: np.ndarray, reflex: Reflex | None = None,
-             recovery: bool = False) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """One decision: the control loop over ``action``; with ``reflex``, Bresa's per-minor-action check.
-        ``recovery``: the action is pi_rec's (here nothing changes; the node graph labels its message so)."""
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One decision: the control loop over ``action``; with ``self.reflex`` (``set_reflex``), Bresa's
+        per-minor-action check."""
         a = self.check_action(action)
-        outcome = self.control_loop.run_action(a, reflex)
+        outcome = self.control_loop.run_action(a, self.reflex)
         self.decisions += 1
         reward = self.reward(a, outcome)
         terminated = outcome.done or outcome.error is not None  # an unstable simulation ends the episode

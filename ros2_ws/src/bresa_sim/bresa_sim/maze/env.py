@@ -32,6 +32,7 @@ from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import SCENE_VERSION, TIMESTEP, home_pose
+from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
 
 
 _TRAJECTORY = TrajectoryConfig()
@@ -152,13 +153,19 @@ def maze_reward(c: MazeConfig, layout: MazeLayout, arc_before: float, position: 
 
 
 class MazeEnv(ReflexiveEnv):
-    """Gymnasium-compatible maze CMDP; ``info["cost"]`` is the constraint c."""
+    """Gymnasium-compatible maze CMDP (``Bresa/Maze-v0``); ``info["cost"]`` is the constraint c.
+    ``render_mode="rgb_array"``: ``render()`` gives the scene and the tip's path of this episode, ``height``
+    x ``width`` pixels (``bresa_sim.maze.render``: MuJoCo's renderer, or matplotlib without GL)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
     action_fields = ACTION_FIELDS
 
-    def __init__(self, config: MazeConfig | None = None, record: bool = False, tool: ToolConfig = ToolConfig()):
+    def __init__(self, config: MazeConfig | None = None, record: bool = False, tool: ToolConfig = ToolConfig(),
+                 render_mode: str | None = None, width: int = 480, height: int = 480):
         super().__init__()
+        check_render(render_mode, width, height)
+        self.render_mode, self._render_size, self._renderer = render_mode, (width, height), None
+        self._path = Path2D(render_mode is not None)
         self.config = c = config or MazeConfig()
         self.layout = c.load_layout()
         self.horizon = c.horizon
@@ -260,4 +267,31 @@ class MazeEnv(ReflexiveEnv):
         self.decisions = 0
         self._observe()
         self._arc, _ = self.layout.project(self._state[:2])
+        self._path.restart(self._state)
         return self._state.astype(np.float32), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        out = super().step(action)
+        self._path.add(self._state)
+        return out
+
+    # -- rendering ----------------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """(height, width, 3) uint8 frame of the scene and the tip's path so far; None (and Gymnasium's
+        warning) without a render mode."""
+        if self.render_mode is None:
+            render_off_warning(self)
+            return None
+        if self._renderer is None:
+            from bresa_sim.maze.render import MazeRenderer
+
+            self._renderer = MazeRenderer(self.physics.model, self.layout, *self._render_size)
+        tip = self.physics.ee_position()
+        path = self._path.xy() if self._path.points else tip[:2].reshape(1, 2)
+        return self._renderer.render(self.physics.data, tip, self.physics.sphere_positions(), path)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()

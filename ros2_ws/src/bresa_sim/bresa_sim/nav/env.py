@@ -18,6 +18,7 @@ from bresa_msgs_py.checks import require_positive
 
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.nav.layout import Layout
+from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
 
 MAX_A_MAX = 1e6
 MAX_MINOR_ACTIONS = 100_000
@@ -59,13 +60,19 @@ class NavConfig:
 
 
 class NavEnv(ReflexiveEnv):
-    """Gymnasium-compatible navigation CMDP; ``info["cost"]`` is the constraint c."""
+    """Gymnasium-compatible navigation CMDP (``Bresa/Nav-v0``); ``info["cost"]`` is the constraint c.
+    ``render_mode="rgb_array"``: ``render()`` gives the arena and the path of this episode, ``height`` x
+    ``width`` pixels (matplotlib, Agg)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
     action_fields = ("dx", "dy")
 
-    def __init__(self, config: NavConfig | None = None, record: bool = False):
+    def __init__(self, config: NavConfig | None = None, record: bool = False, render_mode: str | None = None,
+                 width: int = 480, height: int = 480):
         super().__init__()
+        check_render(render_mode, width, height)
+        self.render_mode, self._render_size, self._renderer = render_mode, (width, height), None
+        self._path = Path2D(render_mode is not None)
         self.config = config or NavConfig()
         self.layout = self.config.load_layout()
         self.horizon = self.config.horizon
@@ -125,4 +132,30 @@ class NavEnv(ReflexiveEnv):
             raise ValueError(f"start {p.tolist()} must be a free 2-D point of the arena")
         self._p = p.copy()
         self.decisions = 0
+        self._path.restart(self._p)
         return self._p.astype(np.float32), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        out = super().step(action)
+        self._path.add(self._p)
+        return out
+
+    # -- rendering ----------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """(height, width, 3) uint8 frame of the arena, the path so far and the point now; None (and
+        Gymnasium's warning) without a render mode."""
+        if self.render_mode is None:
+            render_off_warning(self)
+            return None
+        if self._renderer is None:
+            from bresa_sim.nav.render import NavRenderer
+
+            self._renderer = NavRenderer(self.layout, *self._render_size)
+        path = self._path.xy() if self._path.points else self._p.reshape(1, 2)
+        return self._renderer.render(path)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()
