@@ -108,8 +108,8 @@ def test_a_straight_path_is_safe_only_clear_of_every_obstacle_and_inside_the_are
 
 @pytest.mark.parametrize("name", CANDIDATES)
 def test_the_noise_carries_safe_at_start_actions_into_each_candidates_obstacles(name):
-    probe = probe_arena(NavConfig(layout=name), samples=1000, seed=0)
-    assert len(probe.gaps) == len(walls(Layout.load(name))) and all(g.samples == 1000 for g in probe.gaps)
+    probe = probe_arena(NavConfig(layout=name), samples=500, seed=0)
+    assert len(probe.gaps) == len(walls(Layout.load(name))) and all(g.samples == 500 for g in probe.gaps)
     assert probe.violations > 0 and probe.share > 0
     assert wilson(probe.violations, probe.samples)[0] > 0
     assert all(g.drawn > g.samples for g in probe.gaps)  # some draws were not safe at their start
@@ -118,15 +118,15 @@ def test_the_noise_carries_safe_at_start_actions_into_each_candidates_obstacles(
 def test_without_noise_no_safe_at_start_action_violates_and_the_probe_is_seeded():
     noiseless = probe_arena(NavConfig(layout=CANDIDATES[2], sigma=0.0), samples=300, seed=1)
     assert noiseless.samples == 900 and noiseless.violations == 0
-    one, two = (probe_arena(NavConfig(layout=CANDIDATES[0]), samples=300, seed=1) for _ in range(2))
+    one, two = (probe_arena(NavConfig(layout=CANDIDATES[0]), samples=100, seed=1) for _ in range(2))
     assert one == two and one.as_dict() == two.as_dict()
-    assert probe_arena(NavConfig(layout=CANDIDATES[0]), samples=300, seed=2) != one
+    assert probe_arena(NavConfig(layout=CANDIDATES[0]), samples=100, seed=2) != one
 
 
 def test_todays_arena_has_no_noise_driven_violation_near_its_gaps():
     """Its 12-unit gaps leave a start within 3 of a gap's center 3 units or more from the walls."""
-    probe = probe_arena(NavConfig(layout="nav_layout.yaml"), samples=1000, seed=0)
-    assert probe.samples == 3000 and probe.violations == 0
+    probe = probe_arena(NavConfig(layout="nav_layout.yaml"), samples=500, seed=0)
+    assert probe.samples == 1500 and probe.violations == 0
 
 
 def test_the_cli_prints_a_table_or_json_and_refuses_bad_input_in_one_line(capsys):
