@@ -5,8 +5,9 @@
   against this core's peak product rate (``bresa_agent.flops``: the floor of a decision's time).
 - ``bresa bench graph``: the sim, controller and an agent over DDS (``bench_graph``).
 - ``bresa bench control --task maze``: control ticks/s in one process (MuJoCo step + Pinocchio
-  impedance + Q_risk on every tick) as a real-time factor, the impedance law and the critic alone per
-  tick (p50/p99 us), and the wall time of one training episode.
+  impedance + Q_risk on every tick) as a real-time factor, the whole tick and the ``mj_step`` inside it
+  (``tick_over_step``: their p50s' ratio, which holds across machines where absolute speeds do not), the
+  impedance law and the critic alone per tick (p50/p99 us), and the wall time of one training episode.
 
 ``--json`` prints one JSON object instead of the table. Each also gives the hypervisor's steal and the
 busy cores during its timed window (``host_steal_share``, ``host_busy_cores``: ``bresa_agent.host_load``),
@@ -23,7 +24,7 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
-from bresa_agent.config import ConfigError, load_run_config
+from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, load_run_config
 from bresa_agent.flops import floor_s, matmul_peak_gflops, update_flops
 from bresa_agent.host_load import HostLoad, describe
 from bresa_agent.loops import run_episode
@@ -132,6 +133,47 @@ def _percentiles_us(samples: list[float]) -> tuple[float, float]:
     return float(np.percentile(us, 50)), float(np.percentile(us, 99))
 
 
+class TickTimer:
+    """Times every control tick of a ``MazeEnv`` and the ``mj_step`` call inside it, on the training path
+    itself: the env's ``physics.mj_step`` is wrapped and the control loop's observer (called once per
+    executed minor action) stamps the end of each tick. A tick is the time between two stamps of one
+    action (the first tick of an action also holds the decision's work and is left out); its samples
+    include the two timers' own calls, so the ratio errs high."""
+
+    def __init__(self, env) -> None:
+        self.ticks: list[float] = []
+        """Whole ticks (s): the minor action, the reflex's Q_risk, the impedance law, the step, the state."""
+        self.steps: list[float] = []
+        """The ``mj_step`` call of every tick (s)."""
+        self._last: float | None = None
+        self._env, self._step = env, env.physics.mj_step
+        env.physics.mj_step, env.control_loop.observer = self._timed_step, self._stamp
+
+    def _timed_step(self, model, data) -> None:
+        t0 = time.perf_counter()
+        self._step(model, data)
+        self.steps.append(time.perf_counter() - t0)
+
+    def _stamp(self, state, minor_action, risk) -> None:
+        now = time.perf_counter()
+        if self._last is not None:
+            self.ticks.append(now - self._last)
+        self._last = now
+
+    def new_action(self) -> None:
+        """The next tick starts a decision: no tick is measured up to it."""
+        self._last = None
+
+    def stop(self) -> dict[str, Any]:
+        """Restore the env; the ticks' and the steps' p50 and p99 (us), and ``tick_over_step``: the tick's
+        p50 over the step's (the share of a tick that is not MuJoCo's, whatever the machine's speed)."""
+        self._env.physics.mj_step, self._env.control_loop.observer = self._step, None
+        tick50, tick99 = _percentiles_us(self.ticks)
+        step50, step99 = _percentiles_us(self.steps)
+        return {"tick_us_p50": tick50, "tick_us_p99": tick99, "mj_step_us_p50": step50, "mj_step_us_p99": step99,
+                "tick_over_step": tick50 / step50, "timed_ticks": len(self.ticks), "timed_steps": len(self.steps)}
+
+
 def bench_control(task: str, seconds: float, episode_horizon: int | None, overrides: Sequence[str]) -> dict[str, Any]:
     """Control-loop speed of ``task`` with the critic checked on every tick (Bresa's reflex)."""
     from bresa_controller.reflex import Reflex
@@ -149,13 +191,16 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     never = Reflex(agent.risk, 1.0)  # evaluates Q_risk on every tick, never fires: the loop runs whole
     env.set_reflex(never)
     load = HostLoad().start()
+    timer = TickTimer(env)
     ticks, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
+        timer.new_action()
         _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64))
         ticks += info["minor_steps"]
         if term or trunc:
             env.reset()
     elapsed = time.perf_counter() - start
+    tick_times = timer.stop()
     host = load.stop()
     dt = env.physics.model.opt.timestep
     # the parts alone, on the states of a fresh action
@@ -195,7 +240,7 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     episode_s = time.perf_counter() - t0
     ticks_per_s = ticks / elapsed
     return {"task": task, "threads": torch.get_num_threads(), "seconds": round(elapsed, 2), "ticks": ticks,
-            "ticks_per_s": ticks_per_s, "realtime_factor": ticks_per_s * dt,
+            "ticks_per_s": ticks_per_s, "realtime_factor": ticks_per_s * dt, **tick_times,
             "impedance_us_p50": imp50, "impedance_us_p99": imp99, "critic_us_p50": crit50, "critic_us_p99": crit99,
             "execute_action_us_p50": step50, "execute_action_us_p99": step99,
             "episode_decisions": stats.decisions, "episode_wall_s": episode_s,
@@ -208,6 +253,10 @@ def _print_control(r: dict[str, Any]) -> None:
     if describe(r):
         print(f"while timed: {describe(r)}")
     print(f"{'per tick (us)':26}{'p50':>10}{'p99':>10}")
+    print(f"{'whole tick':26}{r['tick_us_p50']:>10.1f}{r['tick_us_p99']:>10.1f}")
+    print(f"{'mj_step in the tick':26}{r['mj_step_us_p50']:>10.1f}{r['mj_step_us_p99']:>10.1f}")
+    print(f"tick_over_step            {r['tick_over_step']:10.2f}  (the tick's p50 over its mj_step's; "
+          f"{r['timed_ticks']} ticks timed)")
     print(f"{'impedance law':26}{r['impedance_us_p50']:>10.1f}{r['impedance_us_p99']:>10.1f}")
     print(f"{'critic Q_risk':26}{r['critic_us_p50']:>10.1f}{r['critic_us_p99']:>10.1f}")
     print(f"{'execute_action (all)':26}{r['execute_action_us_p50']:>10.1f}{r['execute_action_us_p99']:>10.1f}")
@@ -220,13 +269,13 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa bench", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="what", required=True)
     t = sub.add_parser("train", help="SAC updates/s and env decisions/s, ours beside SB3")
-    t.add_argument("--task", default="nav")
+    t.add_argument("--task", default="nav", choices=tuple(TASK_ENV_CONFIGS))
     t.add_argument("--updates", type=int, default=400, help="timed SAC updates per implementation, alternating")
     t.add_argument("--fill", type=int, default=2000, help="random decisions collected before timing updates")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     t.add_argument("--json", action="store_true", help="print one JSON object")
     c = sub.add_parser("control", help="1 kHz control ticks/s with the critic on every tick, and its parts")
-    c.add_argument("--task", default="maze")
+    c.add_argument("--task", default="maze", choices=("maze",), help="the 1 kHz maze controller's loop")
     c.add_argument("--seconds", type=float, default=10.0, help="timed control loop")
     c.add_argument("--episode-horizon", type=int, default=None, help="decisions of the timed episode (default: H)")
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")

@@ -107,6 +107,18 @@ def test_bench_control_prints_one_json_object():
     assert nav.returncode == 2 and "maze controller" in nav.stderr
 
 
+def test_bench_control_times_the_tick_and_its_mj_step():
+    """``tick_over_step`` is the whole tick's p50 over the p50 of the mj_step inside it, from the same ticks
+    (a figure, not a threshold: the speed target is the benchmark's to print)."""
+    from bresa_agent.bench import bench_control
+
+    r = bench_control("maze", 0.5, 1, ["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])
+    assert r["tick_over_step"] == pytest.approx(r["tick_us_p50"] / r["mj_step_us_p50"], rel=1e-12)
+    assert 0 < r["mj_step_us_p50"] < r["tick_us_p50"] <= r["tick_us_p99"] and r["mj_step_us_p50"] <= r["mj_step_us_p99"]
+    # every tick steps once; the first tick of each decision is not timed as a tick
+    assert r["timed_steps"] >= r["ticks"] > r["timed_ticks"] > 0
+
+
 def test_a_training_run_goes_on_past_episodes_whose_simulation_went_unstable(tmp_path, monkeypatch):
     """Pushes of 1e12 N make MuJoCo diverge (mjWARN_BADQACC) within a few ticks of an episode: each such
     episode ends with its error in episodes.csv, the run trains on to its last episode and counts them."""

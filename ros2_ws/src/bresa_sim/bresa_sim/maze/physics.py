@@ -151,6 +151,9 @@ class MazePhysics:
                                      d.qvel[self._vadr[0]:self._vadr[0] + len(ARM_JOINTS)])
         self._views = tuple(_read_only(a) for a in (self._arm_q, self._arm_dq, self._ft))
         self._ctrl, self._qacc = d.ctrl, d.qacc
+        self.mj_step = mujoco.mj_step
+        """The MuJoCo step ``step`` calls, ``(model, data) -> None``: ``mujoco.mj_step``, or a wrapper of it
+        that times each call (``bresa bench control``: the tick's time against the step's)."""
         if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
                 and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
             raise ValueError("the scene must declare the arm's joints first, in order")
@@ -230,7 +233,7 @@ class MazePhysics:
         if d.time >= self._next_push:
             self._push()
         before = d.time
-        mujoco.mj_step(self.model, d)
+        self.mj_step(self.model, d)
         # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
         # buffer overflows); the counters are cleared by reset()
         if not _after_step(self._qacc, self._warning_numbers, *self._sensor_views, self._tool_weight, self._ft_alpha,
