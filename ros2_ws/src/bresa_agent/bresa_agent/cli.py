@@ -1,17 +1,46 @@
+# PYTHON_ARGCOMPLETE_OK
 """``bresa``: one command whose subcommands mirror the ``ros2 run`` executables.
 
 ``bresa train ...`` is ``ros2 run bresa_agent train ...``; ``bresa sim maze`` is ``ros2 run bresa_sim maze``;
 ``bresa controller`` is ``ros2 run bresa_controller controller``. The executables are the console
 scripts of the bresa_* packages, so the same commands work with and without a ROS 2 CLI.
+
+``bresa --help`` lists them with one line each (``SUMMARIES``), ``bresa --version`` gives the package
+version. Shell completion, with argcomplete installed: ``eval "$(register-python-argcomplete bresa)"``;
+it completes the commands, and then the options of the one being typed from its own parser.
 """
 from __future__ import annotations
 
+import argparse
+import importlib
+import importlib.util
+import os
+import shlex
 import sys
-from importlib.metadata import distribution, PackageNotFoundError
+from importlib.metadata import PackageNotFoundError, distribution, version
 from typing import Sequence
 
 PACKAGES = {"agent": "bresa_agent", "sim": "bresa_sim", "controller": "bresa_controller"}
 """Subcommand prefix -> ROS package; a bare executable name is looked up in bresa_agent."""
+
+SUMMARIES = {
+    ("bresa_agent", "train"): "train Bresa or the baseline on a task, over several seeds",
+    ("bresa_agent", "evaluate"): "the model test of a trained run (Table I)",
+    ("bresa_agent", "compare"): "a table and a bar chart of runs' successes and violations",
+    ("bresa_agent", "study"): "one experiment of the paper's evaluation, every job of it, resumable",
+    ("bresa_agent", "report"): "a study's report.md and figures",
+    ("bresa_agent", "results"): "export a study's results as the repository keeps them",
+    ("bresa_agent", "tune"): "Optuna over gamma_safe, gamma_task, eps_safe and a_max",
+    ("bresa_agent", "bench"): "benchmarks that print figures: training, the control loop, the graph",
+    ("bresa_agent", "launch"): "the node graph (sim, controller, agent) without ros2 launch",
+    ("bresa_agent", "record"): "every topic of the graph into an MCAP file",
+    ("bresa_agent", "trigger"): "call a std_srvs/Trigger service (start, home, rehold, reset)",
+    ("bresa_sim", "maze"): "the MuJoCo maze at 1 kHz, standing in for the Franka driver",
+    ("bresa_sim", "probe-arena"): "how often minor-action noise carries a safe action into an obstacle",
+    ("bresa_controller", "controller"): "the 1 kHz Cartesian impedance controller with the reflex",
+    ("bresa_controller", "torque_guard"): "zero torque when the controller's commands go stale",
+}
+"""One line per executable for ``bresa --help`` (one missing here: the first line of its module's docstring)."""
 
 
 def strip_ros_args(argv: Sequence[str]) -> list[str]:
@@ -37,20 +66,97 @@ def executables(package: str) -> dict[str, object]:
     return {ep.name: ep for ep in eps if ep.group == "console_scripts" and ep.name != "bresa"}
 
 
+def package_version() -> str:
+    """The installed bresa_agent's version ("unknown" outside an install)."""
+    try:
+        return version("bresa_agent")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def summary(package: str, name: str, entry) -> str:
+    """The executable's line of ``bresa --help``: ``SUMMARIES``, else its module docstring's first line."""
+    if (package, name) in SUMMARIES:
+        return SUMMARIES[package, name]
+    spec = importlib.util.find_spec(entry.value.split(":")[0])  # (its source, not an import: no torch)
+    try:
+        import ast
+
+        with open(spec.origin, encoding="utf-8") as f:
+            doc = ast.get_docstring(ast.parse(f.read())) or ""
+    except (AttributeError, TypeError, OSError, SyntaxError):
+        doc = ""
+    return doc.strip().splitlines()[0] if doc.strip() else f"ros2 run {package} {name}"
+
+
 def _usage() -> str:
-    lines = ["usage: bresa <executable> [args...]  (= ros2 run bresa_agent <executable>)",
-             "       bresa <sim|controller|agent> <executable> [args...]", "", "executables:"]
+    lines = ["usage: bresa <command> [args...]             (= ros2 run bresa_agent <command> [args...])",
+             "       bresa <sim|controller> <command> [args...]", "       bresa --version", "",
+             "Bresa: a reflexive safe RL agent (training, evaluation, studies) and its ROS 2 graph."]
     for prefix, package in PACKAGES.items():
-        for name in sorted(executables(package)):
-            lines.append(f"  {'' if package == 'bresa_agent' else prefix + ' '}{name:<12} ros2 run {package} {name}")
+        table = executables(package)
+        if not table:
+            continue
+        lead = "" if package == "bresa_agent" else f"{prefix} "
+        lines += ["", f"{package} (ros2 run {package} <command>):"]
+        for name in sorted(table):
+            lines.append(f"  {lead + name:<26}{summary(package, name, table[name])}")
+    lines += ["", "`bresa <command> --help` gives a command's options."]
     return "\n".join(lines)
 
 
+def completion_parser(line: str) -> argparse.ArgumentParser:
+    """The parser argcomplete completes ``line`` (a shell's COMP_LINE) from: the commands and, for the one
+    being typed, its own parser where its module has a ``parser()`` (only that module is imported)."""
+    try:
+        words = shlex.split(line)[1:]
+    except ValueError:  # (an open quote while typing)
+        words = line.split()[1:]
+    root = argparse.ArgumentParser(prog="bresa")
+    root.add_argument("--version", action="version", version=f"bresa {package_version()}")
+    commands = root.add_subparsers(dest="command")
+    for prefix, package in PACKAGES.items():
+        table = executables(package)
+        if package == "bresa_agent":
+            level, typed = commands, words[0] if words else None
+        else:
+            level = commands.add_parser(prefix, help=f"ros2 run {package} ...").add_subparsers(dest="executable")
+            typed = words[1] if len(words) > 1 and words[0] == prefix else None
+        for name, entry in sorted(table.items()):
+            own = _own_parser(entry) if name == typed else None
+            level.add_parser(name, help=summary(package, name, entry), parents=[own] if own else [],
+                             add_help=own is None)
+    return root
+
+
+def _own_parser(entry) -> argparse.ArgumentParser | None:
+    module = importlib.import_module(entry.value.split(":")[0])
+    make = getattr(module, "parser", None)
+    made = make() if callable(make) else None
+    return made if isinstance(made, argparse.ArgumentParser) else None
+
+
+def _complete() -> None:
+    """Shell completion (``register-python-argcomplete bresa``), when argcomplete is installed; exits."""
+    if "_ARGCOMPLETE" not in os.environ:
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(completion_parser(os.environ.get("COMP_LINE", "bresa")))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    if argv is None:
+        _complete()
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
         print(_usage())
         return 0 if args else 2
+    if args[0] == "--version":
+        print(f"bresa {package_version()}")
+        return 0
     package = "bresa_agent"
     if args[0] in PACKAGES:
         package = PACKAGES[args.pop(0)]

@@ -29,7 +29,8 @@ import torch
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import ConfigError, RunConfig, check_seeds, load_saved_run, with_env_overrides
+from bresa_agent.config import (TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run,
+                                 with_env_overrides)
 from bresa_agent.jobs import interrupt_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir
@@ -40,7 +41,8 @@ from bresa_sim.cmdp import EpisodeNotStarted
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa evaluate", description=__doc__.splitlines()[0])
     p.add_argument("--run", type=Path, required=True, help="a `bresa train` run directory")
-    p.add_argument("--task", default=None, help="the run's task, checked against its config (optional)")
+    p.add_argument("--task", default=None, choices=tuple(TASK_ENV_CONFIGS),
+                   help="the run's task, checked against its config (optional)")
     p.add_argument("--episodes", type=int, default=200, help="test episodes (Table I: 200)")
     p.add_argument("--seed", type=int, default=None, help="the trained seed to test (default: best ratio)")
     p.add_argument("--test-seed", type=int, default=10_000, help="seed of the test episodes' randomness")

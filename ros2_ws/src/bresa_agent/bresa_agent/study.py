@@ -30,7 +30,7 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import ConfigError, load_saved_run
+from bresa_agent.config import METHODS, ConfigError, load_saved_run
 from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBackend, RayBackend, Reinterrupt
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.overrides import sets_key
@@ -77,7 +77,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--settings", nargs="+", default=None, metavar="NAME",
                    help="train only these of the study's settings now (e.g. sigma_0.04); the others wait for a "
                         "later run (default: every setting)")
-    p.add_argument("--methods", nargs="+", default=None, metavar="METHOD",
+    p.add_argument("--methods", nargs="+", default=None, metavar="METHOD", choices=METHODS,
                    help="train only these of the study's methods now (bresa, baseline); the others wait for a "
                         "later run (default: every method)")
     p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")

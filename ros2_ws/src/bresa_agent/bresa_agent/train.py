@@ -40,8 +40,8 @@ from bresa_sim.cmdp import EpisodeNotStarted
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa train", description=__doc__.splitlines()[0])
-    p.add_argument("--task", required=True, help=f"one of: {', '.join(TASK_ENV_CONFIGS)}")
-    p.add_argument("--method", required=True, help=f"one of: {', '.join(METHODS)}")
+    p.add_argument("--task", required=True, choices=tuple(TASK_ENV_CONFIGS), help="the task")
+    p.add_argument("--method", required=True, choices=METHODS, help="Bresa (the reflex) or the baseline (Eq. 1)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds to train (default: 0)")
     p.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the config's)")
     p.add_argument("--out", type=Path, required=True, help="run directory")

@@ -58,8 +58,8 @@ SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa tune", description=__doc__.splitlines()[0])
-    p.add_argument("--task", required=True, help=f"one of: {', '.join(SPACES)}")
-    p.add_argument("--method", default="bresa", help=f"one of: {', '.join(METHODS)} (default: bresa)")
+    p.add_argument("--task", required=True, choices=tuple(SPACES), help="the task")
+    p.add_argument("--method", default="bresa", choices=METHODS, help="(default: bresa)")
     p.add_argument("--trials", type=int, required=True, help="finished trials to reach (a rerun resumes)")
     p.add_argument("--out", type=Path, required=True, help="tuning directory: tune.db, trials/, best.yaml")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="seeds of each trial (default: 0 1)")

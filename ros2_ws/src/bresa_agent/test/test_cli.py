@@ -15,7 +15,7 @@ def test_executables_are_the_packages_console_scripts():
 def test_dispatch_usage_and_unknown_executables(capsys):
     assert bresa([]) == 2
     assert bresa(["--help"]) == 0
-    assert "ros2 run bresa_agent train" in capsys.readouterr().out
+    assert "ros2 run bresa_agent <command>" in capsys.readouterr().out
     assert bresa(["no_such_exe"]) == 2
     assert "no executable 'no_such_exe'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_:

@@ -67,7 +67,7 @@ def test_train_runs_from_the_install_tree(install, tmp_path):
 
 def test_bad_input_from_the_install_tree_exits_2(install, tmp_path):
     proc = ros2_run(install, "bresa_agent", "train", f"--task nav --method nope --out {tmp_path / 'x'}")
-    assert proc.returncode == 2 and "unknown method 'nope'" in proc.stderr
+    assert proc.returncode == 2 and "--method: invalid choice: 'nope'" in proc.stderr
     assert shutil.which("bash")
 
 
