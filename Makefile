@@ -14,7 +14,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_OUT ?= runs/demo
 DEMO_SEEDS ?= 0 1
 
-.PHONY: all install build demo lint test bench clean
+.PHONY: all install install-dev build demo lint test bench lock clean
 
 all: build
 
@@ -26,6 +26,14 @@ $(VENV)/.installed: requirements.txt $(addsuffix /setup.py,$(SRC))
 	touch $@
 
 install: $(VENV)/.installed
+
+# `make test`'s and `make lint`'s layer on top: the extras (Ray, Optuna, SB3), pytest and the linter.
+# `make demo` runs on the runtime alone.
+$(VENV)/.installed-dev: $(VENV)/.installed requirements-extras.txt requirements-dev.txt
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+install-dev: $(VENV)/.installed-dev
 
 ros2_ws/install/.built: $(VENV)/.installed $(shell find $(SRC) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
 	source $(BIN)/activate && cd ros2_ws && colcon build --base-paths src --event-handlers console_cohesion- >/dev/null
@@ -41,7 +49,7 @@ demo: build
 	$(BIN)/bresa compare $(DEMO_OUT)/bresa $(DEMO_OUT)/baseline
 
 # unused imports and undefined names, before the tests (a missing import in a test module fails only that test)
-lint: install
+lint: install-dev
 	$(BIN)/python -m pyflakes $(SRC)
 
 test: build lint
@@ -49,6 +57,14 @@ test: build lint
 
 bench: build
 	$(BIN)/bresa bench train --task nav
+
+# requirements.lock: every version of the runtime, the extras and the dev tools with their dependencies',
+# and each file's hashes, resolved on PyPI for Python 3.11 and later on every platform (uv). Install with
+# `pip install --require-hashes -r requirements.lock`.
+lock: install-dev
+	$(BIN)/uv pip compile requirements.txt $(wildcard requirements-build.txt) requirements-dev.txt \
+		--generate-hashes --universal --python-version 3.11 --quiet \
+		--custom-compile-command "make lock" -o requirements.lock
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log
