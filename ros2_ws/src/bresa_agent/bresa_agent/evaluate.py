@@ -47,6 +47,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="the trained seed to test (default: best ratio)")
     p.add_argument("--test-seed", type=int, default=10_000, help="seed of the test episodes' randomness")
     p.add_argument("--record", type=int, default=1, help="episodes whose trajectory is saved and plotted")
+    p.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                   help="the first test episode as a video, .mp4 or .gif (bresa_agent.video; the video extra)")
     p.add_argument("--out", type=Path, default=None,
                    help="output JSON (default: RUN/evaluate.json); its episodes go to the folder of its stem")
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
@@ -391,6 +393,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.episodes < 1 or args.record < 0:
             raise ConfigError("--episodes must be >= 1 and --record >= 0")
         check_seeds([args.test_seed], "--test-seed")
+        if args.video is not None:
+            _check_video(args)
         if args.out is not None:  # (before the test: its episodes go in the folder of the file's name)
             if args.out.suffix != ".json":
                 raise ConfigError(f"--out {args.out}: the result's file must end in .json")
@@ -445,6 +449,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         plot_maze_episode(recorded, MazeLayout.load(run.env.layout), recorded.with_suffix(".png"),
                           f"model test, {result['method']} seed {result['seed']}")
     print(f"-> {out}")
+    if args.video is not None:
+        return _write_video(args, run, recorded)
+    return 0
+
+
+def _check_video(args: argparse.Namespace) -> None:
+    """ConfigError for a ``--video`` that cannot be written: its name, --record 0, the graph's transport."""
+    from bresa_agent.video import check_video_path
+
+    try:
+        check_video_path(args.video)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    if args.record < 1 or args.transport != "inproc":
+        raise ConfigError("--video shows the first recorded episode: it needs --record >= 1 and --transport inproc")
+    check_out_dir(args.video.parent)
+
+
+def _write_video(args: argparse.Namespace, run: RunConfig, recorded: Path) -> int:
+    """``--video``: the first test episode's files as a video (exit 2 where the episode was not recorded)."""
+    if not recorded.is_file():
+        print(f"bresa evaluate: error: --video: {recorded} was not recorded (a resumed test whose first run "
+              "had --record 0: test again without --resume)", file=sys.stderr)
+        return 2
+    from bresa_agent.video import episode_video
+
+    frames = episode_video(recorded, run.task, run.env.load_layout(), args.video)
+    print(f"-> {args.video} (episode 1, {frames} decisions)")
     return 0
 
 

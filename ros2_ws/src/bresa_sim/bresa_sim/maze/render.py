@@ -50,7 +50,7 @@ class MazeRenderer:
         self.layout, self.width, self.height = layout, width, height
         self.reason = gl_unavailable()
         self._gl: mujoco.Renderer | None = None
-        self._top: _TopDown | None = None
+        self._top: MazeTopDown | None = None
         if self.reason is None:
             try:
                 self._gl = _open_gl(model, width, height)
@@ -58,7 +58,7 @@ class MazeRenderer:
                 self.reason = f"mujoco.Renderer failed ({type(exc).__name__}: {str(exc).splitlines()[0]})"
         if self._gl is None:
             _log_once(self.reason)
-            self._top = _TopDown(layout, width, height)
+            self._top = MazeTopDown(layout, width, height)
         self.backend = "mujoco" if self._gl is not None else "matplotlib"
         self._camera = _camera(layout, model)
 
@@ -107,7 +107,7 @@ def _camera(layout: MazeLayout, model: mujoco.MjModel) -> mujoco.MjvCamera:
     return cam
 
 
-class _TopDown:
+class MazeTopDown:
     """The maze from above in matplotlib: walls, goal region, spheres, the tip and its path."""
 
     def __init__(self, layout: MazeLayout, width: int, height: int) -> None:
@@ -130,9 +130,12 @@ class _TopDown:
         (self._path,) = ax.plot([], [], "-", color="tab:blue", linewidth=1.2)
         (self._tip,) = ax.plot([], [], "o", color="tab:red", markersize=5)
 
-    def render(self, tip: np.ndarray, spheres: np.ndarray, path: np.ndarray) -> np.ndarray:
-        for circle, p in zip(self._spheres, spheres):
-            circle.center = (float(p[0]), float(p[1]))
+    def render(self, tip: np.ndarray, spheres: np.ndarray | None, path: np.ndarray) -> np.ndarray:
+        """The frame with the spheres at ``spheres`` ((k, 2+), None: not drawn), the tip and its ``path``."""
+        for k, circle in enumerate(self._spheres):
+            circle.set_visible(spheres is not None and k < len(spheres))
+            if circle.get_visible():
+                circle.center = (float(spheres[k][0]), float(spheres[k][1]))
         self._path.set_data(path[:, 0], path[:, 1])
         self._tip.set_data([tip[0]], [tip[1]])
         return self.frame.rgb()
