@@ -6,6 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 PKGS := bresa_msgs_py bresa_controller bresa_sim bresa_agent
 SRC := $(addprefix ros2_ws/src/,$(PKGS))
+INTERFACES := ros2_ws/src/bresa_interfaces
 
 # DDS discovery stays on this machine (the README's "DDS network" says how a robot network widens it).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
@@ -18,10 +19,10 @@ DEMO_SEEDS ?= 0 1
 
 all: build
 
-$(VENV)/.installed: requirements.txt $(addsuffix /setup.py,$(SRC))
+$(VENV)/.installed: requirements.txt requirements-build.txt $(addsuffix /setup.py,$(SRC))
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(BIN)/python -m pip install --quiet -r requirements.txt -r requirements-build.txt
 	$(BIN)/python -m pip install --quiet --no-deps $(addprefix -e ,$(SRC))
 	touch $@
 
@@ -35,8 +36,11 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements-extras.txt requirements-
 
 install-dev: $(VENV)/.installed-dev
 
-ros2_ws/install/.built: $(VENV)/.installed $(shell find $(SRC) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
-	source $(BIN)/activate && cd ros2_ws && colcon build --base-paths src --event-handlers console_cohesion- >/dev/null
+# The venv is the prefix of the ROS wheels' CMake packages and ament index (bresa_interfaces' build).
+ros2_ws/install/.built: $(VENV)/.installed $(shell find $(SRC) $(INTERFACES) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
+	source $(BIN)/activate && cd ros2_ws && AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH} \
+		CMAKE_PREFIX_PATH=$(abspath $(VENV))$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH} \
+		colcon build --base-paths src --event-handlers console_cohesion- >/dev/null
 	touch $@
 
 build: ros2_ws/install/.built

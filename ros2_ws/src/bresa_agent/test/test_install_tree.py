@@ -22,7 +22,8 @@ echo "package $pkg not found" >&2; exit 1
 @pytest.fixture(scope="module")
 def install(tmp_path_factory):
     base = tmp_path_factory.mktemp("colcon")
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}",
+               AMENT_PREFIX_PATH=sys.prefix, CMAKE_PREFIX_PATH=sys.prefix)  # as the Makefile builds it
     proc = subprocess.run(
         ["colcon", "build", "--base-paths", str(WS / "src"), "--build-base", str(base / "build"),
          "--install-base", str(base / "install"), "--event-handlers", "console_cohesion-"],
@@ -38,13 +39,47 @@ def ros2_run(install, *args, timeout=300):
 
 
 def test_every_package_is_in_the_ament_index(install):
-    for pkg in ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent"):
+    for pkg in ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent", "bresa_interfaces"):
         assert (install / pkg / "share/ament_index/resource_index/packages" / pkg).is_file()
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
     assert (install / "bresa_agent/share/bresa_agent/config/nav.yaml").is_file()
     assert (install / "bresa_sim/share/bresa_sim/config/nav_layout.yaml").is_file()
     for exe in ("train", "compare", "bench"):
         assert os.access(install / "bresa_agent/lib/bresa_agent" / exe, os.X_OK)
+
+
+ROUND_TRIP = r'''
+import time
+import rclpy
+from rclpy.node import Node
+from bresa_interfaces.msg import ActionResult, ReflexEvent
+rclpy.init()
+node = Node("interfaces_round_trip")
+got = []
+node.create_subscription(ReflexEvent, "/bresa/test_reflex", got.append, 10)
+pub = node.create_publisher(ReflexEvent, "/bresa/test_reflex", 10)
+sent = ReflexEvent(seq=7, risk=0.62, minor_action=[0.002, 0.0, 300.0, 650.0], executed_action=[0.01, 0.0, 300.0, 650.0])
+sent.header.frame_id = "fr3_link0"
+deadline = time.monotonic() + 60
+while not got and time.monotonic() < deadline:
+    pub.publish(sent)
+    rclpy.spin_once(node, timeout_sec=0.1)
+m = got[0]
+print(m.seq, m.risk, m.minor_action.tolist(), m.header.frame_id, ActionResult.REFLEX)
+'''
+
+
+def test_the_typed_interfaces_build_and_travel_over_dds(install):
+    """bresa_interfaces, built by colcon with ament_cmake and rosidl's generators from the PyPI wheels,
+    loads from the install tree and a ReflexEvent round-trips over Fast DDS (loopback, its own domain)."""
+    for name in ("ActionCommand", "ReflexEvent", "ActionResult", "CriticUpdate"):
+        assert (install / "bresa_interfaces/share/bresa_interfaces/msg" / f"{name}.msg").is_file()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="97")
+    proc = subprocess.run(["bash", "-c", f". {install}/setup.sh && {sys.executable} -c \"$0\"", ROUND_TRIP],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["7", "0.62", "[0.002,", "0.0,", "300.0,", "650.0]", "fr3_link0", "2"]
 
 
 def test_train_runs_from_the_install_tree(install, tmp_path):
@@ -94,13 +129,18 @@ def test_the_docker_image_builds_with_the_makefiles_steps_from_the_sources_only(
     root = WS.parent
     dockerfile = (root / "docker" / "Dockerfile").read_text()
     assert "FROM ros:jazzy-ros-base" in dockerfile
-    assert "RUN make install" in dockerfile and "make build" in dockerfile  # the Makefile's own steps
-    # the shells import the venv's rclpy, messages and numpy 2 (the tested set), not /opt/ros/jazzy's
-    # (built against Ubuntu's numpy 1.x), though its setup script puts them first: the image's python is 3.12
-    # (in /etc/profile.d, which login shells read, and from .bashrc, which interactive ones do)
+    # one ROS stack, the image's /opt/ros/jazzy (docker/README.md): the venv sees it through its system site
+    # packages, gets none of requirements.txt's PyPI ROS wheels, and holds numpy at what the image's ROS built with
+    assert "python3 -m venv --system-site-packages .venv" in dockerfile
+    assert "grep -v -E '^ros-jazzy-' requirements.txt" in dockerfile and "-c docker/ros-from-apt.txt" in dockerfile
+    assert "numpy==1.26.4" in (root / "docker/ros-from-apt.txt").read_text()
+    assert "colcon build --base-paths ros2_ws/src" in dockerfile and "touch .venv/.installed" in dockerfile
     profile = dockerfile[dockerfile.index("RUN printf"):dockerfile.index("> /etc/profile.d/bresa.sh")]
-    assert profile.index("/opt/ros/jazzy/setup.bash") < profile.index("export PYTHONPATH=/bresa/.venv/lib/python3.12/site-packages:")
-    assert "echo 'source /etc/profile.d/bresa.sh' >> /root/.bashrc" in dockerfile
+    assert profile.index("/opt/ros/jazzy/setup.bash") < profile.index("/bresa/.venv/bin/activate") < \
+        profile.index("/bresa/ros2_ws/install/setup.bash")
+    assert "PYTHONPATH" not in profile  # nothing reordered by hand
+    assert 'ENTRYPOINT ["/entrypoint.sh"]' in dockerfile
+    assert "source /etc/profile.d/bresa.sh" in (root / "docker/entrypoint.sh").read_text()
     patterns = [line.strip() for line in (root / ".dockerignore").read_text().splitlines()
                 if line.strip() and not line.startswith("#")]
     # what a checkout builds or runs stays out of the context: `COPY . .` must not overlay the image's venv
