@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from bresa_agent import worker_sigint
 from bresa_agent.config import AgentConfig
 from bresa_agent.ddpg import RecoveryPolicy
 from bresa_agent.replay_buffer import ReplayBuffer, Transition
@@ -103,6 +104,7 @@ class Agent:
         """Offline pretraining of Q_risk and pi_rec (Sec. III-B)."""
         info: dict[str, float] = {}
         for _ in range(steps):
+            worker_sigint.safe_point()  # a Ctrl-C stops a job between two steps
             info = self.update_safety()
         return info
 

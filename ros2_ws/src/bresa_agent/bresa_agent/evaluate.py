@@ -18,9 +18,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import multiprocessing as mp
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -31,7 +31,7 @@ from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run,
                                  with_env_overrides)
-from bresa_agent.jobs import interrupt_children
+from bresa_agent.jobs import stop_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import best_seed, ratio, trained_episodes
@@ -178,19 +178,23 @@ class Tester:
 
 _tester: Tester | None = None
 """The worker process's Tester (``--workers`` > 1)."""
+_tester_args: tuple = ()
 
 
 def _start_worker(*args) -> None:
     from bresa_agent.runtime import single_thread_cpu
 
-    global _tester
+    global _tester_args
     worker_sigint.install()  # a Ctrl-C stops its episode; so does its command's death
     single_thread_cpu()
-    _tester = Tester(*args)
+    _tester_args = args
 
 
 def _worker_episode(k: int) -> dict[str, Any]:
+    global _tester
     with worker_sigint.job(f"test episode {k}"):
+        if _tester is None:  # (in the job: a worker that a Ctrl-C found starting builds none)
+            _tester = Tester(*_tester_args)
         return _tester.episode(k)
 
 
@@ -317,15 +321,17 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             if tester is None:
                 single_thread_cpu()
                 tester = Tester(*args[:7], trace=trace, eps_safe=threshold)
-            for k in todo:
-                try:
-                    finished(tester.episode(k))
-                except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
-                    raise ModelTestStopped(str(exc), out_dir) from exc
-                if worker_sigint.requested():  # a SIGINT whose KeyboardInterrupt was lost on its way
-                    worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
+            # a Ctrl-C stops the test between two decisions (through the graph, rclpy's handler stays)
+            with worker_sigint.in_this_process() if transport == "inproc" else nullcontext():
+                for k in todo:
+                    try:
+                        finished(tester.episode(k))
+                    except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
+                        raise ModelTestStopped(str(exc), out_dir) from exc
+                    if worker_sigint.requested():  # it came after the episode's last decision
+                        worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
         elif todo:
-            ctx = mp.get_context("spawn")
+            ctx = worker_sigint.spawn_context()  # (a Ctrl-C while a worker starts waits for its handler)
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
                                      initargs=args) as pool:
                 try:
@@ -333,7 +339,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                         finished(future.result())
                 except (KeyboardInterrupt, worker_sigint.Interrupted):  # no episode starts; the running ones stop
                     pool.shutdown(wait=False, cancel_futures=True)
-                    interrupt_children()  # (a SIGINT to the command alone)
+                    stop_children()  # (a SIGINT to the command alone; a worker still starting is ended)
                     raise KeyboardInterrupt from None
     finally:
         if tester is not None:

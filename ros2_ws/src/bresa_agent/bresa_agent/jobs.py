@@ -32,7 +32,8 @@ Ctrl-C reaches the pool's workers too) before the command interrupts them itself
 
 INTERRUPT_AGAIN_S = 10.0
 """A job still running this long after the command interrupted it is interrupted again: a SIGINT stops a
-job at once, so the interrupt or its KeyboardInterrupt was lost on the way (``worker_sigint``)."""
+job at its next safe point, between two decisions (``worker_sigint``), so the interrupt was lost on the way
+(a Ray task's process that had not yet installed the handler)."""
 
 
 class Reinterrupt:
@@ -90,6 +91,17 @@ def interrupt_children() -> None:
             os.kill(child.pid, signal.SIGINT)
         except (ProcessLookupError, TypeError):  # gone, or not started
             pass
+
+
+def stop_children(grace_s: float = INTERRUPT_GRACE_S) -> None:
+    """For workers whose jobs keep nothing (the model test's episodes, whose rows the command writes):
+    SIGINT, then SIGTERM to those still there after ``grace_s``: a worker that a Ctrl-C found importing
+    its modules takes it only once they are loaded (``worker_sigint.spawn_context``)."""
+    interrupt_children()
+    deadline = time.monotonic() + grace_s
+    while mp.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    terminate_children()
 
 
 @dataclass(frozen=True)
@@ -150,7 +162,7 @@ class PoolBackend:
 
     def _ensure(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=worker_sigint.spawn_context(),
                                              initializer=worker_sigint.install)
         return self._pool
 

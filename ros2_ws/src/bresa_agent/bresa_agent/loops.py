@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from bresa_agent import worker_sigint
 from bresa_agent.agent import Agent
 from bresa_agent.replay_buffer import Transition
 from bresa_controller.reflex import Reflex, too_risky
@@ -70,6 +71,7 @@ def _run_episode(env: ReflexiveEnv, base: ReflexiveEnv, agent: Agent, reflex: bo
     obs, _ = env.reset()
     reflexed = False
     while True:
+        worker_sigint.safe_point()  # a Ctrl-C stops a job between two decisions (the episode is dropped)
         if reflex:  # Algorithm 1, line 5
             use_recovery, decision_risk = reflexed, None
             action = agent.recovery_action(obs, explore=learn) if use_recovery else agent.task_action(obs, deterministic)

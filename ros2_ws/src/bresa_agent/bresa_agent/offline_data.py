@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bresa_agent import worker_sigint
 from bresa_agent.config import OfflineConfig
 from bresa_agent.replay_buffer import Transition
 from bresa_sim.maze import MazeEnv
@@ -95,6 +96,7 @@ def collect(env, cfg: OfflineConfig, rng: np.random.Generator, sample_start, sam
     act, rew, cost, done = np.zeros((n, act_dim)), np.zeros(n), np.zeros(n), np.zeros(n)
     kept = safe = attempted = minorized = 0
     while kept < n:
+        worker_sigint.safe_point()  # a Ctrl-C stops a job between two starts
         env.reset(options={"start": sample_start()})
         for _ in range(cfg.max_consecutive):
             s = env.state().copy()

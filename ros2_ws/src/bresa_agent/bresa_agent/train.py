@@ -172,7 +172,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     pool: ProcessPoolExecutor | None = None
     try:
         ctrl_c.install()
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_sigint.install)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=worker_sigint.spawn_context(),
+                                   initializer=worker_sigint.install)
         futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
                                str(offline_dir) if offline_dir else None): s for s in seeds}
         pending = set(futures)

@@ -186,7 +186,7 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
                 checkpoint()
             progress({"seed": seed, "phase": "train", "episode": episode, **totals})
-            if worker_sigint.requested() and episode < run.episodes:  # its KeyboardInterrupt was lost on its way
+            if worker_sigint.requested() and episode < run.episodes:  # a Ctrl-C: stop here, nothing lost
                 checkpoint()
                 worker_sigint.stop(f"seed {seed} after episode {episode} (checkpoint written)")
     finally:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import multiprocessing as mp
 import os
 import shlex
 import sys
@@ -329,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ended = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     finished = len(study.get_trials(deepcopy=False, states=ended))
     workers = args.workers or os.cpu_count() or 1
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=worker_sigint.spawn_context(),
                                initializer=worker_sigint.install)
     if args.pruner == "median":
         study.pruner = optuna.pruners.MedianPruner(n_startup_trials=args.startup_trials)

@@ -1,27 +1,29 @@
-"""How a worker process (a study's pool worker or Ray task, a seed of ``bresa train``) takes SIGINT.
+"""How a process that runs jobs (a study's pool worker or Ray task, a seed of ``bresa train``, the model
+test's episodes) takes SIGINT: the handler records the request and the job stops at its next safe point.
 
 SIGINT reaches a worker from a terminal's Ctrl-C (the whole process group), from the command that runs
 it (``jobs.interrupt_children``) or, on Ray, from ``ray.cancel`` (which simulates one in the task's
-process). A running job stops at once: this handler raises KeyboardInterrupt wherever the job is. With
-Python's default handler in a Ray task, a study's cancelled jobs ran on to their end instead, in 2 of 2
-runs of the Ray Ctrl-C test beside two busy processes (and in 2 of 4 clean runs of the suite); with a
-handler of the task's own installed at its start (this one, or a diagnostic one that logged and raised)
-they stopped in 16 of 16. Why the default one lost the interrupt is not established, and an exception
-raised inside a C extension's call depends on that code to pass it on; so the handler also remembers the
-signal, and the trainer (and the model test) ask ``requested()`` at each episode's end: a job whose
-KeyboardInterrupt was lost stops there, after a checkpoint, and says where the signal found it.
+process). The handler raises nothing. A KeyboardInterrupt raised from a signal handler comes out wherever
+the main thread is: inside llvmlite's ctypes callback (numba's object cache) Python printed "Exception
+ignored on calling ctypes callback function" and a traceback, inside ``torch.save``'s C++ writer it came
+out as a RuntimeError, and a Ray task's was lost (the job ran on to its end). Instead the job asks at its
+safe points: ``safe_point()`` between the decisions of an episode, the pretraining steps and the offline
+data's starts raises KeyboardInterrupt there (the episode in progress is dropped, the last checkpoint
+stays), and the trainer and the model test look at ``requested()`` after each episode, where they write
+what they have before ``stop()``.
 
-A SIGINT to an idle worker (fewer jobs left than workers) is only remembered, without a traceback (the
-default handler raised in the pool's queue wait, printed a traceback and the worker left the pool): the
-next job handed to that worker stops before it starts.
+A SIGINT to an idle worker (fewer jobs left than workers) is only recorded: the next job handed to that
+worker stops before it starts. A command that runs a job in its own process (``bresa evaluate --workers
+1``) takes SIGINT the same way while the job runs (``in_this_process``), except that a second SIGINT
+raises KeyboardInterrupt at once, a way out of a job that reaches no safe point.
 """
 from __future__ import annotations
 
 import ctypes
 import multiprocessing
+import multiprocessing.context
 import os
 import signal
-import sys
 import threading
 import time
 import traceback
@@ -36,25 +38,51 @@ class Interrupted(Exception):
 _job_running = False
 _requested: str | None = None
 """Where the last SIGINT found this process (file:line in function), None if none came."""
+_second_raises = False
+"""A command's own process (``in_this_process``): a SIGINT after the first raises KeyboardInterrupt."""
 
 
 def _on_sigint(signum, frame) -> None:
     global _requested
+    if _second_raises and _requested is not None:
+        raise KeyboardInterrupt
     where = traceback.extract_stack(frame, limit=1)[-1] if frame is not None else None
     _requested = f"{where.filename}:{where.lineno} in {where.name}" if where else "a C call"
-    if _job_running:
-        raise KeyboardInterrupt
+
+
+class _BlockedProcess(multiprocessing.context.SpawnProcess):
+    def start(self) -> None:
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            super().start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+class _BlockedSpawn(multiprocessing.context.SpawnContext):
+    Process = _BlockedProcess
+
+
+def spawn_context() -> multiprocessing.context.SpawnContext:
+    """The spawn context of a pool whose initializer is ``install``: its workers start with SIGINT blocked
+    (a signal mask is inherited through exec), so that a Ctrl-C while one imports its modules stays
+    pending until ``install`` takes it, instead of a KeyboardInterrupt and a traceback in the middle of an
+    import. The command's own SIGINT goes on to its other threads meanwhile (Python's resource tracker
+    is started the same way)."""
+    return _BlockedSpawn()
 
 
 def install(forget: bool = False) -> None:
     """Take SIGINT this way in this process: a pool's initializer (whose worker also stops when its command
     dies: ``_stop_when_orphaned``); a Ray task, first thing, with ``forget=True`` (a Ray worker process runs
-    task after task; a signal for an earlier one is no longer meant)."""
+    task after task; a signal for an earlier one is no longer meant). A SIGINT held back by
+    ``spawn_context`` comes now, and is recorded."""
     global _requested
     signal.signal(signal.SIGINT, _on_sigint)
     if forget:
         _requested = None
-    else:
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if not forget:
         threading.Thread(target=_stop_when_orphaned, daemon=True, name="orphan-watch").start()
 
 
@@ -107,22 +135,44 @@ def requested() -> str | None:
     return _requested
 
 
+def safe_point() -> None:
+    """Where a running job may stop: KeyboardInterrupt if a SIGINT came since it started (or since
+    ``install``), else nothing. Outside ``running()`` (a job called directly), nothing: such a caller stops
+    at an episode's end (``requested``)."""
+    if _requested is not None and _job_running:
+        raise KeyboardInterrupt(f"SIGINT at {_requested}")
+
+
 @contextmanager
 def running() -> Iterator[None]:
-    """A job runs: a SIGINT now raises KeyboardInterrupt (besides being remembered). An error that ends
-    the job after a SIGINT is that interrupt, surfaced as another exception by C++ code it crossed:
-    raised in ``torch.save``'s writer, a KeyboardInterrupt comes out as RuntimeError ("[enforce fail at
-    inline_container.cc] unexpected pos"), which made a study's interrupted job a failed one."""
+    """A job runs: a SIGINT now stops it at its next ``safe_point``."""
     global _job_running
     _job_running = True
     try:
         yield
-    except Exception as exc:
-        if _requested is not None:
-            raise KeyboardInterrupt(f"SIGINT at {_requested}, surfaced as {type(exc).__name__}: {exc}") from exc
-        raise
     finally:
         _job_running = False
+
+
+@contextmanager
+def in_this_process() -> Iterator[None]:
+    """A job runs in the command's own process: a SIGINT is recorded and stops it at its next
+    safe point (KeyboardInterrupt, which the command reports as its interruption), a second one raises
+    KeyboardInterrupt at once. The handler before it is put back after. From another thread than the
+    main one (no signal comes there), only ``running()``."""
+    global _requested, _second_raises
+    if threading.current_thread() is not threading.main_thread():
+        with running():
+            yield
+        return
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    _requested, _second_raises = None, True
+    try:
+        with running():
+            yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _requested, _second_raises = None, False
 
 
 @contextmanager
@@ -139,8 +189,6 @@ def job(name: str) -> Iterator[None]:
 
 
 def stop(what: str) -> None:
-    """Stop a job whose SIGINT did not: say where the signal found it and raise KeyboardInterrupt here (a
-    point where ``what``, such as "seed 3 after episode 12 (checkpoint written)", can stop cleanly)."""
-    print(f"SIGINT at {_requested} did not stop the job (its KeyboardInterrupt was lost there): {what} stops now",
-          file=sys.stderr, flush=True)
-    raise KeyboardInterrupt
+    """Stop a job whose SIGINT came at a point where ``what`` (such as "seed 3 after episode 12 (checkpoint
+    written)") can stop cleanly: KeyboardInterrupt saying so."""
+    raise KeyboardInterrupt(f"SIGINT at {_requested}: {what} stops")

@@ -149,7 +149,8 @@ def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path, workers
                                lambda: (done.is_file() and len(done.read_text().splitlines()) > 2
                                         and not started.append(time.monotonic())), whole_group,
                                tmp_path / "stderr.txt", stop_timeout=30)
-    assert code == 130 and "interrupted; the test episodes done are kept" in err and "Traceback" not in err, err
+    assert code == 130 and "interrupted; the test episodes done are kept" in err, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err  # wherever the SIGINT found each process
     assert time.monotonic() - started[0] < 20  # not after the remaining episodes
     kept = len(done.read_text().splitlines()) - 1
     assert bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic",
