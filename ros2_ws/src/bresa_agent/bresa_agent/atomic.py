@@ -1,35 +1,22 @@
-"""Atomic file writes: write a sibling temporary file, fsync, then rename over the target."""
+"""Atomic file writes: write a sibling temporary file, fsync, then rename over the target
+(``bresa_msgs_py.atomic_write``, the one implementation). A write the file system refuses (the disk full,
+read-only, no permission) raises ``WriteFailed`` naming the file and why; the file before stays whole."""
 from __future__ import annotations
 
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import torch
+from bresa_msgs_py.atomic_write import WriteFailed, write_atomic, write_failed
 
-
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+__all__ = ["WriteFailed", "write_failed", "csv_text", "save_figure", "torch_jit_save", "torch_save", "write_bytes", "write_csv",
+           "write_json", "write_text"]
 
 
 def _atomic(path: Path, write: Callable[[Any], None], mode: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600 files: give the result the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, write, mode)
 
 
 def write_text(path: Path, text: str) -> None:
@@ -58,6 +45,8 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], fields: Sequence[str])
 
 
 def torch_save(path: Path, obj: Any) -> None:
+    import torch  # (here: the CLI imports this module for WriteFailed, without torch)
+
     _atomic(path, lambda f: torch.save(obj, f), "wb")
 
 
@@ -68,4 +57,6 @@ def save_figure(path: Path, fig, **savefig_kwargs: Any) -> None:
 
 def torch_jit_save(path: Path, module: Any, extra_files: dict[str, str] | None = None) -> None:
     """A TorchScript module (``torch.jit.save``, with ``extra_files`` stored beside it in the archive)."""
+    import torch
+
     _atomic(path, lambda f: torch.jit.save(module, f, _extra_files=extra_files or {}), "wb")

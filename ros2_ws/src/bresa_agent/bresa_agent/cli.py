@@ -171,10 +171,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if args and args[0] == name:
         args.pop(0)
-    entry = table[name].load()
     sys.argv = [f"bresa {name}", *args]
-    result = entry(args)
-    return int(result or 0)
+    return run_entry(f"bresa {name}", lambda: table[name].load()(args))
+
+
+def run_entry(prog: str, call) -> int:
+    """``call()``'s exit code, with the two ends no command should show as a traceback: a Ctrl-C that
+    reached no handler of the command's (130, "interrupted", e.g. during its imports) and a file the
+    system refused to write (1, one line naming the file and why: "no space left on device")."""
+    from bresa_msgs_py.atomic_write import WriteFailed
+
+    try:
+        return int(call() or 0)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except WriteFailed as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,6 +1,9 @@
 """Where a command writes its outputs (``--out``, ``--offline-dir``): refused before any work where
-nothing could be written there (ConfigError: exit 2 from the CLI), rather than failing half-way; and
-what a run directory keeps of its start (``config.yaml``, ``layout.json``), which a resume checks."""
+nothing could be written there (a file in the way, a read-only file system, no permission) or where its
+file system has less than ``MIN_FREE_BYTES`` free (ConfigError: exit 2 from the CLI), rather than failing
+half-way; and what a run directory keeps of its start (``config.yaml``, ``layout.json``), which a resume
+checks. A disk that fills later fails the write that finds it full (``atomic.WriteFailed``: one line
+naming the file, exit 1), the files written before it whole."""
 from __future__ import annotations
 
 import dataclasses
@@ -17,9 +20,14 @@ from bresa_agent.config import UPDATE_KEYS, ConfigError, RunConfig
 from bresa_agent.yaml_values import dotted
 
 
+MIN_FREE_BYTES = 16 * 2**20
+"""The least free space a command starts with on the file system of its outputs: a run's checkpoint holds
+its replay buffers (megabytes), and is written beside the previous one before it replaces it."""
+
+
 def check_out_dir(out: Path, flag: str = "--out") -> None:
-    """ConfigError where ``out`` cannot be made or written: a file in its place or above it, or its nearest
-    existing directory not writable."""
+    """ConfigError where ``out`` cannot be made or written: a file in its place or above it, its nearest
+    existing directory not writable, or under ``MIN_FREE_BYTES`` free there."""
     out = Path(out)
     above = next((p for p in [out.absolute(), *out.absolute().parents] if p.exists()), None)
     if above is not None and not above.is_dir():
@@ -29,6 +37,11 @@ def check_out_dir(out: Path, flag: str = "--out") -> None:
             os.rmdir(tempfile.mkdtemp(prefix=".bresa-probe-", dir=above))
         except OSError as exc:
             raise ConfigError(f"{flag} {out}: cannot write in {above} ({exc.strerror or exc})") from None
+        fs = os.statvfs(above)
+        if fs.f_bavail * fs.f_frsize < MIN_FREE_BYTES:
+            raise ConfigError(f"{flag} {out}: {fs.f_bavail * fs.f_frsize / 2**20:.1f} MiB free on the file system "
+                              f"of {above}, under the {MIN_FREE_BYTES // 2**20} MiB a run needs; free some space or "
+                              "choose another directory")
 
 
 def layout_json(run: RunConfig) -> str:

@@ -200,6 +200,8 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                         print(f"seed {futures[f]} failed: {failures[futures[f]]}", file=sys.stderr)
                     else:
                         interrupted.append(futures[f])
+                except atomic.WriteFailed as exc:  # the disk full, read-only: one line naming the file
+                    failures[futures[f]] = str(exc)
                 except Exception as exc:  # one seed failing does not stop the others
                     failures[futures[f]] = f"{type(exc).__name__}: {exc}"
                     traceback.print_exception(exc, file=sys.stderr)
@@ -243,7 +245,12 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
         summary["interrupted"] = sorted(interrupted)
     if behind:
         summary["behind"] = behind
-    atomic.write_json(out / "summary.json", summary)
+    try:
+        atomic.write_json(out / "summary.json", summary)
+    except atomic.WriteFailed:  # (the command says why each seed failed before it says this)
+        for seed, why in failures.items():
+            print(f"seed {seed} failed: {why}", file=sys.stderr)
+        raise
     if plots and runs and "interrupted" not in summary:
         from bresa_agent.plots import plot_run
 

@@ -12,6 +12,7 @@ import fcntl
 import hashlib
 import io
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -190,9 +191,26 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
                 checkpoint()
                 worker_sigint.stop(f"seed {seed} after episode {episode} (checkpoint written)")
     finally:
-        writer.close()
+        _close_tb(writer, seed_dir / "tb", failing=sys.exc_info()[0] is not None)
     wall_s += time.perf_counter() - started
     return _summary(seed, rows, wall_s, timing)
+
+
+def _close_tb(writer, tb_dir: Path, failing: bool) -> None:
+    """Close the TensorBoard writer. Where the file system refuses its last events (the disk full), its
+    event files stay as they are and tensorboardX's own flush at the process's end is disarmed (it would
+    fail again, with a traceback); unless the seed is failing already, WriteFailed names ``tb_dir``."""
+    try:
+        writer.close()
+    except OSError as exc:
+        for events in (writer.all_writers or {}).values():
+            events.event_writer._closed = True  # (its atexit cleanup closes an open one only)
+            try:
+                events.event_writer._worker.stop()  # its thread, which would fail on a closed queue
+            except (OSError, AttributeError):
+                pass
+        if not failing:
+            raise atomic.write_failed(tb_dir, exc) from None
 
 
 def _raw_text(path: Path) -> str:

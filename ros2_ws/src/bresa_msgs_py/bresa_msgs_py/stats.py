@@ -1,13 +1,16 @@
 """The timing file a node writes at exit for ``bresa bench graph`` (its ``stats_path`` parameter).
 
-Written whole or not at all (a temporary file renamed over it): the benchmark reads it after the node has
-exited, and a node killed while writing leaves the previous file, never half a one.
+Written whole or not at all (``atomic_write``: a temporary file, fsynced, renamed over it): the benchmark
+reads it after the node has exited, and a node killed while writing leaves the previous file, never half
+a one.
 """
 from __future__ import annotations
 
 import json
 from pathlib import Path
 from typing import Any
+
+from bresa_msgs_py.atomic_write import write_atomic
 
 
 def check_stats_path(path: str) -> None:
@@ -20,7 +23,5 @@ def write_stats(path: str, data: dict[str, Any]) -> None:
     """``data`` as JSON to ``path``; an empty path writes nothing."""
     if not path:
         return
-    target = Path(path)
-    tmp = target.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data))
-    tmp.replace(target)
+    text = json.dumps(data)
+    write_atomic(Path(path), lambda f: f.write(text))
