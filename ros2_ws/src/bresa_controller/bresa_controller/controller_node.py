@@ -20,6 +20,11 @@ an action wait ``critic_wait`` for the first one, then rejects it. ``dry_run`` p
 ``/bresa/controller/effort_dry_run`` and commands zero. The parameters are read at start-up, and a later set is
 refused (``bresa_msgs_py.parameters``).
 
+The arm is the shipped Panda + peg (``bresa_controller.robot_model``) unless ``robot_description`` (the URDF's XML,
+ros2_control's convention) or ``urdf_path`` names another, whose joints must be ``joint_names`` and which must have
+``tip_frame`` (the end effector of Eq. 2) and ``ft_frame`` (a sensor-frame wrench's axes); otherwise the node stops
+at start-up (exit 2) naming what is missing.
+
 ``/bresa_controller/home`` (std_srvs/Trigger) brings the peg back to the start without a person
 (``bresa_controller.homing``: up out of the channel, over the walls, down at ``home_start``); it answers when the
 peg is there, or with ``success: false`` after a contact or ``home_timeout`` (holding). The agent's
@@ -48,7 +53,7 @@ from bresa_controller.critic_updates import CriticUpdates, node_log
 from bresa_controller.ft_watch import WrenchWatch
 from bresa_controller.impedance import CartesianImpedance, warm_up
 from bresa_controller.reflex import Reflex
-from bresa_controller.robot_model import load_pinocchio
+from bresa_controller.robot_model import load_arm_model, robot_description_text
 from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.state_gap import StateGap
 from bresa_controller.tick_request import TickRequest
@@ -82,7 +87,14 @@ class ControllerNode(Node):
         self.state_gap = StateGap(prm.max_state_gap)
         self.topics = TopicNames.declare(self)
 
-        self.model, _, self.tip = load_pinocchio()
+        # the arm's URDF (robot_description or urdf_path; default the shipped Panda + peg): a model that cannot be
+        # driven (no such frame, other joints than joint_names) stops the node here, saying what is missing
+        urdf = robot_description_text(prm.robot_description, prm.urdf_path)
+        arm = load_arm_model(urdf, prm.tip_frame, prm.ft_frame, prm.joint_names if urdf is not None else None)
+        self.model, self.tip = arm.model, arm.tip
+        self.ft_rotation = arm.ft_rotation
+        """R_tip_ft (3, 3): a sensor-frame wrench's axes in the tip's."""
+        self._ft_rotated = not np.allclose(self.ft_rotation, np.eye(3), atol=1e-12)
         critic, critic_path = None, prm.critic_path
         if critic_path:
             critic = TorchScriptCritic(critic_path)  # at start-up a bad file is fatal: say why and stop
@@ -327,6 +339,8 @@ class ControllerNode(Node):
         wrench = self.wrench
         if self.wrench_frame not in self.params.world_frames:  # a sensor-frame reading: into world axes
             R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
+            if self._ft_rotated:
+                R = R @ self.ft_rotation
             wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
         self.controller.observe(js.position, js.velocity, wrench)
         wrench_lost = self.wrench_watch.lost

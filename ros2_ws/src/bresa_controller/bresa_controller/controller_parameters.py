@@ -70,6 +70,16 @@ class ControllerParameters:
     critic_wait: float
     """Bresa: an action that comes before the first critic waits this long (s) for it, then is rejected
     (the critic and the actions arrive on different threads, in no fixed order)."""
+    robot_description: str = ""
+    """The URDF of the arm driven, as XML text (ros2_control's ``robot_description``); "" with ``urdf_path`` "":
+    the shipped Panda + peg (``bresa_controller.robot_model``), onto whose joints ``joint_names`` map in order.
+    A given URDF's joints must be ``joint_names`` (others, such as fingers, are locked)."""
+    urdf_path: str = ""
+    """The same URDF from a file (one of the two, or neither)."""
+    tip_frame: str = "peg_tip"
+    """The URDF frame of the end effector x of the impedance law (Eq. 2): the peg's end."""
+    ft_frame: str = "peg"
+    """The URDF frame a sensor-frame wrench is expressed in (rigidly on the tip's link): the F/T sensor's."""
 
     @property
     def max_ticks(self) -> int:
@@ -122,7 +132,9 @@ def declare_parameters(node) -> ControllerParameters:
         tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
         thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
         critic_wait=float(p("critic_wait", 2.0)), wrench_best_effort=bool(p("wrench_best_effort", False)),
-        world_frames=("", *(str(v) for v in p("world_frames", ["world", "panda_link0", "fr3_link0"]))))
+        world_frames=("", *(str(v) for v in p("world_frames", ["world", "panda_link0", "fr3_link0"]))),
+        robot_description=str(p("robot_description", "")), urdf_path=str(p("urdf_path", "")),
+        tip_frame=str(p("tip_frame", "peg_tip")), ft_frame=str(p("ft_frame", "peg")))
     for name in ("max_state_age", "max_state_gap", "max_wrench_age", "critic_wait", "nullspace_stiffness"):
         if not (np.isfinite(getattr(prm, name)) and getattr(prm, name) >= 0):
             raise ValueError(f"{name} must be >= 0, got {getattr(prm, name)}")

@@ -143,3 +143,83 @@ def load_pinocchio(tool: ToolConfig = ToolConfig(), gravity: bool = False):
     if not gravity:
         model.gravity.linear[:] = 0.0
     return model, model.createData(), model.getFrameId("peg_tip")
+
+
+class RobotModelError(ValueError):
+    """A robot description the controller cannot drive: it says what is missing (the node exits 2)."""
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """The Pinocchio model the controller drives, with its tool's frames."""
+
+    model: object
+    """pinocchio.Model of the 7 arm joints (others locked at zero), zero gravity (the driver compensates it)."""
+    tip: int
+    """The frame id of ``tip_frame``: the end effector x of the impedance law (Eq. 2)."""
+    ft_rotation: np.ndarray
+    """(3, 3) R_tip_ft: the F/T frame's axes in the tip's (constant: the two are rigidly attached)."""
+
+
+DEFAULT_TIP_FRAME, DEFAULT_FT_FRAME = "peg_tip", "peg"
+"""The shipped model's tool frames (the peg's end; the sensor's measuring frame, where the peg is mounted)."""
+
+
+def robot_description_text(robot_description: str = "", urdf_path: str = "") -> str | None:
+    """The URDF text of the ``robot_description`` parameter (ros2_control's convention: the XML itself) or of the
+    file ``urdf_path``; None for neither (the shipped Panda + peg). RobotModelError for both, or a file that
+    does not read."""
+    if robot_description and urdf_path:
+        raise RobotModelError("robot model: give robot_description or urdf_path, not both")
+    if not urdf_path:
+        return robot_description or None
+    try:
+        return Path(urdf_path).read_text()
+    except OSError as exc:
+        raise RobotModelError(f"robot model: urdf_path {urdf_path}: {exc.strerror or exc}") from None
+
+
+def load_arm_model(urdf: str | None = None, tip_frame: str = DEFAULT_TIP_FRAME, ft_frame: str = DEFAULT_FT_FRAME,
+                   joint_names: tuple[str, ...] | None = None) -> ArmModel:
+    """The controller's model of the arm in ``urdf`` (None: the shipped Panda + peg, whose joints the driver's
+    ``joint_names`` map onto in order). A given URDF's movable joints other than ``joint_names`` (fingers)
+    are locked at zero; then its joints must be ``joint_names``, in that order. RobotModelError naming what is
+    wrong: a URDF that does not load, a missing joint or frame, an F/T frame not rigidly on the tip's link."""
+    import pinocchio as pin
+
+    if urdf is None:
+        model = pin.buildModelFromXML(panda_peg_urdf(ToolConfig()))
+        names = ARM_JOINTS
+    else:
+        try:
+            model = pin.buildModelFromXML(urdf)
+        except (ValueError, RuntimeError) as exc:
+            raise RobotModelError(f"robot model: the URDF does not load: {str(exc).splitlines()[0]}") from None
+        names = tuple(joint_names or ())
+        present = set(model.names[1:])
+        missing = [name for name in names if name not in present]
+        if missing:
+            raise RobotModelError(f"robot model: the URDF lacks the joints {missing} of joint_names; it has "
+                                  f"{list(model.names[1:])}")
+        others = [model.getJointId(name) for name in model.names[1:] if name not in names]
+        if others:
+            model = pin.buildReducedModel(model, others, pin.neutral(model))
+        if tuple(model.names[1:]) != names:
+            raise RobotModelError(f"robot model: the URDF's joints {list(model.names[1:])} are not joint_names "
+                                  f"{list(names)} in that order")
+    if model.nq != len(ARM_JOINTS) or model.nv != len(ARM_JOINTS):
+        raise RobotModelError(f"robot model: {model.nq} joint coordinates, the controller drives "
+                              f"{len(ARM_JOINTS)} revolute joints")
+    frames = {}
+    for role, name in (("tip_frame", tip_frame), ("ft_frame", ft_frame)):
+        if not model.existFrame(name):
+            raise RobotModelError(f"robot model: no frame {name!r} ({role}) in the URDF; its links: "
+                                  f"{[f.name for f in model.frames if f.type == pin.FrameType.BODY]}")
+        frames[role] = model.getFrameId(name)
+    tip, ft = frames["tip_frame"], frames["ft_frame"]
+    if model.frames[tip].parentJoint != model.frames[ft].parentJoint:
+        raise RobotModelError(f"robot model: ft_frame {ft_frame!r} and tip_frame {tip_frame!r} are on links that "
+                              f"move apart (a sensor reading would need another joint's angle)")
+    rotation = model.frames[tip].placement.rotation.T @ model.frames[ft].placement.rotation
+    model.gravity.linear[:] = 0.0
+    return ArmModel(model, tip, np.array(rotation, dtype=np.float64))

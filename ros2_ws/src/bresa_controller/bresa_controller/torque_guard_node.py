@@ -64,7 +64,7 @@ class TorqueGuardNode(Node):
         self.guard = StaleTorqueGuard(self.config)
         self.stopping = False
         self.forwarded = self.rejected = 0
-        self._log_rejected = Throttle(1.0)
+        self._log_rejected, self._log_silence, self._log_back = Throttle(1.0), Throttle(1.0), Throttle(1.0)
         self._zero = cdr.float64_array([0.0] * N_JOINTS)
         # the effort controller's subscription: SystemDefaultsQoS keep_last(1), reliable (bresa_sim.driver_profiles)
         self.pub = self.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
@@ -83,8 +83,8 @@ class TorqueGuardNode(Node):
             return
         self.pub.publish(data)
         self.forwarded += 1
-        if self.guard.command(time.monotonic()):
-            self.get_logger().info("commands back: forwarding them again")
+        if self.guard.command(time.monotonic()) and self._log_back():
+            self.get_logger().info(f"commands back: forwarding them again{self._log_back.note()}")
 
     def run(self) -> None:
         """Forward until shutdown; zero whenever the commands have gone stale."""
@@ -93,10 +93,11 @@ class TorqueGuardNode(Node):
             trips = self.guard.trips
             if self.guard.zero_due(time.monotonic()):
                 self.pub.publish(self._zero)
-                if self.guard.trips != trips:  # the silence's first zero (logged after it went out)
+                if self.guard.trips != trips and self._log_silence():  # a silence's first zero (logged after it)
                     silent = time.monotonic() - self.guard.last_command
                     self.get_logger().warn(f"no command for {1e3 * silent:.1f} ms (deadline "
-                                           f"{1e3 * self.config.deadline:g} ms): zero torque commanded")
+                                           f"{1e3 * self.config.deadline:g} ms): zero torque commanded"
+                                           f"{self._log_silence.note()}")
 
     def request_stop(self, *_args) -> None:
         self.stopping = True

@@ -134,7 +134,7 @@ class SimNode(Node):
                                                  stream_qos(**vars(prof.merged_qos)))
                            if prof.merged_joint_states else None)
         self._merged_every = driver_profiles.merged_every(prof, self.dt)
-        self._merged_next_ns = 0
+        self._merged_next_ns, self._merged_tick = 0, -1
         wrenches = prof.wrenches or (driver_profiles.WrenchStream(self.topics.wrench, WRENCH_FRAME),)
         # the 1 kHz messages go out serialized (``bresa_msgs_py.cdr``): rclpy's conversion of Python
         # messages cost more than writing the bytes from a template
@@ -240,7 +240,8 @@ class SimNode(Node):
         self.pub_state.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
         if self._merged_every:  # joint_state_publisher: on its own timer (lockstep: every n-th tick), its own stamp
             if self.mode == "lockstep":
-                if self.ticks % self._merged_every == 0:
+                if self.ticks % self._merged_every == 0 and self.ticks != self._merged_tick:  # (not a re-publish)
+                    self._merged_tick = self.ticks
                     self.pub_merged.publish(self._state_cdr.encode(ns, p.q, p.dq, self.tau))
             elif ns >= self._merged_next_ns:
                 period = int(1e9 / self.profile.merged_rate)
