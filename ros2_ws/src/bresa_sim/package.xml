@@ -18,6 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>  <!-- render_mode="rgb_array" -->
   <exec_depend>pinocchio</exec_depend>
   <!-- no rosdep key; pip installs them from the repository's requirements.txt: mujoco, gymnasium -->
 
