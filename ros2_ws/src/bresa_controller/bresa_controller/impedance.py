@@ -19,10 +19,12 @@ import numpy as np
 import pinocchio as pin
 
 from bresa_controller.impedance_kernels import (
-    AT_E, AT_EDOT, AT_G, AT_TAU, AT_W, N, forward_terms, impedance_torque, saturate_into,
+    AT_E, AT_EDOT, AT_G, AT_TAU, AT_W, N, forward_tick, impedance_torque, saturate_into, state_size, state_views,
+    trajectory_torque,
 )
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
 from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
+from bresa_controller.trajectory import LinearTrajectory
 
 _ZERO3 = np.zeros(3)
 _REGULARIZATION = 1e-11
@@ -198,10 +200,9 @@ class CartesianImpedance:
         if not 0 <= frame_id < model.nframes:
             raise ValueError(f"frame_id {frame_id} is not a frame of the model")
         self.model, self.data, self.frame_id, self.config = model, data, frame_id, config
-        # per-joint arrays rather than Python scalars: a scalar costs a conversion per ufunc call
-        self._k_ns = np.full(model.nv, config.nullspace_stiffness)
-        self._d_ns = np.full(model.nv, config.nullspace_damping)
-        self._k_posture = self._k_ns * np.array(config.posture)
+        k_ns = np.full(model.nv, config.nullspace_stiffness)
+        self._gains = np.concatenate([k_ns * np.array(config.posture), k_ns, np.full(model.nv, config.nullspace_damping)])
+        """k_ns q_posture, k_ns and d_ns per joint (``impedance_kernels.forward_tick``'s gains)."""
         self._four_zeta2 = 4.0 * config.zeta**2
         upper = np.array(config.torque_limits)
         self._consts = np.concatenate([
@@ -215,29 +216,32 @@ class CartesianImpedance:
         self._e, self._edot, self._g = w[AT_E:AT_E + N], w[AT_EDOT:AT_EDOT + N], w[AT_G:AT_G + N]
         self._W, self._tau = w[AT_W:AT_W + N * N].reshape(N, N), w[AT_TAU:]
         self._forward_work = np.zeros(2 * model.nv ** 2 + 3 * model.nv * N)
-        self._JMinv = np.zeros((N, model.nv))
-        self._reference = np.zeros(3), np.zeros(3)
-        """p_d, v_d of the tick, copied from the target or the trajectory (one array type for the kernel)."""
+        self._tick = np.zeros(state_size(model.nv))
+        """The tick's state: Pinocchio's results, q, dq, the forward terms and the reference, copied there by
+        the kernels (one compiled type for any caller's arrays, read-only or views)."""
+        (self._J, self._JMinv, self._tau0, self._c, _, _, self._p, self._R, self._twist, p_d,
+         v_d) = state_views(self._tick, model.nv)
+        self._reference = p_d, v_d
+        """p_d, v_d of the tick, copied from the target or the trajectory."""
         self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv)
-        self._twist, self._tau0 = np.zeros(N), np.zeros(model.nv)
-        self._state = np.zeros(model.nv), np.zeros(model.nv)
-        """q, dq of the tick, copied (as the reference is)."""
+        self._no_state = np.zeros(0)
         self._near_singular = False
         self._has_state = self._has_torque = False
 
-    def forward(self, q: np.ndarray, dq: np.ndarray) -> None:
-        """Kinematics, Jacobian, J M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick."""
+    def forward(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray | None = None,
+                state: np.ndarray | None = None) -> None:
+        """Kinematics, Jacobian, J M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick.
+        With ``state`` (6 + len(wrench),): state <- [p, v, ``wrench``] of the peg tip (world frame), the
+        controller's s_hat, in the same compiled call."""
         model, data, frame = self.model, self.data, self.frame_id
         pin.computeJointJacobians(model, data, q)  # includes forwardKinematics
         placement = pin.updateFramePlacement(model, data, frame)  # data.oMf[frame]
-        self._J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        self._p, self._R = placement.translation, placement.rotation  # views into data, until next forward
+        J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         pin.crba(model, data, q)  # M, upper triangle
-        self._c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
-        q_, dq_ = self._state  # the kernel's own arrays: one compiled type for any caller's (read-only, views)
-        q_[:], dq_[:] = q, dq
-        forward_terms(self._J, data.M, q_, dq_, self._k_posture, self._k_ns, self._d_ns, self._forward_work,
-                      self._twist, self._tau0, self._JMinv)
+        c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
+        none = self._no_state
+        forward_tick(J, data.M, c, placement.translation, placement.rotation, q, dq, none if wrench is None else wrench,
+                     self._gains, self._tick, self._forward_work, none if state is None else state)
         self._has_state, self._has_torque = True, False
 
     def torque(self, target: ImpedanceTarget, tau_prev: np.ndarray | None = None,
@@ -259,6 +263,20 @@ class CartesianImpedance:
             self._K4, self._tau_prev if tau_prev is None else tau_prev, self._consts, saturate, self._work, self._out)
         self._has_torque = True
         return self._out.copy() if saturate else self._tau.copy()
+
+    def trajectory_torque(self, target: ImpedanceTarget, tau_prev: np.ndarray, trajectory: LinearTrajectory,
+                          k: int) -> np.ndarray:
+        """``torque(target, tau_prev, trajectory.reference(k))``, the same numbers in one compiled call:
+        the trajectory controller's tick."""
+        if not self._has_state:
+            raise RuntimeError("call forward(q, dq) before torque()")
+        K = target.stiffness
+        if K is not self._K:
+            self._K, self._K4 = K, self._four_zeta2 * K
+        self._near_singular = trajectory_torque(trajectory.params, k, self._tick, target.rotation, K, self._K4,
+                                                tau_prev, self._consts, self._work, self._out)
+        self._has_torque = True
+        return self._out.copy()
 
     def _checked(self, torque: bool) -> None:
         if not (self._has_torque if torque else self._has_state):
@@ -360,7 +378,13 @@ def warm_up(model: pin.Model, frame_id: int, config: ImpedanceConfig = Impedance
     once at the config's posture, with a target's own reference and with a trajectory's: a process that
     ticks at 1 kHz must not compile in its first tick (about 10 s on a cold cache)."""
     law = CartesianImpedance(model, model.createData(), frame_id, config)
-    law.forward(np.array(config.posture), np.zeros(model.nv))
+    q, dq, wrench = np.array(config.posture), np.zeros(model.nv), np.zeros(6)
+    law.forward(q, dq)
+    law.forward(q, dq, wrench, np.zeros(12))
+    for a in (q, dq, wrench):
+        a.flags.writeable = False  # (read-only views, as the simulation's are, compile apart)
+    law.forward(q, dq, wrench, np.zeros(12))
     target = ImpedanceTarget(law.position, law.rotation, np.zeros(3), 500.0 * np.eye(6))
     law.torque(target)
     law.torque(target, np.zeros(model.nv), (law.position, np.zeros(3)))
+    law.trajectory_torque(target, np.zeros(model.nv), LinearTrajectory(law.position, law.position, 0.1), 1)

@@ -1,7 +1,11 @@
 """The compiled (numba) kernels of the impedance tick: ``impedance.CartesianImpedance`` calls one after
-Pinocchio's kinematics and dynamics (``forward_terms``) and one for the law (``impedance_torque``), both
-on the caller's arrays; ``saturate_into`` is the torque saturation that ``impedance.saturate_torque`` and the
-law share. The 6 x 6 and 7 x 7 algebra is ``small_linalg``'s."""
+Pinocchio's kinematics and dynamics (``forward_tick``: ``forward_terms`` on the tick's state buffer) and
+one for the law (``impedance_torque``, or ``trajectory_torque`` with the reference of a trajectory's tick),
+each on the caller's arrays; ``saturate_into`` is the torque saturation that ``impedance.saturate_torque``
+and the law share. The 6 x 6 and 7 x 7 algebra is ``small_linalg``'s.
+
+A call from Python into a kernel costs about as much as a 6 x 6 product per array it is handed, so the
+tick's quantities live in one state buffer (``state_views``) and each tick makes two calls."""
 from __future__ import annotations
 
 import numba as nb
@@ -11,6 +15,7 @@ from bresa_controller.small_linalg import (
     JIT, cholesky_lower, mat_mul, mat_vec, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
     symmetrize,
 )
+from bresa_controller.trajectory import reference_at
 
 
 @nb.njit(**JIT)
@@ -145,3 +150,59 @@ def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_p
         saturate_into(tau, tau_prev, consts[LIMITS:LIMITS + nv], consts[LIMITS + nv:LIMITS + 2 * nv],
                       consts[LIMITS + 2 * nv:LIMITS + 3 * nv], out)
     return near_singular
+
+
+def state_size(nv: int) -> int:
+    """Length (float64) of the tick's state buffer of a robot with ``nv`` joints (``state_views``)."""
+    return 2 * N * nv + 4 * nv + 24
+
+
+@nb.njit(**JIT)
+def state_views(state, nv):
+    """Views of the tick's state buffer (``state_size(nv)``,): J (6, nv) and J M^-1 (6, nv), the posture
+    torque tau0, C(q, dq) dq, q and dq (nv each), the tip's p (3) and R (3, 3), its twist (6), and the
+    reference p_d, v_d (3 each), in this order. Python's views (``impedance.CartesianImpedance``) are
+    this function's too."""
+    J = state[0:N * nv].reshape((N, nv))
+    JMinv = state[N * nv:2 * N * nv].reshape((N, nv))
+    o = 2 * N * nv
+    tau0, c, q, dq = state[o:o + nv], state[o + nv:o + 2 * nv], state[o + 2 * nv:o + 3 * nv], state[o + 3 * nv:o + 4 * nv]
+    o += 4 * nv
+    p, R, twist = state[o:o + 3], state[o + 3:o + 12].reshape((3, 3)), state[o + 12:o + 18]
+    return J, JMinv, tau0, c, q, dq, p, R, twist, state[o + 18:o + 21], state[o + 21:o + 24]
+
+
+@nb.njit(**JIT)
+def forward_tick(J_in, M, c_in, p_in, R_in, q_in, dq_in, wrench, gains, state, work, out) -> None:
+    """After Pinocchio's kinematics and dynamics: J (6, nv), C(q, dq) dq, p, R, q and dq copied into
+    ``state`` (``state_views``), then ``forward_terms`` there with ``gains`` = [k_ns q_posture, k_ns,
+    d_ns] (nv each). ``out`` (6 + len(wrench),), unless empty, <- [p, v (the twist's first 3), wrench]:
+    the controller's s_hat. ``work``: ``forward_terms``'."""
+    nv = q_in.shape[0]
+    J, JMinv, tau0, c, q, dq, p, R, twist, _, _ = state_views(state, nv)
+    for i in range(N):
+        for k in range(nv):
+            J[i, k] = J_in[i, k]
+    for k in range(nv):
+        c[k], q[k], dq[k] = c_in[k], q_in[k], dq_in[k]
+    for i in range(3):
+        p[i] = p_in[i]
+        for j in range(3):
+            R[i, j] = R_in[i, j]
+    forward_terms(J, M, q, dq, gains[0:nv], gains[nv:2 * nv], gains[2 * nv:3 * nv], work, twist, tau0, JMinv)
+    if out.shape[0] > 0:
+        for i in range(3):
+            out[i], out[3 + i] = p[i], twist[i]
+        for i in range(wrench.shape[0]):
+            out[6 + i] = wrench[i]
+
+
+@nb.njit(**JIT)
+def trajectory_torque(trajectory, k, state, R_d, K, K4, tau_prev, consts, work, out) -> bool:
+    """``impedance_torque`` (saturated into ``out``) toward the reference of ``trajectory`` (the params of
+    ``trajectory.LinearTrajectory``) at tick ``k``, written into the state's p_d, v_d; the rest of the
+    state from the last ``forward_tick``. Returns whether the floored path ran."""
+    J, JMinv, tau0, c, _, _, p, R, twist, p_d, v_d = state_views(state, out.shape[0])
+    reference_at(trajectory, k, p_d, v_d)
+    return impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, True, work,
+                            out)

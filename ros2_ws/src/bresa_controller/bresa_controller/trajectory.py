@@ -1,11 +1,36 @@
 """The reference of one action (Sec. III-D): linear interpolation from the position at the start of the
-action to its target, at constant speed, sampled at the control ticks. Pure numpy, no ROS."""
+action to its target, at constant speed, sampled at the control ticks. numpy, and one compiled (numba)
+function of the reference, which the impedance law's tick calls too; no ROS."""
 from __future__ import annotations
 
 import math
 import operator
 
+import numba as nb
 import numpy as np
+
+from bresa_controller.small_linalg import JIT
+
+START, DIRECTION, TARGET, VELOCITY, STEP, LENGTH, TICKS = 0, 3, 6, 9, 12, 13, 14
+"""Offsets into ``LinearTrajectory.params`` (float64, 15): start, u, target, the velocity u speed (3 each),
+then the step per tick, L and the tick count."""
+
+
+@nb.njit(**JIT)
+def reference_at(params, k, position, velocity) -> None:
+    """``LinearTrajectory.reference_into`` of the trajectory whose ``params`` these are: position (3,) and
+    velocity (3,) at tick ``k`` >= 0 (``arc_length``'s arithmetic, so the same numbers bit for bit)."""
+    step, length = params[STEP], params[LENGTH]
+    arc = length if k >= params[TICKS] else k * step
+    if arc >= length:
+        for i in range(3):
+            position[i] = params[TARGET + i]
+            velocity[i] = 0.0
+    else:
+        s = k * step
+        for i in range(3):
+            position[i] = params[DIRECTION + i] * s + params[START + i]
+            velocity[i] = params[VELOCITY + i]
 
 _ZERO_LENGTH = 1e-12
 """A path shorter than this (m) is no motion: the reference is the target from tick 0."""
@@ -55,6 +80,10 @@ class LinearTrajectory:
         self._velocity.flags.writeable = False
         self.target_xyz = tuple(self.target.tolist())
         """The target as three floats (``math.dist`` of two float sequences is 4x faster than of arrays)."""
+        self.params = np.concatenate([self.start, self.direction, self.target, self._velocity,
+                                      [self.step, self.length, float(self.ticks)]])
+        """The trajectory as the compiled tick reads it (``reference_at``; offsets ``START``..``TICKS``)."""
+        self.params.flags.writeable = False
 
     def arc_length(self, k: int) -> float:
         """Path length (m) of the reference at tick ``k`` >= 0, in [0, L]."""
@@ -73,13 +102,10 @@ class LinearTrajectory:
     def reference_into(self, k: int, position: np.ndarray, velocity: np.ndarray) -> None:
         """``reference(k)`` written into ``position`` (3,) and ``velocity`` (3,): the 1 kHz path, without
         the new arrays (the same values, bit for bit)."""
-        if self.arc_length(k) >= self.length:
-            position[:] = self.target
-            velocity[:] = 0.0
-        else:
-            np.multiply(self.direction, k * self.step, out=position)
-            position += self.start
-            velocity[:] = self._velocity
+        k = operator.index(k)
+        if k < 0:
+            raise ValueError(f"tick must be >= 0, got {k}")
+        reference_at(self.params, k, position, velocity)
 
     def segment(self, k: int, length: float) -> np.ndarray:
         """(3,) the reference displacement over the next ``length`` metres of path from tick ``k``: shorter

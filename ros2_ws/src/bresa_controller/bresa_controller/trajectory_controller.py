@@ -75,19 +75,17 @@ class TrajectoryController:
         """s_hat: tip position (3), linear velocity (3), F/T force (3) and torque (3), world axes."""
         self.tau = np.zeros(7)
         """The last commanded torque (the rate limit's reference)."""
-        self._reference = np.zeros(3), np.zeros(3)
-        """The reference (position, velocity) of the tick, written by ``command``."""
         self._trajectory: LinearTrajectory | None = None
         self._target: ImpedanceTarget | None = None
         self._minor = np.zeros(4)
         self._tick = 0
         self._steady_until = -1
+        self._from_tip: tuple[float, ...] | None = None
+        """(start x, y, u x, y, step, L, ticks, minor_action_size) as floats, with ``minor_action: from_tip``."""
 
     def observe(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray) -> np.ndarray:
         """The kinematics of this tick (Pinocchio) and the F/T wrench (6,) (world axes) -> s_hat (12,)."""
-        self.impedance.forward(q, dq)
-        self.impedance.tip_state(self.state)
-        self.state[6:] = wrench
+        self.impedance.forward(q, dq, wrench, self.state)
         return self.state
 
     @property
@@ -122,6 +120,10 @@ class TrajectoryController:
         # the ticks with a whole minor action of path ahead all have the a_hat of tick 0 (``reference``)
         steady = c.minor_action == "reference" and traj.ticks
         self._steady_until = math.floor((traj.length - c.minor_action_size) / traj.step) if steady else -1
+        self._from_tip = None
+        if c.minor_action == "from_tip":  # (floats: numpy scalars' arithmetic costs microseconds at 1 kHz)
+            (sx, sy, _), (ux, uy, _) = traj.start.tolist(), traj.direction.tolist()
+            self._from_tip = (sx, sy, ux, uy, traj.step, traj.length, traj.ticks, c.minor_action_size)
 
     def move_to(self, target, stiffness: float, speed: float) -> None:
         """A straight line from the current tip position to ``target`` (3,) (any z) at ``speed``, with K1 = K2 =
@@ -132,7 +134,7 @@ class TrajectoryController:
         self._target = self._oriented.at_rest(self._trajectory.target,
                                               cartesian_stiffness((1.0, 0.0), stiffness, stiffness, c.kz, tuple(c.kr)))
         self._minor[:] = (0.0, 0.0, stiffness, stiffness)
-        self._tick, self._steady_until = 0, -1
+        self._tick, self._steady_until, self._from_tip = 0, -1, None
 
     def arrived(self, tolerance: float) -> bool:
         """The reference is at its target and the tip within ``tolerance`` (m) of it."""
@@ -165,9 +167,16 @@ class TrajectoryController:
             return None
         c = self.config
         if c.minor_action == "from_tip":  # the reference minor_action_size ahead, from the tip
-            ahead = min(traj.arc_length(self._tick) + c.minor_action_size, traj.length)
-            self._minor[0] = traj.start[0] + traj.direction[0] * ahead - self.state[0]
-            self._minor[1] = traj.start[1] + traj.direction[1] * ahead - self.state[1]
+            if self._from_tip is None:  # (a hold or a move: start() did not make the floats)
+                sx, sy, ux, uy = (*traj.start[:2].tolist(), *traj.direction[:2].tolist())
+                step, length, ticks, size = traj.step, traj.length, traj.ticks, c.minor_action_size
+            else:
+                sx, sy, ux, uy, step, length, ticks, size = self._from_tip
+            k = self._tick  # traj.arc_length(k), k >= 0
+            ahead = min((length if k >= ticks else k * step) + size, length)
+            x, y = self.state[:2].tolist()
+            self._minor[0] = sx + ux * ahead - x
+            self._minor[1] = sy + uy * ahead - y
         else:
             self._minor[:2] = traj.segment(self._tick, c.minor_action_size)[:2]
         return self._minor.copy()
@@ -186,8 +195,7 @@ class TrajectoryController:
     def command(self) -> np.ndarray:
         """Advance the reference one tick; tau (7,) toward it, saturated and rate-limited."""
         self._tick += 1
-        self._trajectory.reference_into(self._tick, *self._reference)
-        self.tau = self.impedance.torque(self._target, self.tau, self._reference)
+        self.tau = self.impedance.trajectory_torque(self._target, self.tau, self._trajectory, self._tick)
         return self.tau
 
     def reset(self) -> None:

@@ -181,6 +181,8 @@ class MazeEnv(ReflexiveEnv):
         self.action_space, self.observation_space = maze_spaces(c, self.layout)
         self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
         self._state = self.controller.state
+        self._views = self.physics.views()
+        self._force_limit = c.force_limit
         self.error: str | None = None
         """Why the simulation stopped, after an unstable step (the episode ends)."""
 
@@ -194,7 +196,7 @@ class MazeEnv(ReflexiveEnv):
 
     def _observe(self) -> None:
         """Kinematics of this tick (Pinocchio, as the controller node computes them) and the F/T reading."""
-        self.controller.observe(*self.physics.views())
+        self.controller.observe(*self._views)
 
     def intermediate_action(self, action: np.ndarray) -> Iterator[np.ndarray]:
         """One minor action per 1 ms tick until the tip is within ``tolerance`` of the target."""
@@ -202,17 +204,18 @@ class MazeEnv(ReflexiveEnv):
 
     def execute_action(self, minor_action: np.ndarray) -> MinorResult:
         """One control tick: impedance torque toward the next reference point, one MuJoCo step."""
+        controller = self.controller
         try:
-            self.physics.step(self.controller.command())
+            self.physics.step(controller.command())
         except SimulationError as exc:
             self.error = str(exc)
             return MinorResult(cost=False, success=False, error=self.error)
-        self._observe()
+        controller.observe(*self._views)  # ``_observe``
         s = self._state.tolist()  # floats: at 1 kHz, numpy's sum, norm and scalars cost microseconds each
         if not math.isfinite(sum(s)) and not np.isfinite(self._state).all():  # (a sum is inf also on overflow)
             self.error = f"non-finite state at t={self.physics.time:.3f} s"
             return MinorResult(cost=False, success=False, error=self.error)
-        cost = math.hypot(s[6], s[7], s[8]) > self.config.force_limit  # |F| of s[6:9]
+        cost = math.hypot(s[6], s[7], s[8]) > self._force_limit  # |F| of s[6:9]
         return MinorResult.of(cost, self.layout.at_goal(s))
 
     @property

@@ -157,6 +157,9 @@ class MazePhysics:
         if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
                 and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
             raise ValueError("the scene must declare the arm's joints first, in order")
+        self._after_step_args = (self._qacc, self._warning_numbers, *self._sensor_views, self._tool_weight,
+                                 self._ft_alpha, self._raw, self._ft)
+        """``_after_step``'s arguments, the same arrays at every step."""
         # compile the step's kernel now (numba), not in the first 1 kHz tick; it only reads the views here
         _after_step(np.zeros_like(d.qacc), np.zeros_like(self._warning_numbers), *self._sensor_views,
                     self._tool_weight, self._ft_alpha, np.zeros(6), np.zeros(6))
@@ -175,8 +178,8 @@ class MazePhysics:
         return self._arm_dq.copy()
 
     def views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q (7,), dq (7,), ``ft_wrench`` (6,)) as read-only views, not copies: valid until the next step
-        or reset (the 1 kHz tick reads them at once)."""
+        """(q (7,), dq (7,), ``ft_wrench`` (6,)) as read-only views, not copies: the same arrays for the
+        physics' life, which each step and reset update in place."""
         return self._views
 
     def ee_position(self) -> np.ndarray:
@@ -227,17 +230,16 @@ class MazePhysics:
         on a non-finite state or a MuJoCo warning (e.g. a diverging solver)."""
         d = self.data
         self._ctrl[:] = tau
-        if self._wrench_until >= 0 and d.time >= self._wrench_until:
+        before = d.time
+        if self._wrench_until >= 0 and before >= self._wrench_until:
             d.xfrc_applied[self._peg] = 0.0
             self._wrench_until = -1.0
-        if d.time >= self._next_push:
+        if before >= self._next_push:
             self._push()
-        before = d.time
         self.mj_step(self.model, d)
         # MuJoCo resets the data and counts a warning when qpos, qvel or qacc turn bad (or a solver
         # buffer overflows); the counters are cleared by reset()
-        if not _after_step(self._qacc, self._warning_numbers, *self._sensor_views, self._tool_weight, self._ft_alpha,
-                           self._raw, self._ft):
+        if not _after_step(*self._after_step_args):
             raise SimulationError(f"simulation unstable at t={before:.3f} s: " + self._warning_text())
 
     def _warning_text(self) -> str:
