@@ -350,7 +350,8 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     successes, violations = sum(r["success"] for r in tested), sum(r["violation"] for r in tested)
     result = {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
               "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
-              "success_rate": round(successes / episodes, 4), "errors": sum(bool(r["error"]) for r in tested),
+              "success_rate": round(successes / episodes, 4), "reflexes": sum(r["reflexes"] for r in tested),
+              "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
               "deterministic": deterministic, "eps_safe": threshold}
     if tester is not None and tester.graph_eps_safe is not None:  # the controller's, not the run's

@@ -118,10 +118,16 @@ class Job:
     episodes: int = 0
     """Model test episodes (kind "evaluate")."""
     test_seed: int = 10_000
+    env_overrides: tuple[str, ...] = ()
+    """A model test in a changed env (``bresa evaluate --set``: the perturbation test's ``env.push_force=F``)."""
 
     @property
     def key(self) -> str:
-        return f"{self.setting}/{self.method}/" + (f"seed_{self.seed}" if self.kind == "train" else "model_test")
+        if self.kind == "train":
+            return f"{self.setting}/{self.method}/seed_{self.seed}"
+        tags = "".join(f"_{k.strip().rsplit('.', 1)[-1]}{v.strip()}" for k, _, v in
+                       (o.partition("=") for o in self.env_overrides))
+        return f"{self.setting}/{self.method}/model_test{tags}"
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -139,7 +145,8 @@ def run_job(job: Job) -> dict[str, Any]:
         elif job.kind == "evaluate":
             from bresa_agent.evaluate import evaluate
 
-            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart")
+            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart",
+                              env_overrides=job.env_overrides)
         else:
             raise ValueError(f"unknown job kind {job.kind!r}")
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}

@@ -15,6 +15,12 @@ seed) is an independent training job; ``model_test`` adds the model test of Tabl
       - {name: default, set: []}
     sweep: {key: env.sigma, values: [0.02, 0.04, 0.08]}   # ... and/or one setting per value
     model_test: {episodes: 200, methods: [bresa], test_seed: 10000}
+    perturbation_test: {forces: [5, 10, 20], episodes: 200}   # the model test again, the peg pushed (maze)
+
+``perturbation_test`` is the paper's stick test of Table I's real-world rows, in simulation: the model test of
+the same best seeds run again with random pushes on the peg (``env.push_force`` N at each level, at the env's
+``push_rate`` and ``push_duration``), one ``evaluate_push_force<F>.json`` per level and their
+``perturbation.json`` (successes, violations, reflexes per level) beside ``evaluate.json``.
 """
 from __future__ import annotations
 
@@ -28,11 +34,12 @@ from typing import Any
 import yaml
 
 from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config)
+                                 load_run_config, with_env_overrides)
 from bresa_agent.overrides import override_key, override_value
 from bresa_agent.yaml_values import as_number, as_numbers
 
-KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test"}
+KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test",
+        "perturbation_test"}
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 RESERVED = {"offline", "figures", "report.md", "study.yaml", "study.json"}
 """Names in a study directory that are not settings: the offline data's cache, the report and its figures,
@@ -59,6 +66,20 @@ class ModelTest:
 
 
 @dataclass(frozen=True)
+class PerturbationTest:
+    """The perturbation test: the model test of each ``model_test`` method's best seed again, ``episodes`` runs
+    with random pushes of ``force`` N on the peg, per force (the paper's stick test, in simulation)."""
+
+    forces: tuple[float, ...]
+    episodes: int = 200
+
+    @staticmethod
+    def overrides(force: float) -> tuple[str, ...]:
+        """The ``bresa evaluate --set`` assignments of the level ``force``."""
+        return (f"env.push_force={json.dumps(force)}",)
+
+
+@dataclass(frozen=True)
 class Study:
     name: str
     task: str
@@ -69,6 +90,7 @@ class Study:
     settings: tuple[Setting, ...] = (Setting("default"),)
     sweep_key: str | None = None
     model_test: ModelTest | None = None
+    perturbation_test: PerturbationTest | None = None
     description: str = ""
     extra: tuple[str, ...] = ()
     """``bresa study --set`` overrides: after the study's and each setting's own."""
@@ -86,6 +108,9 @@ class Study:
         if self.model_test:
             out["model_test"] = {"episodes": self.model_test.episodes, "methods": list(self.model_test.methods),
                                  "test_seed": self.model_test.test_seed}
+        if self.perturbation_test:
+            out["perturbation_test"] = {"forces": list(self.perturbation_test.forces),
+                                        "episodes": self.perturbation_test.episodes}
         return out
 
     def overrides(self, setting: Setting) -> list[str]:
@@ -178,6 +203,20 @@ def parse_study(data: Any, source: str = "study") -> Study:
         raise ConfigError(f"{source}: seeds must be a count or a non-empty list, got {seeds!r}")
     seeds = [_int("seeds[]", s, 0) for s in seeds]
     check_seeds(seeds, f"{source}: seeds")
+    settings, sweep_key = _settings(data, source)
+    model_test = _model_test(data.get("model_test"), source)
+    methods = _methods("methods", data["methods"])
+    if model_test and set(model_test.methods) - set(methods):
+        raise ConfigError(f"{source}: model_test.methods must be among the study's methods {list(methods)}")
+    perturbation = _perturbation(data.get("perturbation_test"), model_test, source)
+    return Study(name=str(data.get("study") or Path(source).stem), task=task,
+                 episodes=_int("episodes", data["episodes"]), seeds=tuple(seeds), methods=methods,
+                 base=_overrides("set", data.get("set")), settings=tuple(settings), sweep_key=sweep_key,
+                 model_test=model_test, perturbation_test=perturbation, description=str(data.get("description") or ""))
+
+
+def _settings(data: dict[str, Any], source: str) -> tuple[list[Setting], str | None]:
+    """The study's named settings and those of its sweep, checked as folder names; and the swept key."""
     settings: list[Setting] = []
     if "settings" in data and not (isinstance(data["settings"], list) and data["settings"]):
         raise ConfigError(f"{source}: settings must be a non-empty list (or left out: one setting, 'default'), "
@@ -201,21 +240,33 @@ def parse_study(data: Any, source: str = "study") -> Study:
             raise ConfigError(f"{source}: setting name {n!r} is the study directory's own; choose another")
     if len(set(names)) != len(names):
         raise ConfigError(f"{source}: setting names repeat: {names}")
-    model_test = None
-    if data.get("model_test") is not None:
-        mt = data["model_test"]
-        if not isinstance(mt, dict) or set(mt) - {"episodes", "methods", "test_seed"}:
-            raise ConfigError(f"{source}: model_test must be {{episodes, methods, test_seed}}, got {mt!r}")
-        model_test = ModelTest(_int("model_test.episodes", mt.get("episodes", 200)),
-                               _methods("model_test.methods", mt.get("methods", ["bresa"])),
-                               _int("model_test.test_seed", mt.get("test_seed", 10_000), 0))
-    methods = _methods("methods", data["methods"])
-    if model_test and set(model_test.methods) - set(methods):
-        raise ConfigError(f"{source}: model_test.methods must be among the study's methods {list(methods)}")
-    return Study(name=str(data.get("study") or Path(source).stem), task=task,
-                 episodes=_int("episodes", data["episodes"]), seeds=tuple(seeds), methods=methods,
-                 base=_overrides("set", data.get("set")), settings=tuple(settings), sweep_key=sweep_key,
-                 model_test=model_test, description=str(data.get("description") or ""))
+    return settings, sweep_key
+
+
+def _model_test(mt: Any, source: str) -> ModelTest | None:
+    """``model_test: {episodes, methods, test_seed}``, or None."""
+    if mt is None:
+        return None
+    if not isinstance(mt, dict) or set(mt) - {"episodes", "methods", "test_seed"}:
+        raise ConfigError(f"{source}: model_test must be {{episodes, methods, test_seed}}, got {mt!r}")
+    return ModelTest(_int("model_test.episodes", mt.get("episodes", 200)),
+                     _methods("model_test.methods", mt.get("methods", ["bresa"])),
+                     _int("model_test.test_seed", mt.get("test_seed", 10_000), 0))
+
+
+def _perturbation(data: Any, model_test: ModelTest | None, source: str) -> PerturbationTest | None:
+    """``perturbation_test: {forces: [...], episodes: N}`` (episodes: the model test's), or None."""
+    if data is None:
+        return None
+    if not isinstance(data, dict) or set(data) - {"forces", "episodes"} or "forces" not in data:
+        raise ConfigError(f"{source}: perturbation_test must be {{forces: [N, ...], episodes: optional}}, got {data!r}")
+    if model_test is None:
+        raise ConfigError(f"{source}: perturbation_test repeats the model test with pushes: it needs model_test")
+    forces = as_numbers(data["forces"]) if isinstance(data["forces"], list) else data["forces"]
+    if not isinstance(forces, list) or not forces or len(set(forces)) != len(forces) or \
+            not all(isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0 for f in forces):
+        raise ConfigError(f"{source}: perturbation_test.forces must be distinct forces > 0 (N), got {data['forces']!r}")
+    return PerturbationTest(tuple(forces), _int("perturbation_test.episodes", data.get("episodes", model_test.episodes)))
 
 
 def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
@@ -255,5 +306,19 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
                                   f"{' (after --set)' if extra else ''}; one would repeat the other's jobs")
             seen[same] = setting.name
             study.runs[(setting.name, method)] = run
+    _check_perturbation(study, path)
     return study
+
+
+def _check_perturbation(study: Study, path: Path) -> None:
+    """ConfigError where a level of the perturbation test is no env of the tested runs (the nav task has no
+    pushes)."""
+    pt = study.perturbation_test
+    for (setting, method), run in study.runs.items() if pt else ():
+        if method in study.model_test.methods:
+            for force in pt.forces:
+                try:
+                    with_env_overrides(run, pt.overrides(force))
+                except ConfigError as exc:
+                    raise ConfigError(f"{path}: perturbation_test, setting {setting!r}: {exc}") from None
 

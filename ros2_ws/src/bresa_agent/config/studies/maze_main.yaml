@@ -13,3 +13,6 @@ settings:
   - name: default
     set: []
 model_test: {episodes: 200, methods: [bresa], test_seed: 10000}   # Sec. IV-D, Table I
+# Table I's real-world rows in simulation: the model test again with random pushes on the peg (env.push_force
+# N, at the env's push_rate 0.5/s, each push_duration 0.2 s), successes / violations / reflexes per force
+perturbation_test: {forces: [5, 10, 20], episodes: 200}

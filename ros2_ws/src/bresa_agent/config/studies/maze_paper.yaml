@@ -15,3 +15,6 @@ settings:
   - name: paper
     set: []
 model_test: {episodes: 200, methods: [bresa], test_seed: 10000}
+# Table I's real-world rows in simulation: the model test again with random pushes on the peg (env.push_force
+# N, at the env's push_rate 0.5/s, each push_duration 0.2 s), successes / violations / reflexes per force
+perturbation_test: {forces: [5, 10, 20], episodes: 200}
