@@ -35,6 +35,7 @@ setup(
             "record = bresa_agent.record_node:main",
             "study = bresa_agent.study:main",
             "report = bresa_agent.report:main",
+            "results = bresa_agent.results_export:main",
             "tune = bresa_agent.tune:main",
             "trigger = bresa_agent.trigger:main",
         ],

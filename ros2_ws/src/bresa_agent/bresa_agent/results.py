@@ -95,6 +95,11 @@ def best_seed(run_dir: Path) -> int:
     runs = read_summary(run_dir)["runs"]
     if not runs:
         raise ConfigError(f"{run_dir}/summary.json lists no finished seed")
+    return best_of(runs)
+
+
+def best_of(runs) -> int:
+    """``best_seed`` of summary rows (a non-empty iterable of them)."""
     return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"],
                                     -r["seed"]))["seed"]
 
