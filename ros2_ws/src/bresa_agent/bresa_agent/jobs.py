@@ -254,7 +254,16 @@ class RayBackend:
     """Jobs as Ray tasks (one CPU each) on ``address``: ``local`` starts a Ray instance in this process
     (``workers`` CPUs), ``auto`` joins the cluster this machine belongs to, ``host:port`` / ``ray://...``
     a given one. An already initialized Ray (``ray.init`` called by the caller) is used as it is. On a
-    cluster, the study directory must be on a filesystem every node mounts at the same path."""
+    cluster, the study directory must be on a filesystem every node mounts at the same path.
+
+    ``local`` keeps Ray's own choice of address: its GCS and raylet listen on the machine's interface
+    address (the one ``ray.util.get_node_ip_address()`` finds), not on 127.0.0.1, even with
+    ``_node_ip_address="127.0.0.1"``. To keep a local Ray on loopback, run the command in a network
+    namespace of its own, where ``lo`` is the only interface (root, or a user namespace)::
+
+        unshare -n sh -c 'ip link set lo up && exec bresa study CONFIG --out DIR --ray local'
+
+    (the tests run every local Ray so: ``test/ray_test_helpers.py``)."""
 
     name = "ray"
 

@@ -33,21 +33,18 @@ def pool_study(tmp_path_factory):
     return cfg, base / "out"
 
 
-@pytest.fixture(scope="module")
-def ray_local():
-    import ray  # pinned in requirements.txt: a missing ray fails the Ray tests, it does not skip them
+def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, tmp_path):
+    import subprocess
+    import sys
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
+    from ray_test_helpers import private_network  # (its Ray on loopback: test_ray_loopback)
 
-
-def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, ray_local, tmp_path, capsys):
     cfg, pool = pool_study
-    assert study_main([str(cfg), "--out", str(tmp_path / "ray"), "--ray", "local", "--quiet"]) == 0
+    ray_study = subprocess.run(private_network([sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out",
+                                                str(tmp_path / "ray"), "--ray", "local", "--workers", "2", "--quiet"]),
+                               capture_output=True, text=True, timeout=600, check=False)
+    assert ray_study.returncode == 0, ray_study.stderr[-3000:]
     assert read(tmp_path / "ray/study.json")["backend"] == "ray"
-    from bresa_agent.jobs import _check_reachable
-    _check_reachable(ray_local.get_runtime_context().gcs_address)  # a Ray GCS answers the --ray HOST:PORT check
     assert read(pool / "study.json")["backend"] == "process pool"
     returns = set()
     for group in GROUPS:
@@ -337,7 +334,9 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
     running = [out / "default" / m / "seed_0" for m in ("bresa", "baseline")]  # seed-major: seed 0 first
     cmd = [sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]
     if backend == "ray":
-        cmd += ["--ray", "local"]
+        from ray_test_helpers import private_network  # (its Ray on loopback: test_ray_loopback)
+
+        cmd = private_network([*cmd, "--ray", "local"])
 
     def interrupted_run(at_least):
         """Run the study until each running job has ``at_least`` episodes, then Ctrl-C it; its stderr."""
