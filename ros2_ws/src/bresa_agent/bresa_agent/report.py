@@ -31,6 +31,9 @@ PAPER_SIGMA_IMPROVEMENT = {0.02: 292.0, 0.04: 750.0, 0.08: 656.0}
 """Sec. IV-C.2: Bresa's success-violation ratio over the baseline's, in % over 100, 20 seeds."""
 PAPER_MODEL_TEST = {"runs": 200, "successes": 196, "violations": 2, "ratio": 98.0, "success_rate": 0.98}
 """Table I: the maze model test of Bresa's best seed."""
+PAPER_REAL_WORLD = {"runs": 10, "successes": 10, "violations": 0, "success_rate": 1.0}
+"""Table I (real world, Sec. IV-E): 10 consecutive runs on the robot with added obstacles and human
+perturbation, of the best seed trained on to 1,500 episodes (the paper gives no ratio)."""
 COLORS = {"bresa": "tab:orange", "baseline": "tab:blue"}
 
 
@@ -43,6 +46,8 @@ class Group:
     paper_setup: bool
     """The run's config is the paper's main experiment (the task defaults of the method)."""
     evaluate: dict[str, Any] | None = None
+    perturbation: dict[str, Any] | None = None
+    """``perturbation.json``: the model test with pushes on the peg, per force."""
 
     @property
     def ratio(self) -> float:
@@ -94,9 +99,9 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         if order and setting not in order:  # a setting the study no longer has (its file was changed)
             left_out.add(setting)
             continue
-        evaluate = path.parent / "evaluate.json"
+        tests = [path.parent / name for name in ("evaluate.json", "perturbation.json")]
         groups.append(Group(setting, summary["method"], path.parent, summary, _paper_setup(path.parent),
-                            json.loads(evaluate.read_text()) if evaluate.is_file() else None))
+                            *(_record(p, json.loads) if p.is_file() else None for p in tests)))
     methods = ["bresa", "baseline"]
     groups.sort(key=lambda g: (order.index(g.setting) if g.setting in order else len(order), g.setting,
                                methods.index(g.method) if g.method in methods else 2))
@@ -265,9 +270,9 @@ def _num(x: float) -> str:
 
 
 def write_report(root: Path) -> Path:
-    """Render ``root/report.md`` and its figures; raises FileNotFoundError when ``root`` holds no run."""
-    from bresa_agent.plots import plot_comparison
-
+    """Render ``root/report.md`` and its figures; raises FileNotFoundError when ``root`` holds no run. ``root``
+    is a study directory or its ``results/<study>`` folder (``bresa results export``): every table and figure
+    comes from the summaries, episode tables, configs and tests' JSON, none from a checkpoint."""
     root = Path(root)
     groups, study = discover(root)
     if not groups:
@@ -275,13 +280,20 @@ def write_report(root: Path) -> Path:
                                 "settings (`bresa study`), nor <method>/summary.json or summary.json (`bresa train`)")
     figures = root / "figures"
     figures.mkdir(parents=True, exist_ok=True)
+    md = [*_header(root, groups, study), *_fig5(groups, figures), *_fig6(groups, study, figures),
+          *_fig8(groups, figures), *_table1(groups), *_compute(groups), *_beside_paper(groups)]
+    out = root / "report.md"
+    atomic.write_text(out, "\n".join(md))
+    return out
+
+
+def _header(root: Path, groups: list[Group], study: dict[str, Any]) -> list[str]:
+    """The title, what the study is, its wall time, and what is missing from it."""
     settings = _settings(groups)
-    task = groups[0].summary["task"]
-    name = study.get("study", root.name)
-    md = [f"# Report: {name}", ""]
+    md = [f"# Report: {study.get('study', root.name)}", ""]
     if study.get("description"):
         md += [study["description"], ""]
-    md += [f"Task `{task}`, {groups[0].summary['episodes']} episodes per seed, settings: "
+    md += [f"Task `{groups[0].summary['task']}`, {groups[0].summary['episodes']} episodes per seed, settings: "
            f"{', '.join(f'`{s}`' for s in settings)}." + _wall_time(study.get("record", {})), ""]
     if study.get("left_out"):
         md += [f"Not reported: {', '.join(f'`{s}`' for s in study['left_out'])}, in this directory but not among "
@@ -292,27 +304,36 @@ def write_report(root: Path) -> Path:
         done = ", ".join(f"{g.setting}/{g.method} {g.seeds}" for g in groups)
         md += [f"**Partial study**: seeds finished of the {planned} planned per setting and method: {done}. "
                "Rerun the `bresa study` command to finish it (finished jobs are skipped), then this report.", ""]
+    return md
 
-    md += ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
+
+def _fig5(groups: list[Group], figures: Path) -> list[str]:
+    from bresa_agent.plots import plot_comparison
+
+    md = ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
     md += _table(["setting", "method", "seeds", "successes (mean ± std)", "violations (mean ± std)",
                   "success / violation", "train wall s per seed"],
                  [[g.setting, g.method, g.seeds, g.mean("successes"), g.mean("violations"),
                    f"{g.ratio:.2f}" if g.seeds else "-",
                    f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-"]
                   for g in groups])
-    for s in settings:
+    for s in _settings(groups):
         members = [g for g in groups if g.setting == s and g.summary["runs"]]
         if members:
             path = plot_comparison([g.summary for g in members], figures / f"fig5_{s}.png")
             md += [f"![Fig. 5, {s}](figures/{path.name})", ""]
+    return md
 
-    sweep = study.get("sweep_key")
-    md += ["## Success-violation ratio per setting and method (Fig. 6)", ""]
+
+def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str]:
+    """Fig. 6 and Bresa's improvement over the baseline per setting, beside the paper's."""
+    sweep, task = study.get("sweep_key"), groups[0].summary["task"]
+    md = ["## Success-violation ratio per setting and method (Fig. 6)", ""]
     path = plot_parameter_study(groups, figures / "fig6_ratio.png", f"setting ({sweep})" if sweep else "setting")
     md += [f"![Fig. 6](figures/{path.name})", ""]
     values = {s["name"]: s.get("value") for s in study.get("settings", [])}
     rows = []
-    for s in settings:
+    for s in _settings(groups):
         by = {g.method: g for g in groups if g.setting == s and g.seeds}
         if "bresa" not in by or "baseline" not in by:
             continue
@@ -328,28 +349,71 @@ def write_report(root: Path) -> Path:
         md += ["Improvement of Bresa over the baseline in the success-violation ratio "
                "(ratio of the mean successes to the mean violations, violations floored at 1):", ""]
         md += _table(["setting", "Bresa ratio", "baseline ratio", "improvement (ours)", "improvement (paper)"], rows)
+    return md
 
-    md += ["## Cumulative learning curves, mean and min-max over seeds (Fig. 8)", ""]
-    for s in settings:
-        path = plot_curves([g for g in groups if g.setting == s], figures / f"fig8_{s}.png", f"{task}, {s}")
+
+def _fig8(groups: list[Group], figures: Path) -> list[str]:
+    md = ["## Cumulative learning curves, mean and min-max over seeds (Fig. 8)", ""]
+    for s in _settings(groups):
+        path = plot_curves([g for g in groups if g.setting == s], figures / f"fig8_{s}.png",
+                           f"{groups[0].summary['task']}, {s}")
         if path:
             md += [f"![Fig. 8, {s}](figures/{path.name})", ""]
+    return md
 
-    tests = [g for g in groups if g.evaluate]
-    if tests:
-        md += ["## Model test (Table I)", ""]
-        pm = PAPER_MODEL_TEST
-        md += _table(["", "trained seed", "total runs", "success", "violation", "ratio", "success rate"],
-                     [*([f"ours: {g.setting} / {g.method}", g.evaluate["seed"], g.evaluate["runs"],
-                         g.evaluate["successes"], g.evaluate["violations"], f"{g.evaluate['ratio']:.2f}",
-                         f"{100 * g.evaluate['success_rate']:.1f}%"] for g in tests),
-                      ["paper (maze, Bresa's best seed)", "-", pm["runs"], pm["successes"], pm["violations"],
-                       f"{pm['ratio']:.0f}", f"{100 * pm['success_rate']:.0f}%"]])
 
+def _count(result: dict[str, Any], key: str) -> str:
+    """A test's count, or "-" where its file predates it (reflexes were not counted at first)."""
+    return str(result[key]) if key in result else "-"
+
+
+def table1_rows(groups: list[Group], label=lambda g: f"ours: {g.setting} / {g.method}",
+                paper: bool = True) -> list[list[Any]]:
+    """Table I: each model test and its perturbation levels (reflexes after the paper's columns), then the
+    paper's rows: its model test in simulation and its real-world test (obstacles and human pushes)."""
+    rows = []
+    for g in (g for g in groups if g.evaluate or g.perturbation):
+        for test, result in _tests(g):
+            rows.append([label(g), test, result["seed"], result["runs"], result["successes"], result["violations"],
+                         f"{result['ratio']:.2f}", f"{100 * result['success_rate']:.1f}%", _count(result, "reflexes")])
+    pm, real = PAPER_MODEL_TEST, PAPER_REAL_WORLD
+    if not paper:
+        return rows
+    return [*rows, ["paper (maze, Bresa's best seed)", "model test, simulation", "-", pm["runs"], pm["successes"],
+                    pm["violations"], f"{pm['ratio']:.0f}", f"{100 * pm['success_rate']:.0f}%", "-"],
+            ["paper (maze, trained 1,500 episodes)", "real world: obstacles, human perturbation", "-", real["runs"],
+             real["successes"], real["violations"], "-", f"{100 * real['success_rate']:.0f}%", "-"]]
+
+
+TABLE1_HEAD = ["", "test", "trained seed", "total runs", "success", "violation", "ratio", "success rate", "reflexes"]
+
+
+def _tests(g: Group) -> list[tuple[str, dict[str, Any]]]:
+    """The group's model test and its perturbation levels, each (what it is, its result)."""
+    tests = [("model test", g.evaluate)] if g.evaluate else []
+    p = g.perturbation or {}
+    for level in p.get("levels", []):
+        tests.append((f"pushes of {level['push_force']:g} N ({p['push_rate']:g}/s, {p['push_duration']:g} s each)",
+                      {"seed": p["seed"], **level}))
+    return tests
+
+
+def _table1(groups: list[Group]) -> list[str]:
+    if not any(g.evaluate or g.perturbation for g in groups):
+        return []
+    md = ["## Model test (Table I)", ""]
+    if any(g.perturbation for g in groups):
+        md += ["The perturbation test is the model test with random pushes on the peg (`env.push_force`, a "
+               "Poisson rate per simulated second, each push for a fixed time), the paper's stick test in "
+               "simulation; the paper's pushes were by hand, on the robot.", ""]
+    return md + _table(TABLE1_HEAD, table1_rows(groups))
+
+
+def _compute(groups: list[Group]) -> list[str]:
     from bresa_agent.flops import matmul_peak_gflops
 
     peak = matmul_peak_gflops()
-    md += ["## Compute: where the training time went", ""]
+    md = ["## Compute: where the training time went", ""]
     md += [f"Every decision of a training episode from a seed's learning_starts-th on is one agent update (SAC, "
            f"Q_risk, pi_rec) and every offline "
            f"pretraining step one safety update (Q_risk, pi_rec); their matrix products (counted with torch's "
@@ -360,38 +424,126 @@ def write_report(root: Path) -> Path:
            f"sum of its floors over W. The wall time's parts, where the seeds timed them: collecting (or loading) "
            f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
            f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
-    md += _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP", "floor s",
-                  "train wall s", "offline data s", "pretraining s", "updates s", "rest s", "wall / floor",
-                  "updates"],
-                 compute_rows(groups, peak))
+    return md + _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP",
+                        "floor s", "train wall s", "offline data s", "pretraining s", "updates s", "rest s",
+                        "wall / floor", "updates"], compute_rows(groups, peak))
 
-    md += ["## Our numbers beside the paper's", ""]
+
+def _beside_paper(groups: list[Group]) -> list[str]:
+    task = groups[0].summary["task"]
     ref = PAPER_MEANS.get(task, {})
+    md = ["## Our numbers beside the paper's", ""]
     md += [f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
            "'paper setup' says whether the run's config is that experiment's (the task defaults).", ""]
-    md += _table(["setting", "method", "successes", "violations", "ratio", "paper successes", "paper violations",
-                  "paper ratio", "paper setup"],
-                 [[g.setting, g.method, *((f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}",
-                                          f"{g.ratio:.2f}") if g.seeds else ("-", "-", "-")), *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}",
-                                        f"{ratio(*ref[g.method]):.2f}") if g.method in ref else ("-", "-", "-")),
-                   "yes" if g.paper_setup else "no"] for g in groups])
-    out = root / "report.md"
-    atomic.write_text(out, "\n".join(md))
-    return out
+    return md + _table(
+        ["setting", "method", "successes", "violations", "ratio", "paper successes", "paper violations",
+         "paper ratio", "paper setup"],
+        [[g.setting, g.method,
+          *((f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}", f"{g.ratio:.2f}")
+            if g.seeds else ("-", "-", "-")),
+          *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}", f"{ratio(*ref[g.method]):.2f}")
+            if g.method in ref else ("-", "-", "-")),
+          "yes" if g.paper_setup else "no"] for g in groups])
+
+
+README_BEGIN = "<!-- BEGIN bresa report --readme -->"
+README_END = "<!-- END bresa report --readme -->"
+README_STUDIES = {"maze": ("maze_main", "maze_paper"), "nav": ("nav_main",)}
+"""The results folders the README's block reports, per task: the shipped defaults' main study first."""
+README_TITLES = {"maze": "**Maze** (Sec. IV-B.2, Table I)", "nav": "**Navigation** (Sec. IV-B.1)"}
+
+
+def _study_label(name: str, g: Group, many: bool) -> str:
+    return f"[`{name}`](results/{name})" + (f" `{g.setting}`" if many else "")
+
+
+def readme_block(results_root: Path) -> str:
+    """The README's result tables, from the ``results/<study>`` folders under ``results_root`` alone (no
+    timing, nothing of this machine): per task, each study's successes and violations in training (mean ±
+    std over the seeds finished so far, the paper's means beside them) and, on the maze, Table I's model
+    test and perturbation test beside the paper's rows."""
+    md = ["<!-- generated by `bresa report --readme` from results/: rerun it, do not edit the tables -->", ""]
+    for task, names in README_STUDIES.items():
+        found = [(n, *discover(Path(results_root) / n)) for n in names if (Path(results_root) / n / "study.yaml").is_file()]
+        found = [(n, groups, study) for n, groups, study in found if groups]
+        if not found:
+            if task == "maze":
+                md += [f"{README_TITLES[task]}: no results in `results/` yet; `bresa study maze_main --out "
+                       "runs/maze_main --results results/maze_main --commit` commits them seed by seed.", ""]
+            continue
+        md += [f"{README_TITLES[task]}: successes and violations per seed in {found[0][1][0].summary['episodes']} "
+               "training episodes, mean ± std over the seeds finished so far; the paper's means beside them.", ""]
+        md += _table(["study", "method", "seeds", "successes", "violations", "paper successes", "paper violations"],
+                     [_readme_row(task, name, g, study, len(_settings(groups)) > 1)
+                      for name, groups, study in found for g in groups])
+        tests = [row for name, groups, _ in found for row in table1_rows(groups, _labeller(name, groups), paper=False)]
+        if tests:
+            md += ["The model test of Bresa's best seed (no learning, deterministic task policy) and the "
+                   "perturbation test (the same with random pushes on the peg), beside the paper's Table I:", ""]
+            md += _table(TABLE1_HEAD, [*tests, *table1_rows([], paper=True)])
+    return "\n".join(md).rstrip("\n") + "\n"
+
+
+def _labeller(name: str, groups: list[Group]):
+    """How the README's Table I names a group of the study ``name``."""
+    many = len(_settings(groups)) > 1
+    return lambda g: _study_label(name, g, many)
+
+
+def _readme_row(task: str, name: str, g: Group, study: dict[str, Any], many: bool) -> list[Any]:
+    planned = study.get("seeds")
+    planned = len(planned) if isinstance(planned, list) else planned
+    paper = PAPER_MEANS.get(task, {}).get(g.method)
+    return [_study_label(name, g, many), g.method, f"{g.seeds} of {planned}" if planned else g.seeds,
+            g.mean("successes"), g.mean("violations"), *([f"{v:g}" for v in paper] if paper else ["-", "-"])]
+
+
+def readme_with_block(text: str, block: str, path: Path) -> str:
+    """``text`` (a README) with the lines between its marker lines replaced by ``block``; ValueError
+    where the markers are not there, once each, in order."""
+    lines = text.splitlines(keepends=True)
+    begin = [i for i, line in enumerate(lines) if line.strip() == README_BEGIN]
+    end = [i for i, line in enumerate(lines) if line.strip() == README_END]
+    if len(begin) != 1 or len(end) != 1 or begin[0] > end[0]:
+        raise ValueError(f"{path} needs the lines {README_BEGIN} and {README_END}, once each and in this order, "
+                         "around the block that `bresa report --readme` writes")
+    return "".join([*lines[:begin[0] + 1], block, *lines[end[0]:]])
+
+
+def update_readme(readme: Path, results_root: Path | None = None) -> bool:
+    """Rewrite ``readme``'s generated block from ``results_root`` (default: the ``results`` folder beside it);
+    whether the file changed."""
+    readme = Path(readme)
+    text = readme.read_text()
+    new = readme_with_block(text, readme_block(results_root or readme.parent / "results"), readme)
+    if new != text:
+        atomic.write_text(readme, new)
+    return new != text
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bresa report", description=__doc__.splitlines()[0])
-    p.add_argument("dir", type=Path, help="a `bresa study` output directory, `bresa train` runs side by side, or one")
+    p.add_argument("dir", type=Path, nargs="?", default=None,
+                   help="a `bresa study` output directory or its results folder (results/<study>), `bresa train` "
+                        "runs side by side, or one")
+    p.add_argument("--readme", type=Path, nargs="?", const=Path("README.md"), default=None, metavar="README",
+                   help="rewrite the result tables of README (default README.md) between its lines "
+                        f"{README_BEGIN} and {README_END}, from the results/ folder beside it")
     args = p.parse_args(argv)
+    if args.dir is None and args.readme is None:
+        p.error("give a directory to report, or --readme")
     try:
-        out = write_report(args.dir)
+        if args.dir is not None:
+            out = write_report(args.dir)
+            print(f"report: {out} (figures in {out.parent / 'figures'})")
+        if args.readme is not None:
+            changed = update_readme(args.readme)
+            print(f"{args.readme}: result tables {'rewritten' if changed else 'up to date'} "
+                  f"(from {args.readme.parent / 'results'})")
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa report: error: {exc}", file=sys.stderr)
         return 2
-    print(f"report: {out} (figures in {out.parent / 'figures'})")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
