@@ -378,12 +378,14 @@ def warm_up(model: pin.Model, frame_id: int, config: ImpedanceConfig = Impedance
     once at the config's posture, with a target's own reference and with a trajectory's: a process that
     ticks at 1 kHz must not compile in its first tick (about 10 s on a cold cache)."""
     law = CartesianImpedance(model, model.createData(), frame_id, config)
-    q, dq, wrench = np.array(config.posture), np.zeros(model.nv), np.zeros(6)
-    law.forward(q, dq)
-    law.forward(q, dq, wrench, np.zeros(12))
-    for a in (q, dq, wrench):
-        a.flags.writeable = False  # (read-only views, as the simulation's are, compile apart)
-    law.forward(q, dq, wrench, np.zeros(12))
+    for read_only in (False, True):  # (read-only arrays, a joint state's or the simulation's views, compile apart)
+        q, dq, wrench = np.array(config.posture), np.zeros(model.nv), np.zeros(6)
+        for a in (q, dq):
+            a.flags.writeable = not read_only
+        law.forward(q, dq)
+        for wrench_read_only in (False, True):
+            wrench.flags.writeable = not wrench_read_only
+            law.forward(q, dq, wrench, np.zeros(12))
     target = ImpedanceTarget(law.position, law.rotation, np.zeros(3), 500.0 * np.eye(6))
     law.torque(target)
     law.torque(target, np.zeros(model.nv), (law.position, np.zeros(3)))

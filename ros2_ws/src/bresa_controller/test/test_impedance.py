@@ -222,7 +222,9 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
 
     model, _, frame = robot
     impedance.warm_up(model, frame)
-    compiled = set(impedance_kernels.impedance_torque.signatures), set(impedance_kernels.forward_terms.signatures)
+    kernels = (impedance_kernels.impedance_torque, impedance_kernels.forward_terms, impedance_kernels.forward_tick,
+               impedance_kernels.trajectory_torque)
+    compiled = [set(k.signatures) for k in kernels]
     ctrl = controller(robot)
     ctrl.forward(np.array(HOME_POSTURE), np.zeros(7))
     target = hold_target(ctrl)
@@ -234,8 +236,28 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     dq.setflags(write=False)
     ctrl.forward(q, dq)
     ctrl.torque(target, np.zeros(7))
-    assert (set(impedance_kernels.impedance_torque.signatures), set(impedance_kernels.forward_terms.signatures)) == compiled
+    wrench = np.zeros(6)
+    wrench.setflags(write=False)
+    ctrl.forward(q, dq, wrench, np.zeros(12))  # the simulation's read-only views, into the controller's s_hat
+    ctrl.trajectory_torque(target, np.zeros(7), LinearTrajectory(ctrl.position, ctrl.position + 0.01, 0.1), 2)
+    assert [set(k.signatures) for k in kernels] == compiled
     assert len(impedance_kernels.impedance_torque.signatures) == 1  # (every caller in this test run, one type)
+
+
+def test_the_tick_kernels_give_the_numbers_of_the_law_s_own_calls(robot):
+    """``trajectory_torque`` (the trajectory controller's tick) is ``torque`` at the trajectory's reference,
+    and ``forward`` with a state fills [p, v, wrench], bit for bit, on and past the trajectory's end."""
+    for i, q in enumerate(random_postures(4, seed=3)):
+        dq = np.random.default_rng(i).normal(0.0, 0.3, 7)
+        ctrl, wrench, state = controller(robot), np.arange(6.0) - 2.5, np.full(12, np.nan)
+        ctrl.forward(q, dq, wrench, state)
+        assert state.tolist() == [*ctrl.position, *ctrl.twist[:3], *wrench]
+        target = hold_target(ctrl)
+        path = LinearTrajectory(ctrl.position, ctrl.position + [0.02, -0.01, 0.0], 0.1)
+        tau_prev = np.random.default_rng(i).normal(0.0, 1.0, 7)
+        for k in (0, 1, path.ticks // 2, path.ticks, path.ticks + 5):
+            expected = ctrl.torque(target, tau_prev, path.reference(k))
+            assert ctrl.trajectory_torque(target, tau_prev, path, k).tolist() == expected.tolist()
 
 
 def test_the_controller_saturates_when_given_the_last_command(robot):

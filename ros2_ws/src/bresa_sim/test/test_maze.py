@@ -413,3 +413,30 @@ def test_the_layout_imports_without_mujoco():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert [float(v) for v in proc.stdout.strip().strip("[]").split(",")] == pytest.approx([0.5035, 0.1, 0.02])
+
+
+def test_from_tip_minor_actions_are_the_reference_ahead_less_the_tip():
+    """With ``minor_action: from_tip`` each a_hat's (dx, dy) is the reference ``minor_action_size`` of path
+    ahead, from the tip, bit for bit as numpy computes it from the trajectory, in an action and in a homing
+    move (the floats the controller keeps per action are only a faster way to the same numbers)."""
+    env = MazeEnv(MazeConfig(minor_action="from_tip", randomize_spheres=False))
+    env.reset(seed=0)
+    ctrl, size = env.controller, env.config.minor_action_size
+
+    def run(ticks):
+        checked = 0
+        for _ in range(ticks):
+            minor = ctrl.minor_action()
+            if minor is None:
+                break
+            traj, k, s = ctrl._trajectory, ctrl.ticks, env.state()
+            ahead = min(traj.arc_length(k) + size, traj.length)
+            assert minor[:2].tolist() == (traj.start[:2] + traj.direction[:2] * ahead - s[:2]).tolist()
+            checked += 1
+            env.execute_action(minor)
+        return checked
+
+    ctrl.start(np.array([0.02, -0.01, 700.0, 400.0]))
+    assert run(1000) > 200  # the action, to its end (the reference takes 224 ticks)
+    ctrl.move_to(env.state()[:3] + [0.0, 0.01, 0.0], 800.0, 0.05)
+    assert run(50) == 50
