@@ -27,6 +27,8 @@ PAPER_MEANS = {  # (successes, violations), means over the seeds
     "nav": {"bresa": (61.75, 1.08), "baseline": (12.50, 2.08)},  # Sec. IV-B.1c: 12 seeds x 120 episodes
     "maze": {"bresa": (81.6, 165.6), "baseline": (10.5, 271.1)},  # Sec. IV-B.2c: 12 seeds x 500 episodes
 }
+PAPER_SEEDS = {"nav": 12, "maze": 12}
+"""Seeds of the paper's main experiments (Sec. IV-B.1b, IV-B.2b)."""
 PAPER_SIGMA_IMPROVEMENT = {0.02: 292.0, 0.04: 750.0, 0.08: 656.0}
 """Sec. IV-C.2: Bresa's success-violation ratio over the baseline's, in % over 100, 20 seeds."""
 PAPER_MODEL_TEST = {"runs": 200, "successes": 196, "violations": 2, "ratio": 98.0, "success_rate": 0.98}
@@ -467,9 +469,7 @@ def readme_block(results_root: Path) -> str:
         found = [(n, *discover(Path(results_root) / n)) for n in names if (Path(results_root) / n / "study.yaml").is_file()]
         found = [(n, groups, study) for n, groups, study in found if groups]
         if not found:
-            if task == "maze":
-                md += [f"{README_TITLES[task]}: no results in `results/` yet; `bresa study maze_main --out "
-                       "runs/maze_main --results results/maze_main --commit` commits them seed by seed.", ""]
+            md += _readme_none(task)
             continue
         md += [f"{README_TITLES[task]}: successes and violations per seed in {found[0][1][0].summary['episodes']} "
                "training episodes, mean ± std over the seeds finished so far; the paper's means beside them.", ""]
@@ -488,6 +488,17 @@ def _labeller(name: str, groups: list[Group]):
     """How the README's Table I names a group of the study ``name``."""
     many = len(_settings(groups)) > 1
     return lambda g: _study_label(name, g, many)
+
+
+def _readme_none(task: str) -> list[str]:
+    """A task without results yet: how they get there, and the paper's numbers to compare them with."""
+    name = README_STUDIES[task][0]
+    md = [f"{README_TITLES[task]}: no results in `results/` yet (earlier runs: [docs/{task}_results.md]"
+          f"(docs/{task}_results.md)); `bresa study {name} --out runs/{name} --results results/{name} --commit` "
+          "commits them seed by seed. The paper's, per seed (mean over its seeds):", ""]
+    md += _table(["the paper", "seeds", "successes", "violations"],
+                 [[method, PAPER_SEEDS[task], f"{s:g}", f"{v:g}"] for method, (s, v) in PAPER_MEANS[task].items()])
+    return md + (_table(TABLE1_HEAD, table1_rows([], paper=True)) if task == "maze" else [])
 
 
 def _readme_row(task: str, name: str, g: Group, study: dict[str, Any], many: bool) -> list[Any]:

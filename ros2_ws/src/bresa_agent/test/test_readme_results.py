@@ -48,7 +48,8 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     results = tmp_path / "results"
     results.mkdir()
     empty = readme_block(results)
-    assert "no results in `results/` yet" in empty and "|" not in empty and "Navigation" not in empty
+    assert empty.count("no results in `results/` yet") == 2 and "| bresa | 12 | 81.6 | 165.6 |" in empty
+    assert "| bresa | 12 | 61.75 | 1.08 |" in empty and "| model test, simulation | - | 200 | 196 | 2 |" in empty
     fake_run(results, "maze_main", "maze", "bresa", [(200, 10), (100, 30)], 12)  # 2 of 12 seeds so far
     partial = readme_block(results)
     assert "| [`maze_main`](results/maze_main) | bresa | 2 of 12 | 150.00 ± 50.00 | 20.00 ± 10.00 | 81.6 | 165.6 |" \
@@ -74,7 +75,8 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     assert readme.read_text() == f"# title\n\n{README_BEGIN}\n{full}{README_END}\n\nthe rest\n"
     assert bresa(["report", "--readme", str(readme)]) == 0 and "up to date" in capsys.readouterr().out
     shutil.rmtree(results / "nav_main")
-    assert "Navigation" not in block_of(readme_with_block(readme.read_text(), readme_block(results), readme))
+    assert "**Navigation** (Sec. IV-B.1): no results" in block_of(readme_with_block(readme.read_text(),
+                                                                                     readme_block(results), readme))
     readme.write_text("# no markers\n")
     assert bresa(["report", "--readme", str(readme)]) == 2 and README_BEGIN in capsys.readouterr().err
     with pytest.raises(ValueError, match="once each and in this order"):
