@@ -116,8 +116,8 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args,message", [
-    (["--task", "maze9", "--method", "bresa"], "unknown task 'maze9'"),
-    (["--task", "nav", "--method", "ppo"], "unknown method 'ppo'"),
+    (["--task", "maze9", "--method", "bresa"], "--task: invalid choice: 'maze9'"),
+    (["--task", "nav", "--method", "ppo"], "--method: invalid choice: 'ppo'"),
     (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
     (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
     (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
