@@ -92,3 +92,20 @@ def test_a_disk_that_fills_during_training_is_one_line_naming_the_file_and_the_c
         assert 1 <= len(kept) <= len(rows) <= len(kept) + 1 < 400
         assert [r["episode"] for r in kept] == [int(r["episode"]) for r in rows[:len(kept)]]
         assert not list(disk.rglob("*.tmp"))  # no temporary file left of the write that failed
+
+
+def test_an_out_without_write_permission_is_exit_2_before_any_work(tmp_path, capsys):
+    """A directory this user may not write in (its mode 0555). Root writes there anyway, so as root the
+    read-only mount above is the refusal this path takes (both come out of the same probe)."""
+    if os.geteuid() == 0:
+        pytest.skip("as root a directory's mode does not stop a write (the read-only mount test covers the refusal)")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert bresa(train_args(locked / "run", 2)) == 2
+        err = capsys.readouterr().err
+        assert f"--out {locked / 'run'}: cannot write in {locked} (Permission denied)" in err, err
+        assert not (locked / "run").exists()
+    finally:
+        locked.chmod(0o755)
