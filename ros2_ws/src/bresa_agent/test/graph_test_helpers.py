@@ -9,6 +9,21 @@ from pathlib import Path
 
 BIN = Path(sys.executable).parent
 SIM_ARGS = [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"]
+FRANKA_YAML = Path(__file__).resolve().parents[2] / "bresa_controller" / "config" / "franka.yaml"
+DRIVER_KEYS = ("topics.joint_states", "topics.wrench", "wrench_best_effort", "joint_names", "world_frames")
+"""The entries of the shipped franka.yaml that say how franka_ros2 talks (its topics, QoS, frames, joint names)."""
+
+
+def franka_driver_args() -> list[str]:
+    """``-p`` arguments for a controller of franka_ros2's interfaces, as the shipped franka.yaml sets them (the
+    sim's ``profile:=franka_ros2`` offers them); its other settings stay the controller's defaults."""
+    import yaml
+
+    from bresa_agent.graph import yaml_literal
+    from bresa_agent.yaml_values import dotted
+
+    params = dotted(yaml.safe_load(FRANKA_YAML.read_text())["/bresa_controller"]["ros__parameters"])
+    return [a for key in DRIVER_KEYS for a in ("-p", f"{key}:={yaml_literal(params[key])}")]
 SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
                   "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0", "agent.eps_safe=0.99"]
 """A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode (the

@@ -1,16 +1,28 @@
-"""The node graph against a robot instead of the sim node (here the sim renamed, as the Franka driver would
-be): episodes started by the operator, resets by the controller's homing, and ``bresa launch maze
-mode:=robot``; three processes over Fast DDS on a domain of their own (loopback only)."""
+"""The node graph against a robot instead of the sim node (here the sim under its ``franka_ros2`` profile, renamed
+as the Franka driver would be: franka_ros2's topics, QoS, frames and FR3 joint names, and an effort input that
+holds the last command for ever): episodes started by the operator, resets by the controller's homing, and
+``bresa launch maze mode:=robot`` with the shipped franka.yaml; processes over Fast DDS on a domain of their own
+(loopback only)."""
 import json
 import os
 import subprocess
 import time
 from pathlib import Path
 
-from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, stop
+from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, franka_driver_args, stop
 
 DOMAIN_ID = "73"
 graph = GraphProcesses(DOMAIN_ID)
+def _test_dir(run: Path) -> Path:
+    """The model test's directory in ``run``: ``evaluate``, or named after the controller's env settings where
+    they are not the run's (the controller's defaults against maze.yaml's)."""
+    dirs = [p for p in run.glob("evaluate*") if p.is_dir()]
+    assert len(dirs) == 1, sorted(p.name for p in run.iterdir())
+    return dirs[0]
+
+
+DRIVER = [*SIM_ARGS, "-p", "profile:=franka_ros2"]
+"""The lockstep sim as franka_ros2 presents the arm."""
 
 
 def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
@@ -25,9 +37,9 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
     from std_srvs.srv import Trigger
 
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
-    sim = graph.start([*SIM_ARGS, "-r", "__node:=robot_driver"], logs["sim"])
+    sim = graph.start([*DRIVER, "-r", "__node:=robot_driver"], logs["sim"])
     controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                         "-p", "force_limit:=1000.0"], logs["controller"])
+                              "-p", "force_limit:=1000.0", *franka_driver_args()], logs["controller"])
     run = tmp_path / "run"
     subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
                     "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
@@ -50,7 +62,7 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()
             time.sleep(0.1)
         time.sleep(1.0)
-        assert not (run / "evaluate" / "episodes.csv").exists()  # it waits for the operator
+        assert not list(run.glob("evaluate*/episodes.csv"))  # it waits for the operator
         start = operator.create_client(Trigger, "/bresa_agent/start")
         calls = 0
         while agent.poll() is None and time.monotonic() < deadline + 60:
@@ -60,7 +72,7 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
                 calls += future.done() and future.result().success
             time.sleep(0.5)
         assert agent.wait(timeout=30) == 0, (tmp_path / "agent.log").read_text()[-3000:]
-        assert calls >= 2 and len((run / "evaluate" / "episodes.csv").read_text().splitlines()) == 3
+        assert calls >= 2 and len(_test_dir(run).joinpath("episodes.csv").read_text().splitlines()) == 3
         assert (tmp_path / "agent.log").read_text().count("put the peg at the start") == 2
     finally:
         stop([p for p in (agent, controller, sim) if p is not None])
@@ -79,8 +91,8 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
     trigger`` calls the service as ``ros2 service call`` would (exit 0, 1 on a failure, 2 without it)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
     controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                       "-p", "force_limit:=1000.0"]
-    sim = graph.start([*SIM_ARGS, "-p", "seed:=5"], logs["sim"])
+                       "-p", "force_limit:=1000.0", *franka_driver_args()]
+    sim = graph.start([*DRIVER, "-p", "seed:=5"], logs["sim"])
     controller = graph.start(controller_args, logs["controller"])
     run = tmp_path / "run"
     procs = [sim, controller]
@@ -98,7 +110,7 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
         start = (0.40, -0.10)  # maze_layout.yaml's start
         moved = 0.0
         for k in (1, 2, 3):  # each episode starts at the start, wherever the one before ended
-            rows = (run / "evaluate" / f"episode_{k}_actions.csv").read_text().splitlines()[1:]  # decision,x,y,...
+            rows = (_test_dir(run) / f"episode_{k}_actions.csv").read_text().splitlines()[1:]  # decision,x,y,...
             x0, y0 = (float(v) for v in rows[0].split(",")[1:3])
             assert abs(x0 - start[0]) < 0.003 and abs(y0 - start[1]) < 0.003, rows[0]
             x1, y1 = (float(v) for v in rows[-1].split(",")[1:3])
@@ -115,6 +127,10 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
         procs.remove(controller)
         controller = graph.start([*controller_args, "-p", "home_start:=[0.4, -0.1, 0.05]"], logs["controller2"])
         procs.append(controller)
+        deadline = time.monotonic() + 120  # (its start-up on a loaded machine can outlast trigger's 10 s wait)
+        while "controller up" not in (tmp_path / "controller2.log").read_text():
+            assert time.monotonic() < deadline and controller.poll() is None, (tmp_path / "controller2.log").read_text()
+            time.sleep(0.1)
         call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=graph.env())
         assert call.returncode == 1 and "/bresa_controller/home: failed: contact force" in call.stdout, call
         # the agent does not home again by itself: it says why and waits for the operator's start
@@ -141,29 +157,41 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
 
 
 def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp_path):
-    """``bresa launch maze mode:=robot``: the controller and the agent only, with franka.yaml and
-    franka_agent.yaml, against an arm that is not ``bresa_sim`` (the sim in real time, renamed as a driver
-    would be): a model test in the robot's settings (half speed, 30 N), its resets by the homing."""
+    """``bresa launch maze mode:=robot``: the torque guard, the controller and the agent, with the shipped
+    franka.yaml (unchanged but ``dry_run:=false``) and franka_agent.yaml, against an arm that is not ``bresa_sim``
+    (the sim in real time under its franka_ros2 profile, renamed as a driver would be): a model test in the
+    robot's settings (half speed, 30 N), its resets by the homing, the controller ticking on the 1 kHz joint
+    states (on the 30 Hz /joint_states it would tick 30 times a second)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("driver", "launch")}
-    driver = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-r", "__node:=robot_driver"],
-                    logs["driver"])
+    driver = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-p", "profile:=franka_ros2",
+                          "-r", "__node:=robot_driver"], logs["driver"])
     run = tmp_path / "run"
     launch = None
     try:
         subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
                         "--no-plots", *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)]],
                        check=True, capture_output=True, timeout=300, env=graph.env())
+        stats = tmp_path / "controller.json"
         launch = graph.start([str(BIN / "launch"), "maze", "mode:=robot", f"run:={run}", "episodes:=1", "dry_run:=false",
-                         "agent.reset_service:=/bresa_controller/home"], logs["launch"])
+                              "agent.reset_service:=/bresa_controller/home", f"controller.stats_path:={stats}"],
+                             logs["launch"])
+        started = time.monotonic()
         assert launch.wait(timeout=240) == 0, (tmp_path / "launch.log").read_text()[-4000:]
+        ran = time.monotonic() - started
         out = (tmp_path / "launch.log").read_text()
         assert "started bresa_controller" in out and "started bresa_agent" in out, out[-3000:]
+        assert "started bresa_torque_guard" in out and "torque guard down" in out, out[-3000:]
+        ticks = json.loads(stats.read_text())["ticks"]
+        assert ticks > 100 * ran, (ticks, ran)  # /franka/joint_states: not the 30 Hz /joint_states
         assert "bresa_sim" not in out, out[-3000:]
         tests = list(run.glob("evaluate_*.json"))  # named by the robot's settings, which are not the run's
         assert len(tests) == 1, sorted(p.name for p in run.iterdir())
         result = json.loads(tests[0].read_text())
-        assert result["runs"] == 1 and result["graph_env"]["speed"] == 0.05
-        assert result["graph_env"]["action_time"] == 1.5
+        assert result["runs"] == 1
+        from bresa_agent.graph import robot_parameters
+
+        franka = robot_parameters("bresa_controller")  # the test ran in the robot's settings where they differ
+        assert result["graph_env"] and all(franka[key] == value for key, value in result["graph_env"].items())
     finally:
         stop([p for p in (launch, driver) if p is not None])
         for log in logs.values():
