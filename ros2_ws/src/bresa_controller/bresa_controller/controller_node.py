@@ -319,30 +319,15 @@ class ControllerNode(Node):
             if self._log_state():
                 self.get_logger().warn(f"joint state rejected: {exc}{self._log_state.note()}")
             return
-        max_age = self.params.max_state_age
-        if max_age > 0:  # 0: no check (lockstep)
-            age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
-            if abs(age) > max_age:  # (stamped in the future: the clocks disagree, the age is unknown)
-                self.pub_effort.publish(self._zero)
-                if self.controller is not None:
-                    self.controller.sent_zero()
-                if self._log_stale():
-                    self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
-                                           f"zero task torque{self._log_stale.note()}")
-                return
+        if self._stale(js):
+            return
         if (broke := self.state_gap.check(js.stamp_ns)) is not None:  # (a late one: above) the sim or driver restarted
             self.get_logger().warn(f"{broke}: the actions end, re-holding at this state")
             self._end_actions(broke, rehold=True, request=True)
         if self.controller is None or self._rehold:
             self._start_controller(js)
         self.wrench_watch.state()
-        wrench = self.wrench
-        if self.wrench_frame not in self.params.world_frames:  # a sensor-frame reading: into world axes
-            R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
-            if self._ft_rotated:
-                R = R @ self.ft_rotation
-            wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
-        self.controller.observe(js.position, js.velocity, wrench)
+        self.controller.observe(js.position, js.velocity, self._world_wrench())
         wrench_lost = self.wrench_watch.lost
         if wrench_lost:
             self._on_wrench_lost()
@@ -380,6 +365,32 @@ class ControllerNode(Node):
         self.tick_times.append(time.perf_counter() - start)
         if len(self.tick_times) > 100_000:
             del self.tick_times[:50_000]
+
+    def _stale(self, js: JointState) -> bool:
+        """A joint state older than ``max_state_age`` (0: no check, lockstep): zero torque for it, said once a second."""
+        max_age = self.params.max_state_age
+        if max_age <= 0:
+            return False
+        age = self.get_clock().now().nanoseconds * 1e-9 - js.stamp_ns * 1e-9
+        if abs(age) <= max_age:  # (stamped in the future: the clocks disagree, the age is unknown)
+            return False
+        self.pub_effort.publish(self._zero)
+        if self.controller is not None:
+            self.controller.sent_zero()
+        if self._log_stale():
+            self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
+                                   f"zero task torque{self._log_stale.note()}")
+        return True
+
+    def _world_wrench(self) -> np.ndarray:
+        """The F/T reading in world axes: as it is in a world frame, else rotated from the sensor's (``ft_frame``)."""
+        wrench = self.wrench
+        if self.wrench_frame not in self.params.world_frames:
+            R = self.controller.impedance.rotation if self.controller.impedance._has_state else np.eye(3)
+            if self._ft_rotated:
+                R = R @ self.ft_rotation
+            wrench = np.concatenate([R @ wrench[:3], R @ wrench[3:]])
+        return wrench
 
     def _start_controller(self, js: JointState) -> None:
         impedance = CartesianImpedance(self.model, self.model.createData(), self.tip, self.params.impedance(js.position))
