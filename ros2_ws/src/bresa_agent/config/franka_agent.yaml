@@ -7,6 +7,9 @@
 # maze, moves it over the walls and lowers it at its home_start (franka.yaml), and answers when it is there
 # (a contact on the way stops it, holding: the agent says why and waits for the operator's start, as above).
 # Any other std_srvs/Trigger homing works too.
+# The agent talks to the controller only (/bresa/action, /bresa/reflex, /bresa/action_result, /bresa/critic): the
+# driver's topics (franka_ros2's /franka/joint_states, the broadcaster's wrench, the effort controller) are the
+# controller's, in franka.yaml; docs/franka_ros2.md says what runs beside them on the robot.
 /bresa_agent:
   ros__parameters:
     sim_node: ""

@@ -1,4 +1,4 @@
-# The controller node against a real Franka FR3 (franka_ros2) instead of the sim node.
+# The controller node against a real Franka FR3 (franka_ros2) instead of the sim node (docs/franka_ros2.md).
 #
 #   # on the robot PC: franka_ros2 with the effort controller of franka_ros2_controllers.yaml (beside this file)
 #   ros2 launch franka_bringup franka.launch.py robot_type:=fr3 robot_ip:=<the robot's IP>
@@ -55,7 +55,7 @@
     tolerance: 0.002
     action_time: 1.5           # s: doubled with the halved speed, so that an action gets as far
     minor_action_size: 0.002
-    minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
+    minor_action: from_tip   # a_hat's dx, dy: from_tip (the training default) | reference (the paper's)
     nullspace_stiffness: 10.0
     tip_z: 0.11                # measure on your setup: the peg tip's z in the robot base frame
     goal: [0.0, 0.0, 0.0]      # the real maze's goal region [x, y, r] to end actions there; r = 0: none
