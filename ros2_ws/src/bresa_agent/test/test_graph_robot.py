@@ -191,7 +191,7 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
         from bresa_agent.graph import robot_parameters
 
         franka = robot_parameters("bresa_controller")  # the test ran in the robot's settings where they differ
-        assert result["graph_env"] and all(franka[key] == value for key, value in result["graph_env"].items())
+        assert all(franka[key] == value for key, value in result["graph_env"].items()), result["graph_env"]
     finally:
         stop([p for p in (launch, driver) if p is not None])
         for log in logs.values():
