@@ -171,7 +171,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
     sim, controller = graph.sim_and_controller(logs)
     out = tmp_path / "run"
     command = [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-               "--episodes", "3", "--out", str(out), "--action-timeout", "3", "--graph-timeout", "6",
+               "--episodes", "3", "--out", str(out), "--action-timeout", "8", "--graph-timeout", "6",
                *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]]
     sim2 = agent = None
     try:
@@ -206,7 +206,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
 
         # a model test through the graph: the same, its episodes kept
         test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(out), "--seed", "0", "--episodes", "4",
-                "--action-timeout", "3", "--graph-timeout", "6"]
+                "--action-timeout", "8", "--graph-timeout", "6"]  # an action runs up to 1.5 s
         agent = graph.start(test, logs["agent"])
         tested = out / "evaluate" / "episodes.csv"
         deadline = time.monotonic() + 120
@@ -312,12 +312,12 @@ def test_a_misspelt_agent_parameter_is_a_clear_error_and_writes_nothing(tmp_path
 
 
 def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
-    """The controller runs the trajectory at 0.05 m/s and its reflex at eps_safe 0.3: training a run whose
-    config says 0.1 and 0.45 is refused (its config.yaml would not say what ran); a model test runs in the
+    """The controller runs the trajectory at 0.1 m/s and its reflex at eps_safe 0.3: training a run whose
+    config says 0.05 and 0.45 is refused (its config.yaml would not say what ran); a model test runs in the
     nodes' env and at the controller's threshold, and says so."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
     sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"], logs["sim"])
-    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.05",
+    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.1",
                               "-p", "eps_safe:=0.3"], logs["controller"])
     small = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
              "agent.learning_starts=2", "env.horizon=2"]
@@ -327,23 +327,23 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
         proc = subprocess.run([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa",
                                "--out", str(out), *sets], capture_output=True, text=True, timeout=180, env=graph.env())
         assert proc.returncode == 2, proc.stdout + proc.stderr
-        assert "speed: 0.05 in the node, 0.1 in the run" in proc.stderr and not out.exists()
+        assert "speed: 0.1 in the node, 0.05 in the run" in proc.stderr and not out.exists()
         assert "eps_safe: 0.3 in the node, 0.45 in the run" in proc.stderr
-        run = tmp_path / "run"  # trained in this process at 0.1 m/s, then tested through the graph
+        run = tmp_path / "run"  # trained in this process at 0.05 m/s, then tested through the graph
         subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
                         "--no-plots", *sets], check=True, capture_output=True, timeout=300, env=graph.env())
         proc = subprocess.run([str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "1",
                                "--record", "0"], capture_output=True, text=True, timeout=300, env=graph.env())
         assert proc.returncode == 0, proc.stdout + proc.stderr
-        assert "eps_safe 0.3 (the controller's), env.speed=0.05 (the graph's nodes)" in proc.stdout
-        # named by the nodes' env and threshold, as `--eps-safe 0.3 --set env.speed=0.05` names a test in this
+        assert "eps_safe 0.3 (the controller's), env.speed=0.1 (the graph's nodes)" in proc.stdout
+        # named by the nodes' env and threshold, as `--eps-safe 0.3 --set env.speed=0.1` names a test in this
         # process: the run's own model test (evaluate.json) is not overwritten by a test in another env
-        result = json.loads((run / "evaluate_eps0.3_speed0.05.json").read_text())
-        assert result["graph_env"] == {"speed": 0.05} and result["runs"] == 1 and not (run / "evaluate.json").exists()
+        result = json.loads((run / "evaluate_eps0.3_speed0.1.json").read_text())
+        assert result["graph_env"] == {"speed": 0.1} and result["runs"] == 1 and not (run / "evaluate.json").exists()
         assert result["eps_safe"] == result["graph_eps_safe"] == 0.3
         # a --resume of this test resumes it only in the same nodes' env
-        meta = json.loads((run / "evaluate_eps0.3_speed0.05" / "meta.json").read_text())
-        assert meta["graph_env"] == {"speed": 0.05} and meta["eps_safe"] == 0.3
+        meta = json.loads((run / "evaluate_eps0.3_speed0.1" / "meta.json").read_text())
+        assert meta["graph_env"] == {"speed": 0.1} and meta["eps_safe"] == 0.3
     finally:
         codes = stop([sim, controller])
         for log in logs.values():

@@ -6,6 +6,7 @@ what differs on the robot (``dry_run``, ``max_wrench_age``, ``home_tare``, the r
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
@@ -18,6 +19,11 @@ from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.stats import check_stats_path
 from bresa_msgs_py.robot import PANDA_JOINTS
+
+TRAINED_SPEED, TRAINED_ACTION_TIME, TRAINED_MINOR_ACTION = 0.05, 1.5, "from_tip"
+"""The trajectory the maze is trained with by default (bresa_agent's maze.yaml; the paper's values are
+``bresa study maze_paper``'s): the node's defaults, so that a model trained with the defaults runs as it was
+trained, and the agent's start-up check (``env_differences``) passes."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +110,8 @@ def declare_parameters(node) -> ControllerParameters:
     def p(name, default):
         return node.declare_parameter(name, default).value
 
-    d, h = TrajectoryConfig(), HomingConfig()
+    # the trajectory's defaults are the training defaults (bresa_agent's maze.yaml), which the agent checks
+    d, h = dataclasses.replace(TrajectoryConfig(), speed=TRAINED_SPEED, minor_action=TRAINED_MINOR_ACTION), HomingConfig()
     a_max = float(p("a_max", 0.03))
     goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]) or [])]
     prm = ControllerParameters(
@@ -119,7 +126,7 @@ def declare_parameters(node) -> ControllerParameters:
             minor_action_size=float(p("minor_action_size", d.minor_action_size)),
             minor_action=str(p("minor_action", d.minor_action)),
             kz=float(p("kz", d.kz)), kr=tuple(float(v) for v in p("kr", list(d.kr))), dt=float(p("dt", d.dt))),
-        action_time=float(p("action_time", 0.75)), tip_z=float(p("tip_z", 0.11)),
+        action_time=float(p("action_time", TRAINED_ACTION_TIME)), tip_z=float(p("tip_z", 0.11)),
         goal=tuple(goal) if len(goal) == 3 and goal[2] > 0 else None,
         nullspace_stiffness=float(p("nullspace_stiffness", 10.0)),
         homing=HomingConfig(

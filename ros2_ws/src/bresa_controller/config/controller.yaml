@@ -21,11 +21,11 @@
     stiffness_max: 1000.0
     kz: 750.0                  # N/m (Sec. IV-B.2)
     kr: [100.0, 100.0, 0.0]    # Nm/rad (Sec. IV-B.2)
-    speed: 0.1                 # m/s of the linear reference
+    speed: 0.05                # m/s of the linear reference: the training default (bresa_agent maze.yaml)
     tolerance: 0.002           # m: an action ends this close to its target ...
-    action_time: 0.75          # s: ... or after this long
+    action_time: 1.5           # s: ... or after this long (the training default)
     minor_action_size: 0.002   # m: the reference segment of a_hat
-    minor_action: reference  # a_hat's dx, dy: reference (the paper's) | from_tip (tip to the reference)
+    minor_action: from_tip   # a_hat's dx, dy: from_tip (the training default) | reference (the paper's)
     nullspace_stiffness: 10.0  # Nm/rad toward the posture of the first joint state
     tip_z: 0.11                # m: the peg tip's height (maze floor 0.10 + 0.01)
     goal: [0.5035, 0.1, 0.02]  # x, y, radius of the goal region; radius 0: none
