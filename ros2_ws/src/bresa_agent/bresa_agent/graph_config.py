@@ -96,6 +96,11 @@ class GraphConfig:
             _choice("method", self.method, METHODS)
         _integer("episodes", self.episodes, 1)
         _integer("seed", self.seed, 0)
+        self._check_scalars()
+        self._check_sets()
+        self._check_nodes()
+
+    def _check_scalars(self) -> None:
         for name in ("out", "critic_path", "run"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string, got {getattr(self, name)!r}")
@@ -110,6 +115,8 @@ class GraphConfig:
             raise ValueError(f"dry_run must be true or false, got {self.dry_run!r}")
         if not isinstance(self.resume, bool):
             raise ValueError(f"resume must be true or false, got {self.resume!r}")
+
+    def _check_sets(self) -> None:
         sets = (self.sets,) if isinstance(self.sets, str) else self.sets
         if not all(isinstance(s, str) and "=" in s.lstrip("=") for s in sets):
             raise ValueError(f"sets must be 'section.key=value' strings, got {self.sets!r}")
@@ -122,6 +129,8 @@ class GraphConfig:
             raise ValueError(f"set agent.eps_safe must be a number in [0, 1], got {set_eps!r}")
         if set_eps is not None and self.eps_safe is not None and set_eps != self.eps_safe:
             raise ValueError(f"eps_safe={self.eps_safe} and set agent.eps_safe={set_eps} disagree")
+
+    def _check_nodes(self) -> None:
         if not isinstance(self.topics, Mapping):
             raise ValueError(f"topics must be a mapping of TopicNames keys to names, got {self.topics!r}")
         TopicNames.from_parameters(dict(self.topics))  # unknown key or bad name: ValueError naming it
@@ -227,6 +236,22 @@ def _parse_field(key: str, text: str) -> Any:
             raise ValueError(f"{key} must be an integer, got {text!r}") from None
     if key == "method":
         return None if text.strip().lower() in _NONE else text.strip()
+    if key in ("eps_safe", "dry_run", "resume"):
+        return _parse_scalar(key, text)
+    if key == "sets":
+        return _parse_sets(text)
+    if key == "topics" or key.endswith("_params"):
+        value = yaml_value(key, text)
+        if value in ("", None):
+            return {}
+        if not isinstance(value, dict):
+            raise ValueError(f"{key} must be a YAML mapping, got {text!r}")
+        return value
+    return text  # a string field
+
+
+def _parse_scalar(key: str, text: str) -> Any:
+    """eps_safe (a number or None), dry_run (a bool or None) or resume (a bool) from its string."""
     if key == "eps_safe":
         if text.strip().lower() in _NONE:
             return None
@@ -242,23 +267,18 @@ def _parse_field(key: str, text: str) -> Any:
         if text.strip().lower() in _FALSE:
             return False
         raise ValueError(f"{key} must be true or false, got {text!r}")
-    if key == "sets":
-        value = yaml_value(key, text)
-        if value in ("", None):
-            return ()
-        if isinstance(value, str):
-            return (value,)
-        if not isinstance(value, list):
-            raise ValueError(f"sets must be a YAML list of 'section.key=value' strings, got {text!r}")
-        return tuple(value)
-    if key == "topics" or key.endswith("_params"):
-        value = yaml_value(key, text)
-        if value in ("", None):
-            return {}
-        if not isinstance(value, dict):
-            raise ValueError(f"{key} must be a YAML mapping, got {text!r}")
-        return value
-    return text  # a string field
+
+
+def _parse_sets(text: str) -> tuple:
+    """The ``sets`` field: a YAML list of 'section.key=value' strings (or one string)."""
+    value = yaml_value("sets", text)
+    if value in ("", None):
+        return ()
+    if isinstance(value, str):
+        return (value,)
+    if not isinstance(value, list):
+        raise ValueError(f"sets must be a YAML list of 'section.key=value' strings, got {text!r}")
+    return tuple(value)
 
 
 def _check_param(label: str, key: Any, value: Any, node: str) -> Any:
