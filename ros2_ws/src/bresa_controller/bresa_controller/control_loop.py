@@ -164,32 +164,34 @@ class ActionRun:
         minor_action = next(self._minor_actions, None)
         if minor_action is None:
             return self._end(EndReason.TARGET_REACHED)
-        if self.steps >= self.loop.max_minor_steps:
+        loop, plant, reflex = self.loop, self.plant, self.reflex
+        if self.steps >= loop.max_minor_steps:
             return self._end(EndReason.TIMEOUT)
         if self._awaiting_next:
             self.segments[-1] = dataclasses.replace(
                 self.segments[-1], next_minor_action=np.array(minor_action, dtype=np.float64))
             self._awaiting_next = False
         risk = math.nan
-        if self.reflex is not None:
-            fires, risk = self.reflex.check(self.plant.state(), minor_action)
+        if reflex is not None:
+            fires, risk = reflex.check(plant.state(), minor_action)
             self.risks.append(risk)
             if fires:  # Algorithm 1, lines 10-12: reflex, break the control loop
                 self.tripped_minor_action = minor_action
                 return self._end(EndReason.REFLEX, risk=risk)
-        if self.loop.segment_every > 0 and self._segment is None:
-            self._segment = (self.plant.state().copy(), np.array(minor_action, dtype=np.float64), self.steps)
-        result = self.plant.execute_action(minor_action)
+        segment_every = loop.segment_every
+        if segment_every > 0 and self._segment is None:
+            self._segment = (plant.state().copy(), np.array(minor_action, dtype=np.float64), self.steps)
+        result = plant.execute_action(minor_action)
         self.steps += 1
         if result.error is not None:
             return self._end(EndReason.ERROR, error=result.error)
-        if self.loop.record:
-            self.positions.append(self.plant.position().copy())
-        if self.loop.observer is not None:
-            self.loop.observer(self.plant.state(), minor_action, risk)
+        if loop.record:
+            self.positions.append(plant.position().copy())
+        if loop.observer is not None:
+            loop.observer(plant.state(), minor_action, risk)
         if result.cost or result.success:  # Algorithm 1, line 15
             return self._end(EndReason.VIOLATION if result.cost else EndReason.SUCCESS, result.cost, result.success)
-        if self._segment is not None and self.steps - self._segment[2] >= self.loop.segment_every:
+        if self._segment is not None and self.steps - self._segment[2] >= segment_every:
             self._close_segment()
             self._awaiting_next = True
         return None

@@ -27,6 +27,7 @@ from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_
 from bresa_controller.trajectory import LinearTrajectory
 
 _ZERO3 = np.zeros(3)
+_WORLD_ALIGNED = pin.LOCAL_WORLD_ALIGNED
 _REGULARIZATION = 1e-11
 """Added to the diagonal of J M^-1 J^T (far below ``inverse_inertia_floor``) so that its Cholesky factor
 exists even at an exact singularity, where the floored path then takes over."""
@@ -236,7 +237,7 @@ class CartesianImpedance:
         model, data, frame = self.model, self.data, self.frame_id
         pin.computeJointJacobians(model, data, q)  # includes forwardKinematics
         placement = pin.updateFramePlacement(model, data, frame)  # data.oMf[frame]
-        J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.getFrameJacobian(model, data, frame, _WORLD_ALIGNED)
         pin.crba(model, data, q)  # M, upper triangle
         c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
         none = self._no_state

@@ -32,4 +32,4 @@ class Reflex:
     def check(self, state: np.ndarray, minor_action: np.ndarray) -> tuple[bool, float]:
         """(fires, risk) for executing ``minor_action`` in ``state`` (``too_risky``: a NaN risk fires)."""
         risk = float(self.risk(state, minor_action))
-        return too_risky(risk, self.eps_safe), risk
+        return not risk <= self.eps_safe, risk  # too_risky(risk, eps_safe), at every tick without the call

@@ -163,7 +163,7 @@ class TrajectoryController:
             return None
         if self._tick <= self._steady_until:  # a whole minor action of path ahead: a_hat is unchanged
             return self._minor.copy()
-        if self.arrived(self.config.tolerance):
+        if self._tick >= traj.ticks and self.arrived(self.config.tolerance):  # (not there before its ticks)
             return None
         c = self.config
         if c.minor_action == "from_tip":  # the reference minor_action_size ahead, from the tip
