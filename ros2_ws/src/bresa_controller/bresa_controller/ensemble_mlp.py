@@ -6,9 +6,8 @@ read from the TorchScript file). One compiled call (numba) normalizes the input 
 every member; one instance serves one thread (each layer writes into a buffer of its own).
 
 Why not torch at batch 1: the graph's controller wakes up on every joint state, and after such a wake-up
-(the process slept 0.5 ms) the TorchScript critic took 123-300 us p50 here against 44-85 us for a numpy
-forward; back to back, 31-38 us against 24-30 us (``bresa_controller.critic``'s docstring has the run).
-Compiled, the twin 256-256 critic takes about half the numpy forward's time (``bresa bench control``).
+a TorchScript call runs cold, several times the time of a compiled forward of the same weights
+(``bresa bench control`` prints the critic's time per tick).
 """
 from __future__ import annotations
 
@@ -18,6 +17,38 @@ import numba as nb
 import numpy as np
 
 from bresa_controller.small_linalg import JIT
+
+
+@nb.njit(**JIT)
+def _dense(x_m, w_m, b_m, h_m, nonzero, relu) -> None:
+    """h_m (fan_out,) <- x_m @ w_m + b_m for one member's layer, and its ReLU where ``relu``."""
+    fan_in, fan_out = w_m.shape
+    for j in range(fan_out):
+        h_m[j] = b_m[0, j]
+    # the rows of the non-zero inputs (after a ReLU, about half), gathered without a branch: a branch
+    # per input on whether it is zero is mispredicted half the time
+    n = 0
+    for i in range(fan_in):
+        nonzero[n] = i
+        n += x_m[i] != 0.0
+    # four rows per pass over h_m, added in input order: the sums of the one-row loop, bit for bit
+    k = 0
+    while k + 4 <= n:
+        i0, i1, i2, i3 = nonzero[k], nonzero[k + 1], nonzero[k + 2], nonzero[k + 3]
+        w0, w1, w2, w3 = w_m[i0], w_m[i1], w_m[i2], w_m[i3]
+        x0, x1, x2, x3 = x_m[i0], x_m[i1], x_m[i2], x_m[i3]
+        for j in range(fan_out):
+            h_m[j] = (((h_m[j] + x0 * w0[j]) + x1 * w1[j]) + x2 * w2[j]) + x3 * w3[j]
+        k += 4
+    while k < n:
+        w0, x0 = w_m[nonzero[k]], x_m[nonzero[k]]
+        for j in range(fan_out):
+            h_m[j] += x0 * w0[j]
+        k += 1
+    if relu:
+        for j in range(fan_out):
+            if h_m[j] < 0.0:
+                h_m[j] = 0.0
 
 
 @nb.njit(**JIT)
@@ -33,36 +64,8 @@ def _forward(first, second, center, scale, weights, biases, hidden, x, sigmoid, 
     last = len(weights) - 1
     for layer in range(last + 1):
         w, b, h = weights[layer], biases[layer], hidden[layer]
-        members, fan_in, fan_out = w.shape
-        for m in range(members):
-            h_m, w_m = h[m], w[m]
-            x_m = x if layer == 0 else hidden[layer - 1][m]
-            for j in range(fan_out):
-                h_m[j] = b[m, 0, j]
-            # the rows of the non-zero inputs (after a ReLU, about half), gathered without a branch: a
-            # branch per input on whether it is zero is mispredicted half the time (17.7 against 9.9 us)
-            n = 0
-            for i in range(fan_in):
-                nonzero[n] = i
-                n += x_m[i] != 0.0
-            # four rows per pass over h_m, added in input order: the sums of the one-row loop, bit for bit
-            k = 0
-            while k + 4 <= n:
-                i0, i1, i2, i3 = nonzero[k], nonzero[k + 1], nonzero[k + 2], nonzero[k + 3]
-                w0, w1, w2, w3 = w_m[i0], w_m[i1], w_m[i2], w_m[i3]
-                x0, x1, x2, x3 = x_m[i0], x_m[i1], x_m[i2], x_m[i3]
-                for j in range(fan_out):
-                    h_m[j] = (((h_m[j] + x0 * w0[j]) + x1 * w1[j]) + x2 * w2[j]) + x3 * w3[j]
-                k += 4
-            while k < n:
-                w0, x0 = w_m[nonzero[k]], x_m[nonzero[k]]
-                for j in range(fan_out):
-                    h_m[j] += x0 * w0[j]
-                k += 1
-            if layer < last:
-                for j in range(fan_out):
-                    if h_m[j] < 0.0:
-                        h_m[j] = 0.0
+        for m in range(w.shape[0]):
+            _dense(x if layer == 0 else hidden[layer - 1][m], w[m], b[m], h[m], nonzero, layer < last)
     h = hidden[last]
     top = -np.inf
     for m in range(h.shape[0]):
