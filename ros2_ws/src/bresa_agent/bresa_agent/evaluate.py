@@ -19,7 +19,7 @@ import argparse
 import csv
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Sequence
@@ -31,7 +31,7 @@ from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import (TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run,
                                  with_env_overrides)
-from bresa_agent.jobs import stop_children
+from bresa_agent.jobs import CtrlC, stop_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.results import best_seed, ratio, trained_episodes
@@ -198,6 +198,32 @@ def _worker_episode(k: int) -> dict[str, Any]:
         return _tester.episode(k)
 
 
+def _pooled_episodes(args: tuple, todo: list[int], workers: int, finished) -> None:
+    """The test episodes ``todo`` on a pool of ``workers`` processes, ``finished(row)`` for each as it ends.
+    Ctrl-C (SIGINT to the command, or to its group) is recorded (``CtrlC``: a KeyboardInterrupt raised in
+    the wait came out inside the pool's lock, "release unlocked lock" and a traceback from its thread);
+    then no episode starts, the running ones stop, and KeyboardInterrupt reports it."""
+    ctx = worker_sigint.spawn_context()  # (a Ctrl-C while a worker starts waits for its handler)
+    ctrl_c = CtrlC()
+    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
+                             initargs=args) as pool:
+        ctrl_c.install()
+        try:
+            pending = {pool.submit(_worker_episode, k) for k in todo}
+            while pending and ctrl_c.at is None:
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                for future in done:
+                    finished(future.result())
+            if ctrl_c.at is not None:
+                raise KeyboardInterrupt
+        except (KeyboardInterrupt, worker_sigint.Interrupted):  # no episode starts; the running ones stop
+            pool.shutdown(wait=False, cancel_futures=True)
+            stop_children()  # (a SIGINT to the command alone; a worker still starting is ended)
+            raise KeyboardInterrupt from None
+        finally:
+            ctrl_c.restore()
+
+
 def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
     """The rows of an ``evaluate/episodes.csv``, by episode, with EpisodeStats.row()'s types."""
     from bresa_agent.trainer import CSV_FIELDS
@@ -331,16 +357,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
                     if worker_sigint.requested():  # it came after the episode's last decision
                         worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
         elif todo:
-            ctx = worker_sigint.spawn_context()  # (a Ctrl-C while a worker starts waits for its handler)
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
-                                     initargs=args) as pool:
-                try:
-                    for future in as_completed([pool.submit(_worker_episode, k) for k in todo]):
-                        finished(future.result())
-                except (KeyboardInterrupt, worker_sigint.Interrupted):  # no episode starts; the running ones stop
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    stop_children()  # (a SIGINT to the command alone; a worker still starting is ended)
-                    raise KeyboardInterrupt from None
+            _pooled_episodes(args, todo, workers, finished)
     finally:
         if tester is not None:
             tester.close()
