@@ -42,6 +42,47 @@ def cholesky_lower(a, out) -> bool:
 
 
 @nb.njit(**JIT)
+def _jacobi_rotate(a, vectors, p, q) -> None:
+    """One Jacobi rotation J of the plane (p, q) that zeroes a[p, q]: a <- J^T a J, vectors <- vectors J."""
+    n = a.shape[0]
+    apq = a[p, q]
+    theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+    t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+    if theta < 0.0:
+        t = -t
+    c = 1.0 / np.sqrt(t * t + 1.0)
+    s = t * c
+    for k in range(n):  # columns p, q of A J
+        akp, akq = a[k, p], a[k, q]
+        a[k, p] = c * akp - s * akq
+        a[k, q] = s * akp + c * akq
+    for k in range(n):  # rows p, q of J^T (A J)
+        apk, aqk = a[p, k], a[q, k]
+        a[p, k] = c * apk - s * aqk
+        a[q, k] = s * apk + c * aqk
+    a[p, q] = a[q, p] = 0.0
+    for k in range(n):
+        vkp, vkq = vectors[k, p], vectors[k, q]
+        vectors[k, p] = c * vkp - s * vkq
+        vectors[k, q] = s * vkp + c * vkq
+
+
+@nb.njit(**JIT)
+def _sort_eigen(a, values, vectors) -> None:
+    """``values`` <- the diagonal of ``a``, ascending (insertion sort), with ``vectors``' columns."""
+    n = a.shape[0]
+    for i in range(n):
+        values[i] = a[i, i]
+    for i in range(1, n):
+        j = i
+        while j > 0 and values[j - 1] > values[j]:
+            values[j - 1], values[j] = values[j], values[j - 1]
+            for k in range(n):
+                vectors[k, j - 1], vectors[k, j] = vectors[k, j], vectors[k, j - 1]
+            j -= 1
+
+
+@nb.njit(**JIT)
 def symmetric_eigen(a, values, vectors) -> bool:
     """Eigen-decomposition of the symmetric ``a`` (n, n) (overwritten): ``values`` (n,) ascending and
     ``vectors`` (n, n) orthonormal columns, a = V diag(values) V^T. Cyclic Jacobi rotations until the
@@ -63,37 +104,9 @@ def symmetric_eigen(a, values, vectors) -> bool:
             break
         for p in range(n - 1):
             for q in range(p + 1, n):
-                apq = a[p, q]
-                if apq == 0.0:
-                    continue
-                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
-                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
-                if theta < 0.0:
-                    t = -t
-                c = 1.0 / np.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(n):  # columns p, q of A J
-                    akp, akq = a[k, p], a[k, q]
-                    a[k, p] = c * akp - s * akq
-                    a[k, q] = s * akp + c * akq
-                for k in range(n):  # rows p, q of J^T (A J)
-                    apk, aqk = a[p, k], a[q, k]
-                    a[p, k] = c * apk - s * aqk
-                    a[q, k] = s * apk + c * aqk
-                a[p, q] = a[q, p] = 0.0
-                for k in range(n):
-                    vkp, vkq = vectors[k, p], vectors[k, q]
-                    vectors[k, p] = c * vkp - s * vkq
-                    vectors[k, q] = s * vkp + c * vkq
-    for i in range(n):
-        values[i] = a[i, i]
-    for i in range(1, n):  # insertion sort, ascending, with the columns
-        j = i
-        while j > 0 and values[j - 1] > values[j]:
-            values[j - 1], values[j] = values[j], values[j - 1]
-            for k in range(n):
-                vectors[k, j - 1], vectors[k, j] = vectors[k, j], vectors[k, j - 1]
-            j -= 1
+                if a[p, q] != 0.0:
+                    _jacobi_rotate(a, vectors, p, q)
+    _sort_eigen(a, values, vectors)
     return converged
 
 
