@@ -22,7 +22,7 @@ import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import torch
@@ -264,20 +264,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     episode, ``ModelTestStopped`` after it, the episodes done kept)."""
     from bresa_agent.trainer import CSV_FIELDS
 
-    if workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {workers}")
-    if transport == "ros" and workers != 1:
-        raise ConfigError("--transport ros tests through one node graph: --workers must be 1")
-    if transport == "ros" and trace:
-        raise ConfigError("--trace-violations needs the control loop in this process (--transport inproc)")
-    if eps_safe is not None and not 0.0 <= eps_safe <= 1.0:
-        raise ConfigError(f"--eps-safe must be in [0, 1], got {eps_safe}")
-    if transport == "ros" and eps_safe is not None:
-        raise ConfigError("--eps-safe: through the graph the controller's reflex reads its own eps_safe "
-                          "parameter; launch it with controller.eps_safe:=X")
-    if transport == "ros" and env_overrides:
-        raise ConfigError("--set env.*: through the graph the sim and the controller read their own parameters; "
-                          "launch them with the changed values")
+    _check_options(workers, transport, trace, eps_safe, env_overrides)
     env_overrides = tuple(env_overrides)
     run = load_run(run_dir, env_overrides)
     seed = best_seed(run_dir) if seed is None else seed
@@ -301,33 +288,13 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     bar = None
     try:
         meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic,
-                "trained_episodes": trained_episodes(run_dir, seed), "transport": transport}
-        if eps_safe is not None:  # (absent from a test at the run's own threshold, as before this option)
-            meta["eps_safe"] = eps_safe
-        if env_overrides:
-            meta["env"] = list(env_overrides)
-        if graph_env:
-            meta["graph_env"] = graph_env
-        rows: dict[int, dict[str, Any]] = {}
-        if resume and (out_dir / "episodes.csv").is_file():
-            try:
-                held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
-            except json.JSONDecodeError:
-                held = "(an unreadable meta.json)"
-            if held == meta:
-                rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
-                if transport == "ros":  # an episode that the graph broke off is no test outcome: run it again
-                    rows = {k: r for k, r in rows.items() if not r["error"]}
-            elif resume != "or_restart":
-                raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
+                "trained_episodes": trained_episodes(run_dir, seed), "transport": transport,
+                **({"eps_safe": eps_safe} if eps_safe is not None else {}),  # (absent at the run's own threshold)
+                **({"env": list(env_overrides)} if env_overrides else {}),
+                **({"graph_env": graph_env} if graph_env else {})}
+        rows = _kept_rows(out_dir, meta, resume, episodes, transport)
         todo = [k for k in range(1, episodes + 1) if k not in rows]
-        if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
-            (out_dir / "episodes.csv").unlink(missing_ok=True)
-            for old in (out_dir / "violations").glob("episode_*.csv"):
-                old.unlink()
-        else:  # the kept rows only (a longer earlier test's others go, as evaluate.json counts them)
-            atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
-        atomic.write_json(out_dir / "meta.json", meta)
+        _begin_out(out_dir, rows, meta, CSV_FIELDS)
         if progress:
             from tqdm import tqdm
 
@@ -347,15 +314,7 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             if tester is None:
                 single_thread_cpu()
                 tester = Tester(*args[:7], trace=trace, eps_safe=threshold)
-            # a Ctrl-C stops the test between two decisions (through the graph, rclpy's handler stays)
-            with worker_sigint.in_this_process() if transport == "inproc" else nullcontext():
-                for k in todo:
-                    try:
-                        finished(tester.episode(k))
-                    except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
-                        raise ModelTestStopped(str(exc), out_dir) from exc
-                    if worker_sigint.requested():  # it came after the episode's last decision
-                        worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
+            _episodes_here(tester, todo, finished, out_dir, transport)
         elif todo:
             _pooled_episodes(args, todo, workers, finished)
     finally:
@@ -363,7 +322,81 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             tester.close()
         if bar is not None:
             bar.close()
-    tested = [rows[k] for k in range(1, episodes + 1)]
+    return _result(run, seed, test_seed, [rows[k] for k in range(1, episodes + 1)], deterministic, threshold,
+                   tester.graph_eps_safe if tester is not None else None, env_overrides, graph_env,
+                   out_dir if trace else None)
+
+
+def _check_options(workers: int, transport: str, trace: bool, eps_safe: float | None,
+                   env_overrides: Sequence[str]) -> None:
+    """ConfigError for a combination of ``evaluate``'s options that cannot run."""
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if transport == "ros" and workers != 1:
+        raise ConfigError("--transport ros tests through one node graph: --workers must be 1")
+    if transport == "ros" and trace:
+        raise ConfigError("--trace-violations needs the control loop in this process (--transport inproc)")
+    if eps_safe is not None and not 0.0 <= eps_safe <= 1.0:
+        raise ConfigError(f"--eps-safe must be in [0, 1], got {eps_safe}")
+    if transport == "ros" and eps_safe is not None:
+        raise ConfigError("--eps-safe: through the graph the controller's reflex reads its own eps_safe "
+                          "parameter; launch it with controller.eps_safe:=X")
+    if transport == "ros" and env_overrides:
+        raise ConfigError("--set env.*: through the graph the sim and the controller read their own parameters; "
+                          "launch them with the changed values")
+
+
+def _kept_rows(out_dir: Path, meta: dict[str, Any], resume: bool | str, episodes: int,
+               transport: str) -> dict[int, dict[str, Any]]:
+    """The episodes of an interrupted test of the same ``meta`` that ``resume`` keeps (none for a fresh
+    test); ConfigError where ``out_dir`` holds another test and ``resume`` is True."""
+    if not (resume and (out_dir / "episodes.csv").is_file()):
+        return {}
+    try:
+        held = json.loads((out_dir / "meta.json").read_text()) if (out_dir / "meta.json").is_file() else None
+    except json.JSONDecodeError:
+        held = "(an unreadable meta.json)"
+    if held != meta:
+        if resume != "or_restart":
+            raise ConfigError(f"--resume: {out_dir} holds the test {held}, not {meta}; rerun without --resume")
+        return {}
+    rows = {k: r for k, r in _read_rows(out_dir / "episodes.csv").items() if k <= episodes}
+    if transport == "ros":  # an episode that the graph broke off is no test outcome: run it again
+        rows = {k: r for k, r in rows.items() if not r["error"]}
+    return rows
+
+
+def _begin_out(out_dir: Path, rows: dict[int, dict[str, Any]], meta: dict[str, Any], fields) -> None:
+    """``out_dir`` for the test: its kept rows only (a longer earlier test's others go, as evaluate.json
+    counts them), or for a fresh test none of another test's episodes; then the test's meta.json."""
+    if not rows:  # a fresh test: another test's episodes must not be resumed under this test's meta
+        (out_dir / "episodes.csv").unlink(missing_ok=True)
+        for old in (out_dir / "violations").glob("episode_*.csv"):
+            old.unlink()
+    else:
+        atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], fields)
+    atomic.write_json(out_dir / "meta.json", meta)
+
+
+def _episodes_here(tester: Tester, todo: list[int], finished: Callable[[dict[str, Any]], None], out_dir: Path,
+                   transport: str) -> None:
+    """The ``todo`` episodes one after the other in this process (or through its graph)."""
+    # a Ctrl-C stops the test between two decisions (through the graph, rclpy's handler stays)
+    with worker_sigint.in_this_process() if transport == "inproc" else nullcontext():
+        for k in todo:
+            try:
+                finished(tester.episode(k))
+            except EpisodeNotStarted as exc:  # the graph went away (GraphLost): the episodes so far stay
+                raise ModelTestStopped(str(exc), out_dir) from exc
+            if worker_sigint.requested():  # it came after the episode's last decision
+                worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
+
+
+def _result(run, seed: int, test_seed: int, tested: list[dict[str, Any]], deterministic: bool, threshold: float,
+            graph_eps_safe: float | None, env_overrides: Sequence[str], graph_env: dict[str, Any],
+            traced_dir: Path | None) -> dict[str, Any]:
+    """The model test's result (evaluate.json) from its episodes' rows."""
+    episodes = len(tested)
     successes, violations = sum(r["success"] for r in tested), sum(r["violation"] for r in tested)
     result = {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
               "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
@@ -371,16 +404,16 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
               "errors": sum(bool(r["error"]) for r in tested),
               "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
               "deterministic": deterministic, "eps_safe": threshold}
-    if tester is not None and tester.graph_eps_safe is not None:  # the controller's, not the run's
-        result["graph_eps_safe"] = tester.graph_eps_safe
+    if graph_eps_safe is not None:  # the controller's, not the run's
+        result["graph_eps_safe"] = graph_eps_safe
     if env_overrides:
         result["env"] = list(env_overrides)
     if graph_env:  # through the graph, the nodes' env where it is not the run's
         result["graph_env"] = graph_env
-    if trace:
+    if traced_dir is not None:
         from bresa_agent.violation_trace import summarize
 
-        traced = [out_dir / "violations" / f"episode_{r['episode']}.csv" for r in tested if r["violation"]]
+        traced = [traced_dir / "violations" / f"episode_{r['episode']}.csv" for r in tested if r["violation"]]
         result["violation_trace"] = summarize(p for p in traced if p.is_file())
     return result
 

@@ -183,35 +183,17 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
                 for f in pending:
                     f.cancel()  # the seeds not started yet
                 cancelled = True
-            while not queue.empty():
-                msg = queue.get()
-                if bars:
-                    bars.update(msg)
+            _drain(queue, bars)
             done = [f for f in pending if f.done()]
             for f in done:
                 pending.discard(f)
-                try:
-                    results[futures[f]] = f.result()
-                except (Interrupted, KeyboardInterrupt, CancelledError):
-                    interrupted.append(futures[f])
-                except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds, or killed (out of memory)
-                    if ctrl_c.at is None:  # every seed in the pool ends so: each failed, resumable
-                        failures[futures[f]] = "its worker process died (killed, or out of memory): rerun with --resume"
-                        print(f"seed {futures[f]} failed: {failures[futures[f]]}", file=sys.stderr)
-                    else:
-                        interrupted.append(futures[f])
-                except atomic.WriteFailed as exc:  # the disk full, read-only: one line naming the file
-                    failures[futures[f]] = str(exc)
-                except Exception as exc:  # one seed failing does not stop the others
-                    failures[futures[f]] = f"{type(exc).__name__}: {exc}"
-                    traceback.print_exception(exc, file=sys.stderr)
+                _collect(f, futures[f], results, failures, interrupted, ctrl_c.at is not None)
             if ctrl_c.at is not None and pending:  # the SIGINT may have reached this process only
                 if reinterrupt.due(ctrl_c.at):
                     interrupt_children()  # (the queue's manager ignores it)
             if pending:
                 time.sleep(0.2)
-        while not queue.empty() and bars:
-            bars.update(queue.get())
+        _drain(queue, bars)
     except KeyboardInterrupt:  # the second Ctrl-C: stop the seeds now
         terminate_children()
         raise
@@ -225,23 +207,33 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     runs = [results[s] for s in seeds if s in results]
     behind: list[int] = []
     if resume and (out / "summary.json").is_file():  # seeds that an earlier call finished here stay in it
-        summary = _earlier_summary(out)
-        earlier = [r for r in summary.get("runs", []) if r.get("seed") not in seeds]
-        behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
-        runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
-        # seeds an earlier call left interrupted, failed or behind, not run now: still to resume
-        unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {}),
-                                       *summary.get("behind", [])]}
-        behind = sorted(set(behind) | (unfinished - set(seeds) - {r["seed"] for r in runs}))
-        if behind:
-            print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
-                  f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json", file=sys.stderr)
+        runs, behind = _with_earlier(out, run, seeds, runs)
+    summary = _write_summary(out, run, runs, failures, interrupted, behind)
+    if plots and runs and "interrupted" not in summary:
+        from bresa_agent.plots import plot_run
+
+        plot_run(out, run)
+    return summary
+
+
+def _drain(queue, bars: ProgressBars | None) -> None:
+    """The seeds' progress messages so far, onto their bars (read and dropped without bars)."""
+    while not queue.empty():
+        msg = queue.get()
+        if bars:
+            bars.update(msg)
+
+
+def _write_summary(out: Path, run: RunConfig, runs: list[dict[str, Any]], failures: dict[int, str],
+                   interrupted: list[int], behind: list[int]) -> dict[str, Any]:
+    """``out/summary.json``: the finished seeds' rows and means, and which seeds failed, were interrupted
+    (every seed ended in one of the three) or are behind."""
     summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "runs": runs,
                "mean_successes": _mean(r["successes"] for r in runs),
                "mean_violations": _mean(r["violations"] for r in runs)}
     if failures:
         summary["failed"] = {str(s): why for s, why in failures.items()}
-    if interrupted:  # (every seed ended in results, failures or here)
+    if interrupted:
         summary["interrupted"] = sorted(interrupted)
     if behind:
         summary["behind"] = behind
@@ -251,11 +243,44 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
         for seed, why in failures.items():
             print(f"seed {seed} failed: {why}", file=sys.stderr)
         raise
-    if plots and runs and "interrupted" not in summary:
-        from bresa_agent.plots import plot_run
-
-        plot_run(out, run)
     return summary
+
+
+def _collect(future, seed: int, results: dict[int, dict[str, Any]], failures: dict[int, str],
+             interrupted: list[int], ctrl_c: bool) -> None:
+    """A seed's finished future into ``results``, ``failures`` or ``interrupted`` (``ctrl_c``: a Ctrl-C came)."""
+    try:
+        results[seed] = future.result()
+    except (Interrupted, KeyboardInterrupt, CancelledError):
+        interrupted.append(seed)
+    except BrokenProcessPool:  # a worker killed by Ctrl-C between two seeds, or killed (out of memory)
+        if not ctrl_c:  # every seed in the pool ends so: each failed, resumable
+            failures[seed] = "its worker process died (killed, or out of memory): rerun with --resume"
+            print(f"seed {seed} failed: {failures[seed]}", file=sys.stderr)
+        else:
+            interrupted.append(seed)
+    except atomic.WriteFailed as exc:  # the disk full, read-only: one line naming the file
+        failures[seed] = str(exc)
+    except Exception as exc:  # one seed failing does not stop the others
+        failures[seed] = f"{type(exc).__name__}: {exc}"
+        traceback.print_exception(exc, file=sys.stderr)
+
+
+def _with_earlier(out: Path, run: RunConfig, seeds: Sequence[int],
+                  runs: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[int]]:
+    """``runs`` with the seeds an earlier call finished in ``out``, and the seeds still behind: those an
+    earlier call left interrupted, failed or trained to another count, not run now (said on stderr)."""
+    summary = _earlier_summary(out)
+    earlier = [r for r in summary.get("runs", []) if r.get("seed") not in seeds]
+    behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
+    runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
+    unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {}),
+                                   *summary.get("behind", [])]}
+    behind = sorted(set(behind) | (unfinished - set(seeds) - {r["seed"] for r in runs}))
+    if behind:
+        print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
+              f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json", file=sys.stderr)
+    return runs, behind
 
 
 def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
