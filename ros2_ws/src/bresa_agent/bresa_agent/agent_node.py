@@ -327,7 +327,7 @@ class GraphSession:
     """rclpy, the ``bresa_agent`` node spun in a background thread, and its GraphEnv."""
 
     def __init__(self, config: MazeConfig, **env_kwargs):
-        sys.setswitchinterval(SWITCH_INTERVAL_S)  # the executor thread gets the GIL within 0.1 ms of a message
+        sys.setswitchinterval(SWITCH_INTERVAL_S)  # the executor thread gets the GIL soon after a message
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)

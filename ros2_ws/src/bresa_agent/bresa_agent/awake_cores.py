@@ -3,10 +3,9 @@
 A core with nothing to run halts. On this VM (no cpuidle driver: the kernel's idle is a plain HLT) a
 halted virtual core is a thread that the hypervisor has put to sleep, and the message or timer that
 should wake a node's thread waits until the hypervisor runs the core again. The graph's processes
-sleep between their 1 kHz messages, so the ticks paid for it. ``bresa bench graph --seconds 10``, the
-machine otherwise idle, alternating with and without ``--keep-cores-awake`` (two rounds): |period - 1 ms|
-p99 0.116, 0.329 ms with the spinners against 0.655, 0.663 ms without; lockstep 1.53x, 1.72x against
-0.97x, 0.98x; but the reflex at the agent p99 2.43, 2.84 ms against 1.76, 1.74 ms.
+sleep between their 1 kHz messages, so the ticks paid for it. With the spinners the real-time period
+keeps closer to 1 ms and lockstep runs faster, but the reflex latency at the agent grows (``bresa bench
+graph`` with and without ``--keep-cores-awake`` prints both).
 
 A real-time host does the same in its kernel (``idle=poll``, the idle states off in firmware, or
 ``/dev/cpu_dma_latency`` held at 0 where a cpuidle driver runs, as ``cyclictest`` holds it). Here the
@@ -15,8 +14,7 @@ nothing else wants the core and preempts it for any other task at once, so it ta
 from the nodes or from training; it does keep every core at 100% (a laptop's fan and battery will say so).
 
 The price, on this VM: its two virtual cores share the host's resources, so a busy core slows the other
-(``bench control`` on one core, a spinner on the other: 9.7x, 10.3x real time against 12.8x, 15.5x
-alone), and the hypervisor takes more time when both cores are busy. The spinners buy on-time ticks
+(``bresa bench control`` runs slower beside a spinner than alone), and the hypervisor takes more time when both cores are busy. The spinners buy on-time ticks
 with slower compute, which is why it is an option and not a default.
 
 Each spinner dies with the thread that started it (the kernel's parent-death signal), so none outlives a

@@ -12,8 +12,8 @@ launch. Three processes (four with a recording):
 - ``bresa_recorder`` (``ros2 run bresa_agent record``, with ``--record``): every topic into an MCAP file.
 
 In lockstep the simulator publishes /clock (for tools: the recorder, rviz, ros2 bag) but the controller
-and the agent keep wall time: each /clock message costs a node an executor callback (about 0.35 ms of
-Python here), which at 1 kHz took the lockstep graph from about 0.8x to 0.5x real time. Neither needs
+and the agent keep wall time: each /clock message costs a node an executor callback in Python, which at
+1 kHz slows the lockstep graph by a large share of its real-time rate (``bresa bench graph``). Neither needs
 sim time: the agent's timeouts are wall time, and the controller's state-age check is off
 (``max_state_age: 0``) because the sim steps only when the controller answers. ``controller.use_sim_time:=true
 controller.max_state_age:=0.01`` (and ``agent.use_sim_time:=true``) put them back on sim time.

@@ -17,7 +17,7 @@ T = TypeVar("T")
 
 class Adam:
     """A torch Adam optimizer stepped by ``adam_step`` on numpy views of its tensors (its ``step()`` costs
-    2-3x as long here, in its kernel and in Python), so that its ``state_dict`` is torch's own: a
+    several times as long, in its kernel and in Python), so that its ``state_dict`` is torch's own: a
     checkpoint resumes under either update. ``grads``: views to step from, where not the ``.grad``."""
 
     def __init__(self, opt: torch.optim.Adam, grads: tuple[np.ndarray, ...] | None = None):

@@ -119,7 +119,7 @@ class ControllerNode(Node):
         self._lock, self.ticks, self.tick_times = threading.Lock(), 0, []
         self.rejected = {"joint_state": 0, "wrench": 0}
         """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
-        # the 1 kHz fault paths log once a second (rclpy's own throttle costs ~0.5 ms per call)
+        # the 1 kHz fault paths log once a second (rclpy's own throttle costs a tick's share on every call)
         self._log_wrench, self._log_tick, self._log_state, self._log_stale, self._log_silent = (
             Throttle(1.0) for _ in range(5))
 
@@ -451,8 +451,8 @@ class ControllerNode(Node):
 
 def main(args=None) -> int:
     prepare_node_process(__doc__, args)
-    # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy 2-core
-    # machine made the critic's p99 16 ms (0.14 ms on one thread)
+    # batch-1 Q_risk gains nothing from a second OpenMP thread, and waiting for one on a busy
+    # machine makes the critic's slowest calls many times its one-thread time
     torch.set_num_threads(1)
     rclpy.init(args=args)
     try:

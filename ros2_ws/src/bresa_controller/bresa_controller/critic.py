@@ -6,11 +6,10 @@ and evaluates eps_risk = Q_risk(s_hat, a_hat) on every tick (batch 1, no autogra
 The TorchScript file is the contract; the evaluator is chosen at load. When the module holds the
 agent's export (the normalization buffers and the twin ensemble's ``q.layers.*`` parameters), its
 parameters run in ``EnsembleMLP`` (compiled with numba), after a check that both agree on random inputs; any other
-module runs in TorchScript. Measured in the node graph (lockstep with Q_risk on every tick, as ``bresa
-bench graph`` runs it, the controller's main thread timed), the TorchScript critic took 228 us p50 /
-932 us p99 of a 734 us controller tick: the
-controller sleeps between joint states, and a batch-1 call after a 0.5 ms sleep took 123-300 us p50 in
-TorchScript against 44-85 us in numpy (back to back: 31-38 against 24-30 us).
+module runs in TorchScript. In the node graph (lockstep with Q_risk on every
+tick, as ``bresa bench graph`` runs it) a TorchScript critic takes a large share of the controller's tick:
+the controller sleeps between joint states, and a batch-1 TorchScript call after a sleep runs cold, several
+times the compiled forward's time (back to back the two are close).
 """
 from __future__ import annotations
 

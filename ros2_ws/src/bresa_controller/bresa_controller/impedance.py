@@ -164,7 +164,7 @@ class ImpedanceTarget:
         """This target's rotation at a new position, at rest (v_d = 0), with a new stiffness: an action's
         target. ``stiffness`` (6, 6) must come from ``cartesian_stiffness``, symmetric PSD by construction:
         it is symmetrized as a checked target's is (the same numbers) but not checked again (the check is
-        half of a new target's 109 us here, and the controller makes one at every action start and hold)."""
+        half of a new target's cost, and the controller makes one at every action start and hold)."""
         new = object.__new__(ImpedanceTarget)
         object.__setattr__(new, "position", _finite("position", position, (3,)))
         object.__setattr__(new, "rotation", self.rotation)

@@ -36,7 +36,7 @@ class RobotPlant:
     def execute_action(self, minor_action: np.ndarray) -> MinorResult:
         """Command this tick's torque; the constraint (contact force) and success of the measured state."""
         self.publish(self.controller.command())
-        s = self.controller.state  # |F| by math.hypot: np.linalg.norm costs ~3 us at 1 kHz
+        s = self.controller.state  # |F| by math.hypot: np.linalg.norm's overhead adds up at 1 kHz
         cost = math.hypot(s[6], s[7], s[8]) > self.force_limit
         success = self.goal is not None and float(np.hypot(s[0] - self.goal[0], s[1] - self.goal[1])) <= self.goal[2]
         return MinorResult.of(cost, success)

@@ -79,7 +79,7 @@ class LinearTrajectory:
         self._velocity = self.direction * self.speed
         self._velocity.flags.writeable = False
         self.target_xyz = tuple(self.target.tolist())
-        """The target as three floats (``math.dist`` of two float sequences is 4x faster than of arrays)."""
+        """The target as three floats (``math.dist`` of two float sequences is faster than of arrays)."""
         self.params = np.concatenate([self.start, self.direction, self.target, self._velocity,
                                       [self.step, self.length, float(self.ticks)]])
         """The trajectory as the compiled tick reads it (``reference_at``; offsets ``START``..``TICKS``)."""

@@ -2,9 +2,8 @@
 
 rclpy turns a Python message into a C struct and then into CDR on every publish, and back on every
 take. A raw subscription (``create_subscription(..., raw=True)``) hands its callback the serialized
-bytes and ``publish`` takes bytes, so the nodes' 1 kHz topics skip that conversion: a JointState ping
-answered by a Float64MultiArray between two processes took a round trip of 157-167 us p50 raw against
-293-297 us with messages, and a publish 33-51 us against 91-106 us (``/tmp/raw/pp.py``, not kept).
+bytes and ``publish`` takes bytes, so the nodes' 1 kHz topics skip that conversion, which roughly halves a
+round trip between two processes and the cost of a publish.
 
 This module writes and reads those bytes for sensor_msgs/JointState, geometry_msgs/WrenchStamped,
 std_msgs/Float64MultiArray and rosgraph_msgs/Clock: plain CDR (XCDR1) as rmw_fastrtps and the other
@@ -144,8 +143,8 @@ class Writer:
 
 class Layout:
     """Recognizes the messages of one layout at once: same length, and the same bytes wherever the
-    layout's ``fixed`` mask is set (one big-integer AND and compare, ~1 us, instead of walking the
-    strings of a JointState's names in Python, ~20 us)."""
+    layout's ``fixed`` mask is set (one big-integer AND and compare, instead of walking the
+    strings of a JointState's names in Python)."""
 
     __slots__ = ("length", "_mask", "_expected")
 

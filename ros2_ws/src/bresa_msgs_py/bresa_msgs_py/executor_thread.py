@@ -46,10 +46,9 @@ def prepare_node_process(doc: str | None = None, args=None) -> None:
 def freeze_startup_heap() -> None:
     """Move every object alive now (the modules, torch, MuJoCo and Pinocchio bindings, the built node:
     200 000-300 000 tracked objects) into the collector's permanent generation, so that no collection
-    walks them again. A full collection of that heap took 120-260 ms here: a stall of the 1 kHz loop. The
-    ticks allocate few tracked objects (a 40 s real-time run of the controller saw 10 young collections of
-    at most 0.6 ms, one intermediate of 1 ms, no full one), so such a stall would come rarely, after a
-    long run; after the freeze it cannot. Call once, after start-up, before the hot loop."""
+    walks them again. A full collection of that heap stalls the 1 kHz loop for many ticks. The
+    ticks allocate few tracked objects (a real-time run of the controller sees only young collections, and
+    rarely an intermediate one), so such a stall would come rarely, after a long run; after the freeze it cannot. Call once, after start-up, before the hot loop."""
     gc.collect()
     gc.freeze()
 

@@ -1,10 +1,10 @@
 """The 1 kHz inputs of a node, waited on and dispatched in the calling thread, without an executor.
 
 rclpy's executors rebuild their wait set from every entity of every node on each wait (subscriptions,
-parameter services, timers, QoS event handlers) and run each callback as a Task: here about 0.35 ms per
-message. A ping-pong between two processes took a round trip of 570 us p50 with a SingleThreadedExecutor
-on the answering side (a node with ten other entities) and 224 us with this loop. At 1 kHz, with a joint
-state and a wrench per tick, that is the controller's whole budget.
+parameter services, timers, QoS event handlers) and run each callback as a Task: a large share of a
+1 kHz tick per message, so a round trip between two processes is more than twice as slow with a
+SingleThreadedExecutor on the answering side (a node with ten other entities) than with this loop. At
+1 kHz, with a joint state and a wrench per tick, that is the controller's whole budget.
 
 A ``HotLoop`` owns a hidden node of its own (``_<name>_hot``: ``ros2 node list`` hides names that start
 with ``_``) that no executor spins, and waits only on the subscriptions made through it plus a guard
@@ -67,7 +67,7 @@ class HotLoop:
             if shutting_down(self.context):
                 return 0  # the context was shut down (SIGINT) during the wait
             raise
-        ready = ws.get_ready_entities("subscription")  # a take from an empty subscription costs ~10 us
+        ready = ws.get_ready_entities("subscription")  # a take from an empty subscription is not free
         ran = 0
         for sub in self._subscriptions:
             if sub.handle.pointer not in ready:

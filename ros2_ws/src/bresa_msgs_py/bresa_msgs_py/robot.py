@@ -18,7 +18,7 @@ from bresa_msgs_py.contract import (
 
 def doubles(values: np.ndarray) -> array.array:
     """A float64 array as the array.array('d') that a float64[] message field stores: assigned as is
-    (a list is checked value by value by the field's setter, ~3 us for 7 values at 1 kHz)."""
+    (a list is checked value by value by the field's setter, which adds up at 1 kHz)."""
     return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 

@@ -1,7 +1,7 @@
 """Log throttling that costs nothing while it stays quiet, for the nodes' 1 kHz fault paths.
 
 rclpy's ``throttle_duration_sec`` looks up the caller through ``inspect`` on every call, logged or
-suppressed: about 0.5 ms here, more than a whole control tick. A fault that repeats every tick (stale
+suppressed: it can cost more than a whole control tick. A fault that repeats every tick (stale
 joint states, a malformed message on every sample) asks a ``Throttle`` first and logs only when it
 says so, with the number of repeats it held back.
 """

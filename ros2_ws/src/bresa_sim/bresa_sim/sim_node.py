@@ -64,13 +64,12 @@ PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
 SPIN_MARGIN_S = 3e-4
 """Real-time mode: how long before a deadline the sim stops blocking and spins to it. A timed wait
-overshoots by ~0.1 ms here, more under load."""
+overshoots its deadline, more under load."""
 SPIN_MARGIN_FIFO_S = 1e-4
 """The same under SCHED_FIFO (``thread_priority``), where a wait's wake-up is not delayed by other work.
-The spin holds a core that the agent's process needs: ``bresa bench graph`` (real-time phase, FIFO 50,
-four runs each, alternating) gave |period - 1 ms| p99 of 0.44, 0.50, 0.39, 1.00 ms and a reflex p99 at
-the agent of 1.60, 1.73, 1.53, 2.86 ms with this margin; 0.55, 0.41, 0.34, 0.79 and 1.94, 1.95, 1.78,
-3.04 ms with 0.3 ms; 0.46, 0.55, 0.58, 1.70 and 1.64, 1.47, 1.71, 3.80 ms with none."""
+The spin holds a core that the agent's process needs: this shorter margin keeps the period about as
+close to 1 ms as the longer one, with a lower reflex latency at the agent
+(``bresa bench graph``, real-time phase, prints both)."""
 WRENCH_FRAME = "world"
 """The frame_id of the F/T wrench: world axes at the sensor (``MazePhysics.ft_wrench``)."""
 
@@ -159,7 +158,7 @@ class SimNode(Node):
             effort = EffortCommand.from_cdr(data).effort
         except ContractError as exc:
             self.rejected += 1
-            if self._log_rejected():  # once a second (rclpy's own throttle costs ~0.5 ms per call)
+            if self._log_rejected():  # once a second (rclpy's own throttle costs a tick's share on every call)
                 self.get_logger().warn(f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}")
             return
         self.tau = np.array(effort)

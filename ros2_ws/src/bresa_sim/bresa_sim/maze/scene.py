@@ -71,7 +71,7 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     # Spheres at rest sleep (MuJoCo >= 3.4) until the peg or a woken sphere touches them: their contacts
-    # with the table were half of each step (27 -> 12 us at home; bench control 7.7x -> 11.5x real time).
+    # with the table were half of each step's cost (``bresa bench control`` shows the real-time factor).
     # The actuated arm never sleeps.
     spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
 
