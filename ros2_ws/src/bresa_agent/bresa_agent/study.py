@@ -543,8 +543,9 @@ class _Runner:
             self.say(f"job {job.key} failed (attempt {self.attempts[job.key]} of {MAX_ATTEMPTS}), retrying: {why}")
             self.queue.append(job)
             return False
-        self.say(f"job {job.key} failed {MAX_ATTEMPTS} times: {why}\n" +
-                 "".join(traceback.format_exception(failure)).rstrip())
+        detail = "" if isinstance(failure, atomic.WriteFailed) else \
+            "\n" + "".join(traceback.format_exception(failure)).rstrip()  # a full disk: its one line says it all
+        self.say(f"job {job.key} failed {MAX_ATTEMPTS} times: {why}{detail}")
         self.counts["failed"] += 1
         self.records[job.key] = {"job": job.key, "status": "failed", "attempts": self.attempts[job.key],
                                  "error": why, "job_wall_s": round(time.perf_counter() - t0, 2)}
