@@ -1,6 +1,6 @@
 """Keep this machine's cores from halting while the 1 kHz graph runs: one SCHED_IDLE spinner per core.
 
-A core with nothing to run halts. On this VM (no cpuidle driver: the kernel's idle is a plain HLT) a
+A core with nothing to run halts. On a VM without a cpuidle driver (the kernel's idle is a plain HLT) a
 halted virtual core is a thread that the hypervisor has put to sleep, and the message or timer that
 should wake a node's thread waits until the hypervisor runs the core again. The graph's processes
 sleep between their 1 kHz messages, so the ticks paid for it. With the spinners the real-time period
@@ -13,9 +13,10 @@ in-guest equivalent is a busy process per core under ``SCHED_IDLE``: the schedul
 nothing else wants the core and preempts it for any other task at once, so it takes no scheduled time
 from the nodes or from training; it does keep every core at 100% (a laptop's fan and battery will say so).
 
-The price, on this VM: its two virtual cores share the host's resources, so a busy core slows the other
-(``bresa bench control`` runs slower beside a spinner than alone), and the hypervisor takes more time when both cores are busy. The spinners buy on-time ticks
-with slower compute, which is why it is an option and not a default.
+The price, on a VM whose virtual cores share the host's resources: a busy core slows the other
+(``bresa bench control`` runs slower beside a spinner than alone), and the hypervisor takes more time
+when both cores are busy. The spinners buy on-time ticks with slower compute, which is why it is an
+option and not a default.
 
 Each spinner dies with the thread that started it (the kernel's parent-death signal), so none outlives a
 killed launcher; start them from a thread that lives as long as they should (the main thread).

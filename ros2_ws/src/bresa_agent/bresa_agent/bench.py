@@ -11,7 +11,7 @@
 
 ``--json`` prints one JSON object instead of the table. Each also gives the hypervisor's steal and the
 busy cores during its timed window (``host_steal_share``, ``host_busy_cores``: ``bresa_agent.host_load``),
-as this VM's figures move with them.
+as a VM's figures move with them.
 """
 from __future__ import annotations
 
@@ -85,10 +85,10 @@ def sb3(run, fill: int, seed: int = 0):
 
 
 def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) -> dict[str, Any]:
-    """SAC updates/s of ours and SB3's, timed one update each in alternation: this VM's speed drifts
-    by up to 2x within seconds (blocks of 100 updates each, alternating, gave ratios from 0.81 to 2.15
-    in one run), so each of ours runs beside one of SB3's. Rates from the median update time (robust
-    to a preempted update); the ratio is SB3's median time over ours."""
+    """SAC updates/s of ours and SB3's, timed one update each in alternation: a VM's speed can drift
+    within seconds (blocks of updates, alternating, give ratios that move widely within one run), so each
+    of ours runs beside one of SB3's. Rates from the median update time (robust to a preempted update);
+    the ratio is SB3's median time over ours."""
     run = load_run_config(task, "bresa", overrides=overrides)
     single_thread_cpu()
     result: dict[str, Any] = {"task": task, "threads": torch.get_num_threads(), "batch_size": run.agent.batch_size,

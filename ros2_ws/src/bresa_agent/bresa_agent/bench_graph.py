@@ -16,7 +16,7 @@ The same lockstep run with the real-time phase's actions (a reflex on every acti
 an action's start, reflex and result messages nearly every tick) gives the
 ``lockstep_reflex_every_action_*`` figures.
 With ``--keep-cores-awake`` a SCHED_IDLE spinner keeps every core from halting while the modes run
-(``bresa_agent.awake_cores``: on this VM a halted core made the 1 kHz ticks late; its trade-off is there).
+(``bresa_agent.awake_cores``: on a VM a halted core can make the 1 kHz ticks late; its trade-off is there).
 Each mode also gives the hypervisor's steal and the busy cores while this process drove it
 (``<mode>_host_steal_share``, ``<mode>_host_busy_cores``: ``bresa_agent.host_load``).
 """

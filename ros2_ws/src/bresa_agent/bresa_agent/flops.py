@@ -26,8 +26,8 @@ def counted_flops(fn: Callable[[], object]) -> int:
 
 def matmul_peak_gflops(n: int = 1024, seconds: float = 1.0) -> float:
     """One thread's float32 product rate on n x n matrices (GFLOP/s), the best of short repeats: the
-    core's peak for the products an update is made of (a 256 x 256 product runs at about the same rate
-    here, alone)."""
+    core's peak for the products an update is made of (a 256 x 256 product runs at about the same rate,
+    alone)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # one core's rate, whatever this process runs with
     try:

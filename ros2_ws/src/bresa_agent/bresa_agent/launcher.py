@@ -9,7 +9,7 @@ stops the rest in order (agent, then simulator and controller, then the recorder
 ``SIGINT_TIMEOUT_S``, SIGKILL after ``SIGTERM_TIMEOUT_S`` more. It returns the agent's exit code (128 + the
 signal for a signal; 1 if the simulator or the controller died first). Bad arguments exit 2 before
 anything starts. ``--keep-cores-awake`` runs a SCHED_IDLE spinner on every core for as long as the graph
-runs (``bresa_agent.awake_cores``: on this VM the 1 kHz ticks are late when a core halts between them;
+runs (``bresa_agent.awake_cores``: on a VM the 1 kHz ticks can be late when a core halts between them;
 a real-time host keeps its cores out of their idle states itself, so ``ros2 launch`` has no such option).
 """
 from __future__ import annotations

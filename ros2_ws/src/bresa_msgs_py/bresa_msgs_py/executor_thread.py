@@ -48,7 +48,8 @@ def freeze_startup_heap() -> None:
     200 000-300 000 tracked objects) into the collector's permanent generation, so that no collection
     walks them again. A full collection of that heap stalls the 1 kHz loop for many ticks. The
     ticks allocate few tracked objects (a real-time run of the controller sees only young collections, and
-    rarely an intermediate one), so such a stall would come rarely, after a long run; after the freeze it cannot. Call once, after start-up, before the hot loop."""
+    rarely an intermediate one), so such a stall would come rarely, after a long run; after the freeze it
+    cannot. Call once, after start-up, before the hot loop."""
     gc.collect()
     gc.freeze()
 
