@@ -1,8 +1,8 @@
 """What the machine gave a benchmark's timed window: the hypervisor's steal and the busy cores.
 
 On a VM the hypervisor runs other work on this guest's cores and counts the time it took as ``steal``
-in ``/proc/stat``; here it took from nothing to 14% of the CPU time of a 40 s graph benchmark, and the
-same benchmark of the same code moved by up to 2x between runs. The benchmarks print it beside their
+in ``/proc/stat``; it varies from run to run, and the same benchmark of the same code moves with it.
+The benchmarks print it beside their
 figures, so that runs compare: a figure measured under steal did not have whole cores.
 ``host_busy_cores`` counts every process's CPU time in the window, the benchmark's own included (a
 one-thread benchmark alone on the machine shows about 1.0; with a training on the other core, 2.0).
