@@ -3,6 +3,7 @@
 Observations and actions are stored and learned in normalized units (each coordinate scaled to
 [-1, 1] by the env's bounds); the methods here take and return env units.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,16 +43,33 @@ class Agent:
     the online transitions (Q_risk and pi_rec), as in Recovery RL.
     """
 
-    def __init__(self, config: AgentConfig, normalizer: Normalizer, obs_dim: int, act_dim: int, rng: np.random.Generator):
+    def __init__(
+        self, config: AgentConfig, normalizer: Normalizer, obs_dim: int, act_dim: int, rng: np.random.Generator
+    ):
         self.config, self.norm, self.rng = config, normalizer, rng
         c = config
-        self.task_policy = SAC(obs_dim, act_dim, c.hidden, c.gamma_task, c.lr, c.tau, c.alpha, c.auto_alpha,
-                               c.reward_scale, c.terminal_on_violation, c.sac_update)
-        self.safety_critic = SafetyCritic(obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss,
-                                          c.safety_update)
-        self._risk = self.safety_critic.risk_evaluator(normalizer.obs_center, normalizer.obs_scale,
-                                                       normalizer.act_center, normalizer.act_scale)
-        self.recovery_policy = RecoveryPolicy(obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise, c.safety_update)
+        self.task_policy = SAC(
+            obs_dim,
+            act_dim,
+            c.hidden,
+            c.gamma_task,
+            c.lr,
+            c.tau,
+            c.alpha,
+            c.auto_alpha,
+            c.reward_scale,
+            c.terminal_on_violation,
+            c.sac_update,
+        )
+        self.safety_critic = SafetyCritic(
+            obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss, c.safety_update
+        )
+        self._risk = self.safety_critic.risk_evaluator(
+            normalizer.obs_center, normalizer.obs_scale, normalizer.act_center, normalizer.act_scale
+        )
+        self.recovery_policy = RecoveryPolicy(
+            obs_dim, act_dim, c.hidden, c.safety_lr, c.recovery_noise, c.safety_update
+        )
         self.task_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.safety_buffer = ReplayBuffer(obs_dim, act_dim, c.buffer_size)
         self.updates = 0
@@ -70,8 +88,9 @@ class Agent:
     # -- learning -------------------------------------------------------------------------------
     def normalized(self, t: Transition) -> Transition:
         """The transition (or a batch of them) in normalized units."""
-        return Transition(self.norm.obs(t.obs), self.norm.action(t.action), t.reward, t.cost,
-                          self.norm.obs(t.next_obs), t.done)
+        return Transition(
+            self.norm.obs(t.obs), self.norm.action(t.action), t.reward, t.cost, self.norm.obs(t.next_obs), t.done
+        )
 
     def observe(self, t: Transition) -> None:
         """Store one online transition (env units) in both buffers."""
@@ -112,9 +131,13 @@ class Agent:
     def risk_report(self, data: Transition, chunk: int = 8192) -> dict[str, float]:
         """``safety_critic.risk_report`` of Q_risk on labelled tuples (env units), e.g. the offline data."""
         n = self.normalized(data)
-        risks = [self.safety_critic.risk_batch(torch.as_tensor(n.obs[i:i + chunk], dtype=torch.float32),
-                                               torch.as_tensor(n.action[i:i + chunk], dtype=torch.float32)).numpy()
-                 for i in range(0, len(n.obs), chunk)]
+        risks = [
+            self.safety_critic.risk_batch(
+                torch.as_tensor(n.obs[i : i + chunk], dtype=torch.float32),
+                torch.as_tensor(n.action[i : i + chunk], dtype=torch.float32),
+            ).numpy()
+            for i in range(0, len(n.obs), chunk)
+        ]
         return risk_report(np.concatenate(risks) if risks else np.zeros(0), data.cost, self.config.eps_safe)
 
     def update(self) -> dict[str, float]:
@@ -128,9 +151,14 @@ class Agent:
         return info
 
     def state_dict(self) -> dict:
-        return {"task_policy": self.task_policy.state_dict(), "safety_critic": self.safety_critic.state_dict(),
-                "recovery_policy": self.recovery_policy.state_dict(), "task_buffer": self.task_buffer.state_dict(),
-                "safety_buffer": self.safety_buffer.state_dict(), "updates": self.updates}
+        return {
+            "task_policy": self.task_policy.state_dict(),
+            "safety_critic": self.safety_critic.state_dict(),
+            "recovery_policy": self.recovery_policy.state_dict(),
+            "task_buffer": self.task_buffer.state_dict(),
+            "safety_buffer": self.safety_buffer.state_dict(),
+            "updates": self.updates,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.task_policy.load_state_dict(state["task_policy"])

@@ -20,6 +20,7 @@ controller waits on its joint states: no executor dispatch and no hand-over to a
 the controller's message and the decision it answers. The services (sim reset, re-hold) and parameters
 keep an executor thread.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,9 +34,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import rclpy
+from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
@@ -45,10 +46,10 @@ from bresa_agent.graph import CONTROLLER, NODE_ENV_KEYS, SIM, env_differences
 from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_fields
-from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim.cmdp import EpisodeNotStarted, ReflexSetting
@@ -73,8 +74,14 @@ class GraphLost(EpisodeNotStarted):
 def _segment(row: np.ndarray) -> Segment:
     """A row of ActionResult.segments as the control loop's Segment."""
     f = segment_fields(row)
-    return Segment(f["state"].copy(), f["minor_action"].copy(), f["next_state"].copy(), bool(f["cost"][0]),
-                   bool(f["success"][0]), f["next_minor_action"].copy() if f["continued"][0] else None)
+    return Segment(
+        f["state"].copy(),
+        f["minor_action"].copy(),
+        f["next_state"].copy(),
+        bool(f["cost"][0]),
+        bool(f["success"][0]),
+        f["next_minor_action"].copy() if f["continued"][0] else None,
+    )
 
 
 class GraphEnv(ReflexSetting, gym.Env):
@@ -84,9 +91,16 @@ class GraphEnv(ReflexSetting, gym.Env):
     metadata = {"render_modes": []}
     action_fields = ACTION_FIELDS
 
-    def __init__(self, config: MazeConfig, node: Node, topics: TopicNames = TopicNames(),
-                 action_timeout: float = 10.0, reset_timeout: float = 60.0, sim_node: str = SIM,
-                 reset_service: str = SIM_RESET):
+    def __init__(
+        self,
+        config: MazeConfig,
+        node: Node,
+        topics: TopicNames = TopicNames(),
+        action_timeout: float = 10.0,
+        reset_timeout: float = 60.0,
+        sim_node: str = SIM,
+        reset_service: str = SIM_RESET,
+    ):
         self.node = node
         self.sim_node, self.reset_service = sim_node, reset_service
         """The sim's node name ("": none, the robot) and the service that resets the arm ("": the operator)."""
@@ -166,8 +180,10 @@ class GraphEnv(ReflexSetting, gym.Env):
         ``why``: the homing that failed before (logged as a warning)."""
         self._operator_go.clear()
         log = self.node.get_logger()
-        (log.warn if why else log.info)(f"episode reset{': ' + why if why else ''}: put the peg at the start, then "
-                                        f"`ros2 service call {OPERATOR_START} std_srvs/srv/Trigger`")
+        (log.warn if why else log.info)(
+            f"episode reset{': ' + why if why else ''}: put the peg at the start, then "
+            f"`ros2 service call {OPERATOR_START} std_srvs/srv/Trigger`"
+        )
         while not self._operator_go.wait(0.5):
             if not self.node.context.ok():  # Ctrl-C: no episode started, the run stops at a checkpoint of it
                 raise EpisodeNotStarted(f"stopped while waiting for the operator's {OPERATOR_START}")
@@ -205,8 +221,9 @@ class GraphEnv(ReflexSetting, gym.Env):
             try:
                 while not client.wait_for_service(timeout_sec=1.0):
                     if time.monotonic() - start > timeout:
-                        raise TimeoutError(f"/{name}/get_parameters did not answer within {timeout} s "
-                                           f"(is the {name} node running?)")
+                        raise TimeoutError(
+                            f"/{name}/get_parameters did not answer within {timeout} s (is the {name} node running?)"
+                        )
                     self.node.get_logger().info(f"waiting for the {name} node's parameters", once=True)
                 response = self._answer(client.call_async(GetParameters.Request(names=list(keys))), 10.0)
                 if response is None:
@@ -233,8 +250,11 @@ class GraphEnv(ReflexSetting, gym.Env):
         seq = self._seq
         self._results.clear()  # late answers to actions that timed out: nothing waits for them any more
         self._reflexes = {k: v for k, v in self._reflexes.items() if k >= seq}
-        self.pub_action.publish(ActionCommand(seq, action[:2], float(action[2]), float(action[3]), recovery,
-                                              int(self.control_loop.segment_every)).to_msg())
+        self.pub_action.publish(
+            ActionCommand(
+                seq, action[:2], float(action[2]), float(action[3]), recovery, int(self.control_loop.segment_every)
+            ).to_msg()
+        )
         deadline = time.monotonic() + self.action_timeout
         while seq not in self._results and self.node.context.ok():
             if (remaining := deadline - time.monotonic()) <= 0:
@@ -301,25 +321,48 @@ class GraphEnv(ReflexSetting, gym.Env):
         result = self._act(a, self.recovery)
         self.decisions += 1
         if result is None or result.reason in ("error", "rejected"):
-            error = (result.error if result is not None else
-                     f"no action result within {self.action_timeout} s (is the sim running?)")
+            error = (
+                result.error
+                if result is not None
+                else f"no action result within {self.action_timeout} s (is the sim running?)"
+            )
             self.last_outcome = ActionOutcome(np.zeros(4), EndReason.ERROR, False, False, 0, error=error)
-            info = {"cost": 0.0, "success": False, "violation": False, "reflex": False, "reason": "error",
-                    "executed_action": np.zeros(4), "minor_steps": 0, "error": error}
+            info = {
+                "cost": 0.0,
+                "success": False,
+                "violation": False,
+                "reflex": False,
+                "reason": "error",
+                "executed_action": np.zeros(4),
+                "minor_steps": 0,
+                "error": error,
+            }
             return self._state.astype(np.float32), 0.0, True, False, info
         reflex_event = self._reflexes.pop(result.seq, (None, 0))[0]
-        outcome = ActionOutcome(np.array(result.executed_action), EndReason(result.reason), result.cost,
-                                result.success, result.minor_steps,
-                                reflex_risk=reflex_event.risk if reflex_event is not None else None,
-                                segments=[_segment(row) for row in result.segments])
+        outcome = ActionOutcome(
+            np.array(result.executed_action),
+            EndReason(result.reason),
+            result.cost,
+            result.success,
+            result.minor_steps,
+            reflex_risk=reflex_event.risk if reflex_event is not None else None,
+            segments=[_segment(row) for row in result.segments],
+        )
         self.last_outcome = outcome
         self._state = np.array(result.state)
         reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, result.success)
         terminated = result.cost or result.success
         truncated = not terminated and self.decisions >= self.horizon
-        info = {"cost": float(result.cost), "success": result.success, "violation": result.cost,
-                "reflex": result.reason == "reflex", "reason": result.reason,
-                "executed_action": outcome.executed_action.copy(), "minor_steps": result.minor_steps, "error": None}
+        info = {
+            "cost": float(result.cost),
+            "success": result.success,
+            "violation": result.cost,
+            "reflex": result.reason == "reflex",
+            "reason": result.reason,
+            "executed_action": outcome.executed_action.copy(),
+            "minor_steps": result.minor_steps,
+            "error": None,
+        }
         return self._state.astype(np.float32), float(reward), terminated, truncated, info
 
 

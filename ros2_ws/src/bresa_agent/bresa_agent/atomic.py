@@ -1,6 +1,7 @@
 """Atomic file writes: write a sibling temporary file, fsync, then rename over the target
 (``bresa_msgs_py.atomic_write``, the one implementation). A write the file system refuses (the disk full,
 read-only, no permission) raises ``WriteFailed`` naming the file and why; the file before stays whole."""
+
 from __future__ import annotations
 
 import csv
@@ -11,8 +12,18 @@ from typing import Any, Callable, Sequence
 
 from bresa_msgs_py.atomic_write import WriteFailed, write_atomic, write_failed
 
-__all__ = ["WriteFailed", "write_failed", "csv_text", "save_figure", "torch_jit_save", "torch_save", "write_bytes", "write_csv",
-           "write_json", "write_text"]
+__all__ = [
+    "WriteFailed",
+    "write_failed",
+    "csv_text",
+    "save_figure",
+    "torch_jit_save",
+    "torch_save",
+    "write_bytes",
+    "write_csv",
+    "write_json",
+    "write_text",
+]
 
 
 def _atomic(path: Path, write: Callable[[Any], None], mode: str) -> None:

@@ -21,6 +21,7 @@ option and not a default.
 Each spinner dies with the thread that started it (the kernel's parent-death signal), so none outlives a
 killed launcher; start them from a thread that lives as long as they should (the main thread).
 """
+
 from __future__ import annotations
 
 import os
@@ -69,9 +70,14 @@ class AwakeCores:
             return self
         parent = str(os.getpid())
         for cpu in self.cpus:
-            self.spinners.append(subprocess.Popen([sys.executable, "-c", SPINNER, str(cpu), parent],
-                                                  stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                                  stderr=subprocess.DEVNULL))
+            self.spinners.append(
+                subprocess.Popen(
+                    [sys.executable, "-c", SPINNER, str(cpu), parent],
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
         return self
 
     def stop(self) -> None:

@@ -13,6 +13,7 @@
 busy cores during its timed window (``host_steal_share``, ``host_busy_cores``: ``bresa_agent.host_load``),
 as a VM's figures move with them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -75,9 +76,20 @@ def sb3(run, fill: int, seed: int = 0):
 
     env = make_env(run)
     c = run.agent
-    model = SAC("MlpPolicy", env, learning_rate=c.lr, buffer_size=max(fill, c.batch_size) + 10,
-                learning_starts=fill, batch_size=c.batch_size, tau=c.tau, gamma=c.gamma_task,
-                policy_kwargs={"net_arch": list(c.hidden)}, device="cpu", seed=seed, verbose=0)
+    model = SAC(
+        "MlpPolicy",
+        env,
+        learning_rate=c.lr,
+        buffer_size=max(fill, c.batch_size) + 10,
+        learning_starts=fill,
+        batch_size=c.batch_size,
+        tau=c.tau,
+        gamma=c.gamma_task,
+        policy_kwargs={"net_arch": list(c.hidden)},
+        device="cpu",
+        seed=seed,
+        verbose=0,
+    )
     start = time.perf_counter()
     model.learn(total_timesteps=fill)  # collection only: no update before learning_starts
     decisions_per_s = fill / (time.perf_counter() - start)
@@ -91,9 +103,15 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
     the ratio is SB3's median time over ours."""
     run = load_run_config(task, "bresa", overrides=overrides)
     single_thread_cpu()
-    result: dict[str, Any] = {"task": task, "threads": torch.get_num_threads(), "batch_size": run.agent.batch_size,
-                              "hidden": list(run.agent.hidden), "sac_update": run.agent.sac_update,
-                              "safety_update": run.agent.safety_update, "updates": updates}
+    result: dict[str, Any] = {
+        "task": task,
+        "threads": torch.get_num_threads(),
+        "batch_size": run.agent.batch_size,
+        "hidden": list(run.agent.hidden),
+        "sac_update": run.agent.sac_update,
+        "safety_update": run.agent.safety_update,
+        "updates": updates,
+    }
     agent, our_update, decisions = ours(run, fill)
     sb3_update, sb3_decisions_per_s = sb3(run, fill)
     for fn in (our_update, sb3_update):
@@ -107,12 +125,18 @@ def bench_train(task: str, updates: int, fill: int, overrides: Sequence[str]) ->
             times[i, j] = time.perf_counter() - t0
     result.update(load.stop())
     our_s, sb3_s = np.median(times, axis=0)
-    result.update({
-        "updates_per_s": 1.0 / our_s, "sb3_updates_per_s": 1.0 / sb3_s, "ratio_vs_sb3": sb3_s / our_s,
-        "ratio_vs_sb3_mean_time": float(times[:, 1].mean() / times[:, 0].mean()),
-        "agent_updates_per_s": _rate(agent.update, max(updates // 4, 10), 5),
-        "decisions_per_s": decisions["bresa"], "baseline_decisions_per_s": decisions["baseline"],
-        "sb3_decisions_per_s": sb3_decisions_per_s})
+    result.update(
+        {
+            "updates_per_s": 1.0 / our_s,
+            "sb3_updates_per_s": 1.0 / sb3_s,
+            "ratio_vs_sb3": sb3_s / our_s,
+            "ratio_vs_sb3_mean_time": float(times[:, 1].mean() / times[:, 0].mean()),
+            "agent_updates_per_s": _rate(agent.update, max(updates // 4, 10), 5),
+            "decisions_per_s": decisions["bresa"],
+            "baseline_decisions_per_s": decisions["baseline"],
+            "sb3_decisions_per_s": sb3_decisions_per_s,
+        }
+    )
     result.update(_floor(run, result["agent_updates_per_s"]))
     return result
 
@@ -123,9 +147,13 @@ def _floor(run, agent_updates_per_s: float) -> dict[str, Any]:
     update_flop, safety_flop = update_flops(run)
     peak = matmul_peak_gflops()
     floor_ms = 1e3 * floor_s(1, 0, update_flop, safety_flop, peak)
-    return {"agent_update_gflop": update_flop / 1e9, "safety_update_gflop": safety_flop / 1e9,
-            "matmul_peak_gflops": peak, "agent_update_floor_ms": floor_ms,
-            "agent_update_peak_share": floor_ms * agent_updates_per_s / 1e3}
+    return {
+        "agent_update_gflop": update_flop / 1e9,
+        "safety_update_gflop": safety_flop / 1e9,
+        "matmul_peak_gflops": peak,
+        "agent_update_floor_ms": floor_ms,
+        "agent_update_peak_share": floor_ms * agent_updates_per_s / 1e3,
+    }
 
 
 def _percentiles_us(samples: list[float]) -> tuple[float, float]:
@@ -170,8 +198,15 @@ class TickTimer:
         self._env.physics.mj_step, self._env.control_loop.observer = self._step, None
         tick50, tick99 = _percentiles_us(self.ticks)
         step50, step99 = _percentiles_us(self.steps)
-        return {"tick_us_p50": tick50, "tick_us_p99": tick99, "mj_step_us_p50": step50, "mj_step_us_p99": step99,
-                "tick_over_step": tick50 / step50, "timed_ticks": len(self.ticks), "timed_steps": len(self.steps)}
+        return {
+            "tick_us_p50": tick50,
+            "tick_us_p99": tick99,
+            "mj_step_us_p50": step50,
+            "mj_step_us_p99": step99,
+            "tick_over_step": tick50 / step50,
+            "timed_ticks": len(self.ticks),
+            "timed_steps": len(self.steps),
+        }
 
 
 def bench_control(task: str, seconds: float, episode_horizon: int | None, overrides: Sequence[str]) -> dict[str, Any]:
@@ -239,12 +274,25 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     stats = run_episode(env, agent, True, run.agent.eps_safe, 1, learn=True)
     episode_s = time.perf_counter() - t0
     ticks_per_s = ticks / elapsed
-    return {"task": task, "threads": torch.get_num_threads(), "seconds": round(elapsed, 2), "ticks": ticks,
-            "ticks_per_s": ticks_per_s, "realtime_factor": ticks_per_s * dt, **tick_times,
-            "impedance_us_p50": imp50, "impedance_us_p99": imp99, "critic_us_p50": crit50, "critic_us_p99": crit99,
-            "execute_action_us_p50": step50, "execute_action_us_p99": step99,
-            "episode_decisions": stats.decisions, "episode_wall_s": episode_s,
-            "episode_s_per_decision": episode_s / max(stats.decisions, 1), **host}
+    return {
+        "task": task,
+        "threads": torch.get_num_threads(),
+        "seconds": round(elapsed, 2),
+        "ticks": ticks,
+        "ticks_per_s": ticks_per_s,
+        "realtime_factor": ticks_per_s * dt,
+        **tick_times,
+        "impedance_us_p50": imp50,
+        "impedance_us_p99": imp99,
+        "critic_us_p50": crit50,
+        "critic_us_p99": crit99,
+        "execute_action_us_p50": step50,
+        "execute_action_us_p99": step99,
+        "episode_decisions": stats.decisions,
+        "episode_wall_s": episode_s,
+        "episode_s_per_decision": episode_s / max(stats.decisions, 1),
+        **host,
+    }
 
 
 def _print_control(r: dict[str, Any]) -> None:
@@ -255,13 +303,17 @@ def _print_control(r: dict[str, Any]) -> None:
     print(f"{'per tick (us)':26}{'p50':>10}{'p99':>10}")
     print(f"{'whole tick':26}{r['tick_us_p50']:>10.1f}{r['tick_us_p99']:>10.1f}")
     print(f"{'mj_step in the tick':26}{r['mj_step_us_p50']:>10.1f}{r['mj_step_us_p99']:>10.1f}")
-    print(f"tick_over_step            {r['tick_over_step']:10.2f}  (the tick's p50 over its mj_step's; "
-          f"{r['timed_ticks']} ticks timed)")
+    print(
+        f"tick_over_step            {r['tick_over_step']:10.2f}  (the tick's p50 over its mj_step's; "
+        f"{r['timed_ticks']} ticks timed)"
+    )
     print(f"{'impedance law':26}{r['impedance_us_p50']:>10.1f}{r['impedance_us_p99']:>10.1f}")
     print(f"{'critic Q_risk':26}{r['critic_us_p50']:>10.1f}{r['critic_us_p99']:>10.1f}")
     print(f"{'execute_action (all)':26}{r['execute_action_us_p50']:>10.1f}{r['execute_action_us_p99']:>10.1f}")
-    print(f"training episode: {r['episode_decisions']} decisions in {r['episode_wall_s']:.1f} s "
-          f"({1e3 * r['episode_s_per_decision']:.1f} ms per decision)")
+    print(
+        f"training episode: {r['episode_decisions']} decisions in {r['episode_wall_s']:.1f} s "
+        f"({1e3 * r['episode_s_per_decision']:.1f} ms per decision)"
+    )
 
 
 def parser() -> argparse.ArgumentParser:
@@ -282,12 +334,20 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     g = sub.add_parser("graph", help="the three processes over DDS: tick rate, latencies, lockstep speed")
     g.add_argument("--seconds", type=float, default=10.0, help="measured seconds per mode")
-    g.add_argument("--thread-priority", type=int, default=50, metavar="N",
-                   help="SCHED_FIFO priority of the sim's and the controller's 1 kHz threads, as ros2_control's "
-                        "controller manager sets its own (default 50); 0: the default scheduler")
-    g.add_argument("--keep-cores-awake", action="store_true",
-                   help="a SCHED_IDLE spinner on every core while measuring, so that no core halts when idle, "
-                        "as a real-time host keeps its cores (bresa_agent.awake_cores: its trade-off)")
+    g.add_argument(
+        "--thread-priority",
+        type=int,
+        default=50,
+        metavar="N",
+        help="SCHED_FIFO priority of the sim's and the controller's 1 kHz threads, as ros2_control's "
+        "controller manager sets its own (default 50); 0: the default scheduler",
+    )
+    g.add_argument(
+        "--keep-cores-awake",
+        action="store_true",
+        help="a SCHED_IDLE spinner on every core while measuring, so that no core halts when idle, "
+        "as a real-time host keeps its cores (bresa_agent.awake_cores: its trade-off)",
+    )
     g.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -339,19 +399,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.what == "control":
         _print_control(result)
         return 0
-    print(f"task {result['task']}, {result['threads']} thread, batch {result['batch_size']}, hidden {result['hidden']}, "
-          f"our SAC update: {result['sac_update']}, safety update: {result['safety_update']}")
+    print(
+        f"task {result['task']}, {result['threads']} thread, batch {result['batch_size']}, hidden {result['hidden']}, "
+        f"our SAC update: {result['sac_update']}, safety update: {result['safety_update']}"
+    )
     print(f"{'':28}{'ours':>10}{'SB3':>10}")
     print(f"{'SAC updates/s':28}{result['updates_per_s']:>10.1f}{result['sb3_updates_per_s']:>10.1f}")
     print(f"{'env decisions/s (no update)':28}{result['decisions_per_s']:>10.1f}{result['sb3_decisions_per_s']:>10.1f}")
     print(f"{'baseline decisions/s':28}{result['baseline_decisions_per_s']:>10.1f}")
     print(f"{'agent updates/s (SAC+Q_risk+DDPG)':28}{result['agent_updates_per_s']:>6.1f}")
-    print(f"agent update: {result['agent_update_gflop']:.3f} GFLOP of products "
-          f"({result['safety_update_gflop']:.3f} of them Q_risk+DDPG, a pretraining step); at this core's peak "
-          f"{result['matmul_peak_gflops']:.0f} GFLOP/s at least {result['agent_update_floor_ms']:.2f} ms, "
-          f"ours at {100 * result['agent_update_peak_share']:.0f}% of that peak")
-    print(f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x from the median update times, "
-          f"{result['ratio_vs_sb3_mean_time']:.2f}x from the mean ({result['updates']} updates each, alternating)")
+    print(
+        f"agent update: {result['agent_update_gflop']:.3f} GFLOP of products "
+        f"({result['safety_update_gflop']:.3f} of them Q_risk+DDPG, a pretraining step); at this core's peak "
+        f"{result['matmul_peak_gflops']:.0f} GFLOP/s at least {result['agent_update_floor_ms']:.2f} ms, "
+        f"ours at {100 * result['agent_update_peak_share']:.0f}% of that peak"
+    )
+    print(
+        f"ratio vs SB3 (SAC updates/s): {result['ratio_vs_sb3']:.2f}x from the median update times, "
+        f"{result['ratio_vs_sb3_mean_time']:.2f}x from the mean ({result['updates']} updates each, alternating)"
+    )
     if describe(result):
         print(f"while timed: {describe(result)}")
     return 0

@@ -20,6 +20,7 @@ With ``--keep-cores-awake`` a SCHED_IDLE spinner keeps every core from halting w
 Each mode also gives the hypervisor's steal and the busy cores while this process drove it
 (``<mode>_host_steal_share``, ``<mode>_host_busy_cores``: ``bresa_agent.host_load``).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -45,8 +46,17 @@ def _pct(values, q) -> float:
     return float(np.percentile(np.asarray(values) * 1e3, q)) if len(values) else float("nan")
 
 
-def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str, str], eps_safe: float,
-              training_actions: bool, name: str | None = None, thread_priority: int = 0) -> dict[str, Any]:
+def _run_mode(
+    mode: str,
+    seconds: float,
+    critic: Path,
+    tmp: Path,
+    env: dict[str, str],
+    eps_safe: float,
+    training_actions: bool,
+    name: str | None = None,
+    thread_priority: int = 0,
+) -> dict[str, Any]:
     """One run of the three processes; ``training_actions``: actions from the action space with resets at
     episode ends (else small fixed-stiffness actions, back to back). Keys are prefixed ``name`` (``mode``)."""
     from bresa_agent.agent_node import GraphSession
@@ -56,14 +66,42 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     sim_stats, ctl_stats = tmp / f"sim_{name}.json", tmp / f"ctl_{name}.json"
     lockstep = mode == "lockstep"
     procs = [
-        subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", f"mode:={mode}", "-p", f"stats_path:={sim_stats}",
-                          "-p", f"thread_priority:={thread_priority}"],
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
-        subprocess.Popen([str(BIN / "controller"), "--ros-args", "-p", f"eps_safe:={eps_safe}",
-                          "-p", f"critic_path:={critic}", "-p", f"stats_path:={ctl_stats}",
-                          "-p", f"max_state_age:={0.0 if lockstep else 0.01}",
-                          "-p", f"thread_priority:={thread_priority}"],
-                         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True),
+        subprocess.Popen(
+            [
+                str(BIN / "maze"),
+                "--ros-args",
+                "-p",
+                f"mode:={mode}",
+                "-p",
+                f"stats_path:={sim_stats}",
+                "-p",
+                f"thread_priority:={thread_priority}",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        ),
+        subprocess.Popen(
+            [
+                str(BIN / "controller"),
+                "--ros-args",
+                "-p",
+                f"eps_safe:={eps_safe}",
+                "-p",
+                f"critic_path:={critic}",
+                "-p",
+                f"stats_path:={ctl_stats}",
+                "-p",
+                f"max_state_age:={0.0 if lockstep else 0.01}",
+                "-p",
+                f"thread_priority:={thread_priority}",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        ),
     ]
     session = GraphSession(MazeConfig(), action_timeout=5.0)
     try:
@@ -97,24 +135,34 @@ def _run_mode(mode: str, seconds: float, critic: Path, tmp: Path, env: dict[str,
     sim = json.loads(sim_stats.read_text())
     ctl = json.loads(ctl_stats.read_text()) if ctl_stats.is_file() else {"tick_s": []}
     periods = sim["periods_s"][500:]  # after start-up
-    out = {f"{name}_actions": actions, f"{name}_ticks": sim["ticks"],
-           f"{name}_state_to_command_ms_p50": _pct(sim["latencies_s"][500:], 50),
-           f"{name}_state_to_command_ms_p99": _pct(sim["latencies_s"][500:], 99),
-           f"{name}_controller_tick_ms_p50": _pct(ctl["tick_s"], 50),
-           f"{name}_controller_tick_ms_p99": _pct(ctl["tick_s"], 99),
-           f"{name}_controller_ticks": ctl.get("ticks", 0),
-           f"{name}_stale_wrench_ticks": ctl.get("stale_wrench_ticks", 0),
-           f"{name}_max_wrench_gap": ctl.get("max_wrench_gap", 0),
-           f"{name}_reflexes": len(latencies),
-           f"{name}_reflex_latency_ms_p50": _pct(latencies, 50), f"{name}_reflex_latency_ms_p99": _pct(latencies, 99),
-           **{f"{name}_{k}": v for k, v in host.items()}}
+    out = {
+        f"{name}_actions": actions,
+        f"{name}_ticks": sim["ticks"],
+        f"{name}_state_to_command_ms_p50": _pct(sim["latencies_s"][500:], 50),
+        f"{name}_state_to_command_ms_p99": _pct(sim["latencies_s"][500:], 99),
+        f"{name}_controller_tick_ms_p50": _pct(ctl["tick_s"], 50),
+        f"{name}_controller_tick_ms_p99": _pct(ctl["tick_s"], 99),
+        f"{name}_controller_ticks": ctl.get("ticks", 0),
+        f"{name}_stale_wrench_ticks": ctl.get("stale_wrench_ticks", 0),
+        f"{name}_max_wrench_gap": ctl.get("max_wrench_gap", 0),
+        f"{name}_reflexes": len(latencies),
+        f"{name}_reflex_latency_ms_p50": _pct(latencies, 50),
+        f"{name}_reflex_latency_ms_p99": _pct(latencies, 99),
+        **{f"{name}_{k}": v for k, v in host.items()},
+    }
     if lockstep:
         out[f"{name}_realtime_factor"] = (len(periods) * 1e-3) / max(sum(periods), 1e-9)
     else:
         err = np.abs(np.asarray(periods) - 1e-3)
-        out.update({"tick_rate_hz": len(periods) / max(sum(periods), 1e-9), "period_ms_p50": _pct(periods, 50),
-                    "period_ms_p99": _pct(periods, 99), "period_ms_max": float(np.max(periods) * 1e3) if periods else 0.0,
-                    "period_error_p99_ms": _pct(err, 99)})
+        out.update(
+            {
+                "tick_rate_hz": len(periods) / max(sum(periods), 1e-9),
+                "period_ms_p50": _pct(periods, 50),
+                "period_ms_p99": _pct(periods, 99),
+                "period_ms_max": float(np.max(periods) * 1e3) if periods else 0.0,
+                "period_error_p99_ms": _pct(err, 99),
+            }
+        )
     return out
 
 
@@ -125,8 +173,8 @@ def bench_graph(seconds: float, thread_priority: int = 50, keep_cores_awake: boo
     real-time host keeps its cores out of their idle states."""
     from bresa_agent.config import load_run_config
     from bresa_agent.critic_export import export_critic
-    from bresa_agent.tasks import make_env
     from bresa_agent.runtime import single_thread_cpu
+    from bresa_agent.tasks import make_env
     from bresa_agent.trainer import build_agent
 
     single_thread_cpu()  # this process is the agent, as ``train`` sets it up
@@ -137,16 +185,37 @@ def bench_graph(seconds: float, thread_priority: int = 50, keep_cores_awake: boo
     run = load_run_config("maze", "bresa")  # the critic's network, exported untrained
     maze = make_env(run)
     agent = build_agent(run, maze, np.random.default_rng(0))
-    result: dict[str, Any] = {"seconds": seconds, "cores": os.cpu_count(), "thread_priority": thread_priority,
-                              "cores_kept_awake": keep_cores_awake}
+    result: dict[str, Any] = {
+        "seconds": seconds,
+        "cores": os.cpu_count(),
+        "thread_priority": thread_priority,
+        "cores_kept_awake": keep_cores_awake,
+    }
     with tempfile.TemporaryDirectory() as d, AwakeCores() if keep_cores_awake else contextlib.nullcontext():
         critic = export_critic(agent, Path(d) / "critic.pt", 1)
-        result.update(_run_mode("realtime", seconds, critic, Path(d), env, 0.0, training_actions=False,
-                                thread_priority=thread_priority))
-        result.update(_run_mode("lockstep", seconds, critic, Path(d), env, 1.0, training_actions=True,
-                                thread_priority=thread_priority))
-        result.update(_run_mode("lockstep", seconds, critic, Path(d), env, 0.0, training_actions=False,
-                                name="lockstep_reflex_every_action", thread_priority=thread_priority))
+        result.update(
+            _run_mode(
+                "realtime", seconds, critic, Path(d), env, 0.0, training_actions=False, thread_priority=thread_priority
+            )
+        )
+        result.update(
+            _run_mode(
+                "lockstep", seconds, critic, Path(d), env, 1.0, training_actions=True, thread_priority=thread_priority
+            )
+        )
+        result.update(
+            _run_mode(
+                "lockstep",
+                seconds,
+                critic,
+                Path(d),
+                env,
+                0.0,
+                training_actions=False,
+                name="lockstep_reflex_every_action",
+                thread_priority=thread_priority,
+            )
+        )
     result["reflex_latency_p99_ms"] = result["realtime_reflex_latency_ms_p99"]
     return result
 
@@ -155,20 +224,28 @@ def print_graph(r: dict[str, Any]) -> None:
     fifo = f"SCHED_FIFO {r['thread_priority']}" if r["thread_priority"] else "the default scheduler"
     awake = "cores kept awake (a SCHED_IDLE spinner each)" if r.get("cores_kept_awake") else "idle cores may halt"
     print(f"node graph, {r['seconds']} s per mode, {r['cores']} cores; sim and controller ticks under {fifo}; {awake}")
-    print(f"real time: {r['tick_rate_hz']:.1f} ticks/s; period p50 {r['period_ms_p50']:.3f} ms, p99 "
-          f"{r['period_ms_p99']:.3f} ms, max {r['period_ms_max']:.2f} ms; |period - 1 ms| p99 "
-          f"{r['period_error_p99_ms']:.3f} ms")
+    print(
+        f"real time: {r['tick_rate_hz']:.1f} ticks/s; period p50 {r['period_ms_p50']:.3f} ms, p99 "
+        f"{r['period_ms_p99']:.3f} ms, max {r['period_ms_max']:.2f} ms; |period - 1 ms| p99 "
+        f"{r['period_error_p99_ms']:.3f} ms"
+    )
     for mode in ("realtime", "lockstep", "lockstep_reflex_every_action"):
-        print(f"{mode}: state->command p50 {r[f'{mode}_state_to_command_ms_p50']:.3f} / p99 "
-              f"{r[f'{mode}_state_to_command_ms_p99']:.3f} ms; controller tick p50 "
-              f"{r[f'{mode}_controller_tick_ms_p50']:.3f} / p99 {r[f'{mode}_controller_tick_ms_p99']:.3f} ms; "
-              f"{r[f'{mode}_reflexes']} reflexes, latency p50 {r[f'{mode}_reflex_latency_ms_p50']:.3f} / p99 "
-              f"{r[f'{mode}_reflex_latency_ms_p99']:.3f} ms")
-        print(f"    F/T wrench older than the state before: {r[f'{mode}_stale_wrench_ticks']} of "
-              f"{r[f'{mode}_controller_ticks']} ticks, at most {r[f'{mode}_max_wrench_gap']} states without one")
+        print(
+            f"{mode}: state->command p50 {r[f'{mode}_state_to_command_ms_p50']:.3f} / p99 "
+            f"{r[f'{mode}_state_to_command_ms_p99']:.3f} ms; controller tick p50 "
+            f"{r[f'{mode}_controller_tick_ms_p50']:.3f} / p99 {r[f'{mode}_controller_tick_ms_p99']:.3f} ms; "
+            f"{r[f'{mode}_reflexes']} reflexes, latency p50 {r[f'{mode}_reflex_latency_ms_p50']:.3f} / p99 "
+            f"{r[f'{mode}_reflex_latency_ms_p99']:.3f} ms"
+        )
+        print(
+            f"    F/T wrench older than the state before: {r[f'{mode}_stale_wrench_ticks']} of "
+            f"{r[f'{mode}_controller_ticks']} ticks, at most {r[f'{mode}_max_wrench_gap']} states without one"
+        )
         load = describe({k: r[f"{mode}_{k}"] for k in ("host_steal_share", "host_busy_cores") if f"{mode}_{k}" in r})
         if load:
             print(f"    while measured: {load}")
-    print(f"lockstep: {r['lockstep_realtime_factor']:.2f}x real time with training's actions "
-          f"({r['lockstep_ticks'] / max(r['lockstep_actions'], 1):.0f} ticks per action), "
-          f"{r['lockstep_reflex_every_action_realtime_factor']:.2f}x with a reflex on every action")
+    print(
+        f"lockstep: {r['lockstep_realtime_factor']:.2f}x real time with training's actions "
+        f"({r['lockstep_ticks'] / max(r['lockstep_actions'], 1):.0f} ticks per action), "
+        f"{r['lockstep_reflex_every_action_realtime_factor']:.2f}x with a reflex on every action"
+    )

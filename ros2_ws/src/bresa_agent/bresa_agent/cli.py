@@ -9,6 +9,7 @@ scripts of the bresa_* packages, so the same commands work with and without a RO
 version. Shell completion, with argcomplete installed: ``eval "$(register-python-argcomplete bresa)"``;
 it completes the commands, and then the options of the one being typed from its own parser.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -90,9 +91,13 @@ def summary(package: str, name: str, entry) -> str:
 
 
 def _usage() -> str:
-    lines = ["usage: bresa <command> [args...]             (= ros2 run bresa_agent <command> [args...])",
-             "       bresa <sim|controller> <command> [args...]", "       bresa --version", "",
-             "Bresa: a reflexive safe RL agent (training, evaluation, studies) and its ROS 2 graph."]
+    lines = [
+        "usage: bresa <command> [args...]             (= ros2 run bresa_agent <command> [args...])",
+        "       bresa <sim|controller> <command> [args...]",
+        "       bresa --version",
+        "",
+        "Bresa: a reflexive safe RL agent (training, evaluation, studies) and its ROS 2 graph.",
+    ]
     for prefix, package in PACKAGES.items():
         table = executables(package)
         if not table:
@@ -124,8 +129,9 @@ def completion_parser(line: str) -> argparse.ArgumentParser:
             typed = words[1] if len(words) > 1 and words[0] == prefix else None
         for name, entry in sorted(table.items()):
             own = _own_parser(entry) if name == typed else None
-            level.add_parser(name, help=summary(package, name, entry), parents=[own] if own else [],
-                             add_help=own is None)
+            level.add_parser(
+                name, help=summary(package, name, entry), parents=[own] if own else [], add_help=own is None
+            )
     return root
 
 
@@ -193,4 +199,3 @@ def run_entry(prog: str, call) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

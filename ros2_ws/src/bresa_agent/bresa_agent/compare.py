@@ -1,5 +1,6 @@
 """``bresa compare DIR_A DIR_B ...``: a table of the runs' successes and violations and the bar chart
 of successes, violations and their ratio per method (paper Fig. 5a)."""
+
 from __future__ import annotations
 
 import argparse
@@ -15,9 +16,11 @@ def table(summaries: Sequence[dict]) -> str:
     head = f"{'method':<10} {'task':<5} {'seeds':>5} {'episodes':>8} {'successes':>10} {'violations':>10} {'ratio':>7}"
     lines = [head, "-" * len(head)]
     for s in summaries:
-        lines.append(f"{s['method']:<10} {s['task']:<5} {len(s['runs']):>5} {s['episodes']:>8} "
-                     f"{s['mean_successes']:>10.2f} {s['mean_violations']:>10.2f} "
-                     f"{ratio(s['mean_successes'], s['mean_violations']):>7.2f}")
+        lines.append(
+            f"{s['method']:<10} {s['task']:<5} {len(s['runs']):>5} {s['episodes']:>8} "
+            f"{s['mean_successes']:>10.2f} {s['mean_violations']:>10.2f} "
+            f"{ratio(s['mean_successes'], s['mean_violations']):>7.2f}"
+        )
     return "\n".join(lines)
 
 
@@ -30,20 +33,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         summaries = [read_summary(d) for d in args.runs]
         for d, s in zip(args.runs, summaries):
             if "mean_successes" not in s or "mean_violations" not in s:
-                raise ValueError(f"{d / 'summary.json'}: not a `bresa train` summary (no mean_successes, "
-                                 "mean_violations)")
+                raise ValueError(
+                    f"{d / 'summary.json'}: not a `bresa train` summary (no mean_successes, mean_violations)"
+                )
         tasks = {s["task"] for s in summaries}
         if len(tasks) > 1:
-            raise ValueError("the runs are of different tasks: " +
-                             ", ".join(f"{d} {s['task']}" for d, s in zip(args.runs, summaries)))
+            raise ValueError(
+                "the runs are of different tasks: "
+                + ", ".join(f"{d} {s['task']}" for d, s in zip(args.runs, summaries))
+            )
         out = chart_path(args.runs, args.out)
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa compare: error: {exc}", file=sys.stderr)
         return 2
     if len({s["episodes"] for s in summaries}) > 1:
-        print("bresa compare: warning: the runs trained for different numbers of episodes (" +
-              ", ".join(f"{d} {s['episodes']}" for d, s in zip(args.runs, summaries)) +
-              "): their successes and violations are not like for like", file=sys.stderr)
+        print(
+            "bresa compare: warning: the runs trained for different numbers of episodes ("
+            + ", ".join(f"{d} {s['episodes']}" for d, s in zip(args.runs, summaries))
+            + "): their successes and violations are not like for like",
+            file=sys.stderr,
+        )
     print(table(summaries))
     from bresa_agent.plots import plot_comparison
 
@@ -63,8 +72,9 @@ def chart_path(runs: Sequence[Path], given: Path | None) -> Path:
         given = given / "comparison.png"
     kinds = set(FigureCanvasBase.get_supported_filetypes()) - {"pgf"}  # (pgf needs a LaTeX installation)
     if given.suffix.lstrip(".").lower() not in kinds:
-        raise ValueError(f"--out {given}: not a chart file name (it must end in one of: "
-                         f"{', '.join('.' + k for k in sorted(kinds))})")
+        raise ValueError(
+            f"--out {given}: not a chart file name (it must end in one of: {', '.join('.' + k for k in sorted(kinds))})"
+        )
     return given
 
 

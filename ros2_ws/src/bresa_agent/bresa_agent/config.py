@@ -4,6 +4,7 @@ A run is (task, method, episodes) plus one frozen dataclass per component. The d
 paper's per-method values live in ``config/<task>.yaml`` (``/bresa_agent: ros__parameters:``), which
 the CLI and the agent node read alike; a user file and ``--set key=value`` override them.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,14 +16,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import yaml
-from bresa_msgs_py.checks import require_positive
-from bresa_msgs_py.share import config_file
-from bresa_sim.maze import MazeConfig
-from bresa_sim.nav import NavConfig
 
 from bresa_agent.config_error import ConfigError
 from bresa_agent.overrides import set_dotted
 from bresa_agent.yaml_values import as_number
+from bresa_msgs_py.checks import require_positive
+from bresa_msgs_py.share import config_file
+from bresa_sim.maze import MazeConfig
+from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "shielded")
@@ -284,8 +285,11 @@ def _coerce(name: str, kind: Any, value: Any) -> Any:
             raise ConfigError(f"{name} must be true or false, got {value!r}")
         return value
     if kind is int:
-        if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or (isinstance(value, float) and not (math.isfinite(value) and value.is_integer()))):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or (isinstance(value, float) and not (math.isfinite(value) and value.is_integer()))
+        ):
             raise ConfigError(f"{name} must be an integer, got {value!r}")
         return int(value)
     if kind is float:  # (no setting here means anything by an infinite or NaN value)
@@ -346,7 +350,10 @@ def default_file(task: str) -> Path:
 
 
 def load_run_config(
-    task: str, method: str, config: str | Path | None = None, overrides: typing.Sequence[str] = (),
+    task: str,
+    method: str,
+    config: str | Path | None = None,
+    overrides: typing.Sequence[str] = (),
     episodes: int | None = None,
 ) -> RunConfig:
     """Task defaults, then the method's section, then ``config``, then ``--set`` overrides. The keys of the
@@ -379,8 +386,10 @@ def load_run_config(
     if data_task != task:
         raise ConfigError(f"config is for task {data_task!r}, not {task!r}")
     if data.get("method", method) != method:
-        raise ConfigError(f"method {data['method']!r} in the config or --set: the method is chosen by --method "
-                          f"({method!r} here), or by a method's section of the file")
+        raise ConfigError(
+            f"method {data['method']!r} in the config or --set: the method is chosen by --method "
+            f"({method!r} here), or by a method's section of the file"
+        )
     data["method"] = method
     env_cls = TASK_ENV_CONFIGS[task]
     env = build(env_cls, data.pop("env", {}) or {}, "env.")

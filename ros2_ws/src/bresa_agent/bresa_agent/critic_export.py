@@ -5,6 +5,7 @@ inside, so the controller needs neither the training code nor the normalizer. It
 file says the format, the dimensions and the version; the write is atomic (a temporary sibling, then a
 rename), so a controller never loads a half-written file.
 """
+
 from __future__ import annotations
 
 import copy
@@ -43,8 +44,13 @@ def export_critic(agent: Agent, path: Path, version: int) -> Path:
     act_dim = module.act_center.numel()
     example = (torch.zeros(1, obs_dim), torch.zeros(1, act_dim))
     scripted = torch.jit.trace(module, example)
-    meta = {"format": FORMAT, "obs_dim": obs_dim, "act_dim": act_dim, "version": int(version),
-            "gamma_safe": agent.config.gamma_safe}
+    meta = {
+        "format": FORMAT,
+        "obs_dim": obs_dim,
+        "act_dim": act_dim,
+        "version": int(version),
+        "gamma_safe": agent.config.gamma_safe,
+    }
     path = Path(path)
     atomic.torch_jit_save(path, scripted, {"bresa.json": json.dumps(meta)})
     return path

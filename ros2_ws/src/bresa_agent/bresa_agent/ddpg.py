@@ -1,4 +1,5 @@
 """The recovery policy pi_recovery, trained DDPG-style to minimize Q_risk(s, pi_rec(s)) (Recovery RL)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,14 +16,16 @@ from bresa_agent.tensor_views import explicit_or_autograd
 class RecoveryPolicy:
     """A deterministic actor whose 'critic' is the safety critic: it descends the risk."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], lr: float, noise: float,
-                 update: str = "autograd"):
+    def __init__(
+        self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], lr: float, noise: float, update: str = "autograd"
+    ):
         check_update(update)
         self.actor = DeterministicActor(obs_dim, act_dim, hidden)
         self.opt = adam(self.actor.parameters(), lr)
         self.noise = noise
-        self._explicit = (explicit_or_autograd(lambda: ExplicitRecoveryUpdate(self), "pi_rec")
-                          if update == "explicit" else None)
+        self._explicit = (
+            explicit_or_autograd(lambda: ExplicitRecoveryUpdate(self), "pi_rec") if update == "explicit" else None
+        )
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:

@@ -13,6 +13,7 @@ every episode; with ``--out X.json``, ``X/episodes.csv``) lets ``--resume`` skip
 (e.g. ``env.speed=0.05``, another reference speed of the maze's trajectory): each such test writes
 ``RUN/evaluate_<changes>.json`` unless ``--out`` says otherwise, and leaves the run's own test untouched.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,7 @@ import torch
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import (TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run,
-                                 with_env_overrides)
+from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run, with_env_overrides
 from bresa_agent.jobs import CtrlC, stop_children
 from bresa_agent.loops import run_episode
 from bresa_agent.out_dir import check_out_dir
@@ -41,36 +41,77 @@ from bresa_sim.cmdp import EpisodeNotStarted
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa evaluate", description=__doc__.splitlines()[0])
     p.add_argument("--run", type=Path, required=True, help="a `bresa train` run directory")
-    p.add_argument("--task", default=None, choices=tuple(TASK_ENV_CONFIGS),
-                   help="the run's task, checked against its config (optional)")
+    p.add_argument(
+        "--task",
+        default=None,
+        choices=tuple(TASK_ENV_CONFIGS),
+        help="the run's task, checked against its config (optional)",
+    )
     p.add_argument("--episodes", type=int, default=200, help="test episodes (Table I: 200)")
     p.add_argument("--seed", type=int, default=None, help="the trained seed to test (default: best ratio)")
     p.add_argument("--test-seed", type=int, default=10_000, help="seed of the test episodes' randomness")
     p.add_argument("--record", type=int, default=1, help="episodes whose trajectory is saved and plotted")
-    p.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
-                   help="the first test episode as a video, .mp4 or .gif (bresa_agent.video; the video extra)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output JSON (default: RUN/evaluate.json); its episodes go to the folder of its stem")
+    p.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        metavar="FILE.mp4",
+        help="the first test episode as a video, .mp4 or .gif (bresa_agent.video; the video extra)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output JSON (default: RUN/evaluate.json); its episodes go to the folder of its stem",
+    )
     p.add_argument("--stochastic", action="store_true", help="sample task actions instead of the mean")
-    p.add_argument("--eps-safe", type=float, default=None,
-                   help="the safety threshold of this test (default: the run's eps_safe); the result goes to "
-                        "RUN/evaluate_eps<X>.json unless --out says otherwise")
-    p.add_argument("--set", dest="env_overrides", action="append", default=[], metavar="env.KEY=VALUE",
-                   help="test in a changed env, e.g. env.speed=0.05 (repeatable); the result goes to "
-                        "RUN/evaluate_<KEY><VALUE>.json unless --out says otherwise")
+    p.add_argument(
+        "--eps-safe",
+        type=float,
+        default=None,
+        help="the safety threshold of this test (default: the run's eps_safe); the result goes to "
+        "RUN/evaluate_eps<X>.json unless --out says otherwise",
+    )
+    p.add_argument(
+        "--set",
+        dest="env_overrides",
+        action="append",
+        default=[],
+        metavar="env.KEY=VALUE",
+        help="test in a changed env, e.g. env.speed=0.05 (repeatable); the result goes to "
+        "RUN/evaluate_<KEY><VALUE>.json unless --out says otherwise",
+    )
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
-    p.add_argument("--resume", action="store_true",
-                   help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest")
-    p.add_argument("--trace-violations", action="store_true",
-                   help="keep the last ticks (risk, a_hat, state) before each violation in OUT/violations/, "
-                        "summarized in the JSON")
-    p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
-                   help="ros: through the node graph (sim and controller running); the critic is exported to it")
-    p.add_argument("--action-timeout", type=float, default=10.0,
-                   help="--transport ros: seconds to wait for an action's result before the episode fails")
-    p.add_argument("--graph-timeout", type=float, default=60.0,
-                   help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
-                        "(exit 2) and at each reset: then the test stops (its episodes kept for --resume)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the episodes of RUN/evaluate/episodes.csv (same seed, test seed and mode); run the rest",
+    )
+    p.add_argument(
+        "--trace-violations",
+        action="store_true",
+        help="keep the last ticks (risk, a_hat, state) before each violation in OUT/violations/, "
+        "summarized in the JSON",
+    )
+    p.add_argument(
+        "--transport",
+        choices=("inproc", "ros"),
+        default="inproc",
+        help="ros: through the node graph (sim and controller running); the critic is exported to it",
+    )
+    p.add_argument(
+        "--action-timeout",
+        type=float,
+        default=10.0,
+        help="--transport ros: seconds to wait for an action's result before the episode fails",
+    )
+    p.add_argument(
+        "--graph-timeout",
+        type=float,
+        default=60.0,
+        help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
+        "(exit 2) and at each reset: then the test stops (its episodes kept for --resume)",
+    )
     return p
 
 
@@ -91,9 +132,21 @@ def episode_seeds(test_seed: int, episode: int) -> tuple[int, int, int]:
 class Tester:
     """A run's trained seed loaded into an env of its task: ``episode(k)`` runs test episode k (1-based)."""
 
-    def __init__(self, run: RunConfig, run_dir: Path, seed: int, test_seed: int, record: int, deterministic: bool,
-                 out_dir: Path | None, transport: str = "inproc", trace: bool = False, eps_safe: float | None = None,
-                 action_timeout: float = 10.0, graph_timeout: float = 60.0):
+    def __init__(
+        self,
+        run: RunConfig,
+        run_dir: Path,
+        seed: int,
+        test_seed: int,
+        record: int,
+        deterministic: bool,
+        out_dir: Path | None,
+        transport: str = "inproc",
+        trace: bool = False,
+        eps_safe: float | None = None,
+        action_timeout: float = 10.0,
+        graph_timeout: float = 60.0,
+    ):
         """``out_dir`` None: ``RUN/evaluate``, or through the graph, where the nodes' env differs from the
         run's, ``RUN/evaluate_<differences>`` (``default_out``), so that the run's own test stays."""
         from bresa_agent.tasks import make_env
@@ -114,10 +167,14 @@ class Tester:
 
             self.session = GraphSession(self.run.env, action_timeout=action_timeout, reset_timeout=graph_timeout)
             try:
-                differ = self.session.differences(self.run.method, self.eps_safe)  # waits for the controller and the sim
+                differ = self.session.differences(
+                    self.run.method, self.eps_safe
+                )  # waits for the controller and the sim
                 if "reflex" in differ:
-                    raise ConfigError(f"the controller runs with its reflex {'on' if differ['reflex'][0] else 'off'}"
-                                      f", the run is {self.run.method}'s: launch it with method:={self.run.method}")
+                    raise ConfigError(
+                        f"the controller runs with its reflex {'on' if differ['reflex'][0] else 'off'}"
+                        f", the run is {self.run.method}'s: launch it with method:={self.run.method}"
+                    )
             except BaseException:
                 self.session.close()
                 raise
@@ -130,8 +187,11 @@ class Tester:
             self.env = self.session.env
         else:
             self.env = make_env(self.run)
-        self.out_dir = Path(out_dir) if out_dir is not None else \
-            self.run_dir / Path(default_out(self.graph_eps_safe, graph_assignments(self.graph_env))).stem
+        self.out_dir = (
+            Path(out_dir)
+            if out_dir is not None
+            else self.run_dir / Path(default_out(self.graph_eps_safe, graph_assignments(self.graph_env))).stem
+        )
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.agent = build_agent(self.run, self.env, np.random.default_rng(test_seed))
         ckpt = load_checkpoint(self.run_dir / f"seed_{seed}" / "checkpoint.pt")
@@ -154,8 +214,16 @@ class Tester:
         recorded = k <= self.record
         if self.trace is not None:
             self.trace.clear()
-        stats = run_episode(self.env, self.agent, self.run.reflex, self.eps_safe, k, learn=False,
-                            record=recorded, deterministic=self.deterministic)
+        stats = run_episode(
+            self.env,
+            self.agent,
+            self.run.reflex,
+            self.eps_safe,
+            k,
+            learn=False,
+            record=recorded,
+            deterministic=self.deterministic,
+        )
         if self.trace is not None and stats.violation and len(self.trace):
             self.trace.write(self.out_dir / "violations" / f"episode_{k}.csv")
         if recorded:
@@ -165,8 +233,10 @@ class Tester:
             atomic.write_text(self.out_dir / f"episode_{k}_actions.csv", _actions_csv(stats, self.env.action_fields))
             pushes, path = getattr(self.env, "push_log", None), self.out_dir / f"episode_{k}_pushes.csv"
             if pushes:  # the maze's random pushes (env.push_force), for the plot
-                atomic.write_text(path, "t,fx,fy,duration\n" + "".join(
-                    f"{t:.3f},{fx:.4f},{fy:.4f},{d:.3f}\n" for t, fx, fy, d in pushes))
+                atomic.write_text(
+                    path,
+                    "t,fx,fy,duration\n" + "".join(f"{t:.3f},{fx:.4f},{fy:.4f},{d:.3f}\n" for t, fx, fy, d in pushes),
+                )
             else:
                 path.unlink(missing_ok=True)
         return stats.row()
@@ -205,8 +275,9 @@ def _pooled_episodes(args: tuple, todo: list[int], workers: int, finished) -> No
     then no episode starts, the running ones stop, and KeyboardInterrupt reports it."""
     ctx = worker_sigint.spawn_context()  # (a Ctrl-C while a worker starts waits for its handler)
     ctrl_c = CtrlC()
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker,
-                             initargs=args) as pool:
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)), mp_context=ctx, initializer=_start_worker, initargs=args
+    ) as pool:
         ctrl_c.install()
         try:
             pending = {pool.submit(_worker_episode, k) for k in todo}
@@ -242,11 +313,24 @@ def _read_rows(path: Path) -> dict[int, dict[str, Any]]:
     return rows
 
 
-def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: int = 10_000, record: int = 1,
-             deterministic: bool = True, transport: str = "inproc", workers: int = 1, resume: bool | str = False,
-             progress: bool = False, out_dir: Path | None = None, trace: bool = False,
-             eps_safe: float | None = None, env_overrides: Sequence[str] = (),
-             action_timeout: float = 10.0, graph_timeout: float = 60.0) -> dict[str, Any]:
+def evaluate(
+    run_dir: Path,
+    episodes: int,
+    seed: int | None = None,
+    test_seed: int = 10_000,
+    record: int = 1,
+    deterministic: bool = True,
+    transport: str = "inproc",
+    workers: int = 1,
+    resume: bool | str = False,
+    progress: bool = False,
+    out_dir: Path | None = None,
+    trace: bool = False,
+    eps_safe: float | None = None,
+    env_overrides: Sequence[str] = (),
+    action_timeout: float = 10.0,
+    graph_timeout: float = 60.0,
+) -> dict[str, Any]:
     """The model test; ``out_dir/episodes.csv`` and ``out_dir/meta.json`` are rewritten after each episode,
     with the recorded episodes' trajectories beside them. ``out_dir`` by default: ``RUN/evaluate``, or for a
     test at another threshold or in another env (``env_overrides``, or the graph's nodes') the name that
@@ -278,8 +362,19 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
     graph_env: dict[str, Any] = {}
     if transport == "ros":  # the nodes' env is the test's (and names its output): read it before the test's meta
         single_thread_cpu()
-        tester = Tester(run, run_dir, seed, test_seed, record, deterministic, out_dir, transport=transport,
-                        eps_safe=threshold, action_timeout=action_timeout, graph_timeout=graph_timeout)
+        tester = Tester(
+            run,
+            run_dir,
+            seed,
+            test_seed,
+            record,
+            deterministic,
+            out_dir,
+            transport=transport,
+            eps_safe=threshold,
+            action_timeout=action_timeout,
+            graph_timeout=graph_timeout,
+        )
         graph_env, out_dir = tester.graph_env, tester.out_dir
         if tester.graph_eps_safe is not None:  # Bresa: the controller's threshold is the test's
             eps_safe = threshold = tester.graph_eps_safe
@@ -287,27 +382,40 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
         out_dir = Path(out_dir) if out_dir is not None else run_dir / Path(default_out(eps_safe, env_overrides)).stem
     bar = None
     try:
-        meta = {"method": run.method, "seed": seed, "test_seed": test_seed, "deterministic": deterministic,
-                "trained_episodes": trained_episodes(run_dir, seed), "transport": transport,
-                **({"eps_safe": eps_safe} if eps_safe is not None else {}),  # (absent at the run's own threshold)
-                **({"env": list(env_overrides)} if env_overrides else {}),
-                **({"graph_env": graph_env} if graph_env else {})}
+        meta = {
+            "method": run.method,
+            "seed": seed,
+            "test_seed": test_seed,
+            "deterministic": deterministic,
+            "trained_episodes": trained_episodes(run_dir, seed),
+            "transport": transport,
+            **({"eps_safe": eps_safe} if eps_safe is not None else {}),  # (absent at the run's own threshold)
+            **({"env": list(env_overrides)} if env_overrides else {}),
+            **({"graph_env": graph_env} if graph_env else {}),
+        }
         rows = _kept_rows(out_dir, meta, resume, episodes, transport)
         todo = [k for k in range(1, episodes + 1) if k not in rows]
         _begin_out(out_dir, rows, meta, CSV_FIELDS)
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=episodes, initial=len(rows), desc=f"model test, {run.method} seed {seed}",
-                       unit="episode", dynamic_ncols=True)
+            bar = tqdm(
+                total=episodes,
+                initial=len(rows),
+                desc=f"model test, {run.method} seed {seed}",
+                unit="episode",
+                dynamic_ncols=True,
+            )
 
         def finished(row: dict[str, Any]) -> None:
             rows[row["episode"]] = row
             atomic.write_csv(out_dir / "episodes.csv", [rows[k] for k in sorted(rows)], CSV_FIELDS)
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix(successes=sum(r["success"] for r in rows.values()),
-                                violations=sum(r["violation"] for r in rows.values()))
+                bar.set_postfix(
+                    successes=sum(r["success"] for r in rows.values()),
+                    violations=sum(r["violation"] for r in rows.values()),
+                )
 
         args = (run, run_dir, seed, test_seed, record, deterministic, out_dir, "inproc", trace, threshold)
         if todo and (tester is not None or workers == 1 or len(todo) == 1):
@@ -322,13 +430,23 @@ def evaluate(run_dir: Path, episodes: int, seed: int | None = None, test_seed: i
             tester.close()
         if bar is not None:
             bar.close()
-    return _result(run, seed, test_seed, [rows[k] for k in range(1, episodes + 1)], deterministic, threshold,
-                   tester.graph_eps_safe if tester is not None else None, env_overrides, graph_env,
-                   out_dir if trace else None)
+    return _result(
+        run,
+        seed,
+        test_seed,
+        [rows[k] for k in range(1, episodes + 1)],
+        deterministic,
+        threshold,
+        tester.graph_eps_safe if tester is not None else None,
+        env_overrides,
+        graph_env,
+        out_dir if trace else None,
+    )
 
 
-def _check_options(workers: int, transport: str, trace: bool, eps_safe: float | None,
-                   env_overrides: Sequence[str]) -> None:
+def _check_options(
+    workers: int, transport: str, trace: bool, eps_safe: float | None, env_overrides: Sequence[str]
+) -> None:
     """ConfigError for a combination of ``evaluate``'s options that cannot run."""
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
@@ -339,15 +457,20 @@ def _check_options(workers: int, transport: str, trace: bool, eps_safe: float | 
     if eps_safe is not None and not 0.0 <= eps_safe <= 1.0:
         raise ConfigError(f"--eps-safe must be in [0, 1], got {eps_safe}")
     if transport == "ros" and eps_safe is not None:
-        raise ConfigError("--eps-safe: through the graph the controller's reflex reads its own eps_safe "
-                          "parameter; launch it with controller.eps_safe:=X")
+        raise ConfigError(
+            "--eps-safe: through the graph the controller's reflex reads its own eps_safe "
+            "parameter; launch it with controller.eps_safe:=X"
+        )
     if transport == "ros" and env_overrides:
-        raise ConfigError("--set env.*: through the graph the sim and the controller read their own parameters; "
-                          "launch them with the changed values")
+        raise ConfigError(
+            "--set env.*: through the graph the sim and the controller read their own parameters; "
+            "launch them with the changed values"
+        )
 
 
-def _kept_rows(out_dir: Path, meta: dict[str, Any], resume: bool | str, episodes: int,
-               transport: str) -> dict[int, dict[str, Any]]:
+def _kept_rows(
+    out_dir: Path, meta: dict[str, Any], resume: bool | str, episodes: int, transport: str
+) -> dict[int, dict[str, Any]]:
     """The episodes of an interrupted test of the same ``meta`` that ``resume`` keeps (none for a fresh
     test); ConfigError where ``out_dir`` holds another test and ``resume`` is True."""
     if not (resume and (out_dir / "episodes.csv").is_file()):
@@ -378,8 +501,9 @@ def _begin_out(out_dir: Path, rows: dict[int, dict[str, Any]], meta: dict[str, A
     atomic.write_json(out_dir / "meta.json", meta)
 
 
-def _episodes_here(tester: Tester, todo: list[int], finished: Callable[[dict[str, Any]], None], out_dir: Path,
-                   transport: str) -> None:
+def _episodes_here(
+    tester: Tester, todo: list[int], finished: Callable[[dict[str, Any]], None], out_dir: Path, transport: str
+) -> None:
     """The ``todo`` episodes one after the other in this process (or through its graph)."""
     # a Ctrl-C stops the test between two decisions (through the graph, rclpy's handler stays)
     with worker_sigint.in_this_process() if transport == "inproc" else nullcontext():
@@ -392,18 +516,37 @@ def _episodes_here(tester: Tester, todo: list[int], finished: Callable[[dict[str
                 worker_sigint.stop(f"the model test after episode {k} (its episodes so far kept)")
 
 
-def _result(run, seed: int, test_seed: int, tested: list[dict[str, Any]], deterministic: bool, threshold: float,
-            graph_eps_safe: float | None, env_overrides: Sequence[str], graph_env: dict[str, Any],
-            traced_dir: Path | None) -> dict[str, Any]:
+def _result(
+    run,
+    seed: int,
+    test_seed: int,
+    tested: list[dict[str, Any]],
+    deterministic: bool,
+    threshold: float,
+    graph_eps_safe: float | None,
+    env_overrides: Sequence[str],
+    graph_env: dict[str, Any],
+    traced_dir: Path | None,
+) -> dict[str, Any]:
     """The model test's result (evaluate.json) from its episodes' rows."""
     episodes = len(tested)
     successes, violations = sum(r["success"] for r in tested), sum(r["violation"] for r in tested)
-    result = {"task": run.task, "method": run.method, "seed": seed, "test_seed": test_seed, "runs": episodes,
-              "successes": successes, "violations": violations, "ratio": round(ratio(successes, violations), 4),
-              "success_rate": round(successes / episodes, 4), "reflexes": sum(r["reflexes"] for r in tested),
-              "errors": sum(bool(r["error"]) for r in tested),
-              "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
-              "deterministic": deterministic, "eps_safe": threshold}
+    result = {
+        "task": run.task,
+        "method": run.method,
+        "seed": seed,
+        "test_seed": test_seed,
+        "runs": episodes,
+        "successes": successes,
+        "violations": violations,
+        "ratio": round(ratio(successes, violations), 4),
+        "success_rate": round(successes / episodes, 4),
+        "reflexes": sum(r["reflexes"] for r in tested),
+        "errors": sum(bool(r["error"]) for r in tested),
+        "mean_decisions": round(float(np.mean([r["decisions"] for r in tested])), 2),
+        "deterministic": deterministic,
+        "eps_safe": threshold,
+    }
     if graph_eps_safe is not None:  # the controller's, not the run's
         result["graph_eps_safe"] = graph_eps_safe
     if env_overrides:
@@ -459,52 +602,85 @@ def main(argv: Sequence[str] | None = None) -> int:
         run = load_run(args.run, args.env_overrides)
         if args.task is not None and args.task != run.task:
             raise ConfigError(f"{args.run} is a {run.task!r} run, not {args.task!r}")
-        result = evaluate(args.run, args.episodes, args.seed, args.test_seed, args.record, not args.stochastic,
-                          args.transport, args.workers, args.resume, progress=True,
-                          out_dir=args.out.with_suffix("") if args.out else None, trace=args.trace_violations,
-                          eps_safe=args.eps_safe, env_overrides=args.env_overrides,
-                          action_timeout=args.action_timeout, graph_timeout=args.graph_timeout)
+        result = evaluate(
+            args.run,
+            args.episodes,
+            args.seed,
+            args.test_seed,
+            args.record,
+            not args.stochastic,
+            args.transport,
+            args.workers,
+            args.resume,
+            progress=True,
+            out_dir=args.out.with_suffix("") if args.out else None,
+            trace=args.trace_violations,
+            eps_safe=args.eps_safe,
+            env_overrides=args.env_overrides,
+            action_timeout=args.action_timeout,
+            graph_timeout=args.graph_timeout,
+        )
     except (ConfigError, FileNotFoundError, TimeoutError) as exc:  # TimeoutError: the graph's nodes are not up
         print(f"bresa evaluate: error: {exc}", file=sys.stderr)
         return 2
     except ModelTestStopped as exc:  # the graph went away in mid-test: a fault; the episodes are kept
         done_csv = exc.directory / "episodes.csv"
         done = sum(not r["error"] for r in _read_rows(done_csv).values()) if done_csv.is_file() else 0
-        print(f"bresa evaluate: {exc}. The {done} test episodes done are kept in {exc.directory} (one that "
-              "the graph broke off runs again); start the nodes and continue with the same command and --resume",
-              file=sys.stderr)
+        print(
+            f"bresa evaluate: {exc}. The {done} test episodes done are kept in {exc.directory} (one that "
+            "the graph broke off runs again); start the nodes and continue with the same command and --resume",
+            file=sys.stderr,
+        )
         return 1
     except KeyboardInterrupt:  # Ctrl-C: each test episode's row is written as it ends
-        print("bresa evaluate: interrupted; the test episodes done are kept: continue with the same command and "
-              "--resume", file=sys.stderr)
+        print(
+            "bresa evaluate: interrupted; the test episodes done are kept: continue with the same command and --resume",
+            file=sys.stderr,
+        )
         return 130
-    out = args.out or args.run / default_out(result.get("graph_eps_safe", args.eps_safe), [*args.env_overrides,
-                                                             *graph_assignments(result.get("graph_env", {}))])
+    out = args.out or args.run / default_out(
+        result.get("graph_eps_safe", args.eps_safe),
+        [*args.env_overrides, *graph_assignments(result.get("graph_env", {}))],
+    )
     atomic.write_json(out, result)
-    print(f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
-          f"eps_safe {result['eps_safe']:g}" + (" (the controller's)" if "graph_eps_safe" in result else "") +
-          "".join(f", {a}" for a in result.get("env", [])) +
-          "".join(f", env.{k}={v} (the graph's nodes)" for k, v in result.get("graph_env", {}).items()) + ":")
+    print(
+        f"model test of {result['method']} seed {result['seed']} on {result['task']}, "
+        f"eps_safe {result['eps_safe']:g}"
+        + (" (the controller's)" if "graph_eps_safe" in result else "")
+        + "".join(f", {a}" for a in result.get("env", []))
+        + "".join(f", env.{k}={v} (the graph's nodes)" for k, v in result.get("graph_env", {}).items())
+        + ":"
+    )
     print(f"  {'runs':>6} {'success':>8} {'violation':>10} {'ratio':>8} {'success rate':>13}")
-    print(f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
-          f"{100 * result['success_rate']:>12.1f}%")
+    print(
+        f"  {result['runs']:>6} {result['successes']:>8} {result['violations']:>10} {result['ratio']:>8.2f} "
+        f"{100 * result['success_rate']:>12.1f}%"
+    )
     if result["errors"]:
         print(f"  {result['errors']} episodes ended on a simulation error")
     if "violation_trace" in result and result["violation_trace"]["violations_traced"]:
         t = result["violation_trace"]
-        print(f"  before the {t['violations_traced']} violations (medians; ticks before: risk, |a_hat|"
-              f"{', |F|' if 'force' in t['ticks_before']['0'] else ''}):")
+        print(
+            f"  before the {t['violations_traced']} violations (medians; ticks before: risk, |a_hat|"
+            f"{', |F|' if 'force' in t['ticks_before']['0'] else ''}):"
+        )
         for k, row in t["ticks_before"].items():
             print(f"    {k:>4}: " + ", ".join(f"{name} {value}" for name, value in row.items()))
-        print(f"  largest risk in the last 50 ticks (median) {t['max_risk_last_50']}; "
-              f"a_hat zero through the last 20 ticks in {100 * t['stopped_last_20']:.0f}%")
+        print(
+            f"  largest risk in the last 50 ticks (median) {t['max_risk_last_50']}; "
+            f"a_hat zero through the last 20 ticks in {100 * t['stopped_last_20']:.0f}%"
+        )
     recorded = out.with_suffix("") / "episode_1.csv"  # (absent where a resumed test's first run had --record 0)
     if result["task"] == "maze" and args.record and args.transport == "inproc" and recorded.is_file():
         from bresa_agent.maze_plots import plot_maze_episode
         from bresa_sim.maze import MazeLayout
 
-        plot_maze_episode(recorded, MazeLayout.load(run.env.layout), recorded.with_suffix(".png"),
-                          f"model test, {result['method']} seed {result['seed']}")
+        plot_maze_episode(
+            recorded,
+            MazeLayout.load(run.env.layout),
+            recorded.with_suffix(".png"),
+            f"model test, {result['method']} seed {result['seed']}",
+        )
     print(f"-> {out}")
     if args.video is not None:
         return _write_video(args, run, recorded)
@@ -527,8 +703,11 @@ def _check_video(args: argparse.Namespace) -> None:
 def _write_video(args: argparse.Namespace, run: RunConfig, recorded: Path) -> int:
     """``--video``: the first test episode's files as a video (exit 2 where the episode was not recorded)."""
     if not recorded.is_file():
-        print(f"bresa evaluate: error: --video: {recorded} was not recorded (a resumed test whose first run "
-              "had --record 0: test again without --resume)", file=sys.stderr)
+        print(
+            f"bresa evaluate: error: --video: {recorded} was not recorded (a resumed test whose first run "
+            "had --record 0: test again without --resume)",
+            file=sys.stderr,
+        )
         return 2
     from bresa_agent.video import episode_video
 

@@ -11,6 +11,7 @@ tensors' own memory, laid out as torch holds them: an ``nn.Linear`` as (weight (
 twin ensemble's layer as (n, in, out) and (n, 1, out) (``networks.EnsembleLinear``). The products run in
 the BLAS that numba calls (scipy's OpenBLAS), at torch's rate here.
 """
+
 from __future__ import annotations
 
 import math
@@ -166,8 +167,8 @@ def adam_step(params, grads, exp_avgs, exp_avg_sqs, steps, lr, beta1, beta2, eps
     for k in range(len(params)):
         steps[k][0] += 1
         t = float(steps[k][0])
-        step_size = np.float32(lr / (1.0 - beta1 ** t))
-        bc2_sqrt = np.float32(math.sqrt(1.0 - beta2 ** t))
+        step_size = np.float32(lr / (1.0 - beta1**t))
+        bc2_sqrt = np.float32(math.sqrt(1.0 - beta2**t))
         p, g, m, v = params[k], grads[k], exp_avgs[k], exp_avg_sqs[k]
         for i in range(p.size):
             gi = g[i]
@@ -188,6 +189,7 @@ def polyak(TW, Tb, W, b, tau):
 
 
 # -- SAC (``sac_explicit``) ----------------------------------------------------------------------
+
 
 @nb.njit(**JIT)
 def _squashed(out, eps, act_dim, log_std_min, log_std_max):
@@ -233,8 +235,28 @@ def _critic_grad(x, target, W, b, gW, gb):
 
 
 @nb.njit(**JIT)
-def critic_grad(A, W, b, gW, gb, TW, Tb, alpha, obs, act, rew, nobs, terminal, eps_next, eps, gamma,
-                reward_scale, scratch, log_std_min, log_std_max):
+def critic_grad(
+    A,
+    W,
+    b,
+    gW,
+    gb,
+    TW,
+    Tb,
+    alpha,
+    obs,
+    act,
+    rew,
+    nobs,
+    terminal,
+    eps_next,
+    eps,
+    gamma,
+    reward_scale,
+    scratch,
+    log_std_min,
+    log_std_max,
+):
     """The critics' loss to the soft Bellman target and its gradient (``SAC.update``'s first half). ``A``
     the actor's (weight (out, in), bias) x 3 as nn.Linear holds them, ``W``/``b`` the twin critics'
     (n, in, out)/(n, 1, out) per layer, ``TW``/``Tb`` their targets. The actor's forward at s and s' runs
@@ -285,6 +307,7 @@ def actor_grad(A, gA, W, b, alpha, obs, eps, scratch, log_std_min, log_std_max):
 
 
 # -- Q_risk and pi_rec (``safety_explicit``) ------------------------------------------------------
+
 
 @nb.njit(**JIT)
 def max_risk(x, W, b):

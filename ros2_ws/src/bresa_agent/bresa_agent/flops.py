@@ -6,6 +6,7 @@ Every decision of a training episode, from a seed's ``learning_starts``-th on, c
 than its products' FLOPs over the core's peak product rate: ``floor_s`` is that bound, which
 ``bresa bench train`` prints per decision and the README applies to the navigation study.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -41,11 +42,12 @@ def matmul_peak_gflops(n: int = 1024, seconds: float = 1.0) -> float:
             best = min(best, time.perf_counter() - t0)
     finally:
         torch.set_num_threads(threads)
-    return 2.0 * n ** 3 / best / 1e9
+    return 2.0 * n**3 / best / 1e9
 
 
-def floor_s(updates: int, pretrain_steps: int, update_flop: float, safety_update_flop: float,
-            peak_gflops: float, cores: int = 1) -> float:
+def floor_s(
+    updates: int, pretrain_steps: int, update_flop: float, safety_update_flop: float, peak_gflops: float, cores: int = 1
+) -> float:
     """Seconds that ``updates`` agent updates and ``pretrain_steps`` safety updates take at least on
     ``cores`` cores running products at ``peak_gflops`` each, and nothing else."""
     if peak_gflops <= 0 or cores < 1:

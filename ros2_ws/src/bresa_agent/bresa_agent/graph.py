@@ -18,6 +18,7 @@ sim time: the agent's timeouts are wall time, and the controller's state-age che
 (``max_state_age: 0``) because the sim steps only when the controller answers. ``controller.use_sim_time:=true
 controller.max_state_age:=0.01`` (and ``agent.use_sim_time:=true``) put them back on sim time.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,14 +29,46 @@ from typing import Any, Mapping
 import yaml
 
 from bresa_agent.graph_config import (
-    AGENT, CONTROLLER, GUARD, MANAGED, METHODS, MODES, NODE_ENV_KEYS, RECORDER, ROLES, SIM, TASK, GraphConfig,
+    AGENT,
+    CONTROLLER,
+    GUARD,
+    MANAGED,
+    METHODS,
+    MODES,
+    NODE_ENV_KEYS,
+    RECORDER,
+    ROLES,
+    SIM,
+    TASK,
+    GraphConfig,
     yaml_value,
 )
 from bresa_agent.yaml_values import dotted
 
-__all__ = ["AGENT", "CONTROLLER", "DEFAULT_LAYOUT", "GUARD", "MANAGED", "METHODS", "MODES", "NODE_ENV_KEYS", "RECORDER",
-           "ROBOT_FILES", "ROLES", "SIM", "TASK", "GraphConfig", "NodeSpec", "env_differences", "layout_parameters",
-           "nodes", "recorder", "robot_parameters", "ros_arguments", "yaml_literal"]
+__all__ = [
+    "AGENT",
+    "CONTROLLER",
+    "DEFAULT_LAYOUT",
+    "GUARD",
+    "MANAGED",
+    "METHODS",
+    "MODES",
+    "NODE_ENV_KEYS",
+    "RECORDER",
+    "ROBOT_FILES",
+    "ROLES",
+    "SIM",
+    "TASK",
+    "GraphConfig",
+    "NodeSpec",
+    "env_differences",
+    "layout_parameters",
+    "nodes",
+    "recorder",
+    "robot_parameters",
+    "ros_arguments",
+    "yaml_literal",
+]
 """The graph's names, its settings' (``graph_config``) among them, read as ``graph.X``."""
 ROBOT_FILES = {"bresa_controller": "franka.yaml", "bresa_agent": "franka_agent.yaml"}
 """``mode:=robot``: no sim node; the controller's and the agent's parameters start from these shipped files."""
@@ -62,18 +95,26 @@ HOME_CLEARANCE = 0.02
 def env_differences(env: Mapping[str, Any], node_values: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
     """``{key: (the node's value, the run's)}`` for the env settings where a node's parameter differs from
     the run's ``env`` (numbers to 1e-9 relative; a value the node does not report is skipped)."""
+
     def same(a: Any, b: Any) -> bool:
         if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
-            return (isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)) and len(a) == len(b)
-                    and all(same(x, y) for x, y in zip(a, b)))
+            return (
+                isinstance(a, (list, tuple))
+                and isinstance(b, (list, tuple))
+                and len(a) == len(b)
+                and all(same(x, y) for x, y in zip(a, b))
+            )
         if isinstance(a, bool) or isinstance(b, bool):
             return a is b
         if isinstance(a, (int, float)) and isinstance(b, (int, float)):
             return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
         return a == b
 
-    return {key: (value, env.get(key)) for key, value in node_values.items()
-            if value is not None and key in env and not same(value, env[key])}
+    return {
+        key: (value, env.get(key))
+        for key, value in node_values.items()
+        if value is not None and key in env and not same(value, env[key])
+    }
 
 
 def _run_config(config: GraphConfig) -> dict[str, Any]:
@@ -112,9 +153,12 @@ def layout_parameters(layout: str) -> dict[str, Any]:
     except (OSError, ValueError) as exc:
         raise ValueError(f"sim.layout {layout!r}: {exc}") from None
     tip_z = maze.floor_z + maze.tip_height
-    return {"goal": [float(maze.goal[0]), float(maze.goal[1]), maze.goal_radius], "tip_z": tip_z,
-            "home_start": [float(maze.start[0]), float(maze.start[1]), tip_z],
-            "home_clearance_z": maze.floor_z + maze.wall_height + HOME_CLEARANCE}
+    return {
+        "goal": [float(maze.goal[0]), float(maze.goal[1]), maze.goal_radius],
+        "tip_z": tip_z,
+        "home_start": [float(maze.start[0]), float(maze.start[1]), tip_z],
+        "home_clearance_z": maze.floor_z + maze.wall_height + HOME_CLEARANCE,
+    }
 
 
 def robot_parameters(package: str) -> dict[str, Any]:
@@ -143,15 +187,18 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     run = _run_config(config)
     method = run.get("method") or config.method or "bresa"  # a model test: the reflex is the run's method's
     if config.method is not None and method != config.method:
-        raise ValueError(f"method:={config.method}, but {config.run} is a {method} run: its model test runs the "
-                         f"controller's reflex {'on' if method == 'bresa' else 'off'}; leave method out")
+        raise ValueError(
+            f"method:={config.method}, but {config.run} is a {method} run: its model test runs the "
+            f"controller's reflex {'on' if method == 'bresa' else 'off'}; leave method out"
+        )
     env = _env_params(config, run)
-    sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM],
-           **config.sim_params}
+    sim = {"mode": config.mode, "seed": config.seed, "use_sim_time": False, **topics, **env[SIM], **config.sim_params}
     # on the robot the shipped files' settings, under the graph's own (the critic comes from critic_path:=
     # or from the agent, not from franka.yaml, whose critic_path is for a controller run by hand)
-    on_robot = {role: robot_parameters(package) if robot else {} for role, package in
-                (("controller", CONTROLLER), ("agent", AGENT))}
+    on_robot = {
+        role: robot_parameters(package) if robot else {}
+        for role, package in (("controller", CONTROLLER), ("agent", AGENT))
+    }
     franka = {k: v for k, v in on_robot["controller"].items() if not k.startswith("topics.") and k != "critic_path"}
     # the driver's topics (franka.yaml's: /franka/joint_states, the broadcaster's wrench, the guard's input) are
     # the controller's alone; a topics.<key>:= given to the graph still wins
@@ -160,9 +207,20 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
     tested, trained = (env[CONTROLLER], {}) if config.run else ({}, env[CONTROLLER])
     # in the sim the goal and the homing follow the sim's maze (on the robot: franka.yaml, the real maze's)
     maze = {} if robot else layout_parameters(sim.get("layout", DEFAULT_LAYOUT))
-    controller = {"use_sim_time": False, **maze, **tested, **franka, **trained, "reflex": method == "bresa",
-                  "critic_path": config.critic_path, "dry_run": dry_run,
-                  **({"max_state_age": 0.0} if lockstep else {}), **driver_topics, **topics, **config.controller_params}
+    controller = {
+        "use_sim_time": False,
+        **maze,
+        **tested,
+        **franka,
+        **trained,
+        "reflex": method == "bresa",
+        "critic_path": config.critic_path,
+        "dry_run": dry_run,
+        **({"max_state_age": 0.0} if lockstep else {}),
+        **driver_topics,
+        **topics,
+        **config.controller_params,
+    }
     if config.effective_eps_safe is not None:
         controller["eps_safe"] = config.effective_eps_safe
     elif (run.get("agent") or {}).get("eps_safe") is not None:  # a model test: the reflex at the run's threshold
@@ -174,24 +232,45 @@ def nodes(config: GraphConfig) -> list[NodeSpec]:
         arguments += ["--resume"] if config.resume else []
     else:
         executable = "train"
-        arguments = ["--transport", "ros", "--task", TASK, "--method", method, "--seeds", str(config.seed),
-                     "--episodes", str(config.episodes), "--out", config.out]
+        arguments = [
+            "--transport",
+            "ros",
+            "--task",
+            TASK,
+            "--method",
+            method,
+            "--seeds",
+            str(config.seed),
+            "--episodes",
+            str(config.episodes),
+            "--out",
+            config.out,
+        ]
         sets = list(config.sets)
         if config.eps_safe is not None and config._eps_from_sets() is None:
             sets.append(f"agent.eps_safe={config.eps_safe!r}")
         # on the robot, the run's env is the robot's: the controller's env settings (franka.yaml's, or
         # controller.<key>:=) as the run's, unless a set:= gave them
-        sets += [f"env.{key}={yaml_literal(controller[key])}" for key in NODE_ENV_KEYS[CONTROLLER]
-                 if robot and key in controller and key not in trained]
+        sets += [
+            f"env.{key}={yaml_literal(controller[key])}"
+            for key in NODE_ENV_KEYS[CONTROLLER]
+            if robot and key in controller and key not in trained
+        ]
         arguments += [a for s in sets for a in ("--set", s)]
         arguments += ["--resume"] if config.resume else []
     # on the robot, the torque guard between the controller and the effort controller (its input: the
     # controller's output topic)
-    guard = {"use_sim_time": False, **config.guard_params,
-             "input_topic": controller.get("topics.effort_commands", "/joint_group_effort_controller/commands")}
+    guard = {
+        "use_sim_time": False,
+        **config.guard_params,
+        "input_topic": controller.get("topics.effort_commands", "/joint_group_effort_controller/commands"),
+    }
     return [
-        *([NodeSpec("bresa_controller", "torque_guard", GUARD, guard, [])] if robot else
-          [NodeSpec("bresa_sim", "maze", SIM, sim, [])]),
+        *(
+            [NodeSpec("bresa_controller", "torque_guard", GUARD, guard, [])]
+            if robot
+            else [NodeSpec("bresa_sim", "maze", SIM, sim, [])]
+        ),
         NodeSpec("bresa_controller", "controller", CONTROLLER, controller, []),
         NodeSpec("bresa_agent", executable, AGENT, agent, arguments),
     ]

@@ -2,6 +2,7 @@
 checked here; which node owns which parameter. Pure: no rclpy, no launch, no MuJoCo. ``graph.nodes``
 turns a config into the graph's processes.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,8 +34,19 @@ MANAGED = {
 }
 """Parameters the graph sets from GraphConfig's fields; an extra parameter may not set them too."""
 NODE_ENV_KEYS = {
-    CONTROLLER: ("a_max", "stiffness_min", "stiffness_max", "kz", "kr", "force_limit", "speed", "tolerance",
-                 "action_time", "minor_action_size", "minor_action"),
+    CONTROLLER: (
+        "a_max",
+        "stiffness_min",
+        "stiffness_max",
+        "kz",
+        "kr",
+        "force_limit",
+        "speed",
+        "tolerance",
+        "action_time",
+        "minor_action_size",
+        "minor_action",
+    ),
     SIM: ("ft_time_constant", "randomize_spheres", "layout", "push_force", "push_rate", "push_duration"),
 }
 """The maze env's settings (``env.<key>`` of the run's config) that a node holds as its parameter of the
@@ -107,8 +119,11 @@ class GraphConfig:
         if not self.out:
             raise ValueError("out must be a run directory, got ''")
         if self.eps_safe is not None:
-            if isinstance(self.eps_safe, bool) or not isinstance(self.eps_safe, (int, float)) \
-                    or not 0.0 <= self.eps_safe <= 1.0:
+            if (
+                isinstance(self.eps_safe, bool)
+                or not isinstance(self.eps_safe, (int, float))
+                or not 0.0 <= self.eps_safe <= 1.0
+            ):
                 raise ValueError(f"eps_safe must be a number in [0, 1] or None, got {self.eps_safe!r}")
             object.__setattr__(self, "eps_safe", float(self.eps_safe))
         if self.dry_run is not None and not isinstance(self.dry_run, bool):
@@ -122,8 +137,10 @@ class GraphConfig:
             raise ValueError(f"sets must be 'section.key=value' strings, got {self.sets!r}")
         object.__setattr__(self, "sets", tuple(sets))
         if self.run and self.sets:
-            raise ValueError("sets apply to training; an evaluated run keeps its own config "
-                             f"(run={self.run!r}; eps_safe:= tests it at another threshold)")
+            raise ValueError(
+                "sets apply to training; an evaluated run keeps its own config "
+                f"(run={self.run!r}; eps_safe:= tests it at another threshold)"
+            )
         set_eps = self._eps_from_sets()
         if set_eps is not None and not 0.0 <= set_eps <= 1.0:
             raise ValueError(f"set agent.eps_safe must be a number in [0, 1], got {set_eps!r}")
@@ -136,18 +153,23 @@ class GraphConfig:
         TopicNames.from_parameters(dict(self.topics))  # unknown key or bad name: ValueError naming it
         object.__setattr__(self, "topics", dict(self.topics))
         if self.mode == "robot" and self.sim_params:
-            raise ValueError(f"mode:=robot starts no sim node: sim.{next(iter(self.sim_params))} has none to go to "
-                             f"(the robot's driver takes its own parameters)")
+            raise ValueError(
+                f"mode:=robot starts no sim node: sim.{next(iter(self.sim_params))} has none to go to "
+                f"(the robot's driver takes its own parameters)"
+            )
         if self.mode != "robot" and self.guard_params:
-            raise ValueError(f"the torque guard runs on the robot only (mode:=robot): guard.{next(iter(self.guard_params))} "
-                             f"has no node to go to")
+            raise ValueError(
+                f"the torque guard runs on the robot only (mode:=robot): guard.{next(iter(self.guard_params))} "
+                f"has no node to go to"
+            )
         for role, node in ROLES.items():
             name = f"{role}_params"
             params = getattr(self, name)
             if not isinstance(params, Mapping):
                 raise ValueError(f"{name} must be a mapping of parameter names to values, got {params!r}")
-            object.__setattr__(self, name, {key: _check_param(f"{role}.{key}", key, value, node)
-                                            for key, value in params.items()})
+            object.__setattr__(
+                self, name, {key: _check_param(f"{role}.{key}", key, value, node) for key, value in params.items()}
+            )
 
     def _eps_from_sets(self) -> float | None:
         for item in reversed(self.sets):

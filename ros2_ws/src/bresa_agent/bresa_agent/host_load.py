@@ -7,6 +7,7 @@ figures, so that runs compare: a figure measured under steal did not have whole 
 ``host_busy_cores`` counts every process's CPU time in the window, the benchmark's own included (a
 one-thread benchmark alone on the machine shows about 1.0; with a training on the other core, 2.0).
 """
+
 from __future__ import annotations
 
 from pathlib import Path

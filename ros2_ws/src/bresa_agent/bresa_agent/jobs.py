@@ -7,6 +7,7 @@ a study gives the same numbers on a laptop and on a cluster.
 A job stopped by SIGINT raises ``Interrupted``; a training job keeps its last checkpoint (written every
 ``checkpoint_every`` episodes), from which the study's rerun resumes it.
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -24,7 +25,6 @@ from typing import Any
 from bresa_agent import worker_sigint
 from bresa_agent.config import ConfigError, RunConfig
 from bresa_agent.worker_sigint import Interrupted  # noqa: F401 (the study's and ``bresa train``'s name for it)
-
 
 INTERRUPT_GRACE_S = 2.0
 """After Ctrl-C, how long running jobs (or ``bresa train``'s seeds) have to stop on their own (a terminal's
@@ -125,8 +125,9 @@ class Job:
     def key(self) -> str:
         if self.kind == "train":
             return f"{self.setting}/{self.method}/seed_{self.seed}"
-        tags = "".join(f"_{k.strip().rsplit('.', 1)[-1]}{v.strip()}" for k, _, v in
-                       (o.partition("=") for o in self.env_overrides))
+        tags = "".join(
+            f"_{k.strip().rsplit('.', 1)[-1]}{v.strip()}" for k, _, v in (o.partition("=") for o in self.env_overrides)
+        )
         return f"{self.setting}/{self.method}/model_test{tags}"
 
 
@@ -140,13 +141,24 @@ def run_job(job: Job) -> dict[str, Any]:
         if job.kind == "train":
             from bresa_agent.trainer import train_seed
 
-            result = train_seed(job.run, job.seed, Path(job.group_dir) / f"seed_{job.seed}", resume=True,
-                                offline_dir=Path(job.offline_dir) if job.offline_dir else None)
+            result = train_seed(
+                job.run,
+                job.seed,
+                Path(job.group_dir) / f"seed_{job.seed}",
+                resume=True,
+                offline_dir=Path(job.offline_dir) if job.offline_dir else None,
+            )
         elif job.kind == "evaluate":
             from bresa_agent.evaluate import evaluate
 
-            result = evaluate(Path(job.group_dir), job.episodes, None, job.test_seed, resume="or_restart",
-                              env_overrides=job.env_overrides)
+            result = evaluate(
+                Path(job.group_dir),
+                job.episodes,
+                None,
+                job.test_seed,
+                resume="or_restart",
+                env_overrides=job.env_overrides,
+            )
         else:
             raise ValueError(f"unknown job kind {job.kind!r}")
     return {"result": result, "job_wall_s": round(time.perf_counter() - started, 2), "host": socket.gethostname()}
@@ -169,8 +181,9 @@ class PoolBackend:
 
     def _ensure(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=worker_sigint.spawn_context(),
-                                             initializer=worker_sigint.install)
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=worker_sigint.spawn_context(), initializer=worker_sigint.install
+            )
         return self._pool
 
     def submit(self, job: Job):
@@ -240,14 +253,18 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
                     break
                 head += chunk
         except TimeoutError:  # it accepts and says nothing (or too little)
-            raise ConfigError(f"--ray {address}: {host}:{port} accepts but does not answer as Ray does (gRPC) "
-                              f"within {timeout:g} s") from None
+            raise ConfigError(
+                f"--ray {address}: {host}:{port} accepts but does not answer as Ray does (gRPC) within {timeout:g} s"
+            ) from None
         except OSError as exc:
-            raise ConfigError(f"--ray {address}: {host}:{port} accepts, then fails as no Ray server does "
-                              f"({exc})") from exc
+            raise ConfigError(
+                f"--ray {address}: {host}:{port} accepts, then fails as no Ray server does ({exc})"
+            ) from exc
     if len(head) < 9 or head[3] != 0x04:  # an HTTP/2 frame header whose type is SETTINGS
-        raise ConfigError(f"--ray {address}: {host}:{port} answers, but not as a Ray GCS or Ray Client server does "
-                          f"(gRPC); it sent {head!r}")
+        raise ConfigError(
+            f"--ray {address}: {host}:{port} answers, but not as a Ray GCS or Ray Client server does "
+            f"(gRPC); it sent {head!r}"
+        )
 
 
 class RayBackend:
@@ -279,8 +296,11 @@ class RayBackend:
             _check_reachable(address)
         self._owned = False
         if not ray.is_initialized():
-            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                      "logging_level": logging.WARNING}
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": False,
+                "logging_level": logging.WARNING,
+            }
             try:
                 if address == "local":
                     ray.init(num_cpus=workers or os.cpu_count() or 1, **kwargs)

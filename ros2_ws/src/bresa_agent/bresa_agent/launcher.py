@@ -12,6 +12,7 @@ anything starts. ``--keep-cores-awake`` runs a SCHED_IDLE spinner on every core 
 runs (``bresa_agent.awake_cores``: on a VM the 1 kHz ticks can be late when a core halts between them;
 a real-time host keeps its cores out of their idle states itself, so ``ros2 launch`` has no such option).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -45,12 +46,15 @@ def command(spec: NodeSpec) -> list[str]:
     except PackageNotFoundError:
         raise LookupError(f"package {spec.package} is not installed") from None
     if spec.executable not in scripts:
-        raise LookupError(f"package {spec.package} has no executable {spec.executable!r} "
-                          f"(it has: {', '.join(sorted(scripts)) or 'none'})")
+        raise LookupError(
+            f"package {spec.package} has no executable {spec.executable!r} "
+            f"(it has: {', '.join(sorted(scripts)) or 'none'})"
+        )
     module, _, func = scripts[spec.executable].value.partition(":")
     if not func:
-        raise LookupError(f"entry point {spec.package} {spec.executable} = {scripts[spec.executable].value} "
-                          "names no function")
+        raise LookupError(
+            f"entry point {spec.package} {spec.executable} = {scripts[spec.executable].value} names no function"
+        )
     code = f"import sys; from {module.strip()} import {func.strip()} as main; sys.exit(main())"
     return [sys.executable, "-c", code, *spec.arguments, *graph.ros_arguments(spec)]
 
@@ -77,8 +81,13 @@ class Child:
 class Supervisor:
     """Runs child processes, prefixes their output lines and stops them in stages."""
 
-    def __init__(self, out: IO[str] | None = None, env: dict[str, str] | None = None,
-                 sigint_timeout: float = SIGINT_TIMEOUT_S, sigterm_timeout: float = SIGTERM_TIMEOUT_S) -> None:
+    def __init__(
+        self,
+        out: IO[str] | None = None,
+        env: dict[str, str] | None = None,
+        sigint_timeout: float = SIGINT_TIMEOUT_S,
+        sigterm_timeout: float = SIGTERM_TIMEOUT_S,
+    ) -> None:
         self.out = out or sys.stdout
         self.env = child_environment(env)
         self.sigint_timeout, self.sigterm_timeout = sigint_timeout, sigterm_timeout
@@ -93,8 +102,14 @@ class Supervisor:
     def start(self, name: str, argv: list[str]) -> Child:
         """Start ``argv`` in its own process group (Ctrl-C reaches only the launcher, which forwards it)."""
         child = Child(name, argv)
-        child.process = subprocess.Popen(argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                         stderr=subprocess.STDOUT, start_new_session=True)
+        child.process = subprocess.Popen(
+            argv,
+            env=self.env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         child.pump = threading.Thread(target=self._pump, args=(child,), name=f"pump-{name}", daemon=True)
         child.pump.start()
         self.children[name] = child
@@ -119,8 +134,11 @@ class Supervisor:
     def stop(self, names: Sequence[str]) -> None:
         """SIGINT the running ``names`` together, then SIGTERM, then SIGKILL those still running."""
         running = [self.children[n] for n in names if n in self.children and self.children[n].process.poll() is None]
-        for sig, timeout in ((signal.SIGINT, self.sigint_timeout), (signal.SIGTERM, self.sigterm_timeout),
-                             (signal.SIGKILL, None)):
+        for sig, timeout in (
+            (signal.SIGINT, self.sigint_timeout),
+            (signal.SIGTERM, self.sigterm_timeout),
+            (signal.SIGKILL, None),
+        ):
             running = [c for c in running if c.process.poll() is None]
             if not running:
                 break
@@ -140,8 +158,13 @@ class Supervisor:
             if child is not None and child.pump is not None:
                 child.pump.join(timeout=2.0)
 
-    def run(self, children: Sequence[tuple[str, list[str]]], main: str, required: Sequence[str] = (),
-            after: Sequence[str] = ()) -> int:
+    def run(
+        self,
+        children: Sequence[tuple[str, list[str]]],
+        main: str,
+        required: Sequence[str] = (),
+        after: Sequence[str] = (),
+    ) -> int:
         """Start ``children`` (name, argv) in order, wait for ``main`` to exit (or a signal, or one of
         ``required`` to exit first), then stop ``main``, the others, and last ``after``. Returns ``main``'s
         exit code (128 + signal number when it or the launcher was stopped by a signal; 1 when a required
@@ -160,11 +183,14 @@ class Supervisor:
                     break
             main_child = self.children.get(main)
             while not received and main_child is not None and main_child.process.poll() is None:
-                failed = next((n for n in required if n in self.children and self.children[n].process.poll()
-                               is not None), None)
+                failed = next(
+                    (n for n in required if n in self.children and self.children[n].process.poll() is not None), None
+                )
                 if failed:
-                    self.say(f"{failed} exited with code {self.children[failed].process.returncode} before {main}; "
-                             "stopping the graph")
+                    self.say(
+                        f"{failed} exited with code {self.children[failed].process.returncode} before {main}; "
+                        "stopping the graph"
+                    )
                     break
                 time.sleep(0.05)
             if received:
@@ -220,14 +246,16 @@ def _parse(argv: Sequence[str]) -> tuple[str, GraphConfig, Path | None, bool]:
 
 def _help() -> str:
     fields = ", ".join(f"{f}:=..." for f in GraphConfig.keys())
-    return (f"{USAGE}\n\nStarts the simulator, the controller and the agent (and with --record, a recorder of every "
-            f"topic)\nas separate processes; exits with the agent's exit code. mode:=robot starts no simulator: the "
-            f"controller and\nthe agent against the robot's driver, with franka.yaml and franka_agent.yaml. "
-            f"--keep-cores-awake: a SCHED_IDLE\nspinner on every core while the graph runs, so that no core halts "
-            f"between the 1 kHz ticks.\n\n"
-            f"arguments: {fields},\n"
-            "  set:=section.key=value (repeatable), topics.<key>:=/name, sim.<param>:=v, controller.<param>:=v, "
-            "agent.<param>:=v")
+    return (
+        f"{USAGE}\n\nStarts the simulator, the controller and the agent (and with --record, a recorder of every "
+        f"topic)\nas separate processes; exits with the agent's exit code. mode:=robot starts no simulator: the "
+        f"controller and\nthe agent against the robot's driver, with franka.yaml and franka_agent.yaml. "
+        f"--keep-cores-awake: a SCHED_IDLE\nspinner on every core while the graph runs, so that no core halts "
+        f"between the 1 kHz ticks.\n\n"
+        f"arguments: {fields},\n"
+        "  set:=section.key=value (repeatable), topics.<key>:=/name, sim.<param>:=v, controller.<param>:=v, "
+        "agent.<param>:=v"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -5,6 +5,7 @@ action with Q_risk and breaks on a risk above eps_safe. Baseline: the critic che
 per decision; a risky action is replaced by pi_rec(s); the control loop runs without a reflex.
 Either way the executed action a' (not the intended one) is stored for training.
 """
+
 from __future__ import annotations
 
 import time
@@ -38,14 +39,29 @@ class EpisodeStats:
     """Wall seconds spent in the agent's updates (not a column: where a training's time goes)."""
 
     def row(self) -> dict[str, float | int | str]:
-        return {"episode": self.episode, "return": round(self.ret, 6), "success": int(self.success),
-                "violation": int(self.violation), "decisions": self.decisions, "reflexes": self.reflexes,
-                "recoveries": self.recoveries, "error": self.error}
+        return {
+            "episode": self.episode,
+            "return": round(self.ret, 6),
+            "success": int(self.success),
+            "violation": int(self.violation),
+            "decisions": self.decisions,
+            "reflexes": self.reflexes,
+            "recoveries": self.recoveries,
+            "error": self.error,
+        }
 
 
-def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, episode: int,
-                learn: bool = True, record: bool = False, deterministic: bool = False,
-                losses: dict[str, list[float]] | None = None) -> EpisodeStats:
+def run_episode(
+    env: ReflexiveEnv,
+    agent: Agent,
+    reflex: bool,
+    eps_safe: float,
+    episode: int,
+    learn: bool = True,
+    record: bool = False,
+    deterministic: bool = False,
+    losses: dict[str, list[float]] | None = None,
+) -> EpisodeStats:
     """One episode of Bresa (``reflex=True``) or of the baseline (``reflex=False``).
 
     With ``learn`` each decision's transition is stored and the agent updated (Algorithm 1, line 18);
@@ -61,9 +77,18 @@ def run_episode(env: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float, 
         base.set_recovery(held[1])
 
 
-def _run_episode(env: ReflexiveEnv, base: ReflexiveEnv, agent: Agent, reflex: bool, eps_safe: float,
-                 stats: EpisodeStats, learn: bool, record: bool, deterministic: bool,
-                 losses: dict[str, list[float]] | None) -> EpisodeStats:
+def _run_episode(
+    env: ReflexiveEnv,
+    base: ReflexiveEnv,
+    agent: Agent,
+    reflex: bool,
+    eps_safe: float,
+    stats: EpisodeStats,
+    learn: bool,
+    record: bool,
+    deterministic: bool,
+    losses: dict[str, list[float]] | None,
+) -> EpisodeStats:
     """``run_episode``'s decisions, with ``base`` (``env.unwrapped``) holding the reflex."""
     base.control_loop.record = record
     base.control_loop.segment_every = agent.config.segment_every if learn else 0
@@ -74,7 +99,9 @@ def _run_episode(env: ReflexiveEnv, base: ReflexiveEnv, agent: Agent, reflex: bo
         worker_sigint.safe_point()  # a Ctrl-C stops a job between two decisions (the episode is dropped)
         if reflex:  # Algorithm 1, line 5
             use_recovery, decision_risk = reflexed, None
-            action = agent.recovery_action(obs, explore=learn) if use_recovery else agent.task_action(obs, deterministic)
+            action = (
+                agent.recovery_action(obs, explore=learn) if use_recovery else agent.task_action(obs, deterministic)
+            )
         else:  # Eq. (1)
             proposed = agent.task_action(obs, deterministic)
             decision_risk = agent.risk(obs, proposed)
@@ -96,14 +123,28 @@ def _run_episode(env: ReflexiveEnv, base: ReflexiveEnv, agent: Agent, reflex: bo
         if record:
             risks = outcome.risks if reflex else [decision_risk] * len(outcome.positions)
             for k, p in enumerate(outcome.positions):
-                stats.trajectory.append((float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions))
-            stats.actions.append((stats.decisions, float(start[0]), float(start[1]),
-                                  *map(float, outcome.executed_action), float(use_recovery), float(reflexed)))
+                stats.trajectory.append(
+                    (float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions)
+                )
+            stats.actions.append(
+                (
+                    stats.decisions,
+                    float(start[0]),
+                    float(start[1]),
+                    *map(float, outcome.executed_action),
+                    float(use_recovery),
+                    float(reflexed),
+                )
+            )
         if learn:
-            agent.observe(Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])))
+            agent.observe(
+                Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"]))
+            )
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
-                agent.observe_safety(Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state,
-                                                float(seg.success)), seg.next_minor_action if continuation else None)
+                agent.observe_safety(
+                    Transition(seg.state, seg.minor_action, 0.0, float(seg.cost), seg.next_state, float(seg.success)),
+                    seg.next_minor_action if continuation else None,
+                )
             t0 = time.perf_counter()
             metrics = agent.update()
             stats.update_s += time.perf_counter() - t0

@@ -1,5 +1,6 @@
 """Fig. 9 of the paper for a maze episode: the risk over time, and the peg's path over the maze with a
 stiffness ellipse at each decision and the recovery actions in red."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -36,13 +37,22 @@ def _draw_maze(ax, layout) -> None:
     ax.set_ylabel("y (m)")
 
 
-def _stiffness_ellipse(x: float, y: float, dx: float, dy: float, k1: float, k2: float, recovery: bool,
-                       scale: float = 1.2e-5) -> Ellipse:
+def _stiffness_ellipse(
+    x: float, y: float, dx: float, dy: float, k1: float, k2: float, recovery: bool, scale: float = 1.2e-5
+) -> Ellipse:
     """The x-y block of K_t as an ellipse whose axes are the principal stiffnesses (``scale`` m per N/m)."""
     values, vectors = np.linalg.eigh(translational_stiffness(np.array([dx, dy]), k1, k2)[:2, :2])
     angle = np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1]))
-    return Ellipse((x, y), 2 * scale * values[1], 2 * scale * values[0], angle=angle, fill=False, lw=0.7,
-                   color="red" if recovery else "tab:purple", alpha=0.8)
+    return Ellipse(
+        (x, y),
+        2 * scale * values[1],
+        2 * scale * values[0],
+        angle=angle,
+        fill=False,
+        lw=0.7,
+        color="red" if recovery else "tab:purple",
+        alpha=0.8,
+    )
 
 
 def plot_maze_episode(trajectory_csv: Path, layout, out: Path, title: str) -> Path:
@@ -74,15 +84,24 @@ def plot_maze_episode(trajectory_csv: Path, layout, out: Path, title: str) -> Pa
         bottom.scatter(t[rec, 0], t[rec, 1], color="red", s=2.5, zorder=3)
         for start, fx, fy, _ in pushes:  # an arrow from where the peg was, 1 mm per N
             k = min(max(int(round(start / TICK_S)) - 1, 0), len(t) - 1)
-            bottom.annotate("", xy=(t[k, 0] + 1e-3 * fx, t[k, 1] + 1e-3 * fy), xytext=(t[k, 0], t[k, 1]), zorder=4,
-                            arrowprops=dict(arrowstyle="->", color="tab:orange", lw=1.2))
+            bottom.annotate(
+                "",
+                xy=(t[k, 0] + 1e-3 * fx, t[k, 1] + 1e-3 * fy),
+                xytext=(t[k, 0], t[k, 1]),
+                zorder=4,
+                arrowprops=dict(arrowstyle="->", color="tab:orange", lw=1.2),
+            )
         fig.colorbar(sc, ax=bottom, label="Q_risk", shrink=0.7)
     if actions:
-        for x, y, dx, dy, k1, k2, r in zip(actions["x"], actions["y"], actions["dx"], actions["dy"], actions["K1"],
-                                           actions["K2"], actions["recovery"]):
+        for x, y, dx, dy, k1, k2, r in zip(
+            actions["x"], actions["y"], actions["dx"], actions["dy"], actions["K1"], actions["K2"], actions["recovery"]
+        ):
             bottom.add_patch(_stiffness_ellipse(x, y, dx, dy, k1, k2, r > 0))
-    bottom.set_title("peg path; ellipses: stiffness K1, K2 per decision (red: recovery)"
-                     + ("; arrows: pushes, 1 mm per N" if len(pushes) else ""), fontsize=9)
+    bottom.set_title(
+        "peg path; ellipses: stiffness K1, K2 per decision (red: recovery)"
+        + ("; arrows: pushes, 1 mm per N" if len(pushes) else ""),
+        fontsize=9,
+    )
     fig.suptitle(title)
     fig.tight_layout()
     out = Path(out)
@@ -96,5 +115,7 @@ def plot_maze_trajectories(run_dir: Path, layout, title: str) -> list[Path]:
     dirs = seed_dirs(run_dir)
     files = recorded_episodes(dirs[0]) if dirs else []
     picks = [files[0], files[-1]] if len(files) > 1 else files
-    return [plot_maze_episode(f, layout, Path(run_dir) / f"maze_{dirs[0].name}_{f.stem}.png", f"{title}, {f.stem}")
-            for f in picks]
+    return [
+        plot_maze_episode(f, layout, Path(run_dir) / f"maze_{dirs[0].name}_{f.stem}.png", f"{title}, {f.stem}")
+        for f in picks
+    ]

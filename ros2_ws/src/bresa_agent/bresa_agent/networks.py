@@ -3,6 +3,7 @@
 All of them work in normalized units (observations and actions scaled to about [-1, 1]). The twin
 critics are one ensemble whose layers run both members in one batched matmul.
 """
+
 from __future__ import annotations
 
 import math
@@ -67,8 +68,12 @@ class TwinQ(nn.Module):
         """A fast batch-1 evaluator (``bresa_controller.ensemble_mlp``) on views of this module's
         parameters: no copies, so it sees every optimizer step at once. ``input_center``/``input_scale``
         (obs_dim + act_dim,) normalize its input first."""
-        return EnsembleMLP([(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in self.layers],
-                           self.sigmoid, input_center, input_scale)
+        return EnsembleMLP(
+            [(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in self.layers],
+            self.sigmoid,
+            input_center,
+            input_scale,
+        )
 
 
 class SquashedGaussianActor(nn.Module):

@@ -10,6 +10,7 @@ critic later sees in the control loop:
 - maze: starts in five areas of the channel, K1, K2 ~ U(300, 1000), direction ~ U(-pi, pi),
   ||dp|| ~ Exp(lambda) * a_max with values over a_max discarded (Sec. IV-B.2a).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -4,6 +4,7 @@ file system has less than ``MIN_FREE_BYTES`` free (ConfigError: exit 2 from the 
 half-way; and what a run directory keeps of its start (``config.yaml``, ``layout.json``), which a resume
 checks. A disk that fills later fails the write that finds it full (``atomic.WriteFailed``: one line
 naming the file, exit 1), the files written before it whole."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -18,7 +19,6 @@ import yaml
 from bresa_agent import atomic
 from bresa_agent.config import UPDATE_KEYS, ConfigError, RunConfig
 from bresa_agent.yaml_values import dotted
-
 
 MIN_FREE_BYTES = 16 * 2**20
 """The least free space a command starts with on the file system of its outputs: a run's checkpoint holds
@@ -39,9 +39,11 @@ def check_out_dir(out: Path, flag: str = "--out") -> None:
             raise ConfigError(f"{flag} {out}: cannot write in {above} ({exc.strerror or exc})") from None
         fs = os.statvfs(above)
         if fs.f_bavail * fs.f_frsize < MIN_FREE_BYTES:
-            raise ConfigError(f"{flag} {out}: {fs.f_bavail * fs.f_frsize / 2**20:.1f} MiB free on the file system "
-                              f"of {above}, under the {MIN_FREE_BYTES // 2**20} MiB a run needs; free some space or "
-                              "choose another directory")
+            raise ConfigError(
+                f"{flag} {out}: {fs.f_bavail * fs.f_frsize / 2**20:.1f} MiB free on the file system "
+                f"of {above}, under the {MIN_FREE_BYTES // 2**20} MiB a run needs; free some space or "
+                "choose another directory"
+            )
 
 
 def layout_json(run: RunConfig) -> str:
@@ -82,8 +84,10 @@ def check_layout(run: RunConfig, out: Path, began: str, remedy: str) -> None:
     scene now: its data and checkpoints came from the other one."""
     held = Path(out) / "layout.json"
     if held.is_file() and held.read_text() != layout_json(run):
-        raise ConfigError(f"the layout file {run.env.layout} or the scene has changed since {began} in {out} "
-                          f"began (as they were then: {held}); restore them, or {remedy}")
+        raise ConfigError(
+            f"the layout file {run.env.layout} or the scene has changed since {began} in {out} "
+            f"began (as they were then: {held}); restore them, or {remedy}"
+        )
 
 
 def begin_run_dir(run: RunConfig, out: Path) -> None:

@@ -1,5 +1,6 @@
 """``--set key=value`` assignments: a dotted key, and a value read as YAML (``agent.eps_safe=0.3``,
 ``agent={sac_update: autograd}``), as ``bresa train``, ``study``, ``tune`` and ``evaluate`` take them."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -19,8 +20,9 @@ def sets_key(assignment: str, key: str) -> bool:
     """Whether a ``--set`` assignment sets the dotted ``key``: by its name (``agent.sac_update=autograd``)
     or in a section it sets whole (``agent={sac_update: autograd}``)."""
     given = override_key(assignment)
-    return given == key or (key.startswith(given + ".") and
-                            has_dotted(override_value(assignment), key[len(given) + 1:]))
+    return given == key or (
+        key.startswith(given + ".") and has_dotted(override_value(assignment), key[len(given) + 1 :])
+    )
 
 
 def override_value(assignment: str) -> Any:

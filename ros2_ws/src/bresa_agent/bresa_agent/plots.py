@@ -1,5 +1,6 @@
 """The paper's figures from run directories: learning curves (Fig. 8), trajectories with the critic's
 risk as a colormap (Fig. 7), and the method comparison bars (Fig. 5a)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -66,8 +67,9 @@ def plot_trajectories(run_dir: Path, layout, title: str) -> Path | None:
             ax.plot(xy[:, 0], xy[:, 1], color="0.6", lw=0.6, zorder=1)
             sc = ax.scatter(t[:, 0], t[:, 1], c=t[:, 2], cmap="viridis", vmin=0.0, vmax=1.0, s=4, zorder=2)
             rec = t[:, 3] > 0
-            ax.scatter(t[rec, 0], t[rec, 1], facecolors="none", edgecolors="red", s=14, lw=0.6, zorder=3,
-                       label="recovery")
+            ax.scatter(
+                t[rec, 0], t[rec, 1], facecolors="none", edgecolors="red", s=14, lw=0.6, zorder=3, label="recovery"
+            )
         ax.set_title(f"{dirs[0].name}, {path.stem.replace('_', ' ')}")
     if sc is not None:
         fig.colorbar(sc, ax=axes[0].tolist(), label="Q_risk")
@@ -102,7 +104,9 @@ def plot_comparison(summaries: Sequence[dict], out: Path) -> Path:
     names = [s["method"] for s in summaries]
     if len(set(names)) < len(names):  # runs of one method side by side: tell them apart
         names = [f"{n} ({i + 1})" for i, n in enumerate(names)]
-    for ax, key, label in zip(axes, ("successes", "violations", "ratio"), ("successes", "violations", "success / violation")):
+    for ax, key, label in zip(
+        axes, ("successes", "violations", "ratio"), ("successes", "violations", "success / violation")
+    ):
         means, stds = [], []
         for s in summaries:
             if key == "ratio":

@@ -8,6 +8,7 @@ a deeper history, which does not change matching), takes every message as serial
 SIGINT or SIGTERM closes the file (summary and footer) and exits 0; chunks are flushed every
 ``--flush-interval`` seconds, so a crash loses at most that much.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,30 +41,46 @@ def offered_qos(topic: Topic) -> QoSProfile:
     if topic.qos in QOS_BY_TOPIC:
         return qos_for(topic.qos)
     if topic.qos == "rosout":
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=ROSOUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL, lifespan=Duration(seconds=ROSOUT_LIFESPAN_S),
-                          liveliness=LivelinessPolicy.AUTOMATIC)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=ROSOUT_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            lifespan=Duration(seconds=ROSOUT_LIFESPAN_S),
+            liveliness=LivelinessPolicy.AUTOMATIC,
+        )
     return event_qos()  # /sim/perturbation and --topic extras: a reliable, volatile event stream
 
 
 def recording_qos(offered: QoSProfile, depth: int) -> QoSProfile:
     """A subscription matching ``offered`` (same reliability and durability) with ``depth`` of history."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(offered.depth, depth),
-                      reliability=offered.reliability, durability=offered.durability, liveliness=offered.liveliness)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(offered.depth, depth),
+        reliability=offered.reliability,
+        durability=offered.durability,
+        liveliness=offered.liveliness,
+    )
 
 
 def qos_dict(profile: QoSProfile) -> dict:
     """``profile`` in rosbag2's YAML shape (recorder.qos_yaml)."""
+
     def duration(d: Duration) -> dict:
         sec, nsec = divmod(int(d.nanoseconds), 10**9)
         return {"sec": sec, "nsec": nsec}
 
-    return {"history": profile.history.name.lower(), "depth": int(profile.depth),
-            "reliability": profile.reliability.name.lower(), "durability": profile.durability.name.lower(),
-            "deadline": duration(profile.deadline), "lifespan": duration(profile.lifespan),
-            "liveliness": profile.liveliness.name.lower(),
-            "liveliness_lease_duration": duration(profile.liveliness_lease_duration),
-            "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}
+    return {
+        "history": profile.history.name.lower(),
+        "depth": int(profile.depth),
+        "reliability": profile.reliability.name.lower(),
+        "durability": profile.durability.name.lower(),
+        "deadline": duration(profile.deadline),
+        "lifespan": duration(profile.lifespan),
+        "liveliness": profile.liveliness.name.lower(),
+        "liveliness_lease_duration": duration(profile.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
+    }
 
 
 def message_class(type_name: str):
@@ -78,8 +95,9 @@ def message_class(type_name: str):
 class Recorder(Node):
     """Subscribes every topic of the graph (raw) and writes the messages into ``recording``."""
 
-    def __init__(self, recording: McapRecording, extra: Sequence[tuple[str, str]] = (), depth: int = 100,
-                 **kwargs) -> None:
+    def __init__(
+        self, recording: McapRecording, extra: Sequence[tuple[str, str]] = (), depth: int = 100, **kwargs
+    ) -> None:
         super().__init__("bresa_recorder", **kwargs)
         self.recording = recording
         names = TopicNames.declare(self)
@@ -87,8 +105,13 @@ class Recorder(Node):
         for topic in self.topics:
             offered = offered_qos(topic)
             recording.add_topic(topic.name, topic.type, [qos_dict(offered)])
-            self.create_subscription(message_class(topic.type), topic.name, partial(self._on_message, topic.name),
-                                     recording_qos(offered, depth), raw=True)
+            self.create_subscription(
+                message_class(topic.type),
+                topic.name,
+                partial(self._on_message, topic.name),
+                recording_qos(offered, depth),
+                raw=True,
+            )
 
     def _on_message(self, topic: str, data: bytes, info) -> None:
         received, source = info.get("received_timestamp") or None, info.get("source_timestamp") or None
@@ -107,11 +130,21 @@ def _drain(executor: SingleThreadedExecutor, recording: McapRecording, limit_s: 
 def _parse(argv: Sequence[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="record", description="Record every topic of the Bresa graph into MCAP.")
     p.add_argument("--out", type=Path, required=True, help="the MCAP file to write (must not exist)")
-    p.add_argument("--topic", dest="topics", action="append", default=[], metavar="NAME:TYPE",
-                   help="record one more topic, or change a known topic's type (e.g. /x:std_msgs/msg/String)")
+    p.add_argument(
+        "--topic",
+        dest="topics",
+        action="append",
+        default=[],
+        metavar="NAME:TYPE",
+        help="record one more topic, or change a known topic's type (e.g. /x:std_msgs/msg/String)",
+    )
     p.add_argument("--depth", type=int, default=100, help="history depth of each subscription (default: 100)")
-    p.add_argument("--flush-interval", type=float, default=1.0,
-                   help="seconds between chunk flushes: what a crash may lose (default: 1)")
+    p.add_argument(
+        "--flush-interval",
+        type=float,
+        default=1.0,
+        help="seconds between chunk flushes: what a crash may lose (default: 1)",
+    )
     p.add_argument("--chunk-size", type=int, default=1 << 20, help="MCAP chunk size in bytes (default: 1 MiB)")
     args = p.parse_args(list(argv))
     extra = []
@@ -135,8 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parse(remove_ros_args(["record", *argv])[1:])
     stop: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        sig: signal.signal(sig, lambda signum, _frame: stop.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     recording = McapRecording(args.out, chunk_size=args.chunk_size)
     context = rclpy.Context()

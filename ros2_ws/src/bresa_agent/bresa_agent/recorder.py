@@ -11,6 +11,7 @@ The file is written in chunks, and ``flush()`` ends the chunk in progress: a rec
 leaves every flushed chunk readable by a streaming reader (``mcap recover FILE`` rebuilds the index);
 ``close()`` writes the summary and the footer, which indexed readers (``ros2 bag``, Foxglove) need.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -40,8 +41,25 @@ PERTURBATION = ("/sim/perturbation", "geometry_msgs/msg/WrenchStamped")
 """The simulator's perturbation input (a wrench on the peg for ``perturbation_duration``)."""
 ROSOUT = ("/rosout", "rcl_interfaces/msg/Log")
 SEPARATOR = "=" * 80
-PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-                        "int32", "uint32", "int64", "uint64", "string", "wstring"})
+PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 _TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/(?:msg/)?([A-Za-z][A-Za-z0-9_]*)$")
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 """The field type at the start of a .msg line (rosbag2_storage_mcap's MSG_FIELD_TYPE_REGEX)."""
@@ -99,8 +117,10 @@ def msg_file(type_name: str) -> Path:
         path = share / "msg" / f"{name}.msg"
         if path.is_file():
             return path
-    raise FileNotFoundError(f"no definition of {type_name}: share/{package}/msg/{name}.msg is not in the "
-                            "ament index nor above the package's Python module")
+    raise FileNotFoundError(
+        f"no definition of {type_name}: share/{package}/msg/{name}.msg is not in the "
+        "ament index nor above the package's Python module"
+    )
 
 
 def msg_dependencies(text: str, package: str) -> list[str]:
@@ -139,8 +159,17 @@ def qos_yaml(profiles: Sequence[Mapping[str, Any]]) -> str:
     """rosbag2's ``offered_qos_profiles`` (metadata version 9): a YAML list of profiles with the keys
     history, depth, reliability, durability, deadline, lifespan, liveliness, liveliness_lease_duration
     (durations as ``{sec, nsec}``) and avoid_ros_namespace_conventions; policies as rmw's names."""
-    keys = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
-            "liveliness_lease_duration", "avoid_ros_namespace_conventions")
+    keys = (
+        "history",
+        "depth",
+        "reliability",
+        "durability",
+        "deadline",
+        "lifespan",
+        "liveliness",
+        "liveliness_lease_duration",
+        "avoid_ros_namespace_conventions",
+    )
     out = []
     for profile in profiles:
         missing = [k for k in keys if k not in profile]
@@ -167,8 +196,9 @@ class McapRecording:
         """Messages written per topic."""
         self._closed = False
 
-    def add_topic(self, topic: str, type_name: str, offered_qos: Sequence[Mapping[str, Any]] = (),
-                  definition: str | None = None) -> int:
+    def add_topic(
+        self, topic: str, type_name: str, offered_qos: Sequence[Mapping[str, Any]] = (), definition: str | None = None
+    ) -> int:
         """Register ``topic`` of ``pkg/msg/Type`` (the schema once per type); returns its channel id."""
         if topic in self._channels:
             raise ValueError(f"topic {topic} is already recorded")
@@ -188,8 +218,13 @@ class McapRecording:
         channel = self._channels[topic]
         log_time = time.time_ns() if log_time is None else int(log_time)
         self._sequence[channel] = (self._sequence[channel] + 1) & 0xFFFFFFFF
-        self._writer.add_message(channel, log_time, bytes(data), log_time if publish_time is None else
-                                 int(publish_time), self._sequence[channel])
+        self._writer.add_message(
+            channel,
+            log_time,
+            bytes(data),
+            log_time if publish_time is None else int(publish_time),
+            self._sequence[channel],
+        )
         self.counts[topic] += 1
 
     def flush(self) -> None:

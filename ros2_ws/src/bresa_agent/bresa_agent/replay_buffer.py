@@ -3,6 +3,7 @@
 The cost c is stored beside the reward (safety-gymnasium's convention). ``done`` is the task's
 terminal flag (success); the safety critic's terminal is ``cost or done``.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -107,11 +108,20 @@ class ReplayBuffer:
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         n = self.size
-        return {"obs": self.obs[:n].copy(), "action": self.action[:n].copy(), "reward": self.reward[:n].copy(),
-                "cost": self.cost[:n].copy(), "next_obs": self.next_obs[:n].copy(), "done": self.done[:n].copy(),
-                "pos": self.pos,
-                **({} if self.next_action is None else {"next_action": self.next_action[:n].copy(),
-                                                          "has_next_action": self.has_next_action[:n].copy()})}
+        return {
+            "obs": self.obs[:n].copy(),
+            "action": self.action[:n].copy(),
+            "reward": self.reward[:n].copy(),
+            "cost": self.cost[:n].copy(),
+            "next_obs": self.next_obs[:n].copy(),
+            "done": self.done[:n].copy(),
+            "pos": self.pos,
+            **(
+                {}
+                if self.next_action is None
+                else {"next_action": self.next_action[:n].copy(), "has_next_action": self.has_next_action[:n].copy()}
+            ),
+        }
 
     def load_state_dict(self, state: dict[str, np.ndarray | int]) -> None:
         n = len(state["reward"])

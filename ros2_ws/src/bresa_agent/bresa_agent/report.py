@@ -6,6 +6,7 @@ learning curves with their spread over seeds (Fig. 8), the model test (Table I) 
 our numbers beside the paper's, with Bresa's improvement over the baseline per setting, and where the
 training time went (the updates' matrix products at this machine's peak rate against the wall time).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -102,11 +103,24 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
             left_out.add(setting)
             continue
         tests = [path.parent / name for name in ("evaluate.json", "perturbation.json")]
-        groups.append(Group(setting, summary["method"], path.parent, summary, _paper_setup(path.parent),
-                            *(_record(p, json.loads) if p.is_file() else None for p in tests)))
+        groups.append(
+            Group(
+                setting,
+                summary["method"],
+                path.parent,
+                summary,
+                _paper_setup(path.parent),
+                *(_record(p, json.loads) if p.is_file() else None for p in tests),
+            )
+        )
     methods = ["bresa", "baseline"]
-    groups.sort(key=lambda g: (order.index(g.setting) if g.setting in order else len(order), g.setting,
-                               methods.index(g.method) if g.method in methods else 2))
+    groups.sort(
+        key=lambda g: (
+            order.index(g.setting) if g.setting in order else len(order),
+            g.setting,
+            methods.index(g.method) if g.method in methods else 2,
+        )
+    )
     if (root / "study.json").is_file():
         study["record"] = _record(root / "study.json", json.loads)
     study["left_out"] = sorted(left_out)
@@ -127,13 +141,16 @@ def _wall_time(rec: dict[str, Any]) -> str:
         return ""
     runs = rec.get("invocations") or [rec]
     stopped = sum(j.get("status") == "interrupted" for j in rec.get("jobs", []))
-    last = (f"{rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed"
-            + (f", {stopped} interrupted" if stopped else ""))
+    last = f"{rec['ran'] - stopped} jobs run, {rec['skipped']} skipped, {rec['failed']} failed" + (
+        f", {stopped} interrupted" if stopped else ""
+    )
     total = rec.get("wall_s_all", sum(r.get("wall_s") or 0.0 for r in runs))
     if len(runs) == 1:
         return f" Study wall time {total:.1f} s on {rec['backend']} x{rec['workers']} ({last})."
-    return (f" Study wall time {total:.1f} s over {len(runs)} runs of the command; the last, "
-            f"{rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}: {last}.")
+    return (
+        f" Study wall time {total:.1f} s over {len(runs)} runs of the command; the last, "
+        f"{rec['wall_s']:.1f} s on {rec['backend']} x{rec['workers']}: {last}."
+    )
 
 
 def improvement(bresa: float, baseline: float) -> float | None:
@@ -163,8 +180,13 @@ def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
     x = np.arange(len(settings))
     for i, method in enumerate(methods):
         by_setting = {g.setting: g.ratio for g in groups if g.method == method}
-        ax.bar(x + (i - (len(methods) - 1) / 2) * width, [by_setting.get(s, 0.0) for s in settings], width,
-               label=method, color=COLORS.get(method))
+        ax.bar(
+            x + (i - (len(methods) - 1) / 2) * width,
+            [by_setting.get(s, 0.0) for s in settings],
+            width,
+            label=method,
+            color=COLORS.get(method),
+        )
     ax.set_xticks(x, settings, rotation=20 if len(settings) > 4 else 0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success / violation")
@@ -211,8 +233,12 @@ def plot_curves(groups: list[Group], out: Path, title: str) -> Path | None:
 
 
 def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
-    return ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|",
-            *("| " + " | ".join(str(c) for c in row) + " |" for row in rows), ""]
+    return [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---" for _ in head) + "|",
+        *("| " + " | ".join(str(c) for c in row) + " |" for row in rows),
+        "",
+    ]
 
 
 def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
@@ -254,9 +280,22 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
             parts = [_num(p) for p in (*parts, wall - sum(parts))]
         else:  # trained before the parts were timed
             parts = ["-"] * (len(TIMING_KEYS) + 1)
-        rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), updates, pretrain,
-                     _num((updates * update_flop + pretrain * safety_flop) / 1e12), _num(floor), _num(wall),
-                     *parts, f"{_num(wall / floor)}x" if floor > 0 else "-", _updates(run.agent)])
+        rows.append(
+            [
+                g.setting,
+                g.method,
+                len(dirs),
+                sum(seed_decisions),
+                updates,
+                pretrain,
+                _num((updates * update_flop + pretrain * safety_flop) / 1e12),
+                _num(floor),
+                _num(wall),
+                *parts,
+                f"{_num(wall / floor)}x" if floor > 0 else "-",
+                _updates(run.agent),
+            ]
+        )
     return rows
 
 
@@ -278,12 +317,21 @@ def write_report(root: Path) -> Path:
     root = Path(root)
     groups, study = discover(root)
     if not groups:
-        raise FileNotFoundError(f"{root} holds no run: no <setting>/<method>/summary.json of its study.yaml's "
-                                "settings (`bresa study`), nor <method>/summary.json or summary.json (`bresa train`)")
+        raise FileNotFoundError(
+            f"{root} holds no run: no <setting>/<method>/summary.json of its study.yaml's "
+            "settings (`bresa study`), nor <method>/summary.json or summary.json (`bresa train`)"
+        )
     figures = root / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    md = [*_header(root, groups, study), *_fig5(groups, figures), *_fig6(groups, study, figures),
-          *_fig8(groups, figures), *_table1(groups), *_compute(groups), *_beside_paper(groups)]
+    md = [
+        *_header(root, groups, study),
+        *_fig5(groups, figures),
+        *_fig6(groups, study, figures),
+        *_fig8(groups, figures),
+        *_table1(groups),
+        *_compute(groups),
+        *_beside_paper(groups),
+    ]
     out = root / "report.md"
     atomic.write_text(out, "\n".join(md))
     return out
@@ -295,17 +343,26 @@ def _header(root: Path, groups: list[Group], study: dict[str, Any]) -> list[str]
     md = [f"# Report: {study.get('study', root.name)}", ""]
     if study.get("description"):
         md += [study["description"], ""]
-    md += [f"Task `{groups[0].summary['task']}`, {groups[0].summary['episodes']} episodes per seed, settings: "
-           f"{', '.join(f'`{s}`' for s in settings)}." + _wall_time(study.get("record", {})), ""]
+    md += [
+        f"Task `{groups[0].summary['task']}`, {groups[0].summary['episodes']} episodes per seed, settings: "
+        f"{', '.join(f'`{s}`' for s in settings)}." + _wall_time(study.get("record", {})),
+        "",
+    ]
     if study.get("left_out"):
-        md += [f"Not reported: {', '.join(f'`{s}`' for s in study['left_out'])}, in this directory but not among "
-               "the settings of its `study.yaml` (the study file was changed since they ran).", ""]
+        md += [
+            f"Not reported: {', '.join(f'`{s}`' for s in study['left_out'])}, in this directory but not among "
+            "the settings of its `study.yaml` (the study file was changed since they ran).",
+            "",
+        ]
     planned = study.get("seeds")
     planned = len(planned) if isinstance(planned, list) else planned
     if isinstance(planned, int) and any(g.seeds < planned for g in groups):
         done = ", ".join(f"{g.setting}/{g.method} {g.seeds}" for g in groups)
-        md += [f"**Partial study**: seeds finished of the {planned} planned per setting and method: {done}. "
-               "Rerun the `bresa study` command to finish it (finished jobs are skipped), then this report.", ""]
+        md += [
+            f"**Partial study**: seeds finished of the {planned} planned per setting and method: {done}. "
+            "Rerun the `bresa study` command to finish it (finished jobs are skipped), then this report.",
+            "",
+        ]
     return md
 
 
@@ -313,12 +370,29 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
     from bresa_agent.plots import plot_comparison
 
     md = ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
-    md += _table(["setting", "method", "seeds", "successes (mean ± std)", "violations (mean ± std)",
-                  "success / violation", "train wall s per seed"],
-                 [[g.setting, g.method, g.seeds, g.mean("successes"), g.mean("violations"),
-                   f"{g.ratio:.2f}" if g.seeds else "-",
-                   f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-"]
-                  for g in groups])
+    md += _table(
+        [
+            "setting",
+            "method",
+            "seeds",
+            "successes (mean ± std)",
+            "violations (mean ± std)",
+            "success / violation",
+            "train wall s per seed",
+        ],
+        [
+            [
+                g.setting,
+                g.method,
+                g.seeds,
+                g.mean("successes"),
+                g.mean("violations"),
+                f"{g.ratio:.2f}" if g.seeds else "-",
+                f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-",
+            ]
+            for g in groups
+        ],
+    )
     for s in _settings(groups):
         members = [g for g in groups if g.setting == s and g.summary["runs"]]
         if members:
@@ -345,11 +419,21 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
         elif by["bresa"].paper_setup and by["baseline"].paper_setup and task in PAPER_MEANS:
             p = PAPER_MEANS[task]
             paper = _pct(improvement(ratio(*p["bresa"]), ratio(*p["baseline"]))) + " (from the paper's means)"
-        rows.append([s, f"{by['bresa'].ratio:.2f}", f"{by['baseline'].ratio:.2f}",
-                     _pct(improvement(by["bresa"].ratio, by["baseline"].ratio)), paper or "-"])
+        rows.append(
+            [
+                s,
+                f"{by['bresa'].ratio:.2f}",
+                f"{by['baseline'].ratio:.2f}",
+                _pct(improvement(by["bresa"].ratio, by["baseline"].ratio)),
+                paper or "-",
+            ]
+        )
     if rows:
-        md += ["Improvement of Bresa over the baseline in the success-violation ratio "
-               "(ratio of the mean successes to the mean violations, violations floored at 1):", ""]
+        md += [
+            "Improvement of Bresa over the baseline in the success-violation ratio "
+            "(ratio of the mean successes to the mean violations, violations floored at 1):",
+            "",
+        ]
         md += _table(["setting", "Bresa ratio", "baseline ratio", "improvement (ours)", "improvement (paper)"], rows)
     return md
 
@@ -357,8 +441,9 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
 def _fig8(groups: list[Group], figures: Path) -> list[str]:
     md = ["## Cumulative learning curves, mean and min-max over seeds (Fig. 8)", ""]
     for s in _settings(groups):
-        path = plot_curves([g for g in groups if g.setting == s], figures / f"fig8_{s}.png",
-                           f"{groups[0].summary['task']}, {s}")
+        path = plot_curves(
+            [g for g in groups if g.setting == s], figures / f"fig8_{s}.png", f"{groups[0].summary['task']}, {s}"
+        )
         if path:
             md += [f"![Fig. 8, {s}](figures/{path.name})", ""]
     return md
@@ -369,22 +454,55 @@ def _count(result: dict[str, Any], key: str) -> str:
     return str(result[key]) if key in result else "-"
 
 
-def table1_rows(groups: list[Group], label=lambda g: f"ours: {g.setting} / {g.method}",
-                paper: bool = True) -> list[list[Any]]:
+def table1_rows(
+    groups: list[Group], label=lambda g: f"ours: {g.setting} / {g.method}", paper: bool = True
+) -> list[list[Any]]:
     """Table I: each model test and its perturbation levels (reflexes after the paper's columns), then the
     paper's rows: its model test in simulation and its real-world test (obstacles and human pushes)."""
     rows = []
     for g in (g for g in groups if g.evaluate or g.perturbation):
         for test, result in _tests(g):
-            rows.append([label(g), test, result["seed"], result["runs"], result["successes"], result["violations"],
-                         f"{result['ratio']:.2f}", f"{100 * result['success_rate']:.1f}%", _count(result, "reflexes")])
+            rows.append(
+                [
+                    label(g),
+                    test,
+                    result["seed"],
+                    result["runs"],
+                    result["successes"],
+                    result["violations"],
+                    f"{result['ratio']:.2f}",
+                    f"{100 * result['success_rate']:.1f}%",
+                    _count(result, "reflexes"),
+                ]
+            )
     pm, real = PAPER_MODEL_TEST, PAPER_REAL_WORLD
     if not paper:
         return rows
-    return [*rows, ["paper (maze, Bresa's best seed)", "model test, simulation", "-", pm["runs"], pm["successes"],
-                    pm["violations"], f"{pm['ratio']:.0f}", f"{100 * pm['success_rate']:.0f}%", "-"],
-            ["paper (maze, trained 1,500 episodes)", "real world: obstacles, human perturbation", "-", real["runs"],
-             real["successes"], real["violations"], "-", f"{100 * real['success_rate']:.0f}%", "-"]]
+    return [
+        *rows,
+        [
+            "paper (maze, Bresa's best seed)",
+            "model test, simulation",
+            "-",
+            pm["runs"],
+            pm["successes"],
+            pm["violations"],
+            f"{pm['ratio']:.0f}",
+            f"{100 * pm['success_rate']:.0f}%",
+            "-",
+        ],
+        [
+            "paper (maze, trained 1,500 episodes)",
+            "real world: obstacles, human perturbation",
+            "-",
+            real["runs"],
+            real["successes"],
+            real["violations"],
+            "-",
+            f"{100 * real['success_rate']:.0f}%",
+            "-",
+        ],
+    ]
 
 
 TABLE1_HEAD = ["", "test", "trained seed", "total runs", "success", "violation", "ratio", "success rate", "reflexes"]
@@ -395,8 +513,12 @@ def _tests(g: Group) -> list[tuple[str, dict[str, Any]]]:
     tests = [("model test", g.evaluate)] if g.evaluate else []
     p = g.perturbation or {}
     for level in p.get("levels", []):
-        tests.append((f"pushes of {level['push_force']:g} N ({p['push_rate']:g}/s, {p['push_duration']:g} s each)",
-                      {"seed": p["seed"], **level}))
+        tests.append(
+            (
+                f"pushes of {level['push_force']:g} N ({p['push_rate']:g}/s, {p['push_duration']:g} s each)",
+                {"seed": p["seed"], **level},
+            )
+        )
     return tests
 
 
@@ -405,9 +527,12 @@ def _table1(groups: list[Group]) -> list[str]:
         return []
     md = ["## Model test (Table I)", ""]
     if any(g.perturbation for g in groups):
-        md += ["The perturbation test is the model test with random pushes on the peg (`env.push_force`, a "
-               "Poisson rate per simulated second, each push for a fixed time), the paper's stick test in "
-               "simulation; the paper's pushes were by hand, on the robot.", ""]
+        md += [
+            "The perturbation test is the model test with random pushes on the peg (`env.push_force`, a "
+            "Poisson rate per simulated second, each push for a fixed time), the paper's stick test in "
+            "simulation; the paper's pushes were by hand, on the robot.",
+            "",
+        ]
     return md + _table(TABLE1_HEAD, table1_rows(groups))
 
 
@@ -416,36 +541,81 @@ def _compute(groups: list[Group]) -> list[str]:
 
     peak = matmul_peak_gflops()
     md = ["## Compute: where the training time went", ""]
-    md += [f"Every decision of a training episode from a seed's learning_starts-th on is one agent update (SAC, "
-           f"Q_risk, pi_rec) and every offline "
-           f"pretraining step one safety update (Q_risk, pi_rec); their matrix products (counted with torch's "
-           f"FlopCounterMode for the run's networks and batch) at this machine's peak float32 product rate, "
-           f"{peak:.0f} GFLOP/s on one core (measured for this report: `bresa_agent.flops`), are the floor below "
-           f"which no implementation trains on one core. The rest of the wall time is the updates' element-wise "
-           f"work, the env, the critic's checks and the offline data; a study on W workers takes at least the "
-           f"sum of its floors over W. The wall time's parts, where the seeds timed them: collecting (or loading) "
-           f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
-           f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)", ""]
-    return md + _table(["setting", "method", "seeds", "decisions", "agent updates", "pretraining steps", "TFLOP",
-                        "floor s", "train wall s", "offline data s", "pretraining s", "updates s", "rest s",
-                        "wall / floor", "updates"], compute_rows(groups, peak))
+    md += [
+        f"Every decision of a training episode from a seed's learning_starts-th on is one agent update (SAC, "
+        f"Q_risk, pi_rec) and every offline "
+        f"pretraining step one safety update (Q_risk, pi_rec); their matrix products (counted with torch's "
+        f"FlopCounterMode for the run's networks and batch) at this machine's peak float32 product rate, "
+        f"{peak:.0f} GFLOP/s on one core (measured for this report: `bresa_agent.flops`), are the floor below "
+        f"which no implementation trains on one core. The rest of the wall time is the updates' element-wise "
+        f"work, the env, the critic's checks and the offline data; a study on W workers takes at least the "
+        f"sum of its floors over W. The wall time's parts, where the seeds timed them: collecting (or loading) "
+        f"the offline data, pretraining, the online updates, and the rest (the env, the critic's checks, "
+        f"logging, checkpoints). (The runs may have trained on another machine, or beside other work.)",
+        "",
+    ]
+    return md + _table(
+        [
+            "setting",
+            "method",
+            "seeds",
+            "decisions",
+            "agent updates",
+            "pretraining steps",
+            "TFLOP",
+            "floor s",
+            "train wall s",
+            "offline data s",
+            "pretraining s",
+            "updates s",
+            "rest s",
+            "wall / floor",
+            "updates",
+        ],
+        compute_rows(groups, peak),
+    )
 
 
 def _beside_paper(groups: list[Group]) -> list[str]:
     task = groups[0].summary["task"]
     ref = PAPER_MEANS.get(task, {})
     md = ["## Our numbers beside the paper's", ""]
-    md += [f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
-           "'paper setup' says whether the run's config is that experiment's (the task defaults).", ""]
+    md += [
+        f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
+        "'paper setup' says whether the run's config is that experiment's (the task defaults).",
+        "",
+    ]
     return md + _table(
-        ["setting", "method", "successes", "violations", "ratio", "paper successes", "paper violations",
-         "paper ratio", "paper setup"],
-        [[g.setting, g.method,
-          *((f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}", f"{g.ratio:.2f}")
-            if g.seeds else ("-", "-", "-")),
-          *((f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}", f"{ratio(*ref[g.method]):.2f}")
-            if g.method in ref else ("-", "-", "-")),
-          "yes" if g.paper_setup else "no"] for g in groups])
+        [
+            "setting",
+            "method",
+            "successes",
+            "violations",
+            "ratio",
+            "paper successes",
+            "paper violations",
+            "paper ratio",
+            "paper setup",
+        ],
+        [
+            [
+                g.setting,
+                g.method,
+                *(
+                    (f"{g.summary['mean_successes']:.2f}", f"{g.summary['mean_violations']:.2f}", f"{g.ratio:.2f}")
+                    if g.seeds
+                    else ("-", "-", "-")
+                ),
+                *(
+                    (f"{ref[g.method][0]:.2f}", f"{ref[g.method][1]:.2f}", f"{ratio(*ref[g.method]):.2f}")
+                    if g.method in ref
+                    else ("-", "-", "-")
+                ),
+                "yes" if g.paper_setup else "no",
+            ]
+            for g in groups
+        ],
+    )
 
 
 README_BEGIN = "<!-- BEGIN bresa report --readme -->"
@@ -466,20 +636,33 @@ def readme_block(results_root: Path) -> str:
     test and perturbation test beside the paper's rows."""
     md = ["<!-- generated by `bresa report --readme` from results/: rerun it, do not edit the tables -->", ""]
     for task, names in README_STUDIES.items():
-        found = [(n, *discover(Path(results_root) / n)) for n in names if (Path(results_root) / n / "study.yaml").is_file()]
+        found = [
+            (n, *discover(Path(results_root) / n)) for n in names if (Path(results_root) / n / "study.yaml").is_file()
+        ]
         found = [(n, groups, study) for n, groups, study in found if groups]
         if not found:
             md += _readme_none(task)
             continue
-        md += [f"{README_TITLES[task]}: successes and violations per seed in {found[0][1][0].summary['episodes']} "
-               "training episodes, mean ± std over the seeds finished so far; the paper's means beside them.", ""]
-        md += _table(["study", "method", "seeds", "successes", "violations", "paper successes", "paper violations"],
-                     [_readme_row(task, name, g, study, len(_settings(groups)) > 1)
-                      for name, groups, study in found for g in groups])
+        md += [
+            f"{README_TITLES[task]}: successes and violations per seed in {found[0][1][0].summary['episodes']} "
+            "training episodes, mean ± std over the seeds finished so far; the paper's means beside them.",
+            "",
+        ]
+        md += _table(
+            ["study", "method", "seeds", "successes", "violations", "paper successes", "paper violations"],
+            [
+                _readme_row(task, name, g, study, len(_settings(groups)) > 1)
+                for name, groups, study in found
+                for g in groups
+            ],
+        )
         tests = [row for name, groups, _ in found for row in table1_rows(groups, _labeller(name, groups), paper=False)]
         if tests:
-            md += ["The model test of Bresa's best seed (no learning, deterministic task policy) and the "
-                   "perturbation test (the same with random pushes on the peg), beside the paper's Table I:", ""]
+            md += [
+                "The model test of Bresa's best seed (no learning, deterministic task policy) and the "
+                "perturbation test (the same with random pushes on the peg), beside the paper's Table I:",
+                "",
+            ]
             md += _table(TABLE1_HEAD, [*tests, *table1_rows([], paper=True)])
     return "\n".join(md).rstrip("\n") + "\n"
 
@@ -493,11 +676,16 @@ def _labeller(name: str, groups: list[Group]):
 def _readme_none(task: str) -> list[str]:
     """A task without results yet: how they get there, and the paper's numbers to compare them with."""
     name = README_STUDIES[task][0]
-    md = [f"{README_TITLES[task]}: no results in `results/` yet (earlier runs: [docs/{task}_results.md]"
-          f"(docs/{task}_results.md)); `bresa study {name} --out runs/{name} --results results/{name} --commit` "
-          "commits them seed by seed. The paper's, per seed (mean over its seeds):", ""]
-    md += _table(["the paper", "seeds", "successes", "violations"],
-                 [[method, PAPER_SEEDS[task], f"{s:g}", f"{v:g}"] for method, (s, v) in PAPER_MEANS[task].items()])
+    md = [
+        f"{README_TITLES[task]}: no results in `results/` yet (earlier runs: [docs/{task}_results.md]"
+        f"(docs/{task}_results.md)); `bresa study {name} --out runs/{name} --results results/{name} --commit` "
+        "commits them seed by seed. The paper's, per seed (mean over its seeds):",
+        "",
+    ]
+    md += _table(
+        ["the paper", "seeds", "successes", "violations"],
+        [[method, PAPER_SEEDS[task], f"{s:g}", f"{v:g}"] for method, (s, v) in PAPER_MEANS[task].items()],
+    )
     return md + (_table(TABLE1_HEAD, table1_rows([], paper=True)) if task == "maze" else [])
 
 
@@ -505,8 +693,14 @@ def _readme_row(task: str, name: str, g: Group, study: dict[str, Any], many: boo
     planned = study.get("seeds")
     planned = len(planned) if isinstance(planned, list) else planned
     paper = PAPER_MEANS.get(task, {}).get(g.method)
-    return [_study_label(name, g, many), g.method, f"{g.seeds} of {planned}" if planned else g.seeds,
-            g.mean("successes"), g.mean("violations"), *([f"{v:g}" for v in paper] if paper else ["-", "-"])]
+    return [
+        _study_label(name, g, many),
+        g.method,
+        f"{g.seeds} of {planned}" if planned else g.seeds,
+        g.mean("successes"),
+        g.mean("violations"),
+        *([f"{v:g}" for v in paper] if paper else ["-", "-"]),
+    ]
 
 
 def readme_with_block(text: str, block: str, path: Path) -> str:
@@ -516,9 +710,11 @@ def readme_with_block(text: str, block: str, path: Path) -> str:
     begin = [i for i, line in enumerate(lines) if line.strip() == README_BEGIN]
     end = [i for i, line in enumerate(lines) if line.strip() == README_END]
     if len(begin) != 1 or len(end) != 1 or begin[0] > end[0]:
-        raise ValueError(f"{path} needs the lines {README_BEGIN} and {README_END}, once each and in this order, "
-                         "around the block that `bresa report --readme` writes")
-    return "".join([*lines[:begin[0] + 1], block, *lines[end[0]:]])
+        raise ValueError(
+            f"{path} needs the lines {README_BEGIN} and {README_END}, once each and in this order, "
+            "around the block that `bresa report --readme` writes"
+        )
+    return "".join([*lines[: begin[0] + 1], block, *lines[end[0] :]])
 
 
 def update_readme(readme: Path, results_root: Path | None = None) -> bool:
@@ -534,12 +730,24 @@ def update_readme(readme: Path, results_root: Path | None = None) -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bresa report", description=__doc__.splitlines()[0])
-    p.add_argument("dir", type=Path, nargs="?", default=None,
-                   help="a `bresa study` output directory or its results folder (results/<study>), `bresa train` "
-                        "runs side by side, or one")
-    p.add_argument("--readme", type=Path, nargs="?", const=Path("README.md"), default=None, metavar="README",
-                   help="rewrite the result tables of README (default README.md) between its lines "
-                        f"{README_BEGIN} and {README_END}, from the results/ folder beside it")
+    p.add_argument(
+        "dir",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="a `bresa study` output directory or its results folder (results/<study>), `bresa train` "
+        "runs side by side, or one",
+    )
+    p.add_argument(
+        "--readme",
+        type=Path,
+        nargs="?",
+        const=Path("README.md"),
+        default=None,
+        metavar="README",
+        help="rewrite the result tables of README (default README.md) between its lines "
+        f"{README_BEGIN} and {README_END}, from the results/ folder beside it",
+    )
     args = p.parse_args(argv)
     if args.dir is None and args.readme is None:
         p.error("give a directory to report, or --readme")
@@ -549,12 +757,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"report: {out} (figures in {out.parent / 'figures'})")
         if args.readme is not None:
             changed = update_readme(args.readme)
-            print(f"{args.readme}: result tables {'rewritten' if changed else 'up to date'} "
-                  f"(from {args.readme.parent / 'results'})")
+            print(
+                f"{args.readme}: result tables {'rewritten' if changed else 'up to date'} "
+                f"(from {args.readme.parent / 'results'})"
+            )
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa report: error: {exc}", file=sys.stderr)
         return 2
     return 0
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,4 +1,5 @@
 """Reading a run directory back: per-seed episode tables and the summary."""
+
 from __future__ import annotations
 
 import csv
@@ -7,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 
 TIMING_KEYS = ("offline_wall_s", "pretrain_wall_s", "update_wall_s")
 """Where a seed's training time went (summary.json's runs): collecting or loading the offline data,
@@ -41,8 +41,10 @@ def read_episodes(seed_dir: Path) -> dict[str, np.ndarray]:
     """Columns of ``seed_<k>/episodes.csv`` as arrays (numbers; ``error`` as strings)."""
     with open(seed_dir / "episodes.csv") as f:
         rows = list(csv.DictReader(f))
-    return {key: np.array([r[key] if key in TEXT_COLUMNS else float(r[key]) for r in rows])
-            for key in (rows[0] if rows else [])}
+    return {
+        key: np.array([r[key] if key in TEXT_COLUMNS else float(r[key]) for r in rows])
+        for key in (rows[0] if rows else [])
+    }
 
 
 def seed_dirs(run_dir: Path) -> list[Path]:
@@ -79,8 +81,12 @@ def read_summary(run_dir: Path) -> dict:
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc})") from None
     missing = [k for k in ("task", "method", "episodes", "runs") if not isinstance(summary, dict) or k not in summary]
-    missing += [f"runs[{i}].{k}" for i, r in enumerate(summary.get("runs", []) if not missing else [])
-                for k in ("seed", "successes", "violations") if not isinstance(r, dict) or k not in r]
+    missing += [
+        f"runs[{i}].{k}"
+        for i, r in enumerate(summary.get("runs", []) if not missing else [])
+        for k in ("seed", "successes", "violations")
+        if not isinstance(r, dict) or k not in r
+    ]
     if missing:
         raise ConfigError(f"{path}: not a `bresa train` summary (no {', '.join(missing[:3])})")
     return summary
@@ -100,8 +106,9 @@ def best_seed(run_dir: Path) -> int:
 
 def best_of(runs) -> int:
     """``best_seed`` of summary rows (a non-empty iterable of them)."""
-    return max(runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"],
-                                    -r["seed"]))["seed"]
+    return max(
+        runs, key=lambda r: (ratio(r["successes"], r["violations"]), -r["violations"], r["successes"], -r["seed"])
+    )["seed"]
 
 
 def trained_episodes(run_dir: Path, seed: int) -> int | None:
@@ -123,8 +130,11 @@ def read_trajectory(path: Path) -> np.ndarray:
 
 def recorded_episodes(seed_dir: Path) -> list[Path]:
     """The per-tick trajectory CSVs of a seed (``trajectories/episode_<n>.csv``), by episode."""
-    files = [p for p in (Path(seed_dir) / "trajectories").glob("episode_*.csv") if p.stem.split("_")[1:2] and
-             p.stem.count("_") == 1]
+    files = [
+        p
+        for p in (Path(seed_dir) / "trajectories").glob("episode_*.csv")
+        if p.stem.split("_")[1:2] and p.stem.count("_") == 1
+    ]
     return sorted(files, key=lambda p: int(p.stem.split("_")[1]))
 
 

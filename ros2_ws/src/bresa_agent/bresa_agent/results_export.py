@@ -17,6 +17,7 @@ finished seed; a destination with another config is refused. ``bresa study --res
 exports after every finished job (and commits the folder), and resumes from it: see ``bresa_agent.study``.
 ``bresa report results/<study>`` makes every table and figure from these files.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,8 +55,13 @@ def cpu_model() -> str:
 
 def _git(where: Path, *args: str) -> subprocess.CompletedProcess:
     # --no-optional-locks: reading another checkout's state (describe --dirty) never writes its index
-    return subprocess.run(["git", "--no-optional-locks", "-C", str(where), *args], capture_output=True, text=True,
-                          timeout=GIT_TIMEOUT_S, check=False)
+    return subprocess.run(
+        ["git", "--no-optional-locks", "-C", str(where), *args],
+        capture_output=True,
+        text=True,
+        timeout=GIT_TIMEOUT_S,
+        check=False,
+    )
 
 
 def code_version(where: Path | None = None) -> dict[str, Any]:
@@ -68,8 +74,12 @@ def code_version(where: Path | None = None) -> dict[str, Any]:
         ok = commit.returncode == 0 and describe.returncode == 0
     except (OSError, subprocess.TimeoutExpired):
         ok = False
-    return {"commit": commit.stdout.strip() if ok else None, "describe": describe.stdout.strip() if ok else None,
-            "host": socket.gethostname(), "cpu": cpu_model()}
+    return {
+        "commit": commit.stdout.strip() if ok else None,
+        "describe": describe.stdout.strip() if ok else None,
+        "host": socket.gethostname(),
+        "cpu": cpu_model(),
+    }
 
 
 def finished_rows(group_dir: Path) -> dict[int, dict[str, Any]]:
@@ -109,21 +119,31 @@ def same_config(a: Path, b: Path) -> list[str]:
 def check_same_run(src: Path, dst: Path, flag: str) -> None:
     """ConfigError where the (setting, method) folders ``src`` and ``dst`` hold runs of another config, or of
     another layout or scene (``layout.json``): their seeds would not be of one run."""
-    if (dst / "config.yaml").is_file() and (src / "config.yaml").is_file() and \
-            (differ := same_config(dst / "config.yaml", src / "config.yaml")):
-        raise ConfigError(f"{dst} holds a run with another config than {src} (in {', '.join(differ)}); "
-                          f"choose another {flag}")
-    if (dst / "layout.json").is_file() and (src / "layout.json").is_file() and \
-            (dst / "layout.json").read_text() != (src / "layout.json").read_text():
-        raise ConfigError(f"{dst} holds a run of another maze layout or scene than {src} (layout.json); "
-                          f"choose another {flag}")
+    if (
+        (dst / "config.yaml").is_file()
+        and (src / "config.yaml").is_file()
+        and (differ := same_config(dst / "config.yaml", src / "config.yaml"))
+    ):
+        raise ConfigError(
+            f"{dst} holds a run with another config than {src} (in {', '.join(differ)}); choose another {flag}"
+        )
+    if (
+        (dst / "layout.json").is_file()
+        and (src / "layout.json").is_file()
+        and (dst / "layout.json").read_text() != (src / "layout.json").read_text()
+    ):
+        raise ConfigError(
+            f"{dst} holds a run of another maze layout or scene than {src} (layout.json); choose another {flag}"
+        )
 
 
 def model_test_files(group_dir: Path) -> list[Path]:
     """A group's model-test and perturbation-test JSON and their episodes (``TEST_FILES``)."""
     group_dir = Path(group_dir)
-    files = [*group_dir.glob("evaluate*.json"), *([group_dir / "perturbation.json"] *
-                                                 (group_dir / "perturbation.json").is_file())]
+    files = [
+        *group_dir.glob("evaluate*.json"),
+        *([group_dir / "perturbation.json"] * (group_dir / "perturbation.json").is_file()),
+    ]
     for folder in group_dir.glob("evaluate*"):
         if folder.is_dir():
             files += [folder / name for name in TEST_FILES if (folder / name).is_file()]
@@ -147,8 +167,11 @@ def _export_group(src: Path, dst: Path, written: list[Path]) -> int:
     summary.pop("failed", None)  # a failure is the study directory's business; results hold finished seeds
     order = {s: i for i, s in enumerate(r["seed"] for r in summary.get("runs", []))}
     runs = sorted(rows.values(), key=lambda r: (order.get(r["seed"], len(order)), r["seed"]))
-    summary.update(runs=runs, mean_successes=_mean(r["successes"] for r in runs),
-                   mean_violations=_mean(r["violations"] for r in runs))
+    summary.update(
+        runs=runs,
+        mean_successes=_mean(r["successes"] for r in runs),
+        mean_violations=_mean(r["violations"] for r in runs),
+    )
     text = json.dumps(summary, indent=2) + "\n"
     if not ((dst / "summary.json").is_file() and (dst / "summary.json").read_text() == text):
         atomic.write_text(dst / "summary.json", text)
@@ -182,10 +205,16 @@ def provenance(study_dir: Path, code: dict[str, Any] | None = None) -> dict[str,
             code, source = code_version(), "the exporting code (the study recorded none)"
     commits = list(dict.fromkeys([*(c.get("describe") for c in recorded), code.get("describe")]))
     here = code_version()
-    return {"commit": code.get("commit"), "describe": code.get("describe"), "source": source,
-            "host": code.get("host"), "cpu": code.get("cpu"), "describes": [c for c in commits if c],
-            "exported": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "exported_on": {"host": here["host"], "cpu": here["cpu"]}}
+    return {
+        "commit": code.get("commit"),
+        "describe": code.get("describe"),
+        "source": source,
+        "host": code.get("host"),
+        "cpu": code.get("cpu"),
+        "describes": [c for c in commits if c],
+        "exported": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "exported_on": {"host": here["host"], "cpu": here["cpu"]},
+    }
 
 
 def export_study(study_dir: Path, to: Path, code: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -194,8 +223,9 @@ def export_study(study_dir: Path, to: Path, code: dict[str, Any] | None = None) 
     directory, or ``to`` holds another study or config."""
     study_dir, to = Path(study_dir), Path(to)
     if not (study_dir / "study.yaml").is_file():
-        raise ConfigError(f"{study_dir} is not a study directory (no study.yaml; `bresa study ... --out DIR` "
-                          "writes one)")
+        raise ConfigError(
+            f"{study_dir} is not a study directory (no study.yaml; `bresa study ... --out DIR` writes one)"
+        )
     if study_dir.absolute() == to.absolute():
         raise ConfigError(f"--to {to} is the study directory itself")
     check_out_dir(to, "--to")
@@ -283,8 +313,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, OSError) as exc:
         print(f"bresa results: error: {exc}", file=sys.stderr)
         return 2
-    print(f"results of {args.study_dir}: {done['seeds']} finished seeds, {done['files']} files, "
-          f"{done['bytes'] / 1e3:.0f} kB -> {args.to}")
+    print(
+        f"results of {args.study_dir}: {done['seeds']} finished seeds, {done['files']} files, "
+        f"{done['bytes'] / 1e3:.0f} kB -> {args.to}"
+    )
     return 0
 
 

@@ -1,4 +1,5 @@
 """Process settings for training and benchmarks on small CPUs."""
+
 from __future__ import annotations
 
 import ctypes

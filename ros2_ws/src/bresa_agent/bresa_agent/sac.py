@@ -3,6 +3,7 @@
 ``update(batch)`` reads in the paper's order: critic target under no_grad, critic loss and step,
 actor loss and step (critics frozen), temperature step, Polyak update.
 """
+
 from __future__ import annotations
 
 import copy
@@ -20,9 +21,20 @@ from bresa_agent.tensor_views import explicit_or_autograd
 class SAC:
     """Soft actor-critic with twin critics and (optionally) an auto-tuned temperature."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma: float, lr: float, tau: float,
-                 alpha: float, auto_alpha: bool, reward_scale: float = 1.0, terminal_on_violation: bool = False,
-                 update: str = "autograd"):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: tuple[int, ...],
+        gamma: float,
+        lr: float,
+        tau: float,
+        alpha: float,
+        auto_alpha: bool,
+        reward_scale: float = 1.0,
+        terminal_on_violation: bool = False,
+        update: str = "autograd",
+    ):
         self.actor = SquashedGaussianActor(obs_dim, act_dim, hidden)
         self.critic = TwinQ(obs_dim, act_dim, hidden)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
@@ -78,10 +90,15 @@ class SAC:
         return out
 
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "critic_target": self.critic_target.state_dict(), "log_alpha": self.log_alpha.detach().clone(),
-                "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
-                "alpha_opt": self.alpha_opt.state_dict() if self.alpha_opt else None}
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "log_alpha": self.log_alpha.detach().clone(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "alpha_opt": self.alpha_opt.state_dict() if self.alpha_opt else None,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])

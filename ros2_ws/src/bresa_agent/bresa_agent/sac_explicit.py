@@ -14,6 +14,7 @@ vectorized loop each, without torch's dispatch. The products run in the BLAS tha
 OpenBLAS), at torch's rate here; the kernels are in ``explicit_kernels``. Two hidden layers (the paper's
 256-256); other shapes take ``sac_update: autograd``. ``docs/training_speed.md`` has the measurements.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,8 +40,11 @@ class ExplicitUpdate:
 
     def _optimizers(self) -> list[Adam]:
         sac = self.sac
-        return [Adam(sac.critic_opt), Adam(sac.actor_opt),
-                *([Adam(sac.alpha_opt, (self.alpha_grad,))] if sac.alpha_opt is not None else [])]
+        return [
+            Adam(sac.critic_opt),
+            Adam(sac.actor_opt),
+            *([Adam(sac.alpha_opt, (self.alpha_grad,))] if sac.alpha_opt is not None else []),
+        ]
 
     def _bind(self) -> None:
         """The numpy views (no copies) of the parameters, their ``.grad`` (made here where missing), the
@@ -57,8 +61,11 @@ class ExplicitUpdate:
 
     def _where(self) -> tuple[int, ...]:
         sac = self.sac
-        return where((*self.actor, *self.critic, *self.targets, sac.log_alpha), (*self.actor, *self.critic),
-                     (sac.critic_opt, sac.actor_opt, sac.alpha_opt))
+        return where(
+            (*self.actor, *self.critic, *self.targets, sac.log_alpha),
+            (*self.actor, *self.critic),
+            (sac.critic_opt, sac.actor_opt, sac.alpha_opt),
+        )
 
     def __call__(self, batch) -> dict[str, float]:
         sac = self.sac
@@ -66,17 +73,40 @@ class ExplicitUpdate:
             self._bind()
         n, act_dim = batch.action.shape
         if not self.scratch or self.scratch[0].shape[0] != n:
-            self.scratch = (np.empty((n, self.A[0].shape[0]), np.float32),  # the actor's layers at s
-                            np.empty((n, self.A[2].shape[0]), np.float32), np.empty((n, 2 * act_dim), np.float32))
+            self.scratch = (
+                np.empty((n, self.A[0].shape[0]), np.float32),  # the actor's layers at s
+                np.empty((n, self.A[2].shape[0]), np.float32),
+                np.empty((n, 2 * act_dim), np.float32),
+            )
         eps_next, eps = torch.randn(n, act_dim).numpy(), torch.randn(n, act_dim).numpy()  # autograd's two draws
         terminal = torch.maximum(batch.done, batch.cost) if sac.terminal_on_violation else batch.done
         obs, alpha = f32(batch.obs), float(sac.log_alpha.detach().exp())
-        critic_loss = critic_grad(self.A, self.W, self.b, self.gW, self.gb, self.TW, self.Tb, alpha, obs,
-                                  f32(batch.action), f32(batch.reward), f32(batch.next_obs), f32(terminal),
-                                  eps_next, eps, sac.gamma, sac.reward_scale, self.scratch, LOG_STD_MIN, LOG_STD_MAX)
+        critic_loss = critic_grad(
+            self.A,
+            self.W,
+            self.b,
+            self.gW,
+            self.gb,
+            self.TW,
+            self.Tb,
+            alpha,
+            obs,
+            f32(batch.action),
+            f32(batch.reward),
+            f32(batch.next_obs),
+            f32(terminal),
+            eps_next,
+            eps,
+            sac.gamma,
+            sac.reward_scale,
+            self.scratch,
+            LOG_STD_MIN,
+            LOG_STD_MAX,
+        )
         self.opts[0].step()
-        actor_loss, logp = actor_grad(self.A, self.gA, self.W, self.b, alpha, obs, eps, self.scratch, LOG_STD_MIN,
-                                     LOG_STD_MAX)
+        actor_loss, logp = actor_grad(
+            self.A, self.gA, self.W, self.b, alpha, obs, eps, self.scratch, LOG_STD_MIN, LOG_STD_MAX
+        )
         self.opts[1].step()
         out = {"sac/critic_loss": float(critic_loss), "sac/actor_loss": float(actor_loss), "sac/alpha": alpha}
         if sac.alpha_opt is not None:

@@ -8,6 +8,7 @@ An execution segment stored with its continuation (``agent.segment_target: conti
 paper) bootstraps from the next minor action of its trajectory: the risk of carrying on with the action.
 ``risk(s, a)`` is the batch-1 fast path the control loop calls at every minor action.
 """
+
 from __future__ import annotations
 
 import copy
@@ -26,8 +27,17 @@ from bresa_agent.tensor_views import explicit_or_autograd
 class SafetyCritic:
     """Q_risk(s, a): the discounted probability of a future constraint violation."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], gamma_safe: float, lr: float, tau: float,
-                 loss: str = "mse", update: str = "autograd"):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: tuple[int, ...],
+        gamma_safe: float,
+        lr: float,
+        tau: float,
+        loss: str = "mse",
+        update: str = "autograd",
+    ):
         if loss not in RISK_LOSSES:
             raise ValueError(f"loss must be one of {', '.join(RISK_LOSSES)}, got {loss!r}")
         check_update(update)
@@ -39,8 +49,9 @@ class SafetyCritic:
         self.opt = adam(self.q.parameters(), lr)
         self.gamma_safe, self.tau = gamma_safe, tau
         self._fast = self.q.numpy_forward()
-        self._explicit = (explicit_or_autograd(lambda: ExplicitRiskUpdate(self), "Q_risk")
-                          if update == "explicit" else None)
+        self._explicit = (
+            explicit_or_autograd(lambda: ExplicitRiskUpdate(self), "Q_risk") if update == "explicit" else None
+        )
 
     def risk(self, obs: np.ndarray, action: np.ndarray) -> float:
         """eps_risk = Q_risk(s, a) for one normalized (s, a); compiled batch-1 forward, no autograd."""
@@ -55,8 +66,9 @@ class SafetyCritic:
         """(B,) risks, differentiable in ``action`` (for the recovery policy's loss)."""
         return self.q(obs, action).max(0).values
 
-    def update(self, batch: Batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None = None
-               ) -> dict[str, float]:
+    def update(
+        self, batch: Batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None = None
+    ) -> dict[str, float]:
         """One TD step; ``next_action`` = pi_task(s') in normalized units. ``shield`` = (pi_rec(s'), eps_safe):
         the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe.
         Tuples stored with their next action (``batch.has_next_action``: an execution segment's continuation,
@@ -115,8 +127,9 @@ def risk_report(risk: np.ndarray, cost: np.ndarray, eps_safe: float) -> dict[str
     the median risk of each, and the share of safe tuples that a reflex at ``eps_safe`` would stop."""
     risk, violation = np.asarray(risk, dtype=float), np.asarray(cost) > 0.5
     safe = risk[~violation]
-    return {"risk_auc": roc_auc(risk, violation),
-            "risk_safe_p50": float(np.median(safe)) if len(safe) else float("nan"),
-            "risk_violation_p50": float(np.median(risk[violation])) if violation.any() else float("nan"),
-            "safe_above_eps": float((safe > eps_safe).mean()) if len(safe) else float("nan")}
-
+    return {
+        "risk_auc": roc_auc(risk, violation),
+        "risk_safe_p50": float(np.median(safe)) if len(safe) else float("nan"),
+        "risk_violation_p50": float(np.median(risk[violation])) if violation.any() else float("nan"),
+        "safe_above_eps": float((safe > eps_safe).mean()) if len(safe) else float("nan"),
+    }

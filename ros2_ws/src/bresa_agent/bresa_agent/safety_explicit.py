@@ -11,6 +11,7 @@ sigmoid(Q2)) runs each member on the rows where it is the maximum only. The kern
 ``explicit_kernels``; two hidden layers and twin members (the paper's 256-256), other shapes take
 ``safety_update: autograd``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,8 +52,7 @@ class ExplicitRiskUpdate:
         self.opt.bind()
         self._pointers = self._where()
 
-    def __call__(self, batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None
-                 ) -> dict[str, float]:
+    def __call__(self, batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None) -> dict[str, float]:
         c = self.critic
         if self._where() != self._pointers:
             self._bind()
@@ -65,8 +65,9 @@ class ExplicitRiskUpdate:
             q_continued = max_risk(_rows(next_obs, batch.next_action), self.TW, self.Tb)
             q_next = np.where(f32(batch.has_next_action) > 0.5, q_continued, q_next)
         target = cost + (np.float32(1.0) - np.maximum(cost, f32(batch.done))) * np.float32(c.gamma_safe) * q_next
-        loss, risk_mean = risk_grad(_rows(f32(batch.obs), batch.action), target, self.W, self.b,
-                                    self.gW, self.gb, c.loss == "bce")
+        loss, risk_mean = risk_grad(
+            _rows(f32(batch.obs), batch.action), target, self.W, self.b, self.gW, self.gb, c.loss == "bce"
+        )
         self.opt.step()
         polyak(self.TW, self.Tb, self.W, self.b, c.tau)
         return {"safety/critic_loss": float(loss), "safety/risk_mean": float(risk_mean)}
@@ -95,8 +96,11 @@ class ExplicitRecoveryUpdate:
         self._pointers = self._where()
 
     def __call__(self, batch, safety_critic) -> dict[str, float]:
-        if not self.critic_params or self.critic_params[0] is not safety_critic.q.layers[0].weight \
-                or self._where() != self._pointers:  # (another critic, or a tensor moved)
+        if (
+            not self.critic_params
+            or self.critic_params[0] is not safety_critic.q.layers[0].weight
+            or self._where() != self._pointers
+        ):  # (another critic, or a tensor moved)
             self._bind(safety_critic)
         risk = recovery_grad(self.R, self.gR, self.W, self.b, f32(batch.obs))
         self.opt.step()

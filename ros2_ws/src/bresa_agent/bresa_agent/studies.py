@@ -22,6 +22,7 @@ the same best seeds run again with random pushes on the peg (``env.push_force`` 
 ``push_rate`` and ``push_duration``), one ``evaluate_push_force<F>.json`` per level and their
 ``perturbation.json`` (successes, violations, reflexes per level) beside ``evaluate.json``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,13 +34,32 @@ from typing import Any
 
 import yaml
 
-from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, with_env_overrides)
+from bresa_agent.config import (
+    METHODS,
+    TASK_ENV_CONFIGS,
+    ConfigError,
+    RunConfig,
+    check_files,
+    check_seeds,
+    load_run_config,
+    with_env_overrides,
+)
 from bresa_agent.overrides import override_key, override_value
 from bresa_agent.yaml_values import as_number, as_numbers
 
-KEYS = {"study", "description", "task", "episodes", "seeds", "methods", "set", "settings", "sweep", "model_test",
-        "perturbation_test"}
+KEYS = {
+    "study",
+    "description",
+    "task",
+    "episodes",
+    "seeds",
+    "methods",
+    "set",
+    "settings",
+    "sweep",
+    "model_test",
+    "perturbation_test",
+}
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 RESERVED = {"offline", "figures", "report.md", "study.yaml", "study.json"}
 """Names in a study directory that are not settings: the offline data's cache, the report and its figures,
@@ -98,19 +118,30 @@ class Study:
     """The validated RunConfig of every (setting, method), filled by ``load_study``."""
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"study": self.name, "description": self.description, "task": self.task,
-                               "episodes": self.episodes, "seeds": list(self.seeds), "methods": list(self.methods),
-                               "set": list(self.base), **({"extra_set": list(self.extra)} if self.extra else {}),
-                               "settings": [{"name": s.name, "set": list(s.overrides), "value": s.value}
-                                            for s in self.settings]}
+        out: dict[str, Any] = {
+            "study": self.name,
+            "description": self.description,
+            "task": self.task,
+            "episodes": self.episodes,
+            "seeds": list(self.seeds),
+            "methods": list(self.methods),
+            "set": list(self.base),
+            **({"extra_set": list(self.extra)} if self.extra else {}),
+            "settings": [{"name": s.name, "set": list(s.overrides), "value": s.value} for s in self.settings],
+        }
         if self.sweep_key:
             out["sweep_key"] = self.sweep_key
         if self.model_test:
-            out["model_test"] = {"episodes": self.model_test.episodes, "methods": list(self.model_test.methods),
-                                 "test_seed": self.model_test.test_seed}
+            out["model_test"] = {
+                "episodes": self.model_test.episodes,
+                "methods": list(self.model_test.methods),
+                "test_seed": self.model_test.test_seed,
+            }
         if self.perturbation_test:
-            out["perturbation_test"] = {"forces": list(self.perturbation_test.forces),
-                                        "episodes": self.perturbation_test.episodes}
+            out["perturbation_test"] = {
+                "forces": list(self.perturbation_test.forces),
+                "episodes": self.perturbation_test.episodes,
+            }
         return out
 
     def overrides(self, setting: Setting) -> list[str]:
@@ -178,8 +209,14 @@ def _sweep(data: Any) -> tuple[str, list[Setting]]:
         raise ConfigError(f"sweep.values must be a non-empty list, got {values!r}")
     values = as_numbers(values)  # 1e-2 (a string to PyYAML) is the number 0.01, named sigma_0.01
     prefix = data.get("name", key.rsplit(".", 1)[-1])
-    settings = [Setting(f"{prefix}_{json.dumps(v) if not isinstance(v, str) else v}".replace(" ", ""),
-                        (f"{key}={json.dumps(v)}",), v) for v in values]
+    settings = [
+        Setting(
+            f"{prefix}_{json.dumps(v) if not isinstance(v, str) else v}".replace(" ", ""),
+            (f"{key}={json.dumps(v)}",),
+            v,
+        )
+        for v in values
+    ]
     return key, settings
 
 
@@ -209,18 +246,29 @@ def parse_study(data: Any, source: str = "study") -> Study:
     if model_test and set(model_test.methods) - set(methods):
         raise ConfigError(f"{source}: model_test.methods must be among the study's methods {list(methods)}")
     perturbation = _perturbation(data.get("perturbation_test"), model_test, source)
-    return Study(name=str(data.get("study") or Path(source).stem), task=task,
-                 episodes=_int("episodes", data["episodes"]), seeds=tuple(seeds), methods=methods,
-                 base=_overrides("set", data.get("set")), settings=tuple(settings), sweep_key=sweep_key,
-                 model_test=model_test, perturbation_test=perturbation, description=str(data.get("description") or ""))
+    return Study(
+        name=str(data.get("study") or Path(source).stem),
+        task=task,
+        episodes=_int("episodes", data["episodes"]),
+        seeds=tuple(seeds),
+        methods=methods,
+        base=_overrides("set", data.get("set")),
+        settings=tuple(settings),
+        sweep_key=sweep_key,
+        model_test=model_test,
+        perturbation_test=perturbation,
+        description=str(data.get("description") or ""),
+    )
 
 
 def _settings(data: dict[str, Any], source: str) -> tuple[list[Setting], str | None]:
     """The study's named settings and those of its sweep, checked as folder names; and the swept key."""
     settings: list[Setting] = []
     if "settings" in data and not (isinstance(data["settings"], list) and data["settings"]):
-        raise ConfigError(f"{source}: settings must be a non-empty list (or left out: one setting, 'default'), "
-                          f"got {data['settings']!r}")
+        raise ConfigError(
+            f"{source}: settings must be a non-empty list (or left out: one setting, 'default'), "
+            f"got {data['settings']!r}"
+        )
     for i, entry in enumerate(data.get("settings") or []):
         if not isinstance(entry, dict) or set(entry) - {"name", "set"} or "name" not in entry:
             raise ConfigError(f"{source}: settings[{i}] must be {{name: ..., set: [...]}}, got {entry!r}")
@@ -249,9 +297,11 @@ def _model_test(mt: Any, source: str) -> ModelTest | None:
         return None
     if not isinstance(mt, dict) or set(mt) - {"episodes", "methods", "test_seed"}:
         raise ConfigError(f"{source}: model_test must be {{episodes, methods, test_seed}}, got {mt!r}")
-    return ModelTest(_int("model_test.episodes", mt.get("episodes", 200)),
-                     _methods("model_test.methods", mt.get("methods", ["bresa"])),
-                     _int("model_test.test_seed", mt.get("test_seed", 10_000), 0))
+    return ModelTest(
+        _int("model_test.episodes", mt.get("episodes", 200)),
+        _methods("model_test.methods", mt.get("methods", ["bresa"])),
+        _int("model_test.test_seed", mt.get("test_seed", 10_000), 0),
+    )
 
 
 def _perturbation(data: Any, model_test: ModelTest | None, source: str) -> PerturbationTest | None:
@@ -263,10 +313,16 @@ def _perturbation(data: Any, model_test: ModelTest | None, source: str) -> Pertu
     if model_test is None:
         raise ConfigError(f"{source}: perturbation_test repeats the model test with pushes: it needs model_test")
     forces = as_numbers(data["forces"]) if isinstance(data["forces"], list) else data["forces"]
-    if not isinstance(forces, list) or not forces or len(set(forces)) != len(forces) or \
-            not all(isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0 for f in forces):
+    if (
+        not isinstance(forces, list)
+        or not forces
+        or len(set(forces)) != len(forces)
+        or not all(isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0 for f in forces)
+    ):
         raise ConfigError(f"{source}: perturbation_test.forces must be distinct forces > 0 (N), got {data['forces']!r}")
-    return PerturbationTest(tuple(forces), _int("perturbation_test.episodes", data.get("episodes", model_test.episodes)))
+    return PerturbationTest(
+        tuple(forces), _int("perturbation_test.episodes", data.get("episodes", model_test.episodes))
+    )
 
 
 def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
@@ -282,16 +338,22 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
     study = parse_study(data, str(path))
     for where, overrides in [("set", study.base), *((f"setting {s.name!r}", s.overrides) for s in study.settings)]:
         if any(override_key(o) == "episodes" for o in overrides):
-            raise ConfigError(f"{path}: {where} sets episodes, which is the study's own field (episodes: "
-                              f"{study.episodes}); one study trains one length")
+            raise ConfigError(
+                f"{path}: {where} sets episodes, which is the study's own field (episodes: "
+                f"{study.episodes}); one study trains one length"
+            )
     episodes = [o for o in extra if override_key(o) == "episodes"]
     extra = tuple(o for o in extra if override_key(o) != "episodes")
     if study.sweep_key and any(override_key(o) == study.sweep_key for o in extra):
-        raise ConfigError(f"--set {study.sweep_key}: the study sweeps {study.sweep_key}, and this would give "
-                          "its settings one value")
-    study = dataclasses.replace(study, extra=extra, runs={},
-                                episodes=_int("--set episodes", override_value(episodes[-1]))
-                                if episodes else study.episodes)
+        raise ConfigError(
+            f"--set {study.sweep_key}: the study sweeps {study.sweep_key}, and this would give its settings one value"
+        )
+    study = dataclasses.replace(
+        study,
+        extra=extra,
+        runs={},
+        episodes=_int("--set episodes", override_value(episodes[-1])) if episodes else study.episodes,
+    )
     seen: dict[tuple[str, str], str] = {}
     for setting in study.settings:
         for method in study.methods:
@@ -302,8 +364,10 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
                 raise ConfigError(f"{path}: setting {setting.name!r}, method {method!r}: {exc}") from exc
             same = (method, json.dumps(run.to_dict(), sort_keys=True))
             if same in seen:
-                raise ConfigError(f"{path}: settings {seen[same]!r} and {setting.name!r} train the same config"
-                                  f"{' (after --set)' if extra else ''}; one would repeat the other's jobs")
+                raise ConfigError(
+                    f"{path}: settings {seen[same]!r} and {setting.name!r} train the same config"
+                    f"{' (after --set)' if extra else ''}; one would repeat the other's jobs"
+                )
             seen[same] = setting.name
             study.runs[(setting.name, method)] = run
     _check_perturbation(study, path)
@@ -321,4 +385,3 @@ def _check_perturbation(study: Study, path: Path) -> None:
                     with_env_overrides(run, pt.overrides(force))
                 except ConfigError as exc:
                     raise ConfigError(f"{path}: perturbation_test, setting {setting!r}: {exc}") from None
-

@@ -21,6 +21,7 @@ folder as finished, copies them in, and trains none of them again, except the on
 the folder holds no checkpoint, so where the best seed's is missing the study says so and trains that
 seed again first (seeded: the same episodes, on the same floating point), then runs the tests.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,8 +45,14 @@ from bresa_agent.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, PoolBac
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.overrides import sets_key
 from bresa_agent.results import TIMING_KEYS, best_of, best_seed, read_record
-from bresa_agent.results_export import (code_version, commit_results, export_study, finished_rows, git_toplevel,
-                                        import_finished)
+from bresa_agent.results_export import (
+    code_version,
+    commit_results,
+    export_study,
+    finished_rows,
+    git_toplevel,
+    import_finished,
+)
 from bresa_agent.studies import PerturbationTest, Study, load_study
 
 
@@ -78,28 +85,65 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa study", description=__doc__.splitlines()[0])
     p.add_argument("config", help="a study YAML, or the name of a shipped one (nav_main, nav_sigma, smoke, ...)")
     p.add_argument("--out", type=Path, required=True, help="study directory (rerun with the same one to resume)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="parallel jobs (default: one per core; with --ray: the cluster's CPUs)")
-    p.add_argument("--ray", default=None, metavar="ADDRESS",
-                   help="run the jobs as Ray tasks: local (start a Ray instance here), auto (this machine's "
-                        "cluster), host:port or ray://host:port")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one config value in every job, after the study's own (repeatable)")
-    p.add_argument("--seeds", type=int, nargs="+", default=None, metavar="K",
-                   help="train only these of the study's seeds now; the others wait for a later run, and so "
-                        "does the model test (default: every seed)")
-    p.add_argument("--settings", nargs="+", default=None, metavar="NAME",
-                   help="train only these of the study's settings now (e.g. sigma_0.04); the others wait for a "
-                        "later run (default: every setting)")
-    p.add_argument("--methods", nargs="+", default=None, metavar="METHOD", choices=METHODS,
-                   help="train only these of the study's methods now (bresa, baseline); the others wait for a "
-                        "later run (default: every method)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel jobs (default: one per core; with --ray: the cluster's CPUs)",
+    )
+    p.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help="run the jobs as Ray tasks: local (start a Ray instance here), auto (this machine's "
+        "cluster), host:port or ray://host:port",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config value in every job, after the study's own (repeatable)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="K",
+        help="train only these of the study's seeds now; the others wait for a later run, and so "
+        "does the model test (default: every seed)",
+    )
+    p.add_argument(
+        "--settings",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="train only these of the study's settings now (e.g. sigma_0.04); the others wait for a "
+        "later run (default: every setting)",
+    )
+    p.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        metavar="METHOD",
+        choices=METHODS,
+        help="train only these of the study's methods now (bresa, baseline); the others wait for a "
+        "later run (default: every method)",
+    )
     p.add_argument("--plots", action="store_true", help="also write each run's learning curves, as bresa train does")
-    p.add_argument("--results", type=Path, default=None, metavar="DIR",
-                   help="export each finished job's small files into DIR (results/<study>: `bresa results export`), "
-                        "and count the seeds DIR holds as finished (a resume on another machine or clone)")
-    p.add_argument("--commit", action="store_true",
-                   help="with --results: git-commit DIR after each export (that folder only)")
+    p.add_argument(
+        "--results",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="export each finished job's small files into DIR (results/<study>: `bresa results export`), "
+        "and count the seeds DIR holds as finished (a resume on another machine or clone)",
+    )
+    p.add_argument(
+        "--commit", action="store_true", help="with --results: git-commit DIR after each export (that folder only)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -132,8 +176,11 @@ class _Group:
             if not isinstance(runs, list) or not all(isinstance(r, dict) for r in runs):
                 raise ConfigError(f"{path} is not a run summary (no list of runs); move it away to rerun its jobs")
             for row in runs:
-                if row.get("seed") in study.seeds and row.get("episodes") == self.run.episodes and \
-                        (self.dir / f"seed_{row['seed']}" / "episodes.csv").is_file():
+                if (
+                    row.get("seed") in study.seeds
+                    and row.get("episodes") == self.run.episodes
+                    and (self.dir / f"seed_{row['seed']}" / "episodes.csv").is_file()
+                ):
                     self.rows[row["seed"]] = row
 
     def check_config(self) -> None:
@@ -142,19 +189,27 @@ class _Group:
             previous, sets = load_saved_run(saved), self.study.overrides(self.setting)
             self.run = keep_saved(previous, self.run, lambda key: any(sets_key(o, key) for o in sets))
             if differ := config_differences(previous, self.run):
-                raise ConfigError(f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
-                                  f"of this study (in {', '.join(differ)}); choose another --out, or --set them "
-                                  "as the run has them")
+                raise ConfigError(
+                    f"{self.dir} holds a run with another config than setting {self.setting.name!r} "
+                    f"of this study (in {', '.join(differ)}); choose another --out, or --set them "
+                    "as the run has them"
+                )
         check_layout(self.run, self.dir, "the jobs", "choose another --out")
 
     def write(self) -> None:
         runs = [self.rows[s] for s in self.study.seeds if s in self.rows]
         summary: dict[str, Any] = {
-            "task": self.run.task, "method": self.method, "episodes": self.run.episodes,
-            "study": self.study.name, "setting": self.setting.name, "value": self.setting.value,
-            "overrides": self.study.overrides(self.setting), "runs": runs,
+            "task": self.run.task,
+            "method": self.method,
+            "episodes": self.run.episodes,
+            "study": self.study.name,
+            "setting": self.setting.name,
+            "value": self.setting.value,
+            "overrides": self.study.overrides(self.setting),
+            "runs": runs,
             "mean_successes": _mean(r["successes"] for r in runs),
-            "mean_violations": _mean(r["violations"] for r in runs)}
+            "mean_violations": _mean(r["violations"] for r in runs),
+        }
         if self.failed:
             summary["failed"] = {str(s): why for s, why in sorted(self.failed.items())}
         atomic.write_json(self.dir / "summary.json", summary)
@@ -168,8 +223,10 @@ class _Group:
         previous, sets = load_saved_run(src / "config.yaml"), self.study.overrides(self.setting)
         kept = keep_saved(previous, self.run, lambda key: any(sets_key(o, key) for o in sets))
         if differ := config_differences(previous, kept):
-            raise ConfigError(f"--results {src} holds a run with another config than setting {self.setting.name!r} "
-                              f"of this study (in {', '.join(differ)}); choose another --results")
+            raise ConfigError(
+                f"--results {src} holds a run with another config than setting {self.setting.name!r} "
+                f"of this study (in {', '.join(differ)}); choose another --results"
+            )
         if not (self.dir / "config.yaml").is_file():
             self.run = kept
         check_layout(self.run, src, "the results", "choose another --results")
@@ -185,9 +242,13 @@ class _Group:
             done = json.loads(path.read_text())
         except (OSError, UnicodeDecodeError, ValueError):
             return False  # a damaged result: the test runs again (resuming its episodes.csv) and rewrites it
-        return isinstance(done, dict) and done.get("runs") == job.episodes and \
-            done.get("test_seed") == job.test_seed and done.get("seed") == best_of(self.rows.values()) and \
-            done.get("env", []) == list(job.env_overrides)
+        return (
+            isinstance(done, dict)
+            and done.get("runs") == job.episodes
+            and done.get("test_seed") == job.test_seed
+            and done.get("seed") == best_of(self.rows.values())
+            and done.get("env", []) == list(job.env_overrides)
+        )
 
     def write_perturbation(self, pt: PerturbationTest, levels: Sequence[Job]) -> None:
         """``perturbation.json``: the levels done of the perturbation test (``levels``: its jobs, by force)."""
@@ -198,10 +259,20 @@ class _Group:
             if self.test_done(job):
                 result = json.loads((self.dir / default_out(None, job.env_overrides)).read_text())
                 done.append({"push_force": force, **{k: result[k] for k in LEVEL_KEYS if k in result}})
-        atomic.write_json(self.dir / "perturbation.json", {
-            "task": self.run.task, "method": self.method, "seed": best_of(self.rows.values()),
-            "test_seed": levels[0].test_seed, "runs": pt.episodes, "forces": list(pt.forces),
-            "push_rate": self.run.env.push_rate, "push_duration": self.run.env.push_duration, "levels": done})
+        atomic.write_json(
+            self.dir / "perturbation.json",
+            {
+                "task": self.run.task,
+                "method": self.method,
+                "seed": best_of(self.rows.values()),
+                "test_seed": levels[0].test_seed,
+                "runs": pt.episodes,
+                "forces": list(pt.forces),
+                "push_rate": self.run.env.push_rate,
+                "push_duration": self.run.env.push_duration,
+                "levels": done,
+            },
+        )
 
     def compare_retrained(self, seed: int, row: dict[str, Any]) -> str:
         """One line: the seed trained again for its checkpoint against its row in the results."""
@@ -227,8 +298,13 @@ def _one_line(exc: BaseException) -> str:
 
 def bar_counts(counts: dict[str, int], running: int, records: dict) -> dict[str, int]:
     """The progress bar's postfix: jobs done, running, failed, retried and skipped (its n counts the ended)."""
-    return dict(done=counts["done"], running=running, failed=counts["failed"], retried=counts["retried"],
-                skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"])
+    return dict(
+        done=counts["done"],
+        running=running,
+        failed=counts["failed"],
+        retried=counts["retried"],
+        skipped=len(records) - counts["done"] - counts["failed"] - counts["interrupted"],
+    )
 
 
 def _chosen(flag: str, given: Sequence | None, allowed: Sequence) -> set:
@@ -274,9 +350,14 @@ class _Results:
         resumes from it) into it; returns the study record to resume (DIR's where ``--out`` has none)."""
         for g in groups.values():
             src = self.folder / g.setting.name / g.method
-            rows = {s: r for s, r in finished_rows(src).items()
-                    if s in self.study.seeds and r.get("episodes") == g.run.episodes and s not in g.rows
-                    and not (g.dir / f"seed_{s}" / "checkpoint.pt").is_file()}
+            rows = {
+                s: r
+                for s, r in finished_rows(src).items()
+                if s in self.study.seeds
+                and r.get("episodes") == g.run.episodes
+                and s not in g.rows
+                and not (g.dir / f"seed_{s}" / "checkpoint.pt").is_file()
+            }
             import_finished(src, g.dir, sorted(rows))
             g.rows.update(rows)
             g.source = src
@@ -321,8 +402,16 @@ def _read_before(out: Path) -> dict[str, Any]:
 class _Runner:
     """One run of ``bresa study``: its jobs planned, run on a backend, recorded."""
 
-    def __init__(self, study: Study, out: Path, groups: dict[tuple[str, str], _Group], backend,
-                 before: dict[str, Any], chosen: tuple[set, set, set], results: _Results | None):
+    def __init__(
+        self,
+        study: Study,
+        out: Path,
+        groups: dict[tuple[str, str], _Group],
+        backend,
+        before: dict[str, Any],
+        chosen: tuple[set, set, set],
+        results: _Results | None,
+    ):
         self.study, self.out, self.groups, self.backend, self.before = study, out, groups, backend, before
         self.chosen, self.chosen_settings, self.chosen_methods = chosen
         self.results = results
@@ -337,9 +426,14 @@ class _Runner:
         self.last_shown: tuple[dict[str, Any], int] | None = None
         self.episodes, self.counted_jobs, self.episodes_counted = "", [], -EPISODES_POLL_S
         mt = study.model_test
-        self.tests = [g for g in groups.values()  # of the chosen settings and methods: the others wait, as training
-                      if mt and g.method in mt.methods and g.setting.name in self.chosen_settings
-                      and g.method in self.chosen_methods]
+        self.tests = [
+            g
+            for g in groups.values()  # of the chosen settings and methods: the others wait, as training
+            if mt
+            and g.method in mt.methods
+            and g.setting.name in self.chosen_settings
+            and g.method in self.chosen_methods
+        ]
 
     def skipped(self, key: str, **now: Any) -> dict[str, Any]:
         """A job finished before: its earlier record (host, timings), marked skipped for this run."""
@@ -352,10 +446,32 @@ class _Runner:
     def test_jobs(self, g: _Group) -> list[Job]:
         """The group's model test and, with ``perturbation_test``, its levels (the same test, pushed)."""
         mt, pt = self.study.model_test, self.study.perturbation_test
-        jobs = [Job("evaluate", g.setting.name, g.method, -1, g.run, str(g.dir), episodes=mt.episodes,
-                    test_seed=mt.test_seed)]
-        return jobs + [Job("evaluate", g.setting.name, g.method, -1, g.run, str(g.dir), episodes=pt.episodes,
-                           test_seed=mt.test_seed, env_overrides=pt.overrides(f)) for f in (pt.forces if pt else ())]
+        jobs = [
+            Job(
+                "evaluate",
+                g.setting.name,
+                g.method,
+                -1,
+                g.run,
+                str(g.dir),
+                episodes=mt.episodes,
+                test_seed=mt.test_seed,
+            )
+        ]
+        return jobs + [
+            Job(
+                "evaluate",
+                g.setting.name,
+                g.method,
+                -1,
+                g.run,
+                str(g.dir),
+                episodes=pt.episodes,
+                test_seed=mt.test_seed,
+                env_overrides=pt.overrides(f),
+            )
+            for f in (pt.forces if pt else ())
+        ]
 
     def plan(self) -> None:
         """Queue the unfinished training jobs, seed-major (a study stopped part-way has like-for-like seeds of
@@ -364,10 +480,14 @@ class _Runner:
             for g in self.groups.values():
                 job = self.train_job(g, seed)
                 if seed in g.rows:
-                    self.records[job.key] = self.skipped(job.key, wall_s=g.rows[seed].get("wall_s"),
-                                                         job_wall_s=g.rows[seed].get("job_wall_s"))
-                elif seed not in self.chosen or g.setting.name not in self.chosen_settings or \
-                        g.method not in self.chosen_methods:
+                    self.records[job.key] = self.skipped(
+                        job.key, wall_s=g.rows[seed].get("wall_s"), job_wall_s=g.rows[seed].get("job_wall_s")
+                    )
+                elif (
+                    seed not in self.chosen
+                    or g.setting.name not in self.chosen_settings
+                    or g.method not in self.chosen_methods
+                ):
                     g.deferred.add(seed)
                 else:
                     g.pending.add(seed)
@@ -399,9 +519,11 @@ class _Runner:
         todo = self.todo_tests(g)
         seed = best_seed(g.dir) if todo else None
         if seed is not None and not (g.dir / f"seed_{seed}" / "checkpoint.pt").is_file() and seed not in g.retrained:
-            self.say(f"the model test of {g.setting.name}/{g.method} needs its best seed {seed}'s checkpoint, which "
-                     f"{g.dir} does not hold (its results came from --results): training seed {seed} again "
-                     "(seeded as before) first")
+            self.say(
+                f"the model test of {g.setting.name}/{g.method} needs its best seed {seed}'s checkpoint, which "
+                f"{g.dir} does not hold (its results came from --results): training seed {seed} again "
+                "(seeded as before) first"
+            )
             g.retrained.add(seed)
             g.rows.pop(seed)
             g.write()
@@ -431,8 +553,12 @@ class _Runner:
             if show_progress:
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=len(self.queue) + sum(g.counted for g in self.tests), desc=f"study {self.study.name}",
-                                unit="job", dynamic_ncols=True)
+                self.bar = tqdm(
+                    total=len(self.queue) + sum(g.counted for g in self.tests),
+                    desc=f"study {self.study.name}",
+                    unit="job",
+                    dynamic_ncols=True,
+                )
             for g in self.tests:  # groups whose training was complete already
                 if not g.pending and not g.deferred and g.rows:
                     self.start_tests(g)
@@ -464,8 +590,10 @@ class _Runner:
 
     def wind_down(self) -> None:
         if not self.said:
-            self.say(f"interrupt: stopping {len(self.inflight)} running jobs at their last checkpoint, "
-                     f"{len(self.queue)} not started (Ctrl-C again to stop waiting)")
+            self.say(
+                f"interrupt: stopping {len(self.inflight)} running jobs at their last checkpoint, "
+                f"{len(self.queue)} not started (Ctrl-C again to stop waiting)"
+            )
             self.said = True
         self.counts["not_started"] += len(self.queue)
         if self.bar:
@@ -473,16 +601,24 @@ class _Runner:
         self.queue.clear()
         if self.inflight and self.reinterrupt.due(self.ctrl_c.at):
             if self.reinterrupt.times > 1:
-                self.say(f"{len(self.inflight)} jobs still running {INTERRUPT_AGAIN_S:.0f} s after their interrupt: "
-                         "interrupting them again")
+                self.say(
+                    f"{len(self.inflight)} jobs still running {INTERRUPT_AGAIN_S:.0f} s after their interrupt: "
+                    "interrupting them again"
+                )
             self.backend.interrupt(list(self.inflight))
 
     def show(self) -> None:
         """A log file gets a line when the counts change; a terminal also sees the clock run."""
         running = [job for job, _ in self.inflight.values() if job.kind == "train"]
         if running != self.counted_jobs or time.perf_counter() - self.episodes_counted >= EPISODES_POLL_S:
-            self.episodes = (f"{sum(episodes_written(job) for job in running)}/"  # of the running jobs
-                             f"{sum(job.run.episodes for job in running)}") if running else ""
+            self.episodes = (
+                (
+                    f"{sum(episodes_written(job) for job in running)}/"  # of the running jobs
+                    f"{sum(job.run.episodes for job in running)}"
+                )
+                if running
+                else ""
+            )
             self.counted_jobs, self.episodes_counted = running, time.perf_counter()
         shown = bar_counts(self.counts, len(self.inflight), self.records)
         if self.episodes:
@@ -518,8 +654,10 @@ class _Runner:
         else:
             self.done(job, g, res)
         if self.bar:  # the counts first: update() draws the bar
-            shown = {**bar_counts(self.counts, len(self.inflight), self.records),
-                     **({"episodes": self.episodes} if self.episodes else {})}
+            shown = {
+                **bar_counts(self.counts, len(self.inflight), self.records),
+                **({"episodes": self.episodes} if self.episodes else {}),
+            }
             self.bar.set_postfix(shown, refresh=False)
             self.bar.update(1)
             self.last_shown = (shown, self.bar.n)
@@ -532,8 +670,12 @@ class _Runner:
 
     def stopped(self, job: Job, t0: float | None) -> None:
         self.counts["interrupted"] += 1
-        self.records[job.key] = {"job": job.key, "status": "interrupted", "attempts": self.attempts[job.key],
-                                 **({"job_wall_s": round(time.perf_counter() - t0, 2)} if t0 is not None else {})}
+        self.records[job.key] = {
+            "job": job.key,
+            "status": "interrupted",
+            "attempts": self.attempts[job.key],
+            **({"job_wall_s": round(time.perf_counter() - t0, 2)} if t0 is not None else {}),
+        }
 
     def failed(self, job: Job, g: _Group, failure: Exception, t0: float) -> bool:
         """A job that raised: retried (False) or, on its last attempt, recorded as failed (True)."""
@@ -543,12 +685,20 @@ class _Runner:
             self.say(f"job {job.key} failed (attempt {self.attempts[job.key]} of {MAX_ATTEMPTS}), retrying: {why}")
             self.queue.append(job)
             return False
-        detail = "" if isinstance(failure, atomic.WriteFailed) else \
-            "\n" + "".join(traceback.format_exception(failure)).rstrip()  # a full disk: its one line says it all
+        detail = (
+            ""
+            if isinstance(failure, atomic.WriteFailed)
+            else "\n" + "".join(traceback.format_exception(failure)).rstrip()
+        )  # a full disk: its one line says it all
         self.say(f"job {job.key} failed {MAX_ATTEMPTS} times: {why}{detail}")
         self.counts["failed"] += 1
-        self.records[job.key] = {"job": job.key, "status": "failed", "attempts": self.attempts[job.key],
-                                 "error": why, "job_wall_s": round(time.perf_counter() - t0, 2)}
+        self.records[job.key] = {
+            "job": job.key,
+            "status": "failed",
+            "attempts": self.attempts[job.key],
+            "error": why,
+            "job_wall_s": round(time.perf_counter() - t0, 2),
+        }
         if job.kind == "train":
             g.failed[job.seed] = why
             g.pending.discard(job.seed)
@@ -557,9 +707,15 @@ class _Runner:
 
     def done(self, job: Job, g: _Group, res: dict[str, Any]) -> None:
         self.counts["done"] += 1
-        self.records[job.key] = {"job": job.key, "status": "done", "attempts": self.attempts[job.key],
-                                 "wall_s": res["result"].get("wall_s"), "job_wall_s": res["job_wall_s"],
-                                 "host": res["host"], **{k: res["result"][k] for k in TIMING_KEYS if k in res["result"]}}
+        self.records[job.key] = {
+            "job": job.key,
+            "status": "done",
+            "attempts": self.attempts[job.key],
+            "wall_s": res["result"].get("wall_s"),
+            "job_wall_s": res["job_wall_s"],
+            "host": res["host"],
+            **{k: res["result"][k] for k in TIMING_KEYS if k in res["result"]},
+        }
         if job.kind == "train":
             if job.seed in g.retrained and job.seed in g.taken:
                 self.say(g.compare_retrained(job.seed, res["result"]))
@@ -583,26 +739,49 @@ class _Runner:
         """The study record (``out/study.json``): this run's counts, every run of the command so far (a resumed
         study's wall time is their sum) and each job's record."""
         jobs = sorted(self.records.values(), key=lambda r: r["job"])
-        record = {"study": self.study.name, "task": self.study.task, "out": str(self.out), "backend": self.backend.name,
-                  "workers": self.backend.workers, "wall_s": round(time.perf_counter() - started, 2),
-                  "ran": sum(r["status"] != "skipped" for r in jobs),
-                  "skipped": sum(r["status"] == "skipped" for r in jobs),
-                  "failed": sum(r["status"] == "failed" for r in jobs), "retried": self.counts["retried"],
-                  "interrupted": self.ctrl_c.at is not None, "not_started": self.counts["not_started"],
-                  "deferred": sum(len(g.deferred) for g in self.groups.values()), "code": code}
+        record = {
+            "study": self.study.name,
+            "task": self.study.task,
+            "out": str(self.out),
+            "backend": self.backend.name,
+            "workers": self.backend.workers,
+            "wall_s": round(time.perf_counter() - started, 2),
+            "ran": sum(r["status"] != "skipped" for r in jobs),
+            "skipped": sum(r["status"] == "skipped" for r in jobs),
+            "failed": sum(r["status"] == "failed" for r in jobs),
+            "retried": self.counts["retried"],
+            "interrupted": self.ctrl_c.at is not None,
+            "not_started": self.counts["not_started"],
+            "deferred": sum(len(g.deferred) for g in self.groups.values()),
+            "code": code,
+        }
         before = self.before
         runs = before.get("invocations") or ([{k: before[k] for k in INVOCATION_KEYS if k in before}] if before else [])
-        record["invocations"] = [*runs, {"started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_started)),
-                                         **{k: record[k] for k in INVOCATION_KEYS if k != "started"}}]
+        record["invocations"] = [
+            *runs,
+            {
+                "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t_started)),
+                **{k: record[k] for k in INVOCATION_KEYS if k != "started"},
+            },
+        ]
         record["wall_s_all"] = round(sum(r.get("wall_s") or 0.0 for r in record["invocations"]), 2)
         record["jobs"] = jobs
         return record
 
 
-def run_study(study: Study, out: Path, workers: int | None = None, ray: str | None = None,
-              show_progress: bool = True, plots: bool = False, seeds: Sequence[int] | None = None,
-              settings: Sequence[str] | None = None, methods: Sequence[str] | None = None,
-              results: Path | None = None, commit: bool = False) -> dict[str, Any]:
+def run_study(
+    study: Study,
+    out: Path,
+    workers: int | None = None,
+    ray: str | None = None,
+    show_progress: bool = True,
+    plots: bool = False,
+    seeds: Sequence[int] | None = None,
+    settings: Sequence[str] | None = None,
+    methods: Sequence[str] | None = None,
+    results: Path | None = None,
+    commit: bool = False,
+) -> dict[str, Any]:
     """Run every unfinished job of ``study`` into ``out`` (of ``seeds``, ``settings`` and ``methods`` only, when given:
     the other jobs and their model tests wait for a later run); returns the study record (also
     ``out/study.json``). ``results``: export each finished job there, take its finished seeds (``_Results``);
@@ -610,8 +789,11 @@ def run_study(study: Study, out: Path, workers: int | None = None, ray: str | No
     Raises ConfigError before writing anything when the output holds other configs or Ray is unreachable."""
     started, t_started = time.perf_counter(), time.time()
     out = Path(out)
-    chosen = (_chosen("seeds", seeds, study.seeds), _chosen("settings", settings, [s.name for s in study.settings]),
-              _chosen("methods", methods, study.methods))
+    chosen = (
+        _chosen("seeds", seeds, study.seeds),
+        _chosen("settings", settings, [s.name for s in study.settings]),
+        _chosen("methods", methods, study.methods),
+    )
     if commit and results is None:
         raise ConfigError("--commit commits the --results folder: give --results DIR")
     _check_out(study, out)
@@ -648,24 +830,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     worker_sigint.command_takes_ctrl_c()
     try:
         study = load_study(args.config, tuple(args.overrides))
-        record = run_study(study, args.out, args.workers, args.ray, show_progress=not args.quiet, plots=args.plots,
-                           seeds=args.seeds, settings=args.settings, methods=args.methods, results=args.results,
-                           commit=args.commit)
+        record = run_study(
+            study,
+            args.out,
+            args.workers,
+            args.ray,
+            show_progress=not args.quiet,
+            plots=args.plots,
+            seeds=args.seeds,
+            settings=args.settings,
+            methods=args.methods,
+            results=args.results,
+            commit=args.commit,
+        )
     except ConfigError as exc:
         print(f"bresa study: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # the second Ctrl-C
-        print("bresa study: interrupted again: not waiting for the running jobs; the same command resumes the "
-              "study from their last checkpoints", file=sys.stderr)
+        print(
+            "bresa study: interrupted again: not waiting for the running jobs; the same command resumes the "
+            "study from their last checkpoints",
+            file=sys.stderr,
+        )
         return 130
     n_jobs = len(record["jobs"])
     stopped = sum(r["status"] == "interrupted" for r in record["jobs"])
-    print(f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed'] - stopped} run, "
-          f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
-          f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json")
+    print(
+        f"study {study.name}: {n_jobs} jobs ({record['ran'] - record['failed'] - stopped} run, "
+        f"{record['skipped']} skipped, {record['failed']} failed{f', {stopped} interrupted' if stopped else ''}) "
+        f"on {record['backend']} x{record['workers']} in {record['wall_s']:.1f} s -> {args.out}/study.json"
+    )
     if record["deferred"]:
-        print(f"  {record['deferred']} training jobs of the other seeds, settings or methods (and their model tests) "
-              f"left for a later run: the same command without --seeds, --settings or --methods runs them")
+        print(
+            f"  {record['deferred']} training jobs of the other seeds, settings or methods (and their model tests) "
+            f"left for a later run: the same command without --seeds, --settings or --methods runs them"
+        )
     for r in record["jobs"]:
         if r["status"] == "done":
             parts = ", ".join(f"{k.split('_')[0]} {r[k]:.0f} s" for k in TIMING_KEYS if k in r)
@@ -673,8 +872,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif r["status"] == "failed":
             print(f"  {r['job']:<40} FAILED after {r['attempts']} attempts: {r['error']}", file=sys.stderr)
     if record["interrupted"]:
-        print(f"bresa study: interrupted: {stopped} running jobs stopped at their last checkpoint, "
-              f"{record['not_started']} not started; the same command resumes the study", file=sys.stderr)
+        print(
+            f"bresa study: interrupted: {stopped} running jobs stopped at their last checkpoint, "
+            f"{record['not_started']} not started; the same command resumes the study",
+            file=sys.stderr,
+        )
         return 130
     return 1 if record["failed"] else 0
 

@@ -1,4 +1,5 @@
 """The task registry: how to build each task's env and collect its offline data."""
+
 from __future__ import annotations
 
 import numpy as np

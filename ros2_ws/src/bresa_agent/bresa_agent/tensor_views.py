@@ -1,6 +1,7 @@
 """The torch side of the explicit updates: numpy views of a module's tensors for ``explicit_kernels``,
 torch's Adam optimizers stepped by its ``adam_step`` on their own state, and where the tensors are (the
 views are made again when one moves)."""
+
 from __future__ import annotations
 
 import logging
@@ -21,7 +22,7 @@ class Adam:
     checkpoint resumes under either update. ``grads``: views to step from, where not the ``.grad``."""
 
     def __init__(self, opt: torch.optim.Adam, grads: tuple[np.ndarray, ...] | None = None):
-        group, = opt.param_groups
+        (group,) = opt.param_groups
         if group["weight_decay"] or group["amsgrad"] or group["maximize"]:
             raise ValueError("the explicit updates step plain Adam only (no weight decay, amsgrad or maximize)")
         self.opt, self.params, self.grads = opt, list(group["params"]), grads
@@ -31,11 +32,17 @@ class Adam:
         opt = self.opt
         for p in self.params:
             if not opt.state[p]:
-                opt.state[p].update(step=torch.zeros((), dtype=torch.float32), exp_avg=torch.zeros_like(p),
-                                    exp_avg_sq=torch.zeros_like(p))
+                opt.state[p].update(
+                    step=torch.zeros((), dtype=torch.float32),
+                    exp_avg=torch.zeros_like(p),
+                    exp_avg_sq=torch.zeros_like(p),
+                )
         flat = lambda ts: tuple(t.detach().numpy().reshape(-1) for t in ts)  # noqa: E731 (views)
-        self.views = (flat(self.params), self.grads or flat(p.grad for p in self.params),
-                      *(flat(opt.state[p][k] for p in self.params) for k in ("exp_avg", "exp_avg_sq", "step")))
+        self.views = (
+            flat(self.params),
+            self.grads or flat(p.grad for p in self.params),
+            *(flat(opt.state[p][k] for p in self.params) for k in ("exp_avg", "exp_avg_sq", "step")),
+        )
 
     def step(self) -> None:
         group = self.opt.param_groups[0]
@@ -69,9 +76,16 @@ def grad_views(params) -> tuple[np.ndarray, ...]:
 def where(tensors, params, optimizers) -> tuple[int, ...]:
     """Where the tensors, the parameters' ``.grad`` and the optimizers' state are: views made of them are
     made again when this changes (a copied module, a ``.grad`` set to None, a loaded ``state_dict``)."""
-    return (*(t.data_ptr() for t in tensors), *(-1 if p.grad is None else p.grad.data_ptr() for p in params),
-            *(s for o in optimizers if o is not None
-              for s in (id(o.state), *(t.data_ptr() for st in o.state.values() for t in st.values()))))
+    return (
+        *(t.data_ptr() for t in tensors),
+        *(-1 if p.grad is None else p.grad.data_ptr() for p in params),
+        *(
+            s
+            for o in optimizers
+            if o is not None
+            for s in (id(o.state), *(t.data_ptr() for st in o.state.values() for t in st.values()))
+        ),
+    )
 
 
 def explicit_or_autograd(make: Callable[[], T], what: str) -> T | None:

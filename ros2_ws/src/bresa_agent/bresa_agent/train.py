@@ -8,6 +8,7 @@ Ctrl-C (SIGINT to the command, or to its process group) stops every seed; each k
 names the interrupted ones, and the command says how to resume (``--resume``) and exits 130. A second
 Ctrl-C terminates the seeds' processes (their checkpoints are written atomically) and exits 130.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,8 +29,17 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run, ros_parameters)
+from bresa_agent.config import (
+    METHODS,
+    TASK_ENV_CONFIGS,
+    ConfigError,
+    RunConfig,
+    check_files,
+    check_seeds,
+    load_run_config,
+    load_saved_run,
+    ros_parameters,
+)
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
 from bresa_agent.overrides import sets_key
@@ -46,22 +56,44 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the config's)")
     p.add_argument("--out", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=None, help="YAML overriding the task defaults")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one config value, e.g. agent.eps_safe=0.4 (repeatable)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config value, e.g. agent.eps_safe=0.4 (repeatable)",
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
     p.add_argument("--workers", type=int, default=None, help="parallel seeds (default: one per core)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--transport", choices=("inproc", "ros"), default="inproc",
-                   help="inproc: the env in this process (default, fast); ros: the maze through the node graph "
-                        "(sim and controller nodes running, e.g. `bresa launch maze`), one seed")
-    p.add_argument("--action-timeout", type=float, default=10.0,
-                   help="--transport ros: seconds to wait for an action's result before the episode fails")
-    p.add_argument("--graph-timeout", type=float, default=60.0,
-                   help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
-                        "(exit 2) and at each reset: then training stops, checkpointed (continue with --resume)")
-    p.add_argument("--offline-dir", type=Path, default=None,
-                   help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
-                        "runs the same directory to collect it once")
+    p.add_argument(
+        "--transport",
+        choices=("inproc", "ros"),
+        default="inproc",
+        help="inproc: the env in this process (default, fast); ros: the maze through the node graph "
+        "(sim and controller nodes running, e.g. `bresa launch maze`), one seed",
+    )
+    p.add_argument(
+        "--action-timeout",
+        type=float,
+        default=10.0,
+        help="--transport ros: seconds to wait for an action's result before the episode fails",
+    )
+    p.add_argument(
+        "--graph-timeout",
+        type=float,
+        default=60.0,
+        help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
+        "(exit 2) and at each reset: then training stops, checkpointed (continue with --resume)",
+    )
+    p.add_argument(
+        "--offline-dir",
+        type=Path,
+        default=None,
+        help="cache of the shared offline dataset (offline.seed set); default OUT/offline. Give two "
+        "runs the same directory to collect it once",
+    )
     return p
 
 
@@ -87,12 +119,16 @@ def resolve(args: argparse.Namespace) -> RunConfig:
             run = dataclasses.replace(run, episodes=previous.episodes)
         if dataclasses.replace(previous, episodes=run.episodes) != run:
             differ = [k for k in config_differences(previous, run) if k != "episodes"]
-            raise ConfigError(f"the config differs from the run being resumed in {saved}: {', '.join(differ)}; "
-                              "--set them as the run has them, or train into another --out")
+            raise ConfigError(
+                f"the config differs from the run being resumed in {saved}: {', '.join(differ)}; "
+                "--set them as the run has them, or train into another --out"
+            )
         if run.episodes < previous.episodes:
-            raise ConfigError(f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
-                              f"{previous.episodes}; a resumed run trains on to as many or more "
-                              f"(--episodes {previous.episodes} or above)")
+            raise ConfigError(
+                f"episodes {run.episodes} ({given}): the run in {args.out} trains to "
+                f"{previous.episodes}; a resumed run trains on to as many or more "
+                f"(--episodes {previous.episodes} or above)"
+            )
         check_layout(run, args.out, "the run", "train into another --out")
         _earlier_summary(args.out)  # a damaged one: exit 2 now, not after the training
     check_seeds(args.seeds)
@@ -122,14 +158,22 @@ def _given(args: argparse.Namespace, key: str) -> str | None:
     return None
 
 
-def _worker(run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None) -> dict[str, Any]:
+def _worker(
+    run: RunConfig, seed: int, seed_dir: str, resume: bool, queue, offline_dir: str | None = None
+) -> dict[str, Any]:
     from bresa_agent.runtime import single_thread_cpu
     from bresa_agent.trainer import train_seed
 
     with worker_sigint.job(f"seed {seed}"):
         single_thread_cpu()
-        return train_seed(run, seed, Path(seed_dir), resume, progress=queue.put if queue is not None else None,
-                          offline_dir=Path(offline_dir) if offline_dir else None)
+        return train_seed(
+            run,
+            seed,
+            Path(seed_dir),
+            resume,
+            progress=queue.put if queue is not None else None,
+            offline_dir=Path(offline_dir) if offline_dir else None,
+        )
 
 
 class ProgressBars:
@@ -138,8 +182,10 @@ class ProgressBars:
     def __init__(self, seeds: Sequence[int], episodes: int, method: str):
         from tqdm import tqdm
 
-        self.bars = {s: tqdm(total=episodes, desc=f"{method} seed {s}", position=i, leave=True, dynamic_ncols=True)
-                     for i, s in enumerate(seeds)}
+        self.bars = {
+            s: tqdm(total=episodes, desc=f"{method} seed {s}", position=i, leave=True, dynamic_ncols=True)
+            for i, s in enumerate(seeds)
+        }
 
     def update(self, msg: dict[str, Any]) -> None:
         bar = self.bars[msg["seed"]]
@@ -155,8 +201,16 @@ class ProgressBars:
             bar.close()
 
 
-def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False, workers: int | None = None,
-          plots: bool = True, show_progress: bool = True, offline_dir: Path | None = None) -> dict[str, Any]:
+def train(
+    run: RunConfig,
+    seeds: Sequence[int],
+    out: Path,
+    resume: bool = False,
+    workers: int | None = None,
+    plots: bool = True,
+    show_progress: bool = True,
+    offline_dir: Path | None = None,
+) -> dict[str, Any]:
     begin_run_dir(run, out)
     workers = workers or min(len(seeds), os.cpu_count() or 1)
     ctx = mp.get_context("spawn")
@@ -172,10 +226,15 @@ def train(run: RunConfig, seeds: Sequence[int], out: Path, resume: bool = False,
     pool: ProcessPoolExecutor | None = None
     try:
         ctrl_c.install()
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=worker_sigint.spawn_context(),
-                                   initializer=worker_sigint.install)
-        futures = {pool.submit(_worker, run, s, str(out / f"seed_{s}"), resume, queue,
-                               str(offline_dir) if offline_dir else None): s for s in seeds}
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=worker_sigint.spawn_context(), initializer=worker_sigint.install
+        )
+        futures = {
+            pool.submit(
+                _worker, run, s, str(out / f"seed_{s}"), resume, queue, str(offline_dir) if offline_dir else None
+            ): s
+            for s in seeds
+        }
         pending = set(futures)
         cancelled = False
         while pending:
@@ -224,13 +283,24 @@ def _drain(queue, bars: ProgressBars | None) -> None:
             bars.update(msg)
 
 
-def _write_summary(out: Path, run: RunConfig, runs: list[dict[str, Any]], failures: dict[int, str],
-                   interrupted: list[int], behind: list[int]) -> dict[str, Any]:
+def _write_summary(
+    out: Path,
+    run: RunConfig,
+    runs: list[dict[str, Any]],
+    failures: dict[int, str],
+    interrupted: list[int],
+    behind: list[int],
+) -> dict[str, Any]:
     """``out/summary.json``: the finished seeds' rows and means, and which seeds failed, were interrupted
     (every seed ended in one of the three) or are behind."""
-    summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "runs": runs,
-               "mean_successes": _mean(r["successes"] for r in runs),
-               "mean_violations": _mean(r["violations"] for r in runs)}
+    summary = {
+        "task": run.task,
+        "method": run.method,
+        "episodes": run.episodes,
+        "runs": runs,
+        "mean_successes": _mean(r["successes"] for r in runs),
+        "mean_violations": _mean(r["violations"] for r in runs),
+    }
     if failures:
         summary["failed"] = {str(s): why for s, why in failures.items()}
     if interrupted:
@@ -246,8 +316,14 @@ def _write_summary(out: Path, run: RunConfig, runs: list[dict[str, Any]], failur
     return summary
 
 
-def _collect(future, seed: int, results: dict[int, dict[str, Any]], failures: dict[int, str],
-             interrupted: list[int], ctrl_c: bool) -> None:
+def _collect(
+    future,
+    seed: int,
+    results: dict[int, dict[str, Any]],
+    failures: dict[int, str],
+    interrupted: list[int],
+    ctrl_c: bool,
+) -> None:
     """A seed's finished future into ``results``, ``failures`` or ``interrupted`` (``ctrl_c``: a Ctrl-C came)."""
     try:
         results[seed] = future.result()
@@ -266,26 +342,37 @@ def _collect(future, seed: int, results: dict[int, dict[str, Any]], failures: di
         traceback.print_exception(exc, file=sys.stderr)
 
 
-def _with_earlier(out: Path, run: RunConfig, seeds: Sequence[int],
-                  runs: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[int]]:
+def _with_earlier(
+    out: Path, run: RunConfig, seeds: Sequence[int], runs: list[dict[str, Any]]
+) -> tuple[list[dict[str, Any]], list[int]]:
     """``runs`` with the seeds an earlier call finished in ``out``, and the seeds still behind: those an
     earlier call left interrupted, failed or trained to another count, not run now (said on stderr)."""
     summary = _earlier_summary(out)
     earlier = [r for r in summary.get("runs", []) if r.get("seed") not in seeds]
     behind = sorted(r["seed"] for r in earlier if r.get("episodes") != run.episodes)  # trained to another count
     runs = sorted([r for r in earlier if r["seed"] not in behind] + runs, key=lambda r: r["seed"])
-    unfinished = {int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {}),
-                                   *summary.get("behind", [])]}
+    unfinished = {
+        int(s) for s in [*summary.get("interrupted", []), *summary.get("failed", {}), *summary.get("behind", [])]
+    }
     behind = sorted(set(behind) | (unfinished - set(seeds) - {r["seed"] for r in runs}))
     if behind:
-        print(f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
-              f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json", file=sys.stderr)
+        print(
+            f"seeds {behind} of {out} have not trained to {run.episodes} episodes: resume them too "
+            f"(--seeds ... {' '.join(map(str, behind))}) to count them in summary.json",
+            file=sys.stderr,
+        )
     return runs, behind
 
 
-def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
-                     offline_dir: Path | None = None, action_timeout: float = 10.0,
-                     graph_timeout: float = 60.0) -> dict[str, Any]:
+def train_over_graph(
+    run: RunConfig,
+    seed: int,
+    out: Path,
+    resume: bool = False,
+    offline_dir: Path | None = None,
+    action_timeout: float = 10.0,
+    graph_timeout: float = 60.0,
+) -> dict[str, Any]:
     """One seed through the node graph: the same trainer, with the GraphEnv and the critic exported to
     the controller after pretraining and after every episode. A reset waits ``graph_timeout`` s for the
     nodes: TimeoutError if they never came up, ``GraphLost`` in mid-run (the episodes done checkpointed)."""
@@ -298,29 +385,49 @@ def train_over_graph(run: RunConfig, seed: int, out: Path, resume: bool = False,
     try:
         differ = session.differences(run.method, run.agent.eps_safe)  # waits for the controller and the sim
         if differ:  # the run's config.yaml would not say what the nodes ran
-            raise ConfigError("the graph's nodes run other settings than this run: " + "; ".join(
-                f"{key}: {node!r} in the node, {mine!r} in the run" for key, (node, mine) in differ.items()) +
-                ". Launch the nodes with the run's (`bresa launch maze set:=env.KEY=VALUE` passes env settings "
+            raise ConfigError(
+                "the graph's nodes run other settings than this run: "
+                + "; ".join(f"{key}: {node!r} in the node, {mine!r} in the run" for key, (node, mine) in differ.items())
+                + ". Launch the nodes with the run's (`bresa launch maze set:=env.KEY=VALUE` passes env settings "
                 "on, method:= the reflex, eps_safe:= its threshold) or train with theirs (--set env.KEY=VALUE, "
-                "--set agent.eps_safe=X)")
+                "--set agent.eps_safe=X)"
+            )
         begin_run_dir(run, out)
 
         def report(msg: dict[str, Any]) -> None:
             if msg.get("phase") == "train":
-                print(f"episode {msg.get('episode')}: successes {msg.get('success', 0)}, "
-                      f"violations {msg.get('violation', 0)}, reflexes {msg.get('reflexes', 0)}", flush=True)
+                print(
+                    f"episode {msg.get('episode')}: successes {msg.get('success', 0)}, "
+                    f"violations {msg.get('violation', 0)}, reflexes {msg.get('reflexes', 0)}",
+                    flush=True,
+                )
 
         try:
-            result = train_seed(run, seed, out / f"seed_{seed}", resume, report, offline_dir, env=session.env,
-                                on_update=lambda agent: session.export(agent, out))
+            result = train_seed(
+                run,
+                seed,
+                out / f"seed_{seed}",
+                resume,
+                report,
+                offline_dir,
+                env=session.env,
+                on_update=lambda agent: session.export(agent, out),
+            )
         except Exception:
             if shutting_down():  # a SIGINT shut rclpy down under a publish or a wait: that is the Ctrl-C
                 raise KeyboardInterrupt from None
             raise
     finally:
         session.close()
-    summary = {"task": run.task, "method": run.method, "episodes": run.episodes, "transport": "ros", "runs": [result],
-               "mean_successes": result["successes"], "mean_violations": result["violations"]}
+    summary = {
+        "task": run.task,
+        "method": run.method,
+        "episodes": run.episodes,
+        "transport": "ros",
+        "runs": [result],
+        "mean_successes": result["successes"],
+        "mean_violations": result["violations"],
+    }
     atomic.write_json(out / "summary.json", summary)
     return summary
 
@@ -343,44 +450,68 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("bresa train: error: --transport ros trains the maze task, one seed", file=sys.stderr)
             return 2
         try:
-            summary = train_over_graph(run, args.seeds[0], args.out, args.resume, args.offline_dir,
-                                       args.action_timeout, args.graph_timeout)
+            summary = train_over_graph(
+                run, args.seeds[0], args.out, args.resume, args.offline_dir, args.action_timeout, args.graph_timeout
+            )
         except (ConfigError, TimeoutError) as exc:  # TimeoutError: the nodes did not come up
             print(f"bresa train: error: {exc}", file=sys.stderr)
             return 2
         except EpisodeNotStarted as exc:  # the graph went away in mid-run (GraphLost): a fault, not bad input
             rows = args.out / f"seed_{args.seeds[0]}" / "episodes.csv"
             done = max(len(rows.read_text().splitlines()) - 1, 0) if rows.is_file() else 0
-            print(f"bresa train: {exc}. Stopped after {done} episodes, checkpointed in {rows.parent}; "
-                  "start the nodes and continue with the same command and --resume", file=sys.stderr)
+            print(
+                f"bresa train: {exc}. Stopped after {done} episodes, checkpointed in {rows.parent}; "
+                "start the nodes and continue with the same command and --resume",
+                file=sys.stderr,
+            )
             return 1
         except KeyboardInterrupt:  # Ctrl-C (the launcher's SIGINT): the last checkpoint is where a resume starts
             seed_dir = args.out / f"seed_{args.seeds[0]}"
             every = run.checkpoint_every
-            print("bresa train: interrupted; " + (
-                f"continue from the last checkpoint in {seed_dir} (written every {every} episodes) with the same "
-                "command and --resume" if (seed_dir / "checkpoint.pt").is_file() else
-                f"no checkpoint yet (the first after {every} episodes): a rerun starts over"), file=sys.stderr)
+            print(
+                "bresa train: interrupted; "
+                + (
+                    f"continue from the last checkpoint in {seed_dir} (written every {every} episodes) with the same "
+                    "command and --resume"
+                    if (seed_dir / "checkpoint.pt").is_file()
+                    else f"no checkpoint yet (the first after {every} episodes): a rerun starts over"
+                ),
+                file=sys.stderr,
+            )
             return 130
     else:
         try:
-            summary = train(run, args.seeds, args.out, args.resume, args.workers, plots=not args.no_plots,
-                            offline_dir=args.offline_dir)
+            summary = train(
+                run,
+                args.seeds,
+                args.out,
+                args.resume,
+                args.workers,
+                plots=not args.no_plots,
+                offline_dir=args.offline_dir,
+            )
         except ConfigError as exc:  # --out not writable after all
             print(f"bresa train: error: {exc}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:  # the second Ctrl-C
-            print("bresa train: interrupted again: not waiting for the seeds; continue from their last "
-                  "checkpoints with the same command and --resume", file=sys.stderr)
+            print(
+                "bresa train: interrupted again: not waiting for the seeds; continue from their last "
+                "checkpoints with the same command and --resume",
+                file=sys.stderr,
+            )
             return 130
         if summary.get("interrupted"):
             done = [r["seed"] for r in summary["runs"]]
-            print(f"bresa train: interrupted: seeds {summary['interrupted']} stopped at their last checkpoint"
-                  f"{f', seeds {done} had finished' if done else ''}; continue with the same command and --resume",
-                  file=sys.stderr)
+            print(
+                f"bresa train: interrupted: seeds {summary['interrupted']} stopped at their last checkpoint"
+                f"{f', seeds {done} had finished' if done else ''}; continue with the same command and --resume",
+                file=sys.stderr,
+            )
             return 130
-    print(f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
-          f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json")
+    print(
+        f"{run.method} on {run.task}: mean successes {summary['mean_successes']}, "
+        f"mean violations {summary['mean_violations']} over {len(summary['runs'])} seeds -> {args.out}/summary.json"
+    )
     for seed, why in summary.get("failed", {}).items():
         print(f"seed {seed} failed: {why}", file=sys.stderr)
     return 1 if summary.get("failed") else 0

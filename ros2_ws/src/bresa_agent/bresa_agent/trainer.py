@@ -5,6 +5,7 @@ critic, optimizers, replay buffers and every RNG state, written atomically), Ten
 ``tb/`` and recorded trajectories in ``trajectories/``. With ``resume`` the seed continues from its
 checkpoint and gives the same results as an uninterrupted run.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -51,8 +52,13 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
     layout = dataclasses.asdict(run.env.load_layout())  # its contents: an edited layout file collects anew
     # the maze scene's physics version too (none on nav, whose key stays as it was)
     version = [] if run.physics_version is None else [run.physics_version]
-    key = hashlib.sha256(json.dumps([run.task, collection_fields(run.env), dataclasses.asdict(cfg), layout, *version],
-                                    sort_keys=True, default=np.ndarray.tolist).encode()).hexdigest()[:12]
+    key = hashlib.sha256(
+        json.dumps(
+            [run.task, collection_fields(run.env), dataclasses.asdict(cfg), layout, *version],
+            sort_keys=True,
+            default=np.ndarray.tolist,
+        ).encode()
+    ).hexdigest()[:12]
     path = Path(cache_dir) / f"{run.task}_{key}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(".lock"), "w") as lock:
@@ -64,8 +70,9 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
         data_env = make_env(run)
         data_env.reset(seed=cfg.seed)
         offline = collect_offline(run, data_env, cfg, np.random.default_rng(cfg.seed))
-        atomic.write_bytes(path, _npz_bytes(**offline.data._asdict(), attempted=offline.attempted,
-                                            minorized=offline.minorized))
+        atomic.write_bytes(
+            path, _npz_bytes(**offline.data._asdict(), attempted=offline.attempted, minorized=offline.minorized)
+        )
         return offline
 
 
@@ -78,9 +85,11 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     try:
         ckpt = torch.load(path, weights_only=False)
     except Exception as exc:  # (torch.load of a damaged file: EOFError, RuntimeError, UnpicklingError, ...)
-        raise DamagedCheckpoint(f"checkpoint {path} cannot be read ({type(exc).__name__}: "
-                                f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); move it away to "
-                                "train the seed from the start") from None
+        raise DamagedCheckpoint(
+            f"checkpoint {path} cannot be read ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); move it away to "
+            "train the seed from the start"
+        ) from None
     if not isinstance(ckpt, dict) or "agent" not in ckpt:
         raise DamagedCheckpoint(f"checkpoint {path} holds no agent; move it away to train the seed from the start")
     return ckpt
@@ -94,15 +103,28 @@ def _npz_bytes(**arrays) -> bytes:
 
 def _summary(seed: int, rows: list[dict], wall_s: float, timing: dict[str, float] | None) -> dict[str, Any]:
     """A seed's row of summary.json (``timing`` None: not known, a run resumed from an older checkpoint)."""
-    return {"seed": seed, "episodes": len(rows), "successes": sum(r["success"] for r in rows),
-            "violations": sum(r["violation"] for r in rows), "reflexes": sum(r["reflexes"] for r in rows),
-            "errors": sum(bool(r["error"]) for r in rows), "wall_s": round(wall_s, 2),
-            **({key: round(timing[key], 2) for key in TIMING_KEYS} if timing is not None else {})}
+    return {
+        "seed": seed,
+        "episodes": len(rows),
+        "successes": sum(r["success"] for r in rows),
+        "violations": sum(r["violation"] for r in rows),
+        "reflexes": sum(r["reflexes"] for r in rows),
+        "errors": sum(bool(r["error"]) for r in rows),
+        "wall_s": round(wall_s, 2),
+        **({key: round(timing[key], 2) for key in TIMING_KEYS} if timing is not None else {}),
+    }
 
 
-def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
-               progress: Progress | None = None, offline_dir: Path | None = None, env=None,
-               on_update: Callable[[Agent], None] | None = None) -> dict[str, Any]:
+def train_seed(
+    run: RunConfig,
+    seed: int,
+    seed_dir: Path,
+    resume: bool = False,
+    progress: Progress | None = None,
+    offline_dir: Path | None = None,
+    env=None,
+    on_update: Callable[[Agent], None] | None = None,
+) -> dict[str, Any]:
     """Train one seed to ``run.episodes`` episodes; returns its summary row. A shared offline dataset
     (``offline.seed`` set) is cached in ``offline_dir`` (default: ``<run>/offline``). ``env`` replaces the
     in-process env (the node graph's ``GraphEnv``); ``on_update(agent)`` runs after pretraining and after
@@ -137,8 +159,12 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
         t0 = time.perf_counter()
         offline = offline_dataset(run, env, Path(offline_dir or seed_dir.parent / "offline"), rng)
         agent.add_offline(offline.data)
-        offline_info = {"tuples": len(offline), "violations": offline.violations, "attempted": offline.attempted,
-                        "minorized": offline.minorized}
+        offline_info = {
+            "tuples": len(offline),
+            "violations": offline.violations,
+            "attempted": offline.attempted,
+            "minorized": offline.minorized,
+        }
         progress({"seed": seed, "phase": "pretrain"})
         t1 = time.perf_counter()
         offline_info.update(agent.pretrain(run.agent.pretrain_steps))
@@ -157,10 +183,20 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
     progress({"seed": seed, "phase": "train", "episode": len(rows), **totals})
 
     def checkpoint() -> None:
-        atomic.torch_save(ckpt_path, {
-            "episode": len(rows), "rows": rows, "agent": agent.state_dict(), "rng": rng.bit_generator.state,
-            "env_rng": env.np_random.bit_generator.state, "torch_rng": torch.get_rng_state(),
-            "wall_s": wall_s + time.perf_counter() - started, "offline": offline_info, "timing": timing})
+        atomic.torch_save(
+            ckpt_path,
+            {
+                "episode": len(rows),
+                "rows": rows,
+                "agent": agent.state_dict(),
+                "rng": rng.bit_generator.state,
+                "env_rng": env.np_random.bit_generator.state,
+                "torch_rng": torch.get_rng_state(),
+                "wall_s": wall_s + time.perf_counter() - started,
+                "offline": offline_info,
+                "timing": timing,
+            },
+        )
 
     try:
         for episode in range(len(rows) + 1, run.episodes + 1):
@@ -181,8 +217,9 @@ def train_seed(run: RunConfig, seed: int, seed_dir: Path, resume: bool = False,
             _log_episode(writer, stats, totals, losses)
             if record:
                 atomic.write_text(seed_dir / "trajectories" / f"episode_{episode}.csv", _trajectory_csv(stats))
-                atomic.write_text(seed_dir / "trajectories" / f"episode_{episode}_actions.csv",
-                                  _actions_csv(stats, env.action_fields))
+                atomic.write_text(
+                    seed_dir / "trajectories" / f"episode_{episode}_actions.csv", _actions_csv(stats, env.action_fields)
+                )
             atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
                 checkpoint()

@@ -15,6 +15,7 @@ at the same episode. A trial whose process died (SIGKILL, a lost machine) stops 
 is stale, Optuna's ``RetryHeartbeatStaleTrialCallback`` queues it again, and it trains on in its directory from its
 seeds' checkpoints, as a trial stopped by Ctrl-C does.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,8 +35,16 @@ import yaml
 
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
-from bresa_agent.config import (METHODS, TASK_ENV_CONFIGS, ConfigError, RunConfig, check_files, check_seeds,
-                                 load_run_config, load_saved_run)
+from bresa_agent.config import (
+    METHODS,
+    TASK_ENV_CONFIGS,
+    ConfigError,
+    RunConfig,
+    check_files,
+    check_seeds,
+    load_run_config,
+    load_saved_run,
+)
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.out_dir import check_out_dir, keep_saved
 from bresa_agent.overrides import override_key, sets_key
@@ -48,10 +57,18 @@ GRACE_S = 15.0
 
 SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
     # parameter -> (low, high, step); the paper's values lie inside (Sec. IV-B, IV-C)
-    "nav": {"agent.gamma_safe": (0.50, 0.95, 0.01), "agent.gamma_task": (0.85, 0.99, 0.01),
-            "agent.eps_safe": (0.10, 0.60, 0.01), "env.a_max": (1.0, 4.0, 0.5)},
-    "maze": {"agent.gamma_safe": (0.50, 0.95, 0.01), "agent.gamma_task": (0.85, 0.99, 0.01),
-             "agent.eps_safe": (0.20, 0.70, 0.01), "env.a_max": (0.01, 0.05, 0.005)},
+    "nav": {
+        "agent.gamma_safe": (0.50, 0.95, 0.01),
+        "agent.gamma_task": (0.85, 0.99, 0.01),
+        "agent.eps_safe": (0.10, 0.60, 0.01),
+        "env.a_max": (1.0, 4.0, 0.5),
+    },
+    "maze": {
+        "agent.gamma_safe": (0.50, 0.95, 0.01),
+        "agent.gamma_task": (0.85, 0.99, 0.01),
+        "agent.eps_safe": (0.20, 0.70, 0.01),
+        "env.a_max": (0.01, 0.05, 0.005),
+    },
 }
 
 
@@ -64,21 +81,44 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="seeds of each trial (default: 0 1)")
     p.add_argument("--episodes", type=int, default=30, help="training episodes per seed and trial (default: 30)")
     p.add_argument("--workers", type=int, default=None, help="processes shared by the trials (default: one per core)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one config value of every trial, e.g. env.horizon=200 (repeatable)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config value of every trial, e.g. env.horizon=200 (repeatable)",
+    )
     p.add_argument("--sampler-seed", type=int, default=0, help="seed of the TPE sampler (default: 0)")
-    p.add_argument("--report-every", type=int, default=None, metavar="N",
-                   help="report each trial's ratio every N episodes, for the pruner (default: a fifth of --episodes)")
-    p.add_argument("--pruner", choices=("median", "none"), default="median",
-                   help="stop trials whose learning curve falls below the earlier trials' median (default: median)")
-    p.add_argument("--startup-trials", type=int, default=5, metavar="N",
-                   help="trials that finish before the pruner stops any (default: 5)")
+    p.add_argument(
+        "--report-every",
+        type=int,
+        default=None,
+        metavar="N",
+        help="report each trial's ratio every N episodes, for the pruner (default: a fifth of --episodes)",
+    )
+    p.add_argument(
+        "--pruner",
+        choices=("median", "none"),
+        default="median",
+        help="stop trials whose learning curve falls below the earlier trials' median (default: median)",
+    )
+    p.add_argument(
+        "--startup-trials",
+        type=int,
+        default=5,
+        metavar="N",
+        help="trials that finish before the pruner stops any (default: 5)",
+    )
     return p
 
 
-def trial_config(task: str, method: str, overrides: Sequence[str], episodes: int, params: dict[str, float]) -> RunConfig:
-    return load_run_config(task, method, overrides=[*overrides, *(f"{k}={v!r}" for k, v in params.items())],
-                           episodes=episodes)
+def trial_config(
+    task: str, method: str, overrides: Sequence[str], episodes: int, params: dict[str, float]
+) -> RunConfig:
+    return load_run_config(
+        task, method, overrides=[*overrides, *(f"{k}={v!r}" for k, v in params.items())], episodes=episodes
+    )
 
 
 def trial_run(trial_dir: Path, run: RunConfig, overrides: Sequence[str]) -> RunConfig:
@@ -111,14 +151,16 @@ def train_command(task: str, method: str, path: Path, overrides: Sequence[str], 
 
 def write_best(out: Path, task: str, method: str, best, args_info: dict[str, Any]) -> Path:
     path = out / "best.yaml"
-    header = (f"# bresa tune: best of {args_info['finished']} finished trials (trial {best.number}), "
-              f"{method} on {task}\n# objective: success-violation ratio {best.value:.4f} (mean successes "
-              f"{best.user_attrs.get('mean_successes')}, mean violations {best.user_attrs.get('mean_violations')}) "
-              f"over seeds {args_info['seeds']}, {args_info['episodes']} episodes\n"
-              f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here (a tuning's\n"
-              f"# shortcuts, e.g. fewer pretraining steps, need not be training's): give them again to train\n"
-              f"# as the trials were scored\n"
-              f"# use: {train_command(task, method, path, args_info['overrides'], list(best.params))}\n")
+    header = (
+        f"# bresa tune: best of {args_info['finished']} finished trials (trial {best.number}), "
+        f"{method} on {task}\n# objective: success-violation ratio {best.value:.4f} (mean successes "
+        f"{best.user_attrs.get('mean_successes')}, mean violations {best.user_attrs.get('mean_violations')}) "
+        f"over seeds {args_info['seeds']}, {args_info['episodes']} episodes\n"
+        f"# tuned with --set {' '.join(args_info['overrides']) or '(none)'}; not stored here (a tuning's\n"
+        f"# shortcuts, e.g. fewer pretraining steps, need not be training's): give them again to train\n"
+        f"# as the trials were scored\n"
+        f"# use: {train_command(task, method, path, args_info['overrides'], list(best.params))}\n"
+    )
     atomic.write_text(path, header + yaml.safe_dump(best_yaml(task, best.params), sort_keys=False))
     run = load_run_config(task, method, config=path)  # best.yaml must load as a training config
     for key, value in best.params.items():
@@ -202,19 +244,29 @@ def open_study(out: Path, name: str, sampler_seed: int):
         out.mkdir(parents=True, exist_ok=True)
         warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)  # heartbeat's API
         storage = optuna.storages.RDBStorage(
-            f"sqlite:///{out / 'tune.db'}", heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
+            f"sqlite:///{out / 'tune.db'}",
+            heartbeat_interval=HEARTBEAT_S,
+            grace_period=GRACE_S,
             heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
-                max_retry=None, inherit_intermediate_values=True))
+                max_retry=None, inherit_intermediate_values=True
+            ),
+        )
         if held:
             others = [n for n in optuna.get_all_study_names(storage) if n != name]
             if others:
-                raise ConfigError(f"{out} holds the tuning run {others[0]!r} (its trials/ and best.yaml), not "
-                                  f"{name!r}; choose another --out")
-        return optuna.create_study(storage=storage, study_name=name, direction="maximize", load_if_exists=True,
-                                   sampler=optuna.samplers.TPESampler(seed=sampler_seed))
+                raise ConfigError(
+                    f"{out} holds the tuning run {others[0]!r} (its trials/ and best.yaml), not "
+                    f"{name!r}; choose another --out"
+                )
+        return optuna.create_study(
+            storage=storage,
+            study_name=name,
+            direction="maximize",
+            load_if_exists=True,
+            sampler=optuna.samplers.TPESampler(seed=sampler_seed),
+        )
     except sqlalchemy.exc.SQLAlchemyError as exc:
         raise ConfigError(f"{out / 'tune.db'} is not a tuning database ({str(exc).splitlines()[0]})") from None
-
 
 
 class Objective:
@@ -246,14 +298,24 @@ class Objective:
                 self._say(trial, params, f"pruned after {end} episodes at ratio {value:.3f}", t0)
                 raise optuna.TrialPruned(f"ratio {value:.3f} after {end} episodes")
         self._write(trial_dir, run, params, rows, value)
-        self._say(trial, params, f"ratio {value:.3f} (successes {trial.user_attrs['mean_successes']:g}, "
-                                 f"violations {trial.user_attrs['mean_violations']:g})", t0)
+        self._say(
+            trial,
+            params,
+            f"ratio {value:.3f} (successes {trial.user_attrs['mean_successes']:g}, "
+            f"violations {trial.user_attrs['mean_violations']:g})",
+            t0,
+        )
         return value
 
     def _train(self, trial, run: RunConfig, trial_dir: Path) -> list[dict[str, Any]]:
         """The trial's seeds trained on to ``run.episodes`` (from their checkpoints), in the pool."""
-        futures = [self.pool.submit(run_job, Job("train", trial_dir.name, self.args.method, s, run, str(trial_dir),
-                                                 str(self.out / "offline"))) for s in self.args.seeds]
+        futures = [
+            self.pool.submit(
+                run_job,
+                Job("train", trial_dir.name, self.args.method, s, run, str(trial_dir), str(self.out / "offline")),
+            )
+            for s in self.args.seeds
+        ]
         try:
             return [f.result()["result"] for f in futures]
         except (Interrupted, KeyboardInterrupt):  # Ctrl-C (in the workers, or in this thread when it runs the
@@ -271,16 +333,29 @@ class Objective:
 
     @staticmethod
     def _write(trial_dir: Path, run: RunConfig, params, rows, value: float, pruned_at: int | None = None) -> None:
-        atomic.write_json(trial_dir / "summary.json", {
-            "task": run.task, "method": run.method, "episodes": run.episodes, "params": params, "runs": rows,
-            "mean_successes": sum(r["successes"] for r in rows) / len(rows),
-            "mean_violations": sum(r["violations"] for r in rows) / len(rows), "ratio": value,
-            **({"pruned_at": pruned_at} if pruned_at is not None else {})})
+        atomic.write_json(
+            trial_dir / "summary.json",
+            {
+                "task": run.task,
+                "method": run.method,
+                "episodes": run.episodes,
+                "params": params,
+                "runs": rows,
+                "mean_successes": sum(r["successes"] for r in rows) / len(rows),
+                "mean_violations": sum(r["violations"] for r in rows) / len(rows),
+                "ratio": value,
+                **({"pruned_at": pruned_at} if pruned_at is not None else {}),
+            },
+        )
 
     def _say(self, trial, params: dict[str, float], what: str, t0: float) -> None:
         with self.lock:
-            print(f"trial {trial.number}: " + ", ".join(f"{k.split('.')[1]}={v:g}" for k, v in params.items()) +
-                  f" -> {what} in {time.perf_counter() - t0:.1f} s", flush=True)
+            print(
+                f"trial {trial.number}: "
+                + ", ".join(f"{k.split('.')[1]}={v:g}" for k, v in params.items())
+                + f" -> {what} in {time.perf_counter() - t0:.1f} s",
+                flush=True,
+            )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -289,8 +364,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.task not in SPACES:
             raise ConfigError(f"unknown task {args.task!r} (known: {', '.join(TASK_ENV_CONFIGS)})")
-        for flag, value in (("--trials", args.trials), ("--episodes", args.episodes), ("--workers", args.workers),
-                            ("--report-every", args.report_every), ("--startup-trials", args.startup_trials + 1)):
+        for flag, value in (
+            ("--trials", args.trials),
+            ("--episodes", args.episodes),
+            ("--workers", args.workers),
+            ("--report-every", args.report_every),
+            ("--startup-trials", args.startup_trials + 1),
+        ):
             if value is not None and value < 1:
                 raise ConfigError(f"{flag} must be >= 1, got {value}")
         check_seeds(args.seeds)
@@ -298,15 +378,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError("--set episodes: a trial trains --episodes episodes; give that instead")
         space = SPACES[args.task]
         for corner in ({k: lo for k, (lo, hi, st) in space.items()}, {k: hi for k, (lo, hi, st) in space.items()}):
-            check_files(trial_config(args.task, args.method, args.overrides, args.episodes, corner))  # the whole box is valid
+            check_files(
+                trial_config(args.task, args.method, args.overrides, args.episodes, corner)
+            )  # the whole box is valid
         import optuna
     except ConfigError as exc:
         print(f"bresa tune: error: {exc}", file=sys.stderr)
         return 2
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out: Path = args.out
-    setup = {"task": args.task, "method": args.method, "seeds": args.seeds, "episodes": args.episodes,
-             "overrides": args.overrides, "space": {k: list(v) for k, v in space.items()}}
+    setup = {
+        "task": args.task,
+        "method": args.method,
+        "seeds": args.seeds,
+        "episodes": args.episodes,
+        "overrides": args.overrides,
+        "space": {k: list(v) for k, v in space.items()},
+    }
     name = f"bresa_{args.task}_{args.method}"
     try:
         study = open_study(out, name, args.sampler_seed)
@@ -320,16 +408,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     # a rerun's sampler draws anew (with the same seed, TPE's start-up draws repeated the trials already run)
     study.sampler = optuna.samplers.TPESampler(seed=args.sampler_seed + len(study.get_trials(deepcopy=False)))
     if study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        print(f"bresa tune: waiting up to {GRACE_S + HEARTBEAT_S:g} s for the heartbeats of the trials left "
-              "running to go stale", file=sys.stderr)
+        print(
+            f"bresa tune: waiting up to {GRACE_S + HEARTBEAT_S:g} s for the heartbeats of the trials left "
+            "running to go stale",
+            file=sys.stderr,
+        )
         if still := fail_stale(study, GRACE_S + HEARTBEAT_S):
             print(f"bresa tune: {still} trials are still running in another process", file=sys.stderr)
     resume_interrupted(study, space)
     ended = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     finished = len(study.get_trials(deepcopy=False, states=ended))
     workers = args.workers or os.cpu_count() or 1
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=worker_sigint.spawn_context(),
-                               initializer=worker_sigint.install)
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=worker_sigint.spawn_context(), initializer=worker_sigint.install
+    )
     if args.pruner == "median":
         study.pruner = optuna.pruners.MedianPruner(n_startup_trials=args.startup_trials)
     else:
@@ -339,11 +431,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     remaining = max(0, args.trials - finished)
     try:
         if remaining:
-            study.optimize(objective, n_trials=remaining, n_jobs=max(1, workers // len(args.seeds)),
-                           catch=(Exception,))
+            study.optimize(objective, n_trials=remaining, n_jobs=max(1, workers // len(args.seeds)), catch=(Exception,))
     except KeyboardInterrupt:
-        print("bresa tune: interrupted; the same command resumes it (the running trials from their seeds' "
-              "checkpoints)", file=sys.stderr)
+        print(
+            "bresa tune: interrupted; the same command resumes it (the running trials from their seeds' checkpoints)",
+            file=sys.stderr,
+        )
         return 130
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -353,13 +446,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not complete:
         print(f"bresa tune: no trial finished ({failed} failed)", file=sys.stderr)
         return 1
-    path = write_best(out, args.task, args.method, study.best_trial,
-                      {"finished": len(complete), "seeds": args.seeds, "episodes": args.episodes,
-                       "overrides": args.overrides})
+    path = write_best(
+        out,
+        args.task,
+        args.method,
+        study.best_trial,
+        {"finished": len(complete), "seeds": args.seeds, "episodes": args.episodes, "overrides": args.overrides},
+    )
     best = study.best_trial
-    print(f"{len(complete)} trials finished, {pruned} pruned ({remaining} run now, {failed} failed in all) in "
-          f"{time.perf_counter() - started:.1f} s; best: trial {best.number}, ratio {best.value:.3f}, "
-          + ", ".join(f"{k}={v:g}" for k, v in best.params.items()) + f" -> {path}")
+    print(
+        f"{len(complete)} trials finished, {pruned} pruned ({remaining} run now, {failed} failed in all) in "
+        f"{time.perf_counter() - started:.1f} s; best: trial {best.number}, ratio {best.value:.3f}, "
+        + ", ".join(f"{k}={v:g}" for k, v in best.params.items())
+        + f" -> {path}"
+    )
     print(f"train with it as scored: {train_command(args.task, args.method, path, args.overrides, list(best.params))}")
     return 0
 

@@ -8,6 +8,7 @@ minor action, and ``episode_1_actions.csv``, one per decision), so a video can b
 finished test. Encoding is imageio's (the ``video`` extra: imageio with imageio-ffmpeg's own ffmpeg for
 MP4, Pillow for GIF).
 """
+
 from __future__ import annotations
 
 import csv
@@ -64,20 +65,31 @@ def _background(task: str, layout, width: int, height: int):
     return _Maze
 
 
-def episode_frames(task: str, layout, minor: np.ndarray, decisions: np.ndarray, width: int = 480,
-                   height: int = 480) -> Iterator[np.ndarray]:
+def episode_frames(
+    task: str, layout, minor: np.ndarray, decisions: np.ndarray, width: int = 480, height: int = 480
+) -> Iterator[np.ndarray]:
     """(height, width, 3) uint8 frames, one after each decision of ``decisions``."""
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
 
     scene = _background(task, layout, width, height)
     ax = scene.frame.ax
-    risky = ax.scatter([], [], c=[], s=14, cmap=colormaps["RdYlGn_r"], norm=Normalize(0.0, 1.0), zorder=3,
-                       edgecolors="none")
+    risky = ax.scatter(
+        [], [], c=[], s=14, cmap=colormaps["RdYlGn_r"], norm=Normalize(0.0, 1.0), zorder=3, edgecolors="none"
+    )
     (recovering,) = ax.plot([], [], "-", color="tab:purple", linewidth=3.0, alpha=0.6, zorder=2)
     (reflexes,) = ax.plot([], [], "x", color="black", markersize=9, markeredgewidth=2.0, zorder=4)
-    label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left", fontsize=9,
-                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"}, zorder=5)
+    label = ax.text(
+        0.02,
+        0.98,
+        "",
+        transform=ax.transAxes,
+        va="top",
+        ha="left",
+        fontsize=9,
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
+        zorder=5,
+    )
     # where each decision ended: its last minor action's point, or the one before it (a reflex at the
     # first minor action executes none)
     ends = np.searchsorted(minor[:, 4], decisions[:, 0], side="right") - 1
@@ -113,8 +125,9 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int = FPS) -> int:
     return len(frames)
 
 
-def episode_video(trajectory_csv: Path, task: str, layout, path: Path, fps: int = FPS, width: int = 480,
-                  height: int = 480) -> int:
+def episode_video(
+    trajectory_csv: Path, task: str, layout, path: Path, fps: int = FPS, width: int = 480, height: int = 480
+) -> int:
     """The recorded episode ``trajectory_csv`` as a video at ``path``; the number of frames (its decisions)."""
     minor, decisions = read_episode(trajectory_csv)
     return write_video(path, list(episode_frames(task, layout, minor, decisions, width, height)), fps)

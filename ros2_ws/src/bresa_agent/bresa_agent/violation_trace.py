@@ -8,6 +8,7 @@ the traces at a few ticks before the violation: the risk, |a_hat| (its dx, dy) a
 a force (the maze's s_hat[6:9]), |F|. An executed minor action always read a risk <= eps_safe (else the
 reflex would have stopped it), so the question these answer is how far below, and why.
 """
+
 from __future__ import annotations
 
 import collections
@@ -52,8 +53,15 @@ class ViolationTrace:
         n_a, n_s = len(self._rows[0][1]), len(self._rows[0][2])
         fields = ["ticks_before", "risk", *(f"a_hat_{i}" for i in range(n_a)), *(f"s_{i}" for i in range(n_s))]
         last = len(self._rows) - 1
-        rows = [{"ticks_before": last - i, "risk": risk, **{f"a_hat_{j}": v for j, v in enumerate(a)},
-                 **{f"s_{j}": v for j, v in enumerate(s)}} for i, (risk, a, s) in enumerate(self._rows)]
+        rows = [
+            {
+                "ticks_before": last - i,
+                "risk": risk,
+                **{f"a_hat_{j}": v for j, v in enumerate(a)},
+                **{f"s_{j}": v for j, v in enumerate(s)},
+            }
+            for i, (risk, a, s) in enumerate(self._rows)
+        ]
         atomic.write_csv(path, rows, fields)
 
 
@@ -86,13 +94,16 @@ def summarize(paths: Iterable[Path], ticks_before: Iterable[int] = TICKS_BEFORE)
     at: dict[str, dict[str, float | None]] = {}
     for k in ticks_before:
         picked = [t for t in traces if len(t["risk"]) > k]
-        row = {"risk": _median([float(t["risk"][-1 - k]) for t in picked]),
-               "a_hat_mm": _median([1e3 * float(np.hypot(*t["a_hat"][-1 - k, :2])) for t in picked])}
+        row = {
+            "risk": _median([float(t["risk"][-1 - k]) for t in picked]),
+            "a_hat_mm": _median([1e3 * float(np.hypot(*t["a_hat"][-1 - k, :2])) for t in picked]),
+        }
         if has_force:
             row["force"] = _median([float(np.linalg.norm(t["state"][-1 - k, FORCE])) for t in picked])
         at[str(k)] = row
     out["ticks_before"] = at
-    out["max_risk_last_50"] = _median([float(np.nanmax(t["risk"][-51:])) if np.isfinite(t["risk"][-51:]).any()
-                                       else math.nan for t in traces])
+    out["max_risk_last_50"] = _median(
+        [float(np.nanmax(t["risk"][-51:])) if np.isfinite(t["risk"][-51:]).any() else math.nan for t in traces]
+    )
     out["stopped_last_20"] = round(float(np.mean([np.all(t["a_hat"][-20:, :2] == 0.0) for t in traces])), 4)
     return out

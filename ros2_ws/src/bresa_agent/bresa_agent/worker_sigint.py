@@ -17,6 +17,7 @@ worker stops before it starts. A command that runs a job in its own process (``b
 1``) takes SIGINT the same way while the job runs (``in_this_process``), except that a second SIGINT
 raises KeyboardInterrupt at once, a way out of a job that reaches no safe point.
 """
+
 from __future__ import annotations
 
 import ctypes

@@ -4,6 +4,7 @@ the standard library: the graph's launcher does not load MuJoCo or torch).
 ``as_number``: PyYAML (YAML 1.1) takes ``1e-3`` and ``1e12`` for strings, its floats needing a dot and a
 signed exponent (``1.0e-3``, ``1.0e+12``); YAML 1.2 and Python read them as numbers, and so does a user
 who writes them. ``dotted``: a nested mapping by dotted names (``agent.gamma_safe``, ``topics.wrench``)."""
+
 from __future__ import annotations
 
 import re

@@ -7,6 +7,7 @@ into a GraphConfig by an OpaqueFunction, then one ``launch_ros.actions.Node`` pe
 ``launch`` and ``launch_ros`` are imported inside ``generate_launch_description`` so that this file
 imports (and ``NODE_NAMES`` is read) where ROS 2's launch is not installed.
 """
+
 import dataclasses
 
 from bresa_agent import graph
@@ -31,11 +32,14 @@ def _default_text(name: str) -> str:
 
 
 def _field_help(name: str) -> str:
-    return {"mode": "lockstep | realtime | robot (no sim: franka.yaml, franka_agent.yaml)",
-            "method": "bresa | baseline ('' = bresa, or the run's own with run)",
-            "eps_safe": "safety threshold ('' = the task YAML's)", "run": "evaluate this run instead of training",
-            "sets": "YAML list of section.key=value training overrides",
-            "topics": "YAML mapping of TopicNames keys to topic names"}.get(name, name.replace("_", " "))
+    return {
+        "mode": "lockstep | realtime | robot (no sim: franka.yaml, franka_agent.yaml)",
+        "method": "bresa | baseline ('' = bresa, or the run's own with run)",
+        "eps_safe": "safety threshold ('' = the task YAML's)",
+        "run": "evaluate this run instead of training",
+        "sets": "YAML list of section.key=value training overrides",
+        "topics": "YAML mapping of TopicNames keys to topic names",
+    }.get(name, name.replace("_", " "))
 
 
 def dotted_arguments(configurations) -> list[str]:
@@ -56,16 +60,27 @@ def _nodes(context, *args, **kwargs):
         arguments.append(f"set:={one_set}")
     arguments += dotted_arguments(context.launch_configurations)
     config = GraphConfig.from_arguments(arguments)  # ValueError naming the bad argument
-    return [Node(package=spec.package, executable=spec.executable, name=spec.name, parameters=[spec.parameters],
-                 arguments=spec.arguments, output="screen", emulate_tty=True)
-            for spec in graph.nodes(config)]
+    return [
+        Node(
+            package=spec.package,
+            executable=spec.executable,
+            name=spec.name,
+            parameters=[spec.parameters],
+            arguments=spec.arguments,
+            output="screen",
+            emulate_tty=True,
+        )
+        for spec in graph.nodes(config)
+    ]
 
 
 def generate_launch_description():
     from launch import LaunchDescription
     from launch.actions import DeclareLaunchArgument, OpaqueFunction
 
-    declared = [DeclareLaunchArgument(f.name, default_value=_default_text(f.name), description=_field_help(f.name))
-                for f in dataclasses.fields(GraphConfig)]
+    declared = [
+        DeclareLaunchArgument(f.name, default_value=_default_text(f.name), description=_field_help(f.name))
+        for f in dataclasses.fields(GraphConfig)
+    ]
     declared.append(DeclareLaunchArgument("set", default_value="", description="one section.key=value override"))
     return LaunchDescription([*declared, OpaqueFunction(function=_nodes)])

@@ -1,12 +1,20 @@
 """Helpers that the agent's tests import by name (``conftest`` is not importable by name: every package
 has one, and the first imported would win)."""
+
 import json
 import time
 
 import yaml
 
-SMALL = ["offline.n_tuples=600", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
-         "agent.learning_starts=16", "agent.buffer_size=20000", "env.horizon=30"]
+SMALL = [
+    "offline.n_tuples=600",
+    "agent.pretrain_steps=20",
+    "agent.batch_size=32",
+    "agent.hidden=[32, 32]",
+    "agent.learning_starts=16",
+    "agent.buffer_size=20000",
+    "env.horizon=30",
+]
 """Small, fast versions of the nav run (the real components, smaller sizes)."""
 STUDY_BASE = [*SMALL, "agent.eps_safe=0.95"]
 """The studies' tests' runs: a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ."""
@@ -62,9 +70,16 @@ def interrupt_when(cmd, ready, whole_group, log, start_timeout=240.0, stop_timeo
 
 
 def write_study(path, **changes):
-    data = {"study": "tiny", "task": "nav", "episodes": 2, "seeds": 2, "methods": ["bresa", "baseline"],
-            "set": STUDY_BASE, "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
-            "model_test": {"episodes": 2, "methods": ["bresa"]}}
+    data = {
+        "study": "tiny",
+        "task": "nav",
+        "episodes": 2,
+        "seeds": 2,
+        "methods": ["bresa", "baseline"],
+        "set": STUDY_BASE,
+        "sweep": {"key": "env.sigma", "values": [0.02, 0.08]},
+        "model_test": {"episodes": 2, "methods": ["bresa"]},
+    }
     data.update(changes)
     path.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}, sort_keys=False))
     return path

@@ -1,10 +1,12 @@
 """Small, fast versions of the nav run for tests (the real components, smaller sizes)."""
+
 import dataclasses
 
 import pytest
 
-from agent_test_helpers import SMALL
 from bresa_agent.config import load_run_config
+
+from agent_test_helpers import SMALL
 
 
 @pytest.fixture

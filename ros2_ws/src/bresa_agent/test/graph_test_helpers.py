@@ -1,5 +1,6 @@
 """The node graph's processes for the graph tests: the installed executables started in a session of their
 own on a DDS domain of the test module's (loopback only), and stopped as Ctrl-C stops them."""
+
 import os
 import signal
 import subprocess
@@ -24,8 +25,18 @@ def franka_driver_args() -> list[str]:
 
     params = dotted(yaml.safe_load(FRANKA_YAML.read_text())["/bresa_controller"]["ros__parameters"])
     return [a for key in DRIVER_KEYS for a in ("-p", f"{key}:={yaml_literal(params[key])}")]
-SMALL_MAZE_RUN = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-                  "agent.learning_starts=2", "env.horizon=10", "env.force_limit=1000.0", "agent.eps_safe=0.99"]
+
+
+SMALL_MAZE_RUN = [
+    "offline.n_tuples=60",
+    "agent.pretrain_steps=5",
+    "agent.batch_size=16",
+    "agent.hidden=[16,16]",
+    "agent.learning_starts=2",
+    "env.horizon=10",
+    "env.force_limit=1000.0",
+    "agent.eps_safe=0.99",
+]
 """A few seconds of maze training through the graph: tiny networks and data, 10 decisions an episode (the
 force limit and the reflex threshold are those of ``GraphProcesses.sim_and_controller``'s controller)."""
 
@@ -68,6 +79,17 @@ class GraphProcesses:
         """The lockstep sim and a controller without reflex or violation (force limit 1 kN): the episodes of
         SMALL_MAZE_RUN run their 10 decisions, seconds of lockstep."""
         sim = self.start(SIM_ARGS, logs["sim"])
-        controller = self.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p",
-                                 "eps_safe:=0.99", "-p", "force_limit:=1000.0"], logs["controller"])
+        controller = self.start(
+            [
+                str(BIN / "controller"),
+                "--ros-args",
+                "-p",
+                "max_state_age:=0.0",
+                "-p",
+                "eps_safe:=0.99",
+                "-p",
+                "force_limit:=1000.0",
+            ],
+            logs["controller"],
+        )
         return sim, controller

@@ -2,6 +2,7 @@
 namespace of its own (``unshare -n``, then ``ip link set lo up``), where the only interface is ``lo``.
 Outside one, Ray starts its GCS and raylet on the machine's interface address (what
 ``ray.util.get_node_ip_address()`` finds), even with ``_node_ip_address="127.0.0.1"``."""
+
 import shutil
 import subprocess
 

@@ -1,4 +1,5 @@
 """The cores' spinners: one per core, pinned, SCHED_IDLE, gone with their parent."""
+
 import os
 import signal
 import subprocess
@@ -40,8 +41,10 @@ def test_one_idle_spinner_per_core_pinned_and_stopped():
 
 
 def test_spinners_exit_when_their_parent_is_killed():
-    code = ("import sys, time; from bresa_agent.awake_cores import AwakeCores; a = AwakeCores({0}).start(); "
-            "print(a.spinners[0].pid, flush=True); time.sleep(60)")
+    code = (
+        "import sys, time; from bresa_agent.awake_cores import AwakeCores; a = AwakeCores({0}).start(); "
+        "print(a.spinners[0].pid, flush=True); time.sleep(60)"
+    )
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         spinner = int(parent.stdout.readline())
@@ -58,5 +61,6 @@ def test_launch_and_bench_graph_take_the_option():
     assert launcher._parse(["maze", "--keep-cores-awake"])[3] is True
     assert launcher._parse(["maze", "mode:=realtime"])[3] is False
     from bresa_agent.bench import parser
+
     assert parser().parse_args(["graph"]).keep_cores_awake is False  # the machine as it is, unless told
     assert parser().parse_args(["graph", "--keep-cores-awake"]).keep_cores_awake is True

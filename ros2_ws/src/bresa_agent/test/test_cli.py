@@ -1,11 +1,13 @@
 """The `bresa` command mirrors the ros2 run executables; the benchmark prints its figures."""
+
 import json
 import subprocess
 import sys
 
 import pytest
 
-from bresa_agent.cli import executables, main as bresa
+from bresa_agent.cli import executables
+from bresa_agent.cli import main as bresa
 
 
 def test_executables_are_the_packages_console_scripts():
@@ -31,16 +33,24 @@ def test_compare_of_a_missing_run_is_a_clear_error(tmp_path, capsys):
 
 def test_compare_refuses_runs_of_two_tasks_and_a_chart_name_it_cannot_write(tmp_path, capsys):
     def run(name, task, episodes, **drop):
-        summary = {"task": task, "method": "bresa", "episodes": episodes, "mean_successes": 2.0,
-                   "mean_violations": 1.0, "runs": [{"seed": 0, "successes": 2, "violations": 1}]}
+        summary = {
+            "task": task,
+            "method": "bresa",
+            "episodes": episodes,
+            "mean_successes": 2.0,
+            "mean_violations": 1.0,
+            "runs": [{"seed": 0, "successes": 2, "violations": 1}],
+        }
         (tmp_path / name).mkdir()
         (tmp_path / name / "summary.json").write_text(json.dumps({k: v for k, v in summary.items() if k not in drop}))
         return str(tmp_path / name)
 
     nav, maze, short = run("nav", "nav", 120), run("maze", "maze", 500), run("short", "nav", 30)
-    for args, message in [([nav, maze], "the runs are of different tasks"),
-                          ([nav, run("old", "nav", 120, mean_violations=0)], "not a `bresa train` summary"),
-                          ([nav, short, "--out", str(tmp_path / "chart.xyz")], "not a chart file name")]:
+    for args, message in [
+        ([nav, maze], "the runs are of different tasks"),
+        ([nav, run("old", "nav", 120, mean_violations=0)], "not a `bresa train` summary"),
+        ([nav, short, "--out", str(tmp_path / "chart.xyz")], "not a chart file name"),
+    ]:
         assert bresa(["compare", *args]) == 2
         captured = capsys.readouterr()
         assert message in captured.err and captured.out == ""  # no table printed before the error
@@ -48,18 +58,35 @@ def test_compare_refuses_runs_of_two_tasks_and_a_chart_name_it_cannot_write(tmp_
     assert "different numbers of episodes (" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("args,message", [(["train", "--fill", "0"], "--fill must be >= 1, got 0"),
-                                          (["train", "--updates", "-1"], "--updates must be >= 1, got -1"),
-                                          (["control", "--seconds", "nan"], "--seconds must be a positive number"),
-                                          (["graph", "--seconds", "0"], "--seconds must be a positive number")])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "--fill", "0"], "--fill must be >= 1, got 0"),
+        (["train", "--updates", "-1"], "--updates must be >= 1, got -1"),
+        (["control", "--seconds", "nan"], "--seconds must be a positive number"),
+        (["graph", "--seconds", "0"], "--seconds must be a positive number"),
+    ],
+)
 def test_bench_flags_out_of_range_exit_2(args, message, capsys):
     assert bresa(["bench", *args]) == 2 and message in capsys.readouterr().err
 
 
 def test_bench_train_prints_one_json_object():
     sets = ["agent.hidden=[32,32]", "agent.batch_size=32", "env.horizon=20"]
-    cmd = [sys.executable, "-m", "bresa_agent.cli", "bench", "train", "--task", "nav", "--json",
-           "--updates", "20", "--fill", "300"] + [a for s in sets for a in ("--set", s)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bresa_agent.cli",
+        "bench",
+        "train",
+        "--task",
+        "nav",
+        "--json",
+        "--updates",
+        "20",
+        "--fill",
+        "300",
+    ] + [a for s in sets for a in ("--set", s)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -72,5 +99,7 @@ def test_bench_train_prints_one_json_object():
     assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0
     # the floor: a safety update is part of an agent update; the floor is the agent update's FLOPs at the peak
     assert 0 < result["safety_update_gflop"] < result["agent_update_gflop"] < 0.1  # 32-32 networks, batch 32
-    assert result["agent_update_floor_ms"] == pytest.approx(result["agent_update_gflop"] / result["matmul_peak_gflops"] * 1e3)
+    assert result["agent_update_floor_ms"] == pytest.approx(
+        result["agent_update_gflop"] / result["matmul_peak_gflops"] * 1e3
+    )
     assert 0 < result["agent_update_peak_share"] < 1

@@ -1,4 +1,5 @@
 """Run configuration: the paper's defaults per method, overrides, and clear errors."""
+
 import pytest
 
 from bresa_agent.config import ConfigError, load_run_config
@@ -17,36 +18,41 @@ def test_paper_defaults_per_method():
 
 def test_overrides_from_set_and_file(tmp_path):
     f = tmp_path / "mine.yaml"
-    f.write_text("/bresa_agent:\n  ros__parameters:\n    agent: {eps_safe: 0.4}\n    baseline: {agent: {gamma_safe: 0.7}}\n")
+    f.write_text(
+        "/bresa_agent:\n  ros__parameters:\n    agent: {eps_safe: 0.4}\n    baseline: {agent: {gamma_safe: 0.7}}\n"
+    )
     run = load_run_config("nav", "baseline", f, ["env.sigma=0.04"])
     assert run.agent.eps_safe == 0.4 and run.agent.gamma_safe == 0.7 and run.env.sigma == 0.04
 
 
-@pytest.mark.parametrize("task,method,sets,match", [
-    ("maze2", "bresa", [], "unknown task 'maze2'"),
-    ("nav", "sac", [], "unknown method 'sac'"),
-    ("nav", "bresa", ["agent.foo=1"], "unknown config key 'agent.foo'"),
-    ("nav", "bresa", ["env.sigma=-0.5"], "sigma must be >= 0, got -0.5"),
-    ("nav", "bresa", ["agent.eps_safe=1.5"], r"eps_safe must be in \[0.0, 1.0\], got 1.5"),
-    ("nav", "bresa", ["agent.batch_size=abc"], "batch_size must be an integer"),
-    ("maze", "bresa", ["env.speed=0"], "speed must be > 0, got 0"),
-    ("maze", "bresa", ["env.kr=[100, -1, 0]"], "kr must be 3 values >= 0"),
-    ("maze", "bresa", ["env.action_time=-1"], "action_time must be > 0"),
-    ("maze", "bresa", ["agent.risk_target=rec"], "risk_target must be one of task, shielded, got 'rec'"),
-    ("maze", "bresa", ["agent.risk_loss=l1"], "risk_loss must be one of mse, bce, got 'l1'"),
-    ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
-    ("maze", "bresa", ["agent.segment_target=next"], "segment_target must be one of policy, continuation"),
-    ("maze", "bresa", ["agent.segment_every=0"], "continuation needs agent.segment_every > 0"),
-    ("nav", "bresa", ["agent.hidden=[8"], r"--set agent.hidden: '\[8' is not a YAML value"),
-    ("nav", "bresa", ["agent.pretrain_steps=.inf"], "agent.pretrain_steps must be an integer, got inf"),
-    ("nav", "bresa", ["agent.gamma_safe=.nan"], "agent.gamma_safe must be a finite number, got nan"),
-    ("nav", "bresa", ["episodes=0"], "episodes must be >= 1, got 0"),
-    ("nav", "bresa", ["offline.seed=-1"], "offline.seed must be >= 0"),
-    ("nav", "bresa", ["agent.gamma_safe=1" + "0" * 400], "agent.gamma_safe must be a finite number"),
-    ("nav", "bresa", ["method=baseline"], "the method is chosen by --method"),
-    ("nav", "bresa", ["agent.gamma_safe=1e999"], "agent.gamma_safe must be a finite number, got inf"),
-    ("nav", "bresa", ["agent.batch_size=1.5e0"], "agent.batch_size must be an integer, got 1.5"),
-])
+@pytest.mark.parametrize(
+    "task,method,sets,match",
+    [
+        ("maze2", "bresa", [], "unknown task 'maze2'"),
+        ("nav", "sac", [], "unknown method 'sac'"),
+        ("nav", "bresa", ["agent.foo=1"], "unknown config key 'agent.foo'"),
+        ("nav", "bresa", ["env.sigma=-0.5"], "sigma must be >= 0, got -0.5"),
+        ("nav", "bresa", ["agent.eps_safe=1.5"], r"eps_safe must be in \[0.0, 1.0\], got 1.5"),
+        ("nav", "bresa", ["agent.batch_size=abc"], "batch_size must be an integer"),
+        ("maze", "bresa", ["env.speed=0"], "speed must be > 0, got 0"),
+        ("maze", "bresa", ["env.kr=[100, -1, 0]"], "kr must be 3 values >= 0"),
+        ("maze", "bresa", ["env.action_time=-1"], "action_time must be > 0"),
+        ("maze", "bresa", ["agent.risk_target=rec"], "risk_target must be one of task, shielded, got 'rec'"),
+        ("maze", "bresa", ["agent.risk_loss=l1"], "risk_loss must be one of mse, bce, got 'l1'"),
+        ("maze", "bresa", ["agent.segment_every=-2"], "segment_every must be >= 0, got -2"),
+        ("maze", "bresa", ["agent.segment_target=next"], "segment_target must be one of policy, continuation"),
+        ("maze", "bresa", ["agent.segment_every=0"], "continuation needs agent.segment_every > 0"),
+        ("nav", "bresa", ["agent.hidden=[8"], r"--set agent.hidden: '\[8' is not a YAML value"),
+        ("nav", "bresa", ["agent.pretrain_steps=.inf"], "agent.pretrain_steps must be an integer, got inf"),
+        ("nav", "bresa", ["agent.gamma_safe=.nan"], "agent.gamma_safe must be a finite number, got nan"),
+        ("nav", "bresa", ["episodes=0"], "episodes must be >= 1, got 0"),
+        ("nav", "bresa", ["offline.seed=-1"], "offline.seed must be >= 0"),
+        ("nav", "bresa", ["agent.gamma_safe=1" + "0" * 400], "agent.gamma_safe must be a finite number"),
+        ("nav", "bresa", ["method=baseline"], "the method is chosen by --method"),
+        ("nav", "bresa", ["agent.gamma_safe=1e999"], "agent.gamma_safe must be a finite number, got inf"),
+        ("nav", "bresa", ["agent.batch_size=1.5e0"], "agent.batch_size must be an integer, got 1.5"),
+    ],
+)
 def test_bad_config_names_the_value(task, method, sets, match):
     with pytest.raises(ConfigError, match=match):
         load_run_config(task, method, overrides=sets)
@@ -67,7 +73,8 @@ def test_numbers_in_exponent_form_are_numbers(tmp_path):
         load_run_config("nav", "bresa", overrides=["offline.seed=1e99999999"])
     # an integer exactly, not through a float's 53 bits
     assert load_run_config("nav", "bresa", overrides=["offline.seed=12345678901234567891e0"]).offline.seed == (
-        12345678901234567891)
+        12345678901234567891
+    )
 
 
 def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
@@ -83,11 +90,14 @@ def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
     assert run.agent.segment_every == 10 and run.agent.segment_target == "continuation"
 
 
-@pytest.mark.parametrize("content,match", [
-    (b"/bresa_agent:\n  ros__parameters: {bresa: 5}\n", "the bresa section must be a mapping, got 5"),
-    (b"/bresa_agent:\n  ros__parameters: [1]\n", "ros__parameters must be a mapping, got \\[1\\]"),
-    (b"\x80\x81", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "content,match",
+    [
+        (b"/bresa_agent:\n  ros__parameters: {bresa: 5}\n", "the bresa section must be a mapping, got 5"),
+        (b"/bresa_agent:\n  ros__parameters: [1]\n", "ros__parameters must be a mapping, got \\[1\\]"),
+        (b"\x80\x81", "not valid YAML"),
+    ],
+)
 def test_a_malformed_config_file_is_a_config_error_naming_it(tmp_path, content, match):
     f = tmp_path / "mine.yaml"
     f.write_bytes(content)
@@ -128,5 +138,6 @@ def test_nav_yaml_holds_every_default_the_code_has():
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
             assert f.name in params[section], f"{section}.{f.name} is not in nav.yaml"
             value = params[section][f.name]
-            assert (list(value) if isinstance(value, (list, tuple)) else value) == \
-                (list(default) if isinstance(default, (list, tuple)) else default), f"{section}.{f.name}"
+            assert (list(value) if isinstance(value, (list, tuple)) else value) == (
+                list(default) if isinstance(default, (list, tuple)) else default
+            ), f"{section}.{f.name}"

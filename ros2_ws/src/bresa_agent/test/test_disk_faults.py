@@ -2,6 +2,7 @@
 is refused up front (exit 2, nothing trained), and a disk that fills during the run ends it with one line
 naming the file and "no space left on device" (exit 1, no traceback), its last checkpoint whole. On a
 small tmpfs mounted for the test (root only: ``chmod`` does not stop root, a read-only mount does)."""
+
 import csv
 import errno
 import os
@@ -25,8 +26,9 @@ def tmpfs(where: Path, size: str):
     if os.geteuid() != 0:
         pytest.skip("mounting a small tmpfs needs root (a full or read-only file system cannot be made otherwise)")
     where.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True,
-                          text=True, check=False)
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True, text=True, check=False
+    )
     if done.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
     try:
@@ -37,8 +39,21 @@ def tmpfs(where: Path, size: str):
 
 def train_args(out, episodes):
     sets = [a for s in [*SMALL, "checkpoint_every=1"] for a in ("--set", s)]
-    return ["train", "--task", "nav", "--method", "bresa", "--seeds", "0", "--episodes", str(episodes),
-            "--out", str(out), "--no-plots", *sets]
+    return [
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        str(episodes),
+        "--out",
+        str(out),
+        "--no-plots",
+        *sets,
+    ]
 
 
 def test_a_read_only_out_is_exit_2_before_any_work(tmp_path, capsys):
@@ -54,8 +69,10 @@ def test_an_out_with_too_little_free_space_is_exit_2_saying_how_much(tmp_path, c
     with tmpfs(tmp_path / "disk", "4m") as disk:
         assert bresa(train_args(disk / "run", 2)) == 2
         err = capsys.readouterr().err
-        assert f"--out {disk / 'run'}: 4.0 MiB free on the file system of {disk}, under the " \
-               f"{MIN_FREE_BYTES // 2**20} MiB a run needs" in err, err
+        assert (
+            f"--out {disk / 'run'}: 4.0 MiB free on the file system of {disk}, under the "
+            f"{MIN_FREE_BYTES // 2**20} MiB a run needs" in err
+        ), err
         assert not (disk / "run").exists()
 
 
@@ -65,8 +82,11 @@ def test_a_disk_that_fills_during_training_is_one_line_naming_the_file_and_the_c
     with tmpfs(tmp_path / "disk", f"{MIN_FREE_BYTES // 2**20 + 4}m") as disk:
         seed_dir = disk / "run" / "seed_0"
         with open(tmp_path / "stderr.txt", "w") as stderr:
-            proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *train_args(disk / "run", 400)],
-                                    stdout=subprocess.DEVNULL, stderr=stderr)
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "bresa_agent.cli", *train_args(disk / "run", 400)],
+                stdout=subprocess.DEVNULL,
+                stderr=stderr,
+            )
             try:
                 deadline = time.monotonic() + 240
                 while not (seed_dir / "checkpoint.pt").is_file():
@@ -90,7 +110,7 @@ def test_a_disk_that_fills_during_training_is_one_line_naming_the_file_and_the_c
             rows = list(csv.DictReader(f))
         kept = load_checkpoint(seed_dir / "checkpoint.pt")["rows"]  # the last good one, whole
         assert 1 <= len(kept) <= len(rows) <= len(kept) + 1 < 400
-        assert [r["episode"] for r in kept] == [int(r["episode"]) for r in rows[:len(kept)]]
+        assert [r["episode"] for r in kept] == [int(r["episode"]) for r in rows[: len(kept)]]
         assert not list(disk.rglob("*.tmp"))  # no temporary file left of the write that failed
 
 

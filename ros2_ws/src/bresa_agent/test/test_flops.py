@@ -1,4 +1,5 @@
 """bresa_agent.flops: the product FLOPs of a call and the floor they make."""
+
 import pytest
 import torch
 
@@ -56,6 +57,8 @@ def test_the_count_is_autograds_whichever_sac_update_the_run_takes():
     from bresa_agent.flops import update_flops
 
     small = ["agent.hidden=[32,32]", "agent.learning_starts=16", "agent.batch_size=16"]
-    explicit, autograd = (update_flops(load_run_config("nav", "bresa", overrides=[*small, f"agent.sac_update={u}"]))
-                          for u in ("explicit", "autograd"))
+    explicit, autograd = (
+        update_flops(load_run_config("nav", "bresa", overrides=[*small, f"agent.sac_update={u}"]))
+        for u in ("explicit", "autograd")
+    )
     assert explicit == autograd and autograd[0] > 2 * autograd[1] * 0.9  # SAC's products are counted, not lost

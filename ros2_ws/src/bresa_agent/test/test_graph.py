@@ -1,6 +1,7 @@
 """The node graph for real: the sim, controller and agent executables as three processes over Fast DDS
 (loopback only, a domain of its own), one maze episode in lockstep with the reflex forced by a zero
 threshold, the message flow seen by a fourth node (with the sim's /clock), and a clean shutdown."""
+
 import json
 import os
 import re
@@ -37,15 +38,23 @@ def listener():
     node = Node("test_listener", context=context)
     seen = {"action": [], "reflex": [], "result": [], "clock_ns": []}
     executor = SingleThreadedExecutor(context=context)
-    node.create_subscription(Float64MultiArray, "/bresa/action",
-                             lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos())
+    node.create_subscription(
+        Float64MultiArray, "/bresa/action", lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos()
+    )
     seen["controller_subs"] = [
-        node.create_subscription(Float64MultiArray, "/bresa/reflex",
-                                 lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos()),
-        node.create_subscription(Float64MultiArray, "/bresa/action_result",
-                                 lambda m: seen["result"].append(ActionResult.from_msg(m)), event_qos())]
-    node.create_subscription(Clock, "/clock", lambda m: seen["clock_ns"].append(m.clock.sec * 10**9 + m.clock.nanosec),
-                             clock_qos())
+        node.create_subscription(
+            Float64MultiArray, "/bresa/reflex", lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos()
+        ),
+        node.create_subscription(
+            Float64MultiArray,
+            "/bresa/action_result",
+            lambda m: seen["result"].append(ActionResult.from_msg(m)),
+            event_qos(),
+        ),
+    ]
+    node.create_subscription(
+        Clock, "/clock", lambda m: seen["clock_ns"].append(m.clock.sec * 10**9 + m.clock.nanosec), clock_qos()
+    )
     executor.add_node(node)
     seen["context"], seen["executor"] = context, executor
     thread = threading.Thread(target=executor.spin, daemon=True)
@@ -58,10 +67,23 @@ def listener():
 
 def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener):
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
-    sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3",
-                  "-p", "thread_priority:=10"], logs["sim"])
-    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.0",
-                         "-p", "thread_priority:=10"], logs["controller"])
+    sim = graph.start(
+        [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "seed:=3", "-p", "thread_priority:=10"],
+        logs["sim"],
+    )
+    controller = graph.start(
+        [
+            str(BIN / "controller"),
+            "--ros-args",
+            "-p",
+            "max_state_age:=0.0",
+            "-p",
+            "eps_safe:=0.0",
+            "-p",
+            "thread_priority:=10",
+        ],
+        logs["controller"],
+    )
     # the listener has matched the controller's reflex and result publishers before the first action can
     # go out (their messages are volatile: one sent before the match is not seen), with a margin for the
     # controller's side of the match
@@ -71,10 +93,34 @@ def test_three_processes_run_a_lockstep_episode_with_reflexes(tmp_path, listener
         time.sleep(0.05)
     time.sleep(0.5)
     out = tmp_path / "run"
-    sets = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-            "agent.learning_starts=2", "env.horizon=3", "agent.eps_safe=0.0"]  # the controller's threshold
-    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-                    "--episodes", "1", "--out", str(out), *[a for s in sets for a in ("--set", s)]], logs["agent"])
+    sets = [
+        "offline.n_tuples=60",
+        "agent.pretrain_steps=5",
+        "agent.batch_size=16",
+        "agent.hidden=[16,16]",
+        "agent.learning_starts=2",
+        "env.horizon=3",
+        "agent.eps_safe=0.0",
+    ]  # the controller's threshold
+    agent = graph.start(
+        [
+            str(BIN / "train"),
+            "--transport",
+            "ros",
+            "--task",
+            "maze",
+            "--method",
+            "bresa",
+            "--seeds",
+            "0",
+            "--episodes",
+            "1",
+            "--out",
+            str(out),
+            *[a for s in sets for a in ("--set", s)],
+        ],
+        logs["agent"],
+    )
     try:
         assert agent.wait(timeout=240) == 0, (tmp_path / "agent.log").read_text()[-3000:]
         for proc, name in ((sim, "sim"), (controller, "controller")):  # their 1 kHz (main) threads
@@ -120,9 +166,27 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
     sim, controller = graph.sim_and_controller(logs)
     out = tmp_path / "run"
     sets = [*SMALL_MAZE_RUN, "agent.segment_every=25", "agent.segment_target=continuation"]  # segments ride on results
-    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-                    "--episodes", "3", "--out", str(out), "--action-timeout", "8",
-                    *[a for s in sets for a in ("--set", s)]], logs["agent"])
+    agent = graph.start(
+        [
+            str(BIN / "train"),
+            "--transport",
+            "ros",
+            "--task",
+            "maze",
+            "--method",
+            "bresa",
+            "--seeds",
+            "0",
+            "--episodes",
+            "3",
+            "--out",
+            str(out),
+            "--action-timeout",
+            "8",
+            *[a for s in sets for a in ("--set", s)],
+        ],
+        logs["agent"],
+    )
     sim2 = None
     try:
         deadline = time.monotonic() + 120
@@ -140,13 +204,14 @@ def test_the_agent_survives_the_sim_going_away(tmp_path):
             for proc in (controller, sim2):
                 os.kill(proc.pid, signal.SIGUSR1)
             time.sleep(1.0)
-        assert code == 0, "\n".join(f"--- {n}.log\n" + (tmp_path / f"{n}.log").read_text()[-6000:]
-                                     for n in ("agent", "controller", "sim2"))
+        assert code == 0, "\n".join(
+            f"--- {n}.log\n" + (tmp_path / f"{n}.log").read_text()[-6000:] for n in ("agent", "controller", "sim2")
+        )
         rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()[1:]
         assert len(rows) == 3
         failed = [i for i, row in enumerate(rows) if "no action result" in row]
         if failed:  # the sim died mid-episode: that episode failed with its error, a later one ran whole
-            assert any(row.endswith(",") for row in rows[failed[0] + 1:]), rows
+            assert any(row.endswith(",") for row in rows[failed[0] + 1 :]), rows
         else:  # it died between episodes: the reset waited for it
             assert (tmp_path / "agent.log").read_text().count("retrying") > retries_before, rows
         # the controller's segments reached the safety buffer, with their continuations
@@ -170,9 +235,26 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "sim2", "controller", "agent", "agent2")}
     sim, controller = graph.sim_and_controller(logs)
     out = tmp_path / "run"
-    command = [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-               "--episodes", "3", "--out", str(out), "--action-timeout", "8", "--graph-timeout", "6",
-               *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]]
+    command = [
+        str(BIN / "train"),
+        "--transport",
+        "ros",
+        "--task",
+        "maze",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        "3",
+        "--out",
+        str(out),
+        "--action-timeout",
+        "8",
+        "--graph-timeout",
+        "6",
+        *[a for s in SMALL_MAZE_RUN for a in ("--set", s)],
+    ]
     sim2 = agent = None
     try:
         deadline = time.monotonic() + 60  # the nodes up first: the agent's start-up wait is --graph-timeout too
@@ -205,8 +287,21 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         assert len(rows) == 3
 
         # a model test through the graph: the same, its episodes kept
-        test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(out), "--seed", "0", "--episodes", "4",
-                "--action-timeout", "8", "--graph-timeout", "6"]  # an action runs up to 1.5 s
+        test = [
+            str(BIN / "evaluate"),
+            "--transport",
+            "ros",
+            "--run",
+            str(out),
+            "--seed",
+            "0",
+            "--episodes",
+            "4",
+            "--action-timeout",
+            "8",
+            "--graph-timeout",
+            "6",
+        ]  # an action runs up to 1.5 s
         agent = graph.start(test, logs["agent"])
         tested = out / "evaluate" / "episodes.csv"
         deadline = time.monotonic() + 120
@@ -223,7 +318,7 @@ def test_a_graph_that_does_not_come_back_stops_training_at_its_checkpoint_and_re
         agent = graph.start([*test, "--resume"], logs["agent2"])
         assert agent.wait(timeout=120) == 0, (tmp_path / "agent2.log").read_text()[-3000:]
         rows = tested.read_text().splitlines()[1:]
-        assert rows[:len(kept)] == kept and len(rows) == 4  # kept; the one the kill broke off ran again
+        assert rows[: len(kept)] == kept and len(rows) == 4  # kept; the one the kill broke off ran again
         assert all(row.endswith(",") for row in rows), rows
     finally:
         codes = stop([p for p in (sim2, controller) if p is not None])
@@ -238,9 +333,25 @@ def test_ctrl_c_stops_a_training_through_the_graph_saying_where_it_can_go_on(tmp
     first checkpoint it says that a rerun starts over (``bresa launch`` then gives no resume hint)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
     sim, controller = graph.sim_and_controller(logs)
-    agent = graph.start([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds",
-                         "0", "--episodes", "50", "--out", str(tmp_path / "run"),
-                         *[a for s in [*SMALL_MAZE_RUN, "checkpoint_every=100"] for a in ("--set", s)]], logs["agent"])
+    agent = graph.start(
+        [
+            str(BIN / "train"),
+            "--transport",
+            "ros",
+            "--task",
+            "maze",
+            "--method",
+            "bresa",
+            "--seeds",
+            "0",
+            "--episodes",
+            "50",
+            "--out",
+            str(tmp_path / "run"),
+            *[a for s in [*SMALL_MAZE_RUN, "checkpoint_every=100"] for a in ("--set", s)],
+        ],
+        logs["agent"],
+    )
     try:
         deadline = time.monotonic() + 180
         while "episode 1:" not in (tmp_path / "agent.log").read_text():
@@ -268,15 +379,21 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
 
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
     sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime"], logs["sim"])
-    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "reflex:=false", "-p", "dry_run:=true"],
-                        logs["controller"])
+    controller = graph.start(
+        [str(BIN / "controller"), "--ros-args", "-p", "reflex:=false", "-p", "dry_run:=true"], logs["controller"]
+    )
     context = listener["context"]
     node = Node("dry_run_probe", context=context)
     got = {"dry": [], "cmd": []}
-    node.create_subscription(Float64MultiArray, "/bresa/controller/effort_dry_run", lambda m: got["dry"].append(list(m.data)),
-                             sensor_qos())
-    node.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
-                             lambda m: got["cmd"].append(list(m.data)), sensor_qos())
+    node.create_subscription(
+        Float64MultiArray, "/bresa/controller/effort_dry_run", lambda m: got["dry"].append(list(m.data)), sensor_qos()
+    )
+    node.create_subscription(
+        Float64MultiArray,
+        "/joint_group_effort_controller/commands",
+        lambda m: got["cmd"].append(list(m.data)),
+        sensor_qos(),
+    )
     push = node.create_publisher(WrenchStamped, "/sim/perturbation", event_qos())
     listener["executor"].add_node(node)
     try:
@@ -303,9 +420,29 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
 def test_a_misspelt_agent_parameter_is_a_clear_error_and_writes_nothing(tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="70")
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "train", "--transport", "ros", "--task", "maze",
-                           "--method", "bresa", "--out", str(out), "--ros-args", "-p", "topics.wrnech:=/ft"],
-                          capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bresa_agent.cli",
+            "train",
+            "--transport",
+            "ros",
+            "--task",
+            "maze",
+            "--method",
+            "bresa",
+            "--out",
+            str(out),
+            "--ros-args",
+            "-p",
+            "topics.wrnech:=/ft",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "unknown parameter of bresa_agent: topics.wrnech" in proc.stderr and "topics.wrench" in proc.stderr
     assert not out.exists()
@@ -317,23 +454,58 @@ def test_the_agent_checks_the_nodes_env_against_its_run(tmp_path):
     nodes' env and at the controller's threshold, and says so."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
     sim = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep"], logs["sim"])
-    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.1",
-                              "-p", "eps_safe:=0.3"], logs["controller"])
-    small = ["offline.n_tuples=60", "agent.pretrain_steps=5", "agent.batch_size=16", "agent.hidden=[16,16]",
-             "agent.learning_starts=2", "env.horizon=2"]
+    controller = graph.start(
+        [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "speed:=0.1", "-p", "eps_safe:=0.3"],
+        logs["controller"],
+    )
+    small = [
+        "offline.n_tuples=60",
+        "agent.pretrain_steps=5",
+        "agent.batch_size=16",
+        "agent.hidden=[16,16]",
+        "agent.learning_starts=2",
+        "env.horizon=2",
+    ]
     sets = [a for s in small for a in ("--set", s)]
     try:
         out = tmp_path / "graph_run"
-        proc = subprocess.run([str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa",
-                               "--out", str(out), *sets], capture_output=True, text=True, timeout=180, env=graph.env())
+        proc = subprocess.run(
+            [str(BIN / "train"), "--transport", "ros", "--task", "maze", "--method", "bresa", "--out", str(out), *sets],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            env=graph.env(),
+        )
         assert proc.returncode == 2, proc.stdout + proc.stderr
         assert "speed: 0.1 in the node, 0.05 in the run" in proc.stderr and not out.exists()
         assert "eps_safe: 0.3 in the node, 0.45 in the run" in proc.stderr
         run = tmp_path / "run"  # trained in this process at 0.05 m/s, then tested through the graph
-        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                        "--no-plots", *sets], check=True, capture_output=True, timeout=300, env=graph.env())
-        proc = subprocess.run([str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "1",
-                               "--record", "0"], capture_output=True, text=True, timeout=300, env=graph.env())
+        subprocess.run(
+            [
+                str(BIN / "train"),
+                "--task",
+                "maze",
+                "--method",
+                "bresa",
+                "--episodes",
+                "1",
+                "--out",
+                str(run),
+                "--no-plots",
+                *sets,
+            ],
+            check=True,
+            capture_output=True,
+            timeout=300,
+            env=graph.env(),
+        )
+        proc = subprocess.run(
+            [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "1", "--record", "0"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=graph.env(),
+        )
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert "eps_safe 0.3 (the controller's), env.speed=0.1 (the graph's nodes)" in proc.stdout
         # named by the nodes' env and threshold, as `--eps-safe 0.3 --set env.speed=0.1` names a test in this

@@ -1,6 +1,7 @@
 """The maze graph as data (GraphConfig, NodeSpec: which processes, which parameters and arguments) and
 the launch file that ``ros2 launch`` reads (`bresa launch`: ``test_launcher``; the MCAP recorder:
 ``test_recorder``)."""
+
 import importlib.util
 import sys
 import types
@@ -26,8 +27,9 @@ def maze_b(tmp_path_factory):
     from bresa_msgs_py.share import config_file
 
     data = yaml.safe_load(config_file("bresa_sim", "maze_layout.yaml").read_text())
-    data.update(origin=[data["origin"][0] + 0.02, data["origin"][1] + 0.03], floor_z=data["floor_z"] + 0.02,
-                goal_radius=0.03)
+    data.update(
+        origin=[data["origin"][0] + 0.02, data["origin"][1] + 0.03], floor_z=data["floor_z"] + 0.02, goal_radius=0.03
+    )
     path = tmp_path_factory.mktemp("layouts") / "maze_b.yaml"
     path.write_text(yaml.safe_dump(data))
     return str(path)
@@ -35,11 +37,14 @@ def maze_b(tmp_path_factory):
 
 # --- GraphConfig and NodeSpec ----------------------------------------------------------------------------
 
+
 def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_clock():
     specs = graph.nodes(GraphConfig())
     assert [(s.package, s.executable, s.name) for s in specs] == [
-        ("bresa_sim", "maze", "bresa_sim"), ("bresa_controller", "controller", "bresa_controller"),
-        ("bresa_agent", "train", "bresa_agent")]
+        ("bresa_sim", "maze", "bresa_sim"),
+        ("bresa_controller", "controller", "bresa_controller"),
+        ("bresa_agent", "train", "bresa_agent"),
+    ]
     sim, controller, agent = specs
     assert sim.parameters == {"mode": "lockstep", "seed": 0, "use_sim_time": False}  # it publishes /clock
     # controller and agent on wall time (a /clock callback per tick would cost each of them ~0.35 ms);
@@ -48,8 +53,20 @@ def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_cl
     assert controller.parameters["max_state_age"] == 0.0
     assert controller.parameters["reflex"] is True and controller.parameters["dry_run"] is False
     assert "eps_safe" not in controller.parameters  # None: the task YAML's
-    assert agent.arguments == ["--transport", "ros", "--task", "maze", "--method", "bresa", "--seeds", "0",
-                               "--episodes", "500", "--out", "runs/graph"]
+    assert agent.arguments == [
+        "--transport",
+        "ros",
+        "--task",
+        "maze",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        "500",
+        "--out",
+        "runs/graph",
+    ]
 
 
 def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes():
@@ -59,7 +76,9 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "run:=runs/maze/bresa"]))
     assert [(s.package, s.executable, s.name) for s in specs] == [
         ("bresa_controller", "torque_guard", "bresa_torque_guard"),
-        ("bresa_controller", "controller", "bresa_controller"), ("bresa_agent", "evaluate", "bresa_agent")]
+        ("bresa_controller", "controller", "bresa_controller"),
+        ("bresa_agent", "evaluate", "bresa_agent"),
+    ]
     guard, controller, agent = (s.parameters for s in specs)
     # franka_ros2's topics (franka.yaml): the 1 kHz joint states, the broadcaster's best-effort wrench, the FR3
     # joints; the torques through the guard, whose input is the controller's output
@@ -69,8 +88,9 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert "base" in controller["world_frames"]
     assert guard["input_topic"] == controller["topics.effort_commands"] == "/bresa/torque_guard/commands"
     assert "topics.joint_states" not in agent  # the driver's topics are the controller's alone
-    moved = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "topics.effort_commands:=/guard/in",
-                                                    "guard.deadline:=0.004"]))
+    moved = graph.nodes(
+        GraphConfig.from_arguments(["mode:=robot", "topics.effort_commands:=/guard/in", "guard.deadline:=0.004"])
+    )
     assert moved[0].parameters["input_topic"] == moved[1].parameters["topics.effort_commands"] == "/guard/in"
     assert moved[0].parameters["deadline"] == 0.004
     with pytest.raises(ValueError, match="guard.input_topic is set by the graph"):
@@ -83,8 +103,11 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert controller["max_state_age"] == 0.01 and controller["max_wrench_age"] == 0.05
     assert controller["critic_path"] == ""  # not franka.yaml's: the agent sends the run's critic
     assert agent["sim_node"] == "" and agent["reset_service"] == ""
-    specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "dry_run:=false", "controller.speed:=0.03",
-                                                    "agent.reset_service:=/bresa_controller/home"]))
+    specs = graph.nodes(
+        GraphConfig.from_arguments(
+            ["mode:=robot", "dry_run:=false", "controller.speed:=0.03", "agent.reset_service:=/bresa_controller/home"]
+        )
+    )
     controller, agent = (s.parameters for s in specs[1:])
     assert controller["dry_run"] is False and controller["speed"] == 0.03
     assert agent["reset_service"] == "/bresa_controller/home"
@@ -115,10 +138,20 @@ def test_resume_continues_a_training_or_a_model_test_from_its_checkpoints():
 
 
 def test_realtime_baseline_evaluation_and_overrides(maze_b):
-    nodes = by_name(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, seed=4, episodes=7,
-                                critic_path="/tmp/q.pt", dry_run=True, topics={"joint_states": "/robot/joints"},
-                                sim_params={"layout": maze_b, "perturbation_duration": 0.5},
-                                sets=("agent.batch_size=32",)))
+    nodes = by_name(
+        GraphConfig(
+            mode="realtime",
+            method="baseline",
+            eps_safe=0.3,
+            seed=4,
+            episodes=7,
+            critic_path="/tmp/q.pt",
+            dry_run=True,
+            topics={"joint_states": "/robot/joints"},
+            sim_params={"layout": maze_b, "perturbation_duration": 0.5},
+            sets=("agent.batch_size=32",),
+        )
+    )
     assert all(not spec.parameters["use_sim_time"] for spec in nodes.values())
     controller = nodes["bresa_controller"].parameters
     assert controller["reflex"] is False and controller["eps_safe"] == 0.3 and controller["dry_run"] is True
@@ -129,8 +162,10 @@ def test_realtime_baseline_evaluation_and_overrides(maze_b):
     assert args[args.index("--method") + 1] == "baseline" and args[args.index("--episodes") + 1] == "7"
     assert args[-4:] == ["--set", "agent.batch_size=32", "--set", "agent.eps_safe=0.3"]  # the agent agrees
     evaluate = by_name(GraphConfig(run="runs/x", episodes=200))["bresa_agent"]
-    assert (evaluate.executable, evaluate.arguments) == ("evaluate", ["--transport", "ros", "--run", "runs/x",
-                                                                      "--episodes", "200"])
+    assert (evaluate.executable, evaluate.arguments) == (
+        "evaluate",
+        ["--transport", "ros", "--run", "runs/x", "--episodes", "200"],
+    )
     # eps_safe given only as a training override reaches the controller too
     assert by_name(GraphConfig(sets=("agent.eps_safe=0.2",)))["bresa_controller"].parameters["eps_safe"] == 0.2
 
@@ -185,10 +220,20 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     import yaml
 
     # training: the env. overrides go to the agent and to the node that runs them (a float parameter each)
-    nodes = by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "set:=env.action_time=2",
-                                                "set:=env.minor_action=from_tip", "set:=env.ft_time_constant=0",
-                                                "set:=env.horizon=10", "set:=agent.batch_size=32",
-                                                "set:=env.push_force=5", "controller.tolerance:=0.003"]))
+    nodes = by_name(
+        GraphConfig.from_arguments(
+            [
+                "set:=env.speed=0.05",
+                "set:=env.action_time=2",
+                "set:=env.minor_action=from_tip",
+                "set:=env.ft_time_constant=0",
+                "set:=env.horizon=10",
+                "set:=agent.batch_size=32",
+                "set:=env.push_force=5",
+                "controller.tolerance:=0.003",
+            ]
+        )
+    )
     controller, sim = nodes["bresa_controller"].parameters, nodes["bresa_sim"].parameters
     assert controller["speed"] == 0.05 and controller["action_time"] == 2.0 and type(controller["action_time"]) is float
     assert controller["minor_action"] == "from_tip" and controller["tolerance"] == 0.003
@@ -197,15 +242,26 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     assert "horizon" not in controller and "horizon" not in sim  # the agent's alone
     assert nodes["bresa_agent"].arguments.count("--set") == 7  # all of them, to the agent
     # a node parameter named explicitly wins (the agent then refuses the disagreement)
-    assert by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "controller.speed:=0.08"]))[
-        "bresa_controller"].parameters["speed"] == 0.08
+    assert (
+        by_name(GraphConfig.from_arguments(["set:=env.speed=0.05", "controller.speed:=0.08"]))[
+            "bresa_controller"
+        ].parameters["speed"]
+        == 0.08
+    )
     explicit = by_name(GraphConfig.from_arguments(["sim.push_force:=5", "controller.kr:=[100, 100, 0]"]))
     assert type(explicit["bresa_sim"].parameters["push_force"]) is float  # the nodes' doubles, not ints
     assert explicit["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
     # numbers in exponent form, which PyYAML reads as strings, are the nodes' doubles too
-    exponent = by_name(GraphConfig.from_arguments([
-        "set:=env.push_force=1e1", "controller.force_limit:=3e1", "set:=env.kr=[1e2, 1e2, 0]",
-        "sim_params:={ft_time_constant: 5e-3}"]))
+    exponent = by_name(
+        GraphConfig.from_arguments(
+            [
+                "set:=env.push_force=1e1",
+                "controller.force_limit:=3e1",
+                "set:=env.kr=[1e2, 1e2, 0]",
+                "sim_params:={ft_time_constant: 5e-3}",
+            ]
+        )
+    )
     assert exponent["bresa_sim"].parameters["push_force"] == 10.0
     assert exponent["bresa_sim"].parameters["ft_time_constant"] == 0.005
     assert exponent["bresa_controller"].parameters["force_limit"] == 30.0
@@ -213,60 +269,128 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
     # a model test: the run's own env, from its config.yaml
     run = tmp_path / "run"
     run.mkdir()
-    (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "env": {
-        "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
+    (run / "config.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "task": "maze",
+                "env": {
+                    "speed": 0.05,
+                    "kr": [100, 100, 0],
+                    "minor_action": "from_tip",
+                    "randomize_spheres": False,
+                    "horizon": 300,
+                },
+            }
+        )
+    )
     nodes = by_name(GraphConfig(run=str(run)))
     assert nodes["bresa_controller"].parameters["kr"] == [100.0, 100.0, 0.0]
     assert nodes["bresa_controller"].parameters["reflex"] is True  # no method in that file: method:='s
     (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "method": "baseline", "env": {"speed": 0.05}}))
     assert by_name(GraphConfig(run=str(run)))["bresa_controller"].parameters["reflex"] is False  # the run's method
-    assert by_name(GraphConfig.from_arguments([f"run:={run}", "method:=baseline"]))[
-        "bresa_controller"].parameters["reflex"] is False
+    assert (
+        by_name(GraphConfig.from_arguments([f"run:={run}", "method:=baseline"]))["bresa_controller"].parameters[
+            "reflex"
+        ]
+        is False
+    )
     with pytest.raises(ValueError, match="method:=bresa, but .* is a baseline run"):  # not a silent reflex
         graph.nodes(GraphConfig.from_arguments([f"run:={run}", "method:=bresa"]))
     assert GraphConfig.from_arguments(["method:="]).method is None  # the launch file's default: the run's
-    (run / "config.yaml").write_text(yaml.safe_dump({"task": "maze", "env": {
-        "speed": 0.05, "kr": [100, 100, 0], "minor_action": "from_tip", "randomize_spheres": False, "horizon": 300}}))
+    (run / "config.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "task": "maze",
+                "env": {
+                    "speed": 0.05,
+                    "kr": [100, 100, 0],
+                    "minor_action": "from_tip",
+                    "randomize_spheres": False,
+                    "horizon": 300,
+                },
+            }
+        )
+    )
     nodes = by_name(GraphConfig(run=str(run)))
-    assert nodes["bresa_controller"].parameters["speed"] == 0.05 and nodes["bresa_sim"].parameters["randomize_spheres"] is False
+    assert (
+        nodes["bresa_controller"].parameters["speed"] == 0.05
+        and nodes["bresa_sim"].parameters["randomize_spheres"] is False
+    )
     # the agent's check: where a node's value is not the run's
-    assert graph.env_differences({"speed": 0.1, "kr": (100.0, 100.0, 0.0), "minor_action": "reference",
-                                  "randomize_spheres": True, "reflex": True},
-                                 {"speed": 0.1 + 1e-12, "kr": [100.0, 100.0, 0.0], "minor_action": "from_tip",
-                                  "randomize_spheres": True, "reflex": False, "not_reported": None}) == {
-        "minor_action": ("from_tip", "reference"), "reflex": (False, True)}
+    assert graph.env_differences(
+        {
+            "speed": 0.1,
+            "kr": (100.0, 100.0, 0.0),
+            "minor_action": "reference",
+            "randomize_spheres": True,
+            "reflex": True,
+        },
+        {
+            "speed": 0.1 + 1e-12,
+            "kr": [100.0, 100.0, 0.0],
+            "minor_action": "from_tip",
+            "randomize_spheres": True,
+            "reflex": False,
+            "not_reported": None,
+        },
+    ) == {"minor_action": ("from_tip", "reference"), "reflex": (False, True)}
 
 
 def test_from_arguments_reads_launch_arguments():
-    config = GraphConfig.from_arguments([
-        "mode:=realtime", "method=baseline", "episodes:=3", "seed:=2", "eps_safe:=0.4", "dry_run:=True",
-        "out:=runs/a", "topics.wrench:=/ft/w", "sim.randomize_spheres:=false", "controller.kp:=[1, 2.5]",
-        "set:=agent.hidden=[32,32]", "set:=env.horizon=10", "critic_path:="])
-    assert config == GraphConfig(mode="realtime", method="baseline", episodes=3, seed=2, eps_safe=0.4, dry_run=True,
-                                 out="runs/a", topics={"wrench": "/ft/w"}, sim_params={"randomize_spheres": False},
-                                 controller_params={"kp": [1.0, 2.5]},
-                                 sets=("agent.hidden=[32,32]", "env.horizon=10"))
+    config = GraphConfig.from_arguments(
+        [
+            "mode:=realtime",
+            "method=baseline",
+            "episodes:=3",
+            "seed:=2",
+            "eps_safe:=0.4",
+            "dry_run:=True",
+            "out:=runs/a",
+            "topics.wrench:=/ft/w",
+            "sim.randomize_spheres:=false",
+            "controller.kp:=[1, 2.5]",
+            "set:=agent.hidden=[32,32]",
+            "set:=env.horizon=10",
+            "critic_path:=",
+        ]
+    )
+    assert config == GraphConfig(
+        mode="realtime",
+        method="baseline",
+        episodes=3,
+        seed=2,
+        eps_safe=0.4,
+        dry_run=True,
+        out="runs/a",
+        topics={"wrench": "/ft/w"},
+        sim_params={"randomize_spheres": False},
+        controller_params={"kp": [1.0, 2.5]},
+        sets=("agent.hidden=[32,32]", "env.horizon=10"),
+    )
     assert GraphConfig.from_arguments(["eps_safe:=", "sets:=[]", "topics:={}"]) == GraphConfig()
     assert GraphConfig.from_arguments(["episodes:=5", "episodes:=6"]).episodes == 6  # the last one wins
 
 
-@pytest.mark.parametrize("arguments, message", [
-    (["mode:=fast"], "unknown mode 'fast'"),
-    (["method:=sac"], "unknown method 'sac'"),
-    (["episodes:=zero"], "episodes must be an integer, got 'zero'"),
-    (["episodes:=0"], "episodes must be an integer >= 1, got 0"),
-    (["eps_safe:=1.5"], "eps_safe must be a number in [0, 1] or None, got 1.5"),
-    (["dry_run:=maybe"], "dry_run must be true or false, got 'maybe'"),
-    (["speed:=3"], "unknown graph argument 'speed'"),
-    (["episodes"], "argument 'episodes' is not key:=value"),
-    (["topics.nope:=/x"], "unknown topic parameter 'nope'"),
-    (["topics.wrench:=not a topic"], "not a valid ROS topic name: 'not a topic'"),
-    (["sim.mode:=realtime"], "sim.mode is set by the graph; use mode:=... instead"),
-    (["controller.gains:=[]"], "controller.gains: a ROS parameter cannot be an empty list"),
-    (["agent.x:={a: 1}"], "agent.x: {'a': 1} is not a bool, int, float, string"),
-    (["run:=runs/x", "set:=agent.lr=1"], "sets apply to training"),
-    (["eps_safe:=0.3", "set:=agent.eps_safe=0.4"], "eps_safe=0.3 and set agent.eps_safe=0.4 disagree"),
-])
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        (["mode:=fast"], "unknown mode 'fast'"),
+        (["method:=sac"], "unknown method 'sac'"),
+        (["episodes:=zero"], "episodes must be an integer, got 'zero'"),
+        (["episodes:=0"], "episodes must be an integer >= 1, got 0"),
+        (["eps_safe:=1.5"], "eps_safe must be a number in [0, 1] or None, got 1.5"),
+        (["dry_run:=maybe"], "dry_run must be true or false, got 'maybe'"),
+        (["speed:=3"], "unknown graph argument 'speed'"),
+        (["episodes"], "argument 'episodes' is not key:=value"),
+        (["topics.nope:=/x"], "unknown topic parameter 'nope'"),
+        (["topics.wrench:=not a topic"], "not a valid ROS topic name: 'not a topic'"),
+        (["sim.mode:=realtime"], "sim.mode is set by the graph; use mode:=... instead"),
+        (["controller.gains:=[]"], "controller.gains: a ROS parameter cannot be an empty list"),
+        (["agent.x:={a: 1}"], "agent.x: {'a': 1} is not a bool, int, float, string"),
+        (["run:=runs/x", "set:=agent.lr=1"], "sets apply to training"),
+        (["eps_safe:=0.3", "set:=agent.eps_safe=0.4"], "eps_safe=0.3 and set agent.eps_safe=0.4 disagree"),
+    ],
+)
 def test_bad_arguments_are_value_errors_naming_the_value(arguments, message):
     with pytest.raises(ValueError) as err:
         GraphConfig.from_arguments(arguments)
@@ -286,8 +410,20 @@ def test_parameters_reach_a_node_with_their_types(monkeypatch):
 
     monkeypatch.setenv("ROS_DOMAIN_ID", "61")
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    params = {"s": "runs/graph", "empty": "", "looks_bool": "true", "looks_float": "1e-05", "quote": "it's",
-              "b": True, "i": 3, "f": 1.0, "tiny": 1e-05, "fl": [0.5, 1.0], "il": [1, 2], "sl": ["a", "b c"]}
+    params = {
+        "s": "runs/graph",
+        "empty": "",
+        "looks_bool": "true",
+        "looks_float": "1e-05",
+        "quote": "it's",
+        "b": True,
+        "i": 3,
+        "f": 1.0,
+        "tiny": 1e-05,
+        "fl": [0.5, 1.0],
+        "il": [1, 2],
+        "sl": ["a", "b c"],
+    }
     spec = NodeSpec("pkg", "exe", "renamed_node", params, [])
     context = rclpy.Context()
     rclpy.init(args=["x", *graph.ros_arguments(spec)], context=context)
@@ -303,6 +439,7 @@ def test_parameters_reach_a_node_with_their_types(monkeypatch):
 
 
 # --- the launch file ---------------------------------------------------------------------------------------
+
 
 def test_launch_file_imports_and_names_the_three_nodes():
     spec = importlib.util.spec_from_file_location("maze_launch", LAUNCH_FILE)
@@ -337,10 +474,13 @@ def _stub_launch(monkeypatch):
         def entities(self):
             return self.args[0]
 
-    modules = {"launch": {"LaunchDescription": LaunchDescription},
-               "launch.actions": {"DeclareLaunchArgument": Action, "OpaqueFunction": Action},
-               "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
-               "launch_ros": {}, "launch_ros.actions": {"Node": Action}}
+    modules = {
+        "launch": {"LaunchDescription": LaunchDescription},
+        "launch.actions": {"DeclareLaunchArgument": Action, "OpaqueFunction": Action},
+        "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
+        "launch_ros": {},
+        "launch_ros.actions": {"Node": Action},
+    }
     for name, attrs in modules.items():
         module = types.ModuleType(name)
         module.__dict__.update(attrs)
@@ -356,17 +496,34 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch, ma
     declared = {e.args[0]: e.kwargs["default_value"] for e in entities[:-1]}
     assert set(declared) == {*GraphConfig.keys(), "set"}
     # (the dotted arguments are undeclared ones: ros2 launch keeps them among the configurations too)
-    given = {**declared, "mode": "realtime", "method": "baseline", "eps_safe": "0.3", "set": "env.horizon=9",
-             "sim_params": f"{{layout: {maze_b}}}", "topics.wrench": "/ft/wrench", "controller.thread_priority": "0",
-             "agent.reset_service": "/bresa_controller/home"}
+    given = {
+        **declared,
+        "mode": "realtime",
+        "method": "baseline",
+        "eps_safe": "0.3",
+        "set": "env.horizon=9",
+        "sim_params": f"{{layout: {maze_b}}}",
+        "topics.wrench": "/ft/wrench",
+        "controller.thread_priority": "0",
+        "agent.reset_service": "/bresa_controller/home",
+    }
     nodes = entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations=given))
-    expected = graph.nodes(GraphConfig(mode="realtime", method="baseline", eps_safe=0.3, sets=("env.horizon=9",),
-                                       sim_params={"layout": maze_b}, topics={"wrench": "/ft/wrench"},
-                                       controller_params={"thread_priority": 0},
-                                       agent_params={"reset_service": "/bresa_controller/home"}))
-    assert [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"],
-             n.kwargs["arguments"]) for n in nodes] == [
-        (s.package, s.executable, s.name, [s.parameters], s.arguments) for s in expected]
+    expected = graph.nodes(
+        GraphConfig(
+            mode="realtime",
+            method="baseline",
+            eps_safe=0.3,
+            sets=("env.horizon=9",),
+            sim_params={"layout": maze_b},
+            topics={"wrench": "/ft/wrench"},
+            controller_params={"thread_priority": 0},
+            agent_params={"reset_service": "/bresa_controller/home"},
+        )
+    )
+    assert [
+        (n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"], n.kwargs["arguments"])
+        for n in nodes
+    ] == [(s.package, s.executable, s.name, [s.parameters], s.arguments) for s in expected]
     with pytest.raises(ValueError, match="unknown graph argument 'controler.tip_z'"):  # a typo: refused, not dropped
         entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations={**given, "controler.tip_z": "1"}))
     with pytest.raises(ValueError, match="unknown mode 'fast'"):

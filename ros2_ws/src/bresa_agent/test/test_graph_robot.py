@@ -3,6 +3,7 @@ as the Franka driver would be: franka_ros2's topics, QoS, frames and FR3 joint n
 holds the last command for ever): episodes started by the operator, resets by the controller's homing, and
 ``bresa launch maze mode:=robot`` with the shipped franka.yaml; processes over Fast DDS on a domain of their own
 (loopback only)."""
+
 import json
 import os
 import subprocess
@@ -13,6 +14,8 @@ from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, fr
 
 DOMAIN_ID = "73"
 graph = GraphProcesses(DOMAIN_ID)
+
+
 def _test_dir(run: Path) -> Path:
     """The model test's directory in ``run``: ``evaluate``, or named after the controller's env settings where
     they are not the run's (the controller's defaults against maze.yaml's)."""
@@ -38,14 +41,53 @@ def test_on_the_robot_the_operator_resets_and_no_sim_is_asked(tmp_path):
 
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "agent")}
     sim = graph.start([*DRIVER, "-r", "__node:=robot_driver"], logs["sim"])
-    controller = graph.start([str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                              "-p", "force_limit:=1000.0", *franka_driver_args()], logs["controller"])
+    controller = graph.start(
+        [
+            str(BIN / "controller"),
+            "--ros-args",
+            "-p",
+            "max_state_age:=0.0",
+            "-p",
+            "eps_safe:=0.99",
+            "-p",
+            "force_limit:=1000.0",
+            *franka_driver_args(),
+        ],
+        logs["controller"],
+    )
     run = tmp_path / "run"
-    subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                    "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
-                   check=True, capture_output=True, timeout=300, env=graph.env())
-    test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "2", "--record", "0",
-            "--graph-timeout", "5"]
+    subprocess.run(
+        [
+            str(BIN / "train"),
+            "--task",
+            "maze",
+            "--method",
+            "bresa",
+            "--episodes",
+            "1",
+            "--out",
+            str(run),
+            "--no-plots",
+            *[a for s in SMALL_MAZE_RUN for a in ("--set", s)],
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+        env=graph.env(),
+    )
+    test = [
+        str(BIN / "evaluate"),
+        "--transport",
+        "ros",
+        "--run",
+        str(run),
+        "--episodes",
+        "2",
+        "--record",
+        "0",
+        "--graph-timeout",
+        "5",
+    ]
     context = rclpy.Context()
     rclpy.init(context=context)
     operator = Node("operator", context=context)
@@ -90,22 +132,63 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
     the operator's /bresa_agent/start. ``bresa
     trigger`` calls the service as ``ros2 service call`` would (exit 0, 1 on a failure, 2 without it)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller", "controller2", "agent")}
-    controller_args = [str(BIN / "controller"), "--ros-args", "-p", "max_state_age:=0.0", "-p", "eps_safe:=0.99",
-                       "-p", "force_limit:=1000.0", *franka_driver_args()]
+    controller_args = [
+        str(BIN / "controller"),
+        "--ros-args",
+        "-p",
+        "max_state_age:=0.0",
+        "-p",
+        "eps_safe:=0.99",
+        "-p",
+        "force_limit:=1000.0",
+        *franka_driver_args(),
+    ]
     sim = graph.start([*DRIVER, "-p", "seed:=5"], logs["sim"])
     controller = graph.start(controller_args, logs["controller"])
     run = tmp_path / "run"
     procs = [sim, controller]
     try:
-        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out",
-                        str(run), "--no-plots", *[a for s in SMALL_MAZE_RUN for a in ("--set", s)]],
-                       check=True, capture_output=True, timeout=300, env=graph.env())
-        test = [str(BIN / "evaluate"), "--transport", "ros", "--run", str(run), "--episodes", "3", "--record", "3",
-                "--stochastic", "--graph-timeout", "30", "--ros-args", "-p", "reset_service:=/bresa_controller/home"]
+        subprocess.run(
+            [
+                str(BIN / "train"),
+                "--task",
+                "maze",
+                "--method",
+                "bresa",
+                "--episodes",
+                "1",
+                "--out",
+                str(run),
+                "--no-plots",
+                *[a for s in SMALL_MAZE_RUN for a in ("--set", s)],
+            ],
+            check=True,
+            capture_output=True,
+            timeout=300,
+            env=graph.env(),
+        )
+        test = [
+            str(BIN / "evaluate"),
+            "--transport",
+            "ros",
+            "--run",
+            str(run),
+            "--episodes",
+            "3",
+            "--record",
+            "3",
+            "--stochastic",
+            "--graph-timeout",
+            "30",
+            "--ros-args",
+            "-p",
+            "reset_service:=/bresa_controller/home",
+        ]
         proc = subprocess.run(test, capture_output=True, text=True, timeout=240, env=graph.env())
         assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
-        homed = [line for line in (tmp_path / "controller.log").read_text().splitlines()
-                 if "homing: at the start" in line]
+        homed = [
+            line for line in (tmp_path / "controller.log").read_text().splitlines() if "homing: at the start" in line
+        ]
         assert len(homed) == 3, (tmp_path / "controller.log").read_text()[-3000:]
         start = (0.40, -0.10)  # maze_layout.yaml's start
         moved = 0.0
@@ -120,8 +203,13 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
         trigger = [str(BIN / "trigger"), "/bresa_controller/home"]
         call = subprocess.run(trigger, capture_output=True, text=True, timeout=60, env=graph.env())
         assert call.returncode == 0 and "/bresa_controller/home: success: at the start" in call.stdout, call
-        call = subprocess.run([str(BIN / "trigger"), "/bresa_controller/homing", "--wait", "1"], capture_output=True,
-                              text=True, timeout=60, env=graph.env())
+        call = subprocess.run(
+            [str(BIN / "trigger"), "/bresa_controller/homing", "--wait", "1"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env=graph.env(),
+        )
         assert call.returncode == 2 and "no service /bresa_controller/homing within 1 s" in call.stderr, call
         stop([controller])
         procs.remove(controller)
@@ -143,8 +231,9 @@ def test_the_controller_homes_the_peg_between_episodes_and_a_failed_homing_is_na
             assert time.monotonic() < deadline and agent.poll() is None, (tmp_path / "agent.log").read_text()[-3000:]
             time.sleep(0.2)
         assert "/bresa_controller/home failed: contact force" in (tmp_path / "agent.log").read_text()
-        call = subprocess.run([str(BIN / "trigger"), "/bresa_agent/start"], capture_output=True, text=True,
-                              timeout=60, env=graph.env())
+        call = subprocess.run(
+            [str(BIN / "trigger"), "/bresa_agent/start"], capture_output=True, text=True, timeout=60, env=graph.env()
+        )
         assert call.returncode == 0, call
         assert agent.wait(timeout=120) == 0, (tmp_path / "agent.log").read_text()[-3000:]
         procs.remove(agent)
@@ -163,18 +252,55 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
     robot's settings (half speed, 30 N), its resets by the homing, the controller ticking on the 1 kHz joint
     states (on the 30 Hz /joint_states it would tick 30 times a second)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("driver", "launch")}
-    driver = graph.start([str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-p", "profile:=franka_ros2",
-                          "-r", "__node:=robot_driver"], logs["driver"])
+    driver = graph.start(
+        [
+            str(BIN / "maze"),
+            "--ros-args",
+            "-p",
+            "mode:=realtime",
+            "-p",
+            "profile:=franka_ros2",
+            "-r",
+            "__node:=robot_driver",
+        ],
+        logs["driver"],
+    )
     run = tmp_path / "run"
     launch = None
     try:
-        subprocess.run([str(BIN / "train"), "--task", "maze", "--method", "bresa", "--episodes", "1", "--out", str(run),
-                        "--no-plots", *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)]],
-                       check=True, capture_output=True, timeout=300, env=graph.env())
+        subprocess.run(
+            [
+                str(BIN / "train"),
+                "--task",
+                "maze",
+                "--method",
+                "bresa",
+                "--episodes",
+                "1",
+                "--out",
+                str(run),
+                "--no-plots",
+                *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)],
+            ],
+            check=True,
+            capture_output=True,
+            timeout=300,
+            env=graph.env(),
+        )
         stats = tmp_path / "controller.json"
-        launch = graph.start([str(BIN / "launch"), "maze", "mode:=robot", f"run:={run}", "episodes:=1", "dry_run:=false",
-                              "agent.reset_service:=/bresa_controller/home", f"controller.stats_path:={stats}"],
-                             logs["launch"])
+        launch = graph.start(
+            [
+                str(BIN / "launch"),
+                "maze",
+                "mode:=robot",
+                f"run:={run}",
+                "episodes:=1",
+                "dry_run:=false",
+                "agent.reset_service:=/bresa_controller/home",
+                f"controller.stats_path:={stats}",
+            ],
+            logs["launch"],
+        )
         started = time.monotonic()
         assert launch.wait(timeout=240) == 0, (tmp_path / "launch.log").read_text()[-4000:]
         ran = time.monotonic() - started

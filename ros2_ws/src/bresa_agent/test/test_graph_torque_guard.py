@@ -7,6 +7,7 @@ command it took, stamped on its arrival) is zero within 10 ms and stays zero (10
 record shows just before the fault, where a loaded machine delivers the 1 kHz commands late: ``host_lag``). Without the guard the same
 SIGKILL leaves the action's torque on the arm: the check that these tests can fail. Processes of their own
 over Fast DDS on this module's domain (loopback only)."""
+
 import json
 import os
 import signal
@@ -145,13 +146,43 @@ def _run(tmp_path, fault: str, guard: bool):
     procs: dict[str, subprocess.Popen] = {}
     operator = None
     try:
-        procs["sim"] = graph.start([str(BIN / "maze"), "--ros-args", "-p", "profile:=franka_ros2", "-p",
-                                    "mode:=realtime", "-p", "randomize_spheres:=false", "-p",
-                                    f"stats_path:={tmp_path / 'sim.json'}"], logs["sim"])
-        controller = [str(BIN / "controller"), "--ros-args", "--params-file", str(FRANKA_YAML), "-p",
-                      "dry_run:=false", "-p", "reflex:=false", "-p", "thread_priority:=0", "-p", "max_state_age:=0.0",
-                      "-p", "max_wrench_age:=0.0", "-p", "speed:=0.01", "-p", "action_time:=10.0", "-p",
-                      "force_limit:=1000.0"]
+        procs["sim"] = graph.start(
+            [
+                str(BIN / "maze"),
+                "--ros-args",
+                "-p",
+                "profile:=franka_ros2",
+                "-p",
+                "mode:=realtime",
+                "-p",
+                "randomize_spheres:=false",
+                "-p",
+                f"stats_path:={tmp_path / 'sim.json'}",
+            ],
+            logs["sim"],
+        )
+        controller = [
+            str(BIN / "controller"),
+            "--ros-args",
+            "--params-file",
+            str(FRANKA_YAML),
+            "-p",
+            "dry_run:=false",
+            "-p",
+            "reflex:=false",
+            "-p",
+            "thread_priority:=0",
+            "-p",
+            "max_state_age:=0.0",
+            "-p",
+            "max_wrench_age:=0.0",
+            "-p",
+            "speed:=0.01",
+            "-p",
+            "action_time:=10.0",
+            "-p",
+            "force_limit:=1000.0",
+        ]
         if guard:
             procs["guard"] = graph.start([str(BIN / "torque_guard")], logs["guard"])
         else:  # straight to the effort controller, as franka.yaml sent it before the guard
@@ -165,16 +196,24 @@ def _run(tmp_path, fault: str, guard: bool):
             _wait_log(tmp_path / "guard.log", "torque guard up", procs["guard"])
         operator = Operator()
         up = time.time_ns()
-        operator.wait(lambda: any(np.any(e != 0) for e in operator.effort_since(up)), 60.0,
-                      "the controller's holding torque at the arm", procs.values())
+        operator.wait(
+            lambda: any(np.any(e != 0) for e in operator.effort_since(up)),
+            60.0,
+            "the controller's holding torque at the arm",
+            procs.values(),
+        )
         operator.send_action()
         sent = time.time_ns()
         operator.wait(lambda: len(operator.effort_since(sent)) >= 10, 30.0, "the action's torques", procs.values())
         assert not operator.results  # mid-action (it runs for seconds)
         assert max(np.abs(e).max() for e in operator.effort_since(sent)) > 1e-3
         t_fault = _fault(fault, procs["controller"], procs.get("link"))
-        operator.wait(lambda: len(operator.effort_since(t_fault + 500_000_000)) >= 3, 30.0, "0.5 s after the fault",
-                      [procs["sim"]])
+        operator.wait(
+            lambda: len(operator.effort_since(t_fault + 500_000_000)) >= 3,
+            30.0,
+            "0.5 s after the fault",
+            [procs["sim"]],
+        )
         applied = operator.effort_since(t_fault + 500_000_000)
         os.killpg(procs["sim"].pid, signal.SIGINT)  # (its record of the commands is written at its exit)
         assert procs["sim"].wait(timeout=30) == 0
@@ -202,8 +241,12 @@ def test_with_the_guard_a_stale_torque_is_zero_within_10_ms_and_stays_zero(tmp_p
     since = commands[last][0] if fault == "sigint" else t_fault
     latency = (zero_from - since) * 1e-9
     lag = host_lag(commands, t_fault)
-    assert latency <= ZERO_WITHIN_S + lag, (fault, latency, lag,
-                                            [(t - t_fault, tau) for t, tau in commands[last - 3:last + 3]])
+    assert latency <= ZERO_WITHIN_S + lag, (
+        fault,
+        latency,
+        lag,
+        [(t - t_fault, tau) for t, tau in commands[last - 3 : last + 3]],
+    )
     print(f"{fault}: zero {1e3 * latency:.1f} ms after the fault, host lag {1e3 * lag:.1f} ms")
     assert latency <= 0.1  # (a guard that zeroes only at its repeat would not pass, however late the host)
     assert commands[last][0] - t_fault < 0.5e9  # (no torque long after the fault)

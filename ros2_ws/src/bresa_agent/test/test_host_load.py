@@ -1,4 +1,5 @@
 """The benchmarks' account of the machine: hypervisor steal and busy cores from /proc/stat."""
+
 import time
 from pathlib import Path
 

@@ -1,5 +1,6 @@
 """After `colcon build`, the executables run from the install tree exactly as `ros2 run` runs them:
 the ament index names the package's prefix, and `<prefix>/lib/<pkg>/<exe>` is executed."""
+
 import json
 import os
 import shutil
@@ -10,24 +11,43 @@ from pathlib import Path
 import pytest
 
 WS = Path(__file__).resolve().parents[3]  # ros2_ws
-ROS2_RUN = r'''
+ROS2_RUN = r"""
 pkg=$1; exe=$2; shift 2
 for prefix in ${AMENT_PREFIX_PATH//:/ }; do
   if [ -f "$prefix/share/ament_index/resource_index/packages/$pkg" ]; then exec "$prefix/lib/$pkg/$exe" "$@"; fi
 done
 echo "package $pkg not found" >&2; exit 1
-'''
+"""
 
 
 @pytest.fixture(scope="module")
 def install(tmp_path_factory):
     base = tmp_path_factory.mktemp("colcon")
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}",
-               AMENT_PREFIX_PATH=sys.prefix, CMAKE_PREFIX_PATH=sys.prefix)  # as the Makefile builds it
+    env = dict(
+        os.environ,
+        PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}",
+        AMENT_PREFIX_PATH=sys.prefix,
+        CMAKE_PREFIX_PATH=sys.prefix,
+    )  # as the Makefile builds it
     proc = subprocess.run(
-        ["colcon", "build", "--base-paths", str(WS / "src"), "--build-base", str(base / "build"),
-         "--install-base", str(base / "install"), "--event-handlers", "console_cohesion-"],
-        cwd=base, env=env, capture_output=True, text=True, timeout=600)
+        [
+            "colcon",
+            "build",
+            "--base-paths",
+            str(WS / "src"),
+            "--build-base",
+            str(base / "build"),
+            "--install-base",
+            str(base / "install"),
+            "--event-handlers",
+            "console_cohesion-",
+        ],
+        cwd=base,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return base / "install"
 
@@ -48,7 +68,7 @@ def test_every_package_is_in_the_ament_index(install):
         assert os.access(install / "bresa_agent/lib/bresa_agent" / exe, os.X_OK)
 
 
-ROUND_TRIP = r'''
+ROUND_TRIP = r"""
 import time
 import rclpy
 from rclpy.node import Node
@@ -66,7 +86,7 @@ while not got and time.monotonic() < deadline:
     rclpy.spin_once(node, timeout_sec=0.1)
 m = got[0]
 print(m.seq, m.risk, m.minor_action.tolist(), m.header.frame_id, ActionResult.REFLEX)
-'''
+"""
 
 
 def test_the_typed_interfaces_build_and_travel_over_dds(install):
@@ -76,8 +96,13 @@ def test_the_typed_interfaces_build_and_travel_over_dds(install):
         assert (install / "bresa_interfaces/share/bresa_interfaces/msg" / f"{name}.msg").is_file()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="97")
-    proc = subprocess.run(["bash", "-c", f". {install}/setup.sh && {sys.executable} -c \"$0\"", ROUND_TRIP],
-                          capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run(
+        ["bash", "-c", f'. {install}/setup.sh && {sys.executable} -c "$0"', ROUND_TRIP],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["7", "0.62", "[0.002,", "0.0,", "300.0,", "650.0]", "fr3_link0", "2"]
 
@@ -86,17 +111,35 @@ def test_train_runs_from_the_install_tree(install, tmp_path):
     proc = ros2_run(install, "bresa_agent", "train", "--help")
     assert proc.returncode == 0 and "--method" in proc.stdout, proc.stderr
     out = tmp_path / "run"
-    sets = " ".join(f"--set {s}" for s in ("offline.n_tuples=300", "agent.pretrain_steps=5", "agent.batch_size=16",
-                                             "agent.hidden=[16,16]", "agent.learning_starts=8", "env.horizon=10",
-                                             "agent.buffer_size=5000"))
-    proc = ros2_run(install, "bresa_agent", "train", "--task nav --method bresa --episodes 1 --no-plots",
-                    f"--out {out}", sets)
+    sets = " ".join(
+        f"--set {s}"
+        for s in (
+            "offline.n_tuples=300",
+            "agent.pretrain_steps=5",
+            "agent.batch_size=16",
+            "agent.hidden=[16,16]",
+            "agent.learning_starts=8",
+            "env.horizon=10",
+            "agent.buffer_size=5000",
+        )
+    )
+    proc = ros2_run(
+        install, "bresa_agent", "train", "--task nav --method bresa --episodes 1 --no-plots", f"--out {out}", sets
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads((out / "summary.json").read_text())["runs"][0]["episodes"] == 1
     # the code that ran is the install tree's, not the source tree's
-    where = subprocess.run(["bash", "-c", f". {install}/setup.sh && {sys.executable} -c "
-                            "'import bresa_agent, bresa_sim.nav.layout as l; print(bresa_agent.__file__)'"],
-                           capture_output=True, text=True, timeout=60)
+    where = subprocess.run(
+        [
+            "bash",
+            "-c",
+            f". {install}/setup.sh && {sys.executable} -c "
+            "'import bresa_agent, bresa_sim.nav.layout as l; print(bresa_agent.__file__)'",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert str(install) in where.stdout, where.stdout + where.stderr
 
 
@@ -135,20 +178,40 @@ def test_the_docker_image_builds_with_the_makefiles_steps_from_the_sources_only(
     assert "grep -v -E '^ros-jazzy-' requirements.txt" in dockerfile and "-c docker/ros-from-apt.txt" in dockerfile
     assert "numpy==1.26.4" in (root / "docker/ros-from-apt.txt").read_text()
     assert "colcon build --base-paths ros2_ws/src" in dockerfile and "touch .venv/.installed" in dockerfile
-    profile = dockerfile[dockerfile.index("RUN printf"):dockerfile.index("> /etc/profile.d/bresa.sh")]
-    assert profile.index("/opt/ros/jazzy/setup.bash") < profile.index("/bresa/.venv/bin/activate") < \
-        profile.index("/bresa/ros2_ws/install/setup.bash")
+    profile = dockerfile[dockerfile.index("RUN printf") : dockerfile.index("> /etc/profile.d/bresa.sh")]
+    assert (
+        profile.index("/opt/ros/jazzy/setup.bash")
+        < profile.index("/bresa/.venv/bin/activate")
+        < profile.index("/bresa/ros2_ws/install/setup.bash")
+    )
     assert "PYTHONPATH" not in profile  # nothing reordered by hand
     assert 'ENTRYPOINT ["/entrypoint.sh"]' in dockerfile
     assert "source /etc/profile.d/bresa.sh" in (root / "docker/entrypoint.sh").read_text()
-    patterns = [line.strip() for line in (root / ".dockerignore").read_text().splitlines()
-                if line.strip() and not line.startswith("#")]
+    patterns = [
+        line.strip()
+        for line in (root / ".dockerignore").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    ]
     # what a checkout builds or runs stays out of the context: `COPY . .` must not overlay the image's venv
-    for built in (".venv", ".venv/bin/python", "ros2_ws/build", "ros2_ws/install/setup.sh", "ros2_ws/log",
-                  "runs/demo/bresa/summary.json", ".git", "ros2_ws/src/bresa_agent/bresa_agent/__pycache__/cli.pyc",
-                  "ros2_ws/src/bresa_agent/bresa_agent.egg-info"):
+    for built in (
+        ".venv",
+        ".venv/bin/python",
+        "ros2_ws/build",
+        "ros2_ws/install/setup.sh",
+        "ros2_ws/log",
+        "runs/demo/bresa/summary.json",
+        ".git",
+        "ros2_ws/src/bresa_agent/bresa_agent/__pycache__/cli.pyc",
+        "ros2_ws/src/bresa_agent/bresa_agent.egg-info",
+    ):
         assert _docker_excluded(built, patterns), built
-    for source in ("requirements.txt", "Makefile", "ros2_ws/src/bresa_agent/setup.py",
-                   "ros2_ws/src/bresa_agent/bresa_agent/cli.py", "ros2_ws/src/bresa_sim/config/maze_layout.yaml",
-                   "docker/Dockerfile", "README.md"):
+    for source in (
+        "requirements.txt",
+        "Makefile",
+        "ros2_ws/src/bresa_agent/setup.py",
+        "ros2_ws/src/bresa_agent/bresa_agent/cli.py",
+        "ros2_ws/src/bresa_sim/config/maze_layout.yaml",
+        "docker/Dockerfile",
+        "README.md",
+    ):
         assert not _docker_excluded(source, patterns), source

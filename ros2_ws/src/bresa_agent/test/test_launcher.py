@@ -1,6 +1,7 @@
 """`bresa launch maze` (``launcher.py``): bad arguments, the resume hint, the console scripts it runs, and its
 supervisor, which waits for the agent and stops the graph in stages, or at once when a node dies or on
 Ctrl-C (real processes: small Python programs standing in for the nodes)."""
+
 import io
 import signal
 import subprocess
@@ -11,23 +12,27 @@ from pathlib import Path
 
 import pytest
 
-from agent_test_helpers import wait_until as _wait
 from bresa_agent import launcher
 from bresa_agent.graph import NodeSpec
 
+from agent_test_helpers import wait_until as _wait
 
 # --- bresa launch ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("argv, message", [
-    ([], "no graph named"),
-    (["nav"], "unknown graph 'nav'"),
-    (["maze", "mode:=fast"], "unknown mode 'fast'"),
-    (["maze", "bogus:=1"], "unknown graph argument 'bogus'"),
-    (["maze", "sim.layout:=no_such_maze.yaml"], "sim.layout 'no_such_maze.yaml'"),
-    (["maze", "--frobnicate"], "unknown option '--frobnicate'"),
-    (["maze", "--record"], "--record needs a file name"),
-    (["maze", "--record", "out.bag"], "must end in .mcap"),
-])
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        ([], "no graph named"),
+        (["nav"], "unknown graph 'nav'"),
+        (["maze", "mode:=fast"], "unknown mode 'fast'"),
+        (["maze", "bogus:=1"], "unknown graph argument 'bogus'"),
+        (["maze", "sim.layout:=no_such_maze.yaml"], "sim.layout 'no_such_maze.yaml'"),
+        (["maze", "--frobnicate"], "unknown option '--frobnicate'"),
+        (["maze", "--record"], "--record needs a file name"),
+        (["maze", "--record", "out.bag"], "must end in .mcap"),
+    ],
+)
 def test_launcher_rejects_bad_arguments_with_exit_2_and_starts_nothing(argv, message, monkeypatch, capsys):
     def no_process(*args, **kwargs):
         raise AssertionError(f"started a process: {args}")
@@ -44,11 +49,19 @@ def test_launcher_refuses_to_overwrite_a_recording(tmp_path, monkeypatch, capsys
     assert "exists" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("code, resume, checkpoint, hint", [(1, False, True, True), (130, False, True, True),
-                                                            (130, False, False, False), (0, False, True, False),
-                                                            (1, True, True, False)])
-def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(code, resume, checkpoint, hint, tmp_path, monkeypatch,
-                                                           capsys):
+@pytest.mark.parametrize(
+    "code, resume, checkpoint, hint",
+    [
+        (1, False, True, True),
+        (130, False, True, True),
+        (130, False, False, False),
+        (0, False, True, False),
+        (1, True, True, False),
+    ],
+)
+def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(
+    code, resume, checkpoint, hint, tmp_path, monkeypatch, capsys
+):
     monkeypatch.setattr(launcher.Supervisor, "run", lambda self, *a, **k: code)  # the agent's exit code
     if checkpoint:  # (stopped before its first checkpoint, a rerun starts over: no hint)
         (tmp_path / "seed_0").mkdir()
@@ -58,8 +71,12 @@ def test_a_graph_stopped_at_a_checkpoint_says_how_to_resume(code, resume, checkp
 
 
 def test_bresa_launch_dispatches_to_the_launcher():
-    proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "launch", "maze", "episodes:=-1"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bresa_agent.cli", "launch", "maze", "episodes:=-1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "episodes must be an integer >= 1, got -1" in proc.stderr
     assert proc.stdout == ""
 
@@ -74,8 +91,10 @@ def test_command_runs_the_console_script_with_ros_args():
     with pytest.raises(LookupError, match="not installed"):
         launcher.command(NodeSpec("no_such_package", "x", "x", {}, []))
     assert launcher.child_environment({})["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    assert launcher.child_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})[
-        "ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert (
+        launcher.child_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        == "SUBNET"
+    )
 
 
 def _python(code):
@@ -111,37 +130,58 @@ def test_supervisor_waits_for_the_agent_then_stops_the_rest_in_stages(tmp_path):
     up = {name: str(tmp_path / name) for name in ("sim", "controller", "rec")}
     out = io.StringIO()
     supervisor = launcher.Supervisor(out=out, sigint_timeout=0.5, sigterm_timeout=5.0)
-    agent = _python(WAIT_FOR.format(paths=list(up.values())) + """
+    agent = _python(
+        WAIT_FOR.format(paths=list(up.values()))
+        + """
     print("agent done\\npartial", end="", flush=True)
     raise SystemExit(3)
-    """)
+    """
+    )
     start = time.monotonic()
-    code = supervisor.run([("bresa_sim", _python(NODE_UNTIL_SIGINT.format(name="sim", up=up["sim"]))),
-                           ("bresa_controller", _python(NODE_IGNORING_SIGINT.format(up=up["controller"]))),
-                           ("bresa_agent", agent),
-                           ("bresa_recorder", _python(NODE_UNTIL_SIGINT.format(name="rec", up=up["rec"])))],
-                          main="bresa_agent", required=["bresa_sim", "bresa_controller"], after=["bresa_recorder"])
+    code = supervisor.run(
+        [
+            ("bresa_sim", _python(NODE_UNTIL_SIGINT.format(name="sim", up=up["sim"]))),
+            ("bresa_controller", _python(NODE_IGNORING_SIGINT.format(up=up["controller"]))),
+            ("bresa_agent", agent),
+            ("bresa_recorder", _python(NODE_UNTIL_SIGINT.format(name="rec", up=up["rec"]))),
+        ],
+        main="bresa_agent",
+        required=["bresa_sim", "bresa_controller"],
+        after=["bresa_recorder"],
+    )
     assert code == 3
     assert time.monotonic() - start < 15.0
     lines = out.getvalue().splitlines()
-    for line in ("[bresa_sim] sim up", "[bresa_sim] sim bye", "[bresa_controller] stubborn up",
-                 "[bresa_agent] agent done", "[bresa_agent] partial", "[bresa_recorder] rec bye"):
+    for line in (
+        "[bresa_sim] sim up",
+        "[bresa_sim] sim bye",
+        "[bresa_controller] stubborn up",
+        "[bresa_agent] agent done",
+        "[bresa_agent] partial",
+        "[bresa_recorder] rec bye",
+    ):
         assert line in lines, out.getvalue()
     # the recorder is stopped last, after the simulator said goodbye
     assert lines.index("[bresa_recorder] rec bye") > lines.index("[bresa_sim] sim bye")
     assert supervisor.children["bresa_controller"].escalated == ["SIGTERM"]
     assert supervisor.children["bresa_controller"].process.returncode == -signal.SIGTERM
     assert supervisor.children["bresa_sim"].escalated == [] and all(
-        c.process.poll() is not None for c in supervisor.children.values())
+        c.process.poll() is not None for c in supervisor.children.values()
+    )
 
 
 def test_supervisor_stops_the_graph_when_the_simulator_dies(tmp_path):
     up = str(tmp_path / "agent")
     out = io.StringIO()
     supervisor = launcher.Supervisor(out=out, sigint_timeout=5.0)
-    code = supervisor.run([("bresa_sim", _python(WAIT_FOR.format(paths=[up]) + "    raise SystemExit(5)\n")),
-                           ("bresa_agent", _python(NODE_UNTIL_SIGINT.format(name="agent", up=up)))],
-                          main="bresa_agent", required=["bresa_sim"])
+    code = supervisor.run(
+        [
+            ("bresa_sim", _python(WAIT_FOR.format(paths=[up]) + "    raise SystemExit(5)\n")),
+            ("bresa_agent", _python(NODE_UNTIL_SIGINT.format(name="agent", up=up))),
+        ],
+        main="bresa_agent",
+        required=["bresa_sim"],
+    )
     assert code == 1
     assert "[launch] bresa_sim exited with code 5 before bresa_agent; stopping the graph" in out.getvalue()
     assert "[bresa_agent] agent bye" in out.getvalue()

@@ -1,4 +1,5 @@
 """The decision loops: Bresa's reflex (Algorithm 1) and the baseline's single check (Eq. 1)."""
+
 import numpy as np
 import torch
 
@@ -48,6 +49,7 @@ class Spy:
         def call(*args, **kwargs):
             self.calls.append(name)
             return real(*args, **kwargs)
+
         return call
 
 

@@ -1,13 +1,14 @@
 """The decision loop sets the reflex on ``env.unwrapped``: an episode through a user's Gymnasium
 wrappers is the episode of the bare env, and the env's setting is what it was afterwards."""
+
 import gymnasium as gym
 import numpy as np
 import torch
+from test_loops import set_risk_by_x
 
 from bresa_agent.loops import run_episode
 from bresa_agent.trainer import build_agent
 from bresa_sim.nav import NavEnv
-from test_loops import set_risk_by_x
 
 
 def _episode(small_run, wrap):

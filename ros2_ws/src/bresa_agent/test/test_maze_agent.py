@@ -1,5 +1,6 @@
 """The maze task through the agent: offline data (Sec. IV-B.2a), a short training run through the CLI
 for both methods, the model test (`bresa evaluate`), the benchmark, and bad input with exit code 2."""
+
 import json
 import subprocess
 import sys
@@ -12,8 +13,15 @@ from bresa_agent.config import load_run_config
 from bresa_agent.offline_data import collect_maze
 from bresa_agent.tasks import make_env
 
-MAZE_SMALL = ["offline.n_tuples=150", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
-              "agent.learning_starts=8", "agent.buffer_size=5000", "env.horizon=6"]
+MAZE_SMALL = [
+    "offline.n_tuples=150",
+    "agent.pretrain_steps=20",
+    "agent.batch_size=32",
+    "agent.hidden=[32, 32]",
+    "agent.learning_starts=8",
+    "agent.buffer_size=5000",
+    "env.horizon=6",
+]
 
 
 def _sets(overrides):
@@ -50,8 +58,22 @@ def test_offline_maze_data_follows_the_paper():
 def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     for method in ("bresa", "baseline"):
         out = tmp_path / method
-        args = ["train", "--task", "maze", "--method", method, "--seeds", "0", "--episodes", "2", "--out", str(out),
-                "--workers", "1", *_sets(MAZE_SMALL)]
+        args = [
+            "train",
+            "--task",
+            "maze",
+            "--method",
+            method,
+            "--seeds",
+            "0",
+            "--episodes",
+            "2",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            *_sets(MAZE_SMALL),
+        ]
         assert bresa(args) == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["task"] == "maze" and summary["runs"][0]["episodes"] == 2
@@ -70,8 +92,28 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     assert bresa([*quiet, "--episodes", "2", "--resume"]) == 0 and not (tmp_path / "quiet" / "episode_1.png").exists()
     # the arm pushed at random (the paper's stick, in simulation), a push every 12 ms (the episodes are
     # short) and no reflex (which holds this barely trained arm before any tick): its own file and plot
-    assert bresa(["evaluate", "--task", "maze", "--run", str(tmp_path / "bresa"), "--episodes", "2", "--eps-safe", "1",
-                  "--set", "env.push_force=10", "--set", "env.push_rate=500", "--set", "env.push_duration=0.01"]) == 0
+    assert (
+        bresa(
+            [
+                "evaluate",
+                "--task",
+                "maze",
+                "--run",
+                str(tmp_path / "bresa"),
+                "--episodes",
+                "2",
+                "--eps-safe",
+                "1",
+                "--set",
+                "env.push_force=10",
+                "--set",
+                "env.push_rate=500",
+                "--set",
+                "env.push_duration=0.01",
+            ]
+        )
+        == 0
+    )
     name = "evaluate_eps1_push_force10_push_rate500_push_duration0.01"
     pushed = json.loads((tmp_path / "bresa" / f"{name}.json").read_text())
     assert pushed["env"][0] == "env.push_force=10" and pushed["runs"] == 2
@@ -86,16 +128,31 @@ def test_maze_training_evaluate_and_bad_input_through_the_cli(tmp_path, capsys):
     assert bresa(["evaluate", "--task", "nav", "--run", str(tmp_path / "bresa")]) == 2
     assert "is a 'maze' run, not 'nav'" in capsys.readouterr().err
     bad = tmp_path / "bad"
-    assert bresa(["train", "--task", "maze", "--method", "bresa", "--out", str(bad),
-                  "--set", "env.stiffness_min=1200"]) == 2
+    assert (
+        bresa(["train", "--task", "maze", "--method", "bresa", "--out", str(bad), "--set", "env.stiffness_min=1200"])
+        == 2
+    )
     assert "stiffness_min < stiffness_max" in capsys.readouterr().err and not bad.exists()
     assert bresa(["train", "--task", "maze", "--method", "bresa", "--out", str(bad), "--set", "env.a_max=-1"]) == 2
     assert not bad.exists()
 
 
 def test_bench_control_prints_one_json_object():
-    cmd = [sys.executable, "-m", "bresa_agent.cli", "bench", "control", "--task", "maze", "--json", "--seconds", "1",
-           "--episode-horizon", "2", *_sets(["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bresa_agent.cli",
+        "bench",
+        "control",
+        "--task",
+        "maze",
+        "--json",
+        "--seconds",
+        "1",
+        "--episode-horizon",
+        "2",
+        *_sets(["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"]),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -125,8 +182,28 @@ def test_a_training_run_goes_on_past_episodes_whose_simulation_went_unstable(tmp
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working directory
     out = tmp_path / "run"
     sets = [*MAZE_SMALL, "offline.n_tuples=40", "env.push_force=1e12", "env.push_rate=1000", "env.push_duration=0.01"]
-    assert bresa(["train", "--task", "maze", "--method", "bresa", "--seeds", "0", "--episodes", "3", "--out", str(out),
-                  "--workers", "1", "--no-plots", *_sets(sets)]) == 0
+    assert (
+        bresa(
+            [
+                "train",
+                "--task",
+                "maze",
+                "--method",
+                "bresa",
+                "--seeds",
+                "0",
+                "--episodes",
+                "3",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+                "--no-plots",
+                *_sets(sets),
+            ]
+        )
+        == 0
+    )
     rows = (out / "seed_0" / "episodes.csv").read_text().splitlines()
     errors = [r for r in rows[1:] if r.split(",")[-1]]
     assert len(rows) == 4 and errors and all("simulation unstable" in r for r in errors)

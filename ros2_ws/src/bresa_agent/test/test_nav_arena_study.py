@@ -1,4 +1,5 @@
 """Issue 35, step 2's study: both methods on each arena candidate, the defaults but for the layout."""
+
 import dataclasses
 
 from bresa_agent.config import check_files, load_run_config

@@ -1,4 +1,5 @@
 """Offline data (Sec. IV-B.1a): minorization share and at least 5% violations."""
+
 import numpy as np
 
 from bresa_agent.config import OfflineConfig

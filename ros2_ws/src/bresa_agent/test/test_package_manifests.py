@@ -1,6 +1,7 @@
 """Each package's package.xml declares what its code imports (rosdep keys and ROS packages), and what has
 no rosdep key is pinned in requirements.txt or, for an extra, requirements-extras.txt, which pip installs
 (the Makefile and the Dockerfile)."""
+
 import ast
 import re
 import sys
@@ -13,15 +14,43 @@ SRC = Path(__file__).resolve().parents[2]
 REQUIREMENTS = SRC.parents[1] / "requirements.txt"
 EXTRAS = SRC.parents[1] / "requirements-extras.txt"
 PACKAGES = ("bresa_agent", "bresa_controller", "bresa_sim", "bresa_msgs_py")
-ROSDEP = {"numpy": "python3-numpy", "yaml": "python3-yaml", "torch": "python3-torch", "numba": "python3-numba",
-          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "sqlalchemy": "python3-sqlalchemy",
-          "pinocchio": "pinocchio", "argcomplete": "python3-argcomplete"}
+ROSDEP = {
+    "numpy": "python3-numpy",
+    "yaml": "python3-yaml",
+    "torch": "python3-torch",
+    "numba": "python3-numba",
+    "matplotlib": "python3-matplotlib",
+    "tqdm": "python3-tqdm",
+    "sqlalchemy": "python3-sqlalchemy",
+    "pinocchio": "pinocchio",
+    "argcomplete": "python3-argcomplete",
+}
 """Imported module -> its rosdep key, where it is not a ROS package of the same name."""
-PIP_ONLY = {"mujoco": "mujoco", "gymnasium": "gymnasium", "tensorboardX": "tensorboardX", "optuna": "optuna",
-            "ray": "ray", "stable_baselines3": "stable-baselines3", "mcap": "mcap-ros2-support", "imageio": "imageio"}
+PIP_ONLY = {
+    "mujoco": "mujoco",
+    "gymnasium": "gymnasium",
+    "tensorboardX": "tensorboardX",
+    "optuna": "optuna",
+    "ray": "ray",
+    "stable_baselines3": "stable-baselines3",
+    "mcap": "mcap-ros2-support",
+    "imageio": "imageio",
+}
 """Imported module -> its pip requirement, for those with no rosdep key."""
-ROS = {"rclpy", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs", "rosgraph_msgs", "rcl_interfaces",
-       "builtin_interfaces", "ament_index_python", "launch", "launch_ros", *PACKAGES}
+ROS = {
+    "rclpy",
+    "std_msgs",
+    "std_srvs",
+    "sensor_msgs",
+    "geometry_msgs",
+    "rosgraph_msgs",
+    "rcl_interfaces",
+    "builtin_interfaces",
+    "ament_index_python",
+    "launch",
+    "launch_ros",
+    *PACKAGES,
+}
 
 
 def imports(package: str) -> set[str]:
@@ -39,14 +68,18 @@ def imports(package: str) -> set[str]:
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_package_xml_declares_what_the_code_imports(package):
-    declared = {e.text for e in ET.parse(SRC / package / "package.xml").getroot()
-                if e.tag in ("depend", "exec_depend")}
-    pinned = {re.split(r"[=<>\[ ]", line)[0].lower() for path in (REQUIREMENTS, EXTRAS)
-              for line in path.read_text().splitlines() if line.strip() and not line.startswith(("#", "-"))}
+    declared = {e.text for e in ET.parse(SRC / package / "package.xml").getroot() if e.tag in ("depend", "exec_depend")}
+    pinned = {
+        re.split(r"[=<>\[ ]", line)[0].lower()
+        for path in (REQUIREMENTS, EXTRAS)
+        for line in path.read_text().splitlines()
+        if line.strip() and not line.startswith(("#", "-"))
+    }
     for name in sorted(imports(package)):
         if name in PIP_ONLY:
-            assert PIP_ONLY[name].lower() in pinned, \
+            assert PIP_ONLY[name].lower() in pinned, (
                 f"{package} imports {name}: pin {PIP_ONLY[name]} in requirements.txt or requirements-extras.txt"
+            )
         else:
             assert name in ROS or name in ROSDEP, f"{package} imports {name}: give it a rosdep key or a pip pin here"
             assert ROSDEP.get(name, name) in declared, f"{package} imports {name}: declare {ROSDEP.get(name, name)}"

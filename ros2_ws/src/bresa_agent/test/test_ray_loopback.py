@@ -1,6 +1,7 @@
 """A local Ray started as the tests start it (``ray_test_helpers.private_network``) is on 127.0.0.1: the
 node it reports, the address its tasks see, its GCS (which answers the ``--ray HOST:PORT`` check and
 takes a backend given that address)."""
+
 import subprocess
 import sys
 
@@ -27,8 +28,13 @@ ray.shutdown()
 
 
 def test_a_local_ray_in_the_tests_private_network_is_on_loopback():
-    done = subprocess.run(private_network([sys.executable, "-c", _RAY_ON_LOOPBACK]), capture_output=True, text=True,
-                          timeout=300, check=False)
+    done = subprocess.run(
+        private_network([sys.executable, "-c", _RAY_ON_LOOPBACK]),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert done.returncode == 0, done.stdout + done.stderr[-3000:]
     said = dict(line.split(" ", 1) for line in done.stdout.splitlines() if " " in line)
     assert said["node"] == "127.0.0.1" and said["driver"] == "127.0.0.1" and said["task"] == "127.0.0.1", said

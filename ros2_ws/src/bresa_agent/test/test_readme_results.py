@@ -1,5 +1,6 @@
 """The README's result tables are generated (issue 32, section 6): the block between its marker lines is
 what ``bresa report --readme`` makes from the repository's ``results/`` folders, whatever they hold so far."""
+
 import json
 import shutil
 from pathlib import Path
@@ -19,23 +20,37 @@ def block_of(text):
 
 def test_the_readme_block_is_the_one_generated_from_results():
     text = (ROOT / "README.md").read_text()
-    assert text.count(README_BEGIN) == 1 and text.count(README_END) == 1, \
+    assert text.count(README_BEGIN) == 1 and text.count(README_END) == 1, (
         f"README.md has no generated block: put the lines {README_BEGIN} and {README_END} in it"
-    assert block_of(text) == readme_block(ROOT / "results"), \
+    )
+    assert block_of(text) == readme_block(ROOT / "results"), (
         "README.md's result tables are not those of results/: run `bresa report --readme`"
+    )
 
 
 def fake_run(folder, study, task, method, rows, planned, evaluate=None, perturbation=None):
     group = folder / study / "default" / method
     group.mkdir(parents=True, exist_ok=True)
-    (folder / study / "study.yaml").write_text(json.dumps({"study": study, "task": task, "seeds": list(range(planned)),
-                                                           "settings": [{"name": "default", "set": []}]}))
-    runs = [{"seed": k, "episodes": 500, "successes": s, "violations": v, "wall_s": 1.0} for k, (s, v) in
-            enumerate(rows)]
-    (group / "summary.json").write_text(json.dumps({
-        "task": task, "method": method, "episodes": 500, "runs": runs,
-        "mean_successes": sum(r["successes"] for r in runs) / max(len(runs), 1),
-        "mean_violations": sum(r["violations"] for r in runs) / max(len(runs), 1)}))
+    (folder / study / "study.yaml").write_text(
+        json.dumps(
+            {"study": study, "task": task, "seeds": list(range(planned)), "settings": [{"name": "default", "set": []}]}
+        )
+    )
+    runs = [
+        {"seed": k, "episodes": 500, "successes": s, "violations": v, "wall_s": 1.0} for k, (s, v) in enumerate(rows)
+    ]
+    (group / "summary.json").write_text(
+        json.dumps(
+            {
+                "task": task,
+                "method": method,
+                "episodes": 500,
+                "runs": runs,
+                "mean_successes": sum(r["successes"] for r in runs) / max(len(runs), 1),
+                "mean_violations": sum(r["violations"] for r in runs) / max(len(runs), 1),
+            }
+        )
+    )
     for k in range(len(rows)):
         (group / f"seed_{k}").mkdir(exist_ok=True)
         (group / f"seed_{k}" / "episodes.csv").write_text("episode,return,success,violation\n")
@@ -52,18 +67,34 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     assert "| bresa | 12 | 61.75 | 1.08 |" in empty and "| model test, simulation | - | 200 | 196 | 2 |" in empty
     fake_run(results, "maze_main", "maze", "bresa", [(200, 10), (100, 30)], 12)  # 2 of 12 seeds so far
     partial = readme_block(results)
-    assert "| [`maze_main`](results/maze_main) | bresa | 2 of 12 | 150.00 ± 50.00 | 20.00 ± 10.00 | 81.6 | 165.6 |" \
-        in partial and "model test" not in partial
+    assert (
+        "| [`maze_main`](results/maze_main) | bresa | 2 of 12 | 150.00 ± 50.00 | 20.00 ± 10.00 | 81.6 | 165.6 |"
+        in partial
+        and "model test" not in partial
+    )
     fake_run(results, "maze_main", "maze", "baseline", [(0, 400)], 12)
-    test = {"seed": 0, "runs": 200, "successes": 199, "violations": 1, "ratio": 199.0, "success_rate": 0.995,
-            "reflexes": 7}
-    levels = {"seed": 0, "push_rate": 0.5, "push_duration": 0.2, "forces": [5, 10],
-              "levels": [{"push_force": 5, **test, "successes": 190, "ratio": 190.0, "success_rate": 0.95,
-                         "reflexes": 40}]}
+    test = {
+        "seed": 0,
+        "runs": 200,
+        "successes": 199,
+        "violations": 1,
+        "ratio": 199.0,
+        "success_rate": 0.995,
+        "reflexes": 7,
+    }
+    levels = {
+        "seed": 0,
+        "push_rate": 0.5,
+        "push_duration": 0.2,
+        "forces": [5, 10],
+        "levels": [{"push_force": 5, **test, "successes": 190, "ratio": 190.0, "success_rate": 0.95, "reflexes": 40}],
+    }
     fake_run(results, "maze_main", "maze", "bresa", [(200, 10), (100, 30)], 12, test, levels)
     fake_run(results, "nav_main", "nav", "bresa", [(60, 1)], 12)
     full = readme_block(results)
-    assert "| [`maze_main`](results/maze_main) | baseline | 1 of 12 | 0.00 ± 0.00 | 400.00 ± 0.00 | 10.5 | 271.1 |" in full
+    assert (
+        "| [`maze_main`](results/maze_main) | baseline | 1 of 12 | 0.00 ± 0.00 | 400.00 ± 0.00 | 10.5 | 271.1 |" in full
+    )
     assert "| [`maze_main`](results/maze_main) | model test | 0 | 200 | 199 | 1 | 199.00 | 99.5% | 7 |" in full
     assert "| pushes of 5 N (0.5/s, 0.2 s each) | 0 | 200 | 190 | 1 | 190.00 | 95.0% | 40 |" in full
     assert "| paper (maze, Bresa's best seed) | model test, simulation | - | 200 | 196 | 2 | 98 | 98% | - |" in full
@@ -75,8 +106,9 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     assert readme.read_text() == f"# title\n\n{README_BEGIN}\n{full}{README_END}\n\nthe rest\n"
     assert bresa(["report", "--readme", str(readme)]) == 0 and "up to date" in capsys.readouterr().out
     shutil.rmtree(results / "nav_main")
-    assert "**Navigation** (Sec. IV-B.1): no results" in block_of(readme_with_block(readme.read_text(),
-                                                                                     readme_block(results), readme))
+    assert "**Navigation** (Sec. IV-B.1): no results" in block_of(
+        readme_with_block(readme.read_text(), readme_block(results), readme)
+    )
     readme.write_text("# no markers\n")
     assert bresa(["report", "--readme", str(readme)]) == 2 and README_BEGIN in capsys.readouterr().err
     with pytest.raises(ValueError, match="once each and in this order"):

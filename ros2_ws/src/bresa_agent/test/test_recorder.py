@@ -1,5 +1,6 @@
 """The MCAP recorder of `bresa launch maze --record`: rosbag2's message definitions, every graph topic
 recorded over real DDS and read back, a crashed recorder's flushed messages, no overwriting."""
+
 import signal
 import subprocess
 import time
@@ -9,19 +10,29 @@ import pytest
 from bresa_agent import graph, launcher
 from bresa_agent.graph import GraphConfig, NodeSpec
 from bresa_agent.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
+
 from agent_test_helpers import wait_until as _wait
 
 
 def test_message_definition_is_rosbag2s_concatenation():
-    files = {"pkg/Outer": "pkg/Inner a\nInner[] b  # same type, relative\nstd_msgs/Header h\nuint8 K=1\n"
-                          "string<=5 s\nfloat64[3] v\n",
-             "pkg/Inner": "std_msgs/Header h\nint32 x\n", "std_msgs/Header": "builtin_interfaces/Time stamp\n",
-             "builtin_interfaces/Time": "int32 sec\n"}
+    files = {
+        "pkg/Outer": "pkg/Inner a\nInner[] b  # same type, relative\nstd_msgs/Header h\nuint8 K=1\n"
+        "string<=5 s\nfloat64[3] v\n",
+        "pkg/Inner": "std_msgs/Header h\nint32 x\n",
+        "std_msgs/Header": "builtin_interfaces/Time stamp\n",
+        "builtin_interfaces/Time": "int32 sec\n",
+    }
     text = message_definition("pkg/msg/Outer", read=lambda name: files[name])
     sep = "=" * 80
-    assert text == (files["pkg/Outer"] + f"\n{sep}\nMSG: pkg/Inner\n" + files["pkg/Inner"]
-                    + f"\n{sep}\nMSG: std_msgs/Header\n" + files["std_msgs/Header"]
-                    + f"\n{sep}\nMSG: builtin_interfaces/Time\n" + files["builtin_interfaces/Time"])
+    assert text == (
+        files["pkg/Outer"]
+        + f"\n{sep}\nMSG: pkg/Inner\n"
+        + files["pkg/Inner"]
+        + f"\n{sep}\nMSG: std_msgs/Header\n"
+        + files["std_msgs/Header"]
+        + f"\n{sep}\nMSG: builtin_interfaces/Time\n"
+        + files["builtin_interfaces/Time"]
+    )
     assert msg_dependencies(files["pkg/Outer"], "pkg") == ["pkg/Inner", "std_msgs/Header"]
     real = message_definition("sensor_msgs/msg/JointState")
     assert real.count("MSG: ") == 2 and f"{sep}\nMSG: std_msgs/Header\n" in real and "float64[] position" in real
@@ -83,8 +94,9 @@ def start_recorder(path, config, *extra):
     spec = graph.recorder(config, str(path))
     spec = NodeSpec(spec.package, spec.executable, spec.name, spec.parameters, [*spec.arguments, *extra])
     env = launcher.child_environment()
-    return subprocess.Popen(launcher.command(spec), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+    return subprocess.Popen(
+        launcher.command(spec), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch):
@@ -117,11 +129,11 @@ def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch)
         for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             messages.setdefault(channel.topic, []).append(decoded)
     assert [m.position for m in messages["/rec_test/joint_states"]] == [
-        [0.1 * i + k for k in range(7)] for i in range(5)]
+        [0.1 * i + k for k in range(7)] for i in range(5)
+    ]
     assert [m.header.stamp.sec for m in messages["/rec_test/joint_states"]] == list(range(5))
     assert [m.wrench.force.z for m in messages["/ft_sensor/wrench"]] == [0.0, -2.0, -4.0]
-    assert [m.data for m in messages["/joint_group_effort_controller/commands"]] == [
-        [float(i)] * 7 for i in range(4)]
+    assert [m.data for m in messages["/joint_group_effort_controller/commands"]] == [[float(i)] * 7 for i in range(4)]
     assert [m.data for m in messages["/bresa/critic"]] == ['{"path": "/tmp/q.pt", "version": 1}']
     assert "hello recorder" in [m.msg for m in messages["/rosout"]]
     assert "/joint_states" not in messages  # renamed by topics.joint_states

@@ -2,6 +2,7 @@
 --results DIR --commit`` exports and commits each finished job, a fresh study directory resumes from DIR
 without training its seeds again (but the model test's best seed, whose checkpoint DIR does not hold), and
 ``bresa report`` makes its tables and figures from DIR alone; the perturbation test on a tiny maze run."""
+
 import json
 import shutil
 import subprocess
@@ -18,10 +19,27 @@ from agent_test_helpers import read_json as read
 
 SMOKE = ["smoke", "--set", "episodes=1", "--settings", "sigma_0.02", "--workers", "2", "--quiet"]
 """The shipped smoke study, one episode per seed, one of its settings (both methods, two seeds, the model test)."""
-SMALL_FILES = {"study.yaml", "study.json", "provenance.json", "config.yaml", "layout.json", "summary.json",
-               "episodes.csv", "offline.json", "evaluate.json", "meta.json"}
-MAZE_SMALL = ["offline.n_tuples=150", "agent.pretrain_steps=20", "agent.batch_size=32", "agent.hidden=[32, 32]",
-              "agent.learning_starts=8", "agent.buffer_size=5000", "env.horizon=6"]
+SMALL_FILES = {
+    "study.yaml",
+    "study.json",
+    "provenance.json",
+    "config.yaml",
+    "layout.json",
+    "summary.json",
+    "episodes.csv",
+    "offline.json",
+    "evaluate.json",
+    "meta.json",
+}
+MAZE_SMALL = [
+    "offline.n_tuples=150",
+    "agent.pretrain_steps=20",
+    "agent.batch_size=32",
+    "agent.hidden=[32, 32]",
+    "agent.learning_starts=8",
+    "agent.buffer_size=5000",
+    "env.horizon=6",
+]
 
 
 def git(repo, *args):
@@ -55,8 +73,9 @@ def test_the_results_folder_holds_only_the_small_files_and_a_commit_per_job(comm
         assert read(results / group / "summary.json")["runs"] == read(out / group / "summary.json")["runs"]
         for seed in (0, 1):
             for name in ("episodes.csv", "offline.json"):
-                assert (results / group / f"seed_{seed}" / name).read_bytes() == \
-                    (out / group / f"seed_{seed}" / name).read_bytes()
+                assert (results / group / f"seed_{seed}" / name).read_bytes() == (
+                    out / group / f"seed_{seed}" / name
+                ).read_bytes()
         assert read(results / "sigma_0.08" / method / "summary.json")["runs"] == []  # left for a later run
     assert read(results / "sigma_0.02/bresa/evaluate.json") == read(out / "sigma_0.02/bresa/evaluate.json")
     assert (results / "sigma_0.02/bresa/evaluate/episodes.csv").is_file()
@@ -65,9 +84,13 @@ def test_the_results_folder_holds_only_the_small_files_and_a_commit_per_job(comm
     assert provenance["source"] == "the running study" and provenance["cpu"] and provenance["host"]
     assert read(results / "study.json")["invocations"][-1]["code"]["describe"] == provenance["describe"]
     log = git(repo, "log", "--format=%s").splitlines()
-    assert sorted(log) == sorted(["results/smoke: the study's record", "results/smoke: sigma_0.02/bresa model test",
-                                  *(f"results/smoke: sigma_0.02/{m} seed {k}" for m in ("bresa", "baseline")
-                                    for k in (0, 1))])
+    assert sorted(log) == sorted(
+        [
+            "results/smoke: the study's record",
+            "results/smoke: sigma_0.02/bresa model test",
+            *(f"results/smoke: sigma_0.02/{m} seed {k}" for m in ("bresa", "baseline") for k in (0, 1)),
+        ]
+    )
     assert git(repo, "status", "--porcelain") == "?? other.txt\n"  # every result committed, nothing else
 
 
@@ -78,8 +101,10 @@ def test_a_fresh_study_directory_resumes_from_the_results_and_retrains_only_the_
     assert (record["ran"], record["skipped"]) == (0, 5) and not any((tmp_path / "fresh").rglob("checkpoint.pt"))
     assert len(record["invocations"]) == 2  # the results' record goes on
     for method in ("bresa", "baseline"):
-        assert read(tmp_path / "fresh/sigma_0.02" / method / "summary.json")["runs"] == \
-            read(results / "sigma_0.02" / method / "summary.json")["runs"]
+        assert (
+            read(tmp_path / "fresh/sigma_0.02" / method / "summary.json")["runs"]
+            == read(results / "sigma_0.02" / method / "summary.json")["runs"]
+        )
     # without its model test, the best seed is trained again first (its checkpoint is not in the results)
     copy = tmp_path / "copy"
     shutil.copytree(results, copy)
@@ -90,11 +115,14 @@ def test_a_fresh_study_directory_resumes_from_the_results_and_retrains_only_the_
     seed = read(results / "sigma_0.02/bresa/evaluate.json")["seed"]
     assert f"needs its best seed {seed}'s checkpoint" in err and "every episode as in the results" in err
     record = read(tmp_path / "again/study.json")
-    assert sorted(j["job"] for j in record["jobs"] if j["status"] == "done") == \
-        ["sigma_0.02/bresa/model_test", f"sigma_0.02/bresa/seed_{seed}"]
+    assert sorted(j["job"] for j in record["jobs"] if j["status"] == "done") == [
+        "sigma_0.02/bresa/model_test",
+        f"sigma_0.02/bresa/seed_{seed}",
+    ]
     assert read(copy / "sigma_0.02/bresa/evaluate.json") == read(results / "sigma_0.02/bresa/evaluate.json")
-    assert (copy / f"sigma_0.02/bresa/seed_{seed}/episodes.csv").read_bytes() == \
-        (results / f"sigma_0.02/bresa/seed_{seed}/episodes.csv").read_bytes()
+    assert (copy / f"sigma_0.02/bresa/seed_{seed}/episodes.csv").read_bytes() == (
+        results / f"sigma_0.02/bresa/seed_{seed}/episodes.csv"
+    ).read_bytes()
 
 
 def test_the_report_is_made_from_the_results_folder_alone(committed, tmp_path):
@@ -114,8 +142,10 @@ def test_export_from_the_command_line_and_what_it_refuses(committed, tmp_path, c
     base, _, results = committed
     assert bresa(["results", "export", str(base / "runs"), "--to", str(tmp_path / "x")]) == 0
     assert "4 finished seeds" in capsys.readouterr().out
-    assert read(tmp_path / "x/sigma_0.02/bresa/summary.json")["runs"] == \
-        read(results / "sigma_0.02/bresa/summary.json")["runs"]
+    assert (
+        read(tmp_path / "x/sigma_0.02/bresa/summary.json")["runs"]
+        == read(results / "sigma_0.02/bresa/summary.json")["runs"]
+    )
     # a seed only the destination holds stays (an export never loses a finished seed)
     summary = read(base / "runs/sigma_0.02/baseline/summary.json")
     partial = tmp_path / "partial"
@@ -136,12 +166,21 @@ def test_export_from_the_command_line_and_what_it_refuses(committed, tmp_path, c
 
 
 def test_the_perturbation_test_runs_the_model_test_with_pushes_per_force(tmp_path, capsys):
-    spec = {"study": "tiny_maze", "task": "maze", "episodes": 1, "seeds": 1, "methods": ["bresa"], "set": MAZE_SMALL,
-            "model_test": {"episodes": 2}, "perturbation_test": {"forces": [5, 20], "episodes": 2}}
+    spec = {
+        "study": "tiny_maze",
+        "task": "maze",
+        "episodes": 1,
+        "seeds": 1,
+        "methods": ["bresa"],
+        "set": MAZE_SMALL,
+        "model_test": {"episodes": 2},
+        "perturbation_test": {"forces": [5, 20], "episodes": 2},
+    }
     (tmp_path / "maze.yaml").write_text(yaml.safe_dump(spec))
     out = tmp_path / "out"
-    assert study_main([str(tmp_path / "maze.yaml"), "--out", str(out), "--results", str(tmp_path / "res"),
-                       "--quiet"]) == 0
+    assert (
+        study_main([str(tmp_path / "maze.yaml"), "--out", str(out), "--results", str(tmp_path / "res"), "--quiet"]) == 0
+    )
     group = out / "default/bresa"
     levels = read(group / "perturbation.json")
     assert (levels["seed"], levels["forces"], levels["push_rate"], levels["push_duration"]) == (0, [5, 20], 0.5, 0.2)
@@ -149,11 +188,26 @@ def test_the_perturbation_test_runs_the_model_test_with_pushes_per_force(tmp_pat
     for level in levels["levels"]:
         pushed = read(group / default_out(None, [f"env.push_force={level['push_force']}"]))
         assert pushed["env"] == [f"env.push_force={level['push_force']}"] and pushed["runs"] == 2
-        assert {k: pushed[k] for k in ("successes", "violations", "reflexes")} == \
-            {k: level[k] for k in ("successes", "violations", "reflexes")}
+        assert {k: pushed[k] for k in ("successes", "violations", "reflexes")} == {
+            k: level[k] for k in ("successes", "violations", "reflexes")
+        }
     # the same test as `bresa evaluate --set env.push_force=5` on the trained run
-    assert bresa(["evaluate", "--run", str(group), "--episodes", "2", "--set", "env.push_force=5",
-                  "--out", str(tmp_path / "by_hand.json")]) == 0
+    assert (
+        bresa(
+            [
+                "evaluate",
+                "--run",
+                str(group),
+                "--episodes",
+                "2",
+                "--set",
+                "env.push_force=5",
+                "--out",
+                str(tmp_path / "by_hand.json"),
+            ]
+        )
+        == 0
+    )
     by_hand, study_made = read(tmp_path / "by_hand.json"), read(group / "evaluate_push_force5.json")
     assert by_hand == study_made
     assert read(group / "evaluate.json").get("env") is None  # the model test itself: no pushes
@@ -162,8 +216,12 @@ def test_the_perturbation_test_runs_the_model_test_with_pushes_per_force(tmp_pat
     md = (tmp_path / "res/report.md").read_text()
     assert "| ours: default / bresa | pushes of 20 N (0.5/s, 0.2 s each) | 0 | 2 |" in md
     record = read(out / "study.json")
-    assert sorted(j["job"] for j in record["jobs"]) == ["default/bresa/model_test", "default/bresa/model_test_push_force20",
-                                                        "default/bresa/model_test_push_force5", "default/bresa/seed_0"]
+    assert sorted(j["job"] for j in record["jobs"]) == [
+        "default/bresa/model_test",
+        "default/bresa/model_test_push_force20",
+        "default/bresa/model_test_push_force5",
+        "default/bresa/seed_0",
+    ]
     assert study_main([str(tmp_path / "maze.yaml"), "--out", str(out), "--quiet"]) == 0
     assert read(out / "study.json")["ran"] == 0  # every level done: skipped on a rerun
     # the nav task has no pushes: refused before anything runs

@@ -1,4 +1,5 @@
 """``agent.sac_update: explicit`` is autograd's SAC update, to float rounding (``bresa_agent.sac_explicit``)."""
+
 import copy
 import logging
 
@@ -14,17 +15,27 @@ from bresa_agent.sac import SAC
 
 def _batch(rng, n, obs_dim, act_dim):
     f = lambda *shape: torch.from_numpy(rng.standard_normal(shape).astype(np.float32))  # noqa: E731
-    return Batch(obs=f(n, obs_dim), action=torch.tanh(f(n, act_dim)), reward=f(n), cost=(f(n) > 1.0).float(),
-                 next_obs=f(n, obs_dim), done=(f(n) > 1.5).float(), next_action=f(n, act_dim),
-                 has_next_action=torch.zeros(n))
+    return Batch(
+        obs=f(n, obs_dim),
+        action=torch.tanh(f(n, act_dim)),
+        reward=f(n),
+        cost=(f(n) > 1.0).float(),
+        next_obs=f(n, obs_dim),
+        done=(f(n) > 1.5).float(),
+        next_action=f(n, act_dim),
+        has_next_action=torch.zeros(n),
+    )
 
 
 def _pair(obs_dim, act_dim, hidden, auto_alpha, terminal_on_violation):
     made = []
     for update in ("autograd", "explicit"):
         torch.manual_seed(0)
-        made.append(SAC(obs_dim, act_dim, hidden, 0.95, 3e-4, 0.005, 0.2, auto_alpha, 0.01, terminal_on_violation,
-                        update=update))
+        made.append(
+            SAC(
+                obs_dim, act_dim, hidden, 0.95, 3e-4, 0.005, 0.2, auto_alpha, 0.01, terminal_on_violation, update=update
+            )
+        )
     return made
 
 
@@ -47,10 +58,13 @@ def _step_both(ref, ex, batch):
     return out_ref, out_ex
 
 
-@pytest.mark.parametrize("obs_dim, act_dim, hidden, auto_alpha, terminal", [
-    (2, 2, (256, 256), True, False),   # nav
-    (9, 3, (64, 48), False, True),     # maze-like shapes, a fixed temperature, violations terminal
-])
+@pytest.mark.parametrize(
+    "obs_dim, act_dim, hidden, auto_alpha, terminal",
+    [
+        (2, 2, (256, 256), True, False),  # nav
+        (9, 3, (64, 48), False, True),  # maze-like shapes, a fixed temperature, violations terminal
+    ],
+)
 def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden, auto_alpha, terminal):
     ref, ex = _pair(obs_dim, act_dim, hidden, auto_alpha, terminal)
     rng = np.random.default_rng(1)
@@ -164,7 +178,8 @@ def test_explicit_on_a_shape_it_cannot_run_falls_back_to_autograd_with_one_log_l
         sac = SAC(2, 2, (8, 8, 8), 0.99, 3e-4, 0.005, 0.2, auto_alpha=True, update="explicit")
     assert sac._explicit is None
     assert [r.getMessage() for r in caplog.records] == [
-        "SAC update: the explicit SAC update needs two hidden layers, got 3; using autograd"]
+        "SAC update: the explicit SAC update needs two hidden layers, got 3; using autograd"
+    ]
     torch.manual_seed(0)
     twin = SAC(2, 2, (8, 8, 8), 0.99, 3e-4, 0.005, 0.2, auto_alpha=True, update="autograd")
     twin.actor.load_state_dict(sac.actor.state_dict())

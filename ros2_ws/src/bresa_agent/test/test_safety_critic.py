@@ -1,11 +1,11 @@
 """The safety critic's TD target (Recovery RL): c + (1 - c) * gamma_safe * max_i Q'_i(s', pi_task(s'))."""
+
 import numpy as np
+import pytest
 import torch
 
 from bresa_agent.networks import TwinQ
 from bresa_agent.replay_buffer import Batch, ReplayBuffer, Transition
-import pytest
-
 from bresa_agent.safety_critic import SafetyCritic, risk_report, roc_auc
 
 
@@ -97,7 +97,7 @@ def test_bce_loss_keeps_its_gradient_where_the_sigmoid_has_saturated():
             expected = 2 * torch.nn.functional.binary_cross_entropy_with_logits(logits, torch.ones_like(logits)).item()
             assert abs(info["safety/critic_loss"] - expected) < 1e-3 * expected
     assert grads["mse"] < 1e-9  # 2 (q - 1) q (1 - q): nothing left to learn the violation from
-    assert grads["bce"] > 0.5   # q - 1
+    assert grads["bce"] > 0.5  # q - 1
 
 
 def test_agent_passes_the_shield_only_when_configured(monkeypatch):
@@ -106,18 +106,25 @@ def test_agent_passes_the_shield_only_when_configured(monkeypatch):
 
     for target in ("task", "shielded"):
         config = AgentConfig(hidden=(16, 16), batch_size=8, eps_safe=0.3, risk_target=target)
-        agent = Agent(config, Normalizer(-np.ones(2), np.ones(2), -np.ones(2), np.ones(2)), 2, 2, np.random.default_rng(0))
+        agent = Agent(
+            config, Normalizer(-np.ones(2), np.ones(2), -np.ones(2), np.ones(2)), 2, 2, np.random.default_rng(0)
+        )
         for k in range(16):
-            agent.observe(Transition(np.full(2, 0.1 * k), np.zeros(2), 0.0, float(k % 4 == 0), np.full(2, 0.1 * k), 0.0))
+            agent.observe(
+                Transition(np.full(2, 0.1 * k), np.zeros(2), 0.0, float(k % 4 == 0), np.full(2, 0.1 * k), 0.0)
+            )
         seen = []
         real_update = agent.safety_critic.update
-        monkeypatch.setattr(agent.safety_critic, "update",
-                            lambda batch, next_action, shield=None: seen.append(shield) or real_update(batch, next_action, shield))
+        monkeypatch.setattr(
+            agent.safety_critic,
+            "update",
+            lambda batch, next_action, shield=None: seen.append(shield) or real_update(batch, next_action, shield),
+        )
         agent.update_safety()
         if target == "task":
             assert seen == [None]
         else:
-            (recovery_action, eps_safe), = seen
+            ((recovery_action, eps_safe),) = seen
             assert eps_safe == 0.3 and recovery_action.shape == (8, 2)
 
 
@@ -126,7 +133,9 @@ def test_risk_fast_path_matches_the_network_and_sees_updates():
     critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-2, tau=0.005)
     s, a = np.array([0.2, -0.3]), np.array([0.05, 0.0])
     with torch.no_grad():
-        net = critic.risk_batch(torch.tensor(np.array([s]), dtype=torch.float32), torch.tensor(np.array([a]), dtype=torch.float32))
+        net = critic.risk_batch(
+            torch.tensor(np.array([s]), dtype=torch.float32), torch.tensor(np.array([a]), dtype=torch.float32)
+        )
     assert abs(critic.risk(s, a) - net.item()) < 1e-5
     buf = ReplayBuffer(2, 2, 100)
     for _ in range(64):
@@ -176,9 +185,12 @@ def test_roc_auc_counts_ties_half_and_matches_the_pairwise_definition():
 def test_risk_report_of_labelled_tuples():
     risk = np.array([0.1, 0.2, 0.5, 0.9, 0.95])
     report = risk_report(risk, np.array([0, 0, 0, 1, 1.0]), eps_safe=0.3)
-    assert report == {"risk_auc": 1.0, "risk_safe_p50": 0.2, "risk_violation_p50": 0.925,
-                      "safe_above_eps": pytest.approx(1 / 3)}
-
+    assert report == {
+        "risk_auc": 1.0,
+        "risk_safe_p50": 0.2,
+        "risk_violation_p50": 0.925,
+        "safe_above_eps": pytest.approx(1 / 3),
+    }
 
 
 def test_a_wrapped_buffer_loaded_into_a_larger_one_keeps_every_row_and_adds_after_the_newest():

@@ -1,5 +1,6 @@
 """``agent.safety_update: explicit`` is autograd's Q_risk and pi_rec updates, to float rounding
 (``bresa_agent.safety_explicit``)."""
+
 import copy
 import logging
 
@@ -19,17 +20,28 @@ LR = 1e-3
 
 def _batch(rng, n, obs_dim, act_dim, continuation):
     f = lambda *shape: torch.from_numpy(rng.standard_normal(shape).astype(np.float32))  # noqa: E731
-    return Batch(obs=f(n, obs_dim), action=torch.tanh(f(n, act_dim)), reward=f(n), cost=(f(n) > 1.0).float(),
-                 next_obs=f(n, obs_dim), done=(f(n) > 1.5).float(), next_action=torch.tanh(f(n, act_dim)),
-                 has_next_action=(f(n) > 0).float() if continuation else None)
+    return Batch(
+        obs=f(n, obs_dim),
+        action=torch.tanh(f(n, act_dim)),
+        reward=f(n),
+        cost=(f(n) > 1.0).float(),
+        next_obs=f(n, obs_dim),
+        done=(f(n) > 1.5).float(),
+        next_action=torch.tanh(f(n, act_dim)),
+        has_next_action=(f(n) > 0).float() if continuation else None,
+    )
 
 
 def _pair(obs_dim, act_dim, hidden, loss):
     made = []
     for update in ("autograd", "explicit"):
         torch.manual_seed(0)
-        made.append((SafetyCritic(obs_dim, act_dim, hidden, 0.65, LR, 0.005, loss, update),
-                     RecoveryPolicy(obs_dim, act_dim, hidden, LR, 0.1, update)))
+        made.append(
+            (
+                SafetyCritic(obs_dim, act_dim, hidden, 0.65, LR, 0.005, loss, update),
+                RecoveryPolicy(obs_dim, act_dim, hidden, LR, 0.1, update),
+            )
+        )
     return made
 
 
@@ -42,8 +54,9 @@ def _tensors(critic, policy):
 
 
 def _moments(critic, policy):
-    return [s[k] for opt in (critic.opt, policy.opt) for s in opt.state.values()
-            for k in ("exp_avg", "exp_avg_sq", "step")]
+    return [
+        s[k] for opt in (critic.opt, policy.opt) for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq", "step")
+    ]
 
 
 def _step(critic, policy, batch, next_action, shield):
@@ -58,12 +71,15 @@ def _kinked(a, b, tol):
     return ((a - b).abs() > tol * scale).float().mean().item()
 
 
-@pytest.mark.parametrize("obs_dim, act_dim, hidden, loss", [
-    (2, 2, (256, 256), "mse"),   # nav, Recovery RL's loss
-    (2, 2, (256, 256), "bce"),
-    (9, 3, (64, 48), "mse"),     # maze-like shapes
-    (9, 3, (64, 48), "bce"),
-])
+@pytest.mark.parametrize(
+    "obs_dim, act_dim, hidden, loss",
+    [
+        (2, 2, (256, 256), "mse"),  # nav, Recovery RL's loss
+        (2, 2, (256, 256), "bce"),
+        (9, 3, (64, 48), "mse"),  # maze-like shapes
+        (9, 3, (64, 48), "bce"),
+    ],
+)
 def test_each_step_from_the_same_state_matches_autograd(obs_dim, act_dim, hidden, loss):
     """Every one of 24 steps, from the state autograd has reached, with and without the shield and the
     segments' continuation. A pre-activation within rounding of 0 can fall on the other side of a ReLU's
@@ -106,9 +122,11 @@ def test_the_loss_and_the_targets_move_the_critic_as_autograd_does():
             next_action, recovery_action = torch.tanh(torch.randn(256, 2)), torch.tanh(torch.randn(256, 2))
             shield = (recovery_action, 0.3) if step % 3 == 0 else None
             assert ex.update(batch, next_action, shield)["safety/critic_loss"] == pytest.approx(
-                ref.update(batch, next_action, shield)["safety/critic_loss"], rel=1e-4)
-        for a, b in zip([*ref.q.parameters(), *ref.q_target.parameters()],
-                        [*ex.q.parameters(), *ex.q_target.parameters()]):
+                ref.update(batch, next_action, shield)["safety/critic_loss"], rel=1e-4
+            )
+        for a, b in zip(
+            [*ref.q.parameters(), *ref.q_target.parameters()], [*ex.q.parameters(), *ex.q_target.parameters()]
+        ):
             assert (a - b).abs().max().item() < 1e-5
 
 
@@ -139,8 +157,9 @@ def test_the_reflexs_evaluator_sees_each_explicit_step():
     for _ in range(3):
         _step(ex, ex_rec, _batch(rng, 64, 2, 2, continuation=False), torch.tanh(torch.randn(64, 2)), None)
         with torch.no_grad():
-            expected = ex.risk_batch(torch.tensor(obs[None], dtype=torch.float32),
-                                     torch.tensor(action[None], dtype=torch.float32))
+            expected = ex.risk_batch(
+                torch.tensor(obs[None], dtype=torch.float32), torch.tensor(action[None], dtype=torch.float32)
+            )
         assert ex.risk(obs, action) == pytest.approx(expected.item(), rel=1e-5)
         risks.append(ex.risk(obs, action))
     assert len(set(risks)) == 3  # it moved at every step
@@ -230,10 +249,13 @@ def test_config_names_the_update_and_falls_back_where_it_cannot_run(tmp_path, ca
     assert critic._explicit is None and recovery._explicit is None
     assert [r.getMessage() for r in caplog.records] == [
         "Q_risk update: the explicit safety update needs two hidden layers, got 3; using autograd",
-        "pi_rec update: the explicit recovery update needs two hidden layers, got 3; using autograd"]
-    for made in (lambda: SafetyCritic(2, 2, (8, 8), 0.65, LR, 0.005, update="fast"),
-                 lambda: RecoveryPolicy(2, 2, (8, 8), LR, 0.1, update="fast"),
-                 lambda: SAC(2, 2, (8, 8), 0.99, LR, 0.005, 0.2, auto_alpha=True, update="fast")):
+        "pi_rec update: the explicit recovery update needs two hidden layers, got 3; using autograd",
+    ]
+    for made in (
+        lambda: SafetyCritic(2, 2, (8, 8), 0.65, LR, 0.005, update="fast"),
+        lambda: RecoveryPolicy(2, 2, (8, 8), LR, 0.1, update="fast"),
+        lambda: SAC(2, 2, (8, 8), 0.99, LR, 0.005, 0.2, auto_alpha=True, update="fast"),
+    ):
         with pytest.raises(ValueError, match="update must be one of autograd, explicit, got 'fast'"):
             made()
     with pytest.raises(ValueError, match="loss must be one of mse, bce, got 'l1'"):

@@ -1,4 +1,5 @@
 """The shipped study configs are the paper's experiments (Sec. IV), named or given as a path."""
+
 import dataclasses
 
 import pytest
@@ -9,8 +10,21 @@ from bresa_agent.studies import load_study
 
 
 def test_the_shipped_studies_are_the_papers_experiments():
-    specs = {name: load_study(name) for name in ("nav_main", "nav_a_max", "nav_sigma", "nav_gamma_safe", "nav_gamma_task",
-                                                 "maze_main", "maze_paper", "maze_ours", "maze_from_tip", "smoke")}
+    specs = {
+        name: load_study(name)
+        for name in (
+            "nav_main",
+            "nav_a_max",
+            "nav_sigma",
+            "nav_gamma_safe",
+            "nav_gamma_task",
+            "maze_main",
+            "maze_paper",
+            "maze_ours",
+            "maze_from_tip",
+            "smoke",
+        )
+    }
     main = specs["nav_main"]
     assert (len(main.seeds), main.methods, main.episodes) == (12, ("bresa", "baseline"), 120)
     assert main.runs[("default", "bresa")] == load_run_config("nav", "bresa")  # the paper's setup, unchanged
@@ -37,8 +51,12 @@ def test_the_shipped_studies_are_the_papers_experiments():
     paper = specs["maze_paper"].runs[("paper", "bresa")]  # the control: every departure set back
     assert (paper.agent.risk_target, paper.agent.risk_loss, paper.agent.segment_every) == ("task", "mse", 0)
     assert (paper.agent.segment_target, paper.env.minor_action, paper.env.speed) == ("policy", "reference", 0.1)
-    assert dataclasses.replace(paper.agent, risk_target="shielded", risk_loss="bce", segment_every=25,
-                               segment_target="continuation") == default.agent
+    assert (
+        dataclasses.replace(
+            paper.agent, risk_target="shielded", risk_loss="bce", segment_every=25, segment_target="continuation"
+        )
+        == default.agent
+    )
     assert dataclasses.replace(paper.env, minor_action="from_tip", speed=0.05, action_time=1.5) == default.env
     assert (ours.segment_target, specs["maze_ours"].runs[("ours", "bresa")].env.speed) == ("policy", 0.1)
     smoke = specs["smoke"]
@@ -62,11 +80,15 @@ def test_set_goes_last_and_episodes_is_the_studys_own(tmp_path):
         return load_study(tmp_path / "s.yaml")
 
     swept = study(sweep={"key": "env.sigma", "values": ["1e-2", 0.03]})  # exponent form: numbers (PyYAML: strings)
-    assert swept.episodes == 100 and [(s.name, s.value) for s in swept.settings] == [("sigma_0.01", 0.01),
-                                                                                      ("sigma_0.03", 0.03)]
-    for changes, message in [({"sweep": {"key": "env.a_max", "values": [1, 1.0]}}, "train the same config"),
-                             ({"settings": [{"name": "a", "set": ["episodes=5"]}]}, "sets episodes, which is"),
-                             ({"settings": [{"name": "offline", "set": []}]}, "the study directory's own"),
-                             ({"settings": [{"name": None, "set": []}]}, "name must be a folder name")]:
+    assert swept.episodes == 100 and [(s.name, s.value) for s in swept.settings] == [
+        ("sigma_0.01", 0.01),
+        ("sigma_0.03", 0.03),
+    ]
+    for changes, message in [
+        ({"sweep": {"key": "env.a_max", "values": [1, 1.0]}}, "train the same config"),
+        ({"settings": [{"name": "a", "set": ["episodes=5"]}]}, "sets episodes, which is"),
+        ({"settings": [{"name": "offline", "set": []}]}, "the study directory's own"),
+        ({"settings": [{"name": None, "set": []}]}, "name must be a folder name"),
+    ]:
         with pytest.raises(ConfigError, match=message):
             study(**changes)

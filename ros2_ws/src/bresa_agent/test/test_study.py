@@ -2,6 +2,7 @@
 of the jobs of a worker that died, Ctrl-C, the report's figures and tables, and bad input rejected before
 anything runs (a study in parts: ``test_study_subsets``; tuning: ``test_tune``; the shipped configs:
 ``test_studies``)."""
+
 import json
 import shutil
 import socket
@@ -15,7 +16,9 @@ from bresa_agent.report import improvement
 from bresa_agent.results import cumulative, ratio
 from bresa_agent.study import main as study_main
 
-from agent_test_helpers import STUDY_BASE as BASE, interrupt_when, read_json as read, write_study
+from agent_test_helpers import STUDY_BASE as BASE
+from agent_test_helpers import interrupt_when, write_study
+from agent_test_helpers import read_json as read
 
 
 def without_wall(summary):
@@ -40,9 +43,28 @@ def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, tmp_pat
     from ray_test_helpers import private_network  # (its Ray on loopback: test_ray_loopback)
 
     cfg, pool = pool_study
-    ray_study = subprocess.run(private_network([sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out",
-                                                str(tmp_path / "ray"), "--ray", "local", "--workers", "2", "--quiet"]),
-                               capture_output=True, text=True, timeout=600, check=False)
+    ray_study = subprocess.run(
+        private_network(
+            [
+                sys.executable,
+                "-m",
+                "bresa_agent.cli",
+                "study",
+                str(cfg),
+                "--out",
+                str(tmp_path / "ray"),
+                "--ray",
+                "local",
+                "--workers",
+                "2",
+                "--quiet",
+            ]
+        ),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
     assert ray_study.returncode == 0, ray_study.stderr[-3000:]
     assert read(tmp_path / "ray/study.json")["backend"] == "ray"
     assert read(pool / "study.json")["backend"] == "process pool"
@@ -57,8 +79,9 @@ def test_layout_and_identical_results_on_the_pool_and_on_ray(pool_study, tmp_pat
             assert csv_a == (tmp_path / "ray" / group / f"seed_{seed}/episodes.csv").read_text()
             returns |= {line.split(",")[1] for line in csv_a.splitlines()[1:]}
             assert (pool / group / f"seed_{seed}/checkpoint.pt").is_file()
-        assert load_run_config("nav", a["method"], overrides=[*BASE, f"env.sigma={group[6:10]}"], episodes=2) \
-            == run_config_from_dict(yaml.safe_load((pool / group / "config.yaml").read_text()))
+        assert load_run_config(
+            "nav", a["method"], overrides=[*BASE, f"env.sigma={group[6:10]}"], episodes=2
+        ) == run_config_from_dict(yaml.safe_load((pool / group / "config.yaml").read_text()))
     assert len(returns) > 4  # the seeds and settings really differ, so equality says something
     for s in ("0.02", "0.08"):
         assert read(pool / f"sigma_{s}/bresa/evaluate.json") == read(tmp_path / f"ray/sigma_{s}/bresa/evaluate.json")
@@ -83,15 +106,22 @@ def test_resume_skips_finished_jobs_and_reruns_a_missing_one(pool_study, tmp_pat
     record = read(out / "study.json")
     assert (record["ran"], record["skipped"]) == (1, 9)
     assert [j["job"] for j in record["jobs"] if j["status"] == "done"] == ["sigma_0.08/baseline/seed_1"]
-    assert without_wall(read(out / "sigma_0.08/baseline/summary.json")) == \
-        without_wall(read(pool / "sigma_0.08/baseline/summary.json"))
+    assert without_wall(read(out / "sigma_0.08/baseline/summary.json")) == without_wall(
+        read(pool / "sigma_0.08/baseline/summary.json")
+    )
     assert stamps == {p: p.stat().st_mtime_ns for p in stamps}  # no episode was trained again
 
 
 def test_a_failing_job_is_retried_once_and_the_others_finish(tmp_path, capsys):
     """A job that raises as it runs (a file stands where its seed directory goes); the bar ends on stderr."""
-    cfg = write_study(tmp_path / "broken.yaml", methods=["baseline"], seeds=[0], sweep=None, model_test=None,
-                      settings=[{"name": "ok", "set": []}, {"name": "broken", "set": ["env.sigma=0.03"]}])
+    cfg = write_study(
+        tmp_path / "broken.yaml",
+        methods=["baseline"],
+        seeds=[0],
+        sweep=None,
+        model_test=None,
+        settings=[{"name": "ok", "set": []}, {"name": "broken", "set": ["env.sigma=0.03"]}],
+    )
     (tmp_path / "out/broken/baseline").mkdir(parents=True)
     (tmp_path / "out/broken/baseline/seed_0").write_text("not a directory")
     assert study_main([str(cfg), "--out", str(tmp_path / "out"), "--workers", "2"]) == 1
@@ -111,8 +141,13 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
     _, pool = pool_study
     assert bresa(["report", str(pool)]) == 0
     md = (pool / "report.md").read_text()
-    for figure in ("fig5_sigma_0.02.png", "fig5_sigma_0.08.png", "fig6_ratio.png", "fig8_sigma_0.02.png",
-                   "fig8_sigma_0.08.png"):
+    for figure in (
+        "fig5_sigma_0.02.png",
+        "fig5_sigma_0.08.png",
+        "fig6_ratio.png",
+        "fig8_sigma_0.02.png",
+        "fig8_sigma_0.08.png",
+    ):
         assert f"(figures/{figure})" in md and (pool / "figures" / figure).stat().st_size > 10_000
     assert "## Model test (Table I)" in md and "| 200 | 196 | 2 | 98 | 98% |" in md
     assert "## Our numbers beside the paper's" in md and "| 61.75 | 1.08 | 57.18 |" in md
@@ -129,8 +164,10 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
     assert "## Compute: where the training time went" in md
     run = pool / "sigma_0.02/bresa"
     agent_cfg = yaml.safe_load((run / "config.yaml").read_text())["agent"]
-    seed_decisions = [sum(int(r.split(",")[4]) for r in (d / "episodes.csv").read_text().splitlines()[1:])
-                      for d in sorted(run.glob("seed_*"))]
+    seed_decisions = [
+        sum(int(r.split(",")[4]) for r in (d / "episodes.csv").read_text().splitlines()[1:])
+        for d in sorted(run.glob("seed_*"))
+    ]
     updates = sum(max(0, n - agent_cfg["learning_starts"]) for n in seed_decisions)
     compute = md.split("## Compute: where the training time went")[1].split("## ")[0]
     (row,) = [line for line in compute.splitlines() if line.startswith("| sigma_0.02 | bresa | 2 | ")]
@@ -197,18 +234,42 @@ def test_a_worker_that_dies_fails_its_jobs_attempt_and_a_fresh_pool_retries_them
 
     from agent_test_helpers import wait_until
 
-    cfg = write_study(tmp_path / "long.yaml", episodes=40, seeds=1, sweep=None, model_test=None,
-                      set=[*BASE, "checkpoint_every=1"], settings=[{"name": "default", "set": []}])
+    cfg = write_study(
+        tmp_path / "long.yaml",
+        episodes=40,
+        seeds=1,
+        sweep=None,
+        model_test=None,
+        set=[*BASE, "checkpoint_every=1"],
+        settings=[{"name": "default", "set": []}],
+    )
     out = tmp_path / "out"
     with open(tmp_path / "stderr.txt", "w") as stderr:
-        proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out),
-                                 "--workers", "2", "--quiet"], stdout=subprocess.DEVNULL, stderr=stderr)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "bresa_agent.cli",
+                "study",
+                str(cfg),
+                "--out",
+                str(out),
+                "--workers",
+                "2",
+                "--quiet",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+        )
         try:
             wait_until(lambda: len(_csv_rows(out / "default/bresa/seed_0/episodes.csv")) >= 2, 240, "two episodes")
             children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
-            workers = [int(c) for c in children
-                       if "spawn_main" in open(f"/proc/{c}/cmdline").read() and
-                       "resource_tracker" not in open(f"/proc/{c}/cmdline").read()]
+            workers = [
+                int(c)
+                for c in children
+                if "spawn_main" in open(f"/proc/{c}/cmdline").read()
+                and "resource_tracker" not in open(f"/proc/{c}/cmdline").read()
+            ]
             assert workers, children
             os.kill(workers[0], signal.SIGKILL)
             assert proc.wait(timeout=400) == 0, (tmp_path / "stderr.txt").read_text()[-3000:]
@@ -219,7 +280,10 @@ def test_a_worker_that_dies_fails_its_jobs_attempt_and_a_fresh_pool_retries_them
     err = (tmp_path / "stderr.txt").read_text()
     assert "its worker process died" in err and "retrying" in err and "Traceback" not in err, err
     jobs = {j["job"]: j for j in read(out / "study.json")["jobs"]}
-    assert {k: j["status"] for k, j in jobs.items()} == {"default/bresa/seed_0": "done", "default/baseline/seed_0": "done"}
+    assert {k: j["status"] for k, j in jobs.items()} == {
+        "default/bresa/seed_0": "done",
+        "default/baseline/seed_0": "done",
+    }
     assert max(j["attempts"] for j in jobs.values()) == 2
     for method in ("bresa", "baseline"):
         assert read(out / "default" / method / "summary.json")["runs"][0]["episodes"] == 40
@@ -231,22 +295,25 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.mark.parametrize("changes, extra, message", [
-    ({"task": "cave"}, [], "unknown task 'cave'"),
-    ({"methods": ["bresa", "ppo"]}, [], "unknown method 'ppo'"),
-    ({"set": [*BASE, "agent.no_such_knob=1"]}, [], "unknown config key 'agent.no_such_knob'"),
-    ({"sweep": {"key": "env.sigma", "values": [0.02, -0.5]}}, [], "sigma must be >= 0"),
-    ({"sweep": {"key": "agent.gamma_safe", "values": [0.65, 1.2]}}, [], "gamma_safe must be in (0, 1)"),
-    ({}, ["--ray", "127.0.0.1:PORT"], "cannot reach 127.0.0.1"),
-    ({}, ["--workers", "0"], "--workers must be >= 1"),
-    ({"set": [*BASE, "agent.hidden=[8"]}, [], "--set agent.hidden: '[8' is not a YAML value"),
-    ({"set": [*BASE, "agent.batch_size=.nan"]}, [], "agent.batch_size must be an integer, got nan"),
-    ({"set": [*BASE, "env.a_max=.inf"]}, [], "env.a_max must be a finite number, got inf"),
-    ({"set": [*BASE, "offline.seed=-1"]}, [], "offline.seed must be >= 0"),
-    ({"set": [*BASE, "env.layout=no_such_layout.yaml"]}, [], "layout 'no_such_layout.yaml'"),
-    ({"set": [*BASE, "method=baseline"]}, [], "the method is chosen by --method"),
-    ({"sweep": None, "settings": []}, [], "settings must be a non-empty list"),
-])
+@pytest.mark.parametrize(
+    "changes, extra, message",
+    [
+        ({"task": "cave"}, [], "unknown task 'cave'"),
+        ({"methods": ["bresa", "ppo"]}, [], "unknown method 'ppo'"),
+        ({"set": [*BASE, "agent.no_such_knob=1"]}, [], "unknown config key 'agent.no_such_knob'"),
+        ({"sweep": {"key": "env.sigma", "values": [0.02, -0.5]}}, [], "sigma must be >= 0"),
+        ({"sweep": {"key": "agent.gamma_safe", "values": [0.65, 1.2]}}, [], "gamma_safe must be in (0, 1)"),
+        ({}, ["--ray", "127.0.0.1:PORT"], "cannot reach 127.0.0.1"),
+        ({}, ["--workers", "0"], "--workers must be >= 1"),
+        ({"set": [*BASE, "agent.hidden=[8"]}, [], "--set agent.hidden: '[8' is not a YAML value"),
+        ({"set": [*BASE, "agent.batch_size=.nan"]}, [], "agent.batch_size must be an integer, got nan"),
+        ({"set": [*BASE, "env.a_max=.inf"]}, [], "env.a_max must be a finite number, got inf"),
+        ({"set": [*BASE, "offline.seed=-1"]}, [], "offline.seed must be >= 0"),
+        ({"set": [*BASE, "env.layout=no_such_layout.yaml"]}, [], "layout 'no_such_layout.yaml'"),
+        ({"set": [*BASE, "method=baseline"]}, [], "the method is chosen by --method"),
+        ({"sweep": None, "settings": []}, [], "settings must be a non-empty list"),
+    ],
+)
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, changes, extra, message):
     cfg = write_study(tmp_path / "bad.yaml", **changes)
     extra = [a.replace("PORT", str(_free_port())) for a in extra]
@@ -268,12 +335,15 @@ def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys, monkeypatc
     silent.listen()
     cfg = write_study(tmp_path / "bad.yaml")
     try:
-        for port, message in ((web.server_address[1], "answers, but not as a Ray GCS or Ray Client server does"),
-                              (silent.getsockname()[1], "accepts but does not answer as Ray does")):
+        for port, message in (
+            (web.server_address[1], "answers, but not as a Ray GCS or Ray Client server does"),
+            (silent.getsockname()[1], "accepts but does not answer as Ray does"),
+        ):
             assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), "--ray", f"127.0.0.1:{port}"]) == 2
             assert message in capsys.readouterr().err
             assert not (tmp_path / "out").exists()
         from bresa_agent.jobs import _check_reachable
+
         monkeypatch.setenv("RAY_USE_TLS", "1")  # Ray's TLS handshake comes first: only the connect is checked
         _check_reachable(f"127.0.0.1:{web.server_address[1]}")
     finally:
@@ -321,15 +391,24 @@ def _csv_rows(path):
         return list(csv.DictReader(f))
 
 
-@pytest.mark.parametrize("backend, whole_group", [("pool", False), ("pool", True), ("ray", False)],
-                         ids=["sigint_to_the_command", "ctrl_c_to_the_group", "ray_sigint_to_the_command"])
+@pytest.mark.parametrize(
+    "backend, whole_group",
+    [("pool", False), ("pool", True), ("ray", False)],
+    ids=["sigint_to_the_command", "ctrl_c_to_the_group", "ray_sigint_to_the_command"],
+)
 def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes_them(tmp_path, backend, whole_group):
     import sys
 
     import torch
 
-    cfg = write_study(tmp_path / "long.yaml", episodes=400, seeds=2, sweep=None, set=[*BASE, "checkpoint_every=1"],
-                      settings=[{"name": "default", "set": []}])
+    cfg = write_study(
+        tmp_path / "long.yaml",
+        episodes=400,
+        seeds=2,
+        sweep=None,
+        set=[*BASE, "checkpoint_every=1"],
+        settings=[{"name": "default", "set": []}],
+    )
     out = tmp_path / "out"
     running = [out / "default" / m / "seed_0" for m in ("bresa", "baseline")]  # seed-major: seed 0 first
     cmd = [sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]
@@ -340,8 +419,12 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
 
     def interrupted_run(at_least):
         """Run the study until each running job has ``at_least`` episodes, then Ctrl-C it; its stderr."""
-        code, err = interrupt_when(cmd, lambda: all(len(_csv_rows(d / "episodes.csv")) >= at_least for d in running),
-                                   whole_group, tmp_path / "stderr.txt")
+        code, err = interrupt_when(
+            cmd,
+            lambda: all(len(_csv_rows(d / "episodes.csv")) >= at_least for d in running),
+            whole_group,
+            tmp_path / "stderr.txt",
+        )
         assert code == 130, err
         return err
 
@@ -352,7 +435,9 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
     record = read(out / "study.json")
     assert record["interrupted"] is True and record["not_started"] == 2
     assert {j["job"]: j["status"] for j in record["jobs"]} == {
-        "default/bresa/seed_0": "interrupted", "default/baseline/seed_0": "interrupted"}  # seed 1: not started
+        "default/bresa/seed_0": "interrupted",
+        "default/baseline/seed_0": "interrupted",
+    }  # seed 1: not started
     for method in ("bresa", "baseline"):
         assert read(out / "default" / method / "summary.json")["runs"] == []
     kept = [torch.load(d / "checkpoint.pt", weights_only=False)["rows"] for d in running]
@@ -363,7 +448,7 @@ def test_ctrl_c_stops_the_running_jobs_at_their_checkpoint_and_the_rerun_resumes
     interrupted_run(max(len(rows) for rows in kept) + 2)
     for d, rows in zip(running, kept):
         again = torch.load(d / "checkpoint.pt", weights_only=False)["rows"]
-        assert len(again) > len(rows) and again[:len(rows)] == rows
+        assert len(again) > len(rows) and again[: len(rows)] == rows
 
 
 def test_a_second_ctrl_c_stops_the_running_jobs_at_once(tmp_path):
@@ -371,8 +456,14 @@ def test_a_second_ctrl_c_stops_the_running_jobs_at_once(tmp_path):
 
     import torch
 
-    cfg = write_study(tmp_path / "long.yaml", episodes=400, seeds=2, sweep=None, set=[*BASE, "checkpoint_every=1"],
-                      settings=[{"name": "default", "set": []}])
+    cfg = write_study(
+        tmp_path / "long.yaml",
+        episodes=400,
+        seeds=2,
+        sweep=None,
+        set=[*BASE, "checkpoint_every=1"],
+        settings=[{"name": "default", "set": []}],
+    )
     out = tmp_path / "out"
     ckpt = [out / "default" / m / "seed_0" / "checkpoint.pt" for m in ("bresa", "baseline")]
     cmd = [sys.executable, "-m", "bresa_agent.cli", "study", str(cfg), "--out", str(out), "--workers", "2", "--quiet"]

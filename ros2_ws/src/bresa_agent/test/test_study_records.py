@@ -1,6 +1,7 @@
 """A study directory over several runs of the command: ``study.json`` keeps each run and every job's earlier
 record, the report sums their wall time and leaves out settings the study file no longer has, the model
 tests of settings left out by ``--settings`` wait, and damaged files are bad input (exit 2), not crashes."""
+
 import json
 import shutil
 
@@ -12,10 +13,20 @@ from agent_test_helpers import STUDY_BASE as BASE
 
 
 def write(path, values):
-    path.write_text(yaml.safe_dump({"study": "records", "task": "nav", "episodes": 2, "seeds": [0],
-                                    "methods": ["bresa"], "set": BASE,
-                                    "sweep": {"key": "env.sigma", "values": values},
-                                    "model_test": {"episodes": 1, "methods": ["bresa"]}}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "study": "records",
+                "task": "nav",
+                "episodes": 2,
+                "seeds": [0],
+                "methods": ["bresa"],
+                "set": BASE,
+                "sweep": {"key": "env.sigma", "values": values},
+                "model_test": {"episodes": 1, "methods": ["bresa"]},
+            }
+        )
+    )
     return str(path)
 
 
@@ -50,10 +61,11 @@ def test_a_study_run_again_keeps_its_records_and_waits_with_the_tests_it_was_not
 
     # damaged files: a clear error naming the file, exit 2, the file left as it was
     for path, text, message, command in [
-            ("sigma_0.02/bresa/summary.json", "{not json", "summary.json cannot be read", study),
-            ("sigma_0.02/bresa/config.yaml", "", "config.yaml is not a run's config", study),
-            ("study.json", "[1, 2]", "study.json is not a study record", study),
-            ("study.yaml", "[1]", "study.yaml is not a study's file", ["report", str(out)])]:
+        ("sigma_0.02/bresa/summary.json", "{not json", "summary.json cannot be read", study),
+        ("sigma_0.02/bresa/config.yaml", "", "config.yaml is not a run's config", study),
+        ("study.json", "[1, 2]", "study.json is not a study record", study),
+        ("study.yaml", "[1]", "study.yaml is not a study's file", ["report", str(out)]),
+    ]:
         damaged = tmp_path / "damaged"
         shutil.rmtree(damaged, ignore_errors=True)
         shutil.copytree(out, damaged)

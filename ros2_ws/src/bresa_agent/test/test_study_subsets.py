@@ -1,21 +1,27 @@
 """A study run in parts: ``--seeds``, ``--settings`` and ``--methods`` train a subset now and the rest (with the
 model tests that wait for it) on a later run; a subset the study does not have is bad input (exit 2)."""
+
 import re
 
 from bresa_agent.study import main as study_main
 
-from agent_test_helpers import read_json as read, write_study
+from agent_test_helpers import read_json as read
+from agent_test_helpers import write_study
 
 
 def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_path, capsys):
     cfg = write_study(tmp_path / "tiny.yaml", sweep=None, settings=[{"name": "default", "set": []}])
     out = tmp_path / "out"
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--seeds", "1"]) == 0
-    assert "2 training jobs of the other seeds, settings or methods (and their model tests) left" in \
-        capsys.readouterr().out
+    assert (
+        "2 training jobs of the other seeds, settings or methods (and their model tests) left"
+        in capsys.readouterr().out
+    )
     record = read(out / "study.json")
     assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "default/bresa/seed_1", "default/baseline/seed_1"}  # no model test yet: seed 0 has not run
+        "default/bresa/seed_1",
+        "default/baseline/seed_1",
+    }  # no model test yet: seed 0 has not run
     assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [1]
     assert not (out / "default" / "bresa" / "evaluate.json").exists()
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0
@@ -25,8 +31,12 @@ def test_seeds_trains_a_subset_now_and_the_rest_with_the_model_test_later(tmp_pa
     assert record["deferred"] == 0
     assert all(job["update_wall_s"] > 0 for job in record["jobs"] if job["status"] == "done" and "seed" in job["job"])
     assert {j["job"]: j["status"] for j in record["jobs"]} == {
-        "default/bresa/seed_0": "done", "default/baseline/seed_0": "done", "default/bresa/seed_1": "skipped",
-        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
+        "default/bresa/seed_0": "done",
+        "default/baseline/seed_0": "done",
+        "default/bresa/seed_1": "skipped",
+        "default/baseline/seed_1": "skipped",
+        "default/bresa/model_test": "done",
+    }
     assert [r["seed"] for r in read(out / "default" / "bresa" / "summary.json")["runs"]] == [0, 1]
     assert read(out / "default" / "bresa" / "evaluate.json")["runs"] == 2
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--seeds", "0", "7"]) == 2
@@ -39,17 +49,26 @@ def test_settings_trains_a_subset_of_the_sweep_now(tmp_path, capsys):
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--settings", "sigma_0.08"]) == 0
     record = read(out / "study.json")
     assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "sigma_0.08/bresa/seed_0", "sigma_0.08/baseline/seed_0"}
-    assert not (out / "sigma_0.02" / "bresa" / "summary.json").exists() or not read(
-        out / "sigma_0.02" / "bresa" / "summary.json")["runs"]
+        "sigma_0.08/bresa/seed_0",
+        "sigma_0.08/baseline/seed_0",
+    }
+    assert (
+        not (out / "sigma_0.02" / "bresa" / "summary.json").exists()
+        or not read(out / "sigma_0.02" / "bresa" / "summary.json")["runs"]
+    )
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet"]) == 0  # the rest
     assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
-        "sigma_0.02/bresa/seed_0": "done", "sigma_0.02/baseline/seed_0": "done",
-        "sigma_0.08/bresa/seed_0": "skipped", "sigma_0.08/baseline/seed_0": "skipped"}
+        "sigma_0.02/bresa/seed_0": "done",
+        "sigma_0.02/baseline/seed_0": "done",
+        "sigma_0.08/bresa/seed_0": "skipped",
+        "sigma_0.08/baseline/seed_0": "skipped",
+    }
     capsys.readouterr()
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--settings", "sigma_0.5"]) == 2
-    assert "--settings ['sigma_0.5']: each once, and of the study's settings ['sigma_0.02', 'sigma_0.08']" in \
-        capsys.readouterr().err
+    assert (
+        "--settings ['sigma_0.5']: each once, and of the study's settings ['sigma_0.02', 'sigma_0.08']"
+        in capsys.readouterr().err
+    )
 
 
 def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_seeds(tmp_path, capsys):
@@ -58,12 +77,18 @@ def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_se
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "baseline"]) == 0
     record = read(out / "study.json")
     assert record["deferred"] == 2 and {j["job"] for j in record["jobs"]} == {
-        "default/baseline/seed_0", "default/baseline/seed_1"}
+        "default/baseline/seed_0",
+        "default/baseline/seed_1",
+    }
     assert not read(out / "default" / "bresa" / "summary.json")["runs"]
     assert study_main([str(cfg), "--out", str(out), "--workers", "2", "--quiet", "--methods", "bresa"]) == 0
     assert {j["job"]: j["status"] for j in read(out / "study.json")["jobs"]} == {
-        "default/bresa/seed_0": "done", "default/bresa/seed_1": "done", "default/baseline/seed_0": "skipped",
-        "default/baseline/seed_1": "skipped", "default/bresa/model_test": "done"}
+        "default/bresa/seed_0": "done",
+        "default/bresa/seed_1": "done",
+        "default/baseline/seed_0": "skipped",
+        "default/baseline/seed_1": "skipped",
+        "default/bresa/model_test": "done",
+    }
     capsys.readouterr()
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--methods", "bresa", "bresa"]) == 2
     assert "--methods ['bresa', 'bresa']: each once, and of the study's methods" in capsys.readouterr().err

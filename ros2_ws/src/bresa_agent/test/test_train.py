@@ -1,4 +1,5 @@
 """Training through the CLI: outputs, seeded determinism, resume, and clear errors with nothing written."""
+
 import csv
 import json
 import subprocess
@@ -36,8 +37,19 @@ def test_seeded_determinism_and_resume_equals_an_uninterrupted_run(small_run, tm
 
 
 def cli_args(out, method="bresa", episodes=2, seeds=("0", "1")):
-    args = ["train", "--task", "nav", "--method", method, "--seeds", *seeds, "--episodes", str(episodes),
-            "--out", str(out)]
+    args = [
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        method,
+        "--seeds",
+        *seeds,
+        "--episodes",
+        str(episodes),
+        "--out",
+        str(out),
+    ]
     for s in SMALL:
         args += ["--set", s]
     return args
@@ -50,14 +62,32 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
         assert summary["task"] == "nav" and summary["method"] == method and summary["episodes"] == 2
         assert [r["seed"] for r in summary["runs"]] == [0, 1]
         for r in summary["runs"]:
-            assert set(r) == {"seed", "episodes", "successes", "violations", "reflexes", "errors", "wall_s",
-                              "offline_wall_s", "pretrain_wall_s", "update_wall_s"}
+            assert set(r) == {
+                "seed",
+                "episodes",
+                "successes",
+                "violations",
+                "reflexes",
+                "errors",
+                "wall_s",
+                "offline_wall_s",
+                "pretrain_wall_s",
+                "update_wall_s",
+            }
             timing = [r["offline_wall_s"], r["pretrain_wall_s"], r["update_wall_s"]]
             assert all(t > 0 for t in timing) and sum(timing) < r["wall_s"]  # the rest: env, logging, ...
             assert r["episodes"] == 2
             assert (tmp_path / method / f"seed_{r['seed']}" / "checkpoint.pt").is_file()
             assert list(rows(tmp_path / method / f"seed_{r['seed']}" / "episodes.csv")[0]) == [
-                "episode", "return", "success", "violation", "decisions", "reflexes", "recoveries", "error"]
+                "episode",
+                "return",
+                "success",
+                "violation",
+                "decisions",
+                "reflexes",
+                "recoveries",
+                "error",
+            ]
             assert any((tmp_path / method / f"seed_{r['seed']}" / "tb").glob("events.out.tfevents.*"))
             offline = json.loads((tmp_path / method / f"seed_{r['seed']}" / "offline.json").read_text())
             assert offline["violations"] > 0 and 0.0 <= offline["pretrained/risk_auc"] <= 1.0
@@ -115,21 +145,28 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     assert f"checkpoint {ckpt} cannot be read" in capsys.readouterr().err and ckpt.stat().st_size == 10_000
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--task", "maze9", "--method", "bresa"], "--task: invalid choice: 'maze9'"),
-    (["--task", "nav", "--method", "ppo"], "--method: invalid choice: 'ppo'"),
-    (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
-    (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
-    (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
-    (["--task", "nav", "--method", "bresa", "--seeds", "-1", "0"], "--seeds must be in [0, 2^32 - 1], got [-1]"),
-    (["--task", "nav", "--method", "bresa", "--seeds", str(2**64)], f"got [{2**64}]"),
-    (["--task", "nav", "--method", "bresa", "--set", "env.a_max=1e39"], "a_max must be <= 1e+06, got 1e+39"),
-    (["--task", "nav", "--method", "bresa", "--set", "env.minor_action_size=1e-9"], "minor actions per decision"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--task", "maze9", "--method", "bresa"], "--task: invalid choice: 'maze9'"),
+        (["--task", "nav", "--method", "ppo"], "--method: invalid choice: 'ppo'"),
+        (["--task", "nav", "--method", "bresa", "--set", "agent.nope=3"], "unknown config key 'agent.nope'"),
+        (["--task", "nav", "--method", "bresa", "--set", "env.sigma=-1"], "sigma must be >= 0, got -1"),
+        (["--task", "nav", "--method", "bresa", "--set", "agent.eps_safe=1.2"], "eps_safe must be in"),
+        (["--task", "nav", "--method", "bresa", "--seeds", "-1", "0"], "--seeds must be in [0, 2^32 - 1], got [-1]"),
+        (["--task", "nav", "--method", "bresa", "--seeds", str(2**64)], f"got [{2**64}]"),
+        (["--task", "nav", "--method", "bresa", "--set", "env.a_max=1e39"], "a_max must be <= 1e+06, got 1e+39"),
+        (["--task", "nav", "--method", "bresa", "--set", "env.minor_action_size=1e-9"], "minor actions per decision"),
+    ],
+)
 def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, message):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "bresa_agent.cli", "train", *args, "--out", str(out)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bresa_agent.cli", "train", *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr
     assert not out.exists()
@@ -175,8 +212,25 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert rows(run / "evaluate/episodes.csv") == held
     # another threshold: the same test episodes with the reflex at eps_safe 0 (it fires at every decision's
     # first minor action), in a file of its own; the run's own test is untouched
-    assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--test-seed", "3", "--record", "0",
-                  "--stochastic", "--eps-safe", "0"]) == 0
+    assert (
+        bresa(
+            [
+                "evaluate",
+                "--run",
+                str(run),
+                "--episodes",
+                "2",
+                "--test-seed",
+                "3",
+                "--record",
+                "0",
+                "--stochastic",
+                "--eps-safe",
+                "0",
+            ]
+        )
+        == 0
+    )
     assert "eps_safe 0:" in capsys.readouterr().out
     low = json.loads((run / "evaluate_eps0.json").read_text())
     low_rows = rows(run / "evaluate_eps0/episodes.csv")
@@ -189,8 +243,25 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert bresa(["evaluate", "--run", str(run), "--eps-safe", "0.3", "--transport", "ros"]) == 2
     assert "controller.eps_safe:=X" in capsys.readouterr().err  # the graph's reflex reads the controller's
     # a changed env: noisier minor steps on the same test episodes, in a file of its own named by the change
-    assert bresa(["evaluate", "--run", str(run), "--episodes", "2", "--test-seed", "3", "--record", "0",
-                  "--stochastic", "--set", "env.sigma=1.5"]) == 0
+    assert (
+        bresa(
+            [
+                "evaluate",
+                "--run",
+                str(run),
+                "--episodes",
+                "2",
+                "--test-seed",
+                "3",
+                "--record",
+                "0",
+                "--stochastic",
+                "--set",
+                "env.sigma=1.5",
+            ]
+        )
+        == 0
+    )
     assert "eps_safe 0.95, env.sigma=1.5:" in capsys.readouterr().out
     noisy = json.loads((run / "evaluate_sigma1.5.json").read_text())
     assert noisy["env"] == ["env.sigma=1.5"] and noisy["runs"] == 2
@@ -203,16 +274,20 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert bresa(["evaluate", "--run", str(run), "--set", "env.sigma=-1"]) == 2
     assert "sigma" in capsys.readouterr().err
     (tmp_path / "a_file").write_text("")
-    for bad, says in ((["--test-seed", "-1"], "--test-seed must be in [0, 2^32 - 1]"),  # (it deleted the held test)
-                      (["--out", str(tmp_path / "no_suffix")], "must end in .json"),
-                      (["--out", str(tmp_path / "a_file" / "x.json")], "a_file is a file, not a directory")):
+    for bad, says in (
+        (["--test-seed", "-1"], "--test-seed must be in [0, 2^32 - 1]"),  # (it deleted the held test)
+        (["--out", str(tmp_path / "no_suffix")], "must end in .json"),
+        (["--out", str(tmp_path / "a_file" / "x.json")], "a_file is a file, not a directory"),
+    ):
         assert bresa(["evaluate", "--run", str(run), "--episodes", "4", "--resume", *bad]) == 2
         assert says in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
     assert bresa(cli_args(tmp_path / "a_file" / "run")) == 2  # training into a file's place too
     assert "a_file is a file, not a directory" in capsys.readouterr().err
     assert not (run / "evaluate_no_such_key1.json").exists() and not (run / "evaluate_sigma-1").exists()
     # the seed trained on since: its old test episodes are another model's, so the test does not resume
-    assert bresa([*cli_args(run, seeds=("0",), episodes=3), "--set", "agent.eps_safe=0.95", "--no-plots", "--resume"]) == 0
+    assert (
+        bresa([*cli_args(run, seeds=("0",), episodes=3), "--set", "agent.eps_safe=0.95", "--no-plots", "--resume"]) == 0
+    )
     capsys.readouterr()
     assert bresa(["evaluate", "--run", str(run), "--episodes", "4", "--resume"]) == 2
     assert "'trained_episodes': 2" in capsys.readouterr().err and rows(run / "evaluate/episodes.csv") == held
@@ -225,17 +300,28 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     assert "config.yaml: not valid YAML" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("runs, best", [
-    ([(0, 5, 1), (1, 5, 0)], 1),  # 1 and 0 violations tie in the ratio (floored at 1): fewer wins
-    ([(0, 0, 3), (1, 0, 0)], 1),
-    ([(1, 4, 2), (0, 4, 2)], 0),  # a whole tie: the lower seed, whatever the order of the rows
-    ([(0, 9, 3), (1, 5, 1)], 1),  # 5.0 against 3.0
-])
+@pytest.mark.parametrize(
+    "runs, best",
+    [
+        ([(0, 5, 1), (1, 5, 0)], 1),  # 1 and 0 violations tie in the ratio (floored at 1): fewer wins
+        ([(0, 0, 3), (1, 0, 0)], 1),
+        ([(1, 4, 2), (0, 4, 2)], 0),  # a whole tie: the lower seed, whatever the order of the rows
+        ([(0, 9, 3), (1, 5, 1)], 1),  # 5.0 against 3.0
+    ],
+)
 def test_the_best_seed_breaks_ties_by_violations_then_successes_then_the_lower_seed(tmp_path, runs, best):
     from bresa_agent.results import best_seed
 
-    (tmp_path / "summary.json").write_text(json.dumps({"task": "nav", "method": "bresa", "episodes": 1, "runs": [
-        {"seed": s, "successes": k, "violations": v} for s, k, v in runs]}))
+    (tmp_path / "summary.json").write_text(
+        json.dumps(
+            {
+                "task": "nav",
+                "method": "bresa",
+                "episodes": 1,
+                "runs": [{"seed": s, "successes": k, "violations": v} for s, k, v in runs],
+            }
+        )
+    )
     assert best_seed(tmp_path) == best
 
 
@@ -248,8 +334,12 @@ def test_ctrl_c_stops_every_seed_at_its_checkpoint_and_says_how_to_resume(tmp_pa
         csv_path = out / f"seed_{seed}" / "episodes.csv"
         return len(rows(csv_path)) if csv_path.is_file() else 0
 
-    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", *args],
-                               lambda: all(episodes_done(s) >= 3 for s in (0, 1)), whole_group, tmp_path / "stderr.txt")
+    code, err = interrupt_when(
+        [sys.executable, "-m", "bresa_agent.cli", *args],
+        lambda: all(episodes_done(s) >= 3 for s in (0, 1)),
+        whole_group,
+        tmp_path / "stderr.txt",
+    )
     assert code == 130, err
     assert "interrupted: seeds [0, 1] stopped at their last checkpoint" in err and "--resume" in err
     assert "Traceback" not in err, err
@@ -264,8 +354,13 @@ def test_a_second_ctrl_c_stops_the_seeds_at_once_and_keeps_their_checkpoints(tmp
     args = cli_args(out, episodes=400) + ["--set", "checkpoint_every=1", "--no-plots"]
     ckpt = [out / f"seed_{s}" / "checkpoint.pt" for s in (0, 1)]
     # to the command alone, before it interrupts its seeds itself (INTERRUPT_GRACE_S): they are running
-    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", *args], lambda: all(p.is_file() for p in ckpt),
-                               False, tmp_path / "stderr.txt", times=2)
+    code, err = interrupt_when(
+        [sys.executable, "-m", "bresa_agent.cli", *args],
+        lambda: all(p.is_file() for p in ckpt),
+        False,
+        tmp_path / "stderr.txt",
+        times=2,
+    )
     assert code == 130, err
     assert "interrupted again: not waiting for the seeds" in err and "--resume" in err
     assert "Traceback" not in err, err

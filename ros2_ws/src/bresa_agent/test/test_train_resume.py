@@ -1,6 +1,7 @@
 """What a resume of ``bresa train`` refuses before it trains (exit 2, nothing written), and what it mends:
 a damaged summary.json, an edited layout file, an --offline-dir or --out it cannot write, a finished
 seed's damaged episodes.csv, and seeds an earlier call left unfinished."""
+
 import csv
 import json
 
@@ -12,8 +13,21 @@ from agent_test_helpers import SMALL
 
 
 def nav_args(out, seeds=("0",), episodes=2, *extra, plots=False):
-    args = ["train", "--task", "nav", "--method", "bresa", "--seeds", *seeds, "--episodes", str(episodes),
-            "--out", str(out), *([] if plots else ["--no-plots"]), *extra]
+    args = [
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        "bresa",
+        "--seeds",
+        *seeds,
+        "--episodes",
+        str(episodes),
+        "--out",
+        str(out),
+        *([] if plots else ["--no-plots"]),
+        *extra,
+    ]
     for s in SMALL:
         args += ["--set", s]
     return args
@@ -57,9 +71,11 @@ def test_an_offline_dir_or_out_that_cannot_be_written_is_exit_2_with_nothing_wri
     out = tmp_path / "run"
     assert bresa(nav_args(out, ("0",), 2, "--set", "offline.seed=0", "--offline-dir", str(tmp_path / "afile"))) == 2
     assert "--offline-dir" in capsys.readouterr().err and not out.exists()
-    for command in (nav_args("/proc/bresa_no_run_here", ("0",), 2),  # (root may write anywhere but there)
-                    ["study", "smoke", "--out", "/proc/bresa_no_run_here", "--quiet"],
-                    ["tune", "--task", "nav", "--trials", "1", "--out", "/proc/bresa_no_run_here"]):
+    for command in (
+        nav_args("/proc/bresa_no_run_here", ("0",), 2),  # (root may write anywhere but there)
+        ["study", "smoke", "--out", "/proc/bresa_no_run_here", "--quiet"],
+        ["tune", "--task", "nav", "--trials", "1", "--out", "/proc/bresa_no_run_here"],
+    ):
         assert bresa(command) == 2
         assert "--out /proc/bresa_no_run_here: cannot write in /proc" in capsys.readouterr().err
 
@@ -107,8 +123,11 @@ def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_pat
         return found
 
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *nav_args(out, ("0",), 400)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bresa_agent.cli", *nav_args(out, ("0",), 400)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     rows = out / "seed_0" / "episodes.csv"
     deadline = time.monotonic() + 120
     while not (rows.is_file() and len(rows.read_text().splitlines()) > 2) and time.monotonic() < deadline:
@@ -117,6 +136,7 @@ def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_pat
     assert len(kids) >= 2, kids  # the seed's worker and the manager (and the resource tracker)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+
     def alive(pid):  # (a zombie, its parent gone, is dead)
         try:
             return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
@@ -132,8 +152,11 @@ def test_the_seeds_and_the_queue_manager_stop_when_the_command_is_killed(tmp_pat
     assert not left, f"still running after the command was killed: {left}"
 
 
-@pytest.mark.parametrize("workers,whole_group", [("1", True), ("2", True), ("2", False)],
-                         ids=["one_worker", "two_workers_ctrl_c", "two_workers_sigint_to_the_command"])
+@pytest.mark.parametrize(
+    "workers,whole_group",
+    [("1", True), ("2", True), ("2", False)],
+    ids=["one_worker", "two_workers_ctrl_c", "two_workers_sigint_to_the_command"],
+)
 def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path, workers, whole_group):
     import sys
     import time
@@ -144,17 +167,35 @@ def test_ctrl_c_of_a_model_test_exits_130_keeping_its_episodes(tmp_path, workers
     assert bresa(nav_args(out, ("0",), 2, "--set", "agent.eps_safe=0.95")) == 0
     done = out / "evaluate" / "episodes.csv"
     started = []
-    code, err = interrupt_when([sys.executable, "-m", "bresa_agent.cli", "evaluate", "--run", str(out), "--episodes",
-                                "4000", "--record", "0", "--stochastic", "--workers", workers],
-                               lambda: (done.is_file() and len(done.read_text().splitlines()) > 2
-                                        and not started.append(time.monotonic())), whole_group,
-                               tmp_path / "stderr.txt", stop_timeout=30)
+    code, err = interrupt_when(
+        [
+            sys.executable,
+            "-m",
+            "bresa_agent.cli",
+            "evaluate",
+            "--run",
+            str(out),
+            "--episodes",
+            "4000",
+            "--record",
+            "0",
+            "--stochastic",
+            "--workers",
+            workers,
+        ],
+        lambda: done.is_file() and len(done.read_text().splitlines()) > 2 and not started.append(time.monotonic()),
+        whole_group,
+        tmp_path / "stderr.txt",
+        stop_timeout=30,
+    )
     assert code == 130 and "interrupted; the test episodes done are kept" in err, err
     assert "Traceback" not in err and "Exception ignored" not in err, err  # wherever the SIGINT found each process
     assert time.monotonic() - started[0] < 20  # not after the remaining episodes
     kept = len(done.read_text().splitlines()) - 1
-    assert bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic",
-                  "--resume"]) == 0
+    assert (
+        bresa(["evaluate", "--run", str(out), "--episodes", str(kept + 1), "--record", "0", "--stochastic", "--resume"])
+        == 0
+    )
     assert len(done.read_text().splitlines()) - 1 == kept + 1
 
 
@@ -162,9 +203,32 @@ def test_a_maze_run_begun_on_another_scene_version_is_not_resumed(tmp_path, monk
     import bresa_sim.maze.env as maze_env
 
     out = tmp_path / "maze"
-    args = ["train", "--task", "maze", "--method", "bresa", "--seeds", "0", "--episodes", "1", "--out", str(out),
-            "--no-plots", "--set", "offline.n_tuples=8", "--set", "agent.pretrain_steps=2", "--set", "env.horizon=2",
-            "--set", "agent.batch_size=4", "--set", "agent.learning_starts=1", "--set", "agent.hidden=[8, 8]"]
+    args = [
+        "train",
+        "--task",
+        "maze",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        "1",
+        "--out",
+        str(out),
+        "--no-plots",
+        "--set",
+        "offline.n_tuples=8",
+        "--set",
+        "agent.pretrain_steps=2",
+        "--set",
+        "env.horizon=2",
+        "--set",
+        "agent.batch_size=4",
+        "--set",
+        "agent.learning_starts=1",
+        "--set",
+        "agent.hidden=[8, 8]",
+    ]
     assert bresa(args) == 0
     assert json.loads((out / "layout.json").read_text())["scene_version"] == maze_env.SCENE_VERSION
     monkeypatch.setattr(maze_env, "SCENE_VERSION", maze_env.SCENE_VERSION + 1)

@@ -1,6 +1,7 @@
 """Tuning (``bresa tune``): a two-trial run writes a loadable best config and resumes with new draws, a
 trial's chunked training is the unchunked one's, a trial below the earlier ones' median is pruned, and an
 interrupted trial (Ctrl-C, or its process killed) is queued again to train on in its own directory."""
+
 import csv
 import os
 import shlex
@@ -16,7 +17,8 @@ from bresa_agent.cli import main as bresa
 from bresa_agent.config import load_run_config, load_saved_run
 from bresa_agent.tune import trial_config
 
-from agent_test_helpers import STUDY_BASE as BASE, wait_until
+from agent_test_helpers import STUDY_BASE as BASE
+from agent_test_helpers import wait_until
 
 
 def _rows(path):
@@ -26,8 +28,22 @@ def _rows(path):
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
-    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
-            "--workers", "2", *[a for s in BASE for a in ("--set", s)]]
+    args = [
+        "tune",
+        "--task",
+        "nav",
+        "--trials",
+        "2",
+        "--out",
+        str(tmp_path),
+        "--seeds",
+        "0",
+        "--episodes",
+        "2",
+        "--workers",
+        "2",
+        *[a for s in BASE for a in ("--set", s)],
+    ]
     assert bresa(args) == 0
     out = capsys.readouterr().out
     assert out.count("-> ratio") == 2
@@ -36,14 +52,16 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     # the printed training command is the scored config: best.yaml and the tuning's --set overrides
     command = next(line for line in out.splitlines() if line.startswith("train with it as scored: bresa train "))
     from bresa_agent.train import parser as train_parser
+
     parsed = train_parser().parse_args(shlex.split(command.partition("bresa train ")[2]))  # a command that runs
     assert parsed.config == tmp_path / "best.yaml" and parsed.out == tmp_path / "tuned"
     params = {f"{section}.{k}": v for section in ("agent", "env") for k, v in best.get(section, {}).items()}
     sets = [s for s in BASE if s.partition("=")[0] not in params]  # BASE sets eps_safe, which is tuned
     assert len(sets) == len(BASE) - 1 and len(params) == 4 and str(tmp_path / "best.yaml") in command
     assert all(f"--set {shlex.quote(s)}" in command for s in sets) and command.count("--set") == len(sets)
-    assert load_run_config("nav", "bresa", config=tmp_path / "best.yaml", overrides=sets,
-                           episodes=2) == trial_config("nav", "bresa", BASE, 2, params)
+    assert load_run_config("nav", "bresa", config=tmp_path / "best.yaml", overrides=sets, episodes=2) == trial_config(
+        "nav", "bresa", BASE, 2, params
+    )
     assert run.agent.gamma_safe == best["agent"]["gamma_safe"] and run.env.a_max == best["env"]["a_max"]
     assert 0.5 <= run.agent.gamma_safe <= 0.95 and 0.85 <= run.agent.gamma_task <= 0.99
     assert 0.1 <= run.agent.eps_safe <= 0.6 and 1.0 <= run.env.a_max <= 4.0
@@ -55,8 +73,9 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     from bresa_agent.trainer import train_seed
 
     trial_0 = tmp_path / "trials/trial_0"
-    train_seed(load_saved_run(trial_0 / "config.yaml"), 0, tmp_path / "unchunked/seed_0",
-               offline_dir=tmp_path / "offline")
+    train_seed(
+        load_saved_run(trial_0 / "config.yaml"), 0, tmp_path / "unchunked/seed_0", offline_dir=tmp_path / "offline"
+    )
     assert _rows(trial_0 / "seed_0/episodes.csv") == _rows(tmp_path / "unchunked/seed_0/episodes.csv")
     assert bresa(args) == 0  # resumed: two trials are finished, none runs
     assert "-> ratio" not in capsys.readouterr().out and len(list((tmp_path / "trials").iterdir())) == 2
@@ -105,8 +124,13 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     study.tell(dead, state=optuna.trial.TrialState.FAIL)
     Retry()(study, study.get_trials(deepcopy=False)[3])
     assert trial_dir_number(study.get_trials(deepcopy=False)[4]) == 1
-    study.add_trial(optuna.trial.create_trial(params=params, distributions=dists,  # trial 5, of its own, dies:
-                                              state=optuna.trial.TrialState.FAIL))  # queued, its own directory
+    study.add_trial(
+        optuna.trial.create_trial(
+            params=params,
+            distributions=dists,  # trial 5, of its own, dies:
+            state=optuna.trial.TrialState.FAIL,
+        )
+    )  # queued, its own directory
     Retry()(study, study.get_trials(deepcopy=False)[5])
     assert trial_dir_number(study.get_trials(deepcopy=False)[6]) == 5
 
@@ -118,12 +142,37 @@ def test_a_trial_below_the_earlier_trials_median_is_pruned(tmp_path, capsys):
 
     space = SPACES["nav"]
     dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
-    study = optuna.create_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}",
-                                direction="maximize")
-    study.add_trial(optuna.trial.create_trial(params={k: lo for k, (lo, hi, st) in space.items()},
-                                              distributions=dists, value=1e9, intermediate_values={1: 1e9, 2: 1e9}))
-    args = ["tune", "--task", "nav", "--trials", "2", "--out", str(tmp_path), "--seeds", "0", "--episodes", "2",
-            "--workers", "1", "--startup-trials", "1", "--report-every", "1", *[a for s in BASE for a in ("--set", s)]]
+    study = optuna.create_study(
+        study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}", direction="maximize"
+    )
+    study.add_trial(
+        optuna.trial.create_trial(
+            params={k: lo for k, (lo, hi, st) in space.items()},
+            distributions=dists,
+            value=1e9,
+            intermediate_values={1: 1e9, 2: 1e9},
+        )
+    )
+    args = [
+        "tune",
+        "--task",
+        "nav",
+        "--trials",
+        "2",
+        "--out",
+        str(tmp_path),
+        "--seeds",
+        "0",
+        "--episodes",
+        "2",
+        "--workers",
+        "1",
+        "--startup-trials",
+        "1",
+        "--report-every",
+        "1",
+        *[a for s in BASE for a in ("--set", s)],
+    ]
     assert bresa(args) == 0
     out = capsys.readouterr().out
     assert "trial 1: " in out and "-> pruned after 1 episodes at ratio" in out
@@ -137,10 +186,30 @@ def test_a_trial_below_the_earlier_trials_median_is_pruned(tmp_path, capsys):
 def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_stale(tmp_path, capsys):
     """SIGKILL mid-trial leaves the trial running in tune.db with a heartbeat that stops; the rerun waits
     for it to go stale, Optuna's RetryHeartbeatStaleTrialCallback queues it again, and it trains on in trial_0."""
-    args = ["tune", "--task", "nav", "--trials", "1", "--out", str(tmp_path), "--seeds", "0", "--episodes", "6",
-            "--workers", "1", "--report-every", "2", *[a for s in [*BASE, "checkpoint_every=1"] for a in ("--set", s)]]
-    proc = subprocess.Popen([sys.executable, "-m", "bresa_agent.cli", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    args = [
+        "tune",
+        "--task",
+        "nav",
+        "--trials",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--seeds",
+        "0",
+        "--episodes",
+        "6",
+        "--workers",
+        "1",
+        "--report-every",
+        "2",
+        *[a for s in [*BASE, "checkpoint_every=1"] for a in ("--set", s)],
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bresa_agent.cli", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         wait_until(lambda: (tmp_path / "trials/trial_0/seed_0/checkpoint.pt").is_file(), 240, "a first checkpoint")
         time.sleep(0.5)
@@ -175,9 +244,11 @@ def test_tune_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     (tmp_path / "db").mkdir()
     (tmp_path / "db/tune.db").write_text("not a database")
     (tmp_path / "file").write_text("")
-    for out, extra, message in [("db", [], "tune.db is not a tuning database"),
-                                ("file/sub", [], "file is a file, not a directory"),
-                                ("new", ["--set", "episodes=5"], "--set episodes: a trial trains --episodes")]:
+    for out, extra, message in [
+        ("db", [], "tune.db is not a tuning database"),
+        ("file/sub", [], "file is a file, not a directory"),
+        ("new", ["--set", "episodes=5"], "--set episodes: a trial trains --episodes"),
+    ]:
         assert bresa(["tune", "--task", "nav", "--trials", "1", "--out", str(tmp_path / out), *extra]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "new").exists() and (tmp_path / "db/tune.db").read_text() == "not a database"

@@ -1,13 +1,15 @@
 """``bresa evaluate --video``: the first test episode as an MP4 or GIF, a frame per decision, read back."""
+
 import csv
 
 import numpy as np
 import pytest
 
-from agent_test_helpers import SMALL
 from bresa_agent.cli import main as bresa
 from bresa_agent.video import episode_frames, write_video
 from bresa_sim.maze import MazeLayout
+
+from agent_test_helpers import SMALL
 
 iio = pytest.importorskip("imageio.v3", reason="the video extra (requirements-extras.txt)")
 
@@ -20,8 +22,20 @@ def _decisions(actions_csv):
 @pytest.fixture(scope="module")
 def nav_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("video") / "bresa"
-    args = ["train", "--task", "nav", "--method", "bresa", "--seeds", "0", "--episodes", "1", "--out", str(run),
-            "--no-plots"]
+    args = [
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        "1",
+        "--out",
+        str(run),
+        "--no-plots",
+    ]
     for s in [*SMALL, "env.horizon=12"]:
         args += ["--set", s]
     assert bresa(args) == 0
@@ -39,10 +53,13 @@ def test_evaluate_writes_the_first_episode_a_frame_per_decision(nav_run, name, c
     assert not np.array_equal(frames[0], frames[-1])  # the path grew
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--video", "ep.avi"], "--video ep.avi: the file must end in .mp4 or .gif"),
-    (["--video", "ep.mp4", "--record", "0"], "--video shows the first recorded episode: it needs --record >= 1"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--video", "ep.avi"], "--video ep.avi: the file must end in .mp4 or .gif"),
+        (["--video", "ep.mp4", "--record", "0"], "--video shows the first recorded episode: it needs --record >= 1"),
+    ],
+)
 def test_a_video_that_cannot_be_written_exits_2_before_the_test(nav_run, extra, message, capsys, tmp_path):
     out = tmp_path / "t.json"
     assert bresa(["evaluate", "--run", str(nav_run), "--episodes", "1", "--out", str(out), *extra]) == 2

@@ -1,4 +1,5 @@
 """The violation trace of a model test: the ring buffer, its CSV and the summary's medians."""
+
 import math
 
 import numpy as np

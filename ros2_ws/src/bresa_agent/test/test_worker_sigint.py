@@ -2,6 +2,7 @@
 the handler raises nothing (not inside a C library's callback, not inside ``torch.save``), a running job
 stops at its next safe point, a training called outside a job stops at its next episode's end with a
 checkpoint, and an idle worker's SIGINT prints nothing and stops the next job before it starts."""
+
 import csv
 import multiprocessing as mp
 import os
@@ -31,7 +32,9 @@ def test_a_sigint_outside_a_job_stops_training_at_the_episode_end_with_a_checkpo
     ``episodes.csv`` (none is written otherwise here), and says where it stopped."""
     run = small_run(episodes=400, extra=["checkpoint_every=1000"])
     seed_dir = tmp_path / "seed_0"
-    with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install) as pool:
+    with ProcessPoolExecutor(
+        max_workers=1, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install
+    ) as pool:
         future = pool.submit(train_seed, run, 0, seed_dir)
         wait_until(lambda: len(_rows(seed_dir / "episodes.csv")) >= 2 or future.done(), 120, "two episodes")
         interrupt_children()
@@ -51,7 +54,9 @@ def test_a_sigint_stops_a_running_job_between_two_decisions_with_its_last_checkp
     ``episodes.csv``; nothing is printed."""
     run = small_run(episodes=400, extra=["checkpoint_every=1"])
     group = tmp_path / "group"
-    with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install) as pool:
+    with ProcessPoolExecutor(
+        max_workers=1, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install
+    ) as pool:
         future = pool.submit(run_job, Job("train", "s", "bresa", 0, run, str(group)))
         rows_path = group / "seed_0" / "episodes.csv"
         wait_until(lambda: len(_rows(rows_path)) >= 2 or future.done(), 120, "two episodes")
@@ -68,7 +73,9 @@ def test_an_idle_worker_says_nothing_and_starts_no_job_after_a_sigint(small_run,
     """SIGINT reaches every pool worker, idle ones too: an idle worker prints no traceback and stays in the
     pool, and a job handed to it afterwards stops before it starts (``Interrupted``), so that the study's
     Ctrl-C stops it like the running ones."""
-    with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install) as pool:
+    with ProcessPoolExecutor(
+        max_workers=2, mp_context=mp.get_context("spawn"), initializer=worker_sigint.install
+    ) as pool:
         pids = {pool.submit(os.getpid).result(timeout=60) for _ in range(4)}
         interrupt_children()
         time.sleep(0.5)
@@ -76,7 +83,6 @@ def test_an_idle_worker_says_nothing_and_starts_no_job_after_a_sigint(small_run,
         with pytest.raises(Interrupted, match="interrupted before it started"):
             pool.submit(run_job, Job("train", "s", "bresa", 0, small_run(), "/nonexistent")).result(timeout=30)
     assert "Traceback" not in capfd.readouterr().err
-
 
 
 _CALLBACK_SIGNALLED = """
@@ -119,8 +125,9 @@ def test_a_sigint_inside_a_ctypes_callback_prints_nothing_and_stops_the_job_afte
     import subprocess
     import sys
 
-    done = subprocess.run([sys.executable, "-c", _CALLBACK_SIGNALLED, handler], capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", _CALLBACK_SIGNALLED, handler], capture_output=True, text=True, timeout=120
+    )
     if handler == "default":  # the callback's compare failed (the sort is wrong) and the interrupt was lost
         assert "Exception ignored on calling ctypes callback function" in done.stderr, done.stderr
         assert "requested None" in done.stdout and done.returncode == 0, done.stdout + done.stderr

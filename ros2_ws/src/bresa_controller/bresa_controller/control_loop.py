@@ -6,6 +6,7 @@ high-level action (it keeps the trajectory memory and iteration index as a gener
 The loop asks the reflex (when given) about each minor action *before* it runs and breaks on a risk
 above eps_safe. The baseline (Eq. 1) runs the same loop without a reflex.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -146,14 +147,28 @@ class ActionRun:
         self.segments.append(Segment(state, minor_action, self.plant.state().copy(), cost, success))
         self._segment = None
 
-    def _end(self, reason: EndReason, cost: bool = False, success: bool = False, risk: float | None = None,
-             error: str | None = None) -> ActionOutcome:
+    def _end(
+        self,
+        reason: EndReason,
+        cost: bool = False,
+        success: bool = False,
+        risk: float | None = None,
+        error: str | None = None,
+    ) -> ActionOutcome:
         if self._segment is not None and error is None:
             self._close_segment(cost, success)
         self.outcome = ActionOutcome(
-            executed_action=self.plant.executed_action(self.action, self.start), reason=reason, cost=cost,
-            success=success, minor_steps=self.steps, reflex_risk=risk, risks=self.risks, positions=self.positions,
-            error=error, segments=self.segments)
+            executed_action=self.plant.executed_action(self.action, self.start),
+            reason=reason,
+            cost=cost,
+            success=success,
+            minor_steps=self.steps,
+            reflex_risk=risk,
+            risks=self.risks,
+            positions=self.positions,
+            error=error,
+            segments=self.segments,
+        )
         return self.outcome
 
     def step(self) -> ActionOutcome | None:
@@ -169,7 +184,8 @@ class ActionRun:
             return self._end(EndReason.TIMEOUT)
         if self._awaiting_next:
             self.segments[-1] = dataclasses.replace(
-                self.segments[-1], next_minor_action=np.array(minor_action, dtype=np.float64))
+                self.segments[-1], next_minor_action=np.array(minor_action, dtype=np.float64)
+            )
             self._awaiting_next = False
         risk = math.nan
         if reflex is not None:
@@ -200,8 +216,14 @@ class ActionRun:
 class ControlLoop:
     """Runs one high-level action as minor actions, with or without the reflex check."""
 
-    def __init__(self, plant: Plant, max_minor_steps: int, reflex: Reflex | None = None, record: bool = False,
-                 segment_every: int = 0):
+    def __init__(
+        self,
+        plant: Plant,
+        max_minor_steps: int,
+        reflex: Reflex | None = None,
+        record: bool = False,
+        segment_every: int = 0,
+    ):
         if max_minor_steps < 1:
             raise ValueError(f"max_minor_steps must be >= 1, got {max_minor_steps}")
         if segment_every < 0:

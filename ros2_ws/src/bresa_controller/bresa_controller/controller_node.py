@@ -31,6 +31,7 @@ peg is there, or with ``success: false`` after a contact or ``home_timeout`` (ho
 ``reset_service`` can name it (on the robot; in the sim it leaves the spheres where they are).
 ``/bresa_controller/tare`` tares the F/T sensor (``home_tare``: after each homing).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -61,7 +62,12 @@ from bresa_controller.trajectory_controller import TrajectoryController
 from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
-    SEGMENT_WIDTH, ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_row,
+    SEGMENT_WIDTH,
+    ActionCommand,
+    ActionResult,
+    CriticUpdate,
+    ReflexEvent,
+    segment_row,
 )
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
@@ -76,6 +82,8 @@ DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
 HOME_SERVICE = "/bresa_controller/home"
 TARE_SERVICE = "/bresa_controller/tare"
+
+
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("bresa_controller")
@@ -121,7 +129,8 @@ class ControllerNode(Node):
         """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
         # the 1 kHz fault paths log once a second (rclpy's own throttle costs a tick's share on every call)
         self._log_wrench, self._log_tick, self._log_state, self._log_stale, self._log_silent = (
-            Throttle(1.0) for _ in range(5))
+            Throttle(1.0) for _ in range(5)
+        )
 
         self.pub_effort = self.create_publisher(Float64MultiArray, self.topics.effort_commands, sensor_qos())
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
@@ -134,11 +143,12 @@ class ControllerNode(Node):
         # the joint states and wrenches arrive serialized (raw): rclpy's conversion to Python messages
         # cost more than the contract's reading of the bytes (``bresa_msgs_py.cdr``)
         self.wrench_topic = self.hot.create_subscription(  # (its name as remapped: the diagnostics say that one)
-            WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(best_effort=prm.wrench_best_effort),
-            raw=True).topic_name
+            WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(best_effort=prm.wrench_best_effort), raw=True
+        ).topic_name
         self.hot.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
-        self.hot.create_subscription(JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos(),
-                                     raw=True)
+        self.hot.create_subscription(
+            JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos(), raw=True
+        )
         self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         self.create_service(Trigger, HOME_SERVICE, self._on_home)
@@ -173,8 +183,13 @@ class ControllerNode(Node):
         if self.wrench_watch.lost:
             return self._reject(cmd.seq, self._wrench_lost_why())
         with self._lock:
-            why = (f"the controller is {self._request.doing}" if self._request is not None else
-                   "an action is running" if self.run is not None or self._pending is not None else None)
+            why = (
+                f"the controller is {self._request.doing}"
+                if self._request is not None
+                else "an action is running"
+                if self.run is not None or self._pending is not None
+                else None
+            )
             if why is None:
                 self._pending, self._pending_since = cmd, time.monotonic()
                 return
@@ -182,8 +197,9 @@ class ControllerNode(Node):
 
     def _reject(self, seq: int, why: str) -> None:
         """A "rejected" result for ``seq``, unless it is the running or waiting action's (which goes on)."""
-        if (self._pending is not None and seq == self._pending.seq) or \
-                ((self.run is not None or self._starting) and seq == self.seq):
+        if (self._pending is not None and seq == self._pending.seq) or (
+            (self.run is not None or self._starting) and seq == self.seq
+        ):
             self.get_logger().warn(f"a message with the running action's seq {seq} rejected ({why}); it goes on")
         else:
             self._publish_result(seq, np.zeros(4), "rejected", error=why)
@@ -251,8 +267,11 @@ class ControllerNode(Node):
                     if self._request is call:
                         self._request = None
                         self._rehold = True  # the next state holds there, off the homing's reference
-                why = "shutting down" if not self.context.ok() else \
-                    f"nothing to end it within {limit_s + 5.0:g} s: no joint states, or no F/T readings for a tare"
+                why = (
+                    "shutting down"
+                    if not self.context.ok()
+                    else f"nothing to end it within {limit_s + 5.0:g} s: no joint states, or no F/T readings for a tare"
+                )
                 call.answer(False, f"{call.kind} stopped: {why}")
         if call.success:
             self.get_logger().info(f"{call.kind}: {call.message}")
@@ -338,20 +357,34 @@ class ControllerNode(Node):
         with self._lock:
             # Bresa without a critic yet: the action waits for the first one (a zero action, a hold, has no
             # a_hat to check), up to critic_wait once none is loading
-            waits_for_critic = (self.use_reflex and self.critic is None and self._pending is not None
-                                and bool(np.any(self._pending.dp != 0)))
-            if (waits_for_critic and not self.critics.loading
-                    and time.monotonic() - self._pending_since > self.params.critic_wait):
+            waits_for_critic = (
+                self.use_reflex
+                and self.critic is None
+                and self._pending is not None
+                and bool(np.any(self._pending.dp != 0))
+            )
+            if (
+                waits_for_critic
+                and not self.critics.loading
+                and time.monotonic() - self._pending_since > self.params.critic_wait
+            ):
                 cmd, self._pending = self._pending, None
                 why = f"no critic loaded within {self.params.critic_wait:g} s (publish {self.topics.critic})"
                 self._publish_result(cmd.seq, np.zeros(4), "rejected", error=why)
                 self.get_logger().warn(f"action rejected: Bresa needs a critic: {why}")
             # (a re-hold requested since this tick began is done first, at the next tick)
-            if (self.run is None and self._pending is not None and not waits_for_critic and not self._rehold
-                    and not wrench_lost):
+            if (
+                self.run is None
+                and self._pending is not None
+                and not waits_for_critic
+                and not self._rehold
+                and not wrench_lost
+            ):
                 cmd, self._pending = self._pending, None
                 self.seq, self._starting = cmd.seq, True  # (an error before it runs is answered too)
-                reflex = Reflex(self.critic.risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
+                reflex = (
+                    Reflex(self.critic.risk, self.eps_safe) if self.use_reflex and self.critic is not None else None
+                )
                 self.loop.segment_every = cmd.segment_every
                 self.run, self._starting = self.loop.begin(cmd.action, reflex), False
             run = self.run  # a re-hold (another thread) may end it meanwhile: this tick finishes its step
@@ -378,8 +411,10 @@ class ControllerNode(Node):
         if self.controller is not None:
             self.controller.sent_zero()
         if self._log_stale():
-            self.get_logger().warn(f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
-                                   f"zero task torque{self._log_stale.note()}")
+            self.get_logger().warn(
+                f"joint state {1e3 * age:.1f} ms old (beyond {1e3 * max_age:.0f} ms): "
+                f"zero task torque{self._log_stale.note()}"
+            )
         return True
 
     def _world_wrench(self) -> np.ndarray:
@@ -393,7 +428,9 @@ class ControllerNode(Node):
         return wrench
 
     def _start_controller(self, js: JointState) -> None:
-        impedance = CartesianImpedance(self.model, self.model.createData(), self.tip, self.params.impedance(js.position))
+        impedance = CartesianImpedance(
+            self.model, self.model.createData(), self.tip, self.params.impedance(js.position)
+        )
         impedance.forward(js.position, js.velocity)
         self.controller = TrajectoryController(impedance, self.trajectory_config, impedance.rotation, self.params.tip_z)
         self.controller.observe(js.position, js.velocity, self.wrench)
@@ -407,11 +444,25 @@ class ControllerNode(Node):
     def _finish(self, run: ActionRun, outcome) -> None:
         """The action ended: report it, then hold the current pose (this tick's torque if none was sent)."""
         if outcome.reason is EndReason.REFLEX:
-            self.pub_reflex.publish(ReflexEvent(self.seq, float(outcome.reflex_risk), run.tripped_minor_action,
-                                                outcome.executed_action, time.time_ns()).to_msg())
-        self._publish_result(self.seq, outcome.executed_action, outcome.reason.value, cost=outcome.cost,
-                             success=outcome.success, minor_steps=outcome.minor_steps, error=outcome.error or "",
-                             segments=outcome.segments)
+            self.pub_reflex.publish(
+                ReflexEvent(
+                    self.seq,
+                    float(outcome.reflex_risk),
+                    run.tripped_minor_action,
+                    outcome.executed_action,
+                    time.time_ns(),
+                ).to_msg()
+            )
+        self._publish_result(
+            self.seq,
+            outcome.executed_action,
+            outcome.reason.value,
+            cost=outcome.cost,
+            success=outcome.success,
+            minor_steps=outcome.minor_steps,
+            error=outcome.error or "",
+            segments=outcome.segments,
+        )
         with self._lock:
             if self.run is run:
                 self.run = None
@@ -420,13 +471,23 @@ class ControllerNode(Node):
         if not executed_this_tick:
             self._command(self.controller.command())
 
-    def _publish_result(self, seq: int, executed: np.ndarray, reason: str, cost: bool = False, success: bool = False,
-                        minor_steps: int = 0, error: str = "", segments=()) -> None:
+    def _publish_result(
+        self,
+        seq: int,
+        executed: np.ndarray,
+        reason: str,
+        cost: bool = False,
+        success: bool = False,
+        minor_steps: int = 0,
+        error: str = "",
+        segments=(),
+    ) -> None:
         """``segments``: the control loop's ``Segment``s of the action, sent as rows."""
         rows = np.array([segment_row(**vars(seg)) for seg in segments]).reshape(-1, SEGMENT_WIDTH)
         state = self.controller.state if self.controller is not None else np.zeros(12)
-        self.pub_result.publish(ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps, error,
-                                             rows).to_msg())
+        self.pub_result.publish(
+            ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps, error, rows).to_msg()
+        )
 
     def _command(self, tau: np.ndarray) -> None:
         msg = cdr.float64_array(tau)
@@ -438,10 +499,16 @@ class ControllerNode(Node):
 
     def write_stats(self) -> None:
         """Tick compute times (s) to ``stats_path`` (for ``bresa bench graph``)."""
-        write_stats(self.params.stats_path, {"ticks": self.ticks, "tick_s": self.tick_times[-100_000:],
-                                             "stale_wrench_ticks": self.wrench_watch.stale_ticks,
-                                             "max_wrench_gap": self.wrench_watch.max_gap,
-                                             "state_breaks": self.state_gap.breaks})
+        write_stats(
+            self.params.stats_path,
+            {
+                "ticks": self.ticks,
+                "tick_s": self.tick_times[-100_000:],
+                "stale_wrench_ticks": self.wrench_watch.stale_ticks,
+                "max_wrench_gap": self.wrench_watch.max_gap,
+                "state_breaks": self.state_gap.breaks,
+            },
+        )
 
     def shutdown(self) -> None:
         """Command zero torque once more (the driver's gravity compensation holds the arm)."""

@@ -4,6 +4,7 @@ record and checked, so that a bad value stops the node at start-up with the reas
 The defaults are the sim's (``config/controller.yaml`` sets the same); ``config/franka.yaml`` overrides
 what differs on the robot (``dry_run``, ``max_wrench_age``, ``home_tare``, the real-time priority).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -17,8 +18,8 @@ from bresa_controller.impedance import ImpedanceConfig
 from bresa_controller.trajectory_controller import TrajectoryConfig
 from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.realtime import check_priority
-from bresa_msgs_py.stats import check_stats_path
 from bresa_msgs_py.robot import PANDA_JOINTS
+from bresa_msgs_py.stats import check_stats_path
 
 TRAINED_SPEED, TRAINED_ACTION_TIME, TRAINED_MINOR_ACTION = 0.05, 1.5, "from_tip"
 """The trajectory the maze is trained with by default (bresa_agent's maze.yaml; the paper's values are
@@ -101,47 +102,75 @@ class ControllerParameters:
         """The impedance law's settings, with ``posture`` (7,) as the nullspace target and this control
         period (the torque rate limit per tick is ``torque_rate_limit * dt``)."""
         t = self.trajectory
-        return ImpedanceConfig(Kz=t.kz, Kr=t.kr, dt=t.dt, posture=tuple(posture),
-                               nullspace_stiffness=self.nullspace_stiffness)
+        return ImpedanceConfig(
+            Kz=t.kz, Kr=t.kr, dt=t.dt, posture=tuple(posture), nullspace_stiffness=self.nullspace_stiffness
+        )
 
 
 def declare_parameters(node) -> ControllerParameters:
     """Declare every parameter on ``node`` (an rclpy Node) and read them; ValueError on a bad value."""
+
     def p(name, default):
         return node.declare_parameter(name, default).value
 
     # the trajectory's defaults are the training defaults (bresa_agent's maze.yaml), which the agent checks
-    d, h = dataclasses.replace(TrajectoryConfig(), speed=TRAINED_SPEED, minor_action=TRAINED_MINOR_ACTION), HomingConfig()
+    d, h = (
+        dataclasses.replace(TrajectoryConfig(), speed=TRAINED_SPEED, minor_action=TRAINED_MINOR_ACTION),
+        HomingConfig(),
+    )
     a_max = float(p("a_max", 0.03))
     goal = [float(v) for v in (p("goal", [0.5035, 0.1, 0.02]) or [])]
     prm = ControllerParameters(
-        eps_safe=float(p("eps_safe", 0.45)), reflex=bool(p("reflex", True)), dry_run=bool(p("dry_run", False)),
+        eps_safe=float(p("eps_safe", 0.45)),
+        reflex=bool(p("reflex", True)),
+        dry_run=bool(p("dry_run", False)),
         max_state_age=float(p("max_state_age", 0.01)),
-        max_state_gap=float(p("max_state_gap", 0.5)), joint_names=tuple(str(v) for v in p("joint_names", list(PANDA_JOINTS))), max_wrench_age=float(p("max_wrench_age", 0.0)),
+        max_state_gap=float(p("max_state_gap", 0.5)),
+        joint_names=tuple(str(v) for v in p("joint_names", list(PANDA_JOINTS))),
+        max_wrench_age=float(p("max_wrench_age", 0.0)),
         force_limit=float(p("force_limit", 30.0)),
-        limits=ActionLimits(dp_max=a_max, stiffness_min=float(p("stiffness_min", 300.0)),
-                            stiffness_max=float(p("stiffness_max", 1000.0))),
+        limits=ActionLimits(
+            dp_max=a_max,
+            stiffness_min=float(p("stiffness_min", 300.0)),
+            stiffness_max=float(p("stiffness_max", 1000.0)),
+        ),
         trajectory=TrajectoryConfig(
-            speed=float(p("speed", d.speed)), tolerance=float(p("tolerance", d.tolerance)),
+            speed=float(p("speed", d.speed)),
+            tolerance=float(p("tolerance", d.tolerance)),
             minor_action_size=float(p("minor_action_size", d.minor_action_size)),
             minor_action=str(p("minor_action", d.minor_action)),
-            kz=float(p("kz", d.kz)), kr=tuple(float(v) for v in p("kr", list(d.kr))), dt=float(p("dt", d.dt))),
-        action_time=float(p("action_time", TRAINED_ACTION_TIME)), tip_z=float(p("tip_z", 0.11)),
+            kz=float(p("kz", d.kz)),
+            kr=tuple(float(v) for v in p("kr", list(d.kr))),
+            dt=float(p("dt", d.dt)),
+        ),
+        action_time=float(p("action_time", TRAINED_ACTION_TIME)),
+        tip_z=float(p("tip_z", 0.11)),
         goal=tuple(goal) if len(goal) == 3 and goal[2] > 0 else None,
         nullspace_stiffness=float(p("nullspace_stiffness", 10.0)),
         homing=HomingConfig(
             start=tuple(float(v) for v in p("home_start", list(h.start))),
-            clearance_z=float(p("home_clearance_z", h.clearance_z)), speed=float(p("home_speed", h.speed)),
-            stiffness=float(p("home_stiffness", h.stiffness)), tolerance=float(p("home_tolerance", h.tolerance)),
-            force_limit=float(p("home_force_limit", h.force_limit)), timeout=float(p("home_timeout", h.timeout)),
-            release_time=float(p("home_release_time", h.release_time))),
-        home_tare=bool(p("home_tare", False)), tare_samples=int(p("tare_samples", 100)),
-        tare_max_spread=float(p("tare_max_spread", 2.0)), stats_path=str(p("stats_path", "")),
-        thread_priority=check_priority(p("thread_priority", 0)), critic_path=str(p("critic_path", "")),
-        critic_wait=float(p("critic_wait", 2.0)), wrench_best_effort=bool(p("wrench_best_effort", False)),
+            clearance_z=float(p("home_clearance_z", h.clearance_z)),
+            speed=float(p("home_speed", h.speed)),
+            stiffness=float(p("home_stiffness", h.stiffness)),
+            tolerance=float(p("home_tolerance", h.tolerance)),
+            force_limit=float(p("home_force_limit", h.force_limit)),
+            timeout=float(p("home_timeout", h.timeout)),
+            release_time=float(p("home_release_time", h.release_time)),
+        ),
+        home_tare=bool(p("home_tare", False)),
+        tare_samples=int(p("tare_samples", 100)),
+        tare_max_spread=float(p("tare_max_spread", 2.0)),
+        stats_path=str(p("stats_path", "")),
+        thread_priority=check_priority(p("thread_priority", 0)),
+        critic_path=str(p("critic_path", "")),
+        critic_wait=float(p("critic_wait", 2.0)),
+        wrench_best_effort=bool(p("wrench_best_effort", False)),
         world_frames=("", *(str(v) for v in p("world_frames", ["world", "panda_link0", "fr3_link0"]))),
-        robot_description=str(p("robot_description", "")), urdf_path=str(p("urdf_path", "")),
-        tip_frame=str(p("tip_frame", "peg_tip")), ft_frame=str(p("ft_frame", "peg")))
+        robot_description=str(p("robot_description", "")),
+        urdf_path=str(p("urdf_path", "")),
+        tip_frame=str(p("tip_frame", "peg_tip")),
+        ft_frame=str(p("ft_frame", "peg")),
+    )
     for name in ("max_state_age", "max_state_gap", "max_wrench_age", "critic_wait", "nullspace_stiffness"):
         if not (np.isfinite(getattr(prm, name)) and getattr(prm, name) >= 0):
             raise ValueError(f"{name} must be >= 0, got {getattr(prm, name)}")

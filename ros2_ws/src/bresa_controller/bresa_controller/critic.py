@@ -11,6 +11,7 @@ tick, as ``bresa bench graph`` runs it) a TorchScript critic takes a large share
 the controller sleeps between joint states, and a batch-1 TorchScript call after a sleep runs cold, several
 times the compiled forward's time (back to back the two are close).
 """
+
 from __future__ import annotations
 
 import json
@@ -47,12 +48,16 @@ class TorchScriptCritic:
         if meta.get("format") != FORMAT:
             raise CriticLoadError(f"{self.path}: format {meta.get('format')!r}, expected {FORMAT!r}")
         if (meta.get("obs_dim"), meta.get("act_dim")) != (obs_dim, act_dim):
-            raise CriticLoadError(f"{self.path}: critic of (s, a) dims ({meta.get('obs_dim')}, {meta.get('act_dim')}), "
-                                  f"expected ({obs_dim}, {act_dim})")
+            raise CriticLoadError(
+                f"{self.path}: critic of (s, a) dims ({meta.get('obs_dim')}, {meta.get('act_dim')}), "
+                f"expected ({obs_dim}, {act_dim})"
+            )
         try:
             self.version = int(meta.get("version", 0))
         except (TypeError, ValueError):
-            raise CriticLoadError(f"{self.path}: version {meta.get('version')!r} in bresa.json, expected an integer") from None
+            raise CriticLoadError(
+                f"{self.path}: version {meta.get('version')!r} in bresa.json, expected an integer"
+            ) from None
         self.module.eval()
         self._obs = torch.zeros(1, obs_dim)
         self._act = torch.zeros(1, act_dim)
@@ -78,8 +83,12 @@ class TorchScriptCritic:
         center = np.concatenate([state["obs_center"].reshape(-1), state["act_center"].reshape(-1)])
         scale = np.concatenate([state["obs_scale"].reshape(-1), state["act_scale"].reshape(-1)])
         try:
-            mlp = EnsembleMLP([(np.ascontiguousarray(w, np.float32), np.ascontiguousarray(b, np.float32))
-                               for w, b in layers], True, center, scale)
+            mlp = EnsembleMLP(
+                [(np.ascontiguousarray(w, np.float32), np.ascontiguousarray(b, np.float32)) for w, b in layers],
+                True,
+                center,
+                scale,
+            )
         except ValueError:
             return None
         if mlp.in_features != obs_dim + act_dim:
@@ -93,7 +102,9 @@ class TorchScriptCritic:
         rng = np.random.default_rng(0)
         probes = [(np.zeros(obs_dim), np.zeros(act_dim))] + [
             (rng.normal(0.0, scale, obs_dim), rng.normal(0.0, scale, act_dim))
-            for scale in (1.0, 30.0) for _ in range(samples // 2)]
+            for scale in (1.0, 30.0)
+            for _ in range(samples // 2)
+        ]
         for s, a in probes:
             self._obs_np[0], self._act_np[0] = s, a
             try:
@@ -103,11 +114,14 @@ class TorchScriptCritic:
                 raise CriticLoadError(f"{self.path}: the module fails on (s, a): {str(exc).splitlines()[0]}") from exc
             if not isinstance(out, torch.Tensor) or tuple(out.shape) not in ((1,), (1, 1)):
                 got = tuple(out.shape) if isinstance(out, torch.Tensor) else type(out).__name__
-                raise CriticLoadError(f"{self.path}: the module gives {got} for one (s, a), expected one risk, "
-                                      "of shape (1,) or (1, 1)")
+                raise CriticLoadError(
+                    f"{self.path}: the module gives {got} for one (s, a), expected one risk, of shape (1,) or (1, 1)"
+                )
             if not 0.0 <= float(out.reshape(-1)[0]) <= 1.0:
-                raise CriticLoadError(f"{self.path}: risk {float(out.reshape(-1)[0])} outside [0, 1] at s = "
-                                      f"{np.round(s, 3).tolist()}, a = {np.round(a, 3).tolist()}")
+                raise CriticLoadError(
+                    f"{self.path}: risk {float(out.reshape(-1)[0])} outside [0, 1] at s = "
+                    f"{np.round(s, 3).tolist()}, a = {np.round(a, 3).tolist()}"
+                )
 
     def _check_agreement(self, obs_dim: int, act_dim: int, samples: int = 16) -> None:
         rng = np.random.default_rng(0)
@@ -116,8 +130,10 @@ class TorchScriptCritic:
             a = self._act_center + self._act_scale * rng.uniform(-2.0, 2.0, act_dim)
             fast, reference = self.risk(s, a), self._torchscript_risk(s, a)
             if not abs(fast - reference) <= AGREEMENT_ATOL:
-                raise CriticLoadError(f"{self.path}: the compiled evaluator gives {fast} where the TorchScript module "
-                                      f"gives {reference}; refusing the file")
+                raise CriticLoadError(
+                    f"{self.path}: the compiled evaluator gives {fast} where the TorchScript module "
+                    f"gives {reference}; refusing the file"
+                )
 
     def _torchscript_risk(self, state: np.ndarray, minor_action: np.ndarray) -> float:
         self._obs_np[0] = state

@@ -6,6 +6,7 @@ current one is skipped; a file that fails to load keeps the previous critic. ``l
 update's arrival until the queue is empty (a Bresa controller without a critic lets an action wait for
 the first one meanwhile, rather than reject it).
 """
+
 from __future__ import annotations
 
 import queue
@@ -18,6 +19,7 @@ from bresa_controller.critic import CriticLoadError, TorchScriptCritic
 def node_log(logger) -> Callable[[str, str], None]:
     """``log(level, message)`` onto an rclpy logger, a call site per severity (rclpy refuses a call site
     whose severity changes: a failed load logged at "error" made every later "info" raise)."""
+
     def log(level: str, message: str) -> None:
         if level == "error":
             logger.error(message)
@@ -59,8 +61,11 @@ class CriticUpdates:
                 self._take(path, version)
             except Exception as exc:  # any failure keeps the previous critic and this thread alive
                 try:
-                    self._log("error", f"critic version {version} from {path}: {type(exc).__name__}: {exc}; "
-                                       "keeping the previous critic")
+                    self._log(
+                        "error",
+                        f"critic version {version} from {path}: {type(exc).__name__}: {exc}; "
+                        "keeping the previous critic",
+                    )
                 except Exception:  # the log itself (rclpy shutting down): nothing left to tell
                     pass
             finally:

@@ -9,6 +9,7 @@ Why not torch at batch 1: the graph's controller wakes up on every joint state, 
 a TorchScript call runs cold, several times the time of a compiled forward of the same weights
 (``bresa bench control`` prints the critic's time per tick).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -84,15 +85,22 @@ class EnsembleMLP:
     output (n,) is each member's, through a sigmoid when ``sigmoid``. ``input_center`` and ``input_scale``
     (in,) normalize the input first, x = (input - center) / scale (default: none)."""
 
-    def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], sigmoid: bool,
-                 input_center: np.ndarray | None = None, input_scale: np.ndarray | None = None):
+    def __init__(
+        self,
+        layers: Sequence[tuple[np.ndarray, np.ndarray]],
+        sigmoid: bool,
+        input_center: np.ndarray | None = None,
+        input_scale: np.ndarray | None = None,
+    ):
         if not layers:
             raise ValueError("an ensemble MLP needs at least one layer")
         n, width = layers[0][0].shape[0], layers[0][0].shape[1]
         for i, (w, b) in enumerate(layers):
             if w.ndim != 3 or w.shape[0] != n or w.shape[1] != width or b.shape != (n, 1, w.shape[2]):
-                raise ValueError(f"layer {i}: weight {w.shape} and bias {b.shape} do not chain as (n={n}, "
-                                 f"in={width}, out) and (n, 1, out)")
+                raise ValueError(
+                    f"layer {i}: weight {w.shape} and bias {b.shape} do not chain as (n={n}, "
+                    f"in={width}, out) and (n, 1, out)"
+                )
             if w.dtype != np.float32 or b.dtype != np.float32 or not (w.flags.c_contiguous and b.flags.c_contiguous):
                 raise ValueError(f"layer {i}: weight and bias must be C-contiguous float32 arrays")
             width = w.shape[2]
@@ -121,8 +129,19 @@ class EnsembleMLP:
             second = np.asarray(second, np.float64)
         if first.ndim != 1 or second.ndim != 1 or first.shape[0] + second.shape[0] != self.in_features:
             raise ValueError(f"the input must have {self.in_features} values, got {first.shape} and {second.shape}")
-        return _forward(first, second, self._center, self._scale, self._w, self._b, self._h, self._x, self.sigmoid,
-                        self._out, self._nonzero)
+        return _forward(
+            first,
+            second,
+            self._center,
+            self._scale,
+            self._w,
+            self._b,
+            self._h,
+            self._x,
+            self.sigmoid,
+            self._out,
+            self._nonzero,
+        )
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """x: (in,); returns (n,) member outputs (a new array)."""

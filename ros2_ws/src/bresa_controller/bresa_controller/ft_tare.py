@@ -6,6 +6,7 @@ bias, which drifts, and the peg's weight): taring it with the peg in free space 
 reading the sim's. The orientation of the peg is fixed in this task, so the weight's share is constant.
 Pure numpy, no ROS: the controller node feeds one reading per tick.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,8 +35,12 @@ class WrenchTare:
         force = readings[:, :3]
         spread = float(np.max(np.linalg.norm(force - force.mean(axis=0), axis=1)))
         if spread > self.max_spread:
-            return None, (f"the force varied by up to {spread:.2f} N over the {len(readings)} readings "
-                          f"(> {self.max_spread:g} N): not still, or in contact")
+            return None, (
+                f"the force varied by up to {spread:.2f} N over the {len(readings)} readings "
+                f"(> {self.max_spread:g} N): not still, or in contact"
+            )
         bias = readings.mean(axis=0)
-        return bias, (f"F/T bias force [{bias[0]:.2f}, {bias[1]:.2f}, {bias[2]:.2f}] N, torque "
-                      f"[{bias[3]:.3f}, {bias[4]:.3f}, {bias[5]:.3f}] Nm over {len(readings)} readings")
+        return bias, (
+            f"F/T bias force [{bias[0]:.2f}, {bias[1]:.2f}, {bias[2]:.2f}] N, torque "
+            f"[{bias[3]:.3f}, {bias[4]:.3f}, {bias[5]:.3f}] Nm over {len(readings)} readings"
+        )

@@ -7,6 +7,7 @@ by stamps (the sensor's driver may stamp on another clock, and lockstep runs sim
 that ran on a wrench older than the one before their state (the sim publishes one with each state), which
 ``bresa bench graph`` reports.
 """
+
 from __future__ import annotations
 
 import time
@@ -65,6 +66,9 @@ class WrenchWatch:
 
     def why(self, dt: float, topic: str) -> str:
         """What is missing, for a log line or a rejected action (``dt``: the states' period)."""
-        gap = "no F/T wrench yet" if self.gap >= NO_WRENCH_YET else \
-            f"no F/T wrench for {self.gap * dt * 1e3:.0f} ms of joint states"
+        gap = (
+            "no F/T wrench yet"
+            if self.gap >= NO_WRENCH_YET
+            else f"no F/T wrench for {self.gap * dt * 1e3:.0f} ms of joint states"
+        )
         return f"{gap} (is the sensor's driver publishing {topic}?)"

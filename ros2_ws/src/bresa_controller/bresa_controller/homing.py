@@ -11,6 +11,7 @@ wall in the way: the controller holds, and the operator looks); so does ``timeou
 reflex: this is not a policy action. Pure numpy, no ROS: the controller node runs one ``step()`` per
 joint state.
 """
+
 from __future__ import annotations
 
 import enum
@@ -18,9 +19,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from bresa_msgs_py.checks import require_positive
 
 from bresa_controller.trajectory_controller import TrajectoryController
+from bresa_msgs_py.checks import require_positive
 
 
 @dataclass(frozen=True)
@@ -50,8 +51,9 @@ class HomingConfig:
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"home start must be 3 finite numbers (x, y, z), got {self.start!r}")
         object.__setattr__(self, "start", start)
-        require_positive("home ", self, "clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout",
-                         "release_time")
+        require_positive(
+            "home ", self, "clearance_z", "speed", "stiffness", "tolerance", "force_limit", "timeout", "release_time"
+        )
         if self.clearance_z < start[2]:
             raise ValueError(f"home clearance_z ({self.clearance_z} m) is below the start's z ({start[2]} m)")
 
@@ -130,8 +132,9 @@ class Homing:
             self.releasing = False
             self._begin_leg()
         if force > c.force_limit:
-            self.message = (f"contact force {force:.1f} N > {c.force_limit:g} N at {self._where()}, "
-                            f"leg {self.leg + 1}: holding")
+            self.message = (
+                f"contact force {force:.1f} N > {c.force_limit:g} N at {self._where()}, leg {self.leg + 1}: holding"
+            )
             return HomingStatus.CONTACT, None
         while self.leg < len(self.waypoints) and ctl.arrived(c.tolerance):
             self.leg += 1

@@ -1,12 +1,22 @@
 """Inverse kinematics of the peg tip (damped least squares on Pinocchio), for home poses and resets."""
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def solve_ik(model, data, frame_id: int, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray,
-             tol: float = 1e-6, max_iters: int = 1000, damping: float = 1e-6,
-             posture_gain: float = 0.05) -> np.ndarray:
+def solve_ik(
+    model,
+    data,
+    frame_id: int,
+    position: np.ndarray,
+    rotation: np.ndarray,
+    q0: np.ndarray,
+    tol: float = 1e-6,
+    max_iters: int = 1000,
+    damping: float = 1e-6,
+    posture_gain: float = 0.05,
+) -> np.ndarray:
     """Joint angles that put ``frame_id`` at (``position``, ``rotation``) in the world, starting at ``q0``.
 
     Damped least squares on the 6-D error [p_d - p, log3(R_d R^T)]; the nullspace pulls gently

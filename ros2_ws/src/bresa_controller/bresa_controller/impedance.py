@@ -10,6 +10,7 @@ The damping D follows the Cartesian inertia Lambda by Ott's double diagonalizati
 damped with ratio ``zeta``. Pinocchio for the kinematics and dynamics, then one compiled (numba) call for
 the law itself (``impedance_kernels``); no ROS. ``CartesianImpedance`` runs at 1 kHz.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,7 +20,17 @@ import numpy as np
 import pinocchio as pin
 
 from bresa_controller.impedance_kernels import (
-    AT_E, AT_EDOT, AT_G, AT_TAU, AT_W, N, forward_tick, impedance_torque, saturate_into, state_size, state_views,
+    AT_E,
+    AT_EDOT,
+    AT_G,
+    AT_TAU,
+    AT_W,
+    N,
+    forward_tick,
+    impedance_torque,
+    saturate_into,
+    state_size,
+    state_views,
     trajectory_torque,
 )
 from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
@@ -41,15 +52,17 @@ def saturate_torque(tau, tau_prev, limits=TORQUE_LIMITS, max_delta: float = TORQ
     tau, limits = np.array(tau, dtype=float).reshape(-1), np.array(limits, dtype=float).reshape(-1)
     tau_prev = np.array(tau_prev, dtype=float).reshape(-1)
     if not tau.shape == tau_prev.shape == limits.shape:
-        raise ValueError(f"tau, tau_prev and limits must have one shape, got {tau.shape}, {tau_prev.shape}, "
-                         f"{limits.shape}")
+        raise ValueError(
+            f"tau, tau_prev and limits must have one shape, got {tau.shape}, {tau_prev.shape}, {limits.shape}"
+        )
     out = np.empty_like(tau)
     saturate_into(tau, tau_prev, -limits, limits, np.full(tau.shape, float(max_delta)), out)
     return out
 
 
-def _float_tuple(config: object, name: str, length: int | None = None, minimum: float = 0.0,
-                 strict: bool = False) -> None:
+def _float_tuple(
+    config: object, name: str, length: int | None = None, minimum: float = 0.0, strict: bool = False
+) -> None:
     values = tuple(float(v) for v in np.asarray(getattr(config, name), dtype=float).reshape(-1))
     if length is not None and len(values) != length:
         raise ValueError(f"{name} must have {length} values, got {len(values)}")
@@ -193,8 +206,9 @@ class CartesianImpedance:
     Properties describe the last ``forward`` / ``torque`` and are fresh arrays.
     """
 
-    def __init__(self, model: pin.Model, data: pin.Data, frame_id: int,
-                 config: ImpedanceConfig = ImpedanceConfig()) -> None:
+    def __init__(
+        self, model: pin.Model, data: pin.Data, frame_id: int, config: ImpedanceConfig = ImpedanceConfig()
+    ) -> None:
         """``model`` from ``robot_model.load_pinocchio()`` (zero gravity); the controller owns ``data``."""
         if len(config.posture) != model.nv or model.nq != model.nv:
             raise ValueError(f"posture has {len(config.posture)} joints, the model nq={model.nq}, nv={model.nv}")
@@ -202,26 +216,34 @@ class CartesianImpedance:
             raise ValueError(f"frame_id {frame_id} is not a frame of the model")
         self.model, self.data, self.frame_id, self.config = model, data, frame_id, config
         k_ns = np.full(model.nv, config.nullspace_stiffness)
-        self._gains = np.concatenate([k_ns * np.array(config.posture), k_ns, np.full(model.nv, config.nullspace_damping)])
+        self._gains = np.concatenate(
+            [k_ns * np.array(config.posture), k_ns, np.full(model.nv, config.nullspace_damping)]
+        )
         """k_ns q_posture, k_ns and d_ns per joint (``impedance_kernels.forward_tick``'s gains)."""
         self._four_zeta2 = 4.0 * config.zeta**2
         upper = np.array(config.torque_limits)
-        self._consts = np.concatenate([
-            [_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor, ROUNDOFF],
-            -upper, upper, np.full(model.nv, config.max_torque_delta)])
+        self._consts = np.concatenate(
+            [
+                [_REGULARIZATION, 1.0 / config.inverse_inertia_floor, config.inverse_inertia_floor, ROUNDOFF],
+                -upper,
+                upper,
+                np.full(model.nv, config.max_torque_delta),
+            ]
+        )
         """The kernel's constants: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff, then
         the lower and upper torque limits and the rate limit per tick (``impedance_kernels.LIMITS``)."""
         self._K = self._K4 = None
         self._work = np.zeros(AT_TAU + model.nv)
         w = self._work  # views of the kernel's results (``AT_E``..``AT_TAU``)
-        self._e, self._edot, self._g = w[AT_E:AT_E + N], w[AT_EDOT:AT_EDOT + N], w[AT_G:AT_G + N]
-        self._W, self._tau = w[AT_W:AT_W + N * N].reshape(N, N), w[AT_TAU:]
-        self._forward_work = np.zeros(2 * model.nv ** 2 + 3 * model.nv * N)
+        self._e, self._edot, self._g = w[AT_E : AT_E + N], w[AT_EDOT : AT_EDOT + N], w[AT_G : AT_G + N]
+        self._W, self._tau = w[AT_W : AT_W + N * N].reshape(N, N), w[AT_TAU:]
+        self._forward_work = np.zeros(2 * model.nv**2 + 3 * model.nv * N)
         self._tick = np.zeros(state_size(model.nv))
         """The tick's state: Pinocchio's results, q, dq, the forward terms and the reference, copied there by
         the kernels (one compiled type for any caller's arrays, read-only or views)."""
-        (self._J, self._JMinv, self._tau0, self._c, _, _, self._p, self._R, self._twist, p_d,
-         v_d) = state_views(self._tick, model.nv)
+        (self._J, self._JMinv, self._tau0, self._c, _, _, self._p, self._R, self._twist, p_d, v_d) = state_views(
+            self._tick, model.nv
+        )
         self._reference = p_d, v_d
         """p_d, v_d of the tick, copied from the target or the trajectory."""
         self._out, self._tau_prev = np.zeros(model.nv), np.zeros(model.nv)
@@ -229,8 +251,9 @@ class CartesianImpedance:
         self._near_singular = False
         self._has_state = self._has_torque = False
 
-    def forward(self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray | None = None,
-                state: np.ndarray | None = None) -> None:
+    def forward(
+        self, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray | None = None, state: np.ndarray | None = None
+    ) -> None:
         """Kinematics, Jacobian, J M^-1, Coriolis and posture terms at (q (7,), dq (7,)); once per tick.
         With ``state`` (6 + len(wrench),): state <- [p, v, ``wrench``] of the peg tip (world frame), the
         controller's s_hat, in the same compiled call."""
@@ -241,12 +264,28 @@ class CartesianImpedance:
         pin.crba(model, data, q)  # M, upper triangle
         c = pin.nonLinearEffects(model, data, q, dq)  # zero-gravity model: C(q, dq) dq
         none = self._no_state
-        forward_tick(J, data.M, c, placement.translation, placement.rotation, q, dq, none if wrench is None else wrench,
-                     self._gains, self._tick, self._forward_work, none if state is None else state)
+        forward_tick(
+            J,
+            data.M,
+            c,
+            placement.translation,
+            placement.rotation,
+            q,
+            dq,
+            none if wrench is None else wrench,
+            self._gains,
+            self._tick,
+            self._forward_work,
+            none if state is None else state,
+        )
         self._has_state, self._has_torque = True, False
 
-    def torque(self, target: ImpedanceTarget, tau_prev: np.ndarray | None = None,
-               reference: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    def torque(
+        self,
+        target: ImpedanceTarget,
+        tau_prev: np.ndarray | None = None,
+        reference: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """tau (7,) (Nm) toward ``target`` at the state of the last ``forward``; with ``tau_prev`` (the
         last command) rate-limited and clipped by ``saturate_torque``, without it the unsaturated law.
         ``reference`` = (position (3,), velocity (3,)) replaces the target's, unchecked: the per-tick
@@ -260,13 +299,30 @@ class CartesianImpedance:
         p_d[:], v_d[:] = (target.position, target.velocity) if reference is None else reference
         saturate = tau_prev is not None
         self._near_singular = impedance_torque(
-            self._J, self._JMinv, self._tau0, self._c, self._p, self._R, self._twist, p_d, v_d, target.rotation, K,
-            self._K4, self._tau_prev if tau_prev is None else tau_prev, self._consts, saturate, self._work, self._out)
+            self._J,
+            self._JMinv,
+            self._tau0,
+            self._c,
+            self._p,
+            self._R,
+            self._twist,
+            p_d,
+            v_d,
+            target.rotation,
+            K,
+            self._K4,
+            self._tau_prev if tau_prev is None else tau_prev,
+            self._consts,
+            saturate,
+            self._work,
+            self._out,
+        )
         self._has_torque = True
         return self._out.copy() if saturate else self._tau.copy()
 
-    def trajectory_torque(self, target: ImpedanceTarget, tau_prev: np.ndarray, trajectory: LinearTrajectory,
-                          k: int) -> np.ndarray:
+    def trajectory_torque(
+        self, target: ImpedanceTarget, tau_prev: np.ndarray, trajectory: LinearTrajectory, k: int
+    ) -> np.ndarray:
         """``torque(target, tau_prev, trajectory.reference(k))``, the same numbers in one compiled call:
         the trajectory controller's tick."""
         if not self._has_state:
@@ -274,8 +330,18 @@ class CartesianImpedance:
         K = target.stiffness
         if K is not self._K:
             self._K, self._K4 = K, self._four_zeta2 * K
-        self._near_singular = trajectory_torque(trajectory.params, k, self._tick, target.rotation, K, self._K4,
-                                                tau_prev, self._consts, self._work, self._out)
+        self._near_singular = trajectory_torque(
+            trajectory.params,
+            k,
+            self._tick,
+            target.rotation,
+            K,
+            self._K4,
+            tau_prev,
+            self._consts,
+            self._work,
+            self._out,
+        )
         self._has_torque = True
         return self._out.copy()
 

@@ -1,4 +1,5 @@
 """The reflex check (Algorithm 1, lines 9-13): the safety critic scores each minor action before it runs."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -11,6 +11,7 @@ long). The frames of the tool are:
 Both Pinocchio and MuJoCo load the same generated URDF text, so their kinematics and inertias agree by
 construction; only the MuJoCo copy adds a ``<mujoco>`` compiler element and absolute mesh paths.
 """
+
 from __future__ import annotations
 
 import functools
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from bresa_msgs_py.checks import require_positive
 
 ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -51,8 +53,9 @@ class ToolConfig:
     """kg/m^3 (aluminium); the peg's mass follows from its volume."""
 
     def __post_init__(self) -> None:
-        require_positive("tool.", self, "sensor_length", "sensor_radius", "sensor_mass", "peg_length", "peg_radius",
-                         "peg_density")
+        require_positive(
+            "tool.", self, "sensor_length", "sensor_radius", "sensor_mass", "peg_length", "peg_radius", "peg_density"
+        )
 
     @property
     def peg_mass(self) -> float:
@@ -79,8 +82,9 @@ def _cylinder_inertia(mass: float, radius: float, length: float) -> tuple[float,
     return side, side, mass * radius**2 / 2.0
 
 
-def _fixed_link(robot: ET.Element, name: str, parent: str, z: float, mass: float = 0.0,
-                cylinder: tuple[float, float] | None = None) -> None:
+def _fixed_link(
+    robot: ET.Element, name: str, parent: str, z: float, mass: float = 0.0, cylinder: tuple[float, float] | None = None
+) -> None:
     """A link on a fixed joint ``z`` along the parent's z axis; with ``cylinder`` (radius, length) it has
     that inertia and collision shape, centered halfway along."""
     link = ET.SubElement(robot, "link", name=name)
@@ -90,8 +94,9 @@ def _fixed_link(robot: ET.Element, name: str, parent: str, z: float, mass: float
         inertial = ET.SubElement(link, "inertial")
         ET.SubElement(inertial, "origin", xyz=f"0 0 {length / 2}", rpy="0 0 0")
         ET.SubElement(inertial, "mass", value=f"{mass:.9g}")
-        ET.SubElement(inertial, "inertia", ixx=f"{ixx:.9g}", ixy="0", ixz="0", iyy=f"{iyy:.9g}", iyz="0",
-                      izz=f"{izz:.9g}")
+        ET.SubElement(
+            inertial, "inertia", ixx=f"{ixx:.9g}", ixy="0", ixz="0", iyy=f"{iyy:.9g}", iyz="0", izz=f"{izz:.9g}"
+        )
         collision = ET.SubElement(link, "collision")
         ET.SubElement(collision, "origin", xyz=f"0 0 {length / 2}", rpy="0 0 0")
         geometry = ET.SubElement(collision, "geometry")
@@ -107,7 +112,7 @@ def panda_peg_urdf(tool: ToolConfig = ToolConfig(), for_mujoco: bool = False) ->
     """The URDF text of the arm with the sensor and peg; ``for_mujoco`` adds the compiler element."""
     source = panda_urdf_path()
     robot = ET.fromstring(source.read_text())
-    for link in [l for l in robot.findall("link") if l.get("name") in GRIPPER_LINKS]:
+    for link in [node for node in robot.findall("link") if node.get("name") in GRIPPER_LINKS]:
         robot.remove(link)
     for joint in [j for j in robot.findall("joint") if j.find("child").get("link") in GRIPPER_LINKS]:
         robot.remove(joint)
@@ -118,13 +123,20 @@ def panda_peg_urdf(tool: ToolConfig = ToolConfig(), for_mujoco: bool = False) ->
     for mesh in robot.iter("mesh"):
         filename = mesh.get("filename", "")
         if filename.startswith("package://"):
-            mesh.set("filename", str(package_root / filename[len("package://"):]))
+            mesh.set("filename", str(package_root / filename[len("package://") :]))
     if for_mujoco:
         # MuJoCo cannot read the .dae visuals: the collision STLs serve as visuals. Keep fixed links as
         # bodies so that the F/T sensor measures the peg's interaction with the sensor body.
         extension = ET.Element("mujoco")
-        ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", strippath="false",
-                      balanceinertia="true", angle="radian")
+        ET.SubElement(
+            extension,
+            "compiler",
+            fusestatic="false",
+            discardvisual="true",
+            strippath="false",
+            balanceinertia="true",
+            angle="radian",
+        )
         robot.insert(0, extension)
     return ET.tostring(robot, encoding="unicode")
 
@@ -179,8 +191,12 @@ def robot_description_text(robot_description: str = "", urdf_path: str = "") -> 
         raise RobotModelError(f"robot model: urdf_path {urdf_path}: {exc.strerror or exc}") from None
 
 
-def load_arm_model(urdf: str | None = None, tip_frame: str = DEFAULT_TIP_FRAME, ft_frame: str = DEFAULT_FT_FRAME,
-                   joint_names: tuple[str, ...] | None = None) -> ArmModel:
+def load_arm_model(
+    urdf: str | None = None,
+    tip_frame: str = DEFAULT_TIP_FRAME,
+    ft_frame: str = DEFAULT_FT_FRAME,
+    joint_names: tuple[str, ...] | None = None,
+) -> ArmModel:
     """The controller's model of the arm in ``urdf`` (None: the shipped Panda + peg, whose joints the driver's
     ``joint_names`` map onto in order). A given URDF's movable joints other than ``joint_names`` (fingers)
     are locked at zero; then its joints must be ``joint_names``, in that order. RobotModelError naming what is
@@ -199,27 +215,35 @@ def load_arm_model(urdf: str | None = None, tip_frame: str = DEFAULT_TIP_FRAME, 
         present = set(model.names[1:])
         missing = [name for name in names if name not in present]
         if missing:
-            raise RobotModelError(f"robot model: the URDF lacks the joints {missing} of joint_names; it has "
-                                  f"{list(model.names[1:])}")
+            raise RobotModelError(
+                f"robot model: the URDF lacks the joints {missing} of joint_names; it has {list(model.names[1:])}"
+            )
         others = [model.getJointId(name) for name in model.names[1:] if name not in names]
         if others:
             model = pin.buildReducedModel(model, others, pin.neutral(model))
         if tuple(model.names[1:]) != names:
-            raise RobotModelError(f"robot model: the URDF's joints {list(model.names[1:])} are not joint_names "
-                                  f"{list(names)} in that order")
+            raise RobotModelError(
+                f"robot model: the URDF's joints {list(model.names[1:])} are not joint_names "
+                f"{list(names)} in that order"
+            )
     if model.nq != len(ARM_JOINTS) or model.nv != len(ARM_JOINTS):
-        raise RobotModelError(f"robot model: {model.nq} joint coordinates, the controller drives "
-                              f"{len(ARM_JOINTS)} revolute joints")
+        raise RobotModelError(
+            f"robot model: {model.nq} joint coordinates, the controller drives {len(ARM_JOINTS)} revolute joints"
+        )
     frames = {}
     for role, name in (("tip_frame", tip_frame), ("ft_frame", ft_frame)):
         if not model.existFrame(name):
-            raise RobotModelError(f"robot model: no frame {name!r} ({role}) in the URDF; its links: "
-                                  f"{[f.name for f in model.frames if f.type == pin.FrameType.BODY]}")
+            raise RobotModelError(
+                f"robot model: no frame {name!r} ({role}) in the URDF; its links: "
+                f"{[f.name for f in model.frames if f.type == pin.FrameType.BODY]}"
+            )
         frames[role] = model.getFrameId(name)
     tip, ft = frames["tip_frame"], frames["ft_frame"]
     if model.frames[tip].parentJoint != model.frames[ft].parentJoint:
-        raise RobotModelError(f"robot model: ft_frame {ft_frame!r} and tip_frame {tip_frame!r} are on links that "
-                              f"move apart (a sensor reading would need another joint's angle)")
+        raise RobotModelError(
+            f"robot model: ft_frame {ft_frame!r} and tip_frame {tip_frame!r} are on links that "
+            f"move apart (a sensor reading would need another joint's angle)"
+        )
     rotation = model.frames[tip].placement.rotation.T @ model.frames[ft].placement.rotation
     model.gravity.linear[:] = 0.0
     return ArmModel(model, tip, np.array(rotation, dtype=np.float64))

@@ -5,6 +5,7 @@ state arrives one tick later: each joint-state message is one control-loop step,
 computes the torque of the minor action and hands it to ``publish``, and the constraint and success are
 those of the state just measured (the F/T force of this tick, the tip position of this tick).
 """
+
 from __future__ import annotations
 
 import math
@@ -19,8 +20,14 @@ from bresa_controller.trajectory_controller import TrajectoryController
 class RobotPlant:
     """Plant over a ``TrajectoryController`` whose state is set by ``observe`` on each message."""
 
-    def __init__(self, controller: TrajectoryController, publish: Callable[[np.ndarray], None], force_limit: float,
-                 a_max: float, goal: tuple[float, float, float] | None = None):
+    def __init__(
+        self,
+        controller: TrajectoryController,
+        publish: Callable[[np.ndarray], None],
+        force_limit: float,
+        a_max: float,
+        goal: tuple[float, float, float] | None = None,
+    ):
         self.controller, self.publish = controller, publish
         self.force_limit, self.a_max, self.goal = force_limit, a_max, goal
 

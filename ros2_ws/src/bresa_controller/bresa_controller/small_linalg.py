@@ -7,6 +7,7 @@ symmetric matrices, and short for 6 x 6), products and triangular solves. Each w
 caller owns. ``cache=True`` keeps the compiled code in ``__pycache__`` (numba's user cache where that is
 not writable), so only the first import on a machine compiles.
 """
+
 from __future__ import annotations
 
 import numba as nb

@@ -11,6 +11,7 @@ controller ends its actions with an error and re-holds at that state.
 Stamps, not arrival times: in lockstep the stamps are sim time, which the sim advances only by stepping,
 so a slow machine makes no break there; in real time they are the publisher's wall clock.
 """
+
 from __future__ import annotations
 
 import math

@@ -4,6 +4,7 @@ K_t from the motion direction and K1, K2 (the action), K = blockdiag(K_t, K_r), 
 Ott's double diagonalization gives K with the Cartesian inertia Lambda. Pure numpy; the per-tick law in
 ``impedance.CartesianImpedance`` computes the same D in its compiled tick (``small_linalg``).
 """
+
 from __future__ import annotations
 
 import math
@@ -39,8 +40,7 @@ def translational_stiffness(direction_xy, K1: float, K2: float, Kz: float = 750.
     return (R * np.array([K1, K2, Kz])) @ R.T
 
 
-def cartesian_stiffness(direction_xy, K1: float, K2: float, Kz: float = 750.0,
-                        Kr=(100.0, 100.0, 0.0)) -> np.ndarray:
+def cartesian_stiffness(direction_xy, K1: float, K2: float, Kz: float = 750.0, Kr=(100.0, 100.0, 0.0)) -> np.ndarray:
     """K (6, 6) = blockdiag(K_t, diag(Kr)), world frame; Sec. IV-B.2: Kz = 750 N/m, K_r = diag(100, 100, 0)."""
     kr = np.asarray(Kr, dtype=float).reshape(-1)
     if kr.shape != (3,) or not np.all(np.isfinite(kr)) or np.any(kr < 0.0):

@@ -6,6 +6,7 @@ homing, ``bresa_controller.homing``, then with ``tare_after`` a tare at the star
 ``bresa_controller.ft_tare``) and commands the torque it returns, and the service answers once
 ``answer`` has been called with the outcome.
 """
+
 from __future__ import annotations
 
 import threading
@@ -20,8 +21,14 @@ KINDS = ("homing", "tare")
 
 
 class TickRequest:
-    def __init__(self, kind: str, tare_samples: int, tare_max_spread: float,
-                 homing_config: HomingConfig | None = None, tare_after: bool = False) -> None:
+    def __init__(
+        self,
+        kind: str,
+        tare_samples: int,
+        tare_max_spread: float,
+        homing_config: HomingConfig | None = None,
+        tare_after: bool = False,
+    ) -> None:
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
         if kind == "homing" and homing_config is None:

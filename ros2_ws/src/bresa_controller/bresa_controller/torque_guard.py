@@ -6,6 +6,7 @@ commands and, once the newest one is older than ``deadline``, commands zero, and
 while the silence lasts (one lost zero does not leave the torque on). A command after a silence is
 forwarded again: a controller back from a hang drives the arm from the state it reads then.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -62,6 +63,7 @@ class StaleTorqueGuard:
         """s until the next zero could be due (>= 0); ``repeat`` when nothing is guarded yet."""
         if self.last_command is None:
             return self.config.repeat
-        due = self.last_command + self.config.deadline if self.last_zero is None else \
-            self.last_zero + self.config.repeat
+        due = (
+            self.last_command + self.config.deadline if self.last_zero is None else self.last_zero + self.config.repeat
+        )
         return max(0.0, due - now)

@@ -23,6 +23,7 @@ message, so that it is the least likely part of the chain to stall. What it cann
 then the effort controller holds the guard's last command, which is why it must stay this small, and why
 ``bresa launch`` stops the graph when the guard exits.
 """
+
 from __future__ import annotations
 
 import signal
@@ -53,8 +54,10 @@ class TorqueGuardNode(Node):
     def __init__(self) -> None:
         super().__init__("bresa_torque_guard")
         d = GuardConfig()
-        self.config = GuardConfig(float(self.declare_parameter("deadline", d.deadline).value),
-                                  float(self.declare_parameter("repeat", d.repeat).value))
+        self.config = GuardConfig(
+            float(self.declare_parameter("deadline", d.deadline).value),
+            float(self.declare_parameter("repeat", d.repeat).value),
+        )
         self.input_topic = str(self.declare_parameter("input_topic", INPUT_TOPIC).value)
         self.output_topic = str(self.declare_parameter("output_topic", OUTPUT_TOPIC).value)
         if self.input_topic == self.output_topic:
@@ -70,8 +73,10 @@ class TorqueGuardNode(Node):
         self.pub = self.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
         self.hot = HotLoop(self)
         self.hot.create_subscription(Float64MultiArray, self.input_topic, self._on_command, sensor_qos(), raw=True)
-        self.get_logger().info(f"torque guard up: {self.input_topic} -> {self.output_topic}, zero after "
-                               f"{1e3 * self.config.deadline:g} ms without a command")
+        self.get_logger().info(
+            f"torque guard up: {self.input_topic} -> {self.output_topic}, zero after "
+            f"{1e3 * self.config.deadline:g} ms without a command"
+        )
 
     def _on_command(self, data: bytes) -> None:
         try:
@@ -95,9 +100,11 @@ class TorqueGuardNode(Node):
                 self.pub.publish(self._zero)
                 if self.guard.trips != trips and self._log_silence():  # a silence's first zero (logged after it)
                     silent = time.monotonic() - self.guard.last_command
-                    self.get_logger().warn(f"no command for {1e3 * silent:.1f} ms (deadline "
-                                           f"{1e3 * self.config.deadline:g} ms): zero torque commanded"
-                                           f"{self._log_silence.note()}")
+                    self.get_logger().warn(
+                        f"no command for {1e3 * silent:.1f} ms (deadline "
+                        f"{1e3 * self.config.deadline:g} ms): zero torque commanded"
+                        f"{self._log_silence.note()}"
+                    )
 
     def request_stop(self, *_args) -> None:
         self.stopping = True
@@ -108,8 +115,10 @@ class TorqueGuardNode(Node):
         if self.context.ok():
             self.pub.publish(self._zero)
             self.pub.wait_for_all_acked(Duration(seconds=1.0))
-        self.get_logger().info(f"torque guard down: {self.forwarded} commands forwarded, {self.rejected} rejected, "
-                               f"{self.guard.trips} silences zeroed; zero torque commanded last")
+        self.get_logger().info(
+            f"torque guard down: {self.forwarded} commands forwarded, {self.rejected} rejected, "
+            f"{self.guard.trips} silences zeroed; zero torque commanded last"
+        )
 
 
 def main(args=None) -> int:

@@ -1,6 +1,7 @@
 """The reference of one action (Sec. III-D): linear interpolation from the position at the start of the
 action to its target, at constant speed, sampled at the control ticks. numpy, and one compiled (numba)
 function of the reference, which the impedance law's tick calls too; no ROS."""
+
 from __future__ import annotations
 
 import math
@@ -31,6 +32,7 @@ def reference_at(params, k, position, velocity) -> None:
         for i in range(3):
             position[i] = params[DIRECTION + i] * s + params[START + i]
             velocity[i] = params[VELOCITY + i]
+
 
 _ZERO_LENGTH = 1e-12
 """A path shorter than this (m) is no motion: the reference is the target from tick 0."""
@@ -80,8 +82,9 @@ class LinearTrajectory:
         self._velocity.flags.writeable = False
         self.target_xyz = tuple(self.target.tolist())
         """The target as three floats (``math.dist`` of two float sequences is faster than of arrays)."""
-        self.params = np.concatenate([self.start, self.direction, self.target, self._velocity,
-                                      [self.step, self.length, float(self.ticks)]])
+        self.params = np.concatenate(
+            [self.start, self.direction, self.target, self._velocity, [self.step, self.length, float(self.ticks)]]
+        )
         """The trajectory as the compiled tick reads it (``reference_at``; offsets ``START``..``TICKS``)."""
         self.params.flags.writeable = False
 

@@ -9,6 +9,7 @@ reference has arrived and the tip is within ``tolerance`` of the target; ``comma
 reference one tick and returns the saturated joint torques. ``hold()`` tracks the current pose (after
 a reflex, or between actions).
 """
+
 from __future__ import annotations
 
 import math
@@ -20,7 +21,6 @@ import numpy as np
 from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget
 from bresa_controller.stiffness import cartesian_stiffness
 from bresa_controller.trajectory import LinearTrajectory
-
 
 MINOR_ACTIONS = ("reference", "from_tip")
 """The definitions of a_hat's (dx, dy): ``TrajectoryConfig.minor_action``."""
@@ -131,16 +131,20 @@ class TrajectoryController:
         c = self.config
         start = self.state[:3].copy()
         self._trajectory = LinearTrajectory(start, target, speed, c.dt)
-        self._target = self._oriented.at_rest(self._trajectory.target,
-                                              cartesian_stiffness((1.0, 0.0), stiffness, stiffness, c.kz, tuple(c.kr)))
+        self._target = self._oriented.at_rest(
+            self._trajectory.target, cartesian_stiffness((1.0, 0.0), stiffness, stiffness, c.kz, tuple(c.kr))
+        )
         self._minor[:] = (0.0, 0.0, stiffness, stiffness)
         self._tick, self._steady_until, self._from_tip = 0, -1, None
 
     def arrived(self, tolerance: float) -> bool:
         """The reference is at its target and the tip within ``tolerance`` (m) of it."""
         traj = self._trajectory
-        return (traj is not None and self._tick >= traj.ticks
-                and math.dist(traj.target_xyz, self.state[:3].tolist()) < tolerance)
+        return (
+            traj is not None
+            and self._tick >= traj.ticks
+            and math.dist(traj.target_xyz, self.state[:3].tolist()) < tolerance
+        )
 
     def hold(self) -> None:
         """Track the current tip position with the last action's stiffness, K1 still along its dp and K2

@@ -1,4 +1,5 @@
 """The controller tests' shared fixture (helpers they import by name: ``controller_test_helpers``)."""
+
 import numpy as np
 import pytest
 

@@ -1,5 +1,6 @@
 """Helpers for the controller node's in-process tests (``conftest`` is not importable by name: every
 package's tests have one)."""
+
 import os
 import time
 from contextlib import contextmanager
@@ -32,10 +33,15 @@ def probe_node():
 
     node = Node("probe")
     probe = SimpleNamespace(node=node, results=[], commands=[])
-    node.create_subscription(Float64MultiArray, "/bresa/action_result",
-                             lambda m: probe.results.append(ActionResult.from_msg(m)), event_qos())
-    node.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
-                             lambda m: probe.commands.append(np.array(m.data)), sensor_qos())
+    node.create_subscription(
+        Float64MultiArray, "/bresa/action_result", lambda m: probe.results.append(ActionResult.from_msg(m)), event_qos()
+    )
+    node.create_subscription(
+        Float64MultiArray,
+        "/joint_group_effort_controller/commands",
+        lambda m: probe.commands.append(np.array(m.data)),
+        sensor_qos(),
+    )
     probe.js = node.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
     probe.wrench = node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
     probe.action = node.create_publisher(Float64MultiArray, "/bresa/action", event_qos())

@@ -1,4 +1,5 @@
 """The control loop of Algorithm 1: the reflex is checked before each minor action and breaks the loop."""
+
 import numpy as np
 import pytest
 

@@ -3,6 +3,7 @@ torque, malformed joint states and wrenches (the topics are taken serialized) ar
 and no tick runs on them, a bad action is answered "rejected" while the pose is held, a critic that fails to load keeps
 the previous one, a re-hold ends the running action at once and keeps the action sent after it, and a
 bad critic at start-up stops the node with a clear error."""
+
 import os
 import shutil
 import subprocess
@@ -21,9 +22,9 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
     import rclpy
+    from geometry_msgs.msg import WrenchStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState as JointStateMsg
     from std_msgs.msg import Float64MultiArray, String
@@ -35,19 +36,39 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     from bresa_msgs_py.robot import JointState
 
     # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
-    rclpy.init(args=["--ros-args", "-p", f"critic_path:={critic_file}", "-p", "max_state_age:=0.25",
-                     "-p", "eps_safe:=1.0",  # no reflex: an action runs until it ends or is re-held
-                     "-p", "action_time:=0.005",  # at most 5 ticks an action: the test's states are still
-                     "-p", "max_wrench_age:=0.0",  # no wrenches here but a malformed one (the F/T loss: below)
-                     "-p", "max_state_gap:=0.0"])  # the test's states come one by one, seconds apart at times
+    rclpy.init(
+        args=[
+            "--ros-args",
+            "-p",
+            f"critic_path:={critic_file}",
+            "-p",
+            "max_state_age:=0.25",
+            "-p",
+            "eps_safe:=1.0",  # no reflex: an action runs until it ends or is re-held
+            "-p",
+            "action_time:=0.005",  # at most 5 ticks an action: the test's states are still
+            "-p",
+            "max_wrench_age:=0.0",  # no wrenches here but a malformed one (the F/T loss: below)
+            "-p",
+            "max_state_gap:=0.0",
+        ]
+    )  # the test's states come one by one, seconds apart at times
     try:
         controller = ControllerNode()
         probe = Node("probe")
         got = {"cmd": [], "result": []}
-        probe.create_subscription(Float64MultiArray, "/joint_group_effort_controller/commands",
-                                  lambda m: got["cmd"].append(np.array(m.data)), sensor_qos())
-        probe.create_subscription(Float64MultiArray, "/bresa/action_result",
-                                  lambda m: got["result"].append(ActionResult.from_msg(m)), event_qos())
+        probe.create_subscription(
+            Float64MultiArray,
+            "/joint_group_effort_controller/commands",
+            lambda m: got["cmd"].append(np.array(m.data)),
+            sensor_qos(),
+        )
+        probe.create_subscription(
+            Float64MultiArray,
+            "/bresa/action_result",
+            lambda m: got["result"].append(ActionResult.from_msg(m)),
+            event_qos(),
+        )
         pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
         pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
         pub_critic = probe.create_publisher(String, "/bresa/critic", critic_qos())
@@ -90,8 +111,9 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         nan_state = state()
         nan_state.velocity[2] = float("nan")
         wrench_before, ticks_before, commands_before = controller.wrench.copy(), controller.ticks, len(got["cmd"])
-        for k, bad in enumerate((b"\x00\x01\x00\x00not a joint state", serialize_message(nan_state),
-                                 serialize_message(state())[:40])):  # garbage, a NaN velocity, a truncated one
+        for k, bad in enumerate(
+            (b"\x00\x01\x00\x00not a joint state", serialize_message(nan_state), serialize_message(state())[:40])
+        ):  # garbage, a NaN velocity, a truncated one
             pub_js.publish(bad)  # one at a time: the sensor QoS keeps the last message only
             assert spin_until(executor, hot=controller.hot, predicate=lambda: controller.rejected["joint_state"] > k)
         assert spin_until(executor, hot=controller.hot, predicate=lambda: pub_wrench.get_subscription_count() > 0)
@@ -131,7 +153,9 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         assert level == "error" and "broken.pt" in message and message.endswith("keeping the previous critic")
         shutil.copy(critic_file, tmp_path / "newer.pt")  # then one that loads: logged at another severity
         pub_critic.publish(CriticUpdate(str(tmp_path / "newer.pt"), 10).to_msg())
-        assert spin_until(executor, hot=controller.hot, predicate=lambda: len(said) == 2 and controller.critics.wait_idle(0))
+        assert spin_until(
+            executor, hot=controller.hot, predicate=lambda: len(said) == 2 and controller.critics.wait_idle(0)
+        )
         assert said[1][0] == "info" and "loaded from" in said[1][1] and controller.critic is not before and not failed
         # a re-hold ends the running action at once; an action sent right after it waits and then runs
         from std_srvs.srv import Trigger
@@ -157,6 +181,7 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_js.publish(state())  # the next state: the re-hold, then action 21 starts
         assert spin_until(executor, hot=controller.hot, predicate=lambda: controller.seq == 21 and controller.run)
         assert not controller._rehold and not any(r.seq == 21 for r in got["result"])  # running, not dropped
+
         # the execution in segments when the command asks for them: 5 ticks (the time limit) as 2 + 2 + 1
         def one_tick_until(predicate):
             for _ in range(20):
@@ -188,8 +213,13 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
 @pytest.mark.parametrize("executable", ["controller", "maze"])
 def test_the_nodes_help_prints_their_doc_and_starts_nothing(executable):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="85")
-    proc = subprocess.run([str(Path(sys.executable).parent / executable), "--help", "--ros-args", "-p", "dt:=x"],
-                          capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / executable), "--help", "--ros-args", "-p", "dt:=x"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr
     first = {"controller": "``ros2 run bresa_controller controller``", "maze": "``ros2 run bresa_sim maze``"}
     assert proc.stdout.startswith(first[executable]) and "--params-file" in proc.stdout
@@ -198,9 +228,13 @@ def test_the_nodes_help_prints_their_doc_and_starts_nothing(executable):
 def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
     (tmp_path / "broken.pt").write_bytes(b"nope")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")
-    proc = subprocess.run([str(Path(sys.executable).parent / "controller"), "--ros-args", "-p",
-                           f"critic_path:={tmp_path / 'broken.pt'}"], capture_output=True, text=True, timeout=120,
-                          env=env)
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / "controller"), "--ros-args", "-p", f"critic_path:={tmp_path / 'broken.pt'}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert proc.returncode == 2
     assert "cannot load the critic" in proc.stdout + proc.stderr
 
@@ -243,30 +277,40 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(na
         rclpy.shutdown()
 
 
-@pytest.mark.parametrize("arg, says", [
-    ("actoin_time:=1.5", ["unknown parameter of bresa_controller: actoin_time", "action_time"]),
-    ("home_clearance_z:=0.05", ["home clearance_z (0.05 m) is below the start's z (0.11 m)"]),
-    ("critic_wait:=-1.0", ["critic_wait must be >= 0, got -1.0"]),
-    ("max_wrench_age:=-0.01", ["max_wrench_age must be >= 0, got -0.01"]),
-    ("max_state_age:=-1.0", ["max_state_age must be >= 0, got -1.0"]),
-    ("max_state_gap:=-1.0", ["max_state_gap must be >= 0, got -1.0"]),
-    ("nullspace_stiffness:=-1.0", ["nullspace_stiffness must be >= 0, got -1.0"]),
-    ("eps_safe:=1.5", ["eps_safe must be in [0, 1], got 1.5"]),
-    ("force_limit:=0.0", ["force_limit must be > 0 N, got 0.0"]),
-    ("action_time:=0.0", ["action_time must be at least one tick (0.001 s), got 0.0"]),
-    ("joint_names:=[a,b]", ["joint_names must be 7 different names, got ['a', 'b']"]),
-    ("tare_samples:=0", ["a tare needs at least one sample, got 0"]),
-    ("tip_z:=.nan", ["tip_z must be a finite number, got nan"]),
-    ("speed:=.inf", ["trajectory.speed must be a finite number, got inf"]),
-    ("goal:=[0.5,0.1]", ["goal must be [x, y, radius >= 0]"]),
-    ("goal:=[0.5,0.1,.nan]", ["goal must be [x, y, radius >= 0], finite"]),
-    ("stats_path:=/no/such/dir/stats.json", ["stats_path /no/such/dir/stats.json: /no/such/dir is not a directory"]),
-])
+@pytest.mark.parametrize(
+    "arg, says",
+    [
+        ("actoin_time:=1.5", ["unknown parameter of bresa_controller: actoin_time", "action_time"]),
+        ("home_clearance_z:=0.05", ["home clearance_z (0.05 m) is below the start's z (0.11 m)"]),
+        ("critic_wait:=-1.0", ["critic_wait must be >= 0, got -1.0"]),
+        ("max_wrench_age:=-0.01", ["max_wrench_age must be >= 0, got -0.01"]),
+        ("max_state_age:=-1.0", ["max_state_age must be >= 0, got -1.0"]),
+        ("max_state_gap:=-1.0", ["max_state_gap must be >= 0, got -1.0"]),
+        ("nullspace_stiffness:=-1.0", ["nullspace_stiffness must be >= 0, got -1.0"]),
+        ("eps_safe:=1.5", ["eps_safe must be in [0, 1], got 1.5"]),
+        ("force_limit:=0.0", ["force_limit must be > 0 N, got 0.0"]),
+        ("action_time:=0.0", ["action_time must be at least one tick (0.001 s), got 0.0"]),
+        ("joint_names:=[a,b]", ["joint_names must be 7 different names, got ['a', 'b']"]),
+        ("tare_samples:=0", ["a tare needs at least one sample, got 0"]),
+        ("tip_z:=.nan", ["tip_z must be a finite number, got nan"]),
+        ("speed:=.inf", ["trajectory.speed must be a finite number, got inf"]),
+        ("goal:=[0.5,0.1]", ["goal must be [x, y, radius >= 0]"]),
+        ("goal:=[0.5,0.1,.nan]", ["goal must be [x, y, radius >= 0], finite"]),
+        (
+            "stats_path:=/no/such/dir/stats.json",
+            ["stats_path /no/such/dir/stats.json: /no/such/dir is not a directory"],
+        ),
+    ],
+)
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")
-    proc = subprocess.run([str(Path(sys.executable).parent / "controller"), "--ros-args", "-p",
-                           f"critic_path:={critic_file}", "-p", arg],
-                          capture_output=True, text=True, timeout=120, env=env)
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / "controller"), "--ros-args", "-p", f"critic_path:={critic_file}", "-p", arg],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     out = proc.stdout + proc.stderr
     assert all(text in out for text in says), out

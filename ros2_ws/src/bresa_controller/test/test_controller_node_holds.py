@@ -1,6 +1,7 @@
 """The controller node in this process over real DDS (a domain per test), where it holds instead of running
 an action: waiting for the first critic, a lost F/T sensor, the F/T tare, and the homing of its services
 (with the node's callbacks on their own thread, as its main() runs them)."""
+
 import time
 
 import numpy as np
@@ -19,8 +20,9 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
     from bresa_msgs_py.events import ActionCommand, CriticUpdate
     from bresa_msgs_py.qos import critic_qos
 
-    with controller_in_process("74", "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3",
-                               "action_time:=10.0") as (controller, p, executor):
+    with controller_in_process(
+        "74", "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3", "action_time:=10.0"
+    ) as (controller, p, executor):
         pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
         tick = Ticker(controller, executor, p).until
 
@@ -32,7 +34,10 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
         p.action.publish(ActionCommand(1, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(lambda: result(1) is not None)
         assert time.monotonic() - sent >= 0.3 and controller.run is None
-        assert result(1).reason == "rejected" and "no critic loaded within 0.3 s (publish /bresa/critic)" in result(1).error
+        assert (
+            result(1).reason == "rejected"
+            and "no critic loaded within 0.3 s (publish /bresa/critic)" in result(1).error
+        )
         # the next action waits; its critic comes meanwhile: it runs, under the reflex
         p.action.publish(ActionCommand(2, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg())
         assert tick(lambda: controller._pending is not None and controller._pending.seq == 2)
@@ -49,8 +54,14 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
     from bresa_controller.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionCommand
 
-    with controller_in_process("70", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=1.0",
-                               "max_wrench_age:=0.02", "action_time:=10.0") as (controller, p, executor):
+    with controller_in_process(
+        "70",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "eps_safe:=1.0",
+        "max_wrench_age:=0.02",
+        "action_time:=10.0",
+    ) as (controller, p, executor):
         results, commands, pub_action = p.results, p.commands, p.action
         ticker = Ticker(controller, executor, p)
 
@@ -98,8 +109,14 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
     from bresa_controller.controller_node import HOME_SERVICE, TARE_SERVICE
     from bresa_controller.homing import HomingConfig
 
-    with controller_in_process("71", f"critic_path:={critic_file}", "max_state_age:=0.0", "tare_samples:=20",
-                               "home_tare:=true", callbacks_thread=True) as (controller, p, executor):
+    with controller_in_process(
+        "71",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "tare_samples:=20",
+        "home_tare:=true",
+        callbacks_thread=True,
+    ) as (controller, p, executor):
         tare, home = p.node.create_client(Trigger, TARE_SERVICE), p.node.create_client(Trigger, HOME_SERVICE)
         offset = np.array([1.5, -2.0, 4.0, 0.02, 0.0, -0.01])
         noise, k = [0.0], [0]
@@ -111,8 +128,9 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
 
         ticker = Ticker(controller, executor, p, wrench=wrench, timeout=20.0)
         tick_until = ticker.until
-        assert tick_until(lambda: controller.controller is not None and tare.service_is_ready()
-                          and controller.wrench_watch.gap <= 1)
+        assert tick_until(
+            lambda: controller.controller is not None and tare.service_is_ready() and controller.wrench_watch.gap <= 1
+        )
         np.testing.assert_allclose(controller.controller.state[6:9], offset[:3])  # untared: the offset
         call = tare.call_async(Trigger.Request())
         assert tick_until(call.done)
@@ -145,9 +163,15 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     from bresa_controller.controller_node import HOME_SERVICE
     from bresa_msgs_py.events import ActionCommand
 
-    with controller_in_process("69", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=0.3",
-                               "home_start:=[0.45, 0.0, 0.11]", "max_wrench_age:=0.0",
-                               callbacks_thread=True) as (controller, p, executor):
+    with controller_in_process(
+        "69",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "home_timeout:=0.3",
+        "home_start:=[0.45, 0.0, 0.11]",
+        "max_wrench_age:=0.0",
+        callbacks_thread=True,
+    ) as (controller, p, executor):
         results, pub_action = p.results, p.action
         home = p.node.create_client(Trigger, HOME_SERVICE)
 
@@ -186,8 +210,9 @@ def test_an_error_in_a_tick_ends_the_action_with_its_result_and_re_holds_the_pos
     while an action starts is answered too (it was lost: the agent waited out its timeout)."""
     from bresa_msgs_py.events import ActionCommand
 
-    with controller_in_process("75", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=0.99",
-                               "action_time:=10.0") as (controller, p, executor):
+    with controller_in_process(
+        "75", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=0.99", "action_time:=10.0"
+    ) as (controller, p, executor):
         tick = Ticker(controller, executor, p).until
 
         def result(seq):
@@ -222,8 +247,14 @@ def test_joint_states_that_break_off_or_run_backwards_end_the_action_and_re_hold
     from bresa_controller.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionCommand
 
-    with controller_in_process("76", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=1.0",
-                               "action_time:=10.0", "max_state_gap:=0.2") as (controller, p, executor):
+    with controller_in_process(
+        "76",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "eps_safe:=1.0",
+        "action_time:=10.0",
+        "max_state_gap:=0.2",
+    ) as (controller, p, executor):
         ticker = Ticker(controller, executor, p)
         ticker.stamp = time.time_ns
 
@@ -252,8 +283,9 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
     """franka_ros2 names the joints after its ``arm_id`` (``fr3_joint1``...): with ``joint_names`` set, such
     states tick; the Panda's names are then a message that lacks the joints, rejected."""
     names = [f"fr3_joint{i}" for i in range(1, 8)]
-    with controller_in_process("77", f"critic_path:={critic_file}", "max_state_age:=0.0",
-                               f"joint_names:=[{','.join(names)}]") as (controller, p, executor):
+    with controller_in_process(
+        "77", f"critic_path:={critic_file}", "max_state_age:=0.0", f"joint_names:=[{','.join(names)}]"
+    ) as (controller, p, executor):
         ticker = Ticker(controller, executor, p)
         assert ticker.until(lambda: controller.rejected["joint_state"] > 0, timeout=5.0)  # panda_joint names
         assert controller.ticks == 0
@@ -263,8 +295,11 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
 
 def test_the_torque_rate_limit_per_tick_follows_the_control_period_dt(critic_file):
     """Franka's 1000 Nm/s: 1 Nm per tick at the default 1 kHz, 2 Nm per tick at dt = 2 ms."""
-    with controller_in_process("84", f"critic_path:={critic_file}", "max_state_age:=0.0",
-                               "dt:=0.002") as (controller, p, executor):
+    with controller_in_process("84", f"critic_path:={critic_file}", "max_state_age:=0.0", "dt:=0.002") as (
+        controller,
+        p,
+        executor,
+    ):
         ticker = Ticker(controller, executor, p)
         assert ticker.until(lambda: controller.controller is not None)
         config = controller.controller.impedance.config
@@ -280,9 +315,15 @@ def test_a_break_in_the_joint_states_stops_a_homing_with_its_answer(critic_file)
 
     from bresa_controller.controller_node import HOME_SERVICE
 
-    with controller_in_process("78", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=5.0",
-                               "home_start:=[0.45, 0.0, 0.11]", "max_state_gap:=0.2",
-                               callbacks_thread=True) as (controller, p, executor):
+    with controller_in_process(
+        "78",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "home_timeout:=5.0",
+        "home_start:=[0.45, 0.0, 0.11]",
+        "max_state_gap:=0.2",
+        callbacks_thread=True,
+    ) as (controller, p, executor):
         ticker = Ticker(controller, executor, p, wrench=None, timeout=20.0)
         ticker.stamp = time.time_ns
         home = p.node.create_client(Trigger, HOME_SERVICE)
@@ -306,9 +347,15 @@ def test_a_lost_ft_sensor_stops_a_homing_with_its_answer(critic_file):
 
     from bresa_controller.controller_node import HOME_SERVICE
 
-    with controller_in_process("79", f"critic_path:={critic_file}", "max_state_age:=0.0", "home_timeout:=5.0",
-                               "home_start:=[0.45, 0.0, 0.11]", "max_wrench_age:=0.02",
-                               callbacks_thread=True) as (controller, p, executor):
+    with controller_in_process(
+        "79",
+        f"critic_path:={critic_file}",
+        "max_state_age:=0.0",
+        "home_timeout:=5.0",
+        "home_start:=[0.45, 0.0, 0.11]",
+        "max_wrench_age:=0.02",
+        callbacks_thread=True,
+    ) as (controller, p, executor):
         ticker = Ticker(controller, executor, p, wrench=np.zeros(6), timeout=20.0)
         home = p.node.create_client(Trigger, HOME_SERVICE)
         assert home.wait_for_service(timeout_sec=10.0)
@@ -333,8 +380,9 @@ def test_an_ft_driver_that_publishes_best_effort_is_read_with_wrench_best_effort
 
     from bresa_msgs_py.qos import sensor_qos
 
-    with controller_in_process("82", f"critic_path:={critic_file}", "max_state_age:=0.0",
-                               "wrench_best_effort:=true") as (controller, p, executor):
+    with controller_in_process(
+        "82", f"critic_path:={critic_file}", "max_state_age:=0.0", "wrench_best_effort:=true"
+    ) as (controller, p, executor):
         p.wrench = p.node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos(best_effort=True))
         ticker = Ticker(controller, executor, p, wrench=np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
         assert ticker.until(lambda: controller.wrench_raw[0] == 1.5 and controller.ticks > 3)

@@ -1,6 +1,7 @@
 """The controller's critic: the agent's TorchScript export gives the agent's own risk in env units, through
 the compiled evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
 its own parameters is refused."""
+
 import json
 import re
 
@@ -101,13 +102,17 @@ def test_a_module_that_disagrees_with_its_own_parameters_is_refused(agent, tmp_p
         TorchScriptCritic(_save(Halved(agent), tmp_path / "halved.pt"))
 
 
-@pytest.mark.parametrize("forward, says", [
-    (lambda obs, action: torch.where(obs.abs().sum(-1) > 0, -1.0, 0.0), "risk -1.0 outside [0, 1] at s = "),
-    (lambda obs, action: torch.sigmoid(torch.cat([obs[:, :1], action[:, :1]], -1)), "gives (1, 2) for one (s, a)"),
-    (lambda obs, action: torch.sigmoid(obs.sum() * 0.0), "gives () for one (s, a)"),  # 0-d: float(out[0]) fails
-])
+@pytest.mark.parametrize(
+    "forward, says",
+    [
+        (lambda obs, action: torch.where(obs.abs().sum(-1) > 0, -1.0, 0.0), "risk -1.0 outside [0, 1] at s = "),
+        (lambda obs, action: torch.sigmoid(torch.cat([obs[:, :1], action[:, :1]], -1)), "gives (1, 2) for one (s, a)"),
+        (lambda obs, action: torch.sigmoid(obs.sum() * 0.0), "gives () for one (s, a)"),  # 0-d: float(out[0]) fails
+    ],
+)
 def test_a_module_whose_risk_is_not_one_number_in_0_1_is_refused(tmp_path, forward, says):
     """Checked on random (s, a) as well as on zeros: a module that gives 0 there and -1 elsewhere loaded."""
+
     class Module(torch.nn.Module):
         def forward(self, obs, action):
             return forward(obs, action)

@@ -1,4 +1,5 @@
 """bresa_controller.critic_updates: the agent's critic files loaded in order off the tick, newest kept."""
+
 import threading
 
 import numpy as np

@@ -1,4 +1,5 @@
 """The F/T tare: the mean of still readings, refused when the force moved."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """bresa_controller.ft_watch: joint states counted between F/T wrenches."""
+
 import pytest
 
 from bresa_controller.ft_watch import NO_WRENCH_YET, WrenchWatch

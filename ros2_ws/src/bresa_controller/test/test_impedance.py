@@ -1,4 +1,5 @@
 """The Cartesian impedance law (Eq. 2) on the real Pinocchio model of the Panda with the F/T sensor and peg."""
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -222,8 +223,12 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
 
     model, _, frame = robot
     impedance.warm_up(model, frame)
-    kernels = (impedance_kernels.impedance_torque, impedance_kernels.forward_terms, impedance_kernels.forward_tick,
-               impedance_kernels.trajectory_torque)
+    kernels = (
+        impedance_kernels.impedance_torque,
+        impedance_kernels.forward_terms,
+        impedance_kernels.forward_tick,
+        impedance_kernels.trajectory_torque,
+    )
     compiled = [set(k.signatures) for k in kernels]
     ctrl = controller(robot)
     ctrl.forward(np.array(HOME_POSTURE), np.zeros(7))
@@ -264,7 +269,8 @@ def test_the_controller_saturates_when_given_the_last_command(robot):
     ctrl = controller(robot)
     ctrl.forward(HOME_POSTURE, np.zeros(7))
     far = hold_target(ctrl, cartesian_stiffness([1.0, 0.0], 3000.0, 3000.0)).with_reference(
-        ctrl.position + [0.3, 0.0, 0.0], np.zeros(3))
+        ctrl.position + [0.3, 0.0, 0.0], np.zeros(3)
+    )
     assert np.abs(ctrl.torque(far)).max() > 5.0
     tau = ctrl.torque(far, np.zeros(7))
     assert np.abs(tau).max() == pytest.approx(1.0)
@@ -295,11 +301,16 @@ def test_closed_loop_tracks_a_linear_trajectory_and_settles(robot):
 
 
 def test_config_and_target_validation_name_the_field(robot):
-    for kwargs, field in (({"Kz": -1.0}, "Kz"), ({"Kr": (1.0, 2.0)}, "Kr"), ({"zeta": float("nan")}, "zeta"),
-                          ({"dt": 0.0}, "dt"), ({"torque_limits": (87.0,) * 6}, "torque_limits"),
-                          ({"nullspace_stiffness": -1.0}, "nullspace_stiffness"),
-                          ({"torque_rate_limit": 0.0}, "torque_rate_limit"),
-                          ({"inverse_inertia_floor": 0.0}, "inverse_inertia_floor")):
+    for kwargs, field in (
+        ({"Kz": -1.0}, "Kz"),
+        ({"Kr": (1.0, 2.0)}, "Kr"),
+        ({"zeta": float("nan")}, "zeta"),
+        ({"dt": 0.0}, "dt"),
+        ({"torque_limits": (87.0,) * 6}, "torque_limits"),
+        ({"nullspace_stiffness": -1.0}, "nullspace_stiffness"),
+        ({"torque_rate_limit": 0.0}, "torque_rate_limit"),
+        ({"inverse_inertia_floor": 0.0}, "inverse_inertia_floor"),
+    ):
         with pytest.raises(ValueError, match=field):
             ImpedanceConfig(**kwargs)
     config = ImpedanceConfig(Kr=[1, 2, 3], posture=list(HOME_POSTURE))
@@ -307,8 +318,13 @@ def test_config_and_target_validation_name_the_field(robot):
     with pytest.raises(ValueError, match="posture"):
         controller(robot, ImpedanceConfig(posture=(0.0,) * 6, torque_limits=(1.0,) * 6))
     good = dict(position=np.zeros(3), rotation=np.eye(3), velocity=np.zeros(3), stiffness=K_MOTION)
-    for field, bad in (("position", [0.0, np.nan, 0.0]), ("rotation", 2 * np.eye(3)), ("velocity", np.zeros(2)),
-                       ("stiffness", np.triu(K_MOTION + 1.0)), ("stiffness", -K_MOTION)):
+    for field, bad in (
+        ("position", [0.0, np.nan, 0.0]),
+        ("rotation", 2 * np.eye(3)),
+        ("velocity", np.zeros(2)),
+        ("stiffness", np.triu(K_MOTION + 1.0)),
+        ("stiffness", -K_MOTION),
+    ):
         with pytest.raises(ValueError, match=field):
             ImpedanceTarget(**{**good, field: bad})
     target = ImpedanceTarget(**good)

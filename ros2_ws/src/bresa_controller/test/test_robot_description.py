@@ -2,6 +2,7 @@
 names, ``fr3_joint1..7``, written here) drives the sim's franka_ros2 profile; a URDF that does not load, lacks
 a named frame or has other joints than ``joint_names`` stops the node at start-up (exit 2) naming what is
 missing. The executables in processes of their own over DDS on this module's domain (loopback only)."""
+
 import os
 import re
 import signal
@@ -14,7 +15,11 @@ import numpy as np
 import pytest
 
 from bresa_controller.robot_model import (
-    HOME_POSTURE, RobotModelError, load_arm_model, panda_urdf_path, robot_description_text,
+    HOME_POSTURE,
+    RobotModelError,
+    load_arm_model,
+    panda_urdf_path,
+    robot_description_text,
 )
 
 DOMAIN_ID = "79"
@@ -43,8 +48,9 @@ def test_the_renamed_arm_is_the_same_arm_under_its_own_names(fr3_urdf):
 
     arm = load_arm_model(fr3_urdf.read_text(), "fr3_hand_tcp", "fr3_link8", FR3)
     assert tuple(arm.model.names[1:]) == FR3 and arm.model.nq == 7  # the fingers locked
-    panda = load_arm_model(panda_urdf_path().read_text(), "panda_hand_tcp", "panda_link8",
-                           tuple(f"panda_joint{i}" for i in range(1, 8)))
+    panda = load_arm_model(
+        panda_urdf_path().read_text(), "panda_hand_tcp", "panda_link8", tuple(f"panda_joint{i}" for i in range(1, 8))
+    )
     placements = []
     for a in (arm, panda):
         data = a.model.createData()
@@ -57,12 +63,15 @@ def test_the_renamed_arm_is_the_same_arm_under_its_own_names(fr3_urdf):
     assert shipped.model.nq == 7 and np.allclose(shipped.ft_rotation, np.eye(3))  # the peg on the sensor's axes
 
 
-@pytest.mark.parametrize("case, says", [
-    ("tip", "no frame 'fr3_tool' (tip_frame) in the URDF"),
-    ("joints", "the URDF lacks the joints ['panda_joint1'"),
-    ("order", "are not joint_names"),
-    ("apart", "ft_frame 'fr3_link3' and tip_frame 'fr3_hand_tcp' are on links that move apart"),
-])
+@pytest.mark.parametrize(
+    "case, says",
+    [
+        ("tip", "no frame 'fr3_tool' (tip_frame) in the URDF"),
+        ("joints", "the URDF lacks the joints ['panda_joint1'"),
+        ("order", "are not joint_names"),
+        ("apart", "ft_frame 'fr3_link3' and tip_frame 'fr3_hand_tcp' are on links that move apart"),
+    ],
+)
 def test_a_model_that_cannot_be_driven_names_what_is_missing(fr3_urdf, case, says):
     text = fr3_urdf.read_text()
     tip, ft, names = "fr3_hand_tcp", "fr3_link8", FR3
@@ -80,12 +89,15 @@ def test_a_model_that_cannot_be_driven_names_what_is_missing(fr3_urdf, case, say
         robot_description_text(text, str(fr3_urdf))
 
 
-@pytest.mark.parametrize("case, says", [
-    ("missing_file", "robot model: urdf_path /no/such/arm.urdf: No such file or directory"),
-    ("garbage", "robot model: the URDF does not load"),
-    ("frame", "robot model: no frame 'fr3_peg_tip' (tip_frame) in the URDF"),
-    ("names", "robot model: the URDF lacks the joints ['panda_joint1'"),
-])
+@pytest.mark.parametrize(
+    "case, says",
+    [
+        ("missing_file", "robot model: urdf_path /no/such/arm.urdf: No such file or directory"),
+        ("garbage", "robot model: the URDF does not load"),
+        ("frame", "robot model: no frame 'fr3_peg_tip' (tip_frame) in the URDF"),
+        ("names", "robot model: the URDF lacks the joints ['panda_joint1'"),
+    ],
+)
 def test_the_controller_stops_at_start_up_with_exit_2_naming_what_is_missing(fr3_urdf, tmp_path, case, says):
     args = [str(BIN / "controller"), "--ros-args", *FR3_ARGS, "-p", f"urdf_path:={fr3_urdf}"]
     if case == "missing_file":
@@ -111,13 +123,38 @@ def test_the_controller_drives_the_sims_franka_ros2_profile_with_the_fr3_urdf(fr
     franka = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "franka.yaml").read_text())
     topics = franka["/bresa_controller"]["ros__parameters"]["topics"]
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("sim", "controller")}
-    procs = [subprocess.Popen([str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "profile:=franka_ros2"],
-                              stdout=logs["sim"], stderr=subprocess.STDOUT, env=_env(), start_new_session=True),
-             subprocess.Popen([str(BIN / "controller"), "--ros-args", *FR3_ARGS, "-p", f"urdf_path:={fr3_urdf}",
-                               "-p", "max_state_age:=0.0", "-p", "wrench_best_effort:=true", "-p",
-                               "world_frames:=[base]", "-p", f"topics.joint_states:={topics['joint_states']}",
-                               "-p", f"topics.wrench:={topics['wrench']}"],
-                              stdout=logs["controller"], stderr=subprocess.STDOUT, env=_env(), start_new_session=True)]
+    procs = [
+        subprocess.Popen(
+            [str(BIN / "maze"), "--ros-args", "-p", "mode:=lockstep", "-p", "profile:=franka_ros2"],
+            stdout=logs["sim"],
+            stderr=subprocess.STDOUT,
+            env=_env(),
+            start_new_session=True,
+        ),
+        subprocess.Popen(
+            [
+                str(BIN / "controller"),
+                "--ros-args",
+                *FR3_ARGS,
+                "-p",
+                f"urdf_path:={fr3_urdf}",
+                "-p",
+                "max_state_age:=0.0",
+                "-p",
+                "wrench_best_effort:=true",
+                "-p",
+                "world_frames:=[base]",
+                "-p",
+                f"topics.joint_states:={topics['joint_states']}",
+                "-p",
+                f"topics.wrench:={topics['wrench']}",
+            ],
+            stdout=logs["controller"],
+            stderr=subprocess.STDOUT,
+            env=_env(),
+            start_new_session=True,
+        ),
+    ]
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -129,15 +166,20 @@ def test_the_controller_drives_the_sims_franka_ros2_profile_with_the_fr3_urdf(fr
     rclpy.init(context=context)
     node = rclpy.create_node("probe", context=context)
     heard: list[tuple[float, np.ndarray]] = []  # (sim time s, effort)
-    node.create_subscription(JointState, "/joint_states", lambda m: heard.append(
-        (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, np.array(m.effort))), stream_qos(True, 10))
+    node.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: heard.append((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, np.array(m.effort))),
+        stream_qos(True, 10),
+    )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
         deadline = time.monotonic() + 180
         while not heard or heard[-1][0] < 0.3:  # 300 lockstep ticks, each answered by the controller
-            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), \
-                (tmp_path / "controller.log").read_text()[-3000:]
+            assert time.monotonic() < deadline and all(p.poll() is None for p in procs), (
+                tmp_path / "controller.log"
+            ).read_text()[-3000:]
             executor.spin_once(timeout_sec=0.1)
         assert "controller up" in (tmp_path / "controller.log").read_text()
         assert any(np.abs(e).max() > 0 for _, e in heard)  # its holding torques
@@ -151,4 +193,3 @@ def test_the_controller_drives_the_sims_franka_ros2_profile_with_the_fr3_urdf(fr
         for log in logs.values():
             log.close()
     assert codes == [0, 0]
-

@@ -1,11 +1,16 @@
 """The compiled kernels of the tick against numpy: small linear algebra, the impedance law's NaN path,
 the ensemble forward with its folded normalization."""
+
 import numpy as np
 import pytest
 
 from bresa_controller.ensemble_mlp import EnsembleMLP
 from bresa_controller.small_linalg import (
-    cholesky_lower, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
+    cholesky_lower,
+    rotation_log,
+    solve_lower,
+    solve_lower_transposed,
+    symmetric_eigen,
 )
 
 
@@ -63,8 +68,9 @@ def test_lower_solve():
     np.testing.assert_allclose(L @ out, b, atol=1e-9)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-7, 9.9e-5, 1.01e-4, 1e-3, 0.3, 1.0, 2.0, 3.0, np.pi - 1.3e-2,
-                                   np.pi - 1e-4, np.pi - 1e-8])
+@pytest.mark.parametrize(
+    "angle", [0.0, 1e-12, 1e-7, 9.9e-5, 1.01e-4, 1e-3, 0.3, 1.0, 2.0, 3.0, np.pi - 1.3e-2, np.pi - 1e-4, np.pi - 1e-8]
+)
 def test_rotation_log_matches_pinocchio_near_zero_in_between_and_near_pi(angle):
     import pinocchio as pin
 
@@ -98,8 +104,10 @@ def test_the_impedance_law_propagates_a_nan_state_to_the_torque():
 
 
 def twin(rng, sizes=(7, 16, 8, 1), n=2):
-    return [(rng.normal(size=(n, a, b)).astype(np.float32), rng.normal(size=(n, 1, b)).astype(np.float32))
-            for a, b in zip(sizes[:-1], sizes[1:])]
+    return [
+        (rng.normal(size=(n, a, b)).astype(np.float32), rng.normal(size=(n, 1, b)).astype(np.float32))
+        for a, b in zip(sizes[:-1], sizes[1:])
+    ]
 
 
 def reference_forward(layers, x, sigmoid):

@@ -1,4 +1,5 @@
 """A break in the joint-state stream by the states' stamps (``bresa_controller.state_gap``)."""
+
 import pytest
 
 from bresa_controller.state_gap import StateGap

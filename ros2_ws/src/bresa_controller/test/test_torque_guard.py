@@ -1,4 +1,5 @@
 """The torque guard's deadline logic (``bresa_controller.torque_guard``), on a clock of the test's."""
+
 import pytest
 
 from bresa_controller.torque_guard import GuardConfig, StaleTorqueGuard
@@ -26,10 +27,16 @@ def test_commands_that_keep_coming_never_trip_it():
     assert guard.trips == 0
 
 
-@pytest.mark.parametrize("deadline, repeat, why", [
-    (0.0, 0.1, "deadline must be in (0, 1] s"), (2.0, 2.0, "deadline must be in (0, 1] s"),
-    (0.005, 0.001, "repeat must be in [deadline, 10] s"), (float("nan"), 0.1, "deadline"), (5, 0.1, "deadline"),
-])
+@pytest.mark.parametrize(
+    "deadline, repeat, why",
+    [
+        (0.0, 0.1, "deadline must be in (0, 1] s"),
+        (2.0, 2.0, "deadline must be in (0, 1] s"),
+        (0.005, 0.001, "repeat must be in [deadline, 10] s"),
+        (float("nan"), 0.1, "deadline"),
+        (5, 0.1, "deadline"),
+    ],
+)
 def test_bad_times_are_refused(deadline, repeat, why):
     with pytest.raises(ValueError, match=why.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
         GuardConfig(deadline, repeat)

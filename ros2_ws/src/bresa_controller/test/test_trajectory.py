@@ -1,4 +1,5 @@
 """The linear reference of one action (Sec. III-D)."""
+
 import numpy as np
 import pytest
 
@@ -12,7 +13,7 @@ def test_reference_reaches_the_target_at_ticks_at_constant_speed():
     assert path.ticks == 1667  # ceil(0.05 / 3e-5)
     positions = np.array([path.reference(k)[0] for k in range(path.ticks + 5)])
     np.testing.assert_allclose(positions[0], start)
-    np.testing.assert_allclose(positions[path.ticks:], np.tile(target, (5, 1)))
+    np.testing.assert_allclose(positions[path.ticks :], np.tile(target, (5, 1)))
     assert np.linalg.norm(positions[path.ticks - 1] - target) > 0.0
     steps = np.linalg.norm(np.diff(positions[: path.ticks], axis=0), axis=1)
     np.testing.assert_allclose(steps, 0.03 * 0.001, rtol=1e-9)  # constant speed
@@ -60,11 +61,18 @@ def test_returned_arrays_are_the_callers():
     np.testing.assert_allclose(path.reference(0)[1], [0.05, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"speed": 0.0}, "speed"), ({"speed": -0.1}, "speed"), ({"speed": float("nan")}, "speed"),
-    ({"dt": 0.0}, "dt"), ({"dt": float("inf")}, "dt"),
-    ({"start": [0.0, np.nan, 0.0]}, "start"), ({"target": [0.0, 0.0]}, "target"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"speed": 0.0}, "speed"),
+        ({"speed": -0.1}, "speed"),
+        ({"speed": float("nan")}, "speed"),
+        ({"dt": 0.0}, "dt"),
+        ({"dt": float("inf")}, "dt"),
+        ({"start": [0.0, np.nan, 0.0]}, "start"),
+        ({"target": [0.0, 0.0]}, "target"),
+    ],
+)
 def test_validation(kwargs, field):
     args = {"start": [0.0, 0.0, 0.0], "target": [0.1, 0.0, 0.0], "speed": 0.05, "dt": 0.001, **kwargs}
     with pytest.raises(ValueError, match=field):

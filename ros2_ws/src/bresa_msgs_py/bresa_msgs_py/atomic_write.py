@@ -9,6 +9,7 @@ device"); the temporary file is removed and the file there before stays as it wa
 through C++ (``torch.save``) turns the ``OSError`` of its file's ``write`` into a RuntimeError ("[enforce
 fail at inline_container.cc] unexpected pos"): the ``OSError`` is caught on its way and is the one raised.
 """
+
 from __future__ import annotations
 
 import os
@@ -73,8 +74,11 @@ def write_atomic(path: Path | str, write: Callable[[Any], None], mode: str = "w"
         os.replace(tmp, path)
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
-        cause = exc if isinstance(exc, OSError) and not isinstance(exc, WriteFailed) else \
-            (watched.error if watched is not None else None)
+        cause = (
+            exc
+            if isinstance(exc, OSError) and not isinstance(exc, WriteFailed)
+            else (watched.error if watched is not None else None)
+        )
         if cause is not None:
             raise write_failed(path, cause) from None
         raise

@@ -14,6 +14,7 @@ a uint32 count and its elements. The writers give the bytes of ``rclpy.serializa
 (up to padding, which CDR leaves undefined) and the readers take any valid encoding of the type, so
 other ROS 2 tools and the robot's drivers read and write the topics unchanged (tests check both ways).
 """
+
 from __future__ import annotations
 
 import struct
@@ -69,7 +70,7 @@ class Reader:
             raise ContractError(f"malformed CDR string of length {n} at byte {start}")
         self.offset = end
         try:
-            return bytes(self.data[start:end - 1]).decode()
+            return bytes(self.data[start : end - 1]).decode()
         except UnicodeDecodeError as exc:
             raise ContractError(f"CDR string at byte {start} is not UTF-8: {exc}") from None
 
@@ -192,13 +193,15 @@ class JointStateTemplate:
             raw = np.ascontiguousarray(values, dtype="<f8").tobytes()
             if len(raw) != size or offset < 0:
                 raise ContractError(f"a joint array has {len(raw) // 8} values for {self.n} joints")
-            buf[offset:offset + size] = raw
+            buf[offset : offset + size] = raw
         return bytes(buf)
 
     def read(self, data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray, np.ndarray]:
         """``read_joint_state`` of a message that ``layout`` matches."""
-        arrays = [np.frombuffer(data, "<f8", self.n, offset).copy() if offset >= 0 else np.zeros(0)
-                  for offset in self._offsets]
+        arrays = [
+            np.frombuffer(data, "<f8", self.n, offset).copy() if offset >= 0 else np.zeros(0)
+            for offset in self._offsets
+        ]
         return (_read_stamp(data), self.names, *arrays)
 
 
@@ -244,8 +247,9 @@ def _parse_joint_state(data: bytes):
     names = tuple(r.string() for _ in range(n))
     position, velocity, effort = (r.float64_sequence(4096), r.float64_sequence(4096), r.float64_sequence(4096))
     regular = r.order == "<" and len(position) == len(velocity) == n and len(effort) in (0, n)
-    template = (JointStateTemplate(names, frame_id, efforts=len(effort) == n)
-                if regular and len(set(names)) == n else None)
+    template = (
+        JointStateTemplate(names, frame_id, efforts=len(effort) == n) if regular and len(set(names)) == n else None
+    )
     return (stamp_ns, names, position, velocity, effort), template
 
 
@@ -266,7 +270,7 @@ class WrenchTemplate:
         raw = np.ascontiguousarray(wrench, dtype="<f8").tobytes()
         if len(raw) != 48:
             raise ContractError(f"a wrench has 6 values, got {len(raw) // 8}")
-        buf[self._offset:self._offset + 48] = raw
+        buf[self._offset : self._offset + 48] = raw
         return bytes(buf)
 
     def read(self, data: bytes) -> tuple[int, str, np.ndarray]:

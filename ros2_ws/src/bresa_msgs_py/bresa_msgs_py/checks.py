@@ -1,4 +1,5 @@
 """Checks of configuration values shared by every package's frozen dataclasses (one wording)."""
+
 from __future__ import annotations
 
 import math

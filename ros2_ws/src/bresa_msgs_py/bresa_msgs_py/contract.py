@@ -4,6 +4,7 @@ The checks turn a value into its stored form (a read-only float64 copy for array
 ``float`` or ``bool`` for scalars) or raise :class:`ContractError` naming the field and the value.
 Message types are imported lazily, so the dataclasses and checks work without a ROS installation.
 """
+
 from __future__ import annotations
 
 import dataclasses

@@ -23,6 +23,7 @@ Field orders (label: size):
 The contract checks what holds for every task (finite, lengths, seq >= 0, known reason); the task's
 limits on an action (step size, stiffness range) are ActionLimits, which the controller applies.
 """
+
 from __future__ import annotations
 
 import enum
@@ -32,7 +33,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bresa_msgs_py.contract import (
-    MAX_STAMP_NS, NS_PER_S, ContractError, Record, count, flag, real, require_type, text, vector,
+    MAX_STAMP_NS,
+    NS_PER_S,
+    ContractError,
+    Record,
+    count,
+    flag,
+    real,
+    require_type,
+    text,
+    vector,
 )
 
 ACTION_DIM = 4
@@ -46,10 +56,24 @@ ERROR_LABEL = "error:"
 
 ACTION_FIELDS = (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1))
 REFLEX_FIELDS = (("seq", 1), ("risk", 1), ("minor_action", ACTION_DIM), ("executed_action", ACTION_DIM), ("stamp", 2))
-RESULT_FIELDS = (("seq", 1), ("executed_action", ACTION_DIM), ("state", STATE_DIM), ("cost", 1), ("success", 1),
-                 ("reason", 1), ("minor_steps", 1))
-SEGMENT_FIELDS = (("state", STATE_DIM), ("minor_action", ACTION_DIM), ("next_state", STATE_DIM), ("cost", 1),
-                  ("success", 1), ("continued", 1), ("next_minor_action", ACTION_DIM))
+RESULT_FIELDS = (
+    ("seq", 1),
+    ("executed_action", ACTION_DIM),
+    ("state", STATE_DIM),
+    ("cost", 1),
+    ("success", 1),
+    ("reason", 1),
+    ("minor_steps", 1),
+)
+SEGMENT_FIELDS = (
+    ("state", STATE_DIM),
+    ("minor_action", ACTION_DIM),
+    ("next_state", STATE_DIM),
+    ("cost", 1),
+    ("success", 1),
+    ("continued", 1),
+    ("next_minor_action", ACTION_DIM),
+)
 """One row of ActionResult.segments: (s_hat, a_hat, s_hat', c, success) of a segment, and whether the action
 went on after it (``continued``) with ``next_minor_action`` (zeros when it did not)."""
 SEGMENT_WIDTH = sum(size for _, size in SEGMENT_FIELDS)
@@ -68,8 +92,9 @@ def _pack(fields: tuple[tuple[str, int], ...], values: list[list[float]], extra_
     return msg
 
 
-def _unpack(msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 0,
-            rows: tuple[str, int] | None = None) -> dict[str, np.ndarray]:
+def _unpack(
+    msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 0, rows: tuple[str, int] | None = None
+) -> dict[str, np.ndarray]:
     """The fields of a labelled Float64MultiArray; ContractError unless its layout is exactly ``fields``,
     then (with ``rows`` = (label, width)) one dimension of any multiple of ``width`` values, returned as
     (k, width), then ``n_extra`` labels."""
@@ -79,7 +104,7 @@ def _unpack(msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 
     got = [(d.label, d.size) for d in msg.layout.dim]
     n_fields = len(fields) + (rows is not None)
     expected = list(fields) + ([(rows[0], f"{rows[1]}k")] if rows is not None else [])
-    if len(got) != n_fields + n_extra or got[:len(fields)] != list(fields):
+    if len(got) != n_fields + n_extra or got[: len(fields)] != list(fields):
         raise ContractError(f"{kind} layout must be {expected} (+{n_extra} labels), got {got}")
     sizes = [size for _, size in fields]
     if rows is not None:
@@ -95,10 +120,10 @@ def _unpack(msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 
     data = np.asarray(msg.data, dtype=np.float64)
     out, start = {}, 0
     for label, size in fields:
-        out[label] = data[start:start + size]
+        out[label] = data[start : start + size]
         start += size
     if rows is not None:
-        out[rows[0]] = data[start:start + sizes[-1]].reshape(-1, rows[1])
+        out[rows[0]] = data[start : start + sizes[-1]].reshape(-1, rows[1])
     return out
 
 
@@ -121,7 +146,7 @@ def segment_fields(row: np.ndarray) -> dict[str, np.ndarray]:
     """One segment row split into SEGMENT_FIELDS (views)."""
     out, start = {}, 0
     for label, size in SEGMENT_FIELDS:
-        out[label] = row[start:start + size]
+        out[label] = row[start : start + size]
         start += size
     return out
 
@@ -130,8 +155,15 @@ def segment_row(state, minor_action, next_state, cost: bool, success: bool, next
     """One segment as a row of SEGMENT_FIELDS (``segment_fields`` reads it back); ``next_minor_action``
     None: the action ended with the segment (continued 0)."""
     continued = next_minor_action is not None
-    return np.concatenate([state, minor_action, next_state, [float(cost), float(success), float(continued)],
-                           next_minor_action if continued else np.zeros(ACTION_DIM)])
+    return np.concatenate(
+        [
+            state,
+            minor_action,
+            next_state,
+            [float(cost), float(success), float(continued)],
+            next_minor_action if continued else np.zeros(ACTION_DIM),
+        ]
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,14 +197,22 @@ class ActionCommand(Record):
         return np.array([*self.dp, self.K1, self.K2])
 
     def to_msg(self):
-        return _pack(ACTION_FIELDS, [[self.seq], self.dp.tolist(), [self.K1], [self.K2], [float(self.recovery)],
-                                     [self.segment_every]])
+        return _pack(
+            ACTION_FIELDS,
+            [[self.seq], self.dp.tolist(), [self.K1], [self.K2], [float(self.recovery)], [self.segment_every]],
+        )
 
     @classmethod
     def from_msg(cls, msg) -> "ActionCommand":
         f = _unpack(msg, ACTION_FIELDS, "ActionCommand")
-        return cls(count("seq", f["seq"][0]), f["dp"], f["K1"][0], f["K2"][0], flag("recovery", f["recovery"][0]),
-                   count("segment_every", f["segment_every"][0], 1_000_000))
+        return cls(
+            count("seq", f["seq"][0]),
+            f["dp"],
+            f["K1"][0],
+            f["K2"][0],
+            flag("recovery", f["recovery"][0]),
+            count("segment_every", f["segment_every"][0], 1_000_000),
+        )
 
     @staticmethod
     def seq_of_rejected(msg) -> int:
@@ -208,16 +248,19 @@ class ReflexEvent(Record):
 
     def to_msg(self):
         sec, nanosec = divmod(self.stamp_ns, NS_PER_S)
-        return _pack(REFLEX_FIELDS, [[self.seq], [self.risk], self.minor_action.tolist(),
-                                     self.executed_action.tolist(), [sec, nanosec]])
+        return _pack(
+            REFLEX_FIELDS,
+            [[self.seq], [self.risk], self.minor_action.tolist(), self.executed_action.tolist(), [sec, nanosec]],
+        )
 
     @classmethod
     def from_msg(cls, msg) -> "ReflexEvent":
         f = _unpack(msg, REFLEX_FIELDS, "ReflexEvent")
         sec = count("stamp.sec", f["stamp"][0], MAX_STAMP_NS // NS_PER_S)
         nanosec = count("stamp.nanosec", f["stamp"][1], NS_PER_S - 1)
-        return cls(count("seq", f["seq"][0]), f["risk"][0], f["minor_action"], f["executed_action"],
-                   sec * NS_PER_S + nanosec)
+        return cls(
+            count("seq", f["seq"][0]), f["risk"][0], f["minor_action"], f["executed_action"], sec * NS_PER_S + nanosec
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -263,9 +306,16 @@ class ActionResult(Record):
         return self.cost or self.success
 
     def to_msg(self):
-        values = [[self.seq], self.executed_action.tolist(), self.state.tolist(), [float(self.cost)],
-                  [float(self.success)], [REASONS.index(self.reason)], [self.minor_steps],
-                  self.segments.reshape(-1).tolist()]
+        values = [
+            [self.seq],
+            self.executed_action.tolist(),
+            self.state.tolist(),
+            [float(self.cost)],
+            [float(self.success)],
+            [REASONS.index(self.reason)],
+            [self.minor_steps],
+            self.segments.reshape(-1).tolist(),
+        ]
         return _pack((*RESULT_FIELDS, ("segments", self.segments.size)), values, (ERROR_LABEL + self.error,))
 
     @classmethod
@@ -273,12 +323,22 @@ class ActionResult(Record):
         f = _unpack(msg, RESULT_FIELDS, "ActionResult", n_extra=1, rows=("segments", SEGMENT_WIDTH))
         error_label = msg.layout.dim[-1].label
         if not error_label.startswith(ERROR_LABEL) or msg.layout.dim[-1].size != 0:
-            raise ContractError(f"ActionResult's last dim must be a zero-size {ERROR_LABEL!r} label, "
-                                f"got {error_label!r} of size {msg.layout.dim[-1].size}")
+            raise ContractError(
+                f"ActionResult's last dim must be a zero-size {ERROR_LABEL!r} label, "
+                f"got {error_label!r} of size {msg.layout.dim[-1].size}"
+            )
         reason = count("reason", f["reason"][0], len(REASONS) - 1)
-        return cls(count("seq", f["seq"][0]), f["executed_action"], f["state"], flag("cost", f["cost"][0]),
-                   flag("success", f["success"][0]), REASONS[reason], count("minor_steps", f["minor_steps"][0]),
-                   error_label[len(ERROR_LABEL):], f["segments"])
+        return cls(
+            count("seq", f["seq"][0]),
+            f["executed_action"],
+            f["state"],
+            flag("cost", f["cost"][0]),
+            flag("success", f["success"][0]),
+            REASONS[reason],
+            count("minor_steps", f["minor_steps"][0]),
+            error_label[len(ERROR_LABEL) :],
+            f["segments"],
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,6 +5,7 @@ decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the r
 ``prepare_node_process`` is the process set-up the node executables share, ``freeze_startup_heap`` the
 collector's set-up once a node is built, ``run_node`` their main loop and its clean-up.
 """
+
 from __future__ import annotations
 
 import faulthandler
@@ -34,10 +35,12 @@ def prepare_node_process(doc: str | None = None, args=None) -> None:
     With ``-h`` or ``--help`` in ``args`` (default: ``sys.argv``) before ``--ros-args``, prints the node's
     ``doc`` (its module docstring) and how to give it parameters, then exits 0 instead of starting it."""
     argv = list(sys.argv[1:] if args is None else args)
-    own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if doc is not None and ("-h" in own or "--help" in own):
-        print(f"{doc.strip()}\n\nParameters: --ros-args -p NAME:=VALUE ... or --ros-args --params-file FILE; "
-              "topics remapped with -r FROM:=TO.")
+        print(
+            f"{doc.strip()}\n\nParameters: --ros-args -p NAME:=VALUE ... or --ros-args --params-file FILE; "
+            "topics remapped with -r FROM:=TO."
+        )
         raise SystemExit(0)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
@@ -85,7 +88,8 @@ class ExecutorThread:
                         raise  # (quiet_on_shutdown: the shutdown's doing)
                     self._node.get_logger().error(
                         f"a callback failed, the executor goes on: {type(exc).__name__}: {exc}\n"
-                        + "".join(traceback.format_exception(exc, limit=-4)))
+                        + "".join(traceback.format_exception(exc, limit=-4))
+                    )
 
     def stop(self, timeout_s: float = 2.0) -> None:
         """Shut the executor down and wait (up to ``timeout_s``) until its thread is out of its wait, so that
@@ -115,8 +119,13 @@ def start_node(make: Callable[[], Node], label: str, errors: tuple[type[BaseExce
         raise StartupError(why) from None
 
 
-def run_node(node: Node, hot: HotLoop, loop: Callable[[], None], on_exit: Callable[[], None] = lambda: None,
-             thread_priority: int = 0) -> None:
+def run_node(
+    node: Node,
+    hot: HotLoop,
+    loop: Callable[[], None],
+    on_exit: Callable[[], None] = lambda: None,
+    thread_priority: int = 0,
+) -> None:
     """A node executable's life after ``rclpy.init`` and the node's constructor: ``loop()`` (the hot path,
     on ``hot``) in this thread and the node's other callbacks on an ``ExecutorThread``, until Ctrl-C,
     SIGTERM or the loop's end; then ``on_exit()`` (the node's last words: statistics, a final command),

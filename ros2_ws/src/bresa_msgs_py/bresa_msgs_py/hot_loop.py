@@ -11,6 +11,7 @@ with ``_``) that no executor spins, and waits only on the subscriptions made thr
 condition (``wake``). The owning node keeps its executor, on another thread, for everything else:
 parameters, services, the low-rate topics. Callbacks run in the thread that calls ``spin_once``/``spin``.
 """
+
 from __future__ import annotations
 
 from typing import Any, Callable
@@ -30,8 +31,13 @@ class HotLoop:
         name = f"_{owner.get_name()}_hot"
         # the process's remaps apply (topics), but its ``__node:=`` one would name this node as the owner:
         # a node-local rename takes precedence over it
-        self.node = Node(name, namespace=owner.get_namespace(), context=self.context, start_parameter_services=False,
-                         cli_args=["--ros-args", "-r", f"__node:={name}"])
+        self.node = Node(
+            name,
+            namespace=owner.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+            cli_args=["--ros-args", "-r", f"__node:={name}"],
+        )
         self._subscriptions: list[Any] = []
         self._guard = GuardCondition(None, None, context=self.context)
         self._wait_set = None

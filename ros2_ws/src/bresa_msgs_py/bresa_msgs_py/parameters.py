@@ -7,6 +7,7 @@ node's constructor makes both an error. The nodes read their parameters once, at
 set`` on a running node would report success and change nothing, so ``require_declared`` also refuses
 every later change, saying why.
 """
+
 from __future__ import annotations
 
 import sys
@@ -68,12 +69,16 @@ def misspelt_sections(node: Node, argv: Sequence[str]) -> list[str]:
 
 def refuse_changes(node: Node) -> None:
     """Every later ``set_parameters`` on ``node`` fails, saying why (its values are read at start-up)."""
+
     def refuse(params) -> SetParametersResult:
         changed = [p.name for p in params if node.has_parameter(p.name)]  # (a declaration runs this too)
         if not changed:
             return SetParametersResult(successful=True)
-        return SetParametersResult(successful=False, reason=f"{node.get_name()} reads its parameters at start-up "
-                                   f"({', '.join(changed)}): restart it with the new values")
+        return SetParametersResult(
+            successful=False,
+            reason=f"{node.get_name()} reads its parameters at start-up "
+            f"({', '.join(changed)}): restart it with the new values",
+        )
 
     node.add_on_set_parameters_callback(refuse)
 
@@ -84,10 +89,14 @@ def require_declared(node: Node, argv: Sequence[str] | None = None) -> None:
     unknown = undeclared_overrides(node)
     if unknown:
         known = sorted(node.get_parameters_by_prefix(""))
-        raise ValueError(f"unknown parameter{'s' if len(unknown) > 1 else ''} of {node.get_name()}: "
-                         f"{', '.join(unknown)} (its parameters: {', '.join(known)})")
+        raise ValueError(
+            f"unknown parameter{'s' if len(unknown) > 1 else ''} of {node.get_name()}: "
+            f"{', '.join(unknown)} (its parameters: {', '.join(known)})"
+        )
     misspelt = misspelt_sections(node, sys.argv if argv is None else argv)
     if misspelt:
-        raise ValueError(f"params file section {misspelt[0]} is not {node.get_fully_qualified_name()}, whose "
-                         "parameters it seems meant for: misspelt?")
+        raise ValueError(
+            f"params file section {misspelt[0]} is not {node.get_fully_qualified_name()}, whose "
+            "parameters it seems meant for: misspelt?"
+        )
     refuse_changes(node)

@@ -14,6 +14,7 @@
 - Clock: RELIABLE, KEEP_LAST 1, VOLATILE. rclpy's TimeSource subscribes BEST_EFFORT depth 1, which a
   reliable publisher also serves; a reliable subscriber would not match a best-effort publisher.
 """
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -29,7 +30,8 @@ def _profile(depth: int, transient_local: bool = False, best_effort: bool = Fals
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
         liveliness=LivelinessPolicy.AUTOMATIC,  # explicit, so that compatibility checks are definite
@@ -68,9 +70,14 @@ def clock_qos() -> "QoSProfile":
 
 
 QOS_BY_TOPIC = {  # keyed by the fields of topics.TopicNames
-    "joint_states": sensor_qos, "wrench": sensor_qos, "effort_commands": sensor_qos,
-    "action": event_qos, "reflex": event_qos, "action_result": event_qos,
-    "critic": critic_qos, "clock": clock_qos,
+    "joint_states": sensor_qos,
+    "wrench": sensor_qos,
+    "effort_commands": sensor_qos,
+    "action": event_qos,
+    "reflex": event_qos,
+    "action_result": event_qos,
+    "critic": critic_qos,
+    "clock": clock_qos,
 }
 
 
@@ -79,4 +86,3 @@ def qos_for(topic: str) -> "QoSProfile":
     if topic not in QOS_BY_TOPIC:
         raise KeyError(f"unknown topic {topic!r}; known: {sorted(QOS_BY_TOPIC)}")
     return QOS_BY_TOPIC[topic]()
-

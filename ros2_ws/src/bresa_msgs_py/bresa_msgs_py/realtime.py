@@ -10,6 +10,7 @@ threads) keep theirs. Needs CAP_SYS_NICE (root, or an ``rtprio`` limit in
 Linux's RT throttling (``kernel.sched_rt_runtime_us``, 95% by default) keeps a spinning FIFO thread from
 starving the machine.
 """
+
 from __future__ import annotations
 
 import os
@@ -36,8 +37,10 @@ def configure_sched_fifo(priority: int) -> str | None:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread
     except PermissionError:
-        return (f"no permission for SCHED_FIFO priority {priority} (needs CAP_SYS_NICE or an rtprio limit); "
-                "running with the default scheduler")
+        return (
+            f"no permission for SCHED_FIFO priority {priority} (needs CAP_SYS_NICE or an rtprio limit); "
+            "running with the default scheduler"
+        )
     except OSError as exc:
         return f"SCHED_FIFO priority {priority} refused: {exc}; running with the default scheduler"
     return None

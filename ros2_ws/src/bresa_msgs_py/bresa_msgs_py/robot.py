@@ -4,6 +4,7 @@ They travel on the messages the Franka driver, the F/T sensor driver and ros2_co
 (sensor_msgs/JointState, geometry_msgs/WrenchStamped, std_msgs/Float64MultiArray), so the controller
 runs unchanged against the simulator or the real arm.
 """
+
 from __future__ import annotations
 
 import array
@@ -13,8 +14,17 @@ import numpy as np
 
 from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import (
-    MAX_STAMP_NS, ContractError, Record, count, from_stamp, require_type, text, to_stamp, vector,
+    MAX_STAMP_NS,
+    ContractError,
+    Record,
+    count,
+    from_stamp,
+    require_type,
+    text,
+    to_stamp,
+    vector,
 )
+
 
 def doubles(values: np.ndarray) -> array.array:
     """A float64 array as the array.array('d') that a float64[] message field stores: assigned as is
@@ -79,8 +89,14 @@ class JointState(Record):
         from sensor_msgs.msg import JointState as JointStateMsg
 
         require_type(msg, JointStateMsg)
-        return cls._read(from_stamp(msg.header.stamp), tuple(msg.name), np.array(msg.position, dtype=np.float64),
-                         np.array(msg.velocity, dtype=np.float64), np.array(msg.effort, dtype=np.float64), names)
+        return cls._read(
+            from_stamp(msg.header.stamp),
+            tuple(msg.name),
+            np.array(msg.position, dtype=np.float64),
+            np.array(msg.velocity, dtype=np.float64),
+            np.array(msg.effort, dtype=np.float64),
+            names,
+        )
 
     def to_cdr(self) -> bytes:
         """The serialized sensor_msgs/JointState of ``to_msg`` (for a raw publisher, ``bresa_msgs_py.cdr``)."""
@@ -94,8 +110,15 @@ class JointState(Record):
         return cls._read(*cdr.read_joint_state(data), names)
 
     @classmethod
-    def _read(cls, stamp_ns: int, msg_names: tuple[str, ...], position: np.ndarray, velocity: np.ndarray,
-              effort: np.ndarray, names: tuple[str, ...]) -> "JointState":
+    def _read(
+        cls,
+        stamp_ns: int,
+        msg_names: tuple[str, ...],
+        position: np.ndarray,
+        velocity: np.ndarray,
+        effort: np.ndarray,
+        names: tuple[str, ...],
+    ) -> "JointState":
         """The record of a message's fields; the float64 arrays are the caller's to give (they are kept)."""
         key = (msg_names, names)
         pick = _LAYOUTS.get(key)
@@ -118,8 +141,13 @@ class JointState(Record):
         for values in (position, velocity, effort):
             values.setflags(write=False)
         record = object.__new__(cls)  # the fields are checked above: no second pass through __post_init__
-        for field, value in (("stamp_ns", stamp_ns), ("position", position), ("velocity", velocity),
-                             ("effort", effort), ("names", names)):
+        for field, value in (
+            ("stamp_ns", stamp_ns),
+            ("position", position),
+            ("velocity", velocity),
+            ("effort", effort),
+            ("names", names),
+        ):
             object.__setattr__(record, field, value)
         return record
 
@@ -150,8 +178,12 @@ _MAX_LAYOUTS = 64
 def _layout(msg_names: tuple[str, ...], names: tuple[str, ...]) -> slice | list[int]:
     """The indices of ``names`` in ``msg_names``; ContractError on repeated or missing joints, or on
     ``names`` that are not N_JOINTS unique strings."""
-    if not isinstance(names, tuple) or len(names) != N_JOINTS or not all(isinstance(n, str) for n in names) \
-            or len(set(names)) != N_JOINTS:
+    if (
+        not isinstance(names, tuple)
+        or len(names) != N_JOINTS
+        or not all(isinstance(n, str) for n in names)
+        or len(set(names)) != N_JOINTS
+    ):
         raise ContractError(f"names must be {N_JOINTS} unique str, got {names!r}")
     index = {name: i for i, name in enumerate(msg_names)}
     if len(index) != len(msg_names):

@@ -3,6 +3,7 @@
 After ``colcon build`` the data is in the install tree and found through the ament index; in a pip
 editable install it is the package's source folder. Both are tried, in that order.
 """
+
 from __future__ import annotations
 
 import importlib.util

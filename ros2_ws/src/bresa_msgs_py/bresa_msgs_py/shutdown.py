@@ -8,6 +8,7 @@ C++ at interpreter exit, aborted the process (exit -6): seen once in the sim-res
 The handler also works in two steps (wake the waits, then shut the contexts down), so a node's thread
 can see an rclpy call fail while ``ok()`` is still true; ``shutting_down`` gives it a moment to tell.
 """
+
 from __future__ import annotations
 
 import time
@@ -27,7 +28,7 @@ def shutdown_rclpy(context: rclpy.context.Context | None = None) -> None:
         else:
             context.try_shutdown()
     except _rclpy.RCLError:
-        if (context.ok() if context is not None else rclpy.ok()):
+        if context.ok() if context is not None else rclpy.ok():
             raise  # not the race: a real failure
 
 
@@ -44,8 +45,9 @@ def shutting_down(context: rclpy.context.Context | None = None, grace_s: float =
 
 
 @contextmanager
-def quiet_on_shutdown(context: rclpy.context.Context | None = None,
-                      closing: Callable[[], bool] = lambda: False) -> Iterator[None]:
+def quiet_on_shutdown(
+    context: rclpy.context.Context | None = None, closing: Callable[[], bool] = lambda: False
+) -> Iterator[None]:
     """Run a spin or loop of a node, ending it quietly when rclpy shuts down (Ctrl-C, SIGTERM, ``closing()``
     true: the caller's own close) and raising anything else: a callback or publish that fails because the
     context goes away under it is the shutdown's doing, not an error."""

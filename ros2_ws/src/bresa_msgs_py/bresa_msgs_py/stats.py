@@ -4,6 +4,7 @@ Written whole or not at all (``atomic_write``: a temporary file, fsynced, rename
 reads it after the node has exited, and a node killed while writing leaves the previous file, never half
 a one.
 """
+
 from __future__ import annotations
 
 import json

@@ -5,6 +5,7 @@ suppressed: it can cost more than a whole control tick. A fault that repeats eve
 joint states, a malformed message on every sample) asks a ``Throttle`` first and logs only when it
 says so, with the number of repeats it held back.
 """
+
 from __future__ import annotations
 
 import time

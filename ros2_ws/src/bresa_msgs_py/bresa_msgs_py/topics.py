@@ -1,4 +1,5 @@
 """Default topic names of the Bresa node graph (every node takes them as parameters ``topics.<key>``)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -56,7 +57,7 @@ class TopicNames:
         rclpy Parameters. Raises ValueError naming an unknown key."""
         overrides = {}
         for key, value in params.items():
-            name = key[len(PARAMETER_PREFIX) + 1:] if key.startswith(PARAMETER_PREFIX + ".") else key
+            name = key[len(PARAMETER_PREFIX) + 1 :] if key.startswith(PARAMETER_PREFIX + ".") else key
             if name not in cls.keys():
                 raise ValueError(f"unknown topic parameter {key!r}; known: {list(cls.keys())}")
             overrides[name] = getattr(value, "value", value)

@@ -1,4 +1,5 @@
 """Shared helpers: the wire round trip of a message through its CDR serialization."""
+
 import pytest
 
 

@@ -1,5 +1,6 @@
 """The one atomic writer (``bresa_msgs_py.atomic_write``) on a really full and a really read-only file
 system: a small tmpfs mounted for the test (root only: ``chmod`` does not stop root, a read-only mount does)."""
+
 import errno
 import json
 import os
@@ -19,8 +20,9 @@ def tmpfs(where: Path, size: str):
     if os.geteuid() != 0:
         pytest.skip("mounting a small tmpfs needs root (a full or read-only file system cannot be made otherwise)")
     where.mkdir(parents=True, exist_ok=True)
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True,
-                          text=True, check=False)
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True, text=True, check=False
+    )
     if done.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
     try:

@@ -1,4 +1,5 @@
 """The serialized 1 kHz messages (``bresa_msgs_py.cdr``) against rclpy's own serialization, both ways."""
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
@@ -19,6 +20,8 @@ def same_up_to_padding(ours: bytes, theirs: bytes) -> bool:
     """Equal but where ours has a zero: CDR leaves padding undefined (rclpy's holds whatever the buffer
     held) and ours is zeros. The callers also check that the bytes deserialize to the same message."""
     return len(ours) == len(theirs) and all(a == b or a == 0 for a, b in zip(ours, theirs))
+
+
 STAMP = 1_234_567_891_011
 
 
@@ -61,8 +64,12 @@ def test_bad_joint_state_bytes_are_rejected_as_their_messages_are():
     with pytest.raises(ContractError, match="position must be finite"):
         JointState.from_cdr(serialize_message(msg))
     data = joint_state().to_cdr()
-    for bad, match in ((data[:-9], "truncated"), (b"", "not a CDR message"), (b"\x07\x07" + data[2:], "not a CDR"),
-                       (data[:4] + b"\xff\xff\xff\xff" + data[8:], "stamp.sec must be >= 0")):
+    for bad, match in (
+        (data[:-9], "truncated"),
+        (b"", "not a CDR message"),
+        (b"\x07\x07" + data[2:], "not a CDR"),
+        (data[:4] + b"\xff\xff\xff\xff" + data[8:], "stamp.sec must be >= 0"),
+    ):
         with pytest.raises(ContractError, match=match):
             JointState.from_cdr(bad)
     wrench = Wrench(STAMP, "ft", np.zeros(3), np.zeros(3)).to_cdr()
@@ -76,6 +83,7 @@ def test_big_endian_cdr_reads_too():
     w.buf[:2] = b"\x00\x00"
     buf = bytearray(w.buf)
     import struct
+
     buf += struct.pack(">iI", 3, 4) + struct.pack(">I", 3) + b"ft\x00" + b"\x00"  # to 16: 8-aligned
     buf += struct.pack(">6d", 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
     w = Wrench.from_cdr(bytes(buf))
@@ -102,8 +110,10 @@ def test_an_effort_command_serializes_as_rclpy_does_and_reads_any_layout():
     assert EffortCommand.from_msg(deserialize_message(data, Float64MultiArray)) == cmd
     assert same_up_to_padding(data, serialize_message(cmd.to_msg()))
     msg = cmd.to_msg()
-    msg.layout.dim = [MultiArrayDimension(label="joints", size=7, stride=7), MultiArrayDimension(label="x", size=1,
-                                                                                               stride=1)]
+    msg.layout.dim = [
+        MultiArrayDimension(label="joints", size=7, stride=7),
+        MultiArrayDimension(label="x", size=1, stride=1),
+    ]
     msg.layout.data_offset = 3
     assert EffortCommand.from_cdr(serialize_message(msg)) == cmd
     for values, match in (([0.0] * 6, "7"), ([float("nan")] + [0.0] * 6, "finite")):
@@ -115,6 +125,7 @@ def test_an_effort_command_serializes_as_rclpy_does_and_reads_any_layout():
 
 def test_an_effort_command_with_an_empty_layout_is_read_at_its_fixed_offset(monkeypatch):
     """The controller's commands (and rclpy's, with padding bytes it leaves as they fall) skip the parser."""
+
     def no_parser(*args):
         raise AssertionError("parsed field by field")
 
@@ -143,9 +154,12 @@ def test_corrupted_bytes_parse_or_raise_a_contract_error_never_another():
     rng = np.random.default_rng(7)
     msg = joint_state().to_msg()
     msg.name = list(reversed(PANDA_JOINTS))  # the field-by-field parse, not only the known layout
-    samples = [(JointState.from_cdr, joint_state().to_cdr()), (JointState.from_cdr, serialize_message(msg)),
-               (Wrench.from_cdr, Wrench(STAMP, "ft", np.ones(3), np.ones(3)).to_cdr()),
-               (EffortCommand.from_cdr, EffortCommand(np.ones(7)).to_cdr())]
+    samples = [
+        (JointState.from_cdr, joint_state().to_cdr()),
+        (JointState.from_cdr, serialize_message(msg)),
+        (Wrench.from_cdr, Wrench(STAMP, "ft", np.ones(3), np.ones(3)).to_cdr()),
+        (EffortCommand.from_cdr, EffortCommand(np.ones(7)).to_cdr()),
+    ]
     for read, data in samples:
         for cut in range(len(data)):
             try:

@@ -1,11 +1,20 @@
 """The shared checks and the time stamp conversion."""
+
 import math
 
 import numpy as np
 import pytest
 
 from bresa_msgs_py.contract import (
-    MAX_STAMP_NS, ContractError, count, flag, from_stamp, real, text, to_stamp, vector,
+    MAX_STAMP_NS,
+    ContractError,
+    count,
+    flag,
+    from_stamp,
+    real,
+    text,
+    to_stamp,
+    vector,
 )
 
 
@@ -22,13 +31,16 @@ def test_vector_is_a_read_only_float64_copy():
         v[0] = 5.0
 
 
-@pytest.mark.parametrize("value, match", [
-    ([1.0, 2.0], r"force must have shape \(3,\), got shape \(2,\)"),
-    ([[1.0, 2.0, 3.0]], r"force must have shape \(3,\)"),
-    ([1.0, math.nan, 3.0], r"force must be finite, got \[1.0, nan, 3.0\]"),
-    ([1.0, math.inf, 3.0], r"force must be finite"),
-    (["a", "b", "c"], r"force must be 3 numbers"),
-])
+@pytest.mark.parametrize(
+    "value, match",
+    [
+        ([1.0, 2.0], r"force must have shape \(3,\), got shape \(2,\)"),
+        ([[1.0, 2.0, 3.0]], r"force must have shape \(3,\)"),
+        ([1.0, math.nan, 3.0], r"force must be finite, got \[1.0, nan, 3.0\]"),
+        ([1.0, math.inf, 3.0], r"force must be finite"),
+        (["a", "b", "c"], r"force must be 3 numbers"),
+    ],
+)
 def test_vector_rejects(value, match):
     with pytest.raises(ContractError, match=match):
         vector("force", value, 3)

@@ -1,4 +1,5 @@
 """ActionCommand, ReflexEvent, ActionResult and CriticUpdate through their ROS messages and the wire."""
+
 import math
 
 import numpy as np
@@ -7,8 +8,19 @@ from std_msgs.msg import Float64MultiArray, String
 
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (
-    ACTION_FIELDS, REASONS, REFLEX_FIELDS, RESULT_FIELDS, SEGMENT_FIELDS, SEGMENT_WIDTH, ActionCommand, ActionLimits,
-    ActionResult, CriticUpdate, ReflexEvent, segment_fields, segment_row,
+    ACTION_FIELDS,
+    REASONS,
+    REFLEX_FIELDS,
+    RESULT_FIELDS,
+    SEGMENT_FIELDS,
+    SEGMENT_WIDTH,
+    ActionCommand,
+    ActionLimits,
+    ActionResult,
+    CriticUpdate,
+    ReflexEvent,
+    segment_fields,
+    segment_row,
 )
 
 STATE = np.linspace(-1.0, 1.0, 12)
@@ -34,8 +46,7 @@ def test_action_command_round_trip(wire):
 
 
 def test_reflex_event_round_trip(wire):
-    event = ReflexEvent(7, 0.83, [0.001, 0.002, 500.0, 600.0], [0.004, -0.001, 500.0, 600.0],
-                        1_717_171_717_123_456_789)
+    event = ReflexEvent(7, 0.83, [0.001, 0.002, 500.0, 600.0], [0.004, -0.001, 500.0, 600.0], 1_717_171_717_123_456_789)
     msg = event.to_msg()
     assert labels(msg) == list(REFLEX_FIELDS)
     assert list(msg.data[-2:]) == [1_717_171_717.0, 123_456_789.0]
@@ -48,8 +59,16 @@ def test_reflex_event_round_trip(wire):
 
 @pytest.mark.parametrize("reason", REASONS)
 def test_action_result_round_trip(reason, wire):
-    result = ActionResult(2**40, [0.01, 0.0, 300.0, 1000.0], STATE, reason == "violation", reason == "success",
-                          reason, 17, "solver diverged: |tau| = 1e9" if reason == "error" else "")
+    result = ActionResult(
+        2**40,
+        [0.01, 0.0, 300.0, 1000.0],
+        STATE,
+        reason == "violation",
+        reason == "success",
+        reason,
+        17,
+        "solver diverged: |tau| = 1e9" if reason == "error" else "",
+    )
     msg = result.to_msg()
     assert labels(msg)[:-1] == [*RESULT_FIELDS, ("segments", 0)]
     assert msg.layout.dim[-1].label == "error:" + result.error and msg.layout.dim[-1].size == 0
@@ -87,8 +106,15 @@ def test_action_result_carries_the_segments(wire):
         np.testing.assert_array_equal(first["state"], rows[0, :12])
         np.testing.assert_array_equal(first["next_minor_action"], rows[0, 31:])
         assert (first["cost"][0], first["continued"][0]) == (0.0, 1.0)
-    assert [label for label, _ in SEGMENT_FIELDS] == ["state", "minor_action", "next_state", "cost", "success",
-                                                       "continued", "next_minor_action"]
+    assert [label for label, _ in SEGMENT_FIELDS] == [
+        "state",
+        "minor_action",
+        "next_state",
+        "cost",
+        "success",
+        "continued",
+        "next_minor_action",
+    ]
     bad = rows.copy()
     bad[0, 28] = 0.5
     with pytest.raises(ContractError, match="cost, success and continued must be 0 or 1"):
@@ -142,29 +168,35 @@ def tampered(kind, index=None, value=None, dims=None):
 DECODE = {"action": ActionCommand.from_msg, "reflex": ReflexEvent.from_msg, "result": ActionResult.from_msg}
 
 
-@pytest.mark.parametrize("kind, msg, match", [
-    ("action", tampered("action", 1, math.nan), r"dp must be finite, got \[nan, 0.0\]"),
-    ("action", tampered("action", 3, math.inf), "K1 must be finite, got inf"),
-    ("action", tampered("action", 0, -1.0), r"seq must be in \[0, "),
-    ("action", tampered("action", 0, 1.5), "seq must be an integer, got 1.5"),
-    ("action", tampered("action", 5, 0.5), r"recovery must be a bool \(or 0/1\), got 0.5"),
-    ("action", good("reflex").to_msg(), r"ActionCommand layout must be \[\('seq', 1\), \('dp', 2\)"),
-    ("action", tampered("action", dims=lambda d: d[:-1]), "ActionCommand layout must be"),
-    ("action", Float64MultiArray(data=[1.0, 0.0, 0.0, 500.0, 500.0, 0.0]), "ActionCommand layout must be"),
-    ("action", String(data="{}"), "expected a std_msgs.msg._float64_multi_array.Float64MultiArray"),
-    ("reflex", tampered("reflex", 1, math.nan), "risk must be finite, got nan"),
-    ("reflex", tampered("reflex", 2, math.inf), r"minor_action must be finite"),
-    ("reflex", tampered("reflex", 9, math.nan), r"executed_action must be finite"),
-    ("reflex", tampered("reflex", 11, 1e9), r"stamp.nanosec must be in \[0, 999999999\]"),
-    ("result", tampered("result", 19, 7.0), r"reason must be in \[0, 6\], got 7"),
-    ("result", tampered("result", 19, -1.0), r"reason must be in \[0, 6\], got -1"),
-    ("result", tampered("result", 8, math.nan), r"state must be finite"),
-    ("result", tampered("result", 17, 2.0), r"cost must be a bool \(or 0/1\), got 2.0"),
-    ("result", tampered("result", 20, 0.5), "minor_steps must be an integer, got 0.5"),
-    ("result", tampered("result", dims=lambda d: d[:-1]), r"ActionResult layout must be .*\(\+1 labels\)"),
-    ("result", tampered("result", dims=lambda d: [*d[:-1], type(d[0])(label="oops")]),
-     "ActionResult's last dim must be a zero-size 'error:' label, got 'oops'"),
-])
+@pytest.mark.parametrize(
+    "kind, msg, match",
+    [
+        ("action", tampered("action", 1, math.nan), r"dp must be finite, got \[nan, 0.0\]"),
+        ("action", tampered("action", 3, math.inf), "K1 must be finite, got inf"),
+        ("action", tampered("action", 0, -1.0), r"seq must be in \[0, "),
+        ("action", tampered("action", 0, 1.5), "seq must be an integer, got 1.5"),
+        ("action", tampered("action", 5, 0.5), r"recovery must be a bool \(or 0/1\), got 0.5"),
+        ("action", good("reflex").to_msg(), r"ActionCommand layout must be \[\('seq', 1\), \('dp', 2\)"),
+        ("action", tampered("action", dims=lambda d: d[:-1]), "ActionCommand layout must be"),
+        ("action", Float64MultiArray(data=[1.0, 0.0, 0.0, 500.0, 500.0, 0.0]), "ActionCommand layout must be"),
+        ("action", String(data="{}"), "expected a std_msgs.msg._float64_multi_array.Float64MultiArray"),
+        ("reflex", tampered("reflex", 1, math.nan), "risk must be finite, got nan"),
+        ("reflex", tampered("reflex", 2, math.inf), r"minor_action must be finite"),
+        ("reflex", tampered("reflex", 9, math.nan), r"executed_action must be finite"),
+        ("reflex", tampered("reflex", 11, 1e9), r"stamp.nanosec must be in \[0, 999999999\]"),
+        ("result", tampered("result", 19, 7.0), r"reason must be in \[0, 6\], got 7"),
+        ("result", tampered("result", 19, -1.0), r"reason must be in \[0, 6\], got -1"),
+        ("result", tampered("result", 8, math.nan), r"state must be finite"),
+        ("result", tampered("result", 17, 2.0), r"cost must be a bool \(or 0/1\), got 2.0"),
+        ("result", tampered("result", 20, 0.5), "minor_steps must be an integer, got 0.5"),
+        ("result", tampered("result", dims=lambda d: d[:-1]), r"ActionResult layout must be .*\(\+1 labels\)"),
+        (
+            "result",
+            tampered("result", dims=lambda d: [*d[:-1], type(d[0])(label="oops")]),
+            "ActionResult's last dim must be a zero-size 'error:' label, got 'oops'",
+        ),
+    ],
+)
 def test_event_rejects(kind, msg, match):
     with pytest.raises(ContractError, match=match):
         DECODE[kind](msg)
@@ -209,16 +241,19 @@ def test_event_constructors_reject():
         CriticUpdate("", 0)
 
 
-@pytest.mark.parametrize("data, match", [
-    ("not json", "CriticUpdate data must be JSON, got 'not json'"),
-    ('{"path": "/q.pt"}', "must be an object with keys path and version"),
-    ('{"path": "/q.pt", "version": 1, "extra": 2}', "must be an object with keys path and version"),
-    ('[1, 2]', "must be an object with keys path and version"),
-    ('{"path": "/q.pt", "version": 1.0}', "version must be an integer, got 1.0"),
-    ('{"path": "/q.pt", "version": true}', "version must be an integer, got True"),
-    ('{"path": 5, "version": 1}', "path must be a str, got 5"),
-    ("[" * 100_000, r"CriticUpdate data must be JSON, got '\[\[\["),  # too deep for json: RecursionError
-])
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ("not json", "CriticUpdate data must be JSON, got 'not json'"),
+        ('{"path": "/q.pt"}', "must be an object with keys path and version"),
+        ('{"path": "/q.pt", "version": 1, "extra": 2}', "must be an object with keys path and version"),
+        ("[1, 2]", "must be an object with keys path and version"),
+        ('{"path": "/q.pt", "version": 1.0}', "version must be an integer, got 1.0"),
+        ('{"path": "/q.pt", "version": true}', "version must be an integer, got True"),
+        ('{"path": 5, "version": 1}', "path must be a str, got 5"),
+        ("[" * 100_000, r"CriticUpdate data must be JSON, got '\[\[\["),  # too deep for json: RecursionError
+    ],
+)
 def test_critic_update_rejects(data, match):
     with pytest.raises(ContractError, match=match):
         CriticUpdate.from_msg(String(data=data))
@@ -247,6 +282,13 @@ def test_action_limits():
 
 def test_field_orders_are_the_documented_ones():
     assert ACTION_FIELDS == (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1))
-    assert RESULT_FIELDS == (("seq", 1), ("executed_action", 4), ("state", 12), ("cost", 1), ("success", 1),
-                             ("reason", 1), ("minor_steps", 1))
+    assert RESULT_FIELDS == (
+        ("seq", 1),
+        ("executed_action", 4),
+        ("state", 12),
+        ("cost", 1),
+        ("success", 1),
+        ("reason", 1),
+        ("minor_steps", 1),
+    )
     assert REASONS[:5] == ("target_reached", "timeout", "reflex", "violation", "success")

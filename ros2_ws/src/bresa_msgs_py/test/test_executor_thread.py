@@ -1,6 +1,7 @@
 """The slow side of every node: callbacks run on the executor's own thread until ``stop``; a failure caused
 by the shutdown ends a loop quietly, a real one is raised by ``quiet_on_shutdown``, and in an executor
 thread's callback it is logged and the thread goes on."""
+
 import os
 import threading
 import time

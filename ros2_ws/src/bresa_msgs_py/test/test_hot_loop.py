@@ -1,5 +1,6 @@
 """The hot loop: its subscriptions' callbacks run in the spinning thread, in creation order, without an
 executor; ``wake`` from another thread ends a wait; a shut-down context ends ``spin``; its node is hidden."""
+
 import os
 import threading
 import time
@@ -25,8 +26,12 @@ def test_hot_loop_dispatches_wakes_and_stops():
     talker = Node("talker", context=context, use_global_arguments=False)
     hot = HotLoop(owner)
     got, threads = [], set()
-    hot.create_subscription(String, "/hot_test/remapped", lambda m: (got.append(("a", m.data)),
-                                                              threads.add(threading.get_ident())), sensor_qos())
+    hot.create_subscription(
+        String,
+        "/hot_test/remapped",
+        lambda m: (got.append(("a", m.data)), threads.add(threading.get_ident())),
+        sensor_qos(),
+    )
     hot.create_subscription(Float64MultiArray, "/hot_test/b", lambda m: got.append(("b", list(m.data))), sensor_qos())
     pub_a = talker.create_publisher(String, "/hot_test/a", sensor_qos())
     pub_b = talker.create_publisher(Float64MultiArray, "/hot_test/b", sensor_qos())

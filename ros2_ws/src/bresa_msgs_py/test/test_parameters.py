@@ -1,5 +1,6 @@
 """A parameter given to a node (``-p``, a params file) that the node does not declare is named, so that
 a misspelt one is an error and not a silent default (real rclpy, a node of its own domain)."""
+
 import os
 
 import pytest
@@ -16,8 +17,10 @@ def test_undeclared_parameters_are_named_from_the_command_line_and_a_params_file
     from bresa_msgs_py.parameters import require_declared, undeclared_overrides
 
     params = tmp_path / "params.yaml"
-    params.write_text("/probe:\n  ros__parameters:\n    speed: 0.05\n    actoin_time: 1.5\n"
-                      "/other_node:\n  ros__parameters:\n    not_for_the_probe: 1\n")
+    params.write_text(
+        "/probe:\n  ros__parameters:\n    speed: 0.05\n    actoin_time: 1.5\n"
+        "/other_node:\n  ros__parameters:\n    not_for_the_probe: 1\n"
+    )
     rclpy.init(args=["--ros-args", "--params-file", str(params), "-p", "topics.wrench:=/ft", "-p", "mode:=lockstep"])
     try:
         node = Node("probe")
@@ -41,8 +44,10 @@ def test_undeclared_parameters_are_named_from_the_command_line_and_a_params_file
         assert node.declare_parameter("late", 1).value == 1
         # a params file section for a misspelling of the node's name (another node's is left alone)
         misspelt = tmp_path / "misspelt.yaml"
-        misspelt.write_text("/prboe:\n  ros__parameters:\n    speed: 0.5\n/bresa_sim:\n  ros__parameters: {}\n"
-                            "/probe_dry:\n  ros__parameters: {}\n/robot2/probe:\n  ros__parameters: {}\n")
+        misspelt.write_text(
+            "/prboe:\n  ros__parameters:\n    speed: 0.5\n/bresa_sim:\n  ros__parameters: {}\n"
+            "/probe_dry:\n  ros__parameters: {}\n/robot2/probe:\n  ros__parameters: {}\n"
+        )
         with pytest.raises(ValueError, match=r"section .*misspelt.yaml: /prboe is not /probe.*misspelt\?"):
             require_declared(node, argv=["probe", "--ros-args", "--params-file", str(misspelt)])
         misspelt.write_text(misspelt.read_text().replace("/prboe:", "/probe:"))  # the rest: other nodes' sections

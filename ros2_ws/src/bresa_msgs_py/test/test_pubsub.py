@@ -4,6 +4,7 @@ The publisher latches a CriticUpdate before any subscriber exists, waits for the
 then sends one ActionCommand; the subscriber must receive the command intact and, joining late, the
 critic update (TRANSIENT_LOCAL).
 """
+
 import os
 import subprocess
 import sys
@@ -58,8 +59,11 @@ def test_action_command_crosses_processes_intact(monkeypatch):
     from bresa_msgs_py.qos import critic_qos, event_qos
     from bresa_msgs_py.topics import TopicNames
 
-    env = {"ROS_DOMAIN_ID": DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-           "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}
+    env = {
+        "ROS_DOMAIN_ID": DOMAIN_ID,
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+    }
     for key, value in env.items():
         monkeypatch.setenv(key, value)
     context = rclpy.Context()
@@ -74,19 +78,22 @@ def test_action_command_crosses_processes_intact(monkeypatch):
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         actions, critics = [], []
-        node.create_subscription(Float64MultiArray, names.action,
-                                 lambda m: actions.append(ActionCommand.from_msg(m)), event_qos())
+        node.create_subscription(
+            Float64MultiArray, names.action, lambda m: actions.append(ActionCommand.from_msg(m)), event_qos()
+        )
 
         publisher = subprocess.Popen(
             [sys.executable, "-c", PUBLISHER, *(f"{k}={v}" for k, v in TOPICS.items())],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
             env={**os.environ, **env, "PYTHONPATH": os.pathsep.join(sys.path)},
         )
         assert spin_until(executor, lambda: actions or publisher.poll() is not None, 8.0), "no ActionCommand"
         assert publisher.poll() is None, publisher.communicate()[1]
         # join the critic topic late: TRANSIENT_LOCAL must hand over the update published before
-        node.create_subscription(String, names.critic, lambda m: critics.append(CriticUpdate.from_msg(m)),
-                                 critic_qos())
+        node.create_subscription(String, names.critic, lambda m: critics.append(CriticUpdate.from_msg(m)), critic_qos())
         assert spin_until(executor, lambda: critics, 5.0), "late joiner missed the latched CriticUpdate"
     finally:
         if publisher is not None:

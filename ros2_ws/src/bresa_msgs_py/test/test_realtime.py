@@ -1,4 +1,5 @@
 """SCHED_FIFO for a node's 1 kHz thread (``bresa_msgs_py.realtime``), on this machine's real scheduler."""
+
 import os
 import threading
 

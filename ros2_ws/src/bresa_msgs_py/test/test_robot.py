@@ -1,4 +1,5 @@
 """JointState, Wrench and EffortCommand through their ROS messages and the wire."""
+
 import math
 
 import numpy as np
@@ -67,17 +68,20 @@ def test_joint_state_empty_effort_reads_as_nan():
     np.testing.assert_array_equal(js.position, Q)
 
 
-@pytest.mark.parametrize("msg, match", [
-    (driver_msg(PANDA_JOINTS[:6], Q[:6], DQ[:6], TAU[:6]), r"name lacks joints \['panda_joint7'\]"),
-    (driver_msg(PANDA_JOINTS, Q[:6], DQ, TAU), "position has 6 values for 7 joint names"),
-    (driver_msg(PANDA_JOINTS, Q, [], TAU), "velocity has 0 values for 7 joint names"),
-    (driver_msg(PANDA_JOINTS, Q, DQ, TAU[:3]), "effort has 3 values for 7 joint names"),
-    (driver_msg((*PANDA_JOINTS, "panda_joint1"), [*Q, 0.0], [*DQ, 0.0], [*TAU, 0.0]), "name has repeated joints"),
-    (driver_msg(PANDA_JOINTS, [*Q[:6], math.nan], DQ, TAU), r"position must be finite, got \[.*nan\]"),
-    (driver_msg(PANDA_JOINTS, Q, [math.inf, *DQ[1:]], TAU), r"velocity must be finite, got \[inf"),
-    (driver_msg(PANDA_JOINTS, Q, DQ, TAU, sec=-1), "stamp.sec must be >= 0, got -1"),
-    (WrenchStamped(), "expected a sensor_msgs.msg._joint_state.JointState, got WrenchStamped"),
-])
+@pytest.mark.parametrize(
+    "msg, match",
+    [
+        (driver_msg(PANDA_JOINTS[:6], Q[:6], DQ[:6], TAU[:6]), r"name lacks joints \['panda_joint7'\]"),
+        (driver_msg(PANDA_JOINTS, Q[:6], DQ, TAU), "position has 6 values for 7 joint names"),
+        (driver_msg(PANDA_JOINTS, Q, [], TAU), "velocity has 0 values for 7 joint names"),
+        (driver_msg(PANDA_JOINTS, Q, DQ, TAU[:3]), "effort has 3 values for 7 joint names"),
+        (driver_msg((*PANDA_JOINTS, "panda_joint1"), [*Q, 0.0], [*DQ, 0.0], [*TAU, 0.0]), "name has repeated joints"),
+        (driver_msg(PANDA_JOINTS, [*Q[:6], math.nan], DQ, TAU), r"position must be finite, got \[.*nan\]"),
+        (driver_msg(PANDA_JOINTS, Q, [math.inf, *DQ[1:]], TAU), r"velocity must be finite, got \[inf"),
+        (driver_msg(PANDA_JOINTS, Q, DQ, TAU, sec=-1), "stamp.sec must be >= 0, got -1"),
+        (WrenchStamped(), "expected a sensor_msgs.msg._joint_state.JointState, got WrenchStamped"),
+    ],
+)
 def test_joint_state_rejects(msg, match):
     with pytest.raises(ContractError, match=match):
         JointState.from_msg(msg)

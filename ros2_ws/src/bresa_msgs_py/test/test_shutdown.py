@@ -1,5 +1,6 @@
 """Shutting rclpy down at the end of a node's main: quiet when the SIGINT handler got there first; and
 telling a failure caused by a shutdown in progress from a real one."""
+
 import threading
 
 import pytest
@@ -48,4 +49,3 @@ def test_shutting_down_waits_a_moment_for_a_shutdown_in_progress():
     threading.Timer(0.02, context.try_shutdown).start()  # the handler's second step, a moment later
     assert shutting_down(context, grace_s=2.0)
     assert shutting_down(context, grace_s=0.0)
-

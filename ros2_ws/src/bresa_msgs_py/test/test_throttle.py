@@ -1,4 +1,5 @@
 """The nodes' log throttle: once per period, counting what it held back."""
+
 import pytest
 
 from bresa_msgs_py.throttle import Throttle

@@ -1,4 +1,5 @@
 """TopicNames from parameters, and the QoS profile of every topic."""
+
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
@@ -13,7 +14,12 @@ def test_defaults_are_the_module_constants():
     assert names.wrench == topics.WRENCH == "/ft_sensor/wrench"
     assert names.effort_commands == topics.EFFORT_COMMANDS
     assert (names.action, names.reflex, names.action_result, names.critic, names.clock) == (
-        "/bresa/action", "/bresa/reflex", "/bresa/action_result", "/bresa/critic", "/clock")
+        "/bresa/action",
+        "/bresa/reflex",
+        "/bresa/action_result",
+        "/bresa/critic",
+        "/clock",
+    )
     assert names.parameters()["topics.joint_states"] == "/joint_states"
     assert len(names.parameters()) == len(TopicNames.keys()) == 8
 
@@ -26,14 +32,17 @@ def test_from_parameters_overrides_given_keys_only():
     assert TopicNames.from_parameters(names.parameters()) == names
 
 
-@pytest.mark.parametrize("params, match", [
-    ({"topics.joint_state": "/js"}, "unknown topic parameter 'topics.joint_state'"),
-    ({"odom": "/odom"}, "unknown topic parameter 'odom'"),
-    ({"action": ""}, "topic topics.action is not a valid ROS topic name: ''"),
-    ({"action": "/bresa//action"}, "not a valid ROS topic name"),
-    ({"action": "/bresa/1action"}, "not a valid ROS topic name"),
-    ({"action": 5}, "not a valid ROS topic name: 5"),
-])
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"topics.joint_state": "/js"}, "unknown topic parameter 'topics.joint_state'"),
+        ({"odom": "/odom"}, "unknown topic parameter 'odom'"),
+        ({"action": ""}, "topic topics.action is not a valid ROS topic name: ''"),
+        ({"action": "/bresa//action"}, "not a valid ROS topic name"),
+        ({"action": "/bresa/1action"}, "not a valid ROS topic name"),
+        ({"action": 5}, "not a valid ROS topic name: 5"),
+    ],
+)
 def test_from_parameters_rejects(params, match):
     with pytest.raises(ValueError, match=match):
         TopicNames.from_parameters(params)
@@ -56,7 +65,11 @@ def test_sensor_streams_are_reliable(key):
 def test_event_critic_and_clock_profiles():
     for q in (qos_for("action"), qos_for("reflex"), qos_for("action_result"), event_qos()):
         assert (q.reliability, q.history, q.depth, q.durability) == (
-            ReliabilityPolicy.RELIABLE, HistoryPolicy.KEEP_LAST, 10, DurabilityPolicy.VOLATILE)
+            ReliabilityPolicy.RELIABLE,
+            HistoryPolicy.KEEP_LAST,
+            10,
+            DurabilityPolicy.VOLATILE,
+        )
     q = critic_qos()
     assert (q.reliability, q.depth, q.durability) == (ReliabilityPolicy.RELIABLE, 1, DurabilityPolicy.TRANSIENT_LOCAL)
     q = clock_qos()

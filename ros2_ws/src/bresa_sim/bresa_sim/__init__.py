@@ -2,6 +2,7 @@
 
 Importing the package registers them with Gymnasium as ``Bresa/Nav-v0`` and ``Bresa/Maze-v0``
 (``bresa_sim.gym_registration``)."""
+
 from bresa_sim.gym_registration import register_envs
 
 register_envs()

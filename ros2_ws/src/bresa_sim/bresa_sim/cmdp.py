@@ -6,6 +6,7 @@ makes the same loop check every minor action (Algorithm 1) until ``set_reflex(No
 wrapper a user puts around it, since a wrapper passes ``step(a)`` on as it is. The cost c is returned
 beside the reward, in ``info["cost"]``, as in safety-gymnasium.
 """
+
 from __future__ import annotations
 
 import abc
@@ -17,7 +18,6 @@ import numpy as np
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop
 from bresa_controller.reflex import Reflex
-
 
 REFLEX_ONLY = {"reflex_only": True}
 """``dataclasses.field`` metadata of an env config field that changes only what the reflex is asked (the
@@ -34,8 +34,11 @@ def collection_fields(config: Any) -> dict[str, Any]:
     """An env config's fields (``dataclasses.asdict``) that data collected without a reflex depends on:
     all but those marked ``REFLEX_ONLY``, and those marked ``OFF_BY_DEFAULT`` at their default (the
     offline dataset's cache key)."""
-    left_out = {f.name for f in dataclasses.fields(config) if f.metadata.get("reflex_only")
-                or (f.metadata.get("off_by_default") and getattr(config, f.name) == f.default)}
+    left_out = {
+        f.name
+        for f in dataclasses.fields(config)
+        if f.metadata.get("reflex_only") or (f.metadata.get("off_by_default") and getattr(config, f.name) == f.default)
+    }
     return {k: v for k, v in dataclasses.asdict(config).items() if k not in left_out}
 
 
@@ -57,8 +60,10 @@ class ReflexSetting:
     def set_reflex(self, reflex: Reflex | None) -> None:
         """The reflex of the steps from now on; None turns it off."""
         if reflex is not None and not callable(getattr(reflex, "check", None)):
-            raise TypeError(f"reflex must be a bresa_controller.reflex.Reflex (or have its check(state, "
-                            f"minor_action)) or None, got {type(reflex).__name__}")
+            raise TypeError(
+                f"reflex must be a bresa_controller.reflex.Reflex (or have its check(state, "
+                f"minor_action)) or None, got {type(reflex).__name__}"
+            )
         self.reflex = reflex
 
     def set_recovery(self, recovery: bool) -> None:

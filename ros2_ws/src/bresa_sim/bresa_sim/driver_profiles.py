@@ -50,6 +50,7 @@ the effort controller holds; a command of the wrong length is rejected and the l
 controller's update returns an error); the wrench's torque is about the F/T sensor's point, not the
 stiffness frame's origin.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -108,19 +109,39 @@ class DriverProfile:
 
 RELIABLE_1 = StreamQoS(reliable=True, depth=1)
 BRESA = DriverProfile(
-    name="bresa", joint_names=PANDA_JOINTS, joint_states=None, joint_states_qos=RELIABLE_1,
-    merged_joint_states=None, merged_rate=0.0, merged_qos=RELIABLE_1, wrenches=(), wrench_qos=RELIABLE_1,
-    effort_commands=None, command_qos=RELIABLE_1, holds_last_command=False)
+    name="bresa",
+    joint_names=PANDA_JOINTS,
+    joint_states=None,
+    joint_states_qos=RELIABLE_1,
+    merged_joint_states=None,
+    merged_rate=0.0,
+    merged_qos=RELIABLE_1,
+    wrenches=(),
+    wrench_qos=RELIABLE_1,
+    effort_commands=None,
+    command_qos=RELIABLE_1,
+    holds_last_command=False,
+)
 FRANKA_ROS2 = DriverProfile(
-    name="franka_ros2", joint_names=FR3_JOINTS,
-    joint_states="/franka/joint_states", joint_states_qos=RELIABLE_1,  # SystemDefaultsQoS (Fast DDS keeps 1)
-    merged_joint_states="/joint_states", merged_rate=30.0, merged_qos=StreamQoS(reliable=True, depth=10),
-    wrenches=(WrenchStream("/franka_robot_state_broadcaster/external_wrench_in_base_frame", "base"),
-              WrenchStream("/franka_robot_state_broadcaster/external_wrench_in_stiffness_frame", "fr3_link8",
-                           flange_axes=True)),
+    name="franka_ros2",
+    joint_names=FR3_JOINTS,
+    joint_states="/franka/joint_states",
+    joint_states_qos=RELIABLE_1,  # SystemDefaultsQoS (Fast DDS keeps 1)
+    merged_joint_states="/joint_states",
+    merged_rate=30.0,
+    merged_qos=StreamQoS(reliable=True, depth=10),
+    wrenches=(
+        WrenchStream("/franka_robot_state_broadcaster/external_wrench_in_base_frame", "base"),
+        WrenchStream(
+            "/franka_robot_state_broadcaster/external_wrench_in_stiffness_frame", "fr3_link8", flange_axes=True
+        ),
+    ),
     wrench_qos=StreamQoS(reliable=False, depth=1),
-    effort_commands="/joint_group_effort_controller/commands", command_qos=RELIABLE_1, holds_last_command=True,
-    fixed_topics=("joint_states", "wrench", "effort_commands"))
+    effort_commands="/joint_group_effort_controller/commands",
+    command_qos=RELIABLE_1,
+    holds_last_command=True,
+    fixed_topics=("joint_states", "wrench", "effort_commands"),
+)
 PROFILES = {p.name: p for p in (BRESA, FRANKA_ROS2)}
 
 
@@ -141,5 +162,7 @@ def merged_every(profile: DriverProfile, dt: float) -> int:
 def check_command_timeout(profile: DriverProfile, command_timeout: float) -> None:
     """A driver that holds its last command has no timeout to set: ValueError for a non-zero one."""
     if profile.holds_last_command and command_timeout != 0:
-        raise ValueError(f"profile {profile.name}: JointGroupEffortController holds the last command for ever; "
-                         f"command_timeout must be 0, got {command_timeout}")
+        raise ValueError(
+            f"profile {profile.name}: JointGroupEffortController holds the last command for ever; "
+            f"command_timeout must be 0, got {command_timeout}"
+        )

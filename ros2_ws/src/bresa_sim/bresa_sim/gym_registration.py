@@ -9,6 +9,7 @@ you). The keywords of ``make`` are the task config's fields (``NavConfig``, ``Ma
 
 Each env truncates at its own ``horizon`` (no ``TimeLimit``: ``max_episode_steps`` is left unset).
 """
+
 from __future__ import annotations
 
 import dataclasses

@@ -2,6 +2,7 @@
 
 matplotlib is imported only when a frame is first drawn: training never renders.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -88,5 +89,7 @@ def render_off_warning(env: Any) -> None:
     from gymnasium import logger
 
     spec = getattr(env, "spec", None)
-    logger.warn("render() was called without a render mode; make the env with render_mode=\"rgb_array\""
-                + (f", e.g. gymnasium.make({spec.id!r}, render_mode=\"rgb_array\")" if spec is not None else ""))
+    logger.warn(
+        'render() was called without a render mode; make the env with render_mode="rgb_array"'
+        + (f', e.g. gymnasium.make({spec.id!r}, render_mode="rgb_array")' if spec is not None else "")
+    )

@@ -30,6 +30,7 @@ it at random (``push_rate`` per s, each for ``push_duration`` s: ``bresa_sim.maz
 malformed command is rejected and logged; the last valid one stays applied. The simulated time never runs
 backwards (a reset keeps the clock going).
 """
+
 from __future__ import annotations
 
 import os
@@ -38,8 +39,8 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.node import Node
 from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray
@@ -87,13 +88,18 @@ class SimNode(Node):
         if not (np.isfinite(self.perturbation_duration) and self.perturbation_duration > 0):
             raise ValueError(f"perturbation_duration must be > 0 s, got {self.perturbation_duration}")
         defaults = Pushes()
-        self.pushes = Pushes(*(float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
-                               for name in ("force", "rate", "duration")))
+        self.pushes = Pushes(
+            *(
+                float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
+                for name in ("force", "rate", "duration")
+            )
+        )
         """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
         self.profile = driver_profiles.profile(self.declare_parameter("profile", "bresa").value)
         """The driver's interface the sim presents (``bresa_sim.driver_profiles``: ``bresa`` or ``franka_ros2``)."""
-        self.command_timeout = float(self.declare_parameter(
-            "command_timeout", 0.0 if self.profile.holds_last_command else 0.1).value)
+        self.command_timeout = float(
+            self.declare_parameter("command_timeout", 0.0 if self.profile.holds_last_command else 0.1).value
+        )
         if not (np.isfinite(self.command_timeout) and self.command_timeout >= 0):
             raise ValueError(f"command_timeout must be >= 0 s, got {self.command_timeout}")
         driver_profiles.check_command_timeout(self.profile, self.command_timeout)
@@ -104,10 +110,13 @@ class SimNode(Node):
         self.topics = TopicNames.declare(self)
         for key in self.profile.fixed_topics:
             if getattr(self.topics, key) != getattr(TopicNames(), key):
-                raise ValueError(f"profile {self.profile.name} names the driver's topics itself: topics.{key} "
-                                 f"cannot be set (remap with -r instead)")
-        self.physics = MazePhysics(layout, ft_time_constant=float(
-            self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value))
+                raise ValueError(
+                    f"profile {self.profile.name} names the driver's topics itself: topics.{key} "
+                    f"cannot be set (remap with -r instead)"
+                )
+        self.physics = MazePhysics(
+            layout, ft_time_constant=float(self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value)
+        )
         require_declared(self)  # a misspelt parameter is an error, not the default
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()
@@ -127,29 +136,48 @@ class SimNode(Node):
         self._log_rejected = Throttle(1.0)
         self._log_unanswered = Throttle(5.0)
         prof = self.profile
-        self.pub_state = self.create_publisher(JointStateMsg, prof.joint_states or self.topics.joint_states,
-                                               stream_qos(**vars(prof.joint_states_qos)))
-        self.pub_merged = (self.create_publisher(JointStateMsg, prof.merged_joint_states,
-                                                 stream_qos(**vars(prof.merged_qos)))
-                           if prof.merged_joint_states else None)
+        self.pub_state = self.create_publisher(
+            JointStateMsg, prof.joint_states or self.topics.joint_states, stream_qos(**vars(prof.joint_states_qos))
+        )
+        self.pub_merged = (
+            self.create_publisher(JointStateMsg, prof.merged_joint_states, stream_qos(**vars(prof.merged_qos)))
+            if prof.merged_joint_states
+            else None
+        )
         self._merged_every = driver_profiles.merged_every(prof, self.dt)
         self._merged_next_ns, self._merged_tick = 0, -1
         wrenches = prof.wrenches or (driver_profiles.WrenchStream(self.topics.wrench, WRENCH_FRAME),)
         # the 1 kHz messages go out serialized (``bresa_msgs_py.cdr``): rclpy's conversion of Python
         # messages cost more than writing the bytes from a template
-        self.pub_wrenches = [(self.create_publisher(WrenchStamped, w.topic, stream_qos(**vars(prof.wrench_qos))),
-                              cdr.WrenchTemplate(w.frame_id), w.flange_axes) for w in wrenches]
+        self.pub_wrenches = [
+            (
+                self.create_publisher(WrenchStamped, w.topic, stream_qos(**vars(prof.wrench_qos))),
+                cdr.WrenchTemplate(w.frame_id),
+                w.flange_axes,
+            )
+            for w in wrenches
+        ]
         self._state_cdr = cdr.JointStateTemplate(prof.joint_names)
         self._flange_wrench = np.zeros(6)
-        self.pub_clock = self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
+        self.pub_clock = (
+            self.create_publisher(Clock, self.topics.clock, clock_qos()) if self.mode == "lockstep" else None
+        )
         # the commands on the hot loop (the sim's own thread); perturbation and reset on the executor thread
         self.hot = HotLoop(self)
-        self.hot.create_subscription(Float64MultiArray, prof.effort_commands or self.topics.effort_commands,
-                                     self._on_command, stream_qos(**vars(prof.command_qos)), raw=True)
+        self.hot.create_subscription(
+            Float64MultiArray,
+            prof.effort_commands or self.topics.effort_commands,
+            self._on_command,
+            stream_qos(**vars(prof.command_qos)),
+            raw=True,
+        )
         self.create_subscription(WrenchStamped, PERTURBATION_TOPIC, self._on_perturbation, event_qos())
         self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        held = "the last command held for ever" if self.command_timeout == 0 else \
-            f"zero torque after {self.command_timeout:g} s without a command"
+        held = (
+            "the last command held for ever"
+            if self.command_timeout == 0
+            else f"zero torque after {self.command_timeout:g} s without a command"
+        )
         self.get_logger().info(f"maze sim up: {self.mode} at {1 / self.dt:.0f} Hz, profile {prof.name}, {held}")
 
     # -- the commands (the sim's thread: hot loop) ------------------------------------------------
@@ -159,7 +187,9 @@ class SimNode(Node):
         except ContractError as exc:
             self.rejected += 1
             if self._log_rejected():  # once a second (rclpy's own throttle costs a tick's share on every call)
-                self.get_logger().warn(f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}")
+                self.get_logger().warn(
+                    f"effort command rejected, holding the last one: {exc}{self._log_rejected.note()}"
+                )
             return
         self.tau = np.array(effort)
         self._commanded_at = time.perf_counter()
@@ -187,8 +217,10 @@ class SimNode(Node):
             self._publish()
         elif not self._answered and time.perf_counter() - self._published_at > 0.5:
             if self._log_unanswered():
-                self.get_logger().info(f"no command for state {self.ticks} for 0.5 s (is a controller up?): "
-                                       f"publishing it again{self._log_unanswered.note()}")
+                self.get_logger().info(
+                    f"no command for state {self.ticks} for 0.5 s (is a controller up?): "
+                    f"publishing it again{self._log_unanswered.note()}"
+                )
             self._publish()
 
     # -- callbacks (executor thread) --------------------------------------------------------------
@@ -213,8 +245,11 @@ class SimNode(Node):
 
     # -- the sim loop (the sim's thread) -----------------------------------------------------------
     def _reset_physics(self) -> None:
-        spheres = self.physics.layout.sphere_positions(self.rng, avoid=self.physics.layout.start,
-                                                       clearance=0.03) if self.randomize else None
+        spheres = (
+            self.physics.layout.sphere_positions(self.rng, avoid=self.physics.layout.start, clearance=0.03)
+            if self.randomize
+            else None
+        )
         self.physics.reset(spheres=spheres)
         if self.pushes.force > 0:
             self.physics.start_pushes(self.pushes, self.rng)
@@ -299,13 +334,23 @@ class SimNode(Node):
         silent = time.perf_counter() - self._commanded_at
         if self.command_timeout > 0 and silent > self.command_timeout and self.tau.any():
             self.tau = np.zeros(7)
-            self.get_logger().warn(f"no effort command for {1e3 * silent:.0f} ms (beyond command_timeout "
-                                   f"{1e3 * self.command_timeout:.0f} ms): zero torque until the next one")
+            self.get_logger().warn(
+                f"no effort command for {1e3 * silent:.0f} ms (beyond command_timeout "
+                f"{1e3 * self.command_timeout:.0f} ms): zero torque until the next one"
+            )
 
     def write_stats(self) -> None:
-        write_stats(self.stats_path, {"mode": self.mode, "ticks": self.ticks, "periods_s": self.periods[-200_000:],
-                                      "latencies_s": self.latencies[-200_000:], "rejected": self.rejected,
-                                      "commands": self.commands[-200_000:]})
+        write_stats(
+            self.stats_path,
+            {
+                "mode": self.mode,
+                "ticks": self.ticks,
+                "periods_s": self.periods[-200_000:],
+                "latencies_s": self.latencies[-200_000:],
+                "rejected": self.rejected,
+                "commands": self.commands[-200_000:],
+            },
+        )
 
 
 def main(args=None) -> int:

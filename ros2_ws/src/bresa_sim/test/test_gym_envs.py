@@ -1,5 +1,6 @@
 """Both tasks as Gymnasium users meet them: registered ids, ``check_env``, the reflex as an env setting
 that wrappers keep, ``render_mode="rgb_array"`` and SB3's SAC through ``gymnasium.make``."""
+
 import logging
 import os
 import subprocess
@@ -38,8 +39,10 @@ def test_both_ids_pass_check_env_render_checks_included(env_id, monkeypatch):
 
 
 def test_make_imports_the_package_by_its_module_prefix():
-    code = ("import gymnasium as gym, sys; assert 'bresa_sim' not in sys.modules; "
-            f"env = gym.make('bresa_sim:{NAV_ID}', horizon=3); print(type(env.unwrapped).__name__)")
+    code = (
+        "import gymnasium as gym, sys; assert 'bresa_sim' not in sys.modules; "
+        f"env = gym.make('bresa_sim:{NAV_ID}', horizon=3); print(type(env.unwrapped).__name__)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["NavEnv"]
@@ -118,12 +121,19 @@ def test_maze_without_gl_draws_matplotlib_and_says_why_once(monkeypatch, caplog)
 
 def test_maze_with_egl_renders_through_mujoco():
     """In a process of its own: MuJoCo reads MUJOCO_GL when it loads its GL context."""
-    code = (f"import gymnasium as gym, numpy as np, bresa_sim; env = gym.make({MAZE_ID!r}, render_mode='rgb_array', "
-            f"width=160, height=120, **{SMALL[MAZE_ID]!r}); env.reset(seed=0); "
-            "env.step(np.array([0.03, 0.0, 800.0, 800.0])); f = env.render(); r = env.unwrapped._renderer; "
-            "print(r.backend, f.shape, f.dtype, int(f.std() > 5), r.reason); env.close()")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                         env={**os.environ, "MUJOCO_GL": "egl"})
+    code = (
+        f"import gymnasium as gym, numpy as np, bresa_sim; env = gym.make({MAZE_ID!r}, render_mode='rgb_array', "
+        f"width=160, height=120, **{SMALL[MAZE_ID]!r}); env.reset(seed=0); "
+        "env.step(np.array([0.03, 0.0, 800.0, 800.0])); f = env.render(); r = env.unwrapped._renderer; "
+        "print(r.backend, f.shape, f.dtype, int(f.std() > 5), r.reason); env.close()"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "MUJOCO_GL": "egl"},
+    )
     assert out.returncode == 0, out.stderr
     backend, *rest = out.stdout.split(maxsplit=1)
     if backend != "mujoco":  # (a machine without an EGL driver: the fallback, with the reason)
@@ -148,8 +158,18 @@ def test_sb3_sac_trains_through_gymnasium_make(env_id, steps):
 def _sac(SAC, env_id: str, steps: int) -> None:
     """``steps`` decisions of SAC on the registered env, its actor updated from step 50 on."""
     env = gym.make(env_id, **SMALL[env_id])
-    model = SAC("MlpPolicy", env, learning_starts=50, batch_size=32, buffer_size=1_000, train_freq=1,
-                policy_kwargs={"net_arch": [32, 32]}, device="cpu", seed=0, verbose=0)
+    model = SAC(
+        "MlpPolicy",
+        env,
+        learning_starts=50,
+        batch_size=32,
+        buffer_size=1_000,
+        train_freq=1,
+        policy_kwargs={"net_arch": [32, 32]},
+        device="cpu",
+        seed=0,
+        verbose=0,
+    )
     before = [p.detach().clone() for p in model.policy.actor.parameters()]
     model.learn(total_timesteps=steps)
     assert model.num_timesteps == steps and model.replay_buffer.size() == steps

@@ -2,6 +2,7 @@
 goes up out of the channel, over the walls and down at the start, from anywhere in the maze, without a
 violation, after a violation too (it first lets the contact relax); a contact or the time limit stops it
 and holds."""
+
 import math
 
 import numpy as np
@@ -115,11 +116,18 @@ def test_the_waypoints_lift_first_and_lower_last():
     np.testing.assert_allclose(down, [0.4, -0.1, 0.11])
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"start": (0.4, 0.0)}, "3 finite numbers"), ({"start": (0.4, 0.0, math.nan)}, "3 finite numbers"),
-    ({"speed": 0.0}, "speed"), ({"tolerance": -1.0}, "tolerance"), ({"timeout": math.inf}, "timeout"),
-    ({"clearance_z": 0.05}, "below the start"), ({"release_time": 0.0}, "release_time"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"start": (0.4, 0.0)}, "3 finite numbers"),
+        ({"start": (0.4, 0.0, math.nan)}, "3 finite numbers"),
+        ({"speed": 0.0}, "speed"),
+        ({"tolerance": -1.0}, "tolerance"),
+        ({"timeout": math.inf}, "timeout"),
+        ({"clearance_z": 0.05}, "below the start"),
+        ({"release_time": 0.0}, "release_time"),
+    ],
+)
 def test_bad_homing_settings_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
         HomingConfig(**kw)

@@ -1,6 +1,7 @@
 """The maze scene and task: compile and step, same robot in MuJoCo and Pinocchio, F/T and the 30 N
 constraint, a free-space action, the maze solvable along its channel (a scripted centerline follower) and
 not across its walls, determinism, bad input and an unstable simulation."""
+
 import math
 
 import mujoco
@@ -214,7 +215,9 @@ def test_sliding_along_a_wall_neither_spins_joint_7_nor_meets_the_wall_with_more
             assert not env.execute_action(minor).cost
             max_dq7 = max(max_dq7, abs(env.physics._arm_dq[6]))
             peg = model.geom("peg").id
-            contacts += [c.friction[0] for c in (data.contact[i] for i in range(data.ncon)) if peg in (c.geom1, c.geom2)]
+            contacts += [
+                c.friction[0] for c in (data.contact[i] for i in range(data.ncon)) if peg in (c.geom1, c.geom2)
+            ]
     assert max_dq7 < 0.5  # the Franka's limit for joint 7: 2.61 rad/s
     assert contacts and set(contacts) == {PEG_FRICTION[0]}
 
@@ -315,13 +318,16 @@ def test_seeded_determinism():
     assert not np.array_equal(sa, sc)  # the spheres are randomized per seed
 
 
-@pytest.mark.parametrize("action, match", [
-    ([0.0, 0.0, 1200.0, 500.0], "K1 = 1200 N/m is outside"),
-    ([0.0, 0.0, 500.0, 250.0], "K2 = 250 N/m is outside"),
-    ([0.04, 0.0, 500.0, 500.0], "dx = 0.04 m is outside"),
-    ([0.0, np.nan, 500.0, 500.0], "dy must be finite"),
-    ([0.0, 0.0, 500.0], "must be \\(dx, dy, K1, K2\\)"),
-])
+@pytest.mark.parametrize(
+    "action, match",
+    [
+        ([0.0, 0.0, 1200.0, 500.0], "K1 = 1200 N/m is outside"),
+        ([0.0, 0.0, 500.0, 250.0], "K2 = 250 N/m is outside"),
+        ([0.04, 0.0, 500.0, 500.0], "dx = 0.04 m is outside"),
+        ([0.0, np.nan, 500.0, 500.0], "dy must be finite"),
+        ([0.0, 0.0, 500.0], "must be \\(dx, dy, K1, K2\\)"),
+    ],
+)
 def test_bad_actions_are_rejected(env, action, match):
     env.reset(seed=0)
     before = env.physics.data.time
@@ -378,8 +384,11 @@ def test_random_pushes_come_at_their_rate_are_measured_and_repeat_with_the_seed(
     physics = MazePhysics(layout)
     physics.start_pushes(Pushes(), rng)  # 0 N: no pushes, nothing drawn
     assert rng.bit_generator.state == np.random.default_rng(0).bit_generator.state
-    for bad, says in ((dict(force=-1.0), "push force must be a number >= 0"), (dict(rate=0.0), "push rate"),
-                      (dict(duration=float("nan")), "push duration")):
+    for bad, says in (
+        (dict(force=-1.0), "push force must be a number >= 0"),
+        (dict(rate=0.0), "push rate"),
+        (dict(duration=float("nan")), "push duration"),
+    ):
         with pytest.raises(ValueError, match=says):
             Pushes(**bad)
     with pytest.raises(ValueError, match="push rate"):
@@ -407,9 +416,11 @@ def test_the_layout_imports_without_mujoco():
     import subprocess
     import sys
 
-    code = ("import sys; from bresa_agent.graph import layout_parameters; p = layout_parameters('maze_layout.yaml'); "
-            "assert 'mujoco' not in sys.modules and 'bresa_sim.maze.env' not in sys.modules, sorted(sys.modules); "
-            "from bresa_sim.maze import MazeEnv; assert 'mujoco' in sys.modules; print(p['goal'])")
+    code = (
+        "import sys; from bresa_agent.graph import layout_parameters; p = layout_parameters('maze_layout.yaml'); "
+        "assert 'mujoco' not in sys.modules and 'bresa_sim.maze.env' not in sys.modules, sorted(sys.modules); "
+        "from bresa_sim.maze import MazeEnv; assert 'mujoco' in sys.modules; print(p['goal'])"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert [float(v) for v in proc.stdout.strip().strip("[]").split(",")] == pytest.approx([0.5035, 0.1, 0.02])

@@ -1,4 +1,5 @@
 """Issue 35, step 1: the arena candidates' criteria, the gaps of a layout, and the noise probe near the gaps."""
+
 import json
 import math
 
@@ -7,7 +8,8 @@ import pytest
 
 from bresa_sim.nav import Layout, NavConfig
 from bresa_sim.nav.gaps import BOTTOM, TOP, connected, gaps, walls
-from bresa_sim.nav.probe import main as probe_main, path_clearance, path_is_safe, probe_arena, wilson
+from bresa_sim.nav.probe import main as probe_main
+from bresa_sim.nav.probe import path_clearance, path_is_safe, probe_arena, wilson
 
 CANDIDATES = ["nav_layout_bottleneck_a.yaml", "nav_layout_bottleneck_b.yaml", "nav_layout_bottleneck_c.yaml"]
 
@@ -44,17 +46,25 @@ def test_each_candidate_meets_the_criteria(name):
 
 def test_the_criteria_refuse_todays_arena_and_the_staggered_one():
     assert criteria_failures(Layout.load("nav_layout.yaml")) == [
-        "wall 0's gap is 12 wide", "wall 1's gap is 12 wide", "wall 2's gap is 12 wide",
-        "0 walls with their gaps off the line, not 2"]
+        "wall 0's gap is 12 wide",
+        "wall 1's gap is 12 wide",
+        "wall 2's gap is 12 wide",
+        "0 walls with their gaps off the line, not 2",
+    ]
     assert criteria_failures(Layout.load("nav_layout_staggered.yaml")) == [
-        "wall 0's gap is 8 wide", "wall 1's gap is 8 wide", "wall 2's gap is 8 wide"]
+        "wall 0's gap is 8 wide",
+        "wall 1's gap is 8 wide",
+        "wall 2's gap is 8 wide",
+    ]
 
 
 def test_the_gaps_of_todays_and_the_staggered_arena():
     today = gaps(Layout.load("nav_layout.yaml"))
     assert [(g.wall, g.below, g.above, g.width, g.low, g.high, g.on_line) for g in today] == [
-        (0, 0, 1, 12.0, (30.0, 34.0), (30.0, 46.0), True), (1, 2, 3, 12.0, (52.0, 34.0), (52.0, 46.0), True),
-        (2, 4, 5, 12.0, (74.0, 34.0), (74.0, 46.0), True)]
+        (0, 0, 1, 12.0, (30.0, 34.0), (30.0, 46.0), True),
+        (1, 2, 3, 12.0, (52.0, 34.0), (52.0, 46.0), True),
+        (2, 4, 5, 12.0, (74.0, 34.0), (74.0, 46.0), True),
+    ]
     staggered = gaps(Layout.load("nav_layout_staggered.yaml"))
     # the line y = 40 runs along the second and third walls' rectangles' edges: it touches them, off the gap
     assert [(g.low[1], g.high[1], g.on_line) for g in staggered] == [(34, 42, True), (40, 48, False), (32, 40, False)]
@@ -68,11 +78,14 @@ def test_gaps_to_the_arena_edges_a_funnel_a_diagonal_and_a_closed_wall():
     # one rectangle off both edges: two gaps, to the bottom and the top edge
     island = gaps(make([[40, 5, 44, 60]]))
     assert [(g.below, g.above, g.width, g.low, g.high) for g in island] == [
-        (BOTTOM, 0, 5.0, (42.0, 0.0), (42.0, 5.0)), (0, TOP, 20.0, (42.0, 60.0), (42.0, 80.0))]
+        (BOTTOM, 0, 5.0, (42.0, 0.0), (42.0, 5.0)),
+        (0, TOP, 20.0, (42.0, 60.0), (42.0, 80.0)),
+    ]
     # candidate B's stepped wall: the mouth (13 wide) is not a gap, the throat (6 wide) is
     funnel = gaps(make([[30, 0, 38, 34], [38, 0, 42, 41], [30, 47, 42, 80]]))
     assert [(g.below, g.above, g.width, g.low, g.high, g.on_line) for g in funnel] == [
-        (1, 2, 6.0, (40.0, 41.0), (40.0, 47.0), False)]
+        (1, 2, 6.0, (40.0, 41.0), (40.0, 47.0), False)
+    ]
     # a wall whose two sides do not overlap in x at the gap: the clearance is diagonal
     diagonal = gaps(make([[40, 0, 44, 36], [48, 40, 52, 60], [40, 60, 52, 80]]))
     assert len(diagonal) == 1 and diagonal[0].width == pytest.approx(4 * math.sqrt(2))
@@ -95,14 +108,15 @@ def test_a_straight_path_is_safe_only_clear_of_every_obstacle_and_inside_the_are
     assert path_is_safe(layout, np.array([36.0, 40.0]), np.array([3.0, 0.0]))
     assert not path_is_safe(layout, np.array([37.0, 40.0]), np.array([3.0, 0.0]))  # ends on the face x = 40
     assert not path_is_safe(layout, np.array([39.0, 51.0]), np.array([2.0, -2.0]))  # cuts the corner (40, 50)
-    assert path_is_safe(layout, np.array([39.0, 51.0]), np.array([2.0, -0.5]))     # passes over it
-    assert path_is_safe(layout, np.array([41.0, 50.5]), np.array([2.0, 0.0]))      # along the top face, 0.5 off
+    assert path_is_safe(layout, np.array([39.0, 51.0]), np.array([2.0, -0.5]))  # passes over it
+    assert path_is_safe(layout, np.array([41.0, 50.5]), np.array([2.0, 0.0]))  # along the top face, 0.5 off
     assert not path_is_safe(layout, np.array([1.0, 40.0]), np.array([-2.0, 0.0]))  # leaves the arena
     assert path_clearance(layout, np.array([36.0, 40.0]), np.array([3.0, 0.0])) == pytest.approx(1.0)
     assert path_clearance(layout, np.array([41.0, 50.5]), np.array([2.0, 0.0])) == pytest.approx(0.5)
     assert path_is_safe(layout, np.array([38.0, 49.0]), np.array([3.0, 3.0]))
     assert path_clearance(layout, np.array([38.0, 49.0]), np.array([3.0, 3.0])) == pytest.approx(
-        1 / math.sqrt(2))  # the corner (40, 50) to the segment (38, 49)-(41, 52)
+        1 / math.sqrt(2)
+    )  # the corner (40, 50) to the segment (38, 49)-(41, 52)
     assert path_clearance(layout, np.array([2.0, 2.0]), np.array([1.0, 0.0])) == pytest.approx(2.0)  # the edges
 
 

@@ -1,4 +1,5 @@
 """The navigation CMDP: minor actions, Eq. (3) noise, the constraint after each minor step, the contract."""
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -45,10 +46,14 @@ def test_the_obstacle_test_holds_every_rectangle_edges_included(name):
     for x0, y0, x1, y1 in o:
         for x in (x0, (x0 + x1) / 2, x1):
             for y in (y0, (y0 + y1) / 2, y1):
-                points += [np.array([x, y]), np.array([np.nextafter(x, -np.inf), y]),
-                           np.array([np.nextafter(x, np.inf), np.nextafter(y, np.inf)])]
-    inside = [bool(np.any((o[:, 0] <= p[0]) & (p[0] <= o[:, 2]) & (o[:, 1] <= p[1]) & (p[1] <= o[:, 3])))
-              for p in points]
+                points += [
+                    np.array([x, y]),
+                    np.array([np.nextafter(x, -np.inf), y]),
+                    np.array([np.nextafter(x, np.inf), np.nextafter(y, np.inf)]),
+                ]
+    inside = [
+        bool(np.any((o[:, 0] <= p[0]) & (p[0] <= o[:, 2]) & (o[:, 1] <= p[1]) & (p[1] <= o[:, 3]))) for p in points
+    ]
     assert [layout.in_obstacle(p) for p in points] == inside
     assert 0 < sum(inside) < len(points)
     assert not layout.in_obstacle(np.array([np.nan, 10.0]))
@@ -123,11 +128,22 @@ def test_config_ranges_are_checked():
     with pytest.raises(ValueError, match="minor actions per decision"):
         NavConfig(minor_action_size=1e-9)
     base = Layout.load("nav_layout.yaml")
-    for change in ({"goal_radius": float("nan")}, {"obstacles": [[28.0, float("nan"), 32.0, 34.0]]},
-                   {"arena": (float("inf"), 80.0)}):
+    for change in (
+        {"goal_radius": float("nan")},
+        {"obstacles": [[28.0, float("nan"), 32.0, 34.0]]},
+        {"arena": (float("inf"), 80.0)},
+    ):
         with pytest.raises(ValueError, match="must be finite"):
-            Layout(**{"arena": base.arena, "start": base.start, "goal": base.goal, "goal_radius": base.goal_radius,
-                      "obstacles": base.obstacles, **change})
+            Layout(
+                **{
+                    "arena": base.arena,
+                    "start": base.start,
+                    "goal": base.goal,
+                    "goal_radius": base.goal_radius,
+                    "obstacles": base.obstacles,
+                    **change,
+                }
+            )
 
 
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized")

@@ -1,6 +1,7 @@
 """The sim node in this process over real DDS (its own domain): in real-time mode it applies the commands
 that arrive even when its ticks run late, as they do on a loaded machine, rejects malformed ones, and
 pushes the peg at random when its push_* parameters say so."""
+
 import os
 import threading
 import time
@@ -75,18 +76,29 @@ def test_a_late_real_time_tick_still_takes_the_commands_that_came(monkeypatch):
 
         monkeypatch.setattr(sim, "_publish", late_publish)
 
-    with real_time_sim("randomize_spheres:=false", "command_timeout:=0.0", "push_force:=5.0", "push_rate:=20.0",
-                       "push_duration:=0.01", patch=late) as (sim, pub):  # random pushes
+    with real_time_sim(
+        "randomize_spheres:=false",
+        "command_timeout:=0.0",
+        "push_force:=5.0",
+        "push_rate:=20.0",
+        "push_duration:=0.01",
+        patch=late,
+    ) as (sim, pub):  # random pushes
         publish_for(pub, 1.0, TAU)
         assert sim.ticks > 100
         np.testing.assert_allclose(sim.tau, TAU)
-        assert len(sim.physics.push_log) > 0 and all(np.hypot(fx, fy) == pytest.approx(5.0)
-                                                     for _, fx, fy, _ in sim.physics.push_log)
+        assert len(sim.physics.push_log) > 0 and all(
+            np.hypot(fx, fy) == pytest.approx(5.0) for _, fx, fy, _ in sim.physics.push_log
+        )
         assert len(sim.latencies) > 50  # states answered by a command the sim took
         # malformed commands (the topic is taken serialized): rejected and counted, the last torque held
-        for k, bad in enumerate((b"\x00\x01\x00\x00junk", EffortCommand(TAU).to_cdr()[:-8],
-                                 EffortCommand(TAU).to_cdr().replace(np.float64(0.5).tobytes(),
-                                                                     np.float64("nan").tobytes()))):
+        for k, bad in enumerate(
+            (
+                b"\x00\x01\x00\x00junk",
+                EffortCommand(TAU).to_cdr()[:-8],
+                EffortCommand(TAU).to_cdr().replace(np.float64(0.5).tobytes(), np.float64("nan").tobytes()),
+            )
+        ):
             pub.publish(bad)
             end = time.monotonic() + 5.0
             while sim.rejected <= k and time.monotonic() < end:
@@ -110,14 +122,21 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     from pathlib import Path
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="69")
-    for arg, says in (("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
-                      ("mode:=fast", "mode must be 'realtime' or 'lockstep'"),
-                      ("push_force:=-2.0", "push force must be a number >= 0"),
-                      ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point"),
-                      ("perturbation_duration:=.nan", "perturbation_duration must be > 0 s, got nan"),
-                      ("command_timeout:=-1.0", "command_timeout must be >= 0 s, got -1.0"),
-                      ("stats_path:=/no/such/dir/s.json", "stats_path /no/such/dir/s.json: /no/such/dir is not a")):
-        proc = subprocess.run([str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
-                              capture_output=True, text=True, timeout=120, env=env)
+    for arg, says in (
+        ("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
+        ("mode:=fast", "mode must be 'realtime' or 'lockstep'"),
+        ("push_force:=-2.0", "push force must be a number >= 0"),
+        ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point"),
+        ("perturbation_duration:=.nan", "perturbation_duration must be > 0 s, got nan"),
+        ("command_timeout:=-1.0", "command_timeout must be >= 0 s, got -1.0"),
+        ("stats_path:=/no/such/dir/s.json", "stats_path /no/such/dir/s.json: /no/such/dir is not a"),
+    ):
+        proc = subprocess.run(
+            [str(Path(sys.executable).parent / "maze"), "--ros-args", "-p", arg],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=env,
+        )
         out = proc.stdout + proc.stderr
         assert proc.returncode == 2 and says in out and "Traceback" not in out, out

@@ -1,6 +1,7 @@
 """The sim node's ``franka_ros2`` profile, as the installed executable in a process of its own, heard over real
 DDS on a domain of this module's: franka_ros2's topics, rates, QoS, frame ids and joint names, and an effort
 input that holds the last command for ever (JointGroupEffortController), where the ``bresa`` profile zeroes it."""
+
 import os
 import signal
 import subprocess
@@ -44,14 +45,16 @@ class Probe:
         self.got: dict[str, list] = {k: [] for k in ("franka", "merged", "base", "stiffness", "reliable_wrench")}
         base = "/franka_robot_state_broadcaster/external_wrench_in_"
         for key, msg_type, topic, qos in (
-                ("franka", JointState, "/franka/joint_states", sensor_qos()),
-                ("merged", JointState, "/joint_states", stream_qos(True, 10)),
-                ("base", WrenchStamped, base + "base_frame", stream_qos(False, 1)),
-                ("stiffness", WrenchStamped, base + "stiffness_frame", stream_qos(False, 1)),
-                ("reliable_wrench", WrenchStamped, base + "base_frame", sensor_qos())):  # matches no best effort
+            ("franka", JointState, "/franka/joint_states", sensor_qos()),
+            ("merged", JointState, "/joint_states", stream_qos(True, 10)),
+            ("base", WrenchStamped, base + "base_frame", stream_qos(False, 1)),
+            ("stiffness", WrenchStamped, base + "stiffness_frame", stream_qos(False, 1)),
+            ("reliable_wrench", WrenchStamped, base + "base_frame", sensor_qos()),
+        ):  # matches no best effort
             self.node.create_subscription(msg_type, topic, lambda msg, k=key: self._on(k, msg), qos)
-        self.pub = self.node.create_publisher(Float64MultiArray, "/joint_group_effort_controller/commands",
-                                              sensor_qos())
+        self.pub = self.node.create_publisher(
+            Float64MultiArray, "/joint_group_effort_controller/commands", sensor_qos()
+        )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -79,7 +82,9 @@ class Probe:
     def wait(self, predicate, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
         while not predicate():
-            assert time.monotonic() < deadline, f"timed out waiting for {what}: {[(k, len(v)) for k, v in self.got.items()]}"
+            assert time.monotonic() < deadline, (
+                f"timed out waiting for {what}: {[(k, len(v)) for k, v in self.got.items()]}"
+            )
             time.sleep(0.01)
 
     def command(self, tau):
@@ -102,8 +107,15 @@ def sim_process(tmp_path):
 
     def start(*params):
         log = open(tmp_path / f"sim{len(procs)}.log", "w")
-        args = [str(BIN / "maze"), "--ros-args", "-p", "mode:=realtime", "-p", "randomize_spheres:=false",
-                *[a for p in params for a in ("-p", p)]]
+        args = [
+            str(BIN / "maze"),
+            "--ros-args",
+            "-p",
+            "mode:=realtime",
+            "-p",
+            "randomize_spheres:=false",
+            *[a for p in params for a in ("-p", p)],
+        ]
         proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=_env(), start_new_session=True)
         procs.append((proc, log))
         return proc
@@ -124,8 +136,16 @@ def test_the_franka_ros2_profile_publishes_what_franka_ros2_does(sim_process):
     sim_process("profile:=franka_ros2")
     probe = Probe()
     try:
-        probe.wait(lambda: probe.count("franka") > 0 and probe.count("merged") > 0 and probe.count("base") > 0
-                   and probe.count("stiffness") > 0, 60.0, "the profile's topics")
+        probe.wait(
+            lambda: (
+                probe.count("franka") > 0
+                and probe.count("merged") > 0
+                and probe.count("base") > 0
+                and probe.count("stiffness") > 0
+            ),
+            60.0,
+            "the profile's topics",
+        )
         counts0 = {k: probe.count(k) for k in ("franka", "merged", "base")}
         t0 = time.monotonic()
         probe.wait(lambda: probe.count("merged") >= counts0["merged"] + 30, 10.0, "30 merged joint states")
@@ -183,11 +203,14 @@ def test_the_franka_ros2_profile_holds_the_last_command_for_ever_and_the_bresa_o
         probe.close()
 
 
-@pytest.mark.parametrize("param, why", [
-    ("command_timeout:=0.1", "holds the last command for ever; command_timeout must be 0"),
-    ("topics.joint_states:=/joint_states_1khz", "topics.joint_states cannot be set (remap with -r instead)"),
-    ("profile:=franka", "unknown profile 'franka'; one of: bresa, franka_ros2"),
-])
+@pytest.mark.parametrize(
+    "param, why",
+    [
+        ("command_timeout:=0.1", "holds the last command for ever; command_timeout must be 0"),
+        ("topics.joint_states:=/joint_states_1khz", "topics.joint_states cannot be set (remap with -r instead)"),
+        ("profile:=franka", "unknown profile 'franka'; one of: bresa, franka_ros2"),
+    ],
+)
 def test_a_setting_the_profile_cannot_have_stops_the_sim_at_start_up(param, why):
     args = [str(BIN / "maze"), "--ros-args", "-p", "profile:=franka_ros2", "-p", param]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=_env())

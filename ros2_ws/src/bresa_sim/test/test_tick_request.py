@@ -1,5 +1,6 @@
 """bresa_controller.tick_request in MuJoCo: a tare alone, a homing then its tare, and a homing that fails
 (no tare after it), ticked as the controller node ticks them."""
+
 import numpy as np
 import pytest
 

@@ -3,10 +3,16 @@
 The names below import on first use, so that ``bresa_sim.maze.layout`` (the maze as YAML and geometry)
 loads without MuJoCo, e.g. in the launcher, which derives the controller's goal and homing from it.
 """
+
 from importlib import import_module
 
-_MODULES = {"MazeConfig": "env", "MazeEnv": "env", "MazeLayout": "layout", "MazePhysics": "physics",
-            "SimulationError": "physics"}
+_MODULES = {
+    "MazeConfig": "env",
+    "MazeEnv": "env",
+    "MazeLayout": "layout",
+    "MazePhysics": "physics",
+    "SimulationError": "physics",
+}
 __all__ = list(_MODULES)
 
 

@@ -14,6 +14,7 @@ Reward (SRL-VIC's is not public; ours): progress along the channel centerline in
 ``progress_reward * (arc(p') - arc(p)) / a_max``, minus ``time_penalty`` per decision, plus
 ``success_bonus`` when the peg reaches the goal region.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,8 +25,8 @@ import gymnasium as gym
 import numpy as np
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_controller.ik import solve_ik
+from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_controller.robot_model import ToolConfig, load_pinocchio
 from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
@@ -33,7 +34,6 @@ from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import SCENE_VERSION, TIMESTEP, home_pose
 from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
-
 
 _TRAJECTORY = TrajectoryConfig()
 """The controller's defaults: how an action executes is the controller's to say, on the robot as here."""
@@ -121,8 +121,15 @@ class MazeConfig:
 
     def trajectory_config(self) -> TrajectoryConfig:
         """How the controller executes this task's actions, at the scene's 1 kHz."""
-        return TrajectoryConfig(speed=self.speed, tolerance=self.tolerance, minor_action_size=self.minor_action_size,
-                                minor_action=self.minor_action, kz=self.kz, kr=tuple(self.kr), dt=TIMESTEP)
+        return TrajectoryConfig(
+            speed=self.speed,
+            tolerance=self.tolerance,
+            minor_action_size=self.minor_action_size,
+            minor_action=self.minor_action,
+            kz=self.kz,
+            kr=tuple(self.kr),
+            dt=TIMESTEP,
+        )
 
 
 ACTION_FIELDS = ("dx", "dy", "K1", "K2")
@@ -131,20 +138,24 @@ ACTION_FIELDS = ("dx", "dy", "K1", "K2")
 def maze_spaces(c: MazeConfig, layout: MazeLayout) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     """(action space (dx, dy, K1, K2), observation space (12-D state)); the observation box sets the
     normalization of the networks (force up to twice the limit, velocity 0.5 m/s, torque 5 Nm)."""
-    action = gym.spaces.Box(np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
-                            np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32))
+    action = gym.spaces.Box(
+        np.array([-c.a_max, -c.a_max, c.stiffness_min, c.stiffness_min], np.float32),
+        np.array([c.a_max, c.a_max, c.stiffness_max, c.stiffness_max], np.float32),
+    )
     low, high = layout.bounds()
     f_max, t_max, v_max = 2.0 * c.force_limit, 5.0, 0.5
     obs = gym.spaces.Box(
-        np.array([low[0], low[1], layout.floor_z - 0.02, -v_max, -v_max, -v_max, *[-f_max] * 3, *[-t_max] * 3],
-                 np.float32),
-        np.array([high[0], high[1], layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3],
-                 np.float32))
+        np.array(
+            [low[0], low[1], layout.floor_z - 0.02, -v_max, -v_max, -v_max, *[-f_max] * 3, *[-t_max] * 3], np.float32
+        ),
+        np.array([high[0], high[1], layout.floor_z + 0.1, v_max, v_max, v_max, *[f_max] * 3, *[t_max] * 3], np.float32),
+    )
     return action, obs
 
 
-def maze_reward(c: MazeConfig, layout: MazeLayout, arc_before: float, position: np.ndarray,
-                success: bool) -> tuple[float, float]:
+def maze_reward(
+    c: MazeConfig, layout: MazeLayout, arc_before: float, position: np.ndarray, success: bool
+) -> tuple[float, float]:
     """(reward, arc length now): progress along the centerline per a_max, minus the time penalty, plus
     the success bonus (the module docstring's reward)."""
     arc, _ = layout.project(position[:2])
@@ -160,8 +171,15 @@ class MazeEnv(ReflexiveEnv):
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
     action_fields = ACTION_FIELDS
 
-    def __init__(self, config: MazeConfig | None = None, record: bool = False, tool: ToolConfig = ToolConfig(),
-                 render_mode: str | None = None, width: int = 480, height: int = 480):
+    def __init__(
+        self,
+        config: MazeConfig | None = None,
+        record: bool = False,
+        tool: ToolConfig = ToolConfig(),
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+    ):
         super().__init__()
         check_render(render_mode, width, height)
         self.render_mode, self._render_size, self._renderer = render_mode, (width, height), None
@@ -174,8 +192,9 @@ class MazeEnv(ReflexiveEnv):
         self.tip_z = self.layout.floor_z + self.layout.tip_height
         model, data, tip = load_pinocchio(tool)
         self._ik = (model, data, tip)
-        self.impedance = CartesianImpedance(model, model.createData(), tip,
-                                            ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), dt=TIMESTEP, posture=self.q_home))
+        self.impedance = CartesianImpedance(
+            model, model.createData(), tip, ImpedanceConfig(Kz=c.kz, Kr=tuple(c.kr), dt=TIMESTEP, posture=self.q_home)
+        )
         self.controller = TrajectoryController(self.impedance, c.trajectory_config(), self.tip_rotation, self.tip_z)
         """The trajectory controller the controller node runs too."""
         self.action_space, self.observation_space = maze_spaces(c, self.layout)
@@ -260,8 +279,11 @@ class MazeEnv(ReflexiveEnv):
             model, data, tip = self._ik
             q = solve_ik(model, data, tip, np.array([xy[0], xy[1], self.tip_z]), self.tip_rotation, self.q_home)
         avoid = options.get("start", self.layout.start)
-        spheres = (self.layout.sphere_positions(self.np_random, avoid=avoid, clearance=0.03)
-                   if self.config.randomize_spheres else None)
+        spheres = (
+            self.layout.sphere_positions(self.np_random, avoid=avoid, clearance=0.03)
+            if self.config.randomize_spheres
+            else None
+        )
         self.physics.reset(q=q, spheres=spheres)
         if self.config.push_force > 0:  # (no draw otherwise: the episodes stay those of an env without pushes)
             self.physics.start_pushes(self.config.pushes(), self.np_random)

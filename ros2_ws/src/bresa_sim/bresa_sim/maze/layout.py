@@ -4,6 +4,7 @@ The walls are boxes along both sides of the centerline, offset by half the chann
 wall thickness (mitred at the turns, so the corners close), and one cap at each end of the channel.
 Progress is measured as arc length along the centerline (the dense reward of the maze task).
 """
+
 from __future__ import annotations
 
 import functools
@@ -54,15 +55,24 @@ class MazeLayout:
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
             raise ValueError(f"centerline must be >= 2 points (x, y), got shape {pts.shape}")
         if not (np.all(np.isfinite(pts)) and np.isfinite(self.floor_z) and np.isfinite(self.start_arc)):
-            raise ValueError(f"maze centerline, floor_z and start must be finite, got {pts.tolist()}, "
-                             f"{self.floor_z}, {self.start_arc}")
+            raise ValueError(
+                f"maze centerline, floor_z and start must be finite, got {pts.tolist()}, "
+                f"{self.floor_z}, {self.start_arc}"
+            )
         seg = np.diff(pts, axis=0)
         lengths = np.linalg.norm(seg, axis=1)
         if np.any(lengths <= 1e-9):
             raise ValueError("centerline has repeated points")
         object.__setattr__(self, "centerline", pts)
-        for name in ("channel_width", "wall_thickness", "wall_height", "goal_radius", "sphere_radius",
-                     "sphere_mass", "offline_area_length"):
+        for name in (
+            "channel_width",
+            "wall_thickness",
+            "wall_height",
+            "goal_radius",
+            "sphere_radius",
+            "sphere_mass",
+            "offline_area_length",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"maze {name} must be > 0, got {getattr(self, name)}")
         if not 0 < self.tip_height < self.wall_height:
@@ -92,11 +102,16 @@ class MazeLayout:
             spheres = data["spheres"]
             return cls(
                 centerline=np.asarray(data["centerline"], dtype=np.float64) + origin,
-                channel_width=float(data["channel_width"]), wall_thickness=float(data["wall_thickness"]),
-                wall_height=float(data["wall_height"]), floor_z=float(data["floor_z"]),
-                tip_height=float(data["tip_height"]), start_arc=float(data["start"]),
-                goal_radius=float(data["goal_radius"]), sphere_radius=float(spheres["radius"]),
-                sphere_mass=float(spheres["mass"]), sphere_arc=tuple(map(float, spheres["arc"])),
+                channel_width=float(data["channel_width"]),
+                wall_thickness=float(data["wall_thickness"]),
+                wall_height=float(data["wall_height"]),
+                floor_z=float(data["floor_z"]),
+                tip_height=float(data["tip_height"]),
+                start_arc=float(data["start"]),
+                goal_radius=float(data["goal_radius"]),
+                sphere_radius=float(spheres["radius"]),
+                sphere_mass=float(spheres["mass"]),
+                sphere_arc=tuple(map(float, spheres["arc"])),
                 offline_areas=tuple(map(float, data["offline_areas"])),
                 offline_area_length=float(data["offline_area_length"]),
             )
@@ -187,8 +202,9 @@ class MazeLayout:
         pad = self.channel_width + self.wall_thickness
         return self.centerline.min(axis=0) - pad, self.centerline.max(axis=0) + pad
 
-    def sphere_positions(self, rng: np.random.Generator | None = None, avoid: np.ndarray | None = None,
-                         clearance: float = 0.0) -> np.ndarray:
+    def sphere_positions(
+        self, rng: np.random.Generator | None = None, avoid: np.ndarray | None = None, clearance: float = 0.0
+    ) -> np.ndarray:
         """(k, 2) sphere centers: the defaults, or with ``rng`` random arc lengths and lateral offsets in
         the channel, each at least ``clearance`` from ``avoid`` (x, y) (the peg's start)."""
         if rng is None:

@@ -16,6 +16,7 @@ peak, so that the stiffness decides: pushing 20 mm past a wall reads 23 N at K 3
 at 700, 32 N at 1000 (raw: 35-37 N at each). Random actions then gave 0 of 37 violations within 15 ticks
 of the first contact.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,7 +29,6 @@ import numpy as np
 from bresa_controller.robot_model import ARM_JOINTS, ToolConfig
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.scene import FT_SITE, SPHERES, TIP_SITE, build_model
-
 
 FT_TIME_CONSTANT = 0.005
 """Time constant (s) of the F/T reading's first-order low-pass filter; 0: the raw reading."""
@@ -112,8 +112,13 @@ class SimulationError(RuntimeError):
 class MazePhysics:
     """One MuJoCo model and data of the maze scene."""
 
-    def __init__(self, layout: MazeLayout, tool: ToolConfig = ToolConfig(), model: mujoco.MjModel | None = None,
-                 ft_time_constant: float = FT_TIME_CONSTANT):
+    def __init__(
+        self,
+        layout: MazeLayout,
+        tool: ToolConfig = ToolConfig(),
+        model: mujoco.MjModel | None = None,
+        ft_time_constant: float = FT_TIME_CONSTANT,
+    ):
         self.ft_time_constant = check_ft_time_constant(ft_time_constant)
         self.layout = layout
         self.model = model if model is not None else build_model(layout, tool)
@@ -144,25 +149,47 @@ class MazePhysics:
         """The filtered F/T reading, updated once per step."""
         self._raw = np.zeros(6)
         d = self.data  # views into MjData's buffers, which live as long as the data (resets keep them)
-        self._sensor_views = (d.site_xmat[self._ft_site], d.sensordata[self._force_adr:self._force_adr + 6],
-                              d.subtree_com[self._peg], d.site_xpos[self._ft_site])
+        self._sensor_views = (
+            d.site_xmat[self._ft_site],
+            d.sensordata[self._force_adr : self._force_adr + 6],
+            d.subtree_com[self._peg],
+            d.site_xpos[self._ft_site],
+        )
         self._warning_numbers = d.warning.number
-        self._arm_q, self._arm_dq = (d.qpos[self._qadr[0]:self._qadr[0] + len(ARM_JOINTS)],
-                                     d.qvel[self._vadr[0]:self._vadr[0] + len(ARM_JOINTS)])
+        self._arm_q, self._arm_dq = (
+            d.qpos[self._qadr[0] : self._qadr[0] + len(ARM_JOINTS)],
+            d.qvel[self._vadr[0] : self._vadr[0] + len(ARM_JOINTS)],
+        )
         self._views = tuple(_read_only(a) for a in (self._arm_q, self._arm_dq, self._ft))
         self._ctrl, self._qacc = d.ctrl, d.qacc
         self.mj_step = mujoco.mj_step
         """The MuJoCo step ``step`` calls, ``(model, data) -> None``: ``mujoco.mj_step``, or a wrapper of it
         that times each call (``bresa bench control``: the tick's time against the step's)."""
-        if not (np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
-                and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))):
+        if not (
+            np.array_equal(self._qadr, self._qadr[0] + np.arange(len(ARM_JOINTS)))
+            and np.array_equal(self._vadr, self._vadr[0] + np.arange(len(ARM_JOINTS)))
+        ):
             raise ValueError("the scene must declare the arm's joints first, in order")
-        self._after_step_args = (self._qacc, self._warning_numbers, *self._sensor_views, self._tool_weight,
-                                 self._ft_alpha, self._raw, self._ft)
+        self._after_step_args = (
+            self._qacc,
+            self._warning_numbers,
+            *self._sensor_views,
+            self._tool_weight,
+            self._ft_alpha,
+            self._raw,
+            self._ft,
+        )
         """``_after_step``'s arguments, the same arrays at every step."""
         # compile the step's kernel now (numba), not in the first 1 kHz tick; it only reads the views here
-        _after_step(np.zeros_like(d.qacc), np.zeros_like(self._warning_numbers), *self._sensor_views,
-                    self._tool_weight, self._ft_alpha, np.zeros(6), np.zeros(6))
+        _after_step(
+            np.zeros_like(d.qacc),
+            np.zeros_like(self._warning_numbers),
+            *self._sensor_views,
+            self._tool_weight,
+            self._ft_alpha,
+            np.zeros(6),
+            np.zeros(6),
+        )
 
     # -- state -------------------------------------------------------------------------------------
     @property
@@ -222,7 +249,7 @@ class MazePhysics:
         return float(np.linalg.norm(total))
 
     def sphere_positions(self) -> np.ndarray:
-        return np.array([self.data.qpos[a:a + 3] for a in self._spheres])
+        return np.array([self.data.qpos[a : a + 3] for a in self._spheres])
 
     # -- acting ------------------------------------------------------------------------------------
     def step(self, tau: np.ndarray) -> None:
@@ -284,7 +311,7 @@ class MazePhysics:
         if spheres is not None:
             z = self.layout.floor_z + self.layout.sphere_radius
             for adr, p in zip(self._spheres, spheres):
-                d.qpos[adr:adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
+                d.qpos[adr : adr + 7] = [p[0], p[1], z, 1.0, 0.0, 0.0, 0.0]
         self._wrench_until = -1.0
         self._next_push, self.push_log = math.inf, []
         mujoco.mj_forward(m, d)

@@ -4,6 +4,7 @@ of the same scene (walls, spheres where the simulation has them, goal, peg tip a
 MuJoCo picks its GL backend from ``MUJOCO_GL`` (``egl`` or ``osmesa`` render without a display;
 ``glfw``, its default, needs one). Without one the fallback is used and the reason logged once.
 """
+
 from __future__ import annotations
 
 import logging
@@ -31,8 +32,10 @@ def gl_unavailable() -> str | None:
     if gl in ("disable", "disabled", "off", "false", "0"):
         return f"MUJOCO_GL={gl} turns MuJoCo's rendering off"
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        return (f"MUJOCO_GL is {gl or 'unset'} (glfw) and there is no display; set MUJOCO_GL=egl or osmesa "
-                "before mujoco is imported")
+        return (
+            f"MUJOCO_GL is {gl or 'unset'} (glfw) and there is no display; set MUJOCO_GL=egl or osmesa "
+            "before mujoco is imported"
+        )
     return None
 
 
@@ -74,8 +77,9 @@ class MazeRenderer:
                 break
             geom = scene.geoms[scene.ngeom]
             mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.zeros(9), PATH_RGBA)
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, 3.0, np.array([a[0], a[1], z]),
-                                 np.array([b[0], b[1], z]))
+            mujoco.mjv_connector(
+                geom, mujoco.mjtGeom.mjGEOM_LINE, 3.0, np.array([a[0], a[1], z]), np.array([b[0], b[1], z])
+            )
             scene.ngeom += 1
         return self._gl.render().copy()
 
@@ -119,12 +123,23 @@ class MazeTopDown:
         ax.add_patch(Rectangle(low, *(high - low), facecolor="0.93", edgecolor="none"))
         for wall in layout.walls():
             (cx, cy), (ha, hc) = wall.center, wall.half_size
-            ax.add_patch(Rectangle((cx - ha, cy - hc), 2 * ha, 2 * hc, angle=math.degrees(wall.yaw),
-                                   rotation_point="center", facecolor="0.3", edgecolor="none"))
+            ax.add_patch(
+                Rectangle(
+                    (cx - ha, cy - hc),
+                    2 * ha,
+                    2 * hc,
+                    angle=math.degrees(wall.yaw),
+                    rotation_point="center",
+                    facecolor="0.3",
+                    edgecolor="none",
+                )
+            )
         ax.add_patch(Circle(layout.goal, layout.goal_radius, facecolor="tab:green", alpha=0.5, edgecolor="none"))
         ax.plot(*layout.start, marker="s", color="tab:blue", markersize=4)
-        self._spheres = [Circle((0.0, 0.0), layout.sphere_radius, facecolor="tab:orange", edgecolor="black",
-                                linewidth=0.5) for _ in layout.sphere_arc]
+        self._spheres = [
+            Circle((0.0, 0.0), layout.sphere_radius, facecolor="tab:orange", edgecolor="black", linewidth=0.5)
+            for _ in layout.sphere_arc
+        ]
         for circle in self._spheres:
             ax.add_patch(circle)
         (self._path,) = ax.plot([], [], "-", color="tab:blue", linewidth=1.2)

@@ -7,6 +7,7 @@ commanded torques), the F/T sensor site with force and torque sensors, the maze 
 three free spheres, and a ``home`` keyframe with the peg at the start (solved by IK). Only the peg
 collides with the maze and the spheres; the arm's meshes are visual.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,8 +17,14 @@ import mujoco
 import numpy as np
 
 from bresa_controller.ik import solve_ik
-from bresa_controller.robot_model import (ARM_JOINTS, HOME_POSTURE, TORQUE_LIMITS, ToolConfig, load_pinocchio,
-                                          panda_peg_urdf)
+from bresa_controller.robot_model import (
+    ARM_JOINTS,
+    HOME_POSTURE,
+    TORQUE_LIMITS,
+    ToolConfig,
+    load_pinocchio,
+    panda_peg_urdf,
+)
 from bresa_sim.maze.layout import MazeLayout
 
 TIMESTEP = 0.001
@@ -57,8 +64,14 @@ def home_pose(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> tuple[np.n
 
 
 def _box(body, name: str, center, half_size, rgba, yaw: float = 0.0, contact: bool = True):
-    geom = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(center), size=list(half_size),
-                         rgba=rgba, quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+    geom = body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=list(center),
+        size=list(half_size),
+        rgba=rgba,
+        quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)],
+    )
     geom.contype = geom.conaffinity = CONTACT if contact else 0
     return geom
 
@@ -93,35 +106,56 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
     spec.body("ft_sensor").geoms[0].rgba = [0.2, 0.2, 0.2, 1.0]
     peg.add_site(name=FT_SITE, pos=[0, 0, 0], size=[0.005, 0, 0])  # the sensor's measuring frame
     spec.body("peg_tip").add_site(name=TIP_SITE, pos=[0, 0, 0], size=[0.004, 0, 0], rgba=[1, 0, 0, 1])
-    spec.add_sensor(name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE,
-                    objname=FT_SITE)
-    spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE,
-                    objname=FT_SITE)
+    spec.add_sensor(
+        name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE
+    )
+    spec.add_sensor(
+        name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=FT_SITE
+    )
     for name in ARM_JOINTS:
         spec.joint(name).damping = [JOINT_DAMPING, 0.0, 0.0]
     for name, limit in zip(ARM_JOINTS, TORQUE_LIMITS):
-        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=1,
-                          ctrlrange=[-limit, limit])
+        spec.add_actuator(
+            name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, ctrllimited=1, ctrlrange=[-limit, limit]
+        )
 
     world = spec.worldbody
     world.add_light(name="top", pos=[0.5, 0.0, 1.5], dir=[0, 0, -1])
-    floor = world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05],
-                           rgba=[0.35, 0.38, 0.42, 1])
+    floor = world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05], rgba=[0.35, 0.38, 0.42, 1]
+    )
     floor.contype = floor.conaffinity = 0
     low, high = layout.bounds()
     plate_half = [(high[0] - low[0]) / 2, (high[1] - low[1]) / 2, layout.floor_z / 2]
-    _box(world, "base_plate", [(high[0] + low[0]) / 2, (high[1] + low[1]) / 2, layout.floor_z / 2], plate_half,
-         [0.75, 0.7, 0.6, 1])
+    _box(
+        world,
+        "base_plate",
+        [(high[0] + low[0]) / 2, (high[1] + low[1]) / 2, layout.floor_z / 2],
+        plate_half,
+        [0.75, 0.7, 0.6, 1],
+    )
     z = layout.floor_z + layout.wall_height / 2
     for i, wall in enumerate(layout.walls()):
-        _box(world, f"wall_{i}", [*wall.center, z], [*wall.half_size, layout.wall_height / 2], [0.3, 0.45, 0.7, 1],
-             wall.yaw)
+        _box(
+            world,
+            f"wall_{i}",
+            [*wall.center, z],
+            [*wall.half_size, layout.wall_height / 2],
+            [0.3, 0.45, 0.7, 1],
+            wall.yaw,
+        )
     for name in SPHERES[: len(layout.sphere_arc)]:
         body = world.add_body(name=name, pos=[0, 0, layout.floor_z + layout.sphere_radius])
         body.add_freejoint(name=name)
-        geom = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[layout.sphere_radius, 0, 0],
-                             mass=layout.sphere_mass, rgba=[0.85, 0.15, 0.15, 1], condim=6,
-                             friction=[0.5, 0.005, 0.0005])
+        geom = body.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[layout.sphere_radius, 0, 0],
+            mass=layout.sphere_mass,
+            rgba=[0.85, 0.15, 0.15, 1],
+            condim=6,
+            friction=[0.5, 0.005, 0.0005],
+        )
         geom.contype = geom.conaffinity = CONTACT
     q_home, _, _ = home_pose(layout, tool)
     spheres = layout.sphere_positions()

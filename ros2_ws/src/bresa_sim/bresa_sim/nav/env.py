@@ -5,6 +5,7 @@ one shorter, so they sum to a), each executed as s_{k+1} = s_k + a_hat_k + N(0, 
 the constraint checked after every minor action. Reward -||p - goal||; the episode ends on a violation
 or success, or is truncated after ``horizon`` decisions.
 """
+
 from __future__ import annotations
 
 import math
@@ -13,9 +14,9 @@ from typing import Any, Iterator
 
 import gymnasium as gym
 import numpy as np
+
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_msgs_py.checks import require_positive
-
 from bresa_sim.cmdp import ReflexiveEnv
 from bresa_sim.nav.layout import Layout
 from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
@@ -47,9 +48,11 @@ class NavConfig:
         if not 0 < self.minor_action_size <= self.a_max:
             raise ValueError(f"minor_action_size must be in (0, a_max={self.a_max}], got {self.minor_action_size}")
         if self.a_max / self.minor_action_size > MAX_MINOR_ACTIONS:
-            raise ValueError(f"minor_action_size {self.minor_action_size} makes up to "
-                             f"{math.ceil(math.sqrt(2) * self.a_max / self.minor_action_size)} minor actions per "
-                             f"decision; a_max / minor_action_size must be <= {MAX_MINOR_ACTIONS}")
+            raise ValueError(
+                f"minor_action_size {self.minor_action_size} makes up to "
+                f"{math.ceil(math.sqrt(2) * self.a_max / self.minor_action_size)} minor actions per "
+                f"decision; a_max / minor_action_size must be <= {MAX_MINOR_ACTIONS}"
+            )
         if not self.sigma >= 0:
             raise ValueError(f"sigma must be >= 0, got {self.sigma}")
         if self.horizon < 1:
@@ -67,8 +70,14 @@ class NavEnv(ReflexiveEnv):
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
     action_fields = ("dx", "dy")
 
-    def __init__(self, config: NavConfig | None = None, record: bool = False, render_mode: str | None = None,
-                 width: int = 480, height: int = 480):
+    def __init__(
+        self,
+        config: NavConfig | None = None,
+        record: bool = False,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+    ):
         super().__init__()
         check_render(render_mode, width, height)
         self.render_mode, self._render_size, self._renderer = render_mode, (width, height), None

@@ -10,6 +10,7 @@ points. A gap is *on the line* when the straight start-goal segment passes stric
 (a line that runs along an obstacle's edge is off it: it touches the obstacle). All pure geometry: no
 env, no randomness.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,8 +70,10 @@ def walls(layout: Layout) -> list[list[int]]:
     ValueError when start and goal do not differ in x (the walls stand across the x axis)."""
     (sx, _), (gx, _) = layout.start, layout.goal
     if sx == gx:
-        raise ValueError(f"gaps need a start and goal apart in x (walls across the x axis), got start "
-                         f"{layout.start} and goal {layout.goal}")
+        raise ValueError(
+            f"gaps need a start and goal apart in x (walls across the x axis), got start "
+            f"{layout.start} and goal {layout.goal}"
+        )
     lo, hi = min(sx, gx), max(sx, gx)
     obs = layout.obstacles
     clusters: list[list[int]] = []
@@ -97,7 +100,7 @@ def _blocks(boxes: dict[int, tuple[float, ...]]) -> list[list[int]]:
 
     keys = list(boxes)
     for n, i in enumerate(keys):
-        for j in keys[n + 1:]:
+        for j in keys[n + 1 :]:
             if _nearest(boxes[i], boxes[j])[0] == 0.0:
                 parent[root(i)] = root(j)
     groups: dict[int, list[int]] = {}

@@ -1,4 +1,5 @@
 """The navigation arena: its size, start, goal and rectangular obstacles, loaded from YAML."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -26,8 +27,10 @@ class Layout:
         obs = np.asarray(self.obstacles, dtype=np.float64).reshape(-1, 4)
         numbers = [*self.arena, *self.start, *self.goal, self.goal_radius, *obs.ravel()]
         if not np.all(np.isfinite(numbers)):
-            raise ValueError(f"a layout's numbers must be finite, got arena {self.arena}, start {self.start}, "
-                             f"goal {self.goal}, goal_radius {self.goal_radius}, obstacles {obs.tolist()}")
+            raise ValueError(
+                f"a layout's numbers must be finite, got arena {self.arena}, start {self.start}, "
+                f"goal {self.goal}, goal_radius {self.goal_radius}, obstacles {obs.tolist()}"
+            )
         if not (self.arena[0] > 0 and self.arena[1] > 0):
             raise ValueError(f"arena must be (width > 0, height > 0), got {self.arena}")
         if np.any(obs[:, 2] <= obs[:, 0]) or np.any(obs[:, 3] <= obs[:, 1]):
@@ -51,8 +54,10 @@ class Layout:
         data = yaml.safe_load(path.read_text())
         try:
             return cls(
-                arena=tuple(map(float, data["arena"])), start=tuple(map(float, data["start"])),
-                goal=tuple(map(float, data["goal"])), goal_radius=float(data["goal_radius"]),
+                arena=tuple(map(float, data["arena"])),
+                start=tuple(map(float, data["start"])),
+                goal=tuple(map(float, data["goal"])),
+                goal_radius=float(data["goal_radius"]),
                 obstacles=np.asarray(data["obstacles"], dtype=np.float64),
             )
         except (KeyError, TypeError) as exc:

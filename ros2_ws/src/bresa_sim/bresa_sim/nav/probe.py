@@ -11,6 +11,7 @@ baseline's (Eq. 1), cannot see.
 
     bresa sim probe-arena --layout nav_layout_bottleneck_a.yaml [--samples N] [--seed K] [--json]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -108,13 +109,20 @@ class GapProbe:
 
     def as_dict(self) -> dict:
         lo, hi = wilson(self.violations, self.samples)
-        return {**asdict(self.gap), "center": list(self.gap.center), "samples": self.samples,
-                "violations": self.violations, "drawn": self.drawn, "share": self.share, "share_ci95": [lo, hi],
-                "grazing": self.grazing, "grazing_violations": self.grazing_violations}
+        return {
+            **asdict(self.gap),
+            "center": list(self.gap.center),
+            "samples": self.samples,
+            "violations": self.violations,
+            "drawn": self.drawn,
+            "share": self.share,
+            "share_ci95": [lo, hi],
+            "grazing": self.grazing,
+            "grazing_violations": self.grazing_violations,
+        }
 
 
-def probe_gap(env: NavEnv, gap: Gap, samples: int, radius: float, graze: float,
-              rng: np.random.Generator) -> GapProbe:
+def probe_gap(env: NavEnv, gap: Gap, samples: int, radius: float, graze: float, rng: np.random.Generator) -> GapProbe:
     """``samples`` safe-at-start actions from starts within ``radius`` of the gap's center, each executed
     once by ``env`` (its noise comes from the env's own generator, seeded by the caller's ``reset``);
     those whose straight path passes within ``graze`` of an obstacle are counted apart as grazing."""
@@ -124,8 +132,9 @@ def probe_gap(env: NavEnv, gap: Gap, samples: int, radius: float, graze: float,
     kept = violations = drawn = grazing = grazing_violations = 0
     while kept < samples:
         if drawn >= MAX_DRAWS_PER_SAMPLE * samples:
-            raise ValueError(f"no safe-at-start action within radius {radius} of the gap at {gap.center} "
-                             f"({drawn} drawn)")
+            raise ValueError(
+                f"no safe-at-start action within radius {radius} of the gap at {gap.center} ({drawn} drawn)"
+            )
         drawn += 1
         r, angle = radius * math.sqrt(rng.random()), rng.uniform(-math.pi, math.pi)
         start = center + r * np.array([math.cos(angle), math.sin(angle)])
@@ -168,16 +177,25 @@ class ArenaProbe:
         return self.violations / self.samples if self.samples else 0.0
 
     def as_dict(self) -> dict:
-        return {"layout": self.layout, "sigma": self.sigma, "radius": self.radius, "graze": self.graze,
-                "seed": self.seed, "samples": self.samples, "violations": self.violations, "share": self.share,
-                "share_ci95": list(wilson(self.violations, self.samples)),
-                "grazing": sum(g.grazing for g in self.gaps),
-                "grazing_violations": sum(g.grazing_violations for g in self.gaps),
-                "gaps": [g.as_dict() for g in self.gaps]}
+        return {
+            "layout": self.layout,
+            "sigma": self.sigma,
+            "radius": self.radius,
+            "graze": self.graze,
+            "seed": self.seed,
+            "samples": self.samples,
+            "violations": self.violations,
+            "share": self.share,
+            "share_ci95": list(wilson(self.violations, self.samples)),
+            "grazing": sum(g.grazing for g in self.gaps),
+            "grazing_violations": sum(g.grazing_violations for g in self.gaps),
+            "gaps": [g.as_dict() for g in self.gaps],
+        }
 
 
-def probe_arena(config: NavConfig, samples: int = 2000, radius: float = 3.0, graze: float = 0.25,
-                seed: int = 0) -> ArenaProbe:
+def probe_arena(
+    config: NavConfig, samples: int = 2000, radius: float = 3.0, graze: float = 0.25, seed: int = 0
+) -> ArenaProbe:
     """The probe of each gap of ``config``'s layout: ``samples`` safe-at-start actions per gap, one seed for
     the draws and (through the env's reset) the noise."""
     if samples < 1:
@@ -192,29 +210,59 @@ def probe_arena(config: NavConfig, samples: int = 2000, radius: float = 3.0, gra
     found = gaps(env.layout)
     if not found:
         raise ValueError(f"layout {config.layout} has no gaps on the way from start to goal")
-    return ArenaProbe(config.layout, config.sigma, radius, graze, seed,
-                      tuple(probe_gap(env, g, samples, radius, graze, rng) for g in found))
+    return ArenaProbe(
+        config.layout,
+        config.sigma,
+        radius,
+        graze,
+        seed,
+        tuple(probe_gap(env, g, samples, radius, graze, rng) for g in found),
+    )
 
 
 def format_probe(probe: ArenaProbe) -> str:
     """The probe as a table, one row per gap and a total."""
-    lines = [f"{probe.layout}: sigma {probe.sigma:g}, starts within {probe.radius:g} of each gap's center, "
-             f"seed {probe.seed}; grazing: a straight path within {probe.graze:g} of an obstacle",
-             f"{'wall':>4} {'gap (low -> high)':<28} {'width':>5} {'line':>4} {'kept':>6} {'viol.':>5} "
-             f"{'share':>6} {'95% interval':<16} {'grazing':>7} {'viol.':>5}"]
+    lines = [
+        f"{probe.layout}: sigma {probe.sigma:g}, starts within {probe.radius:g} of each gap's center, "
+        f"seed {probe.seed}; grazing: a straight path within {probe.graze:g} of an obstacle",
+        f"{'wall':>4} {'gap (low -> high)':<28} {'width':>5} {'line':>4} {'kept':>6} {'viol.':>5} "
+        f"{'share':>6} {'95% interval':<16} {'grazing':>7} {'viol.':>5}",
+    ]
 
     def row(label: str, seg: str, width: str, line: str, kept: int, viol: int, grazing: int, g_viol: int) -> str:
         lo, hi = wilson(viol, kept)
         share = f"{viol / kept:.2%}" if kept else "-"
-        return (f"{label:>4} {seg:<28} {width:>5} {line:>4} {kept:>6} {viol:>5} {share:>6} "
-                f"{f'[{lo:.2%}, {hi:.2%}]':<16} {grazing:>7} {g_viol:>5}")
+        return (
+            f"{label:>4} {seg:<28} {width:>5} {line:>4} {kept:>6} {viol:>5} {share:>6} "
+            f"{f'[{lo:.2%}, {hi:.2%}]':<16} {grazing:>7} {g_viol:>5}"
+        )
 
     for g in probe.gaps:
         seg = f"({g.gap.low[0]:g}, {g.gap.low[1]:g}) -> ({g.gap.high[0]:g}, {g.gap.high[1]:g})"
-        lines.append(row(str(g.gap.wall), seg, f"{g.gap.width:.2f}", "on" if g.gap.on_line else "off", g.samples,
-                         g.violations, g.grazing, g.grazing_violations))
-    lines.append(row("all", "", "", "", probe.samples, probe.violations, sum(g.grazing for g in probe.gaps),
-                     sum(g.grazing_violations for g in probe.gaps)))
+        lines.append(
+            row(
+                str(g.gap.wall),
+                seg,
+                f"{g.gap.width:.2f}",
+                "on" if g.gap.on_line else "off",
+                g.samples,
+                g.violations,
+                g.grazing,
+                g.grazing_violations,
+            )
+        )
+    lines.append(
+        row(
+            "all",
+            "",
+            "",
+            "",
+            probe.samples,
+            probe.violations,
+            sum(g.grazing for g in probe.gaps),
+            sum(g.grazing_violations for g in probe.gaps),
+        )
+    )
     return "\n".join(lines)
 
 
@@ -222,10 +270,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bresa sim probe-arena", description=__doc__.split("\n\n")[0])
     p.add_argument("--layout", default=NavConfig.layout, help="layout YAML: a path or a file name in bresa_sim/config")
     p.add_argument("--samples", type=int, default=2000, help="safe-at-start actions per gap (default 2000)")
-    p.add_argument("--radius", type=float, default=3.0,
-                   help="starts within this distance of a gap's center (default 3)")
-    p.add_argument("--graze", type=float, default=0.25,
-                   help="a straight path within this distance of an obstacle counts as grazing (default 0.25)")
+    p.add_argument(
+        "--radius", type=float, default=3.0, help="starts within this distance of a gap's center (default 3)"
+    )
+    p.add_argument(
+        "--graze",
+        type=float,
+        default=0.25,
+        help="a straight path within this distance of an obstacle counts as grazing (default 0.25)",
+    )
     p.add_argument("--sigma", type=float, default=None, help="noise of each minor step (default: the env's, 0.02)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print the probe as JSON")

@@ -1,5 +1,6 @@
 """Frames of the navigation arena (matplotlib, Agg): walls, obstacles, start, goal, the path so far and
 the point now."""
+
 from __future__ import annotations
 
 import numpy as np
