@@ -15,7 +15,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_OUT ?= runs/demo
 DEMO_SEEDS ?= 0 1
 
-.PHONY: all install install-dev build demo lint test bench lock clean
+.PHONY: all install install-dev build demo lint test test-fast bench lock clean
 
 all: build
 
@@ -52,12 +52,19 @@ demo: build
 		--seeds $(DEMO_SEEDS) --out $(DEMO_OUT)/baseline --resume
 	$(BIN)/bresa compare $(DEMO_OUT)/bresa $(DEMO_OUT)/baseline
 
-# unused imports and undefined names, before the tests (a missing import in a test module fails only that test)
+# ruff (ruff.toml: pyflakes, pycodestyle, the import order, mccabe's cap of 15; and the format) and hadolint,
+# before the tests (a missing import in a test module fails only that test)
 lint: install-dev
-	$(BIN)/python -m pyflakes $(SRC)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/hadolint docker/Dockerfile
 
 test: build lint
 	$(BIN)/python -m pytest
+
+# the fast tier: the tests of the pure modules (conftest.py names them), no process, node or training run
+test-fast: install-dev
+	$(BIN)/python -m pytest -m fast -q
 
 bench: build
 	$(BIN)/bresa bench train --task nav

@@ -1,5 +1,6 @@
 """The layered requirements: every package module imports with the runtime set alone (an extra that
 leaks into one fails here), every direct import is pinned, and requirements.lock holds the pins."""
+
 import importlib.metadata as md
 import json
 import re
@@ -94,15 +95,20 @@ print(json.dumps({"modules": count, "failed": failed}))
 def _import_all(blocked: set[str], paths: dict[str, str]) -> dict:
     """{"modules": how many, "failed": {module: error}} of importing every module under ``paths`` in a
     process where the ``blocked`` top-level names do not import."""
-    proc = subprocess.run([sys.executable, "-c", BLOCK_AND_IMPORT, json.dumps(sorted(blocked)), json.dumps(paths)],
-                          capture_output=True, text=True, timeout=900, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, "-c", BLOCK_AND_IMPORT, json.dumps(sorted(blocked)), json.dumps(paths)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        cwd=ROOT,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def test_every_package_module_imports_with_the_runtime_set_alone():
     blocked = extra_modules()
-    assert {"ray", "optuna", "sqlalchemy", "stable_baselines3", "pyflakes"} <= blocked  # (pytest: colcon needs it)
+    assert {"ray", "optuna", "sqlalchemy", "stable_baselines3", "ruff"} <= blocked  # (pytest: colcon needs it)
     assert not blocked & {"numpy", "torch", "gymnasium", "matplotlib", "mujoco", "rclpy", "yaml", "mcap"}
     result = _import_all(blocked, {p: str(SRC / p / p) for p in PACKAGES})
     assert result["modules"] > 50 and result["failed"] == {}

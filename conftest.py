@@ -1,0 +1,62 @@
+"""The fast test tier (``make test-fast``, ``pytest -m fast``): the test modules of pure modules, which
+start no process, ROS node, training run or study. ``make test`` runs every test, these included; a new
+test module is in the full suite only until it is named here."""
+
+from pathlib import Path
+
+import pytest
+
+FAST = {
+    "bresa_msgs_py": (
+        "test_atomic_write",
+        "test_cdr",
+        "test_contract",
+        "test_events",
+        "test_parameters",
+        "test_realtime",
+        "test_robot",
+        "test_throttle",
+        "test_topics_qos",
+    ),
+    "bresa_controller": (
+        "test_control_loop",
+        "test_critic",
+        "test_critic_updates",
+        "test_ft_tare",
+        "test_ft_watch",
+        "test_impedance",
+        "test_small_linalg",
+        "test_state_gap",
+        "test_torque_guard",
+        "test_trajectory",
+    ),
+    "bresa_sim": ("test_homing", "test_nav_env", "test_tick_request"),
+    "bresa_agent": (
+        "test_awake_cores",
+        "test_config",
+        "test_flops",
+        "test_graph_launch",
+        "test_host_load",
+        "test_launcher",
+        "test_loops",
+        "test_loops_wrapped",
+        "test_nav_arena_study",
+        "test_package_manifests",
+        "test_sac_explicit",
+        "test_safety_critic",
+        "test_safety_explicit",
+        "test_studies",
+        "test_violation_trace",
+    ),
+}
+FAST_FILES = {(package, f"{module}.py") for package, modules in FAST.items() for module in modules}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    src = Path(__file__).resolve().parent / "ros2_ws" / "src"
+    if missing := sorted(f"{p}/test/{f}" for p, f in FAST_FILES if not (src / p / "test" / f).is_file()):
+        raise pytest.UsageError(f"conftest.py's fast tier names test modules that do not exist: {', '.join(missing)}")
+    for item in items:
+        path = Path(str(item.fspath))
+        if (path.parents[1].name, path.name) in FAST_FILES:
+            item.add_marker(pytest.mark.fast)
