@@ -6,13 +6,21 @@ and the law share. The 6 x 6 and 7 x 7 algebra is ``small_linalg``'s.
 
 A call from Python into a kernel costs about as much as a 6 x 6 product per array it is handed, so the
 tick's quantities live in one state buffer (``state_views``) and each tick makes two calls."""
+
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
 from bresa_controller.small_linalg import (
-    JIT, cholesky_lower, mat_mul, mat_vec, rotation_log, solve_lower, solve_lower_transposed, symmetric_eigen,
+    JIT,
+    cholesky_lower,
+    mat_mul,
+    mat_vec,
+    rotation_log,
+    solve_lower,
+    solve_lower_transposed,
+    symmetric_eigen,
     symmetrize,
 )
 from bresa_controller.trajectory import reference_at
@@ -57,11 +65,11 @@ def forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) 
     mat_vec(J, dq, twist)
     for k in range(nv):
         tau0[k] = k_posture[k] - k_ns[k] * q[k] - d_ns[k] * dq[k]
-    sym = work[0:nv * nv].reshape((nv, nv))
-    factor = work[nv * nv:2 * nv * nv].reshape((nv, nv))
-    rhs = work[2 * nv * nv:2 * nv * nv + nv * N].reshape((nv, N))
-    mid = work[2 * nv * nv + nv * N:2 * nv * nv + 2 * nv * N].reshape((nv, N))
-    sol = work[2 * nv * nv + 2 * nv * N:2 * nv * nv + 3 * nv * N].reshape((nv, N))
+    sym = work[0 : nv * nv].reshape((nv, nv))
+    factor = work[nv * nv : 2 * nv * nv].reshape((nv, nv))
+    rhs = work[2 * nv * nv : 2 * nv * nv + nv * N].reshape((nv, N))
+    mid = work[2 * nv * nv + nv * N : 2 * nv * nv + 2 * nv * N].reshape((nv, N))
+    sol = work[2 * nv * nv + 2 * nv * N : 2 * nv * nv + 3 * nv * N].reshape((nv, N))
     for i in range(nv):
         for j in range(i + 1):
             sym[i, j] = M[j, i]
@@ -78,8 +86,17 @@ def forward_terms(J, M, q, dq, k_posture, k_ns, d_ns, work, twist, tau0, JMinv) 
 
 
 @nb.njit(**JIT)
-def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work,
-                     out) -> bool:
+def impedance_torque(
+    J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work, out
+) -> bool:
+    """``impedance.CartesianImpedance.torque``'s kernel, ``_law_torque`` (below) for its Python callers: one
+    signature here whatever the cache holds (``trajectory_torque``'s constant ``saturate``, a literal in
+    numba's typing, compiles a second one, into ``_law_torque`` only)."""
+    return _law_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work, out)
+
+
+@nb.njit(**JIT)
+def _law_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, saturate, work, out) -> bool:
     """One tick of ``impedance.CartesianImpedance.torque`` after ``forward_terms``: x~ = [p_d - p,
     log3(R_d R^T)], x~dot, W (Lambda = W W^T), g and the law's tau into ``work`` (offsets
     ``AT_E``..``AT_TAU``) and, with ``saturate``, the rate-limited and clipped ``out``. ``consts``:
@@ -88,14 +105,14 @@ def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_p
     n = N
     nv = J.shape[1]
     regularization, max_trace, floor, roundoff = consts[0], consts[1], consts[2], consts[3]
-    e, edot = work[AT_E:AT_E + n], work[AT_EDOT:AT_EDOT + n]
-    B = work[AT_B:AT_B + n * n].reshape((n, n))
-    L = work[AT_L:AT_L + n * n].reshape((n, n))
-    C = work[AT_C:AT_C + n * n].reshape((n, n))
-    T = work[AT_T:AT_T + n * n].reshape((n, n))
-    g2, a, g = work[AT_G2:AT_G2 + n], work[AT_A:AT_A + n], work[AT_G:AT_G + n]
-    W = work[AT_W:AT_W + n * n].reshape((n, n))
-    tau = work[AT_TAU:AT_TAU + nv]
+    e, edot = work[AT_E : AT_E + n], work[AT_EDOT : AT_EDOT + n]
+    B = work[AT_B : AT_B + n * n].reshape((n, n))
+    L = work[AT_L : AT_L + n * n].reshape((n, n))
+    C = work[AT_C : AT_C + n * n].reshape((n, n))
+    T = work[AT_T : AT_T + n * n].reshape((n, n))
+    g2, a, g = work[AT_G2 : AT_G2 + n], work[AT_A : AT_A + n], work[AT_G : AT_G + n]
+    W = work[AT_W : AT_W + n * n].reshape((n, n))
+    tau = work[AT_TAU : AT_TAU + nv]
     for i in range(3):
         e[i] = p_d[i] - p[i]
         edot[i] = v_d[i] - twist[i]
@@ -147,8 +164,14 @@ def impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_p
     for k in range(nv):  # Eq. 2 + nullspace + Coriolis
         tau[k] += tau0[k] + c[k]
     if saturate:  # rate limit about tau_prev, then the joint limits
-        saturate_into(tau, tau_prev, consts[LIMITS:LIMITS + nv], consts[LIMITS + nv:LIMITS + 2 * nv],
-                      consts[LIMITS + 2 * nv:LIMITS + 3 * nv], out)
+        saturate_into(
+            tau,
+            tau_prev,
+            consts[LIMITS : LIMITS + nv],
+            consts[LIMITS + nv : LIMITS + 2 * nv],
+            consts[LIMITS + 2 * nv : LIMITS + 3 * nv],
+            out,
+        )
     return near_singular
 
 
@@ -163,13 +186,18 @@ def state_views(state, nv):
     torque tau0, C(q, dq) dq, q and dq (nv each), the tip's p (3) and R (3, 3), its twist (6), and the
     reference p_d, v_d (3 each), in this order. Python's views (``impedance.CartesianImpedance``) are
     this function's too."""
-    J = state[0:N * nv].reshape((N, nv))
-    JMinv = state[N * nv:2 * N * nv].reshape((N, nv))
+    J = state[0 : N * nv].reshape((N, nv))
+    JMinv = state[N * nv : 2 * N * nv].reshape((N, nv))
     o = 2 * N * nv
-    tau0, c, q, dq = state[o:o + nv], state[o + nv:o + 2 * nv], state[o + 2 * nv:o + 3 * nv], state[o + 3 * nv:o + 4 * nv]
+    tau0, c, q, dq = (
+        state[o : o + nv],
+        state[o + nv : o + 2 * nv],
+        state[o + 2 * nv : o + 3 * nv],
+        state[o + 3 * nv : o + 4 * nv],
+    )
     o += 4 * nv
-    p, R, twist = state[o:o + 3], state[o + 3:o + 12].reshape((3, 3)), state[o + 12:o + 18]
-    return J, JMinv, tau0, c, q, dq, p, R, twist, state[o + 18:o + 21], state[o + 21:o + 24]
+    p, R, twist = state[o : o + 3], state[o + 3 : o + 12].reshape((3, 3)), state[o + 12 : o + 18]
+    return J, JMinv, tau0, c, q, dq, p, R, twist, state[o + 18 : o + 21], state[o + 21 : o + 24]
 
 
 @nb.njit(**JIT)
@@ -189,7 +217,7 @@ def forward_tick(J_in, M, c_in, p_in, R_in, q_in, dq_in, wrench, gains, state, w
         p[i] = p_in[i]
         for j in range(3):
             R[i, j] = R_in[i, j]
-    forward_terms(J, M, q, dq, gains[0:nv], gains[nv:2 * nv], gains[2 * nv:3 * nv], work, twist, tau0, JMinv)
+    forward_terms(J, M, q, dq, gains[0:nv], gains[nv : 2 * nv], gains[2 * nv : 3 * nv], work, twist, tau0, JMinv)
     if out.shape[0] > 0:
         for i in range(3):
             out[i], out[3 + i] = p[i], twist[i]
@@ -204,5 +232,4 @@ def trajectory_torque(trajectory, k, state, R_d, K, K4, tau_prev, consts, work, 
     state from the last ``forward_tick``. Returns whether the floored path ran."""
     J, JMinv, tau0, c, _, _, p, R, twist, p_d, v_d = state_views(state, out.shape[0])
     reference_at(trajectory, k, p_d, v_d)
-    return impedance_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, True, work,
-                            out)
+    return _law_torque(J, JMinv, tau0, c, p, R, twist, p_d, v_d, R_d, K, K4, tau_prev, consts, True, work, out)
