@@ -45,6 +45,7 @@ FAST = {
         "test_sac_explicit",
         "test_safety_critic",
         "test_safety_explicit",
+        "test_seed_stats",
         "test_studies",
         "test_violation_trace",
     ),
