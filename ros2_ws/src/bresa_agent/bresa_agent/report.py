@@ -4,7 +4,10 @@ The figures of the paper's evaluation: successes, violations and their ratio per
 (Fig. 5), the success-violation ratio over the settings of a parameter study (Fig. 6), cumulative
 learning curves with their spread over seeds (Fig. 8), the model test (Table I) where the study ran one,
 our numbers beside the paper's, with Bresa's improvement over the baseline per setting, and where the
-training time went (the updates' matrix products at this machine's peak rate against the wall time).
+training time went (the updates' matrix products at this machine's peak rate against the wall time). Each
+figure over the seeds comes with its bootstrap 95% interval and interquartile mean (``seed_stats``), and each
+comparison of Bresa with the baseline says whether their intervals overlap; ``--json`` prints those
+statistics as one JSON object.
 """
 
 from __future__ import annotations
@@ -13,13 +16,14 @@ import argparse
 import json
 import sys
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 import yaml
 
-from bresa_agent import atomic
+from bresa_agent import atomic, seed_stats
 from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
 from bresa_agent.out_dir import keep_saved
 from bresa_agent.results import TIMING_KEYS, cumulative, ratio, read_episodes, read_record, read_summary, seed_dirs
@@ -67,6 +71,26 @@ class Group:
     def spread(self, key: str) -> float:
         values = [r[key] for r in self.summary["runs"]]
         return float(np.std(values)) if values else 0.0
+
+    @cached_property
+    def stats(self) -> dict[str, seed_stats.SeedFigure]:
+        """``STAT_FIGURES`` over the seeds: successes and violations (mean, std, IQM, the bootstrap 95%
+        interval of the mean), and their ratio (of the means; its IQM is the ratio of the IQMs)."""
+        s, v = ([float(r[k]) for r in self.summary["runs"]] for k in ("successes", "violations"))
+        return {
+            "successes": seed_stats.describe(s),
+            "violations": seed_stats.describe(v),
+            "ratio": seed_stats.describe_ratio(s, v),
+        }
+
+
+STAT_FIGURES = ("successes", "violations", "ratio")
+"""The figures the report gives intervals for: those of its tables that are made of the seeds."""
+CI = f"{seed_stats.CONFIDENCE:.0%} CI"
+
+
+def _iqm(figure: seed_stats.SeedFigure) -> str:
+    return "-" if figure.iqm is None else f"{figure.iqm:.2f}"
 
 
 def _paper_setup(run_dir: Path) -> bool:
@@ -314,6 +338,11 @@ def write_report(root: Path) -> Path:
     """Render ``root/report.md`` and its figures; raises FileNotFoundError when ``root`` holds no run. ``root``
     is a study directory or its ``results/<study>`` folder (``bresa results export``): every table and figure
     comes from the summaries, episode tables, configs and tests' JSON, none from a checkpoint."""
+    return render_report(root)[0]
+
+
+def render_report(root: Path) -> tuple[Path, dict[str, Any]]:
+    """``write_report``, and the report's statistics over the seeds (``statistics``)."""
     root = Path(root)
     groups, study = discover(root)
     if not groups:
@@ -326,6 +355,7 @@ def write_report(root: Path) -> Path:
     md = [
         *_header(root, groups, study),
         *_fig5(groups, figures),
+        *_overlaps(groups),
         *_fig6(groups, study, figures),
         *_fig8(groups, figures),
         *_table1(groups),
@@ -334,7 +364,40 @@ def write_report(root: Path) -> Path:
     ]
     out = root / "report.md"
     atomic.write_text(out, "\n".join(md))
-    return out
+    return out, statistics(root, groups, study)
+
+
+def statistics(root: Path, groups: list[Group], study: dict[str, Any]) -> dict[str, Any]:
+    """What ``--json`` prints: per (setting, method) each of ``STAT_FIGURES`` (mean, std, IQM and the
+    bootstrap interval ``ci95``: low, high, seeds, method), and per setting with both methods and per figure
+    whether Bresa's and the baseline's intervals overlap (null where either has none)."""
+    return {
+        "study": study.get("study", root.name),
+        "task": groups[0].summary["task"],
+        "episodes": groups[0].summary["episodes"],
+        "confidence": seed_stats.CONFIDENCE,
+        "resamples": seed_stats.RESAMPLES,
+        "bootstrap_seed": seed_stats.SEED,
+        "groups": [
+            {
+                "setting": g.setting,
+                "method": g.method,
+                "seeds": g.seeds,
+                **{key: g.stats[key].as_dict() for key in STAT_FIGURES},
+            }
+            for g in groups
+        ],
+        "comparisons": [
+            {
+                "setting": r["setting"],
+                "figure": r["figure"],
+                "bresa": r["bresa"].as_dict(),
+                "baseline": r["baseline"].as_dict(),
+                "overlap": r["overlap"],
+            }
+            for r in comparison_rows(groups)
+        ],
+    }
 
 
 def _header(root: Path, groups: list[Group], study: dict[str, Any]) -> list[str]:
@@ -370,14 +433,28 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
     from bresa_agent.plots import plot_comparison
 
     md = ["## Successes, violations and their ratio per setting (Fig. 5)", ""]
+    md += [
+        f"Over the seeds: mean ± std, the bootstrap {seed_stats.CONFIDENCE:.0%} confidence interval of the mean "
+        f"({CI}: BCa, {seed_stats.RESAMPLES} resamples from a generator seeded {seed_stats.SEED}; `none (1 seed)` "
+        "with one seed, `degenerate` where every resample gives the same value) and the interquartile mean (IQM, the "
+        "mean of the middle half of the seeds). The ratio is that of the means, violations floored at 1; its "
+        "interval resamples the seeds' (successes, violations) as pairs, its IQM is the ratio of the IQMs.",
+        "",
+    ]
     md += _table(
         [
             "setting",
             "method",
             "seeds",
             "successes (mean ± std)",
+            f"successes {CI}",
+            "successes IQM",
             "violations (mean ± std)",
+            f"violations {CI}",
+            "violations IQM",
             "success / violation",
+            f"ratio {CI}",
+            "ratio of IQMs",
             "train wall s per seed",
         ],
         [
@@ -386,8 +463,14 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
                 g.method,
                 g.seeds,
                 g.mean("successes"),
+                g.stats["successes"].interval.text(),
+                _iqm(g.stats["successes"]),
                 g.mean("violations"),
+                g.stats["violations"].interval.text(),
+                _iqm(g.stats["violations"]),
                 f"{g.ratio:.2f}" if g.seeds else "-",
+                g.stats["ratio"].interval.text(),
+                _iqm(g.stats["ratio"]),
                 f"{np.mean([r['wall_s'] for r in g.summary['runs']]):.1f}" if g.summary["runs"] else "-",
             ]
             for g in groups
@@ -401,6 +484,66 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
     return md
 
 
+def _pairs(groups: list[Group]) -> list[tuple[str, Group, Group]]:
+    """(setting, Bresa's group, the baseline's) for each setting with both and a seed in each."""
+    pairs = []
+    for s in _settings(groups):
+        by = {g.method: g for g in groups if g.setting == s and g.seeds}
+        if "bresa" in by and "baseline" in by:
+            pairs.append((s, by["bresa"], by["baseline"]))
+    return pairs
+
+
+def _mean_cell(figure: seed_stats.SeedFigure) -> str:
+    return "-" if figure.mean is None else f"{figure.mean:.2f}"
+
+
+def comparison_rows(groups: list[Group]) -> list[dict[str, Any]]:
+    """Per setting with both methods and per ``STAT_FIGURES``: each method's figure and whether the two
+    intervals overlap (None where either has none)."""
+    return [
+        {
+            "setting": s,
+            "figure": key,
+            "bresa": b.stats[key],
+            "baseline": base.stats[key],
+            "overlap": seed_stats.overlap(b.stats[key].interval, base.stats[key].interval),
+        }
+        for s, b, base in _pairs(groups)
+        for key in STAT_FIGURES
+    ]
+
+
+def _overlaps(groups: list[Group]) -> list[str]:
+    """Bresa against the baseline per setting and figure: the means, the intervals, whether they overlap."""
+    rows = comparison_rows(groups)
+    if not rows:
+        return []
+    md = [f"## Bresa against the baseline: do the {CI}s overlap?", ""]
+    md += [
+        "Intervals that do not overlap: the difference of the means is larger than the seeds' chance makes "
+        "likely (a stricter check than a test at 5%). Intervals that overlap do not show that the methods are "
+        "alike; and with few seeds an interval is narrower than it should be (it cannot reach past the seeds' "
+        "values), so a 'no' from a handful of seeds is weak.",
+        "",
+    ]
+    return md + _table(
+        ["setting", "figure", "Bresa mean", f"Bresa {CI}", "baseline mean", f"baseline {CI}", "intervals overlap"],
+        [
+            [
+                r["setting"],
+                r["figure"],
+                _mean_cell(r["bresa"]),
+                r["bresa"].interval.text(),
+                _mean_cell(r["baseline"]),
+                r["baseline"].interval.text(),
+                seed_stats.overlap_text(r["bresa"].interval, r["baseline"].interval),
+            ]
+            for r in rows
+        ],
+    )
+
+
 def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str]:
     """Fig. 6 and Bresa's improvement over the baseline per setting, beside the paper's."""
     sweep, task = study.get("sweep_key"), groups[0].summary["task"]
@@ -409,10 +552,8 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
     md += [f"![Fig. 6](figures/{path.name})", ""]
     values = {s["name"]: s.get("value") for s in study.get("settings", [])}
     rows = []
-    for s in _settings(groups):
-        by = {g.method: g for g in groups if g.setting == s and g.seeds}
-        if "bresa" not in by or "baseline" not in by:
-            continue
+    for s, bresa, baseline in _pairs(groups):
+        by = {"bresa": bresa, "baseline": baseline}
         paper = None
         if sweep == "env.sigma" and task == "nav" and values.get(s) in PAPER_SIGMA_IMPROVEMENT:
             paper = f"{PAPER_SIGMA_IMPROVEMENT[values[s]]:+.0f}% (Sec. IV-C.2)"
@@ -426,6 +567,9 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
                 f"{by['baseline'].ratio:.2f}",
                 _pct(improvement(by["bresa"].ratio, by["baseline"].ratio)),
                 paper or "-",
+                bresa.stats["ratio"].interval.text(),
+                baseline.stats["ratio"].interval.text(),
+                seed_stats.overlap_text(bresa.stats["ratio"].interval, baseline.stats["ratio"].interval),
             ]
         )
     if rows:
@@ -434,7 +578,19 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
             "(ratio of the mean successes to the mean violations, violations floored at 1):",
             "",
         ]
-        md += _table(["setting", "Bresa ratio", "baseline ratio", "improvement (ours)", "improvement (paper)"], rows)
+        md += _table(
+            [
+                "setting",
+                "Bresa ratio",
+                "baseline ratio",
+                "improvement (ours)",
+                "improvement (paper)",
+                f"Bresa ratio {CI}",
+                f"baseline ratio {CI}",
+                "intervals overlap",
+            ],
+            rows,
+        )
     return md
 
 
@@ -582,7 +738,8 @@ def _beside_paper(groups: list[Group]) -> list[str]:
     md = ["## Our numbers beside the paper's", ""]
     md += [
         f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
-        "'paper setup' says whether the run's config is that experiment's (the task defaults).",
+        "'paper setup' says whether the run's config is that experiment's (the task defaults); the last "
+        f"column, whether the paper's mean successes and violations lie inside our {CI}s of the means.",
         "",
     ]
     return md + _table(
@@ -596,6 +753,7 @@ def _beside_paper(groups: list[Group]) -> list[str]:
             "paper violations",
             "paper ratio",
             "paper setup",
+            f"paper's means in our {CI}",
         ],
         [
             [
@@ -612,10 +770,23 @@ def _beside_paper(groups: list[Group]) -> list[str]:
                     else ("-", "-", "-")
                 ),
                 "yes" if g.paper_setup else "no",
+                _paper_inside(g, ref.get(g.method)),
             ]
             for g in groups
         ],
     )
+
+
+def _paper_inside(g: Group, paper: tuple[float, float] | None) -> str:
+    """Whether the paper's mean successes and violations lie in the group's intervals of its means."""
+    if paper is None or not g.seeds:
+        return "-"
+    cells = []
+    for key, value in zip(("successes", "violations"), paper):
+        interval = g.stats[key].interval
+        inside = "n/a (1 seed)" if not interval.exists else "yes" if interval.low <= value <= interval.high else "no"
+        cells.append(f"{key} {inside}")
+    return ", ".join(cells)
 
 
 README_BEGIN = "<!-- BEGIN bresa report --readme -->"
@@ -748,16 +919,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="rewrite the result tables of README (default README.md) between its lines "
         f"{README_BEGIN} and {README_END}, from the results/ folder beside it",
     )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the statistics over the seeds (per setting and method: mean, std, IQM, bootstrap 95%% "
+        "interval; per comparison: whether the intervals overlap) as one JSON object; DIR/report.md is "
+        "written as without it",
+    )
     args = p.parse_args(argv)
     if args.dir is None and args.readme is None:
         p.error("give a directory to report, or --readme")
+    if args.json and args.dir is None:
+        p.error("--json reports a directory: give DIR")
+    say = (lambda line: print(line, file=sys.stderr)) if args.json else print  # (stdout: the JSON alone)
     try:
         if args.dir is not None:
-            out = write_report(args.dir)
-            print(f"report: {out} (figures in {out.parent / 'figures'})")
+            out, stats = render_report(args.dir)
+            say(f"report: {out} (figures in {out.parent / 'figures'})")
+            if args.json:
+                print(json.dumps({"report": str(out), **stats}, indent=2))
         if args.readme is not None:
             changed = update_readme(args.readme)
-            print(
+            say(
                 f"{args.readme}: result tables {'rewritten' if changed else 'up to date'} "
                 f"(from {args.readme.parent / 'results'})"
             )
