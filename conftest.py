@@ -25,6 +25,7 @@ FAST = {
         "test_ft_tare",
         "test_ft_watch",
         "test_impedance",
+        "test_preflight",
         "test_small_linalg",
         "test_state_gap",
         "test_torque_guard",
