@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             "controller = bresa_controller.controller_node:main",
             "torque_guard = bresa_controller.torque_guard_node:main",
+            "preflight = bresa_controller.preflight_node:main",
         ],
     },
 )

@@ -23,6 +23,8 @@ from typing import Sequence
 
 PACKAGES = {"agent": "bresa_agent", "sim": "bresa_sim", "controller": "bresa_controller"}
 """Subcommand prefix -> ROS package; a bare executable name is looked up in bresa_agent."""
+SHORTCUTS = {"preflight": "bresa_controller"}
+"""Executables of other packages that ``bresa NAME`` reaches without the prefix (``bresa preflight``)."""
 
 SUMMARIES = {
     ("bresa_agent", "train"): "train Bresa or the baseline on a task, over several seeds",
@@ -40,6 +42,7 @@ SUMMARIES = {
     ("bresa_sim", "probe-arena"): "how often minor-action noise carries a safe action into an obstacle",
     ("bresa_controller", "controller"): "the 1 kHz Cartesian impedance controller with the reflex",
     ("bresa_controller", "torque_guard"): "zero torque when the controller's commands go stale",
+    ("bresa_controller", "preflight"): "check the live driver against franka.yaml (also: bresa preflight)",
 }
 """One line per executable for ``bresa --help`` (one missing here: the first line of its module's docstring)."""
 
@@ -94,6 +97,7 @@ def _usage() -> str:
     lines = [
         "usage: bresa <command> [args...]             (= ros2 run bresa_agent <command> [args...])",
         "       bresa <sim|controller> <command> [args...]",
+        f"{'       bresa ' + '|'.join(SHORTCUTS) + ' [args...]':<45}(= bresa controller {'|'.join(SHORTCUTS)} ...)",
         "       bresa --version",
         "",
         "Bresa: a reflexive safe RL agent (training, evaluation, studies) and its ROS 2 graph.",
@@ -132,6 +136,13 @@ def completion_parser(line: str) -> argparse.ArgumentParser:
             level.add_parser(
                 name, help=summary(package, name, entry), parents=[own] if own else [], add_help=own is None
             )
+    for name, package in SHORTCUTS.items():
+        entry = executables(package).get(name)
+        if entry is not None:
+            own = _own_parser(entry) if words[:1] == [name] else None
+            commands.add_parser(
+                name, help=summary(package, name, entry), parents=[own] if own else [], add_help=own is None
+            )
     return root
 
 
@@ -163,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args[0] == "--version":
         print(f"bresa {package_version()}")
         return 0
-    package = "bresa_agent"
+    package = SHORTCUTS.get(args[0], "bresa_agent")
     if args[0] in PACKAGES:
         package = PACKAGES[args.pop(0)]
         if not args and package.removeprefix("bresa_") not in executables(package):

@@ -54,6 +54,15 @@ def stream_qos(reliable: bool, depth: int) -> "QoSProfile":
     return _profile(depth, best_effort=not reliable)
 
 
+def probe_qos(depth: int = 100) -> "QoSProfile":
+    """A reader that hears a topic's publishers whatever their reliability (BEST_EFFORT takes a reliable one's
+    samples too) and keeps ``depth`` samples while it is busy: ``bresa preflight``'s, which measures a driver's
+    streams; not a reader the controller makes (it subscribes with ``sensor_qos``)."""
+    if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 1000:
+        raise ValueError(f"probe depth must be an int in [1, 1000], got {depth!r}")
+    return _profile(depth, best_effort=True)
+
+
 def event_qos() -> "QoSProfile":
     """/bresa/action, /bresa/reflex and /bresa/action_result."""
     return _profile(EVENT_DEPTH)
