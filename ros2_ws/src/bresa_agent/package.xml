@@ -21,7 +21,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>  <!-- numba's np.dot calls its BLAS (sac_explicit) -->
+  <exec_depend>python3-scipy</exec_depend>  <!-- numba's np.dot calls its BLAS (sac_explicit); seed_stats' bootstrap -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sqlalchemy</exec_depend>

@@ -19,6 +19,7 @@ ROSDEP = {
     "yaml": "python3-yaml",
     "torch": "python3-torch",
     "numba": "python3-numba",
+    "scipy": "python3-scipy",
     "matplotlib": "python3-matplotlib",
     "tqdm": "python3-tqdm",
     "sqlalchemy": "python3-sqlalchemy",
