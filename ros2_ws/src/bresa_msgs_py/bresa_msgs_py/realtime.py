@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 
+from bresa_msgs_py.parameter_table import ParameterSpec
+
 PRIORITY_RANGE = (1, 99)
 
 
@@ -24,6 +26,19 @@ def check_priority(value) -> int:
     if priority != 0 and not PRIORITY_RANGE[0] <= priority <= PRIORITY_RANGE[1]:
         raise ValueError(f"thread_priority must be 0 (off) or in 1-99, got {value}")
     return priority
+
+
+def thread_priority_spec(thread: str) -> ParameterSpec:
+    """The ``thread_priority`` row of a node's parameter table (0 or 1-99: the range [0, 99]); ``thread``:
+    whose thread it schedules."""
+    return ParameterSpec(
+        "thread_priority",
+        0,
+        f"SCHED_FIFO priority (1-99) of {thread}; 0: the default scheduler. Needs CAP_SYS_NICE or an rtprio limit; "
+        "without it the node says so and runs on.",
+        low=0,
+        high=PRIORITY_RANGE[1],
+    )
 
 
 def configure_sched_fifo(priority: int) -> str | None:

@@ -7,6 +7,8 @@ import re
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from bresa_msgs_py.parameter_table import ParameterSpec, parameter_table
+
 JOINT_STATES = "/joint_states"
 WRENCH = "/ft_sensor/wrench"
 EFFORT_COMMANDS = "/joint_group_effort_controller/commands"
@@ -19,6 +21,19 @@ CLOCK = "/clock"
 PARAMETER_PREFIX = "topics"
 _TOPIC_NAME = re.compile(r"^(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 """A ROS 2 topic name: absolute, relative or private (``~/``), tokens of alphanumerics and ``_``."""
+
+
+TOPIC_DESCRIPTIONS = {
+    "joint_states": "arm's joint states, sim or driver -> controller",
+    "wrench": "F/T sensor's wrench, sensor -> controller",
+    "effort_commands": "joint torque commands, controller -> effort controller or sim",
+    "action": "actions, agent -> controller",
+    "reflex": "reflex events, controller -> agent",
+    "action_result": "action results, controller -> agent",
+    "critic": "safety critic's updates (latched), agent -> controller",
+    "clock": "simulated time, sim -> all (use_sim_time)",
+}
+"""What each topic carries, as its ``topics.<key>`` parameter describes it."""
 
 
 @dataclass(frozen=True)
@@ -68,8 +83,24 @@ class TopicNames:
         return {f"{PARAMETER_PREFIX}.{key}": name for key, name in dataclasses.asdict(self).items()}
 
     @classmethod
+    def parameter_table(cls) -> dict[str, ParameterSpec]:
+        """The ``topics.*`` rows of a node's parameter table (defaults as here)."""
+        return parameter_table(
+            *(
+                ParameterSpec(
+                    name,
+                    default,
+                    f"The topic of the {TOPIC_DESCRIPTIONS[name.split('.', 1)[1]]}.",
+                    constraints="a ROS topic name (absolute, relative or ~/private)",
+                )
+                for name, default in cls().parameters().items()
+            )
+        )
+
+    @classmethod
     def declare(cls, node) -> "TopicNames":
-        """Declare the ``topics.*`` parameters on an rclpy ``node`` (defaults as here) and read them back."""
-        defaults = cls()
-        node.declare_parameters("", list(defaults.parameters().items()))
-        return cls.from_parameters(node.get_parameters_by_prefix(PARAMETER_PREFIX))
+        """Declare the ``topics.*`` parameters on an rclpy ``node`` (defaults as here, each with its
+        ParameterDescriptor) and read them back."""
+        from bresa_msgs_py.parameters import declare_table  # (rclpy: only where a node is)
+
+        return cls.from_parameters(declare_table(node, cls.parameter_table()))
