@@ -11,6 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from bresa_msgs_py.parameter_table import ParameterSpec, parameter_table
+from bresa_msgs_py.realtime import thread_priority_spec
+
+INPUT_TOPIC = "/bresa/torque_guard/commands"
+OUTPUT_TOPIC = "/joint_group_effort_controller/commands"
+
 
 @dataclass(frozen=True)
 class GuardConfig:
@@ -27,6 +33,45 @@ class GuardConfig:
             raise ValueError(f"deadline must be in (0, 1] s, got {self.deadline!r}")
         if not (isinstance(self.repeat, float) and self.deadline <= self.repeat <= 10.0):
             raise ValueError(f"repeat must be in [deadline, 10] s, got {self.repeat!r}")
+
+
+_DEFAULTS = GuardConfig()
+GUARD_PARAMETERS = parameter_table(
+    ParameterSpec(
+        "deadline",
+        _DEFAULTS.deadline,
+        "Zero is commanded once the newest command is older than this (s): five missed 1 kHz ticks.",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        unit="s",
+        constraints="<= repeat",
+    ),
+    ParameterSpec(
+        "repeat",
+        _DEFAULTS.repeat,
+        "While the silence lasts, zero is commanded again every this long (s): one lost zero leaves no torque on.",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+        unit="s",
+        constraints=">= deadline",
+    ),
+    ParameterSpec(
+        "input_topic",
+        INPUT_TOPIC,
+        "The controller's torque commands (the controller's topics.effort_commands on the robot).",
+        constraints="a ROS topic name, not output_topic",
+    ),
+    ParameterSpec(
+        "output_topic",
+        OUTPUT_TOPIC,
+        "The effort controller's command topic, where valid commands and the zeros go.",
+        constraints="a ROS topic name, not input_topic",
+    ),
+    thread_priority_spec("the guard's thread (as the controller manager's on the robot's PC)"),
+)
+"""The torque guard node's parameters."""
 
 
 class StaleTorqueGuard:

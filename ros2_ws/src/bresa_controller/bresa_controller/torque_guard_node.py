@@ -35,34 +35,29 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from bresa_controller.torque_guard import GuardConfig, StaleTorqueGuard
+from bresa_controller.torque_guard import GUARD_PARAMETERS, GuardConfig, StaleTorqueGuard
+from bresa_controller.torque_guard import INPUT_TOPIC as INPUT_TOPIC  # (importable from here too)
+from bresa_controller.torque_guard import OUTPUT_TOPIC as OUTPUT_TOPIC
 from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
-from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.parameters import declare_table, require_declared
 from bresa_msgs_py.qos import sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import N_JOINTS, EffortCommand
 from bresa_msgs_py.throttle import Throttle
 
-INPUT_TOPIC = "/bresa/torque_guard/commands"
-OUTPUT_TOPIC = "/joint_group_effort_controller/commands"
-
 
 class TorqueGuardNode(Node):
     def __init__(self) -> None:
         super().__init__("bresa_torque_guard")
-        d = GuardConfig()
-        self.config = GuardConfig(
-            float(self.declare_parameter("deadline", d.deadline).value),
-            float(self.declare_parameter("repeat", d.repeat).value),
-        )
-        self.input_topic = str(self.declare_parameter("input_topic", INPUT_TOPIC).value)
-        self.output_topic = str(self.declare_parameter("output_topic", OUTPUT_TOPIC).value)
+        v = declare_table(self, GUARD_PARAMETERS)
+        self.config = GuardConfig(float(v["deadline"]), float(v["repeat"]))
+        self.input_topic, self.output_topic = str(v["input_topic"]), str(v["output_topic"])
         if self.input_topic == self.output_topic:
             raise ValueError(f"input_topic and output_topic are both {self.input_topic!r}: the guard would hear itself")
-        self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
+        self.thread_priority = check_priority(v["thread_priority"])
         require_declared(self)
         self.guard = StaleTorqueGuard(self.config)
         self.stopping = False
