@@ -50,7 +50,7 @@ from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
-from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.parameters import declare, require_declared
 from bresa_msgs_py.qos import clock_qos, event_qos, stream_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import EffortCommand, Wrench
@@ -59,7 +59,8 @@ from bresa_msgs_py.throttle import Throttle
 from bresa_msgs_py.topics import TopicNames
 from bresa_sim import driver_profiles
 from bresa_sim.maze import MazeLayout, MazePhysics, SimulationError
-from bresa_sim.maze.physics import FT_TIME_CONSTANT, Pushes
+from bresa_sim.maze.physics import Pushes
+from bresa_sim.sim_parameters import COMMAND_TIMEOUT, SIM_PARAMETERS
 
 PERTURBATION_TOPIC = "/sim/perturbation"
 RESET_SERVICE = "/sim/reset"
@@ -78,34 +79,26 @@ WRENCH_FRAME = "world"
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("bresa_sim")
-        self.mode = self.declare_parameter("mode", "realtime").value
-        if self.mode not in ("realtime", "lockstep"):
-            raise ValueError(f"mode must be 'realtime' or 'lockstep', got {self.mode!r}")
-        layout = MazeLayout.load(self.declare_parameter("layout", "maze_layout.yaml").value)
-        self.rng = np.random.default_rng(int(self.declare_parameter("seed", 0).value))
-        self.randomize = bool(self.declare_parameter("randomize_spheres", True).value)
-        self.perturbation_duration = float(self.declare_parameter("perturbation_duration", 0.2).value)
-        if not (np.isfinite(self.perturbation_duration) and self.perturbation_duration > 0):
-            raise ValueError(f"perturbation_duration must be > 0 s, got {self.perturbation_duration}")
-        defaults = Pushes()
-        self.pushes = Pushes(
-            *(
-                float(self.declare_parameter(f"push_{name}", getattr(defaults, name)).value)
-                for name in ("force", "rate", "duration")
-            )
-        )
+
+        def p(name, **default):  # a row of the sim's table, declared with its descriptor and checked
+            return declare(self, SIM_PARAMETERS[name], **default)
+
+        self.mode = p("mode")
+        layout = MazeLayout.load(p("layout"))
+        self.rng = np.random.default_rng(int(p("seed")))
+        self.randomize = bool(p("randomize_spheres"))
+        self.perturbation_duration = float(p("perturbation_duration"))
+        self.pushes = Pushes(*(float(p(f"push_{name}")) for name in ("force", "rate", "duration")))
         """Random pushes on the peg (``push_force`` 0: none), as the training env's ``env.push_*``."""
-        self.profile = driver_profiles.profile(self.declare_parameter("profile", "bresa").value)
+        self.profile = driver_profiles.profile(p("profile"))
         """The driver's interface the sim presents (``bresa_sim.driver_profiles``: ``bresa`` or ``franka_ros2``)."""
         self.command_timeout = float(
-            self.declare_parameter("command_timeout", 0.0 if self.profile.holds_last_command else 0.1).value
+            p("command_timeout", default=0.0 if self.profile.holds_last_command else COMMAND_TIMEOUT)
         )
-        if not (np.isfinite(self.command_timeout) and self.command_timeout >= 0):
-            raise ValueError(f"command_timeout must be >= 0 s, got {self.command_timeout}")
         driver_profiles.check_command_timeout(self.profile, self.command_timeout)
-        self.stats_path = self.declare_parameter("stats_path", "").value
+        self.stats_path = p("stats_path")
         check_stats_path(self.stats_path)
-        self.thread_priority = check_priority(self.declare_parameter("thread_priority", 0).value)
+        self.thread_priority = check_priority(p("thread_priority"))
         """SCHED_FIFO priority of the sim loop's thread (0: the default scheduler; ``bresa_msgs_py.realtime``)."""
         self.topics = TopicNames.declare(self)
         for key in self.profile.fixed_topics:
@@ -114,9 +107,7 @@ class SimNode(Node):
                     f"profile {self.profile.name} names the driver's topics itself: topics.{key} "
                     f"cannot be set (remap with -r instead)"
                 )
-        self.physics = MazePhysics(
-            layout, ft_time_constant=float(self.declare_parameter("ft_time_constant", FT_TIME_CONSTANT).value)
-        )
+        self.physics = MazePhysics(layout, ft_time_constant=float(p("ft_time_constant")))
         require_declared(self)  # a misspelt parameter is an error, not the default
         self.dt = float(self.physics.model.opt.timestep)
         self._reset_physics()

@@ -124,11 +124,11 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="69")
     for arg, says in (
         ("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
-        ("mode:=fast", "mode must be 'realtime' or 'lockstep'"),
-        ("push_force:=-2.0", "push force must be a number >= 0"),
+        ("mode:=fast", "mode must be one of realtime, lockstep, got 'fast'"),
+        ("push_force:=-2.0", "push_force must be finite and >= 0 N, got -2.0"),
         ("push_force:=5", "expecting type 'DOUBLE': push_force (a double needs a decimal point"),
-        ("perturbation_duration:=.nan", "perturbation_duration must be > 0 s, got nan"),
-        ("command_timeout:=-1.0", "command_timeout must be >= 0 s, got -1.0"),
+        ("perturbation_duration:=.nan", "perturbation_duration must be finite and > 0 s, got nan"),
+        ("command_timeout:=-1.0", "command_timeout must be finite and >= 0 s, got -1.0"),
         ("stats_path:=/no/such/dir/s.json", "stats_path /no/such/dir/s.json: /no/such/dir is not a"),
     ):
         proc = subprocess.run(

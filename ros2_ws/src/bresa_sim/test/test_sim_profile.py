@@ -208,7 +208,7 @@ def test_the_franka_ros2_profile_holds_the_last_command_for_ever_and_the_bresa_o
     [
         ("command_timeout:=0.1", "holds the last command for ever; command_timeout must be 0"),
         ("topics.joint_states:=/joint_states_1khz", "topics.joint_states cannot be set (remap with -r instead)"),
-        ("profile:=franka", "unknown profile 'franka'; one of: bresa, franka_ros2"),
+        ("profile:=franka", "profile must be one of bresa, franka_ros2, got 'franka'"),
     ],
 )
 def test_a_setting_the_profile_cannot_have_stops_the_sim_at_start_up(param, why):
