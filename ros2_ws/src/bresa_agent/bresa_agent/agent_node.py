@@ -40,6 +40,7 @@ from rclpy.parameter import parameter_value_to_python
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from bresa_agent.agent_parameters import AGENT_PARAMETERS, SIM_RESET
 from bresa_agent.config import ConfigError
 from bresa_agent.critic_export import export_critic, first_version
 from bresa_agent.graph import CONTROLLER, NODE_ENV_KEYS, SIM, env_differences
@@ -48,7 +49,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_fields
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap
 from bresa_msgs_py.hot_loop import HotLoop
-from bresa_msgs_py.parameters import require_declared
+from bresa_msgs_py.parameters import declare_table, require_declared
 from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
@@ -56,7 +57,6 @@ from bresa_sim.cmdp import EpisodeNotStarted, ReflexSetting
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
 
-SIM_RESET = "/sim/reset"
 CONTROLLER_REHOLD = "/bresa_controller/rehold"
 OPERATOR_START = "/bresa_agent/start"
 """Served by the agent when no ``reset_service`` puts the peg at the start: the operator's go."""
@@ -374,9 +374,9 @@ class GraphSession:
         rclpy.init()
         self.node = Node("bresa_agent")
         topics = TopicNames.declare(self.node)
-        sim_node = self.node.declare_parameter("sim_node", SIM).value
-        reset_service = self.node.declare_parameter("reset_service", SIM_RESET).value
-        try:  # the agent node's parameters are its topics and the two above; the run's config is YAML
+        try:  # the agent node's parameters are its topics and its table's; the run's config is plain YAML
+            params = declare_table(self.node, AGENT_PARAMETERS)
+            sim_node, reset_service = params["sim_node"], params["reset_service"]
             require_declared(self.node)
         except ValueError as exc:
             self.node.destroy_node()
