@@ -100,20 +100,21 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 
 def controller_overrides(path: str) -> list[Parameter]:
-    """The values a controller node named ``bresa_controller`` takes from ``path`` (its section and ``/**``)."""
+    """The values a controller node named ``bresa_controller`` takes from ``path``: its section (with or without
+    the leading slash) over the ``/**`` one, or the ``/**`` one alone."""
     if not Path(path).is_file():
         raise BadInput(f"no params file {path}")
     last: Exception | None = None
-    for section in (f"/{CONTROLLER_NODE}", CONTROLLER_NODE):
+    for sections in ([f"/{CONTROLLER_NODE}"], [CONTROLLER_NODE], ["/**"]):
         try:
-            found = parameter_dict_from_yaml_file(path, use_wildcard=True, target_nodes=[section])
-        except RuntimeError as exc:  # (no such section; not a params file)
+            found = parameter_dict_from_yaml_file(path, use_wildcard=True, target_nodes=sections)
+        except RuntimeError as exc:  # (no such section, or one without ros__parameters)
             last = exc
             continue
         except Exception as exc:  # a YAML error, a value rclpy cannot hold
-            raise BadInput(f"{path} is not a ROS params file: {exc}") from None
+            raise BadInput(f"{path} is not a ROS params file: {' '.join(str(exc).split())}") from None
         return [Parameter.from_parameter_msg(msg) for msg in found.values()]
-    raise BadInput(f"{path} has no /{CONTROLLER_NODE} section of ros__parameters ({last})")
+    raise BadInput(f"{path} has no /{CONTROLLER_NODE} (or /**) section of ros__parameters ({str(last).strip()})")
 
 
 def read_settings(node: Node, args: argparse.Namespace) -> pf.PreflightSettings:
@@ -158,7 +159,6 @@ class Streams:
         self.joint_sequence: list[int | None] = []
         self.layouts: set[tuple[str, ...]] = set()
         self.wrench_stamps: list[int] = []
-        self.wrench_times: list[float] = []
         self.wrench_sequence: list[int | None] = []
         self.forces: list[np.ndarray] = []
         self.frames: set[str] = set()
@@ -174,7 +174,6 @@ class Streams:
             self.joint_received,
             self.joint_sequence,
             self.wrench_stamps,
-            self.wrench_times,
             self.wrench_sequence,
             self.forces,
         ):
@@ -198,7 +197,6 @@ class Streams:
             self.bad += 1
             return
         self.wrench_stamps.append(stamp)
-        self.wrench_times.append(time.monotonic())
         self.wrench_sequence.append(_sequence(info))
         self.forces.append(wrench[:3])
         self.frames.add(frame)
@@ -328,9 +326,11 @@ def sign_check(executor: SingleThreadedExecutor, s: pf.PreflightSettings, stream
     print(pf.push_prompt(frame, s), flush=True)
     found: list[np.ndarray] = []
 
-    def pushed() -> bool:
-        if len(streams.forces) and streams.wrench_times[-1] - streams.wrench_times[0] >= s.push_hold:
-            push = pf.find_push(streams.wrench_times, np.array(streams.forces), baseline, s.push_force, s.push_hold)
+    def pushed() -> bool:  # on the stamps' time, the measurements' (a busy reader takes them in bursts)
+        stamps = np.asarray(streams.wrench_stamps, dtype=np.int64)
+        if len(stamps) and (stamps[-1] - stamps[0]) * 1e-9 >= s.push_hold:
+            times = (stamps - stamps[0]) * 1e-9
+            push = pf.find_push(times, np.array(streams.forces), baseline, s.push_force, s.push_hold)
             if push is not None:
                 found.append(push)
         return bool(found)
