@@ -1,12 +1,11 @@
 """``bresa preflight --params-file franka.yaml``: check the live driver against the controller's params file.
 
-Run it before ``dry_run: false``, with the driver up (franka_ros2's franka.launch.py and the effort controller)
-and no controller of Bresa's. It reads the params file as the controller does (the ``/bresa_controller``
-section, the controller's defaults for the rest, a bad value is exit 2), listens to the driver for
-``--sample-time`` seconds and prints one line per check, PASS, FAIL or SKIP, with what it measured and, for a
-FAIL, the fix:
+Run it before ``dry_run: false``, with the driver up (franka_ros2's franka.launch.py and the effort controller).
+It reads the params file as the controller does (the ``/bresa_controller`` section, the controller's defaults
+for the rest, a bad value is exit 2), listens to the driver for ``--sample-time`` seconds and prints one line
+per check, PASS, FAIL or SKIP, with what it measured and, for a FAIL, the fix:
 
-- joint-state rate: the stamps' rate on ``topics.joint_states`` (at least ``--min-rate``, 990 Hz: the controller
+- joint-state rate: the publisher's rate on ``topics.joint_states`` (at least ``--min-rate``, 990 Hz: the controller
   ticks once per message; franka_ros2's 1 kHz stream is ``/franka/joint_states``, ``/joint_states`` is a 30 Hz
   merge);
 - joint names: every one of ``joint_names`` in the joint states;
