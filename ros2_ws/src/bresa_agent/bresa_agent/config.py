@@ -1,8 +1,10 @@
-"""Typed, validated configuration of a training run, read from ROS-parameter-shaped YAML.
+"""Typed, validated configuration of a training run, read from plain YAML.
 
 A run is (task, method, episodes) plus one frozen dataclass per component. The defaults and the
-paper's per-method values live in ``config/<task>.yaml`` (``/bresa_agent: ros__parameters:``), which
-the CLI and the agent node read alike; a user file and ``--set key=value`` override them.
+paper's per-method values live in ``config/<task>.yaml``; a user file (``--config``, the same shape) and
+``--set key=value`` override them. These files are no node's parameters, so they are not in the
+``/node: ros__parameters:`` shape of a ROS params file (``docs/node_graph.md``, "Parameters"): the nodes'
+settings that must match a run are checked against the nodes' own parameters (``graph.env_differences``).
 """
 
 from __future__ import annotations
@@ -223,21 +225,24 @@ def _check_range(name: str, value: float, low: float, high: float) -> None:
         raise ConfigError(f"{name} must be in [{low}, {high}], got {value}")
 
 
-def ros_parameters(data: Any, source: str) -> dict[str, Any]:
-    """The ``ros__parameters`` mapping of a ROS-shaped YAML file (``/node: ros__parameters: ...``)."""
+def config_mapping(data: Any, source: str) -> dict[str, Any]:
+    """The settings of a training config file (plain YAML: ``task:``, ``env:``, ``agent:``, ``bresa:`` ...);
+    ConfigError for anything else, and a ROS params file (``/bresa_agent: ros__parameters:``) in particular."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: expected a mapping")
-    if len(data) == 1:
-        (node,) = data.values()
-        if isinstance(node, dict) and "ros__parameters" in node:
-            params = node["ros__parameters"] or {}
-            if not isinstance(params, dict):
-                raise ConfigError(f"{source}: ros__parameters must be a mapping, got {params!r}")
-            for method in METHODS:
-                if params.get(method) is not None and not isinstance(params[method], dict):
-                    raise ConfigError(f"{source}: the {method} section must be a mapping, got {params[method]!r}")
-            return dict(params)
-    raise ConfigError(f"{source}: expected '/bresa_agent: ros__parameters: ...'")
+        raise ConfigError(f"{source}: expected a mapping of settings (task:, env:, agent:, ...), got {data!r}")
+    if (
+        len(data) == 1
+        and isinstance(next(iter(data.values())), dict)
+        and "ros__parameters" in next(iter(data.values()))
+    ):
+        raise ConfigError(
+            f"{source}: a training config is plain YAML (task:, env:, agent:, ...), not a ROS params file: "
+            f"drop the '{next(iter(data))}:' and 'ros__parameters:' lines and unindent the rest"
+        )
+    for method in METHODS:
+        if data.get(method) is not None and not isinstance(data[method], dict):
+            raise ConfigError(f"{source}: the {method} section must be a mapping, got {data[method]!r}")
+    return dict(data)
 
 
 def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
@@ -362,7 +367,7 @@ def load_run_config(
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
     path = default_file(task)
-    data = ros_parameters(yaml.safe_load(path.read_text()), str(path))
+    data = config_mapping(yaml.safe_load(path.read_text()), str(path))
     sections = {m: data.pop(m, {}) or {} for m in METHODS}
     data = _merge(data, sections[method])
     if config is not None:
@@ -370,7 +375,7 @@ def load_run_config(
         if not user_path.is_file():
             raise ConfigError(f"config file {user_path} does not exist")
         try:
-            user = ros_parameters(yaml.safe_load(user_path.read_text()), str(user_path))
+            user = config_mapping(yaml.safe_load(user_path.read_text()), str(user_path))
         except (yaml.YAMLError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{user_path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         user_sections = {m: user.pop(m, {}) or {} for m in METHODS}

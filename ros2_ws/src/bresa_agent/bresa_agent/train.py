@@ -36,9 +36,9 @@ from bresa_agent.config import (
     RunConfig,
     check_files,
     check_seeds,
+    config_mapping,
     load_run_config,
     load_saved_run,
-    ros_parameters,
 )
 from bresa_agent.jobs import CtrlC, Interrupted, Reinterrupt, interrupt_children, terminate_children
 from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, config_differences, keep_saved
@@ -152,7 +152,7 @@ def _given(args: argparse.Namespace, key: str) -> str | None:
     if any(sets_key(o, key) for o in args.overrides):
         return "--set"
     if args.config is not None:
-        params = ros_parameters(yaml.safe_load(Path(args.config).read_text()), str(args.config))
+        params = config_mapping(yaml.safe_load(Path(args.config).read_text()), str(args.config))
         if has_dotted(params, key) or has_dotted(params.get(args.method) or {}, key):
             return f"--config {args.config}"
     return None

@@ -132,12 +132,12 @@ def trial_run(trial_dir: Path, run: RunConfig, overrides: Sequence[str]) -> RunC
 
 
 def best_yaml(task: str, params: dict[str, float]) -> dict[str, Any]:
-    """The tuned values in the ROS-parameter shape of ``bresa train --config``."""
+    """The tuned values as a training config (plain YAML) that ``bresa train --config`` takes."""
     body: dict[str, Any] = {"task": task}
     for key, value in params.items():
         section, name = key.split(".")
         body.setdefault(section, {})[name] = round(value, 6)
-    return {"/bresa_agent": {"ros__parameters": body}}
+    return body
 
 
 def train_command(task: str, method: str, path: Path, overrides: Sequence[str], tuned: Sequence[str]) -> str:

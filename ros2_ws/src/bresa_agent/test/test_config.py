@@ -18,9 +18,7 @@ def test_paper_defaults_per_method():
 
 def test_overrides_from_set_and_file(tmp_path):
     f = tmp_path / "mine.yaml"
-    f.write_text(
-        "/bresa_agent:\n  ros__parameters:\n    agent: {eps_safe: 0.4}\n    baseline: {agent: {gamma_safe: 0.7}}\n"
-    )
+    f.write_text("agent: {eps_safe: 0.4}\nbaseline: {agent: {gamma_safe: 0.7}}\n")
     run = load_run_config("nav", "baseline", f, ["env.sigma=0.04"])
     assert run.agent.eps_safe == 0.4 and run.agent.gamma_safe == 0.7 and run.env.sigma == 0.04
 
@@ -63,7 +61,7 @@ def test_numbers_in_exponent_form_are_numbers(tmp_path):
     run = load_run_config("nav", "bresa", overrides=["agent.lr=1e-3", "agent.buffer_size=2e5", "env.sigma=+.5E-1"])
     assert run.agent.lr == 0.001 and run.agent.buffer_size == 200_000 and run.env.sigma == 0.05
     f = tmp_path / "mine.yaml"
-    f.write_text("/bresa_agent:\n  ros__parameters:\n    agent: {lr: 3e-4}\n")
+    f.write_text("agent: {lr: 3e-4}\n")
     assert load_run_config("nav", "bresa", f).agent.lr == 3e-4
     with pytest.raises(ConfigError, match="lr must be a finite number, got '3e-4x'"):
         load_run_config("nav", "bresa", overrides=["agent.lr=3e-4x"])
@@ -81,11 +79,11 @@ def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
     """A misspelt key in the baseline's section is an error when training Bresa with the file, not only
     later when the baseline is trained with it."""
     f = tmp_path / "mine.yaml"
-    f.write_text("/bresa_agent:\n  ros__parameters:\n    baseline: {agent: {gamma_tsk: 0.7}}\n")
+    f.write_text("baseline: {agent: {gamma_tsk: 0.7}}\n")
     with pytest.raises(ConfigError, match="unknown config key 'baseline.agent.gamma_tsk'"):
         load_run_config("nav", "bresa", f)
     # only its keys: values that suit one method only (continuation needs Bresa's segments) are no error
-    f.write_text("/bresa_agent:\n  ros__parameters:\n    bresa: {agent: {segment_every: 10}}\n")
+    f.write_text("bresa: {agent: {segment_every: 10}}\n")
     run = load_run_config("maze", "bresa", f, ["agent.segment_target=continuation"])
     assert run.agent.segment_every == 10 and run.agent.segment_target == "continuation"
 
@@ -93,8 +91,14 @@ def test_the_other_methods_section_of_a_config_file_is_checked_too(tmp_path):
 @pytest.mark.parametrize(
     "content,match",
     [
-        (b"/bresa_agent:\n  ros__parameters: {bresa: 5}\n", "the bresa section must be a mapping, got 5"),
-        (b"/bresa_agent:\n  ros__parameters: [1]\n", "ros__parameters must be a mapping, got \\[1\\]"),
+        (b"bresa: 5\n", "the bresa section must be a mapping, got 5"),
+        (b"[1]\n", "expected a mapping of settings .*, got \\[1\\]"),
+        (b"", "expected a mapping of settings .*, got None"),
+        (  # a ROS params file is a node's parameters, not a training config: the wrapper is named
+            b"/bresa_agent:\n  ros__parameters:\n    agent: {eps_safe: 0.4}\n",
+            "a training config is plain YAML .*not a ROS params file: drop the '/bresa_agent:' and "
+            "'ros__parameters:' lines",
+        ),
         (b"\x80\x81", "not valid YAML"),
     ],
 )
@@ -128,8 +132,7 @@ def test_nav_yaml_holds_every_default_the_code_has():
     from bresa_msgs_py.share import share_dir
     from bresa_sim.nav.env import NavConfig
 
-    params = yaml.safe_load((share_dir("bresa_agent") / "config" / "nav.yaml").read_text())["/bresa_agent"]
-    params = params["ros__parameters"]
+    params = yaml.safe_load((share_dir("bresa_agent") / "config" / "nav.yaml").read_text())  # plain YAML
     for section, config in (("env", NavConfig), ("agent", AgentConfig), ("offline", OfflineConfig)):
         for f in dataclasses.fields(config):
             if f.name in ("gamma_safe", "gamma_task"):

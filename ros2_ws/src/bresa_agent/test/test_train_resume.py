@@ -253,7 +253,7 @@ def test_a_run_begun_before_an_update_key_existed_resumes_with_autograd_unless_t
         assert bresa([*nav_args(out, ("0",), 3, "--set", given), "--resume"]) == 2
         assert f"agent.{key}; --set them as the run has them" in capsys.readouterr().err
     user = tmp_path / "explicit.yaml"  # or in a --config file, in the method's section
-    user.write_text(f"/bresa_agent:\n  ros__parameters:\n    bresa:\n      agent:\n        {key}: explicit\n")
+    user.write_text(f"bresa:\n  agent:\n    {key}: explicit\n")
     assert bresa([*nav_args(out, ("0",), 3, "--config", str(user)), "--resume"]) == 2
     assert f"agent.{key}; --set them as the run has them" in capsys.readouterr().err
     assert (out / "seed_0" / "checkpoint.pt").stat().st_mtime_ns == ckpt

@@ -47,7 +47,7 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     assert bresa(args) == 0
     out = capsys.readouterr().out
     assert out.count("-> ratio") == 2
-    best = yaml.safe_load((tmp_path / "best.yaml").read_text())["/bresa_agent"]["ros__parameters"]
+    best = yaml.safe_load((tmp_path / "best.yaml").read_text())  # a training config: plain YAML
     run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
     # the printed training command is the scored config: best.yaml and the tuning's --set overrides
     command = next(line for line in out.splitlines() if line.startswith("train with it as scored: bresa train "))
