@@ -68,7 +68,12 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--params-file", required=True, help="the controller's params file (e.g. franka.yaml)")
     p.add_argument("--sample-time", type=float, default=2.0, help="seconds of listening to the streams (2)")
-    p.add_argument("--discovery-timeout", type=float, default=10.0, help="seconds to wait for the first messages (10)")
+    p.add_argument(
+        "--discovery-timeout",
+        type=float,
+        default=10.0,
+        help="seconds from the start to wait for the first messages and for the subscribers to show (10)",
+    )
     p.add_argument("--min-rate", type=float, default=990.0, help="Hz: the least joint-state rate (990)")
     p.add_argument("--min-wrench-rate", type=float, default=990.0, help="Hz: the least wrench rate (990)")
     p.add_argument(
@@ -281,9 +286,22 @@ def stream_checks(s: pf.PreflightSettings, streams: Streams, heard_s: float) -> 
     ]
 
 
-def graph_checks(node: Node, s: pf.PreflightSettings) -> list[pf.Check]:
+def subscriptions(node: Node, executor: SingleThreadedExecutor, topics: Sequence[str], until: float) -> list[list]:
+    """The subscriptions on each of ``topics``, waiting until each has one or the monotonic time ``until``. A
+    subscription sends nothing to be heard by, and the middleware may learn of a participant that started just
+    before this one only at its next announcement (on loopback discovery, seconds later); a publisher is
+    discovered by then, its messages having come."""
+    while True:
+        found = [node.get_subscriptions_info_by_topic(topic) for topic in topics]
+        if all(found) or time.monotonic() >= until:
+            return found
+        spin_for(executor, 0.1)
+
+
+def graph_checks(node: Node, executor: SingleThreadedExecutor, s: pf.PreflightSettings, until: float) -> list[pf.Check]:
     own = node.get_fully_qualified_name()
     command = as_endpoint(sensor_qos(), COMMAND_TYPE)  # the controller's and the guard's publishers
+    effort, guard = subscriptions(node, executor, (s.effort_topic, s.effort_commands), until)
     return [
         pf.check_publishers(
             "joint-state QoS",
@@ -303,13 +321,13 @@ def graph_checks(node: Node, s: pf.PreflightSettings) -> list[pf.Check]:
         pf.check_subscribers(
             "effort controller",
             s.effort_topic,
-            endpoints(node.get_subscriptions_info_by_topic(s.effort_topic), own),
+            endpoints(effort, own),
             command,
             "spawn it: ros2 run controller_manager spawner joint_group_effort_controller (its entry in "
             "franka_bringup's controllers.yaml: bresa_controller/config/franka_ros2_controllers.yaml); another "
             "name: --effort-topic /<name>/commands",
         ),
-        pf.check_torque_guard(s, endpoints(node.get_subscriptions_info_by_topic(s.effort_commands), own), command),
+        pf.check_torque_guard(s, endpoints(guard, own), command),
     ]
 
 
@@ -351,11 +369,13 @@ def run(node: Node, args: argparse.Namespace) -> int:
             f"for {args.sample_time:g} s",
             flush=True,
         )
+        up = time.monotonic()
         spin_for(executor, args.discovery_timeout, until=lambda: bool(streams.joint_stamps and streams.wrench_stamps))
         streams.clear()
         started = time.monotonic()
         spin_for(executor, args.sample_time)
-        checks = stream_checks(settings, streams, time.monotonic() - started) + graph_checks(node, settings)
+        checks = stream_checks(settings, streams, time.monotonic() - started)
+        checks += graph_checks(node, executor, settings, until=up + args.discovery_timeout)
         for check in checks:
             print(check.line(), flush=True)
         sign = sign_check(executor, settings, streams, args.skip_push)

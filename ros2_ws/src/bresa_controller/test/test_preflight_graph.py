@@ -46,8 +46,11 @@ def _stop(proc: subprocess.Popen) -> None:
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    """The sim as franka_ros2 presents the arm, in real time (a push lasts 1 s, so that one reads as held)."""
-    log = open(tmp_path_factory.mktemp("sim") / "sim.log", "w")
+    """The sim as franka_ros2 presents the arm, in real time (a push lasts 1 s, so that one reads as held), and the
+    torque guard beside it, as on the robot PC."""
+    logs = tmp_path_factory.mktemp("driver")
+    log, guard_log = open(logs / "sim.log", "w"), open(logs / "guard.log", "w")
+    guard = _start([str(BIN / "torque_guard")], guard_log)
     proc = _start(
         [
             str(BIN / "maze"),
@@ -65,7 +68,9 @@ def sim(tmp_path_factory):
     )
     yield proc
     _stop(proc)
+    _stop(guard)
     log.close()
+    guard_log.close()
 
 
 def _params(tmp_path, **changes) -> Path:
@@ -114,17 +119,8 @@ CHECKS = (
 
 
 def test_preflight_passes_against_the_profiles_sim_with_the_shipped_franka_yaml(sim, tmp_path):
-    """Every check passes (the guard running too), the push test skipped and said so."""
-    with open(tmp_path / "guard.log", "w") as log:
-        guard = _start([str(BIN / "torque_guard")], log)
-        try:
-            deadline = time.monotonic() + 60
-            while "torque guard up" not in (tmp_path / "guard.log").read_text():
-                assert time.monotonic() < deadline and guard.poll() is None, (tmp_path / "guard.log").read_text()
-                time.sleep(0.1)
-            proc = _preflight(FRANKA_YAML, *FAST, "--skip-push")
-        finally:
-            _stop(guard)
+    """Every check passes, the push test skipped and said so."""
+    proc = _preflight(FRANKA_YAML, *FAST, "--skip-push")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for name in CHECKS[:-1]:
         assert _line(proc.stdout, name).startswith("PASS"), proc.stdout
@@ -141,7 +137,12 @@ def test_preflight_passes_against_the_profiles_sim_with_the_shipped_franka_yaml(
         ({"topics__joint_states": "/joint_states"}, [], "joint-state rate", r"/joint_states: (2\d|3\d) Hz"),
         ({"joint_names": [f"panda_joint{i}" for i in range(1, 8)]}, [], "joint names", r"lacks \['panda_joint1'"),
         ({"wrench_best_effort": False}, [], "wrench QoS", r"is best effort, the controller's subscription \(reliable"),
-        ({}, ["--effort-topic", "/effort_controller/commands"], "effort controller", "no subscriber on /effort_"),
+        (  # (a subscriber is waited for until --discovery-timeout)
+            {},
+            ["--effort-topic", "/effort_controller/commands", "--discovery-timeout", "4"],
+            "effort controller",
+            "no subscriber on /effort_",
+        ),
         ({"topics__effort_commands": "/joint_group_effort_controller/commands"}, [], "torque guard", "bypass"),
     ],
     ids=["30-hz-merge", "panda-names", "reliable-wrench", "no-effort-controller", "past-the-guard"],
