@@ -166,7 +166,6 @@ class Streams:
         self.wrench_sequence: list[int | None] = []
         self.forces: list[np.ndarray] = []
         self.frames: set[str] = set()
-        self.bad = 0
         # best effort with a deep queue: hears reliable and best-effort publishers alike, so that a QoS that the
         # controller's subscription would not match still shows its rate (and the QoS line says the mismatch)
         node.create_subscription(JointStateMsg, settings.joint_states, self._on_joint_state, probe_qos(), raw=True)
@@ -186,8 +185,7 @@ class Streams:
     def _on_joint_state(self, data: bytes, info) -> None:
         try:
             stamp, names, *_ = cdr.read_joint_state(data)
-        except ContractError:
-            self.bad += 1
+        except ContractError:  # (not one on a JointState topic: the types must match for a message to come)
             return
         self.joint_stamps.append(stamp)
         self.joint_received.append(_received_ns(info))
@@ -198,7 +196,6 @@ class Streams:
         try:
             stamp, frame, wrench = cdr.read_wrench(data)
         except ContractError:
-            self.bad += 1
             return
         self.wrench_stamps.append(stamp)
         self.wrench_sequence.append(_sequence(info))
