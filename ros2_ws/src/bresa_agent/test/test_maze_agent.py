@@ -161,7 +161,9 @@ def test_bench_control_prints_one_json_object():
     assert result["realtime_factor"] == pytest.approx(result["ticks_per_s"] / 1000.0)
     assert 0.0 <= result["host_steal_share"] <= 1.0 and result["host_busy_cores"] > 0
     nav = subprocess.run(cmd[:5] + ["--task", "nav"], capture_output=True, text=True, timeout=120)
-    assert nav.returncode == 2 and "maze controller" in nav.stderr
+    assert nav.returncode == 2  # (the 1 kHz loop is the maze's: argparse names the one choice)
+    last = nav.stderr.splitlines()[-1]  # (Python 3.12.8 and later drop the quotes of the choices)
+    assert last.startswith("bresa bench control: error: argument --task: invalid choice: 'nav'") and "maze" in last
 
 
 def test_bench_control_times_the_tick_and_its_mj_step():
