@@ -349,12 +349,16 @@ def parser() -> argparse.ArgumentParser:
         "as a real-time host keeps its cores (bresa_agent.awake_cores: its trade-off)",
     )
     g.add_argument("--json", action="store_true", help="print one JSON object")
+    e = sub.add_parser("executor", help="the nodes' 1 kHz wait (hot_loop) against rclpy's EventsExecutor, over DDS")
+    e.add_argument("--seconds", type=float, default=5.0, help="measured seconds per round and mode")
+    e.add_argument("--rounds", type=int, default=3, help="rounds per mode, alternating")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
 def check_counts(args: argparse.Namespace) -> None:
     """The flags that count or time something are positive (a finite number of seconds)."""
-    for flag in ("updates", "fill", "episode_horizon"):
+    for flag in ("updates", "fill", "episode_horizon", "rounds"):
         if getattr(args, flag, None) is not None and getattr(args, flag) < 1:
             raise ConfigError(f"--{flag.replace('_', '-')} must be >= 1, got {getattr(args, flag)}")
     if getattr(args, "seconds", None) is not None and not 0 < args.seconds < float("inf"):
@@ -368,6 +372,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"bresa bench: error: {exc}", file=sys.stderr)
         return 2
+    if args.what == "executor":
+        from bresa_agent.bench_executor import bench_executor, print_executor
+
+        result = bench_executor(args.seconds, args.rounds)
+        print(json.dumps(result)) if args.json else print_executor(result)
+        return 0
     if args.what == "graph":
         from bresa_agent.bench_graph import bench_graph, print_graph
         from bresa_msgs_py.realtime import check_priority
