@@ -24,6 +24,10 @@ def _test_dir(run: Path) -> Path:
     return dirs[0]
 
 
+SIM_SPEED = ["env.speed=0.1", "env.action_time=0.75"]
+"""A run trained at the sim's earlier reference speed, twice franka.yaml's (which is maze.yaml's): the robot's
+settings differ from this run's, and its model test on the robot is in the robot's."""
+
 DRIVER = [*SIM_ARGS, "-p", "profile:=franka_ros2"]
 """The lockstep sim as franka_ros2 presents the arm."""
 
@@ -249,8 +253,9 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
     """``bresa launch maze mode:=robot``: the torque guard, the controller and the agent, with the shipped
     franka.yaml (unchanged but ``dry_run:=false``) and franka_agent.yaml, against an arm that is not ``bresa_sim``
     (the sim in real time under its franka_ros2 profile, renamed as a driver would be): a model test in the
-    robot's settings (half speed, 30 N), its resets by the homing, the controller ticking on the 1 kHz joint
-    states (on the 30 Hz /joint_states it would tick 30 times a second)."""
+    robot's settings where they are not the run's (a run trained at ``SIM_SPEED``, franka.yaml's speed and
+    action time are maze.yaml's), its resets by the homing, the controller ticking on the 1 kHz joint states
+    (on the 30 Hz /joint_states it would tick 30 times a second)."""
     logs = {name: open(tmp_path / f"{name}.log", "w") for name in ("driver", "launch")}
     driver = graph.start(
         [
@@ -281,6 +286,7 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
                 str(run),
                 "--no-plots",
                 *[a for s in SMALL_MAZE_RUN if "force_limit" not in s for a in ("--set", s)],
+                *[a for s in SIM_SPEED for a in ("--set", s)],
             ],
             check=True,
             capture_output=True,
@@ -311,13 +317,13 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
         assert ticks > 100 * ran, (ticks, ran)  # /franka/joint_states: not the 30 Hz /joint_states
         assert "bresa_sim" not in out, out[-3000:]
         tests = list(run.glob("evaluate_*.json"))  # named by the robot's settings, which are not the run's
-        assert len(tests) == 1, sorted(p.name for p in run.iterdir())
+        assert len(tests) == 1 and not (run / "evaluate.json").exists(), sorted(p.name for p in run.iterdir())
         result = json.loads(tests[0].read_text())
         assert result["runs"] == 1
         from bresa_agent.graph import robot_parameters
 
-        franka = robot_parameters("bresa_controller")  # the test ran in the robot's settings where they differ
-        assert all(franka[key] == value for key, value in result["graph_env"].items()), result["graph_env"]
+        franka = robot_parameters("bresa_controller")  # the test ran in the robot's settings, which it names
+        assert result["graph_env"] == {key: franka[key] for key in ("speed", "action_time")}, result["graph_env"]
     finally:
         stop([p for p in (launch, driver) if p is not None])
         for log in logs.values():
