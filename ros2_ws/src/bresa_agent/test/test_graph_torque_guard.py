@@ -26,6 +26,9 @@ DOMAIN_ID = "78"
 graph = GraphProcesses(DOMAIN_ID)
 FRANKA_YAML = Path(__file__).resolve().parents[2] / "bresa_controller" / "config" / "franka.yaml"
 ZERO_WITHIN_S = 0.010
+ACTION_TORQUE = 1e-3
+"""N m: the fault comes mid-action, once the torque at the arm is over this (holding on target it is ~0): the
+torque that the effort controller goes on applying, without the guard, after the SIGKILL."""
 RELAY = """
 import rclpy
 from sensor_msgs.msg import JointState
@@ -93,6 +96,11 @@ class Operator:
     def effort_since(self, ns: int) -> list[np.ndarray]:
         with self.lock:
             return [e for t, e in self.states if t >= ns]
+
+    def torque_now(self, ns: int) -> float:
+        """N m: the largest joint torque of the latest /joint_states stamped at or after ``ns`` (0 before one)."""
+        with self.lock:
+            return float(np.abs(self.states[-1][1]).max()) if self.states and self.states[-1][0] >= ns else 0.0
 
     def send_action(self):
         from bresa_msgs_py.events import ActionCommand
@@ -202,11 +210,22 @@ def _run(tmp_path, fault: str, guard: bool):
             "the controller's holding torque at the arm",
             procs.values(),
         )
+        # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
+        operator.wait(
+            lambda: operator.pub_action.get_subscription_count() > 0,
+            60.0,
+            "the controller's /bresa/action subscription",
+            procs.values(),
+        )
         operator.send_action()
         sent = time.time_ns()
-        operator.wait(lambda: len(operator.effort_since(sent)) >= 10, 30.0, "the action's torques", procs.values())
-        assert not operator.results  # mid-action (it runs for seconds)
-        assert max(np.abs(e).max() for e in operator.effort_since(sent)) > 1e-3
+        operator.wait(
+            lambda: operator.torque_now(sent) > ACTION_TORQUE or operator.results,
+            30.0,
+            f"the action's torque at the arm (over {ACTION_TORQUE} N m)",
+            procs.values(),
+        )
+        assert not operator.results, f"the action ended before its torque reached the arm: {operator.results}"
         t_fault = _fault(fault, procs["controller"], procs.get("link"))
         operator.wait(
             lambda: len(operator.effort_since(t_fault + 500_000_000)) >= 3,
