@@ -122,7 +122,8 @@ def _wait_for_answers(hot, pub, answered: list, timeout_s: float = 20.0) -> None
 
 
 def bench_executor(seconds: float = 5.0, rounds: int = 2) -> dict[str, Any]:
-    """Both modes, ``rounds`` times each, alternating; figures per mode and their ratios (events over hot)."""
+    """Both modes, ``rounds`` times each, alternating; figures per mode and their ratios (events over hot),
+    and each round's round-trip p50 (``<mode>_round_trip_us_p50_per_round``: how much a round varies)."""
     env = {**os.environ, "ROS_DOMAIN_ID": DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     os.environ.update(ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     import rclpy
@@ -140,6 +141,7 @@ def bench_executor(seconds: float = 5.0, rounds: int = 2) -> dict[str, Any]:
     trips: dict[str, list[float]] = {m: [] for m in MODES}
     cpu: dict[str, float] = dict.fromkeys(MODES, 0.0)
     lost: dict[str, int] = dict.fromkeys(MODES, 0)
+    per_round: dict[str, list[float]] = {m: [] for m in MODES}
     try:
         for _ in range(rounds):
             for mode in MODES:
@@ -153,6 +155,7 @@ def bench_executor(seconds: float = 5.0, rounds: int = 2) -> dict[str, Any]:
                     cpu[mode] += _cpu_s(proc.pid) - before
                     trips[mode] += got
                     lost[mode] += missed
+                    per_round[mode].append(float(np.percentile(np.asarray(got) * 1e6, 50)) if got else float("nan"))
                 finally:
                     proc.terminate()
                     proc.wait(timeout=10)
@@ -160,7 +163,9 @@ def bench_executor(seconds: float = 5.0, rounds: int = 2) -> dict[str, Any]:
         hot.destroy()
         node.destroy_node()
         rclpy.try_shutdown()
-    return _figures(trips, cpu, lost, seconds, rounds)
+    r = _figures(trips, cpu, lost, seconds, rounds)
+    r.update({f"{m}_round_trip_us_p50_per_round": per_round[m] for m in MODES})
+    return r
 
 
 def _figures(trips, cpu, lost, seconds: float, rounds: int) -> dict[str, Any]:
