@@ -8,6 +8,7 @@ import pytest
 
 FAST = {
     "bresa_msgs_py": (
+        "test_archive",
         "test_atomic_write",
         "test_cdr",
         "test_contract",

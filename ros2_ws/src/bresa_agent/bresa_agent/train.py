@@ -45,6 +45,7 @@ from bresa_agent.out_dir import begin_run_dir, check_layout, check_out_dir, conf
 from bresa_agent.overrides import sets_key
 from bresa_agent.results import read_record
 from bresa_agent.yaml_values import has_dotted
+from bresa_msgs_py.archive import archive_damage
 from bresa_sim.cmdp import EpisodeNotStarted
 
 
@@ -131,6 +132,7 @@ def resolve(args: argparse.Namespace) -> RunConfig:
             )
         check_layout(run, args.out, "the run", "train into another --out")
         _earlier_summary(args.out)  # a damaged one: exit 2 now, not after the training
+        _check_checkpoints(args.out, args.seeds)  # likewise
     check_seeds(args.seeds)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
@@ -144,6 +146,16 @@ def _earlier_summary(out: Path) -> dict[str, Any]:
     if not isinstance(summary, dict) or not isinstance(summary.get("runs", []), list):
         raise ConfigError(f"{path} is not a run's summary; move it away (or choose another --out)")
     return summary
+
+
+def _check_checkpoints(out: Path, seeds: Sequence[int]) -> None:
+    """ConfigError naming a seed's checkpoint that is not the whole archive it was written as (truncated, or
+    bytes changed since: ``trainer.check_checkpoint``'s check, here without importing torch)."""
+    for seed in seeds:
+        path = out / f"seed_{seed}" / "checkpoint.pt"
+        why = archive_damage(path) if path.is_file() else None
+        if why is not None:
+            raise ConfigError(f"checkpoint {path} is damaged ({why}); move it away to train the seed from the start")
 
 
 def _given(args: argparse.Namespace, key: str) -> str | None:
@@ -338,6 +350,11 @@ def _collect(
     except atomic.WriteFailed as exc:  # the disk full, read-only: one line naming the file
         failures[seed] = str(exc)
     except Exception as exc:  # one seed failing does not stop the others
+        from bresa_agent.trainer import DamagedCheckpoint  # (loaded already: the seed's exception came from it)
+
+        if isinstance(exc, DamagedCheckpoint):  # one line naming the file and what to do
+            failures[seed] = str(exc)
+            return
         failures[seed] = f"{type(exc).__name__}: {exc}"
         traceback.print_exception(exc, file=sys.stderr)
 

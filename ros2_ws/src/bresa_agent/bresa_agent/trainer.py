@@ -15,6 +15,7 @@ import io
 import json
 import sys
 import time
+import zipfile
 from pathlib import Path
 from typing import Any, Callable
 
@@ -29,6 +30,7 @@ from bresa_agent.offline_data import OfflineData
 from bresa_agent.replay_buffer import Transition
 from bresa_agent.results import TIMING_KEYS
 from bresa_agent.tasks import collect_offline, make_env
+from bresa_msgs_py.archive import archive_damage
 from bresa_sim.cmdp import EpisodeNotStarted, collection_fields
 
 CSV_FIELDS = list(EpisodeStats(0).row())  # the columns of episodes.csv, in EpisodeStats.row() order
@@ -64,9 +66,16 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
     with open(path.with_suffix(".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if path.is_file():
-            with np.load(path) as z:
-                data = Transition(*(z[name] for name in Transition._fields))
-                return OfflineData(data, int(z["attempted"]), int(z["minorized"]))
+            try:
+                with np.load(path) as z:
+                    data = Transition(*(z[name] for name in Transition._fields))
+                    return OfflineData(data, int(z["attempted"]), int(z["minorized"]))
+            except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:  # (seeded: the same again)
+                why = str(exc).splitlines()[0] if str(exc) else "damaged"
+                print(
+                    f"offline cache {path} is damaged ({type(exc).__name__}: {why}): collecting it again",
+                    file=sys.stderr,
+                )
         data_env = make_env(run)
         data_env.reset(seed=cfg.seed)
         offline = collect_offline(run, data_env, cfg, np.random.default_rng(cfg.seed))
@@ -80,14 +89,24 @@ class DamagedCheckpoint(ValueError):
     """A ``checkpoint.pt`` that does not load (written atomically, so damaged after it was written)."""
 
 
+def check_checkpoint(path: Path) -> None:
+    """DamagedCheckpoint where ``path`` is not the whole archive ``torch.save`` wrote: truncated, or a record
+    whose CRC-32 disagrees (``torch.load`` would load such a file, with other weights). A read of the file,
+    nothing unpickled: ``bresa train --resume`` checks every seed's before it starts."""
+    why = archive_damage(path)
+    if why is not None:
+        raise DamagedCheckpoint(f"checkpoint {path} is damaged ({why}); move it away to train the seed from the start")
+
+
 def load_checkpoint(path: Path) -> dict[str, Any]:
     """A seed's checkpoint, or DamagedCheckpoint naming the file and what to do."""
+    check_checkpoint(path)
     try:
         ckpt = torch.load(path, weights_only=False)
     except Exception as exc:  # (torch.load of a damaged file: EOFError, RuntimeError, UnpicklingError, ...)
+        why = str(exc).splitlines()[0].split(". ")[0] if str(exc) else "damaged"  # (torch's first sentence)
         raise DamagedCheckpoint(
-            f"checkpoint {path} cannot be read ({type(exc).__name__}: "
-            f"{str(exc).splitlines()[0] if str(exc) else 'damaged'}); move it away to "
+            f"checkpoint {path} cannot be read ({type(exc).__name__}: {why}); move it away to "
             "train the seed from the start"
         ) from None
     if not isinstance(ckpt, dict) or "agent" not in ckpt:

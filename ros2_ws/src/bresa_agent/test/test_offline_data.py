@@ -75,3 +75,27 @@ def test_a_maze_dataset_cached_on_another_scene_version_is_collected_anew(tmp_pa
     assert cached() == 1 and cached() == 1  # the second loads it
     monkeypatch.setattr(maze_env, "SCENE_VERSION", maze_env.SCENE_VERSION + 1)
     assert cached() == 2
+
+
+def test_a_damaged_cache_is_collected_again_with_a_warning_naming_it(tmp_path, capsys):
+    """The cache is a cache: truncated or with bytes changed (npz records carry a CRC-32), the seeded
+    collection runs again and writes the same file."""
+    from bresa_agent.config import load_run_config
+    from bresa_agent.tasks import make_env
+    from bresa_agent.trainer import offline_dataset
+
+    run = load_run_config("nav", "bresa", overrides=["offline.seed=0", "offline.n_tuples=300"])
+
+    def dataset():
+        return offline_dataset(run, make_env(run), tmp_path / "cache", np.random.default_rng(5)).data.next_obs
+
+    first = dataset()
+    (path,) = (tmp_path / "cache").glob("*.npz")
+    whole = path.read_bytes()
+    at = len(whole) // 2
+    for damaged in (whole[:at], whole[:at] + bytes(b ^ 0xFF for b in whole[at : at + 16]) + whole[at + 16 :]):
+        path.write_bytes(damaged)
+        capsys.readouterr()
+        np.testing.assert_array_equal(dataset(), first)
+        assert f"offline cache {path} is damaged (" in capsys.readouterr().err
+        assert path.read_bytes() == whole

@@ -138,11 +138,13 @@ def test_cli_end_to_end_and_compare(tmp_path, capsys):
     summary = json.loads((tmp_path / "bresa" / "summary.json").read_text())
     assert [(r["seed"], r["episodes"]) for r in summary["runs"]] == [(1, 4)] and summary["behind"] == [0]
     assert "seeds [0] of" in capsys.readouterr().err
-    # a damaged checkpoint: the seed fails naming the file and what to do, and the file is left as it was
+    # a damaged checkpoint: exit 2 before any training, naming the file and what to do, the file left as it was
     ckpt = tmp_path / "direct" / "seed_0" / "checkpoint.pt"
     ckpt.write_bytes(ckpt.read_bytes()[:10_000])
-    assert bresa([*cli_args(tmp_path / "direct", episodes=4, seeds=("0",)), "--resume"]) == 1
-    assert f"checkpoint {ckpt} cannot be read" in capsys.readouterr().err and ckpt.stat().st_size == 10_000
+    assert bresa([*cli_args(tmp_path / "direct", episodes=4, seeds=("0",)), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert f"checkpoint {ckpt} is damaged (not a whole zip archive" in err and "move it away" in err
+    assert ckpt.stat().st_size == 10_000
 
 
 @pytest.mark.parametrize(

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from bresa_controller.ensemble_mlp import EnsembleMLP
+from bresa_msgs_py.archive import archive_damage
 
 FORMAT = "bresa-critic-1"
 AGREEMENT_ATOL = 1e-5
@@ -37,6 +38,12 @@ class TorchScriptCritic:
     def __init__(self, path: str | Path, obs_dim: int = 12, act_dim: int = 4):
         self.path = Path(path)
         extra = {"bresa.json": ""}
+        try:
+            damage = archive_damage(self.path)  # (torch.jit.load would load changed weights, silently)
+        except OSError as exc:
+            raise CriticLoadError(f"cannot load the critic {self.path}: {exc.strerror or exc}") from None
+        if damage is not None:
+            raise CriticLoadError(f"cannot load the critic {self.path}: {damage}")
         try:
             self.module = torch.jit.load(str(self.path), map_location="cpu", _extra_files=extra)
         except Exception as exc:  # torch raises RuntimeError or ValueError, with long messages

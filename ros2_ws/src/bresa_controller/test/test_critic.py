@@ -120,3 +120,20 @@ def test_a_module_whose_risk_is_not_one_number_in_0_1_is_refused(tmp_path, forwa
     with pytest.raises(CriticLoadError, match=re.escape(says)) as caught:
         TorchScriptCritic(_save(Module(), tmp_path / "bad.pt"))
     assert "bad.pt" in str(caught.value)
+
+
+def test_a_file_whose_bytes_changed_after_its_export_is_refused(agent, tmp_path):
+    """16 bytes of a weight inverted: ``torch.jit.load`` loads the file, with other weights; its record's
+    CRC-32 says so, and the controller refuses it (truncated likewise)."""
+    from bresa_agent.critic_export import export_critic
+
+    path = export_critic(agent, tmp_path / "critic.pt", 1)
+    whole = path.read_bytes()
+    at = whole.index(b"archive/data/0") + 200  # inside the first tensor's record
+    path.write_bytes(whole[:at] + bytes(b ^ 0xFF for b in whole[at : at + 16]) + whole[at + 16 :])
+    torch.jit.load(str(path))  # (torch's own loader takes it)
+    with pytest.raises(CriticLoadError, match=r"cannot load the critic .*critic.pt: its record .* fails its CRC-32"):
+        TorchScriptCritic(path)
+    path.write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(CriticLoadError, match="not a whole zip archive"):
+        TorchScriptCritic(path)
