@@ -10,6 +10,7 @@ settings that must match a run are checked against the nodes' own parameters (``
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import types
 import typing
@@ -412,10 +413,35 @@ def with_env_overrides(run: RunConfig, overrides: typing.Sequence[str]) -> RunCo
     return run_config_from_dict(data)
 
 
+SAVED_HEADER = "# bresa run config; the sha256 of the lines below: "
+"""The first line of a saved ``config.yaml`` (``saved_run_text``): a file cut short or with bytes changed since
+(a bad copy, a failing disk) would parse as another config, its missing keys at their defaults."""
+
+
+def saved_run_text(run: RunConfig) -> str:
+    """``run`` as a run directory keeps it (``config.yaml``): the YAML, under a line with its checksum."""
+    body = yaml.safe_dump(run.to_dict(), sort_keys=False)
+    return f"{SAVED_HEADER}{hashlib.sha256(body.encode()).hexdigest()}\n{body}"
+
+
+def _check_saved_text(path: Path, text: str) -> None:
+    """ConfigError where ``text`` (a ``config.yaml``) starts with ``SAVED_HEADER`` and the rest is not what
+    it was written as; a file without the line (written before it, or by hand) is taken as it is."""
+    first, _, body = text.partition("\n")
+    if first.startswith(SAVED_HEADER) and first[len(SAVED_HEADER) :] != hashlib.sha256(body.encode()).hexdigest():
+        raise ConfigError(
+            f"{path} is damaged or was edited since it was written (cut short, or bytes changed: its first line's "
+            "checksum disagrees with the rest); restore it, or delete its first line to take it as it is"
+        )
+
+
 def load_saved_run(path: Path) -> RunConfig:
-    """The RunConfig a run saved as ``path`` (its ``config.yaml``); ConfigError when the file is not YAML."""
+    """The RunConfig a run saved as ``path`` (its ``config.yaml``); ConfigError when the file is not YAML or
+    not the text it was written as."""
     try:
-        saved = yaml.safe_load(Path(path).read_text())
+        text = Path(path).read_text()
+        _check_saved_text(Path(path), text)
+        saved = yaml.safe_load(text)
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     try:

@@ -14,10 +14,8 @@ import tempfile
 from pathlib import Path
 from typing import Callable
 
-import yaml
-
 from bresa_agent import atomic
-from bresa_agent.config import UPDATE_KEYS, ConfigError, RunConfig
+from bresa_agent.config import UPDATE_KEYS, ConfigError, RunConfig, saved_run_text
 from bresa_agent.yaml_values import dotted
 
 MIN_FREE_BYTES = 16 * 2**20
@@ -95,7 +93,7 @@ def begin_run_dir(run: RunConfig, out: Path) -> None:
     kept gets it at its next), or ConfigError where ``out`` cannot be written."""
     try:
         out.mkdir(parents=True, exist_ok=True)
-        atomic.write_text(out / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        atomic.write_text(out / "config.yaml", saved_run_text(run))
         if not (out / "layout.json").is_file():
             atomic.write_text(out / "layout.json", layout_json(run))
     except OSError as exc:

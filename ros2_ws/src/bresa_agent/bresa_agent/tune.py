@@ -44,6 +44,7 @@ from bresa_agent.config import (
     check_seeds,
     load_run_config,
     load_saved_run,
+    saved_run_text,
 )
 from bresa_agent.jobs import Interrupted, Job, run_job
 from bresa_agent.out_dir import check_out_dir, keep_saved
@@ -286,7 +287,7 @@ class Objective:
         run = trial_config(args.task, args.method, args.overrides, args.episodes, params)
         trial_dir = self.out / "trials" / f"trial_{trial_dir_number(trial)}"  # (resumed: the interrupted one's)
         run = trial_run(trial_dir, run, args.overrides)
-        atomic.write_text(trial_dir / "config.yaml", yaml.safe_dump(run.to_dict(), sort_keys=False))
+        atomic.write_text(trial_dir / "config.yaml", saved_run_text(run))
         t0 = time.perf_counter()
         done = min(episodes_done(trial_dir / f"seed_{s}") for s in args.seeds)
         for end in chunk_ends(run.episodes, self.every, done):

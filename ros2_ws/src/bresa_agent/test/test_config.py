@@ -144,3 +144,22 @@ def test_nav_yaml_holds_every_default_the_code_has():
             assert (list(value) if isinstance(value, (list, tuple)) else value) == (
                 list(default) if isinstance(default, (list, tuple)) else default
             ), f"{section}.{f.name}"
+
+
+def test_a_saved_config_cut_short_or_changed_is_refused_and_one_without_its_checksum_taken(tmp_path):
+    """A run's config.yaml carries the checksum of its YAML on its first line: cut short it would parse as
+    another config (the missing keys at their defaults), so it is refused, as are changed bytes; a file
+    without that line (an earlier version's, or written by hand) is read as before."""
+    from bresa_agent.config import load_run_config, load_saved_run, saved_run_text
+
+    run = load_run_config("nav", "bresa", overrides=["agent.eps_safe=0.4"])
+    path = tmp_path / "config.yaml"
+    text = saved_run_text(run)
+    path.write_text(text)
+    assert load_saved_run(path) == run
+    for damaged in (text[: len(text) // 2], text.replace("eps_safe: 0.4", "eps_safe: 0.9")):
+        path.write_text(damaged)
+        with pytest.raises(ConfigError, match=f"{path} is damaged or was edited since it was written"):
+            load_saved_run(path)
+    path.write_text(text.partition("\n")[2].replace("eps_safe: 0.4", "eps_safe: 0.9"))  # its first line deleted
+    assert load_saved_run(path).agent.eps_safe == 0.9
