@@ -275,18 +275,19 @@ def git_toplevel(folder: Path) -> Path:
     return Path(res.stdout.strip())
 
 
-def commit_results(folder: Path, message: str, attempts: int = 5) -> str | None:
+def commit_results(folder: Path, message: str, attempts: int = 5, also: Sequence[Path] = ()) -> str | None:
     """``git add FOLDER && git commit -m MESSAGE -- FOLDER`` in the work tree holding it (nothing else of that
-    tree: the pathspec limits the commit); the new commit's hash, or None where the folder had no change.
-    Another git command holding the index (``index.lock``) is waited for; RuntimeError with git's words
-    when the commit fails otherwise."""
+    tree: the pathspec limits the commit; ``also``, files of the same tree committed with it); the new
+    commit's hash, or None where they had no change. Another git command holding the index (``index.lock``)
+    is waited for; RuntimeError with git's words when the commit fails otherwise."""
     top, folder = git_toplevel(folder), Path(folder).absolute()
+    paths = [str(folder), *(str(Path(p).absolute()) for p in also)]
     for attempt in range(attempts):
-        add = _git(top, "add", "--", str(folder))
+        add = _git(top, "add", "--", *paths)
         if add.returncode == 0:
-            if _git(top, "diff", "--cached", "--quiet", "--", str(folder)).returncode == 0:
+            if _git(top, "diff", "--cached", "--quiet", "--", *paths).returncode == 0:
                 return None
-            done = _git(top, "commit", "-q", "-m", message, "--", str(folder))
+            done = _git(top, "commit", "-q", "-m", message, "--", *paths)
             if done.returncode == 0:
                 return _git(top, "rev-parse", "HEAD").stdout.strip()
             add = done
@@ -295,6 +296,23 @@ def commit_results(folder: Path, message: str, attempts: int = 5) -> str | None:
             raise RuntimeError(f"git commit of {folder} failed: {why[-1] if why else add.returncode}")
         time.sleep(1.0 + attempt)
     return None
+
+
+def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
+    """The README beside the ``results/`` folder holding ``folder`` (``<top>/results/<study>``), its generated
+    block rewritten from ``results/`` (``bresa report --readme``) so that a commit of new results keeps it
+    true: (the README to commit with them, None) where it changed, (None, None) where there is no such
+    README or nothing changed, (None, why) where it has changes of its own not yet committed (left alone:
+    a commit of it would take them too)."""
+    from bresa_agent.report import README_BEGIN, update_readme
+
+    top, folder = git_toplevel(folder), Path(folder).absolute()
+    readme = top / "README.md"
+    if folder.parent != top / "results" or not readme.is_file() or README_BEGIN not in readme.read_text():
+        return None, None
+    if _git(top, "diff", "--quiet", "HEAD", "--", str(readme)).returncode != 0:
+        return None, f"{readme} has uncommitted changes: its results block is left to `bresa report --readme README.md`"
+    return (readme if update_readme(readme, folder.parent) else None), None
 
 
 def parser() -> argparse.ArgumentParser:

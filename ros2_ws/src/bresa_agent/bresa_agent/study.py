@@ -52,6 +52,7 @@ from bresa_agent.results_export import (
     finished_rows,
     git_toplevel,
     import_finished,
+    regenerate_readme,
 )
 from bresa_agent.studies import PerturbationTest, Study, load_study
 
@@ -372,7 +373,10 @@ class _Results:
         try:
             export_study(self.out, self.folder, self.code)
             if self.commit:
-                commit_results(self.folder, f"{self.name}: {what}")
+                readme, why = regenerate_readme(self.folder)
+                if why:
+                    say(why)
+                commit_results(self.folder, f"{self.name}: {what}", also=[readme] if readme else [])
         except (ValueError, OSError, RuntimeError, subprocess.SubprocessError) as exc:  # (ConfigError: a ValueError)
             say(f"results of {what} not {'committed' if self.commit else 'exported'} to {self.folder}: {exc}")
 

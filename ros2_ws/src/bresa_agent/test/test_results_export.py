@@ -12,7 +12,8 @@ import yaml
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.evaluate import default_out
-from bresa_agent.results_export import export_study
+from bresa_agent.report import README_BEGIN, README_END, readme_block, readme_with_block
+from bresa_agent.results_export import export_study, regenerate_readme
 from bresa_agent.study import main as study_main
 
 from agent_test_helpers import read_json as read
@@ -55,6 +56,9 @@ def committed(tmp_path_factory):
     git(repo, "init", "-q")
     git(repo, "config", "user.email", "test@example.org")
     git(repo, "config", "user.name", "test")
+    (repo / "README.md").write_text(f"# a project\n\n{README_BEGIN}\n{README_END}\n\nthe rest\n")
+    git(repo, "add", "README.md")
+    git(repo, "commit", "-q", "-m", "the README, its results block empty")
     (repo / "other.txt").write_text("not the study's: never committed by it\n")
     results = repo / "results" / "smoke"
     assert study_main([*SMOKE, "--out", str(base / "runs"), "--results", str(results), "--commit"]) == 0
@@ -86,12 +90,34 @@ def test_the_results_folder_holds_only_the_small_files_and_a_commit_per_job(comm
     log = git(repo, "log", "--format=%s").splitlines()
     assert sorted(log) == sorted(
         [
+            "the README, its results block empty",
             "results/smoke: the study's record",
             "results/smoke: sigma_0.02/bresa model test",
             *(f"results/smoke: sigma_0.02/{m} seed {k}" for m in ("bresa", "baseline") for k in (0, 1)),
         ]
     )
     assert git(repo, "status", "--porcelain") == "?? other.txt\n"  # every result committed, nothing else
+    # the README's generated block follows the results in the same commits: the last one left it true
+    readme = (repo / "README.md").read_text()
+    assert readme == readme_with_block(readme, readme_block(repo / "results"), repo / "README.md")
+    assert f"{README_BEGIN}\n{README_END}" not in readme and readme.endswith("the rest\n")  # (filled, kept around)
+    touched = git(repo, "log", "--format=%s", "--", "README.md").splitlines()
+    assert len(touched) == 2 and touched[-1] == "the README, its results block empty"  # once filled, then true
+
+
+def test_a_readme_with_changes_of_its_own_is_left_alone(committed, tmp_path):
+    """A results commit does not take a README that someone is editing: it says so and leaves the file."""
+    _, repo, results = committed
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
+    edited = (clone / "README.md").read_text() + "a line being written\n"
+    (clone / "README.md").write_text(edited)
+    readme, why = regenerate_readme(clone / "results" / "smoke")
+    assert readme is None and "uncommitted changes" in why and "bresa report --readme" in why
+    assert (clone / "README.md").read_text() == edited
+    git(clone, "checkout", "-q", "--", "README.md")
+    assert regenerate_readme(clone / "results" / "smoke") == (None, None)  # clean and already true: nothing to do
+    assert git(clone, "status", "--porcelain") == ""
 
 
 def test_a_fresh_study_directory_resumes_from_the_results_and_retrains_only_the_tests_seed(committed, tmp_path, capsys):
