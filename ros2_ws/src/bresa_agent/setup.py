@@ -38,6 +38,7 @@ setup(
             "results = bresa_agent.results_export:main",
             "tune = bresa_agent.tune:main",
             "trigger = bresa_agent.trigger:main",
+            "faults = bresa_agent.faults.command:main",
         ],
     },
 )

@@ -36,6 +36,7 @@ SUMMARIES = {
     ("bresa_agent", "tune"): "Optuna over gamma_safe, gamma_task, eps_safe and a_max",
     ("bresa_agent", "bench"): "benchmarks that print figures: training, the control loop, the graph",
     ("bresa_agent", "launch"): "the node graph (sim, controller, agent) without ros2 launch",
+    ("bresa_agent", "faults"): "the fault catalogue against the real components: a row per fault, pass or fail",
     ("bresa_agent", "record"): "every topic of the graph into an MCAP file",
     ("bresa_agent", "trigger"): "call a std_srvs/Trigger service (start, home, rehold, reset)",
     ("bresa_sim", "maze"): "the MuJoCo maze at 1 kHz, standing in for the Franka driver",
