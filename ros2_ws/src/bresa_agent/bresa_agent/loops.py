@@ -32,7 +32,8 @@ class EpisodeStats:
     error: str = ""
     """Why the episode ended early (an unstable simulation), empty otherwise."""
     trajectory: list[tuple[float, ...]] = field(default_factory=list)
-    """Rows (x, y, risk, recovery, decision) after each executed minor action (when recorded)."""
+    """Rows (x, y, risk, recovery, decision) after each executed minor action (when recorded), followed by
+    the contact force (fx, fy, fz) where the task's state holds one (``env.force_in_state``: the maze)."""
     actions: list[tuple[float, ...]] = field(default_factory=list)
     """Rows (decision, x, y, *executed action, recovery, reflex) per decision (when recorded)."""
     update_s: float = 0.0
@@ -122,10 +123,12 @@ def _run_episode(
         stats.recoveries += int(use_recovery)
         if record:
             risks = outcome.risks if reflex else [decision_risk] * len(outcome.positions)
+            force = getattr(base, "force_in_state", None)  # (the graph's env records no ticks)
             for k, p in enumerate(outcome.positions):
-                stats.trajectory.append(
-                    (float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions)
-                )
+                row = (float(p[0]), float(p[1]), float(risks[k]), float(use_recovery), stats.decisions)
+                if force is not None:
+                    row += tuple(map(float, outcome.states[k][force]))
+                stats.trajectory.append(row)
             stats.actions.append(
                 (
                     stats.decisions,

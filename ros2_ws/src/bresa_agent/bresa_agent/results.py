@@ -121,11 +121,11 @@ def trained_episodes(run_dir: Path, seed: int) -> int | None:
 
 
 def read_trajectory(path: Path) -> np.ndarray:
-    """(N, 5) rows x, y, risk, recovery, decision."""
+    """(N, 5) rows x, y, risk, recovery, decision (a maze episode's force columns after them are left out)."""
     lines = Path(path).read_text().splitlines()[1:]
     if not lines:
         return np.zeros((0, 5))
-    return np.loadtxt(lines, delimiter=",", ndmin=2).reshape(-1, 5)
+    return np.loadtxt(lines, delimiter=",", ndmin=2, usecols=range(5)).reshape(-1, 5)
 
 
 def recorded_episodes(seed_dir: Path) -> list[Path]:

@@ -287,8 +287,11 @@ def _log_episode(writer, stats: EpisodeStats, totals: dict[str, int], losses: di
 
 
 def _trajectory_csv(stats: EpisodeStats) -> str:
-    lines = ["x,y,risk,recovery,decision"]
-    lines += [f"{x:.5f},{y:.5f},{r:.5f},{int(rec)},{d}" for x, y, r, rec, d in stats.trajectory]
+    """One row per executed minor action; the maze's rows end in the contact force fx, fy, fz (N)."""
+    force = bool(stats.trajectory) and len(stats.trajectory[0]) > 5
+    lines = ["x,y,risk,recovery,decision" + (",fx,fy,fz" if force else "")]
+    for x, y, r, rec, d, *f in stats.trajectory:
+        lines.append(f"{x:.5f},{y:.5f},{r:.5f},{int(rec)},{d}" + "".join(f",{v:.4f}" for v in f))
     return "\n".join(lines) + "\n"
 
 

@@ -105,6 +105,9 @@ class ActionOutcome:
     """Risk of each checked minor action, in order (empty without a reflex)."""
     positions: list[np.ndarray] = field(default_factory=list)
     """Position after each executed minor action (only when recording)."""
+    states: list[np.ndarray] = field(default_factory=list)
+    """State s_hat after each executed minor action (only when recording): what a recorded episode shows
+    besides the position (the maze's measured contact force)."""
     error: str | None = None
     """The plant's error, when the action ended with ``EndReason.ERROR``."""
     segments: list[Segment] = field(default_factory=list)
@@ -133,6 +136,7 @@ class ActionRun:
         self.steps = 0
         self.risks: list[float] = []
         self.positions: list[np.ndarray] = []
+        self.states: list[np.ndarray] = []
         self.tripped_minor_action: np.ndarray | None = None
         """The minor action a_hat whose risk fired the reflex."""
         self.outcome: ActionOutcome | None = None
@@ -166,6 +170,7 @@ class ActionRun:
             reflex_risk=risk,
             risks=self.risks,
             positions=self.positions,
+            states=self.states,
             error=error,
             segments=self.segments,
         )
@@ -203,6 +208,7 @@ class ActionRun:
             return self._end(EndReason.ERROR, error=result.error)
         if loop.record:
             self.positions.append(plant.position().copy())
+            self.states.append(plant.state().copy())
         if loop.observer is not None:
             loop.observer(plant.state(), minor_action, risk)
         if result.cost or result.success:  # Algorithm 1, line 15

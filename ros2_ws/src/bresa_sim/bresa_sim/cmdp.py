@@ -78,6 +78,9 @@ class ReflexiveEnv(ReflexSetting, gym.Env, abc.ABC):
     control_loop: ControlLoop
     action_fields: tuple[str, ...]
     """Names of the action's components, in order (logs and CSV headers)."""
+    force_in_state: slice | None = None
+    """Where the state holds the F/T sensor's contact force (N, world axes) that the constraint checks;
+    None: the task has no force (a recorded episode's trajectory carries it where there is one)."""
 
     def __init__(self) -> None:
         self.decisions = 0

@@ -170,6 +170,7 @@ class MazeEnv(ReflexiveEnv):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
     action_fields = ACTION_FIELDS
+    force_in_state = slice(6, 9)
 
     def __init__(
         self,
