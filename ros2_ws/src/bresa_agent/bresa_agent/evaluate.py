@@ -711,7 +711,8 @@ def _write_video(args: argparse.Namespace, run: RunConfig, recorded: Path) -> in
         return 2
     from bresa_agent.video import episode_video
 
-    frames = episode_video(recorded, run.task, run.env.load_layout(), args.video)
+    force_limit = getattr(run.env, "force_limit", None)  # (the maze's: its contact force is drawn)
+    frames = episode_video(recorded, run.task, run.env.load_layout(), args.video, force_limit=force_limit)
     print(f"-> {args.video} (episode 1, {frames} decisions)")
     return 0
 
