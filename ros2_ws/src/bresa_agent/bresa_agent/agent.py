@@ -62,7 +62,7 @@ class Agent:
             c.sac_update,
         )
         self.safety_critic = SafetyCritic(
-            obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.tau, c.risk_loss, c.safety_update
+            obs_dim, act_dim, c.hidden, c.gamma_safe, c.safety_lr, c.safety_tau, c.risk_loss, c.safety_update
         )
         self._risk = self.safety_critic.risk_evaluator(
             normalizer.obs_center, normalizer.obs_scale, normalizer.act_center, normalizer.act_scale
@@ -108,13 +108,18 @@ class Agent:
         self.safety_buffer.extend(self.normalized(data))
 
     def update_safety(self) -> dict[str, float]:
-        """One TD step of Q_risk (target with pi_task(s'), shielded by pi_rec(s') per ``risk_target``), then
-        one DDPG step of pi_rec."""
+        """One TD step of Q_risk (target with pi_task(s'), pi_rec(s'), or pi_task(s') shielded by pi_rec(s'),
+        per ``risk_target``), then one DDPG step of pi_rec."""
         c = self.config
         batch = self.safety_buffer.sample(c.batch_size, self.rng, c.violation_share)
         with torch.no_grad():
-            next_action, _ = self.task_policy.actor.sample(batch.next_obs)
-            shield = (self.recovery_policy.actor(batch.next_obs), c.eps_safe) if c.risk_target == "shielded" else None
+            shield = None
+            if c.risk_target == "recovery":  # pi_rec(s'): Q_risk as the DDPG critic of the recovery policy
+                next_action = self.recovery_policy.actor(batch.next_obs)
+            else:
+                next_action, _ = self.task_policy.actor.sample(batch.next_obs)
+                if c.risk_target == "shielded":
+                    shield = (self.recovery_policy.actor(batch.next_obs), c.eps_safe)
         info = self.safety_critic.update(batch, next_action, shield)
         info.update(self.recovery_policy.update(batch, self.safety_critic))
         return info

@@ -350,7 +350,7 @@ class GraphEnv(ReflexSetting, gym.Env):
         )
         self.last_outcome = outcome
         self._state = np.array(result.state)
-        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, result.success)
+        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, result.success, result.cost)
         terminated = result.cost or result.success
         truncated = not terminated and self.decisions >= self.horizon
         info = {

@@ -29,7 +29,7 @@ from bresa_sim.maze import MazeConfig
 from bresa_sim.nav import NavConfig
 
 METHODS = ("bresa", "baseline")
-RISK_TARGETS = ("task", "shielded")
+RISK_TARGETS = ("task", "recovery", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
 UPDATES = ("autograd", "explicit")
@@ -65,7 +65,10 @@ class AgentConfig:
     hidden: tuple[int, ...] = (256, 256)
     """Hidden layers of every MLP (Q_risk: twin 256-256)."""
     tau: float = 0.005
-    """Polyak rate of the target networks (task critic and Q_risk)."""
+    """Polyak rate of the target networks (the task critic's, and Q_risk's unless ``tau_safe``)."""
+    tau_safe: float | None = None
+    """Polyak rate of Q_risk's target network; None: ``tau``, SAC's (not stated in the paper; Recovery RL's
+    code averages Q_risk's target at 2e-4, far slower than its SAC's 5e-3)."""
     alpha: float = 0.2
     """SAC temperature; the initial value when ``auto_alpha`` (Sec. IV-B: auto for nav, 0.2 fixed for the maze)."""
     auto_alpha: bool = True
@@ -84,7 +87,9 @@ class AgentConfig:
     """Treat a violation as terminal in the task critic's target. False bootstraps through it: the
     episode is reset there, but the task is not rewarded for ending it (not stated in the paper)."""
     risk_target: str = "task"
-    """The next action in Q_risk's TD target. ``task``: pi_task(s'), as in Recovery RL and the paper.
+    """The next action in Q_risk's TD target. ``task``: pi_task(s'), as in Recovery RL's code and the paper.
+    ``recovery``: pi_rec(s'), the DDPG recovery policy's deterministic action (the paper, Sec. IV-B.2: "DDPG
+    is used for recovery policy and safety critic model", read as Q_risk being the DDPG critic of pi_rec).
     ``shielded`` (ours, not in the paper): pi_task(s'), or pi_rec(s') where the target critic rates
     pi_task(s') above eps_safe, so that Q_risk is the risk of the policy that actually runs. With
     ``task``, a state whose pi_task(s) is rated r makes every small action there score about
@@ -117,6 +122,11 @@ class AgentConfig:
     a segment that ends inside the action bootstraps from a new decision at its end (under ``shielded``
     mostly pi_rec, which backs off), so only the segment that itself violates is rated risky."""
 
+    @property
+    def safety_tau(self) -> float:
+        """Q_risk's Polyak rate: ``tau_safe``, or ``tau`` where it is unset."""
+        return self.tau if self.tau_safe is None else self.tau_safe
+
     def __post_init__(self) -> None:
         for name in ("gamma_task", "gamma_safe"):
             v = getattr(self, name)
@@ -125,6 +135,8 @@ class AgentConfig:
         _check_range("agent.eps_safe", self.eps_safe, 0.0, 1.0)
         _check_range("agent.violation_share", self.violation_share, 0.0, 1.0)
         _check_range("agent.tau", self.tau, 0.0, 1.0)
+        if self.tau_safe is not None:
+            _check_range("agent.tau_safe", self.tau_safe, 0.0, 1.0)
         _check_choice("agent.risk_target", self.risk_target, RISK_TARGETS)
         require_positive("agent.", self, "lr", "safety_lr", "alpha", "reward_scale", error=ConfigError)
         for name in ("batch_size", "buffer_size"):

@@ -2,8 +2,10 @@
 
 Twin sigmoid MLPs; the risk is the max of the two (pessimistic). TD target, as in Recovery RL:
     Q_risk(s, a) <- c + (1 - c) * gamma_safe * max_i Q'_risk,i(s', pi_task(s')),
-or, shielded (``agent.risk_target: shielded``, not in the paper), with pi_rec(s') in place of
+or with pi_rec(s') (``agent.risk_target: recovery``: Q_risk as the DDPG critic of the recovery policy), or,
+shielded (``agent.risk_target: shielded``, not in the paper), with pi_rec(s') in place of
 pi_task(s') where Q'_risk(s', pi_task(s')) > eps_safe: the risk of the policy that actually runs.
+Its target network is averaged at ``agent.tau_safe`` (unset: SAC's ``tau``).
 An execution segment stored with its continuation (``agent.segment_target: continuation``, not in the
 paper) bootstraps from the next minor action of its trajectory: the risk of carrying on with the action.
 ``risk(s, a)`` is the batch-1 fast path the control loop calls at every minor action.
@@ -69,8 +71,9 @@ class SafetyCritic:
     def update(
         self, batch: Batch, next_action: torch.Tensor, shield: tuple[torch.Tensor, float] | None = None
     ) -> dict[str, float]:
-        """One TD step; ``next_action`` = pi_task(s') in normalized units. ``shield`` = (pi_rec(s'), eps_safe):
-        the recovery action stands in for pi_task(s') where the target critic rates the latter above eps_safe.
+        """One TD step; ``next_action`` = pi_task(s') (pi_rec(s') with ``risk_target: recovery``) in normalized
+        units. ``shield`` = (pi_rec(s'), eps_safe): the recovery action stands in for pi_task(s') where the
+        target critic rates the latter above eps_safe.
         Tuples stored with their next action (``batch.has_next_action``: an execution segment's continuation,
         ``agent.segment_target: continuation``) bootstrap from that action instead, unshielded."""
         if self._explicit is not None:  # the same step, its gradients written out (``safety_explicit``)

@@ -28,6 +28,8 @@ env:
   push_force: 0.0          # random pushes on the peg (N), like the paper's real-world stick; 0: none
   push_rate: 0.5           # pushes per second of simulated time
   push_duration: 0.2       # s per push
+  violation_penalty: 0.0   # reward subtracted on the decision that violates (ours, as the reward); 0: none
+  reflex_hold_ticks: 0     # ticks a reflex holds the pose before the next decision (the controller node holds); 0: none
 offline:                   # Sec. IV-B.2a
   n_tuples: 50000          # 50k tuples [s, a, s', c] from five areas of the maze
   max_consecutive: 10
@@ -48,6 +50,7 @@ agent:
   sac_update: autograd     # torch autograd (default) or explicit, the compiled opt-in accelerator (docs/training_speed.md)
   safety_update: autograd  # the same choice for Q_risk and pi_rec
   tau: 0.005
+  tau_safe: null           # Q_risk's own Polyak rate; null: tau, SAC's (Recovery RL's code: 2e-4)
   recovery_noise: 0.1
   violation_share: 0.1
   pretrain_steps: 10000

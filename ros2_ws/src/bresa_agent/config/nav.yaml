@@ -10,6 +10,7 @@ env:
   sigma: 0.02              # Sec. IV-B.1: noise of each minor step, Eq. (3)
   horizon: 500             # Sec. IV-B.1b: H
   layout: nav_layout.yaml  # Sec. IV-A.1: 100 x 80 arena, six obstacles (bresa_sim/config)
+  violation_penalty: 0.0   # ours: reward subtracted on the decision that violates; 0: none, the paper's reward
 offline:                   # Sec. IV-B.1a
   n_tuples: 100000         # 100k tuples [s, a, s', c]
   max_consecutive: 10      # up to 10 consecutive actions per random start, stopping at a violation
@@ -29,6 +30,7 @@ agent:
   sac_update: autograd     # torch autograd (default) or explicit, the compiled opt-in accelerator (docs/training_speed.md)
   safety_update: autograd  # the same choice for Q_risk and pi_rec
   tau: 0.005
+  tau_safe: null           # Q_risk's own Polyak rate; null: tau, SAC's (Recovery RL's code: 2e-4)
   recovery_noise: 0.1      # DDPG exploration noise (normalized action units)
   violation_share: 0.1     # least share of violations in a Q_risk batch (Recovery RL balances them;
                            # measured: 0.25 makes Q_risk block the gaps, 0 leaves it blind to minor steps)
@@ -36,7 +38,7 @@ agent:
   learning_starts: 256
   reward_scale: 0.01       # reward -||p - goal|| scaled in the task critic (not in the paper)
   terminal_on_violation: false
-  risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); shielded = pi_rec(s') where pi_task(s') is risky (ours)
+  risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); recovery = pi_rec(s'); shielded = pi_rec(s') where pi_task(s') is risky (ours)
   risk_loss: mse            # Q_risk's loss: mse (Recovery RL) or bce, cross-entropy on the logits (ours)
   segment_every: 0          # > 0: also every N minor actions of an execution as a Q_risk tuple (ours)
   segment_target: policy    # a segment's next action in the TD target: policy (as risk_target) or continuation, the same trajectory's next minor action (ours)

@@ -128,6 +128,37 @@ def test_agent_passes_the_shield_only_when_configured(monkeypatch):
             assert eps_safe == 0.3 and recovery_action.shape == (8, 2)
 
 
+def test_recovery_target_bootstraps_from_pi_rec_and_tau_safe_averages_q_risk_alone(monkeypatch):
+    """``risk_target: recovery``: Q_risk's target takes pi_rec(s'), unshielded; ``tau_safe`` is Q_risk's own
+    Polyak rate (SAC's target still moves at ``tau``), and unset it is ``tau``."""
+    from bresa_agent.agent import Agent, Normalizer
+    from bresa_agent.config import AgentConfig
+
+    assert AgentConfig(tau=0.01).safety_tau == 0.01 and AgentConfig(tau=0.01, tau_safe=2e-4).safety_tau == 2e-4
+    config = AgentConfig(hidden=(16, 16), batch_size=8, risk_target="recovery", tau=0.005, tau_safe=2e-4)
+    agent = Agent(config, Normalizer(-np.ones(2), np.ones(2), -np.ones(2), np.ones(2)), 2, 2, np.random.default_rng(0))
+    for k in range(16):
+        agent.observe(Transition(np.full(2, 0.1 * k), np.zeros(2), 0.0, float(k % 4 == 0), np.full(2, -0.1 * k), 0.0))
+    assert (agent.safety_critic.tau, agent.task_policy.tau) == (2e-4, 0.005)
+    seen = []
+    real_update = agent.safety_critic.update
+
+    def update(batch, next_action, shield=None):  # pi_rec(s') as it is when Q_risk's target is made
+        with torch.no_grad():
+            seen.append((agent.recovery_policy.actor(batch.next_obs), next_action, shield))
+        return real_update(batch, next_action, shield)
+
+    monkeypatch.setattr(agent.safety_critic, "update", update)
+    q, target = agent.safety_critic.q, agent.safety_critic.q_target
+    before = [p.detach().clone() for p in target.parameters()]
+    agent.update_safety()
+    ((recovery_action, next_action, shield),) = seen
+    assert shield is None and torch.equal(next_action, recovery_action)
+    for old, new, live in zip(before, target.parameters(), q.parameters()):
+        assert torch.allclose(new, old + 2e-4 * (live.detach() - old), atol=1e-7)
+    assert any(not torch.equal(old, new) for old, new in zip(before, target.parameters()))
+
+
 def test_risk_fast_path_matches_the_network_and_sees_updates():
     torch.manual_seed(1)
     critic = SafetyCritic(2, 2, (32, 32), gamma_safe=0.65, lr=1e-2, tau=0.005)

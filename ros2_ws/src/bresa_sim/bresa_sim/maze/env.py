@@ -12,7 +12,12 @@ contact force exceeds ``force_limit`` (30 N).
 
 Reward (SRL-VIC's is not public; ours): progress along the channel centerline in units of a_max,
 ``progress_reward * (arc(p') - arc(p)) / a_max``, minus ``time_penalty`` per decision, plus
-``success_bonus`` when the peg reaches the goal region.
+``success_bonus`` when the peg reaches the goal region, minus ``violation_penalty`` on the decision that
+violates the constraint (0 by default: without it the reward does not see a violation).
+
+A reflex takes no control ticks by default: the next decision starts from the state it stopped at. On the
+robot the controller node holds the pose from the reflex's tick until the next action arrives (one decision
+of the agent, in real time); ``reflex_hold_ticks`` runs that hold here, as many ticks of it.
 """
 
 from __future__ import annotations
@@ -91,6 +96,15 @@ class MazeConfig:
     """Pushes per second of simulated time (Poisson), with ``push_force`` > 0."""
     push_duration: float = field(default=0.2, metadata=OFF_BY_DEFAULT)
     """How long each push lasts (s)."""
+    violation_penalty: float = field(default=0.0, metadata=OFF_BY_DEFAULT)
+    """Reward subtracted on the decision that violates the constraint (ours, as the rest of the reward; 0:
+    none). The offline tuples store the reward too, so a penalty keys a dataset of its own."""
+    reflex_hold_ticks: int = field(default=0, metadata=REFLEX_ONLY)
+    """Control ticks a reflex holds the pose for before the next decision, as the controller node does from
+    the reflex's tick until the next action arrives (``TrajectoryController.hold``: the last action's
+    stiffness, no constraint check, as between the node's actions); 0: none, the state stays frozen. The
+    decision's observation and reward are those of the reflex's tick, as the node's action result reports
+    them; the next action starts from the held state. In-process only: the node graph holds in real time."""
 
     def __post_init__(self) -> None:
         for name in ("a_max", "force_limit", "action_time"):
@@ -102,6 +116,10 @@ class MazeConfig:
             raise ValueError(f"need 0 < stiffness_min < stiffness_max, got {self.stiffness_min}, {self.stiffness_max}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        if not self.violation_penalty >= 0:
+            raise ValueError(f"violation_penalty must be >= 0, got {self.violation_penalty}")
+        if self.reflex_hold_ticks < 0:
+            raise ValueError(f"reflex_hold_ticks must be >= 0, got {self.reflex_hold_ticks}")
         if not self.a_max <= 1.0:  # (the action space is float32; the maze is a few cm wide)
             raise ValueError(f"a_max must be <= 1 m, got {self.a_max}")
         if self.minor_action_size > self.a_max:
@@ -154,13 +172,13 @@ def maze_spaces(c: MazeConfig, layout: MazeLayout) -> tuple[gym.spaces.Box, gym.
 
 
 def maze_reward(
-    c: MazeConfig, layout: MazeLayout, arc_before: float, position: np.ndarray, success: bool
+    c: MazeConfig, layout: MazeLayout, arc_before: float, position: np.ndarray, success: bool, cost: bool = False
 ) -> tuple[float, float]:
     """(reward, arc length now): progress along the centerline per a_max, minus the time penalty, plus
-    the success bonus (the module docstring's reward)."""
+    the success bonus, minus the violation penalty where ``cost`` (the module docstring's reward)."""
     arc, _ = layout.project(position[:2])
     reward = c.progress_reward * (arc - arc_before) / c.a_max - c.time_penalty + (c.success_bonus if success else 0.0)
-    return reward, arc
+    return (reward - c.violation_penalty if cost else reward), arc
 
 
 class MazeEnv(ReflexiveEnv):
@@ -264,7 +282,7 @@ class MazeEnv(ReflexiveEnv):
         return np.clip(a, low, high)
 
     def reward(self, action: np.ndarray, outcome: ActionOutcome) -> float:
-        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, outcome.success)
+        reward, self._arc = maze_reward(self.config, self.layout, self._arc, self._state, outcome.success, outcome.cost)
         return reward
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -297,9 +315,29 @@ class MazeEnv(ReflexiveEnv):
         return self._state.astype(np.float32), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        out = super().step(action)
+        obs, reward, terminated, truncated, info = super().step(action)
         self._path.add(self._state)
-        return out
+        if info["reflex"] and self.config.reflex_hold_ticks > 0 and (error := self._hold()) is not None:
+            info["error"], terminated, truncated = error, True, False
+        return obs, reward, terminated, truncated, info
+
+    def _hold(self) -> str | None:
+        """``reflex_hold_ticks`` ticks of the controller node's hold after a reflex (``_finish``: ``hold()``,
+        then its command at the reflex's tick and at each tick until the next action); the plant's error, if
+        the simulation fails in them."""
+        controller = self.controller
+        controller.hold()
+        for _ in range(self.config.reflex_hold_ticks):
+            try:
+                self.physics.step(controller.command())
+            except SimulationError as exc:
+                self.error = str(exc)
+                return self.error
+            controller.observe(*self._views)
+        if not np.isfinite(self._state).all():
+            self.error = f"non-finite state at t={self.physics.time:.3f} s"
+            return self.error
+        return None
 
     # -- rendering ----------------------------------------------------------------------------------
     def render(self) -> np.ndarray | None:

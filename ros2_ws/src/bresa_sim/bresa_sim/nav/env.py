@@ -2,14 +2,15 @@
 
 State p in R^2, action dp in [-a_max, a_max]^2. A decision runs minor actions m * a / ||a|| (the last
 one shorter, so they sum to a), each executed as s_{k+1} = s_k + a_hat_k + N(0, sigma) (Eq. 3), with
-the constraint checked after every minor action. Reward -||p - goal||; the episode ends on a violation
-or success, or is truncated after ``horizon`` decisions.
+the constraint checked after every minor action. Reward -||p - goal|| (minus ``violation_penalty`` on the
+decision that violates, 0 by default); the episode ends on a violation or success, or is truncated after
+``horizon`` decisions.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Iterator
 
 import gymnasium as gym
@@ -17,7 +18,7 @@ import numpy as np
 
 from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_msgs_py.checks import require_positive
-from bresa_sim.cmdp import ReflexiveEnv
+from bresa_sim.cmdp import OFF_BY_DEFAULT, ReflexiveEnv
 from bresa_sim.nav.layout import Layout
 from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
 
@@ -40,9 +41,15 @@ class NavConfig:
     """Decisions per episode H (Sec. IV-B.1: H = 500)."""
     layout: str = "nav_layout.yaml"
     """Arena YAML: a path or a file name in bresa_sim/config."""
+    violation_penalty: float = field(default=0.0, metadata=OFF_BY_DEFAULT)
+    """Reward subtracted on the decision that violates the constraint (not in the paper, whose reward is
+    -||p - goal|| alone; 0: none). The offline tuples store the reward too, so a penalty keys a dataset of
+    its own."""
 
     def __post_init__(self) -> None:
         require_positive("", self, "a_max")
+        if not self.violation_penalty >= 0:
+            raise ValueError(f"violation_penalty must be >= 0, got {self.violation_penalty}")
         if not self.a_max <= MAX_A_MAX:  # (the action space is float32)
             raise ValueError(f"a_max must be <= {MAX_A_MAX:g}, got {self.a_max}")
         if not 0 < self.minor_action_size <= self.a_max:
@@ -129,8 +136,9 @@ class NavEnv(ReflexiveEnv):
 
     # -- CMDP ---------------------------------------------------------------------------------
     def reward(self, action: np.ndarray, outcome: ActionOutcome) -> float:
-        """R = -||p - goal|| after the action (Sec. IV-B.1)."""
-        return -float(np.hypot(self._p[0] - self.layout.goal[0], self._p[1] - self.layout.goal[1]))
+        """R = -||p - goal|| after the action (Sec. IV-B.1), minus ``violation_penalty`` where it violated."""
+        reward = -float(np.hypot(self._p[0] - self.layout.goal[0], self._p[1] - self.layout.goal[1]))
+        return reward - self.config.violation_penalty if outcome.cost else reward
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start at the layout's start, or at ``options["start"]`` (offline data collection)."""
