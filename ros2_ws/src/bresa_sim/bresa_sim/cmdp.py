@@ -20,8 +20,9 @@ from bresa_controller.control_loop import ActionOutcome, ControlLoop
 from bresa_controller.reflex import Reflex
 
 REFLEX_ONLY = {"reflex_only": True}
-"""``dataclasses.field`` metadata of an env config field that changes only what the reflex is asked (the
-minor action a_hat), not how an action runs: data collected without a reflex does not depend on it."""
+"""``dataclasses.field`` metadata of an env config field that matters only with a reflex (what it is asked,
+the minor action a_hat; what follows it, the hold), not how an action runs without one: data collected
+without a reflex does not depend on it."""
 
 
 OFF_BY_DEFAULT = {"off_by_default": True}
