@@ -11,6 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from bresa_controller.robot_model import TORQUE_LIMITS
 from bresa_msgs_py.parameter_table import ParameterSpec, parameter_table
 from bresa_msgs_py.realtime import thread_priority_spec
 
@@ -72,6 +75,17 @@ GUARD_PARAMETERS = parameter_table(
     thread_priority_spec("the guard's thread (as the controller manager's on the robot's PC)"),
 )
 """The torque guard node's parameters."""
+
+
+def beyond_limits(effort: np.ndarray, limits: np.ndarray = TORQUE_LIMITS) -> str | None:
+    """Why a command of 7 finite torques (Nm) must not reach the arm: a torque beyond its joint's limit, which
+    no controller of this project sends (the impedance law saturates there) but a hostile or broken publisher
+    on the guard's input may; None where every torque is within."""
+    over = np.flatnonzero(np.abs(effort) > limits)
+    if over.size == 0:
+        return None
+    j = int(over[0])
+    return f"joint {j + 1} torque {effort[j]:.6g} Nm beyond its limit {limits[j]:g} Nm"
 
 
 class StaleTorqueGuard:

@@ -8,8 +8,9 @@ stays on the arm. This node sits between them: the controller publishes on ``inp
 ``output_topic`` (the effort controller's ``/joint_group_effort_controller/commands``) and, once the newest is
 older than ``deadline`` (5 ms: five missed ticks), commands zero, and again every ``repeat`` while the silence
 lasts (``bresa_controller.torque_guard``). On its own shutdown (Ctrl-C, SIGTERM) it commands zero last and
-waits for the effort controller to acknowledge it. A command with a non-finite value or another length than 7
-is not forwarded and does not count as one: the deadline runs on.
+waits for the effort controller to acknowledge it. A command with a non-finite value, another length than 7
+or a torque beyond its joint's limit (``torque_guard.beyond_limits``) is not forwarded and does not count as
+one: the deadline runs on.
 
 Why a separate process, and not a stamped command that the receiving side refuses once stale: the receiving
 side is franka_ros2's own effort controller, which takes a plain Float64MultiArray and cannot check a stamp;
@@ -35,7 +36,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray
 
-from bresa_controller.torque_guard import GUARD_PARAMETERS, GuardConfig, StaleTorqueGuard
+from bresa_controller.torque_guard import GUARD_PARAMETERS, GuardConfig, StaleTorqueGuard, beyond_limits
 from bresa_controller.torque_guard import INPUT_TOPIC as INPUT_TOPIC  # (importable from here too)
 from bresa_controller.torque_guard import OUTPUT_TOPIC as OUTPUT_TOPIC
 from bresa_msgs_py import cdr
@@ -75,11 +76,13 @@ class TorqueGuardNode(Node):
 
     def _on_command(self, data: bytes) -> None:
         try:
-            EffortCommand.from_cdr(data)  # 7 finite values
+            why = beyond_limits(EffortCommand.from_cdr(data).effort)  # 7 finite values, within the joints' limits
         except ContractError as exc:
+            why = str(exc)
+        if why is not None:
             self.rejected += 1
             if self._log_rejected():
-                self.get_logger().warn(f"command not forwarded: {exc}{self._log_rejected.note()}")
+                self.get_logger().warn(f"command not forwarded: {why}{self._log_rejected.note()}")
             return
         self.pub.publish(data)
         self.forwarded += 1

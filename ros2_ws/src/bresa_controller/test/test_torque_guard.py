@@ -40,3 +40,16 @@ def test_commands_that_keep_coming_never_trip_it():
 def test_bad_times_are_refused(deadline, repeat, why):
     with pytest.raises(ValueError, match=why.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
         GuardConfig(deadline, repeat)
+
+
+def test_a_torque_beyond_its_joints_limit_is_named_and_one_within_is_not():
+    import numpy as np
+
+    from bresa_controller.robot_model import TORQUE_LIMITS
+    from bresa_controller.torque_guard import beyond_limits
+
+    assert beyond_limits(TORQUE_LIMITS.copy()) is None and beyond_limits(-TORQUE_LIMITS) is None  # at the limit
+    over = np.zeros(7)
+    over[4] = -12.5
+    assert beyond_limits(over) == "joint 5 torque -12.5 Nm beyond its limit 12 Nm"
+    assert beyond_limits(np.full(7, 1e308)) == "joint 1 torque 1e+308 Nm beyond its limit 87 Nm"
