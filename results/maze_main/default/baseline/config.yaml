@@ -1,3 +1,4 @@
+# bresa run config; the sha256 of the lines below: 0d3b7cfc1c0be820d8ebfa9327f4c165ba2132bdd92b9a9ce55c95867d74a4e0
 task: maze
 method: baseline
 episodes: 500

@@ -1,3 +1,4 @@
+# bresa run config; the sha256 of the lines below: 521de2a8933f8962aa5fdf9342d1acfd072544a4e134e7350d285afb91e9137f
 task: maze
 method: bresa
 episodes: 500
