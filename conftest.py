@@ -37,6 +37,7 @@ FAST = {
     "bresa_agent": (
         "test_awake_cores",
         "test_config",
+        "test_faults",
         "test_flops",
         "test_graph_launch",
         "test_host_load",

@@ -127,6 +127,8 @@ class ControllerNode(Node):
         self._lock, self.ticks, self.tick_times = threading.Lock(), 0, []
         self.rejected = {"joint_state": 0, "wrench": 0}
         """Malformed 1 kHz inputs so far (each rejected and logged, at most once a second)."""
+        self.stale_states = 0
+        """Joint states older (or newer) than ``max_state_age``, each answered by zero torque."""
         # the 1 kHz fault paths log once a second (rclpy's own throttle costs a tick's share on every call)
         self._log_wrench, self._log_tick, self._log_state, self._log_stale, self._log_silent = (
             Throttle(1.0) for _ in range(5)
@@ -408,6 +410,7 @@ class ControllerNode(Node):
         if abs(age) <= max_age:  # (stamped in the future: the clocks disagree, the age is unknown)
             return False
         self.pub_effort.publish(self._zero)
+        self.stale_states += 1
         if self.controller is not None:
             self.controller.sent_zero()
         if self._log_stale():
@@ -498,7 +501,8 @@ class ControllerNode(Node):
             self.pub_effort.publish(msg)
 
     def write_stats(self) -> None:
-        """Tick compute times (s) to ``stats_path`` (for ``bresa bench graph``)."""
+        """Tick compute times (s), the F/T watch's and the state checks' counts, and the malformed inputs rejected,
+        to ``stats_path`` (for ``bresa bench graph`` and ``bresa faults``)."""
         write_stats(
             self.params.stats_path,
             {
@@ -507,6 +511,8 @@ class ControllerNode(Node):
                 "stale_wrench_ticks": self.wrench_watch.stale_ticks,
                 "max_wrench_gap": self.wrench_watch.max_gap,
                 "state_breaks": self.state_gap.breaks,
+                "stale_states": self.stale_states,
+                "rejected": dict(self.rejected),
             },
         )
 

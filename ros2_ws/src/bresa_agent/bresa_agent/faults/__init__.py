@@ -85,9 +85,9 @@ class Fault:
 
 
 def _catalogue() -> list[Fault]:
-    from bresa_agent.faults import damage, disk, kills
+    from bresa_agent.faults import damage, disk, graph_faults, kills
 
-    return [*kills.FAULTS, *disk.FAULTS, *damage.FAULTS]
+    return [*kills.FAULTS, *disk.FAULTS, *damage.FAULTS, *graph_faults.FAULTS]
 
 
 def catalogue() -> list[Fault]:

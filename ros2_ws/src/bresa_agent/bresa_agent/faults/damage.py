@@ -55,6 +55,25 @@ def _checkpoint(ctx: Context, d: Path, how: str, rng) -> tuple[list[str], str]:
 
 
 def _offline_cache(ctx: Context, d: Path, how: str, rng) -> tuple[list[str], str]:
+    cache, cmd, whole = filled_cache(ctx)
+    (path,) = cache.glob("*.npz")
+    where = damage(path, how, rng)
+    done = run([*cmd, "--out", str(d / "run")], d / "run.log", ctx.domain)
+    problems = _judge(done, path.name, (0,))
+    if "collecting it again" not in done.err:
+        problems.append("no warning that the cache is collected again")
+    if path.read_bytes() != whole:
+        problems.append("the cache written again differs from the first")
+    return problems, where
+
+
+def filled_cache(ctx: Context) -> tuple[Path, list[str], bytes]:
+    """An offline cache filled by a first run (made once): its directory, the command that uses it (less its
+    --out) and the cache file's bytes."""
+    return ctx.once("damage/cache", lambda: _fill_cache(ctx, ctx.scratch("damage_cache")))
+
+
+def _fill_cache(ctx: Context, d: Path) -> tuple[Path, list[str], bytes]:
     cache = d / "cache"
     cmd = bresa(
         "train",
@@ -73,15 +92,7 @@ def _offline_cache(ctx: Context, d: Path, how: str, rng) -> tuple[list[str], str
     if first.code != 0:
         raise RuntimeError(f"the run that fills the cache exited {first.code}: {first.err[-300:]!r}")
     (path,) = cache.glob("*.npz")
-    whole = path.read_bytes()
-    where = damage(path, how, rng)
-    done = run([*cmd, "--out", str(d / "second")], d / "second.log", ctx.domain)
-    problems = _judge(done, path.name, (0,))
-    if "collecting it again" not in done.err:
-        problems.append("no warning that the cache is collected again")
-    if path.read_bytes() != whole:
-        problems.append("the cache written again differs from the first")
-    return problems, where
+    return cache, cmd, path.read_bytes()
 
 
 def _config(ctx: Context, d: Path, how: str, rng) -> tuple[list[str], str]:

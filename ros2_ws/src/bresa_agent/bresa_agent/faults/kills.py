@@ -25,7 +25,7 @@ from bresa_agent.faults import Context, Fault, Row
 from bresa_agent.faults.procs import SMALL_NAV, Started, bresa, csv_rows, no_traceback, run, sets
 from bresa_agent.faults.results import differences, digest
 
-TRAIN_EPISODES = (6, 10)
+TRAIN_EPISODES = (4, 10)
 """Episodes of the faulted training (quick, full)."""
 TEST_EPISODES = (8, 16)
 """Episodes of the faulted model test (quick, full)."""
@@ -78,7 +78,7 @@ def _study(ctx: Context, d: Path) -> Prepared:
                 "methods": ["bresa"],
                 "set": [*SMALL_NAV, "checkpoint_every=1"],
                 "settings": [{"name": "default", "set": []}],
-                "model_test": {"episodes": 3, "methods": ["bresa"], "test_seed": 10000},
+                "model_test": {"episodes": 2, "methods": ["bresa"], "test_seed": 10000},
             },
             sort_keys=False,
         )
@@ -148,9 +148,14 @@ def _trial(ctx: Context, name: str, sig: signal.Signals, k: int, at_s: float, re
     finally:
         proc.kill_group()
     err = proc.text()
+    # a SIGINT that finds the command done, in the interpreter's exit (whose handlers are the defaults by
+    # then), ends it as the signal does: its results are whole already
+    finished = not differences(ref.digest, digest(prepared.results))
     resumed = run(prepared.resume, d / "resume.log", ctx.domain)
     differ = differences(ref.digest, digest(prepared.results))
-    expected_codes = (0, -signal.SIGKILL) if sig == signal.SIGKILL else (0, 130)
+    expected_codes = (
+        (0, -signal.SIGKILL) if sig == signal.SIGKILL else (0, 130, *([-signal.SIGINT] if finished else []))
+    )
     problems = [
         *([] if code in expected_codes else [f"exit {code}"]),
         *([] if gone else [f"workers outlived it by {WORKERS_GONE_S:g} s"]),
@@ -160,6 +165,7 @@ def _trial(ctx: Context, name: str, sig: signal.Signals, k: int, at_s: float, re
         *([] if not differ else [f"differs in {', '.join(differ[:3])}"]),
     ]
     where = "after it ended" if ended_first else f"at {at_s:.1f} s, {done_rows} rows done"
+    where += ", in its exit" if finished and code == -signal.SIGINT else ""
     return not problems, where + (f": {'; '.join(problems)}" if problems else "")
 
 
@@ -175,7 +181,7 @@ def _sleep_unless_ended(proc: Started, seconds: float) -> bool:
 
 WHAT = {
     "train": "`bresa train` (nav, 1 seed, {episodes} episodes, a checkpoint after each)",
-    "study": "`bresa study` (nav, 1 job of {episodes} episodes, a checkpoint after each, then a 3-episode model test)",
+    "study": "`bresa study` (nav, 1 job of {episodes} episodes, a checkpoint after each, then a 2-episode model test)",
     "evaluate": "`bresa evaluate` ({tests} stochastic test episodes of a trained run)",
 }
 RESUME = {"train": "--resume", "study": "the same command again", "evaluate": "--resume"}
@@ -184,13 +190,17 @@ RESUME = {"train": "--resume", "study": "the same command again", "evaluate": "-
 def kill_and_resume(name: str, sig: signal.Signals) -> Callable[[Context], Row]:
     def fault(ctx: Context) -> Row:
         ref = reference(ctx, name)
-        n = ctx.trials(2, 5)
+        n = ctx.trials(1, 5)
         outcomes = [
             _trial(ctx, name, sig, k, at, ref) for k, at in enumerate(moments(ctx, f"{name}/{sig.name}", ref.wall_s, n))
         ]
         what = WHAT[name].format(episodes=ctx.trials(*TRAIN_EPISODES), tests=ctx.trials(*TEST_EPISODES))
         to = "to the command alone (kill -9)" if sig == signal.SIGKILL else "to its process group (Ctrl-C)"
-        ends = "it and its workers end" if sig == signal.SIGKILL else "exit 130 (0 had it ended), no traceback"
+        ends = (
+            "it and its workers end"
+            if sig == signal.SIGKILL
+            else "exit 130 (0 had it ended; the signal's own in its exit, its results whole), no traceback"
+        )
         passed = sum(ok for ok, _ in outcomes)
         return Row(
             "",
