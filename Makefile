@@ -15,7 +15,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_OUT ?= runs/demo
 DEMO_SEEDS ?= 0 1
 
-.PHONY: all install install-dev build demo lint test test-fast bench lock clean
+.PHONY: all install install-dev build demo lint test test-fast bench faults lock clean
 
 all: build
 
@@ -68,6 +68,10 @@ test-fast: install-dev
 
 bench: build
 	$(BIN)/bresa bench train --task nav
+
+# the fault catalogue, full counts (docs/faults.md); `make test` runs its --quick form
+faults: build
+	$(BIN)/bresa faults --out results/faults
 
 # requirements.lock: every version of the runtime, the extras and the dev tools with their dependencies',
 # and each file's hashes, resolved on PyPI for Python 3.11 and later on every platform (uv). Install with
