@@ -99,3 +99,15 @@ def test_a_checkpoints_digest_ignores_its_wall_time_and_sees_one_bit(tmp_path):
         torch.save({"wall_s": wall, "agent": {"w": torch.tensor([w])}}, tmp_path / name / "checkpoint.pt")
     a, b, c = (digest(tmp_path / n) for n in "abc")
     assert a == b and a != c
+
+
+def test_bad_input_is_exit_2_and_the_list_names_every_fault(capsys):
+    from bresa_agent.cli import main as bresa
+
+    assert bresa(["faults", "--domain", "500"]) == 2
+    assert "--domain must be in [0, 232], got 500" in capsys.readouterr().err
+    assert bresa(["faults", "--only", "no_such_fault"]) == 2
+    assert "no fault matches ['no_such_fault']" in capsys.readouterr().err
+    assert bresa(["faults", "--list"]) == 0
+    listed = capsys.readouterr().out.splitlines()
+    assert [line.split(None, 1)[1] for line in listed] == [f.name for f in catalogue()]
