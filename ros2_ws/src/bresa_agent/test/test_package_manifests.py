@@ -50,6 +50,7 @@ ROS = {
     "ament_index_python",
     "launch",
     "launch_ros",
+    "rosidl_parser",
     *PACKAGES,
 }
 
