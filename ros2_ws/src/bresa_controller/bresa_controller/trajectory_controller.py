@@ -178,9 +178,9 @@ class TrajectoryController:
                 sx, sy, ux, uy, step, length, ticks, size = self._from_tip
             k = self._tick  # traj.arc_length(k), k >= 0
             ahead = min((length if k >= ticks else k * step) + size, length)
-            x, y = self.state[:2].tolist()
-            self._minor[0] = sx + ux * ahead - x
-            self._minor[1] = sy + uy * ahead - y
+            state, minor = self.state, self._minor
+            minor[0] = sx + ux * ahead - state.item(0)
+            minor[1] = sy + uy * ahead - state.item(1)  # (item: a float without the slice and list)
         else:
             self._minor[:2] = traj.segment(self._tick, c.minor_action_size)[:2]
         return self._minor.copy()
