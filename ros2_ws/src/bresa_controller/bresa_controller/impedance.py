@@ -233,8 +233,6 @@ class CartesianImpedance:
         """The kernel's constants: regularization, max trace(Lambda), floor on eig(Lambda^-1), roundoff, then
         the lower and upper torque limits and the rate limit per tick (``impedance_kernels.LIMITS``)."""
         self._K = self._K4 = None
-        self._traj_target = self._traj_R_d = self._traj_K = self._traj_K4 = self._traj = self._traj_params = None
-        """``trajectory_torque``'s last target and trajectory and the writable copies of their arrays."""
         self._work = np.zeros(AT_TAU + model.nv)
         w = self._work  # views of the kernel's results (``AT_E``..``AT_TAU``)
         self._e, self._edot, self._g = w[AT_E : AT_E + N], w[AT_EDOT : AT_EDOT + N], w[AT_G : AT_G + N]
@@ -326,24 +324,19 @@ class CartesianImpedance:
         self, target: ImpedanceTarget, tau_prev: np.ndarray, trajectory: LinearTrajectory, k: int
     ) -> np.ndarray:
         """``torque(target, tau_prev, trajectory.reference(k))``, the same numbers in one compiled call:
-        the trajectory controller's tick. The target's and the trajectory's read-only arrays go to the
-        kernel as writable copies, made once per target and trajectory: numba types a read-only array by a
-        slower path than a writable one, at every call."""
+        the trajectory controller's tick."""
         if not self._has_state:
             raise RuntimeError("call forward(q, dq) before torque()")
-        if target is not self._traj_target:  # once per action
-            self._traj_target, self._traj_R_d, self._traj_K = target, target.rotation.copy(), target.stiffness.copy()
-            self._traj_K4 = self._four_zeta2 * target.stiffness
-        if trajectory is not self._traj:
-            self._traj, self._traj_params = trajectory, trajectory.params.copy()
-        self._K, self._K4 = target.stiffness, self._traj_K4  # (the properties' K, and ``torque``'s cache)
+        K = target.stiffness
+        if K is not self._K:
+            self._K, self._K4 = K, self._four_zeta2 * K
         self._near_singular = trajectory_torque(
-            self._traj_params,
+            trajectory.params,
             k,
             self._tick,
-            self._traj_R_d,
-            self._traj_K,
-            self._traj_K4,
+            target.rotation,
+            K,
+            self._K4,
             tau_prev,
             self._consts,
             self._work,

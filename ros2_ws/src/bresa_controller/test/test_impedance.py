@@ -265,24 +265,6 @@ def test_the_tick_kernels_give_the_numbers_of_the_law_s_own_calls(robot):
             assert ctrl.trajectory_torque(target, tau_prev, path, k).tolist() == expected.tolist()
 
 
-def test_the_trajectory_tick_follows_each_new_target_and_trajectory(robot):
-    """``trajectory_torque`` keeps writable copies of its last target's and trajectory's arrays: a new
-    target, a new trajectory or both, in any order (and ``torque`` calls between), give the law's numbers."""
-    ctrl = controller(robot)
-    q = random_postures(1, seed=5)[0]
-    ctrl.forward(q, np.random.default_rng(5).normal(0.0, 0.3, 7))
-    soft, stiff = hold_target(ctrl), hold_target(ctrl, cartesian_stiffness([0.0, 1.0], 900.0, 300.0))
-    near = LinearTrajectory(ctrl.position, ctrl.position + [0.02, -0.01, 0.0], 0.1)
-    far = LinearTrajectory(ctrl.position, ctrl.position + [-0.03, 0.02, 0.0], 0.1)
-    tau_prev = np.random.default_rng(6).normal(0.0, 1.0, 7)
-    for target, path, k in ((soft, near, 3), (stiff, near, 3), (stiff, far, 7), (soft, far, 2), (soft, near, 9)):
-        expected = ctrl.torque(target, tau_prev, path.reference(k))
-        assert ctrl.trajectory_torque(target, tau_prev, path, k).tolist() == expected.tolist()
-        assert (
-            ctrl.wrench.tolist() == (ctrl.damping @ ctrl.velocity_error + target.stiffness @ ctrl.pose_error).tolist()
-        )
-
-
 def test_the_controller_saturates_when_given_the_last_command(robot):
     ctrl = controller(robot)
     ctrl.forward(HOME_POSTURE, np.zeros(7))

@@ -59,8 +59,6 @@ def test_the_physics_views_are_read_only_and_follow_the_state():
     np.testing.assert_array_equal(ft, env.physics.ft_wrench())
     with pytest.raises(ValueError):
         q[0] = 1.0
-    for view, array in zip((q, dq, ft), env.physics.tick_arrays()):  # the tick's writable arrays: the same data
-        assert array.flags.writeable and np.shares_memory(view, array) and np.array_equal(view, array)
 
 
 def test_scene_compiles_and_steps_without_warnings(layout):

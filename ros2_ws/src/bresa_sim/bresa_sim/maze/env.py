@@ -219,7 +219,7 @@ class MazeEnv(ReflexiveEnv):
         self.action_space, self.observation_space = maze_spaces(c, self.layout)
         self.control_loop = ControlLoop(self, max_minor_steps=int(round(c.action_time / TIMESTEP)), record=record)
         self._state = self.controller.state
-        self._views = self.physics.tick_arrays()  # (q, dq, F/T) for the tick's compiled calls, read only
+        self._views = self.physics.views()
         self._force_limit = c.force_limit
         self.error: str | None = None
         """Why the simulation stopped, after an unstable step (the episode ends)."""

@@ -209,11 +209,6 @@ class MazePhysics:
         physics' life, which each step and reset update in place."""
         return self._views
 
-    def tick_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``views()``'s arrays, writable: for the env's own tick, which hands them to compiled kernels that
-        only read them (numba types a read-only array by a slower path, at every call). Not to be written."""
-        return self._arm_q, self._arm_dq, self._ft
-
     def ee_position(self) -> np.ndarray:
         """Peg tip position (3,), world."""
         return self.data.site_xpos[self._tip].copy()
