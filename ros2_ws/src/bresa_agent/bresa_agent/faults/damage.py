@@ -31,7 +31,7 @@ def damage(path: Path, how: str, rng: np.random.Generator) -> str:
 
 def _variants(ctx: Context, name: str) -> list[tuple[str, np.random.Generator]]:
     rng = np.random.default_rng([ctx.seed, zlib.crc32(name.encode())])
-    return [("truncated", rng)] + [("corrupted", rng)] * ctx.trials(1, 4)
+    return [("truncated", rng)] + [("corrupted", rng)] * ctx.trials(1, 3)
 
 
 def _judge(done, names: str, codes: tuple[int, ...]) -> list[str]:

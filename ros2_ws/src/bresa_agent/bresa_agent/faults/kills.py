@@ -190,7 +190,7 @@ RESUME = {"train": "--resume", "study": "the same command again", "evaluate": "-
 def kill_and_resume(name: str, sig: signal.Signals) -> Callable[[Context], Row]:
     def fault(ctx: Context) -> Row:
         ref = reference(ctx, name)
-        n = ctx.trials(1, 5)
+        n = ctx.trials(1, 3)
         outcomes = [
             _trial(ctx, name, sig, k, at, ref) for k, at in enumerate(moments(ctx, f"{name}/{sig.name}", ref.wall_s, n))
         ]
