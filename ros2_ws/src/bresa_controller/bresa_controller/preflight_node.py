@@ -215,6 +215,10 @@ def _sequence(info) -> int | None:
     return int(number) if isinstance(number, int) and number > 0 else None
 
 
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""The node name rmw reports for an endpoint whose participant's node names have not been discovered yet."""
+
+
 def spin_for(executor: SingleThreadedExecutor, seconds: float, until=None) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and not (until is not None and until()):
@@ -287,10 +291,12 @@ def subscriptions(node: Node, executor: SingleThreadedExecutor, topics: Sequence
     """The subscriptions on each of ``topics``, waiting until each has one or the monotonic time ``until``. A
     subscription sends nothing to be heard by, and the middleware may learn of a participant that started just
     before this one only at its next announcement (on loopback discovery, seconds later); a publisher is
-    discovered by then, its messages having come."""
+    discovered by then, its messages having come. Each endpoint's node name is waited for too: the endpoint may
+    be known before its participant's node names are (rmw's ``_NODE_NAME_UNKNOWN_``)."""
     while True:
         found = [node.get_subscriptions_info_by_topic(topic) for topic in topics]
-        if all(found) or time.monotonic() >= until:
+        named = all(info.node_name != UNKNOWN_NODE for infos in found for info in infos)
+        if (all(found) and named) or time.monotonic() >= until:
             return found
         spin_for(executor, 0.1)
 
