@@ -5,8 +5,9 @@ command: every result file equal bit for bit (``faults.results``).
 SIGKILL goes to the command alone, as ``kill -9 PID`` or the kernel's OOM killer sends it: its workers must
 end with it (a worker left training would race the resume). SIGINT goes to the command's process group, as
 a terminal's Ctrl-C: exit 130 (0 where the command had finished), no traceback. The moments are drawn,
-seeded, over the uninterrupted run's wall time, so that they fall in the start-up, the offline data and
-pretraining, the episodes and the end alike."""
+seeded, from the uninterrupted run's progress: a row of its progress CSV (the episodes; 0: the start-up, the
+offline data and the pretraining), then a time within what that stretch took it, so that they fall in each
+part of the run, checkpoint writes included."""
 
 from __future__ import annotations
 
@@ -113,6 +114,18 @@ class Reference:
     results: Path
     digest: dict[str, str]
     wall_s: float
+    row_s: tuple[float, ...]
+    """When each row of its progress CSV appeared (s after its start; the first: the end of the start-up, the
+    offline data and the pretraining)."""
+
+    @property
+    def rows(self) -> int:
+        return len(self.row_s)
+
+    def stretch(self, rows: int) -> float:
+        """s from the moment it had ``rows`` rows to its next row (its end, after the last)."""
+        ends = (0.0, *self.row_s, self.wall_s)
+        return ends[rows + 1] - ends[rows]
 
 
 def reference(ctx: Context, name: str) -> Reference:
@@ -120,27 +133,51 @@ def reference(ctx: Context, name: str) -> Reference:
 
     def make() -> Reference:
         prepared = SUBJECTS[name](ctx, ctx.scratch(f"{name}_reference"))
-        done = run(prepared.command, prepared.results.parent / "reference.log", ctx.domain)
-        if done.code != 0:
-            raise RuntimeError(f"the uninterrupted {name} exited {done.code}: {done.err[-300:]!r}")
-        return Reference(prepared.results, digest(prepared.results), done.wall_s)
+        proc = Started(prepared.command, prepared.results.parent / "reference.log", ctx.domain, stdout_too=True)
+        row_s: list[float] = []
+        try:
+            deadline = time.monotonic() + 600.0
+            while proc.alive() and time.monotonic() < deadline:
+                row_s += [proc.wall_s()] * (csv_rows(prepared.progress) - len(row_s))
+                time.sleep(0.005)
+            code = proc.wait(1.0)
+        finally:
+            proc.kill_group()
+        row_s += [proc.wall_s()] * (csv_rows(prepared.progress) - len(row_s))
+        if code != 0 or not row_s:
+            raise RuntimeError(f"the uninterrupted {name} exited {code}: {proc.text()[-300:]!r}")
+        return Reference(prepared.results, digest(prepared.results), proc.wall_s(), tuple(row_s))
 
     return ctx.once(f"kills/{name}", make)
 
 
-def moments(ctx: Context, name: str, wall_s: float, n: int) -> list[float]:
-    """``n`` seeded moments (s after the start) over the uninterrupted run's wall time."""
+@dataclass(frozen=True)
+class Moment:
+    """When a signal comes: once the progress CSV has ``rows`` rows (0: from the start), ``after_s`` later."""
+
+    rows: int
+    after_s: float
+
+
+def moments(ctx: Context, name: str, ref: Reference, n: int) -> list[Moment]:
+    """``n`` seeded moments: a row of the uninterrupted run drawn (0: the start-up, the offline data and the
+    pretraining before the first episode; the last: its tail), then a time within what the stretch from that
+    row to the next took it."""
     rng = np.random.default_rng([ctx.seed, zlib.crc32(name.encode())])
-    return sorted(float(m) for m in rng.uniform(0.1, 0.95, n) * wall_s)
+    drawn = []
+    for _ in range(n):
+        rows = int(rng.integers(0, ref.rows + 1))  # (the last: the tail, its summary, plots, a model test)
+        drawn.append(Moment(rows, float(rng.uniform()) * ref.stretch(rows)))
+    return sorted(drawn, key=lambda m: (m.rows, m.after_s))
 
 
-def _trial(ctx: Context, name: str, sig: signal.Signals, k: int, at_s: float, ref: Reference) -> tuple[bool, str]:
-    """One signal at ``at_s`` and the resume; (passed, what happened in a few words)."""
+def _trial(ctx: Context, name: str, sig: signal.Signals, k: int, at: Moment, ref: Reference) -> tuple[bool, str]:
+    """One signal at ``at`` and the resume; (passed, what happened in a few words)."""
     d = ctx.scratch(f"{name}_{sig.name}_{k}")
     prepared = SUBJECTS[name](ctx, d)
     proc = Started(prepared.command, d / "interrupted.log", ctx.domain)
     try:
-        ended_first = _sleep_unless_ended(proc, at_s)
+        ended_first = _wait_for_rows(proc, prepared.progress, at.rows) or _sleep_unless_ended(proc, at.after_s)
         done_rows = csv_rows(prepared.progress)
         proc.signal(sig, group=sig == signal.SIGINT)
         code = proc.wait(STOP_TIMEOUT_S)
@@ -164,9 +201,18 @@ def _trial(ctx: Context, name: str, sig: signal.Signals, k: int, at_s: float, re
         *([] if no_traceback(resumed.err) else ["a traceback in the resume"]),
         *([] if not differ else [f"differs in {', '.join(differ[:3])}"]),
     ]
-    where = "after it ended" if ended_first else f"at {at_s:.1f} s, {done_rows} rows done"
+    where = "after it ended" if ended_first else f"{at.after_s:.1f} s after row {at.rows}, {done_rows} rows done"
     where += ", in its exit" if finished and code == -signal.SIGINT else ""
     return not problems, where + (f": {'; '.join(problems)}" if problems else "")
+
+
+def _wait_for_rows(proc: Started, progress: Path, rows: int) -> bool:
+    """Wait until ``progress`` has ``rows`` rows; True where the command ended before."""
+    while csv_rows(progress) < rows:
+        if not proc.alive():
+            return True
+        time.sleep(0.005)
+    return False
 
 
 def _sleep_unless_ended(proc: Started, seconds: float) -> bool:
@@ -192,7 +238,7 @@ def kill_and_resume(name: str, sig: signal.Signals) -> Callable[[Context], Row]:
         ref = reference(ctx, name)
         n = ctx.trials(1, 3)
         outcomes = [
-            _trial(ctx, name, sig, k, at, ref) for k, at in enumerate(moments(ctx, f"{name}/{sig.name}", ref.wall_s, n))
+            _trial(ctx, name, sig, k, at, ref) for k, at in enumerate(moments(ctx, f"{name}/{sig.name}", ref, n))
         ]
         what = WHAT[name].format(episodes=ctx.trials(*TRAIN_EPISODES), tests=ctx.trials(*TEST_EPISODES))
         to = "to the command alone (kill -9)" if sig == signal.SIGKILL else "to its process group (Ctrl-C)"
@@ -204,7 +250,8 @@ def kill_and_resume(name: str, sig: signal.Signals) -> Callable[[Context], Row]:
         passed = sum(ok for ok, _ in outcomes)
         return Row(
             "",
-            f"{sig.name} {to} of {what} at seeded moments over its {ref.wall_s:.0f} s, then {RESUME[name]}",
+            f"{sig.name} {to} of {what} at seeded moments (a row of its {ref.rows}, or its start-up, then a time "
+            f"within it), then {RESUME[name]}",
             n,
             f"{ends}; the resume exits 0 and its results equal an uninterrupted run's bit for bit "
             f"({len(ref.digest)} files: CSVs, JSON less wall times, checkpoints' tensors and RNG states)",
