@@ -17,7 +17,9 @@ import importlib
 import importlib.util
 import os
 import shlex
+import signal
 import sys
+import threading
 from importlib.metadata import PackageNotFoundError, distribution, version
 from typing import Sequence
 
@@ -190,17 +192,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args and args[0] == name:
         args.pop(0)
     sys.argv = [f"bresa {name}", *args]
-    return run_entry(f"bresa {name}", lambda: table[name].load()(args))
+    return run_entry(f"bresa {name}", lambda: table[name].load()(args), exiting=argv is None)
 
 
-def run_entry(prog: str, call) -> int:
+def run_entry(prog: str, call, exiting: bool = False) -> int:
     """``call()``'s exit code, with the two ends no command should show as a traceback: a Ctrl-C that
     reached no handler of the command's (130, "interrupted", e.g. during its imports) and a file the
-    system refused to write (1, one line naming the file and why: "no space left on device")."""
+    system refused to write (1, one line naming the file and why: "no space left on device"). With
+    ``exiting`` (the process ends after it), a Ctrl-C after ``call()`` is ignored: it would land in the
+    interpreter's exit (thread joins, atexit callbacks such as torch's), whose KeyboardInterrupt Python
+    prints as a traceback, once the command's work is done."""
     from bresa_msgs_py.atomic_write import WriteFailed
 
     try:
-        return int(call() or 0)
+        try:
+            return int(call() or 0)
+        finally:
+            if exiting and threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

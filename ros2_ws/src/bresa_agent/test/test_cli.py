@@ -103,3 +103,31 @@ def test_bench_train_prints_one_json_object():
         result["agent_update_gflop"] / result["matmul_peak_gflops"] * 1e3
     )
     assert 0 < result["agent_update_peak_share"] < 1
+
+
+def test_a_ctrl_c_in_the_interpreters_exit_after_the_command_is_ignored(tmp_path):
+    """A Ctrl-C that lands once the command is done, in an atexit callback (torch registers some), would
+    print "Exception ignored in atexit callback ... KeyboardInterrupt"; the command's exit code stands."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    marker = tmp_path / "exiting"
+    code = (
+        "import atexit, sys, time\n"
+        f"atexit.register(lambda: (open({str(marker)!r}, 'w').close(), time.sleep(3)))  # (runs last)\n"
+        "from bresa_agent.cli import main\n"
+        "sys.argv = ['bresa', 'trigger', '--help']\n"
+        "sys.exit(main())\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not marker.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGINT)
+    err = proc.communicate(timeout=30)[1]
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
