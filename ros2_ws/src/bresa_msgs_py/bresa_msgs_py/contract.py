@@ -20,8 +20,20 @@ MAX_STAMP_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 """The last instant builtin_interfaces/Time (int32 sec, uint32 nanosec) can hold."""
 
 
+MESSAGE_MAX = 500
+"""Characters of a ContractError's message: a hostile message's value can be many kilobytes (a layout of a
+hundred labels, a 10,000-character string), and the nodes log each rejection, some on their 1 kHz thread."""
+
+
 class ContractError(ValueError):
-    """A value that breaks the message contract; the message names the field and the value."""
+    """A value that breaks the message contract; the message names the field and the value (cut to
+    ``MESSAGE_MAX`` characters, saying how long it was)."""
+
+    def __init__(self, message: object = "") -> None:
+        text = str(message)
+        if len(text) > MESSAGE_MAX + 32:  # (a message cut once stays as it is: a pickled one's round trip)
+            text = f"{text[:MESSAGE_MAX]}... ({len(text)} characters)"
+        super().__init__(text)
 
 
 def _plain(value: Any) -> Any:

@@ -90,3 +90,23 @@ def test_stamp_rejects():
         from_stamp(Time(sec=1, nanosec=1_000_000_000))
     with pytest.raises(ContractError, match="expected a builtin_interfaces.msg._time.Time"):
         from_stamp(1)
+
+
+def test_a_rejection_of_a_huge_value_says_so_in_a_short_message():
+    """A hostile message's value can be many kilobytes (a layout of a hundred long labels); the nodes log
+    each rejection, so the message is cut, saying how long it was, and survives a pickle round trip."""
+    import pickle
+
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from bresa_msgs_py.contract import MESSAGE_MAX, ContractError
+    from bresa_msgs_py.events import ActionCommand
+
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="x" * 100, size=1, stride=1) for _ in range(100)]
+    with pytest.raises(ContractError) as caught:
+        ActionCommand.from_msg(msg)
+    text = str(caught.value)
+    assert text.startswith("ActionCommand layout must be") and len(text) < MESSAGE_MAX + 32
+    assert text.endswith(" characters)")
+    assert str(pickle.loads(pickle.dumps(caught.value))) == text
