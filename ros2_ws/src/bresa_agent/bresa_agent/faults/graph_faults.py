@@ -526,6 +526,7 @@ def _guard_trial(ctx: Context, k: int) -> tuple[bool, str]:
         "mode:=realtime",
         "randomize_spheres:=false",
         f"stats_path:={d / 'sim.json'}",
+        "thread_priority:=80",  # SCHED_FIFO (where allowed), as the robot's controller manager runs
     ]
     controller = [
         "controller",
@@ -554,7 +555,7 @@ def _guard_trial(ctx: Context, k: int) -> tuple[bool, str]:
         time.sleep(1.5)  # the action runs (3 cm at 1 cm/s)
         t_fault = time.time_ns()
         g.procs["controller"].signal(signal.SIGKILL, group=True)
-        time.sleep(2.0)
+        time.sleep(3.0)
         g.procs["sim"].signal(signal.SIGINT, group=True)  # (its record of the commands is written at its exit)
         g.procs["sim"].wait(30)
     finally:
