@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from bresa_agent.faults import Context, Fault, Row
-from bresa_agent.faults.procs import SMALL_NAV, Started, bresa, csv_rows, no_traceback, sets, wait_for
+from bresa_agent.faults.procs import Started, csv_rows, no_traceback, train_nav, wait_for
 
 DISK_MIB = 24
 """The tmpfs: above the 16 MiB a run needs free at its start (``out_dir.MIN_FREE_BYTES``)."""
@@ -53,25 +53,6 @@ def fill(directory: Path, leave: int = 0) -> int:
     return end - leave
 
 
-def _train(out: Path, episodes: int, *extra: str, plots: bool = False) -> list[str]:
-    return bresa(
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        "0",
-        "--episodes",
-        str(episodes),
-        "--out",
-        str(out),
-        *([] if plots else ["--no-plots"]),
-        *extra,
-        *sets(SMALL_NAV),
-    )
-
-
 def _checkpoint_loads(path: Path) -> int:
     """Rows of a loadable checkpoint (ValueError naming it where it does not load)."""
     from bresa_agent.trainer import load_checkpoint
@@ -85,17 +66,17 @@ def _scenario(kind: str, disk: Path, aside: Path, domain: str) -> tuple[Started,
     run = disk / "run"
     seed = run / "seed_0"
     if kind == "checkpoint":
-        proc = Started(_train(run, 400, "--set", "checkpoint_every=1"), aside / "train.log", domain)
+        proc = Started(train_nav(run, 400, "--set", "checkpoint_every=1"), aside / "train.log", domain)
         wait_for(lambda: (seed / "checkpoint.pt").is_file(), RUN_TIMEOUT_S, "the first checkpoint", [proc])
         fill(disk, SMALL_FILES)
         return proc, run, "checkpoint.pt"
     if kind == "episodes.csv":
-        proc = Started(_train(run, 400, "--set", "checkpoint_every=1000"), aside / "train.log", domain)
+        proc = Started(train_nav(run, 400, "--set", "checkpoint_every=1000"), aside / "train.log", domain)
         wait_for(lambda: csv_rows(seed / "episodes.csv") >= 2, RUN_TIMEOUT_S, "two episodes", [proc])
         fill(disk)
         return proc, run, "episodes.csv"
     if kind == "summary.json":
-        proc = Started(_train(run, 3, "--set", "checkpoint_every=1"), aside / "train.log", domain)
+        proc = Started(train_nav(run, 3, "--set", "checkpoint_every=1"), aside / "train.log", domain)
         wait_for(lambda: csv_rows(seed / "episodes.csv") >= 1, RUN_TIMEOUT_S, "the first episode", [proc])
         proc.signal(signal.SIGSTOP)  # the command; its seed's worker trains on
         try:
@@ -109,13 +90,13 @@ def _scenario(kind: str, disk: Path, aside: Path, domain: str) -> tuple[Started,
         out = aside / "run"
         cache = disk / "cache"
         proc = Started(
-            _train(out, 2, "--set", "offline.seed=0", "--offline-dir", str(cache)), aside / "train.log", domain
+            train_nav(out, 2, "--set", "offline.seed=0", "--offline-dir", str(cache)), aside / "train.log", domain
         )
         wait_for(lambda: (out / "config.yaml").is_file(), RUN_TIMEOUT_S, "the run directory", [proc])
         fill(disk)
         return proc, cache, ".npz"
     if kind == "plots":
-        proc = Started(_train(run, 2, plots=True), aside / "train.log", domain)
+        proc = Started(train_nav(run, 2, plots=True), aside / "train.log", domain)
         wait_for(lambda: (run / "summary.json").is_file(), RUN_TIMEOUT_S, "summary.json", [proc])
         fill(disk)
         return proc, run, ".png"

@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 
 from bresa_agent.faults import Context, Fault, Row
-from bresa_agent.faults.procs import SMALL_NAV, Started, bresa, csv_rows, no_traceback, run, sets
+from bresa_agent.faults.procs import SMALL_NAV, Started, bresa, csv_rows, no_traceback, run, sets, train_nav
 from bresa_agent.faults.results import differences, digest
 
 TRAIN_EPISODES = (4, 10)
@@ -49,21 +49,7 @@ class Prepared:
 def _train(ctx: Context, d: Path) -> Prepared:
     out = d / "run"
     episodes = ctx.trials(*TRAIN_EPISODES)
-    cmd = bresa(
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        "0",
-        "--episodes",
-        str(episodes),
-        "--out",
-        str(out),
-        "--no-plots",
-        *sets([*SMALL_NAV, "checkpoint_every=1"]),
-    )
+    cmd = train_nav(out, episodes, *sets(["checkpoint_every=1"]))
     return Prepared(cmd, [*cmd, "--resume"], out, out / "seed_0" / "episodes.csv")
 
 

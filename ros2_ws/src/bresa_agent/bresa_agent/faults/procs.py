@@ -37,6 +37,27 @@ def sets(values: Sequence[str]) -> list[str]:
     return [a for v in values for a in ("--set", v)]
 
 
+def train_nav(out: Path, episodes: int, *extra: str, plots: bool = False) -> list[str]:
+    """``bresa train`` of one small nav seed (``SMALL_NAV``) into ``out``, ``extra`` arguments added: the run
+    the catalogue's kill and full-disk faults act on."""
+    return bresa(
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        "bresa",
+        "--seeds",
+        "0",
+        "--episodes",
+        str(episodes),
+        "--out",
+        str(out),
+        *([] if plots else ["--no-plots"]),
+        *extra,
+        *sets(SMALL_NAV),
+    )
+
+
 def environment(domain: str) -> dict[str, str]:
     """This process's environment with the catalogue's DDS domain, discovery on this machine only."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
