@@ -4,7 +4,7 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-PKGS := bresa_msgs_py bresa_controller bresa_sim bresa_agent
+PKGS := bresa_msgs_py bresa_core bresa_controller bresa_sim bresa_agent
 SRC := $(addprefix ros2_ws/src/,$(PKGS))
 INTERFACES := ros2_ws/src/bresa_interfaces
 

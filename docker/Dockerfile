@@ -24,8 +24,8 @@ RUN python3 -m venv --system-site-packages .venv \
          -c docker/ros-from-apt.txt; fi
 COPY ros2_ws/src ros2_ws/src
 RUN source /opt/ros/jazzy/setup.bash && source .venv/bin/activate \
-    && pip install --no-cache-dir --no-deps -e ros2_ws/src/bresa_msgs_py -e ros2_ws/src/bresa_controller \
-         -e ros2_ws/src/bresa_sim -e ros2_ws/src/bresa_agent \
+    && pip install --no-cache-dir --no-deps -e ros2_ws/src/bresa_msgs_py -e ros2_ws/src/bresa_core \
+         -e ros2_ws/src/bresa_controller -e ros2_ws/src/bresa_sim -e ros2_ws/src/bresa_agent \
     && colcon build --base-paths ros2_ws/src --build-base ros2_ws/build --install-base ros2_ws/install \
          --log-base ros2_ws/log --event-handlers console_cohesion- \
     && touch .venv/.installed ros2_ws/install/.built

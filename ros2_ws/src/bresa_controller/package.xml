@@ -7,6 +7,7 @@
   <maintainer email="bresa@example.org">Bresa developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>bresa_core</exec_depend>
   <exec_depend>bresa_msgs_py</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -14,10 +15,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-torch</exec_depend>
-  <exec_depend>pinocchio</exec_depend>
-  <exec_depend>example-robot-data</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

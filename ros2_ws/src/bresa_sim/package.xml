@@ -7,7 +7,7 @@
   <maintainer email="bresa@example.org">Bresa developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>bresa_controller</exec_depend>
+  <exec_depend>bresa_core</exec_depend>
   <exec_depend>bresa_msgs_py</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

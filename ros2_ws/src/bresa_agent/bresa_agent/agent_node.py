@@ -44,7 +44,7 @@ from bresa_agent.agent_parameters import AGENT_PARAMETERS, SIM_RESET
 from bresa_agent.config import ConfigError
 from bresa_agent.critic_export import export_critic, first_version
 from bresa_agent.graph import CONTROLLER, NODE_ENV_KEYS, SIM, env_differences
-from bresa_controller.control_loop import ActionOutcome, EndReason, Segment
+from bresa_core.control_loop import ActionOutcome, EndReason, Segment
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import ActionCommand, ActionResult, CriticUpdate, ReflexEvent, segment_fields
 from bresa_msgs_py.executor_thread import SWITCH_INTERVAL_S, ExecutorThread, freeze_startup_heap

@@ -211,7 +211,7 @@ class TickTimer:
 
 def bench_control(task: str, seconds: float, episode_horizon: int | None, overrides: Sequence[str]) -> dict[str, Any]:
     """Control-loop speed of ``task`` with the critic checked on every tick (Bresa's reflex)."""
-    from bresa_controller.reflex import Reflex
+    from bresa_core.reflex import Reflex
 
     if task != "maze":
         raise ConfigError(f"bench control measures the 1 kHz maze controller; got task {task!r}")

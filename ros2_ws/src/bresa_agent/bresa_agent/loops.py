@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from bresa_agent import worker_sigint
 from bresa_agent.agent import Agent
 from bresa_agent.replay_buffer import Transition
-from bresa_controller.reflex import Reflex, too_risky
+from bresa_core.reflex import Reflex, too_risky
 from bresa_sim.cmdp import ReflexiveEnv
 
 

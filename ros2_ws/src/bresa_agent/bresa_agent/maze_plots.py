@@ -14,7 +14,7 @@ from matplotlib.patches import Circle, Ellipse, Polygon  # noqa: E402
 
 from bresa_agent import atomic
 from bresa_agent.results import read_actions, read_trajectory, recorded_episodes, seed_dirs  # noqa: E402
-from bresa_controller.stiffness import translational_stiffness  # noqa: E402
+from bresa_core.stiffness import translational_stiffness  # noqa: E402
 
 TICK_S = 0.001
 """One trajectory row per 1 kHz control tick."""

@@ -11,7 +11,7 @@ import math
 import torch
 from torch import nn
 
-from bresa_controller.ensemble_mlp import EnsembleMLP
+from bresa_core.ensemble_mlp import EnsembleMLP
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
@@ -65,7 +65,7 @@ class TwinQ(nn.Module):
         return x.squeeze(-1)
 
     def numpy_forward(self, input_center=None, input_scale=None) -> EnsembleMLP:
-        """A fast batch-1 evaluator (``bresa_controller.ensemble_mlp``) on views of this module's
+        """A fast batch-1 evaluator (``bresa_core.ensemble_mlp``) on views of this module's
         parameters: no copies, so it sees every optimizer step at once. ``input_center``/``input_scale``
         (obs_dim + act_dim,) normalize its input first."""
         return EnsembleMLP(

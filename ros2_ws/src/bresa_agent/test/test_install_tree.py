@@ -59,7 +59,7 @@ def ros2_run(install, *args, timeout=300):
 
 
 def test_every_package_is_in_the_ament_index(install):
-    for pkg in ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent", "bresa_interfaces"):
+    for pkg in ("bresa_msgs_py", "bresa_core", "bresa_controller", "bresa_sim", "bresa_agent", "bresa_interfaces"):
         assert (install / pkg / "share/ament_index/resource_index/packages" / pkg).is_file()
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
     assert (install / "bresa_agent/share/bresa_agent/config/nav.yaml").is_file()

@@ -10,7 +10,7 @@ import torch
 from bresa_agent.config import load_run_config
 from bresa_agent.studies import load_study
 from bresa_agent.trainer import train_seed
-from bresa_controller.control_loop import ActionOutcome, EndReason
+from bresa_core.control_loop import ActionOutcome, EndReason
 from bresa_sim.cmdp import collection_fields
 from bresa_sim.maze import MazeConfig, MazeEnv
 from bresa_sim.maze.env import maze_reward

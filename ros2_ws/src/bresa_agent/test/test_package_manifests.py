@@ -13,7 +13,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[2]
 REQUIREMENTS = SRC.parents[1] / "requirements.txt"
 EXTRAS = SRC.parents[1] / "requirements-extras.txt"
-PACKAGES = ("bresa_agent", "bresa_controller", "bresa_sim", "bresa_msgs_py")
+PACKAGES = ("bresa_agent", "bresa_controller", "bresa_sim", "bresa_core", "bresa_msgs_py")
 ROSDEP = {
     "numpy": "python3-numpy",
     "yaml": "python3-yaml",
@@ -93,6 +93,6 @@ def test_the_agent_declares_the_blas_that_its_compiled_products_call():
     assert "python3-scipy" in declared and "\nscipy==" in pinned  # numba's np.dot needs scipy (not imported)
 
 
-def test_the_controller_declares_the_robot_model_it_loads():
-    declared = {e.text for e in ET.parse(SRC / "bresa_controller" / "package.xml").getroot()}
+def test_the_core_declares_the_robot_model_it_loads():
+    declared = {e.text for e in ET.parse(SRC / "bresa_core" / "package.xml").getroot()}
     assert "example-robot-data" in declared  # the Panda URDF and meshes (found by path, not imported)

@@ -20,7 +20,7 @@ an action wait ``critic_wait`` for the first one, then rejects it. ``dry_run`` p
 ``/bresa/controller/effort_dry_run`` and commands zero. The parameters are read at start-up, and a later set is
 refused (``bresa_msgs_py.parameters``).
 
-The arm is the shipped Panda + peg (``bresa_controller.robot_model``) unless ``robot_description`` (the URDF's XML,
+The arm is the shipped Panda + peg (``bresa_core.robot_model``) unless ``robot_description`` (the URDF's XML,
 ros2_control's convention) or ``urdf_path`` names another, whose joints must be ``joint_names`` and which must have
 ``tip_frame`` (the end effector of Eq. 2) and ``ft_frame`` (a sensor-frame wrench's axes); otherwise the node stops
 at start-up (exit 2) naming what is missing.
@@ -47,18 +47,18 @@ from sensor_msgs.msg import JointState as JointStateMsg
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from bresa_controller.control_loop import ActionRun, ControlLoop, EndReason
 from bresa_controller.controller_parameters import declare_parameters
 from bresa_controller.critic import CriticLoadError, TorchScriptCritic
 from bresa_controller.critic_updates import CriticUpdates, node_log
 from bresa_controller.ft_watch import WrenchWatch
-from bresa_controller.impedance import CartesianImpedance, warm_up
-from bresa_controller.reflex import Reflex
-from bresa_controller.robot_model import load_arm_model, robot_description_text
 from bresa_controller.robot_plant import RobotPlant
 from bresa_controller.state_gap import StateGap
 from bresa_controller.tick_request import TickRequest
-from bresa_controller.trajectory_controller import TrajectoryController
+from bresa_core.control_loop import ActionRun, ControlLoop, EndReason
+from bresa_core.impedance import CartesianImpedance, warm_up
+from bresa_core.reflex import Reflex
+from bresa_core.robot_model import load_arm_model, robot_description_text
+from bresa_core.trajectory_controller import TrajectoryController
 from bresa_msgs_py import cdr
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.events import (

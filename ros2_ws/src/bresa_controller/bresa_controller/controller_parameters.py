@@ -17,8 +17,8 @@ import numpy as np
 
 from bresa_controller.ft_tare import WrenchTare
 from bresa_controller.homing import HomingConfig
-from bresa_controller.impedance import ImpedanceConfig
-from bresa_controller.trajectory_controller import MINOR_ACTIONS, TrajectoryConfig
+from bresa_core.impedance import ImpedanceConfig
+from bresa_core.trajectory_controller import MINOR_ACTIONS, TrajectoryConfig
 from bresa_msgs_py.events import ActionLimits
 from bresa_msgs_py.parameter_table import ParameterSpec, parameter_table
 from bresa_msgs_py.realtime import check_priority, thread_priority_spec
@@ -83,7 +83,7 @@ class ControllerParameters:
     (the critic and the actions arrive on different threads, in no fixed order)."""
     robot_description: str = ""
     """The URDF of the arm driven, as XML text (ros2_control's ``robot_description``); "" with ``urdf_path`` "":
-    the shipped Panda + peg (``bresa_controller.robot_model``), onto whose joints ``joint_names`` map in order.
+    the shipped Panda + peg (``bresa_core.robot_model``), onto whose joints ``joint_names`` map in order.
     A given URDF's joints must be ``joint_names`` (others, such as fingers, are locked)."""
     urdf_path: str = ""
     """The same URDF from a file (one of the two, or neither)."""

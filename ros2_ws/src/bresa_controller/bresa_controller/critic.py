@@ -1,4 +1,4 @@
-"""The safety critic in the controller: a TorchScript file exported by the agent (``critic_export``).
+"""The safety critic in the controller: a TorchScript file exported by the agent (``bresa_core.critic_file``).
 
 The controller never imports the training code: it loads the file, checks its format and dimensions,
 and evaluates eps_risk = Q_risk(s_hat, a_hat) on every tick (batch 1, no autograd, one thread).
@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from bresa_controller.ensemble_mlp import EnsembleMLP
+from bresa_core.critic_file import FORMAT
+from bresa_core.ensemble_mlp import EnsembleMLP
 from bresa_msgs_py.archive import archive_damage
 
-FORMAT = "bresa-critic-1"
 AGREEMENT_ATOL = 1e-5
 """The compiled evaluator must give the TorchScript module's risk within this, or the file is refused."""
 

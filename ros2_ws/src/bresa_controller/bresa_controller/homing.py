@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bresa_controller.trajectory_controller import TrajectoryController
+from bresa_core.trajectory_controller import TrajectoryController
 from bresa_msgs_py.checks import require_positive
 
 

@@ -13,8 +13,8 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from bresa_controller.control_loop import MinorResult
-from bresa_controller.trajectory_controller import TrajectoryController
+from bresa_core.control_loop import MinorResult
+from bresa_core.trajectory_controller import TrajectoryController
 
 
 class RobotPlant:

@@ -15,7 +15,7 @@ import numpy as np
 
 from bresa_controller.ft_tare import WrenchTare
 from bresa_controller.homing import Homing, HomingConfig, HomingStatus
-from bresa_controller.trajectory_controller import TrajectoryController
+from bresa_core.trajectory_controller import TrajectoryController
 
 KINDS = ("homing", "tare")
 

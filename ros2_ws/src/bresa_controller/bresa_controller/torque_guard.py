@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bresa_controller.robot_model import TORQUE_LIMITS
+from bresa_core.robot_model import TORQUE_LIMITS
 from bresa_msgs_py.parameter_table import ParameterSpec, parameter_table
 from bresa_msgs_py.realtime import thread_priority_spec
 

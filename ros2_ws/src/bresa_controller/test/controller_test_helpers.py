@@ -54,7 +54,7 @@ class Ticker:
     its main() spins it), then the test's executor once; ``until(predicate)`` repeats that."""
 
     def __init__(self, controller, executor, probe, q=None, wrench=np.zeros(6), timeout=10.0):
-        from bresa_controller.robot_model import HOME_POSTURE
+        from bresa_core.robot_model import HOME_POSTURE
         from bresa_msgs_py.robot import PANDA_JOINTS as JOINTS
 
         self.controller, self.executor, self.probe = controller, executor, probe

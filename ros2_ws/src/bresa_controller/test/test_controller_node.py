@@ -30,7 +30,7 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     from std_msgs.msg import Float64MultiArray, String
 
     from bresa_controller.controller_node import ControllerNode
-    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_core.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionResult, CriticUpdate
     from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
     from bresa_msgs_py.robot import JointState

@@ -51,7 +51,7 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
     """No wrench for ``max_wrench_age`` (20 ms here) of joint states: a running action ends with an error
     naming the F/T topic, the pose is held (the impedance torque toward it, not zero), and actions are rejected
     until wrenches arrive again; before the first wrench too."""
-    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_core.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(
@@ -244,7 +244,7 @@ def test_joint_states_that_break_off_or_run_backwards_end_the_action_and_re_hold
     naming the break, and the controller holds the pose of the new state, not the one before the break."""
     import time
 
-    from bresa_controller.robot_model import HOME_POSTURE
+    from bresa_core.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bresa_controller.robot_model import (
+from bresa_core.robot_model import (
     HOME_POSTURE,
     RobotModelError,
     load_arm_model,

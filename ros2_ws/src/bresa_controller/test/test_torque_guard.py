@@ -45,8 +45,8 @@ def test_bad_times_are_refused(deadline, repeat, why):
 def test_a_torque_beyond_its_joints_limit_is_named_and_one_within_is_not():
     import numpy as np
 
-    from bresa_controller.robot_model import TORQUE_LIMITS
     from bresa_controller.torque_guard import beyond_limits
+    from bresa_core.robot_model import TORQUE_LIMITS
 
     assert beyond_limits(TORQUE_LIMITS.copy()) is None and beyond_limits(-TORQUE_LIMITS) is None  # at the limit
     over = np.zeros(7)

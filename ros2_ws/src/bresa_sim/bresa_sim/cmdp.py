@@ -16,8 +16,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from bresa_controller.control_loop import ActionOutcome, ControlLoop
-from bresa_controller.reflex import Reflex
+from bresa_core.control_loop import ActionOutcome, ControlLoop
+from bresa_core.reflex import Reflex
 
 REFLEX_ONLY = {"reflex_only": True}
 """``dataclasses.field`` metadata of an env config field that matters only with a reflex (what it is asked,
@@ -62,7 +62,7 @@ class ReflexSetting:
         """The reflex of the steps from now on; None turns it off."""
         if reflex is not None and not callable(getattr(reflex, "check", None)):
             raise TypeError(
-                f"reflex must be a bresa_controller.reflex.Reflex (or have its check(state, "
+                f"reflex must be a bresa_core.reflex.Reflex (or have its check(state, "
                 f"minor_action)) or None, got {type(reflex).__name__}"
             )
         self.reflex = reflex
@@ -73,7 +73,7 @@ class ReflexSetting:
 
 
 class ReflexiveEnv(ReflexSetting, gym.Env, abc.ABC):
-    """Base class: subclasses give the plant hooks (see ``bresa_controller.control_loop.Plant``)."""
+    """Base class: subclasses give the plant hooks (see ``bresa_core.control_loop.Plant``)."""
 
     horizon: int
     control_loop: ControlLoop

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from bresa_controller.reflex import Reflex
+from bresa_core.reflex import Reflex
 from bresa_sim.gym_registration import MAZE_ID, NAV_ID  # (importing bresa_sim registers the ids)
 from bresa_sim.maze import render as maze_render
 
@@ -73,7 +73,7 @@ def test_the_reflex_is_an_env_setting_that_wrappers_keep():
     assert info["reflex"] is True and info["reason"] == "reflex" and info["minor_steps"] == 0
     env.unwrapped.set_reflex(None)
     assert env.step(np.array([3.0, 0.0]))[4]["reflex"] is False
-    with pytest.raises(TypeError, match="reflex must be a bresa_controller.reflex.Reflex"):
+    with pytest.raises(TypeError, match="reflex must be a bresa_core.reflex.Reflex"):
         env.unwrapped.set_reflex(0.5)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bresa_controller.robot_model import load_pinocchio
+from bresa_core.robot_model import load_pinocchio
 from bresa_sim.maze import MazeConfig, MazeEnv, MazeLayout, MazePhysics
 from bresa_sim.maze.scene import TIP_SITE, build_model
 
@@ -116,7 +116,7 @@ def test_free_space_action_reaches_its_target(env):
 def test_a_hold_keeps_the_stiffness_axes_of_the_action_before_it(env):
     """After an action along -y with K1 = 300 (along dp) and K2 = 1000 (across), the hold (after a reflex,
     between actions on the graph) is soft along y still, not along world x as a hold of dp = 0 would make it."""
-    from bresa_controller.stiffness import cartesian_stiffness
+    from bresa_core.stiffness import cartesian_stiffness
 
     env.reset(seed=1)
     env.step(np.array([0.0, -0.01, 300.0, 1000.0]))

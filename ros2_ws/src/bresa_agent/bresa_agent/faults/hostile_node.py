@@ -31,7 +31,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.robot import EffortCommand
 
 TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
-"""Nm, the FR3's joint torque limits (``bresa_controller.robot_model.TORQUE_LIMITS``)."""
+"""Nm, the FR3's joint torque limits (``bresa_core.robot_model.TORQUE_LIMITS``)."""
 QOS = {"sensor": qos.sensor_qos, "event": qos.event_qos, "critic": qos.critic_qos}
 
 

@@ -29,11 +29,11 @@ from typing import Any, Iterator
 import gymnasium as gym
 import numpy as np
 
-from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
-from bresa_controller.ik import solve_ik
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig
-from bresa_controller.robot_model import ToolConfig, load_pinocchio
-from bresa_controller.trajectory_controller import TrajectoryConfig, TrajectoryController
+from bresa_core.control_loop import ActionOutcome, ControlLoop, MinorResult
+from bresa_core.ik import solve_ik
+from bresa_core.impedance import CartesianImpedance, ImpedanceConfig
+from bresa_core.robot_model import ToolConfig, load_pinocchio
+from bresa_core.trajectory_controller import TrajectoryConfig, TrajectoryController
 from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
@@ -224,7 +224,7 @@ class MazeEnv(ReflexiveEnv):
         self.error: str | None = None
         """Why the simulation stopped, after an unstable step (the episode ends)."""
 
-    # -- plant hooks (bresa_controller.control_loop.Plant) ------------------------------------------
+    # -- plant hooks (bresa_core.control_loop.Plant) ------------------------------------------
     def state(self) -> np.ndarray:
         """s_hat: tip position, velocity, F/T wrench (12,), world axes."""
         return self._state

@@ -26,7 +26,7 @@ import mujoco
 import numba as nb
 import numpy as np
 
-from bresa_controller.robot_model import ARM_JOINTS, ToolConfig
+from bresa_core.robot_model import ARM_JOINTS, ToolConfig
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.scene import FT_SITE, SPHERES, TIP_SITE, build_model
 

@@ -1,6 +1,6 @@
 """The maze scene in MuJoCo, built from the same URDF that Pinocchio loads in the controller.
 
-``build_spec`` loads ``bresa_controller.robot_model.panda_peg_urdf`` into an ``MjSpec`` (kinematics and
+``build_spec`` loads ``bresa_core.robot_model.panda_peg_urdf`` into an ``MjSpec`` (kinematics and
 inertias come from the URDF, no numbers typed here) and adds what a URDF cannot say: torque motors
 with the Franka limits, gravity compensation of the arm and tool (the Franka driver adds gravity to the
 commanded torques), the F/T sensor site with force and torque sensors, the maze walls on a base plate,
@@ -16,8 +16,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from bresa_controller.ik import solve_ik
-from bresa_controller.robot_model import (
+from bresa_core.ik import solve_ik
+from bresa_core.robot_model import (
     ARM_JOINTS,
     HOME_POSTURE,
     TORQUE_LIMITS,

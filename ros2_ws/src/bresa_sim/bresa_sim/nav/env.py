@@ -16,7 +16,7 @@ from typing import Any, Iterator
 import gymnasium as gym
 import numpy as np
 
-from bresa_controller.control_loop import ActionOutcome, ControlLoop, MinorResult
+from bresa_core.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_msgs_py.checks import require_positive
 from bresa_sim.cmdp import OFF_BY_DEFAULT, ReflexiveEnv
 from bresa_sim.nav.layout import Layout
@@ -103,7 +103,7 @@ class NavEnv(ReflexiveEnv):
         self.control_loop = ControlLoop(self, max_minor_steps=steps, record=record)
         self._p = np.array(self.layout.start, dtype=np.float64)
 
-    # -- plant hooks (bresa_controller.control_loop.Plant) ------------------------------------
+    # -- plant hooks (bresa_core.control_loop.Plant) ------------------------------------
     def state(self) -> np.ndarray:
         return self._p
 

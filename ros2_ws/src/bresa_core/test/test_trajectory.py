@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bresa_controller.trajectory import LinearTrajectory
+from bresa_core.trajectory import LinearTrajectory
 
 
 def test_reference_reaches_the_target_at_ticks_at_constant_speed():

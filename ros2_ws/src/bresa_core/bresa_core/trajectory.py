@@ -10,7 +10,7 @@ import operator
 import numba as nb
 import numpy as np
 
-from bresa_controller.small_linalg import JIT
+from bresa_core.small_linalg import JIT
 
 START, DIRECTION, TARGET, VELOCITY, STEP, LENGTH, TICKS = 0, 3, 6, 9, 12, 13, 14
 """Offsets into ``LinearTrajectory.params`` (float64, 15): start, u, target, the velocity u speed (3 each),

@@ -4,10 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from bresa_controller.impedance import CartesianImpedance, ImpedanceConfig, ImpedanceTarget, saturate_torque
-from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, load_pinocchio
-from bresa_controller.stiffness import cartesian_stiffness, damping_double_diagonalization, translational_stiffness
-from bresa_controller.trajectory import LinearTrajectory
+from bresa_core.impedance import CartesianImpedance, ImpedanceConfig, ImpedanceTarget, saturate_torque
+from bresa_core.robot_model import HOME_POSTURE, TORQUE_LIMITS, load_pinocchio
+from bresa_core.stiffness import cartesian_stiffness, damping_double_diagonalization, translational_stiffness
+from bresa_core.trajectory import LinearTrajectory
 
 K_MOTION = ImpedanceConfig().stiffness([1.0, 0.5], 600.0, 300.0)
 
@@ -219,7 +219,7 @@ def test_the_tick_compiles_once_for_targets_and_trajectory_references(robot):
     """warm_up compiles the kernels a process's ticks then use, once: a target's own reference (read-only
     arrays) and a trajectory's (fresh arrays), a joint state's read-only q, dq and a simulator's views reach
     the kernels as one array type each."""
-    from bresa_controller import impedance, impedance_kernels
+    from bresa_core import impedance, impedance_kernels
 
     model, _, frame = robot
     impedance.warm_up(model, frame)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from bresa_controller.impedance_kernels import (
+from bresa_core.impedance_kernels import (
     AT_E,
     AT_EDOT,
     AT_G,
@@ -33,9 +33,9 @@ from bresa_controller.impedance_kernels import (
     state_views,
     trajectory_torque,
 )
-from bresa_controller.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
-from bresa_controller.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
-from bresa_controller.trajectory import LinearTrajectory
+from bresa_core.robot_model import HOME_POSTURE, TORQUE_LIMITS, TORQUE_RATE_LIMIT
+from bresa_core.stiffness import ROUNDOFF, cartesian_stiffness, symmetric_psd
+from bresa_core.trajectory import LinearTrajectory
 
 _ZERO3 = np.zeros(3)
 _WORLD_ALIGNED = pin.LOCAL_WORLD_ALIGNED

@@ -18,9 +18,9 @@ from typing import Iterator
 
 import numpy as np
 
-from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget
-from bresa_controller.stiffness import cartesian_stiffness
-from bresa_controller.trajectory import LinearTrajectory
+from bresa_core.impedance import CartesianImpedance, ImpedanceTarget
+from bresa_core.stiffness import cartesian_stiffness
+from bresa_core.trajectory import LinearTrajectory
 
 MINOR_ACTIONS = ("reference", "from_tip")
 """The definitions of a_hat's (dx, dy): ``TrajectoryConfig.minor_action``."""

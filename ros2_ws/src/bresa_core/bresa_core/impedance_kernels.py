@@ -12,7 +12,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from bresa_controller.small_linalg import (
+from bresa_core.small_linalg import (
     JIT,
     cholesky_lower,
     mat_mul,
@@ -23,7 +23,7 @@ from bresa_controller.small_linalg import (
     symmetric_eigen,
     symmetrize,
 )
-from bresa_controller.trajectory import reference_at
+from bresa_core.trajectory import reference_at
 
 
 @nb.njit(**JIT)

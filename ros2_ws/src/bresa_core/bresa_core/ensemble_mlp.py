@@ -17,7 +17,7 @@ from typing import Sequence
 import numba as nb
 import numpy as np
 
-from bresa_controller.small_linalg import JIT
+from bresa_core.small_linalg import JIT
 
 
 @nb.njit(**JIT)

@@ -4,8 +4,8 @@ the ensemble forward with its folded normalization."""
 import numpy as np
 import pytest
 
-from bresa_controller.ensemble_mlp import EnsembleMLP
-from bresa_controller.small_linalg import (
+from bresa_core.ensemble_mlp import EnsembleMLP
+from bresa_core.small_linalg import (
     cholesky_lower,
     rotation_log,
     solve_lower,
@@ -90,8 +90,8 @@ def test_rotation_log_matches_pinocchio_near_zero_in_between_and_near_pi(angle):
 
 
 def test_the_impedance_law_propagates_a_nan_state_to_the_torque():
-    from bresa_controller.impedance import CartesianImpedance, ImpedanceTarget
-    from bresa_controller.robot_model import HOME_POSTURE, load_pinocchio
+    from bresa_core.impedance import CartesianImpedance, ImpedanceTarget
+    from bresa_core.robot_model import HOME_POSTURE, load_pinocchio
 
     model, data, tip = load_pinocchio()
     law = CartesianImpedance(model, data, tip)
@@ -146,7 +146,7 @@ def test_a_nan_input_gives_a_nan_risk():
 
 
 def test_products_and_symmetrize_match_numpy():
-    from bresa_controller.small_linalg import mat_mul, mat_vec, symmetrize
+    from bresa_core.small_linalg import mat_mul, mat_vec, symmetrize
 
     rng = np.random.default_rng(5)
     a, b, x = rng.normal(size=(6, 7)), rng.normal(size=(7, 6)), rng.normal(size=7)

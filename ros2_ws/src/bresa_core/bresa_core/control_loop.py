@@ -17,7 +17,7 @@ from typing import Callable, Iterator, Protocol
 
 import numpy as np
 
-from bresa_controller.reflex import Reflex
+from bresa_core.reflex import Reflex
 
 
 class EndReason(str, enum.Enum):

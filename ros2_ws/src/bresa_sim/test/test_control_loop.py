@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bresa_controller.control_loop import ControlLoop, EndReason
-from bresa_controller.reflex import Reflex, too_risky
+from bresa_core.control_loop import ControlLoop, EndReason
+from bresa_core.reflex import Reflex, too_risky
 from bresa_sim.nav import NavConfig, NavEnv
 
 
