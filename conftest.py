@@ -20,7 +20,7 @@ FAST = {
         "test_throttle",
         "test_topics_qos",
     ),
-    "bresa_core": ("test_impedance", "test_small_linalg", "test_trajectory"),
+    "bresa_core": ("test_critic_file", "test_impedance", "test_small_linalg", "test_trajectory"),
     "bresa_controller": (
         "test_critic",
         "test_critic_updates",
@@ -34,6 +34,7 @@ FAST = {
     "bresa_agent": (
         "test_awake_cores",
         "test_config",
+        "test_critic_export",
         "test_faults",
         "test_flops",
         "test_graph_launch",

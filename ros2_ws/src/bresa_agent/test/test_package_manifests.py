@@ -68,6 +68,31 @@ def imports(package: str) -> set[str]:
     return {name for name in names if name not in sys.stdlib_module_names and name != package}
 
 
+BELOW = {
+    "bresa_msgs_py": set(),
+    "bresa_core": {"bresa_msgs_py"},
+    "bresa_controller": {"bresa_core", "bresa_msgs_py"},
+    "bresa_sim": {"bresa_core", "bresa_msgs_py"},
+    "bresa_agent": {"bresa_controller", "bresa_sim", "bresa_core", "bresa_msgs_py", "bresa_interfaces"},
+}
+"""Each package's packages below it, the only ones its code and its tests may import (docs/architecture.md's
+drawing): no import points up or across."""
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_the_packages_import_one_way_in_their_code_and_their_tests(package):
+    root = SRC / package
+    for path in sorted([*(root / package).rglob("*.py"), *(root / "test").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            for name in (n.split(".")[0] for n in names):
+                assert not name.startswith("bresa_") or name == package or name in BELOW[package], (
+                    f"{path.relative_to(SRC)}:{node.lineno} imports {name}, which is not below {package}"
+                )
+
+
 @pytest.mark.parametrize("package", PACKAGES)
 def test_package_xml_declares_what_the_code_imports(package):
     declared = {e.text for e in ET.parse(SRC / package / "package.xml").getroot() if e.tag in ("depend", "exec_depend")}

@@ -4,8 +4,35 @@ package's tests have one)."""
 import os
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
+
+from bresa_core.critic_file import RiskModule, write_critic
+
+OBS_CENTER = np.array([0.5, 0.0, 0.14, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+OBS_SCALE = np.array([0.175, 0.175, 0.06, 0.5, 0.5, 0.5, 60.0, 60.0, 60.0, 5.0, 5.0, 5.0])
+ACT_CENTER = np.array([0.0, 0.0, 650.0, 650.0])
+ACT_SCALE = np.array([0.03, 0.03, 350.0, 350.0])
+"""A normalization of the maze's ranges (position, velocity, force and torque; dx, dy, K1, K2), as the
+agent's export of a maze critic holds one."""
+
+
+def critic_module(hidden=(16, 16), seed=0, gain=1.0, cls=RiskModule) -> RiskModule:
+    """Q_risk of random twin networks (nn.Linear's initialization, times ``gain``) on the maze's (s, a): the
+    module of a critic file, as the agent exports one before any training."""
+    rng = np.random.default_rng(seed)
+    sizes = [len(OBS_CENTER) + len(ACT_CENTER), *hidden, 1]
+    layers = []
+    for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
+        bound = gain / np.sqrt(fan_in)
+        layers.append((rng.uniform(-bound, bound, (2, fan_in, fan_out)), rng.uniform(-bound, bound, (2, 1, fan_out))))
+    return cls(layers, OBS_CENTER, OBS_SCALE, ACT_CENTER, ACT_SCALE)
+
+
+def write_test_critic(path: Path, version: int = 1, **module) -> Path:
+    """A critic file of ``critic_module(**module)`` at ``path`` (bresa_core's writer, as the agent's export)."""
+    return write_critic(path, critic_module(**module), version)
 
 
 def spin_until(executor, predicate, timeout=10.0, hot=None):

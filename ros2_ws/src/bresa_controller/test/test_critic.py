@@ -1,6 +1,6 @@
-"""The controller's critic: the agent's TorchScript export gives the agent's own risk in env units, through
-the compiled evaluator; another TorchScript module runs as TorchScript; a file whose module disagrees with
-its own parameters is refused."""
+"""The controller's critic: a critic file (``bresa_core.critic_file``, the agent's export) gives its module's
+risk in env units, through the compiled evaluator; another TorchScript module runs as TorchScript; a file
+whose module disagrees with its own parameters is refused."""
 
 import json
 import re
@@ -9,18 +9,10 @@ import numpy as np
 import pytest
 import torch
 
-from bresa_controller.critic import FORMAT, CriticLoadError, TorchScriptCritic
+from bresa_controller.critic import CriticLoadError, TorchScriptCritic
+from bresa_core.critic_file import FORMAT, RiskModule, write_critic
 
-
-@pytest.fixture(scope="module")
-def agent():
-    from bresa_agent.config import load_run_config
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import build_agent
-
-    torch.manual_seed(0)
-    run = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
-    return build_agent(run, make_env(run), np.random.default_rng(0))
+from controller_test_helpers import ACT_CENTER, ACT_SCALE, OBS_CENTER, OBS_SCALE, critic_module
 
 
 def _save(module: torch.nn.Module, path, obs_dim=12, act_dim=4):
@@ -30,24 +22,21 @@ def _save(module: torch.nn.Module, path, obs_dim=12, act_dim=4):
     return path
 
 
-def _inputs(agent, rng, n=50):
-    low, high = agent.norm.obs_center - 2 * agent.norm.obs_scale, agent.norm.obs_center + 2 * agent.norm.obs_scale
-    s = rng.uniform(low, high, (n, 12))
-    a = rng.uniform(agent.norm.act_center - agent.norm.act_scale, agent.norm.act_center + agent.norm.act_scale, (n, 4))
+def _inputs(rng, n=50):
+    s = rng.uniform(OBS_CENTER - 2 * OBS_SCALE, OBS_CENTER + 2 * OBS_SCALE, (n, 12))
+    a = rng.uniform(ACT_CENTER - ACT_SCALE, ACT_CENTER + ACT_SCALE, (n, 4))
     return s, a
 
 
-def test_the_agents_export_gives_the_agents_risk_through_the_numpy_evaluator(agent, tmp_path):
-    from bresa_agent.critic_export import export_critic
-
-    with torch.no_grad():  # a critic away from its initial weights, so that the risks spread out
-        for p in agent.safety_critic.q.parameters():
-            p.mul_(3.0)
-    critic = TorchScriptCritic(export_critic(agent, tmp_path / "critic.pt", 7))
+def test_a_critic_file_gives_its_modules_risk_through_the_compiled_evaluator(tmp_path):
+    module = critic_module(hidden=(32, 16), gain=3.0)  # weights away from the initial ones: the risks spread out
+    critic = TorchScriptCritic(write_critic(tmp_path / "critic.pt", module, 7))
     assert critic.evaluator == "compiled" and critic.version == 7
-    s, a = _inputs(agent, np.random.default_rng(1))
+    s, a = _inputs(np.random.default_rng(1))
     risks = np.array([critic.risk(si, ai) for si, ai in zip(s, a)])
-    np.testing.assert_allclose(risks, [agent.risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
+    with torch.no_grad():
+        expected = module(torch.tensor(s, dtype=torch.float32), torch.tensor(a, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(risks, expected, atol=1e-5)
     np.testing.assert_allclose(risks, [critic._torchscript_risk(si, ai) for si, ai in zip(s, a)], atol=1e-5)
     assert risks.std() > 0.05  # the check compares risks that differ, not one constant
     # written whole with the usual file mode (mkstemp's 0600 kept another user's controller out)
@@ -58,18 +47,6 @@ def test_the_agents_export_gives_the_agents_risk_through_the_numpy_evaluator(age
     os.umask(umask)
     assert stat.S_IMODE((tmp_path / "critic.pt").stat().st_mode) == 0o666 & ~umask
     assert [f.name for f in tmp_path.iterdir()] == ["critic.pt"]  # no temporary file left
-
-
-def test_each_sessions_critic_versions_are_newer_than_an_earlier_sessions():
-    """A controller that outlives a training loads only newer versions: the next session (a resumed
-    training, a model test through the graph) starts above every version the earlier one exported."""
-    import time
-
-    from bresa_agent.critic_export import first_version
-
-    earlier = first_version()
-    time.sleep(0.002)
-    assert first_version() > earlier + 1000 and earlier > 1_700_000_000 * 10**6
 
 
 def test_another_torchscript_module_runs_as_torchscript(tmp_path):
@@ -91,15 +68,13 @@ def test_another_torchscript_module_runs_as_torchscript(tmp_path):
     np.testing.assert_allclose([critic.risk(s[i], a[i]) for i in range(2)], expected, atol=1e-6)
 
 
-def test_a_module_that_disagrees_with_its_own_parameters_is_refused(agent, tmp_path):
-    from bresa_agent.critic_export import RiskModule
-
+def test_a_module_that_disagrees_with_its_own_parameters_is_refused(tmp_path):
     class Halved(RiskModule):  # the export's parameters, another function of them
         def forward(self, obs, action):
             return 0.5 * super().forward(obs, action)
 
     with pytest.raises(CriticLoadError, match="the compiled evaluator gives"):
-        TorchScriptCritic(_save(Halved(agent), tmp_path / "halved.pt"))
+        TorchScriptCritic(_save(critic_module(hidden=(32, 16), cls=Halved), tmp_path / "halved.pt"))
 
 
 @pytest.mark.parametrize(
@@ -122,12 +97,10 @@ def test_a_module_whose_risk_is_not_one_number_in_0_1_is_refused(tmp_path, forwa
     assert "bad.pt" in str(caught.value)
 
 
-def test_a_file_whose_bytes_changed_after_its_export_is_refused(agent, tmp_path):
+def test_a_file_whose_bytes_changed_after_its_export_is_refused(tmp_path):
     """16 bytes of a weight inverted: ``torch.jit.load`` loads the file, with other weights; its record's
     CRC-32 says so, and the controller refuses it (truncated likewise)."""
-    from bresa_agent.critic_export import export_critic
-
-    path = export_critic(agent, tmp_path / "critic.pt", 1)
+    path = write_critic(tmp_path / "critic.pt", critic_module(hidden=(32, 16)), 1)
     whole = path.read_bytes()
     at = whole.index(b"archive/data/0") + 200  # inside the first tensor's record
     path.write_bytes(whole[:at] + bytes(b ^ 0xFF for b in whole[at : at + 16]) + whole[at + 16 :])

@@ -2,26 +2,19 @@
 
 import threading
 
-import numpy as np
 import pytest
 import torch
 
 from bresa_controller.critic_updates import CriticUpdates
 
+from controller_test_helpers import write_test_critic
+
 
 @pytest.fixture(scope="module")
 def export(tmp_path_factory):
-    """``export(version)``: the agent's TorchScript critic (32-16 networks) as version ``version``."""
-    from bresa_agent.config import load_run_config
-    from bresa_agent.critic_export import export_critic
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import build_agent
-
-    torch.manual_seed(0)
-    run = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
-    agent = build_agent(run, make_env(run), np.random.default_rng(0))
+    """``export(version)``: a critic file (random 32-16 networks) as version ``version``."""
     out = tmp_path_factory.mktemp("critics")
-    return lambda version: str(export_critic(agent, out / f"critic_{version}.pt", version))
+    return lambda version: str(write_test_critic(out / f"critic_{version}.pt", version, hidden=(32, 16)))
 
 
 def _updates(critic=None):
