@@ -64,6 +64,26 @@ def strip_ros_args(argv: Sequence[str]) -> list[str]:
     return out
 
 
+def add_transport_arguments(p: argparse.ArgumentParser, transport_help: str, graph_timeout_then: str) -> None:
+    """``--transport``, ``--action-timeout`` and ``--graph-timeout``, as ``bresa train`` and ``bresa evaluate``
+    take them: ``transport_help`` says what ``ros`` does, ``graph_timeout_then`` what a graph that stops
+    answering ends."""
+    p.add_argument("--transport", choices=("inproc", "ros"), default="inproc", help=transport_help)
+    p.add_argument(
+        "--action-timeout",
+        type=float,
+        default=10.0,
+        help="--transport ros: seconds to wait for an action's result before the episode fails",
+    )
+    p.add_argument(
+        "--graph-timeout",
+        type=float,
+        default=60.0,
+        help="--transport ros: seconds to wait for the sim and the controller to answer, at start "
+        f"(exit 2) and at each reset: then {graph_timeout_then}",
+    )
+
+
 def executables(package: str) -> dict[str, object]:
     """The console scripts a package installs (its ``lib/<package>`` executables)."""
     try:

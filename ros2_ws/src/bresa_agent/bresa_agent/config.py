@@ -4,7 +4,7 @@ A run is (task, method, episodes) plus one frozen dataclass per component. The d
 paper's per-method values live in ``config/<task>.yaml``; a user file (``--config``, the same shape) and
 ``--set key=value`` override them. These files are no node's parameters, so they are not in the
 ``/node: ros__parameters:`` shape of a ROS params file (``docs/node_graph.md``, "Parameters"): the nodes'
-settings that must match a run are checked against the nodes' own parameters (``graph.env_differences``).
+settings that must match a run are checked against the nodes' own parameters (``node_specs.env_differences``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """``ros2 launch bresa_agent maze.launch.py [key:=value ...]``: the maze graph (simulator, controller, agent).
 
-The graph is ``bresa_agent.graph.nodes(GraphConfig)``, the same that ``bresa launch maze`` starts: one
+The graph is ``bresa_agent.graph.node_specs.nodes(GraphConfig)``, the same that ``bresa launch maze`` starts: one
 launch argument per GraphConfig field (plus ``set``, one ``--set`` override of the training, and the dotted
 ``topics.<key>:=``, ``sim.<param>:=``, ``controller.<param>:=``, ``agent.<param>:=`` ones), resolved
 into a GraphConfig by an OpaqueFunction, then one ``launch_ros.actions.Node`` per NodeSpec.
@@ -10,11 +10,11 @@ imports (and ``NODE_NAMES`` is read) where ROS 2's launch is not installed.
 
 import dataclasses
 
-from bresa_agent import graph
-from bresa_agent.graph import GraphConfig
+from bresa_agent.graph import node_specs
+from bresa_agent.graph.node_specs import GraphConfig
 
 _DEFAULTS = GraphConfig()
-NODES = tuple((spec.package, spec.executable, spec.name) for spec in graph.nodes(_DEFAULTS))
+NODES = tuple((spec.package, spec.executable, spec.name) for spec in node_specs.nodes(_DEFAULTS))
 """(package, executable, node name) of every process, with the default arguments."""
 NODE_NAMES = tuple(name for _, _, name in NODES)
 
@@ -70,7 +70,7 @@ def _nodes(context, *args, **kwargs):
             output="screen",
             emulate_tty=True,
         )
-        for spec in graph.nodes(config)
+        for spec in node_specs.nodes(config)
     ]
 
 

@@ -20,7 +20,7 @@ def franka_driver_args() -> list[str]:
     sim's ``profile:=franka_ros2`` offers them); its other settings stay the controller's defaults."""
     import yaml
 
-    from bresa_agent.graph import yaml_literal
+    from bresa_agent.graph.node_specs import yaml_literal
     from bresa_agent.yaml_values import dotted
 
     params = dotted(yaml.safe_load(FRANKA_YAML.read_text())["/bresa_controller"]["ros__parameters"])

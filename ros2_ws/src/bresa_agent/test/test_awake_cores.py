@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from bresa_agent import launcher
-from bresa_agent.awake_cores import AwakeCores, available
+from bresa_agent.graph import launcher
+from bresa_agent.graph.awake_cores import AwakeCores, available
 
 pytestmark = pytest.mark.skipif(available() is not None, reason="needs Linux's SCHED_IDLE")
 
@@ -42,7 +42,7 @@ def test_one_idle_spinner_per_core_pinned_and_stopped():
 
 def test_spinners_exit_when_their_parent_is_killed():
     code = (
-        "import sys, time; from bresa_agent.awake_cores import AwakeCores; a = AwakeCores({0}).start(); "
+        "import sys, time; from bresa_agent.graph.awake_cores import AwakeCores; a = AwakeCores({0}).start(); "
         "print(a.spinners[0].pid, flush=True); time.sleep(60)"
     )
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -60,7 +60,7 @@ def test_spinners_exit_when_their_parent_is_killed():
 def test_launch_and_bench_graph_take_the_option():
     assert launcher._parse(["maze", "--keep-cores-awake"])[3] is True
     assert launcher._parse(["maze", "mode:=realtime"])[3] is False
-    from bresa_agent.bench import parser
+    from bresa_agent.bench.command import parser
 
     assert parser().parse_args(["graph"]).keep_cores_awake is False  # the machine as it is, unless told
     assert parser().parse_args(["graph", "--keep-cores-awake"]).keep_cores_awake is True

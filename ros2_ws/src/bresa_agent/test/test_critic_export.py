@@ -11,8 +11,8 @@ from bresa_controller.critic import TorchScriptCritic
 @pytest.fixture(scope="module")
 def agent():
     from bresa_agent.config import load_run_config
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import build_agent
+    from bresa_agent.training.seed_run import build_agent
+    from bresa_agent.training.tasks import make_env
 
     torch.manual_seed(0)
     run = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
@@ -20,7 +20,7 @@ def agent():
 
 
 def test_the_agents_export_gives_the_agents_risk_in_the_controller(agent, tmp_path):
-    from bresa_agent.critic_export import export_critic
+    from bresa_agent.learning.critic_export import export_critic
 
     with torch.no_grad():  # a critic away from its initial weights, so that the risks spread out
         for p in agent.safety_critic.q.parameters():
@@ -44,7 +44,7 @@ def test_each_sessions_critic_versions_are_newer_than_an_earlier_sessions():
     training, a model test through the graph) starts above every version the earlier one exported."""
     import time
 
-    from bresa_agent.critic_export import first_version
+    from bresa_agent.learning.critic_export import first_version
 
     earlier = first_version()
     time.sleep(0.002)

@@ -77,7 +77,7 @@ def test_an_out_with_too_little_free_space_is_exit_2_saying_how_much(tmp_path, c
 
 
 def test_a_disk_that_fills_during_training_is_one_line_naming_the_file_and_the_checkpoint_stays(tmp_path):
-    from bresa_agent.trainer import load_checkpoint
+    from bresa_agent.training.seed_run import load_checkpoint
 
     with tmpfs(tmp_path / "disk", f"{MIN_FREE_BYTES // 2**20 + 4}m") as disk:
         seed_dir = disk / "run" / "seed_0"

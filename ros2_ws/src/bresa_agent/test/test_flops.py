@@ -1,9 +1,9 @@
-"""bresa_agent.flops: the product FLOPs of a call and the floor they make."""
+"""bresa_agent.bench.flops: the product FLOPs of a call and the floor they make."""
 
 import pytest
 import torch
 
-from bresa_agent.flops import counted_flops, floor_s, matmul_peak_gflops
+from bresa_agent.bench.flops import counted_flops, floor_s, matmul_peak_gflops
 
 
 def test_a_linear_layer_counts_its_multiply_adds_forward_and_backward():
@@ -38,8 +38,8 @@ def test_the_peak_rate_is_timed_on_one_thread_and_leaves_the_thread_count_alone(
 
 
 def test_a_runs_update_flops_scale_with_its_batch_and_leave_the_torch_rng_alone():
+    from bresa_agent.bench.flops import update_flops
     from bresa_agent.config import load_run_config
-    from bresa_agent.flops import update_flops
 
     small = ["agent.hidden=[32,32]", "agent.learning_starts=16"]
     run16 = load_run_config("nav", "bresa", overrides=[*small, "agent.batch_size=16"])
@@ -53,8 +53,8 @@ def test_a_runs_update_flops_scale_with_its_batch_and_leave_the_torch_rng_alone(
 
 
 def test_the_count_is_autograds_whichever_sac_update_the_run_takes():
+    from bresa_agent.bench.flops import update_flops
     from bresa_agent.config import load_run_config
-    from bresa_agent.flops import update_flops
 
     small = ["agent.hidden=[32,32]", "agent.learning_starts=16", "agent.batch_size=16"]
     explicit, autograd = (

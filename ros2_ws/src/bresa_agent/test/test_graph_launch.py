@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from bresa_agent import graph
-from bresa_agent.graph import GraphConfig, NodeSpec
+from bresa_agent.graph import node_specs
+from bresa_agent.graph.node_specs import GraphConfig, NodeSpec
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "maze.launch.py"
 
 
 def by_name(config):
-    return {spec.name: spec for spec in graph.nodes(config)}
+    return {spec.name: spec for spec in node_specs.nodes(config)}
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +39,7 @@ def maze_b(tmp_path_factory):
 
 
 def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_clock():
-    specs = graph.nodes(GraphConfig())
+    specs = node_specs.nodes(GraphConfig())
     assert [(s.package, s.executable, s.name) for s in specs] == [
         ("bresa_sim", "maze", "bresa_sim"),
         ("bresa_controller", "controller", "bresa_controller"),
@@ -73,7 +73,7 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     """``mode:=robot``: the controller with franka.yaml's settings (dry run, SCHED_FIFO, half speed, the
     F/T loss check, the state-age check) under the graph's own, the agent with franka_agent.yaml's (no sim
     node, the operator's reset); a launch argument or ``controller.<key>:=`` still wins."""
-    specs = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "run:=runs/maze/bresa"]))
+    specs = node_specs.nodes(GraphConfig.from_arguments(["mode:=robot", "run:=runs/maze/bresa"]))
     assert [(s.package, s.executable, s.name) for s in specs] == [
         ("bresa_controller", "torque_guard", "bresa_torque_guard"),
         ("bresa_controller", "controller", "bresa_controller"),
@@ -88,7 +88,7 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert "base" in controller["world_frames"]
     assert guard["input_topic"] == controller["topics.effort_commands"] == "/bresa/torque_guard/commands"
     assert "topics.joint_states" not in agent  # the driver's topics are the controller's alone
-    moved = graph.nodes(
+    moved = node_specs.nodes(
         GraphConfig.from_arguments(["mode:=robot", "topics.effort_commands:=/guard/in", "guard.deadline:=0.004"])
     )
     assert moved[0].parameters["input_topic"] == moved[1].parameters["topics.effort_commands"] == "/guard/in"
@@ -97,13 +97,13 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
         GraphConfig.from_arguments(["mode:=robot", "guard.input_topic:=/x"])
     with pytest.raises(ValueError, match="the torque guard runs on the robot only"):
         GraphConfig.from_arguments(["guard.deadline:=0.004"])
-    franka = graph.robot_parameters("bresa_controller")
+    franka = node_specs.robot_parameters("bresa_controller")
     assert franka["dry_run"] is True and franka["speed"] == 0.05 and franka["max_wrench_age"] == 0.05
     assert controller["dry_run"] is True and controller["thread_priority"] == 50 and controller["speed"] == 0.05
     assert controller["max_state_age"] == 0.01 and controller["max_wrench_age"] == 0.05
     assert controller["critic_path"] == ""  # not franka.yaml's: the agent sends the run's critic
     assert agent["sim_node"] == "" and agent["reset_service"] == ""
-    specs = graph.nodes(
+    specs = node_specs.nodes(
         GraphConfig.from_arguments(
             ["mode:=robot", "dry_run:=false", "controller.speed:=0.03", "agent.reset_service:=/bresa_controller/home"]
         )
@@ -113,14 +113,19 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
     assert agent["reset_service"] == "/bresa_controller/home"
     # training on the robot trains in the robot's settings (the agent refuses a run whose env differs from
     # the controller's), a set:= first
-    args = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[-1].arguments
+    args = node_specs.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[-1].arguments
     sets = [args[i + 1] for i, a in enumerate(args) if a == "--set"]
     assert "env.speed=0.08" in sets and "env.action_time=1.5" in sets and "env.speed=0.05" not in sets
     from bresa_agent.config import load_run_config
 
     run = load_run_config("maze", "bresa", overrides=sets)
-    controller = graph.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[1].parameters
-    assert graph.env_differences(vars(run.env), {k: controller[k] for k in graph.NODE_ENV_KEYS[graph.CONTROLLER]}) == {}
+    controller = node_specs.nodes(GraphConfig.from_arguments(["mode:=robot", "set:=env.speed=0.08"]))[1].parameters
+    assert (
+        node_specs.env_differences(
+            vars(run.env), {k: controller[k] for k in node_specs.NODE_ENV_KEYS[node_specs.CONTROLLER]}
+        )
+        == {}
+    )
     with pytest.raises(ValueError, match="mode:=robot starts no sim node: sim.push_force has none"):
         GraphConfig.from_arguments(["mode:=robot", "sim.push_force:=5.0"])
     # the sim's modes keep the sim's defaults: no dry run unless asked
@@ -128,11 +133,11 @@ def test_on_the_robot_there_is_no_sim_and_the_shipped_franka_files_set_the_nodes
 
 
 def test_resume_continues_a_training_or_a_model_test_from_its_checkpoints():
-    train = graph.nodes(GraphConfig.from_arguments(["out:=runs/x", "resume:=true"]))[-1]
+    train = node_specs.nodes(GraphConfig.from_arguments(["out:=runs/x", "resume:=true"]))[-1]
     assert train.executable == "train" and train.arguments[-1] == "--resume"
-    test = graph.nodes(GraphConfig.from_arguments(["run:=runs/x", "resume:=true"]))[-1]
+    test = node_specs.nodes(GraphConfig.from_arguments(["run:=runs/x", "resume:=true"]))[-1]
     assert test.executable == "evaluate" and test.arguments[-1] == "--resume"
-    assert "--resume" not in graph.nodes(GraphConfig())[-1].arguments
+    assert "--resume" not in node_specs.nodes(GraphConfig())[-1].arguments
     with pytest.raises(ValueError, match="resume must be true or false, got 'later'"):
         GraphConfig.from_arguments(["resume:=later"])
 
@@ -187,15 +192,15 @@ def test_the_controllers_goal_and_homing_follow_the_sims_layout(maze_b):
     assert trained["bresa_controller"].parameters["goal"] == [0.5, 0.1, 0.01]
     assert trained["bresa_controller"].parameters["home_start"] == pytest.approx([0.42, -0.07, 0.13])
     robot = by_name(GraphConfig(mode="robot"))["bresa_controller"].parameters
-    assert robot["goal"] == graph.robot_parameters("bresa_controller")["goal"] == [0.0, 0.0, 0.0]
+    assert robot["goal"] == node_specs.robot_parameters("bresa_controller")["goal"] == [0.0, 0.0, 0.0]
     with pytest.raises(ValueError, match="sim.layout 'no_such_maze.yaml'"):
-        graph.nodes(GraphConfig(sim_params={"layout": "no_such_maze.yaml"}))
+        node_specs.nodes(GraphConfig(sim_params={"layout": "no_such_maze.yaml"}))
     broken = Path(maze_b).with_name("broken.yaml")
     broken.write_text("origin: [0, 0\nspheres: {")
     with pytest.raises(ValueError, match="broken.yaml.*not YAML"):
-        graph.nodes(GraphConfig(sim_params={"layout": str(broken)}))
+        node_specs.nodes(GraphConfig(sim_params={"layout": str(broken)}))
     with pytest.raises(ValueError, match="expected a YAML path or a file name"):  # sim.layout:=5 (a number)
-        graph.nodes(GraphConfig(sim_params={"layout": 5.0}))
+        node_specs.nodes(GraphConfig(sim_params={"layout": 5.0}))
 
 
 def test_a_model_tests_reflex_fires_at_the_runs_threshold(tmp_path):
@@ -213,7 +218,7 @@ def test_a_model_tests_reflex_fires_at_the_runs_threshold(tmp_path):
 def test_the_graphs_default_layout_is_the_sims():
     from bresa_sim.maze.env import MazeConfig
 
-    assert graph.DEFAULT_LAYOUT == MazeConfig().layout
+    assert node_specs.DEFAULT_LAYOUT == MazeConfig().layout
 
 
 def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
@@ -295,7 +300,7 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
         is False
     )
     with pytest.raises(ValueError, match="method:=bresa, but .* is a baseline run"):  # not a silent reflex
-        graph.nodes(GraphConfig.from_arguments([f"run:={run}", "method:=bresa"]))
+        node_specs.nodes(GraphConfig.from_arguments([f"run:={run}", "method:=bresa"]))
     assert GraphConfig.from_arguments(["method:="]).method is None  # the launch file's default: the run's
     (run / "config.yaml").write_text(
         yaml.safe_dump(
@@ -317,7 +322,7 @@ def test_the_runs_env_settings_reach_the_controller_and_the_sim(tmp_path):
         and nodes["bresa_sim"].parameters["randomize_spheres"] is False
     )
     # the agent's check: where a node's value is not the run's
-    assert graph.env_differences(
+    assert node_specs.env_differences(
         {
             "speed": 0.1,
             "kr": (100.0, 100.0, 0.0),
@@ -400,7 +405,7 @@ def test_bad_arguments_are_value_errors_naming_the_value(arguments, message):
 def test_graph_methods_are_the_agents():
     from bresa_agent.config import METHODS
 
-    assert graph.METHODS == METHODS
+    assert node_specs.METHODS == METHODS
 
 
 def test_parameters_reach_a_node_with_their_types(monkeypatch):
@@ -426,7 +431,7 @@ def test_parameters_reach_a_node_with_their_types(monkeypatch):
     }
     spec = NodeSpec("pkg", "exe", "renamed_node", params, [])
     context = rclpy.Context()
-    rclpy.init(args=["x", *graph.ros_arguments(spec)], context=context)
+    rclpy.init(args=["x", *node_specs.ros_arguments(spec)], context=context)
     try:
         node = Node("original", context=context, automatically_declare_parameters_from_overrides=True)
         assert node.get_name() == "renamed_node"
@@ -508,7 +513,7 @@ def test_launch_file_builds_one_node_per_spec_from_its_arguments(monkeypatch, ma
         "agent.reset_service": "/bresa_controller/home",
     }
     nodes = entities[-1].kwargs["function"](types.SimpleNamespace(launch_configurations=given))
-    expected = graph.nodes(
+    expected = node_specs.nodes(
         GraphConfig(
             mode="realtime",
             method="baseline",

@@ -320,7 +320,7 @@ def test_bresa_launch_on_the_robot_starts_no_sim_and_runs_against_the_driver(tmp
         assert len(tests) == 1 and not (run / "evaluate.json").exists(), sorted(p.name for p in run.iterdir())
         result = json.loads(tests[0].read_text())
         assert result["runs"] == 1
-        from bresa_agent.graph import robot_parameters
+        from bresa_agent.graph.node_specs import robot_parameters
 
         franka = robot_parameters("bresa_controller")  # the test ran in the robot's settings, which it names
         assert result["graph_env"] == {key: franka[key] for key in ("speed", "action_time")}, result["graph_env"]

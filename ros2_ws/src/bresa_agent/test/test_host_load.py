@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from bresa_agent.host_load import HostLoad, describe, parse_cpu_line
+from bresa_agent.bench.host_load import HostLoad, describe, parse_cpu_line
 
 STAT = """cpu  {user} 0 {system} {idle} 0 0 0 {steal} 0 0
 cpu0 1 0 1 1 0 0 0 0 0 0

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from bresa_agent import launcher
-from bresa_agent.graph import NodeSpec
+from bresa_agent.graph import launcher
+from bresa_agent.graph.node_specs import NodeSpec
 
 from agent_test_helpers import wait_until as _wait
 
@@ -84,7 +84,7 @@ def test_bresa_launch_dispatches_to_the_launcher():
 def test_command_runs_the_console_script_with_ros_args():
     spec = NodeSpec("bresa_agent", "train", "bresa_agent", {"use_sim_time": True}, ["--episodes", "2"])
     argv = launcher.command(spec)
-    assert argv[:2] == [sys.executable, "-c"] and "from bresa_agent.train import main" in argv[2]
+    assert argv[:2] == [sys.executable, "-c"] and "from bresa_agent.training.train import main" in argv[2]
     assert argv[3:] == ["--episodes", "2", "--ros-args", "-r", "__node:=bresa_agent", "-p", "use_sim_time:=true"]
     with pytest.raises(LookupError, match="has no executable 'nope'"):
         launcher.command(NodeSpec("bresa_agent", "nope", "x", {}, []))
@@ -191,7 +191,7 @@ def test_ctrl_c_stops_the_whole_graph_and_exits_130(tmp_path):
     up = [str(tmp_path / "sim"), str(tmp_path / "agent")]
     script = textwrap.dedent(f"""
         import sys
-        from bresa_agent.launcher import Supervisor
+        from bresa_agent.graph.launcher import Supervisor
         node = {textwrap.dedent(NODE_UNTIL_SIGINT)!r}
         children = [("bresa_sim", [sys.executable, "-c", node.format(name="sim", up={up[0]!r})]),
                     ("bresa_agent", [sys.executable, "-c", node.format(name="agent", up={up[1]!r})])]

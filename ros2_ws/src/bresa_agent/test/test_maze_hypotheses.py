@@ -8,8 +8,8 @@ import numpy as np
 import torch
 
 from bresa_agent.config import load_run_config
-from bresa_agent.studies import load_study
-from bresa_agent.trainer import train_seed
+from bresa_agent.experiments.study_config import load_study
+from bresa_agent.training.seed_run import train_seed
 from bresa_core.control_loop import ActionOutcome, EndReason
 from bresa_sim.cmdp import collection_fields
 from bresa_sim.maze import MazeConfig, MazeEnv

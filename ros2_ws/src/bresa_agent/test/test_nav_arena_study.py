@@ -3,7 +3,7 @@
 import dataclasses
 
 from bresa_agent.config import check_files, load_run_config
-from bresa_agent.studies import load_study
+from bresa_agent.experiments.study_config import load_study
 
 
 def test_the_arena_study_runs_each_candidate_on_the_defaults():

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from bresa_agent.agent_parameters import AGENT_PARAMETERS
+from bresa_agent.graph.agent_parameters import AGENT_PARAMETERS
 from bresa_controller.controller_parameters import CONTROLLER_PARAMETERS, controller_parameters
 from bresa_controller.torque_guard import GUARD_PARAMETERS, GuardConfig
 from bresa_msgs_py.parameter_table import defaults

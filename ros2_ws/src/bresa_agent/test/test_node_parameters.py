@@ -28,7 +28,7 @@ def _env() -> dict:
 
 
 def _tables():
-    from bresa_agent.agent_parameters import AGENT_PARAMETERS
+    from bresa_agent.graph.agent_parameters import AGENT_PARAMETERS
     from bresa_controller.controller_parameters import CONTROLLER_PARAMETERS
     from bresa_controller.torque_guard import GUARD_PARAMETERS
     from bresa_msgs_py.topics import TopicNames
@@ -71,7 +71,7 @@ def graph(tmp_path_factory):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from bresa_agent.agent_node import GraphSession
+    from bresa_agent.graph.agent_node import GraphSession
     from bresa_sim.maze import MazeConfig
 
     session = GraphSession(MazeConfig())  # (rclpy.init: this process's context)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from bresa_agent.config import OfflineConfig
-from bresa_agent.offline_data import collect_nav
+from bresa_agent.learning.offline_data import collect_nav
 from bresa_sim.nav import NavEnv
 
 
@@ -42,8 +42,8 @@ def test_collection_is_seeded():
 
 def test_a_shared_dataset_is_cached_once_and_collected_anew_for_an_edited_layout(tmp_path):
     from bresa_agent.config import load_run_config
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import offline_dataset
+    from bresa_agent.training.seed_run import offline_dataset
+    from bresa_agent.training.tasks import make_env
     from bresa_msgs_py.share import share_dir
 
     layout = tmp_path / "layout.yaml"
@@ -63,8 +63,8 @@ def test_a_shared_dataset_is_cached_once_and_collected_anew_for_an_edited_layout
 def test_a_maze_dataset_cached_on_another_scene_version_is_collected_anew(tmp_path, monkeypatch):
     import bresa_sim.maze.env as maze_env
     from bresa_agent.config import load_run_config
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import offline_dataset
+    from bresa_agent.training.seed_run import offline_dataset
+    from bresa_agent.training.tasks import make_env
 
     run = load_run_config("maze", "bresa", overrides=["offline.seed=0", "offline.n_tuples=8"])
 
@@ -81,8 +81,8 @@ def test_a_damaged_cache_is_collected_again_with_a_warning_naming_it(tmp_path, c
     """The cache is a cache: truncated or with bytes changed (npz records carry a CRC-32), the seeded
     collection runs again and writes the same file."""
     from bresa_agent.config import load_run_config
-    from bresa_agent.tasks import make_env
-    from bresa_agent.trainer import offline_dataset
+    from bresa_agent.training.seed_run import offline_dataset
+    from bresa_agent.training.tasks import make_env
 
     run = load_run_config("nav", "bresa", overrides=["offline.seed=0", "offline.n_tuples=300"])
 

@@ -12,7 +12,7 @@ import logging
 
 import ray
 
-from bresa_agent.jobs import RayBackend, _check_reachable
+from bresa_agent.training.jobs import RayBackend, _check_reachable
 
 ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
 gcs = ray.get_runtime_context().gcs_address

@@ -7,9 +7,9 @@ import time
 
 import pytest
 
-from bresa_agent import graph, launcher
-from bresa_agent.graph import GraphConfig, NodeSpec
-from bresa_agent.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
+from bresa_agent.graph import launcher, node_specs
+from bresa_agent.graph.node_specs import GraphConfig, NodeSpec
+from bresa_agent.graph.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
 
 from agent_test_helpers import wait_until as _wait
 
@@ -91,7 +91,7 @@ class Publishers:
 
 def start_recorder(path, config, *extra):
     """`record` as `bresa launch --record` starts it (in this test's ROS_DOMAIN_ID)."""
-    spec = graph.recorder(config, str(path))
+    spec = node_specs.recorder(config, str(path))
     spec = NodeSpec(spec.package, spec.executable, spec.name, spec.parameters, [*spec.arguments, *extra])
     env = launcher.child_environment()
     return subprocess.Popen(
@@ -109,7 +109,7 @@ def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     config = GraphConfig(topics={"joint_states": "/rec_test/joint_states"})
     topics = TopicNames.from_parameters(config.topics)
-    path = tmp_path / "graph.mcap"
+    path = tmp_path / "node_specs.mcap"
     pubs = Publishers(topics)
     recorder = start_recorder(path, config)
     try:

@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.evaluate import default_out
-from bresa_agent.report import README_BEGIN, README_END, readme_block, readme_with_block
-from bresa_agent.results_export import export_study, regenerate_readme
-from bresa_agent.study import main as study_main
+from bresa_agent.experiments.report import README_BEGIN, README_END, readme_block, readme_with_block
+from bresa_agent.experiments.results_export import export_study, regenerate_readme
+from bresa_agent.experiments.study import main as study_main
+from bresa_agent.training.evaluate import default_out
 
 from agent_test_helpers import read_json as read
 

@@ -1,4 +1,4 @@
-"""``agent.sac_update: explicit`` is autograd's SAC update, to float rounding (``bresa_agent.sac_explicit``)."""
+"""``agent.sac_update: explicit`` is autograd's SAC update, to float rounding (``bresa_agent.learning.sac_explicit``)."""
 
 import copy
 import logging
@@ -9,8 +9,8 @@ import torch
 import yaml
 
 from bresa_agent.config import ConfigError, load_run_config, load_saved_run
-from bresa_agent.replay_buffer import Batch
-from bresa_agent.sac import SAC
+from bresa_agent.learning.replay_buffer import Batch
+from bresa_agent.learning.sac import SAC
 
 
 def _batch(rng, n, obs_dim, act_dim):
@@ -86,7 +86,7 @@ def test_the_compiled_adam_step_is_torchs(fused):
     """50 steps of ``adam_step`` on the same gradients as torch's Adam (tensors of 3, 1 and 0 dimensions, lr
     changed half-way, the state loaded once), within float rounding: 1e-6 relative on the moments (beta
     rounded before 1 - beta is taken is 1.3e-5 off) and on the parameters (a few ulps)."""
-    from bresa_agent.tensor_views import Adam as _Adam
+    from bresa_agent.learning.tensor_views import Adam as _Adam
 
     gen = torch.Generator().manual_seed(5)
     start = [torch.randn(3, 4, 5, generator=gen), torch.randn(7, generator=gen), torch.randn((), generator=gen)]
@@ -201,7 +201,7 @@ def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
 
 
 def test_the_report_counts_a_run_of_either_update_as_the_paper_setup(tmp_path):
-    from bresa_agent.report import _paper_setup
+    from bresa_agent.experiments.report import _paper_setup
 
     def saved(name, overrides=(), drop=False):
         config = load_run_config("nav", "bresa", overrides=list(overrides)).to_dict()

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from bresa_agent.networks import TwinQ
-from bresa_agent.replay_buffer import Batch, ReplayBuffer, Transition
-from bresa_agent.safety_critic import SafetyCritic, risk_report, roc_auc
+from bresa_agent.learning.networks import TwinQ
+from bresa_agent.learning.replay_buffer import Batch, ReplayBuffer, Transition
+from bresa_agent.learning.safety_critic import SafetyCritic, risk_report, roc_auc
 
 
 def test_td_target_and_update_direction():
@@ -101,8 +101,8 @@ def test_bce_loss_keeps_its_gradient_where_the_sigmoid_has_saturated():
 
 
 def test_agent_passes_the_shield_only_when_configured(monkeypatch):
-    from bresa_agent.agent import Agent, Normalizer
     from bresa_agent.config import AgentConfig
+    from bresa_agent.learning.agent import Agent, Normalizer
 
     for target in ("task", "shielded"):
         config = AgentConfig(hidden=(16, 16), batch_size=8, eps_safe=0.3, risk_target=target)
@@ -131,8 +131,8 @@ def test_agent_passes_the_shield_only_when_configured(monkeypatch):
 def test_recovery_target_bootstraps_from_pi_rec_and_tau_safe_averages_q_risk_alone(monkeypatch):
     """``risk_target: recovery``: Q_risk's target takes pi_rec(s'), unshielded; ``tau_safe`` is Q_risk's own
     Polyak rate (SAC's target still moves at ``tau``), and unset it is ``tau``."""
-    from bresa_agent.agent import Agent, Normalizer
     from bresa_agent.config import AgentConfig
+    from bresa_agent.learning.agent import Agent, Normalizer
 
     assert AgentConfig(tau=0.01).safety_tau == 0.01 and AgentConfig(tau=0.01, tau_safe=2e-4).safety_tau == 2e-4
     config = AgentConfig(hidden=(16, 16), batch_size=8, risk_target="recovery", tau=0.005, tau_safe=2e-4)

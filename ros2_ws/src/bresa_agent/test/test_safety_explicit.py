@@ -1,5 +1,5 @@
 """``agent.safety_update: explicit`` is autograd's Q_risk and pi_rec updates, to float rounding
-(``bresa_agent.safety_explicit``)."""
+(``bresa_agent.learning.safety_explicit``)."""
 
 import copy
 import logging
@@ -10,10 +10,10 @@ import torch
 import yaml
 
 from bresa_agent.config import ConfigError, load_run_config, load_saved_run
-from bresa_agent.ddpg import RecoveryPolicy
-from bresa_agent.replay_buffer import Batch
-from bresa_agent.sac import SAC
-from bresa_agent.safety_critic import SafetyCritic
+from bresa_agent.learning.ddpg import RecoveryPolicy
+from bresa_agent.learning.replay_buffer import Batch
+from bresa_agent.learning.sac import SAC
+from bresa_agent.learning.safety_critic import SafetyCritic
 
 LR = 1e-3
 

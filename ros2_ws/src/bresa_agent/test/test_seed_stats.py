@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from bresa_agent.seed_stats import (
+from bresa_agent.experiments.seed_stats import (
     BCA,
     DEGENERATE,
     NO_SEED,

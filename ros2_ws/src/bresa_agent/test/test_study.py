@@ -1,7 +1,7 @@
 """Studies and reports: the same numbers on the process pool and on Ray, resume, retry of a failing job and
 of the jobs of a worker that died, Ctrl-C, the report's figures and tables, and bad input rejected before
 anything runs (a study in parts: ``test_study_subsets``; tuning: ``test_tune``; the shipped configs:
-``test_studies``)."""
+``test_study_config``)."""
 
 import json
 import shutil
@@ -12,9 +12,9 @@ import yaml
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.config import load_run_config, run_config_from_dict
-from bresa_agent.report import improvement
-from bresa_agent.results import cumulative, ratio
-from bresa_agent.study import main as study_main
+from bresa_agent.experiments.report import improvement
+from bresa_agent.experiments.study import main as study_main
+from bresa_agent.training.run_records import cumulative, ratio
 
 from agent_test_helpers import STUDY_BASE as BASE
 from agent_test_helpers import interrupt_when, write_study
@@ -185,7 +185,7 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
     # a group whose config.yaml does not load: a row of as many cells that says why
     import shutil
 
-    from bresa_agent.report import Group, compute_rows
+    from bresa_agent.experiments.report import Group, compute_rows
 
     broken = tmp_path / "broken"
     shutil.copytree(run, broken)
@@ -342,7 +342,7 @@ def test_a_port_that_answers_but_is_not_ray_exits_2(tmp_path, capsys, monkeypatc
             assert bresa(["study", str(cfg), "--out", str(tmp_path / "out"), "--ray", f"127.0.0.1:{port}"]) == 2
             assert message in capsys.readouterr().err
             assert not (tmp_path / "out").exists()
-        from bresa_agent.jobs import _check_reachable
+        from bresa_agent.training.jobs import _check_reachable
 
         monkeypatch.setenv("RAY_USE_TLS", "1")  # Ray's TLS handshake comes first: only the connect is checked
         _check_reachable(f"127.0.0.1:{web.server_address[1]}")
@@ -370,8 +370,8 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
 
 
 def test_episodes_written_counts_the_rows_of_a_running_job(tmp_path):
-    from bresa_agent.jobs import Job
-    from bresa_agent.study import episodes_written
+    from bresa_agent.experiments.study import episodes_written
+    from bresa_agent.training.jobs import Job
 
     job = Job("train", "default", "bresa", 3, None, str(tmp_path))
     assert episodes_written(job) == 0  # not started

@@ -3,7 +3,7 @@ model tests that wait for it) on a later run; a subset the study does not have i
 
 import re
 
-from bresa_agent.study import main as study_main
+from bresa_agent.experiments.study import main as study_main
 
 from agent_test_helpers import read_json as read
 from agent_test_helpers import write_study

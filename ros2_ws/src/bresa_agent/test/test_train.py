@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.trainer import train_seed
+from bresa_agent.training.seed_run import train_seed
 
 from agent_test_helpers import SMALL, interrupt_when
 
@@ -175,7 +175,7 @@ def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, m
 
 
 def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
-    from bresa_agent.evaluate import evaluate
+    from bresa_agent.training.evaluate import evaluate
 
     run = tmp_path / "bresa"
     assert bresa(cli_args(run, seeds=("0",), episodes=2) + ["--set", "agent.eps_safe=0.95", "--no-plots"]) == 0
@@ -312,7 +312,7 @@ def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
     ],
 )
 def test_the_best_seed_breaks_ties_by_violations_then_successes_then_the_lower_seed(tmp_path, runs, best):
-    from bresa_agent.results import best_seed
+    from bresa_agent.training.run_records import best_seed
 
     (tmp_path / "summary.json").write_text(
         json.dumps(

@@ -15,7 +15,7 @@ import yaml
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.config import load_run_config, load_saved_run
-from bresa_agent.tune import trial_config
+from bresa_agent.experiments.tune import trial_config
 
 from agent_test_helpers import STUDY_BASE as BASE
 from agent_test_helpers import wait_until
@@ -51,7 +51,7 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     run = load_run_config("nav", "bresa", config=tmp_path / "best.yaml")
     # the printed training command is the scored config: best.yaml and the tuning's --set overrides
     command = next(line for line in out.splitlines() if line.startswith("train with it as scored: bresa train "))
-    from bresa_agent.train import parser as train_parser
+    from bresa_agent.training.train import parser as train_parser
 
     parsed = train_parser().parse_args(shlex.split(command.partition("bresa train ")[2]))  # a command that runs
     assert parsed.config == tmp_path / "best.yaml" and parsed.out == tmp_path / "tuned"
@@ -70,7 +70,7 @@ def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsy
     # those two chunks equal an unchunked training of the same config
     db = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}")
     assert [sorted(t.intermediate_values) for t in db.trials] == [[1, 2], [1, 2]]
-    from bresa_agent.trainer import train_seed
+    from bresa_agent.training.seed_run import train_seed
 
     trial_0 = tmp_path / "trials/trial_0"
     train_seed(
@@ -95,7 +95,7 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
     process died) trains in the dead trial's directory."""
     from optuna.storages import RetryHeartbeatStaleTrialCallback as Retry
 
-    from bresa_agent.tune import SPACES, resume_interrupted, trial_dir_number
+    from bresa_agent.experiments.tune import SPACES, resume_interrupted, trial_dir_number
 
     space = SPACES["nav"]
     study = optuna.create_study(direction="maximize")
@@ -138,7 +138,7 @@ def test_tune_queues_an_interrupted_trial_again_in_its_own_directory_once():
 def test_a_trial_below_the_earlier_trials_median_is_pruned(tmp_path, capsys):
     """MedianPruner stops a trial whose reported ratio is below the earlier trials' at the same episode:
     here an earlier trial that reported a ratio no training of 2 episodes reaches."""
-    from bresa_agent.tune import SPACES
+    from bresa_agent.experiments.tune import SPACES
 
     space = SPACES["nav"]
     dists = {k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in space.items()}
@@ -226,7 +226,7 @@ def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_
 
 
 def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):
-    from bresa_agent.tune import trial_run
+    from bresa_agent.experiments.tune import trial_run
 
     run = trial_config("nav", "bresa", [*BASE, "agent.sac_update=explicit"], 2, {"agent.gamma_safe": 0.7})
     assert trial_run(tmp_path / "trial_0", run, BASE) == run  # a new trial: as the tuning sets it

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.results import read_trajectory
-from bresa_agent.video import episode_frames, episode_video, read_episode, write_video
+from bresa_agent.training.run_records import read_trajectory
+from bresa_agent.training.video import episode_frames, episode_video, read_episode, write_video
 from bresa_sim.maze import MazeLayout
 
 from agent_test_helpers import SMALL

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from bresa_agent.violation_trace import ViolationTrace, read_trace, summarize
+from bresa_agent.training.violation_trace import ViolationTrace, read_trace, summarize
 
 
 def test_the_trace_keeps_the_last_ticks_and_the_summary_reads_them(tmp_path):

@@ -13,8 +13,8 @@ import pytest
 import torch
 
 from bresa_agent import worker_sigint
-from bresa_agent.jobs import Interrupted, Job, interrupt_children, run_job
-from bresa_agent.trainer import train_seed
+from bresa_agent.training.jobs import Interrupted, Job, interrupt_children, run_job
+from bresa_agent.training.seed_run import train_seed
 
 from agent_test_helpers import wait_until
 
@@ -177,7 +177,7 @@ def test_a_sigint_while_torch_save_writes_leaves_a_whole_file_and_stops_the_job_
 def test_reinterrupt_is_due_after_the_grace_then_again_every_interval(monkeypatch):
     """A command interrupts its running jobs ``INTERRUPT_GRACE_S`` after Ctrl-C, then every
     ``INTERRUPT_AGAIN_S`` while any still runs (the study's and ``bresa train``'s one schedule)."""
-    from bresa_agent import jobs
+    from bresa_agent.training import jobs
 
     now = [100.0]
     monkeypatch.setattr(jobs.time, "monotonic", lambda: now[0])

@@ -262,7 +262,7 @@ CONTROLLER_PARAMETERS = parameter_table(
     ParameterSpec(
         "critic_path",
         "",
-        "A TorchScript Q_risk to load at start-up (bresa_agent.critic_export); empty: wait for the agent's on "
+        "A TorchScript Q_risk to load at start-up (bresa_agent.learning.critic_export); empty: wait for the agent's on "
         "the critic topic.",
     ),
     _age(

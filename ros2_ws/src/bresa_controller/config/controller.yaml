@@ -4,7 +4,7 @@
   ros__parameters:
     eps_safe: 0.45             # Sec. IV-B.2b
     reflex: true               # Bresa: Q_risk on every tick; false for the baseline (the agent checks decisions)
-    critic_path: ""            # TorchScript Q_risk (bresa_agent.critic_export); else the agent publishes /bresa/critic
+    critic_path: ""            # TorchScript Q_risk (bresa_agent.learning.critic_export); else the agent publishes /bresa/critic
     critic_wait: 2.0           # s: an action that comes before the first critic waits this long for it, then is rejected
     dry_run: false             # true: torques on /bresa/controller/effort_dry_run, zero commanded
     joint_names: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]

@@ -12,7 +12,7 @@ served by an executor on another thread.
   for ``command_timeout`` s (0: no check), as libfranka stops the arm when its controller falls silent.
 - ``mode: lockstep``: tick k is stepped when the command answering state k arrives, in that command's
   callback, so the graph runs as fast as it can; ``/clock`` carries the simulated time for nodes and
-  tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph``). Without
+  tools on sim time (the graph's controller and agent keep wall time: ``bresa_agent.graph.node_specs``). Without
   an answer for 0.5 s (no controller yet) the state is published again.
 
 ``profile: franka_ros2`` presents the interface of a Franka FR3 under franka_ros2 instead (``bresa_sim.driver_profiles``

@@ -417,7 +417,7 @@ def test_the_layout_imports_without_mujoco():
     import sys
 
     code = (
-        "import sys; from bresa_agent.graph import layout_parameters; p = layout_parameters('maze_layout.yaml'); "
+        "import sys; from bresa_agent.graph.node_specs import layout_parameters; p = layout_parameters('maze_layout.yaml'); "
         "assert 'mujoco' not in sys.modules and 'bresa_sim.maze.env' not in sys.modules, sorted(sys.modules); "
         "from bresa_sim.maze import MazeEnv; assert 'mujoco' in sys.modules; print(p['goal'])"
     )

@@ -119,9 +119,9 @@ def critic_file(ctx: Context) -> Path:
 
     def make() -> Path:
         from bresa_agent.config import load_run_config
-        from bresa_agent.critic_export import export_critic
-        from bresa_agent.tasks import make_env
-        from bresa_agent.trainer import build_agent
+        from bresa_agent.learning.critic_export import export_critic
+        from bresa_agent.training.seed_run import build_agent
+        from bresa_agent.training.tasks import make_env
 
         run_config = load_run_config("maze", "bresa", overrides=["agent.hidden=[32,16]"])
         agent = build_agent(run_config, make_env(run_config), np.random.default_rng(ctx.seed))

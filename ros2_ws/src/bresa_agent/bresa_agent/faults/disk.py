@@ -55,7 +55,7 @@ def fill(directory: Path, leave: int = 0) -> int:
 
 def _checkpoint_loads(path: Path) -> int:
     """Rows of a loadable checkpoint (ValueError naming it where it does not load)."""
-    from bresa_agent.trainer import load_checkpoint
+    from bresa_agent.training.seed_run import load_checkpoint
 
     return len(load_checkpoint(path)["rows"])
 

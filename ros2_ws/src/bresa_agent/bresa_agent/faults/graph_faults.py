@@ -1,7 +1,7 @@
 """The node graph under faults: hostile messages on every topic its nodes subscribe to while it runs, the
 sim, the agent and the controller killed in mid-action, and joint states whose stamp jumps back or ahead.
 
-The graph is started as ``bresa launch maze`` starts it (``graph.nodes``, ``launcher.command``: the same
+The graph is started as ``bresa launch maze`` starts it (``node_specs.nodes``, ``launcher.command``: the same
 processes and parameters), each process with its own log, on the catalogue's DDS domain, with a small maze
 training as the agent (``SMALL_MAZE``). The client that does the harm is ``faults.hostile_node``."""
 
@@ -49,7 +49,7 @@ class Graph:
         self.procs: dict[str, Started] = {}
 
     def start(self, key: str, spec) -> Started:
-        from bresa_agent.launcher import command
+        from bresa_agent.graph.launcher import command
 
         self.procs[key] = Started(command(spec), self.d / f"{key}.log", self.ctx.domain, stdout_too=True)
         return self.procs[key]
@@ -88,7 +88,7 @@ class Graph:
 
 def maze_graph(d: Path, mode: str, **kwargs: Any):
     """The sim, controller and agent NodeSpecs of a small maze training through the graph."""
-    from bresa_agent.graph import GraphConfig, nodes
+    from bresa_agent.graph.node_specs import GraphConfig, nodes
 
     config = GraphConfig(mode=mode, out=str(d / "run"), sets=SMALL_MAZE, **{"episodes": 500, **kwargs})
     return nodes(config)
@@ -123,7 +123,7 @@ is how many were put to it."""
 
 def _flood_session(ctx: Context) -> dict[str, Any]:
     """The realtime graph, a torque guard beside it, and the client's hostile messages; what each saw."""
-    from bresa_agent.graph import GUARD, NodeSpec
+    from bresa_agent.graph.node_specs import GUARD, NodeSpec
 
     d = ctx.scratch("graph_hostile")
     sim, controller, agent = maze_graph(

@@ -46,7 +46,7 @@ the peg meets the walls, the plate and the spheres with (MuJoCo otherwise takes 
 and the walls' default 1.0 won)."""
 SCENE_VERSION = 2
 """Bumped when the scene's physics changes (2: ``JOINT_DAMPING``, ``PEG_FRICTION`` in effect), so that an
-offline dataset cached before is collected anew (``bresa_agent.trainer.offline_dataset``) and a run begun
+offline dataset cached before is collected anew (``bresa_agent.training.seed_run.offline_dataset``) and a run begun
 before is not resumed (its ``layout.json``: ``bresa_agent.out_dir.layout_json``)."""
 
 

@@ -1,0 +1,1 @@
+"""Experiments over many runs: studies, `bresa tune`, `bresa report`, `bresa compare`, the results export."""

@@ -1,0 +1,1 @@
+"""The node graph: the agent node, the graph's processes and settings, the launcher, the recorder, the trigger."""
