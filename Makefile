@@ -37,10 +37,21 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements-extras.txt requirements-
 install-dev: $(VENV)/.installed-dev
 
 # The venv is the prefix of the ROS wheels' CMake packages and ament index (bresa_interfaces' build).
-ros2_ws/install/.built: $(VENV)/.installed $(shell find $(SRC) $(INTERFACES) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
-	source $(BIN)/activate && cd ros2_ws && AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH} \
-		CMAKE_PREFIX_PATH=$(abspath $(VENV))$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH} \
-		colcon build --base-paths src --event-handlers console_cohesion- >/dev/null
+COLCON = source $(BIN)/activate && cd ros2_ws && AMENT_PREFIX_PATH=$(abspath $(VENV))$${AMENT_PREFIX_PATH:+:$$AMENT_PREFIX_PATH} \
+	CMAKE_PREFIX_PATH=$(abspath $(VENV))$${CMAKE_PREFIX_PATH:+:$$CMAKE_PREFIX_PATH} \
+	colcon build --base-paths src --event-handlers console_cohesion-
+ros2_ws/install/.built: $(VENV)/.interfaces $(shell find $(SRC) $(INTERFACES) -type f -not -path '*/__pycache__/*' -not -path '*.egg-info*' 2>/dev/null)
+	$(COLCON) >/dev/null
+	touch $@
+
+# The typed messages, loadable from .venv/bin with no workspace sourced: a .pth file puts the generated
+# Python package on the venv's path (its libraries find each other by RUNPATH: bresa_interfaces/CMakeLists.txt).
+$(VENV)/.interfaces: $(VENV)/.installed $(shell find $(INTERFACES) -type f 2>/dev/null)
+	$(COLCON) --packages-select bresa_interfaces >/dev/null
+	site=$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])') \
+		&& py=$$($(BIN)/python -c 'import sys; print("python%d.%d" % sys.version_info[:2])') \
+		&& echo "$(abspath ros2_ws/install/bresa_interfaces/lib)/$$py/site-packages" > "$$site/bresa_interfaces.pth.tmp" \
+		&& mv "$$site/bresa_interfaces.pth.tmp" "$$site/bresa_interfaces.pth"
 	touch $@
 
 build: ros2_ws/install/.built
@@ -63,7 +74,7 @@ test: build lint
 	$(BIN)/python -m pytest
 
 # the fast tier: the tests of the pure modules (conftest.py names them), no process, node or training run
-test-fast: install-dev
+test-fast: install-dev $(VENV)/.interfaces
 	$(BIN)/python -m pytest -m fast -q
 
 bench: build

@@ -28,7 +28,7 @@ RUN source /opt/ros/jazzy/setup.bash && source .venv/bin/activate \
          -e ros2_ws/src/bresa_controller -e ros2_ws/src/bresa_sim -e ros2_ws/src/bresa_agent \
     && colcon build --base-paths ros2_ws/src --build-base ros2_ws/build --install-base ros2_ws/install \
          --log-base ros2_ws/log --event-handlers console_cohesion- \
-    && touch .venv/.installed ros2_ws/install/.built
+    && touch .venv/.installed .venv/.interfaces ros2_ws/install/.built
 # (The Makefile's stamps: `make demo` and `make test` in the image use this venv and build as they are.)
 # The rest of the sources (.dockerignore keeps a checkout's venv, colcon trees and runs out of it).
 COPY . .

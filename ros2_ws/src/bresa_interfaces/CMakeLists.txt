@@ -19,6 +19,11 @@ foreach(_target IN LISTS _imported)
   endif()
 endforeach()
 
+# Loadable from the venv with no environment sourced (every node and test runs from .venv/bin): each
+# library finds its siblings in lib/ by its RUNPATH, the Python extensions in
+# lib/python3.X/site-packages/bresa_interfaces/ three levels up.
+set(CMAKE_INSTALL_RPATH "$ORIGIN;$ORIGIN/../../..")
+
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActionCommand.msg"
   "msg/ReflexEvent.msg"
@@ -26,4 +31,14 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CriticUpdate.msg"
   DEPENDENCIES std_msgs
 )
+
+# rosidl_typesupport_c hands a type to the rmw by dlopen()ing lib<pkg>__<typesupport>.so by its bare name
+# (type_support_dispatch.hpp), which searches LD_LIBRARY_PATH, not this package's RUNPATH. Linked as
+# dependencies of the dispatch library, the Fast DDS and introspection libraries are already loaded when
+# it asks, and dlopen() returns them by their soname; with the workspace sourced they are the same files.
+target_link_options(${PROJECT_NAME}__rosidl_typesupport_c PRIVATE "LINKER:--no-as-needed")
+target_link_libraries(${PROJECT_NAME}__rosidl_typesupport_c PRIVATE
+  ${PROJECT_NAME}__rosidl_typesupport_fastrtps_c
+  ${PROJECT_NAME}__rosidl_typesupport_introspection_c)
+
 ament_package()

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from ros_domains import ros_domain
+
 WS = Path(__file__).resolve().parents[3]  # ros2_ws
 ROS2_RUN = r"""
 pkg=$1; exe=$2; shift 2
@@ -95,7 +97,7 @@ def test_the_typed_interfaces_build_and_travel_over_dds(install):
     for name in ("ActionCommand", "ReflexEvent", "ActionResult", "CriticUpdate"):
         assert (install / "bresa_interfaces/share/bresa_interfaces/msg" / f"{name}.msg").is_file()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH")}
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="97")
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(37))
     proc = subprocess.run(
         ["bash", "-c", f'. {install}/setup.sh && {sys.executable} -c "$0"', ROUND_TRIP],
         capture_output=True,
@@ -103,6 +105,19 @@ def test_the_typed_interfaces_build_and_travel_over_dds(install):
         timeout=120,
         env=env,
     )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["7", "0.62", "[0.002,", "0.0,", "300.0,", "650.0]", "fr3_link0", "2"]
+
+
+def test_the_typed_interfaces_load_unsourced_from_the_python_path(install):
+    """The venv's way (make build's .pth file): the generated package on the Python path and nothing
+    sourced, so no LD_LIBRARY_PATH names the install tree. The libraries find each other by RUNPATH, and
+    the type support dispatch finds the Fast DDS one already loaded (bresa_interfaces/CMakeLists.txt)."""
+    site = install / "bresa_interfaces/lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH", "LD_LIBRARY_PATH")}
+    env = {k: v for k, v in env.items() if k != "_ROS_WHEELS_BOOTSTRAP_COMPLETE"}  # (the wheels' own path, afresh)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="97", PYTHONPATH=str(site))
+    proc = subprocess.run([sys.executable, "-c", ROUND_TRIP], capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["7", "0.62", "[0.002,", "0.0,", "300.0,", "650.0]", "fr3_link0", "2"]
 
