@@ -1,10 +1,16 @@
 """The fast test tier (``make test-fast``, ``pytest -m fast``): the test modules of pure modules, which
 start no process, ROS node, training run or study. ``make test`` runs every test, these included; a new
-test module is in the full suite only until it is named here."""
+test module is in the full suite only until it is named here.
 
+The session's DDS domains (``ros_domains.py``): a block of ``ROS_DOMAIN_ID`` values that no other test session
+on this machine holds at the same time; its domain 0 is the session's default, in ``os.environ``."""
+
+import os
 from pathlib import Path
 
 import pytest
+
+import ros_domains
 
 FAST = {
     "bresa_msgs_py": (
@@ -56,6 +62,19 @@ FAST = {
     ),
 }
 FAST_FILES = {(package, f"{module}.py") for package, modules in FAST.items() for module in modules}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    try:
+        os.environ["ROS_DOMAIN_ID"] = ros_domains.ros_domain(0)
+    except RuntimeError as e:
+        raise pytest.UsageError(str(e)) from None
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    domains = ros_domains.block()
+    where = ros_domains.lock_dir() / f"slot-{ros_domains.session_slot()}.lock"
+    return f"ROS domains: {domains.start}-{domains.stop - 1} ({where})"
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
