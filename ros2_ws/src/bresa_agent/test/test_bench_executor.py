@@ -7,8 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ros_domains import ros_domain
+
 BRESA = Path(sys.executable).parent / "bresa"
-ENV = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+ENV = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": ros_domain(38)}
 
 
 def test_both_waits_answer_and_the_figures_are_finite():

@@ -10,7 +10,9 @@ import sys
 
 from bresa_agent.faults import catalogue
 
-DOMAIN_ID = "92"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(31)
 
 
 def _can_mount_a_tmpfs() -> bool:

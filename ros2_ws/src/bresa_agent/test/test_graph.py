@@ -14,8 +14,9 @@ import time
 import pytest
 
 from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, stop
+from ros_domains import ros_domain
 
-DOMAIN_ID = "52"
+DOMAIN_ID = ros_domain(29)
 graph = GraphProcesses(DOMAIN_ID)
 
 
@@ -418,7 +419,7 @@ def test_dry_run_commands_zero_and_publishes_its_torques(tmp_path, listener):
 
 
 def test_a_misspelt_agent_parameter_is_a_clear_error_and_writes_nothing(tmp_path):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="70")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(30))
     out = tmp_path / "run"
     proc = subprocess.run(
         [

@@ -12,6 +12,8 @@ import pytest
 from bresa_agent.graph import node_specs
 from bresa_agent.graph.node_specs import GraphConfig, NodeSpec
 
+from ros_domains import ros_domain
+
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "maze.launch.py"
 
 
@@ -413,7 +415,7 @@ def test_parameters_reach_a_node_with_their_types(monkeypatch):
     import rclpy
     from rclpy.node import Node
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", "61")
+    monkeypatch.setenv("ROS_DOMAIN_ID", ros_domain(34))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     params = {
         "s": "runs/graph",

@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 
 from graph_test_helpers import BIN, SIM_ARGS, SMALL_MAZE_RUN, GraphProcesses, franka_driver_args, stop
+from ros_domains import ros_domain
 
-DOMAIN_ID = "73"
+DOMAIN_ID = ros_domain(32)
 graph = GraphProcesses(DOMAIN_ID)
 
 

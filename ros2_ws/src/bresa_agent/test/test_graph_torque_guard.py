@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 from graph_test_helpers import BIN, GraphProcesses, stop
+from ros_domains import ros_domain
 
-DOMAIN_ID = "78"
+DOMAIN_ID = ros_domain(33)
 graph = GraphProcesses(DOMAIN_ID)
 FRANKA_YAML = Path(__file__).resolve().parents[2] / "bresa_controller" / "config" / "franka.yaml"
 ZERO_WITHIN_S = 0.010

@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pytest
 
-DOMAIN_ID = "91"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(28)
 BIN = Path(sys.executable).parent
 RCLPY_OWN = {"use_sim_time", "start_type_description_service"}
 """The parameters rclpy declares on every node."""

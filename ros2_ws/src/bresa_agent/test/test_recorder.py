@@ -12,6 +12,7 @@ from bresa_agent.graph.node_specs import GraphConfig, NodeSpec
 from bresa_agent.graph.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
 
 from agent_test_helpers import wait_until as _wait
+from ros_domains import ros_domain
 
 
 def test_message_definition_is_rosbag2s_concatenation():
@@ -105,7 +106,7 @@ def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch)
 
     from bresa_msgs_py.topics import TopicNames
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", "62")
+    monkeypatch.setenv("ROS_DOMAIN_ID", ros_domain(35))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     config = GraphConfig(topics={"joint_states": "/rec_test/joint_states"})
     topics = TopicNames.from_parameters(config.topics)
@@ -162,7 +163,7 @@ def test_a_crashed_recorder_leaves_the_flushed_messages_readable(tmp_path, monke
 
     from bresa_msgs_py.topics import TopicNames
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", "63")
+    monkeypatch.setenv("ROS_DOMAIN_ID", ros_domain(36))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     path = tmp_path / "crash.mcap"
     pubs = Publishers(TopicNames())

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from controller_test_helpers import spin_until
+from ros_domains import ros_domain
 
-DOMAIN_ID = "55"
+DOMAIN_ID = ros_domain(9)
 
 
 def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
@@ -212,7 +213,7 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
 
 @pytest.mark.parametrize("executable", ["controller", "maze"])
 def test_the_nodes_help_prints_their_doc_and_starts_nothing(executable):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="85")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(10))
     proc = subprocess.run(
         [str(Path(sys.executable).parent / executable), "--help", "--ros-args", "-p", "dt:=x"],
         capture_output=True,
@@ -227,7 +228,7 @@ def test_the_nodes_help_prints_their_doc_and_starts_nothing(executable):
 
 def test_a_bad_critic_at_start_up_is_a_clear_error(tmp_path):
     (tmp_path / "broken.pt").write_bytes(b"nope")
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="56")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(11))
     proc = subprocess.run(
         [str(Path(sys.executable).parent / "controller"), "--ros-args", "-p", f"critic_path:={tmp_path / 'broken.pt'}"],
         capture_output=True,
@@ -255,7 +256,7 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(na
     import yaml
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = "67"
+    os.environ["ROS_DOMAIN_ID"] = ros_domain(12)
     import rclpy
 
     from bresa_controller.controller_node import ControllerNode
@@ -303,7 +304,7 @@ def test_the_shipped_params_files_set_only_parameters_the_controller_declares(na
     ],
 )
 def test_a_misspelt_or_bad_parameter_stops_the_controller_with_a_clear_error(critic_file, arg, says):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="68")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(13))
     proc = subprocess.run(
         [str(Path(sys.executable).parent / "controller"), "--ros-args", "-p", f"critic_path:={critic_file}", "-p", arg],
         capture_output=True,

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from controller_test_helpers import Ticker, controller_in_process
+from ros_domains import ros_domain
 
 
 def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_critic_wait(critic_file):
@@ -21,7 +22,7 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
     from bresa_msgs_py.qos import critic_qos
 
     with controller_in_process(
-        "74", "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3", "action_time:=10.0"
+        ros_domain(14), "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3", "action_time:=10.0"
     ) as (controller, p, executor):
         pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
         tick = Ticker(controller, executor, p).until
@@ -55,7 +56,7 @@ def test_a_lost_ft_sensor_ends_the_action_holds_and_rejects_actions_until_it_is_
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(
-        "70",
+        ros_domain(15),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "eps_safe:=1.0",
@@ -110,7 +111,7 @@ def test_the_ft_tare_subtracts_the_still_reading_and_refuses_a_moving_one(critic
     from bresa_controller.homing import HomingConfig
 
     with controller_in_process(
-        "71",
+        ros_domain(16),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "tare_samples:=20",
@@ -164,7 +165,7 @@ def test_while_homing_actions_are_refused_and_the_time_limit_answers(critic_file
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(
-        "69",
+        ros_domain(17),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "home_timeout:=0.3",
@@ -211,7 +212,7 @@ def test_an_error_in_a_tick_ends_the_action_with_its_result_and_re_holds_the_pos
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(
-        "75", f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=0.99", "action_time:=10.0"
+        ros_domain(18), f"critic_path:={critic_file}", "max_state_age:=0.0", "eps_safe:=0.99", "action_time:=10.0"
     ) as (controller, p, executor):
         tick = Ticker(controller, executor, p).until
 
@@ -248,7 +249,7 @@ def test_joint_states_that_break_off_or_run_backwards_end_the_action_and_re_hold
     from bresa_msgs_py.events import ActionCommand
 
     with controller_in_process(
-        "76",
+        ros_domain(19),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "eps_safe:=1.0",
@@ -284,7 +285,7 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
     states tick; the Panda's names are then a message that lacks the joints, rejected."""
     names = [f"fr3_joint{i}" for i in range(1, 8)]
     with controller_in_process(
-        "77", f"critic_path:={critic_file}", "max_state_age:=0.0", f"joint_names:=[{','.join(names)}]"
+        ros_domain(20), f"critic_path:={critic_file}", "max_state_age:=0.0", f"joint_names:=[{','.join(names)}]"
     ) as (controller, p, executor):
         ticker = Ticker(controller, executor, p)
         assert ticker.until(lambda: controller.rejected["joint_state"] > 0, timeout=5.0)  # panda_joint names
@@ -295,7 +296,7 @@ def test_the_joint_names_are_a_parameter_for_the_driver_that_names_them_otherwis
 
 def test_the_torque_rate_limit_per_tick_follows_the_control_period_dt(critic_file):
     """Franka's 1000 Nm/s: 1 Nm per tick at the default 1 kHz, 2 Nm per tick at dt = 2 ms."""
-    with controller_in_process("84", f"critic_path:={critic_file}", "max_state_age:=0.0", "dt:=0.002") as (
+    with controller_in_process(ros_domain(24), f"critic_path:={critic_file}", "max_state_age:=0.0", "dt:=0.002") as (
         controller,
         p,
         executor,
@@ -316,7 +317,7 @@ def test_a_break_in_the_joint_states_stops_a_homing_with_its_answer(critic_file)
     from bresa_controller.controller_node import HOME_SERVICE
 
     with controller_in_process(
-        "78",
+        ros_domain(21),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "home_timeout:=5.0",
@@ -348,7 +349,7 @@ def test_a_lost_ft_sensor_stops_a_homing_with_its_answer(critic_file):
     from bresa_controller.controller_node import HOME_SERVICE
 
     with controller_in_process(
-        "79",
+        ros_domain(22),
         f"critic_path:={critic_file}",
         "max_state_age:=0.0",
         "home_timeout:=5.0",
@@ -381,7 +382,7 @@ def test_an_ft_driver_that_publishes_best_effort_is_read_with_wrench_best_effort
     from bresa_msgs_py.qos import sensor_qos
 
     with controller_in_process(
-        "82", f"critic_path:={critic_file}", "max_state_age:=0.0", "wrench_best_effort:=true"
+        ros_domain(23), f"critic_path:={critic_file}", "max_state_age:=0.0", "wrench_best_effort:=true"
     ) as (controller, p, executor):
         p.wrench = p.node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos(best_effort=True))
         ticker = Ticker(controller, executor, p, wrench=np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
@@ -392,7 +393,11 @@ def test_an_ft_driver_that_publishes_best_effort_is_read_with_wrench_best_effort
 def test_a_wrench_in_the_robots_base_frame_is_read_in_world_axes_and_a_sensor_frame_one_rotated(critic_file):
     """``world_frames`` (world, panda_link0, fr3_link0): franka_robot_state_broadcaster's external wrench is in
     the base frame; a frame_id of the sensor's own is rotated into the world by the tip's orientation."""
-    with controller_in_process("83", f"critic_path:={critic_file}", "max_state_age:=0.0") as (controller, p, executor):
+    with controller_in_process(ros_domain(25), f"critic_path:={critic_file}", "max_state_age:=0.0") as (
+        controller,
+        p,
+        executor,
+    ):
         ticker = Ticker(controller, executor, p, wrench=np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0]))
         for frame in ("world", "fr3_link0"):
             ticker.frame = frame

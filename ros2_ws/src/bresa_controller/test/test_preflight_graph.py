@@ -15,7 +15,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-DOMAIN_ID = "43"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(26)
 BIN = Path(sys.executable).parent
 FRANKA_YAML = Path(__file__).resolve().parents[1] / "config" / "franka.yaml"
 FAST = ["--sample-time", "1", "--min-rate", "100", "--min-wrench-rate", "100", "--max-clock-offset", "0.05"]

@@ -22,7 +22,9 @@ from bresa_core.robot_model import (
     robot_description_text,
 )
 
-DOMAIN_ID = "79"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(27)
 BIN = Path(sys.executable).parent
 FR3 = tuple(f"fr3_joint{i}" for i in range(1, 8))
 FR3_ARGS = ["-p", "joint_names:=[" + ",".join(FR3) + "]", "-p", "tip_frame:=fr3_hand_tcp", "-p", "ft_frame:=fr3_link8"]

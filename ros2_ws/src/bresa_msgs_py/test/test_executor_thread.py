@@ -8,7 +8,9 @@ import time
 
 import pytest
 
-DOMAIN_ID = "59"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(3)
 
 
 def _rclpy():

@@ -5,7 +5,9 @@ import os
 import threading
 import time
 
-DOMAIN_ID = "58"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(2)
 
 
 def test_hot_loop_dispatches_wakes_and_stops():

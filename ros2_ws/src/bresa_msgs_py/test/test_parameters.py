@@ -5,7 +5,9 @@ import os
 
 import pytest
 
-DOMAIN_ID = "66"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(4)
 
 
 def test_undeclared_parameters_are_named_from_the_command_line_and_a_params_file(tmp_path):

@@ -13,7 +13,9 @@ import time
 
 import numpy as np
 
-DOMAIN_ID = "47"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(1)
 TOPICS = {"topics.action": "/pubsub_test/action", "topics.critic": "/pubsub_test/critic"}
 
 PUBLISHER = textwrap.dedent("""

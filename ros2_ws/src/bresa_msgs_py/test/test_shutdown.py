@@ -9,13 +9,15 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from bresa_msgs_py.shutdown import shutdown_rclpy, shutting_down
 
+from ros_domains import ros_domain
+
 
 @pytest.fixture(autouse=True)
 def _loopback(monkeypatch):
     """rclpy.init with discovery on loopback and a domain of this file's own, as in every test that
     starts rclpy (these make no node, so nothing is discovered either way)."""
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", "81")
+    monkeypatch.setenv("ROS_DOMAIN_ID", ros_domain(5))
 
 
 class _Raced:

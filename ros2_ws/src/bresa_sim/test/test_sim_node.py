@@ -10,7 +10,9 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-DOMAIN_ID = "64"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(6)
 
 
 @contextmanager
@@ -121,7 +123,7 @@ def test_a_misspelt_or_bad_parameter_stops_the_sim_with_a_clear_error():
     import sys
     from pathlib import Path
 
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="69")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(7))
     for arg, says in (
         ("moed:=lockstep", "unknown parameter of bresa_sim: moed"),
         ("mode:=fast", "mode must be one of realtime, lockstep, got 'fast'"),

@@ -13,7 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-DOMAIN_ID = "77"
+from ros_domains import ros_domain
+
+DOMAIN_ID = ros_domain(8)
 BIN = Path(sys.executable).parent
 TAU = np.array([0.5, -0.25, 0.0, 0.1, 0.0, 0.0, 0.0])
 

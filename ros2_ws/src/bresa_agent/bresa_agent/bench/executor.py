@@ -29,7 +29,8 @@ import numpy as np
 MODES = ("hot", "events")
 PING, PONG = "/bench_executor/ping", "/bench_executor/pong"
 DOMAIN_ID = "87"
-"""The ROS domain of the measurement (its own: no other node of this project's graph answers there)."""
+"""The ROS domain of the measurement where ``ROS_DOMAIN_ID`` names none (its own: no other node of this project's
+graph answers there); as ``bench graph``, a ``ROS_DOMAIN_ID`` set (a test session's) is kept."""
 
 
 def _qos():
@@ -124,8 +125,9 @@ def _wait_for_answers(hot, pub, answered: list, timeout_s: float = 20.0) -> None
 def bench_executor(seconds: float = 5.0, rounds: int = 2) -> dict[str, Any]:
     """Both modes, ``rounds`` times each, alternating; figures per mode and their ratios (events over hot),
     and each round's round-trip p50 (``<mode>_round_trip_us_p50_per_round``: how much a round varies)."""
-    env = {**os.environ, "ROS_DOMAIN_ID": DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    os.environ.update(ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    domain = os.environ.get("ROS_DOMAIN_ID") or DOMAIN_ID
+    env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    os.environ.update(ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
