@@ -1,4 +1,4 @@
-# bresa run config; the sha256 of the lines below: 0d3b7cfc1c0be820d8ebfa9327f4c165ba2132bdd92b9a9ce55c95867d74a4e0
+# bresa run config; the sha256 of the lines below: cf6654cf29d6da3048f8f27084d6ce594df88c498e26c8eb90011fab17a72163
 task: maze
 method: baseline
 episodes: 500
@@ -28,6 +28,8 @@ env:
   push_force: 0.0
   push_rate: 0.5
   push_duration: 0.2
+  violation_penalty: 0.0
+  reflex_hold_ticks: 0
 agent:
   gamma_task: 0.9
   gamma_safe: 0.675
@@ -40,6 +42,7 @@ agent:
   - 256
   - 256
   tau: 0.005
+  tau_safe: null
   alpha: 0.2
   auto_alpha: false
   recovery_noise: 0.1

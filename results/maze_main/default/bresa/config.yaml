@@ -1,4 +1,4 @@
-# bresa run config; the sha256 of the lines below: 521de2a8933f8962aa5fdf9342d1acfd072544a4e134e7350d285afb91e9137f
+# bresa run config; the sha256 of the lines below: f368b7b01de91587b160c675bb596db22c279995b4ef4ae9366134ca36b70909
 task: maze
 method: bresa
 episodes: 500
@@ -28,6 +28,8 @@ env:
   push_force: 0.0
   push_rate: 0.5
   push_duration: 0.2
+  violation_penalty: 0.0
+  reflex_hold_ticks: 0
 agent:
   gamma_task: 0.9
   gamma_safe: 0.675
@@ -40,6 +42,7 @@ agent:
   - 256
   - 256
   tau: 0.005
+  tau_safe: null
   alpha: 0.2
   auto_alpha: false
   recovery_noise: 0.1
