@@ -6,7 +6,17 @@ shuts down cleanly (SIGINT), mid-action. The torque at the effort controller's i
 command it took, stamped on its arrival) is zero within 10 ms and stays zero (10 ms plus the lateness the same
 record shows just before the fault, where a loaded machine delivers the 1 kHz commands late: ``host_lag``). Without the guard the same
 SIGKILL leaves the action's torque on the arm: the check that these tests can fail. Processes of their own
-over Fast DDS on this module's domain (loopback only)."""
+over Fast DDS on this module's domain (loopback only).
+
+The joint states and the wrench reach the controller through a relay (``RELAY``: the network between the
+robot's PC and the controller's host), so that the sim never sends to the process under fault. Fast DDS's
+shared-memory transport makes a sender lock a mutex inside the receiver's port; a receiver stopped or killed
+while it holds that mutex makes each send to it wait out Fast DDS's interprocess lock timeout
+(``BOOST_INTERPROCESS_TIMEOUT_WHEN_LOCKING_DURATION_MS`` in its ``thirdparty/boost/include/boostconfig.hpp``),
+in the sender's thread (rmw_fastrtps publishes synchronously). The sim is one Python thread that publishes
+and takes the effort commands, so a send to the faulted controller held the guard's zero in the sim's
+reader for that long. The driver it stands for publishes from threads of their own (realtime_tools'
+RealtimePublisher) and reaches a controller on another host over UDP, where no send waits on the receiver."""
 
 import json
 import os
@@ -31,15 +41,27 @@ ACTION_TORQUE = 1e-3
 """N m: the fault comes mid-action, once the torque at the arm is over this (holding on target it is ~0): the
 torque that the effort controller goes on applying, without the guard, after the SIGKILL."""
 RELAY = """
+import signal
+import threading
 import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+cut = threading.Event()
+signal.signal(signal.SIGUSR1, lambda *_: cut.set())
 rclpy.init()
 node = rclpy.create_node("joint_state_link")
-pub = node.create_publisher(JointState, "/link/joint_states", 1)
-node.create_subscription(JointState, "/franka/joint_states", pub.publish, 1, raw=True)
+for kind, source, target, qos in (
+    (JointState, "/franka/joint_states", "/link/joint_states", 1),
+    (WrenchStamped, "/franka_robot_state_broadcaster/external_wrench_in_base_frame", "/link/wrench",
+     qos_profile_sensor_data),
+):
+    pub = node.create_publisher(kind, target, qos)
+    node.create_subscription(kind, source, lambda m, pub=pub: cut.is_set() or pub.publish(m), qos, raw=True)
 rclpy.spin(node)
 """
-"""The network between the robot and the controller's host: joint states relayed; SIGKILL cuts it."""
+"""The network between the robot and the controller's host: joint states and the wrench relayed; SIGUSR1 cuts
+it (the relay stays up, so that no sender waits on a dead reader: the module docstring)."""
 
 
 class Operator:
@@ -141,7 +163,7 @@ def _fault(fault: str, controller, link) -> int:
     elif fault == "sigstop":
         os.kill(controller.pid, signal.SIGSTOP)
     elif fault == "silence":
-        os.kill(link.pid, signal.SIGKILL)
+        os.kill(link.pid, signal.SIGUSR1)
     else:
         os.killpg(controller.pid, signal.SIGINT)  # a clean shutdown
     return now
@@ -196,9 +218,8 @@ def _run(tmp_path, fault: str, guard: bool):
             procs["guard"] = graph.start([str(BIN / "torque_guard")], logs["guard"])
         else:  # straight to the effort controller, as franka.yaml sent it before the guard
             controller += ["-p", "topics.effort_commands:=/joint_group_effort_controller/commands"]
-        if fault == "silence":
-            procs["link"] = graph.start([sys.executable, "-c", RELAY], logs["link"])
-            controller += ["-p", "topics.joint_states:=/link/joint_states"]
+        procs["link"] = graph.start([sys.executable, "-c", RELAY], logs["link"])
+        controller += ["-p", "topics.joint_states:=/link/joint_states", "-p", "topics.wrench:=/link/wrench"]
         procs["controller"] = graph.start(controller, logs["controller"])
         _wait_log(tmp_path / "controller.log", "controller up", procs["controller"])
         if guard:
@@ -211,6 +232,9 @@ def _run(tmp_path, fault: str, guard: bool):
             "the controller's holding torque at the arm",
             procs.values(),
         )
+        for topic in ("/franka/joint_states", "/franka_robot_state_broadcaster/external_wrench_in_base_frame"):
+            readers = {i.node_name for i in operator.node.get_subscriptions_info_by_topic(topic)}
+            assert readers == {"joint_state_link"}, (topic, readers)  # the sim sends to the relay alone
         # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
         operator.wait(
             lambda: operator.pub_action.get_subscription_count() > 0,
