@@ -11,6 +11,7 @@
   <exec_depend>bresa_controller</exec_depend>
   <exec_depend>bresa_core</exec_depend>
   <exec_depend>bresa_msgs_py</exec_depend>
+  <exec_depend>bresa_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>  <!-- bench executor pings with the controller's joint state -->

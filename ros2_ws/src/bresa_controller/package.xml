@@ -9,6 +9,7 @@
 
   <exec_depend>bresa_core</exec_depend>
   <exec_depend>bresa_msgs_py</exec_depend>
+  <exec_depend>bresa_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -3,10 +3,11 @@
 <package format="3">
   <name>bresa_msgs_py</name>
   <version>0.1.0</version>
-  <description>The Bresa graph's contract: topic names, QoS and typed conversions on standard ROS 2 interfaces.</description>
+  <description>The Bresa graph's contract: topic names, QoS and typed conversions on bresa_interfaces and standard ROS 2 interfaces.</description>
   <maintainer email="bresa@example.org">Bresa developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>bresa_interfaces</exec_depend>  <!-- the events' typed messages -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -54,6 +54,36 @@ def test_every_hostile_message_is_rejected_by_its_readers_contract_but_what_it_t
             read(msg)
 
 
+@pytest.mark.parametrize(
+    "topic, taken",
+    [
+        ("/bresa/action", ()),
+        ("/bresa/critic", ()),
+        ("/bresa/reflex", ("huge", "oversized")),
+        ("/bresa/action_result", ()),
+    ],
+)
+def test_a_hostile_event_is_rejected_for_its_fields_not_only_its_stamp(topic, taken):
+    """Every variant's header stamp is not a time (a negative sec, or nanosec past 1e9). With a valid stamp in
+    its place, each typed event is still refused for its fields (the action by the controller's limits), but
+    for two reflexes of finite numbers: the contract bounds no reflex's values, and their seq (0, 2**64 - 1)
+    is none the agent sends (it counts from 1), so no action of its own is matched to them."""
+    from bresa_msgs_py.events import ActionLimits
+
+    _, type_name, *_ = next(t for t in TARGETS if t[0] == topic)
+    read = _reader(topic)
+    for variant in VARIANTS:
+        msg = hostile(_type(type_name), variant)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 1, 0
+        if variant.name in taken:
+            assert read(msg).seq in (0, 2**64 - 1)
+            continue
+        with pytest.raises((ContractError, ValueError)):
+            event = read(msg)
+            if topic == "/bresa/action":
+                ActionLimits().check(event)
+
+
 def test_every_field_of_a_hostile_message_holds_its_variants_value():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray

@@ -29,10 +29,10 @@ def listener():
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import Float64MultiArray
 
     from bresa_msgs_py.events import ActionCommand, ActionResult, ReflexEvent
     from bresa_msgs_py.qos import clock_qos, event_qos
+    from bresa_msgs_py.topics import message_type
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -40,14 +40,17 @@ def listener():
     seen = {"action": [], "reflex": [], "result": [], "clock_ns": []}
     executor = SingleThreadedExecutor(context=context)
     node.create_subscription(
-        Float64MultiArray, "/bresa/action", lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos()
+        message_type("action"), "/bresa/action", lambda m: seen["action"].append(ActionCommand.from_msg(m)), event_qos()
     )
     seen["controller_subs"] = [
         node.create_subscription(
-            Float64MultiArray, "/bresa/reflex", lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)), event_qos()
+            message_type("reflex"),
+            "/bresa/reflex",
+            lambda m: seen["reflex"].append(ReflexEvent.from_msg(m)),
+            event_qos(),
         ),
         node.create_subscription(
-            Float64MultiArray,
+            message_type("action_result"),
             "/bresa/action_result",
             lambda m: seen["result"].append(ActionResult.from_msg(m)),
             event_qos(),

@@ -74,9 +74,9 @@ class Operator:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray
 
         from bresa_msgs_py.qos import event_qos, stream_qos
+        from bresa_msgs_py.topics import message_type
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -85,8 +85,10 @@ class Operator:
         self.states: list[tuple[int, np.ndarray]] = []
         self.results: list = []
         self.node.create_subscription(JointState, "/joint_states", self._on_state, stream_qos(True, 10))
-        self.node.create_subscription(Float64MultiArray, "/bresa/action_result", self._on_result, event_qos())
-        self.pub_action = self.node.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+        self.node.create_subscription(
+            message_type("action_result"), "/bresa/action_result", self._on_result, event_qos()
+        )
+        self.pub_action = self.node.create_publisher(message_type("action"), "/bresa/action", event_qos())
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -232,9 +234,16 @@ def _run(tmp_path, fault: str, guard: bool):
             "the controller's holding torque at the arm",
             procs.values(),
         )
+
+        # the sim sends to the relay alone (once the test's node has discovered the controller's readers)
+        def readers(topic):
+            return {i.node_name for i in operator.node.get_subscriptions_info_by_topic(topic)}
+
+        operator.wait(
+            lambda: readers("/link/joint_states") and readers("/link/wrench"), 30.0, "the controller's readers"
+        )
         for topic in ("/franka/joint_states", "/franka_robot_state_broadcaster/external_wrench_in_base_frame"):
-            readers = {i.node_name for i in operator.node.get_subscriptions_info_by_topic(topic)}
-            assert readers == {"joint_state_link"}, (topic, readers)  # the sim sends to the relay alone
+            assert readers(topic) == {"joint_state_link"}, (topic, readers(topic))
         # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
         operator.wait(
             lambda: operator.pub_action.get_subscription_count() > 0,

@@ -116,7 +116,7 @@ def test_the_typed_interfaces_load_unsourced_from_the_python_path(install):
     site = install / "bresa_interfaces/lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "AMENT_PREFIX_PATH", "LD_LIBRARY_PATH")}
     env = {k: v for k, v in env.items() if k != "_ROS_WHEELS_BOOTSTRAP_COMPLETE"}  # (the wheels' own path, afresh)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="97", PYTHONPATH=str(site))
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=ros_domain(37), PYTHONPATH=str(site))
     proc = subprocess.run([sys.executable, "-c", ROUND_TRIP], capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["7", "0.62", "[0.002,", "0.0,", "300.0,", "650.0]", "fr3_link0", "2"]

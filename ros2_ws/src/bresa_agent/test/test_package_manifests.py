@@ -51,6 +51,7 @@ ROS = {
     "launch",
     "launch_ros",
     "rosidl_parser",
+    "bresa_interfaces",
     *PACKAGES,
 }
 
@@ -69,10 +70,10 @@ def imports(package: str) -> set[str]:
 
 
 BELOW = {
-    "bresa_msgs_py": set(),
-    "bresa_core": {"bresa_msgs_py"},
-    "bresa_controller": {"bresa_core", "bresa_msgs_py"},
-    "bresa_sim": {"bresa_core", "bresa_msgs_py"},
+    "bresa_msgs_py": {"bresa_interfaces"},
+    "bresa_core": {"bresa_msgs_py", "bresa_interfaces"},
+    "bresa_controller": {"bresa_core", "bresa_msgs_py", "bresa_interfaces"},
+    "bresa_sim": {"bresa_core", "bresa_msgs_py", "bresa_interfaces"},
     "bresa_agent": {"bresa_controller", "bresa_sim", "bresa_core", "bresa_msgs_py", "bresa_interfaces"},
 }
 """Each package's packages below it, the only ones its code and its tests may import (docs/architecture.md's

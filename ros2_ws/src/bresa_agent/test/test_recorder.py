@@ -37,6 +37,8 @@ def test_message_definition_is_rosbag2s_concatenation():
     assert msg_dependencies(files["pkg/Outer"], "pkg") == ["pkg/Inner", "std_msgs/Header"]
     real = message_definition("sensor_msgs/msg/JointState")
     assert real.count("MSG: ") == 2 and f"{sep}\nMSG: std_msgs/Header\n" in real and "float64[] position" in real
+    typed = message_definition("bresa_interfaces/msg/ActionResult")  # (the .msg above the generated package)
+    assert typed.startswith("# How action seq ended") and "uint8 REFLEX=2" in typed and typed.count("MSG: ") == 2
 
 
 class Publishers:
@@ -47,15 +49,17 @@ class Publishers:
         from geometry_msgs.msg import WrenchStamped
         from rclpy.node import Node
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray, String
+        from std_msgs.msg import Float64MultiArray
 
+        from bresa_msgs_py.events import CriticUpdate
         from bresa_msgs_py.qos import critic_qos, sensor_qos
+        from bresa_msgs_py.topics import message_type
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = Node("graph_launch_test_publisher", context=self.context)
-        self.critic = self.node.create_publisher(String, topics.critic, critic_qos())
-        self.critic.publish(String(data='{"path": "/tmp/q.pt", "version": 1}'))  # latched, before the recorder
+        self.critic = self.node.create_publisher(message_type("critic"), topics.critic, critic_qos())
+        self.critic.publish(CriticUpdate("/tmp/q.pt", 1, 5).to_msg())  # latched, before the recorder
         self.node.get_logger().info("hello recorder")
         self.joints = self.node.create_publisher(JointState, topics.joint_states, sensor_qos(10))
         self.wrench = self.node.create_publisher(WrenchStamped, topics.wrench, sensor_qos(10))
@@ -135,7 +139,7 @@ def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch)
     assert [m.header.stamp.sec for m in messages["/rec_test/joint_states"]] == list(range(5))
     assert [m.wrench.force.z for m in messages["/ft_sensor/wrench"]] == [0.0, -2.0, -4.0]
     assert [m.data for m in messages["/joint_group_effort_controller/commands"]] == [[float(i)] * 7 for i in range(4)]
-    assert [m.data for m in messages["/bresa/critic"]] == ['{"path": "/tmp/q.pt", "version": 1}']
+    assert [(m.path, m.version, m.header.stamp.nanosec) for m in messages["/bresa/critic"]] == [("/tmp/q.pt", 1, 5)]
     assert "hello recorder" in [m.msg for m in messages["/rosout"]]
     assert "/joint_states" not in messages  # renamed by topics.joint_states
 
@@ -147,6 +151,8 @@ def test_recorder_writes_every_topic_into_a_readable_mcap(tmp_path, monkeypatch)
     assert set(channels) == {t.name for t in graph_topics(topics)}
     joint_schema = summary.schemas[channels["/rec_test/joint_states"].schema_id]
     assert (joint_schema.name, joint_schema.encoding) == ("sensor_msgs/msg/JointState", "ros2msg")
+    critic_schema = summary.schemas[channels["/bresa/critic"].schema_id]
+    assert critic_schema.name == "bresa_interfaces/msg/CriticUpdate" and "uint64 version" in critic_schema.data.decode()
     assert "MSG: std_msgs/Header" in joint_schema.data.decode()
     assert channels["/ft_sensor/wrench"].message_encoding == "cdr"
     qos = channels["/bresa/critic"].metadata["offered_qos_profiles"]

@@ -44,7 +44,7 @@ import torch
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState as JointStateMsg
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from bresa_controller.controller_parameters import declare_parameters
@@ -76,7 +76,7 @@ from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
 from bresa_msgs_py.robot import EffortCommand, JointState, Wrench
 from bresa_msgs_py.stats import write_stats
 from bresa_msgs_py.throttle import Throttle
-from bresa_msgs_py.topics import TopicNames
+from bresa_msgs_py.topics import TopicNames, message_type
 
 DRY_RUN_TOPIC = "/bresa/controller/effort_dry_run"
 REHOLD_SERVICE = "/bresa_controller/rehold"
@@ -136,8 +136,8 @@ class ControllerNode(Node):
 
         self.pub_effort = self.create_publisher(Float64MultiArray, self.topics.effort_commands, sensor_qos())
         self.pub_dry = self.create_publisher(Float64MultiArray, DRY_RUN_TOPIC, sensor_qos()) if self.dry_run else None
-        self.pub_reflex = self.create_publisher(Float64MultiArray, self.topics.reflex, event_qos())
-        self.pub_result = self.create_publisher(Float64MultiArray, self.topics.action_result, event_qos())
+        self.pub_reflex = self.create_publisher(message_type("reflex"), self.topics.reflex, event_qos())
+        self.pub_result = self.create_publisher(message_type("action_result"), self.topics.action_result, event_qos())
         # the 1 kHz inputs and the actions on the hot loop (the main thread), in the order a wake-up hands
         # them out: the wrench and an action before the joint state, whose tick uses this tick's reading and
         # starts the action (on the executor thread, an action also cost the ticks the GIL for its dispatch)
@@ -147,11 +147,11 @@ class ControllerNode(Node):
         self.wrench_topic = self.hot.create_subscription(  # (its name as remapped: the diagnostics say that one)
             WrenchStamped, self.topics.wrench, self._on_wrench, sensor_qos(best_effort=prm.wrench_best_effort), raw=True
         ).topic_name
-        self.hot.create_subscription(Float64MultiArray, self.topics.action, self._on_action, event_qos())
+        self.hot.create_subscription(message_type("action"), self.topics.action, self._on_action, event_qos())
         self.hot.create_subscription(
             JointStateMsg, self.topics.joint_states, self._on_joint_state, sensor_qos(), raw=True
         )
-        self.create_subscription(String, self.topics.critic, self._on_critic, critic_qos())
+        self.create_subscription(message_type("critic"), self.topics.critic, self._on_critic, critic_qos())
         self.create_service(Trigger, REHOLD_SERVICE, self._on_rehold)
         self.create_service(Trigger, HOME_SERVICE, self._on_home)
         self.create_service(Trigger, TARE_SERVICE, self._on_tare)
@@ -489,7 +489,9 @@ class ControllerNode(Node):
         rows = np.array([segment_row(**vars(seg)) for seg in segments]).reshape(-1, SEGMENT_WIDTH)
         state = self.controller.state if self.controller is not None else np.zeros(12)
         self.pub_result.publish(
-            ActionResult(seq, executed, state.copy(), cost, success, reason, minor_steps, error, rows).to_msg()
+            ActionResult(
+                seq, executed, state.copy(), cost, success, reason, minor_steps, error, rows, time.time_ns()
+            ).to_msg()
         )
 
     def _command(self, tau: np.ndarray) -> None:

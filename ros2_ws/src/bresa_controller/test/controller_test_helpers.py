@@ -57,11 +57,15 @@ def probe_node():
 
     from bresa_msgs_py.events import ActionResult
     from bresa_msgs_py.qos import event_qos, sensor_qos
+    from bresa_msgs_py.topics import message_type
 
     node = Node("probe")
     probe = SimpleNamespace(node=node, results=[], commands=[])
     node.create_subscription(
-        Float64MultiArray, "/bresa/action_result", lambda m: probe.results.append(ActionResult.from_msg(m)), event_qos()
+        message_type("action_result"),
+        "/bresa/action_result",
+        lambda m: probe.results.append(ActionResult.from_msg(m)),
+        event_qos(),
     )
     node.create_subscription(
         Float64MultiArray,
@@ -71,7 +75,7 @@ def probe_node():
     )
     probe.js = node.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
     probe.wrench = node.create_publisher(WrenchStamped, "/ft_sensor/wrench", sensor_qos())
-    probe.action = node.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
+    probe.action = node.create_publisher(message_type("action"), "/bresa/action", event_qos())
     return probe
 
 

@@ -28,13 +28,14 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
     from rclpy.node import Node
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState as JointStateMsg
-    from std_msgs.msg import Float64MultiArray, String
+    from std_msgs.msg import Float64MultiArray
 
     from bresa_controller.controller_node import ControllerNode
     from bresa_core.robot_model import HOME_POSTURE
     from bresa_msgs_py.events import ActionResult, CriticUpdate
     from bresa_msgs_py.qos import critic_qos, event_qos, sensor_qos
     from bresa_msgs_py.robot import JointState
+    from bresa_msgs_py.topics import message_type
 
     # a loaded 2-core machine can take tens of ms from publish to callback: a 0.25 s limit for the test
     rclpy.init(
@@ -65,14 +66,14 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
             sensor_qos(),
         )
         probe.create_subscription(
-            Float64MultiArray,
+            message_type("action_result"),
             "/bresa/action_result",
             lambda m: got["result"].append(ActionResult.from_msg(m)),
             event_qos(),
         )
         pub_js = probe.create_publisher(JointStateMsg, "/joint_states", sensor_qos())
-        pub_action = probe.create_publisher(Float64MultiArray, "/bresa/action", event_qos())
-        pub_critic = probe.create_publisher(String, "/bresa/critic", critic_qos())
+        pub_action = probe.create_publisher(message_type("action"), "/bresa/action", event_qos())
+        pub_critic = probe.create_publisher(message_type("critic"), "/bresa/critic", critic_qos())
         executor = SingleThreadedExecutor()
         executor.add_node(controller)
         executor.add_node(probe)
@@ -129,7 +130,7 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         from bresa_msgs_py.events import ActionCommand
 
         bad = ActionCommand(7, np.array([0.01, 0.0]), 500.0, 500.0, False).to_msg()
-        bad.data[3] = 5000.0  # K1 out of range
+        bad.k1 = 5000.0  # K1 out of range
         pub_action.publish(bad)
         assert spin_until(executor, hot=controller.hot, predicate=lambda: any(r.seq == 7 for r in got["result"]))
         result = [r for r in got["result"] if r.seq == 7][0]
@@ -166,7 +167,7 @@ def test_faults_are_rejected_and_the_pose_held(critic_file, tmp_path):
         pub_js.publish(state())
         assert spin_until(executor, hot=controller.hot, predicate=lambda: controller.run is not None)  # it runs
         malformed = ActionCommand(20, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg()
-        malformed.data[3] = float("nan")
+        malformed.k1 = float("nan")
         for stray in (ActionCommand(20, np.array([0.02, 0.0]), 500.0, 500.0, False).to_msg(), malformed):
             pub_action.publish(stray)  # its seq again: no "rejected" answers it, and action 20 goes on
         spin_until(executor, hot=controller.hot, predicate=lambda: False, timeout=0.5)

@@ -16,15 +16,14 @@ def test_an_action_before_the_first_critic_waits_for_it_or_is_rejected_after_cri
     rejected saying so; an action whose critic comes while it waits runs (the critic and the actions come on
     different threads, in no fixed order: a loaded machine once delivered the agent's first critic after its
     first action)."""
-    from std_msgs.msg import String
-
     from bresa_msgs_py.events import ActionCommand, CriticUpdate
     from bresa_msgs_py.qos import critic_qos
+    from bresa_msgs_py.topics import message_type
 
     with controller_in_process(
         ros_domain(14), "max_state_age:=0.0", "eps_safe:=1.0", "critic_wait:=0.3", "action_time:=10.0"
     ) as (controller, p, executor):
-        pub_critic = p.node.create_publisher(String, "/bresa/critic", critic_qos())
+        pub_critic = p.node.create_publisher(message_type("critic"), "/bresa/critic", critic_qos())
         tick = Ticker(controller, executor, p).until
 
         def result(seq):

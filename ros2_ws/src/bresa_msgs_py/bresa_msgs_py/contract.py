@@ -15,7 +15,7 @@ import numpy as np
 
 NS_PER_S = 1_000_000_000
 MAX_EXACT_INT = 2**53
-"""Integers up to here survive a round trip through float64 (Float64MultiArray data)."""
+"""Integers up to here survive a round trip through float64 (a number in a float64 array)."""
 MAX_STAMP_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 """The last instant builtin_interfaces/Time (int32 sec, uint32 nanosec) can hold."""
 
@@ -67,7 +67,7 @@ def real(name: str, value: Any) -> float:
 
 
 def count(name: str, value: Any, upper: int = MAX_EXACT_INT) -> int:
-    """``value`` as an int in [0, upper]; integral floats (from Float64MultiArray data) are accepted."""
+    """``value`` as an int in [0, upper]; integral floats (from a float64 array) are accepted."""
     value = _plain(value)
     if isinstance(value, float) and math.isfinite(value) and value.is_integer():
         value = int(value)
@@ -79,7 +79,7 @@ def count(name: str, value: Any, upper: int = MAX_EXACT_INT) -> int:
 
 
 def flag(name: str, value: Any) -> bool:
-    """``value`` as a bool; 0.0 and 1.0 (from Float64MultiArray data) are accepted."""
+    """``value`` as a bool; 0.0 and 1.0 (from a float64 array) are accepted."""
     value = _plain(value)
     if isinstance(value, bool):
         return value

@@ -1,47 +1,44 @@
 """The events between the agent and the controller: action, reflex, action result and critic update.
 
-Encoding. ActionCommand, ReflexEvent and ActionResult are numeric, so they travel as
-std_msgs/Float64MultiArray with a labelled layout: ``layout.dim[i]`` is one field, ``label`` its name,
-``size`` (= ``stride``) its number of values, in a fixed order, ``data_offset`` 0, and ``data`` the
-fields' values concatenated. ``ros2 topic echo`` then shows every field by name, the message costs no
-JSON parsing in the controller's callback, and ``from_msg`` rejects a message whose labels or sizes are
-not exactly the expected ones (for example a ReflexEvent published on the action topic).
-Integers (seq, counts, the reason's index in REASONS) are exact in float64 up to 2**53, bools are 0/1,
-and a stamp is the pair [sec, nanosec] of builtin_interfaces/Time (ns since the epoch exceed 2**53).
-ActionResult's error text rides in the label of a last, zero-size dimension: ``"error:" + text``.
-CriticUpdate carries a path, not numbers: std_msgs/String with JSON ``{"path": ..., "version": ...}``.
+Encoding. Each travels as its typed message of ``bresa_interfaces`` (ros2_ws/src/bresa_interfaces/msg:
+ActionCommand, ReflexEvent, ActionResult, CriticUpdate), so ``ros2 topic echo`` and ``ros2 interface
+show`` show every field by name and a C++ node or any typed subscriber can use them. The dataclasses
+here are the one place that converts: ``to_msg()`` builds the message (with copies of the arrays, which
+are read-only here), ``from_msg()`` reads one back and checks it as the constructor does, raising
+ContractError naming the field (a message of another type, a non-finite value, a count out of range, a
+stamp that is not a time, a segment list that is not whole rows). Each message's ``header.stamp`` is the dataclass's ``stamp_ns`` (0: not stamped; ReflexEvent
+always is: the agent measures the reflex latency from it).
 
-Field orders (label: size):
-- ActionCommand: seq:1, dp:2, K1:1, K2:1, recovery:1, segment_every:1
-- ReflexEvent: seq:1, risk:1, minor_action:4, executed_action:4, stamp:2
-- ActionResult: seq:1, executed_action:4, state:12, cost:1, success:1, reason:1, minor_steps:1,
-  segments:35k, then error:0
+ActionResult's ``reason`` travels as its index in REASONS, the message's constants (TARGET_REACHED=0 ...
+REJECTED=6); its ``segments`` are k rows of SEGMENT_FIELDS, flattened (k may be 0): the action's
+execution in stretches of ``segment_every`` minor actions, as the control loop records them for Q_risk
+(``agent.segment_every``).
 
-``segments`` holds k rows of SEGMENT_FIELDS (k may be 0): the action's execution in stretches of
-``segment_every`` minor actions, as the control loop records them for Q_risk (``agent.segment_every``).
-
-The contract checks what holds for every task (finite, lengths, seq >= 0, known reason); the task's
+The contract checks what holds for every task (finite, lengths, counts, known reason); the task's
 limits on an action (step size, stiffness range) are ActionLimits, which the controller applies.
+The message classes are imported when a message is built or read, so the dataclasses work without
+ROS (bresa_interfaces is built by ``make build``; docs/interfaces.md).
 """
 
 from __future__ import annotations
 
+import array
 import enum
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from bresa_msgs_py.contract import (
     MAX_STAMP_NS,
-    NS_PER_S,
     ContractError,
     Record,
     count,
     flag,
+    from_stamp,
     real,
     require_type,
     text,
+    to_stamp,
     vector,
 )
 
@@ -51,20 +48,13 @@ STATE_DIM = 12
 """The state s the safety critic Q_risk reads."""
 REASONS: tuple[str, ...] = ("target_reached", "timeout", "reflex", "violation", "success", "error", "rejected")
 """Why an action ended: the control loop's end reasons, then "error" (it failed) and "rejected"
-(the controller refused the command, e.g. outside ActionLimits). ActionResult sends the index."""
-ERROR_LABEL = "error:"
+(the controller refused the command, e.g. outside ActionLimits). ActionResult sends the index, which is
+the message's constant of the same name in capitals."""
+UINT32_MAX = 2**32 - 1
+UINT64_MAX = 2**64 - 1
+PATH_MAX = 4096
+"""Bytes of a file path, its NUL included, on Linux: a CriticUpdate's path must be shorter."""
 
-ACTION_FIELDS = (("seq", 1), ("dp", 2), ("K1", 1), ("K2", 1), ("recovery", 1), ("segment_every", 1))
-REFLEX_FIELDS = (("seq", 1), ("risk", 1), ("minor_action", ACTION_DIM), ("executed_action", ACTION_DIM), ("stamp", 2))
-RESULT_FIELDS = (
-    ("seq", 1),
-    ("executed_action", ACTION_DIM),
-    ("state", STATE_DIM),
-    ("cost", 1),
-    ("success", 1),
-    ("reason", 1),
-    ("minor_steps", 1),
-)
 SEGMENT_FIELDS = (
     ("state", STATE_DIM),
     ("minor_action", ACTION_DIM),
@@ -81,50 +71,10 @@ _SEGMENT_FLAGS = (28, 29, 30)
 """Columns of cost, success and continued in a segment row."""
 
 
-def _pack(fields: tuple[tuple[str, int], ...], values: list[list[float]], extra_labels: tuple[str, ...] = ()):
-    """A Float64MultiArray with one labelled dimension per field, then zero-size ``extra_labels``."""
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size) for label, size in fields]
-    msg.layout.dim += [MultiArrayDimension(label=label, size=0, stride=0) for label in extra_labels]
-    msg.data = [float(v) for field in values for v in field]
+def _stamped(msg, stamp_ns: int):
+    """``msg`` with ``header.stamp`` set to ``stamp_ns``."""
+    msg.header.stamp = to_stamp(stamp_ns)
     return msg
-
-
-def _unpack(
-    msg, fields: tuple[tuple[str, int], ...], kind: str, n_extra: int = 0, rows: tuple[str, int] | None = None
-) -> dict[str, np.ndarray]:
-    """The fields of a labelled Float64MultiArray; ContractError unless its layout is exactly ``fields``,
-    then (with ``rows`` = (label, width)) one dimension of any multiple of ``width`` values, returned as
-    (k, width), then ``n_extra`` labels."""
-    from std_msgs.msg import Float64MultiArray
-
-    require_type(msg, Float64MultiArray)
-    got = [(d.label, d.size) for d in msg.layout.dim]
-    n_fields = len(fields) + (rows is not None)
-    expected = list(fields) + ([(rows[0], f"{rows[1]}k")] if rows is not None else [])
-    if len(got) != n_fields + n_extra or got[: len(fields)] != list(fields):
-        raise ContractError(f"{kind} layout must be {expected} (+{n_extra} labels), got {got}")
-    sizes = [size for _, size in fields]
-    if rows is not None:
-        label, size = got[len(fields)]
-        if label != rows[0] or size % rows[1]:
-            raise ContractError(f"{kind} layout must be {expected} (+{n_extra} labels), got {got}")
-        sizes.append(size)
-    if msg.layout.data_offset != 0:
-        raise ContractError(f"{kind} layout.data_offset must be 0, got {msg.layout.data_offset}")
-    total = sum(sizes)
-    if len(msg.data) != total:
-        raise ContractError(f"{kind} data must have {total} values, got {len(msg.data)}")
-    data = np.asarray(msg.data, dtype=np.float64)
-    out, start = {}, 0
-    for label, size in fields:
-        out[label] = data[start : start + size]
-        start += size
-    if rows is not None:
-        out[rows[0]] = data[start : start + sizes[-1]].reshape(-1, rows[1])
-    return out
 
 
 def segment_rows(name: str, value) -> np.ndarray:
@@ -168,7 +118,7 @@ def segment_row(state, minor_action, next_state, cost: bool, success: bool, next
 
 @dataclass(frozen=True, eq=False)
 class ActionCommand(Record):
-    """One high-level action a, agent -> controller on /bresa/action."""
+    """One high-level action a, agent -> controller on /bresa/action (bresa_interfaces/ActionCommand)."""
 
     seq: int
     """The action's number; the controller echoes it in ReflexEvent and ActionResult."""
@@ -182,14 +132,17 @@ class ActionCommand(Record):
     """True when a comes from the recovery policy pi_rec rather than the task policy."""
     segment_every: int = 0
     """Report the execution in segments of this many minor actions in the ActionResult (0: none)."""
+    stamp_ns: int = 0
+    """When the agent decided, ns since the clock's epoch (0: not stamped)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "seq", count("seq", self.seq))
+        object.__setattr__(self, "seq", count("seq", self.seq, UINT64_MAX))
         object.__setattr__(self, "dp", vector("dp", self.dp, 2))
         object.__setattr__(self, "K1", real("K1", self.K1))
         object.__setattr__(self, "K2", real("K2", self.K2))
         object.__setattr__(self, "recovery", flag("recovery", self.recovery))
         object.__setattr__(self, "segment_every", count("segment_every", self.segment_every, 1_000_000))
+        object.__setattr__(self, "stamp_ns", count("stamp_ns", self.stamp_ns, MAX_STAMP_NS))
 
     @property
     def action(self) -> np.ndarray:
@@ -197,36 +150,39 @@ class ActionCommand(Record):
         return np.array([*self.dp, self.K1, self.K2])
 
     def to_msg(self):
-        return _pack(
-            ACTION_FIELDS,
-            [[self.seq], self.dp.tolist(), [self.K1], [self.K2], [float(self.recovery)], [self.segment_every]],
+        from bresa_interfaces.msg import ActionCommand as Msg
+
+        msg = Msg(
+            seq=self.seq,
+            dp=self.dp.copy(),
+            k1=self.K1,
+            k2=self.K2,
+            recovery=self.recovery,
+            segment_every=self.segment_every,
         )
+        return _stamped(msg, self.stamp_ns)
 
     @classmethod
     def from_msg(cls, msg) -> "ActionCommand":
-        f = _unpack(msg, ACTION_FIELDS, "ActionCommand")
-        return cls(
-            count("seq", f["seq"][0]),
-            f["dp"],
-            f["K1"][0],
-            f["K2"][0],
-            flag("recovery", f["recovery"][0]),
-            count("segment_every", f["segment_every"][0], 1_000_000),
-        )
+        from bresa_interfaces.msg import ActionCommand as Msg
+
+        require_type(msg, Msg)
+        return cls(msg.seq, msg.dp, msg.k1, msg.k2, msg.recovery, msg.segment_every, from_stamp(msg.header.stamp))
 
     @staticmethod
     def seq_of_rejected(msg) -> int:
-        """The seq to answer a message that ``from_msg`` rejected with: its first value if that is a valid
-        seq, else 0 (the agent then sees a rejection of no action of its own and times out on its one)."""
+        """The seq to answer a message that ``from_msg`` rejected with: its ``seq`` if that is a valid one,
+        else 0 (the agent then sees a rejection of no action of its own and times out on its one)."""
         try:
-            return count("seq", msg.data[0])
-        except (ContractError, IndexError, TypeError, AttributeError):
+            return count("seq", msg.seq, UINT64_MAX)
+        except (ContractError, AttributeError):
             return 0
 
 
 @dataclass(frozen=True, eq=False)
 class ReflexEvent(Record):
-    """The reflex fired on action ``seq``: controller -> agent on /bresa/reflex (Algorithm 1, line 12)."""
+    """The reflex fired on action ``seq``: controller -> agent on /bresa/reflex (Algorithm 1, line 12;
+    bresa_interfaces/ReflexEvent)."""
 
     seq: int
     """The ActionCommand whose minor action tripped the reflex."""
@@ -240,32 +196,35 @@ class ReflexEvent(Record):
     """When the reflex fired, ns since the clock's epoch."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "seq", count("seq", self.seq))
+        object.__setattr__(self, "seq", count("seq", self.seq, UINT64_MAX))
         object.__setattr__(self, "risk", real("risk", self.risk))
         object.__setattr__(self, "minor_action", vector("minor_action", self.minor_action, ACTION_DIM))
         object.__setattr__(self, "executed_action", vector("executed_action", self.executed_action, ACTION_DIM))
         object.__setattr__(self, "stamp_ns", count("stamp_ns", self.stamp_ns, MAX_STAMP_NS))
 
     def to_msg(self):
-        sec, nanosec = divmod(self.stamp_ns, NS_PER_S)
-        return _pack(
-            REFLEX_FIELDS,
-            [[self.seq], [self.risk], self.minor_action.tolist(), self.executed_action.tolist(), [sec, nanosec]],
+        from bresa_interfaces.msg import ReflexEvent as Msg
+
+        msg = Msg(
+            seq=self.seq,
+            risk=self.risk,
+            minor_action=self.minor_action.copy(),
+            executed_action=self.executed_action.copy(),
         )
+        return _stamped(msg, self.stamp_ns)
 
     @classmethod
     def from_msg(cls, msg) -> "ReflexEvent":
-        f = _unpack(msg, REFLEX_FIELDS, "ReflexEvent")
-        sec = count("stamp.sec", f["stamp"][0], MAX_STAMP_NS // NS_PER_S)
-        nanosec = count("stamp.nanosec", f["stamp"][1], NS_PER_S - 1)
-        return cls(
-            count("seq", f["seq"][0]), f["risk"][0], f["minor_action"], f["executed_action"], sec * NS_PER_S + nanosec
-        )
+        from bresa_interfaces.msg import ReflexEvent as Msg
+
+        require_type(msg, Msg)
+        return cls(msg.seq, msg.risk, msg.minor_action, msg.executed_action, from_stamp(msg.header.stamp))
 
 
 @dataclass(frozen=True, eq=False)
 class ActionResult(Record):
-    """How action ``seq`` ended: controller -> agent on /bresa/action_result (Algorithm 1, lines 13-16)."""
+    """How action ``seq`` ended: controller -> agent on /bresa/action_result (Algorithm 1, lines 13-16;
+    bresa_interfaces/ActionResult)."""
 
     seq: int
     """The ActionCommand this answers."""
@@ -285,9 +244,11 @@ class ActionResult(Record):
     """What went wrong, for reason "error" or "rejected"; free text."""
     segments: np.ndarray = field(default_factory=lambda: np.zeros((0, SEGMENT_WIDTH)))
     """(k, SEGMENT_WIDTH) rows of SEGMENT_FIELDS, when the command asked for ``segment_every`` > 0."""
+    stamp_ns: int = 0
+    """When the action ended, ns since the clock's epoch (0: not stamped)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "seq", count("seq", self.seq))
+        object.__setattr__(self, "seq", count("seq", self.seq, UINT64_MAX))
         object.__setattr__(self, "executed_action", vector("executed_action", self.executed_action, ACTION_DIM))
         object.__setattr__(self, "segments", segment_rows("segments", self.segments))
         object.__setattr__(self, "state", vector("state", self.state, STATE_DIM))
@@ -297,8 +258,9 @@ class ActionResult(Record):
         if reason not in REASONS:
             raise ContractError(f"reason must be one of {REASONS}, got {self.reason!r}")
         object.__setattr__(self, "reason", reason)
-        object.__setattr__(self, "minor_steps", count("minor_steps", self.minor_steps))
+        object.__setattr__(self, "minor_steps", count("minor_steps", self.minor_steps, UINT32_MAX))
         object.__setattr__(self, "error", text("error", self.error))
+        object.__setattr__(self, "stamp_ns", count("stamp_ns", self.stamp_ns, MAX_STAMP_NS))
 
     @property
     def done(self) -> bool:
@@ -306,73 +268,66 @@ class ActionResult(Record):
         return self.cost or self.success
 
     def to_msg(self):
-        values = [
-            [self.seq],
-            self.executed_action.tolist(),
-            self.state.tolist(),
-            [float(self.cost)],
-            [float(self.success)],
-            [REASONS.index(self.reason)],
-            [self.minor_steps],
-            self.segments.reshape(-1).tolist(),
-        ]
-        return _pack((*RESULT_FIELDS, ("segments", self.segments.size)), values, (ERROR_LABEL + self.error,))
+        from bresa_interfaces.msg import ActionResult as Msg
+
+        msg = Msg(seq=self.seq, executed_action=self.executed_action.copy(), state=self.state.copy(), cost=self.cost)
+        msg.success, msg.reason, msg.minor_steps = self.success, REASONS.index(self.reason), self.minor_steps
+        msg.error = self.error
+        msg.segments = array.array("d", self.segments.tobytes())
+        return _stamped(msg, self.stamp_ns)
 
     @classmethod
     def from_msg(cls, msg) -> "ActionResult":
-        f = _unpack(msg, RESULT_FIELDS, "ActionResult", n_extra=1, rows=("segments", SEGMENT_WIDTH))
-        error_label = msg.layout.dim[-1].label
-        if not error_label.startswith(ERROR_LABEL) or msg.layout.dim[-1].size != 0:
-            raise ContractError(
-                f"ActionResult's last dim must be a zero-size {ERROR_LABEL!r} label, "
-                f"got {error_label!r} of size {msg.layout.dim[-1].size}"
-            )
-        reason = count("reason", f["reason"][0], len(REASONS) - 1)
+        from bresa_interfaces.msg import ActionResult as Msg
+
+        require_type(msg, Msg)
+        reason = count("reason", msg.reason, len(REASONS) - 1)
+        segments = np.frombuffer(msg.segments, dtype=np.float64)
+        if segments.size % SEGMENT_WIDTH:
+            raise ContractError(f"segments must be rows of {SEGMENT_WIDTH} numbers, got {segments.size} numbers")
         return cls(
-            count("seq", f["seq"][0]),
-            f["executed_action"],
-            f["state"],
-            flag("cost", f["cost"][0]),
-            flag("success", f["success"][0]),
+            msg.seq,
+            msg.executed_action,
+            msg.state,
+            msg.cost,
+            msg.success,
             REASONS[reason],
-            count("minor_steps", f["minor_steps"][0]),
-            error_label[len(ERROR_LABEL) :],
-            f["segments"],
+            msg.minor_steps,
+            msg.error,
+            segments,
+            from_stamp(msg.header.stamp),
         )
 
 
 @dataclass(frozen=True, eq=False)
 class CriticUpdate(Record):
-    """A new Q_risk checkpoint, agent -> controller on /bresa/critic <-> std_msgs/String JSON."""
+    """A new Q_risk checkpoint, agent -> controller on /bresa/critic (bresa_interfaces/CriticUpdate)."""
 
     path: str
-    """The checkpoint file, readable by the controller."""
+    """The checkpoint file, readable by the controller (shorter than PATH_MAX bytes)."""
     version: int
     """Increases with each update; the controller ignores one not newer than what it runs."""
+    stamp_ns: int = 0
+    """When the critic was exported, ns since the clock's epoch (0: not stamped)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", text("path", self.path, allow_empty=False))
+        if len(self.path.encode(errors="surrogatepass")) >= PATH_MAX:
+            raise ContractError(f"path must be shorter than {PATH_MAX} bytes, got {self.path!r}")
         object.__setattr__(self, "version", count("version", self.version, 2**63 - 1))
+        object.__setattr__(self, "stamp_ns", count("stamp_ns", self.stamp_ns, MAX_STAMP_NS))
 
     def to_msg(self):
-        from std_msgs.msg import String
+        from bresa_interfaces.msg import CriticUpdate as Msg
 
-        return String(data=json.dumps({"path": self.path, "version": self.version}))
+        return _stamped(Msg(path=self.path, version=self.version), self.stamp_ns)
 
     @classmethod
     def from_msg(cls, msg) -> "CriticUpdate":
-        from std_msgs.msg import String
+        from bresa_interfaces.msg import CriticUpdate as Msg
 
-        require_type(msg, String)
-        try:
-            payload = json.loads(msg.data)
-        except (ValueError, RecursionError) as exc:  # (JSONDecodeError is a ValueError; RecursionError: nesting)
-            raise ContractError(f"CriticUpdate data must be JSON, got {msg.data[:200]!r}") from exc
-        if not isinstance(payload, dict) or set(payload) != {"path", "version"}:
-            raise ContractError(f"CriticUpdate data must be an object with keys path and version, got {msg.data!r}")
-        if isinstance(payload["version"], float):
-            raise ContractError(f"version must be an integer, got {payload['version']!r}")
-        return cls(payload["path"], payload["version"])
+        require_type(msg, Msg)
+        return cls(msg.path, msg.version, from_stamp(msg.header.stamp))
 
 
 @dataclass(frozen=True)

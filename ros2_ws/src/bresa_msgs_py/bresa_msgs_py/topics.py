@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import re
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -21,6 +22,25 @@ CLOCK = "/clock"
 PARAMETER_PREFIX = "topics"
 _TOPIC_NAME = re.compile(r"^(~/|/)?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 """A ROS 2 topic name: absolute, relative or private (``~/``), tokens of alphanumerics and ``_``."""
+
+
+TOPIC_TYPES = {
+    "joint_states": "sensor_msgs/msg/JointState",
+    "wrench": "geometry_msgs/msg/WrenchStamped",
+    "effort_commands": "std_msgs/msg/Float64MultiArray",
+    "action": "bresa_interfaces/msg/ActionCommand",
+    "reflex": "bresa_interfaces/msg/ReflexEvent",
+    "action_result": "bresa_interfaces/msg/ActionResult",
+    "critic": "bresa_interfaces/msg/CriticUpdate",
+    "clock": "rosgraph_msgs/msg/Clock",
+}
+"""The message type of every topic, by key (``bresa_msgs_py.robot`` and ``.events`` convert them)."""
+
+
+def message_type(key: str):
+    """The message class of topic ``key`` (imported now: the ROS message packages are needed here)."""
+    package, kind, name = TOPIC_TYPES[key].split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 TOPIC_DESCRIPTIONS = {
@@ -47,13 +67,13 @@ class TopicNames:
     effort_commands: str = EFFORT_COMMANDS
     """std_msgs/Float64MultiArray, controller -> JointGroupEffortController or sim."""
     action: str = ACTION
-    """ActionCommand, agent -> controller."""
+    """bresa_interfaces/ActionCommand, agent -> controller."""
     reflex: str = REFLEX
-    """ReflexEvent, controller -> agent."""
+    """bresa_interfaces/ReflexEvent, controller -> agent."""
     action_result: str = ACTION_RESULT
-    """ActionResult, controller -> agent."""
+    """bresa_interfaces/ActionResult, controller -> agent."""
     critic: str = CRITIC
-    """CriticUpdate, agent -> controller (latched)."""
+    """bresa_interfaces/CriticUpdate, agent -> controller (latched)."""
     clock: str = CLOCK
     """rosgraph_msgs/Clock, sim -> all (use_sim_time)."""
 

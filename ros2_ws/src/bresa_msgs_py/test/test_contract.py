@@ -93,20 +93,18 @@ def test_stamp_rejects():
 
 
 def test_a_rejection_of_a_huge_value_says_so_in_a_short_message():
-    """A hostile message's value can be many kilobytes (a layout of a hundred long labels); the nodes log
-    each rejection, so the message is cut, saying how long it was, and survives a pickle round trip."""
+    """A hostile message's value can be many kilobytes (a 10,000-character path); the nodes log each
+    rejection, so the message is cut, saying how long it was, and survives a pickle round trip."""
     import pickle
 
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
+    from bresa_interfaces.msg import CriticUpdate as CriticUpdateMsg
     from bresa_msgs_py.contract import MESSAGE_MAX, ContractError
-    from bresa_msgs_py.events import ActionCommand
+    from bresa_msgs_py.events import CriticUpdate
 
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label="x" * 100, size=1, stride=1) for _ in range(100)]
+    msg = CriticUpdateMsg(path="x" * 10_000, version=1)
     with pytest.raises(ContractError) as caught:
-        ActionCommand.from_msg(msg)
+        CriticUpdate.from_msg(msg)
     text = str(caught.value)
-    assert text.startswith("ActionCommand layout must be") and len(text) < MESSAGE_MAX + 32
+    assert text.startswith("path must be shorter than 4096 bytes") and len(text) < MESSAGE_MAX + 32
     assert text.endswith(" characters)")
     assert str(pickle.loads(pickle.dumps(caught.value))) == text

@@ -22,17 +22,16 @@ PUBLISHER = textwrap.dedent("""
     import sys, time
     import rclpy
     from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray, String
     from bresa_msgs_py.events import ActionCommand, CriticUpdate
     from bresa_msgs_py.qos import critic_qos, event_qos
-    from bresa_msgs_py.topics import TopicNames
+    from bresa_msgs_py.topics import TopicNames, message_type
 
     rclpy.init()
     node = Node("contract_test_publisher")
     names = TopicNames.from_parameters(dict(arg.split("=", 1) for arg in sys.argv[1:]))
-    critic = node.create_publisher(String, names.critic, critic_qos())
+    critic = node.create_publisher(message_type("critic"), names.critic, critic_qos())
     critic.publish(CriticUpdate("/tmp/q_risk_v3.pt", 3).to_msg())
-    action = node.create_publisher(Float64MultiArray, names.action, event_qos())
+    action = node.create_publisher(message_type("action"), names.action, event_qos())
     deadline = time.monotonic() + 8.0
     while action.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -55,11 +54,10 @@ def test_action_command_crosses_processes_intact(monkeypatch):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from std_msgs.msg import Float64MultiArray, String
 
     from bresa_msgs_py.events import ActionCommand, CriticUpdate
     from bresa_msgs_py.qos import critic_qos, event_qos
-    from bresa_msgs_py.topics import TopicNames
+    from bresa_msgs_py.topics import TopicNames, message_type
 
     env = {
         "ROS_DOMAIN_ID": DOMAIN_ID,
@@ -81,7 +79,7 @@ def test_action_command_crosses_processes_intact(monkeypatch):
         executor.add_node(node)
         actions, critics = [], []
         node.create_subscription(
-            Float64MultiArray, names.action, lambda m: actions.append(ActionCommand.from_msg(m)), event_qos()
+            message_type("action"), names.action, lambda m: actions.append(ActionCommand.from_msg(m)), event_qos()
         )
 
         publisher = subprocess.Popen(
@@ -95,7 +93,9 @@ def test_action_command_crosses_processes_intact(monkeypatch):
         assert spin_until(executor, lambda: actions or publisher.poll() is not None, 8.0), "no ActionCommand"
         assert publisher.poll() is None, publisher.communicate()[1]
         # join the critic topic late: TRANSIENT_LOCAL must hand over the update published before
-        node.create_subscription(String, names.critic, lambda m: critics.append(CriticUpdate.from_msg(m)), critic_qos())
+        node.create_subscription(
+            message_type("critic"), names.critic, lambda m: critics.append(CriticUpdate.from_msg(m)), critic_qos()
+        )
         assert spin_until(executor, lambda: critics, 5.0), "late joiner missed the latched CriticUpdate"
     finally:
         if publisher is not None:

@@ -29,6 +29,7 @@ from bresa_agent.faults.hostile import VARIANTS, hostile
 from bresa_msgs_py import qos
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.robot import EffortCommand
+from bresa_msgs_py.topics import message_type
 
 TORQUE_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 """Nm, the FR3's joint torque limits (``bresa_core.robot_model.TORQUE_LIMITS``)."""
@@ -122,12 +123,12 @@ def _actions(node, actions: list) -> int:
 
     if not actions:
         return 0
-    pub = node.create_publisher(_type("std_msgs/msg/Float64MultiArray"), "/bresa/action", qos.event_qos())
+    pub = node.create_publisher(message_type("action"), "/bresa/action", qos.event_qos())
     deadline = time.monotonic() + 10.0
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
     for seq, dx, dy, k1, k2 in actions:
-        pub.publish(ActionCommand(int(seq), np.array([dx, dy]), k1, k2, False).to_msg())
+        pub.publish(ActionCommand(int(seq), np.array([dx, dy]), k1, k2, False, 0, time.time_ns()).to_msg())
     time.sleep(0.5)  # (delivered)
     return len(actions)
 
@@ -138,10 +139,10 @@ def _critic_updates(node, updates: list) -> int:
 
     if not updates:
         return 0
-    pub = node.create_publisher(_type("std_msgs/msg/String"), "/bresa/critic", qos.critic_qos())
+    pub = node.create_publisher(message_type("critic"), "/bresa/critic", qos.critic_qos())
     time.sleep(1.0)
     for path, version in updates:
-        pub.publish(CriticUpdate(path, int(version)).to_msg())
+        pub.publish(CriticUpdate(path, int(version), time.time_ns()).to_msg())
         time.sleep(1.0)  # (latched, KEEP_LAST 1: one at a time)
     return len(updates)
 

@@ -37,7 +37,6 @@ import rclpy
 from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from bresa_agent.config import ConfigError
@@ -52,7 +51,7 @@ from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import declare_table, require_declared
 from bresa_msgs_py.qos import critic_qos, event_qos
 from bresa_msgs_py.shutdown import shutdown_rclpy
-from bresa_msgs_py.topics import TopicNames
+from bresa_msgs_py.topics import TopicNames, message_type
 from bresa_sim.cmdp import EpisodeNotStarted, ReflexSetting
 from bresa_sim.maze import MazeConfig, MazeLayout
 from bresa_sim.maze.env import ACTION_FIELDS, maze_reward, maze_spaces
@@ -124,11 +123,11 @@ class GraphEnv(ReflexSetting, gym.Env):
         self._reflexes: dict[int, tuple[ReflexEvent, int]] = {}
         self.reflex_latencies_s: list[float] = []
         """Wall time from the risk crossing (ReflexEvent stamp) to its arrival here, per reflex."""
-        self.pub_action = node.create_publisher(Float64MultiArray, topics.action, event_qos())
-        self.pub_critic = node.create_publisher(String, topics.critic, critic_qos())
+        self.pub_action = node.create_publisher(message_type("action"), topics.action, event_qos())
+        self.pub_critic = node.create_publisher(message_type("critic"), topics.critic, critic_qos())
         self.hot = HotLoop(node)  # the reflex first: of one wake-up, it is handed out before the result
-        self.hot.create_subscription(Float64MultiArray, topics.reflex, self._on_reflex, event_qos())
-        self.hot.create_subscription(Float64MultiArray, topics.action_result, self._on_result, event_qos())
+        self.hot.create_subscription(message_type("reflex"), topics.reflex, self._on_reflex, event_qos())
+        self.hot.create_subscription(message_type("action_result"), topics.action_result, self._on_result, event_qos())
         self._make_clients()
 
     def use_config(self, config: MazeConfig) -> None:
@@ -160,7 +159,7 @@ class GraphEnv(ReflexSetting, gym.Env):
 
     # -- the graph ------------------------------------------------------------------------------------
     def publish_critic(self, path: Path, version: int) -> None:
-        self.pub_critic.publish(CriticUpdate(str(Path(path).resolve()), version).to_msg())
+        self.pub_critic.publish(CriticUpdate(str(Path(path).resolve()), version, time.time_ns()).to_msg())
 
     def _make_clients(self) -> None:
         """Fresh service clients (after a server went away, a new client matches its restart at once)."""
@@ -252,7 +251,13 @@ class GraphEnv(ReflexSetting, gym.Env):
         self._reflexes = {k: v for k, v in self._reflexes.items() if k >= seq}
         self.pub_action.publish(
             ActionCommand(
-                seq, action[:2], float(action[2]), float(action[3]), recovery, int(self.control_loop.segment_every)
+                seq,
+                action[:2],
+                float(action[2]),
+                float(action[3]),
+                recovery,
+                int(self.control_loop.segment_every),
+                time.time_ns(),
             ).to_msg()
         )
         deadline = time.monotonic() + self.action_timeout

@@ -24,19 +24,8 @@ from typing import IO, Any, Mapping, Sequence
 
 import yaml
 
-from bresa_msgs_py.topics import TopicNames
+from bresa_msgs_py.topics import TOPIC_TYPES, TopicNames
 
-TOPIC_TYPES = {
-    "joint_states": "sensor_msgs/msg/JointState",
-    "wrench": "geometry_msgs/msg/WrenchStamped",
-    "effort_commands": "std_msgs/msg/Float64MultiArray",
-    "action": "std_msgs/msg/Float64MultiArray",
-    "reflex": "std_msgs/msg/Float64MultiArray",
-    "action_result": "std_msgs/msg/Float64MultiArray",
-    "critic": "std_msgs/msg/String",
-    "clock": "rosgraph_msgs/msg/Clock",
-}
-"""The message type of every TopicNames topic (see bresa_msgs_py.robot and .events)."""
 PERTURBATION = ("/sim/perturbation", "geometry_msgs/msg/WrenchStamped")
 """The simulator's perturbation input (a wrench on the peg for ``perturbation_duration``)."""
 ROSOUT = ("/rosout", "rcl_interfaces/msg/Log")
