@@ -62,6 +62,8 @@ rclpy.spin(node)
 """
 """The network between the robot and the controller's host: joint states and the wrench relayed; SIGUSR1 cuts
 it (the relay stays up, so that no sender waits on a dead reader: the module docstring)."""
+SIM_TOPICS = ("/franka/joint_states", "/franka_robot_state_broadcaster/external_wrench_in_base_frame")
+"""What the relay reads from the sim: its only reader there."""
 
 
 class Operator:
@@ -240,9 +242,14 @@ def _run(tmp_path, fault: str, guard: bool):
             return {i.node_name for i in operator.node.get_subscriptions_info_by_topic(topic)}
 
         operator.wait(
-            lambda: readers("/link/joint_states") and readers("/link/wrench"), 30.0, "the controller's readers"
+            lambda: (
+                all(readers(t) for t in ("/link/joint_states", "/link/wrench"))
+                and all("joint_state_link" in readers(t) for t in SIM_TOPICS)
+            ),
+            30.0,
+            "the controller's and the relay's readers",
         )
-        for topic in ("/franka/joint_states", "/franka_robot_state_broadcaster/external_wrench_in_base_frame"):
+        for topic in SIM_TOPICS:
             assert readers(topic) == {"joint_state_link"}, (topic, readers(topic))
         # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
         operator.wait(
