@@ -8,7 +8,7 @@ record shows just before the fault, where a loaded machine delivers the 1 kHz co
 SIGKILL leaves the action's torque on the arm: the check that these tests can fail. Processes of their own
 over Fast DDS on this module's domain (loopback only).
 
-The joint states and the wrench reach the controller through a relay (``RELAY``: the network between the
+The joint states and the wrench reach the controller through a relay (``bresa_agent.faults.link``: the network between the
 robot's PC and the controller's host), so that the sim never sends to the process under fault. Fast DDS's
 shared-memory transport makes a sender lock a mutex inside the receiver's port; a receiver stopped or killed
 while it holds that mutex makes each send to it wait out Fast DDS's interprocess lock timeout
@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bresa_agent.faults import link
+
 from graph_test_helpers import BIN, GraphProcesses, stop
 from ros_domains import ros_domain
 
@@ -40,30 +42,6 @@ ZERO_WITHIN_S = 0.010
 ACTION_TORQUE = 1e-3
 """N m: the fault comes mid-action, once the torque at the arm is over this (holding on target it is ~0): the
 torque that the effort controller goes on applying, without the guard, after the SIGKILL."""
-RELAY = """
-import signal
-import threading
-import rclpy
-from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import qos_profile_sensor_data
-from sensor_msgs.msg import JointState
-cut = threading.Event()
-signal.signal(signal.SIGUSR1, lambda *_: cut.set())
-rclpy.init()
-node = rclpy.create_node("joint_state_link")
-for kind, source, target, qos in (
-    (JointState, "/franka/joint_states", "/link/joint_states", 1),
-    (WrenchStamped, "/franka_robot_state_broadcaster/external_wrench_in_base_frame", "/link/wrench",
-     qos_profile_sensor_data),
-):
-    pub = node.create_publisher(kind, target, qos)
-    node.create_subscription(kind, source, lambda m, pub=pub: cut.is_set() or pub.publish(m), qos, raw=True)
-rclpy.spin(node)
-"""
-"""The network between the robot and the controller's host: joint states and the wrench relayed; SIGUSR1 cuts
-it (the relay stays up, so that no sender waits on a dead reader: the module docstring)."""
-SIM_TOPICS = ("/franka/joint_states", "/franka_robot_state_broadcaster/external_wrench_in_base_frame")
-"""What the relay reads from the sim: its only reader there."""
 
 
 class Operator:
@@ -222,8 +200,8 @@ def _run(tmp_path, fault: str, guard: bool):
             procs["guard"] = graph.start([str(BIN / "torque_guard")], logs["guard"])
         else:  # straight to the effort controller, as franka.yaml sent it before the guard
             controller += ["-p", "topics.effort_commands:=/joint_group_effort_controller/commands"]
-        procs["link"] = graph.start([sys.executable, "-c", RELAY], logs["link"])
-        controller += ["-p", "topics.joint_states:=/link/joint_states", "-p", "topics.wrench:=/link/wrench"]
+        procs["link"] = graph.start([sys.executable, "-m", "bresa_agent.faults.link"], logs["link"])
+        controller += [arg for remap in link.CONTROLLER_REMAP for arg in ("-p", remap)]
         procs["controller"] = graph.start(controller, logs["controller"])
         _wait_log(tmp_path / "controller.log", "controller up", procs["controller"])
         if guard:
@@ -242,15 +220,12 @@ def _run(tmp_path, fault: str, guard: bool):
             return {i.node_name for i in operator.node.get_subscriptions_info_by_topic(topic)}
 
         operator.wait(
-            lambda: (
-                all(readers(t) for t in ("/link/joint_states", "/link/wrench"))
-                and all("joint_state_link" in readers(t) for t in SIM_TOPICS)
-            ),
+            lambda: all(readers(t) for t in link.TARGETS) and all(link.NODE_NAME in readers(t) for t in link.SOURCES),
             30.0,
             "the controller's and the relay's readers",
         )
-        for topic in SIM_TOPICS:
-            assert readers(topic) == {"joint_state_link"}, (topic, readers(topic))
+        for topic in link.SOURCES:
+            assert readers(topic) == {link.NODE_NAME}, (topic, readers(topic))
         # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
         operator.wait(
             lambda: operator.pub_action.get_subscription_count() > 0,

@@ -529,7 +529,9 @@ def _host_lag(commands, t_fault: int) -> float:
 
 def _guard_trial(ctx: Context, k: int) -> tuple[bool, str]:
     """The robot path against the sim's franka_ros2 profile (its effort input holds the last command for
-    ever): controller -> torque guard -> effort controller; an action, SIGKILL to the controller in mid-action."""
+    ever): controller -> torque guard -> effort controller; an action, SIGKILL to the controller in mid-action.
+    The controller reads the driver's topics through ``faults.link``, the network to its host (why: there)."""
+    from bresa_agent.faults import link
     from bresa_msgs_py.share import config_file
 
     d = ctx.scratch(f"graph_guard_{k}")
@@ -554,11 +556,15 @@ def _guard_trial(ctx: Context, k: int) -> tuple[bool, str]:
         "speed:=0.01",
         "action_time:=10.0",
         "force_limit:=1000.0",
+        *link.CONTROLLER_REMAP,  # the driver's topics through the link: the sim never sends to the killed process
     ]
     try:
         guard = ["torque_guard", "thread_priority:=80"]  # SCHED_FIFO as on the robot's PC (where it is allowed)
         for key, args in (("sim", sim), ("guard", guard), ("controller", controller)):
             g.procs[key] = Started(_node_command(*args), d / f"{key}.log", ctx.domain, stdout_too=True)
+            if key == "sim":
+                cmd = [sys.executable, "-m", "bresa_agent.faults.link"]
+                g.procs["link"] = Started(cmd, d / "link.log", ctx.domain, stdout_too=True)
         g.wait_log("controller", "controller up")
         g.wait_log("guard", "torque guard up")
         time.sleep(2.0)  # the hold's torques reach the arm
