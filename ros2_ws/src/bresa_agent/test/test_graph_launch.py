@@ -49,7 +49,7 @@ def test_default_graph_is_three_nodes_in_lockstep_with_the_sim_publishing_its_cl
     ]
     sim, controller, agent = specs
     assert sim.parameters == {"mode": "lockstep", "seed": 0, "use_sim_time": False}  # it publishes /clock
-    # controller and agent on wall time (a /clock callback per tick would cost each of them ~0.35 ms);
+    # controller and agent on wall time (a /clock callback per tick would cost each of them part of its 1 ms budget);
     # no state-age check in lockstep, where the sim waits for the controller
     assert controller.parameters["use_sim_time"] is False and agent.parameters["use_sim_time"] is False
     assert controller.parameters["max_state_age"] == 0.0

@@ -23,6 +23,7 @@ import torch
 from bresa_core.critic_file import FORMAT
 from bresa_core.ensemble_mlp import EnsembleMLP
 from bresa_msgs_py.archive import archive_damage
+from bresa_msgs_py.events import ACTION_DIM, STATE_DIM
 
 AGREEMENT_ATOL = 1e-5
 """The compiled evaluator must give the TorchScript module's risk within this, or the file is refused."""
@@ -35,7 +36,7 @@ class CriticLoadError(RuntimeError):
 class TorchScriptCritic:
     """Q_risk from a TorchScript file; ``risk(state, minor_action)`` in env units."""
 
-    def __init__(self, path: str | Path, obs_dim: int = 12, act_dim: int = 4):
+    def __init__(self, path: str | Path, obs_dim: int = STATE_DIM, act_dim: int = ACTION_DIM):
         self.path = Path(path)
         extra = {"bresa.json": ""}
         try:

@@ -2,8 +2,8 @@
 
 rclpy turns a Python message into a C struct and then into CDR on every publish, and back on every
 take. A raw subscription (``create_subscription(..., raw=True)``) hands its callback the serialized
-bytes and ``publish`` takes bytes, so the nodes' 1 kHz topics skip that conversion, which roughly halves a
-round trip between two processes and the cost of a publish.
+bytes and ``publish`` takes bytes, so the nodes' 1 kHz topics skip that conversion and its cost on every
+round trip and publish (docs/graph_benchmarks.md has the ratio).
 
 This module writes and reads those bytes for sensor_msgs/JointState, geometry_msgs/WrenchStamped,
 std_msgs/Float64MultiArray and rosgraph_msgs/Clock: plain CDR (XCDR1) as rmw_fastrtps and the other

@@ -2,9 +2,10 @@
 
 rclpy's executors rebuild their wait set from every entity of every node on each wait (subscriptions,
 parameter services, timers, QoS event handlers) and run each callback as a Task: a large share of a
-1 kHz tick per message, so a round trip between two processes is more than twice as slow with a
-SingleThreadedExecutor on the answering side (a node with ten other entities) than with this loop. At
-1 kHz, with a joint state and a wrench per tick, that is the controller's whole budget.
+1 kHz tick per message, so a round trip between two processes is much slower with a
+SingleThreadedExecutor on the answering side (a node with ten other entities) than with this loop
+(docs/graph_benchmarks.md has the ratio). At 1 kHz, with a joint state and a wrench per tick, that is
+the controller's whole budget.
 
 A ``HotLoop`` owns a hidden node of its own (``_<name>_hot``: ``ros2 node list`` hides names that start
 with ``_``) that no executor spins, and waits only on the subscriptions made through it plus a guard

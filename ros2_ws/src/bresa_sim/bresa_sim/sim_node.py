@@ -310,7 +310,7 @@ class SimNode(Node):
             while time.perf_counter() < next_tick:
                 time.sleep(0)
             # and always take what has come by the deadline: a tick whose publishing ran late skips the wait
-            # above (on a loaded machine 95% of the ticks did, and the sim kept applying a stale torque)
+            # above (on a loaded machine most ticks did, and the sim kept applying a stale torque)
             self.hot.spin_once(0.0)
             if next_tick < time.perf_counter() - 0.05:  # fell far behind (suspended): re-anchor
                 next_tick = time.perf_counter()

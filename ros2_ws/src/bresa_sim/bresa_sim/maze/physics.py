@@ -138,7 +138,6 @@ class MazePhysics:
         """z component of the tool's weight (N, negative: down)."""
         if self._torque_adr != self._force_adr + 3:
             raise ValueError("the scene must declare the F/T force sensor right before the torque sensor")
-        self._vel = np.zeros(6)
         self._wrench_until = -1.0
         self._pushes, self._push_rng, self._next_push = Pushes(), None, math.inf
         self.push_log: list[tuple[float, float, float, float]] = []
@@ -215,11 +214,6 @@ class MazePhysics:
 
     def ee_rotation(self) -> np.ndarray:
         return self.data.site_xmat[self._tip].reshape(3, 3).copy()
-
-    def ee_velocity(self) -> np.ndarray:
-        """Peg tip linear velocity (3,), world axes."""
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip, self._vel, 0)
-        return self._vel[3:].copy()
 
     def ft_wrench(self) -> np.ndarray:
         """The F/T reading [f (3), tau (3)]: ``ft_wrench_raw`` low-pass filtered (time constant

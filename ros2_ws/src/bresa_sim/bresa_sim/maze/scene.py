@@ -11,7 +11,6 @@ collides with the maze and the spheres; the arm's meshes are visual.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -168,12 +167,3 @@ def build_spec(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.Mj
 
 def build_model(layout: MazeLayout, tool: ToolConfig = ToolConfig()) -> mujoco.MjModel:
     return build_spec(layout, tool).compile()
-
-
-def write_xml(layout: MazeLayout, path: str | Path, tool: ToolConfig = ToolConfig()) -> Path:
-    """Save the scene as MJCF (for ``python -m mujoco.viewer --mjcf PATH``)."""
-    spec = build_spec(layout, tool)
-    spec.compile()
-    path = Path(path)
-    path.write_text(spec.to_xml())
-    return path
