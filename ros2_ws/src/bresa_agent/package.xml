@@ -15,6 +15,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>  <!-- bench executor pings with the controller's joint state -->
+  <exec_depend>geometry_msgs</exec_depend>  <!-- faults.link relays the driver's wrench -->
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
