@@ -1,6 +1,7 @@
 """The fast test tier (``make test-fast``, ``pytest -m fast``): the test modules of pure modules, which
-start no process, ROS node, training run or study. ``make test`` runs every test, these included; a new
-test module is in the full suite only until it is named here.
+start no process of the project, ROS node, training run or study (the disk-full tests mount a tmpfs).
+``make test`` runs every test, these included; a new test module is in the full suite only until it is
+named here.
 
 The session's DDS domains (``ros_domains.py``): a block of ``ROS_DOMAIN_ID`` values that no other test session
 on this machine holds at the same time; its domain 0 is the session's default, in ``os.environ``."""
@@ -20,7 +21,6 @@ FAST = {
         "test_contract",
         "test_events",
         "test_parameter_table",
-        "test_parameters",
         "test_realtime",
         "test_robot",
         "test_throttle",
@@ -38,15 +38,12 @@ FAST = {
     ),
     "bresa_sim": ("test_control_loop", "test_nav_env"),
     "bresa_agent": (
-        "test_awake_cores",
         "test_config",
         "test_critic_export",
         "test_faults",
         "test_flops",
-        "test_graph_launch",
         "test_homing",
         "test_host_load",
-        "test_launcher",
         "test_decision_loop",
         "test_decision_loop_wrapped",
         "test_nav_arena_study",
