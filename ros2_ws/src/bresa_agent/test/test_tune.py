@@ -8,7 +8,6 @@ import shlex
 import signal
 import subprocess
 import sys
-import time
 
 import optuna
 import yaml
@@ -197,7 +196,7 @@ def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_
         "--seeds",
         "0",
         "--episodes",
-        "6",
+        "30",  # many more than the one before the kill: the trial cannot finish between the poll and the kill
         "--workers",
         "1",
         "--report-every",
@@ -212,17 +211,18 @@ def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_
     )
     try:
         wait_until(lambda: (tmp_path / "trials/trial_0/seed_0/checkpoint.pt").is_file(), 240, "a first checkpoint")
-        time.sleep(0.5)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the tune process and its pool's workers
         proc.wait()
+    killed = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert [t.state.name for t in killed] == ["RUNNING"], "the kill came after the trial had finished"
     assert bresa(args) == 0
     captured = capsys.readouterr()
     assert "waiting up to 20 s for the heartbeats of the trials left running to go stale" in captured.err
     trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
     assert [t.state.name for t in trials] == ["FAIL", "COMPLETE"]
     assert [p.name for p in (tmp_path / "trials").iterdir()] == ["trial_0"]  # trial 1 trained on in trial_0
-    assert len(_rows(tmp_path / "trials/trial_0/seed_0/episodes.csv")) == 6
+    assert len(_rows(tmp_path / "trials/trial_0/seed_0/episodes.csv")) == 30
 
 
 def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):
