@@ -151,6 +151,28 @@ def _fault(fault: str, controller, link) -> int:
     return now
 
 
+def _check_guard_participants(operator) -> None:
+    """The guard's input reader is best-effort (it acknowledges nothing to the controller) and on another
+    DDS participant than its output writer (whose port the effort controller's acknowledgements go to):
+    a controller stopped in mid-send holds its receiving port (``torque_guard_node``'s docstring)."""
+    from rclpy.qos import ReliabilityPolicy
+
+    from bresa_controller.torque_guard import INPUT_TOPIC, OUTPUT_TOPIC
+
+    node = operator.node
+    operator.wait(
+        lambda: node.get_subscriptions_info_by_topic(INPUT_TOPIC) and node.get_publishers_info_by_topic(OUTPUT_TOPIC),
+        30.0,
+        "the guard's reader and writer",
+    )
+    (reader,) = node.get_subscriptions_info_by_topic(INPUT_TOPIC)
+    (writer,) = node.get_publishers_info_by_topic(OUTPUT_TOPIC)
+    assert reader.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, reader.qos_profile
+    assert writer.qos_profile.reliability == ReliabilityPolicy.RELIABLE, writer.qos_profile
+    # an endpoint's GID begins with its participant's GUID prefix (12 bytes)
+    assert bytes(reader.endpoint_gid[:12]) != bytes(writer.endpoint_gid[:12]), (reader, writer)
+
+
 def _run(tmp_path, fault: str, guard: bool):
     """The rig, an action, ``fault`` mid-action; (fault ns, the commands the sim took [(ns, max |tau|)], the
     torques it applied from 0.5 s after the fault on, the logs)."""
@@ -226,6 +248,8 @@ def _run(tmp_path, fault: str, guard: bool):
         )
         for topic in link.SOURCES:
             assert readers(topic) == {link.NODE_NAME}, (topic, readers(topic))
+        if guard:
+            _check_guard_participants(operator)
         # /bresa/action is volatile: an action sent before the controller's reader matched is lost for good
         operator.wait(
             lambda: operator.pub_action.get_subscription_count() > 0,

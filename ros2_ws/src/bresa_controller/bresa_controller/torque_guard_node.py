@@ -23,6 +23,17 @@ the guard on the robot's side of it. It does little (a wait, a check, a forward)
 message, so that it is the least likely part of the chain to stall. What it cannot cover is its own death:
 then the effort controller holds the guard's last command, which is why it must stay this small, and why
 ``bresa launch`` stops the graph when the guard exits.
+
+Its input and its output are two DDS participants (two rclpy contexts), and its input takes best-effort.
+Between processes on one host, Fast DDS sends through shared memory, and a send locks a mutex inside the
+receiver's port; a process stopped or killed while it holds one makes every send into that port wait out
+Fast DDS's interprocess lock timeout, with the sending participant's other sends queued behind it. A
+controller stopped in mid-command holds the mutex of the port its commands go to. With one participant,
+that port was also where the effort controller's acknowledgements of the guard's output go: the effort
+controller's process then stalled on them, its reader locked, and took the guard's zero that much late.
+The output participant's port takes nothing from the controller, and the best-effort input reader sends the
+controller nothing (no acknowledgements), so that no send of the guard's waits on the controller
+(docs/robot.md).
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ import signal
 import time
 
 import rclpy
+from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -49,9 +61,12 @@ from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import N_JOINTS, EffortCommand
 from bresa_msgs_py.throttle import Throttle
 
+OUTPUT_NODE = "_bresa_torque_guard_output"
+"""The output participant's node (hidden: ``ros2 node list`` leaves out names that start with ``_``)."""
+
 
 class TorqueGuardNode(Node):
-    def __init__(self) -> None:
+    def __init__(self, output_context: Context) -> None:
         super().__init__("bresa_torque_guard")
         v = declare_table(self, GUARD_PARAMETERS)
         self.config = GuardConfig(float(v["deadline"]), float(v["repeat"]))
@@ -65,10 +80,20 @@ class TorqueGuardNode(Node):
         self.forwarded = self.rejected = 0
         self._log_rejected, self._log_silence, self._log_back = Throttle(1.0), Throttle(1.0), Throttle(1.0)
         self._zero = cdr.float64_array([0.0] * N_JOINTS)
+        # the output participant: the process's remaps apply, its ``__node:=`` one would name this node too
+        self.output = Node(
+            OUTPUT_NODE,
+            context=output_context,
+            start_parameter_services=False,
+            enable_rosout=False,
+            cli_args=["--ros-args", "-r", f"__node:={OUTPUT_NODE}"],
+        )
         # the effort controller's subscription: SystemDefaultsQoS keep_last(1), reliable (bresa_sim.driver_profiles)
-        self.pub = self.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
+        self.pub = self.output.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
         self.hot = HotLoop(self)
-        self.hot.create_subscription(Float64MultiArray, self.input_topic, self._on_command, sensor_qos(), raw=True)
+        self.hot.create_subscription(
+            Float64MultiArray, self.input_topic, self._on_command, sensor_qos(best_effort=True), raw=True
+        )
         self.get_logger().info(
             f"torque guard up: {self.input_topic} -> {self.output_topic}, zero after "
             f"{1e3 * self.config.deadline:g} ms without a command"
@@ -109,10 +134,15 @@ class TorqueGuardNode(Node):
         self.hot.wake()
 
     def finish(self) -> None:
-        """Zero last, acknowledged by the effort controller (or given up after 1 s)."""
-        if self.context.ok():
+        """Zero last, acknowledged by the effort controller (or given up after 1 s); the output participant
+        goes after it."""
+        out = self.output.context
+        if out.ok():
             self.pub.publish(self._zero)
             self.pub.wait_for_all_acked(Duration(seconds=1.0))
+        self.output.destroy_node()
+        if out.ok():
+            rclpy.shutdown(context=out)
         self.get_logger().info(
             f"torque guard down: {self.forwarded} commands forwarded, {self.rejected} rejected, "
             f"{self.guard.trips} silences zeroed; zero torque commanded last"
@@ -124,9 +154,12 @@ def main(args=None) -> int:
     # our own SIGINT/SIGTERM: the context stays up until the last zero has gone out (rclpy's handler would
     # shut it down first, and a publish after that raises)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    output_context = Context()
+    rclpy.init(args=args, context=output_context, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = start_node(TorqueGuardNode, "bresa torque_guard", (ValueError,))
+        node = start_node(lambda: TorqueGuardNode(output_context), "bresa torque_guard", (ValueError,))
     except StartupError:
+        rclpy.shutdown(context=output_context)
         return 2
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, node.request_stop)
