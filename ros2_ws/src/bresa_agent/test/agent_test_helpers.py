@@ -6,18 +6,34 @@ import time
 
 import yaml
 
-SMALL = [
-    "offline.n_tuples=600",
-    "agent.pretrain_steps=20",
-    "agent.batch_size=32",
-    "agent.hidden=[32, 32]",
-    "agent.learning_starts=16",
-    "agent.buffer_size=20000",
-    "env.horizon=30",
-]
-"""Small, fast versions of the nav run (the real components, smaller sizes)."""
-STUDY_BASE = [*SMALL, "agent.eps_safe=0.95"]
-"""The studies' tests' runs: a permissive threshold, so that Bresa's agent moves and the seeds' episodes differ."""
+from bresa_agent.faults.procs import SMALL_NAV
+
+STUDY_BASE = list(SMALL_NAV)
+"""The studies' tests' runs (the fault catalogue's small nav run): a permissive threshold, so that Bresa's
+agent moves and the seeds' episodes differ."""
+SMALL = [s for s in SMALL_NAV if not s.startswith("agent.eps_safe=")]
+"""Small, fast versions of the nav run (the real components, smaller sizes), at the shipped threshold."""
+
+
+def nav_args(out, seeds=("0",), episodes=2, *extra, plots=False, overrides=SMALL):
+    """``bresa train`` arguments of a small Bresa nav run into ``out``: ``extra`` arguments, then
+    ``overrides`` as ``--set``s (``SMALL``: later ones win)."""
+    return [
+        "train",
+        "--task",
+        "nav",
+        "--method",
+        "bresa",
+        "--seeds",
+        *seeds,
+        "--episodes",
+        str(episodes),
+        "--out",
+        str(out),
+        *([] if plots else ["--no-plots"]),
+        *extra,
+        *[a for s in overrides for a in ("--set", s)],
+    ]
 
 
 def wait_until(predicate, timeout, what):

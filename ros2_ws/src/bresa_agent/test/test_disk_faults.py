@@ -17,7 +17,7 @@ import pytest
 from bresa_agent.cli import main as bresa
 from bresa_agent.out_dir import MIN_FREE_BYTES
 
-from agent_test_helpers import SMALL
+from agent_test_helpers import SMALL, nav_args
 
 
 @contextmanager
@@ -38,22 +38,7 @@ def tmpfs(where: Path, size: str):
 
 
 def train_args(out, episodes):
-    sets = [a for s in [*SMALL, "checkpoint_every=1"] for a in ("--set", s)]
-    return [
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        "0",
-        "--episodes",
-        str(episodes),
-        "--out",
-        str(out),
-        "--no-plots",
-        *sets,
-    ]
+    return nav_args(out, ("0",), episodes, overrides=[*SMALL, "checkpoint_every=1"])
 
 
 def test_a_read_only_out_is_exit_2_before_any_work(tmp_path, capsys):

@@ -9,28 +9,7 @@ import pytest
 
 from bresa_agent.cli import main as bresa
 
-from agent_test_helpers import SMALL
-
-
-def nav_args(out, seeds=("0",), episodes=2, *extra, plots=False):
-    args = [
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        *seeds,
-        "--episodes",
-        str(episodes),
-        "--out",
-        str(out),
-        *([] if plots else ["--no-plots"]),
-        *extra,
-    ]
-    for s in SMALL:
-        args += ["--set", s]
-    return args
+from agent_test_helpers import nav_args
 
 
 def test_a_resume_refuses_a_damaged_summary_and_an_edited_layout_before_training(tmp_path, capsys):

@@ -10,7 +10,7 @@ from bresa_agent.training.run_records import read_trajectory
 from bresa_agent.training.video import episode_frames, episode_video, read_episode, write_video
 from bresa_sim.maze import MazeLayout
 
-from agent_test_helpers import SMALL
+from agent_test_helpers import SMALL, nav_args
 
 MAZE_SMALL = [
     "offline.n_tuples=150",
@@ -34,22 +34,7 @@ def _decisions(actions_csv):
 @pytest.fixture(scope="module")
 def nav_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("video") / "bresa"
-    args = [
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        "0",
-        "--episodes",
-        "1",
-        "--out",
-        str(run),
-        "--no-plots",
-    ]
-    for s in [*SMALL, "env.horizon=12"]:
-        args += ["--set", s]
+    args = nav_args(run, ("0",), 1, overrides=[*SMALL, "env.horizon=12"])
     assert bresa(args) == 0
     return run
 
