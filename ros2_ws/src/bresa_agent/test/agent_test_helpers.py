@@ -6,7 +6,7 @@ import time
 
 import yaml
 
-from bresa_agent.faults.procs import SMALL_NAV
+from bresa_agent.faults.procs import SMALL_NAV, train_args
 
 STUDY_BASE = list(SMALL_NAV)
 """The studies' tests' runs (the fault catalogue's small nav run): a permissive threshold, so that Bresa's
@@ -16,24 +16,9 @@ SMALL = [s for s in SMALL_NAV if not s.startswith("agent.eps_safe=")]
 
 
 def nav_args(out, seeds=("0",), episodes=2, *extra, plots=False, overrides=SMALL):
-    """``bresa train`` arguments of a small Bresa nav run into ``out``: ``extra`` arguments, then
-    ``overrides`` as ``--set``s (``SMALL``: later ones win)."""
-    return [
-        "train",
-        "--task",
-        "nav",
-        "--method",
-        "bresa",
-        "--seeds",
-        *seeds,
-        "--episodes",
-        str(episodes),
-        "--out",
-        str(out),
-        *([] if plots else ["--no-plots"]),
-        *extra,
-        *[a for s in overrides for a in ("--set", s)],
-    ]
+    """``bresa train`` arguments of a small Bresa nav run into ``out`` (``faults.procs.train_args``), at
+    ``SMALL`` unless ``overrides`` says otherwise."""
+    return train_args(out, episodes, *extra, seeds=seeds, plots=plots, overrides=overrides)
 
 
 def wait_until(predicate, timeout, what):

@@ -37,25 +37,33 @@ def sets(values: Sequence[str]) -> list[str]:
     return [a for v in values for a in ("--set", v)]
 
 
-def train_nav(out: Path, episodes: int, *extra: str, plots: bool = False) -> list[str]:
-    """``bresa train`` of one small nav seed (``SMALL_NAV``) into ``out``, ``extra`` arguments added: the run
-    the catalogue's kill and full-disk faults act on."""
-    return bresa(
+def train_args(
+    out: Path, episodes: int, *extra: str, seeds: Sequence[str] = ("0",), plots: bool = False, overrides=SMALL_NAV
+) -> list[str]:
+    """``bresa train``'s arguments for a small Bresa nav run into ``out``: ``extra`` arguments, then
+    ``overrides`` as ``--set``s (later ones win)."""
+    return [
         "train",
         "--task",
         "nav",
         "--method",
         "bresa",
         "--seeds",
-        "0",
+        *seeds,
         "--episodes",
         str(episodes),
         "--out",
         str(out),
         *([] if plots else ["--no-plots"]),
         *extra,
-        *sets(SMALL_NAV),
-    )
+        *sets(overrides),
+    ]
+
+
+def train_nav(out: Path, episodes: int, *extra: str, plots: bool = False) -> list[str]:
+    """``bresa train`` of one small nav seed (``SMALL_NAV``) into ``out``, ``extra`` arguments added: the run
+    the catalogue's kill and full-disk faults act on."""
+    return bresa(*train_args(out, episodes, *extra, plots=plots))
 
 
 def environment(domain: str) -> dict[str, str]:
