@@ -46,7 +46,8 @@ torque that the effort controller goes on applying, without the guard, after the
 
 class Operator:
     """The test's node: sends the action, hears the merged /joint_states (30 Hz, its effort: the torque the sim
-    applies) and the action results."""
+    applies) and the action results. Two participants, as the relay is: the one that hears the sim takes
+    nothing from the controller (a controller stopped in mid-send holds the port it sends into)."""
 
     def __init__(self):
         os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
@@ -58,26 +59,32 @@ class Operator:
         from bresa_msgs_py.qos import event_qos, stream_qos
         from bresa_msgs_py.topics import message_type
 
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        self.context, self.sim_context = rclpy.Context(), rclpy.Context()
+        for context in (self.context, self.sim_context):
+            rclpy.init(context=context)
         self.node = rclpy.create_node("operator", context=self.context)
+        self.sim_node = rclpy.create_node("operator_states", context=self.sim_context)
         self.lock = threading.Lock()
         self.states: list[tuple[int, np.ndarray]] = []
         self.results: list = []
-        self.node.create_subscription(JointState, "/joint_states", self._on_state, stream_qos(True, 10))
+        self.sim_node.create_subscription(JointState, "/joint_states", self._on_state, stream_qos(True, 10))
         self.node.create_subscription(
             message_type("action_result"), "/bresa/action_result", self._on_result, event_qos()
         )
         self.pub_action = self.node.create_publisher(message_type("action"), "/bresa/action", event_qos())
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
+        self.executors, self.threads = [], []
+        for node in (self.node, self.sim_node):
+            executor = SingleThreadedExecutor(context=node.context)
+            executor.add_node(node)
+            self.executors.append(executor)
+            self.threads.append(threading.Thread(target=self._spin, args=(executor, node.context), daemon=True))
+            self.threads[-1].start()
 
-    def _spin(self):
-        while self.context.ok():
+    @staticmethod
+    def _spin(executor, context):
+        while context.ok():
             try:
-                self.executor.spin_once(timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
             except Exception:  # the context shut down under the spin
                 return
 
@@ -115,10 +122,11 @@ class Operator:
     def close(self):
         import rclpy
 
-        rclpy.shutdown(context=self.context)
-        self.thread.join(timeout=2.0)
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
+        for node, executor, thread in zip((self.node, self.sim_node), self.executors, self.threads):
+            rclpy.shutdown(context=node.context)
+            thread.join(timeout=2.0)
+            executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
 
 
 def host_lag(commands, t_fault: int) -> float:
