@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Callable
 
 import pytest
 import yaml
@@ -225,22 +226,57 @@ def test_a_skewed_clock_fails_the_clock_offset(sim, tmp_path):
     assert _line(proc.stdout, "joint names").startswith("PASS")
 
 
-@pytest.mark.parametrize("fx, status", [(10.0, "PASS"), (-10.0, "FAIL")], ids=["plus-x", "mirrored"])
-def test_the_guided_push_reads_the_sign(sim, fx, status):
-    """The person's push, here the sim's perturbation on the peg once the prompt is out: toward +x it reads
-    +x; a wrench that reads the push as -x (as a mirrored driver would) fails. A push of 30 ms: the free arm
-    meets the start's end wall (-x) within a few tens of ms, which then takes the push."""
+MIRRORED_WRENCH = "/mirrored/wrench"
+
+
+def _mirror(test: "_Node") -> Callable[[], None]:
+    """A driver that reads the push mirrored: the sim's wrench, negated, on ``MIRRORED_WRENCH`` (the node spun in
+    a thread); returns what stops it."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+
+    from bresa_msgs_py.qos import sensor_qos
+
+    pub = test.node.create_publisher(WrenchStamped, MIRRORED_WRENCH, sensor_qos(1, best_effort=True))
+
+    def negate(msg):
+        for v in (msg.wrench.force, msg.wrench.torque):
+            v.x, v.y, v.z = -v.x, -v.y, -v.z
+        pub.publish(msg)
+
+    source = yaml.safe_load(FRANKA_YAML.read_text())["/bresa_controller"]["ros__parameters"]["topics"]["wrench"]
+    test.node.create_subscription(WrenchStamped, source, negate, sensor_qos(1, best_effort=True))
+    executor = SingleThreadedExecutor(context=test.context)
+    executor.add_node(test.node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+
+    def stop():
+        executor.shutdown(timeout_sec=2.0)
+        thread.join(timeout=5)
+
+    return stop
+
+
+@pytest.mark.parametrize("mirrored, status", [(False, "PASS"), (True, "FAIL")], ids=["plus-x", "mirrored"])
+def test_the_guided_push_reads_the_sign(sim, tmp_path, mirrored, status):
+    """The person's push, here the sim's perturbation of +10 N on the peg once the prompt is out: read toward
+    +x it passes; read as -x, by a driver that mirrors the wrench (the sim's, negated on the way), it fails.
+    The same push both times: a push toward -x instead would meet the start's end wall within a few tens of
+    ms, which takes the push, and leave the reading a margin that a loaded host's timing can eat."""
     from geometry_msgs.msg import WrenchStamped
 
     test = _Node()
     test.reset_sim()
     pub = test.node.create_publisher(WrenchStamped, "/sim/perturbation", 10)
+    stop_mirror = _mirror(test) if mirrored else (lambda: None)
+    params = _params(tmp_path, topics__wrench=MIRRORED_WRENCH) if mirrored else FRANKA_YAML
     proc = subprocess.Popen(
         [
             str(BIN / "bresa"),
             "preflight",
             "--params-file",
-            str(FRANKA_YAML),
+            str(params),
             *FAST,
             "--push-timeout",
             "10",
@@ -264,11 +300,12 @@ def test_the_guided_push_reads_the_sign(sim, fx, status):
             if line.startswith("PUSH"):
                 assert "toward +x of the wrench's frame 'base'" in line
                 push = WrenchStamped()
-                push.wrench.force.x = fx
+                push.wrench.force.x = 10.0
                 pub.publish(push)
         assert proc.wait(timeout=30) == (0 if status == "PASS" else 1), "".join(out)
     finally:
         _stop(proc)
+        stop_mirror()
         test.close()
     line = _line("".join(out), "wrench sign")
     assert line.startswith(status), line
