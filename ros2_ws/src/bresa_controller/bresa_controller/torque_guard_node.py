@@ -42,7 +42,6 @@ import signal
 import time
 
 import rclpy
-from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -56,6 +55,7 @@ from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.executor_thread import StartupError, prepare_node_process, run_node, start_node
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.parameters import declare_table, require_declared
+from bresa_msgs_py.participant import close_participant, own_participant
 from bresa_msgs_py.qos import sensor_qos
 from bresa_msgs_py.realtime import check_priority
 from bresa_msgs_py.robot import N_JOINTS, EffortCommand
@@ -66,7 +66,7 @@ OUTPUT_NODE = "_bresa_torque_guard_output"
 
 
 class TorqueGuardNode(Node):
-    def __init__(self, output_context: Context) -> None:
+    def __init__(self, output: Node) -> None:
         super().__init__("bresa_torque_guard")
         v = declare_table(self, GUARD_PARAMETERS)
         self.config = GuardConfig(float(v["deadline"]), float(v["repeat"]))
@@ -80,14 +80,7 @@ class TorqueGuardNode(Node):
         self.forwarded = self.rejected = 0
         self._log_rejected, self._log_silence, self._log_back = Throttle(1.0), Throttle(1.0), Throttle(1.0)
         self._zero = cdr.float64_array([0.0] * N_JOINTS)
-        # the output participant: the process's remaps apply, its ``__node:=`` one would name this node too
-        self.output = Node(
-            OUTPUT_NODE,
-            context=output_context,
-            start_parameter_services=False,
-            enable_rosout=False,
-            cli_args=["--ros-args", "-r", f"__node:={OUTPUT_NODE}"],
-        )
+        self.output = output  # the output participant's node (``own_participant``)
         # the effort controller's subscription: SystemDefaultsQoS keep_last(1), reliable (bresa_sim.driver_profiles)
         self.pub = self.output.create_publisher(Float64MultiArray, self.output_topic, sensor_qos())
         self.hot = HotLoop(self)
@@ -136,13 +129,10 @@ class TorqueGuardNode(Node):
     def finish(self) -> None:
         """Zero last, acknowledged by the effort controller (or given up after 1 s); the output participant
         goes after it."""
-        out = self.output.context
-        if out.ok():
+        if self.output.context.ok():
             self.pub.publish(self._zero)
             self.pub.wait_for_all_acked(Duration(seconds=1.0))
-        self.output.destroy_node()
-        if out.ok():
-            rclpy.shutdown(context=out)
+        close_participant(self.output)
         self.get_logger().info(
             f"torque guard down: {self.forwarded} commands forwarded, {self.rejected} rejected, "
             f"{self.guard.trips} silences zeroed; zero torque commanded last"
@@ -154,12 +144,11 @@ def main(args=None) -> int:
     # our own SIGINT/SIGTERM: the context stays up until the last zero has gone out (rclpy's handler would
     # shut it down first, and a publish after that raises)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    output_context = Context()
-    rclpy.init(args=args, context=output_context, signal_handler_options=SignalHandlerOptions.NO)
+    output = own_participant(OUTPUT_NODE, args)
     try:
-        node = start_node(lambda: TorqueGuardNode(output_context), "bresa torque_guard", (ValueError,))
+        node = start_node(lambda: TorqueGuardNode(output), "bresa torque_guard", (ValueError,))
     except StartupError:
-        rclpy.shutdown(context=output_context)
+        close_participant(output)
         return 2
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, node.request_stop)

@@ -34,18 +34,17 @@ CONTROLLER_REMAP = ("topics.joint_states:=/link/joint_states", "topics.wrench:=/
 def main() -> None:
     import rclpy
     from geometry_msgs.msg import WrenchStamped
-    from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
 
+    from bresa_msgs_py.participant import close_participant, own_participant
+
     cut = threading.Event()
     signal.signal(signal.SIGUSR1, lambda *_: cut.set())
     rclpy.init()
-    out_context = Context()
-    rclpy.init(context=out_context)
     node = rclpy.create_node(NODE_NAME)
-    out = rclpy.create_node(OUTPUT_NODE, context=out_context, start_parameter_services=False, enable_rosout=False)
+    out = own_participant(OUTPUT_NODE)
     for kind, source, target, qos in (
         (JointState, SOURCES[0], TARGETS[0], 1),
         (WrenchStamped, SOURCES[1], TARGETS[1], qos_profile_sensor_data),
@@ -57,9 +56,8 @@ def main() -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        for context in (out_context, None):
-            if rclpy.ok(context=context):
-                rclpy.shutdown(context=context)
+        close_participant(out)
+        rclpy.try_shutdown()
 
 
 if __name__ == "__main__":
