@@ -30,7 +30,7 @@ setup(
             "train = bresa_agent.training.train:main",
             "compare = bresa_agent.experiments.compare:main",
             "evaluate = bresa_agent.training.evaluate:main",
-            "bench = bresa_agent.bench.command:main",
+            "bench = bresa_agent.bench.benchmarks:main",
             "launch = bresa_agent.graph.launcher:main",
             "record = bresa_agent.graph.record_node:main",
             "study = bresa_agent.experiments.study:main",
@@ -38,7 +38,7 @@ setup(
             "results = bresa_agent.experiments.results_export:main",
             "tune = bresa_agent.experiments.tune:main",
             "trigger = bresa_agent.graph.trigger:main",
-            "faults = bresa_agent.faults.command:main",
+            "faults = bresa_agent.faults.catalogue_command:main",
         ],
     },
 )

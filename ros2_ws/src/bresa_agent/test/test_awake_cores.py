@@ -60,7 +60,7 @@ def test_spinners_exit_when_their_parent_is_killed():
 def test_launch_and_bench_graph_take_the_option():
     assert launcher._parse(["maze", "--keep-cores-awake"])[3] is True
     assert launcher._parse(["maze", "mode:=realtime"])[3] is False
-    from bresa_agent.bench.command import parser
+    from bresa_agent.bench.benchmarks import parser
 
     assert parser().parse_args(["graph"]).keep_cores_awake is False  # the machine as it is, unless told
     assert parser().parse_args(["graph", "--keep-cores-awake"]).keep_cores_awake is True

@@ -9,9 +9,9 @@ import pytest
 from rclpy.serialization import serialize_message
 
 from bresa_agent.faults import Row, catalogue
-from bresa_agent.faults.command import markdown
+from bresa_agent.faults.catalogue_command import markdown
 from bresa_agent.faults.graph_faults import TARGETS
-from bresa_agent.faults.hostile import VARIANTS, hostile, leaf_count
+from bresa_agent.faults.hostile_messages import VARIANTS, hostile, leaf_count
 from bresa_agent.faults.hostile_node import _type
 from bresa_agent.faults.results import differences
 from bresa_msgs_py.contract import ContractError

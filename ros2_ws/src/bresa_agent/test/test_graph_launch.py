@@ -1,6 +1,6 @@
 """The maze graph as data (GraphConfig, NodeSpec: which processes, which parameters and arguments) and
 the launch file that ``ros2 launch`` reads (`bresa launch`: ``test_launcher``; the MCAP recorder:
-``test_recorder``)."""
+``test_mcap_recording``)."""
 
 import importlib.util
 import sys

@@ -169,7 +169,7 @@ def test_bench_control_prints_one_json_object():
 def test_bench_control_times_the_tick_and_its_mj_step():
     """``tick_over_step`` is the whole tick's p50 over the p50 of the mj_step inside it, from the same ticks
     (a figure, not a threshold: the speed target is the benchmark's to print)."""
-    from bresa_agent.bench.command import bench_control
+    from bresa_agent.bench.benchmarks import bench_control
 
     r = bench_control("maze", 0.5, 1, ["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])
     assert r["tick_over_step"] == pytest.approx(r["tick_us_p50"] / r["mj_step_us_p50"], rel=1e-12)

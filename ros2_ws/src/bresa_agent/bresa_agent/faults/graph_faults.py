@@ -233,7 +233,7 @@ def hostile_on(topic: str) -> Callable[[Context], Row]:
     _, type_name, qos_name, node, how, taken = next(t for t in TARGETS if t[0] == topic)
 
     def fault(ctx: Context) -> Row:
-        from bresa_agent.faults.hostile import VARIANTS, leaf_count
+        from bresa_agent.faults.hostile_messages import VARIANTS, leaf_count
 
         s = ctx.once("graph/hostile", lambda: _flood_session(ctx))
         sent = s["client"]["sent"][topic]

@@ -3,7 +3,7 @@ hostile messages at a rate on every topic the graph's nodes subscribe to, joint 
 jumps, and a watch over the torques the arm is sent. Its plan and its counts are JSON files
 (``bresa_agent.faults.graph_faults`` writes the one and reads the other).
 
-Each target topic gets, round-robin, the hostile messages of its type (``faults.hostile``: every field NaN,
+Each target topic gets, round-robin, the hostile messages of its type (``faults.hostile_messages``: every field NaN,
 inf, huge, empty or oversized), serialized once and published as bytes, after a baseline of quiet. The watch
 takes every command on the watched topics (the effort controller's input, the guard's output) raw, tells
 its own hostile ones from the controller's by their bytes, and checks the controller's: 7 finite torques
@@ -25,7 +25,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState as JointStateMsg
 
-from bresa_agent.faults.hostile import VARIANTS, hostile
+from bresa_agent.faults.hostile_messages import VARIANTS, hostile
 from bresa_msgs_py import qos
 from bresa_msgs_py.contract import ContractError
 from bresa_msgs_py.robot import EffortCommand

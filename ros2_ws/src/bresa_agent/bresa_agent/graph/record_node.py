@@ -1,6 +1,6 @@
 """``ros2 run bresa_agent record --out FILE.mcap``: every topic of the graph into one MCAP file.
 
-The recorder discovers nothing: it subscribes the graph's known topics (``recorder.graph_topics``:
+The recorder discovers nothing: it subscribes the graph's known topics (``mcap_recording.graph_topics``:
 the TopicNames topics, renamed by its ``topics.<key>`` parameters as every node is, plus
 /sim/perturbation, /rosout and any ``--topic NAME:TYPE``) with the contract's QoS (bresa_msgs_py.qos;
 a deeper history, which does not change matching), takes every message as serialized CDR bytes
@@ -26,7 +26,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from bresa_agent.graph.recorder import McapRecording, Topic, graph_topics
+from bresa_agent.graph.mcap_recording import McapRecording, Topic, graph_topics
 from bresa_msgs_py.qos import QOS_BY_TOPIC, event_qos, qos_for
 from bresa_msgs_py.shutdown import shutdown_rclpy
 from bresa_msgs_py.topics import TopicNames
@@ -64,7 +64,7 @@ def recording_qos(offered: QoSProfile, depth: int) -> QoSProfile:
 
 
 def qos_dict(profile: QoSProfile) -> dict:
-    """``profile`` in rosbag2's YAML shape (recorder.qos_yaml)."""
+    """``profile`` in rosbag2's YAML shape (mcap_recording.qos_yaml)."""
 
     def duration(d: Duration) -> dict:
         sec, nsec = divmod(int(d.nanoseconds), 10**9)

@@ -8,8 +8,8 @@ import time
 import pytest
 
 from bresa_agent.graph import launcher, node_specs
+from bresa_agent.graph.mcap_recording import McapRecording, graph_topics, message_definition, msg_dependencies
 from bresa_agent.graph.node_specs import GraphConfig, NodeSpec
-from bresa_agent.graph.recorder import McapRecording, graph_topics, message_definition, msg_dependencies
 
 from agent_test_helpers import wait_until as _wait
 from ros_domains import ros_domain
