@@ -218,7 +218,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def run_entry(prog: str, call, exiting: bool = False) -> int:
     """``call()``'s exit code, with the two ends no command should show as a traceback: a Ctrl-C that
     reached no handler of the command's (130, "interrupted", e.g. during its imports) and a file the
-    system refused to write (1, one line naming the file and why: "no space left on device"). With
+    system refused to write (1, one line naming the file and why: "no space left on device"); and a reader
+    of its output that went away (``bresa faults --list | head``: 141, the shell's code for SIGPIPE, silent,
+    as a C tool ends). With
     ``exiting`` (the process ends after it), a Ctrl-C after ``call()`` is ignored: it would land in the
     interpreter's exit (thread joins, atexit callbacks such as torch's), whose KeyboardInterrupt Python
     prints as a traceback, once the command's work is done."""
@@ -236,6 +238,11 @@ def run_entry(prog: str, call, exiting: bool = False) -> int:
     except WriteFailed as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # (stdout's buffer still holds what the reader never took: point it at /dev/null, or the
+        # interpreter's flush at exit raises the same error again)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

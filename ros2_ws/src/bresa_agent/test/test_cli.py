@@ -131,3 +131,24 @@ def test_a_ctrl_c_in_the_interpreters_exit_after_the_command_is_ignored(tmp_path
     err = proc.communicate(timeout=30)[1]
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
+def test_a_reader_that_went_away_ends_the_command_without_a_traceback():
+    """``bresa faults --list | head -1``: the pipe's reader gone before the command writes (here: its end
+    closed before the start), the command ends with the shell's SIGPIPE code and prints nothing to stderr."""
+    import os
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "bresa_agent.cli", "faults", "--list"],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 141, proc.stderr
+    assert proc.stderr == ""
