@@ -7,6 +7,7 @@ C++ at interpreter exit, aborted the process (exit -6): seen once in the sim-res
 
 The handler also works in two steps (wake the waits, then shut the contexts down), so a node's thread
 can see an rclpy call fail while ``ok()`` is still true; ``shutting_down`` gives it a moment to tell.
+A failure that is not the race (the context still up afterwards) is raised again.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from typing import Callable, Iterator
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
 def shutdown_rclpy(context: rclpy.context.Context | None = None) -> None:
@@ -27,7 +27,7 @@ def shutdown_rclpy(context: rclpy.context.Context | None = None) -> None:
             rclpy.try_shutdown()
         else:
             context.try_shutdown()
-    except _rclpy.RCLError:
+    except RuntimeError:  # (rclpy's RCLError is one; rclpy exports it only from its private rclpy.impl)
         if context.ok() if context is not None else rclpy.ok():
             raise  # not the race: a real failure
 
