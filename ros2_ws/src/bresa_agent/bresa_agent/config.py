@@ -32,6 +32,7 @@ METHODS = ("bresa", "baseline")
 RISK_TARGETS = ("task", "recovery", "shielded")
 RISK_LOSSES = ("mse", "bce")
 SEGMENT_TARGETS = ("policy", "continuation")
+TASK_ACTIONS = ("executed", "intended")
 UPDATES = ("autograd", "explicit")
 UPDATE_KEYS = ("sac_update", "safety_update")
 """The agent's keys that choose how an update is computed (``UPDATES``), not what it learns."""
@@ -106,6 +107,14 @@ class AgentConfig:
     and the constraint; in the safety buffer only (ours, not in the paper; 0: off, the paper's
     decision-level tuples only). The reflex asks Q_risk(s_hat, a_hat) at mid-action states (moving, in
     contact) that decision-level tuples, which start at an action's start, do not cover."""
+    task_action: str = "executed"
+    """The action stored with a decision in the task policy's buffer. ``executed``: a' = p_{k+1} - p_k, the
+    paper's (Sec. III-C), for every decision. ``intended`` (ours, not in the paper): the action pi_task or
+    pi_rec chose, where no reflex cut it, and a' only where one did. Q_risk's buffer keeps a' either way.
+    With ``executed``, an action a wall stops short is stored as the shorter one, so SAC's critic never sees
+    the push it chose and bootstraps at it from the shorter ones: measured on the maze, where the seeds that
+    never reach the goal push into the start's corner with Q-values far above any return
+    (docs/maze_results.md, "Why some seeds lock")."""
     sac_update: str = "autograd"
     """How SAC's update gets its gradients: ``autograd`` (torch, the default), or ``explicit``, an opt-in
     accelerator with the gradients written out in two compiled calls (``sac_explicit``): the same update to
@@ -138,6 +147,7 @@ class AgentConfig:
         if self.tau_safe is not None:
             _check_range("agent.tau_safe", self.tau_safe, 0.0, 1.0)
         _check_choice("agent.risk_target", self.risk_target, RISK_TARGETS)
+        _check_choice("agent.task_action", self.task_action, TASK_ACTIONS)
         require_positive("agent.", self, "lr", "safety_lr", "alpha", "reward_scale", error=ConfigError)
         for name in ("batch_size", "buffer_size"):
             if getattr(self, name) < 1:

@@ -57,6 +57,7 @@ agent:
   learning_starts: 256
   reward_scale: 1.0        # the maze reward is O(1) per decision already
   terminal_on_violation: false
+  task_action: executed     # what SAC stores: executed = a' (the paper); intended = the chosen action unless a reflex cut it (ours)
   risk_target: shielded     # ours (departs): pi_rec(s') where pi_task(s') is risky; the paper: task = pi_task(s')
   risk_loss: bce            # ours (departs): cross-entropy on Q_risk's logits; the paper (Recovery RL): mse
   segment_every: 25         # ours (departs): also every 25 minor actions of an execution as a Q_risk tuple; the paper: 0

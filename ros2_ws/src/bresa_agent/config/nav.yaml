@@ -38,6 +38,7 @@ agent:
   learning_starts: 256
   reward_scale: 0.01       # reward -||p - goal|| scaled in the task critic (not in the paper)
   terminal_on_violation: false
+  task_action: executed     # what SAC stores: executed = a' (the paper); intended = the chosen action unless a reflex cut it (ours)
   risk_target: task         # next action in Q_risk's target: task = pi_task(s') (Recovery RL, the paper); recovery = pi_rec(s'); shielded = pi_rec(s') where pi_task(s') is risky (ours)
   risk_loss: mse            # Q_risk's loss: mse (Recovery RL) or bce, cross-entropy on the logits (ours)
   segment_every: 0          # > 0: also every N minor actions of an execution as a Q_risk tuple (ours)

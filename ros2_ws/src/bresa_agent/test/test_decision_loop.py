@@ -135,3 +135,40 @@ def test_segments_store_their_continuation_when_configured(small_run):
     assert (has == [0, 1, 1, 0]).all()  # the decision's tuple, two inner segments, the action's last segment
     nxt = agent.norm.env_action(agent.safety_buffer.next_action[1:3].astype(np.float64))
     np.testing.assert_allclose(nxt, [[0.2, 0.0]] * 2, atol=1e-5)  # the next segment's first minor action
+
+
+def test_task_action_intended_keeps_the_chosen_action_for_sac_and_a_prime_for_q_risk(small_run):
+    """``agent.task_action=intended``: the task buffer holds the action chosen, where no reflex cut it; the
+    safety buffer the executed a' (the noise of the minor steps moves it off the chosen one); after a reflex
+    the task buffer holds a' too. The default (``executed``) stores a' in both."""
+    chosen = np.array([3.0, 0.0])
+    for task_action in ("executed", "intended"):
+        run = small_run("bresa", extra=[f"agent.task_action={task_action}"])
+        env = NavEnv(run.env)
+        env.reset(seed=0)
+        agent = build_agent(run, env, np.random.default_rng(0))
+        agent.task_action = lambda obs, deterministic=False: chosen
+        set_risk_by_x(agent, 1000.0)  # never risky: every action runs to its end
+        stats = run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=1, learn=True)
+        n = stats.decisions
+        task = agent.norm.env_action(agent.task_buffer.action[:n].astype(np.float64))
+        executed = agent.norm.env_action(agent.safety_buffer.action[:n].astype(np.float64))
+        assert stats.reflexes == 0 and n >= 2
+        assert not np.allclose(executed, chosen, atol=1e-6)  # the noise: a' is not the chosen action
+        if task_action == "intended":
+            np.testing.assert_allclose(task, np.tile(chosen, (n, 1)), atol=1e-5)
+        else:
+            np.testing.assert_allclose(task, executed, atol=1e-6)
+    set_risk_by_x(agent, -50.0)  # risky everywhere: every action a reflex on its first minor action
+    stats = run_episode(env, agent, reflex=True, eps_safe=run.agent.eps_safe, episode=2, learn=True)
+    new = agent.task_buffer.action[n : n + stats.decisions]
+    assert stats.reflexes == stats.decisions and np.all(new == agent.safety_buffer.action[n : n + stats.decisions])
+
+
+def test_task_action_must_be_a_known_choice(small_run):
+    import pytest
+
+    from bresa_agent.config import ConfigError
+
+    with pytest.raises(ConfigError, match="agent.task_action"):
+        small_run("bresa", extra=["agent.task_action=planned"])

@@ -92,10 +92,11 @@ class Agent:
             self.norm.obs(t.obs), self.norm.action(t.action), t.reward, t.cost, self.norm.obs(t.next_obs), t.done
         )
 
-    def observe(self, t: Transition) -> None:
-        """Store one online transition (env units) in both buffers."""
+    def observe(self, t: Transition, task_action: np.ndarray | None = None) -> None:
+        """Store one online transition (env units) in both buffers; the task policy's with ``task_action``
+        in place of ``t.action`` where given (``agent.task_action=intended``)."""
         n = self.normalized(t)
-        self.task_buffer.add(n)
+        self.task_buffer.add(n if task_action is None else self.normalized(t._replace(action=task_action)))
         self.safety_buffer.add(n)
 
     def observe_safety(self, t: Transition, next_action: np.ndarray | None = None) -> None:

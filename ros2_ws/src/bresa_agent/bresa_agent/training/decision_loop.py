@@ -3,7 +3,8 @@
 Bresa: a = pi_rec(s) after a reflex, else pi_task(s); the env's control loop checks every minor
 action with Q_risk and breaks on a risk above eps_safe. Baseline: the critic checks pi_task(s) once
 per decision; a risky action is replaced by pi_rec(s); the control loop runs without a reflex.
-Either way the executed action a' (not the intended one) is stored for training.
+Either way the executed action a' (not the intended one) is stored for training (``agent.task_action``
+changes what the task policy's buffer keeps).
 """
 
 from __future__ import annotations
@@ -140,8 +141,10 @@ def _run_episode(
                 )
             )
         if learn:
+            intended = agent.config.task_action == "intended" and not reflexed  # (else a', the paper's)
             agent.observe(
-                Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"]))
+                Transition(obs, outcome.executed_action, reward, info["cost"], next_obs, float(info["success"])),
+                action if intended else None,
             )
             for seg in outcome.segments:  # agent.segment_every > 0: the execution's segments, for Q_risk
                 agent.observe_safety(
