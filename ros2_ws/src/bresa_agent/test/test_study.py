@@ -370,7 +370,7 @@ def test_a_study_dir_with_another_config_and_unknown_names_are_rejected(pool_stu
 
 
 def test_episodes_written_counts_the_rows_of_a_running_job(tmp_path):
-    from bresa_agent.experiments.study import episodes_written
+    from bresa_agent.experiments.study_runner import episodes_written
     from bresa_agent.training.jobs import Job
 
     job = Job("train", "default", "bresa", 3, None, str(tmp_path))
