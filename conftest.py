@@ -26,7 +26,7 @@ FAST = {
         "test_throttle",
         "test_topics_qos",
     ),
-    "bresa_core": ("test_critic_file", "test_impedance", "test_small_linalg", "test_trajectory"),
+    "bresa_core": ("test_critic_file", "test_impedance", "test_robot_model", "test_small_linalg", "test_trajectory"),
     "bresa_controller": (
         "test_critic",
         "test_critic_updates",

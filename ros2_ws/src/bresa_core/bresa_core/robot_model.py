@@ -15,7 +15,9 @@ construction; only the MuJoCo copy adds a ``<mujoco>`` compiler element and abso
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,15 +64,28 @@ class ToolConfig:
         return self.peg_density * math.pi * self.peg_radius**2 * self.peg_length
 
 
-def example_robot_data_dir() -> Path:
-    """``share/example-robot-data`` of the installed ``example-robot-data`` wheel (next to Pinocchio's)."""
-    import pinocchio
-
-    prefix = Path(pinocchio.__file__).resolve().parents[4]  # cmeel.prefix/lib/pythonX.Y/site-packages/pinocchio
-    path = prefix / "share" / "example-robot-data"
-    if not path.is_dir():
-        raise FileNotFoundError(f"example-robot-data not found at {path}; install the pinned requirements")
-    return path
+def example_robot_data_dir(ament_prefix_path: str | None = None, distribution: str = "example-robot-data") -> Path:
+    """``share/example-robot-data``: the one of the installed ``distribution`` wheel (in its cmeel prefix, wherever
+    Pinocchio comes from: its wheel in a checkout, ROS's apt in the Docker image), else the first prefix of
+    ``ament_prefix_path`` (default: ``AMENT_PREFIX_PATH``) that has one (a ROS or source install of it)."""
+    candidates = []
+    try:
+        wheel = importlib.metadata.distribution(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    else:
+        candidates.append(Path(wheel.locate_file("cmeel.prefix/share/example-robot-data")))
+    if ament_prefix_path is None:
+        ament_prefix_path = os.environ.get("AMENT_PREFIX_PATH", "")
+    candidates += [
+        Path(prefix) / "share" / "example-robot-data" for prefix in ament_prefix_path.split(os.pathsep) if prefix
+    ]
+    for path in candidates:
+        if path.is_dir():
+            return path
+    raise FileNotFoundError(
+        f"example-robot-data not found (looked in {[str(path) for path in candidates]}); install the pinned requirements"
+    )
 
 
 def panda_urdf_path() -> Path:
