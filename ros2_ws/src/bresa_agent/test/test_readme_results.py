@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.experiments.report import README_BEGIN, README_END, readme_block, readme_with_block
+from bresa_agent.experiments.readme_block import README_BEGIN, README_END, readme_block, readme_with_block
 
 ROOT = Path(__file__).resolve().parents[4]
 """The repository: README.md and results/."""

@@ -8,7 +8,8 @@ import pytest
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.experiments import seed_stats
-from bresa_agent.experiments.report import discover, statistics
+from bresa_agent.experiments.report import statistics
+from bresa_agent.experiments.report_groups import discover
 
 BRESA = [(60, 1), (70, 0), (10, 2), (90, 1), (55, 0), (61, 1), (80, 2), (40, 1), (66, 0), (75, 1), (50, 3), (63, 1)]
 BASELINE = [(0, 0), (93, 0), (5, 0), (0, 0), (12, 0), (30, 0), (0, 0), (2, 0), (8, 0), (1, 0), (0, 0), (20, 0)]

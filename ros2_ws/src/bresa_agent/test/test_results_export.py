@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from bresa_agent.cli import main as bresa
-from bresa_agent.experiments.report import README_BEGIN, README_END, readme_block, readme_with_block
+from bresa_agent.experiments.readme_block import README_BEGIN, README_END, readme_block, readme_with_block
 from bresa_agent.experiments.results_export import export_study, regenerate_readme
 from bresa_agent.experiments.study import main as study_main
 from bresa_agent.training.evaluate import default_out

@@ -201,7 +201,7 @@ def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
 
 
 def test_the_report_counts_a_run_of_either_update_as_the_paper_setup(tmp_path):
-    from bresa_agent.experiments.report import _paper_setup
+    from bresa_agent.experiments.report_groups import _paper_setup
 
     def saved(name, overrides=(), drop=False):
         config = load_run_config("nav", "bresa", overrides=list(overrides)).to_dict()

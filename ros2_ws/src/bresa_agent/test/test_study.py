@@ -12,7 +12,7 @@ import yaml
 
 from bresa_agent.cli import main as bresa
 from bresa_agent.config import load_run_config, run_config_from_dict
-from bresa_agent.experiments.report import improvement
+from bresa_agent.experiments.report_groups import improvement
 from bresa_agent.experiments.study import main as study_main
 from bresa_agent.training.run_records import cumulative, ratio
 
@@ -185,7 +185,8 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
     # a group whose config.yaml does not load: a row of as many cells that says why
     import shutil
 
-    from bresa_agent.experiments.report import Group, compute_rows
+    from bresa_agent.experiments.report_compute import compute_rows
+    from bresa_agent.experiments.report_groups import Group
 
     broken = tmp_path / "broken"
     shutil.copytree(run, broken)

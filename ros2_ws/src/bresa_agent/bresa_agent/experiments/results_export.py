@@ -304,7 +304,7 @@ def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
     true: (the README to commit with them, None) where it changed, (None, None) where there is no such
     README or nothing changed, (None, why) where it has changes of its own not yet committed (left alone:
     a commit of it would take them too)."""
-    from bresa_agent.experiments.report import README_BEGIN, update_readme
+    from bresa_agent.experiments.readme_block import README_BEGIN, update_readme
 
     top, folder = git_toplevel(folder), Path(folder).absolute()
     readme = top / "README.md"
