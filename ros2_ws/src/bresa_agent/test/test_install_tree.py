@@ -3,6 +3,7 @@ the ament index names the package's prefix, and `<prefix>/lib/<pkg>/<exe>` is ex
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -167,7 +168,6 @@ def test_bad_input_from_the_install_tree_exits_2(install, tmp_path):
 def _docker_excluded(path: str, patterns: list[str]) -> bool:
     """Whether the build context leaves ``path`` out, as Docker's .dockerignore matching does: a pattern
     matches the path or one of its parent folders, ``**`` any number of folders, ``*`` within one."""
-    import re
 
     def regex(pattern):
         out = ""
@@ -187,12 +187,33 @@ def test_the_docker_image_builds_with_the_makefiles_steps_from_the_sources_only(
     root = WS.parent
     dockerfile = (root / "docker" / "Dockerfile").read_text()
     assert "FROM ros:jazzy-ros-base" in dockerfile
-    # one ROS stack, the image's /opt/ros/jazzy (docker/README.md): the venv sees it through its system site
-    # packages, gets none of requirements.txt's PyPI ROS wheels, and holds numpy at what the image's ROS built with
+    # one ROS stack, the image's /opt/ros/jazzy with its Pinocchio (docker/README.md): the venv sees it through its
+    # system site packages, gets none of requirements.txt's PyPI ROS wheels, numpy or pin, and holds numpy at what
+    # the image's ROS built with; the rest (example-robot-data, robot models only, among it) from PyPI, torch's CPU
     assert "python3 -m venv --system-site-packages .venv" in dockerfile
-    assert "grep -v -E '^ros-jazzy-' requirements.txt" in dockerfile and "-c docker/ros-from-apt.txt" in dockerfile
+    apt = dockerfile[dockerfile.index("apt-get install") : dockerfile.index("rm -rf /var/lib/apt/lists")]
+    assert "ros-jazzy-pinocchio" in apt and "python3-numpy" in apt
+    (dropped,) = re.findall(r"grep -v -E '([^']+)' requirements\.txt > /tmp/requirements-image\.txt", dockerfile)
+    kept = [line for line in (root / "requirements.txt").read_text().splitlines() if not re.match(dropped, line)]
+    names = {re.split(r"[\[=]", line)[0] for line in kept if line and not line.startswith("#")}
+    assert not {"numpy", "pin"} & names and not [name for name in names if name.startswith("ros-jazzy-")]
+    assert {"torch", "example-robot-data", "mujoco", "colcon-common-extensions"} <= names
+    assert "-r /tmp/requirements-image.txt -r requirements-dev.txt" in dockerfile
+    assert (
+        "-c docker/ros-from-apt.txt" in dockerfile
+        and "PIP_EXTRA_INDEX_URL=https://download.pytorch.org/whl/cpu" in dockerfile
+    )
     assert "numpy==1.26.4" in (root / "docker/ros-from-apt.txt").read_text()
-    assert "colcon build --base-paths ros2_ws/src" in dockerfile and "touch .venv/.installed" in dockerfile
+    # the Makefile's own build, its pip stamps touched first (their rules would install numpy 2, pin and the ROS
+    # wheels); every stamp again after the last COPY, so that `make demo` / `make test` in the image build nothing
+    stamps = re.findall(r"^(\$\(VENV\)/\.[\w-]+|ros2_ws/install/\.built):", (root / "Makefile").read_text(), re.M)
+    stamps = [stamp.replace("$(VENV)", ".venv") for stamp in stamps]
+    assert sorted(stamps) == [".venv/.installed", ".venv/.installed-dev", ".venv/.interfaces", "ros2_ws/install/.built"]
+    build = dockerfile.index("source /opt/ros/jazzy/setup.bash && make build")
+    assert dockerfile.index("touch .venv/.installed .venv/.installed-dev") < build
+    last = dockerfile[dockerfile.rindex("COPY . .") :]
+    touched = last[last.index("RUN touch") : last.index("\n", last.index("RUN touch"))].split()
+    assert set(stamps) <= set(touched) and touched.index(".venv/.installed") < touched.index("ros2_ws/install/.built")
     profile = dockerfile[dockerfile.index("RUN printf") : dockerfile.index("> /etc/profile.d/bresa.sh")]
     assert (
         profile.index("/opt/ros/jazzy/setup.bash")

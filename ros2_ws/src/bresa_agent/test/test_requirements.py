@@ -3,6 +3,7 @@ leaks into one fails here), every direct import is pinned, and requirements.lock
 
 import importlib.metadata as md
 import json
+import os
 import re
 import subprocess
 import sys
@@ -16,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[4]
 SRC = ROOT / "ros2_ws" / "src"
 PACKAGES = ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent")
 RUNTIME, EXTRAS, DEV = (ROOT / name for name in ("requirements.txt", "requirements-extras.txt", "requirements-dev.txt"))
+FROM_APT = ROOT / "docker" / "ros-from-apt.txt"
 
 
 def pins(path: Path) -> dict[str, str]:
@@ -131,7 +133,8 @@ IMPORT = re.compile(r"^\s*(?:import|from)\s+([A-Za-z_][A-Za-z0-9_]*)", re.M)
 
 def test_every_third_party_import_is_pinned():
     """Each distribution a package module or test imports from is pinned in one of the three files, at the
-    version installed (the ROS messages come with the pinned rclpy and common_interfaces wheels)."""
+    version installed (the ROS messages come with the pinned rclpy and common_interfaces wheels). In the Docker
+    image ROS and Pinocchio are apt's, not wheels, and numpy is at docker/ros-from-apt.txt's version."""
     pinned = {**pins(RUNTIME), **pins(EXTRAS), **pins(DEV)}
     dists = md.packages_distributions()
     ros_wheels = closure([n for n in pinned if n.startswith("ros-jazzy-")])
@@ -149,8 +152,15 @@ def test_every_third_party_import_is_pinned():
             if not owners & set(pinned) and not owners & ros_wheels:
                 missing[module] = sorted(owners)
     assert missing == {}
+    from_apt = pins(FROM_APT) if os.environ.get("BRESA_ROS_FROM_APT") else None  # (set in docker/Dockerfile)
     for name, pin in pinned.items():
-        installed = md.version(name)
+        if from_apt is not None and name == "pin":
+            continue  # the image's Pinocchio: apt's ros-jazzy-pinocchio
+        if from_apt is not None and name.startswith("ros-jazzy-"):
+            with pytest.raises(md.PackageNotFoundError):  # one ROS stack in the image: apt's, no wheel beside it
+                md.version(name)
+            continue
+        installed, pin = md.version(name), (from_apt or {}).get(name, pin)
         assert installed.split("+")[0] == pin, f"{name}: pinned {pin}, installed {installed}"
 
 
