@@ -53,11 +53,12 @@ def test_the_hypotheses_study_is_the_control_and_one_change_per_setting():
             for section in ("env", "agent"):
                 fields = {k.split(".")[1]: v for k, v in change.items() if k.startswith(section + ".")}
                 assert getattr(run, section) == dataclasses.replace(getattr(base, section), **fields), name
-    # only the settings that change the collected data (the stored reward, the execution) collect their own
+    # only the settings that change how an action runs collect their own data; the penalty changes the
+    # reward alone, which the offline tuples' learners (Q_risk, pi_rec) never read
     same_data = {
         name for name in changes if collection_fields(study.runs[(name, "bresa")].env) == collection_fields(control.env)
     }
-    assert same_data == set(changes) - {"penalty_10", "speed_0.05"}
+    assert same_data == set(changes) - {"speed_0.05"}
 
 
 def rows(path):

@@ -31,14 +31,24 @@ datasets had been cached): the cache key leaves such a field out at its default,
 at the defaults keep the key they had before the fields existed."""
 
 
+REWARD_ONLY = {"reward_only": True}
+"""``dataclasses.field`` metadata of an env config field that changes only the reward, added after datasets had
+been cached (``violation_penalty``): the cache key leaves it out, since the offline tuples feed only Q_risk and
+pi_rec, which read the constraint and never the reward (a cached dataset keeps the rewards of the run that
+collected it). The reward fields that were in the key before it (the maze's progress reward, time penalty
+and success bonus) stay in it, so that the datasets cached with them keep their keys."""
+
+
 def collection_fields(config: Any) -> dict[str, Any]:
     """An env config's fields (``dataclasses.asdict``) that data collected without a reflex depends on:
-    all but those marked ``REFLEX_ONLY``, and those marked ``OFF_BY_DEFAULT`` at their default (the
-    offline dataset's cache key)."""
+    all but those marked ``REFLEX_ONLY`` or ``REWARD_ONLY``, and those marked ``OFF_BY_DEFAULT`` at their
+    default (the offline dataset's cache key)."""
     left_out = {
         f.name
         for f in dataclasses.fields(config)
-        if f.metadata.get("reflex_only") or (f.metadata.get("off_by_default") and getattr(config, f.name) == f.default)
+        if f.metadata.get("reflex_only")
+        or f.metadata.get("reward_only")
+        or (f.metadata.get("off_by_default") and getattr(config, f.name) == f.default)
     }
     return {k: v for k, v in dataclasses.asdict(config).items() if k not in left_out}
 

@@ -151,6 +151,7 @@ def test_the_offline_data_depends_on_the_execution_fields_not_on_the_minor_actio
     base = collection_fields(MazeConfig())
     assert "minor_action" not in base and base["force_limit"] == 30.0
     assert collection_fields(MazeConfig(minor_action="from_tip")) == base
+    assert collection_fields(MazeConfig(violation_penalty=10.0)) == base  # the reward alone: the same data
     assert collection_fields(MazeConfig(force_limit=25.0)) != base
     assert collection_fields(MazeConfig(minor_action_size=0.004)) != base
     # the pushes (off by default) are not in the key at their defaults, as before they existed

@@ -28,8 +28,8 @@ settings:
   - name: terminal
     set: [agent.terminal_on_violation=true]
   - name: penalty_10             # ours (SRL-VIC's reward is not public): a violation costs what the goal's
-    set: [env.violation_penalty=10.0]   # success_bonus earns (10); the offline data, whose stored rewards
-                                        # it changes, is collected again for it
+    set: [env.violation_penalty=10.0]   # success_bonus earns (10); the offline data is the control's (its
+                                        # learners, Q_risk and pi_rec, never read the reward)
   # Q_risk's target action: pi_task(s') is the control's (Recovery RL's code)
   - name: target_recovery        # pi_rec(s'): "DDPG is used for recovery policy and safety critic model"
     set: [agent.risk_target=recovery]

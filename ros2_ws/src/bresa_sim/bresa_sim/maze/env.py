@@ -34,7 +34,7 @@ from bresa_core.ik import solve_ik
 from bresa_core.impedance import CartesianImpedance, ImpedanceConfig
 from bresa_core.robot_model import ToolConfig, load_pinocchio
 from bresa_core.trajectory_controller import TrajectoryConfig, TrajectoryController
-from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, ReflexiveEnv
+from bresa_sim.cmdp import OFF_BY_DEFAULT, REFLEX_ONLY, REWARD_ONLY, ReflexiveEnv
 from bresa_sim.maze.layout import MazeLayout
 from bresa_sim.maze.physics import FT_TIME_CONSTANT, MazePhysics, Pushes, SimulationError, check_ft_time_constant
 from bresa_sim.maze.scene import SCENE_VERSION, TIMESTEP, home_pose
@@ -96,7 +96,7 @@ class MazeConfig:
     """Pushes per second of simulated time (Poisson), with ``push_force`` > 0."""
     push_duration: float = field(default=0.2, metadata=OFF_BY_DEFAULT)
     """How long each push lasts (s)."""
-    violation_penalty: float = field(default=0.0, metadata=OFF_BY_DEFAULT)
+    violation_penalty: float = field(default=0.0, metadata=REWARD_ONLY)
     """Reward subtracted on the decision that violates the constraint (ours, as the rest of the reward; 0:
     none). The offline tuples store the reward too, so a penalty keys a dataset of its own."""
     reflex_hold_ticks: int = field(default=0, metadata=REFLEX_ONLY)

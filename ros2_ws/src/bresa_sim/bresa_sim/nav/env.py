@@ -18,7 +18,7 @@ import numpy as np
 
 from bresa_core.control_loop import ActionOutcome, ControlLoop, MinorResult
 from bresa_msgs_py.checks import require_positive
-from bresa_sim.cmdp import OFF_BY_DEFAULT, ReflexiveEnv
+from bresa_sim.cmdp import REWARD_ONLY, ReflexiveEnv
 from bresa_sim.nav.layout import Layout
 from bresa_sim.rendering import RENDER_FPS, RENDER_MODES, Path2D, check_render, render_off_warning
 
@@ -41,7 +41,7 @@ class NavConfig:
     """Decisions per episode H (Sec. IV-B.1: H = 500)."""
     layout: str = "nav_layout.yaml"
     """Arena YAML: a path or a file name in bresa_sim/config."""
-    violation_penalty: float = field(default=0.0, metadata=OFF_BY_DEFAULT)
+    violation_penalty: float = field(default=0.0, metadata=REWARD_ONLY)
     """Reward subtracted on the decision that violates the constraint (not in the paper, whose reward is
     -||p - goal|| alone; 0: none). The offline tuples store the reward too, so a penalty keys a dataset of
     its own."""
