@@ -113,3 +113,42 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     assert bresa(["report", "--readme", str(readme)]) == 2 and README_BEGIN in capsys.readouterr().err
     with pytest.raises(ValueError, match="once each and in this order"):
         readme_with_block(f"{README_END}\n{README_BEGIN}\n", "x\n", readme)
+
+
+def test_the_readmes_figure_is_drawn_from_the_demo_studys_results(tmp_path, capsys):
+    """``bresa report --readme`` also draws the README's figure, results/demo/comparison.png (what ``make
+    demo`` draws), from the demo study's two methods; without their results it leaves the figure alone."""
+    from bresa_agent.experiments.readme_block import README_FIGURE, update_readme_figure
+
+    shutil.copy(ROOT / "README.md", tmp_path / "README.md")
+    (tmp_path / "results").mkdir()
+    assert update_readme_figure(tmp_path / "results") is None
+    assert bresa(["report", "--readme", str(tmp_path / "README.md")]) == 0
+    assert "no demo results for its figure" in capsys.readouterr().out
+    assert not (tmp_path / "results" / README_FIGURE).exists()
+    fake_run(tmp_path / "results", "demo", "nav", "bresa", [(12, 1), (9, 0)], 2)
+    fake_run(tmp_path / "results", "demo", "nav", "baseline", [(3, 2)], 2)
+    assert update_readme_figure(tmp_path / "results") is None  # a seed of the baseline still to come
+    fake_run(tmp_path / "results", "demo", "nav", "baseline", [(3, 2), (5, 1)], 2)
+    assert bresa(["report", "--readme", str(tmp_path / "README.md")]) == 0
+    figure = tmp_path / "results" / README_FIGURE
+    assert f"its figure {figure}" in capsys.readouterr().out
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 5000
+    assert "](results/demo/comparison.png)" in (ROOT / "README.md").read_text()  # the README shows it ...
+    assert (ROOT / "results" / README_FIGURE).is_file()  # ... and it is committed
+
+
+def test_the_demo_study_trains_what_make_demo_trains():
+    """The README's figure is drawn from ``bresa study demo``'s runs and called what ``make demo`` draws: the
+    study's runs are config/nav_demo.yaml's, for each method, on the Makefile's DEMO_SEEDS."""
+    import re
+
+    from bresa_agent.config import load_run_config
+    from bresa_agent.experiments.study_config import load_study
+
+    study = load_study("demo")
+    demo_yaml = ROOT / "ros2_ws" / "src" / "bresa_agent" / "config" / "nav_demo.yaml"
+    for method in ("bresa", "baseline"):
+        assert study.runs[("default", method)] == load_run_config("nav", method, config=demo_yaml)
+    seeds = re.search(r"^DEMO_SEEDS \?= (.+)$", (ROOT / "Makefile").read_text(), re.M).group(1).split()
+    assert list(study.seeds) == [int(k) for k in seeds]

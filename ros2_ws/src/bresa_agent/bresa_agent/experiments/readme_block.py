@@ -19,6 +19,9 @@ README_END = "<!-- END bresa report --readme -->"
 README_STUDIES = {"maze": ("maze_main", "maze_paper"), "nav": ("nav_main",)}
 """The results folders the README's block reports, per task: the shipped defaults' main study first."""
 README_TITLES = {"maze": "**Maze** (Sec. IV-B.2, Table I)", "nav": "**Navigation** (Sec. IV-B.1)"}
+README_FIGURE = Path("demo") / "comparison.png"
+"""The README's figure, under the results folder: what ``make demo`` draws (``bresa compare``'s bars, Fig. 5a),
+from ``bresa study demo``'s runs of the same config and seeds."""
 
 
 def _study_label(name: str, g: Group, many: bool) -> str:
@@ -123,3 +126,24 @@ def update_readme(readme: Path, results_root: Path | None = None) -> bool:
     if new != text:
         atomic.write_text(readme, new)
     return new != text
+
+
+def update_readme_figure(results_root: Path) -> Path | None:
+    """Draw the README's figure (``README_FIGURE``) from the ``demo`` study's two methods under
+    ``results_root``; None where that study has not finished every seed of both (the figure is left as it
+    is: a figure of fewer seeds would not be what ``make demo`` draws)."""
+    import yaml
+
+    from bresa_agent.training.plots import plot_comparison
+    from bresa_agent.training.run_records import read_summary
+
+    study = Path(results_root) / README_FIGURE.parent
+    runs = [study / "default" / m for m in ("bresa", "baseline")]
+    if not (study / "study.yaml").is_file() or not all((run / "summary.json").is_file() for run in runs):
+        return None
+    seeds = (yaml.safe_load((study / "study.yaml").read_text()) or {}).get("seeds")
+    planned = len(seeds) if isinstance(seeds, list) else seeds
+    summaries = [read_summary(run) for run in runs]
+    if any(len(s["runs"]) != planned for s in summaries):
+        return None
+    return plot_comparison(summaries, study / README_FIGURE.name)

@@ -26,7 +26,7 @@ from typing import Any, Sequence
 
 from bresa_agent import atomic
 from bresa_agent.experiments import seed_stats
-from bresa_agent.experiments.readme_block import README_BEGIN, README_END, update_readme
+from bresa_agent.experiments.readme_block import README_BEGIN, README_END, update_readme, update_readme_figure
 from bresa_agent.experiments.report_groups import STAT_FIGURES, Group, comparison_rows, discover
 from bresa_agent.experiments.report_sections import report_lines
 
@@ -105,7 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         metavar="README",
         help="rewrite the result tables of README (default README.md) between its lines "
-        f"{README_BEGIN} and {README_END}, from the results/ folder beside it",
+        f"{README_BEGIN} and {README_END}, and its figure (results/demo/comparison.png), from the "
+        "results/ folder beside it",
     )
     p.add_argument(
         "--json",
@@ -132,6 +133,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"{args.readme}: result tables {'rewritten' if changed else 'up to date'} "
                 f"(from {args.readme.parent / 'results'})"
             )
+            figure = update_readme_figure(args.readme.parent / "results")
+            say(f"{args.readme}: its figure {figure}" if figure else f"{args.readme}: no demo results for its figure")
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa report: error: {exc}", file=sys.stderr)
         return 2

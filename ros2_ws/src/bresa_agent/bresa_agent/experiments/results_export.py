@@ -304,7 +304,7 @@ def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
     true: (the README to commit with them, None) where it changed, (None, None) where there is no such
     README or nothing changed, (None, why) where it has changes of its own not yet committed (left alone:
     a commit of it would take them too)."""
-    from bresa_agent.experiments.readme_block import README_BEGIN, update_readme
+    from bresa_agent.experiments.readme_block import README_BEGIN, README_FIGURE, update_readme, update_readme_figure
 
     top, folder = git_toplevel(folder), Path(folder).absolute()
     readme = top / "README.md"
@@ -312,6 +312,8 @@ def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
         return None, None
     if _git(top, "diff", "--quiet", "HEAD", "--", str(readme)).returncode != 0:
         return None, f"{readme} has uncommitted changes: its results block is left to `bresa report --readme README.md`"
+    if folder.name == README_FIGURE.parent.name:  # the demo study's: its figure, committed with its folder
+        update_readme_figure(folder.parent)
     return (readme if update_readme(readme, folder.parent) else None), None
 
 
