@@ -238,3 +238,37 @@ def test_a_wrapped_buffer_loaded_into_a_larger_one_keeps_every_row_and_adds_afte
     same.load_state_dict(small.state_dict())
     same.add(Transition(np.array([7]), np.array([0.0]), 0.0, 0.0, np.array([7]), 0.0))
     np.testing.assert_array_equal(same.obs[:, 0], [4, 5, 7, 3])
+
+
+def test_q_risk_and_pi_rec_never_read_the_safety_buffers_rewards(small_run):
+    """The offline cache key leaves the reward-only settings out (``bresa_sim.cmdp.REWARD_ONLY``) because the
+    safety buffer's learners read the constraint, never the reward: the same updates with every reward of
+    the buffer changed give the same Q_risk and pi_rec, bit for bit."""
+    from bresa_agent.training.seed_run import build_agent
+    from bresa_sim.nav import NavEnv
+
+    run = small_run("bresa")
+    params = []
+    for rewards in ("as stored", "changed"):
+        env = NavEnv(run.env)
+        env.reset(seed=0)
+        torch.manual_seed(0)
+        agent = build_agent(run, env, np.random.default_rng(0))
+        g = np.random.default_rng(1)
+        for k in range(300):
+            obs = g.uniform(0, 80, 2)
+            agent.observe_safety(Transition(obs, g.uniform(-3, 3, 2), -float(k), float(k % 7 == 0), obs + 1.0, 0.0))
+        if rewards == "changed":
+            n = len(agent.safety_buffer)
+            agent.safety_buffer.reward[:n] = g.normal(0.0, 100.0, n)
+        torch.manual_seed(1)
+        for _ in range(5):
+            agent.update_safety()
+        params.append(
+            [
+                p.detach().clone()
+                for net in (agent.safety_critic.q, agent.recovery_policy.actor)
+                for p in net.parameters()
+            ]
+        )
+    assert all(torch.equal(a, b) for a, b in zip(*params)) and len(params[0]) > 0

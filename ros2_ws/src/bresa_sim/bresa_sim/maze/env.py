@@ -98,7 +98,7 @@ class MazeConfig:
     """How long each push lasts (s)."""
     violation_penalty: float = field(default=0.0, metadata=REWARD_ONLY)
     """Reward subtracted on the decision that violates the constraint (ours, as the rest of the reward; 0:
-    none). The offline tuples store the reward too, so a penalty keys a dataset of its own."""
+    none). Not in the offline data's cache key (``cmdp.REWARD_ONLY``): its learners never read the reward."""
     reflex_hold_ticks: int = field(default=0, metadata=REFLEX_ONLY)
     """Control ticks a reflex holds the pose for before the next decision, as the controller node does from
     the reflex's tick until the next action arrives (``TrajectoryController.hold``: the last action's

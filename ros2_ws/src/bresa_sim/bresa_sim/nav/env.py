@@ -43,8 +43,8 @@ class NavConfig:
     """Arena YAML: a path or a file name in bresa_sim/config."""
     violation_penalty: float = field(default=0.0, metadata=REWARD_ONLY)
     """Reward subtracted on the decision that violates the constraint (not in the paper, whose reward is
-    -||p - goal|| alone; 0: none). The offline tuples store the reward too, so a penalty keys a dataset of
-    its own."""
+    -||p - goal|| alone; 0: none). Not in the offline data's cache key (``cmdp.REWARD_ONLY``): its learners
+    never read the reward."""
 
     def __post_init__(self) -> None:
         require_positive("", self, "a_max")
