@@ -239,10 +239,24 @@ def run_entry(prog: str, call, exiting: bool = False) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
     except BrokenPipeError:
+        if not _stdout_reader_gone():
+            raise  # another pipe of the command's (to a child, a worker): its own failure, not the reader's
         # (stdout's buffer still holds what the reader never took: point it at /dev/null, or the
         # interpreter's flush at exit raises the same error again)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+
+
+def _stdout_reader_gone() -> bool:
+    """Whether stdout is a pipe whose reading end is closed (``poll`` reports an error on its writing end)."""
+    import select
+
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poll.poll(0))
+    except (OSError, ValueError):  # (no stdout, or not a file)
+        return False
 
 
 if __name__ == "__main__":

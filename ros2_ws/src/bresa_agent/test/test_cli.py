@@ -152,3 +152,19 @@ def test_a_reader_that_went_away_ends_the_command_without_a_traceback():
         os.close(write_end)
     assert proc.returncode == 141, proc.stderr
     assert proc.stderr == ""
+
+
+def test_a_broken_pipe_that_is_not_stdouts_is_the_commands_own_error():
+    """Only a reader of stdout that went away ends a command quietly; a pipe of its own that breaks (to a
+    child, a worker) is raised as it was."""
+    import os
+
+    from bresa_agent.cli import run_entry
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        with pytest.raises(BrokenPipeError):
+            run_entry("bresa test", lambda: os.write(write_end, b"x"))
+    finally:
+        os.close(write_end)
