@@ -137,6 +137,11 @@ def test_every_third_party_import_is_pinned():
     image ROS and Pinocchio are apt's, not wheels, and numpy is at docker/ros-from-apt.txt's version."""
     pinned = {**pins(RUNTIME), **pins(EXTRAS), **pins(DEV)}
     dists = md.packages_distributions()
+    from_apt = pins(FROM_APT) if os.environ.get("BRESA_ROS_FROM_APT") else None  # (set in docker/Dockerfile)
+
+    def apt(owners: set[str]) -> bool:  # the image's own: every owner installed under /opt/ros or /usr
+        return all(str(md.distribution(o).locate_file("")).startswith(("/opt/ros/", "/usr/")) for o in owners)
+
     ros_wheels = closure([n for n in pinned if n.startswith("ros-jazzy-")])
     first_party = set(PACKAGES) | {p.stem for p in SRC.glob("*/test/*.py")}
     missing = {}
@@ -149,10 +154,9 @@ def test_every_third_party_import_is_pinned():
             owners = {canonicalize_name(d) for d in dists.get(module, [])}
             if not owners:
                 continue  # (a module that this machine lacks: a test skips without it)
-            if not owners & set(pinned) and not owners & ros_wheels:
+            if not owners & set(pinned) and not owners & ros_wheels and not (from_apt is not None and apt(owners)):
                 missing[module] = sorted(owners)
     assert missing == {}
-    from_apt = pins(FROM_APT) if os.environ.get("BRESA_ROS_FROM_APT") else None  # (set in docker/Dockerfile)
     for name, pin in pinned.items():
         if from_apt is not None and name == "pin":
             continue  # the image's Pinocchio: apt's ros-jazzy-pinocchio
