@@ -1,13 +1,13 @@
-# Issue 32: some seeds of the shipped defaults lock (maze_main's Bresa seeds 0 and 4: no success, a reflex on
-# about 0.4 of the decisions from episode 25 on), while the others find the goal within 50 episodes.
+# Issue 32: some seeds of the shipped defaults lock (in maze_main, the two below: no success, and a reflex on
+# a large share of the decisions from the early episodes on), while the others find the goal early.
 # docs/maze_results.md, "Why some seeds lock", says what keeps them there (results/maze_lock_probe): SAC's
 # critic overestimates a push into the start pocket's corner, bootstrapping through the violations it makes.
-# This tests the cheapest remedy on the two seeds that lock, against maze_main's own runs of them (the
-# control: the same config and seeds): a violation that costs the goal's bonus and ends the episode; and
-# the remedy for the cause, SAC storing the action it chose instead of the shorter one the wall let through
-# (agent.task_action=intended). The lock shows by episode 30 in the control, so 60 episodes answer it.
+# This tests two remedies on those seeds, against maze_main's own runs of them (the control: the same config
+# and seeds): a violation that costs the goal's bonus and ends the episode; and the remedy for the cause,
+# SAC storing the action it chose instead of the shorter one the wall let through
+# (agent.task_action=intended). The control locks within its first few dozen episodes, so 60 answer it.
 study: maze_lock
-description: "Issue 32: do the locking seeds of the defaults still lock with a violation penalty and a terminal violation?"
+description: "Issue 32: do the locking seeds of the defaults still lock with a violation penalty, or with SAC storing the chosen action?"
 task: maze
 episodes: 60
 seeds: [0, 4]
