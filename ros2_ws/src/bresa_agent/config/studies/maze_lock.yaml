@@ -1,4 +1,4 @@
-# Issue 32: some seeds of the shipped defaults lock (in maze_main, the two below: no success, and a reflex on
+# Issue 32: some seeds of the shipped defaults lock (in maze_main, seeds 0 and 4: no success, and a reflex on
 # a large share of the decisions from the early episodes on), while the others find the goal early.
 # docs/maze_results.md, "Why some seeds lock", says what keeps them there (results/maze_lock_probe): SAC's
 # critic overestimates a push into the start pocket's corner, bootstrapping through the violations it makes.
@@ -6,11 +6,12 @@
 # and seeds): a violation that costs the goal's bonus and ends the episode; and the remedy for the cause,
 # SAC storing the action it chose instead of the shorter one the wall let through
 # (agent.task_action=intended). The control locks within its first few dozen episodes, so 60 answer it.
+# Seeds 1 and 3 do not lock in maze_main: a remedy's runs of them say whether it costs the seeds that learn.
 study: maze_lock
 description: "Issue 32: do the locking seeds of the defaults still lock with a violation penalty, or with SAC storing the chosen action?"
 task: maze
 episodes: 60
-seeds: [0, 4]
+seeds: [0, 4, 1, 3]
 methods: [bresa]
 set: []
 settings:
