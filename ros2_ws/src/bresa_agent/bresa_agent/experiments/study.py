@@ -21,8 +21,8 @@ folder as finished, copies them in, and trains none of them again, except the on
 the folder holds no checkpoint, so where the best seed's is missing the study says so and trains that
 seed again first (seeded: the same episodes, on the same floating point), then runs the tests.
 
-This module is the command and its run; the parts are ``study_jobs`` (which jobs, in what order),
-``study_runner`` (running them: backends, retries, Ctrl-C, progress), ``study_records`` (the files a study
+This module is the command and its run; the parts are ``study_plan`` (which jobs, in what order),
+``study_runner`` (running them: backends, retries, Ctrl-C, progress), ``study_outputs`` (the files a study
 writes and reads back) and ``study_commit`` (``--results`` and ``--commit``).
 """
 
@@ -41,7 +41,7 @@ from bresa_agent.config import METHODS, ConfigError
 from bresa_agent.experiments.results_export import code_version
 from bresa_agent.experiments.study_commit import ResultsFolder
 from bresa_agent.experiments.study_config import Study, load_study
-from bresa_agent.experiments.study_records import StudyGroup, check_out, read_before
+from bresa_agent.experiments.study_outputs import StudyGroup, check_out, read_before
 from bresa_agent.experiments.study_runner import StudyRunner
 from bresa_agent.training.jobs import PoolBackend, RayBackend
 from bresa_agent.training.run_records import TIMING_KEYS

@@ -27,7 +27,7 @@ from bresa_agent.experiments.results_export import (
     regenerate_readme,
 )
 from bresa_agent.experiments.study_config import Study
-from bresa_agent.experiments.study_records import StudyGroup
+from bresa_agent.experiments.study_outputs import StudyGroup
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.training.run_records import read_record
 

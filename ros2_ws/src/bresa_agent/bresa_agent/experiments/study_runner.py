@@ -2,7 +2,7 @@
 
 ``StudyRunner`` takes the jobs ``JobGraph`` plans, keeps the backend's workers (a spawn process pool or Ray
 tasks, ``training.jobs``) busy with them, retries a job that raises once (a pool worker that died counts as
-a failed attempt), records every job as it ends (``study_records``), exports it (``--results``), and queues a
+a failed attempt), records every job as it ends (``study_outputs``), exports it (``--results``), and queues a
 group's model tests once its training is complete. The first Ctrl-C starts no more jobs and stops the
 running ones at their last checkpoint; the second stops them at once.
 """
@@ -22,14 +22,14 @@ import yaml
 from bresa_agent import atomic
 from bresa_agent.experiments.study_commit import ResultsFolder
 from bresa_agent.experiments.study_config import Study
-from bresa_agent.experiments.study_jobs import JobGraph
-from bresa_agent.experiments.study_records import (
+from bresa_agent.experiments.study_outputs import (
     StudyGroup,
     done_record,
     failed_record,
     stopped_record,
     study_record,
 )
+from bresa_agent.experiments.study_plan import JobGraph
 from bresa_agent.out_dir import begin_run_dir
 from bresa_agent.training.jobs import INTERRUPT_AGAIN_S, CtrlC, Interrupted, Job, Reinterrupt
 
@@ -323,7 +323,7 @@ class StudyRunner:
             self.results.keep(what, self.say)
 
     def record(self, started: float, t_started: float, code: dict[str, Any]) -> dict[str, Any]:
-        """The study record (``out/study.json``) of this run so far (``study_records.study_record``)."""
+        """The study record (``out/study.json``) of this run so far (``study_outputs.study_record``)."""
         return study_record(
             self.study,
             self.out,

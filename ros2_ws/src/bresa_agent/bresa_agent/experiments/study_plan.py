@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bresa_agent.experiments.study_config import Study
-from bresa_agent.experiments.study_records import StudyGroup, skipped_record
+from bresa_agent.experiments.study_outputs import StudyGroup, skipped_record
 from bresa_agent.training.jobs import Job
 from bresa_agent.training.run_records import best_seed
 
