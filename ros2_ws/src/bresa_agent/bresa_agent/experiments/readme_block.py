@@ -11,7 +11,7 @@ from typing import Any
 
 from bresa_agent import atomic
 from bresa_agent.experiments.paper_numbers import PAPER_MEANS, PAPER_SEEDS
-from bresa_agent.experiments.report_groups import Group, discover, setting_names
+from bresa_agent.experiments.report_groups import Group, discover, planned_seeds, setting_names
 from bresa_agent.experiments.report_tables import TABLE1_HEAD, markdown_table, table1_rows
 
 README_BEGIN = "<!-- BEGIN bresa report --readme -->"
@@ -90,8 +90,7 @@ def _readme_none(task: str) -> list[str]:
 
 
 def _readme_row(task: str, name: str, g: Group, study: dict[str, Any], many: bool) -> list[Any]:
-    planned = study.get("seeds")
-    planned = len(planned) if isinstance(planned, list) else planned
+    planned = planned_seeds(study)
     paper = PAPER_MEANS.get(task, {}).get(g.method)
     return [
         _study_label(name, g, many),
@@ -132,18 +131,13 @@ def update_readme_figure(results_root: Path) -> Path | None:
     """Draw the README's figure (``README_FIGURE``) from the ``demo`` study's two methods under
     ``results_root``; None where that study has not finished every seed of both (the figure is left as it
     is: a figure of fewer seeds would not be what ``make demo`` draws)."""
-    import yaml
-
     from bresa_agent.training.plots import plot_comparison
-    from bresa_agent.training.run_records import read_summary
 
-    study = Path(results_root) / README_FIGURE.parent
-    runs = [study / "default" / m for m in ("bresa", "baseline")]
-    if not (study / "study.yaml").is_file() or not all((run / "summary.json").is_file() for run in runs):
+    study_dir = Path(results_root) / README_FIGURE.parent
+    if not (study_dir / "study.yaml").is_file():
         return None
-    seeds = (yaml.safe_load((study / "study.yaml").read_text()) or {}).get("seeds")
-    planned = len(seeds) if isinstance(seeds, list) else seeds
-    summaries = [read_summary(run) for run in runs]
-    if any(len(s["runs"]) != planned for s in summaries):
+    groups, study = discover(study_dir)
+    done = {g.method: g.summary for g in groups if g.setting == "default" and g.seeds == planned_seeds(study)}
+    if set(done) != {"bresa", "baseline"}:
         return None
-    return plot_comparison(summaries, study / README_FIGURE.name)
+    return plot_comparison([done["bresa"], done["baseline"]], study_dir / README_FIGURE.name)

@@ -84,6 +84,12 @@ def _paper_setup(run_dir: Path) -> bool:
         return False
 
 
+def planned_seeds(study: dict[str, Any]) -> int | None:
+    """How many seeds the study's record plans (its ``seeds``: a list of them or a count), or None."""
+    seeds = study.get("seeds")
+    return len(seeds) if isinstance(seeds, list) else seeds
+
+
 def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
     """The (setting, method) runs under ``root``: ``<setting>/<method>/summary.json`` of a study,
     ``<method>/summary.json`` of `bresa train` runs side by side, or ``root`` itself, one `bresa train`

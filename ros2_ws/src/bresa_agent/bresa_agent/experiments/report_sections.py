@@ -23,6 +23,7 @@ from bresa_agent.experiments.report_groups import (
     comparison_rows,
     improvement,
     method_pairs,
+    planned_seeds,
     setting_names,
 )
 from bresa_agent.experiments.report_tables import markdown_table, table1_section
@@ -60,8 +61,7 @@ def _header(root: Path, groups: list[Group], study: dict[str, Any]) -> list[str]
             "the settings of its `study.yaml` (the study file was changed since they ran).",
             "",
         ]
-    planned = study.get("seeds")
-    planned = len(planned) if isinstance(planned, list) else planned
+    planned = planned_seeds(study)
     if isinstance(planned, int) and any(g.seeds < planned for g in groups):
         done = ", ".join(f"{g.setting}/{g.method} {g.seeds}" for g in groups)
         md += [
