@@ -96,7 +96,7 @@ class Agent:
         """Store one online transition (env units) in both buffers; the task policy's with ``task_action``
         in place of ``t.action`` where given (``agent.task_action=intended``)."""
         n = self.normalized(t)
-        self.task_buffer.add(n if task_action is None else self.normalized(t._replace(action=task_action)))
+        self.task_buffer.add(n if task_action is None else n._replace(action=self.norm.action(task_action)))
         self.safety_buffer.add(n)
 
     def observe_safety(self, t: Transition, next_action: np.ndarray | None = None) -> None:
