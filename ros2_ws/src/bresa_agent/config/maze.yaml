@@ -1,4 +1,4 @@
-# Bresa on the contact-rich maze task: the paper's values (Sec. IV-B.2), except seven settings marked
+# Bresa on the contact-rich maze task: the paper's values (Sec. IV-B.2), except eight settings marked
 # "ours (departs)": each has a name, the paper's value in `bresa study maze_paper`, and the runs that
 # showed why in docs/maze_results.md (the README's "Departures from the paper" table).
 # Read by `bresa train --task maze`: plain YAML, no node's parameters (docs/node_graph.md, "Parameters");
@@ -57,7 +57,7 @@ agent:
   learning_starts: 256
   reward_scale: 1.0        # the maze reward is O(1) per decision already
   terminal_on_violation: false
-  task_action: executed     # what SAC stores: executed = a' (the paper); intended = the chosen action unless a reflex cut it (ours)
+  task_action: intended     # ours (departs): SAC stores the chosen action unless a reflex cut it; the paper: executed = a'
   risk_target: shielded     # ours (departs): pi_rec(s') where pi_task(s') is risky; the paper: task = pi_task(s')
   risk_loss: bce            # ours (departs): cross-entropy on Q_risk's logits; the paper (Recovery RL): mse
   segment_every: 25         # ours (departs): also every 25 minor actions of an execution as a Q_risk tuple; the paper: 0

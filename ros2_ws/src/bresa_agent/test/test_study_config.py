@@ -19,6 +19,7 @@ def test_the_shipped_studies_are_the_papers_experiments():
             "nav_gamma_safe",
             "nav_gamma_task",
             "maze_main",
+            "maze_executed",
             "maze_paper",
             "maze_ours",
             "maze_from_tip",
@@ -47,13 +48,25 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert (tip.agent.segment_target, tip.env.minor_action, tip.agent.risk_loss) == ("continuation", "from_tip", "bce")
     default = maze.runs[("default", "bresa")]  # the shipped defaults: maze_from_tip at half the speed
     assert dataclasses.replace(default.env, speed=tip.env.speed, action_time=tip.env.action_time) == tip.env
-    assert (default.env.speed, default.env.action_time, default.agent) == (0.05, 1.5, tip.agent)
+    assert default.agent.task_action == "intended" and tip.agent.task_action == "executed"
+    assert (default.env.speed, default.env.action_time) == (0.05, 1.5)
+    assert dataclasses.replace(default.agent, task_action="executed") == tip.agent
+    executed = specs["maze_executed"]  # the defaults before task_action=intended: maze_main's seeds until then
+    for method in ("bresa", "baseline"):
+        before = executed.runs[("default", method)]
+        now = maze.runs[("default", method)]
+        assert dataclasses.replace(before, agent=dataclasses.replace(before.agent, task_action="intended")) == now
     paper = specs["maze_paper"].runs[("paper", "bresa")]  # the control: every departure set back
     assert (paper.agent.risk_target, paper.agent.risk_loss, paper.agent.segment_every) == ("task", "mse", 0)
     assert (paper.agent.segment_target, paper.env.minor_action, paper.env.speed) == ("policy", "reference", 0.1)
     assert (
         dataclasses.replace(
-            paper.agent, risk_target="shielded", risk_loss="bce", segment_every=25, segment_target="continuation"
+            paper.agent,
+            risk_target="shielded",
+            risk_loss="bce",
+            segment_every=25,
+            segment_target="continuation",
+            task_action="intended",
         )
         == default.agent
     )

@@ -16,8 +16,9 @@ from bresa_agent.experiments.report_tables import TABLE1_HEAD, markdown_table, t
 
 README_BEGIN = "<!-- BEGIN bresa report --readme -->"
 README_END = "<!-- END bresa report --readme -->"
-README_STUDIES = {"maze": ("maze_main", "maze_paper"), "nav": ("nav_main",)}
-"""The results folders the README's block reports, per task: the shipped defaults' main study first."""
+README_STUDIES = {"maze": ("maze_main", "maze_executed", "maze_paper"), "nav": ("nav_main",)}
+"""The results folders the README's block reports, per task: the shipped defaults' main study first (on the
+maze, then the defaults before ``agent.task_action=intended``, then the paper's settings)."""
 README_TITLES = {"maze": "**Maze** (Sec. IV-B.2, Table I)", "nav": "**Navigation** (Sec. IV-B.1)"}
 README_FIGURE = Path("demo") / "comparison.png"
 """The README's figure, under the results folder: what ``make demo`` draws (``bresa compare``'s bars, Fig. 5a),

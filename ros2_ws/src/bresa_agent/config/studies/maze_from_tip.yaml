@@ -14,5 +14,6 @@ set: []
 settings:
   - name: from_tip
     set: [agent.risk_target=shielded, agent.segment_every=25, agent.risk_loss=bce,
-          agent.segment_target=continuation, env.minor_action=from_tip, env.speed=0.1, env.action_time=0.75]
+          agent.segment_target=continuation, env.minor_action=from_tip, env.speed=0.1, env.action_time=0.75,
+          agent.task_action=executed]
 model_test: {episodes: 200, methods: [bresa], test_seed: 10000}

@@ -20,7 +20,7 @@ episodes: 250
 seeds: [0, 1, 2]
 methods: [bresa, baseline]
 set: [agent.risk_target=task, agent.risk_loss=mse, agent.segment_every=0, agent.segment_target=policy,
-      env.minor_action=reference, env.speed=0.1, env.action_time=0.75]
+      env.minor_action=reference, env.speed=0.1, env.action_time=0.75, agent.task_action=executed]
 settings:
   - name: paper                  # the control: maze_paper's settings, 250 episodes
     set: []

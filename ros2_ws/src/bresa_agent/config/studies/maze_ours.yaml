@@ -12,5 +12,5 @@ set: []
 settings:
   - name: ours
     set: [agent.risk_target=shielded, agent.segment_every=25, agent.risk_loss=bce, agent.segment_target=policy,
-          env.minor_action=reference, env.speed=0.1, env.action_time=0.75]
+          env.minor_action=reference, env.speed=0.1, env.action_time=0.75, agent.task_action=executed]
 model_test: {episodes: 200, methods: [bresa], test_seed: 10000}

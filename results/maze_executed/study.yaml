@@ -1,6 +1,6 @@
-study: maze_main
-description: 'Fig. 5b, Fig. 8 and Table I: Bresa vs the baseline on the maze (Sec.
-  IV-B.2, IV-D)'
+study: maze_executed
+description: 'The maze''s defaults before agent.task_action=intended: maze_main with
+  SAC storing the executed a'''
 task: maze
 episodes: 500
 seeds:
@@ -19,7 +19,8 @@ seeds:
 methods:
 - bresa
 - baseline
-set: []
+set:
+- agent.task_action=executed
 settings:
 - name: default
   set: []
