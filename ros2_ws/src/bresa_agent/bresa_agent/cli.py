@@ -40,6 +40,7 @@ SUMMARIES = {
     ("bresa_agent", "launch"): "the node graph (sim, controller, agent) without ros2 launch",
     ("bresa_agent", "faults"): "the fault catalogue against the real components: a row per fault, pass or fail",
     ("bresa_agent", "record"): "every topic of the graph into an MCAP file",
+    ("bresa_agent", "offline"): "what a maze offline dataset holds: its violations by stiffness, size and area",
     ("bresa_agent", "trigger"): "call a std_srvs/Trigger service (start, home, rehold, reset)",
     ("bresa_sim", "maze"): "the MuJoCo maze at 1 kHz, standing in for the Franka driver",
     ("bresa_sim", "probe-arena"): "how often minor-action noise carries a safe action into an obstacle",

@@ -1,0 +1,126 @@
+"""``bresa offline``: what a maze offline dataset holds, from a cache file or a fresh collection.
+
+Issue 32's offline-data hypothesis: our 50,000 tuples hold far fewer violations than the paper's 6,034.
+This describes a dataset (``bresa_agent.learning.offline_stats``: violations by stiffness, size and
+area, how close the safe tuples came to the limit, how often the stored dp differs from the executed
+motion), either a study's cache (``--data runs/STUDY/offline/maze_KEY.npz``) or ``--tuples N`` collected now
+with the task's config, ``--config`` and ``--set`` (e.g. ``env.speed=0.1``), so that settings can be compared
+on collections of one size and seed:
+
+    bresa offline --data runs/maze_main/offline/maze_c83ee1972466.npz --json control.json
+    bresa offline --tuples 10000 --set env.speed=0.1 --set env.action_time=0.75 --json speed_0.1.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import zipfile
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from bresa_agent import atomic, worker_sigint
+from bresa_agent.cli import strip_ros_args
+from bresa_agent.config import ConfigError, RunConfig, load_run_config
+from bresa_agent.learning.offline_stats import describe_maze
+from bresa_agent.learning.replay_buffer import Transition
+from bresa_agent.training.tasks import collect_offline, make_env
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bresa offline", description=__doc__.splitlines()[0])
+    p.add_argument("--task", default="maze", choices=("maze",), help="the task (the maze's datasets only)")
+    p.add_argument("--config", type=Path, default=None, help="YAML overriding the task defaults")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="one config override (repeatable)",
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", type=Path, default=None, help="a cached dataset (a study's offline/<task>_<key>.npz)")
+    src.add_argument("--tuples", type=int, default=None, help="collect this many tuples now (offline.n_tuples)")
+    p.add_argument("--seed", type=int, default=None, help="the collection's seed (default: offline.seed, else 0)")
+    p.add_argument("--save", type=Path, default=None, help="also keep the collected tuples as FILE.npz")
+    p.add_argument("--json", type=Path, default=None, help="write the figures as JSON (atomically)")
+    return p
+
+
+def load_dataset(path: Path) -> Transition:
+    """The tuples of a cache file ``seed_run.offline_dataset`` wrote; ConfigError naming what is wrong."""
+    try:
+        with np.load(path) as z:
+            return Transition(*(z[name] for name in Transition._fields))
+    except FileNotFoundError:
+        raise ConfigError(f"--data {path} does not exist") from None
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+        raise ConfigError(f"--data {path} is not an offline dataset ({type(exc).__name__})") from None
+
+
+def collect(run: RunConfig, seed: int, save: Path | None) -> Transition:
+    """``run.offline.n_tuples`` tuples collected now with ``seed``, as a study's first seed collects them."""
+    env = make_env(run)
+    env.reset(seed=seed)
+    data = collect_offline(run, env, run.offline, np.random.default_rng(seed)).data
+    if save is not None:
+        buf = io.BytesIO()
+        np.savez(buf, **data._asdict())
+        atomic.write_bytes(save, buf.getvalue())
+    return data
+
+
+def figures(run: RunConfig, data: Transition) -> dict[str, Any]:
+    """``describe_maze`` of ``data`` under ``run``'s env (its a_max, force limit, stiffness range, layout)."""
+    c = run.env
+    return describe_maze(data, c.a_max, c.force_limit, (c.stiffness_min, c.stiffness_max), c.load_layout())
+
+
+def summary_lines(out: dict[str, Any]) -> list[str]:
+    """The figures in a few lines of text."""
+    lines = [
+        f"{out['tuples']} tuples, {out['violations']} violations ({100 * out['violation_share']:.2f}%); "
+        f"median ||dp|| {out['size_over_a_max_median']:.2f} a_max; cut short by > {1000 * out['cut_m']:.0f} mm: "
+        f"{100 * out['cut_share']:.1f}% (of the violations {100 * out['cut_share_of_violations']:.1f}%); "
+        f"safe tuples ending above 50% / 80% of the limit: {100 * out['safe_ending_above_half_limit']:.2f}% / "
+        f"{100 * out['safe_ending_above_80pct_limit']:.2f}%"
+    ]
+    for key, label in (("by_stiffer_axis_K", "stiffer K (N/m)"), ("by_size_over_a_max", "||dp|| / a_max")):
+        lines.append(f"  by {label}: " + ", ".join(f"{r['bin']} {r['violations']}/{r['tuples']}" for r in out[key]))
+    lines.append("  by area: " + ", ".join(f"{r['area']} {r['violations']}/{r['tuples']}" for r in out["by_area"]))
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
+    worker_sigint.command_takes_ctrl_c()
+    sets = list(args.overrides) + ([] if args.tuples is None else [f"offline.n_tuples={args.tuples}"])
+    try:
+        if args.tuples is not None and args.tuples < 1:
+            raise ConfigError(f"--tuples must be at least 1, got {args.tuples}")
+        run = load_run_config(args.task, "bresa", args.config, sets)
+        seed = args.seed if args.seed is not None else (run.offline.seed or 0)
+        data = load_dataset(args.data) if args.data is not None else collect(run, seed, args.save)
+    except ConfigError as exc:
+        print(f"bresa offline: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("bresa offline: interrupted; nothing written", file=sys.stderr)
+        return 130
+    out = {
+        "source": str(args.data) if args.data is not None else f"collected: {len(data.cost)} tuples, seed {seed}",
+        "overrides": sets,
+        **figures(run, data),
+    }
+    print("\n".join(summary_lines(out)))
+    if args.json is not None:
+        atomic.write_json(args.json, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
