@@ -56,12 +56,20 @@ def test_violations_are_binned_by_what_the_collector_draws_and_cut_actions_are_c
 
 def test_the_command_collects_saves_and_reads_back_the_same_figures(tmp_path, capsys):
     saved, first, second = tmp_path / "d.npz", tmp_path / "a.json", tmp_path / "b.json"
-    args = ["--tuples", "12", "--seed", "3", "--set", "offline.max_consecutive=3"]
-    assert offline_command.main([*args, "--save", str(saved), "--json", str(first)]) == 0
+    args = ["--seed", "3", "--set", "offline.max_consecutive=3"]
+    assert offline_command.main([*args, "--tuples", "12", "--save", str(saved), "--json", str(first)]) == 0
     assert "12 tuples" in capsys.readouterr().out
     assert offline_command.main(["--data", str(saved), "--json", str(second)]) == 0
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
     assert a["tuples"] == 12 and a["source"] == "collected: 12 tuples, seed 3"
+    assert {k: v for k, v in a.items() if k not in ("source", "overrides")} == {
+        k: v for k, v in b.items() if k not in ("source", "overrides")
+    }
+    # the first 5 of the 12 are a collection of 5 with the same seed (the collector keeps every tuple)
+    assert offline_command.main(["--data", str(saved), "--first", "5", "--json", str(second)]) == 0
+    assert offline_command.main([*args, "--tuples", "5", "--json", str(first)]) == 0
+    a, b = json.loads(first.read_text()), json.loads(second.read_text())
+    assert a["tuples"] == 5 and b["source"] == f"{saved}, its first 5 tuples"
     assert {k: v for k, v in a.items() if k not in ("source", "overrides")} == {
         k: v for k, v in b.items() if k not in ("source", "overrides")
     }
@@ -78,4 +86,6 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert capsys.readouterr().err.count("\n") == 1
     assert offline_command.main(["--tuples", "0"]) == 2
     assert "--tuples must be at least 1" in capsys.readouterr().err
+    assert offline_command.main(["--tuples", "3", "--first", "2"]) == 2
+    assert "--first reads part of a --data file" in capsys.readouterr().err
     assert not out.exists()

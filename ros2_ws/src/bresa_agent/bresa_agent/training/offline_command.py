@@ -45,6 +45,13 @@ def parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", type=Path, default=None, help="a cached dataset (a study's offline/<task>_<key>.npz)")
     src.add_argument("--tuples", type=int, default=None, help="collect this many tuples now (offline.n_tuples)")
+    p.add_argument(
+        "--first",
+        type=int,
+        default=None,
+        metavar="N",
+        help="with --data: its first N tuples only (what a collection of N with the same seed holds)",
+    )
     p.add_argument("--seed", type=int, default=None, help="the collection's seed (default: offline.seed, else 0)")
     p.add_argument("--save", type=Path, default=None, help="also keep the collected tuples as FILE.npz")
     p.add_argument("--json", type=Path, default=None, help="write the figures as JSON (atomically)")
@@ -100,11 +107,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     worker_sigint.command_takes_ctrl_c()
     sets = list(args.overrides) + ([] if args.tuples is None else [f"offline.n_tuples={args.tuples}"])
     try:
-        if args.tuples is not None and args.tuples < 1:
-            raise ConfigError(f"--tuples must be at least 1, got {args.tuples}")
+        for flag, value in (("--tuples", args.tuples), ("--first", args.first)):
+            if value is not None and value < 1:
+                raise ConfigError(f"{flag} must be at least 1, got {value}")
+        if args.first is not None and args.data is None:
+            raise ConfigError("--first reads part of a --data file; --tuples N collects N")
         run = load_run_config(args.task, "bresa", args.config, sets)
         seed = args.seed if args.seed is not None else (run.offline.seed or 0)
         data = load_dataset(args.data) if args.data is not None else collect(run, seed, args.save)
+        if args.first is not None:
+            data = Transition(*(np.asarray(x)[: args.first] for x in data))
     except ConfigError as exc:
         print(f"bresa offline: error: {exc}", file=sys.stderr)
         return 2
@@ -112,7 +124,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("bresa offline: interrupted; nothing written", file=sys.stderr)
         return 130
     out = {
-        "source": str(args.data) if args.data is not None else f"collected: {len(data.cost)} tuples, seed {seed}",
+        "source": f"collected: {len(data.cost)} tuples, seed {seed}"
+        if args.data is None
+        else str(args.data) + ("" if args.first is None else f", its first {len(data.cost)} tuples"),
         "overrides": sets,
         **figures(run, data),
     }
