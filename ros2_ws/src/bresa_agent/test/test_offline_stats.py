@@ -73,6 +73,13 @@ def test_the_command_collects_saves_and_reads_back_the_same_figures(tmp_path, ca
     assert {k: v for k, v in a.items() if k not in ("source", "overrides")} == {
         k: v for k, v in b.items() if k not in ("source", "overrides")
     }
+    capsys.readouterr()
+    assert offline_command.main(["--compare", str(first), str(second)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert len(table) == 4 and table[0].startswith("| dataset | overrides | tuples | violations |")
+    cells = table[2].split(" | ")  # the collection: its overrides, then its figures
+    assert cells[:4] == ["| a", "`offline.max_consecutive=3` `offline.n_tuples=5`", "5", str(a["violations"])]
+    assert table[3].startswith("| b | none | 5 |")
     with np.load(saved) as z:  # the real env's tuples: dp within a_max, K1, K2 in the paper's range
         assert np.abs(z["action"][:, :2]).max() <= 0.03 and z["action"][:, 2:].min() >= 300.0
 
@@ -88,4 +95,6 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert "--tuples must be at least 1" in capsys.readouterr().err
     assert offline_command.main(["--tuples", "3", "--first", "2"]) == 2
     assert "--first reads part of a --data file" in capsys.readouterr().err
+    assert offline_command.main(["--compare", str(tmp_path / "junk.npz")]) == 2
+    assert capsys.readouterr().err.startswith(f"bresa offline: error: --compare {tmp_path / 'junk.npz'}: not a")
     assert not out.exists()

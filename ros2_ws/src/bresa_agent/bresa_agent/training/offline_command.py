@@ -9,12 +9,14 @@ on collections of one size and seed:
 
     bresa offline --data runs/maze_main/offline/maze_c83ee1972466.npz --json control.json
     bresa offline --tuples 10000 --set env.speed=0.1 --set env.action_time=0.75 --json speed_0.1.json
+    bresa offline --compare control.json speed_0.1.json      # their figures side by side, a Markdown table
 """
 
 from __future__ import annotations
 
 import argparse
 import io
+import json
 import sys
 import zipfile
 from pathlib import Path
@@ -45,6 +47,9 @@ def parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", type=Path, default=None, help="a cached dataset (a study's offline/<task>_<key>.npz)")
     src.add_argument("--tuples", type=int, default=None, help="collect this many tuples now (offline.n_tuples)")
+    src.add_argument(
+        "--compare", nargs="+", type=Path, default=None, metavar="JSON", help="earlier --json files, as one table"
+    )
     p.add_argument(
         "--first",
         type=int,
@@ -102,9 +107,52 @@ def summary_lines(out: dict[str, Any]) -> list[str]:
     return lines
 
 
+COMPARE_HEAD = (
+    "dataset",
+    "overrides",
+    "tuples",
+    "violations",
+    "share",
+    "violations with dp at most a_max / 2",
+    "cut short (> 5 mm)",
+)
+
+
+def compare_table(paths: Sequence[Path]) -> str:
+    """The main figures of ``--json`` files as one Markdown table, a row per file; ConfigError on a file
+    that is not one."""
+    rows = []
+    for path in paths:
+        try:
+            out = json.loads(Path(path).read_text())
+            small = sum(r["violations"] for r in out["by_size_over_a_max"] if float(r["bin"].split("-")[1]) <= 0.5)
+            rows.append(
+                [
+                    Path(path).stem,
+                    " ".join(f"`{o}`" for o in out["overrides"]) or "none",
+                    str(out["tuples"]),
+                    str(out["violations"]),
+                    f"{100 * out['violation_share']:.2f}%",
+                    str(small),
+                    f"{100 * out['cut_share']:.1f}%",
+                ]
+            )
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, IndexError) as exc:
+            raise ConfigError(f"--compare {path}: not a `bresa offline --json` file ({type(exc).__name__})") from None
+    lines = ["| " + " | ".join(COMPARE_HEAD) + " |", "|" + "---|" * len(COMPARE_HEAD)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows]) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(strip_ros_args(sys.argv[1:] if argv is None else argv))
     worker_sigint.command_takes_ctrl_c()
+    if args.compare is not None:
+        try:
+            sys.stdout.write(compare_table(args.compare))
+        except ConfigError as exc:
+            print(f"bresa offline: error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     sets = list(args.overrides) + ([] if args.tuples is None else [f"offline.n_tuples={args.tuples}"])
     try:
         for flag, value in (("--tuples", args.tuples), ("--first", args.first)):
