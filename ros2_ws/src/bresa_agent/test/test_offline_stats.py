@@ -95,6 +95,10 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert "--tuples must be at least 1" in capsys.readouterr().err
     assert offline_command.main(["--tuples", "3", "--first", "2"]) == 2
     assert "--first reads part of a --data file" in capsys.readouterr().err
+    assert offline_command.main(["--tuples", "3", "--json", str(tmp_path / "no" / "x.json")]) == 2
+    assert f"--json {tmp_path / 'no' / 'x.json'}: its folder" in capsys.readouterr().err
+    assert offline_command.main(["--data", str(tmp_path / "junk.npz"), "--save", str(out)]) == 2
+    assert "--save keeps tuples collected with --tuples" in capsys.readouterr().err
     assert offline_command.main(["--compare", str(tmp_path / "junk.npz")]) == 2
     assert capsys.readouterr().err.startswith(f"bresa offline: error: --compare {tmp_path / 'junk.npz'}: not a")
     assert not out.exists()

@@ -76,6 +76,7 @@ def load_dataset(path: Path) -> Transition:
 
 def collect(run: RunConfig, seed: int, save: Path | None) -> Transition:
     """``run.offline.n_tuples`` tuples collected now with ``seed``, as a study's first seed collects them."""
+    print(f"collecting {run.offline.n_tuples} tuples (seed {seed}) ...", file=sys.stderr, flush=True)
     env = make_env(run)
     env.reset(seed=seed)
     data = collect_offline(run, env, run.offline, np.random.default_rng(seed)).data
@@ -160,6 +161,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ConfigError(f"{flag} must be at least 1, got {value}")
         if args.first is not None and args.data is None:
             raise ConfigError("--first reads part of a --data file; --tuples N collects N")
+        if args.save is not None and args.tuples is None:
+            raise ConfigError("--save keeps tuples collected with --tuples; --data is a file already")
+        for flag, path in (("--json", args.json), ("--save", args.save)):
+            if path is not None and not path.absolute().parent.is_dir():  # before a collection of minutes
+                raise ConfigError(f"{flag} {path}: its folder {path.absolute().parent} does not exist")
         run = load_run_config(args.task, "bresa", args.config, sets)
         seed = args.seed if args.seed is not None else (run.offline.seed or 0)
         data = load_dataset(args.data) if args.data is not None else collect(run, seed, args.save)
