@@ -6,8 +6,8 @@ by side (``bresa offline``):
 
 - the violations, in all and by bins of what the collector draws: the stiffness K1 and K2 (whichever is
   larger, the stiffer axis), the size ||dp|| as a share of a_max, and the offline area the tuple starts in;
-- how hard the safe tuples pressed: the peak contact force each recorded in s' is not kept, only the force
-  at the action's end, so the share of safe tuples ending above half and above 80% of the force limit;
+- how hard the safe tuples pressed: s' holds the contact force at the action's end (not its peak), so the
+  share of safe tuples that ended above half and above 80% of the force limit;
 - the stored action against the executed one: a tuple stores the action drawn (dp, the intended one),
   while an online tuple stores a' = p_{k+1} - p_k (``agent.task_action``); the share of tuples whose tip
   moved more than ``cut_m`` short of dp in the plane (a wall or the action's time limit cut them), and the
