@@ -28,7 +28,7 @@ def test_the_readme_block_is_the_one_generated_from_results():
     )
 
 
-def fake_run(folder, study, task, method, rows, planned, evaluate=None, perturbation=None):
+def fake_run(folder, study, task, method, rows, planned, evaluate=None, perturbation=None, wall_s=1.0):
     group = folder / study / "default" / method
     group.mkdir(parents=True, exist_ok=True)
     (folder / study / "study.yaml").write_text(
@@ -37,7 +37,8 @@ def fake_run(folder, study, task, method, rows, planned, evaluate=None, perturba
         )
     )
     runs = [
-        {"seed": k, "episodes": 500, "successes": s, "violations": v, "wall_s": 1.0} for k, (s, v) in enumerate(rows)
+        {"seed": k, "episodes": 500, "successes": s, "violations": v, "wall_s": wall_s * (k + 1)}
+        for k, (s, v) in enumerate(rows)
     ]
     (group / "summary.json").write_text(
         json.dumps(
@@ -113,6 +114,20 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
     assert bresa(["report", "--readme", str(readme)]) == 2 and README_BEGIN in capsys.readouterr().err
     with pytest.raises(ValueError, match="once each and in this order"):
         readme_with_block(f"{README_END}\n{README_BEGIN}\n", "x\n", readme)
+
+
+def test_the_block_says_how_long_the_main_study_takes_on_n_workers(tmp_path):
+    """Issue 32: the README says how long the study takes on N cores, from the finished jobs' wall times."""
+    results = tmp_path / "results"
+    fake_run(results, "maze_main", "maze", "bresa", [(200, 10), (100, 30)], 12, wall_s=3600.0)  # 1 h and 2 h
+    block = readme_block(results)
+    assert (
+        "Training time of [`maze_main`](results/maze_main): its 2 finished jobs (a seed of one method each) took "
+        "1.50 h each on average (1.00-2.00 h," in block
+    )
+    assert "its 24 jobs take about 36 core-hours, 18.0 h on 2, 4.5 h on 8, 1.5 h on 24 workers" in block
+    fake_run(results, "maze_paper", "maze", "bresa", [(1, 400)], 12, wall_s=99999.0)  # only the main study's
+    assert readme_block(results).count("Training time of") == 1 and "27.78" not in readme_block(results)
 
 
 def test_the_readmes_figure_is_drawn_from_the_demo_studys_results(tmp_path, capsys):

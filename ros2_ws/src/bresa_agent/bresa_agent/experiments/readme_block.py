@@ -57,6 +57,7 @@ def readme_block(results_root: Path) -> str:
                 for g in groups
             ],
         )
+        md += _readme_compute(*found[0])
         tests = [row for name, groups, _ in found for row in table1_rows(groups, _labeller(name, groups), paper=False)]
         if tests:
             md += [
@@ -66,6 +67,32 @@ def readme_block(results_root: Path) -> str:
             ]
             md += markdown_table(TABLE1_HEAD, [*tests, *table1_rows([], paper=True)])
     return "\n".join(md).rstrip("\n") + "\n"
+
+
+COMPUTE_WORKERS = (2, 8, 24)
+"""The worker counts the README's compute line gives the main study's time for."""
+
+
+def _readme_compute(name: str, groups: list[Group], study: dict[str, Any]) -> list[str]:
+    """How long the main study's training takes: the mean wall time of its finished jobs (a seed of one
+    method in one setting each, ``wall_s`` of their summaries) times its planned jobs, over N workers; none
+    before a job has finished. The model and perturbation tests are not counted."""
+    walls = [float(r["wall_s"]) for g in groups for r in g.summary["runs"] if float(r.get("wall_s", 0.0)) > 0.0]
+    planned = planned_seeds(study)
+    if not walls or not planned:
+        return []
+    jobs = planned * len(study.get("methods") or ("bresa", "baseline")) * max(len(study.get("settings") or ()), 1)
+    mean_h = sum(walls) / len(walls) / 3600.0
+    total = jobs * mean_h
+    on = ", ".join(f"{total / w:.1f} h on {w}" for w in COMPUTE_WORKERS if w <= jobs)
+    return [
+        f"Training time of [`{name}`](results/{name}): its {len(walls)} finished jobs (a seed of one method each) "
+        f"took {mean_h:.2f} h each on average ({min(walls) / 3600:.2f}-{max(walls) / 3600:.2f} h, on the machines "
+        f"that ran them, often beside other work); at that mean its {jobs} jobs take about {total:.0f} core-hours, "
+        f"{on} workers (`--workers N`, or `--ray` over a cluster), the best seed's tests aside. Per job and in "
+        f"all: `bresa report results/{name}`'s compute section.",
+        "",
+    ]
 
 
 def _labeller(name: str, groups: list[Group]):
