@@ -1,6 +1,7 @@
 # Bresa on the contact-rich maze task: the paper's values (Sec. IV-B.2), except eight settings marked
 # "ours (departs)": each has a name, the paper's value in `bresa study maze_paper`, and the runs that
-# showed why in docs/maze_results.md (the README's "Departures from the paper" table).
+# showed why in docs/maze_results.md (the README's "Departures from the paper" table, which also lists the
+# F/T filter, ft_time_constant: not in the paper, kept in maze_paper too).
 # Read by `bresa train --task maze`: plain YAML, no node's parameters (docs/node_graph.md, "Parameters");
 # override it with `--config FILE` (same shape) or `--set section.key=value`.
 task: maze
@@ -17,7 +18,8 @@ env:
   horizon: 300             # Sec. IV-B.2b: H
   speed: 0.05              # ours (departs): reference speed (m/s); the paper gives none, 0.1 before; "quasi-static"
   tolerance: 0.002         # an action ends within 2 mm of its target ...
-  action_time: 1.5         # ... or after this long (s; 0.75 at 0.1 m/s): the target may lie behind a wall
+  action_time: 1.5         # ... or after this long (s), as the target may lie behind a wall; ours (departs):
+                           # 0.75 s at 0.1 m/s before, doubled with the halved speed
   minor_action_size: 0.002 # a_hat: the reference's next 2 mm of path (with K1, K2), checked every tick
   minor_action: from_tip   # ours (departs): a_hat's dx, dy from the tip to the reference; the paper: reference
   randomize_spheres: true

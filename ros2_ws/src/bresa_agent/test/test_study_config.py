@@ -20,6 +20,7 @@ def test_the_shipped_studies_are_the_papers_experiments():
             "nav_gamma_task",
             "maze_main",
             "maze_executed",
+            "maze_lock",
             "maze_paper",
             "maze_ours",
             "maze_from_tip",
@@ -51,6 +52,12 @@ def test_the_shipped_studies_are_the_papers_experiments():
     assert default.agent.task_action == "intended" and tip.agent.task_action == "executed"
     assert (default.env.speed, default.env.action_time) == (0.05, 1.5)
     assert dataclasses.replace(default.agent, task_action="executed") == tip.agent
+    lock = specs["maze_lock"].runs  # its control and its penalty: the defaults of then; its remedy: today's
+    assert [lock[(s, "bresa")].agent.task_action for s in ("control", "penalty_terminal", "intended")] == [
+        "executed",
+        "executed",
+        "intended",
+    ]
     executed = specs["maze_executed"]  # the defaults before task_action=intended: maze_main's seeds until then
     for method in ("bresa", "baseline"):
         before = executed.runs[("default", method)]

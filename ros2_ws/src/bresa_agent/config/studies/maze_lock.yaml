@@ -19,7 +19,7 @@ set: []
 settings:
   - name: control                # maze.yaml as it shipped then (SAC stored a'): maze_main's first 60 episodes
     set: [agent.task_action=executed]   # of the same seeds again, now maze_executed's
-  - name: penalty_terminal
-    set: [env.violation_penalty=10.0, agent.terminal_on_violation=true]
+  - name: penalty_terminal       # the control's settings and a violation that costs the bonus and ends the episode
+    set: [agent.task_action=executed, env.violation_penalty=10.0, agent.terminal_on_violation=true]
   - name: intended
     set: [agent.task_action=intended]
