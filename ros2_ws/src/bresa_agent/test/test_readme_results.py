@@ -125,7 +125,11 @@ def test_the_block_says_how_long_the_main_study_takes_on_n_workers(tmp_path):
         "Training time of [`maze_main`](results/maze_main): its 2 finished jobs (a seed of one method each) took "
         "1.50 h each on average (1.00-2.00 h," in block
     )
-    assert "its 24 jobs take about 36 core-hours, 18.0 h on 2, 4.5 h on 8, 1.5 h on 24 workers" in block
+    # Bresa's mean for both methods (the baseline has no job yet): 2 x 12 x 1.5 h; never under the longest job
+    assert "its 24 jobs take about 36 core-hours, 18.0 h on 2, 4.5 h on 8, 2.0 h on 24 workers" in block
+    fake_run(results, "maze_main", "maze", "baseline", [(0, 400)], 12, wall_s=1800.0)  # the baseline: 0.5 h
+    block = readme_block(results)
+    assert "its 3 finished jobs" in block and "about 24 core-hours, 12.0 h on 2, 3.0 h on 8, 2.0 h on 24" in block
     fake_run(results, "maze_paper", "maze", "bresa", [(1, 400)], 12, wall_s=99999.0)  # only the main study's
     assert readme_block(results).count("Training time of") == 1 and "27.78" not in readme_block(results)
 

@@ -1,7 +1,8 @@
 """The README's generated results block: ``bresa report --readme`` writes it between the README's marker lines.
 
-Its tables come from the ``results/<study>`` folders alone (no timing, nothing of the machine that renders
-them), so that ``test_readme_results`` can regenerate the block on any machine and compare.
+Its tables come from the ``results/<study>`` folders alone (nothing of the machine that renders them: the
+training time it gives is the one the results recorded), so that ``test_readme_results`` can regenerate the
+block on any machine and compare.
 """
 
 from __future__ import annotations
@@ -74,23 +75,32 @@ COMPUTE_WORKERS = (2, 8, 24)
 
 
 def _readme_compute(name: str, groups: list[Group], study: dict[str, Any]) -> list[str]:
-    """How long the main study's training takes: the mean wall time of its finished jobs (a seed of one
-    method in one setting each, ``wall_s`` of their summaries) times its planned jobs, over N workers; none
-    before a job has finished. The model and perturbation tests are not counted."""
-    walls = [float(r["wall_s"]) for g in groups for r in g.summary["runs"] if float(r.get("wall_s", 0.0)) > 0.0]
+    """How long the main study's training takes, from its finished jobs (a seed of one method in one
+    setting each, ``wall_s`` of their summaries): per (setting, method) its jobs' mean wall time times its
+    planned seeds, summed, and that over N workers, never less than the longest job so far (a job runs on
+    one worker); none before a job has finished. The tests of the best seed are not counted."""
     planned = planned_seeds(study)
+    means, walls = [], []
+    for g in groups:
+        mine = [float(r["wall_s"]) for r in g.summary["runs"] if float(r.get("wall_s", 0.0)) > 0.0]
+        if mine:
+            means.append(sum(mine) / len(mine))
+            walls += mine
     if not walls or not planned:
         return []
-    jobs = planned * len(study.get("methods") or ("bresa", "baseline")) * max(len(study.get("settings") or ()), 1)
-    mean_h = sum(walls) / len(walls) / 3600.0
-    total = jobs * mean_h
-    on = ", ".join(f"{total / w:.1f} h on {w}" for w in COMPUTE_WORKERS if w <= jobs)
+    groups_planned = len(study.get("methods") or ("bresa", "baseline")) * max(len(study.get("settings") or ()), 1)
+    jobs = planned * groups_planned
+    # a group with no finished job yet counts at the mean of the others
+    total_h = planned * (sum(means) + (groups_planned - len(means)) * sum(means) / len(means)) / 3600.0
+    longest_h = max(walls) / 3600.0
+    on = ", ".join(f"{max(total_h / w, longest_h):.1f} h on {w}" for w in COMPUTE_WORKERS if w <= jobs)
     return [
         f"Training time of [`{name}`](results/{name}): its {len(walls)} finished jobs (a seed of one method each) "
-        f"took {mean_h:.2f} h each on average ({min(walls) / 3600:.2f}-{max(walls) / 3600:.2f} h, on the machines "
-        f"that ran them, often beside other work); at that mean its {jobs} jobs take about {total:.0f} core-hours, "
-        f"{on} workers (`--workers N`, or `--ray` over a cluster), the best seed's tests aside. Per job and in "
-        f"all: `bresa report results/{name}`'s compute section.",
+        f"took {sum(walls) / len(walls) / 3600:.2f} h each on average ({min(walls) / 3600:.2f}-{longest_h:.2f} h, "
+        f"on the machines that ran them, often beside other work); at each method's mean its {jobs} jobs take "
+        f"about {total_h:.0f} core-hours, {on} workers (`--workers N`, or `--ray` over a cluster; a job runs on one "
+        f"worker), the best seed's tests aside. Each method's mean per seed: `bresa report results/{name}`'s "
+        f"compute section.",
         "",
     ]
 
