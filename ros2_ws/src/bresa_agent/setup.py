@@ -39,7 +39,7 @@ setup(
             "tune = bresa_agent.experiments.tune:main",
             "trigger = bresa_agent.graph.trigger:main",
             "faults = bresa_agent.faults.catalogue_command:main",
-            "offline = bresa_agent.training.offline_command:main",
+            "offline = bresa_agent.experiments.offline_command:main",
         ],
     },
 )

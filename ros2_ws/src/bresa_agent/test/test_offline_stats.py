@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bresa_agent.config import load_run_config
+from bresa_agent.experiments import offline_command
 from bresa_agent.learning.offline_stats import CUT_M, describe_maze
 from bresa_agent.learning.replay_buffer import Transition
-from bresa_agent.training import offline_command
 
 
 def _maze():
@@ -62,16 +62,17 @@ def test_the_command_collects_saves_and_reads_back_the_same_figures(tmp_path, ca
     assert offline_command.main(["--data", str(saved), "--json", str(second)]) == 0
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
     assert a["tuples"] == 12 and a["source"] == "collected: 12 tuples, seed 3"
-    assert {k: v for k, v in a.items() if k not in ("source", "overrides")} == {
-        k: v for k, v in b.items() if k not in ("source", "overrides")
+    assert a["code"]["commit"] is not None and len(a["code"]["commit"]) == 40  # the code that collected them
+    assert {k: v for k, v in a.items() if k not in ("source", "overrides", "code")} == {
+        k: v for k, v in b.items() if k not in ("source", "overrides", "code")
     }
     # the first 5 of the 12 are a collection of 5 with the same seed (the collector keeps every tuple)
     assert offline_command.main(["--data", str(saved), "--first", "5", "--json", str(second)]) == 0
     assert offline_command.main([*args, "--tuples", "5", "--json", str(first)]) == 0
     a, b = json.loads(first.read_text()), json.loads(second.read_text())
     assert a["tuples"] == 5 and b["source"] == f"{saved}, its first 5 tuples"
-    assert {k: v for k, v in a.items() if k not in ("source", "overrides")} == {
-        k: v for k, v in b.items() if k not in ("source", "overrides")
+    assert {k: v for k, v in a.items() if k not in ("source", "overrides", "code")} == {
+        k: v for k, v in b.items() if k not in ("source", "overrides", "code")
     }
     capsys.readouterr()
     assert offline_command.main(["--compare", str(first), str(second)]) == 0
@@ -99,6 +100,11 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert f"--json {tmp_path / 'no' / 'x.json'}: its folder" in capsys.readouterr().err
     assert offline_command.main(["--data", str(tmp_path / "junk.npz"), "--save", str(out)]) == 2
     assert "--save keeps tuples collected with --tuples" in capsys.readouterr().err
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    assert offline_command.main(["--data", str(tmp_path / "one.npy")]) == 2
+    assert "is not an offline dataset" in capsys.readouterr().err
+    assert offline_command.main(["--data", str(tmp_path / "one.npy"), "--seed", "1"]) == 2
+    assert "--seed is the seed of a collection" in capsys.readouterr().err
     assert offline_command.main(["--compare", str(tmp_path / "junk.npz")]) == 2
     assert capsys.readouterr().err.startswith(f"bresa offline: error: --compare {tmp_path / 'junk.npz'}: not a")
     assert not out.exists()

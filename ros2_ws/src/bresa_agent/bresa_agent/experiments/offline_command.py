@@ -27,6 +27,7 @@ import numpy as np
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import strip_ros_args
 from bresa_agent.config import ConfigError, RunConfig, load_run_config
+from bresa_agent.experiments.results_export import code_version
 from bresa_agent.learning.offline_stats import describe_maze
 from bresa_agent.learning.replay_buffer import Transition
 from bresa_agent.training.tasks import collect_offline, make_env
@@ -66,7 +67,10 @@ def parser() -> argparse.ArgumentParser:
 def load_dataset(path: Path) -> Transition:
     """The tuples of a cache file ``seed_run.offline_dataset`` wrote; ConfigError naming what is wrong."""
     try:
-        with np.load(path) as z:
+        loaded = np.load(path)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a .npy file: one array, not the tuples
+            raise ValueError("one array")
+        with loaded as z:
             return Transition(*(z[name] for name in Transition._fields))
     except FileNotFoundError:
         raise ConfigError(f"--data {path} does not exist") from None
@@ -161,6 +165,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ConfigError(f"{flag} must be at least 1, got {value}")
         if args.first is not None and args.data is None:
             raise ConfigError("--first reads part of a --data file; --tuples N collects N")
+        if args.seed is not None and args.tuples is None:
+            raise ConfigError("--seed is the seed of a collection (--tuples); a --data file has its own")
         if args.save is not None and args.tuples is None:
             raise ConfigError("--save keeps tuples collected with --tuples; --data is a file already")
         for flag, path in (("--json", args.json), ("--save", args.save)):
@@ -182,6 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.data is None
         else str(args.data) + ("" if args.first is None else f", its first {len(data.cost)} tuples"),
         "overrides": sets,
+        "code": code_version(),
         **figures(run, data),
     }
     print("\n".join(summary_lines(out)))

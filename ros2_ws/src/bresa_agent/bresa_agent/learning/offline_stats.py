@@ -9,7 +9,7 @@ by side (``bresa offline``):
 - how hard the safe tuples pressed: s' holds the contact force at the action's end (not its peak), so the
   share of safe tuples that ended above half and above 80% of the force limit;
 - the stored action against the executed one: a tuple stores the action drawn (dp, the intended one),
-  while an online tuple stores a' = p_{k+1} - p_k (``agent.task_action``); the share of tuples whose tip
+  while an online Q_risk tuple stores a' = p_{k+1} - p_k; the share of tuples whose tip
   moved more than ``cut_m`` short of dp in the plane (a wall or the action's time limit cut them), and the
   median ratio of executed to intended length.
 """
