@@ -119,6 +119,8 @@ def test_the_block_of_empty_partial_and_complete_results(tmp_path, capsys):
 def test_the_block_says_how_long_the_main_study_takes_on_n_workers(tmp_path):
     """Issue 32: the README says how long the study takes on N cores, from the finished jobs' wall times."""
     results = tmp_path / "results"
+    fake_run(results, "maze_main", "maze", "bresa", [(200, 10)], 12, wall_s=3600.0)
+    assert "its finished job (a seed of one method) took 1.00 h (on the machine that ran it," in readme_block(results)
     fake_run(results, "maze_main", "maze", "bresa", [(200, 10), (100, 30)], 12, wall_s=3600.0)  # 1 h and 2 h
     block = readme_block(results)
     assert (

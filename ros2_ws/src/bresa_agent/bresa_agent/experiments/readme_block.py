@@ -94,13 +94,17 @@ def _readme_compute(name: str, groups: list[Group], study: dict[str, Any]) -> li
     total_h = planned * (sum(means) + (groups_planned - len(means)) * sum(means) / len(means)) / 3600.0
     longest_h = max(walls) / 3600.0
     on = ", ".join(f"{max(total_h / w, longest_h):.1f} h on {w}" for w in COMPUTE_WORKERS if w <= jobs)
+    took = (
+        f"its finished job (a seed of one method) took {longest_h:.2f} h (on the machine that ran it"
+        if len(walls) == 1
+        else f"its {len(walls)} finished jobs (a seed of one method each) took {sum(walls) / len(walls) / 3600:.2f} "
+        f"h each on average ({min(walls) / 3600:.2f}-{longest_h:.2f} h, on the machines that ran them"
+    )
     return [
-        f"Training time of [`{name}`](results/{name}): its {len(walls)} finished jobs (a seed of one method each) "
-        f"took {sum(walls) / len(walls) / 3600:.2f} h each on average ({min(walls) / 3600:.2f}-{longest_h:.2f} h, "
-        f"on the machines that ran them, often beside other work); at each method's mean its {jobs} jobs take "
-        f"about {total_h:.0f} core-hours, {on} workers (`--workers N`, or `--ray` over a cluster; a job runs on one "
-        f"worker), the best seed's tests aside. Each method's mean per seed: `bresa report results/{name}`'s "
-        f"compute section.",
+        f"Training time of [`{name}`](results/{name}): {took}, often beside other work); at each method's mean "
+        f"its {jobs} jobs take about {total_h:.0f} core-hours, {on} workers (`--workers N`, or `--ray` over a "
+        f"cluster; a job runs on one worker), the best seed's tests aside. Each method's mean per seed: "
+        f"`bresa report results/{name}`'s compute section.",
         "",
     ]
 
