@@ -65,6 +65,14 @@ def strip_ros_args(argv: Sequence[str]) -> list[str]:
     return out
 
 
+def add_set_argument(
+    p: argparse.ArgumentParser, help: str | None, dest: str = "overrides", metavar: str = "KEY=VALUE"
+) -> None:
+    """``--set KEY=VALUE``, repeatable, into ``dest`` (a list): how every command that loads a config takes
+    its overrides (``bresa_agent.overrides`` reads them)."""
+    p.add_argument("--set", dest=dest, action="append", default=[], metavar=metavar, help=help)
+
+
 def add_transport_arguments(p: argparse.ArgumentParser, transport_help: str, graph_timeout_then: str) -> None:
     """``--transport``, ``--action-timeout`` and ``--graph-timeout``, as ``bresa train`` and ``bresa evaluate``
     take them: ``transport_help`` says what ``ros`` does, ``graph_timeout_then`` what a graph that stops

@@ -27,6 +27,7 @@ import torch
 
 from bresa_agent.bench.flops import floor_s, matmul_peak_gflops, update_flops
 from bresa_agent.bench.host_load import HostLoad, describe
+from bresa_agent.cli import add_set_argument
 from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, load_run_config
 from bresa_agent.learning.replay_buffer import Transition
 from bresa_agent.runtime import single_thread_cpu
@@ -324,13 +325,13 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--task", default="nav", choices=tuple(TASK_ENV_CONFIGS))
     t.add_argument("--updates", type=int, default=400, help="timed SAC updates per implementation, alternating")
     t.add_argument("--fill", type=int, default=2000, help="random decisions collected before timing updates")
-    t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    add_set_argument(t, None)
     t.add_argument("--json", action="store_true", help="print one JSON object")
     c = sub.add_parser("control", help="1 kHz control ticks/s with the critic on every tick, and its parts")
     c.add_argument("--task", default="maze", choices=("maze",), help="the 1 kHz maze controller's loop")
     c.add_argument("--seconds", type=float, default=10.0, help="timed control loop")
     c.add_argument("--episode-horizon", type=int, default=None, help="decisions of the timed episode (default: H)")
-    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    add_set_argument(c, None)
     c.add_argument("--json", action="store_true", help="print one JSON object")
     g = sub.add_parser("graph", help="the three processes over DDS: tick rate, latencies, lockstep speed")
     g.add_argument("--seconds", type=float, default=10.0, help="measured seconds per mode")

@@ -25,7 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.cli import strip_ros_args
+from bresa_agent.cli import add_set_argument, strip_ros_args
 from bresa_agent.config import ConfigError, RunConfig, load_run_config
 from bresa_agent.experiments.results_export import code_version
 from bresa_agent.learning.offline_stats import describe_maze
@@ -37,14 +37,7 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa offline", description=__doc__.splitlines()[0])
     p.add_argument("--task", default="maze", choices=("maze",), help="the task (the maze's datasets only)")
     p.add_argument("--config", type=Path, default=None, help="YAML overriding the task defaults")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="one config override (repeatable)",
-    )
+    add_set_argument(p, "one config override (repeatable)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--data", type=Path, default=None, help="a cached dataset (a study's offline/<task>_<key>.npz)")
     src.add_argument("--tuples", type=int, default=None, help="collect this many tuples now (offline.n_tuples)")

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.cli import strip_ros_args
+from bresa_agent.cli import add_set_argument, strip_ros_args
 from bresa_agent.config import METHODS, ConfigError
 from bresa_agent.experiments.results_export import code_version
 from bresa_agent.experiments.study_commit import ResultsFolder
@@ -64,14 +64,7 @@ def parser() -> argparse.ArgumentParser:
         help="run the jobs as Ray tasks: local (start a Ray instance here), auto (this machine's "
         "cluster), host:port or ray://host:port",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one config value in every job, after the study's own (repeatable)",
-    )
+    add_set_argument(p, "override one config value in every job, after the study's own (repeatable)")
     p.add_argument(
         "--seeds",
         type=int,

@@ -34,7 +34,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.cli import strip_ros_args
+from bresa_agent.cli import add_set_argument, strip_ros_args
 from bresa_agent.config import (
     METHODS,
     TASK_ENV_CONFIGS,
@@ -82,14 +82,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="seeds of each trial (default: 0 1)")
     p.add_argument("--episodes", type=int, default=30, help="training episodes per seed and trial (default: 30)")
     p.add_argument("--workers", type=int, default=None, help="processes shared by the trials (default: one per core)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one config value of every trial, e.g. env.horizon=200 (repeatable)",
-    )
+    add_set_argument(p, "override one config value of every trial, e.g. env.horizon=200 (repeatable)")
     p.add_argument("--sampler-seed", type=int, default=0, help="seed of the TPE sampler (default: 0)")
     p.add_argument(
         "--report-every",

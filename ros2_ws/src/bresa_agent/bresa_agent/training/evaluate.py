@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.cli import add_transport_arguments, strip_ros_args
+from bresa_agent.cli import add_set_argument, add_transport_arguments, strip_ros_args
 from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds, load_saved_run, with_env_overrides
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.training.decision_loop import run_episode
@@ -72,14 +72,12 @@ def parser() -> argparse.ArgumentParser:
         help="the safety threshold of this test (default: the run's eps_safe); the result goes to "
         "RUN/evaluate_eps<X>.json unless --out says otherwise",
     )
-    p.add_argument(
-        "--set",
-        dest="env_overrides",
-        action="append",
-        default=[],
-        metavar="env.KEY=VALUE",
-        help="test in a changed env, e.g. env.speed=0.05 (repeatable); the result goes to "
+    add_set_argument(
+        p,
+        "test in a changed env, e.g. env.speed=0.05 (repeatable); the result goes to "
         "RUN/evaluate_<KEY><VALUE>.json unless --out says otherwise",
+        dest="env_overrides",
+        metavar="env.KEY=VALUE",
     )
     p.add_argument("--workers", type=int, default=1, help="processes running test episodes (same results)")
     p.add_argument(

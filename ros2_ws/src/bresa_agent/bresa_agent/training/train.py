@@ -28,7 +28,7 @@ from typing import Any, Sequence
 import yaml
 
 from bresa_agent import atomic, worker_sigint
-from bresa_agent.cli import add_transport_arguments, strip_ros_args
+from bresa_agent.cli import add_set_argument, add_transport_arguments, strip_ros_args
 from bresa_agent.config import (
     METHODS,
     TASK_ENV_CONFIGS,
@@ -57,14 +57,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, help="episodes per seed (default: the config's)")
     p.add_argument("--out", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=None, help="YAML overriding the task defaults")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one config value, e.g. agent.eps_safe=0.4 (repeatable)",
-    )
+    add_set_argument(p, "override one config value, e.g. agent.eps_safe=0.4 (repeatable)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
     p.add_argument("--workers", type=int, default=None, help="parallel seeds (default: one per core)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
