@@ -9,6 +9,7 @@ from bresa_agent.config import load_run_config
 from bresa_agent.experiments import offline_command
 from bresa_agent.learning.offline_stats import CUT_M, describe_maze
 from bresa_agent.learning.replay_buffer import Transition
+from bresa_agent.training.seed_run import read_offline_cache
 
 
 def _maze():
@@ -81,6 +82,8 @@ def test_the_command_collects_saves_and_reads_back_the_same_figures(tmp_path, ca
     cells = table[2].split(" | ")  # the collection: its overrides, then its figures
     assert cells[:4] == ["| a", "`offline.max_consecutive=3` `offline.n_tuples=5`", "5", str(a["violations"])]
     assert table[3].startswith("| b | none | 5 |")
+    cache = read_offline_cache(saved)  # --save writes a study's cache format, how they were drawn included
+    assert len(cache) == 12 and cache.attempted >= 12
     with np.load(saved) as z:  # the real env's tuples: dp within a_max, K1, K2 in the paper's range
         assert np.abs(z["action"][:, :2]).max() <= 0.03 and z["action"][:, 2:].min() >= 300.0
 

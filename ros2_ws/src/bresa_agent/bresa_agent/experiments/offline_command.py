@@ -15,10 +15,8 @@ on collections of one size and seed:
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import sys
-import zipfile
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -30,6 +28,7 @@ from bresa_agent.config import ConfigError, RunConfig, load_run_config
 from bresa_agent.experiments.results_export import code_version
 from bresa_agent.learning.offline_stats import describe_maze
 from bresa_agent.learning.replay_buffer import Transition
+from bresa_agent.training.seed_run import CACHE_ERRORS, read_offline_cache, write_offline_cache
 from bresa_agent.training.tasks import collect_offline, make_env
 
 
@@ -58,16 +57,13 @@ def parser() -> argparse.ArgumentParser:
 
 
 def load_dataset(path: Path) -> Transition:
-    """The tuples of a cache file ``seed_run.offline_dataset`` wrote; ConfigError naming what is wrong."""
+    """The tuples of a cache file ``seed_run.offline_dataset`` (or ``--save``) wrote; ConfigError naming what is
+    wrong."""
     try:
-        loaded = np.load(path)
-        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a .npy file: one array, not the tuples
-            raise ValueError("one array")
-        with loaded as z:
-            return Transition(*(z[name] for name in Transition._fields))
+        return read_offline_cache(path).data
     except FileNotFoundError:
         raise ConfigError(f"--data {path} does not exist") from None
-    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:
+    except CACHE_ERRORS as exc:
         raise ConfigError(f"--data {path} is not an offline dataset ({type(exc).__name__})") from None
 
 
@@ -76,12 +72,10 @@ def collect(run: RunConfig, seed: int, save: Path | None) -> Transition:
     print(f"collecting {run.offline.n_tuples} tuples (seed {seed}) ...", file=sys.stderr, flush=True)
     env = make_env(run)
     env.reset(seed=seed)
-    data = collect_offline(run, env, run.offline, np.random.default_rng(seed)).data
-    if save is not None:
-        buf = io.BytesIO()
-        np.savez(buf, **data._asdict())
-        atomic.write_bytes(save, buf.getvalue())
-    return data
+    offline = collect_offline(run, env, run.offline, np.random.default_rng(seed))
+    if save is not None:  # a cache's format: --data reads it, and so would a study given it as its cache
+        write_offline_cache(save, offline)
+    return offline.data
 
 
 def figures(run: RunConfig, data: Transition) -> dict[str, Any]:

@@ -67,10 +67,8 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
         fcntl.flock(lock, fcntl.LOCK_EX)
         if path.is_file():
             try:
-                with np.load(path) as z:
-                    data = Transition(*(z[name] for name in Transition._fields))
-                    return OfflineData(data, int(z["attempted"]), int(z["minorized"]))
-            except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as exc:  # (seeded: the same again)
+                return read_offline_cache(path)
+            except CACHE_ERRORS as exc:  # (seeded: the same again)
                 why = str(exc).splitlines()[0] if str(exc) else "damaged"
                 print(
                     f"offline cache {path} is damaged ({type(exc).__name__}: {why}): collecting it again",
@@ -79,10 +77,30 @@ def offline_dataset(run: RunConfig, env, cache_dir: Path, rng: np.random.Generat
         data_env = make_env(run)
         data_env.reset(seed=cfg.seed)
         offline = collect_offline(run, data_env, cfg, np.random.default_rng(cfg.seed))
-        atomic.write_bytes(
-            path, _npz_bytes(**offline.data._asdict(), attempted=offline.attempted, minorized=offline.minorized)
-        )
+        write_offline_cache(path, offline)
         return offline
+
+
+CACHE_ERRORS = (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile)
+"""What ``read_offline_cache`` raises on a file that is not a whole offline dataset."""
+
+
+def read_offline_cache(path: Path) -> OfflineData:
+    """The offline dataset written as ``path`` by ``write_offline_cache``; one of ``CACHE_ERRORS`` where the
+    file is not one (damaged, or an .npy of one array)."""
+    loaded = np.load(path)
+    if not isinstance(loaded, np.lib.npyio.NpzFile):
+        raise ValueError("one array, not an offline dataset")
+    with loaded as z:
+        data = Transition(*(z[name] for name in Transition._fields))
+        return OfflineData(data, int(z["attempted"]), int(z["minorized"]))
+
+
+def write_offline_cache(path: Path, offline: OfflineData) -> None:
+    """``offline`` as an .npz at ``path``, atomically: its tuples and how they were obtained."""
+    atomic.write_bytes(
+        path, _npz_bytes(**offline.data._asdict(), attempted=offline.attempted, minorized=offline.minorized)
+    )
 
 
 class DamagedCheckpoint(ValueError):
