@@ -181,8 +181,7 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
         assert got == pytest.approx(sum(r[key] for r in runs), rel=0.01, abs=0.01)
     assert wall == pytest.approx(sum(r["wall_s"] for r in runs), rel=0.01) and parts[3] >= 0
     assert float(cells[13].rstrip("x")) == pytest.approx(wall / float(cells[7]), rel=0.02)
-    assert cells[14] == agent_cfg["sac_update"] == "autograd" and len(cells) == 16
-    assert float(cells[15]) == pytest.approx(wall / 2, rel=0.02)  # per seed: a job's wall time
+    assert cells[14] == agent_cfg["sac_update"] == "autograd" and len(cells) == 15
     # a group whose config.yaml does not load: a row of as many cells that says why
     import shutil
 
@@ -193,7 +192,7 @@ def test_report_renders_figures_and_the_paper_tables(pool_study, capsys, tmp_pat
     shutil.copytree(run, broken)
     (broken / "config.yaml").write_text("agent: [")
     (row,) = compute_rows([Group("s", "bresa", broken, read(broken / "summary.json"), False)], 100.0)
-    assert len(row) == 16 and row[4].startswith("config.yaml: ")
+    assert len(row) == 15 and row[4].startswith("config.yaml: ")
 
 
 def test_report_of_a_partial_study_says_so_and_compares_only_finished_groups(pool_study, tmp_path):

@@ -104,7 +104,7 @@ def _readme_compute(name: str, groups: list[Group], study: dict[str, Any]) -> li
         f"Training time of [`{name}`](results/{name}): {took}, often beside other work); at each method's mean "
         f"its {jobs} jobs take about {total_h:.0f} core-hours, {on} workers (`--workers N`, or `--ray` over a "
         f"cluster; a job runs on one worker), the best seed's tests aside. Each method's mean per seed: "
-        f"`bresa report results/{name}`'s compute section.",
+        f"the first table of `bresa report results/{name}` (train wall s per seed).",
         "",
     ]
 

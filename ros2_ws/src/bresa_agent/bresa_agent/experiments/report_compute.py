@@ -24,9 +24,8 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
     pretraining steps, the updates' product FLOPs (``flops.update_flops`` of the run's config), the floor
     they make at ``peak_gflops`` on one core, the training's wall time (the seeds' ``wall_s``), its parts
     where the seeds timed them (offline data, pretraining, the online updates, the rest:
-    ``run_records.TIMING_KEYS``), its multiple of the floor, how its updates got their gradients (the
-    same updates, at other speeds: groups of one study can differ, where a rerun added some), and the
-    training's wall time per seed (a study's job). A group
+    ``run_records.TIMING_KEYS``), its multiple of the floor, and how its updates got their gradients (the
+    same updates, at other speeds: groups of one study can differ, where a rerun added some). A group
     whose ``config.yaml`` does not load gets a row that says so."""
     from bresa_agent.bench.flops import floor_s, update_flops
 
@@ -41,7 +40,7 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
             run = run_config_from_dict(yaml.safe_load((g.dir / "config.yaml").read_text()))
         except (OSError, yaml.YAMLError, ConfigError, TypeError, KeyError, AttributeError) as exc:
             why = f"config.yaml: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-            rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), why, *["-"] * 11])
+            rows.append([g.setting, g.method, len(dirs), sum(seed_decisions), why, *["-"] * 10])
             continue
         cache_key = yaml.safe_dump({"task": run.task, "env": vars(run.env), "agent": vars(run.agent)})
         if cache_key not in counted:
@@ -72,7 +71,6 @@ def compute_rows(groups: list[Group], peak_gflops: float) -> list[list[Any]]:
                 *parts,
                 f"{_num(wall / floor)}x" if floor > 0 else "-",
                 _updates(run.agent),
-                _num(wall / len(runs)) if runs else "-",
             ]
         )
     return rows
@@ -125,7 +123,6 @@ def compute_section(groups: list[Group]) -> list[str]:
             "rest s",
             "wall / floor",
             "updates",
-            "train wall s per seed",
         ],
         compute_rows(groups, peak),
     )
