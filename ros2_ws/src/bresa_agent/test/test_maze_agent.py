@@ -178,6 +178,29 @@ def test_bench_control_times_the_tick_and_its_mj_step():
     assert r["timed_steps"] >= r["ticks"] > r["timed_ticks"] > 0
 
 
+def test_bench_control_sums_the_compiled_calls_of_a_tick_and_restores_them():
+    """``native_over_step`` is the p50 of the compiled calls' time per tick (mj_step among them) over
+    the p50 of their mj_step, and every call site it timed is the compiled function again afterwards."""
+    import pinocchio as pin
+
+    import bresa_core.ensemble_mlp
+    import bresa_core.impedance
+    import bresa_core.impedance_kernels
+    import bresa_sim.maze.physics
+    from bresa_agent.bench.benchmarks import bench_control
+    from bresa_agent.bench.tick_timer import PINOCCHIO_CALLS
+
+    before = {name: getattr(pin, name) for name in PINOCCHIO_CALLS}
+    r = bench_control("maze", 0.5, 1, ["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])
+    assert r["native_over_step"] == pytest.approx(r["native_us_p50"] / r["native_mj_step_us_p50"], rel=1e-12)
+    assert 0 < r["native_mj_step_us_p50"] < r["native_us_p50"] and r["native_timed_ticks"] > 0
+    assert {name: getattr(pin, name) for name in PINOCCHIO_CALLS} == before
+    assert bresa_core.impedance.forward_tick is bresa_core.impedance_kernels.forward_tick
+    assert bresa_core.impedance.trajectory_torque is bresa_core.impedance_kernels.trajectory_torque
+    assert type(bresa_core.ensemble_mlp._forward).__name__ == "CPUDispatcher"
+    assert type(bresa_sim.maze.physics._after_step).__name__ == "CPUDispatcher"
+
+
 def test_a_training_run_goes_on_past_episodes_whose_simulation_went_unstable(tmp_path, monkeypatch):
     """Pushes of 1e12 N make MuJoCo diverge (mjWARN_BADQACC) within a few ticks of an episode: each such
     episode ends with its error in episodes.csv, the run trains on to its last episode and counts them."""

@@ -6,8 +6,10 @@
 - ``bresa bench graph``: the sim, controller and an agent over DDS (``bench.node_graph``).
 - ``bresa bench control --task maze``: control ticks/s in one process (MuJoCo step + Pinocchio
   impedance + Q_risk on every tick) as a real-time factor, the whole tick and the ``mj_step`` inside it
-  (``tick_over_step``: their p50s' ratio, which holds across machines where absolute speeds do not), the
-  impedance law and the critic alone per tick (p50/p99 us), and the wall time of one training episode.
+  (``tick_over_step``: their p50s' ratio, which holds across machines where absolute speeds do not),
+  the sum of the tick's compiled calls over that step (``native_over_step``: the ratio's floor without
+  Python between them; ``bench.tick_timer``), the impedance law and the critic alone per tick (p50/p99
+  us), and the wall time of one training episode.
 
 ``--json`` prints one JSON object instead of the table. Each also gives the hypervisor's steal and the
 busy cores during its timed window (``host_steal_share``, ``host_busy_cores``: ``bresa_agent.bench.host_load``),
@@ -27,6 +29,7 @@ import torch
 
 from bresa_agent.bench.flops import floor_s, matmul_peak_gflops, update_flops
 from bresa_agent.bench.host_load import HostLoad, describe
+from bresa_agent.bench.tick_timer import NativeTimer, TickTimer, percentiles_us
 from bresa_agent.cli import add_set_argument
 from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, load_run_config
 from bresa_agent.learning.replay_buffer import Transition
@@ -157,57 +160,17 @@ def _floor(run, agent_updates_per_s: float) -> dict[str, Any]:
     }
 
 
-def _percentiles_us(samples: list[float]) -> tuple[float, float]:
-    us = np.asarray(samples) * 1e6
-    return float(np.percentile(us, 50)), float(np.percentile(us, 99))
-
-
-class TickTimer:
-    """Times every control tick of a ``MazeEnv`` and the ``mj_step`` call inside it, on the training path
-    itself: the env's ``physics.mj_step`` is wrapped and the control loop's observer (called once per
-    executed minor action) stamps the end of each tick. A tick is the time between two stamps of one
-    action (the first tick of an action also holds the decision's work and is left out); its samples
-    include the two timers' own calls, so the ratio errs high."""
-
-    def __init__(self, env) -> None:
-        self.ticks: list[float] = []
-        """Whole ticks (s): the minor action, the reflex's Q_risk, the impedance law, the step, the state."""
-        self.steps: list[float] = []
-        """The ``mj_step`` call of every tick (s)."""
-        self._last: float | None = None
-        self._env, self._step = env, env.physics.mj_step
-        env.physics.mj_step, env.control_loop.observer = self._timed_step, self._stamp
-
-    def _timed_step(self, model, data) -> None:
-        t0 = time.perf_counter()
-        self._step(model, data)
-        self.steps.append(time.perf_counter() - t0)
-
-    def _stamp(self, state, minor_action, risk) -> None:
-        now = time.perf_counter()
-        if self._last is not None:
-            self.ticks.append(now - self._last)
-        self._last = now
-
-    def new_action(self) -> None:
-        """The next tick starts a decision: no tick is measured up to it."""
-        self._last = None
-
-    def stop(self) -> dict[str, Any]:
-        """Restore the env; the ticks' and the steps' p50 and p99 (us), and ``tick_over_step``: the tick's
-        p50 over the step's (the share of a tick that is not MuJoCo's, whatever the machine's speed)."""
-        self._env.physics.mj_step, self._env.control_loop.observer = self._step, None
-        tick50, tick99 = _percentiles_us(self.ticks)
-        step50, step99 = _percentiles_us(self.steps)
-        return {
-            "tick_us_p50": tick50,
-            "tick_us_p99": tick99,
-            "mj_step_us_p50": step50,
-            "mj_step_us_p99": step99,
-            "tick_over_step": tick50 / step50,
-            "timed_ticks": len(self.ticks),
-            "timed_steps": len(self.steps),
-        }
+def _native_phase(env, seconds: float) -> dict[str, Any]:
+    """``NativeTimer``'s figures over ``seconds`` more of random actions (after the timed ticks)."""
+    native = NativeTimer(env)
+    with native.patched():
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            native.new_action()
+            _, _, term, trunc, _ = env.step(env.action_space.sample().astype(np.float64))
+            if term or trunc:
+                env.reset()
+    return native.result()
 
 
 def bench_control(task: str, seconds: float, episode_horizon: int | None, overrides: Sequence[str]) -> dict[str, Any]:
@@ -238,6 +201,7 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     elapsed = time.perf_counter() - start
     tick_times = timer.stop()
     host = load.stop()
+    tick_times.update(_native_phase(env, seconds / 2))
     dt = env.physics.model.opt.timestep
     # the parts alone, on the states of a fresh action
     env.reset(seed=1)
@@ -259,9 +223,9 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
         step.append(t3 - t2)
         if len(imp) >= 2000:
             break
-    imp50, imp99 = _percentiles_us(imp)
-    crit50, crit99 = _percentiles_us(crit)
-    step50, step99 = _percentiles_us(step)
+    imp50, imp99 = percentiles_us(imp)
+    crit50, crit99 = percentiles_us(crit)
+    step50, step99 = percentiles_us(step)
     # one training episode (updates on random transitions already stored)
     env.reset(seed=2)
     obs, _ = env.reset()
@@ -307,6 +271,10 @@ def _print_control(r: dict[str, Any]) -> None:
     print(
         f"tick_over_step            {r['tick_over_step']:10.2f}  (the tick's p50 over its mj_step's; "
         f"{r['timed_ticks']} ticks timed)"
+    )
+    print(
+        f"native_over_step          {r['native_over_step']:10.2f}  (the compiled calls' sum per tick over its "
+        f"mj_step's: the ratio without Python between them; {r['native_timed_ticks']} ticks)"
     )
     print(f"{'impedance law':26}{r['impedance_us_p50']:>10.1f}{r['impedance_us_p99']:>10.1f}")
     print(f"{'critic Q_risk':26}{r['critic_us_p50']:>10.1f}{r['critic_us_p99']:>10.1f}")
