@@ -14,7 +14,7 @@ from bresa_agent.cli import main as bresa
 from bresa_agent.experiments.readme_block import README_BEGIN, README_END, readme_block, readme_with_block
 from bresa_agent.experiments.results_export import export_study, regenerate_readme
 from bresa_agent.experiments.study import main as study_main
-from bresa_agent.training.evaluate import default_out
+from bresa_agent.training.model_test import default_out
 
 from agent_test_helpers import read_json as read
 

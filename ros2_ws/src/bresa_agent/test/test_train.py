@@ -175,7 +175,7 @@ def test_bad_input_exits_2_naming_the_value_and_writes_nothing(tmp_path, args, m
 
 
 def test_model_test_is_the_same_on_two_workers_and_resumes(tmp_path, capsys):
-    from bresa_agent.training.evaluate import evaluate
+    from bresa_agent.training.model_test import evaluate
 
     run = tmp_path / "bresa"
     assert bresa(cli_args(run, seeds=("0",), episodes=2) + ["--set", "agent.eps_safe=0.95", "--no-plots"]) == 0

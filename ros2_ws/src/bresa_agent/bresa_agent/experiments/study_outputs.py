@@ -121,7 +121,7 @@ class StudyGroup:
 
     def test_done(self, job: Job) -> bool:
         """Whether the group's model test ``job`` (in its env: ``job.env_overrides``) is done, of the best seed."""
-        from bresa_agent.training.evaluate import default_out
+        from bresa_agent.training.model_test import default_out
 
         path = self.dir / default_out(None, job.env_overrides)
         if not path.is_file() or not self.rows:
@@ -140,7 +140,7 @@ class StudyGroup:
 
     def write_perturbation(self, pt: PerturbationTest, levels: Sequence[Job]) -> None:
         """``perturbation.json``: the levels done of the perturbation test (``levels``: its jobs, by force)."""
-        from bresa_agent.training.evaluate import default_out
+        from bresa_agent.training.model_test import default_out
 
         done = []
         for force, job in zip(pt.forces, levels):

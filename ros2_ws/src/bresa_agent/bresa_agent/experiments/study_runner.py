@@ -312,7 +312,7 @@ class StudyRunner:
             g.write()
             what = f"{g.setting.name}/{g.method} seed {job.seed}"
         else:
-            from bresa_agent.training.evaluate import default_out
+            from bresa_agent.training.model_test import default_out
 
             atomic.write_json(g.dir / default_out(None, job.env_overrides), res["result"])
             what = f"{g.setting.name}/{g.method} model test"

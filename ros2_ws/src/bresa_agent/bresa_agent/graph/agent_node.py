@@ -132,7 +132,7 @@ class GraphEnv(ReflexSetting, gym.Env):
 
     def use_config(self, config: MazeConfig) -> None:
         """The env settings the agent's side uses (the maze layout, the action bounds, the horizon, the
-        reward): a model test through the graph takes the nodes' (``evaluate.Tester``)."""
+        reward): a model test through the graph takes the nodes' (``model_test.Tester``)."""
         self.config = config
         self.layout = MazeLayout.load(config.layout)
         self.action_space, self.observation_space = maze_spaces(config, self.layout)

@@ -149,7 +149,7 @@ def run_job(job: Job) -> dict[str, Any]:
                 offline_dir=Path(job.offline_dir) if job.offline_dir else None,
             )
         elif job.kind == "evaluate":
-            from bresa_agent.training.evaluate import evaluate
+            from bresa_agent.training.model_test import evaluate
 
             result = evaluate(
                 Path(job.group_dir),
