@@ -85,9 +85,9 @@ class Fault:
 
 
 def _catalogue() -> list[Fault]:
-    from bresa_agent.faults import damage, disk, graph_faults, kills
+    from bresa_agent.faults import damage, disk, graph_faults, graph_kills, kills
 
-    return [*kills.FAULTS, *disk.FAULTS, *damage.FAULTS, *graph_faults.FAULTS]
+    return [*kills.FAULTS, *disk.FAULTS, *damage.FAULTS, *graph_faults.FAULTS, *graph_kills.FAULTS]
 
 
 def catalogue() -> list[Fault]:
