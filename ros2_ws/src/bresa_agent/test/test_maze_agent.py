@@ -181,14 +181,12 @@ def test_bench_control_times_the_tick_and_its_mj_step():
 def test_bench_control_sums_the_compiled_calls_of_a_tick_and_restores_them():
     """``native_over_step`` is the p50 of the compiled calls' time per tick (mj_step among them) over
     the p50 of their mj_step, and every call site it timed is the compiled function again afterwards."""
-    import pinocchio as pin
-
     import bresa_core.ensemble_mlp
     import bresa_core.impedance
     import bresa_core.impedance_kernels
     import bresa_sim.maze.physics
     from bresa_agent.bench.benchmarks import bench_control
-    from bresa_agent.bench.tick_timer import PINOCCHIO_CALLS
+    from bresa_agent.bench.tick_timer import PINOCCHIO_CALLS, pin
 
     before = {name: getattr(pin, name) for name in PINOCCHIO_CALLS}
     r = bench_control("maze", 0.5, 1, ["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])

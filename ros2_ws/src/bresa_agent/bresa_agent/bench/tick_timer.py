@@ -15,11 +15,13 @@ import time
 from typing import Any, Callable, Iterator
 
 import numpy as np
-import pinocchio as pin
 
 import bresa_core.ensemble_mlp
 import bresa_core.impedance
 import bresa_sim.maze.physics
+
+pin = bresa_core.impedance.pin
+"""Pinocchio, as the impedance law calls it (its functions are looked up there at every call)."""
 
 PINOCCHIO_CALLS = ("computeJointJacobians", "updateFramePlacement", "getFrameJacobian", "crba", "nonLinearEffects")
 """The Pinocchio functions of ``CartesianImpedance.forward``, once per tick."""
