@@ -180,18 +180,23 @@ def test_bench_control_times_the_tick_and_its_mj_step():
 
 def test_bench_control_sums_the_compiled_calls_of_a_tick_and_restores_them():
     """``native_over_step`` is the p50 of the compiled calls' time per tick (mj_step among them) over
-    the p50 of their mj_step, and every call site it timed is the compiled function again afterwards."""
+    the p50 of their mj_step; every compiled call of a tick went through its timer (a call site that
+    escaped one would run fewer times than the ticks counted), and every call site it timed is the
+    compiled function again afterwards."""
     import bresa_core.ensemble_mlp
     import bresa_core.impedance
     import bresa_core.impedance_kernels
     import bresa_sim.maze.physics
     from bresa_agent.bench.benchmarks import bench_control
-    from bresa_agent.bench.tick_timer import PINOCCHIO_CALLS, pin
+    from bresa_agent.bench.tick_timer import KERNELS, PINOCCHIO_CALLS, pin
 
     before = {name: getattr(pin, name) for name in PINOCCHIO_CALLS}
     r = bench_control("maze", 0.5, 1, ["agent.hidden=[32,32]", "agent.batch_size=32", "agent.learning_starts=4"])
     assert r["native_over_step"] == pytest.approx(r["native_us_p50"] / r["native_mj_step_us_p50"], rel=1e-12)
     assert 0 < r["native_mj_step_us_p50"] < r["native_us_p50"] and r["native_timed_ticks"] > 0
+    timed = [name for _, name in KERNELS] + list(PINOCCHIO_CALLS) + ["mj_step"]
+    assert sorted(r["native_calls"]) == sorted(timed)
+    assert all(r["native_calls"][name] >= r["native_timed_ticks"] for name in timed), r["native_calls"]
     assert {name: getattr(pin, name) for name in PINOCCHIO_CALLS} == before
     assert bresa_core.impedance.forward_tick is bresa_core.impedance_kernels.forward_tick
     assert bresa_core.impedance.trajectory_torque is bresa_core.impedance_kernels.trajectory_torque

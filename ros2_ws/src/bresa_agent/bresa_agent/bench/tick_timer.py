@@ -1,11 +1,12 @@
 """Timers of the maze's 1 kHz control tick on the training path itself (``bresa bench control``).
 
-``TickTimer`` times every tick and the ``mj_step`` inside it: ``tick_over_step``, the ratio the issue's
-target is set in. ``NativeTimer`` also times each compiled call of the tick (MuJoCo's step, Pinocchio's
-five calls, the compiled kernels of the critic, the impedance law, the state and the F/T reading) and
-sums them per tick: ``native_over_step`` is the ratio a tick would have with no Python between those
-calls, the floor of ``tick_over_step`` for today's kernels. Both patch the call sites for their window
-and restore them after; their own calls make each tick slower, so the native phase is timed apart.
+``TickTimer`` times every tick and the ``mj_step`` inside it: ``tick_over_step``, the ratio the control
+tick's speed target is set in (docs/graph_benchmarks.md). ``NativeTimer`` times each compiled call of a
+tick (MuJoCo's step, Pinocchio's five calls, the numba kernels of the critic, the impedance law, the state
+and the F/T reading), each with its dispatch from Python, and sums them per tick: ``native_over_step`` is
+about the ratio a tick would have with no Python between those calls, the floor of ``tick_over_step`` for
+today's compiled work. Both patch the call sites for their window and restore them after; the native
+timers' own calls make each tick slower, so its window is another one, of other ticks.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ class TickTimer:
         self.steps: list[float] = []
         """The ``mj_step`` call of every tick (s)."""
         self._last: float | None = None
-        self._env, self._step = env, env.physics.mj_step
+        self._env, self._step, self._observer = env, env.physics.mj_step, env.control_loop.observer
         env.physics.mj_step, env.control_loop.observer = self._timed_step, self._stamp
 
     def _timed_step(self, model, data) -> None:
@@ -75,7 +76,7 @@ class TickTimer:
     def stop(self) -> dict[str, Any]:
         """Restore the env; the ticks' and the steps' p50 and p99 (us), and ``tick_over_step``: the tick's
         p50 over the step's (the share of a tick that is not MuJoCo's, whatever the machine's speed)."""
-        self._env.physics.mj_step, self._env.control_loop.observer = self._step, None
+        self._env.physics.mj_step, self._env.control_loop.observer = self._step, self._observer
         tick50, tick99 = percentiles_us(self.ticks)
         step50, step99 = percentiles_us(self.steps)
         return {
@@ -98,16 +99,20 @@ class NativeTimer:
         """The compiled calls of every tick (s), ``mj_step`` included."""
         self.steps: list[float] = []
         """``mj_step`` alone, of the same ticks (s)."""
+        self.calls: dict[str, int] = {}
+        """How often each timed function ran in the window (``KERNELS``' names, ``PINOCCHIO_CALLS``, ``mj_step``)."""
         self._env, self._sum, self._step_time, self._open = env, 0.0, 0.0, False
 
-    def _timed(self, fn: Callable, is_step: bool = False) -> Callable:
-        clock = time.perf_counter
+    def _timed(self, name: str, fn: Callable, is_step: bool = False) -> Callable:
+        clock, calls = time.perf_counter, self.calls
+        calls[name] = 0
 
-        def timed(*args):
+        def timed(*args, **kwargs):
             t0 = clock()
-            result = fn(*args)
+            result = fn(*args, **kwargs)
             dt = clock() - t0
             self._sum += dt
+            calls[name] += 1
             if is_step:
                 self._step_time = dt
             return result
@@ -130,19 +135,20 @@ class NativeTimer:
         env = self._env
         saved = [(module, name, getattr(module, name)) for module, name in KERNELS]
         saved += [(pin, name, getattr(pin, name)) for name in PINOCCHIO_CALLS]
-        step = env.physics.mj_step
+        step, observer = env.physics.mj_step, env.control_loop.observer
         try:
             for module, name, fn in saved:
-                setattr(module, name, self._timed(fn))
-            env.physics.mj_step, env.control_loop.observer = self._timed(step, is_step=True), self._stamp
+                setattr(module, name, self._timed(name, fn))
+            env.physics.mj_step, env.control_loop.observer = self._timed("mj_step", step, is_step=True), self._stamp
             yield self
         finally:
             for module, name, fn in saved:
                 setattr(module, name, fn)
-            env.physics.mj_step, env.control_loop.observer = step, None
+            env.physics.mj_step, env.control_loop.observer = step, observer
 
     def result(self) -> dict[str, Any]:
-        """The native time per tick (p50 us), its ``mj_step`` (p50 us) and ``native_over_step``."""
+        """The native time per tick (p50 us), its ``mj_step`` (p50 us), ``native_over_step`` and the calls of
+        each timed function (``native_calls``)."""
         native50, _ = percentiles_us(self.native)
         step50, _ = percentiles_us(self.steps)
         return {
@@ -150,4 +156,5 @@ class NativeTimer:
             "native_mj_step_us_p50": step50,
             "native_over_step": native50 / step50,
             "native_timed_ticks": len(self.native),
+            "native_calls": dict(self.calls),
         }

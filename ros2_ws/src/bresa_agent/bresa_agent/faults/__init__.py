@@ -6,8 +6,8 @@ nodes a user runs (subprocesses of ``bresa train``, ``study``, ``evaluate``, the
 on tiny configs), and says what was done, how often, what was expected, what happened and whether that
 passed. ``CATALOGUE`` lists them in the order of the table; ``run_catalogue`` runs them. The families live
 in their own modules: ``kills`` (SIGKILL and SIGINT, then a resume), ``disk`` (a full disk at each kind of
-write), ``damage`` (truncated and corrupted files), ``graph_faults`` (hostile messages, nodes killed,
-clock faults). ``docs/faults.md`` says what each row does and how to read it.
+write), ``damage`` (truncated and corrupted files), ``graph_faults`` (hostile messages, damaged critic
+updates, clock jumps in real time), ``graph_kills`` (the graph's nodes killed, clock jumps in lockstep). ``docs/faults.md`` says what each row does and how to read it.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The fault catalogue's client of a running graph (``python -m bresa_agent.faults.hostile_node PLAN.json``):
 hostile messages at a rate on every topic the graph's nodes subscribe to, joint states with a stamp that
 jumps, and a watch over the torques the arm is sent. Its plan and its counts are JSON files
-(``bresa_agent.faults.graph_faults`` writes the one and reads the other).
+(``bresa_agent.faults.graph_faults`` and ``graph_kills`` write the one and read the other).
 
 Each target topic gets, round-robin, the hostile messages of its type (``faults.hostile_messages``: every field NaN,
 inf, huge, empty or oversized), serialized once and published as bytes, after a baseline of quiet. The watch
