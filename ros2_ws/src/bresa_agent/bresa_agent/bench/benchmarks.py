@@ -160,16 +160,24 @@ def _floor(run, agent_updates_per_s: float) -> dict[str, Any]:
     }
 
 
+def _random_actions(env, seconds: float, timer: TickTimer | NativeTimer) -> tuple[int, float]:
+    """Random actions for ``seconds`` (a new episode where one ends), ``timer`` told of each new action;
+    (the ticks run, the seconds they took)."""
+    ticks, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        timer.new_action()
+        _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64))
+        ticks += info["minor_steps"]
+        if term or trunc:
+            env.reset()
+    return ticks, time.perf_counter() - start
+
+
 def _native_phase(env, seconds: float) -> dict[str, Any]:
     """``NativeTimer``'s figures over ``seconds`` more of random actions (after the timed ticks)."""
     native = NativeTimer(env)
     with native.patched():
-        start = time.perf_counter()
-        while time.perf_counter() - start < seconds:
-            native.new_action()
-            _, _, term, trunc, _ = env.step(env.action_space.sample().astype(np.float64))
-            if term or trunc:
-                env.reset()
+        _random_actions(env, seconds, native)
     return native.result()
 
 
@@ -191,14 +199,7 @@ def bench_control(task: str, seconds: float, episode_horizon: int | None, overri
     env.set_reflex(never)
     load = HostLoad().start()
     timer = TickTimer(env)
-    ticks, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
-        timer.new_action()
-        _, _, term, trunc, info = env.step(env.action_space.sample().astype(np.float64))
-        ticks += info["minor_steps"]
-        if term or trunc:
-            env.reset()
-    elapsed = time.perf_counter() - start
+    ticks, elapsed = _random_actions(env, seconds, timer)
     tick_times = timer.stop()
     host = load.stop()
     tick_times.update(_native_phase(env, seconds / 2))
