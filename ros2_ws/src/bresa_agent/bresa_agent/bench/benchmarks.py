@@ -32,6 +32,7 @@ from bresa_agent.bench.host_load import HostLoad, describe
 from bresa_agent.bench.tick_timer import NativeTimer, TickTimer, percentiles_us
 from bresa_agent.cli import add_set_argument
 from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, load_run_config
+from bresa_agent.extras import require
 from bresa_agent.learning.replay_buffer import Transition
 from bresa_agent.runtime import single_thread_cpu
 from bresa_agent.training.decision_loop import run_episode
@@ -339,6 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         check_counts(args)
+        if args.what == "train":  # (before our side's timing: SB3's SAC is timed beside it)
+            require("stable_baselines3", "bresa bench train", "stable-baselines3")
     except ConfigError as exc:
         print(f"bresa bench: error: {exc}", file=sys.stderr)
         return 2

@@ -46,6 +46,7 @@ from bresa_agent.config import (
     load_saved_run,
     saved_run_text,
 )
+from bresa_agent.extras import require
 from bresa_agent.out_dir import check_out_dir, keep_saved
 from bresa_agent.overrides import override_key, sets_key
 from bresa_agent.training.jobs import Interrupted, Job, run_job
@@ -375,7 +376,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_files(
                 trial_config(args.task, args.method, args.overrides, args.episodes, corner)
             )  # the whole box is valid
-        import optuna
+        optuna = require("optuna", "bresa tune")
+        require("sqlalchemy", "bresa tune", "SQLAlchemy")  # (its RDB storage, tune.db)
     except ConfigError as exc:
         print(f"bresa tune: error: {exc}", file=sys.stderr)
         return 2

@@ -24,6 +24,7 @@ from typing import Sequence
 from bresa_agent import atomic, worker_sigint
 from bresa_agent.cli import add_set_argument, add_transport_arguments, strip_ros_args
 from bresa_agent.config import TASK_ENV_CONFIGS, ConfigError, RunConfig, check_seeds
+from bresa_agent.extras import require
 from bresa_agent.out_dir import check_out_dir
 from bresa_agent.training.model_test import (
     ModelTestStopped,
@@ -198,13 +199,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _check_video(args: argparse.Namespace) -> None:
-    """ConfigError for a ``--video`` that cannot be written: its name, --record 0, the graph's transport."""
+    """ConfigError for a ``--video`` that cannot be written: its name, --record 0, the graph's transport, the
+    video extra missing (imageio, and for an MP4 imageio-ffmpeg's ffmpeg), all before the model test."""
     from bresa_agent.training.video import check_video_path
 
     try:
-        check_video_path(args.video)
+        path = check_video_path(args.video)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    require("imageio.v3", "--video", "imageio")
+    if path.suffix.lower() != ".gif":
+        require("imageio_ffmpeg", f"--video {path.name}", "imageio-ffmpeg")
     if args.record < 1 or args.transport != "inproc":
         raise ConfigError("--video shows the first recorded episode: it needs --record >= 1 and --transport inproc")
     check_out_dir(args.video.parent)

@@ -24,6 +24,7 @@ from typing import Any
 
 from bresa_agent import worker_sigint
 from bresa_agent.config import ConfigError, RunConfig
+from bresa_agent.extras import require
 from bresa_agent.worker_sigint import Interrupted  # noqa: F401 (the study's and ``bresa train``'s name for it)
 
 INTERRUPT_GRACE_S = 2.0
@@ -285,11 +286,9 @@ class RayBackend:
     name = "ray"
 
     def __init__(self, address: str, workers: int | None):
-        try:
-            import ray
-        except ImportError as exc:
-            raise ConfigError("--ray needs the ray package (pip install -r requirements.txt)") from exc
         import logging
+
+        ray = require("ray", "--ray")
 
         self.ray = ray
         if address not in ("local", "auto"):  # (also when Ray is up already: the address given must be one)
