@@ -82,7 +82,6 @@ def _complete(line: str) -> list[str]:
 
 
 def test_shell_completion_offers_commands_then_the_commands_own_choices():
-    pytest.importorskip("argcomplete")
     assert _complete("bresa tr") == ["train", "trigger"]
     assert _complete("bresa sim ") == sorted(["-h", "--help", *executables("bresa_sim")])
     assert _complete("bresa train --task ") == ["maze", "nav"]

@@ -2,6 +2,7 @@
 
 import csv
 
+import imageio.v3 as iio  # the video extra (requirements-extras.txt), which `make test` installs
 import numpy as np
 import pytest
 
@@ -22,8 +23,6 @@ MAZE_SMALL = [
     "env.horizon=3",
 ]
 """test_maze_agent's sizes, three decisions an episode."""
-
-iio = pytest.importorskip("imageio.v3", reason="the video extra (requirements-extras.txt)")
 
 
 def _decisions(actions_csv):
