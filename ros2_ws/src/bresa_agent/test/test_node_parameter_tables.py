@@ -44,6 +44,30 @@ def test_every_row_is_described_read_only_and_its_default_keeps_its_own_range(no
         assert row.check(row.default) == row.default, row.name
 
 
+@pytest.mark.parametrize("node", sorted(TABLES))
+def test_every_quantity_has_its_range_in_its_descriptor(node):
+    """A row with a unit (s, N, m/s) is a quantity: its range is in the ParameterDescriptor that ``ros2 param
+    describe`` shows (and that test_node_parameters.py reads back from the running node), as a ROS range or,
+    where a ROS range cannot hold it (an open end), in its additional constraints."""
+    from bresa_msgs_py.parameters import descriptor
+
+    for row in TABLES[node].values():
+        if row.unit:
+            d = descriptor(row)
+            ranges = [*d.floating_point_range, *d.integer_range]
+            assert row.rule(), f"{node}: {row.name} ({row.unit}) has no range"
+            assert ranges or row.rule() in d.additional_constraints, row.name
+
+
+def test_an_actions_time_limit_is_positive_and_at_least_one_tick():
+    row = CONTROLLER_PARAMETERS["action_time"]
+    assert (row.low, row.low_open, row.unit) == (0.0, True, "s")
+    with pytest.raises(ValueError, match="action_time must be finite and > 0 s, got 0.0"):
+        row.check(0.0)
+    with pytest.raises(ValueError, match=r"action_time must be at least one tick \(0.001 s\), got 0.0005"):
+        controller_parameters({**defaults(CONTROLLER_PARAMETERS), "action_time": row.check(0.0005)})
+
+
 @pytest.mark.parametrize("row", _free_rows(CONTROLLER_PARAMETERS), ids=lambda r: r.name)
 def test_the_controller_takes_each_value_its_table_admits(row):
     for value in _ends(row):

@@ -182,11 +182,11 @@ CONTROLLER_PARAMETERS = parameter_table(
     _positive(
         "dt", _TRAJECTORY.dt, "s", "The control period (s): one tick per joint state.", constraints="<= action_time"
     ),
-    ParameterSpec(
+    _positive(
         "action_time",
         TRAINED_ACTION_TIME,
+        "s",
         "An action's time limit (s): the target may be behind a wall.",
-        unit="s",
         constraints="at least one tick (dt)",
     ),
     ParameterSpec("tip_z", 0.11, "z of every action's target (m): the peg tip's height above the maze floor."),
