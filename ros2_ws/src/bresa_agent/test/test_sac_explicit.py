@@ -201,7 +201,7 @@ def test_a_run_saved_before_the_setting_existed_resumes_with_autograd(tmp_path):
 
 
 def test_the_report_counts_a_run_of_either_update_as_the_paper_setup(tmp_path):
-    from bresa_agent.experiments.report_groups import _paper_setup
+    from bresa_agent.experiments.report_groups import run_setup
 
     def saved(name, overrides=(), drop=False):
         config = load_run_config("nav", "bresa", overrides=list(overrides)).to_dict()
@@ -211,7 +211,7 @@ def test_the_report_counts_a_run_of_either_update_as_the_paper_setup(tmp_path):
         (tmp_path / name / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         return tmp_path / name
 
-    assert _paper_setup(saved("explicit"))
-    assert _paper_setup(saved("autograd", ["agent.sac_update=autograd"]))
-    assert _paper_setup(saved("before", drop=True))
-    assert not _paper_setup(saved("other", ["agent.eps_safe=0.5"]))
+    assert run_setup(saved("explicit")) == "both"  # nav ships the paper's values
+    assert run_setup(saved("autograd", ["agent.sac_update=autograd"])) == "both"
+    assert run_setup(saved("before", drop=True)) == "both"
+    assert run_setup(saved("other", ["agent.eps_safe=0.5"])) == "other"

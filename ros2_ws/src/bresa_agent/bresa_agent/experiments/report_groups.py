@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from bresa_agent.config import ConfigError, load_run_config, run_config_from_dict
+from bresa_agent.config import ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.experiments import seed_stats
 from bresa_agent.out_dir import keep_saved
 from bresa_agent.training.run_records import ratio, read_record, read_summary
@@ -30,11 +30,17 @@ class Group:
     method: str
     dir: Path
     summary: dict[str, Any]
-    paper_setup: bool
-    """The run's config is the paper's main experiment (the task defaults of the method)."""
+    setup: str
+    """Which main experiment the run's config is (``run_setup``): ``both``, ``paper``, ``defaults`` or
+    ``other``."""
     evaluate: dict[str, Any] | None = None
     perturbation: dict[str, Any] | None = None
     """``perturbation.json``: the model test with pushes on the peg, per force."""
+
+    @property
+    def main_experiment(self) -> bool:
+        """Whether the run is the task's main experiment, with the paper's settings or the shipped defaults."""
+        return self.setup != "other"
 
     @property
     def ratio(self) -> float:
@@ -73,15 +79,48 @@ CI = f"{seed_stats.CONFIDENCE:.0%} CI"
 """How the tables' headers name the bootstrap interval of a mean."""
 
 
-def _paper_setup(run_dir: Path) -> bool:
-    """Whether the run's config is the task's defaults, however it computes them (``KEPT_ON_RESUME``: how
-    its updates got their gradients are the same updates either way, and every run before the settings was
-    autograd's)."""
+PAPER_STUDIES = {"maze": ("maze_paper", "paper")}
+"""The study and setting that run the paper's settings where the task's shipped defaults depart from them
+(the maze: ``config/maze.yaml`` with every departure set back). A task not named here (nav) ships the
+paper's values as its defaults."""
+SETUP_LABELS = {
+    "both": "the paper's settings (the shipped defaults)",
+    "paper": "the paper's settings",
+    "defaults": "the shipped defaults (not the paper's)",
+    "other": "neither",
+}
+"""How the report names a ``Group.setup``."""
+
+
+@cache
+def paper_config(task: str, method: str) -> RunConfig:
+    """The paper's main experiment for ``method``: the task's defaults, or on a task of ``PAPER_STUDIES`` its
+    study's setting (the study file's ``set`` and the setting's, read from the shipped file)."""
+    if task not in PAPER_STUDIES:
+        return load_run_config(task, method)
+    from bresa_agent.experiments.study_config import find_study, parse_study
+
+    name, setting = PAPER_STUDIES[task]
+    path = find_study(name)
+    study = parse_study(yaml.safe_load(path.read_text()), str(path))
+    (chosen,) = [s for s in study.settings if s.name == setting]
+    return load_run_config(task, method, overrides=study.overrides(chosen), episodes=study.episodes)
+
+
+def run_setup(run_dir: Path) -> str:
+    """Which main experiment the run's config is: ``both`` (the shipped defaults, which are the paper's
+    settings), ``paper`` (the paper's settings, ``paper_config``), ``defaults`` (the shipped defaults, which
+    depart from the paper's) or ``other``; however it computes them (``KEPT_ON_RESUME``: how its updates got
+    their gradients are the same updates either way, and every run before the settings was autograd's)."""
     try:
         run = run_config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
-        return run == keep_saved(run, load_run_config(run.task, run.method), lambda key: False)
-    except (OSError, ConfigError, KeyError, TypeError, yaml.YAMLError):
-        return False
+        defaults, paper = load_run_config(run.task, run.method), paper_config(run.task, run.method)
+    except (OSError, ConfigError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return "other"
+    same = [run == keep_saved(run, target, lambda key: False) for target in (defaults, paper)]
+    if same[0]:
+        return "defaults" if run.task in PAPER_STUDIES else "both"
+    return "paper" if same[1] else "other"
 
 
 def planned_seeds(study: dict[str, Any]) -> int | None:
@@ -119,7 +158,7 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
                 summary["method"],
                 path.parent,
                 summary,
-                _paper_setup(path.parent),
+                run_setup(path.parent),
                 *(_record(p, json.loads) if p.is_file() else None for p in tests),
             )
         )

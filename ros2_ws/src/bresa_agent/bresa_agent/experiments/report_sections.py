@@ -19,6 +19,7 @@ from bresa_agent.experiments.report_compute import compute_section
 from bresa_agent.experiments.report_figures import plot_curves, plot_parameter_study
 from bresa_agent.experiments.report_groups import (
     CI,
+    SETUP_LABELS,
     Group,
     comparison_rows,
     improvement,
@@ -199,9 +200,10 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
         paper = None
         if sweep == "env.sigma" and task == "nav" and values.get(s) in PAPER_SIGMA_IMPROVEMENT:
             paper = f"{PAPER_SIGMA_IMPROVEMENT[values[s]]:+.0f}% (Sec. IV-C.2)"
-        elif by["bresa"].paper_setup and by["baseline"].paper_setup and task in PAPER_MEANS:
+        elif bresa.main_experiment and bresa.setup == baseline.setup and task in PAPER_MEANS:
             p = PAPER_MEANS[task]
-            paper = _pct(improvement(ratio(*p["bresa"]), ratio(*p["baseline"]))) + " (from the paper's means)"
+            paper = _pct(improvement(ratio(*p["bresa"]), ratio(*p["baseline"])))
+            paper += f" (from the paper's means; ours: {SETUP_LABELS[bresa.setup]})"
         rows.append(
             [
                 s,
@@ -226,7 +228,7 @@ def _fig6(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str
                 "Bresa ratio",
                 "baseline ratio",
                 "improvement (ours)",
-                "improvement (paper)",
+                "improvement (the paper's main experiment)",
                 f"Bresa ratio {CI}",
                 f"baseline ratio {CI}",
                 "intervals overlap",
@@ -260,8 +262,10 @@ def _beside_paper(groups: list[Group]) -> list[str]:
     md = ["## Our numbers beside the paper's", ""]
     md += [
         f"The paper's numbers are those of its main {task} experiment (Sec. IV-B); "
-        "'paper setup' says whether the run's config is that experiment's (the task defaults); the last "
-        f"column, whether the paper's mean successes and violations lie inside our {CI}s of the means.",
+        "'our setup' says which main experiment the run's config is: the paper's settings, the shipped "
+        "defaults (on the maze they depart from the paper's: docs/maze_results.md), both (nav ships the "
+        f"paper's values) or neither; the last column, whether the paper's mean successes and violations lie "
+        f"inside our {CI}s of the means.",
         "",
     ]
     return md + markdown_table(
@@ -274,7 +278,7 @@ def _beside_paper(groups: list[Group]) -> list[str]:
             "paper successes",
             "paper violations",
             "paper ratio",
-            "paper setup",
+            "our setup",
             f"paper's means in our {CI}",
         ],
         [
@@ -291,7 +295,7 @@ def _beside_paper(groups: list[Group]) -> list[str]:
                     if g.method in ref
                     else ("-", "-", "-")
                 ),
-                "yes" if g.paper_setup else "no",
+                SETUP_LABELS[g.setup],
                 _paper_inside(g, ref.get(g.method)),
             ]
             for g in groups
