@@ -201,7 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _complete()
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
-        print(_usage())
+        print(_usage(), file=sys.stdout if args else sys.stderr)  # (bare `bresa`: a usage error, as argparse's)
         return 0 if args else 2
     if args[0] == "--version":
         print(f"bresa {package_version()}")

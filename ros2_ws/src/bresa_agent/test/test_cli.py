@@ -15,9 +15,12 @@ def test_executables_are_the_packages_console_scripts():
 
 
 def test_dispatch_usage_and_unknown_executables(capsys):
-    assert bresa([]) == 2
+    assert bresa([]) == 2  # no command: the usage on stderr, as a usage error
+    bare = capsys.readouterr()
+    assert bare.out == "" and "ros2 run bresa_agent <command>" in bare.err
     assert bresa(["--help"]) == 0
-    assert "ros2 run bresa_agent <command>" in capsys.readouterr().out
+    asked = capsys.readouterr()
+    assert "ros2 run bresa_agent <command>" in asked.out and asked.err == ""
     assert bresa(["no_such_exe"]) == 2
     assert "no executable 'no_such_exe'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_:
