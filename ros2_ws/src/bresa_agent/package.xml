@@ -31,7 +31,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-sqlalchemy</exec_depend>
   <exec_depend>python3-argcomplete</exec_depend>  <!-- bresa's tab completion -->
-  <!-- no rosdep key; pip installs them from the repository's requirements.txt: gymnasium, tensorboardX, stable-baselines3 (bench), optuna, ray, mcap (mcap-ros2-support) -->
+  <!-- no rosdep key; pip installs them from the repository's requirements.txt and requirements-extras.txt: gymnasium, tensorboardX, mcap; stable-baselines3 (bench), optuna, ray, imageio (extras) -->
 
   <test_depend>python3-pytest</test_depend>
 

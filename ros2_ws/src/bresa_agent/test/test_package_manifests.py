@@ -34,7 +34,7 @@ PIP_ONLY = {
     "optuna": "optuna",
     "ray": "ray",
     "stable_baselines3": "stable-baselines3",
-    "mcap": "mcap-ros2-support",
+    "mcap": "mcap",
     "imageio": "imageio",
 }
 """Imported module -> its pip requirement, for those with no rosdep key."""

@@ -17,7 +17,10 @@ ROOT = Path(__file__).resolve().parents[4]
 SRC = ROOT / "ros2_ws" / "src"
 PACKAGES = ("bresa_msgs_py", "bresa_controller", "bresa_sim", "bresa_agent")
 RUNTIME, EXTRAS, DEV = (ROOT / name for name in ("requirements.txt", "requirements-extras.txt", "requirements-dev.txt"))
+BUILD = ROOT / "requirements-build.txt"
 FROM_APT = ROOT / "docker" / "ros-from-apt.txt"
+LOCKED = (RUNTIME, BUILD, EXTRAS, DEV)
+"""The files whose pins requirements.lock holds: those `make lock` compiles and the ones they include."""
 
 
 def pins(path: Path) -> dict[str, str]:
@@ -168,13 +171,48 @@ def test_every_third_party_import_is_pinned():
         assert installed.split("+")[0] == pin, f"{name}: pinned {pin}, installed {installed}"
 
 
+def _imports(tests: bool) -> set[str]:
+    """Top-level names the packages' modules (or, with ``tests``, their tests) import."""
+    names: set[str] = set()
+    for path in SRC.glob("*/**/*.py"):
+        if "egg-info" in str(path) or "/build/" in str(path) or ("/test/" in str(path)) != tests:
+            continue
+        names.update(IMPORT.findall(path.read_text()))
+    return names
+
+
+def test_what_only_the_tests_import_is_not_in_the_runtime():
+    """A distribution that no package module imports, only a test, belongs in requirements-dev.txt."""
+    dists, runtime = md.packages_distributions(), set(pins(RUNTIME))
+    only_tests = _imports(tests=True) - _imports(tests=False)
+    assert {m for m in only_tests if {canonicalize_name(d) for d in dists.get(m, [])} & runtime} == set()
+
+
+def _lock_inputs() -> set[str]:
+    """The requirement files the Makefile's ``lock`` recipe compiles, with those they include (``-r``)."""
+    recipe = re.search(r"^lock:.*\n((?:\t.*\n)+)", (ROOT / "Makefile").read_text(), re.M).group(1)
+    names = set(re.findall(r"(requirements[\w-]*\.txt)", recipe.split(" -o ")[0]))
+    todo = list(names)
+    while todo:
+        for line in (ROOT / todo.pop()).read_text().splitlines():
+            if line.startswith("-r ") and (included := line.split()[1]) not in names:
+                names.add(included)
+                todo.append(included)
+    return names
+
+
+def test_the_lock_check_covers_every_file_make_lock_compiles():
+    assert _lock_inputs() == {p.name for p in LOCKED}
+    assert {"requirements.txt", "requirements-build.txt", "requirements-dev.txt"} <= _lock_inputs()
+
+
 def test_the_lock_holds_every_pin_with_hashes():
     lock = ROOT / "requirements.lock"
     if not lock.is_file():
         pytest.fail("requirements.lock is missing: `make lock` writes it")
     text = lock.read_text()
     locked = {canonicalize_name(m[0]): m[1] for m in re.findall(r"^([A-Za-z0-9_.\-]+)==([^\s;\\]+)", text, re.M)}
-    for path in (RUNTIME, EXTRAS, DEV):
+    for path in LOCKED:
         for name, pin in pins(path).items():
             assert locked.get(name) == pin, f"{path.name} pins {name}=={pin}, requirements.lock has {locked.get(name)}"
     entries = re.split(r"\n(?=[A-Za-z0-9])", text.split("\n", 2)[2])
