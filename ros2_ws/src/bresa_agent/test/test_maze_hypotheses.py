@@ -47,8 +47,14 @@ def test_the_hypotheses_study_is_the_control_and_one_change_per_setting():
     }
     assert [s.name for s in study.settings] == ["paper", *changes]
     assert control.agent.risk_target == "task" and control.agent.tau_safe is None  # the paper's: pi_task(s'), tau
-    for name, change in changes.items():
-        for method in study.methods:
+    both = {"paper", "terminal", "penalty_10", "speed_0.05"}  # the others change what only the reflex uses
+    assert {s.name: study.methods_of(s) for s in study.settings} == {
+        name: ("bresa", "baseline") if name in both else ("bresa",) for name in ["paper", *changes]
+    }
+    assert {key[0] for key in study.runs if key[1] == "baseline"} == both and study.control == "paper"
+    for setting in study.settings[1:]:
+        name, change = setting.name, changes[setting.name]
+        for method in study.methods_of(setting):
             run, base = study.runs[(name, method)], study.runs[("paper", method)]
             for section in ("env", "agent"):
                 fields = {k.split(".")[1]: v for k, v in change.items() if k.startswith(section + ".")}

@@ -112,3 +112,28 @@ def test_set_goes_last_and_episodes_is_the_studys_own(tmp_path):
     ]:
         with pytest.raises(ConfigError, match=message):
             study(**changes)
+
+
+def test_a_setting_may_list_its_own_methods_and_the_study_its_control(tmp_path):
+    """A setting's ``methods`` are of the study's (its jobs: those only); ``control`` names a setting."""
+
+    def study(settings, **changes):
+        data = {"study": "s", "task": "nav", "episodes": 5, "seeds": 1, "methods": ["bresa", "baseline"]}
+        (tmp_path / "s.yaml").write_text(yaml.safe_dump({**data, "settings": settings, **changes}))
+        return load_study(tmp_path / "s.yaml")
+
+    both, own = {"name": "both", "set": []}, {"name": "own", "set": ["agent.gamma_safe=0.5"], "methods": ["bresa"]}
+    s = study([both, own], control="both")
+    assert [s.methods_of(x) for x in s.settings] == [("bresa", "baseline"), ("bresa",)]
+    assert set(s.runs) == {("both", "bresa"), ("both", "baseline"), ("own", "bresa")} and s.control == "both"
+    written = s.to_dict()
+    assert written["control"] == "both" and written["settings"][1]["methods"] == ["bresa"]
+    assert "methods" not in written["settings"][0] and "control" not in study([both]).to_dict()
+    for settings, changes, message in [
+        ([{**own, "methods": ["ddpg"]}], {}, r"settings\[0\].methods: unknown method 'ddpg'"),
+        ([{**own, "methods": []}], {}, r"settings\[0\].methods must list methods"),
+        ([own], {"methods": ["baseline"]}, r"settings\[0\].methods \['bresa'\] must be of the study's \['baseline'\]"),
+        ([both, own], {"control": "paper"}, "control 'paper' is none of the study's settings"),
+    ]:
+        with pytest.raises(ConfigError, match=message):
+            study(settings, **changes)

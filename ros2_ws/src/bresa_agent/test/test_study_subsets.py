@@ -1,6 +1,7 @@
 """A study run in parts: ``--seeds``, ``--settings`` and ``--methods`` train a subset now and the rest (with the
 model tests that wait for it) on a later run; a subset the study does not have is bad input (exit 2)."""
 
+import json
 import re
 
 from bresa_agent.experiments.study import main as study_main
@@ -92,3 +93,43 @@ def test_methods_trains_one_method_now_and_its_model_test_waits_for_the_other_se
     capsys.readouterr()
     assert study_main([str(cfg), "--out", str(out), "--quiet", "--methods", "bresa", "bresa"]) == 2
     assert "--methods ['bresa', 'bresa']: each once, and of the study's methods" in capsys.readouterr().err
+
+
+def test_a_setting_trains_its_own_methods_and_each_job_keeps_its_commit(tmp_path, capsys):
+    """A setting's ``methods`` (issue 32's audit): no job, folder, export or report group of another method,
+    so a study whose settings are all trained reports complete; each finished job's record and summary row
+    keep the commit of the code it ran at, and rows without one (written before) still report."""
+    from bresa_agent.experiments.report import write_report
+    from bresa_agent.experiments.results_export import code_version, export_study
+
+    settings = [{"name": "both", "set": []}, {"name": "reflex", "set": ["agent.gamma_safe=0.5"], "methods": ["bresa"]}]
+    cfg = write_study(tmp_path / "tiny.yaml", sweep=None, seeds=1, episodes=1, model_test=None, settings=settings)
+    out = tmp_path / "out"
+    assert study_main([str(cfg), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    record = read(out / "study.json")
+    assert {j["job"] for j in record["jobs"]} == {"both/bresa/seed_0", "both/baseline/seed_0", "reflex/bresa/seed_0"}
+    assert not (out / "reflex" / "baseline").exists()
+    commit = code_version()["commit"]
+    assert commit and all(j["commit"] == commit and j["describe"] for j in record["jobs"])
+    (row,) = read(out / "reflex" / "bresa" / "summary.json")["runs"]
+    assert row["commit"] == commit and row["describe"] == record["code"]["describe"]
+    # a run directory of a study run before the setting said so: its empty folder is neither exported ...
+    (out / "reflex" / "baseline").mkdir()
+    (out / "reflex" / "baseline" / "summary.json").write_text(
+        json.dumps({"task": "nav", "method": "baseline", "episodes": 1, "runs": []})
+    )
+    results = tmp_path / "results"
+    export_study(out, results)
+    assert sorted(p.parent.relative_to(results).as_posix() for p in results.glob("*/*/summary.json")) == [
+        "both/baseline",
+        "both/bresa",
+        "reflex/bresa",
+    ]
+    # ... nor reported (in the run directory itself), and rows without a commit report as before
+    summary = read(results / "both" / "bresa" / "summary.json")
+    for r in summary["runs"]:
+        r.pop("commit"), r.pop("describe")
+    (results / "both" / "bresa" / "summary.json").write_text(json.dumps(summary))
+    for root in (out, results):
+        md = write_report(root).read_text()
+        assert "Partial study" not in md and "| reflex | baseline |" not in md and "| reflex | bresa | 1 |" in md

@@ -35,7 +35,7 @@ def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
         by_setting = {g.setting: g.ratio for g in groups if g.method == method}
         ax.bar(
             x + (i - (len(methods) - 1) / 2) * width,
-            [by_setting.get(s, 0.0) for s in settings],
+            [by_setting.get(s, np.nan) for s in settings],  # (no bar where a setting lacks the method)
             width,
             label=method,
             color=COLORS.get(method),

@@ -139,6 +139,7 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
     if not isinstance(settings, list) or not all(isinstance(s, dict) and "name" in s for s in settings):
         raise ValueError(f"{root / 'study.yaml'}: its settings are not a list of named settings")
     order = [str(s["name"]) for s in settings]
+    trained = {str(s["name"]): s.get("methods") for s in settings}  # a setting's own methods (None: all)
     groups, left_out = [], set()
     paths = [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]
     if not paths and (root / "summary.json").is_file():  # one `bresa train` run
@@ -151,6 +152,8 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         if order and setting not in order:  # a setting the study no longer has (its file was changed)
             left_out.add(setting)
             continue
+        if trained.get(setting) is not None and summary["method"] not in trained[setting]:
+            continue  # a method the setting does not train (an empty folder of a study run before it said so)
         tests = [path.parent / name for name in ("evaluate.json", "perturbation.json")]
         groups.append(
             Group(

@@ -238,7 +238,14 @@ def export_study(study_dir: Path, to: Path, code: dict[str, Any] | None = None) 
         theirs = (read_record(to / "study.yaml", yaml.safe_load) or {}).get("study")
         if theirs != name:
             raise ConfigError(f"{to} holds the results of study {theirs!r}, not {name!r}; choose another --to")
-    groups = group_dirs(study_dir)
+    trained = {
+        str(s.get("name")): s.get("methods")
+        for s in (read_record(study_dir / "study.yaml", yaml.safe_load) or {}).get("settings") or []
+        if isinstance(s, dict)
+    }  # a setting's own methods: a folder of another method (a study run before it said so) is not exported
+    groups = [
+        g for g in group_dirs(study_dir) if trained.get(g.parent.name) is None or g.name in trained[g.parent.name]
+    ]
     for src in groups:  # every refusal before the first write
         check_same_run(src, to / src.relative_to(study_dir), "--to")
     written: list[Path] = []

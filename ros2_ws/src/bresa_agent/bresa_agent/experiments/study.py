@@ -4,7 +4,8 @@ CONFIG is a study file (a path, or a shipped name such as ``nav_main``, see ``co
 (setting, method, seed) is one independent job that writes ``DIR/<setting>/<method>/seed_<k>/``; each
 (setting, method) gets the ``config.yaml`` and ``summary.json`` of a ``bresa train`` run, so
 ``bresa compare``, ``bresa evaluate`` and ``bresa report`` read them. Jobs run on a spawn process pool
-(``--workers``) or as Ray tasks (``--ray``); finished jobs are skipped on a rerun, a job that raises is
+(``--workers``) or as Ray tasks (``--ray``); a setting that lists its own ``methods`` has jobs (and folders)
+of those only; finished jobs are skipped on a rerun, a job that raises is
 retried once, and the others go on. ``DIR/study.json`` lists every job with its status and wall time.
 Ctrl-C (SIGINT to the command, or to its process group) starts no more jobs and stops the running ones at
 their last checkpoint; the rerun resumes them. A second Ctrl-C stops them at once (workers terminated).
@@ -142,7 +143,7 @@ def run_study(
     if commit and results is None:
         raise ConfigError("--commit commits the --results folder: give --results DIR")
     check_out(study, out)
-    groups = {(s.name, m): StudyGroup(study, s, m, out) for s in study.settings for m in study.methods}
+    groups = {(s.name, m): StudyGroup(study, s, m, out) for s in study.settings for m in study.methods_of(s)}
     for g in groups.values():
         g.check_config()
     if workers is not None and workers < 1:
@@ -154,7 +155,8 @@ def run_study(
     backend = RayBackend(ray, workers) if ray else PoolBackend(workers or os.cpu_count() or 1)
     if keeper:
         before = keeper.take(groups, before)
-    runner = StudyRunner(study, out, groups, backend, before, chosen, keeper)
+    code = keeper.code if keeper else code_version()
+    runner = StudyRunner(study, out, groups, backend, before, chosen, keeper, code)
     runner.plan()
     runner.run(show_progress)
     if plots:
@@ -163,7 +165,7 @@ def run_study(
         for g in groups.values():
             if g.rows:
                 plot_run(g.dir, g.run)
-    record = runner.record(started, t_started, keeper.code if keeper else code_version())
+    record = runner.record(started, t_started, code)
     atomic.write_json(out / "study.json", record)
     if keeper:
         keeper.keep("the study's record", runner.say)

@@ -13,6 +13,8 @@ seed) is an independent training job; ``model_test`` adds the model test of Tabl
     set: [agent.eps_safe=0.30]      # base overrides of every job
     settings:                       # named settings, each with its own overrides ...
       - {name: default, set: []}
+      - {name: tight, set: [agent.gamma_safe=0.5], methods: [bresa]}   # ... and, optionally, its methods
+    control: default                # optional: the setting the others are read against (``bresa report``)
     sweep: {key: env.sigma, values: [0.02, 0.04, 0.08]}   # ... and/or one setting per value
     model_test: {episodes: 200, methods: [bresa], test_seed: 10000}
     perturbation_test: {forces: [5, 10, 20], episodes: 200}   # the model test again, the peg pushed (maze)
@@ -21,6 +23,10 @@ seed) is an independent training job; ``model_test`` adds the model test of Tabl
 the same best seeds run again with random pushes on the peg (``env.push_force`` N at each level, at the env's
 ``push_rate`` and ``push_duration``), one ``evaluate_push_force<F>.json`` per level and their
 ``perturbation.json`` (successes, violations, reflexes per level) beside ``evaluate.json``.
+
+A setting's ``methods`` (a subset of the study's) are the methods it trains: a change that only the reflex
+sees needs no baseline run. ``control`` names the setting each other one changes one thing of: the report
+gives every setting's figures beside the control's (``report_control``).
 """
 
 from __future__ import annotations
@@ -59,6 +65,7 @@ KEYS = {
     "sweep",
     "model_test",
     "perturbation_test",
+    "control",
 }
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 RESERVED = {"offline", "figures", "report.md", "study.yaml", "study.json"}
@@ -74,6 +81,8 @@ class Setting:
     overrides: tuple[str, ...] = ()
     value: Any = None
     """The swept value, for a setting made by ``sweep`` (None otherwise)."""
+    methods: tuple[str, ...] | None = None
+    """The methods this setting trains, a subset of the study's (None: every method of the study)."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +121,8 @@ class Study:
     model_test: ModelTest | None = None
     perturbation_test: PerturbationTest | None = None
     description: str = ""
+    control: str | None = None
+    """The setting the others are read against (``control:``), or None."""
     extra: tuple[str, ...] = ()
     """``bresa study --set`` overrides: after the study's and each setting's own."""
     runs: dict[tuple[str, str], RunConfig] = field(default_factory=dict, compare=False, repr=False)
@@ -127,8 +138,18 @@ class Study:
             "methods": list(self.methods),
             "set": list(self.base),
             **({"extra_set": list(self.extra)} if self.extra else {}),
-            "settings": [{"name": s.name, "set": list(s.overrides), "value": s.value} for s in self.settings],
+            "settings": [
+                {
+                    "name": s.name,
+                    "set": list(s.overrides),
+                    "value": s.value,
+                    **({"methods": list(s.methods)} if s.methods is not None else {}),
+                }
+                for s in self.settings
+            ],
         }
+        if self.control:
+            out["control"] = self.control
         if self.sweep_key:
             out["sweep_key"] = self.sweep_key
         if self.model_test:
@@ -143,6 +164,10 @@ class Study:
                 "episodes": self.perturbation_test.episodes,
             }
         return out
+
+    def methods_of(self, setting: Setting) -> tuple[str, ...]:
+        """The methods ``setting`` trains, in the study's order."""
+        return tuple(m for m in self.methods if setting.methods is None or m in setting.methods)
 
     def overrides(self, setting: Setting) -> list[str]:
         """The ``--set`` overrides of ``setting``'s jobs, in the order they apply."""
@@ -240,9 +265,12 @@ def parse_study(data: Any, source: str = "study") -> Study:
         raise ConfigError(f"{source}: seeds must be a count or a non-empty list, got {seeds!r}")
     seeds = [_int("seeds[]", s, 0) for s in seeds]
     check_seeds(seeds, f"{source}: seeds")
-    settings, sweep_key = _settings(data, source)
-    model_test = _model_test(data.get("model_test"), source)
     methods = _methods("methods", data["methods"])
+    settings, sweep_key = _settings(data, source, methods)
+    model_test = _model_test(data.get("model_test"), source)
+    control = data.get("control")
+    if control is not None and str(control) not in [s.name for s in settings]:
+        raise ConfigError(f"{source}: control {control!r} is none of the study's settings")
     if model_test and set(model_test.methods) - set(methods):
         raise ConfigError(f"{source}: model_test.methods must be among the study's methods {list(methods)}")
     perturbation = _perturbation(data.get("perturbation_test"), model_test, source)
@@ -258,11 +286,13 @@ def parse_study(data: Any, source: str = "study") -> Study:
         model_test=model_test,
         perturbation_test=perturbation,
         description=str(data.get("description") or ""),
+        control=None if control is None else str(control),
     )
 
 
-def _settings(data: dict[str, Any], source: str) -> tuple[list[Setting], str | None]:
-    """The study's named settings and those of its sweep, checked as folder names; and the swept key."""
+def _settings(data: dict[str, Any], source: str, methods: tuple[str, ...]) -> tuple[list[Setting], str | None]:
+    """The study's named settings and those of its sweep, checked as folder names (and each one's methods:
+    of the study's ``methods``); and the swept key."""
     settings: list[Setting] = []
     if "settings" in data and not (isinstance(data["settings"], list) and data["settings"]):
         raise ConfigError(
@@ -270,11 +300,18 @@ def _settings(data: dict[str, Any], source: str) -> tuple[list[Setting], str | N
             f"got {data['settings']!r}"
         )
     for i, entry in enumerate(data.get("settings") or []):
-        if not isinstance(entry, dict) or set(entry) - {"name", "set"} or "name" not in entry:
-            raise ConfigError(f"{source}: settings[{i}] must be {{name: ..., set: [...]}}, got {entry!r}")
+        if not isinstance(entry, dict) or set(entry) - {"name", "set", "methods"} or "name" not in entry:
+            raise ConfigError(
+                f"{source}: settings[{i}] must be {{name: ..., set: [...], methods: optional}}, got {entry!r}"
+            )
         if not isinstance(entry["name"], (str, int, float)) or isinstance(entry["name"], bool):
             raise ConfigError(f"{source}: settings[{i}].name must be a folder name, got {entry['name']!r}")
-        settings.append(Setting(str(entry["name"]), _overrides(f"settings[{i}].set", entry.get("set"))))
+        own = None
+        if entry.get("methods") is not None:
+            own = _methods(f"settings[{i}].methods", entry["methods"])
+            if set(own) - set(methods):
+                raise ConfigError(f"{source}: settings[{i}].methods {list(own)} must be of the study's {list(methods)}")
+        settings.append(Setting(str(entry["name"]), _overrides(f"settings[{i}].set", entry.get("set")), methods=own))
     sweep_key = None
     if data.get("sweep") is not None:
         sweep_key, swept = _sweep(data["sweep"])
@@ -356,7 +393,7 @@ def load_study(name_or_path: str | Path, extra: tuple[str, ...] = ()) -> Study:
     )
     seen: dict[tuple[str, str], str] = {}
     for setting in study.settings:
-        for method in study.methods:
+        for method in study.methods_of(setting):
             try:
                 run = load_run_config(study.task, method, overrides=study.overrides(setting), episodes=study.episodes)
                 check_files(run)  # (on Ray too: the layout must be where the study starts)

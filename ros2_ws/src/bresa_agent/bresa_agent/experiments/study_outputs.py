@@ -208,8 +208,19 @@ def failed_record(key: str, attempts: int, why: str, t0: float) -> dict[str, Any
     }
 
 
-def done_record(key: str, attempts: int, res: dict[str, Any]) -> dict[str, Any]:
-    """A job that finished (``res``: what ``run_job`` returned): its wall times, host and phase timings."""
+CODE_KEYS = ("commit", "describe")
+"""What a finished job's record and its summary row keep of the code it ran at (``code_version``: the git
+commit and ``git describe --always --dirty``); optional when read (rows written before have none)."""
+
+
+def code_of(code: dict[str, Any] | None) -> dict[str, Any]:
+    """``CODE_KEYS`` of ``code`` that it has (none outside a git checkout, where they are None)."""
+    return {k: code[k] for k in CODE_KEYS if code and code.get(k) is not None}
+
+
+def done_record(key: str, attempts: int, res: dict[str, Any], code: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A job that finished (``res``: what ``run_job`` returned): its wall times, host and phase timings, and
+    the commit of the code it ran at (``code``: the study's ``code_version``)."""
     return {
         "job": key,
         "status": "done",
@@ -218,6 +229,7 @@ def done_record(key: str, attempts: int, res: dict[str, Any]) -> dict[str, Any]:
         "job_wall_s": res["job_wall_s"],
         "host": res["host"],
         **{k: res["result"][k] for k in TIMING_KEYS if k in res["result"]},
+        **code_of(code),
     }
 
 

@@ -24,6 +24,7 @@ from bresa_agent.experiments.study_commit import ResultsFolder
 from bresa_agent.experiments.study_config import Study
 from bresa_agent.experiments.study_outputs import (
     StudyGroup,
+    code_of,
     done_record,
     failed_record,
     stopped_record,
@@ -81,9 +82,12 @@ class StudyRunner:
         before: dict[str, Any],
         chosen: tuple[set, set, set],
         results: ResultsFolder | None,
+        code: dict[str, Any] | None = None,
     ):
         self.study, self.out, self.groups, self.backend, self.before = study, out, groups, backend, before
         self.results = results
+        self.code = code
+        """The code the study runs (``code_version``): each finished job's record and row keep its commit."""
         earlier = {j.get("job"): j for j in before.get("jobs", []) if isinstance(j, dict)}
         self.graph = JobGraph(study, out, groups, chosen, earlier)
         self.records: dict[str, dict[str, Any]] = {}
@@ -302,11 +306,11 @@ class StudyRunner:
     def done(self, job: Job, g: StudyGroup, res: dict[str, Any]) -> None:
         """A job that finished: recorded, its row or model test written, and exported (``--results``)."""
         self.counts["done"] += 1
-        self.records[job.key] = done_record(job.key, self.attempts[job.key], res)
+        self.records[job.key] = done_record(job.key, self.attempts[job.key], res, self.code)
         if job.kind == "train":
             if job.seed in g.retrained and job.seed in g.taken:
                 self.say(g.compare_retrained(job.seed, res["result"]))
-            g.rows[job.seed] = {**res["result"], "job_wall_s": res["job_wall_s"]}
+            g.rows[job.seed] = {**res["result"], "job_wall_s": res["job_wall_s"], **code_of(self.code)}
             g.failed.pop(job.seed, None)
             g.pending.discard(job.seed)
             g.write()

@@ -4,8 +4,7 @@
 # length: enough to see whether a change moves the successes and violations), no model test.
 # Commands and results: docs/maze_results.md, "Why the paper's settings fail: hypotheses".
 #
-# Both methods are listed, but only some settings need the baseline (pick them with --settings and
-# --methods, as the docs' commands do):
+# Both methods are listed, but only some settings need the baseline; the others list `methods: [bresa]`:
 # - paper, terminal, penalty_10 and speed_0.05 change what SAC learns or how every action runs, for the
 #   baseline too: its runs say whether the change helps without the reflex.
 # - target_*, share_0.01, safety_lr_3e-4 and tau_safe_2e-4 change how Q_risk learns; the question is why
@@ -21,6 +20,7 @@ seeds: [0, 1, 2]
 methods: [bresa, baseline]
 set: [agent.risk_target=task, agent.risk_loss=mse, agent.segment_every=0, agent.segment_target=policy,
       env.minor_action=reference, env.speed=0.1, env.action_time=0.75, agent.task_action=executed]
+control: paper                   # `bresa report` reads every other setting against it
 settings:
   - name: paper                  # the control: maze_paper's settings, 250 episodes
     set: []
@@ -33,22 +33,29 @@ settings:
   # Q_risk's target action: pi_task(s') is the control's (Recovery RL's code)
   - name: target_recovery        # pi_rec(s'): "DDPG is used for recovery policy and safety critic model"
     set: [agent.risk_target=recovery]
+    methods: [bresa]
   - name: target_shielded        # ours: pi_rec(s') where pi_task(s') is rated above eps_safe
     set: [agent.risk_target=shielded]
+    methods: [bresa]
   # Q_risk's calibration
   - name: share_0.01             # the offline data holds about 1% violations; 0.1 (the control) inflates them
     set: [agent.violation_share=0.01]
+    methods: [bresa]
   - name: safety_lr_3e-4         # SAC's rate, against the control's 1e-3 (measured on nav)
     set: [agent.safety_lr=3e-4]
+    methods: [bresa]
   - name: tau_safe_2e-4          # Recovery RL's own Polyak rate for Q_risk; the control shares SAC's 5e-3
     set: [agent.tau_safe=2e-4]
+    methods: [bresa]
   # A reflex takes no time in training: the controller node holds from the reflex until the next action
   # arrives, one decision of the agent in real time (in graph training its update and forward passes:
   # `bresa bench train` prints agent updates/s). 25 ticks (25 ms) is our round figure for that decision.
   - name: hold_25
     set: [env.reflex_hold_ticks=25]
+    methods: [bresa]
   # The execution: a_hat from the tip, and half the reference speed ("quasi-static conditions"), each alone
   - name: from_tip
     set: [env.minor_action=from_tip]
+    methods: [bresa]
   - name: speed_0.05             # action_time doubled with it (as in maze.yaml), so that an action gets as far
     set: [env.speed=0.05, env.action_time=1.5]
