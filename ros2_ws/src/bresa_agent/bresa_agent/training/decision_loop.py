@@ -12,11 +12,31 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from bresa_agent import worker_sigint
 from bresa_agent.learning.agent import Agent
 from bresa_agent.learning.replay_buffer import Transition
 from bresa_core.reflex import Reflex, too_risky
 from bresa_sim.cmdp import ReflexiveEnv
+
+
+@dataclass(frozen=True)
+class ViolatingDecision:
+    """The decision whose execution violated the constraint: what ``violations.csv`` records of it."""
+
+    index: int
+    """Its number in the episode, from 1 (the episode's last: a violation ends it)."""
+    start: np.ndarray
+    """The position p it started from."""
+    action: np.ndarray
+    """The action it ran, the intended one (pi_task's, or pi_rec's), in the action space's bounds."""
+    recovery: bool
+    """pi_rec chose it (after a reflex for Bresa; for the baseline, in place of a risky pi_task action)."""
+    end: np.ndarray
+    """The position after the minor action that violated."""
+    minor_steps: int
+    """The minor actions it executed, the violating one included."""
 
 
 @dataclass
@@ -39,6 +59,8 @@ class EpisodeStats:
     """Rows (decision, x, y, *executed action, recovery, reflex) per decision (when recorded)."""
     update_s: float = 0.0
     """Wall seconds spent in the agent's updates (not a column: where a training's time goes)."""
+    violating: ViolatingDecision | None = None
+    """The decision that violated the constraint (None: none did; not a column: ``violations.csv``'s row)."""
 
     def row(self) -> dict[str, float | int | str]:
         return {
@@ -119,6 +141,13 @@ def _run_episode(
             return stats
         reflexed = outcome.reflex
         stats.decisions += 1
+        if info["violation"]:  # (no RNG drawn: the record leaves the training as it was)
+            space = base.action_space
+            intended = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), space.low, space.high)
+            end = base.position().copy()
+            stats.violating = ViolatingDecision(
+                stats.decisions, start, intended, use_recovery, end, outcome.minor_steps
+            )
         stats.ret += reward
         stats.reflexes += int(reflexed)
         stats.recoveries += int(use_recovery)

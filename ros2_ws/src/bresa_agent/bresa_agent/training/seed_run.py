@@ -1,8 +1,9 @@
 """Training one seed: offline data, pretraining, online episodes, metrics and checkpoints.
 
-The run directory of a seed holds ``episodes.csv`` (a row per episode), ``checkpoint.pt`` (policies,
-critic, optimizers, replay buffers and every RNG state, written atomically), TensorBoard scalars in
-``tb/`` and recorded trajectories in ``trajectories/``. With ``resume`` the seed continues from its
+The run directory of a seed holds ``episodes.csv`` (a row per episode), on the navigation task
+``violations.csv`` (a row per violation: ``training.violations``), ``checkpoint.pt`` (policies, critic,
+optimizers, replay buffers and every RNG state, written atomically), TensorBoard scalars in ``tb/`` and
+recorded trajectories in ``trajectories/``. With ``resume`` the seed continues from its
 checkpoint and gives the same results as an uninterrupted run.
 """
 
@@ -30,6 +31,10 @@ from bresa_agent.learning.replay_buffer import Transition
 from bresa_agent.training.decision_loop import EpisodeStats, run_episode
 from bresa_agent.training.run_records import TIMING_KEYS
 from bresa_agent.training.tasks import collect_offline, make_env
+from bresa_agent.training.violations import FIELDS as VIOLATION_FIELDS
+from bresa_agent.training.violations import FILE as VIOLATIONS
+from bresa_agent.training.violations import TASKS as VIOLATION_TASKS
+from bresa_agent.training.violations import violation_row
 from bresa_msgs_py.archive import archive_damage
 from bresa_sim.cmdp import EpisodeNotStarted, collection_fields
 
@@ -176,6 +181,7 @@ def train_seed(
     agent = build_agent(run, env, rng)
     on_update = on_update or (lambda agent: None)
     rows: list[dict] = []
+    violations: list[dict] | None = [] if run.task in VIOLATION_TASKS else None
     wall_s = 0.0
     timing: dict[str, float] | None = dict.fromkeys(TIMING_KEYS, 0.0)
     started = time.perf_counter()
@@ -189,6 +195,7 @@ def train_seed(
         held, text = seed_dir / "episodes.csv", atomic.csv_text(rows, CSV_FIELDS)
         if rows and not (held.is_file() and _raw_text(held) == text):  # the checkpoint's rows: episodes after
             atomic.write_text(held, text)  # it train again, and a damaged file is mended (a whole one stays)
+        violations = _resumed_violations(ckpt, violations, seed_dir / VIOLATIONS)
         timing = ckpt.get("timing")  # None: a checkpoint of an earlier version, which did not time its parts
         offline_info = ckpt["offline"]
     else:
@@ -232,6 +239,7 @@ def train_seed(
                 "wall_s": wall_s + time.perf_counter() - started,
                 "offline": offline_info,
                 "timing": timing,
+                "violations": violations,
             },
         )
 
@@ -246,6 +254,8 @@ def train_seed(
                     checkpoint()
                 raise
             rows.append(stats.row())
+            if violations is not None:  # (before episodes.csv: an episode there has its violation here)
+                _record_violation(violations, getattr(env, "unwrapped", env).layout, stats, seed_dir / VIOLATIONS)
             if timing is not None:
                 timing["update_wall_s"] += stats.update_s
             on_update(agent)
@@ -268,6 +278,28 @@ def train_seed(
         _close_tb(writer, seed_dir / "tb", failing=sys.exc_info()[0] is not None)
     wall_s += time.perf_counter() - started
     return _summary(seed, rows, wall_s, timing)
+
+
+def _record_violation(violations: list[dict], layout, stats: EpisodeStats, path: Path) -> None:
+    """The episode's violating decision (if any) appended to ``violations``, and the table written atomically
+    (every episode, so that a seed's file says that it recorded its violations, none too)."""
+    row = violation_row(layout, stats)
+    if row is not None:
+        violations.append(row)
+    atomic.write_csv(path, violations, VIOLATION_FIELDS)
+
+
+def _resumed_violations(ckpt: dict[str, Any], violations: list[dict] | None, path: Path) -> list[dict] | None:
+    """The violation rows a resumed seed goes on from: its checkpoint's, with ``path`` mended to them (rows of
+    episodes after the checkpoint train again); None where the task records none or the checkpoint is of a
+    version that did not (the file, incomplete, is not written)."""
+    if violations is None or ckpt.get("violations") is None:
+        return None
+    violations = list(ckpt["violations"])
+    text = atomic.csv_text(violations, VIOLATION_FIELDS)
+    if not (path.is_file() and _raw_text(path) == text):
+        atomic.write_text(path, text)
+    return violations
 
 
 def _close_tb(writer, tb_dir: Path, failing: bool) -> None:
