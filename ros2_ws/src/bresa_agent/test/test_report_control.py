@@ -3,6 +3,7 @@ settings told apart (on the maze they differ: ``maze.yaml`` against ``maze_paper
 settings read against its control; from results folders written here (the numbers are the test's)."""
 
 import json
+from pathlib import Path
 
 import yaml
 
@@ -78,3 +79,114 @@ def test_the_shipped_defaults_are_not_the_papers_settings_on_the_maze(tmp_path):
     )
     assert cells(md, "| paper | 5.00 |")[at] == "+1172% (from the paper's means; ours: the paper's settings)"
     assert cells(md, "| short | 5.00 |")[at] == "-"
+
+
+ROOT = Path(__file__).resolve().parents[4]
+"""The repository: docs/maze_results.md and results/."""
+
+
+def offline(group, seed, auc, above):
+    (group / f"seed_{seed}" / "offline.json").write_text(
+        json.dumps(
+            {
+                "tuples": 100,
+                "pretrained/risk_auc": auc,
+                "pretrained/risk_safe_p50": 1e-3,
+                "pretrained/risk_violation_p50": 0.9,
+                "pretrained/safe_above_eps": above,
+            }
+        )
+    )
+
+
+def hypotheses(results, name="maze_hypotheses", control="paper", episodes=250):
+    """A results folder of a study with a control: ``paper`` (both methods), ``terminal`` (both) and
+    ``target_recovery`` (Bresa alone), three seeds each, offline.json per seed."""
+    settings = [{"name": "paper", "set": []}, {"name": "terminal", "set": ["agent.terminal_on_violation=true"]}]
+    settings.append({"name": "target_recovery", "set": ["agent.risk_target=recovery"], "methods": ["bresa"]})
+    write_study(results / name, name, settings, seeds=3, **({"control": control} if control else {}))
+    (results / name / "study.yaml").write_text(
+        (results / name / "study.yaml").read_text().replace("seeds: 2", "seeds: 3")
+    )
+    rows = {
+        ("paper", "bresa"): [(10, 200), (12, 190), (14, 180)],
+        ("paper", "baseline"): [(0, 250), (1, 249), (2, 248)],
+        ("terminal", "bresa"): [(40, 100), (50, 90), (60, 80)],
+        ("terminal", "baseline"): [(1, 240), (2, 250), (0, 245)],
+        ("target_recovery", "bresa"): [(11, 190), (13, 200), (12, 185)],
+    }
+    for (setting, method), seeds in rows.items():
+        group = write_group(results / name, setting, method, seeds, episodes=episodes)
+        for k in range(len(seeds)):
+            offline(group, k, auc=0.5 + 0.1 * k + (setting == "target_recovery") * 0.2, above=0.01 * (k + 1))
+
+
+def test_each_setting_is_read_against_the_control_with_the_pretrained_critics_figures(tmp_path):
+    from bresa_agent.experiments.report_control import control_rows, critic_figures, hypotheses_block
+    from bresa_agent.experiments.report_groups import discover
+
+    results = tmp_path / "results"
+    hypotheses(results)
+    groups, study = discover(results / "maze_hypotheses")
+    rows = {(r["group"].setting, r["group"].method): r for r in control_rows(groups, "paper")}
+    assert rows[("terminal", "bresa")]["successes"]["delta"] == 38.0  # 50 - 12
+    assert rows[("terminal", "bresa")]["violations"]["delta"] == -100.0  # 90 - 190
+    assert rows[("terminal", "bresa")]["successes"]["overlap"] == "no"
+    assert rows[("target_recovery", "bresa")]["successes"]["overlap"] == "yes"
+    assert ("target_recovery", "baseline") not in rows and rows[("paper", "bresa")]["control"]
+    critic = critic_figures(groups, "target_recovery")
+    assert critic["seeds"] == 3 and abs(critic["pretrained/risk_auc"] - 0.8) < 1e-12
+    assert abs(critic["pretrained/safe_above_eps"] - 0.02) < 1e-12 and critic["first episode's reflexes"] == 4.0
+    md = write_report(results / "maze_hypotheses").read_text()
+    section = md[md.index("## Each setting against the control (`paper`)") :]
+    assert cells(section, "| `terminal` | bresa |")[2:] == [
+        "3 of 3",
+        f"50.00 {rows[('terminal', 'bresa')]['group'].stats['successes'].interval.text()}",
+        f"90.00 {rows[('terminal', 'bresa')]['group'].stats['violations'].interval.text()}",
+        "+38.00 (overlap: no)",
+        "-100.00 (overlap: no)",
+    ]
+    assert cells(section, "| `paper` | baseline |")[-2:] == ["(the control)", "(the control)"]
+    assert cells(section, "| `target_recovery` | 3 (bresa) |")[2:] == [
+        "0.800",
+        "1.00e-03",
+        "9.00e-01",
+        "2.00e-02",
+        "4.0",
+    ]
+    # the doc's block: the probe (one episode) gives its critic's figures alone; a folder not there says so
+    block = hypotheses_block(results)
+    assert "[`maze_hypotheses_probe`](../results/maze_hypotheses_probe): no results yet" in block
+    assert "| `terminal` | bresa | 3 of 3 |" in block and block.count("| `target_recovery` | 3 (bresa) |") == 1
+    hypotheses(results, "maze_hypotheses_probe", control=None, episodes=1)
+    block = hypotheses_block(results)
+    assert "no results yet" not in block and block.count("| `target_recovery` | 3 (bresa) |") == 2
+    assert block.count("| `terminal` | bresa |") == 1  # no table against the control for the probe
+    # a study without a control (nor a shipped file that names one) has no such section
+    hypotheses(tmp_path / "other", "not_shipped", control=None)
+    assert "against the control" not in write_report(tmp_path / "other" / "not_shipped").read_text()
+
+
+def test_the_docs_hypothesis_figures_are_the_ones_generated_from_results(tmp_path, capsys):
+    from bresa_agent.cli import main as bresa
+    from bresa_agent.experiments.report_control import HYPOTHESES_BEGIN, HYPOTHESES_END, hypotheses_block
+
+    text = (ROOT / "docs" / "maze_results.md").read_text()
+    assert text.count(HYPOTHESES_BEGIN) == 1 and text.count(HYPOTHESES_END) == 1
+    block = text.split(HYPOTHESES_BEGIN + "\n", 1)[1].split(HYPOTHESES_END, 1)[0]
+    assert block == hypotheses_block(ROOT / "results"), (
+        "docs/maze_results.md's hypothesis figures are not those of results/: run `bresa report --hypotheses`"
+    )
+    # the command rewrites the block alone, from the results folder beside the doc's folder
+    (tmp_path / "docs").mkdir()
+    doc = tmp_path / "docs" / "maze_results.md"
+    doc.write_text(f"# the doc\n\n| verdicts |\n\n{HYPOTHESES_BEGIN}\nold\n{HYPOTHESES_END}\n\nthe rest\n")
+    hypotheses(tmp_path / "results")
+    assert bresa(["report", "--hypotheses", str(doc)]) == 0 and "rewritten" in capsys.readouterr().out
+    assert doc.read_text() == (
+        f"# the doc\n\n| verdicts |\n\n{HYPOTHESES_BEGIN}\n{hypotheses_block(tmp_path / 'results')}"
+        f"{HYPOTHESES_END}\n\nthe rest\n"
+    )
+    assert bresa(["report", "--hypotheses", str(doc)]) == 0 and "up to date" in capsys.readouterr().out
+    doc.write_text("# no markers\n")
+    assert bresa(["report", "--hypotheses", str(doc)]) == 2 and HYPOTHESES_BEGIN in capsys.readouterr().err

@@ -144,16 +144,18 @@ def _readme_row(task: str, name: str, g: Group, study: dict[str, Any], many: boo
     ]
 
 
-def readme_with_block(text: str, block: str, path: Path) -> str:
-    """``text`` (a README) with the lines between its marker lines replaced by ``block``; ValueError
-    where the markers are not there, once each, in order."""
+def readme_with_block(
+    text: str, block: str, path: Path, begin_line: str = README_BEGIN, end_line: str = README_END
+) -> str:
+    """``text`` (a README, or a doc with other markers) with the lines between its marker lines replaced by
+    ``block``; ValueError where the markers are not there, once each, in order."""
     lines = text.splitlines(keepends=True)
-    begin = [i for i, line in enumerate(lines) if line.strip() == README_BEGIN]
-    end = [i for i, line in enumerate(lines) if line.strip() == README_END]
+    begin = [i for i, line in enumerate(lines) if line.strip() == begin_line]
+    end = [i for i, line in enumerate(lines) if line.strip() == end_line]
     if len(begin) != 1 or len(end) != 1 or begin[0] > end[0]:
         raise ValueError(
-            f"{path} needs the lines {README_BEGIN} and {README_END}, once each and in this order, "
-            "around the block that `bresa report --readme` writes"
+            f"{path} needs the lines {begin_line} and {end_line}, once each and in this order, "
+            f"around the block that `{begin_line.removeprefix('<!-- BEGIN ').removesuffix(' -->')}` writes"
         )
     return "".join([*lines[: begin[0] + 1], block, *lines[end[0] :]])
 

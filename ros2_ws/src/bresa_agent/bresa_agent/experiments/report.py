@@ -27,6 +27,7 @@ from typing import Any, Sequence
 from bresa_agent import atomic
 from bresa_agent.experiments import seed_stats
 from bresa_agent.experiments.readme_block import README_BEGIN, README_END, update_readme, update_readme_figure
+from bresa_agent.experiments.report_control import HYPOTHESES_BEGIN, HYPOTHESES_END, update_doc
 from bresa_agent.experiments.report_groups import STAT_FIGURES, Group, comparison_rows, discover
 from bresa_agent.experiments.report_sections import report_lines
 
@@ -109,6 +110,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "results/ folder beside it",
     )
     p.add_argument(
+        "--hypotheses",
+        type=Path,
+        nargs="?",
+        const=Path("docs/maze_results.md"),
+        default=None,
+        metavar="DOC",
+        help="rewrite the hypothesis tests' figures in DOC (default docs/maze_results.md) between its lines "
+        f"{HYPOTHESES_BEGIN} and {HYPOTHESES_END}, from results/maze_hypotheses and "
+        "results/maze_hypotheses_probe beside its folder",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
         help="print the statistics over the seeds (per setting and method: mean, std, IQM, bootstrap 95%% "
@@ -116,8 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "written as without it",
     )
     args = p.parse_args(argv)
-    if args.dir is None and args.readme is None:
-        p.error("give a directory to report, or --readme")
+    if args.dir is None and args.readme is None and args.hypotheses is None:
+        p.error("give a directory to report, or --readme, or --hypotheses")
     if args.json and args.dir is None:
         p.error("--json reports a directory: give DIR")
     say = (lambda line: print(line, file=sys.stderr)) if args.json else print  # (stdout: the JSON alone)
@@ -135,6 +147,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             figure = update_readme_figure(args.readme.parent / "results")
             say(f"{args.readme}: its figure {figure}" if figure else f"{args.readme}: no demo results for its figure")
+        if args.hypotheses is not None:
+            changed = update_doc(args.hypotheses)
+            say(f"{args.hypotheses}: the hypothesis tests' figures {'rewritten' if changed else 'up to date'}")
     except (FileNotFoundError, ValueError) as exc:
         print(f"bresa report: error: {exc}", file=sys.stderr)
         return 2

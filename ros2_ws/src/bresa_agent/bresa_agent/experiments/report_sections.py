@@ -1,6 +1,7 @@
 """The sections of ``report.md``, in the order the report prints them: the header, Fig. 5 with its intervals,
 Bresa against the baseline, Fig. 6 with the improvement per setting, Fig. 8, Table I (``report_tables``), the
-compute table (``report_compute``) and our numbers beside the paper's.
+compute table (``report_compute``) and our numbers beside the paper's; a study with a control gets each
+setting against it (``report_control``) after Bresa against the baseline.
 
 Each section is a list of Markdown lines with its prose, its table and the links to its figures;
 ``report_lines`` puts them together.
@@ -16,6 +17,7 @@ import numpy as np
 from bresa_agent.experiments import seed_stats
 from bresa_agent.experiments.paper_numbers import PAPER_MEANS, PAPER_SIGMA_IMPROVEMENT
 from bresa_agent.experiments.report_compute import compute_section
+from bresa_agent.experiments.report_control import control_section
 from bresa_agent.experiments.report_figures import plot_curves, plot_parameter_study
 from bresa_agent.experiments.report_groups import (
     CI,
@@ -27,6 +29,7 @@ from bresa_agent.experiments.report_groups import (
     planned_seeds,
     setting_names,
 )
+from bresa_agent.experiments.report_nav import nav_sections
 from bresa_agent.experiments.report_tables import markdown_table, table1_section
 from bresa_agent.training.run_records import ratio
 
@@ -37,8 +40,10 @@ def report_lines(root: Path, groups: list[Group], study: dict[str, Any], figures
         *_header(root, groups, study),
         *_fig5(groups, figures),
         *_overlaps(groups),
+        *control_section(groups, study),
         *_fig6(groups, study, figures),
         *_fig8(groups, figures),
+        *nav_sections(groups, study, figures),  # first successes, noise-driven violations, Fig. 7, the arena
         *table1_section(groups),
         *compute_section(groups),
         *_beside_paper(groups),
