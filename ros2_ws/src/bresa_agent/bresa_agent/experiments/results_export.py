@@ -7,7 +7,8 @@ tuples; ``results/<study>/`` holds only the small files a report is made of, in 
     provenance.json                  the code that ran (git commit, ``git describe --dirty``), the date, the CPU
     <setting>/<method>/config.yaml, layout.json
     <setting>/<method>/summary.json  its rows: the finished seeds only (those with an episodes.csv)
-    <setting>/<method>/seed_<k>/episodes.csv, offline.json (and summary.json where a seed has one)
+    <setting>/<method>/seed_<k>/episodes.csv, offline.json (and summary.json, violations.csv where a seed
+                                     has them); on nav, the lowest seed's trajectories/episode_<n>*.csv
     <setting>/<method>/evaluate*.json, perturbation.json, evaluate*/{episodes.csv,meta.json}
                                      the model test and the perturbation test, their episodes
 
@@ -36,7 +37,8 @@ from bresa_agent.out_dir import check_out_dir, config_differences, keep_saved
 
 STUDY_FILES = ("study.yaml", "study.json")
 GROUP_FILES = ("config.yaml", "layout.json")
-SEED_FILES = ("episodes.csv", "offline.json", "summary.json")
+SEED_FILES = ("episodes.csv", "offline.json", "summary.json", "violations.csv")
+"""Of a finished seed, where it has them (``violations.csv``: nav seeds only, those trained since it existed)."""
 TEST_FILES = ("episodes.csv", "meta.json")
 """Of a model test's folder (``evaluate/``, ``evaluate_push_force5/``): not its recorded trajectories."""
 GIT_TIMEOUT_S = 30.0
@@ -161,6 +163,10 @@ def _export_group(src: Path, dst: Path, written: list[Path]) -> int:
         for name in SEED_FILES:
             if (src / f"seed_{seed}" / name).is_file():
                 _copy(src / f"seed_{seed}" / name, dst / f"seed_{seed}" / name, written)
+    from bresa_agent.experiments.report_nav import trajectory_files  # (Fig. 7's: one seed's, results stay small)
+
+    for path in trajectory_files(src, json.loads((src / "summary.json").read_text()).get("task"), sorted(rows)):
+        _copy(src / path, dst / path, written)
     for path in model_test_files(src):
         _copy(path, dst / path.relative_to(src), written)
     summary = json.loads((src / "summary.json").read_text())

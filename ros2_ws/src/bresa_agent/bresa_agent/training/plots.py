@@ -49,10 +49,13 @@ def _draw_layout(ax, layout) -> None:
     ax.set_aspect("equal")
 
 
-def plot_trajectories(run_dir: Path, layout, title: str) -> Path | None:
-    """The first and last recorded episodes of the first seed over the obstacles, coloured by risk;
-    recovery decisions are outlined in red."""
-    dirs = seed_dirs(run_dir)
+def plot_trajectories(
+    run_dir: Path, layout, title: str, out: Path | None = None, seed_dir: Path | None = None
+) -> Path | None:
+    """Fig. 7: the first and last recorded episodes of ``seed_dir`` (default: the run's first seed) over the
+    obstacles, coloured by risk; recovery decisions are outlined in red. Drawn into ``out`` (default:
+    ``run_dir/trajectories.png``)."""
+    dirs = [Path(seed_dir)] if seed_dir is not None else seed_dirs(run_dir)
     files = recorded_episodes(dirs[0]) if dirs else []
     if not files:
         return None
@@ -74,7 +77,7 @@ def plot_trajectories(run_dir: Path, layout, title: str) -> Path | None:
     if sc is not None:
         fig.colorbar(sc, ax=axes[0].tolist(), label="Q_risk")
     fig.suptitle(title)
-    out = Path(run_dir) / "trajectories.png"
+    out = Path(out) if out is not None else Path(run_dir) / "trajectories.png"
     atomic.save_figure(out, fig, dpi=120)
     plt.close(fig)
     return out
