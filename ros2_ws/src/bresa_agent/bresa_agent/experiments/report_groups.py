@@ -19,7 +19,7 @@ import yaml
 from bresa_agent.config import ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.experiments import seed_stats
 from bresa_agent.out_dir import keep_saved
-from bresa_agent.training.run_records import ratio, read_record, read_summary
+from bresa_agent.training.run_records import best_of, ratio, read_record, read_summary
 
 
 @dataclass
@@ -36,6 +36,10 @@ class Group:
     evaluate: dict[str, Any] | None = None
     perturbation: dict[str, Any] | None = None
     """``perturbation.json``: the model test with pushes on the peg, per force."""
+    refused: tuple[str, ...] = ()
+    """Why a test's file of the group is not rendered as Table I (``study_tests``): not the study's test."""
+    planned_forces: tuple[float, ...] = ()
+    """The push forces of the study's perturbation test (its ``perturbation_test``), for its rows not run yet."""
 
     @property
     def main_experiment(self) -> bool:
@@ -155,6 +159,10 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         if trained.get(setting) is not None and summary["method"] not in trained[setting]:
             continue  # a method the setting does not train (an empty folder of a study run before it said so)
         tests = [path.parent / name for name in ("evaluate.json", "perturbation.json")]
+        evaluate, perturbation, refused = study_tests(
+            summary, study, *(_record(p, json.loads) if p.is_file() else None for p in tests)
+        )
+        pt = study.get("perturbation_test") if isinstance(study.get("perturbation_test"), dict) else {}
         groups.append(
             Group(
                 setting,
@@ -162,7 +170,10 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
                 path.parent,
                 summary,
                 run_setup(path.parent),
-                *(_record(p, json.loads) if p.is_file() else None for p in tests),
+                evaluate,
+                perturbation,
+                refused,
+                tuple(pt.get("forces") or ()),
             )
         )
     methods = ["bresa", "baseline"]
@@ -177,6 +188,39 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         study["record"] = _record(root / "study.json", json.loads)
     study["left_out"] = sorted(left_out)
     return groups, study
+
+
+def study_tests(
+    summary: dict[str, Any], study: dict[str, Any], evaluate: dict | None, perturbation: dict | None
+) -> tuple[dict | None, dict | None, tuple[str, ...]]:
+    """The group's ``evaluate.json`` and ``perturbation.json`` where each is the study's model test (of the
+    best seed, deterministic, with the study's runs and test seed: what ``bresa study`` runs), else None with
+    why: a ``bresa evaluate --seed K`` or ``--stochastic`` of the run writes the same file."""
+    runs = summary.get("runs") or []
+    best = best_of(runs) if runs else None
+    mt = study.get("model_test") if isinstance(study.get("model_test"), dict) else {}
+    pt = study.get("perturbation_test") if isinstance(study.get("perturbation_test"), dict) else {}
+    why: list[str] = []
+
+    def check(name: str, result: dict | None, planned: Any) -> dict | None:
+        if result is None:
+            return None
+        wrong = [f"seed {result.get('seed')}, not the best seed {best}"] if result.get("seed") != best else []
+        if result.get("deterministic", True) is not True:
+            wrong.append("stochastic task actions")
+        if planned is not None and result.get("runs") != planned:
+            wrong.append(f"{result.get('runs')} runs, not the study's {planned}")
+        if mt.get("test_seed") is not None and result.get("test_seed", mt["test_seed"]) != mt["test_seed"]:
+            wrong.append(f"test seed {result.get('test_seed')}, not the study's {mt['test_seed']}")
+        if name == "evaluate.json" and result.get("env"):
+            wrong.append(f"env {', '.join(result['env'])}")
+        if wrong:
+            why.append(f"{name} is not the study's model test ({'; '.join(wrong)}): `bresa study` runs it again")
+        return None if wrong else result
+
+    tested = check("evaluate.json", evaluate, mt.get("episodes"))
+    pushed = check("perturbation.json", perturbation, pt.get("episodes", mt.get("episodes")))
+    return tested, pushed, tuple(why)
 
 
 def _record(path: Path, parse) -> dict[str, Any]:

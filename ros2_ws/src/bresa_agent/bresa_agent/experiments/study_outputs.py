@@ -135,6 +135,7 @@ class StudyGroup:
             and done.get("runs") == job.episodes
             and done.get("test_seed") == job.test_seed
             and done.get("seed") == best_of(self.rows.values())
+            and done.get("deterministic", True) is True  # (a `bresa evaluate --stochastic` writes the same file)
             and done.get("env", []) == list(job.env_overrides)
         )
 
