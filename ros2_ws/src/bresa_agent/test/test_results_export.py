@@ -29,6 +29,7 @@ SMALL_FILES = {
     "summary.json",
     "episodes.csv",
     "offline.json",
+    "violations.csv",
     "evaluate.json",
     "meta.json",
 }
@@ -69,7 +70,14 @@ def test_the_results_folder_holds_only_the_small_files_and_a_commit_per_job(comm
     base, repo, results = committed
     out = base / "runs"
     files = [p for p in results.rglob("*") if p.is_file()]
-    assert {p.name for p in files} <= SMALL_FILES and not any(p.suffix in (".pt", ".npz") for p in files)
+    traces = {p.relative_to(results).as_posix() for p in files if p.parent.name == "trajectories"}
+    assert {p.name for p in files if p.parent.name != "trajectories"} <= SMALL_FILES
+    assert not any(p.suffix in (".pt", ".npz") for p in files)
+    assert traces == {  # Fig. 7's: the nav training's first (and last) episode, of one seed per group
+        f"sigma_0.02/{m}/seed_0/trajectories/episode_1{end}.csv"
+        for m in ("bresa", "baseline")
+        for end in ("", "_actions")
+    }
     assert sum(p.stat().st_size for p in files) < 1_000_000
     assert any(out.rglob("checkpoint.pt")) and any(out.rglob("events.out.tfevents*"))  # (which stay in --out)
     for method in ("bresa", "baseline"):
