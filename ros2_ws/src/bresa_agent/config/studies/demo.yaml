@@ -8,4 +8,4 @@ task: nav
 episodes: 20
 seeds: [0, 1]
 methods: [bresa, baseline]
-set: []
+set: [env.layout=nav_layout.yaml]  # pinned, as in config/nav_demo.yaml: results/demo's arena
