@@ -12,8 +12,9 @@ statistics as one JSON object.
 This module is the command and the top-level write; the report's parts live beside it, each importing only
 those before it: ``paper_numbers`` (the paper's figures), ``report_groups`` (finding the runs, their
 statistics), ``report_tables`` (Markdown tables, Table I), ``report_figures`` (Fig. 6 and 8),
-``report_compute`` (where the training time went), ``report_sections`` (``report.md``'s sections) and
-``readme_block`` (the README's generated block).
+``report_compute`` (where the training time went), ``report_control`` (a study's settings against its
+control, and ``docs/maze_results.md``'s generated block: ``--hypotheses``), ``report_sections``
+(``report.md``'s sections) and ``readme_block`` (the README's generated block).
 """
 
 from __future__ import annotations
