@@ -17,13 +17,58 @@ from bresa_agent.config import load_run_config, load_saved_run
 from bresa_agent.experiments.tune import trial_config
 
 from agent_test_helpers import STUDY_BASE as BASE
-from agent_test_helpers import wait_until
+from agent_test_helpers import interrupt_when, wait_until
 
 
 def _rows(path):
     """episodes.csv without its timing columns."""
     with open(path, newline="") as f:
         return [{k: v for k, v in r.items() if not k.endswith("_s")} for r in csv.DictReader(f)]
+
+
+ONCE = ("offline.json", "trajectories/episode_1.csv")
+"""A seed's files that only its start writes (the offline data and pretraining, the first episode): a
+training resumed from the checkpoint leaves them as they were; one begun again writes them anew."""
+
+
+def _stopped(seed_dir):
+    """(episodes.csv's rows, the episodes of checkpoint.pt, the ``ONCE`` files' inode and mtime) of a seed
+    whose training was stopped."""
+    from bresa_agent.training.seed_run import load_checkpoint
+
+    once = {name: ((seed_dir / name).stat().st_ino, (seed_dir / name).stat().st_mtime_ns) for name in ONCE}
+    return _rows(seed_dir / "episodes.csv"), load_checkpoint(seed_dir / "checkpoint.pt")["episode"], once
+
+
+def _trained_on(stopped, seed_dir):
+    """The seed's training went on from its checkpoint, not again from the start: the rows before the stop
+    are the first rows after it, and the files of its start were not written again."""
+    before, kept, once = stopped
+    assert kept >= 1 and len(before) >= kept
+    assert _rows(seed_dir / "episodes.csv")[: len(before)] == before
+    for name, (inode, mtime) in once.items():
+        assert ((seed_dir / name).stat().st_ino, (seed_dir / name).stat().st_mtime_ns) == (inode, mtime), name
+
+
+def _tune_args(out, episodes):
+    return [
+        "tune",
+        "--task",
+        "nav",
+        "--trials",
+        "1",
+        "--out",
+        str(out),
+        "--seeds",
+        "0",
+        "--episodes",
+        str(episodes),
+        "--workers",
+        "1",
+        "--report-every",
+        "2",
+        *[a for s in [*BASE, "checkpoint_every=1"] for a in ("--set", s)],
+    ]
 
 
 def test_tune_two_trials_writes_a_loadable_best_yaml_and_resumes(tmp_path, capsys):
@@ -185,24 +230,7 @@ def test_a_trial_below_the_earlier_trials_median_is_pruned(tmp_path, capsys):
 def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_stale(tmp_path, capsys):
     """SIGKILL mid-trial leaves the trial running in tune.db with a heartbeat that stops; the rerun waits
     for it to go stale, Optuna's RetryHeartbeatStaleTrialCallback queues it again, and it trains on in trial_0."""
-    args = [
-        "tune",
-        "--task",
-        "nav",
-        "--trials",
-        "1",
-        "--out",
-        str(tmp_path),
-        "--seeds",
-        "0",
-        "--episodes",
-        "30",  # many more than the one before the kill: the trial cannot finish between the poll and the kill
-        "--workers",
-        "1",
-        "--report-every",
-        "2",
-        *[a for s in [*BASE, "checkpoint_every=1"] for a in ("--set", s)],
-    ]
+    args = _tune_args(tmp_path, 30)  # many more episodes than before the kill: it cannot finish before it
     proc = subprocess.Popen(
         [sys.executable, "-m", "bresa_agent.cli", *args],
         stdout=subprocess.DEVNULL,
@@ -216,13 +244,45 @@ def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_
         proc.wait()
     killed = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
     assert [t.state.name for t in killed] == ["RUNNING"], "the kill came after the trial had finished"
+    seed_dir = tmp_path / "trials/trial_0/seed_0"
+    stopped = _stopped(seed_dir)
     assert bresa(args) == 0
     captured = capsys.readouterr()
     assert "waiting up to 20 s for the heartbeats of the trials left running to go stale" in captured.err
     trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
     assert [t.state.name for t in trials] == ["FAIL", "COMPLETE"]
     assert [p.name for p in (tmp_path / "trials").iterdir()] == ["trial_0"]  # trial 1 trained on in trial_0
-    assert len(_rows(tmp_path / "trials/trial_0/seed_0/episodes.csv")) == 30
+    assert len(_rows(seed_dir / "episodes.csv")) == 30
+    _trained_on(stopped, seed_dir)
+
+
+def test_a_ctrl_c_stops_tune_with_130_and_the_rerun_trains_the_trial_on_in_its_directory(tmp_path, capsys):
+    """A terminal's Ctrl-C (SIGINT to the whole process group) while a trial trains: exit 130 and no
+    traceback, the trial failed and marked interrupted in tune.db, its seed's checkpoint kept; the same
+    command queues it again (``resume_interrupted``), and it trains on in trial_0 from that checkpoint."""
+    args = _tune_args(tmp_path, 30)
+    seed_dir = tmp_path / "trials/trial_0/seed_0"
+    code, err = interrupt_when(
+        [sys.executable, "-m", "bresa_agent.cli", *args],
+        lambda: (seed_dir / "checkpoint.pt").is_file(),  # a trial is training: its first episode is done
+        whole_group=True,
+        log=tmp_path / "stderr.txt",
+    )
+    assert code == 130, err
+    assert "Traceback" not in err and "bresa tune: interrupted; the same command resumes it" in err, err
+    study = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}")
+    (left,) = study.trials
+    assert left.state.name == "FAIL" and left.user_attrs.get("interrupted") is True, left
+    stopped = _stopped(seed_dir)
+    assert len(stopped[0]) < 30, "the Ctrl-C came after the trial had finished"
+    assert bresa(args) == 0
+    assert "trials finished" in capsys.readouterr().out
+    trials = optuna.load_study(study_name="bresa_nav_bresa", storage=f"sqlite:///{tmp_path / 'tune.db'}").trials
+    assert [t.state.name for t in trials] == ["FAIL", "COMPLETE"]
+    assert trials[1].user_attrs.get("resumes") == 0 and trials[1].params == left.params
+    assert [p.name for p in (tmp_path / "trials").iterdir()] == ["trial_0"]  # trial 1 trained on in trial_0
+    assert len(_rows(seed_dir / "episodes.csv")) == 30 and (tmp_path / "best.yaml").is_file()
+    _trained_on(stopped, seed_dir)
 
 
 def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):

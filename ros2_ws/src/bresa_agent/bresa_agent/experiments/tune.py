@@ -21,7 +21,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import logging
 import os
+import re
 import shlex
 import sys
 import threading
@@ -264,6 +266,23 @@ def open_study(out: Path, name: str, sampler_seed: int):
         raise ConfigError(f"{out / 'tune.db'} is not a tuning database ({str(exc).splitlines()[0]})") from None
 
 
+class QuietInterrupts(logging.Filter):
+    """Optuna logs a trial that its objective ended by an exception as failed, with the traceback; a trial
+    stopped by Ctrl-C (its number in ``trials``) failed by no fault, and the command says it was interrupted
+    and how to resume, so its two lines are left out (those of any other failure stay)."""
+
+    LOGGER = "optuna.study._optimize"
+    """The logger of Optuna's ``study.optimize``, which logs the failed trials."""
+
+    def __init__(self, trials: set[int]) -> None:
+        super().__init__()
+        self.trials = trials
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        failed = re.match(r"Trial (\d+) failed", record.getMessage())
+        return not (failed and int(failed.group(1)) in self.trials)
+
+
 class Objective:
     """One trial: its values, its seeds trained chunk by chunk in ``trials/trial_<n>``, the ratio reported
     after each chunk and the trial pruned where the pruner says so."""
@@ -272,6 +291,8 @@ class Objective:
         self.args, self.space, self.out, self.pool = args, space, out, pool
         self.every = args.report_every or max(1, args.episodes // 5)
         self.lock = threading.Lock()
+        self.interrupted: set[int] = set()
+        """The numbers of the trials that Ctrl-C stopped."""
 
     def __call__(self, trial) -> float:
         import optuna
@@ -316,6 +337,7 @@ class Objective:
         except (Interrupted, KeyboardInterrupt):  # Ctrl-C (in the workers, or in this thread when it runs the
             # trial): the seeds keep their checkpoints; a rerun resumes this trial from them
             trial.set_user_attr("interrupted", True)
+            self.interrupted.add(trial.number)
             raise
 
     @staticmethod
@@ -423,6 +445,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         study.pruner = optuna.pruners.NopPruner()
     objective = Objective(args, space, out, pool)
+    quiet = QuietInterrupts(objective.interrupted)
+    logging.getLogger(QuietInterrupts.LOGGER).addFilter(quiet)
     started = time.perf_counter()
     remaining = max(0, args.trials - finished)
     try:
@@ -436,6 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        logging.getLogger(QuietInterrupts.LOGGER).removeFilter(quiet)
     complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
     failed = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,)))
     pruned = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.PRUNED,)))
