@@ -144,3 +144,40 @@ def test_one_seeds_trajectories_are_exported_and_fig7_is_drawn_from_the_results(
     assert ("](figures/fig7_default_bresa.png)" in md) == (task == "nav")
     assert ("## Violations: noise-driven or aimed" in md) == (task == "nav")
     assert "| default | bresa | 2/2 | 0: 2, 1: 5 |" in md
+
+
+def test_a_parameter_study_names_its_best_setting_per_method_beside_the_papers(tmp_path):
+    atomic.write_text(
+        tmp_path / "study.yaml",
+        json.dumps(
+            {
+                "study": "nav_gamma_safe",
+                "task": "nav",
+                "seeds": 3,
+                "sweep_key": "agent.gamma_safe",
+                "settings": [{"name": "gamma_safe_0.65", "value": 0.65}, {"name": "gamma_safe_0.75", "value": 0.75}],
+            }
+        ),
+    )
+    three = {k: ({1, 2, 3, 4, 5}, set()) for k in range(3)}  # ratio 5 each
+    write_group(tmp_path, "gamma_safe_0.65", "bresa", {0: ({1}, {2}), 1: ({1, 2}, {3}), 2: ({1}, set())})
+    write_group(tmp_path, "gamma_safe_0.75", "bresa", three)
+    write_group(tmp_path, "gamma_safe_0.65", "baseline", three)
+    write_group(tmp_path, "gamma_safe_0.75", "baseline", {0: (set(), {2}), 1: ({1}, {3}), 2: (set(), {4})})
+    assert bresa(["report", str(tmp_path)]) == 0
+    md = (tmp_path / "report.md").read_text()
+    assert "## The best setting of `agent.gamma_safe` per method (Fig. 6)" in md
+    assert "| bresa | 0.75 | 5.00 [5.00, 5.00] degenerate | 0.65: 1.33 [" in md
+    assert md.count("| 0.75 (ours too) |") == 1 and "| baseline | 0.65 | 5.00 " in md
+    assert "| 0.75 |\n" in md  # the baseline's row: the paper's best, not ours
+
+
+def test_the_whiskers_are_the_bootstrap_interval_around_the_bar():
+    from bresa_agent.experiments import seed_stats
+    from bresa_agent.experiments.report_figures import interval_errors
+
+    figure = seed_stats.describe([0.0, 2.0, 4.0, 10.0])
+    low, high = interval_errors(figure, figure.mean)
+    assert (figure.mean - low, figure.mean + high) == pytest.approx((figure.interval.low, figure.interval.high))
+    assert high > low > 0  # (skewed: not a std's symmetric whiskers)
+    assert interval_errors(seed_stats.describe([3.0]), 3.0) == (0.0, 0.0)  # one seed: no interval

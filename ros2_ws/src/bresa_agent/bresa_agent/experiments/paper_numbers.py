@@ -17,3 +17,10 @@ PAPER_MODEL_TEST = {"runs": 200, "successes": 196, "violations": 2, "ratio": 98.
 PAPER_REAL_WORLD = {"runs": 10, "successes": 10, "violations": 0, "success_rate": 1.0}
 """Table I (real world, Sec. IV-E): 10 consecutive runs on the robot with added obstacles and human
 perturbation, of the best seed trained on to 1,500 episodes (the paper gives no ratio)."""
+PAPER_BEST_SETTINGS = {  # Sec. IV-D ("Parameter studies", \label{sec:ablation}; the study files say IV-C)
+    "env.a_max": 3.0,  # "the action size of 3 achieves the best performance" (Fig. 6a)
+    "agent.gamma_safe": 0.75,  # "The best gamma_safe (0.75) is smaller than the best gamma_task (0.95)" (Fig. 6c)
+    "agent.gamma_task": 0.95,  # (Fig. 6d)
+}
+"""The best value the paper names for each swept parameter of Fig. 6 (one per parameter, not per method); sigma
+has none: the paper reports how robust each method is to it (``PAPER_SIGMA_IMPROVEMENT``)."""

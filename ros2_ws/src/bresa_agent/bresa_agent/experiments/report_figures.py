@@ -13,14 +13,23 @@ import numpy as np
 
 from bresa_agent import atomic
 from bresa_agent.experiments.report_groups import Group, setting_names
+from bresa_agent.experiments.seed_stats import SeedFigure
 from bresa_agent.training.run_records import cumulative
 
 COLORS = {"bresa": "tab:orange", "baseline": "tab:blue"}
 """Each method's colour, the same in every figure."""
 
 
+def interval_errors(figure: SeedFigure, center: float) -> tuple[float, float]:
+    """The whisker lengths (below, above) of ``figure``'s bootstrap interval around ``center`` (0, 0 where
+    there is none: one seed)."""
+    i = figure.interval
+    return (max(center - i.low, 0.0), max(i.high - center, 0.0)) if i.exists else (0.0, 0.0)
+
+
 def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
-    """Fig. 6: the success-violation ratio per setting (x) and method (bars)."""
+    """Fig. 6: the success-violation ratio per setting (x) and method (bars), whiskers its bootstrap 95%
+    interval over the seeds (none with one seed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,11 +41,16 @@ def plot_parameter_study(groups: list[Group], out: Path, xlabel: str) -> Path:
     fig, ax = plt.subplots(figsize=(max(5.0, 1.3 * len(settings) + 2), 3.6))
     x = np.arange(len(settings))
     for i, method in enumerate(methods):
-        by_setting = {g.setting: g.ratio for g in groups if g.method == method}
+        by_setting = {g.setting: g for g in groups if g.method == method}
+        bars = [by_setting[s].ratio if s in by_setting else np.nan for s in settings]  # (none: no such group)
+        errors = [interval_errors(by_setting[s].stats["ratio"], by_setting[s].ratio) if s in by_setting and
+                  by_setting[s].seeds else (0.0, 0.0) for s in settings]  # fmt: skip
         ax.bar(
             x + (i - (len(methods) - 1) / 2) * width,
-            [by_setting.get(s, np.nan) for s in settings],  # (no bar where a setting lacks the method)
+            bars,
             width,
+            yerr=np.array(errors).T,
+            capsize=3,
             label=method,
             color=COLORS.get(method),
         )

@@ -8,6 +8,8 @@
 - **Fig. 7**: the first and the last recorded episode over the arena, coloured by Q_risk, of the seed whose
   trajectories the results hold (``trajectory_files``: one seed per setting and method, to keep
   ``results/`` small).
+- **The best setting** of a parameter study (Fig. 6): per method, the setting with the best success-violation
+  ratio, whether its interval overlaps the next best's, and the paper's best (``PAPER_BEST_SETTINGS``).
 - **The default arena** (the study ``nav_arena``, issue 35 step 2): each candidate's figures against the
   rule fixed before the study ran (``ARENA_RULE``, docs/nav_results.md), and the candidate it chooses.
 
@@ -24,7 +26,9 @@ from typing import Any
 import numpy as np
 
 from bresa_agent import atomic
-from bresa_agent.experiments.report_groups import Group, planned_seeds, setting_names
+from bresa_agent.experiments import seed_stats
+from bresa_agent.experiments.paper_numbers import PAPER_BEST_SETTINGS
+from bresa_agent.experiments.report_groups import CI, Group, planned_seeds, setting_names
 from bresa_agent.experiments.report_tables import markdown_table
 from bresa_agent.training.run_records import read_episodes, recorded_episodes
 from bresa_agent.training.violations import TASKS as VIOLATION_TASKS
@@ -229,6 +233,45 @@ def fig7_section(groups: list[Group], figures: Path) -> list[str]:
     return head + md
 
 
+def optimum_section(groups: list[Group], study: dict[str, Any]) -> list[str]:
+    """A parameter study's best setting per method (by the ratio), against the next best and the paper's."""
+    sweep = study.get("sweep_key")
+    if not sweep:
+        return []
+    values = {s["name"]: s.get("value") for s in study.get("settings", []) if isinstance(s, dict)}
+    paper = PAPER_BEST_SETTINGS.get(sweep)
+    rows = []
+    for method in dict.fromkeys(g.method for g in groups):
+        ranked = sorted((g for g in groups if g.method == method and g.seeds), key=lambda g: -g.ratio)  # (stable)
+        if not ranked:
+            continue
+        best, runner = ranked[0], (ranked[1] if len(ranked) > 1 else None)
+        interval = best.stats["ratio"].interval
+        rows.append(
+            [
+                method,
+                f"{values.get(best.setting, best.setting)}",
+                f"{best.ratio:.2f} {interval.text()}",
+                f"{values.get(runner.setting, runner.setting)}: {runner.ratio:.2f} {runner.stats['ratio'].interval.text()}"
+                if runner
+                else "-",
+                seed_stats.overlap_text(interval, runner.stats["ratio"].interval) if runner else "-",
+                "none named"
+                if paper is None
+                else f"{paper:g}" + (" (ours too)" if values.get(best.setting) == paper else ""),
+            ]
+        )
+    md = [f"## The best setting of `{sweep}` per method (Fig. 6)", ""]
+    md += [
+        f"By the success-violation ratio (of the mean successes to the mean violations); its {CI} beside the next "
+        "best's, and whether they overlap (they do: the seeds do not tell the two apart). The paper's best is the "
+        "value it names (Sec. IV-D, one per parameter, not per method).",
+        "",
+    ]
+    head = ["method", f"our best {sweep}", f"its ratio, {CI}", f"next best: ratio, {CI}", "intervals overlap"]
+    return md + markdown_table([*head, "the paper's best"], rows)
+
+
 def trajectory_files(src: Path, task: str, seeds: list[int]) -> list[Path]:
     """The recorded trajectories a (setting, method) exports, relative to ``src``: navigation only (the
     maze's are 1 kHz ticks, megabytes an episode), of the lowest of ``seeds`` (its finished ones, those the
@@ -338,6 +381,7 @@ def arena_choice(root: Path) -> tuple[str | None, str]:
 def nav_sections(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str]:
     """The sections of this module, in the report's order."""
     return [
+        *optimum_section(groups, study),
         *first_success_section(groups),
         *noise_section(groups, figures),
         *fig7_section(groups, figures),

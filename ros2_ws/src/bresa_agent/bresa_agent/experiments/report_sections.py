@@ -18,10 +18,11 @@ from bresa_agent.experiments import seed_stats
 from bresa_agent.experiments.paper_numbers import PAPER_MEANS, PAPER_SIGMA_IMPROVEMENT
 from bresa_agent.experiments.report_compute import compute_section
 from bresa_agent.experiments.report_control import control_section
-from bresa_agent.experiments.report_figures import plot_curves, plot_parameter_study
+from bresa_agent.experiments.report_figures import interval_errors, plot_curves, plot_parameter_study
 from bresa_agent.experiments.report_groups import (
     CI,
     SETUP_LABELS,
+    STAT_FIGURES,
     Group,
     comparison_rows,
     improvement,
@@ -106,7 +107,8 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
         f"({CI}: BCa, {seed_stats.RESAMPLES} resamples from a generator seeded {seed_stats.SEED}; `none (1 seed)` "
         "with one seed, `degenerate` where every resample gives the same value) and the interquartile mean (IQM, the "
         "mean of the middle half of the seeds). The ratio is that of the means, violations floored at 1; its "
-        "interval resamples the seeds' (successes, violations) as pairs, its IQM is the ratio of the IQMs.",
+        "interval resamples the seeds' (successes, violations) as pairs, its IQM is the ratio of the IQMs. The "
+        f"bars' whiskers (here and in Fig. 6) are the {CI}s.",
         "",
     ]
     md += markdown_table(
@@ -147,7 +149,9 @@ def _fig5(groups: list[Group], figures: Path) -> list[str]:
     for s in setting_names(groups):
         members = [g for g in groups if g.setting == s and g.summary["runs"]]
         if members:
-            path = plot_comparison([g.summary for g in members], figures / f"fig5_{s}.png")
+            # whiskers: the bootstrap intervals around the means (the ratio's: around the ratio of the means)
+            errors = [{k: interval_errors(g.stats[k], g.stats[k].mean) for k in STAT_FIGURES} for g in members]
+            path = plot_comparison([g.summary for g in members], figures / f"fig5_{s}.png", errors)
             md += [f"![Fig. 5, {s}](figures/{path.name})", ""]
     return md
 

@@ -101,8 +101,12 @@ def plot_run(run_dir: Path, run) -> list[Path]:
     return out
 
 
-def plot_comparison(summaries: Sequence[dict], out: Path) -> Path:
-    """Fig. 5: mean successes, violations and success-violation ratio per method (bars: mean, whiskers: std)."""
+def plot_comparison(
+    summaries: Sequence[dict], out: Path, errors: Sequence[dict[str, tuple[float, float]]] | None = None
+) -> Path:
+    """Fig. 5: mean successes, violations and success-violation ratio per method (bars: the mean; whiskers:
+    ``errors[i][key]``, the lengths (below, above) of summary i's interval, where given, else the std and
+    none on the ratio)."""
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.4))
     names = [s["method"] for s in summaries]
     if len(set(names)) < len(names):  # runs of one method side by side: tell them apart
@@ -110,16 +114,20 @@ def plot_comparison(summaries: Sequence[dict], out: Path) -> Path:
     for ax, key, label in zip(
         axes, ("successes", "violations", "ratio"), ("successes", "violations", "success / violation")
     ):
-        means, stds = [], []
-        for s in summaries:
+        means, below, above = [], [], []
+        for i, s in enumerate(summaries):
             if key == "ratio":
                 means.append(ratio(s["mean_successes"], s["mean_violations"]))
-                stds.append(0.0)
+                spread = (0.0, 0.0)
             else:
                 v = np.array([r[key] for r in s["runs"]], float)
                 means.append(v.mean() if len(v) else 0.0)
-                stds.append(v.std() if len(v) else 0.0)
-        ax.bar(names, means, yerr=stds, capsize=4, color=["tab:orange", "tab:blue", "tab:green"][: len(names)])
+                spread = (v.std(), v.std()) if len(v) else (0.0, 0.0)
+            low, high = errors[i].get(key, (0.0, 0.0)) if errors is not None else spread
+            below.append(low)
+            above.append(high)
+        colors = ["tab:orange", "tab:blue", "tab:green"][: len(names)]
+        ax.bar(names, means, yerr=[below, above], capsize=4, color=colors)
         ax.set_title(label)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
