@@ -51,3 +51,26 @@ def test_the_demo_is_pinned_to_the_arena_its_results_were_trained_on():
         run = study.runs[("default", method)]
         assert run.env.layout == yaml.safe_load((held / "config.yaml").read_text())["env"]["layout"]
         assert layout_json(run) == (held / "layout.json").read_text()  # (what a resume checks)
+
+
+def test_the_docs_probe_table_is_generated_from_the_committed_probes(tmp_path):
+    from bresa_agent.experiments.report_nav import main as probe_table_main
+    from bresa_agent.experiments.report_nav import update_probe_table
+
+    doc, probes = ROOT / "docs" / "nav_results.md", ROOT / "results" / "nav_arena_probe"
+    assert update_probe_table(doc, probes, check=True) is False  # run the command of the doc's block to mend it
+    edited = tmp_path / "nav_results.md"
+    edited.write_text(doc.read_text().replace("3 of 6000: 0.05", "4 of 6000: 0.05"))
+    assert probe_table_main([str(probes), str(edited), "--check"]) == 1
+    assert probe_table_main([str(probes), str(edited)]) == 0 and edited.read_text() == doc.read_text()
+
+
+def test_a_committed_probe_is_what_the_probe_gives_now():
+    import json
+
+    from bresa_sim.nav.env import NavConfig
+    from bresa_sim.nav.probe import probe_arena
+
+    held = json.loads((ROOT / "results" / "nav_arena_probe" / "nav_layout_bottleneck_b_sigma0.08.json").read_text())
+    now = probe_arena(NavConfig(layout="nav_layout_bottleneck_b.yaml", sigma=0.08))
+    assert json.loads(json.dumps(now.as_dict())) == held
