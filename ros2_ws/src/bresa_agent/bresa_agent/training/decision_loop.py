@@ -143,11 +143,9 @@ def _run_episode(
         stats.decisions += 1
         if info["violation"]:  # (no RNG drawn: the record leaves the training as it was)
             space = base.action_space
-            intended = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), space.low, space.high)
+            aimed = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), space.low, space.high)
             end = base.position().copy()
-            stats.violating = ViolatingDecision(
-                stats.decisions, start, intended, use_recovery, end, outcome.minor_steps
-            )
+            stats.violating = ViolatingDecision(stats.decisions, start, aimed, use_recovery, end, outcome.minor_steps)
         stats.ret += reward
         stats.reflexes += int(reflexed)
         stats.recoveries += int(use_recovery)
