@@ -67,6 +67,38 @@ def test_the_hypotheses_study_is_the_control_and_one_change_per_setting():
     assert same_data == set(changes) - {"speed_0.05"}
 
 
+def test_the_departures_study_takes_back_one_departure_of_the_defaults_per_setting():
+    """maze_departures: the control is maze_main's run at 250 episodes, and each other setting sets one
+    departure of maze.yaml back to maze_paper's value of it, nothing else."""
+    study = load_study("maze_departures")
+    paper = load_study("maze_paper")
+    main = load_study("maze_main")
+    assert (study.seeds, study.episodes, study.control) == ((0, 1, 2), 250, "defaults")
+    for method in ("bresa", "baseline"):
+        shipped = main.runs[(main.settings[0].name, method)]
+        assert study.runs[("defaults", method)] == dataclasses.replace(shipped, episodes=250)
+    back = {  # each setting's departures taken back: to the paper's value in maze_paper
+        "speed_0.1": ("env.speed", "env.action_time"),
+        "minor_action_reference": ("env.minor_action",),
+        "risk_target_task": ("agent.risk_target",),
+        "risk_loss_mse": ("agent.risk_loss",),
+        "segment_every_0": ("agent.segment_every", "agent.segment_target"),
+        "segment_target_policy": ("agent.segment_target",),
+    }
+    assert [s.name for s in study.settings] == ["defaults", *back]
+    assert {key[0] for key in study.runs if key[1] == "baseline"} == {"defaults", "speed_0.1"}
+    for name, keys in back.items():
+        run, base = study.runs[(name, "bresa")], study.runs[("defaults", "bresa")]
+        target = paper.runs[("paper", "bresa")]
+        for section in ("env", "agent"):
+            fields = {k.split(".")[1] for k in keys if k.startswith(section + ".")}
+            want = dataclasses.replace(
+                getattr(base, section), **{f: getattr(getattr(target, section), f) for f in fields}
+            )
+            assert getattr(run, section) == want, name
+            assert all(getattr(want, f) != getattr(getattr(base, section), f) for f in fields), name  # a departure
+
+
 def rows(path):
     with open(path) as f:
         return list(csv.reader(f))
