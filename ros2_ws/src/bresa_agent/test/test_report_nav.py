@@ -2,13 +2,14 @@
 results folders written in the exported format, and the export of one seed's trajectories."""
 
 import json
+import subprocess
 
 import pytest
 
 from bresa_agent import atomic
 from bresa_agent.cli import main as bresa
 from bresa_agent.experiments.report_nav import arena_choice
-from bresa_agent.experiments.results_export import export_study
+from bresa_agent.experiments.results_export import commit_results, export_study
 from bresa_agent.training.seed_run import CSV_FIELDS
 from bresa_agent.training.violations import FIELDS
 
@@ -144,6 +145,37 @@ def test_one_seeds_trajectories_are_exported_and_fig7_is_drawn_from_the_results(
     assert ("](figures/fig7_default_bresa.png)" in md) == (task == "nav")
     assert ("## Violations: noise-driven or aimed" in md) == (task == "nav")
     assert "| default | bresa | 2/2 | 0: 2, 1: 5 |" in md
+
+
+def git(repo, *args):
+    return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, check=True).stdout
+
+
+def test_a_lower_seed_finished_later_replaces_the_higher_seeds_trajectories_in_the_results_and_in_git(tmp_path):
+    """Two workers: seed 1 finishes (and is exported, committed) before seed 0; the results then hold seed 0's
+    trajectories alone, and the commit of the folder removes seed 1's."""
+    repo, study = tmp_path / "repo", tmp_path / "runs"
+    git(tmp_path, "init", "-q", str(repo))
+    git(repo, "config", "user.email", "test@example.org")
+    git(repo, "config", "user.name", "test")
+    write_study(study, "tiny", ["default"])
+
+    def finish(seeds):
+        write_group(study, "default", "bresa", {s: GOOD_BRESA[s] for s in seeds})
+        for episode in (1, EPISODES):
+            trajectory(
+                study / "default" / "bresa" / f"seed_{seeds[-1]}" / "trajectories" / f"episode_{episode}.csv",
+                [(10, 40, 1)],
+            )
+        export_study(study, repo / "results" / "tiny")
+        commit_results(repo / "results" / "tiny", f"seeds {seeds}")
+        return sorted(p.split("/")[4] for p in git(repo, "ls-files", "results").splitlines() if "/trajectories/" in p)
+
+    assert finish([1]) == ["seed_1", "seed_1"]
+    assert finish([1, 0]) == ["seed_0", "seed_0"]
+    exported = repo / "results" / "tiny" / "default" / "bresa"
+    assert not (exported / "seed_1" / "trajectories").exists() and (exported / "seed_1" / "episodes.csv").is_file()
+    assert git(repo, "status", "--porcelain") == ""
 
 
 def test_a_parameter_study_names_its_best_setting_per_method_beside_the_papers(tmp_path):

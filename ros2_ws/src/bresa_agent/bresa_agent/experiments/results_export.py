@@ -9,6 +9,7 @@ tuples; ``results/<study>/`` holds only the small files a report is made of, in 
     <setting>/<method>/summary.json  its rows: the finished seeds only (those with an episodes.csv)
     <setting>/<method>/seed_<k>/episodes.csv, offline.json (and summary.json, violations.csv where a seed
                                      has them); on nav, the lowest seed's trajectories/episode_<n>*.csv
+                                     (one seed's: a lower seed exported later replaces a higher one's)
     <setting>/<method>/evaluate*.json, perturbation.json, evaluate*/{episodes.csv,meta.json}
                                      the model test and the perturbation test, their episodes
 
@@ -152,6 +153,26 @@ def model_test_files(group_dir: Path) -> list[Path]:
     return sorted(files)
 
 
+def keep_one_seeds_trajectories(dst: Path) -> None:
+    """Remove from the exported (setting, method) ``dst`` the recorded trajectories (``trajectory_files``'
+    ``episode_*.csv``) of every seed but the lowest that has them: seeds finish out of order (two workers),
+    and a lower seed exported after a higher one replaces its trajectories rather than joining them, so the
+    results hold one seed's whatever the order (``git add`` of the folder stages the removal)."""
+    held = sorted(
+        (
+            d
+            for d in Path(dst).glob("seed_*/trajectories")
+            if d.parent.name[5:].isdigit() and any(d.glob("episode_*.csv"))
+        ),
+        key=lambda d: int(d.parent.name.split("_")[1]),
+    )
+    for folder in held[1:]:
+        for path in folder.glob("episode_*.csv"):
+            path.unlink()
+        if not any(folder.iterdir()):
+            folder.rmdir()
+
+
 def _export_group(src: Path, dst: Path, written: list[Path]) -> int:
     """One (setting, method): its config, its finished seeds (with those only ``dst`` holds), its tests;
     returns the number of seeds in ``dst``'s summary."""
@@ -167,6 +188,7 @@ def _export_group(src: Path, dst: Path, written: list[Path]) -> int:
 
     for path in trajectory_files(src, json.loads((src / "summary.json").read_text()).get("task"), sorted(rows)):
         _copy(src / path, dst / path, written)
+    keep_one_seeds_trajectories(dst)
     for path in model_test_files(src):
         _copy(path, dst / path.relative_to(src), written)
     summary = json.loads((src / "summary.json").read_text())
