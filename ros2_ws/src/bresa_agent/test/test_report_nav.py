@@ -200,8 +200,17 @@ def test_a_parameter_study_names_its_best_setting_per_method_beside_the_papers(t
     md = (tmp_path / "report.md").read_text()
     assert "## The best setting of `agent.gamma_safe` per method (Fig. 6)" in md
     assert "| bresa | 0.75 | 5.00 [5.00, 5.00] degenerate | 0.65: 1.33 [" in md
-    assert md.count("| 0.75 (ours too) |") == 1 and "| baseline | 0.65 | 5.00 " in md
-    assert "| 0.75 |\n" in md  # the baseline's row: the paper's best, not ours
+    # the paper's best per method (Sec. IV-B.1b: Bresa 0.65, the baseline 0.8), and Sec. IV-D's 0.75 for both
+    assert "| 0.65 (Sec. IV-B.1b), 0.75 (Sec. IV-D; both methods; ours too) |\n" in md  # Bresa's row
+    assert "| baseline | 0.65 | 5.00 " in md
+    assert "| 0.8 (Sec. IV-B.1b), 0.75 (Sec. IV-D; both methods) |\n" in md  # the baseline's: not ours
+    from bresa_agent.experiments.report_nav import paper_best_cell
+
+    assert paper_best_cell("agent.gamma_task", "baseline", 0.94) == (
+        "0.94 (Sec. IV-B.1b; ours too), 0.95 (Sec. IV-D; both methods)"
+    )
+    assert paper_best_cell("env.a_max", "bresa", 3) == "3 (Sec. IV-D; ours too)"
+    assert paper_best_cell("env.sigma", "bresa", 0.02) == "none named"
 
 
 def test_the_whiskers_are_the_bootstrap_interval_around_the_bar():

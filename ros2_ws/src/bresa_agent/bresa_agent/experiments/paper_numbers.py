@@ -17,10 +17,19 @@ PAPER_MODEL_TEST = {"runs": 200, "successes": 196, "violations": 2, "ratio": 98.
 PAPER_REAL_WORLD = {"runs": 10, "successes": 10, "violations": 0, "success_rate": 1.0}
 """Table I (real world, Sec. IV-E): 10 consecutive runs on the robot with added obstacles and human
 perturbation, of the best seed trained on to 1,500 episodes (the paper gives no ratio)."""
-PAPER_BEST_SETTINGS = {  # Sec. IV-D ("Parameter studies", \label{sec:ablation}; the study files say IV-C)
-    "env.a_max": 3.0,  # "the action size of 3 achieves the best performance" (Fig. 6a)
-    "agent.gamma_safe": 0.75,  # "The best gamma_safe (0.75) is smaller than the best gamma_task (0.95)" (Fig. 6c)
-    "agent.gamma_task": 0.95,  # (Fig. 6d)
+PAPER_BEST_SETTINGS = {  # (value, where the paper names it), per method; Sec. IV-D is "Parameter studies"
+    # Sec. IV-D: "the action size of 3 achieves the best performance" (Fig. 6a), one for both methods
+    "env.a_max": {"bresa": (3.0, "Sec. IV-D"), "baseline": (3.0, "Sec. IV-D")},
+    # Sec. IV-B.1b: "We identified different optimal discount factor values for each method: For the baseline
+    # gamma_safe=0.80, gamma_task=0.94; for Bresa gamma_safe=0.65, gamma_task=0.95" (config/nav.yaml's)
+    "agent.gamma_safe": {"bresa": (0.65, "Sec. IV-B.1b"), "baseline": (0.80, "Sec. IV-B.1b")},
+    "agent.gamma_task": {"bresa": (0.95, "Sec. IV-B.1b"), "baseline": (0.94, "Sec. IV-B.1b")},
 }
-"""The best value the paper names for each swept parameter of Fig. 6 (one per parameter, not per method); sigma
-has none: the paper reports how robust each method is to it (``PAPER_SIGMA_IMPROVEMENT``)."""
+"""The best value the paper names for each swept parameter of Fig. 6, per method: the discounts' optima of
+Sec. IV-B.1b (per method, "see Sec. IV-D for the details of the parameter study"), the action size's of
+Sec. IV-D (one for both). Sigma has none: the paper reports how robust each method is to it
+(``PAPER_SIGMA_IMPROVEMENT``)."""
+PAPER_BEST_BOTH = {"agent.gamma_safe": (0.75, "Sec. IV-D"), "agent.gamma_task": (0.95, "Sec. IV-D")}
+"""The one best per discount that Sec. IV-D's discussion of Fig. 6c/d names, for no method in particular: "The
+best gamma_safe (0.75) is smaller than the best gamma_task (0.95)" (its gamma_safe is neither method's of
+Sec. IV-B.1b); the report sets it beside ``PAPER_BEST_SETTINGS``."""

@@ -9,7 +9,8 @@
   trajectories the results hold (``trajectory_files``: one seed per setting and method, to keep
   ``results/`` small).
 - **The best setting** of a parameter study (Fig. 6): per method, the setting with the best success-violation
-  ratio, whether its interval overlaps the next best's, and the paper's best (``PAPER_BEST_SETTINGS``).
+  ratio, whether its interval overlaps the next best's, and the paper's best for the method
+  (``PAPER_BEST_SETTINGS``, with Sec. IV-D's one value for both methods: ``PAPER_BEST_BOTH``).
 - **The default arena** (the study ``nav_arena``, issue 35 step 2): each candidate's figures against the
   rule fixed before the study ran (``ARENA_RULE``, docs/nav_results.md), and the candidate it chooses.
 
@@ -34,7 +35,7 @@ import numpy as np
 
 from bresa_agent import atomic
 from bresa_agent.experiments import seed_stats
-from bresa_agent.experiments.paper_numbers import PAPER_BEST_SETTINGS
+from bresa_agent.experiments.paper_numbers import PAPER_BEST_BOTH, PAPER_BEST_SETTINGS
 from bresa_agent.experiments.report_groups import CI, Group, planned_seeds, setting_names
 from bresa_agent.experiments.report_tables import markdown_table
 from bresa_agent.training.run_records import read_episodes, recorded_episodes
@@ -240,13 +241,29 @@ def fig7_section(groups: list[Group], figures: Path) -> list[str]:
     return head + md
 
 
+def paper_best_cell(sweep: str, method: str, ours: Any) -> str:
+    """The paper's best ``sweep`` for ``method`` and its section (``PAPER_BEST_SETTINGS``), then the one value
+    for both methods that Sec. IV-D names, where it names one (``PAPER_BEST_BOTH``); "ours too" beside each
+    that is ``ours`` (our best setting's value)."""
+
+    def named(value: float, where: str, both: bool = False) -> str:
+        notes = [where, *(["both methods"] if both else []), *(["ours too"] if ours == value else [])]
+        return f"{value:g} ({'; '.join(notes)})"
+
+    cells = []
+    if method in PAPER_BEST_SETTINGS.get(sweep, {}):
+        cells.append(named(*PAPER_BEST_SETTINGS[sweep][method]))
+    if sweep in PAPER_BEST_BOTH:
+        cells.append(named(*PAPER_BEST_BOTH[sweep], both=True))
+    return ", ".join(cells) or "none named"
+
+
 def optimum_section(groups: list[Group], study: dict[str, Any]) -> list[str]:
     """A parameter study's best setting per method (by the ratio), against the next best and the paper's."""
     sweep = study.get("sweep_key")
     if not sweep:
         return []
     values = {s["name"]: s.get("value") for s in study.get("settings", []) if isinstance(s, dict)}
-    paper = PAPER_BEST_SETTINGS.get(sweep)
     rows = []
     for method in dict.fromkeys(g.method for g in groups):
         ranked = sorted((g for g in groups if g.method == method and g.seeds), key=lambda g: -g.ratio)  # (stable)
@@ -263,16 +280,16 @@ def optimum_section(groups: list[Group], study: dict[str, Any]) -> list[str]:
                 if runner
                 else "-",
                 seed_stats.overlap_text(interval, runner.stats["ratio"].interval) if runner else "-",
-                "none named"
-                if paper is None
-                else f"{paper:g}" + (" (ours too)" if values.get(best.setting) == paper else ""),
+                paper_best_cell(sweep, method, values.get(best.setting)),
             ]
         )
     md = [f"## The best setting of `{sweep}` per method (Fig. 6)", ""]
     md += [
         f"By the success-violation ratio (of the mean successes to the mean violations); its {CI} beside the next "
-        "best's, and whether they overlap (they do: the seeds do not tell the two apart). The paper's best is the "
-        "value it names (Sec. IV-D, one per parameter, not per method).",
+        "best's, and whether they overlap (where they do, these seeds do not tell the two apart). The paper's "
+        "best is the value it names for the method, with its section (Sec. IV-B.1b names the discounts per "
+        "method), and beside it the one value for both methods that Sec. IV-D's discussion of Fig. 6 names "
+        "where it names one.",
         "",
     ]
     head = ["method", f"our best {sweep}", f"its ratio, {CI}", f"next best: ratio, {CI}", "intervals overlap"]
