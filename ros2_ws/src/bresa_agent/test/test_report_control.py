@@ -190,3 +190,24 @@ def test_the_docs_hypothesis_figures_are_the_ones_generated_from_results(tmp_pat
     assert bresa(["report", "--hypotheses", str(doc)]) == 0 and "up to date" in capsys.readouterr().out
     doc.write_text("# no markers\n")
     assert bresa(["report", "--hypotheses", str(doc)]) == 2 and HYPOTHESES_BEGIN in capsys.readouterr().err
+
+
+def test_every_test_the_packages_docstrings_name_exists():
+    """A docstring that says which test guards it (``test_x``: a test module; ``test_x.py::test_y``: a test of
+    it) names one that exists, so that the guard it promises is there to fail."""
+    import re
+
+    package, tests = Path(__file__).parents[1] / "bresa_agent", Path(__file__).parent
+    named = {
+        (path.name, match.group(1), match.group(2))
+        for path in package.rglob("*.py")
+        for match in re.finditer(r"``(test_\w+?)(?:\.py)?(?:::(test_\w+))?``", path.read_text())
+    }
+    assert named, "no docstring names a test: the pattern is stale"
+    missing = [
+        f"{where}: {module}{'.py::' + test if test else ''}"
+        for where, module, test in sorted(named)
+        if not (tests / f"{module}.py").is_file()
+        or (test and not re.search(rf"^def {test}\(", (tests / f"{module}.py").read_text(), re.M))
+    ]
+    assert not missing, f"docstrings name tests that do not exist: {missing}"

@@ -9,7 +9,8 @@ episode's reflexes (``episodes.csv``), so that a pretraining-only probe (``--set
 
 ``hypotheses_block`` is the block of ``docs/maze_results.md`` between its marker lines, made from
 ``results/maze_hypotheses`` and ``results/maze_hypotheses_probe`` alone; ``bresa report --hypotheses``
-rewrites it and ``test_maze_results_doc`` fails when the doc's block differs. Verdicts are the doc's prose.
+rewrites it and ``test_report_control.py::test_the_docs_hypothesis_figures_are_the_ones_generated_from_results``
+fails when the doc's block differs. Verdicts are the doc's prose.
 """
 
 from __future__ import annotations
