@@ -2,6 +2,7 @@
 results folders written in the exported format, and the export of one seed's trajectories."""
 
 import json
+import shutil
 import subprocess
 
 import pytest
@@ -103,6 +104,9 @@ def test_half_noise_driven_fails_a_tie_goes_to_the_file_order_and_an_incomplete_
     arena(tmp_path / "part")
     write_group(tmp_path / "part", "bottleneck_b", "baseline", {0: (set(), {1, 2})}, noise={0: {1, 2}})
     assert arena_choice(tmp_path / "part") == (None, "no choice yet: bottleneck_b without every planned seed")
+    arena(tmp_path / "unrun")  # a candidate with no folder yet (not started): no choice before it ran
+    shutil.rmtree(tmp_path / "unrun" / "bottleneck_a")
+    assert arena_choice(tmp_path / "unrun") == (None, "no choice yet: bottleneck_a without every planned seed")
     arena(tmp_path / "blind")
     (tmp_path / "blind" / "bottleneck_c" / "baseline" / "seed_1" / "violations.csv").unlink()
     assert arena_choice(tmp_path / "blind")[0] == "bottleneck_b"  # c's seed 1 has no violations.csv

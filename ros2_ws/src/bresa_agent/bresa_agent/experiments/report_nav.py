@@ -352,8 +352,11 @@ class Candidate:
 
 
 def arena_candidates(groups: list[Group], study: dict[str, Any]) -> list[Candidate]:
-    """The arena study's candidates, in the study file's order."""
+    """The arena study's candidates: every setting of its record (``study``), in the study file's order, those
+    without a folder yet included (no seed: ``choose_arena`` waits for them); the settings with folders where
+    the record names none."""
     by = {(g.setting, g.method): g for g in groups}
+    named = [str(s["name"]) for s in study.get("settings") or [] if isinstance(s, dict) and "name" in s]
     return [
         Candidate(
             s,
@@ -361,7 +364,7 @@ def arena_candidates(groups: list[Group], study: dict[str, Any]) -> list[Candida
             seed_records(by[(s, "bresa")]) if (s, "bresa") in by else [],
             seed_records(by[(s, "baseline")]) if (s, "baseline") in by else [],
         )
-        for s in setting_names(groups)
+        for s in named or setting_names(groups)
     ]
 
 
