@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from bresa_agent.config import ConfigError, load_run_config
-from bresa_agent.experiments.study_config import load_study
+from bresa_agent.experiments.study_config import load_study, record_trains
 
 
 def test_the_shipped_studies_are_the_papers_experiments():
@@ -129,6 +129,11 @@ def test_a_setting_may_list_its_own_methods_and_the_study_its_control(tmp_path):
     written = s.to_dict()
     assert written["control"] == "both" and written["settings"][1]["methods"] == ["bresa"]
     assert "methods" not in written["settings"][0] and "control" not in study([both]).to_dict()
+    # the record read back (the export's and the report's one rule): the study's own methods_of
+    assert [[record_trains(written, x.name, m) for m in s.methods] for x in s.settings] == [
+        [m in s.methods_of(x) for m in s.methods] for x in s.settings
+    ]
+    assert record_trains(written, "gone", "baseline") and record_trains({}, "own", "baseline")  # (not named: any)
     for settings, changes, message in [
         ([{**own, "methods": ["ddpg"]}], {}, r"settings\[0\].methods: unknown method 'ddpg'"),
         ([{**own, "methods": []}], {}, r"settings\[0\].methods must list methods"),

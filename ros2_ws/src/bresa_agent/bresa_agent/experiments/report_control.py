@@ -15,7 +15,6 @@ fails when the doc's block differs. Verdicts are the doc's prose.
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from bresa_agent.experiments import seed_stats
 from bresa_agent.experiments.readme_block import readme_with_block
 from bresa_agent.experiments.report_groups import CI, Group, discover, setting_names
 from bresa_agent.experiments.report_tables import markdown_table
+from bresa_agent.training.run_records import read_episodes
 
 OFFLINE_FIGURES = {
     "pretrained/risk_auc": "risk ROC AUC",
@@ -137,7 +137,7 @@ def critic_figures(groups: list[Group], setting: str) -> dict[str, Any]:
         for key in OFFLINE_FIGURES:
             if isinstance(offline, dict) and isinstance(offline.get(key), (int, float)):
                 values[key].append(float(offline[key]))
-        first = _first_episode(folder / "episodes.csv")
+        first = _first_episode(folder)
         if first is not None:
             values[FIRST_REFLEXES].append(first)
     return {
@@ -147,14 +147,13 @@ def critic_figures(groups: list[Group], setting: str) -> dict[str, Any]:
     }
 
 
-def _first_episode(path: Path) -> float | None:
-    """The reflexes of ``episodes.csv``'s first episode, or None."""
+def _first_episode(seed_dir: Path) -> float | None:
+    """The reflexes of the seed's first episode (its ``episodes.csv``: ``read_episodes``), or None."""
     try:
-        with open(path, newline="") as f:
-            row = next(csv.DictReader(f), None)
-        return float(row["reflexes"]) if row and row.get("reflexes") not in (None, "") else None
-    except (OSError, ValueError, KeyError):
+        reflexes = read_episodes(seed_dir).get("reflexes")
+    except (OSError, ValueError):
         return None
+    return float(reflexes[0]) if reflexes is not None and len(reflexes) else None
 
 
 def critic_table(groups: list[Group]) -> list[str]:

@@ -18,6 +18,7 @@ import yaml
 
 from bresa_agent.config import ConfigError, RunConfig, load_run_config, run_config_from_dict
 from bresa_agent.experiments import seed_stats
+from bresa_agent.experiments.study_config import record_trains
 from bresa_agent.out_dir import keep_saved
 from bresa_agent.training.run_records import best_of, ratio, read_record, read_summary
 
@@ -143,7 +144,6 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
     if not isinstance(settings, list) or not all(isinstance(s, dict) and "name" in s for s in settings):
         raise ValueError(f"{root / 'study.yaml'}: its settings are not a list of named settings")
     order = [str(s["name"]) for s in settings]
-    trained = {str(s["name"]): s.get("methods") for s in settings}  # a setting's own methods (None: all)
     groups, left_out = [], set()
     paths = [*root.glob("*/*/summary.json"), *root.glob("*/summary.json")]
     if not paths and (root / "summary.json").is_file():  # one `bresa train` run
@@ -156,7 +156,7 @@ def discover(root: Path) -> tuple[list[Group], dict[str, Any]]:
         if order and setting not in order:  # a setting the study no longer has (its file was changed)
             left_out.add(setting)
             continue
-        if trained.get(setting) is not None and summary["method"] not in trained[setting]:
+        if not record_trains(study, setting, summary["method"]):
             continue  # a method the setting does not train (an empty folder of a study run before it said so)
         tests = [path.parent / name for name in ("evaluate.json", "perturbation.json")]
         evaluate, perturbation, refused = study_tests(

@@ -38,7 +38,7 @@ from bresa_agent.experiments import seed_stats
 from bresa_agent.experiments.paper_numbers import PAPER_BEST_BOTH, PAPER_BEST_SETTINGS
 from bresa_agent.experiments.report_groups import CI, Group, planned_seeds, setting_names
 from bresa_agent.experiments.report_tables import markdown_table
-from bresa_agent.training.run_records import read_episodes, recorded_episodes
+from bresa_agent.training.run_records import read_episodes, recorded_episodes, seed_dirs
 from bresa_agent.training.violations import TASKS as VIOLATION_TASKS
 from bresa_agent.training.violations import noise_driven, read_violations
 
@@ -178,7 +178,7 @@ def plot_violations(groups: list[Group], out: Path, title: str) -> Path | None:
     """Each method's violating decisions over the arena (a panel per method): the intended straight path
     from the decision's start, green where it was safe (noise-driven), red where it was aimed, and a cross
     where the violating minor action ended."""
-    rows = {g.method: [r for d in _seed_dirs(g) for r in (read_violations(d) or [])] for g in groups}
+    rows = {g.method: [r for d in seed_dirs(g.dir) for r in (read_violations(d) or [])] for g in groups}
     layouts = [group_layout(g) for g in groups]
     if not any(rows.values()) or any(layout is None for layout in layouts):
         return None
@@ -205,13 +205,9 @@ def plot_violations(groups: list[Group], out: Path, title: str) -> Path | None:
     return out
 
 
-def _seed_dirs(g: Group) -> list[Path]:
-    return [g.dir / f"seed_{r['seed']}" for r in sorted(g.summary["runs"], key=lambda r: r["seed"])]
-
-
 def trajectory_seed(g: Group) -> Path | None:
     """The group's first finished seed with recorded trajectories (None: none)."""
-    return next((d for d in _seed_dirs(g) if recorded_episodes(d)), None)
+    return next((d for d in seed_dirs(g.dir) if recorded_episodes(d)), None)
 
 
 def fig7_section(groups: list[Group], figures: Path) -> list[str]:

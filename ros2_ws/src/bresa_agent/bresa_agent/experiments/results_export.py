@@ -259,6 +259,7 @@ def export_study(study_dir: Path, to: Path, code: dict[str, Any] | None = None) 
     check_out_dir(to, "--to")
     import yaml
 
+    from bresa_agent.experiments.study_config import record_trains
     from bresa_agent.training.run_records import read_record
 
     name = (read_record(study_dir / "study.yaml", yaml.safe_load) or {}).get("study")
@@ -266,14 +267,8 @@ def export_study(study_dir: Path, to: Path, code: dict[str, Any] | None = None) 
         theirs = (read_record(to / "study.yaml", yaml.safe_load) or {}).get("study")
         if theirs != name:
             raise ConfigError(f"{to} holds the results of study {theirs!r}, not {name!r}; choose another --to")
-    trained = {
-        str(s.get("name")): s.get("methods")
-        for s in (read_record(study_dir / "study.yaml", yaml.safe_load) or {}).get("settings") or []
-        if isinstance(s, dict)
-    }  # a setting's own methods: a folder of another method (a study run before it said so) is not exported
-    groups = [
-        g for g in group_dirs(study_dir) if trained.get(g.parent.name) is None or g.name in trained[g.parent.name]
-    ]
+    record = read_record(study_dir / "study.yaml", yaml.safe_load)
+    groups = [g for g in group_dirs(study_dir) if record_trains(record, g.parent.name, g.name)]
     for src in groups:  # every refusal before the first write
         check_same_run(src, to / src.relative_to(study_dir), "--to")
     written: list[Path] = []

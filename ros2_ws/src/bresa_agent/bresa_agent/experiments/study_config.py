@@ -174,6 +174,20 @@ class Study:
         return [*self.base, *setting.overrides, *self.extra]
 
 
+def record_trains(record: Any, setting: str, method: str) -> bool:
+    """Whether a study's record (its ``study.yaml`` as a study directory or results folder holds it:
+    ``Study.to_dict``) has ``setting`` train ``method``: of a setting's own ``methods`` (``Study.methods_of``),
+    any method where the setting names none or the record does not name the setting. The export and the
+    report leave out a folder it does not train (an empty one of a study run before the setting said so)."""
+    settings = record.get("settings") if isinstance(record, dict) else None
+    entry = next(
+        (s for s in settings or [] if isinstance(s, dict) and str(s.get("name")) == str(setting)),
+        None,
+    )
+    own = entry.get("methods") if entry is not None else None
+    return own is None or method in ([own] if isinstance(own, str) else own)
+
+
 def studies_dir() -> Path:
     """The installed (or source) ``config/studies`` folder of bresa_agent."""
     from bresa_msgs_py.share import share_dir
