@@ -21,7 +21,7 @@ from bresa_core.reflex import Reflex, too_risky
 from bresa_sim.cmdp import ReflexiveEnv
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ViolatingDecision:
     """The decision whose execution violated the constraint: what ``violations.csv`` records of it."""
 

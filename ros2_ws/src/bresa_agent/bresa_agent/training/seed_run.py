@@ -186,36 +186,13 @@ def train_seed(
     timing: dict[str, float] | None = dict.fromkeys(TIMING_KEYS, 0.0)
     started = time.perf_counter()
     if resume and ckpt_path.is_file():
-        ckpt = load_checkpoint(ckpt_path)
-        agent.load_state_dict(ckpt["agent"])
-        rng.bit_generator.state = ckpt["rng"]
-        env.np_random.bit_generator.state = ckpt["env_rng"]
-        torch.set_rng_state(ckpt["torch_rng"])
+        ckpt = _resume(ckpt_path, agent, rng, env, seed_dir)
         rows, wall_s = ckpt["rows"], ckpt["wall_s"]
-        held, text = seed_dir / "episodes.csv", atomic.csv_text(rows, CSV_FIELDS)
-        if rows and not (held.is_file() and _raw_text(held) == text):  # the checkpoint's rows: episodes after
-            atomic.write_text(held, text)  # it train again, and a damaged file is mended (a whole one stays)
         violations = _resumed_violations(ckpt, violations, seed_dir / VIOLATIONS)
         timing = ckpt.get("timing")  # None: a checkpoint of an earlier version, which did not time its parts
         offline_info = ckpt["offline"]
     else:
-        progress({"seed": seed, "phase": "offline data"})
-        t0 = time.perf_counter()
-        offline = offline_dataset(run, env, Path(offline_dir or seed_dir.parent / "offline"), rng)
-        agent.add_offline(offline.data)
-        offline_info = {
-            "tuples": len(offline),
-            "violations": offline.violations,
-            "attempted": offline.attempted,
-            "minorized": offline.minorized,
-        }
-        progress({"seed": seed, "phase": "pretrain"})
-        t1 = time.perf_counter()
-        offline_info.update(agent.pretrain(run.agent.pretrain_steps))
-        # how the pretrained Q_risk sees its own data: ranking, medians, what a reflex at eps_safe would stop
-        offline_info.update({f"pretrained/{k}": v for k, v in agent.risk_report(offline.data).items()})
-        timing["offline_wall_s"], timing["pretrain_wall_s"] = t1 - t0, time.perf_counter() - t1
-        atomic.write_json(seed_dir / "offline.json", offline_info)
+        offline_info = _start(run, env, agent, rng, seed, seed_dir, offline_dir, progress, timing)
     from tensorboardX import SummaryWriter  # imported here: workers that only evaluate do not need it
 
     writer = SummaryWriter(str(seed_dir / "tb"), purge_step=len(rows) + 1 if rows else None)
@@ -254,8 +231,6 @@ def train_seed(
                     checkpoint()
                 raise
             rows.append(stats.row())
-            if violations is not None:  # (before episodes.csv: an episode there has its violation here)
-                _record_violation(violations, getattr(env, "unwrapped", env).layout, stats, seed_dir / VIOLATIONS)
             if timing is not None:
                 timing["update_wall_s"] += stats.update_s
             on_update(agent)
@@ -263,11 +238,10 @@ def train_seed(
                 totals[k] += rows[-1][k]
             _log_episode(writer, stats, totals, losses)
             if record:
-                atomic.write_text(seed_dir / "trajectories" / f"episode_{episode}.csv", _trajectory_csv(stats))
-                atomic.write_text(
-                    seed_dir / "trajectories" / f"episode_{episode}_actions.csv", _actions_csv(stats, env.action_fields)
-                )
+                _write_trajectory(seed_dir / "trajectories", episode, stats, env.action_fields)
             atomic.write_csv(seed_dir / "episodes.csv", rows, CSV_FIELDS)
+            if violations is not None:  # (after episodes.csv, a run's own record; the checkpoint keeps both)
+                _record_violation(violations, getattr(env, "unwrapped", env).layout, stats, seed_dir / VIOLATIONS)
             if episode % run.checkpoint_every == 0 or episode == run.episodes:
                 checkpoint()
             progress({"seed": seed, "phase": "train", "episode": episode, **totals})
@@ -278,6 +252,50 @@ def train_seed(
         _close_tb(writer, seed_dir / "tb", failing=sys.exc_info()[0] is not None)
     wall_s += time.perf_counter() - started
     return _summary(seed, rows, wall_s, timing)
+
+
+def _resume(ckpt_path: Path, agent: Agent, rng, env, seed_dir: Path) -> dict[str, Any]:
+    """The seed's checkpoint loaded into ``agent``, ``rng``, the env's and torch's generators, and its rows
+    written to ``episodes.csv`` where the file differs from them; returns the checkpoint."""
+    ckpt = load_checkpoint(ckpt_path)
+    agent.load_state_dict(ckpt["agent"])
+    rng.bit_generator.state = ckpt["rng"]
+    env.np_random.bit_generator.state = ckpt["env_rng"]
+    torch.set_rng_state(ckpt["torch_rng"])
+    rows = ckpt["rows"]
+    held, text = seed_dir / "episodes.csv", atomic.csv_text(rows, CSV_FIELDS)
+    if rows and not (held.is_file() and _raw_text(held) == text):  # the checkpoint's rows: episodes after
+        atomic.write_text(held, text)  # it train again, and a damaged file is mended (a whole one stays)
+    return ckpt
+
+
+def _start(run, env, agent: Agent, rng, seed: int, seed_dir: Path, offline_dir, progress, timing) -> dict[str, Any]:
+    """A seed's start: its offline data collected (or the shared cache's), Q_risk and pi_rec pretrained on it,
+    ``offline.json`` written; returns what ``offline.json`` holds (``timing``: its two phases added)."""
+    progress({"seed": seed, "phase": "offline data"})
+    t0 = time.perf_counter()
+    offline = offline_dataset(run, env, Path(offline_dir or seed_dir.parent / "offline"), rng)
+    agent.add_offline(offline.data)
+    offline_info = {
+        "tuples": len(offline),
+        "violations": offline.violations,
+        "attempted": offline.attempted,
+        "minorized": offline.minorized,
+    }
+    progress({"seed": seed, "phase": "pretrain"})
+    t1 = time.perf_counter()
+    offline_info.update(agent.pretrain(run.agent.pretrain_steps))
+    # how the pretrained Q_risk sees its own data: ranking, medians, what a reflex at eps_safe would stop
+    offline_info.update({f"pretrained/{k}": v for k, v in agent.risk_report(offline.data).items()})
+    timing["offline_wall_s"], timing["pretrain_wall_s"] = t1 - t0, time.perf_counter() - t1
+    atomic.write_json(seed_dir / "offline.json", offline_info)
+    return offline_info
+
+
+def _write_trajectory(folder: Path, episode: int, stats: EpisodeStats, action_fields) -> None:
+    """A recorded episode's ticks (``episode_<n>.csv``) and decisions (``episode_<n>_actions.csv``)."""
+    atomic.write_text(folder / f"episode_{episode}.csv", _trajectory_csv(stats))
+    atomic.write_text(folder / f"episode_{episode}_actions.csv", _actions_csv(stats, action_fields))
 
 
 def _record_violation(violations: list[dict], layout, stats: EpisodeStats, path: Path) -> None:
