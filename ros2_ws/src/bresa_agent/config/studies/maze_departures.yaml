@@ -2,8 +2,9 @@
 # maze_hypotheses adds one change at a time to the paper's settings (why they fail); this study removes one
 # departure at a time from the shipped defaults (what each one is for), so that every row of the README's
 # "Departures from the paper" table has a run on today's scene that shows why. Seeds 0-2 x 250 episodes, as
-# maze_hypotheses. The control `defaults` is maze_main's settings: its seeds' 250 episodes are the first 250
-# of maze_main's same seeds (a run trained on equals one stopped and resumed), a check of both.
+# maze_hypotheses. The control `defaults` is maze_main's settings: its seeds' 250 episodes should be the first
+# 250 of maze_main's same seeds (a run trained on equals one stopped and resumed: test_train's resume test), so
+# comparing the two episodes.csv files checks that on the maze.
 #
 # Bresa only, but for speed_0.1 (and its control), which changes how every action runs, for the baseline
 # too. Left out: agent.task_action (maze_lock took it back on the defaults: its control is
