@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 import optuna
+import pytest
 import yaml
 
 from bresa_agent.cli import main as bresa
@@ -256,17 +257,20 @@ def test_a_killed_tune_resumes_its_trial_in_its_directory_once_the_heartbeat_is_
     _trained_on(stopped, seed_dir)
 
 
-def test_a_ctrl_c_stops_tune_with_130_and_the_rerun_trains_the_trial_on_in_its_directory(tmp_path, capsys):
-    """A terminal's Ctrl-C (SIGINT to the whole process group) while a trial trains: exit 130 and no
-    traceback, the trial failed and marked interrupted in tune.db, its seed's checkpoint kept; the same
-    command queues it again (``resume_interrupted``), and it trains on in trial_0 from that checkpoint."""
+@pytest.mark.parametrize("whole_group", [True, False], ids=["ctrl-c", "sigint-to-tune"])
+def test_a_ctrl_c_stops_tune_with_130_and_the_rerun_trains_the_trial_on_in_its_directory(tmp_path, capsys, whole_group):
+    """A terminal's Ctrl-C (SIGINT to the whole process group), or a SIGINT to the command alone (which
+    passes it on to its workers), while a trial trains: exit 130 and no traceback, no worker left running,
+    the trial failed and marked interrupted in tune.db, its seed's checkpoint kept; the same command queues
+    it again (``resume_interrupted``), and it trains on in trial_0 from that checkpoint."""
     args = _tune_args(tmp_path, 30)
     seed_dir = tmp_path / "trials/trial_0/seed_0"
     code, err = interrupt_when(
         [sys.executable, "-m", "bresa_agent.cli", *args],
         lambda: (seed_dir / "checkpoint.pt").is_file(),  # a trial is training: its first episode is done
-        whole_group=True,
+        whole_group=whole_group,
         log=tmp_path / "stderr.txt",
+        stop_timeout=60.0,  # (far less than the trial's 30 episodes: the workers stop at their checkpoint)
     )
     assert code == 130, err
     assert "Traceback" not in err and "bresa tune: interrupted; the same command resumes it" in err, err
@@ -283,6 +287,31 @@ def test_a_ctrl_c_stops_tune_with_130_and_the_rerun_trains_the_trial_on_in_its_d
     assert [p.name for p in (tmp_path / "trials").iterdir()] == ["trial_0"]  # trial 1 trained on in trial_0
     assert len(_rows(seed_dir / "episodes.csv")) == 30 and (tmp_path / "best.yaml").is_file()
     _trained_on(stopped, seed_dir)
+
+
+def test_a_sigint_to_the_workers_alone_stops_tune_with_130(tmp_path):
+    """SIGINT to the pool's workers only (``kill -INT`` of a worker, a supervisor's stop): the trial's seed
+    stops at its checkpoint, and tune stops with 130 and says how to resume, instead of Optuna taking the
+    worker's ``Interrupted`` for a failed trial and going on (here: "no trial finished", exit 1)."""
+    seed_dir = tmp_path / "trials/trial_0/seed_0"
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as stderr:
+        cmd = [sys.executable, "-m", "bresa_agent.cli", *_tune_args(tmp_path, 30)]
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
+        try:
+            wait_until(lambda: (seed_dir / "checkpoint.pt").is_file(), 240, "a first checkpoint")
+            with open(f"/proc/{proc.pid}/task/{proc.pid}/children") as f:
+                children = [int(pid) for pid in f.read().split()]  # the pool's worker (and resource tracker)
+            assert children, "tune runs its trial's seeds in worker processes"
+            for pid in children:
+                os.kill(pid, signal.SIGINT)
+            proc.wait(timeout=60)
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)
+    err = log.read_text()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "bresa tune: interrupted; the same command resumes it" in err, err
+    assert len(_rows(seed_dir / "episodes.csv")) < 30, "the SIGINT came after the trial had finished"
 
 
 def test_a_resumed_trial_trains_on_with_the_sac_update_it_was_saved_with(tmp_path):

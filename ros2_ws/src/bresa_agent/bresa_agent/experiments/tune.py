@@ -51,7 +51,7 @@ from bresa_agent.config import (
 from bresa_agent.extras import require
 from bresa_agent.out_dir import check_out_dir, keep_saved
 from bresa_agent.overrides import override_key, sets_key
-from bresa_agent.training.jobs import Interrupted, Job, run_job
+from bresa_agent.training.jobs import Interrupted, Job, interrupt_children, run_job
 from bresa_agent.training.run_records import ratio
 
 HEARTBEAT_S = 5.0
@@ -334,10 +334,13 @@ class Objective:
         ]
         try:
             return [f.result()["result"] for f in futures]
-        except (Interrupted, KeyboardInterrupt):  # Ctrl-C (in the workers, or in this thread when it runs the
-            # trial): the seeds keep their checkpoints; a rerun resumes this trial from them
+        except (Interrupted, KeyboardInterrupt) as exc:  # Ctrl-C (in the workers, or in this thread when it
+            # runs the trial): the seeds keep their checkpoints; a rerun resumes this trial from them
             trial.set_user_attr("interrupted", True)
             self.interrupted.add(trial.number)
+            interrupt_children()  # a SIGINT to this command alone: its workers stop at their checkpoints too
+            if isinstance(exc, Interrupted):  # (an Exception: optimize's catch would go on to the next trial)
+                raise KeyboardInterrupt(str(exc)) from exc
             raise
 
     @staticmethod
