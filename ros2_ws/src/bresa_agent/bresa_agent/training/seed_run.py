@@ -300,11 +300,14 @@ def _write_trajectory(folder: Path, episode: int, stats: EpisodeStats, action_fi
 
 def _record_violation(violations: list[dict], layout, stats: EpisodeStats, path: Path) -> None:
     """The episode's violating decision (if any) appended to ``violations``, and the table written atomically
-    (every episode, so that a seed's file says that it recorded its violations, none too)."""
+    where it changed: at a violation, and at episode 1 (a seed's file says that it recorded its violations,
+    none too, and replaces one left by a run stopped before its first checkpoint; a resume writes the
+    checkpoint's, ``_resumed_violations``)."""
     row = violation_row(layout, stats)
     if row is not None:
         violations.append(row)
-    atomic.write_csv(path, violations, VIOLATION_FIELDS)
+    if row is not None or stats.episode == 1:
+        atomic.write_csv(path, violations, VIOLATION_FIELDS)
 
 
 def _resumed_violations(ckpt: dict[str, Any], violations: list[dict] | None, path: Path) -> list[dict] | None:
