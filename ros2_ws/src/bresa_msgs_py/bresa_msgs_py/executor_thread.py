@@ -4,6 +4,15 @@ Every node here has the same shape: its hot path (the controller's ticks, the si
 decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the rest on another thread.
 ``prepare_node_process`` is the process set-up the node executables share, ``freeze_startup_heap`` the
 collector's set-up once a node is built, ``run_node`` their main loop and its clean-up.
+
+Ctrl-C: rclpy's SIGINT handler shuts the context down (from a thread of its own) and then calls the
+handler before it, Python's, which raises KeyboardInterrupt in the main thread whenever that next runs
+Python. On a loaded machine that came after the loop had already seen the shut-down context and ended, in
+the middle of the node's clean-up: the clean-up was cut short (for the controller, its last zero torque)
+and the process died of the signal (exit -2) with a traceback. So the Python handler that
+``prepare_node_process`` installs (before ``rclpy.init``, which chains to it) raises only outside
+``run_node``; inside, the first SIGINT is rclpy's shutdown alone and a second one cuts the clean-up short
+(exit 130, one line).
 """
 
 from __future__ import annotations
@@ -25,6 +34,19 @@ from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.realtime import configure_sched_fifo
 from bresa_msgs_py.shutdown import quiet_on_shutdown, shutdown_rclpy, shutting_down
 
+INTERRUPTED_EXIT = 130
+"""A node stopped by Ctrl-C before its loop, or by a second one during its clean-up (128 + SIGINT)."""
+
+_sigint = {"running": False, "count": 0}
+
+
+def _on_sigint(signum, frame) -> None:
+    """Python's SIGINT handler in a node process (see the module docstring)."""
+    _sigint["count"] += 1
+    if not _sigint["running"] or _sigint["count"] > 1:
+        raise KeyboardInterrupt
+
+
 SWITCH_INTERVAL_S = 1e-4
 """The GIL passes between the main thread and the executor thread every 0.1 ms (Python's default is 5 ms,
 a whole 1 kHz tick lost each time a message waits on the other thread)."""
@@ -33,7 +55,8 @@ a whole 1 kHz tick lost each time a message waits on the other thread)."""
 def prepare_node_process(doc: str | None = None, args=None) -> None:
     """``kill -USR1 <pid>`` dumps every thread's stack; the GIL switches every ``SWITCH_INTERVAL_S``.
     With ``-h`` or ``--help`` in ``args`` (default: ``sys.argv``) before ``--ros-args``, prints the node's
-    ``doc`` (its module docstring) and how to give it parameters, then exits 0 instead of starting it."""
+    ``doc`` (its module docstring) and how to give it parameters, then exits 0 instead of starting it.
+    Installs the process's Python SIGINT handler: call before ``rclpy.init``."""
     argv = list(sys.argv[1:] if args is None else args)
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if doc is not None and ("-h" in own or "--help" in own):
@@ -44,6 +67,8 @@ def prepare_node_process(doc: str | None = None, args=None) -> None:
         raise SystemExit(0)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+    _sigint.update(running=False, count=0)
+    signal.signal(signal.SIGINT, _on_sigint)
 
 
 def freeze_startup_heap() -> None:
@@ -107,9 +132,14 @@ class StartupError(Exception):
 def start_node(make: Callable[[], Node], label: str, errors: tuple[type[BaseException], ...] = (ValueError,)) -> Node:
     """``make()`` after ``rclpy.init``; one of ``errors`` (the node's own start-up checks), or a parameter
     given with another type than the node declares (``-p speed:=1`` for a double), is printed as
-    ``<label>: error: ...`` and becomes StartupError, with rclpy shut down (``main``: exit code 2)."""
+    ``<label>: error: ...`` and becomes StartupError, with rclpy shut down (``main``: exit code 2). Ctrl-C
+    before the node is built says so in one line and exits ``INTERRUPTED_EXIT``."""
     try:
         return make()
+    except KeyboardInterrupt:
+        print(f"{label}: interrupted while starting", file=sys.stderr, flush=True)
+        shutdown_rclpy()
+        raise SystemExit(INTERRUPTED_EXIT) from None
     except (*errors, InvalidParameterTypeException) as exc:
         why = str(exc)
         if isinstance(exc, InvalidParameterTypeException) and "'DOUBLE'" in why:
@@ -131,7 +161,17 @@ def run_node(
     SIGTERM or the loop's end; then ``on_exit()`` (the node's last words: statistics, a final command),
     rclpy's shutdown, and the executor, the hot loop and the node, in that order. ``thread_priority`` > 0
     runs ``loop`` under SCHED_FIFO at that priority (``bresa_msgs_py.realtime``), the executor thread
-    not (it is started first)."""
+    not (it is started first). Ctrl-C ends ``loop`` through rclpy's shutdown and never interrupts the
+    clean-up; a second one does (exit ``INTERRUPTED_EXIT``, see the module docstring)."""
+    _sigint["running"] = True
+    try:
+        _run_and_clean_up(node, hot, loop, on_exit, thread_priority)
+    except KeyboardInterrupt:
+        print(f"{node.get_name()}: interrupted again, clean-up cut short", file=sys.stderr, flush=True)
+        raise SystemExit(INTERRUPTED_EXIT) from None
+
+
+def _run_and_clean_up(node: Node, hot: HotLoop, loop, on_exit, thread_priority: int) -> None:
     freeze_startup_heap()
     slow = ExecutorThread(node).start()
     refused = configure_sched_fifo(thread_priority)
