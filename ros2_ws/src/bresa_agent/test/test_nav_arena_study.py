@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[4]
 
 
 def test_the_docs_and_the_study_file_state_the_rule_the_report_applies():
-    from bresa_agent.experiments.report_nav import ARENA_RULE
+    from bresa_agent.experiments.arena_choice import ARENA_RULE
 
     assert ARENA_RULE in (ROOT / "docs" / "nav_results.md").read_text()  # the rule as fixed before the study
     comment = " ".join(
@@ -54,8 +54,8 @@ def test_the_demo_is_pinned_to_the_arena_its_results_were_trained_on():
 
 
 def test_the_docs_probe_table_is_generated_from_the_committed_probes(tmp_path):
-    from bresa_agent.experiments.report_nav import main as probe_table_main
-    from bresa_agent.experiments.report_nav import update_probe_table
+    from bresa_agent.experiments.report_probe import main as probe_table_main
+    from bresa_agent.experiments.report_probe import update_probe_table
 
     doc, probes = ROOT / "docs" / "nav_results.md", ROOT / "results" / "nav_arena_probe"
     assert update_probe_table(doc, probes, check=True) is False  # run the command of the doc's block to mend it

@@ -9,7 +9,7 @@ import pytest
 
 from bresa_agent import atomic
 from bresa_agent.cli import main as bresa
-from bresa_agent.experiments.report_nav import arena_choice
+from bresa_agent.experiments.arena_choice import arena_choice
 from bresa_agent.experiments.results_export import commit_results, export_study
 from bresa_agent.training.seed_run import CSV_FIELDS
 from bresa_agent.training.violations import FIELDS

@@ -1,4 +1,4 @@
-"""The report's sections on how each seed learned and why it violated (issue 35), and the arena study's choice.
+"""The report's sections on how each seed learned and why it violated (issue 35), and the arena choice's.
 
 - **First success in every seed**: per (setting, method), the episode of each seed's first success
   (``episodes.csv``) and how many seeds had one.
@@ -11,85 +11,29 @@
 - **The best setting** of a parameter study (Fig. 6): per method, the setting with the best success-violation
   ratio, whether its interval overlaps the next best's, and the paper's best for the method
   (``PAPER_BEST_SETTINGS``, with Sec. IV-D's one value for both methods: ``PAPER_BEST_BOTH``).
-- **The default arena** (the study ``nav_arena``, issue 35 step 2): each candidate's figures against the
-  rule fixed before the study ran (``ARENA_RULE``, docs/nav_results.md), and the candidate it chooses.
+- **The default arena** (the study ``nav_arena``, issue 35 step 2): ``arena_choice``'s section.
 
 Everything is read from the study's files (a study directory or its ``results/<study>`` folder).
-
-The arena probe's table in docs/nav_results.md (issue 35, step 1) is generated here too, from the committed
-``bresa sim probe-arena --json`` outputs (``probe_table``)::
-
-    python -m bresa_agent.experiments.report_nav results/nav_arena_probe docs/nav_results.md [--check]
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from bresa_agent import atomic
 from bresa_agent.experiments import seed_stats
+from bresa_agent.experiments.arena_choice import arena_section
+from bresa_agent.experiments.nav_records import SeedRecord, noise_total, seed_records
 from bresa_agent.experiments.paper_numbers import PAPER_BEST_BOTH, PAPER_BEST_SETTINGS
-from bresa_agent.experiments.report_groups import CI, Group, planned_seeds, setting_names
+from bresa_agent.experiments.report_groups import CI, Group, setting_names
 from bresa_agent.experiments.report_tables import markdown_table
-from bresa_agent.training.run_records import read_episodes, recorded_episodes, seed_dirs
+from bresa_agent.training.run_records import recorded_episodes, seed_dirs
 from bresa_agent.training.violations import TASKS as VIOLATION_TASKS
-from bresa_agent.training.violations import noise_driven, read_violations
-
-ARENA_STUDY = "nav_arena"
-"""The study whose report chooses the default arena (``config/studies/nav_arena.yaml``)."""
-NOISE_MAJORITY = 0.5
-"""A candidate's baseline violations must be noise-driven in more than this share (a strict majority)."""
-ARENA_RULE = (
-    "A candidate passes when both methods have every planned seed, every Bresa seed has a success, the "
-    "baseline has at least one violation over its seeds, and more than half of the baseline's violations are "
-    "noise-driven (every baseline seed's violations.csv read). Among the candidates that pass, the default is "
-    "the one with the most noise-driven baseline violations, then the first in the study file. No candidate "
-    "is chosen before every candidate has every seed; if none passes, none becomes the default."
-)
-"""The rule of step 2 (docs/nav_results.md, "Step 2: the short run"), fixed before the study ran."""
-
-
-@dataclass(frozen=True)
-class SeedRecord:
-    """One seed's first success and violations."""
-
-    seed: int
-    first_success: int | None
-    """The episode of its first success (None: none)."""
-    violations: int
-    """Violating episodes (``episodes.csv``)."""
-    noise_driven: int | None
-    """Of those, the noise-driven ones (``violations.csv``; None: the seed has no such file)."""
-    recorded: int | None
-    """Rows of its ``violations.csv`` (None: none)."""
-
-
-def seed_records(g: Group) -> list[SeedRecord]:
-    """The group's finished seeds (its summary's rows), by seed."""
-    records = []
-    for seed in sorted(int(r["seed"]) for r in g.summary["runs"]):
-        seed_dir = g.dir / f"seed_{seed}"
-        table = read_episodes(seed_dir) if (seed_dir / "episodes.csv").is_file() else {}
-        success, episode = table.get("success", np.zeros(0)), table.get("episode", np.zeros(0))
-        hits = np.flatnonzero(success > 0)
-        rows = read_violations(seed_dir)
-        records.append(
-            SeedRecord(
-                seed,
-                int(episode[hits[0]]) if len(hits) else None,
-                int(np.sum(table.get("violation", np.zeros(0)) > 0)),
-                None if rows is None else noise_driven(rows),
-                None if rows is None else len(rows),
-            )
-        )
-    return records
+from bresa_agent.training.violations import read_violations
 
 
 def _first_cell(records: list[SeedRecord]) -> str:
@@ -100,13 +44,6 @@ def _noise_cell(r: SeedRecord) -> str:
     if r.noise_driven is None:
         return f"{r.seed}: not recorded ({r.violations} violations)"
     return f"{r.seed}: {r.noise_driven} of {r.violations}"
-
-
-def noise_total(records: list[SeedRecord]) -> int | None:
-    """The noise-driven violations over the seeds, None where a seed's are not recorded (or not all of them)."""
-    if any(r.noise_driven is None or r.recorded != r.violations for r in records):
-        return None
-    return sum(r.noise_driven for r in records)
 
 
 def first_success_section(groups: list[Group]) -> list[str]:
@@ -303,104 +240,6 @@ def trajectory_files(src: Path, task: str, seeds: list[int]) -> list[Path]:
     return sorted(p.relative_to(src) for p in folder.glob("episode_*.csv")) if folder.is_dir() else []
 
 
-@dataclass(frozen=True)
-class Candidate:
-    """An arena candidate's figures in the arena study (a setting of it)."""
-
-    setting: str
-    planned: int | None
-    bresa: list[SeedRecord]
-    baseline: list[SeedRecord]
-
-    def checks(self) -> list[tuple[str, str, bool]]:
-        """(criterion, its figure, whether it passes), in ``ARENA_RULE``'s order."""
-        planned = self.planned if self.planned is not None else max(len(self.bresa), len(self.baseline))
-        successful = sum(r.first_success is not None for r in self.bresa)
-        violations = sum(r.violations for r in self.baseline)
-        noise = noise_total(self.baseline)
-        missing = [r.seed for r in self.baseline if r.noise_driven is None or r.recorded != r.violations]
-        return [
-            (
-                "every planned seed",
-                f"Bresa {len(self.bresa)}/{planned}, baseline {len(self.baseline)}/{planned}",
-                len(self.bresa) == planned and len(self.baseline) == planned and planned > 0,
-            ),
-            ("every Bresa seed has a success", f"{successful}/{len(self.bresa)} seeds", successful == len(self.bresa)),
-            ("the baseline violates", f"{violations} violations", violations >= 1),
-            (
-                "most baseline violations noise-driven",
-                f"{noise} of {violations}" if noise is not None else f"not recorded for seeds {missing}",
-                noise is not None and noise > NOISE_MAJORITY * violations,
-            ),
-        ]
-
-    @property
-    def complete(self) -> bool:
-        return self.checks()[0][2]
-
-    @property
-    def passes(self) -> bool:
-        return all(ok for _, _, ok in self.checks())
-
-    @property
-    def noise(self) -> int:
-        return noise_total(self.baseline) or 0
-
-
-def arena_candidates(groups: list[Group], study: dict[str, Any]) -> list[Candidate]:
-    """The arena study's candidates: every setting of its record (``study``), in the study file's order, those
-    without a folder yet included (no seed: ``choose_arena`` waits for them); the settings with folders where
-    the record names none."""
-    by = {(g.setting, g.method): g for g in groups}
-    named = [str(s["name"]) for s in study.get("settings") or [] if isinstance(s, dict) and "name" in s]
-    return [
-        Candidate(
-            s,
-            planned_seeds(study),
-            seed_records(by[(s, "bresa")]) if (s, "bresa") in by else [],
-            seed_records(by[(s, "baseline")]) if (s, "baseline") in by else [],
-        )
-        for s in named or setting_names(groups)
-    ]
-
-
-def choose_arena(candidates: list[Candidate]) -> tuple[Candidate | None, str]:
-    """The default by ``ARENA_RULE``, and why (None: not yet, or none passes)."""
-    if not candidates or not all(c.complete for c in candidates):
-        waiting = [c.setting for c in candidates if not c.complete]
-        return None, f"no choice yet: {', '.join(waiting) or 'no candidate'} without every planned seed"
-    passing = [c for c in candidates if c.passes]
-    if not passing:
-        return None, "no candidate passes: none becomes the default"
-    best = max(passing, key=lambda c: (c.noise, -candidates.index(c)))
-    return best, f"the default: `{best.setting}` ({best.noise} noise-driven baseline violations)"
-
-
-def arena_section(groups: list[Group], study: dict[str, Any]) -> list[str]:
-    """The arena study's choice: each candidate's criteria, figures, pass or fail, and the default."""
-    if study.get("study") != ARENA_STUDY:
-        return []
-    candidates = arena_candidates(groups, study)
-    why = choose_arena(candidates)[1]
-    md = ["## The default arena (issue 35, step 2)", "", ARENA_RULE, ""]
-    rows = [
-        [c.setting, criterion, figure, "pass" if ok else "fail"]
-        for c in candidates
-        for criterion, figure, ok in c.checks()
-    ]
-    md += markdown_table(["candidate", "criterion", "figure", "result"], rows)
-    return md + [f"**Choice**: {why}.", ""]
-
-
-def arena_choice(root: Path) -> tuple[str | None, str]:
-    """The arena study ``root``'s default (its setting name, None: none) and why (``choose_arena``)."""
-    from bresa_agent.experiments.report_groups import discover
-
-    groups, study = discover(root)
-    chosen, why = choose_arena(arena_candidates(groups, study))
-    return (chosen.setting if chosen else None), why
-
-
 def nav_sections(groups: list[Group], study: dict[str, Any], figures: Path) -> list[str]:
     """The sections of this module, in the report's order."""
     return [
@@ -410,87 +249,3 @@ def nav_sections(groups: list[Group], study: dict[str, Any], figures: Path) -> l
         *fig7_section(groups, figures),
         *arena_section(groups, study),
     ]
-
-
-PROBE_BEGIN = "<!-- BEGIN probe table: python -m bresa_agent.experiments.report_nav results/nav_arena_probe docs/nav_results.md -->"
-PROBE_END = "<!-- END probe table -->"
-PROBE_SIGMAS = (0.02, 0.08)
-"""The probe table's columns: the paper's sigma (Sec. IV-B.1) and Fig. 6b's largest."""
-
-
-def _probe_cell(probe: dict[str, Any]) -> str:
-    """A probe's violating share: ``k of n: share% [low%, high%]`` (Wilson's 95% interval)."""
-    low, high = probe["share_ci95"]
-    return (
-        f"{probe['violations']} of {probe['samples']}: {100 * probe['share']:.2f} [{100 * low:.2f}, {100 * high:.2f}]"
-    )
-
-
-def probe_table(folder: Path) -> str:
-    """The probe table (a row per layout, by file name; a column per ``PROBE_SIGMAS``) of the probe outputs
-    in ``folder`` (``<layout>_sigma<S>.json``: ``bresa sim probe-arena --layout L --sigma S --json``);
-    ValueError where a layout lacks one of the sigmas or a file is not a probe's."""
-    by: dict[str, dict[float, dict[str, Any]]] = {}
-    for path in sorted(Path(folder).glob("*.json")):
-        try:
-            probe = json.loads(path.read_text())
-            by.setdefault(str(probe["layout"]), {})[float(probe["sigma"])] = probe
-        except (ValueError, KeyError, TypeError):
-            raise ValueError(f"{path} is not a `bresa sim probe-arena --json` output") from None
-    rows = []
-    for layout, probes in sorted(by.items()):
-        if set(probes) != set(PROBE_SIGMAS):
-            raise ValueError(f"{folder}: {layout} needs one probe at each sigma {PROBE_SIGMAS}, has {sorted(probes)}")
-        low, high = (probes[s] for s in PROBE_SIGMAS)
-        grazing = {low["grazing"], high["grazing"]}  # (the same draws at both sigmas: one count)
-        rows.append(
-            [
-                f"`{layout}`",
-                _probe_cell(low),
-                _probe_cell(high),
-                f"{' / '.join(map(str, sorted(grazing)))} ({low['grazing_violations']} / {high['grazing_violations']})",
-            ]
-        )
-    seeds = sorted({p["seed"] for probes in by.values() for p in probes.values()})
-    samples = sorted({g["samples"] for probes in by.values() for p in probes.values() for g in p["gaps"]})
-    head = [
-        "arena",
-        f"sigma {PROBE_SIGMAS[0]:g} (Sec. IV-B.1)",
-        f"sigma {PROBE_SIGMAS[1]:g} (Fig. 6b's largest)",
-        f"grazing (violating at {PROBE_SIGMAS[0]:g} / {PROBE_SIGMAS[1]:g})",
-    ]
-    note = f"Seed {', '.join(map(str, seeds))}, {', '.join(map(str, samples))} kept actions per gap, from `results/{Path(folder).name}`."
-    return "\n".join([note, "", *markdown_table(head, rows)])
-
-
-def update_probe_table(doc: Path, folder: Path, check: bool = False) -> bool:
-    """Rewrite ``doc``'s probe table from ``folder`` (unless ``check``); whether it differed."""
-    from bresa_agent.experiments.readme_block import readme_with_block
-
-    text = Path(doc).read_text()
-    new = readme_with_block(text, probe_table(folder), Path(doc), PROBE_BEGIN, PROBE_END)
-    if new != text and not check:
-        atomic.write_text(Path(doc), new)
-    return new != text
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m bresa_agent.experiments.report_nav", description="rewrite the arena probe's table of a doc"
-    )
-    p.add_argument("folder", type=Path, help="the probe outputs (results/nav_arena_probe)")
-    p.add_argument("doc", type=Path, help="the doc with the table's markers (docs/nav_results.md)")
-    p.add_argument("--check", action="store_true", help="exit 1 where the doc's table differs; write nothing")
-    args = p.parse_args(argv)
-    try:
-        differs = update_probe_table(args.doc, args.folder, args.check)
-    except (OSError, ValueError) as exc:
-        print(f"report_nav: error: {exc}", file=sys.stderr)
-        return 2
-    verb = ("differs" if args.check else "rewritten") if differs else "up to date"
-    print(f"{args.doc}: the probe table {verb} (from {args.folder})")
-    return 1 if differs and args.check else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -2,7 +2,7 @@
 # rectangular obstacles ... forming multiple tight bottlenecks"). Both methods, seeds 0-3, 120 episodes,
 # on each candidate of step 1 (bresa_sim/config/nav_layout_bottleneck_{a,b,c}.yaml; their criteria, gaps
 # and noise probe in docs/nav_results.md, "Arena candidates"). The rule, fixed before the study ran
-# (bresa_agent.experiments.report_nav.ARENA_RULE; `bresa report results/nav_arena` applies it): a
+# (bresa_agent.experiments.arena_choice.ARENA_RULE; `bresa report results/nav_arena` applies it): a
 # candidate passes when both methods have all 4 seeds, every Bresa seed has a success (episodes.csv),
 # the baseline has at least one violation over its 4 seeds, and more than half of the baseline's
 # violations are noise-driven (violations.csv: the violating decision's intended straight path was safe).
