@@ -519,7 +519,8 @@ class ControllerNode(Node):
         )
 
     def shutdown(self) -> None:
-        """Command zero torque once more (the driver's gravity compensation holds the arm)."""
+        """Command zero torque once more (the driver's gravity compensation holds the arm), where the context
+        is still up; after a Ctrl-C it is not (rclpy's handler shut it down), and the torque guard zeroes."""
         with contextlib.suppress(Exception):  # the context may be gone already
             self.pub_effort.publish(self._zero)
 

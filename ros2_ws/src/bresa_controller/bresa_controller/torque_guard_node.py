@@ -150,6 +150,9 @@ def main(args=None) -> int:
     except StartupError:
         close_participant(output)
         return 2
+    except SystemExit:  # Ctrl-C while the node was built (start_node: exit 130)
+        close_participant(output)
+        raise
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, node.request_stop)
     run_node(node, node.hot, node.run, node.finish, node.thread_priority)

@@ -5,14 +5,16 @@ decisions) runs in the main thread, and a ``SingleThreadedExecutor`` spins the r
 ``prepare_node_process`` is the process set-up the node executables share, ``freeze_startup_heap`` the
 collector's set-up once a node is built, ``run_node`` their main loop and its clean-up.
 
-Ctrl-C: rclpy's SIGINT handler shuts the context down (from a thread of its own) and then calls the
-handler before it, Python's, which raises KeyboardInterrupt in the main thread whenever that next runs
+Ctrl-C: rclpy's SIGINT handler calls the handler before it, Python's, and then shuts the context down
+from a thread of its own; Python's raises KeyboardInterrupt in the main thread whenever that next runs
 Python. On a loaded machine that came after the loop had already seen the shut-down context and ended, in
-the middle of the node's clean-up: the clean-up was cut short (for the controller, its last zero torque)
-and the process died of the signal (exit -2) with a traceback. So the Python handler that
-``prepare_node_process`` installs (before ``rclpy.init``, which chains to it) raises only outside
-``run_node``; inside, the first SIGINT is rclpy's shutdown alone and a second one cuts the clean-up short
-(exit 130, one line).
+the middle of the node's clean-up: the clean-up was cut short (the statistics unwritten) and the process
+died of the signal (exit -2) with a traceback. So the Python handler that ``prepare_node_process``
+installs (before ``rclpy.init``, which chains to it) raises only outside ``run_node``; inside, where
+rclpy's handler is installed, the first SIGINT is rclpy's shutdown alone and a later one cuts the clean-up
+short (exit 130, one line). The clean-up runs on a shut-down context, so a node's last publish there
+cannot go out: the torque guard (its own handlers, context up until its last zero) zeroes the torque, or
+in the sim the ``bresa`` profile's ``command_timeout``.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
 
 from bresa_msgs_py.hot_loop import HotLoop
 from bresa_msgs_py.realtime import configure_sched_fifo
@@ -163,12 +166,20 @@ def run_node(
     runs ``loop`` under SCHED_FIFO at that priority (``bresa_msgs_py.realtime``), the executor thread
     not (it is started first). Ctrl-C ends ``loop`` through rclpy's shutdown and never interrupts the
     clean-up; a second one does (exit ``INTERRUPTED_EXIT``, see the module docstring)."""
-    _sigint["running"] = True
+    name = node.get_name()  # (not after the node is destroyed)
+    _sigint["running"] = _rclpy_takes_sigint()
     try:
         _run_and_clean_up(node, hot, loop, on_exit, thread_priority)
     except KeyboardInterrupt:
-        print(f"{node.get_name()}: interrupted again, clean-up cut short", file=sys.stderr, flush=True)
+        print(f"{name}: interrupted again, clean-up cut short", file=sys.stderr, flush=True)
         raise SystemExit(INTERRUPTED_EXIT) from None
+
+
+def _rclpy_takes_sigint() -> bool:
+    """Whether a SIGINT reaches rclpy's handler, which ends the loop, before ours: else (a node that
+    installs its own, or an ``rclpy.init`` without rclpy's) ours must raise, or Ctrl-C would end nothing."""
+    takes = get_current_signal_handlers_options() in (SignalHandlerOptions.ALL, SignalHandlerOptions.SIGINT)
+    return takes and signal.getsignal(signal.SIGINT) is _on_sigint
 
 
 def _run_and_clean_up(node: Node, hot: HotLoop, loop, on_exit, thread_priority: int) -> None:

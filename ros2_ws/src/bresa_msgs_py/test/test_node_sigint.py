@@ -4,10 +4,12 @@ clean-up short, even where its KeyboardInterrupt would come after the loop had e
 the sim die of the signal in CI); a second one does, in one line; one before the node is built too."""
 
 import os
+import queue
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 from ros_domains import ros_domain
@@ -24,7 +26,10 @@ NODE = textwrap.dedent(
 
     case = sys.argv[1]
     prepare_node_process()
-    rclpy.init()
+    if case == "no_rclpy_handler":
+        rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    else:
+        rclpy.init()
 
     def build():
         if case == "start":
@@ -45,7 +50,7 @@ NODE = textwrap.dedent(
         if case == "late":
             os.kill(os.getpid(), signal.SIGINT)
         print("cleaning", flush=True)
-        for _ in range(100 if case == "late" else 30000):  # Python running, where a KeyboardInterrupt lands
+        for _ in range(30000 if case == "twice" else 100):  # Python running, where a KeyboardInterrupt lands
             time.sleep(0.001)
         print("clean-up done", flush=True)
 
@@ -55,53 +60,80 @@ NODE = textwrap.dedent(
 )
 
 
-def _start(case: str) -> subprocess.Popen:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
-    return subprocess.Popen(
-        [sys.executable, "-c", NODE, case], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
-    )
+class NodeProcess:
+    """The node process of ``case``, its stdout read on a thread of its own so that a wait has a deadline
+    even where the node hangs (a SIGINT that ends nothing)."""
 
+    def __init__(self, case: str):
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=DOMAIN_ID)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", NODE, case], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        self.lines: queue.Queue = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
 
-def _wait_for(proc: subprocess.Popen, line: str, timeout_s: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        got = proc.stdout.readline()
-        if got.strip() == line:
-            return
-        assert got or proc.poll() is None, f"exited {proc.poll()} before {line!r}: {proc.stderr.read()}"
-    raise AssertionError(f"no {line!r} in {timeout_s} s")
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.put(line.strip())
+        self.lines.put(None)
+
+    def wait_for(self, line: str, timeout_s: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                got = self.lines.get(timeout=left)
+            except queue.Empty:
+                break
+            if got == line:
+                return
+            assert got is not None, f"exited {self.proc.wait()} before {line!r}: {self.proc.stderr.read()}"
+        raise AssertionError(f"no {line!r} in {timeout_s} s")
+
+    def end(self, timeout_s: float = 20.0) -> tuple[int, list[str], str]:
+        """(exit code, the stdout lines not read yet, stderr); killed where it does not exit in ``timeout_s``."""
+        try:
+            code = self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise AssertionError(f"still running {timeout_s} s on") from None
+        out = []
+        while (line := self.lines.get(timeout=5)) is not None:
+            out.append(line)
+        return code, out, self.proc.stderr.read()
 
 
 def test_a_sigint_after_the_loop_has_ended_does_not_cut_the_clean_up_short():
-    proc = _start("late")
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
-    assert out.split() == "cleaning clean-up done exit 0".split()
+    code, out, err = NodeProcess("late").end(60)
+    assert code == 0, err
+    assert out == ["cleaning", "clean-up done", "exit 0"]
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
 
 
 def test_the_first_sigint_ends_the_loop_and_a_second_cuts_the_clean_up_short_in_one_line():
-    proc = _start("twice")
-    try:
-        _wait_for(proc, "ready")
-        proc.send_signal(signal.SIGINT)
-        _wait_for(proc, "cleaning")
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+    node = NodeProcess("twice")
+    node.wait_for("ready")
+    node.proc.send_signal(signal.SIGINT)
+    node.wait_for("cleaning")
+    node.proc.send_signal(signal.SIGINT)
+    code, out, err = node.end()
+    assert code == 130, err
     assert "clean-up done" not in out
     assert err.strip() == "sigint_probe: interrupted again, clean-up cut short"
 
 
+def test_where_rclpy_does_not_take_sigint_the_first_one_interrupts_the_loop():
+    node = NodeProcess("no_rclpy_handler")  # rclpy.init(signal_handler_options=NO): absorbing it would end nothing
+    node.wait_for("ready")
+    node.proc.send_signal(signal.SIGINT)
+    code, out, err = node.end()
+    assert code == 0, err
+    assert out == ["cleaning", "clean-up done", "exit 0"]
+
+
 def test_a_sigint_while_the_node_is_built_exits_130_in_one_line():
-    proc = _start("start")
-    try:
-        _wait_for(proc, "building")
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        proc.kill()
-    assert proc.returncode == 130, err
+    node = NodeProcess("start")
+    node.wait_for("building")
+    node.proc.send_signal(signal.SIGINT)
+    code, out, err = node.end()
+    assert code == 130, err
     assert err.strip() == "probe: interrupted while starting"
