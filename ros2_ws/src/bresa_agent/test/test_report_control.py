@@ -192,6 +192,43 @@ def test_the_docs_hypothesis_figures_are_the_ones_generated_from_results(tmp_pat
     assert bresa(["report", "--hypotheses", str(doc)]) == 2 and HYPOTHESES_BEGIN in capsys.readouterr().err
 
 
+def test_a_results_commit_of_the_hypotheses_takes_the_docs_block_with_it(tmp_path):
+    """A study's --commit of maze_hypotheses' seeds rewrites docs/maze_results.md's block in the same commit
+    (else the figures lag results/ and the test above fails); another study's leaves the doc alone, and so
+    does one while the doc has edits of its own (said in one line)."""
+    import subprocess
+
+    from bresa_agent.experiments.report_control import HYPOTHESES_BEGIN, HYPOTHESES_END, hypotheses_block
+    from bresa_agent.experiments.results_export import commit_results, regenerate_hypotheses
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True, text=True).stdout
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.invalid")
+    git("config", "user.name", "t")
+    (tmp_path / "docs").mkdir()
+    doc = tmp_path / "docs" / "maze_results.md"
+    doc.write_text(f"# the doc\n\n{HYPOTHESES_BEGIN}\nold\n{HYPOTHESES_END}\n")
+    (tmp_path / "results" / "other").mkdir(parents=True)
+    (tmp_path / "results" / "other" / "x.json").write_text("{}")
+    git("add", "-A")
+    git("commit", "-q", "-m", "the doc")
+    assert regenerate_hypotheses(tmp_path / "results" / "other") == (None, None)
+    hypotheses(tmp_path / "results")
+    folder = tmp_path / "results" / "maze_hypotheses"
+    path, why = regenerate_hypotheses(folder)
+    assert (path, why) == (doc, None)
+    commit_results(folder, "maze_hypotheses: paper/bresa seed 2", also=[path])
+    assert git("status", "--porcelain") == ""
+    assert hypotheses_block(tmp_path / "results") in doc.read_text()
+    assert git("log", "-1", "--name-only", "--format=").split().count("docs/maze_results.md") == 1
+    assert regenerate_hypotheses(folder) == (None, None)  # true already: nothing to commit
+    doc.write_text(doc.read_text() + "a line being written\n")
+    path, why = regenerate_hypotheses(folder)
+    assert path is None and "uncommitted changes" in why and "bresa report --hypotheses" in why
+
+
 def test_every_test_the_packages_docstrings_name_exists():
     """A docstring that says which test guards it (``test_x``: a test module; ``test_x.py::test_y``: a test of
     it) names one that exists, so that the guard it promises is there to fail."""

@@ -347,6 +347,23 @@ def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
     return (readme if update_readme(readme, folder.parent) else None), None
 
 
+def regenerate_hypotheses(folder: Path) -> tuple[Path | None, str | None]:
+    """``regenerate_readme`` for ``docs/maze_results.md``'s generated block (``bresa report --hypotheses``),
+    where ``folder`` is one of the studies it reads (``report_control.HYPOTHESES_STUDIES``): without it a
+    commit of their seeds leaves the doc's figures behind results/, and the test that guards them fails."""
+    from bresa_agent.experiments.report_control import HYPOTHESES_BEGIN, HYPOTHESES_STUDIES, update_doc
+
+    top, folder = git_toplevel(folder), Path(folder).absolute()
+    doc = top / "docs" / "maze_results.md"
+    if folder.parent != top / "results" or folder.name not in HYPOTHESES_STUDIES:
+        return None, None
+    if not doc.is_file() or HYPOTHESES_BEGIN not in doc.read_text():
+        return None, None
+    if _git(top, "diff", "--quiet", "HEAD", "--", str(doc)).returncode != 0:
+        return None, f"{doc} has uncommitted changes: its block is left to `bresa report --hypotheses {doc}`"
+    return (doc if update_doc(doc, folder.parent) else None), None
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bresa results", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="action", required=True)

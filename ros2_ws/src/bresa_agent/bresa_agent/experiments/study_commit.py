@@ -24,6 +24,7 @@ from bresa_agent.experiments.results_export import (
     finished_rows,
     git_toplevel,
     import_finished,
+    regenerate_hypotheses,
     regenerate_readme,
 )
 from bresa_agent.experiments.study_config import Study
@@ -90,9 +91,12 @@ class ResultsFolder:
         try:
             export_study(self.out, self.folder, self.code)
             if self.commit:
-                readme, why = regenerate_readme(self.folder)
-                if why:
-                    say(why)
-                commit_results(self.folder, f"{self.name}: {what}", also=[readme] if readme else [])
+                generated = []
+                for regenerate in (regenerate_readme, regenerate_hypotheses):
+                    path, why = regenerate(self.folder)
+                    if why:
+                        say(why)
+                    generated += [path] if path else []
+                commit_results(self.folder, f"{self.name}: {what}", also=generated)
         except (ValueError, OSError, RuntimeError, subprocess.SubprocessError) as exc:  # (ConfigError: a ValueError)
             say(f"results of {what} not {'committed' if self.commit else 'exported'} to {self.folder}: {exc}")
