@@ -30,7 +30,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from bresa_agent import atomic
 from bresa_agent.config import ConfigError, load_saved_run
@@ -340,11 +340,13 @@ def regenerate_readme(folder: Path) -> tuple[Path | None, str | None]:
     readme = top / "README.md"
     if folder.parent != top / "results" or not readme.is_file() or README_BEGIN not in readme.read_text():
         return None, None
-    if _git(top, "diff", "--quiet", "HEAD", "--", str(readme)).returncode != 0:
-        return None, f"{readme} has uncommitted changes: its results block is left to `bresa report --readme README.md`"
-    if folder.name == README_FIGURE.parent.name:  # the demo study's: its figure, committed with its folder
-        update_readme_figure(folder.parent)
-    return (readme if update_readme(readme, folder.parent) else None), None
+
+    def update() -> bool:
+        if folder.name == README_FIGURE.parent.name:  # the demo study's: its figure, committed with its folder
+            update_readme_figure(folder.parent)
+        return update_readme(readme, folder.parent)
+
+    return _regenerate(top, readme, "its results block", "bresa report --readme README.md", update)
 
 
 def regenerate_hypotheses(folder: Path) -> tuple[Path | None, str | None]:
@@ -359,9 +361,19 @@ def regenerate_hypotheses(folder: Path) -> tuple[Path | None, str | None]:
         return None, None
     if not doc.is_file() or HYPOTHESES_BEGIN not in doc.read_text():
         return None, None
+    return _regenerate(
+        top, doc, "its block", f"bresa report --hypotheses {doc}", lambda: update_doc(doc, folder.parent)
+    )
+
+
+def _regenerate(
+    top: Path, doc: Path, block: str, command: str, update: Callable[[], bool]
+) -> tuple[Path | None, str | None]:
+    """``update()`` (rewrite ``doc``'s generated ``block``; whether it changed) unless ``doc`` has uncommitted
+    changes of its own: (``doc``, None) where it changed, (None, None) where not, (None, why) where left alone."""
     if _git(top, "diff", "--quiet", "HEAD", "--", str(doc)).returncode != 0:
-        return None, f"{doc} has uncommitted changes: its block is left to `bresa report --hypotheses {doc}`"
-    return (doc if update_doc(doc, folder.parent) else None), None
+        return None, f"{doc} has uncommitted changes: {block} is left to `{command}`"
+    return (doc if update() else None), None
 
 
 def parser() -> argparse.ArgumentParser:
